@@ -1,0 +1,330 @@
+"""The audit: each printed equation (printed.py) against the derived one, as claims.
+
+Expected verdicts record what the derivation found when the audit was written; a
+change in the derivation that changes a verdict makes `nnstab derive` exit 1.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from . import chained_form as cf
+from . import control_laws as cl
+from . import error_model as em
+from . import lyapunov as ly
+from . import neural_net as nn
+from . import printed as pr
+from .claims import Claim, Correction, Verdict
+from .dynamics import ReducedModel
+from .symbols import e1, e2, e3, e4, e5, eta1, eta3, kappa, nu1, nu2, t, vL
+
+PD, H, F_ = Verdict.PRINTED_DIFFERS, Verdict.HOLDS, Verdict.FAILS
+NH = 10  # paper's N_h
+N_IN = 7  # (27) augmented: [1, ν, ν_c, ν̇_c]
+
+
+def dynamics_audit(model: ReducedModel) -> list[Claim]:
+    """§2.1–2.2 printed forms for the differential-drive base."""
+    p = model.platform
+    nu = sp.Matrix(p.nu)
+    nu_dot = sp.Matrix(sp.symbols(f"nudot1:{len(p.nu) + 1}", real=True))
+    tau = sp.Matrix(p.tau)
+    on = dict(zip(p.qd, model.qdot, strict=True))
+    eq1 = model.M * (model.S * nu_dot + model.S_dot * nu) + model.Vm.subs(on) * model.qdot \
+        + model.F.subs(on) + model.tau_d - p.B * tau
+    g = "printed §2"
+    return [
+        Claim("paper.eq5", ("5",), "printed constraint (5) equals A(q)q̇ of the declared rolling constraint",
+              "identity", {"lhs": pr.eq5(p.qd[0], p.qd[1]), "rhs": (p.A * sp.Matrix(p.qd))[0]},
+              group=g, printed=True),
+        Claim("paper.eq6", ("6",), "printed S(q) equals the derived basis of null(A)", "identity",
+              {"lhs": pr.eq6_S(), "rhs": model.S}, group=g, printed=True),
+        Claim("paper.eq8", ("8",), "printed (8) equals Sᵀ·(1) along q̇ = Sν", "identity",
+              {"lhs": pr.eq8(model.M, model.Vm.subs(on), model.S, model.S_dot, model.F.subs(on), model.tau_d,
+                             p.B, nu, nu_dot, tau), "rhs": model.S.T * eq1}, group=g, printed=True),
+        Claim("paper.skew-2.2", ("§2.2",), "printed: 'M̄ − 2V̄_m is skew symmetric'", "skew",
+              {"matrix": pr.skew_matrix_22(model.Mbar, model.Vbar), "derived": model.Mbar_dot - 2 * model.Vbar},
+              group=g, printed=True, expected=PD,
+              corrections=(Correction("the time derivative on M̄ was lost: dM̄/dt − 2V̄_m (as used in (48))",
+                                      model.Mbar_dot - 2 * model.Vbar),)),
+    ]
+
+
+def _ep_dot_symbols() -> sp.Matrix:
+    return sp.Matrix(sp.symbols(r"\dot{e}_1 \dot{e}_2 \dot{e}_3", real=True))
+
+
+def error_model_audit() -> list[Claim]:
+    g = "error model §3.1, §3.4"
+    gsym = sp.Function("g")(e1, e2, e3, t)
+    nc1, nc2 = sp.symbols("nu_c1 nu_c2", real=True)
+    sinc_box = {"e3": (-3.0, 3.0)}
+    return [
+        Claim("em.eq19", ("19",), "posture error e_p = T_e(q_r − q)", "identity",
+              {"lhs": pr.eq19(), "rhs": em.e_p()}, group=g, printed=True),
+        Claim("em.eq20", ("20",), "ė_p along (7) and (18)", "identity",
+              {"lhs": pr.eq20(), "rhs": em.ep_dot()}, group=g, printed=True),
+        Claim("em.eq21", ("21",), "auxiliary velocity ν_c", "identity",
+              {"lhs": pr.eq21(), "rhs": cl.nu_c()}, group=g, printed=True, domain=sinc_box),
+        Claim("em.eq21-e3=0", ("21",), "sin e3/e3 → 1 as e3 → 0 (ν_c is smooth at e3 = 0)", "limit",
+              {"expr": sp.sin(e3) / e3, "var": e3, "point": 0, "value": 1}, group=g),
+        Claim("em.eq22", ("22",), "ν̇_c by the chain rule, ė_p kept symbolic", "identity",
+              {"lhs": pr.eq22(_ep_dot_symbols()), "rhs": cl.nu_c_dot(_ep_dot_symbols())},
+              group=g, printed=True, domain=sinc_box),
+        Claim("em.eq22-e3=0", ("22",), "(e3 cos e3 − sin e3)/e3² → 0 as e3 → 0", "limit",
+              {"expr": (e3 * sp.cos(e3) - sp.sin(e3)) / e3**2, "var": e3, "point": 0, "value": 0}, group=g),
+        Claim("em.eq23", ("18", "23a", "23b"), "(23b) is (18) ẋ_r = v_r with v_r of (23a)", "identity",
+              {"lhs": pr.eq23b(gsym), "rhs": cl.v_ref(gsym)}, group=g, printed=True),
+        Claim("em.eq52", ("24", "52"), "e_c = ν_c − ν written out", "identity",
+              {"lhs": pr.eq52(), "rhs": em.e_c()}, group=g, printed=True, domain=sinc_box),
+        Claim("em.eq58", ("58", "24"), "closed-loop kinematics q̇ = S(ν_c − e_c)", "identity",
+              {"lhs": pr.eq58(nc1, nc2), "rhs": em.qdot_closed_loop()}, group=g, printed=True, expected=PD,
+              corrections=(Correction("(58) uses e_c = ν − ν_c (e4 → −e4, e5 → −e5), contradicting (24) "
+                                      "and (59); the derivation supports (24)/(59)",
+                                      pr.eq58(nc1, nc2).subs({e4: -e4, e5: -e5}, simultaneous=True)),)),
+        Claim("em.eq59", ("59",), "ė_p of (20) with ν = ν_c − e_c", "identity",
+              {"lhs": pr.eq59(), "rhs": em.ep_dot_closed_loop()}, group=g, printed=True, domain=sinc_box),
+    ]
+
+
+def lyapunov_audit() -> list[Claim]:
+    g = "Lyapunov §3.4"
+    Q, P = ly.Q_P()
+    e13 = ly.e13()
+    lhs64, rhs64 = pr.eq64()
+    return [
+        Claim("ly.eq60", ("60",), "Lyapunov candidate", "identity", {"lhs": pr.eq60(), "rhs": ly.V()},
+              group=g, printed=True),
+        Claim("ly.eq61", ("61",), "V̇ = ∇V · ė_p with (59)", "identity",
+              {"lhs": pr.eq61(), "rhs": ly.V_dot(em.ep_dot_closed_loop())}, group=g, printed=True),
+        Claim("ly.eq62", ("62",), "V̇ after cancellation", "identity",
+              {"lhs": pr.eq62(), "rhs": ly.V_dot_closed_loop()}, group=g, printed=True),
+        Claim("ly.eq63-QP", ("63",), "Q and P read off (62)", "identity",
+              {"lhs": sp.Matrix.hstack(*pr.eq63_QP()), "rhs": sp.Matrix.hstack(Q, P)}, group=g, printed=True),
+        Claim("ly.eq63", ("62", "63"), "V̇ = −e13ᵀQe13 + e13ᵀPe_c", "identity",
+              {"lhs": pr.eq63(), "rhs": ly.V_dot_closed_loop()}, group=g, printed=True),
+        Claim("ly.eq64", ("64",), "|e13ᵀPe_c| ≤ ‖e13‖₂‖P‖₂‖e_c‖₂", "inequality",
+              {"lhs": lhs64, "rhs": rhs64}, group=g, printed=True),
+        Claim("ly.eq65", ("65",), "bound (65) from (63) and (64)", "identity",
+              {"lhs": pr.eq65_rhs(), "rhs": ly.bound_65()}, group=g, printed=True),
+        Claim("ly.rayleigh", ("65", "66"), "−e13ᵀQe13 ≤ −λ_min(Q)‖e13‖²", "inequality",
+              {"lhs": (-e13.T * Q * e13)[0], "rhs": -ly.lambda_min_Q() * (e1**2 + e3**2)}, group=g),
+        Claim("ly.eq66", ("66",), "bound (66) in ‖e13‖ = r_13, ‖e_c‖ = r_c", "identity",
+              {"lhs": pr.eq66_rhs(ly.r13, ly.r_c), "rhs": ly.bound_66()}, group=g, printed=True, expected=PD,
+              corrections=()),
+        Claim("ly.eq67", ("67",), "radius b13: the positive root of (66)", "identity",
+              {"lhs": pr.eq67(ly.r_c), "rhs": ly.b13()}, group=g, printed=True),
+    ]
+
+
+def theorem1_audit() -> list[Claim]:
+    g = "Theorem 1"
+    gains = ly.gains()[:3]
+    cond = {"derived": ly.negative_definite_conditions(), "gains": gains, "hessian": ly.hessian_54() / 2,
+            "form": ly.kinematic_54(), "variables": ly.quadratic_variables()}
+    return [
+        Claim("t1.eq53", ("53",), "kinematic terms of (53): ∇V·ė_p with (20), minus e_cᵀe_c", "identity",
+              {"lhs": pr.eq53_kinematic(), "rhs": ly.kinematic_53()}, group=g, printed=True),
+        Claim("t1.eq54", ("52", "54"), "(53) with (52) equals the completed squares of (54)", "identity",
+              {"lhs": pr.eq54_kinematic(), "rhs": ly.kinematic_54()}, group=g, printed=True),
+        Claim("t1.gains", ("54",), "k1 > k2/4, k2 > 0, k3 > 1/4 make (54)'s first four terms negative definite",
+              "gain-conditions", {**cond, "stated": pr.theorem1_conditions()}, group=g, printed=True),
+        Claim("t1.assumption4", ("54", "A4"), "Assumption 4 alone (K > 0) makes them non-positive",
+              "gain-conditions", {**cond, "stated": pr.assumption4_conditions()}, group=g, expected=F_,
+              assumptions=("Assumption 4",)),
+        Claim("t1.eq55-square", ("55",), "completing the square in ‖Z̃‖_F with C3 = (Z_M + C1/κ)/2",
+              "identity", {"lhs": pr.eq55_completed(ly.K4min, ly.r_c, ly.z, ly.C0, ly.C1), "rhs": ly.brace_55()},
+              group=g, printed=True),
+        Claim("t1.eq56", ("56",), "b_c: the brace is positive for every ‖Z̃‖ once ‖e_c‖ > b_c", "identity",
+              {"lhs": pr.eq56(ly.K4min, ly.C0, ly.C1), "rhs": ly.b_c()}, group=g, printed=True),
+        Claim("t1.eq57", ("57",), "b_z: the brace is positive once ‖Z̃‖_F > b_z", "identity",
+              {"lhs": pr.eq57(ly.C0, ly.C1), "rhs": ly.b_z()}, group=g, printed=True),
+    ]
+
+
+def chained_audit() -> list[Claim]:
+    g = "chained form §3.5"
+    rho = cf.rho()
+    box = {"eta1": (-2.0, 2.0), "eta2": (-2.0, 2.0), "eta3": (-2.0, 2.0)}
+    return [
+        Claim("cf.eq68", ("68",), "change of coordinates", "identity",
+              {"lhs": pr.eq68(), "rhs": cf.eta_of_pose()}, group=g, printed=True),
+        Claim("cf.eq69", ("69",), "chained form: η̇ along (6) with the input transformation", "identity",
+              {"lhs": pr.eq69(), "rhs": cf.chained_system()}, group=g, printed=True, expected=PD),
+        Claim("cf.inputs", ("6", "69"), "(v_L, ω) = (ν1 + η3ν2, ν2) maps (6) onto η̇ = (ν1, ν2, η1ν2)",
+              "identity", {"lhs": cf.eta_dot().subs({vL: nu1 + eta3 * nu2, sp.Symbol("omega", real=True): nu2}),
+                           "rhs": sp.Matrix([nu1, nu2, eta1 * nu2])}, group=g),
+        Claim("cf.eq70", ("70", "71"), "ρ-exponential law", "identity",
+              {"lhs": pr.eq70_71(), "rhs": cf.nu_c_chained()}, group=g, printed=True, domain=box),
+        Claim("cf.rho-homogeneous", ("71",), "ρ(δ_λη) = λρ(η), δ_λ(η) = (λη1, λη2, λ²η3)", "identity",
+              {"lhs": cf.dilate(rho), "rhs": cf.lam * rho}, group=g),
+        Claim("cf.law-homogeneous", ("70",), "ν_c(δ_λη) = λν_c(η): the law is homogeneous of degree 1",
+              "identity", {"lhs": cf.dilate(cf.nu_c_chained()), "rhs": cf.lam * cf.nu_c_chained()}, group=g),
+        Claim("cf.origin", ("70", "71"), "|η3|/ρ + η3²/ρ³ ≤ 2ρ, so ν_c → 0 as η → 0 (extend by 0 at ρ = 0)",
+              "inequality", {"lhs": sp.Abs(eta3) / rho + eta3**2 / rho**3, "rhs": 2 * rho}, group=g, domain=box),
+    ]
+
+
+# ------------------------------------------------------------------ NN (exact rational instances)
+def _rat(rng, rows, cols, scale=9):
+    return sp.Matrix(rows, cols, lambda i, j: sp.Rational(int(rng.integers(-scale, scale + 1)),
+                                                          int(rng.integers(1, scale + 1))))
+
+
+def _pos_diag(rng, n):
+    return sp.diag(*[sp.Rational(int(rng.integers(1, 20)), int(rng.integers(1, 5))) for _ in range(n)])
+
+
+def _nn_instance(rng):
+    W, Wh = _rat(rng, NH + 1, 2), _rat(rng, NH + 1, 2)
+    V, Vh = _rat(rng, N_IN, NH), _rat(rng, N_IN, NH)
+    sig = sp.Matrix.vstack(sp.Matrix([[1]]), _rat(rng, NH, 1))  # σ(Vᵀx), augmented
+    sig_h = sp.Matrix.vstack(sp.Matrix([[1]]), _rat(rng, NH, 1))  # σ̂
+    sig_p = sp.Matrix.vstack(sp.zeros(1, NH), _pos_diag(rng, NH) / 7)  # σ̂', augmented gradient
+    x = sp.Matrix.vstack(sp.Matrix([[1]]), _rat(rng, N_IN - 1, 1))
+    ec = _rat(rng, 2, 1)
+    return dict(W=W, Wh=Wh, V=V, Vh=Vh, sig=sig, sig_h=sig_h, sig_p=sig_p, x=x, ec=ec,
+                Wt=W - Wh, Vt=V - Vh, sig_t=sig - sig_h)
+
+
+def _inst_37b(rng):
+    d = _nn_instance(rng)
+    rhs = d["W"].T * d["sig"] - d["Wh"].T * d["sig_h"]
+    return pr.eq37b(d["Wt"], d["sig_h"], d["W"], d["sig_t"]), rhs, ("(37b)", "(37a)"), {}
+
+
+def _inst_37c(rng):
+    d = _nn_instance(rng)
+    rhs = d["W"].T * d["sig"] - d["Wh"].T * d["sig_h"]
+    fixed = d["Wt"].T * d["sig_h"] + d["Wh"].T * d["sig_t"] + d["Wt"].T * d["sig_t"]
+    return (pr.eq37c(d["Wt"], d["sig_h"], d["W"], d["Wh"], d["sig_t"]), rhs,
+            (r"\tilde W^T\hat\sigma + W^T\hat\sigma + \tilde W^T\hat\sigma", r"W^T\sigma - \hat W^T\hat\sigma"),
+            {"last two terms Ŵᵀσ̃ + W̃ᵀσ̃ (hats and tildes swapped in print)": fixed})
+
+
+def _inst_38(rng):
+    d = _nn_instance(rng)
+    O = d["sig_t"] - d["sig_p"] * d["Vt"].T * d["x"]  # (33c) defines the higher-order term
+    rhs = d["W"].T * d["sig"] - d["Wh"].T * d["sig_h"]  # NN terms of (37a)
+    w = d["Wt"].T * d["sig_p"] * d["V"].T * d["x"] + d["W"].T * O
+    fixed = d["Wt"].T * (d["sig_h"] - d["sig_p"] * d["Vh"].T * d["x"]) + d["Wh"].T * d["sig_p"] * d["Vt"].T * d["x"] + w
+    printed = pr.eq38_39(d["Wt"], d["sig_h"], d["sig_p"], d["Vt"], d["Vh"], d["V"], d["W"], d["Wh"], d["x"], O)
+    return (printed, rhs,
+            (r"\tilde W^T(\hat\sigma - \hat\sigma'\tilde V^Tx) + W^T\hat\sigma'\tilde V^Tx + w",
+             r"W^T\sigma - \hat W^T\hat\sigma"),
+            {"W̃ᵀ(σ̂ − σ̂'V̂ᵀx) + Ŵᵀσ̂'Ṽᵀx: V̂ in the first term, Ŵ in the second": fixed})
+
+
+def _inst_48(rng):
+    """(48) from V̇1 of (46) with the corrected error system (38); W̃̇, Ṽ̇ arbitrary."""
+    d = _nn_instance(rng)
+    F, G = _pos_diag(rng, NH + 1), _pos_diag(rng, N_IN)
+    Mb_dot, Vb, K4 = _rat(rng, 2, 2), _rat(rng, 2, 2), _pos_diag(rng, 2)
+    w_g = _rat(rng, 2, 1)  # w + γ
+    Wt_dot, Vt_dot = _rat(rng, NH + 1, 2), _rat(rng, N_IN, NH)
+    ec, x = d["ec"], d["x"]
+    Mb_ec_dot = (-(K4 + Vb) * ec + d["Wt"].T * (d["sig_h"] - d["sig_p"] * d["Vh"].T * x)
+                 + d["Wh"].T * d["sig_p"] * d["Vt"].T * x + w_g)  # (38), corrected
+    lhs = (ec.T * Mb_ec_dot + ec.T * Mb_dot * ec / 2)[0] + (d["Wt"].T * F.inv() * Wt_dot).trace() \
+        + (d["Vt"].T * G.inv() * Vt_dot).trace()
+    rhs = (-ec.T * K4 * ec + ec.T * (Mb_dot - 2 * Vb) * ec / 2 + ec.T * w_g)[0] + pr.eq48_traces(
+        d["Wt"], d["Vt"], F.inv(), G.inv(), Wt_dot, Vt_dot, d["sig_h"], d["sig_p"], d["Vh"], d["Wh"], x, ec)
+    return sp.Matrix([[lhs]]), sp.Matrix([[rhs]]), ("(48)", r"\dot V_1 \text{ of (46) with (38)}"), {}
+
+
+def _inst_49(rng, tuning=nn.tuning):
+    d = _nn_instance(rng)
+    F, G = _pos_diag(rng, NH + 1), _pos_diag(rng, N_IN)
+    kap, s = sp.Rational(1, 10), sp.Rational(int(rng.integers(1, 30)), 7)  # κ and ‖e_c‖
+    W_dot, V_dot = tuning(d["Wh"], d["Vh"], d["x"], d["ec"], F, G, kap, s, d["sig_h"], d["sig_p"])
+    lhs = pr.eq48_traces(d["Wt"], d["Vt"], F.inv(), G.inv(), -W_dot, -V_dot, d["sig_h"], d["sig_p"], d["Vh"],
+                         d["Wh"], d["x"], d["ec"])
+    Z, Zt = sp.diag(d["W"], d["V"]), sp.diag(d["Wt"], d["Vt"])  # Definition 4
+    rhs = pr.eq49_traces(Zt, Z, s).subs(kappa, kap)
+    return sp.Matrix([[lhs]]), sp.Matrix([[rhs]]), ("(48) with (43)", "(49)"), {}
+
+
+def _nn_symbolic():
+    """Small symbolic net (n = 2, N_h = 3, m = 2) for (10a) against (11)."""
+    n, nh, m = 2, 3, 2
+    w = sp.Matrix(m, nh, lambda i, j: sp.Symbol(f"w_{i + 1}{j + 1}", real=True))
+    v = sp.Matrix(nh, n, lambda j, k: sp.Symbol(f"v_{j + 1}{k + 1}", real=True))
+    th_v = sp.Matrix(sp.symbols(f"theta_v1:{nh + 1}", real=True))
+    th_w = sp.Matrix(sp.symbols(f"theta_w1:{m + 1}", real=True))
+    xin = sp.Matrix(sp.symbols(f"x1:{n + 1}", real=True))
+    W = sp.Matrix.vstack(th_w.T, w.T)  # thresholds as the first row (§2.3)
+    V = sp.Matrix.vstack(th_v.T, v.T)
+    printed = pr.eq10a(w, v, th_v, th_w, xin, nn.sigmoid)
+    fixed = printed - (nh - 1) * th_w
+    return printed, nn.net(W, V, xin), fixed
+
+
+def _shapes_43(F, sig_prime_nh):
+    sig_h = nn.augment(sp.ones(NH, 1) / 2)
+    Vh, Wh = sp.ones(N_IN, NH), sp.ones(NH + 1, 2)
+    x, ec = nn.augment(sp.ones(N_IN - 1, 1)), sp.ones(2, 1)
+    return dict(F=F, sig_hat=sig_h, sig_prime=sig_prime_nh, Vhat=Vh, x_aug=x, ec=ec, What=Wh, ec_norm=1)
+
+
+def neural_net_audit() -> list[Claim]:
+    g = "neural network §2.3, §3.3"
+    p10, d11, fixed10 = _nn_symbolic()
+    z = sp.Symbol("z", real=True)
+    zs = sp.Matrix(sp.symbols("z1:4", real=True))
+    sig = zs.applyfunc(nn.sigmoid)
+    half = nn.augment(sp.ones(NH, 1) / 2)
+    Vh, Wh = sp.ones(N_IN, NH), sp.ones(NH + 1, 2)
+    x7, ec = nn.augment(sp.ones(N_IN - 1, 1)), sp.ones(2, 1)
+    sp_printed = pr.eq16_44(sp.ones(NH, 1) / 2)  # N_h x N_h
+    sp_aug = sp.Matrix.vstack(sp.zeros(1, NH), sp_printed)
+    F10, G10 = 10 * sp.eye(NH + 1), 10 * sp.eye(N_IN)
+    shapes = (rf"\hat W\in\mathbb R^{{{NH + 1}\times 2}},\ \hat V\in\mathbb R^{{{N_IN}\times {NH}}},"
+              rf"\ x\in\mathbb R^{N_IN}")
+    return [
+        Claim("nn.eq10a", ("10a", "11"), "(10a) equals the augmented matrix form (11) (n = 2, N_h = 3, m = 2)",
+              "identity", {"lhs": p10, "rhs": d11}, group=g, printed=True, expected=PD,
+              corrections=(Correction("θ_wi belongs outside the sum over j", fixed10),)),
+        Claim("nn.eq15", ("15",), "σ' = σ(1 − σ) for the sigmoid (10b)", "identity",
+              {"lhs": pr.eq15(nn.sigmoid(z)), "rhs": sp.diff(nn.sigmoid(z), z)}, group=g, printed=True),
+        Claim("nn.eq16", ("16", "44"), "diag{σ}[I − diag{σ}] is the Jacobian of σ(z) (N_h = 3)", "identity",
+              {"lhs": pr.eq16_44(sig), "rhs": sig.jacobian(zs)}, group=g, printed=True),
+        Claim("nn.eq27-dims", ("27", "§2.3"), "V̂ᵀx with V̂ ∈ R^{7×N_h} and x of (27)", "conforms",
+              {"build": lambda: Vh.T * sp.ones(N_IN - 1, 1), "shape": (NH, 1), "shapes": shapes},
+              group=g, printed=True, expected=PD,
+              corrections=(Correction("x augmented with the leading 1 of §2.3 (7 entries)",
+                                      lambda: Vh.T * x7),)),
+        Claim("nn.eq44-in-43a", ("43a", "44"), "(43a) with σ̂' of (44) and the augmented σ̂", "conforms",
+              {"build": lambda: pr.eq43a(**{**_shapes_43(F10, sp_printed)}), "shape": (NH + 1, 2),
+               "shapes": shapes}, group=g, printed=True, expected=PD,
+              corrections=(Correction("σ̂' with a zero first row, (N_h+1)×N_h (the threshold has no gradient)",
+                                      lambda: pr.eq43a(**_shapes_43(F10, sp_aug))),)),
+        Claim("nn.eq43b-dims", ("43b",), "(43b) as printed, with σ̂ᵀ", "conforms",
+              {"build": lambda: pr.eq43b(G10, half, Wh, Vh, x7, ec, 1), "shape": (N_IN, NH), "shapes": shapes},
+              group=g, printed=True, expected=PD,
+              corrections=(Correction("σ̂'ᵀ (the gradient), as in (14) and as (48) needs",
+                                      lambda: pr.eq43b(G10, sp_aug, Wh, Vh, x7, ec, 1)),)),
+        Claim("nn.F-G-dims", ("§4", "43"), "§4's F = G = diag{10, 10} in (43)", "conforms",
+              {"build": lambda: pr.eq43a(**_shapes_43(pr.section4_F_G(), sp_aug)), "shape": (NH + 1, 2),
+               "shapes": shapes}, group=g, printed=True, expected=PD,
+              corrections=(Correction("F = 10·I_{N_h+1}, G = 10·I_7",
+                                      lambda: pr.eq43a(**_shapes_43(F10, sp_aug))),)),
+        Claim("nn.eq43-dims", ("43a", "43b"), "the derived tuning laws give Ŵ̇, V̂̇ of the weights' shapes",
+              "conforms", {"build": lambda: nn.tuning(Wh, Vh, x7, ec, F10, G10, sp.Rational(1, 10), 1, half, sp_aug),
+                           "shape": (Wh.shape, Vh.shape), "shapes": shapes}, group=g),
+        Claim("nn.eq37b", ("37a", "37b"), "adding and subtracting Wᵀσ̂", "exact-instances",
+              {"instance": _inst_37b, "instances": 4}, group=g, printed=True),
+        Claim("nn.eq37c", ("37c",), "adding and subtracting Ŵᵀσ̃", "exact-instances",
+              {"instance": _inst_37c, "instances": 4}, group=g, printed=True, expected=PD),
+        Claim("nn.eq38", ("33c", "38", "39"), "error system (38) with w of (39), O from (33c)",
+              "exact-instances", {"instance": _inst_38, "instances": 4}, group=g, printed=True, expected=PD),
+        Claim("nn.eq48", ("46", "48"), "V̇1 of (46) along the corrected (38) is (48)", "exact-instances",
+              {"instance": _inst_48, "instances": 4}, group=g, printed=True),
+        Claim("nn.eq49", ("43", "48", "49"), "(48) with the tuning laws (43) reduces to (49), any W, V",
+              "exact-instances", {"instance": _inst_49, "instances": 6}, group=g),
+    ]
+
+
+def all_audit_claims(model: ReducedModel) -> list[Claim]:
+    return (dynamics_audit(model) + error_model_audit() + lyapunov_audit() + theorem1_audit()
+            + chained_audit() + neural_net_audit())
+

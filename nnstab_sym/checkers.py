@@ -1,0 +1,519 @@
+"""Checkers: each takes a Claim and returns a Result with a verdict and its method.
+
+Order of evidence: a symbolic decision where SymPy reaches one (method ``symbolic``);
+otherwise seeded sampling that reports the largest residual (method ``sampled``); a
+nonzero residual at a sample is a counterexample (a printed form then ``printed-differs``,
+a derivation step ``fails``).  Nothing is ``holds`` without one of these.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import sympy as sp
+from sympy.core.function import AppliedUndef
+
+from .claims import Claim, Result, Verdict, latex
+from .functions import explicit
+
+TOL = 1e-9
+N_SAMPLES = 64
+
+
+# ---------------------------------------------------------------- numerics
+def _np_sinc(x):
+    return np.sinc(np.asarray(x, dtype=float) / np.pi)
+
+
+def _np_sincd(x):
+    x = np.asarray(x, dtype=float)
+    small = np.abs(x) < 1e-3
+    xs = np.where(small, 1.0, x)
+    return np.where(small, -x / 3 + x**3 / 30, (xs * np.cos(xs) - np.sin(xs)) / xs**2)
+
+
+def _np_sincdd(x):
+    x = np.asarray(x, dtype=float)
+    small = np.abs(x) < 1e-3
+    xs = np.where(small, 1.0, x)
+    full = ((2 - xs**2) * np.sin(xs) - 2 * xs * np.cos(xs)) / xs**3
+    return np.where(small, -1 / 3 + x**2 / 10, full)
+
+
+NUMPY_FUNCS = {"Sinc": _np_sinc, "SincD": _np_sincd, "SincDD": _np_sincdd}
+
+
+def opaque(obj):
+    """Replace each distinct application of an unknown function F(q̇) by its own plain symbol
+    (its value is arbitrary, so an identity must hold for every value)."""
+    apps = sorted(obj.atoms(AppliedUndef), key=sp.srepr)
+    if not apps:
+        return obj
+    return obj.xreplace({a: sp.Symbol(f"_{a.func}_{i}", real=True) for i, a in enumerate(apps)})
+
+
+def free_symbols(obj) -> list[sp.Symbol]:
+    return sorted(opaque(obj).free_symbols, key=str)
+
+
+def sample_points(symbols: Sequence[sp.Symbol], claim: Claim, n: int, seed: int = 0) -> dict:
+    """Seeded samples: the claim's box where given, (0.1, 3) for positive symbols, (−2, 2) else."""
+    rng = np.random.default_rng(seed)
+    pts = {}
+    for s in symbols:
+        lo, hi = claim.domain.get(str(s), (0.1, 3.0) if s.is_positive else (-2.0, 2.0))
+        pts[s] = rng.uniform(lo, hi, n)
+    return pts
+
+
+def evaluate(expr, symbols: Sequence[sp.Symbol], pts: dict) -> np.ndarray:
+    """Vectorised evaluation of a scalar or matrix expression; returns shape (n, rows, cols)."""
+    m = sp.Matrix(expr) if isinstance(expr, sp.MatrixBase) else sp.Matrix([[expr]])
+    m = opaque(m)
+    f = sp.lambdify(list(symbols), m, modules=[NUMPY_FUNCS, "numpy"])
+    n = len(next(iter(pts.values()))) if pts else 1
+    args = [pts[s] for s in symbols]
+    out = np.empty((n, m.rows, m.cols))
+    with np.errstate(all="ignore"):
+        for i in range(n):  # small claim sets only; the verification engine is vectorised
+            out[i] = np.asarray(f(*[a[i] for a in args]), dtype=float).reshape(m.rows, m.cols)
+    return out
+
+
+def _factor_powers(e):
+    """(λ⁴a + λ⁴b)^p → λ^{4p}(a + b)^p: factor power bases, then split off the factors SymPy
+    knows to be positive (expand_power_base without force, so it stays sound)."""
+    factored = e.replace(lambda a: a.is_Pow and a.base.is_Add, lambda a: sp.Pow(sp.factor(a.base), a.exp))
+    return sp.expand_power_base(factored)
+
+
+def symbolic_zero(m) -> bool:
+    m = sp.Matrix(m) if isinstance(m, sp.MatrixBase) else sp.Matrix([[m]])
+    m = explicit(m)
+    for e in m:
+        e = sp.simplify(e)
+        if e == 0 or sp.simplify(sp.expand_trig(e)) == 0:
+            continue
+        if e.has(sp.Pow) and sp.simplify(_factor_powers(e)) == 0:
+            continue
+        return False
+    return True
+
+
+def residual_decision(diff, claim: Claim, n: int = N_SAMPLES):
+    """(is_zero, method, max_abs_residual, worst point as {name: value})."""
+    if symbolic_zero(diff):
+        return True, "symbolic", 0.0, None
+    syms = free_symbols(diff)
+    pts = sample_points(syms, claim, n)
+    vals = np.abs(evaluate(diff, syms, pts)).reshape(n, -1).max(axis=1)
+    finite = np.isfinite(vals)
+    if not finite.any():
+        return None, "sampled", None, None
+    i = int(np.nanargmax(np.where(finite, vals, -1)))
+    worst = {str(s): float(pts[s][i]) for s in syms}
+    if vals[i] <= TOL:
+        return True, "sampled", float(vals[i]), None
+    return False, "counterexample", float(vals[i]), worst
+
+
+# ---------------------------------------------------------------- corrections
+def _single_changes(expr, derived_syms: set) -> list[tuple[str, object]]:
+    """Smallest edits of a printed form: overall sign, one symbol negated, one term's sign,
+    one unknown symbol replaced by a symbol of the derivation."""
+    m = sp.Matrix(expr) if isinstance(expr, sp.MatrixBase) else sp.Matrix([[expr]])
+    out: list[tuple[str, object]] = [("negate the whole expression", -m)]
+    syms = free_symbols(m)
+    for s in syms:
+        out.append((f"replace {s} by −{s}", m.subs(s, -s)))
+    for i, j in itertools.product(range(m.rows), range(m.cols)):
+        entry = m[i, j]
+        if isinstance(entry, sp.Add):
+            for term in entry.args:
+                mm = m.copy()
+                mm[i, j] = entry - 2 * term
+                where = f"entry ({i + 1},{j + 1})" if m.shape != (1, 1) else "the expression"
+                out.append((f"flip the sign of the term {sp.sstr(term)} in {where}", mm))
+    unknown = [s for s in syms if s not in derived_syms]
+    for s, t in itertools.product(unknown, sorted(derived_syms - set(syms), key=str)):
+        out.append((f"read {s} as {t}", m.subs(s, t)))
+    return out
+
+
+def find_correction(claim: Claim, printed, derived) -> str | None:
+    d = sp.Matrix(derived) if isinstance(derived, sp.MatrixBase) else sp.Matrix([[derived]])
+    candidates = [(c.text, c.expr) for c in claim.corrections]
+    candidates += _single_changes(printed, set(free_symbols(d)))
+    for text, cand in candidates:
+        c = sp.Matrix(cand) if isinstance(cand, sp.MatrixBase) else sp.Matrix([[cand]])
+        if c.shape != d.shape:
+            continue
+        ok, *_ = residual_decision(c - d, claim, n=16)
+        if ok:
+            return text
+    return None
+
+
+# ---------------------------------------------------------------- checkers
+def _mismatch(claim: Claim) -> Verdict:
+    return Verdict.PRINTED_DIFFERS if claim.printed else Verdict.FAILS
+
+
+def check_identity(claim: Claim) -> Result:
+    """lhs == rhs (for printed claims lhs is the printed form, rhs the derived one)."""
+    lhs, rhs = claim.data["lhs"], claim.data["rhs"]
+    printed = latex(lhs) if claim.printed else None
+    derived = latex(rhs)
+    L = sp.Matrix(lhs) if isinstance(lhs, sp.MatrixBase) else sp.Matrix([[lhs]])
+    R = sp.Matrix(rhs) if isinstance(rhs, sp.MatrixBase) else sp.Matrix([[rhs]])
+    if L.shape != R.shape:
+        return Result(claim, _mismatch(claim), "symbolic", None, printed, derived,
+                      detail=f"shapes do not conform: {L.shape} vs {R.shape}")
+    ok, method, res, worst = residual_decision(L - R, claim)
+    if ok is None:
+        return Result(claim, Verdict.UNDECIDED, method, None, printed, derived,
+                      detail="no finite sample of the residual")
+    if ok:
+        return Result(claim, Verdict.HOLDS, method, res, printed, derived)
+    residual_tex = latex(sp.simplify(explicit(L - R)))
+    correction = find_correction(claim, lhs, rhs) if claim.printed else None
+    return Result(claim, _mismatch(claim), method, res, printed, derived,
+                  detail=f"residual (printed − derived) = ${residual_tex}$" if claim.printed
+                  else f"residual = ${residual_tex}$",
+                  correction=correction, counterexample=worst)
+
+
+def check_zero(claim: Claim) -> Result:
+    expr = claim.data["expr"]
+    zero = sp.zeros(*expr.shape) if isinstance(expr, sp.MatrixBase) else sp.S.Zero
+    sub = Claim(**{**claim.__dict__, "data": {"lhs": expr, "rhs": zero}})
+    r = check_identity(sub)
+    r.claim, r.derived = claim, latex(sp.simplify(explicit(expr)) if r.verdict == Verdict.HOLDS else expr)
+    return r
+
+
+def check_skew(claim: Claim) -> Result:
+    N = claim.data["matrix"]
+    sub = Claim(**{**claim.__dict__, "data": {"lhs": N + N.T, "rhs": sp.zeros(*N.shape)},
+                   "corrections": tuple(type(c)(c.text, c.expr + c.expr.T) for c in claim.corrections)})
+    r = check_identity(sub)
+    r.claim, r.derived = claim, latex(N)
+    if claim.printed:
+        r.printed, r.derived = latex(N), latex(claim.data.get("derived", N))
+    return r
+
+
+def check_symmetric(claim: Claim) -> Result:
+    N = claim.data["matrix"]
+    sub = Claim(**{**claim.__dict__, "data": {"lhs": N - N.T, "rhs": sp.zeros(*N.shape)}})
+    r = check_identity(sub)
+    r.claim, r.derived = claim, latex(N)
+    return r
+
+
+def _rewrite_trig(e):
+    for f, g in ((sp.tan, lambda a: sp.sin(a) / sp.cos(a)), (sp.cot, lambda a: sp.cos(a) / sp.sin(a)),
+                 (sp.sec, lambda a: 1 / sp.cos(a)), (sp.csc, lambda a: 1 / sp.sin(a))):
+        e = e.replace(f, g)
+    return e
+
+
+def where_zero(expr, angles: Sequence[sp.Symbol]) -> list[str]:
+    """Angles in [−π, π) at which expr provably vanishes (solveset per angle).
+
+    An equation SymPy cannot solve (a ConditionSet) proves nothing and is not reported;
+    the callers then fall back to sampling and say so."""
+    out = []
+    for a in angles:
+        if not expr.has(a):
+            continue
+        sol = sp.solveset(sp.simplify(expr), a, sp.Interval.Ropen(-sp.pi, sp.pi))
+        if sol is sp.S.EmptySet or sol.has(sp.ConditionSet) or isinstance(sol, sp.ConditionSet):
+            continue
+        out.append(f"{a} ∈ {sp.sstr(sol)}")
+    return out
+
+
+def _sampled_min(expr, claim: Claim) -> tuple[float, dict]:
+    syms = free_symbols(expr)
+    pts = sample_points(syms, claim, 4 * N_SAMPLES)
+    vals = evaluate(expr, syms, pts).reshape(-1)
+    i = int(np.nanargmin(vals))
+    return float(vals[i]), {str(s): float(pts[s][i]) for s in syms}
+
+
+def singular_points(M: sp.Matrix, angles: Sequence[sp.Symbol]) -> list[str]:
+    """Where entries of M have poles (vanishing denominators) on the angles."""
+    where = []
+    for e in M:
+        den = sp.fraction(sp.together(_rewrite_trig(e)))[1]
+        if den.free_symbols & set(angles):
+            where += where_zero(den, angles)
+    return sorted(set(where))
+
+
+def check_spd(claim: Claim) -> Result:
+    """Symmetric positive definite: Sylvester's leading minors, decided under the symbols'
+    assumptions; poles and zeros of the determinant are reported with where."""
+    M, angles = claim.data["matrix"], claim.data.get("angles", ())
+    if not symbolic_zero(M - M.T):
+        return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(M), detail="not symmetric")
+    poles = singular_points(M, angles)
+    if poles:
+        return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(M),
+                      detail="undefined (pole) at " + "; ".join(poles))
+    minors = [sp.factor(sp.simplify(M[:k, :k].det())) for k in range(1, M.rows + 1)]
+    decided = [mi.is_positive for mi in minors]
+    if all(decided):
+        return Result(claim, Verdict.HOLDS, "symbolic", 0.0, None, latex(M),
+                      detail="leading minors " + ", ".join(f"${sp.latex(mi)}$" for mi in minors) + " > 0")
+    zeros = where_zero(minors[-1], angles)
+    if zeros:
+        return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(M),
+                      detail="singular at " + "; ".join(zeros))
+    syms = free_symbols(M)
+    pts = sample_points(syms, claim, N_SAMPLES)
+    eig = np.array([np.linalg.eigvalsh(v).min() for v in evaluate(M, syms, pts)])
+    i = int(np.argmin(eig))
+    if eig[i] > 0:
+        return Result(claim, Verdict.HOLDS, "sampled", float(eig[i]), None, latex(M),
+                      detail=f"smallest eigenvalue over {len(eig)} samples: {eig[i]:.4g}")
+    return Result(claim, Verdict.FAILS, "counterexample", float(eig[i]), None, latex(M),
+                  counterexample={str(s): float(pts[s][i]) for s in syms},
+                  detail=f"eigenvalue {eig[i]:.4g} ≤ 0")
+
+
+def check_invertible(claim: Claim) -> Result:
+    Bm, angles = claim.data["matrix"], claim.data.get("angles", ())
+    if Bm.rows != Bm.cols:
+        return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(Bm),
+                      detail=f"not square: {Bm.shape}")
+    det = sp.factor(sp.simplify(Bm.det()))
+    if det.is_zero is False:
+        return Result(claim, Verdict.HOLDS, "symbolic", 0.0, None, latex(Bm), detail=f"det = ${sp.latex(det)}$ ≠ 0")
+    if det == 0:
+        return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(Bm), detail="det = 0 identically")
+    zeros = where_zero(det, angles)
+    if zeros:
+        return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(Bm),
+                      detail=f"det = ${sp.latex(det)}$ vanishes at " + "; ".join(zeros))
+    return Result(claim, Verdict.UNDECIDED, "symbolic", None, None, latex(Bm),
+                  detail=f"det = ${sp.latex(det)}$: sign not decided")
+
+
+def check_basis(claim: Claim) -> Result:
+    """S(q) smooth (no poles) and of full column rank for every q."""
+    S, angles = claim.data["matrix"], claim.data.get("angles", ())
+    poles = singular_points(S, angles)
+    if poles:
+        return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(S),
+                      detail="S(q) undefined (pole) at " + "; ".join(poles) + "; M̄ = SᵀMS is undefined there")
+    gram = sp.factor(sp.simplify((S.T * S).det()))
+    zeros = where_zero(gram, angles)
+    if zeros:
+        return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(S),
+                      detail="rank lost (det SᵀS = 0) at " + "; ".join(zeros) + "; M̄ = SᵀMS is singular there")
+    if gram.is_positive:
+        return Result(claim, Verdict.HOLDS, "symbolic", 0.0, None, latex(S), detail=f"det SᵀS = ${sp.latex(gram)}$")
+    low, where = _sampled_min(gram, claim)
+    if low > 0:
+        return Result(claim, Verdict.HOLDS, "sampled", low, None, latex(S),
+                      detail=f"det SᵀS = ${sp.latex(gram)}$: not decided symbolically; smallest value over "
+                             f"{4 * N_SAMPLES} seeded samples {low:.4g} > 0")
+    return Result(claim, Verdict.FAILS, "counterexample", low, None, latex(S),
+                  detail=f"det SᵀS = ${sp.latex(gram)}$ = {low:.4g} ≤ 0", counterexample=where)
+
+
+def check_bounded(claim: Claim) -> Result:
+    """Entries continuous, depending on coordinates only through sin/cos of angles, and on
+    `velocities` at most polynomially: then bounded on {q arbitrary, ‖ν‖ ≤ ν_max}."""
+    M = claim.data["matrix"]
+    angles = set(claim.data.get("angles", ()))
+    coords = set(claim.data.get("coordinates", ()))
+    vel = set(claim.data.get("velocities", ()))
+    if singular_points(M, tuple(angles)):
+        return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(M), detail="has poles")
+    bad = []
+    for e in M:
+        e = _rewrite_trig(e)
+        if sp.fraction(sp.together(e))[1].free_symbols & (coords | vel):
+            bad.append("denominator depends on the state")
+        for s in e.free_symbols & (coords - angles):
+            bad.append(f"depends on the unbounded coordinate {s}")
+        for a in e.free_symbols & angles:
+            stripped = e.replace(sp.sin, lambda x: sp.Integer(0)).replace(sp.cos, lambda x: sp.Integer(0))
+            if a in stripped.free_symbols:
+                bad.append(f"{a} appears outside sin/cos")
+        if vel and not e.is_polynomial(*vel):
+            bad.append("not polynomial in the velocities")
+    if bad:
+        return Result(claim, Verdict.UNDECIDED, "symbolic", None, None, latex(M), detail="; ".join(sorted(set(bad))))
+    syms = free_symbols(M)
+    pts = sample_points(syms, claim, N_SAMPLES)
+    norms = np.linalg.norm(evaluate(M, syms, pts), ord=2, axis=(1, 2))
+    return Result(claim, Verdict.HOLDS, "symbolic", 0.0, None, latex(M),
+                  detail=f"continuous, periodic in the angles, polynomial in the velocities; "
+                         f"largest ‖·‖₂ over {len(norms)} samples of the stated box: {norms.max():.4g}")
+
+
+def check_exact_instances(claim: Claim) -> Result:
+    """An identity between matrix expressions, evaluated in exact rational arithmetic on seeded
+    random instances (a polynomial identity that holds on random points: Schwartz–Zippel).
+
+    ``data["instance"](rng)`` returns (lhs, rhs, (printed LaTeX, derived LaTeX), variants),
+    variants mapping a correction's text to the corrected lhs on the same instance."""
+    build: Callable = claim.data["instance"]
+    seed = claim.data.get("seed", 0)
+    rng = np.random.default_rng(seed)
+    count = claim.data.get("instances", 8)
+    printed = derived = None
+    survivors: dict[str, bool] | None = None
+    bad = None
+    for k in range(count):
+        lhs, rhs, (printed, derived), variants = build(rng)
+        R = sp.Matrix(rhs)
+        diff = sp.Matrix(lhs) - R
+        if bad is None and not diff.is_zero_matrix:
+            bad = (k, float(max(abs(v) for v in diff)))
+        ok = {t: (sp.Matrix(v) - R).is_zero_matrix for t, v in variants.items()}
+        survivors = ok if survivors is None else {t: survivors[t] and ok[t] for t in ok}
+    if bad is None:
+        return Result(claim, Verdict.HOLDS, "exact-instances", 0.0, printed, derived,
+                      detail=f"exact zero on {count} random rational instances (seed {seed})")
+    fix = next((t for t, good in (survivors or {}).items() if good), None)
+    return Result(claim, _mismatch(claim), "exact-instances", bad[1], printed, derived,
+                  detail=f"nonzero residual on instance {bad[0]} (exact rationals, seed {seed})",
+                  correction=fix, counterexample={"instance": bad[0], "seed": seed})
+
+
+def _positive_multiple(a: sp.Expr, b: sp.Expr) -> bool:
+    ratio = sp.simplify(a / b)
+    return bool(ratio.is_number and ratio > 0)
+
+
+def check_gain_conditions(claim: Claim) -> Result:
+    """The stated gain conditions imply the derived exact ones (each > 0).
+
+    Symbolic when every derived condition is a positive multiple of a stated one or
+    positive by the symbols' assumptions; otherwise seeded sampling of the gains looks for
+    a point that meets the stated conditions but not the derived ones, and exhibits a
+    state at which the quadratic form is positive (an exact counterexample)."""
+    derived, stated = list(claim.data["derived"]), list(claim.data["stated"])
+    gains = sorted(set(claim.data["gains"]).union(*[c.free_symbols for c in stated + derived]), key=str)
+    shown_p = " ,\\; ".join(f"{sp.latex(c)} > 0" for c in stated)
+    shown_d = " ,\\; ".join(f"{sp.latex(c)} > 0" for c in derived)
+    necessary = all(any(_positive_multiple(s_, d) for d in derived) or s_.is_positive for s_ in stated)
+    if all(any(_positive_multiple(d, s_) for s_ in stated) or d.is_positive for d in derived):
+        extra = " (and necessary)" if necessary else " (sufficient, not necessary)"
+        return Result(claim, Verdict.HOLDS, "symbolic", 0.0, shown_p, shown_d,
+                      detail="every derived condition is a positive multiple of a stated one" + extra)
+    rng = np.random.default_rng(claim.data.get("seed", 0))
+    box = claim.data.get("box", (0.01, 10.0))
+    f_s = sp.lambdify(gains, stated, "numpy")
+    f_d = sp.lambdify(gains, derived, "numpy")
+    pts = rng.uniform(*box, size=(4096, len(gains)))
+    for k in pts:
+        if all(v > 0 for v in f_s(*k)) and not all(v > 0 for v in f_d(*k)):
+            gain_pt = {str(g): float(round(v, 3)) for g, v in zip(gains, k, strict=True)}
+            exact = {g: sp.Rational(str(gain_pt[str(g)])) for g in gains}
+            H = claim.data["hessian"].subs(exact)
+            evals = H.evalf().eigenvects()
+            lam_, _, vecs = max(evals, key=lambda ev: ev[0])
+            vec = [sp.nsimplify(round(float(c), 4)) for c in vecs[0]]
+            state = dict(zip(claim.data["variables"], vec, strict=True))
+            value = claim.data["form"].subs(exact).subs(state)
+            ce = gain_pt | {str(v): float(c) for v, c in state.items()}
+            return Result(claim, Verdict.FAILS, "counterexample", float(value), shown_p, shown_d,
+                          detail=f"stated conditions hold but the form equals {float(value):.4g} > 0 there "
+                                 "(exact rational evaluation)",
+                          counterexample=ce)
+    return Result(claim, Verdict.UNDECIDED, "sampled", None, shown_p, shown_d,
+                  detail=f"no counterexample in {len(pts)} gain samples, implication not proven")
+
+
+def check_limit(claim: Claim) -> Result:
+    """lim_{var → point} expr == value (SymPy's limit, both sides)."""
+    expr, var, point, value = (claim.data[k] for k in ("expr", "var", "point", "value"))
+    e = explicit(expr)
+    sides = [sp.limit(e, var, point, dir=d) for d in ("+", "-")]
+    ok = all(sp.simplify(sv - value) == 0 for sv in sides)
+    return Result(claim, Verdict.HOLDS if ok else Verdict.FAILS, "symbolic", 0.0 if ok else None,
+                  None, latex(e), detail=f"one-sided limits: {', '.join(sp.sstr(sv) for sv in sides)}")
+
+
+def check_conforms(claim: Claim) -> Result:
+    """The expression can be formed with the stated shapes and has the expected shape."""
+    def attempt(build):
+        try:
+            out = build()
+        except (sp.ShapeError, ValueError, TypeError) as exc:
+            return None, str(exc).splitlines()[0]
+        if isinstance(out, tuple):
+            shape = tuple(o.shape for o in out)
+        else:
+            shape = out.shape if isinstance(out, sp.MatrixBase) else (1, 1)
+        want = claim.data["shape"]
+        return (out, None) if shape == want else (None, f"result has shape {shape}, expected {want}")
+
+    out, why = attempt(claim.data["build"])
+    shapes = claim.data.get("shapes", "")
+    if out is not None:
+        return Result(claim, Verdict.HOLDS, "symbolic", None, None, shapes, detail="shapes conform")
+    fix = None
+    for c in claim.corrections:
+        if attempt(c.expr)[0] is not None:
+            fix = c.text
+            break
+    return Result(claim, _mismatch(claim), "symbolic", None, shapes, None,
+                  detail=f"shapes do not conform: {why}", correction=fix)
+
+
+def check_inequality(claim: Claim) -> Result:
+    """lhs ≤ rhs on seeded samples of the claim's box (a statistical verdict, not a proof)."""
+    lhs, rhs = claim.data["lhs"], claim.data["rhs"]
+    diff = sp.Matrix([[rhs - lhs]])
+    syms = free_symbols(diff)
+    n = claim.data.get("samples", 2000)
+    pts = sample_points(syms, claim, n, seed=claim.data.get("seed", 0))
+    f = sp.lambdify(syms, opaque(rhs - lhs), modules=[NUMPY_FUNCS, "numpy"])
+    with np.errstate(all="ignore"):
+        margin = np.broadcast_to(np.asarray(f(*[pts[s] for s in syms]), dtype=float), (n,))
+    i = int(np.nanargmin(margin))
+    shown = f"${sp.latex(explicit(lhs))} \\le {sp.latex(explicit(rhs))}$"
+    if margin[i] >= -TOL * max(1.0, float(np.nanmax(np.abs(margin)))):
+        return Result(claim, Verdict.HOLDS, "sampled", float(margin[i]), shown if claim.printed else None, shown,
+                      detail=f"{n} seeded samples, smallest margin {margin[i]:.3g}")
+    return Result(claim, _mismatch(claim), "counterexample", float(margin[i]), shown if claim.printed else None,
+                  shown, detail=f"violated by {-margin[i]:.4g}",
+                  counterexample={str(s): float(pts[s][i]) for s in syms})
+
+
+CHECKERS: dict[str, Callable[[Claim], Result]] = {
+    "identity": check_identity,
+    "zero": check_zero,
+    "skew": check_skew,
+    "symmetric": check_symmetric,
+    "spd": check_spd,
+    "invertible": check_invertible,
+    "basis": check_basis,
+    "bounded": check_bounded,
+    "exact-instances": check_exact_instances,
+    "gain-conditions": check_gain_conditions,
+    "limit": check_limit,
+    "conforms": check_conforms,
+    "inequality": check_inequality,
+}
+
+
+def run(claim: Claim) -> Result:
+    try:
+        checker = CHECKERS[claim.check]
+    except KeyError:
+        raise ValueError(f"claim {claim.id}: unknown checker '{claim.check}'") from None
+    return checker(claim)
+
+
+def register(name: str, fn: Callable[[Claim], Result]) -> None:
+    CHECKERS[name] = fn

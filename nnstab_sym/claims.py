@@ -1,0 +1,90 @@
+"""Claims are data: what is asserted, about which expressions, on which domain.
+
+A claim computes nothing; a checker (:mod:`nnstab_sym.checkers`) evaluates it and
+returns a :class:`Result`; :mod:`nnstab_sym.reports` renders results.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import sympy as sp
+
+
+class Verdict(StrEnum):
+    HOLDS = "holds"
+    PRINTED_DIFFERS = "printed-differs"
+    FAILS = "fails"
+    UNDECIDED = "undecided"
+
+
+@dataclass(frozen=True)
+class Correction:
+    """A candidate fix of a printed equation, tested by the checker, never assumed."""
+
+    text: str
+    expr: Any
+
+
+@dataclass(frozen=True)
+class Claim:
+    id: str
+    equations: tuple[str, ...]
+    statement: str
+    check: str  # a key of checkers.CHECKERS
+    data: Mapping[str, Any]  # named SymPy objects the checker consumes
+    domain: Mapping[str, tuple[float, float]] = field(default_factory=dict)  # symbol name -> box
+    assumptions: tuple[str, ...] = ()
+    expected: Verdict = Verdict.HOLDS
+    group: str = "structural"
+    printed: bool = False  # compares a printed form: a mismatch is printed-differs, not fails
+    corrections: tuple[Correction, ...] = ()
+
+
+@dataclass
+class Result:
+    claim: Claim
+    verdict: Verdict
+    method: str  # symbolic | sampled | exact-instances | counterexample
+    residual: float | None = None
+    printed: str | None = None  # LaTeX of the printed form, when the claim has one
+    derived: str | None = None  # LaTeX of the derived form
+    detail: str = ""
+    correction: str | None = None
+    counterexample: dict[str, float] | None = None
+
+    @property
+    def as_expected(self) -> bool:
+        return self.verdict == self.claim.expected
+
+    def to_json(self) -> dict[str, Any]:
+        c = self.claim
+        return {
+            "id": c.id,
+            "equations": list(c.equations),
+            "statement": c.statement,
+            "group": c.group,
+            "assumptions": list(c.assumptions),
+            "method": self.method,
+            "verdict": str(self.verdict),
+            "expected": str(c.expected),
+            "residual": None if self.residual is None else float(f"{self.residual:.6e}"),
+            "printed": self.printed,
+            "derived": self.derived,
+            "correction": self.correction,
+            "counterexample": self.counterexample,
+            "detail": self.detail,
+        }
+
+
+def latex(obj: Any) -> str | None:
+    if obj is None:
+        return None
+    if isinstance(obj, str):
+        return obj
+    from .functions import explicit
+
+    return sp.latex(explicit(obj) if isinstance(obj, sp.Basic | sp.MatrixBase) else obj)

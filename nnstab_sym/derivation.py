@@ -1,0 +1,86 @@
+"""`nnstab derive`: derive a platform, check its claims, render the report files."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import sympy as sp
+
+from . import chained_form as cf
+from . import control_laws as cl
+from . import error_model as em
+from . import lyapunov as ly
+from .audit_claims import all_audit_claims
+from .checkers import run
+from .claims import Result, Verdict
+from .dynamics import ReducedModel, derive
+from .platforms import BUILTIN, get_platform
+from .reports import derivation_markdown, results_json
+from .structural_claims import structural_claims
+
+PAPER_PLATFORM = "diffdrive"
+
+
+@dataclass
+class Derivation:
+    model: ReducedModel
+    results: list[Result]
+
+    @property
+    def name(self) -> str:
+        return self.model.platform.name
+
+    @property
+    def structural_ok(self) -> bool:
+        return all(r.verdict == Verdict.HOLDS for r in self.results if r.claim.group == "structural")
+
+    @property
+    def ok(self) -> bool:
+        return self.structural_ok and all(r.as_expected for r in self.results)
+
+    def files(self, out_dir: Path) -> dict[Path, str]:
+        extra = paper_sections() if self.name == PAPER_PLATFORM else ()
+        return {
+            out_dir / self.name / "report.md": derivation_markdown(self.model, self.results, extra),
+            out_dir / self.name / "derivation.json": results_json(self.results),
+        }
+
+
+def paper_sections() -> list[tuple[str, list]]:
+    """Derived expressions of §3 shown in the paper platform's report."""
+    Q, P = ly.Q_P()
+    return [
+        ("Derived: error model and kinematic law (§3.1, §3.4)", [
+            ("ė_p along (7), (18) — (20)", em.ep_dot()),
+            ("ν_c — (21), Sinc(x) = sin x / x with Sinc(0) = 1", cl.nu_c()),
+            ("ν̇_c along the motion — (22) with (20)", em.nu_c_dot_closed_loop()),
+            ("ė_p with ν = ν_c − e_c — (59)", em.ep_dot_closed_loop()),
+            ("V̇ along (59) — (62)", ly.V_dot_closed_loop()),
+            ("Q, P read off (62) — (63)", sp.Matrix.hstack(Q, P)),
+            ("b13 — (67)", ly.b13()),
+            ("exact conditions for (54)'s quadratic part to be negative definite (each > 0)",
+             sp.Matrix(ly.negative_definite_conditions()).T),
+        ]),
+        ("Derived: chained form and the ρ-exponential law (§3.5)", [
+            ("η̇ along (6)", cf.eta_dot()),
+            ("input transformation (v_L, ω) in terms of (ν1, ν2)", sp.Matrix(
+                [cf.input_transform()[s] for s in (sp.Symbol("v_L", real=True), sp.Symbol("omega", real=True))]).T),
+            ("(70) as robot velocities (v_L, ω)", cf.robot_velocity_law()),
+        ]),
+    ]
+
+
+def run_derivation(name: str) -> Derivation:
+    model = derive(get_platform(name))
+    claims = structural_claims(model)
+    if name == PAPER_PLATFORM:
+        claims += all_audit_claims(model)
+    return Derivation(model, [run(c) for c in claims])
+
+
+def platform_names(selected: str | None) -> list[str]:
+    if selected is None:
+        return sorted(BUILTIN, key=lambda n: (n != PAPER_PLATFORM, n))
+    get_platform(selected)  # raises a one-line PlatformError for unknown names
+    return [selected]

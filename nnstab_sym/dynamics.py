@@ -1,0 +1,130 @@
+"""Euler–Lagrange dynamics (1) and the reduced model (7)–(9), derived from a Platform.
+
+M(q) is the Hessian of the kinetic energy in q̇, V_m(q, q̇) comes from the Christoffel
+symbols, S(q) spans null(A) (3), and the reduced matrices are
+M̄ = SᵀMS, V̄_m = Sᵀ(MṠ + V_mS), B̄ = SᵀB (8)–(9).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .platforms import Platform, PlatformError
+
+
+@dataclass(frozen=True)
+class ReducedModel:
+    platform: Platform
+    M: sp.Matrix  # (1) inertia
+    Vm: sp.Matrix  # (1) centripetal/Coriolis, V_m(q, q̇)
+    S: sp.Matrix  # (3)-(4) basis of null(A)
+    S_dot: sp.Matrix  # Ṡ along q̇ = Sν
+    Mbar: sp.Matrix  # (9) SᵀMS
+    Vbar: sp.Matrix  # (9) Sᵀ(MṠ + V_mS) with q̇ = Sν
+    Bbar: sp.Matrix  # (9) SᵀB
+    Fbar: sp.Matrix  # (9) SᵀF(Sν)
+    taud_bar: sp.Matrix  # (9) Sᵀτ_d
+    Mbar_dot: sp.Matrix  # d/dt M̄ along q̇ = Sν
+    F: sp.Matrix  # friction vector F(q̇), unknown functions
+    tau_d: sp.Matrix  # disturbance τ_d, unknown symbols
+    S_derived: bool  # True when S came from null(A), not from the user
+
+    @property
+    def qdot(self) -> sp.Matrix:
+        """q̇ = S(q)ν (4), (7)."""
+        return self.S * sp.Matrix(self.platform.nu)
+
+    def reduced_residual(self, nu_dot: sp.Matrix, tau: sp.Matrix) -> sp.Matrix:
+        """Left minus right side of (9): M̄ν̇ + V̄_mν + F̄ + τ̄_d − B̄τ."""
+        nu = sp.Matrix(self.platform.nu)
+        return self.Mbar * nu_dot + self.Vbar * nu + self.Fbar + self.taud_bar - self.Bbar * tau
+
+
+def _simp(m: sp.Matrix) -> sp.Matrix:
+    return m.applyfunc(lambda e: sp.trigsimp(sp.simplify(e)))
+
+
+def mass_matrix(T: sp.Expr, qd: tuple[sp.Symbol, ...]) -> sp.Matrix:
+    """M(q) = ∂²T/∂q̇² for T = ½ q̇ᵀ M q̇; rejects a T that is not a quadratic form in q̇."""
+    M = sp.hessian(T, qd).applyfunc(sp.simplify)
+    v = sp.Matrix(qd)
+    if sp.simplify(sp.expand(T - (v.T * M * v)[0] / 2)) != 0:
+        raise PlatformError("kinetic energy is not a quadratic form in the velocities")
+    if M.has(*qd):
+        raise PlatformError("kinetic energy is not a quadratic form in the velocities")
+    return M
+
+
+def coriolis_matrix(M: sp.Matrix, q: tuple[sp.Symbol, ...], qd: tuple[sp.Symbol, ...]) -> sp.Matrix:
+    """V_m with Christoffel symbols: V_kj = Σ_i ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) q̇_i."""
+    n = len(q)
+    V = sp.zeros(n, n)
+    for k in range(n):
+        for j in range(n):
+            V[k, j] = sum(
+                (sp.diff(M[k, j], q[i]) + sp.diff(M[k, i], q[j]) - sp.diff(M[i, j], q[k])) * qd[i] / 2
+                for i in range(n)
+            )
+    return V.applyfunc(sp.simplify)
+
+
+def time_derivative(expr: sp.Matrix, q: tuple[sp.Symbol, ...], qdot: sp.Matrix) -> sp.Matrix:
+    """d/dt of expr(q) along q̇ (chain rule)."""
+    return sum((sp.diff(expr, qi) * qdot[i] for i, qi in enumerate(q)), sp.zeros(*expr.shape))
+
+
+def smooth_null_space(A: sp.Matrix, n: int) -> sp.Matrix:
+    """A basis of null(A(q)) with denominators cleared.
+
+    SymPy's ``nullspace`` pivots symbolically and returns e.g. (cot θ, 1, 0) for the
+    rolling constraint (5), which is singular at θ = 0; multiplying each vector by
+    its denominators gives (cos θ, sin θ, 0), the basis printed in (6).
+    """
+    if A.rows == 0:
+        return sp.eye(n)
+    cols = []
+    for v in A.nullspace(simplify=True):
+        v = v.applyfunc(sp.together)
+        den = sp.Integer(1)
+        for e in v:
+            den = sp.lcm(den, sp.fraction(e)[1])
+        v = (v * den).applyfunc(lambda e: sp.trigsimp(sp.cancel(e)))
+        cols.append(v)
+    return sp.Matrix.hstack(*cols)
+
+
+def check_basis(A: sp.Matrix, S: sp.Matrix, platform: Platform) -> None:
+    """S must have full column rank n − m (generically) and satisfy A S = 0 (3)."""
+    if A.rows and not _simp(A * S).is_zero_matrix:
+        raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): A·S ≠ 0")
+    gram = sp.simplify((S.T * S).det())
+    if gram == 0:
+        raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): rank deficient")
+
+
+def derive(platform: Platform) -> ReducedModel:
+    """Derive M, V_m, S and the reduced model (7)–(9) from the platform declaration."""
+    platform.check()
+    q, qd, nu = platform.q, platform.qd, sp.Matrix(platform.nu)
+    M = mass_matrix(platform.kinetic_energy, qd)
+    Vm = coriolis_matrix(M, q, qd)
+    S = platform.S if platform.S is not None else smooth_null_space(platform.A, platform.n)
+    if S.shape != (platform.n, len(platform.nu)):
+        raise PlatformError(f"platform {platform.name}: null(A) has dimension {S.cols}, not {len(nu)}")
+    check_basis(platform.A, S, platform)
+    qdot = S * nu
+    on_motion = dict(zip(qd, qdot, strict=True))
+    S_dot = _simp(time_derivative(S, q, qdot))
+    Mbar = _simp(S.T * M * S)
+    Vbar = _simp(S.T * (M * S_dot + Vm.subs(on_motion) * S))
+    Bbar = _simp(S.T * platform.B)
+    F = sp.Matrix([sp.Function(f"F_{i + 1}")(*qd) for i in range(platform.n)])
+    tau_d = sp.Matrix(sp.symbols(f"tau_d1:{platform.n + 1}", real=True))
+    return ReducedModel(
+        platform=platform, M=M, Vm=Vm, S=S, S_dot=S_dot, Mbar=Mbar, Vbar=Vbar, Bbar=Bbar,
+        Fbar=(S.T * F.subs(on_motion)), taud_bar=S.T * tau_d,
+        Mbar_dot=_simp(time_derivative(Mbar, q, qdot)), F=F, tau_d=tau_d,
+        S_derived=platform.S is None,
+    )

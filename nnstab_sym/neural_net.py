@@ -1,0 +1,50 @@
+"""Two-layer NN (10)–(13), its gradient (15)–(16)/(44) and the tuning laws (43) (§2.3, §3.3).
+
+Thresholds are the first rows of the weight matrices, with a '1' placed first in the
+input and in the hidden-layer output (§2.3): Ŵ ∈ R^{(N_h+1)×m}, V̂ ∈ R^{(n+1)×N_h}.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+
+def sigmoid(z):
+    """(10b)."""
+    return 1 / (1 + sp.exp(-z))
+
+
+def augment(v: sp.Matrix) -> sp.Matrix:
+    """Place a '1' first (§2.3)."""
+    return sp.Matrix.vstack(sp.Matrix([[1]]), v)
+
+
+def hidden(V: sp.Matrix, x_aug: sp.Matrix) -> sp.Matrix:
+    """σ(Vᵀx), augmented with a leading 1."""
+    return augment((V.T * x_aug).applyfunc(sigmoid))
+
+
+def net(W: sp.Matrix, V: sp.Matrix, x: sp.Matrix) -> sp.Matrix:
+    """(11)/(13): y = Wᵀσ(Vᵀx) with both augmentations."""
+    return W.T * hidden(V, augment(x))
+
+
+def sigma_prime(V: sp.Matrix, x_aug: sp.Matrix) -> sp.Matrix:
+    """(44), conformed to the augmented hidden layer: ∂[1; σ(z)]/∂z at z = V̂ᵀx, whose first
+    row is zero: an (N_h+1)×N_h matrix [0; diag{σ}(I − diag{σ})]."""
+    s = (V.T * x_aug).applyfunc(sigmoid)
+    return sp.Matrix.vstack(sp.zeros(1, s.rows), sp.diag(*[si * (1 - si) for si in s]))
+
+
+def tuning(What, Vhat, x_aug, ec, F, G, kappa, ec_norm, sig_hat=None, sig_prime=None):
+    """(43a)–(43b) with the gradient of (44); σ̂, σ̂' may be passed in (algebra checks)."""
+    sig_hat = hidden(Vhat, x_aug) if sig_hat is None else sig_hat
+    sig_prime = sigma_prime(Vhat, x_aug) if sig_prime is None else sig_prime
+    W_dot = F * sig_hat * ec.T - F * sig_prime * Vhat.T * x_aug * ec.T - kappa * ec_norm * F * What
+    V_dot = G * x_aug * (sig_prime.T * What * ec).T - kappa * ec_norm * G * Vhat
+    return W_dot, V_dot
+
+
+def nn_input(nu: sp.Matrix, nu_c: sp.Matrix, nu_c_dot: sp.Matrix) -> sp.Matrix:
+    """(27), augmented: x = [1, νᵀ, ν_cᵀ, ν̇_cᵀ]ᵀ ∈ R^7."""
+    return augment(sp.Matrix.vstack(nu, nu_c, nu_c_dot))

@@ -1,0 +1,19 @@
+"""Where committed artifacts live."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def project_root() -> Path:
+    """The checkout (editable install) if the package sits in one, else the working directory."""
+    here = Path(__file__).resolve().parent.parent
+    return here if (here / "pyproject.toml").is_file() else Path.cwd()
+
+
+def verify_dir() -> Path:
+    return project_root() / "verify"
+
+
+def generated_dir() -> Path:
+    return project_root() / "generated"

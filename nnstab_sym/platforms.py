@@ -1,0 +1,201 @@
+"""Platforms declared as data (paper §2.1): coordinates, kinetic energy, A(q), B(q).
+
+Nothing here is a dynamics matrix: M(q), V_m, S(q) and the reduced model (7)–(9)
+are derived from these declarations by :mod:`nnstab_sym.dynamics`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+
+class PlatformError(ValueError):
+    """A platform declaration that cannot be used (one line, for the CLI)."""
+
+
+@dataclass(frozen=True)
+class Platform:
+    name: str
+    title: str
+    q: tuple[sp.Symbol, ...]
+    qd: tuple[sp.Symbol, ...]
+    nu: tuple[sp.Symbol, ...]
+    tau: tuple[sp.Symbol, ...]
+    kinetic_energy: sp.Expr
+    A: sp.Matrix  # m x n constraint rows, A(q) qd = 0   (2)
+    B: sp.Matrix  # n x r input map from actuator torques  (1)
+    S: sp.Matrix | None = None  # user basis of null(A); None: derived
+    positive: tuple[sp.Symbol, ...] = ()  # parameters the physics needs > 0
+    params: dict[sp.Symbol, float] = field(default_factory=dict)  # numeric defaults
+    angles: tuple[sp.Symbol, ...] = ()  # coordinates that enter only through sin/cos
+    notes: str = ""
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    def check(self) -> None:
+        """Reject declarations that are malformed before any derivation runs."""
+        n = self.n
+        if len(self.qd) != n:
+            raise PlatformError(f"platform {self.name}: {len(self.qd)} velocities for {n} coordinates")
+        if self.A.cols != n:
+            raise PlatformError(
+                f"platform {self.name}: constraint matrix A has shape {self.A.shape}, expected (m, {n})"
+            )
+        if self.A.rows >= n:
+            raise PlatformError(f"platform {self.name}: {self.A.rows} constraints leave no motion for n = {n}")
+        if self.B.rows != n or self.B.cols != len(self.tau):
+            raise PlatformError(
+                f"platform {self.name}: input map B has shape {self.B.shape}, expected ({n}, {len(self.tau)})"
+            )
+        if len(self.nu) != n - self.A.rows:
+            raise PlatformError(
+                f"platform {self.name}: {len(self.nu)} reduced velocities, expected n - m = {n - self.A.rows}"
+            )
+        for p in self.positive:
+            value = self.params.get(p)
+            if value is None or not value > 0:
+                raise PlatformError(f"platform {self.name}: parameter {p} must be positive, got {value}")
+        if self.S is not None and self.S.shape != (n, n - self.A.rows):
+            raise PlatformError(
+                f"platform {self.name}: S has shape {self.S.shape}, expected ({n}, {n - self.A.rows})"
+            )
+
+    def with_params(self, **values: float) -> Platform:
+        """A copy with some numeric defaults replaced (by symbol name)."""
+        by_name = {str(s): s for s in self.params}
+        unknown = sorted(set(values) - set(by_name))
+        if unknown:
+            raise PlatformError(f"platform {self.name}: unknown parameter(s) {', '.join(unknown)}")
+        params = dict(self.params)
+        params.update({by_name[k]: float(v) for k, v in values.items()})
+        return _replace(self, params=params)
+
+
+def _replace(p: Platform, **changes) -> Platform:
+    from dataclasses import replace
+
+    return replace(p, **changes)
+
+
+def point_force_column(point: sp.Matrix, direction: sp.Matrix, q: tuple[sp.Symbol, ...]) -> sp.Matrix:
+    """Generalized force of a unit planar force at `point`: J_P(q)^T direction."""
+    return (point.jacobian(sp.Matrix(q)).T * direction).applyfunc(sp.simplify)
+
+
+def _planar(name: str):
+    x, y, th = sp.symbols("x_c y_c theta", real=True)
+    xd, yd, thd = sp.symbols(r"\dot{x}_c \dot{y}_c \dot{\theta}", real=True)
+    return (x, y, th), (xd, yd, thd)
+
+
+def differential_drive() -> Platform:
+    """Fig. 1: two driven wheels on an axle of half-width R, centre of mass d ahead of C."""
+    (x, y, th), qd = _planar("diffdrive")
+    xd, yd, thd = qd
+    m, Iz, R, r = sp.symbols("m I R r", positive=True)
+    d = sp.Symbol("d", real=True)
+    vL, w = sp.symbols("v_L omega", real=True)
+    tR, tL = sp.symbols(r"\tau_R \tau_L", real=True)
+    # centre of mass G = C + d (cos th, sin th); T = m|G'|^2/2 + I th'^2/2 (I about G)
+    gx, gy = xd - d * sp.sin(th) * thd, yd + d * sp.cos(th) * thd
+    T = m * (gx**2 + gy**2) / 2 + Iz * thd**2 / 2
+    A = sp.Matrix([[-sp.sin(th), sp.cos(th), 0]])  # (5): pure rolling, no slip
+    heading = sp.Matrix([sp.cos(th), sp.sin(th)])
+    right = sp.Matrix([x + R * sp.sin(th), y - R * sp.cos(th)])
+    left = sp.Matrix([x - R * sp.sin(th), y + R * sp.cos(th)])
+    q = (x, y, th)
+    B = sp.Matrix.hstack(point_force_column(right, heading, q), point_force_column(left, heading, q)) / r
+    return Platform(
+        name="diffdrive",
+        title="Differential-drive base of Fig. 1 (centre of mass a distance d ahead of C)",
+        q=q, qd=qd, nu=(vL, w), tau=(tR, tL), kinetic_energy=T, A=A, B=B,
+        positive=(m, Iz, R, r),
+        params={m: 10.0, Iz: 5.0, R: 0.5, r: 0.05, d: 0.0},
+        angles=(th,),
+        notes="Paper values (§4): m = 10 kg, I = 5 kg m², R = 0.5 m, r = 0.05 m; d = 0 is the paper's case.",
+    )
+
+
+def front_wheel_steered() -> Platform:
+    """§2.1's other configuration: one front wheel that both drives and steers (tricycle)."""
+    (x, y, th), (xd, yd, thd) = _planar("tricycle")
+    phi = sp.Symbol("phi", real=True)
+    phid = sp.Symbol(r"\dot{\phi}", real=True)
+    m, Iz, Is, L, r = sp.symbols("m I I_s L r", positive=True)
+    vf, s = sp.symbols("v_f varsigma", real=True)
+    td, ts = sp.symbols(r"\tau_d \tau_s", real=True)
+    q = (x, y, th, phi)
+    T = m * (xd**2 + yd**2) / 2 + Iz * thd**2 / 2 + Is * phid**2 / 2
+    A = sp.Matrix([
+        [-sp.sin(th), sp.cos(th), 0, 0],  # rear axle: no lateral slip
+        [-sp.sin(th + phi), sp.cos(th + phi), L * sp.cos(phi), 0],  # front wheel: no lateral slip
+    ])
+    front = sp.Matrix([x + L * sp.cos(th), y + L * sp.sin(th)])
+    wheel_dir = sp.Matrix([sp.cos(th + phi), sp.sin(th + phi)])
+    B = sp.Matrix.hstack(point_force_column(front, wheel_dir, q) / r, sp.Matrix([0, 0, 0, 1]))
+    S = sp.Matrix([
+        [sp.cos(th) * sp.cos(phi), 0],
+        [sp.sin(th) * sp.cos(phi), 0],
+        [sp.sin(phi) / L, 0],
+        [0, 1],
+    ])  # nu = (front-wheel speed, steering rate)
+    return Platform(
+        name="tricycle",
+        title="Front-wheel driven and steered base (§2.1), rear axle midpoint as reference",
+        q=q, qd=(xd, yd, thd, phid), nu=(vf, s), tau=(td, ts), kinetic_energy=T, A=A, B=B, S=S,
+        positive=(m, Iz, Is, L, r),
+        params={m: 10.0, Iz: 5.0, Is: 0.1, L: 0.6, r: 0.05},
+        angles=(th, phi),
+        notes="Illustrative values (not from the paper).",
+    )
+
+
+def omnidirectional() -> Platform:
+    """Three omni wheels at 120° (no constraint): S(q) is square, as §2.1 remarks."""
+    (x, y, th), qd = _planar("omni")
+    m, Iz, L, r = sp.symbols("m I L r", positive=True)
+    vx, vy, w = sp.symbols("v_x v_y omega", real=True)
+    taus = sp.symbols(r"\tau_1 \tau_2 \tau_3", real=True)
+    q = (x, y, th)
+    xd, yd, thd = qd
+    T = m * (xd**2 + yd**2) / 2 + Iz * thd**2 / 2
+    cols = []
+    for k in range(3):
+        a = th + 2 * sp.pi * k / 3
+        wheel = sp.Matrix([x + L * sp.cos(a), y + L * sp.sin(a)])
+        cols.append(point_force_column(wheel, sp.Matrix([-sp.sin(a), sp.cos(a)]), q) / r)
+    S = sp.Matrix([[sp.cos(th), -sp.sin(th), 0], [sp.sin(th), sp.cos(th), 0], [0, 0, 1]])  # body velocities
+    return Platform(
+        name="omni",
+        title="Omnidirectional base, three omni wheels at 120° (S square)",
+        q=q, qd=qd, nu=(vx, vy, w), tau=taus, kinetic_energy=T, A=sp.zeros(0, 3),
+        B=sp.Matrix.hstack(*cols), S=S,
+        positive=(m, Iz, L, r),
+        params={m: 10.0, Iz: 5.0, L: 0.3, r: 0.05},
+        angles=(th,),
+        notes="Illustrative values (not from the paper).",
+    )
+
+
+BUILTIN: dict[str, Callable[[], Platform]] = {
+    "diffdrive": differential_drive,
+    "tricycle": front_wheel_steered,
+    "omni": omnidirectional,
+}
+
+
+def get_platform(name: str) -> Platform:
+    try:
+        factory = BUILTIN[name]
+    except KeyError:
+        raise PlatformError(
+            f"unknown platform '{name}' (known: {', '.join(sorted(BUILTIN))})"
+        ) from None
+    platform = factory()
+    platform.check()
+    return platform

@@ -1,0 +1,25 @@
+"""Committed artifacts under verify/ are reproducible byte for byte (a stale one fails here)."""
+
+from pathlib import Path
+
+import pytest
+
+from nnstab_sym.derivation import platform_names, run_derivation
+from nnstab_sym.paths import verify_dir
+
+COMMITTED = verify_dir() / "derivation"
+
+
+@pytest.mark.parametrize("name", platform_names(None))
+def test_committed_derivation_report_is_fresh(name, tmp_path):
+    d = run_derivation(name)
+    for path, text in d.files(tmp_path).items():
+        committed = COMMITTED / path.relative_to(tmp_path)
+        assert committed.is_file(), f"{committed} missing: run `nnstab derive`"
+        assert committed.read_text() == text, f"{committed} is stale: run `nnstab derive`"
+
+
+def test_no_unexpected_files_in_committed_derivation():
+    expected = {Path(n) / f for n in platform_names(None) for f in ("report.md", "derivation.json")}
+    present = {p.relative_to(COMMITTED) for p in COMMITTED.rglob("*") if p.is_file()}
+    assert present == expected
