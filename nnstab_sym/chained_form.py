@@ -69,3 +69,8 @@ def robot_velocity_law() -> sp.Matrix:
 def dilate(expr, factor: sp.Expr = lam):
     """δ_λ(η) = (λη1, λη2, λ²η3)."""
     return expr.subs({eta1: factor * eta1, eta2: factor * eta2, eta3: factor**2 * eta3}, simultaneous=True)
+
+
+def eta_in_pose() -> dict[sp.Symbol, sp.Expr]:
+    """η as functions of the pose, (68)."""
+    return dict(zip(eta(), eta_of_pose(), strict=True))

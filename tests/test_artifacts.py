@@ -23,3 +23,19 @@ def test_no_unexpected_files_in_committed_derivation():
     expected = {Path(n) / f for n in platform_names(None) for f in ("report.md", "derivation.json")}
     present = {p.relative_to(COMMITTED) for p in COMMITTED.rglob("*") if p.is_file()}
     assert present == expected
+
+
+SCENARIOS = sorted((verify_dir() / "scenarios").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_committed_scenario_outputs_are_fresh(path):
+    from nnstab_sym import scenario, scenario_report
+
+    files, _ = scenario_report.run(scenario.load(path))
+    out = path.with_suffix("")
+    for name, data in files.items():
+        committed = out / name
+        assert committed.is_file(), f"{committed} missing: run `nnstab reproduce`"
+        want = data.encode() if isinstance(data, str) else data
+        assert committed.read_bytes() == want, f"{committed} is stale: run `nnstab reproduce`"

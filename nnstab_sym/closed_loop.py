@@ -1,0 +1,184 @@
+"""The closed loop of Fig. 3 as one SymPy vector field, assembled from the derived pieces.
+
+State (98 for N_h = 10): pose q (3), ν = [v_L, ω] (2), reference cart x_r (1), Ŵ ((N_h+1)×2,
+row-major), V̂ (7×N_h, row-major).  The plant is the derived reduced model (9) with the true
+parameters plus what the controller does not know: friction F̄(ν) and a disturbance τ̄_d(t).
+Which torque terms are on is set by parameters, so the NN controller and the baselines share
+one step function:
+
+    τ̄ = c_nn·f̂ + c_or·f(x) + c_ff·(M̄ν̇_c + V̄_mν_c)_nominal + c_fb·K4e_c − c_rob·γ   (36), (41), (26)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import sympy as sp
+
+from . import chained_form as cf
+from . import control_laws as cl
+from . import error_model as em
+from . import neural_net as nn
+from .kinematics import paper_model, pose, time_derivative
+from .lyapunov import V as lyapunov_V
+from .symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, t, theta, v_r, vdot_r, vL, x, x_r, y
+
+NORM_FLOOR = 1e-12  # ‖e_c‖ and ‖Ẑ‖_F as sqrt(‖·‖² + floor²): finite derivatives at 0
+RHO_FLOOR = 1e-9  # ρ(η) floored inside (70): the law is extended by continuity (0) at η = 0
+
+LAWS = ("smooth", "exponential")
+MODES = {  # c_nn, c_or, c_ff, c_fb, c_rob
+    "nn": (1, 0, 0, 1, 1),
+    "pd": (0, 0, 0, 1, 0),
+    "oracle": (0, 1, 0, 1, 0),
+    "kinematic": (0, 0, 1, 0, 0),
+}
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: float
+    doc: str
+    positive: bool = False
+
+
+def params_spec() -> list[Param]:
+    """Every numeric parameter of the closed loop, with the paper's values as defaults (§4)."""
+    return [
+        Param("k1", 10.0, "gain k1 (§4: K = [10 5 4 1])", True),
+        Param("k2", 5.0, "gain k2", True),
+        Param("k3", 4.0, "gain k3", True),
+        Param("k5", 1.0, "gain k5", True),
+        Param("k4_1", 25.0, "K4 = diag(25, 25) (§4)", True),
+        Param("k4_2", 25.0, "K4, second entry", True),
+        Param("kappa", 0.1, "e-modification κ (§4)", True),
+        Param("K_z", 0.1, "robustifying gain K_z of (41) (not in the paper: chosen)", True),
+        Param("Z_M", 10.0, "bound Z_M on the ideal weights (not in the paper: chosen)", True),
+        Param("nn_F", 10.0, "F = nn_F·I_{N_h+1} (§4: 10)", True),
+        Param("nn_G", 10.0, "G = nn_G·I_7 (§4: 10)", True),
+        Param("eps", 0.05, "ε of (23c) (not in the paper: chosen); 0 switches g off never", False),
+        Param("c_nn", 1.0, "NN term on (mode)"),
+        Param("c_or", 0.0, "exact f(x) on (oracle mode)"),
+        Param("c_ff", 0.0, "nominal perfect-velocity-tracking torque on (kinematic mode)"),
+        Param("c_fb", 1.0, "K4 e_c feedback on"),
+        Param("c_rob", 1.0, "robustifying term γ on"),
+        Param("m", 10.0, "true mass (§4)", True),
+        Param("I", 5.0, "true inertia about the centre of mass (§4)", True),
+        Param("R", 0.5, "true half axle length (§4)", True),
+        Param("r", 0.05, "true wheel radius (§4)", True),
+        Param("d", 0.0, "true centre-of-mass offset ahead of C (paper: 0)"),
+        Param("m_n", 10.0, "controller's nominal mass (oracle/kinematic baselines)", True),
+        Param("I_n", 5.0, "controller's nominal inertia", True),
+        Param("R_n", 0.5, "controller's nominal R (for τ = B̄⁻¹τ̄)", True),
+        Param("r_n", 0.05, "controller's nominal r", True),
+        Param("fv_1", 0.0, "viscous friction on v_L"),
+        Param("fv_2", 0.0, "viscous friction on ω"),
+        Param("fc_1", 0.0, "Coulomb friction on v_L (smooth: fc·tanh(v/v_s))"),
+        Param("fc_2", 0.0, "Coulomb friction on ω"),
+        Param("v_s", 0.01, "Coulomb smoothing speed", True),
+        Param("dist_1", 0.0, "disturbance amplitude on the force channel"),
+        Param("dist_2", 0.0, "disturbance amplitude on the torque channel"),
+        Param("dist_w", 1.0, "disturbance frequency (rad/s)"),
+    ]
+
+
+@dataclass(frozen=True)
+class ClosedLoopModel:
+    law: str
+    n_hidden: int
+    state: tuple[sp.Symbol, ...]
+    params: tuple[sp.Symbol, ...]
+    rhs: sp.Matrix
+    outputs: dict[str, sp.Matrix]
+
+    @property
+    def n_state(self) -> int:
+        return len(self.state)
+
+    def index(self, name: str) -> int:
+        return [str(s) for s in self.state].index(name)
+
+
+def _sym(name: str, positive: bool = False) -> sp.Symbol:
+    known = {"k1": k1, "k2": k2, "k3": k3, "k5": k5, "kappa": kappa, "K_z": K_z, "Z_M": Z_M}
+    if name in known:
+        return known[name]
+    return sp.Symbol(name, positive=True) if positive else sp.Symbol(name, real=True)
+
+
+def smooth_norm(v: sp.Matrix) -> sp.Expr:
+    return sp.sqrt(sum(c**2 for c in v) + NORM_FLOOR**2)
+
+
+def weight_symbols(n_hidden: int) -> tuple[sp.Matrix, sp.Matrix]:
+    W = sp.Matrix(n_hidden + 1, 2, lambda i, j: sp.Symbol(f"W_{i}_{j}", real=True))
+    V = sp.Matrix(7, n_hidden, lambda i, j: sp.Symbol(f"V_{i}_{j}", real=True))
+    return W, V
+
+
+def kinematic_law(law: str, P: dict[str, sp.Symbol]):
+    """ν_c, ν̇_c (along the measured motion), e_p, ẋ_r and g for the chosen law."""
+    ep = em.e_p()
+    norm_ep = sp.sqrt(sum(c**2 for c in ep))
+    on = norm_ep >= P["eps"]
+    if law == "smooth":
+        g = sp.Piecewise((sp.sin(t), on), (0, True))  # (23c)
+        g_dot = sp.Piecewise((sp.cos(t), on), (0, True))
+        vr = cl.v_ref(g)  # (23a)
+        at = {e1: ep[0], e2: ep[1], e3: ep[2]}
+        nuc = cl.nu_c().subs(v_r, vr).subs(at)  # (21)
+        nucdot = cl.nu_c_dot(em.ep_dot()).subs(vdot_r, cl.v_ref_dot(g_dot)).subs(v_r, vr).subs(at)  # (22), (20)
+        return nuc, nucdot, ep, vr, g
+    if law == "exponential":
+        law_q = cf.robot_velocity_law().subs(cf.eta_in_pose())  # (70) via the input transformation
+        rates = dict(zip(pose(), paper_model().S * sp.Matrix([vL, omega]), strict=True)) | {t: 1}
+        nucdot = time_derivative(law_q, rates)
+        base = cf.rho().args[0].subs(cf.eta_in_pose())
+        safe = {base: sp.Max(base, RHO_FLOOR**4)}
+        return law_q.xreplace(safe), nucdot.xreplace(safe), ep, -k5 * x_r, sp.S.Zero
+    raise ValueError(f"unknown law '{law}'")
+
+
+@cache
+def build(law: str = "smooth", n_hidden: int = 10) -> ClosedLoopModel:
+    P = {p.name: _sym(p.name, p.positive) for p in params_spec()}
+    W, V = weight_symbols(n_hidden)
+    nu = sp.Matrix([vL, omega])
+    nuc, nucdot, ep, xr_dot, g = kinematic_law(law, P)
+    ec = nuc - nu  # (24)
+    xin = nn.nn_input(nu, nuc, nucdot)  # (27)
+    f_hat = W.T * nn.hidden(V, xin)  # (13)
+    Zn, ecn = smooth_norm(sp.Matrix(list(W) + list(V))), smooth_norm(ec)
+    gamma = cl.robustifying_term(Zn, ec)  # (41)
+    K4 = sp.diag(P["k4_1"], P["k4_2"])
+
+    model = paper_model()
+    plant_syms = {str(s): s for s in model.Mbar.free_symbols | model.Bbar.free_symbols | model.Vbar.free_symbols}
+    true = {plant_syms[k]: P[k] for k in ("m", "I", "R", "r", "d") if k in plant_syms}
+    nominal = {plant_syms[k]: P[k + "_n"] for k in ("m", "I", "R", "r") if k in plant_syms}
+    nominal |= {plant_syms["d"]: 0} if "d" in plant_syms else {}
+    Mb, Vb, Bb = (model.Mbar.subs(true), model.Vbar.subs(true), model.Bbar.subs(true))
+    Mn, Vn, Bn = (model.Mbar.subs(nominal), model.Vbar.subs(nominal), model.Bbar.subs(nominal))
+    Fbar = sp.Matrix([P["fv_1"] * vL + P["fc_1"] * sp.tanh(vL / P["v_s"]),
+                      P["fv_2"] * omega + P["fc_2"] * sp.tanh(omega / P["v_s"])])
+    taud = sp.Matrix([P["dist_1"] * sp.sin(P["dist_w"] * t), P["dist_2"] * sp.cos(P["dist_w"] * t)])
+    f_exact = Mb * nucdot + Vb.subs(omega, nuc[1]) * nuc + Fbar  # (26), V̄_m at ν_c (oracle)
+    f_ff = Mn * nucdot + Vn.subs(omega, nuc[1]) * nuc  # (8) with ν = ν_c, nominal, no friction
+    taubar = (P["c_nn"] * f_hat + P["c_or"] * f_exact + P["c_ff"] * f_ff + P["c_fb"] * K4 * ec
+              - P["c_rob"] * gamma)  # (36)
+    tau = Bn.inv() * taubar  # τ = B̄⁻¹τ̄ (nominal geometry)
+    nu_dot = Mb.inv() * (Bb * tau - Vb * nu - Fbar - taud)  # (9)
+    q_dot = model.S * nu  # (7)
+    W_dot, V_dot = nn.tuning(W, V, xin, ec, P["nn_F"] * sp.eye(n_hidden + 1), P["nn_G"] * sp.eye(7),
+                             kappa, ecn)  # (43)
+    rhs = sp.Matrix.vstack(q_dot, nu_dot, sp.Matrix([xr_dot]),
+                           P["c_nn"] * W_dot.reshape((n_hidden + 1) * 2, 1), P["c_nn"] * V_dot.reshape(7 * n_hidden, 1))
+    state = (x, y, theta, vL, omega, x_r, *list(W), *list(V))
+    ep_sub = {e1: ep[0], e2: ep[1], e3: ep[2]}
+    outputs = {
+        "tau": tau, "e_p": ep, "e_c": ec, "nu_c": nuc, "V": sp.Matrix([lyapunov_V().subs(ep_sub)]),
+        "Z_norm": sp.Matrix([Zn]), "g": sp.Matrix([g]),
+    }
+    return ClosedLoopModel(law, n_hidden, state, tuple(P.values()), rhs, outputs)

@@ -1,0 +1,92 @@
+"""Figures 5–8 of the paper and the error plots, as deterministic PNG bytes."""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3}
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _robot_outline(ax, x, y, th, L=0.12, W=0.1, **kw):
+    c, s = np.cos(th), np.sin(th)
+    body = np.array([[-L / 2, -W], [L, -W], [L, W], [-L / 2, W], [-L / 2, -W]])
+    rot = body @ np.array([[c, s], [-s, c]])
+    ax.plot(x + rot[:, 0], y + rot[:, 1], lw=0.8, **kw)
+    ax.plot([x, x + L * c], [y, y + L * s], lw=0.8, **kw)
+
+
+def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14) -> bytes:
+    """Figs 5 and 8: the path in the plane with robot outlines along it."""
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(5.5, 5))
+        for name, Xo in (others or {}).items():
+            ax.plot(Xo[:, 0], Xo[:, 1], lw=0.8, alpha=0.6, label=name)
+        ax.plot(X[:, 0], X[:, 1], "k", lw=1.2, label="NN controller")
+        idx = np.unique(np.linspace(0, len(t) - 1, n_outlines).astype(int))
+        for i in idx:
+            _robot_outline(ax, X[i, 0], X[i, 1], X[i, 2], color="tab:blue")
+        ax.plot(X[0, 0], X[0, 1], "go", ms=5, label="start")
+        ax.plot(0, 0, "r+", ms=10, label="origin")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(title)
+        ax.legend(loc="best", fontsize=7)
+        return _png(fig)
+
+
+def weights(t, W: np.ndarray, title: str) -> bytes:
+    """Fig. 6: output-layer weights Ŵ over time."""
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        ax.plot(t, W, lw=0.8)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("entries of Ŵ")
+        ax.set_title(title)
+        return _png(fig)
+
+
+def torques(t, tau: np.ndarray, title: str) -> bytes:
+    """Fig. 7: applied torques, (–) right and (– –) left wheel."""
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        ax.plot(t, tau[:, 0], "-", lw=0.9, label="right")
+        ax.plot(t, tau[:, 1], "--", lw=0.9, label="left")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("τ (N m)")
+        ax.set_title(title)
+        ax.legend(fontsize=7)
+        return _png(fig)
+
+
+def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:
+    """‖e_p‖ for every controller, e_c and V of (60) for the NN controller."""
+    with plt.rc_context(STYLE):
+        fig, axs = plt.subplots(3, 1, figsize=(6, 7), sharex=True)
+        for name, epn in runs.items():
+            axs[0].semilogy(t, np.maximum(epn, 1e-12), lw=0.9, label=name)
+        if eps > 0:
+            axs[0].axhline(eps, color="k", ls=":", lw=0.8, label="ε")
+        axs[0].set_ylabel("‖e_p‖")
+        axs[0].legend(fontsize=7)
+        axs[1].plot(t, ec[:, 0], lw=0.8, label="e4 = ν_c1 − v_L")
+        axs[1].plot(t, ec[:, 1], lw=0.8, label="e5 = ν_c2 − ω")
+        axs[1].set_ylabel("e_c")
+        axs[1].legend(fontsize=7)
+        axs[2].semilogy(t, np.maximum(V, 1e-14), lw=0.9)
+        axs[2].set_ylabel("V of (60)")
+        axs[2].set_xlabel("t (s)")
+        return _png(fig)

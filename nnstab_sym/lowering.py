@@ -1,0 +1,182 @@
+"""The one lowering from SymPy to CasADi SX, keeping shared subexpressions.
+
+``sympy.cse`` first factors out common subexpressions; each node is then lowered once
+(memoised on the SymPy node), so a subexpression used n times is one SX node used n
+times.  A plain tree walk re-lowers every occurrence (see ``lower_naive``, kept for the
+instruction-count guard in the tests).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import casadi as ca
+import sympy as sp
+
+from .functions import Sinc, SincD, SincDD
+
+SINC_SWITCH = 1e-3  # below: Taylor polynomial (error < 1e-17), above: the quotient
+
+
+def _safe(x, f_exact, f_series):
+    """A removable singularity at 0 without 0/0 in either branch (the C code evaluates both)."""
+    small = ca.fabs(x) < SINC_SWITCH
+    xs = ca.if_else(small, 1.0, x)
+    return ca.if_else(small, f_series(x), f_exact(xs))
+
+
+def _sinc(x):
+    return _safe(x, lambda s: ca.sin(s) / s, lambda s: 1 - s**2 / 6 + s**4 / 120)
+
+
+def _sincd(x):
+    return _safe(x, lambda s: (s * ca.cos(s) - ca.sin(s)) / s**2, lambda s: -s / 3 + s**3 / 30)
+
+
+def _sincdd(x):
+    return _safe(x, lambda s: ((2 - s**2) * ca.sin(s) - 2 * s * ca.cos(s)) / s**3, lambda s: -1.0 / 3 + s**2 / 10)
+
+
+UNARY = {
+    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log, sp.tanh: ca.tanh,
+    sp.Abs: ca.fabs, sp.sign: ca.sign, sp.atan: ca.atan, sp.asin: ca.asin, sp.acos: ca.acos,
+    sp.sinh: ca.sinh, sp.cosh: ca.cosh, Sinc: _sinc, SincD: _sincd, SincDD: _sincdd,
+}
+
+
+class LoweringError(TypeError):
+    pass
+
+
+class _Lowerer:
+    def __init__(self, env: Mapping[sp.Symbol, ca.SX], memo: bool = True):
+        self.env = dict(env)
+        self.memo: dict[sp.Basic, ca.SX] | None = {} if memo else None
+
+    def __call__(self, e: sp.Basic) -> ca.SX:
+        if self.memo is not None and e in self.memo:
+            return self.memo[e]
+        out = self._lower(e)
+        if self.memo is not None:
+            self.memo[e] = out
+        return out
+
+    def _lower(self, e):
+        if isinstance(e, sp.Symbol):
+            try:
+                return self.env[e]
+            except KeyError:
+                raise LoweringError(f"no CasADi input for symbol {e}") from None
+        if e.is_Number or e in (sp.pi, sp.E):
+            return ca.SX(float(e))
+        if e is sp.true:
+            return ca.SX(1.0)
+        if e is sp.false:
+            return ca.SX(0.0)
+        f = e.func
+        if f in UNARY:
+            return UNARY[f](self(e.args[0]))
+        if isinstance(e, sp.Add):
+            args = [self(a) for a in e.args]
+            out = args[0]
+            for a in args[1:]:
+                out = out + a
+            return out
+        if isinstance(e, sp.Mul):
+            args = [self(a) for a in e.args]
+            out = args[0]
+            for a in args[1:]:
+                out = out * a
+            return out
+        if isinstance(e, sp.Pow):
+            base, ex = e.args
+            b = self(base)
+            if ex == sp.S.Half:
+                return ca.sqrt(b)
+            if ex == -1:
+                return 1 / b
+            if ex.is_Integer and 0 < int(ex) <= 4:
+                out = b
+                for _ in range(int(ex) - 1):
+                    out = out * b
+                return out
+            if ex.is_Integer and -4 <= int(ex) < 0:
+                out = b
+                for _ in range(-int(ex) - 1):
+                    out = out * b
+                return 1 / out
+            return b ** self(ex) if not ex.is_Number else b ** float(ex)
+        if isinstance(e, sp.Max):
+            args = [self(a) for a in e.args]
+            out = args[0]
+            for a in args[1:]:
+                out = ca.fmax(out, a)
+            return out
+        if isinstance(e, sp.Min):
+            args = [self(a) for a in e.args]
+            out = args[0]
+            for a in args[1:]:
+                out = ca.fmin(out, a)
+            return out
+        if isinstance(e, sp.Piecewise):
+            out = None
+            for expr, cond in reversed(e.args):
+                val = self(expr)
+                out = val if out is None else ca.if_else(self(cond), val, out)
+            return out
+        rel = {sp.GreaterThan: ca.ge, sp.StrictGreaterThan: ca.gt, sp.LessThan: ca.le,
+               sp.StrictLessThan: ca.lt}
+        for cls, op in rel.items():
+            if isinstance(e, cls):
+                return op(self(e.lhs), self(e.rhs))
+        if isinstance(e, sp.And):
+            return ca.logic_and(*[self(a) for a in e.args[:2]]) if len(e.args) == 2 else \
+                ca.logic_and(self(e.args[0]), self(sp.And(*e.args[1:])))
+        raise LoweringError(f"cannot lower {f.__name__}: {sp.sstr(e)[:80]}")
+
+
+def _flat(exprs: Sequence) -> tuple[list[sp.Basic], list[tuple[int, int]]]:
+    flat, shapes = [], []
+    for x in exprs:
+        m = sp.Matrix(x) if isinstance(x, sp.MatrixBase) else sp.Matrix([[x]])
+        shapes.append(m.shape)
+        flat.extend(list(m))
+    return flat, shapes
+
+
+def _unflat(values: list[ca.SX], shapes) -> list[ca.SX]:
+    out, i = [], 0
+    for r, c in shapes:
+        block = values[i:i + r * c]
+        i += r * c
+        out.append(ca.reshape(ca.vertcat(*block), c, r).T if block else ca.SX(r, c))
+    return out
+
+
+def lower(exprs: Sequence, env: Mapping[sp.Symbol, ca.SX]) -> list[ca.SX]:
+    """Lower SymPy expressions/matrices to SX, with CSE and one SX node per SymPy node."""
+    flat, shapes = _flat(exprs)
+    replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("_cse"), order="none")
+    low = _Lowerer(env)
+    for sym, sub in replacements:
+        low.env[sym] = low(sub)
+    return _unflat([low(e) for e in reduced], shapes)
+
+
+def lower_naive(exprs: Sequence, env: Mapping[sp.Symbol, ca.SX]) -> list[ca.SX]:
+    """A plain tree walk without CSE or memoisation (for comparison only)."""
+    flat, shapes = _flat(exprs)
+    low = _Lowerer(env, memo=False)
+    return _unflat([low(e) for e in flat], shapes)
+
+
+def function(name: str, inputs: Sequence[tuple[str, Sequence[sp.Symbol]]],
+             outputs: Sequence[tuple[str, object]], naive: bool = False) -> ca.Function:
+    """A named CasADi Function from SymPy: inputs are (name, symbols), outputs (name, expr)."""
+    env, ins = {}, []
+    for nm, syms in inputs:
+        v = ca.SX.sym(nm, len(syms))
+        ins.append(v)
+        env.update({s: v[i] for i, s in enumerate(syms)})
+    outs = (lower_naive if naive else lower)([o for _, o in outputs], env)
+    return ca.Function(name, ins, outs, [n for n, _ in inputs], [n for n, _ in outputs])

@@ -1,0 +1,137 @@
+"""Simulation of the closed loop: fixed-step RK4 without a Python loop per step (CasADi
+`mapaccum`), CVODES as the reference, metrics per controller."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from . import lowering
+from .closed_loop import MODES, ClosedLoopModel, build, params_spec
+from .scenario import Scenario
+from .symbols import t as t_sym
+
+
+@dataclass(frozen=True)
+class Compiled:
+    model: ClosedLoopModel
+    rhs: ca.Function  # (x, t, p) -> xdot
+    outputs: ca.Function  # (x, t, p) -> tau, e_p, e_c, nu_c, V, Z_norm, g
+    step: ca.Function  # (x, t, dt, p) -> x_next, one RK4 step
+
+
+def rk4(rhs: ca.Function, name: str = "closed_loop_step") -> ca.Function:
+    n, n_p = rhs.size1_in(0), rhs.size1_in(2)
+    X, T, DT, P = ca.SX.sym("x", n), ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("p", n_p)
+    k1 = rhs(X, T, P)
+    k2 = rhs(X + DT / 2 * k1, T + DT / 2, P)
+    k3 = rhs(X + DT / 2 * k2, T + DT / 2, P)
+    k4 = rhs(X + DT * k3, T + DT, P)
+    return ca.Function(name, [X, T, DT, P], [X + DT / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+                       ["x", "t", "dt", "p"], ["x_next"])
+
+
+@cache
+def compiled(law: str, n_hidden: int) -> Compiled:
+    m = build(law, n_hidden)
+    ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
+    rhs = lowering.function("closed_loop_rhs", ins, [("xdot", m.rhs)])
+    outs = lowering.function("closed_loop_outputs", ins, list(m.outputs.items()))
+    return Compiled(m, rhs, outs, rk4(rhs))
+
+
+def param_vector(sc: Scenario, mode: str) -> np.ndarray:
+    values = sc.param_values()
+    values.update(dict(zip(("c_nn", "c_or", "c_ff", "c_fb", "c_rob"), map(float, MODES[mode]), strict=True)))
+    return np.array([values[p.name] for p in params_spec()], dtype=float)
+
+
+def initial_state(sc: Scenario) -> np.ndarray:
+    rng = np.random.default_rng(sc.weights_seed)
+    nh = sc.n_hidden
+    W0 = np.zeros((nh + 1) * 2)  # Ŵ(0) = 0
+    V0 = rng.uniform(-sc.V_scale, sc.V_scale, 7 * nh)  # V̂(0) small and random
+    return np.concatenate([sc.pose, sc.velocity, [sc.x_r], W0, V0])
+
+
+@dataclass
+class Trajectory:
+    mode: str
+    t: np.ndarray  # (n,)
+    X: np.ndarray  # (n, n_state)
+    out: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (n, k)
+
+
+def _chunked(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:
+    n, n_p = step.size1_in(0), step.size1_in(3)
+    x, t0, dt, p = ca.MX.sym("x", n), ca.MX.sym("t0"), ca.MX.sym("dt"), ca.MX.sym("p", n_p)
+    inner = step.mapaccum("inner", per_log)
+    grid = t0 + dt * ca.DM(np.arange(per_log)).T
+    X = inner(x, grid, dt, p)
+    chunk = ca.Function("chunk", [x, t0, dt, p], [X[:, -1]])
+    return chunk.mapaccum("sim", n_logs)
+
+
+@cache
+def _sim_function(law: str, n_hidden: int, per_log: int, n_logs: int) -> ca.Function:
+    return _chunked(compiled(law, n_hidden).step, per_log, n_logs)
+
+
+def evaluate_outputs(comp: Compiled, t: np.ndarray, X: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+    f = comp.outputs.map(len(t))
+    res = f(X.T, t[None, :], p)
+    return {name: np.array(res[i]).T for i, name in enumerate(comp.outputs.name_out())}
+
+
+def simulate(sc: Scenario, mode: str, dt: float | None = None) -> Trajectory:
+    """RK4 at sc.dt (or dt), logging every sc.log_every steps; the initial state is logged too."""
+    dt = sc.dt if dt is None else dt
+    per_log = sc.log_every if dt == sc.dt else max(1, int(round(sc.log_every * sc.dt / dt)))
+    n_logs = max(1, int(round(sc.horizon / dt)) // per_log)
+    comp = compiled(sc.law, sc.n_hidden)
+    p, x0 = param_vector(sc, mode), initial_state(sc)
+    t_logs = dt * per_log * np.arange(n_logs)
+    sim = _sim_function(sc.law, sc.n_hidden, per_log, n_logs)
+    X = np.array(sim(x0, t_logs[None, :], dt, p)).T
+    t = np.concatenate([[0.0], t_logs + dt * per_log])
+    X = np.vstack([x0, X])
+    return Trajectory(mode, t, X, evaluate_outputs(comp, t, X, p))
+
+
+def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
+    """CVODES (tolerances 1e-12) on the same right-hand side, at the times t."""
+    comp = compiled(sc.law, sc.n_hidden)
+    x, tt, p = ca.SX.sym("x", comp.model.n_state), ca.SX.sym("t"), ca.SX.sym("p", len(comp.model.params))
+    dae = {"x": x, "t": tt, "p": p, "ode": comp.rhs(x, tt, p)}
+    F = ca.integrator("reference", "cvodes", dae, float(t[0]), [float(v) for v in t[1:]],
+                      {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 20_000})
+    sol = F(x0=initial_state(sc), p=param_vector(sc, mode))
+    return np.vstack([initial_state(sc), np.array(sol["xf"]).T])
+
+
+def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
+    eps = sc.param_values()["eps"]
+    ep = np.linalg.norm(tr.out["e_p"], axis=1)
+    ec = np.linalg.norm(tr.out["e_c"], axis=1)
+    inside = ep < eps if eps > 0 else np.zeros_like(ep, dtype=bool)
+    enter = float(tr.t[np.argmax(inside)]) if inside.any() else None
+    stays = None
+    if inside.any() and inside[-1]:
+        last_out = np.where(~inside)[0]
+        stays = float(tr.t[last_out[-1] + 1]) if len(last_out) else 0.0
+    finite = bool(np.isfinite(tr.X).all() and all(np.isfinite(v).all() for v in tr.out.values()))
+    return {
+        "final_ep_norm": float(ep[-1]),
+        "time_enter_eps_ball": enter,
+        "time_stays_in_eps_ball": stays,
+        "final_distance_to_origin": float(np.hypot(tr.X[-1, 0], tr.X[-1, 1])),
+        "final_abs_theta": float(abs(tr.X[-1, 2])),
+        "max_abs_tau": float(np.abs(tr.out["tau"]).max()),
+        "max_Z_norm": float(tr.out["Z_norm"].max()),
+        "rms_ec_norm": float(np.sqrt(np.mean(ec**2))),
+        "g_switches": int(np.count_nonzero(np.diff((tr.out["g"][:, 0] != 0).astype(int)))),
+        "finite": finite,
+    }

@@ -1,0 +1,186 @@
+"""Closed loop: lowering against SymPy evaluation, numerical traps, integration, outcomes, bad input."""
+
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+import sympy as sp
+
+from nnstab_sym import closed_loop as cl
+from nnstab_sym import lowering
+from nnstab_sym import simulation as sim
+from nnstab_sym.errors import UsageError
+from nnstab_sym.paths import verify_dir
+from nnstab_sym.scenario import load, parse
+from nnstab_sym.symbols import t as t_sym
+
+SCEN = verify_dir() / "scenarios"
+RHS_INSTRUCTIONS = {"smooth": 1523, "exponential": 1602}  # measured when the lowering was written
+
+
+def _point(model, rng, law):
+    x = np.zeros(model.n_state)
+    x[:3] = rng.uniform(-1, 1, 3)
+    x[3:5] = rng.uniform(-0.5, 0.5, 2)
+    x[5] = rng.uniform(-0.5, 0.5)
+    x[6:] = rng.uniform(-0.3, 0.3, model.n_state - 6)
+    return x
+
+
+def _mp_funcs():
+    import mpmath as mp
+
+    return {"Sinc": lambda x: mp.sin(x) / x if x != 0 else mp.mpf(1),
+            "SincD": lambda x: (x * mp.cos(x) - mp.sin(x)) / x**2 if x != 0 else mp.mpf(0),
+            "SincDD": lambda x: ((2 - x**2) * mp.sin(x) - 2 * x * mp.cos(x)) / x**3 if x != 0 else mp.mpf(-1) / 3}
+
+
+@pytest.mark.parametrize("law", cl.LAWS)
+def test_lowered_rhs_matches_sympy_evaluation(law):
+    """CasADi (our lowering) against SymPy's own printer in 30-digit mpmath, on random states."""
+    import mpmath as mp
+
+    comp = sim.compiled(law, 10)
+    m = comp.model
+    f = sp.lambdify([m.state, [t_sym], m.params], list(m.rhs), modules=[_mp_funcs(), "mpmath"], cse=True)
+    rng = np.random.default_rng(1)
+    p = sim.param_vector(parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]},
+                                "params": {"fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.3, "d": 0.1}}), "nn")
+    mp.mp.dps = 30
+    for _ in range(3):
+        x, tt = _point(m, rng, law), float(rng.uniform(0, 10))
+        ours = np.array(comp.rhs(x, tt, p)).ravel()
+        ref = np.array([float(v) for v in f([mp.mpf(v) for v in x], [mp.mpf(tt)], [mp.mpf(v) for v in p])])
+        assert np.allclose(ours, ref, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("law", cl.LAWS)
+def test_instruction_count_guard(law):
+    n = sim.compiled(law, 10).rhs.n_instructions()
+    assert n <= 1.15 * RHS_INSTRUCTIONS[law], f"lowering blew up: {n} SX instructions"
+
+
+def test_naive_lowering_is_much_larger():
+    """The whole closed loop: a plain tree walk without CSE is over 8x larger (measured: ~200x)."""
+    m = cl.build("smooth")
+    ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
+    naive = lowering.function("naive", ins, [("xdot", m.rhs)], naive=True).n_instructions()
+    assert naive >= 8 * sim.compiled("smooth", 10).rhs.n_instructions()
+
+
+def _trap_states(law):
+    comp = sim.compiled(law, 10)
+    sc = parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]}})
+    x0 = sim.initial_state(sc)
+    p = sim.param_vector(sc, "nn")
+    eps = sc.param_values()["eps"]
+    states = []
+    s = x0.copy()
+    s[:3] = [0.3, 0.2, 0.0]  # e3 = 0
+    states.append((s, 0.7))
+    s = x0.copy()
+    s[:6] = 0.0  # ρ(η) = 0 at the origin, e_p = 0
+    states.append((s, 0.0))
+    s = x0.copy()
+    s[:3] = [eps, 0.0, 0.0]  # ‖e_p‖ = ε exactly (x_r = 0, θ = 0)
+    states.append((s, 1.0))
+    s = x0.copy()  # e_c = 0: ν = ν_c
+    nuc = np.array(comp.outputs(s, 0.3, p)[3]).ravel()
+    s[3:5] = nuc
+    states.append((s, 0.3))
+    return comp, p, states
+
+
+@pytest.mark.parametrize("law", cl.LAWS)
+def test_step_is_finite_at_the_numerical_traps(law):
+    comp, p, states = _trap_states(law)
+    for x, tt in states:
+        nxt = np.array(comp.step(x, tt, 1e-3, p)).ravel()
+        assert np.isfinite(nxt).all()
+        out = [np.array(o).ravel() for o in comp.outputs(x, tt, p)]
+        assert all(np.isfinite(o).all() for o in out)
+    # derivatives at e_c = 0 (the norm ‖e_c‖ is floored): CVODES needs a finite Jacobian
+    X = ca.SX.sym("x", comp.model.n_state)
+    J = ca.Function("J", [X], [ca.jacobian(comp.rhs(X, 0.3, p), X)])
+    assert np.isfinite(np.array(J(states[-1][0]))).all()
+
+
+def test_rk4_agrees_with_cvodes_without_switching():
+    sc = parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 3.0},
+                "params": {"eps": 0.0, "fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.5}})
+    tr = sim.simulate(sc, "nn")
+    ref = sim.reference(sc, "nn", tr.t)
+    assert np.abs(ref[:, :3] - tr.X[:, :3]).max() < 1e-6
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    sc = load(SCEN / "paper-smooth.toml")
+    ex = load(SCEN / "paper-exponential.toml")
+    return sc, sim.simulate(sc, "nn"), ex, sim.simulate(ex, "nn")
+
+
+def test_paper_smooth_run_enters_the_eps_ball_and_stays(paper_runs):
+    sc, tr, _, _ = paper_runs
+    m = sim.metrics(sc, tr)
+    assert m["finite"] and m["time_stays_in_eps_ball"] is not None and m["time_stays_in_eps_ball"] < 20
+    assert m["max_abs_tau"] < 10 and m["max_Z_norm"] < 50
+
+
+def test_exponential_run_manoeuvres_forward_and_backward(paper_runs):
+    _, _, ex, tr = paper_runs
+    v = tr.X[:, 3]
+    moving = v[np.abs(v) > 1e-3]
+    assert np.count_nonzero(np.diff(np.sign(moving))) >= 2
+    assert sim.metrics(ex, tr)["time_stays_in_eps_ball"] is not None
+
+
+def test_kinematic_baseline_is_worse_than_the_nn(paper_runs):
+    sc, tr, _, _ = paper_runs
+    kin = sim.metrics(sc, sim.simulate(sc, "kinematic"))
+    assert kin["final_ep_norm"] > sim.metrics(sc, tr)["final_ep_norm"]
+
+
+# ---------------------------------------------------------------- bad scenarios
+BASE = {"name": "b", "law": "smooth", "initial": {"pose": [0, 1, 0]}}
+
+
+@pytest.mark.parametrize("change,needle", [
+    ({"params": {"k1": -1.0}}, "params.k1 must be positive"),
+    ({"params": {"k2": 0.0}}, "params.k2 must be positive"),
+    ({"nn": {"n_hidden": 0}}, "nn.n_hidden must be at least 1"),
+    ({"sim": {"dt": 0.0}}, "sim.dt must be positive"),
+    ({"sim": {"dt": 0.1, "horizon": 0.05}}, "shorter than one step"),
+    ({"initial": {"pose": [0, float("nan"), 0]}}, "must be finite"),
+    ({"law": "bang-bang"}, "law must be one of"),
+    ({"controllers": ["nn", "magic"]}, "unknown controller"),
+    ({"params": {"k7": 1.0}}, "unknown field params.k7"),
+])
+def test_bad_scenario_fields(change, needle):
+    with pytest.raises(UsageError, match=needle.replace("(", r"\(")):
+        parse({**BASE, **change})
+
+
+def test_gains_breaking_the_proof_are_warned_about():
+    sc = parse({**BASE, "params": {"k1": 1.0}})  # k1 < k2/4 = 1.25
+    assert any("k1 - k2/4" in w for w in sc.warnings())
+    assert parse(BASE).warnings() == []
+
+
+def test_cli_bad_scenario_exit_2_nothing_overwritten(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "b"\nlaw = "smooth"\n[initial]\npose = [0, 1, 0]\n[sim]\ndt = -1.0\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").write_text("old")
+    for args in (["simulate", str(bad), "--out", str(out)], ["simulate", str(tmp_path / "missing.toml")]):
+        p = subprocess.run([sys.executable, "-m", "nnstab_sym.cli", *args], capture_output=True, text=True)
+        assert p.returncode == 2 and "Traceback" not in p.stderr and p.stderr.count("\n") == 1
+    assert (out / "metrics.json").read_text() == "old"
+    malformed = tmp_path / "m.toml"
+    malformed.write_text("name = \n")
+    p = subprocess.run([sys.executable, "-m", "nnstab_sym.cli", "simulate", str(malformed)], capture_output=True,
+                       text=True)
+    assert p.returncode == 2 and "malformed TOML" in p.stderr
