@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -57,10 +59,47 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0 if all(m["finite"] for m in result["controllers"].values()) else 1
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    from . import campaign
+
+    path = Path(args.campaign) if args.campaign else verify_dir() / "campaigns" / "default.toml"
+    c = campaign.load(path)
+    if args.samples is not None:
+        if args.samples <= 0:
+            raise errors.UsageError(f"--samples must be positive, got {args.samples}")
+        c.samples = args.samples
+    if args.seed is not None:
+        c.seed = args.seed
+    with _cwd(verify_dir().parent):  # trajectory scenarios are named relative to the project
+        t0 = time.perf_counter()
+        cr = campaign.run(c)
+    out = Path(args.out) if args.out else path.with_suffix("")
+    write_all({out / name: data for name, data in campaign.files(cr).items()})
+    s = cr.summary()
+    for r in cr.results:
+        flag = "" if r.as_expected else f"   (expected {r.claim.expected})"
+        print(f"{r.claim.id:28s} {r.method:13s} {r.guarantee:13s} {r.verdict}{flag}")
+    print(f"mutants: {s['mutants_killed']}/{s['mutant_methods']} method runs killed; false alarms "
+          f"{s['false_alarms']}/{s['true_claim_methods']}")
+    print(f"wrote the report under {out} ({time.perf_counter() - t0:.1f} s)")
+    return 0 if cr.ok else 1
+
+
+@contextlib.contextmanager
+def _cwd(path: Path):
+    old = Path.cwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(old)
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     status = cmd_derive(argparse.Namespace(platform=None, out=None))
     for path in scenario_files():
         status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None)))
+    status = max(status, cmd_verify(argparse.Namespace(campaign=None, out=None, samples=None, seed=None)))
     return status
 
 
@@ -75,6 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="scenario file, e.g. verify/scenarios/paper-smooth.toml")
     s.add_argument("--out", help="output folder (default: beside the scenario, named after it)")
     s.set_defaults(func=cmd_simulate)
+    v = sub.add_parser("verify", help="run a verification campaign (default: verify/campaigns/default.toml)")
+    v.add_argument("campaign", nargs="?", help="campaign file (TOML)")
+    v.add_argument("--out", help="output folder (default: beside the campaign, named after it)")
+    v.add_argument("--samples", type=int, help="samples per claim (overrides the campaign)")
+    v.add_argument("--seed", type=int, help="seed (overrides the campaign)")
+    v.set_defaults(func=cmd_verify)
     r = sub.add_parser("reproduce", help="the main job: refresh every committed artifact")
     r.set_defaults(func=cmd_reproduce)
     return p

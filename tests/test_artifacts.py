@@ -39,3 +39,16 @@ def test_committed_scenario_outputs_are_fresh(path):
         assert committed.is_file(), f"{committed} missing: run `nnstab reproduce`"
         want = data.encode() if isinstance(data, str) else data
         assert committed.read_bytes() == want, f"{committed} is stale: run `nnstab reproduce`"
+
+
+def test_committed_campaign_report_is_fresh():
+    from nnstab_sym import campaign
+    from nnstab_sym.cli import _cwd
+
+    path = verify_dir() / "campaigns" / "default.toml"
+    with _cwd(verify_dir().parent):
+        files = campaign.files(campaign.run(campaign.load(path)))
+    for name, data in files.items():
+        committed = path.with_suffix("") / name
+        want = data.encode() if isinstance(data, str) else data
+        assert committed.is_file() and committed.read_bytes() == want, f"{committed} is stale: run `nnstab verify`"

@@ -1,0 +1,130 @@
+"""Rigorous enclosures of SymPy expressions over boxes, with Arb balls (python-flint).
+
+Ball arithmetic is outward-rounded; what midpoint-radius balls do poorly we do from
+endpoints: even powers and |x| from |x|'s lower and upper bounds, min/max from bounds.
+sin x / x uses Arb's own ``sinc`` (rigorous through 0); a division by a ball containing 0
+gives an indeterminate ball, which the branch and bound treats as undecided.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import sympy as sp
+from flint import arb
+
+from .functions import Sinc
+
+Env = Mapping[sp.Symbol, arb]
+
+
+def interval(lo: float, hi: float) -> arb:
+    """The ball that encloses [lo, hi]."""
+    return arb(lo).union(arb(hi)) if lo != hi else arb(lo)
+
+
+def _from_bounds(lo: arb, hi: arb) -> arb:
+    return lo.union(hi)
+
+
+def _even_power(x: arb, k: int) -> arb:
+    lo, hi = x.abs_lower(), x.abs_upper()
+    return _from_bounds(lo**k, hi**k)
+
+
+def _pow(x: arb, k: int) -> arb:
+    if k == 0:
+        return arb(1)
+    if k < 0:
+        return 1 / _pow(x, -k)
+    if k % 2 == 0:
+        return _even_power(x, k)
+    return x**k
+
+
+def _abs(x: arb) -> arb:
+    return _from_bounds(x.abs_lower(), x.abs_upper())
+
+
+def _min(a: arb, b: arb) -> arb:
+    return _from_bounds(a.lower().min(b.lower()), a.upper().min(b.upper()))
+
+
+def _max(a: arb, b: arb) -> arb:
+    return _from_bounds(a.lower().max(b.lower()), a.upper().max(b.upper()))
+
+
+UNARY = {sp.sin: arb.sin, sp.cos: arb.cos, sp.exp: arb.exp, sp.tanh: arb.tanh, sp.Abs: _abs, Sinc: arb.sinc}
+
+
+def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[Sequence[arb]], arb]:
+    """Compile once; the result maps a list of balls (in the order of `symbols`) to a ball."""
+    replacements, (reduced,) = sp.cse([expr], symbols=sp.numbered_symbols("_iv"), order="none")
+    index = {s: i for i, s in enumerate(symbols)}
+    steps: list[tuple[int, Callable]] = []
+    slot: dict[sp.Symbol, int] = dict(index)
+
+    def node(e) -> Callable[[list], arb]:
+        if isinstance(e, sp.Symbol):
+            i = slot[e]
+            return lambda v: v[i]
+        if e.is_Rational:
+            c = arb(sp.Rational(e).p) / arb(sp.Rational(e).q)
+            return lambda v: c
+        if e.is_Number:
+            c = arb(float(e))  # a float constant is taken as exact
+            return lambda v: c
+        if e is sp.pi:
+            c = arb.pi()
+            return lambda v: c
+        f = e.func
+        if f in UNARY:
+            g, a = UNARY[f], node(e.args[0])
+            return lambda v: g(a(v))
+        if isinstance(e, sp.Add):
+            parts = [node(a) for a in e.args]
+            return lambda v: sum((p(v) for p in parts[1:]), parts[0](v))
+        if isinstance(e, sp.Mul):
+            parts = [node(a) for a in e.args]
+
+            def mul(v):
+                out = parts[0](v)
+                for p in parts[1:]:
+                    out = out * p(v)
+                return out
+            return mul
+        if isinstance(e, sp.Pow):
+            b, ex = e.args
+            base = node(b)
+            if ex.is_Integer:
+                k = int(ex)
+                return lambda v: _pow(base(v), k)
+            if ex == sp.S.Half:
+                return lambda v: base(v).nonnegative_part().sqrt()
+            if ex.is_Rational:
+                p, q = int(ex.p), int(ex.q)
+                return lambda v: _pow(base(v).nonnegative_part().root(q), p)
+        if isinstance(e, sp.Min | sp.Max):
+            parts, comb = [node(a) for a in e.args], (_min if isinstance(e, sp.Min) else _max)
+
+            def mm(v):
+                out = parts[0](v)
+                for p in parts[1:]:
+                    out = comb(out, p(v))
+                return out
+            return mm
+        raise TypeError(f"no interval rule for {f.__name__}")
+
+    for sym, sub in replacements:
+        slot[sym] = len(slot)
+        steps.append((slot[sym], node(sub)))
+    final = node(reduced)
+    n = len(slot)
+
+    def run(values: Sequence[arb]) -> arb:
+        v = list(values) + [None] * (n - len(values))
+        for i, f in steps:
+            v[i] = f(v)
+        return final(v)
+
+    return run

@@ -1,0 +1,127 @@
+"""Inequality claims of the proofs, as data for the verification engine, and their mutants.
+
+Every margin and premise is taken from the derivation (lyapunov.py, dynamics.py); the
+numbers substituted (gains, the constants of Lemma 3) come from the campaign file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import sympy as sp
+
+from . import lyapunov as ly
+from .dynamics import derive
+from .matrix_norms import vec_norm
+from .platforms import get_platform
+from .symbols import Z_M, e1, e3, e4, e5, k1, k2, k3, kappa
+from .verification import Inequality, with_values
+
+E4 = (e1, e3, e4, e5)
+UNIT4 = ((-1.0, 1.0),) * 4
+
+
+def gain_values(g: dict[str, float]) -> dict[sp.Symbol, float]:
+    return {k1: g["k1"], k2: g["k2"], k3: g["k3"]}
+
+
+def claim_54(gains: dict[str, float]) -> Inequality:
+    """(54): the first four terms are negative away from 0 (margin = −terms)."""
+    base = Inequality("t1.54", ("53", "54"), "the first four terms of (54) are < 0 for e ≠ 0 at the given gains",
+                      E4, -ly.kinematic_54(), UNIT4, homogeneous=True,
+                      assumptions=("k1 > k2/4, k2 > 0, k3 > 1/4 (the derived exact condition)",))
+    return with_values(base, gain_values(gains))
+
+
+def claim_54_assumption4() -> Inequality:
+    """(54) under Assumption 4 alone: the gains are variables of the claim, K > 0 only."""
+    box = UNIT4 + ((0.01, 10.0),) * 3
+    return Inequality("t1.54-A4", ("54", "A4"), "(54)'s first four terms are < 0 for ‖e‖ ≥ 1/2 under K > 0 alone",
+                      E4 + (k1, k2, k3), -ly.kinematic_54(), box, premise=sum(v**2 for v in E4) - sp.Rational(1, 4),
+                      expected="fails", assumptions=("Assumption 4 only",))
+
+
+def claim_55_57(constants: dict[str, float], slack: float) -> Inequality:
+    """(55)–(57): the brace is positive once ‖e_c‖ > (1+slack)b_c or ‖Z̃‖_F > (1+slack)b_z."""
+    sub = {ly.K4min: constants["K4min"], ly.C0: constants["C0"], ly.C1: constants["C1"], kappa: constants["kappa"],
+           Z_M: constants["Z_M"]}
+    bc, bz = ly.b_c().xreplace(sub), ly.b_z().xreplace(sub)
+    s = sp.nsimplify(1 + slack)
+    premise = sp.Max(ly.r_c - s * bc, ly.z - s * bz)
+    hi_rc, hi_z = 10 * float(bc), 3 * float(bz)
+    base = Inequality("t1.55-57", ("55", "56", "57"),
+                      f"the brace of (55) is > 0 where ‖e_c‖ > {float(s):g}·b_c or ‖Z̃‖_F > {float(s):g}·b_z",
+                      (ly.r_c, ly.z), ly.brace_55(), ((0.0, hi_rc), (0.0, hi_z)), premise=premise,
+                      assumptions=tuple(f"{k} = {v:g}" for k, v in constants.items()))
+    return with_values(base, sub)
+
+
+def claim_67(gains: dict[str, float]) -> Inequality:
+    """(62)–(67): V̇ < 0 wherever ‖e13‖ > b13(‖e_c‖)."""
+    premise = vec_norm(ly.e13()) - ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5])))
+    base = Inequality("ly.67", ("62", "63", "64", "65", "66", "67"),
+                      "V̇ of (60) is < 0 wherever ‖e13‖ > b13(‖e_c‖)", E4, -ly.V_dot_closed_loop(), UNIT4,
+                      premise=premise, homogeneous=True)
+    return with_values(base, gain_values(gains))
+
+
+def claim_50(n_hidden: int = 10, n_in: int = 7) -> Inequality:
+    """(50): tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F for matrices of the paper's shapes."""
+    n = (n_hidden + 1) * 2 + n_in * n_hidden
+    zt = sp.symbols(f"zt0:{n}", real=True)
+    zz = sp.symbols(f"z0:{n}", real=True)
+    inner = sum(a * (b - a) for a, b in zip(zt, zz, strict=True))  # tr{Z̃ᵀ(Z − Z̃)} over the blocks of Z
+    nzt, nz = sp.sqrt(sum(a**2 for a in zt)), sp.sqrt(sum(b**2 for b in zz))
+    margin = nzt * nz - nzt**2 - inner
+    return Inequality("nn.50", ("50",), "tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F (Ŵ 11×2, V̂ 7×10 blocks)",
+                      zt + zz, margin, ((-1.0, 1.0),) * (2 * n), strict=False,
+                      methods=("sampling", "falsification"), note="184 variables: no interval certificate")
+
+
+def claim_mbar_spd(platform: str) -> Inequality:
+    """(9): M̄ ≻ 0 over the platform's angles, at its default parameters (Sylvester minors)."""
+    model = derive(get_platform(platform))
+    p = model.platform
+    values = {s: sp.nsimplify(v) for s, v in p.params.items()}
+    M = model.Mbar.xreplace(values)
+    minors = [sp.simplify(M[:k, :k].det()) for k in range(1, M.rows + 1)]
+    angles = tuple(a for a in p.angles if any(m.has(a) for m in minors))
+    variables = angles or (p.angles[0],)
+    return Inequality(f"struct.{platform}.Mbar-spd", ("9",), f"M̄ of {platform} is positive definite "
+                      "(leading minors > 0) for every angle", variables, sp.Min(*minors),
+                      ((-float(sp.pi), float(sp.pi)),) * len(variables), assumptions=("default parameters",))
+
+
+def true_claims(gains: dict[str, float], constants: dict[str, float], slack: float) -> list[Inequality]:
+    return [claim_54(gains), claim_55_57(constants, slack), claim_67(gains), claim_50(),
+            claim_mbar_spd("tricycle"), claim_mbar_spd("diffdrive")]
+
+
+def mutants(gains: dict[str, float], constants: dict[str, float], slack: float) -> list[Inequality]:
+    """Wrong claims the engine must reject, each with a counterexample."""
+    c67 = claim_67(gains)
+    g = gain_values(gains)
+    vdot = ly.V_dot_closed_loop().xreplace({k: sp.nsimplify(v) for k, v in g.items()})
+    b13 = ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5]))).xreplace({k: sp.nsimplify(v) for k, v in g.items()})
+    c55 = claim_55_57(constants, slack)
+    weak = dict(gains, k1=gains["k2"] / 5)  # k1 > k2/8 holds, k1 > k2/4 does not
+    c50 = claim_50()
+    nzt = sp.sqrt(sum(v**2 for v in c50.variables[: len(c50.variables) // 2]))
+    return [
+        replace(c67, id="mut.67-flipped-sign", statement="V̇ with its sign flipped", margin=vdot, expected="fails"),
+        replace(c67, id="mut.67-dropped-term", statement="V̇ without −k3e3²",
+                margin=-(vdot + g[k3] * e3**2), expected="fails"),
+        replace(c67, id="mut.67-small-b13", statement="b13 replaced by b13/10",
+                premise=vec_norm(ly.e13()) - b13 / 10, expected="fails"),
+        replace(claim_54(weak), id="mut.54-weak-gain",
+                statement=f"(54) at k1 = {weak['k1']:g} admitted by a weakened condition k1 > k2/8", expected="fails"),
+        replace(c55, id="mut.57-small-bz", statement="‖Z̃‖_F > b_z/2 alone claimed to make the brace positive",
+                premise=ly.z - _bz(constants) / 2, expected="fails"),
+        replace(c50, id="mut.50-too-strong", statement="(50) with −2‖Z̃‖²_F",
+                margin=c50.margin - nzt**2, expected="fails"),
+    ]
+
+
+def _bz(constants: dict[str, float]) -> sp.Expr:
+    sub = {ly.C0: constants["C0"], ly.C1: constants["C1"], kappa: constants["kappa"], Z_M: constants["Z_M"]}
+    return ly.b_z().xreplace(sub)
