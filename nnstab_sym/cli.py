@@ -10,8 +10,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from . import errors
-from .paths import verify_dir
+from .paths import generated_dir, verify_dir
 from .reports import summary_lines, write_all
 
 
@@ -47,7 +49,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"warning: {w}", file=sys.stderr)
     out = Path(args.out) if args.out else Path(args.scenario).with_suffix("")
     t0 = time.perf_counter()
-    files, result = scenario_report.run(sc)
+    files, result = scenario_report.run(sc, backend=args.backend)
     write_all({out / name: data for name, data in files.items()})
     elapsed = time.perf_counter() - t0
     for mode, m in result["controllers"].items():
@@ -95,11 +97,48 @@ def _cwd(path: Path):
         os.chdir(old)
 
 
+def cmd_codegen(args: argparse.Namespace) -> int:
+    from . import cbuild, codegen, scenario
+
+    out = Path(args.out) if args.out else generated_dir()
+    sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    files = codegen.generate(sc, args.only)
+    if out.exists() and not os.access(out, os.W_OK):
+        raise errors.UsageError(f"cannot write to {out}: permission denied")
+    write_all({out / name: text for name, text in files.items()})
+    print(f"wrote {len(files)} files under {out}")
+    if not args.build:
+        return 0
+    build = cbuild.make(out, out / "build")
+    t0 = time.perf_counter()
+    demo = cbuild.run_demo(build, build / "demo.csv")
+    print(f"built with make; the C demo ran in {time.perf_counter() - t0:.2f} s (including writing its CSV)")
+    from .simulation import simulate
+
+    ref = simulate(sc, "nn")
+    diff = float(np.abs(demo[:, 1:7] - ref.X[:, :6]).max())
+    print(f"C demo vs `nnstab simulate` (CasADi VM) on {sc.name}: max abs state difference {diff:.3g}")
+    return 0 if diff < 1e-9 else 1
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from . import bench
+
+    out = Path(args.out) if args.out else verify_dir() / "bench"
+    r = bench.run()
+    write_all({out / "bench.md": bench.markdown(r), out / "bench.json": json.dumps(r, indent=2) + "\n"})
+    print(bench.markdown(r))
+    return 0
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     status = cmd_derive(argparse.Namespace(platform=None, out=None))
     for path in scenario_files():
-        status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None)))
+        status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="vm")))
     status = max(status, cmd_verify(argparse.Namespace(campaign=None, out=None, samples=None, seed=None)))
+    status = max(status, cmd_codegen(argparse.Namespace(out=None, only=None, build=True)))
     return status
 
 
@@ -113,6 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="simulate a scenario file (TOML) and write figures, metrics, CSV")
     s.add_argument("scenario", help="scenario file, e.g. verify/scenarios/paper-smooth.toml")
     s.add_argument("--out", help="output folder (default: beside the scenario, named after it)")
+    s.add_argument("--backend", choices=["vm", "c"], default="vm",
+                   help="RK4 step: CasADi's VM (default) or the generated C of generated/")
     s.set_defaults(func=cmd_simulate)
     v = sub.add_parser("verify", help="run a verification campaign (default: verify/campaigns/default.toml)")
     v.add_argument("campaign", nargs="?", help="campaign file (TOML)")
@@ -120,6 +161,14 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--samples", type=int, help="samples per claim (overrides the campaign)")
     v.add_argument("--seed", type=int, help="seed (overrides the campaign)")
     v.set_defaults(func=cmd_verify)
+    c = sub.add_parser("codegen", help="generate the C code into generated/ (and build it with --build)")
+    c.add_argument("--out", help="output folder (default: generated/)")
+    c.add_argument("--only", nargs="+", metavar="NAME", help="only these functions (no wrapper, demo or build files)")
+    c.add_argument("--build", action="store_true", help="build with the Makefile, run the demo, compare with Python")
+    c.set_defaults(func=cmd_codegen)
+    b = sub.add_parser("bench", help="measure speeds; writes verify/bench/bench.md (machine-dependent)")
+    b.add_argument("--out", help="output folder (default: verify/bench)")
+    b.set_defaults(func=cmd_bench)
     r = sub.add_parser("reproduce", help="the main job: refresh every committed artifact")
     r.set_defaults(func=cmd_reproduce)
     return p

@@ -52,8 +52,8 @@ def integration_checks(sc: Scenario, main) -> dict:
     return out
 
 
-def run(sc: Scenario) -> tuple[dict[str, str | bytes], dict]:
-    runs = {mode: simulate(sc, mode) for mode in sc.controllers}
+def run(sc: Scenario, backend: str = "vm") -> tuple[dict[str, str | bytes], dict]:
+    runs = {mode: simulate(sc, mode, backend=backend) for mode in sc.controllers}
     main = runs[sc.controllers[0]]
     table = {mode: metrics(sc, tr) for mode, tr in runs.items()}
     checks = integration_checks(sc, main) if sc.reference_check else {}

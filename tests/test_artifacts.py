@@ -52,3 +52,16 @@ def test_committed_campaign_report_is_fresh():
         committed = path.with_suffix("") / name
         want = data.encode() if isinstance(data, str) else data
         assert committed.is_file() and committed.read_bytes() == want, f"{committed} is stale: run `nnstab verify`"
+
+
+def test_committed_generated_c_is_fresh():
+    from nnstab_sym import codegen, scenario
+    from nnstab_sym.paths import generated_dir
+
+    sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    files = codegen.generate(sc)
+    for name, text in files.items():
+        committed = generated_dir() / name
+        assert committed.is_file() and committed.read_text() == text, f"{committed} is stale: run `nnstab codegen`"
+    present = {p.name for p in generated_dir().iterdir() if p.is_file()}
+    assert present == set(files), f"unexpected files in generated/: {sorted(present - set(files))}"

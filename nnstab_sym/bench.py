@@ -1,0 +1,230 @@
+# ruff: noqa: E501  (the C template below)
+"""`nnstab bench`: measured speeds, written to a committed table (machine-dependent, dated).
+
+Everything here is a measurement on the machine that runs it; nothing is asserted in tests.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from . import cbuild, codegen
+from .checkers import NUMPY_FUNCS
+from .paths import generated_dir, verify_dir
+from .scenario import load
+from .simulation import compiled, initial_state, param_vector, simulate
+from .symbols import t as t_sym
+
+BENCH_C = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+#include "nnstab.h"
+#include "nnstab_scenario.h"
+
+static double now(void) { struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts); return ts.tv_sec + 1e-9 * ts.tv_nsec; }
+#define N 4096
+static double a[N], b[N];
+volatile double sink;
+
+static double op_ns(int op, long reps) {
+  long r; int i; double t0, s = 0;
+  for (i = 0; i < N; ++i) { a[i] = 0.5 + 1e-4 * i; b[i] = 1.0 + 1e-5 * i; }
+  t0 = now();
+  for (r = 0; r < reps; ++r) {
+    switch (op) {
+      case 0: for (i = 0; i < N; ++i) a[i] = a[i] + b[i] * 1e-9; break;           /* add (+ mul) */
+      case 1: for (i = 0; i < N; ++i) a[i] = a[i] * b[i]; break;                  /* mul */
+      case 2: for (i = 0; i < N; ++i) a[i] = b[i] / a[i]; break;                  /* div */
+      case 3: for (i = 0; i < N; ++i) a[i] = exp(-a[i]); break;                   /* exp */
+      case 4: for (i = 0; i < N; ++i) a[i] = sin(a[i]) + cos(b[i]); break;        /* sin + cos */
+      case 5: for (i = 0; i < N; ++i) a[i] = sqrt(a[i] + b[i]); break;            /* sqrt (+ add) */
+    }
+    s += a[r % N];
+  }
+  sink = s;
+  return (now() - t0) / ((double)reps * N) * 1e9;
+}
+
+int main(void) {
+  static double traj[(SCENARIO_STEPS / SCENARIO_LOG_EVERY + 1) * NNSTAB_NX];
+  double x[NNSTAB_NX], y[NNSTAB_NX], t0, tstep, tctl, tsim, tau[2], xr, W[NNSTAB_NW], V[NNSTAB_NV], pc[NNSTAB_NPC];
+  long k, n = 20000;
+  int i;
+  memcpy(x, scenario_x0, sizeof x);
+  t0 = now();
+  for (k = 0; k < n; ++k) { nnstab_step(SCENARIO_LAW, x, 1e-3 * k, 1e-3, scenario_p, y); memcpy(x, y, sizeof x); }
+  tstep = (now() - t0) / n * 1e6;
+  for (i = 0; i < NNSTAB_NPC; ++i) pc[i] = 1.0;
+  t0 = now();
+  for (k = 0; k < n; ++k)
+    nnstab_control(SCENARIO_LAW, x, x + 3, 1e-3 * k, x[5], x + 6, x + 6 + NNSTAB_NW, 1e-3, pc, tau, &xr, W, V);
+  tctl = (now() - t0) / n * 1e6;
+  t0 = now();
+  nnstab_simulate(SCENARIO_LAW, scenario_x0, 0.0, SCENARIO_DT, scenario_p, SCENARIO_STEPS, SCENARIO_LOG_EVERY, traj);
+  tsim = now() - t0;
+  printf("{\"step_us\": %.6g, \"control_us\": %.6g, \"scenario_s\": %.6g, \"ops_ns\": [%.4g, %.4g, %.4g, %.4g, %.4g, %.4g], \"sink\": %g}\n",
+         tstep, tctl, tsim, op_ns(0, 4000), op_ns(1, 4000), op_ns(2, 4000), op_ns(3, 1000), op_ns(4, 1000),
+         op_ns(5, 2000), traj[1] + tau[0] + y[0]);
+  return 0;
+}
+"""
+
+
+def _c_bench(opt: str) -> dict:
+    cc = cbuild.compiler()
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "bench.c"
+        src.write_text(BENCH_C)
+        exe = Path(tmp) / "bench"
+        srcs = [str(p) for p in sorted(generated_dir().glob("nnstab*.c"))]
+        p = subprocess.run([cc, "-std=c99", *opt.split(), "-I", str(generated_dir()), str(src), *srcs, "-lm", "-o",
+                            str(exe)], capture_output=True, text=True)
+        if p.returncode:
+            raise RuntimeError(p.stderr)
+        out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    return json.loads(out)
+
+
+def _timeit(fn, n: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t0) / n
+
+
+def run() -> dict:
+    sc = load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    comp = compiled(sc.law, sc.n_hidden)
+    x, p = initial_state(sc), param_vector(sc, "nn")
+    res: dict = {"date": time.strftime("%Y-%m-%d"), "machine": _machine(), "versions": _versions()}
+    res["c_O2"] = _c_bench("-O2")
+    res["c_O3_native"] = _c_bench("-O3 -march=native")
+    res["vm_call_us"] = 1e6 * _timeit(lambda: comp.step(x, 0.0, 1e-3, p), 2000)
+    t0 = time.perf_counter()
+    simulate(sc, "nn")
+    res["vm_mapaccum_scenario_s"] = time.perf_counter() - t0
+    res["vm_mapaccum_step_us"] = 1e6 * res["vm_mapaccum_scenario_s"] / sc.n_steps
+    m = comp.model
+    f = sp.lambdify([m.state, [t_sym], m.params], list(m.rhs), modules=[NUMPY_FUNCS, "numpy"], cse=True)
+
+    def rhs(tt, xx):
+        return np.array(f(xx, [tt], p), dtype=float)
+
+    def np_step(xx, tt=0.0, dt=1e-3):
+        k1 = rhs(tt, xx)
+        k2 = rhs(tt + dt / 2, xx + dt / 2 * k1)
+        k3 = rhs(tt + dt / 2, xx + dt / 2 * k2)
+        k4 = rhs(tt + dt, xx + dt * k3)
+        return xx + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    res["numpy_step_us"] = 1e6 * _timeit(lambda: np_step(x), 300)
+    from scipy.integrate import solve_ivp
+
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, 1.0), x, method="RK45", rtol=1e-8, atol=1e-10)
+    res["scipy_1s_s"] = time.perf_counter() - t0
+    res["scipy_nfev"] = int(sol.nfev)
+    res["scipy_rhs_us"] = 1e6 * res["scipy_1s_s"] / sol.nfev
+    classes = codegen.op_classes(_step_fn(sc.law))
+    costs = dict(zip(["add/sub", "mul", "div", "exp/log", "sin/cos", "sqrt"], res["c_O2"]["ops_ns"], strict=True))
+    costs["sin/cos"] /= 2  # the loop does one sin and one cos
+    costs["compare/select"] = costs["add/sub"]
+    bound = sum(classes[k] * costs[k] for k in costs) / 1e3  # µs; memory ops counted as free
+    res["op_costs_ns"] = costs
+    res["op_classes"] = classes
+    res["bound_us"] = bound
+    res.update(_verification())
+    return res
+
+
+def _step_fn(law: str) -> ca.Function:
+    return compiled(law, 10).step
+
+
+def _verification() -> dict:
+    from . import lyapunov_claims as lc
+    from .verification import certificate, sampling
+
+    out = {}
+    claim = lc.claim_67({"k1": 10.0, "k2": 5.0, "k3": 4.0})
+    r = sampling(claim, 10_000_000, 0)
+    out["sampling_67_evals_per_s"] = r.samples / r.seconds
+    c = certificate(claim)
+    out["certificate_67_s"], out["certificate_67_boxes"] = c.seconds, c.samples
+    t0 = time.perf_counter()
+    p = subprocess.run(["nnstab", "verify", "--out", tempfile.mkdtemp()], capture_output=True, text=True,
+                       cwd=verify_dir().parent)
+    out["default_campaign_s"] = time.perf_counter() - t0
+    out["default_campaign_exit"] = p.returncode
+    return out
+
+
+def _machine() -> str:
+    model = "?"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}"
+
+
+def _versions() -> str:
+    import flint
+    import scipy
+
+    gcc = subprocess.run([cbuild.compiler(), "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    return (f"Python {platform.python_version()}, CasADi {ca.__version__}, NumPy {np.__version__}, SciPy "
+            f"{scipy.__version__}, SymPy {sp.__version__}, python-flint {flint.__version__}, {gcc}")
+
+
+def markdown(r: dict) -> str:
+    o2, o3 = r["c_O2"], r["c_O3_native"]
+    ratio = r["numpy_step_us"] / o2["step_us"]
+    rows = [
+        ("generated C, -O2: one RK4 step of the 98-state loop", f"{o2['step_us']:.3g} µs",
+         f"{1e6 / o2['step_us']:.3g} steps/s"),
+        ("generated C, -O3 -march=native: one RK4 step", f"{o3['step_us']:.3g} µs", f"{1e6 / o3['step_us']:.3g} steps/s"),
+        ("generated C, -O2: one controller call", f"{o2['control_us']:.3g} µs", ""),
+        ("generated C, -O3 -march=native: one controller call", f"{o3['control_us']:.3g} µs", ""),
+        ("CasADi VM called from Python, one step", f"{r['vm_call_us']:.3g} µs", ""),
+        ("CasADi VM in mapaccum (no Python loop), per step", f"{r['vm_mapaccum_step_us']:.3g} µs", ""),
+        ("plain NumPy (SymPy-lambdified right-hand side, RK4), one step", f"{r['numpy_step_us']:.3g} µs", ""),
+        ("SciPy solve_ivp RK45 on the same right-hand side, per evaluation", f"{r['scipy_rhs_us']:.3g} µs",
+         f"1 s of simulated time: {r['scipy_1s_s']:.3g} s, {r['scipy_nfev']} evaluations"),
+        ("30 s paper scenario (30 000 steps), generated C -O2", f"{o2['scenario_s']:.3g} s", "target < 0.2 s"),
+        ("30 s paper scenario, generated C -O3 -march=native", f"{o3['scenario_s']:.3g} s", ""),
+        ("30 s paper scenario, CasADi VM (mapaccum)", f"{r['vm_mapaccum_scenario_s']:.3g} s", ""),
+        ("per-op bound for one step (op histogram × measured op costs)", f"{r['bound_us']:.3g} µs",
+         f"C -O2 at {100 * r['bound_us'] / o2['step_us']:.0f}% of the bound (target ≥ 50%)"),
+        ("speed-up of C -O2 over plain NumPy per step", f"{ratio:.0f}×", "target ≥ 300×"),
+        ("sampling (62)–(67), evaluations per second, one core", f"{r['sampling_67_evals_per_s']:.3g}",
+         "target ≥ 1e7"),
+        ("certificate of (67), Arb branch and bound", f"{r['certificate_67_s']:.3g} s",
+         f"{r['certificate_67_boxes']} boxes (4-D faces; target < 60 s)"),
+        ("default campaign (`nnstab verify`)", f"{r['default_campaign_s']:.3g} s",
+         f"exit {r['default_campaign_exit']} (target < 120 s)"),
+    ]
+    ops = ", ".join(f"{k} {v:.3g} ns" for k, v in r["op_costs_ns"].items())
+    out = ["# Benchmarks", "", f"Measured by `nnstab bench` on {r['date']}: {r['machine']}; {r['versions']}. "
+           "These are measurements on that machine, not results a test checks; rerun `nnstab bench` to refresh.",
+           "", "| what | measured | note |", "|---|---|---|"]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    out += ["", f"Op costs (throughput, -O2): {ops}. Op classes of the step: "
+            + ", ".join(f"{k} {v}" for k, v in r["op_classes"].items()) + ".", ""]
+    return "\n".join(out)

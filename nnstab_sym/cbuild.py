@@ -1,0 +1,47 @@
+"""Building generated/ with its Makefile, running the C demo, loading the library."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .errors import UsageError
+
+
+def compiler() -> str:
+    cc = os.environ.get("CC", "gcc")
+    if shutil.which(cc) is None:
+        raise UsageError(f"C compiler '{cc}' not found (set CC or install gcc)")
+    if shutil.which("make") is None:
+        raise UsageError("'make' not found")
+    return cc
+
+
+def make(src: Path, build: Path, opt: str = "-O2", extra_cflags: str = "") -> Path:
+    """`make` in src with objects and binaries in build; returns build."""
+    cc = compiler()
+    cflags = f"-std=c99 -Wall -Wextra -Werror -pedantic {opt} {extra_cflags}".strip()
+    p = subprocess.run(["make", "-s", "-C", str(src), f"BUILD={build}", f"CC={cc}", f"CFLAGS={cflags}"],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        lines = p.stderr.strip().splitlines() or ["?"]
+        first = next((ln for ln in lines if "error" in ln), lines[-1])
+        raise UsageError(f"building generated C failed: {first.strip()}")
+    return build
+
+
+def run_demo(build: Path, out_csv: Path) -> np.ndarray:
+    p = subprocess.run([str(build / "nnstab_demo"), str(out_csv)], capture_output=True, text=True)
+    if p.returncode != 0:
+        raise UsageError(f"the C demo failed: {p.stderr.strip()}")
+    return np.loadtxt(out_csv, delimiter=",", skiprows=1)
+
+
+def external(name: str, build: Path) -> ca.Function:
+    """A generated function from the compiled shared library, as a CasADi Function."""
+    return ca.external(name, str(build / "libnnstab.so"))

@@ -1,0 +1,210 @@
+"""Generated C: strict builds, sanitizers, no allocation or globals, equivalence C = VM = SymPy, the demo."""
+
+import ctypes
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from nnstab_sym import cbuild, codegen
+from nnstab_sym import simulation as sim
+from nnstab_sym.checkers import NUMPY_FUNCS
+from nnstab_sym.paths import generated_dir, verify_dir
+from nnstab_sym.scenario import load, parse
+from nnstab_sym.symbols import t as t_sym
+
+GEN = generated_dir()
+HARNESS = Path(__file__).parent / "c" / "harness.c"
+STRICT = "-std=c99 -Wall -Wextra -Werror -pedantic"
+INSTRUCTIONS = {"nnstab_step_smooth": 6617, "nnstab_step_exponential": 6858, "nnstab_controller_smooth": 1510,
+                "nnstab_controller_exponential": 1561, "nnstab_law_smooth": 92, "nnstab_law_exponential": 161}
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+
+
+@pytest.fixture(scope="module")
+def build(tmp_path_factory):
+    return cbuild.make(GEN, tmp_path_factory.mktemp("build"))
+
+
+def _sources():
+    return [str(p) for p in sorted(GEN.glob("nnstab*.c"))]
+
+
+def test_instruction_counts_are_guarded():
+    counts = codegen.instruction_counts()
+    for name, n in counts.items():
+        assert n <= 1.15 * INSTRUCTIONS[name], f"{name}: {n} SX instructions, the lowering blew up"
+
+
+def test_strict_gcc_build_and_objects(build):
+    objs = sorted(build.glob("*.o"))
+    assert len(objs) == len(_sources())
+    for o in objs:
+        undefined = subprocess.run(["nm", "-u", str(o)], capture_output=True, text=True).stdout.split()
+        assert not {"malloc", "calloc", "realloc", "free"} & set(undefined), o.name
+        table = subprocess.run(["nm", str(o)], capture_output=True, text=True).stdout.splitlines()
+        writable = [ln for ln in table if len(ln.split()) == 3 and ln.split()[1] in "BbDdGgSs"]
+        assert writable == [], f"{o.name} has global mutable state: {writable}"
+
+
+@pytest.mark.skipif(shutil.which("clang") is None, reason="clang not installed")
+def test_strict_clang_build(tmp_path):
+    p = subprocess.run(["clang", *STRICT.split(), "-O2", "-c", *_sources()], cwd=tmp_path, capture_output=True,
+                       text=True)
+    assert p.returncode == 0, p.stderr
+
+
+def _states(law, n, rng):
+    comp = sim.compiled(law, 10)
+    X = np.zeros((n, comp.model.n_state))
+    X[:, :3] = rng.uniform(-1.5, 1.5, (n, 3))
+    X[:, 3:5] = rng.uniform(-1, 1, (n, 2))
+    X[:, 5] = rng.uniform(-1, 1, n)
+    X[:, 6:] = rng.uniform(-0.5, 0.5, (n, comp.model.n_state - 6))
+    return X
+
+
+def _params(law):
+    return sim.param_vector(parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]},
+                                   "params": {"fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.5, "d": 0.1}}), "nn")
+
+
+def _close(a, b, rel=1e-12):
+    scale = np.maximum(np.abs(b), np.abs(b).max(axis=0, keepdims=True))
+    return float(np.max(np.abs(a - b) / np.maximum(scale, 1e-300)))
+
+
+@pytest.mark.parametrize("law", codegen.LAWS)
+def test_c_vm_and_sympy_agree_on_10k_states(build, law):
+    n = 10_000
+    rng = np.random.default_rng(7)
+    X, T = _states(law, n, rng), rng.uniform(0, 20, n)
+    p, dt = _params(law), 1e-3
+    vm = np.array(sim.compiled(law, 10).step.map(n)(X.T, T[None, :], dt, p)).T
+    c = np.array(cbuild.external(f"nnstab_step_{law}", build).map(n)(X.T, T[None, :], dt, p)).T
+    m = sim.compiled(law, 10).model
+    f = sp.lambdify([m.state, [t_sym], m.params], list(m.rhs), modules=[NUMPY_FUNCS, "numpy"], cse=True)
+
+    def rhs(x, tt):
+        return np.array(f(x.T, [tt], p), dtype=float).T
+
+    k1 = rhs(X, T)
+    k2 = rhs(X + dt / 2 * k1, T + dt / 2)
+    k3 = rhs(X + dt / 2 * k2, T + dt / 2)
+    k4 = rhs(X + dt * k3, T + dt)
+    ref = X + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)  # RK4 on SymPy's own numeric code
+    assert _close(c, vm) <= 1e-12
+    assert _close(c, ref) <= 1e-12
+
+
+def test_controller_matches_the_closed_loop(build):
+    law = "smooth"
+    rng = np.random.default_rng(3)
+    comp = sim.compiled(law, 10)
+    x = _states(law, 1, rng)[0]
+    p = _params(law)
+    tt, dt = 0.7, 1e-3
+    names = [str(s) for s in codegen.controller_params(law)]
+    pc = np.array([p[[q.name for q in sim.params_spec()].index(nm)] for nm in names])
+    ctrl = cbuild.external("nnstab_controller_smooth", build)
+    tau, xr_next, W_next, V_next = (np.array(o).ravel() for o in
+                                    ctrl(x[0:3], x[3:5], tt, x[5], x[6:28], x[28:98], dt, pc))
+    tau_cl = np.array(comp.outputs(x, tt, p)[0]).ravel()
+    xdot = np.array(comp.rhs(x, tt, p)).ravel()
+    assert np.allclose(tau, tau_cl, rtol=1e-12, atol=1e-14)
+    assert np.allclose(np.concatenate([xr_next.ravel(), W_next, V_next]), x[5:] + dt * xdot[5:], rtol=1e-12,
+                       atol=1e-14)
+
+
+def _trap_records(law):
+    sc = parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]}})
+    x0, p = sim.initial_state(sc), sim.param_vector(sc, "nn")
+    eps = sc.param_values()["eps"]
+    comp = sim.compiled(law, 10)
+    recs = []
+    for pose, tt in (([0.3, 0.2, 0.0], 0.7), ([0, 0, 0], 0.0), ([eps, 0, 0], 1.0)):  # e3 = 0, ρ = 0, ‖e_p‖ = ε
+        s = x0.copy()
+        s[:3] = pose
+        if pose == [0, 0, 0]:
+            s[5] = 0.0
+        recs.append((s, tt))
+    s = x0.copy()
+    s[3:5] = np.array(comp.outputs(s, 0.3, p)[3]).ravel()  # e_c = 0
+    recs.append((s, 0.3))
+    return recs, p
+
+
+def test_sanitizer_build_random_and_singular_states(tmp_path):
+    exe = tmp_path / "harness"
+    cmd = ["gcc", *STRICT.split(), "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+           "-I", str(GEN), str(HARNESS), *[s for s in _sources()], "-lm", "-o", str(exe)]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    rng = np.random.default_rng(11)
+    blobs, expect = [], []
+    for code, law in enumerate(codegen.LAWS):
+        recs, pv = _trap_records(law)
+        recs += [(x, float(rng.uniform(0, 20))) for x in _states(law, 200, rng)]
+        for x, tt in recs:
+            blobs.append(np.concatenate([[code, tt, 1e-3], x, pv]))
+            expect.append(np.array(sim.compiled(law, 10).step(x, tt, 1e-3, pv)).ravel())
+    bad = np.concatenate([[0, 0.0, 1e-3], np.full(98, np.nan), _params("smooth")])
+    data = np.concatenate(blobs + [bad]).astype(np.float64).tobytes()
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=1", UBSAN_OPTIONS="halt_on_error=1")
+    r = subprocess.run([str(exe)], input=data, capture_output=True, env=env)
+    assert r.returncode == 0, r.stderr.decode()[-2000:]
+    out = np.frombuffer(r.stdout, dtype=np.float64).reshape(-1, 99)
+    assert len(out) == len(expect) + 1
+    assert np.all(out[:-1, 0] == 0) and np.isfinite(out[:-1, 1:]).all()
+    assert np.allclose(out[:-1, 1:], np.array(expect), rtol=1e-12, atol=1e-13)
+    assert out[-1, 0] == 1 and np.all(out[-1, 1:] == -12345.0)  # non-finite input: status 1, outputs untouched
+
+
+def test_c_api_rejects_non_finite_and_leaves_outputs(build):
+    lib = ctypes.CDLL(str(build / "libnnstab.so"))
+    D = ctypes.POINTER(ctypes.c_double)
+    lib.nnstab_step.argtypes = [ctypes.c_int, D, ctypes.c_double, ctypes.c_double, D, D]
+    x = np.zeros(98)
+    p = _params("smooth")
+    out = np.full(98, 7.0)
+    status = lib.nnstab_step(0, x.ctypes.data_as(D), float("inf"), 1e-3, p.ctypes.data_as(D), out.ctypes.data_as(D))
+    assert status == 1 and np.all(out == 7.0)
+    status = lib.nnstab_step(0, x.ctypes.data_as(D), 0.0, 1e-3, p.ctypes.data_as(D), out.ctypes.data_as(D))
+    assert status == 0 and np.isfinite(out).all()
+
+
+def test_demo_matches_python_simulation(build, tmp_path):
+    demo = cbuild.run_demo(build, tmp_path / "demo.csv")
+    sc = load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    ref = sim.simulate(sc, "nn")
+    assert demo.shape[0] == len(ref.t)
+    assert np.abs(demo[:, 1:7] - ref.X[:, :6]).max() < 1e-9
+
+
+def test_simulate_can_use_the_c_backend():
+    sc = parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 2.0}})
+    a, b = sim.simulate(sc, "nn", backend="vm"), sim.simulate(sc, "nn", backend="c")
+    assert np.abs(a.X - b.X).max() < 1e-12
+
+
+def _cli(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "nnstab_sym.cli", *args], capture_output=True, text=True, env=env)
+
+
+def test_codegen_bad_input_exit_2_committed_untouched(tmp_path):
+    before = {p.name: p.read_bytes() for p in GEN.glob("*.[ch]")}
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for args, needle, env in (
+        (["codegen", "--out", str(blocker / "sub")], "cannot write", None),
+        (["codegen", "--only", "nnstab_warp_drive", "--out", str(tmp_path / "o")], "unknown function", None),
+        (["codegen", "--build", "--out", str(tmp_path / "o2")], "not found", dict(os.environ, CC="no-such-cc")),
+    ):
+        p = _cli(*args, env=env)
+        assert p.returncode == 2 and needle in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert {p.name: p.read_bytes() for p in GEN.glob("*.[ch]")} == before
