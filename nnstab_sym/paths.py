@@ -17,3 +17,13 @@ def verify_dir() -> Path:
 
 def generated_dir() -> Path:
     return project_root() / "generated"
+
+
+def display_path(path: str | Path) -> str:
+    """A path as shown in reports: relative to the project when inside it (reports must not
+    depend on where the checkout lives)."""
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(project_root().resolve()).as_posix()
+    except ValueError:
+        return Path(path).name
