@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import sys
@@ -22,7 +21,7 @@ from . import lyapunov as ly  # noqa: E402
 from . import lyapunov_claims as lc  # noqa: E402
 from . import trajectory_claims as tc  # noqa: E402
 from .errors import UsageError  # noqa: E402
-from .figures import STYLE  # noqa: E402
+from .figures import STYLE, png_bytes  # noqa: E402
 from .paths import display_path  # noqa: E402
 from .scenario import load as load_scenario  # noqa: E402
 from .symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
@@ -238,13 +237,6 @@ def gain_map(c: Campaign) -> dict:
 
 
 # ---------------------------------------------------------------- report
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
-
-
 def vdot_plane(c: Campaign, rc: float = 0.2) -> bytes:
     """V̇ of (62) over (e1, e3) at e_c = rc(0.6, 0.8), the b13 circle, and where V̇ ≥ 0."""
     gains = {k1: c.gains["k1"], k2: c.gains["k2"], k3: c.gains["k3"]}
@@ -267,7 +259,7 @@ def vdot_plane(c: Campaign, rc: float = 0.2) -> bytes:
         ax.set_aspect("equal")
         ax.set_title(f"V̇ over (e1, e3), e_c = {rc}·(0.6, 0.8)")
         ax.legend(fontsize=7, loc="upper right")
-        return _png(fig)
+        return png_bytes(fig)
 
 
 def gain_map_png(gm: dict) -> bytes:
@@ -283,7 +275,7 @@ def gain_map_png(gm: dict) -> bytes:
             ax.set_ylim(k1s[0], k1s[-1])
         axs[0].set_ylabel("k1")
         axs[0].legend(fontsize=7)
-        return _png(fig)
+        return png_bytes(fig)
 
 
 def margins_png(results: list[MethodResult]) -> bytes:
@@ -296,7 +288,7 @@ def margins_png(results: list[MethodResult]) -> bytes:
             ax.stairs(counts, edges, fill=True, alpha=0.6)
             ax.set_title(f"{r.claim.id}: sampled margin", fontsize=8)
         fig.tight_layout()
-        return _png(fig)
+        return png_bytes(fig)
 
 
 def trajectory_png(results: list[MethodResult]) -> bytes:
@@ -319,7 +311,7 @@ def trajectory_png(results: list[MethodResult]) -> bytes:
             axs[1].legend(fontsize=7)
             axs[1].set_xlabel("t (s)")
         fig.tight_layout()
-        return _png(fig)
+        return png_bytes(fig)
 
 
 def _fmt(v) -> str:

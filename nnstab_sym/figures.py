@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3}
 
 
-def _png(fig) -> bytes:
+def png_bytes(fig) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
     plt.close(fig)
@@ -45,7 +45,7 @@ def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(title)
         ax.legend(loc="best", fontsize=7)
-        return _png(fig)
+        return png_bytes(fig)
 
 
 def weights(t, W: np.ndarray, title: str) -> bytes:
@@ -56,7 +56,7 @@ def weights(t, W: np.ndarray, title: str) -> bytes:
         ax.set_xlabel("t (s)")
         ax.set_ylabel("entries of Ŵ")
         ax.set_title(title)
-        return _png(fig)
+        return png_bytes(fig)
 
 
 def torques(t, tau: np.ndarray, title: str) -> bytes:
@@ -69,7 +69,7 @@ def torques(t, tau: np.ndarray, title: str) -> bytes:
         ax.set_ylabel("τ (N m)")
         ax.set_title(title)
         ax.legend(fontsize=7)
-        return _png(fig)
+        return png_bytes(fig)
 
 
 def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:
@@ -89,4 +89,4 @@ def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:
         axs[2].semilogy(t, np.maximum(V, 1e-14), lw=0.9)
         axs[2].set_ylabel("V of (60)")
         axs[2].set_xlabel("t (s)")
-        return _png(fig)
+        return png_bytes(fig)

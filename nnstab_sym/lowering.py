@@ -44,6 +44,9 @@ UNARY = {
 }
 
 
+FOLDS = {sp.Max: ca.fmax, sp.Min: ca.fmin}
+
+
 class LoweringError(TypeError):
     pass
 
@@ -106,17 +109,11 @@ class _Lowerer:
                     out = out * b
                 return 1 / out
             return b ** self(ex) if not ex.is_Number else b ** float(ex)
-        if isinstance(e, sp.Max):
+        if f in FOLDS:
             args = [self(a) for a in e.args]
             out = args[0]
             for a in args[1:]:
-                out = ca.fmax(out, a)
-            return out
-        if isinstance(e, sp.Min):
-            args = [self(a) for a in e.args]
-            out = args[0]
-            for a in args[1:]:
-                out = ca.fmin(out, a)
+                out = FOLDS[f](out, a)
             return out
         if isinstance(e, sp.Piecewise):
             out = None
