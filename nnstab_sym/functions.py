@@ -11,6 +11,15 @@ from __future__ import annotations
 import sympy as sp
 
 
+def _evalf_quotient(f, prec):
+    """Numeric value through the quotient form, with extra working precision for the
+    cancellation near 0 (the value at exactly 0 is set at construction)."""
+    x = f.args[0]
+    if not x.is_number:
+        return None
+    return f.rewrite(sp.sin).evalf(prec + 60, subs=None)._eval_evalf(prec) if x != 0 else None
+
+
 class Sinc(sp.Function):
     """sin(x)/x with Sinc(0) = 1."""
 
@@ -28,6 +37,9 @@ class Sinc(sp.Function):
 
     def _eval_rewrite_as_sin(self, x, **kwargs):
         return sp.sin(x) / x
+
+    def _eval_evalf(self, prec):
+        return _evalf_quotient(self, prec)
 
     def _eval_is_real(self):
         return self.args[0].is_real
@@ -51,6 +63,9 @@ class SincD(sp.Function):
     def _eval_rewrite_as_sin(self, x, **kwargs):
         return (x * sp.cos(x) - sp.sin(x)) / x**2
 
+    def _eval_evalf(self, prec):
+        return _evalf_quotient(self, prec)
+
     def _eval_is_real(self):
         return self.args[0].is_real
 
@@ -69,6 +84,9 @@ class SincDD(sp.Function):
 
     def _eval_rewrite_as_sin(self, x, **kwargs):
         return ((2 - x**2) * sp.sin(x) - 2 * x * sp.cos(x)) / x**3
+
+    def _eval_evalf(self, prec):
+        return _evalf_quotient(self, prec)
 
 
 SINC_FAMILY = (Sinc, SincD, SincDD)

@@ -10,11 +10,12 @@ from dataclasses import replace
 
 import sympy as sp
 
+from . import error_model as em
 from . import lyapunov as ly
-from .dynamics import derive
+from .dynamics import derive, time_derivative
 from .matrix_norms import vec_norm
 from .platforms import get_platform
-from .symbols import Z_M, e1, e3, e4, e5, k1, k2, k3, kappa
+from .symbols import Z_M, e1, e2, e3, e4, e5, k1, k2, k3, kappa, v_r
 from .verification import Inequality, with_values
 
 E4 = (e1, e3, e4, e5)
@@ -65,6 +66,42 @@ def claim_67(gains: dict[str, float]) -> Inequality:
     return with_values(base, gain_values(gains))
 
 
+def claim_61(gains: dict[str, float]) -> Inequality:
+    """(61)–(67) over the 6-D box in (e1, e2, e3, e4, e5, v_r), V̇ as ∇V·ė_p with (59), unsimplified."""
+    premise = vec_norm(ly.e13()) - ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5])))
+    margin = -ly.V_dot(em.ep_dot_closed_loop())
+    base = Inequality("ly.61-67", ("59", "61", "67"),
+                      "V̇ = ∇V·ė_p of (61) is < 0 wherever ‖e13‖ > b13(‖e_c‖), over (e1, e2, e3, e4, e5, v_r)",
+                      (e1, e2, e3, e4, e5, v_r), margin, ((-1.0, 1.0),) * 6, premise=premise,
+                      methods=("sampling", "falsification"),
+                      note="the sound certificate runs on the equal 4-D form (62), claim ly.67; (61) = (62) "
+                           "is the symbolic identity ly.eq62 of the derivation report")
+    return with_values(base, gain_values(gains))
+
+
+def claim_skew(platform: str, symmetric_error: bool = False) -> Inequality:
+    """§2.2: dM̄/dt − 2V̄_m is skew (N + Nᵀ = 0) on sampled angles and velocities.
+    With symmetric_error, V̄_m gets an added ν1·I (a mutant: no longer skew)."""
+    model = derive(get_platform(platform))
+    p = model.platform
+    values = {s: sp.nsimplify(v) for s, v in p.params.items()}
+    on = dict(zip(p.qd, model.qdot, strict=True))
+    Mbar = model.S.T * model.M * model.S  # unsimplified products: the cancellation happens numerically
+    Mbar_dot = time_derivative(Mbar, p.q, model.qdot)
+    Vbar = model.S.T * (model.M * model.S_dot + model.Vm.subs(on) * model.S)
+    if symmetric_error:
+        Vbar = Vbar + p.nu[0] * sp.eye(Vbar.rows)
+    N = (Mbar_dot - 2 * Vbar).xreplace(values)
+    margin = -sum(e**2 for e in (N + N.T))
+    variables = tuple(sorted(N.free_symbols, key=str)) or (p.nu[0],)
+    box = tuple((-float(sp.pi), float(sp.pi)) if v in p.angles else (-2.0, 2.0) for v in variables)
+    return Inequality(f"struct.{platform}.skew", ("§2.2",), f"dM̄/dt − 2V̄_m of {platform} is skew-symmetric",
+                      variables, margin, box, strict=False, tol=1e-12, assumptions=("default parameters",),
+                      methods=("sampling", "falsification"),
+                      note="N assembled from the unsimplified products, so the zero is reached numerically; the "
+                           "exact zero is proven symbolically by `nnstab derive` (claim <platform>.skew)")
+
+
 def claim_50(n_hidden: int = 10, n_in: int = 7) -> Inequality:
     """(50): tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F for matrices of the paper's shapes."""
     n = (n_hidden + 1) * 2 + n_in * n_hidden
@@ -93,8 +130,9 @@ def claim_mbar_spd(platform: str) -> Inequality:
 
 
 def true_claims(gains: dict[str, float], constants: dict[str, float], slack: float) -> list[Inequality]:
-    return [claim_54(gains), claim_55_57(constants, slack), claim_67(gains), claim_50(),
-            claim_mbar_spd("tricycle"), claim_mbar_spd("diffdrive")]
+    return [claim_54(gains), claim_55_57(constants, slack), claim_67(gains), claim_61(gains), claim_50(),
+            claim_mbar_spd("tricycle"), claim_mbar_spd("diffdrive"), claim_skew("tricycle"),
+            claim_skew("diffdrive")]
 
 
 def mutants(gains: dict[str, float], constants: dict[str, float], slack: float) -> list[Inequality]:
@@ -117,6 +155,8 @@ def mutants(gains: dict[str, float], constants: dict[str, float], slack: float) 
                 statement=f"(54) at k1 = {weak['k1']:g} admitted by a weakened condition k1 > k2/8", expected="fails"),
         replace(c55, id="mut.57-small-bz", statement="‖Z̃‖_F > b_z/2 alone claimed to make the brace positive",
                 premise=ly.z - _bz(constants) / 2, expected="fails"),
+        replace(claim_skew("tricycle", symmetric_error=True), id="mut.skew-symmetric-term",
+                statement="the tricycle's V̄_m with an added symmetric ν1·I", expected="fails"),
         replace(c50, id="mut.50-too-strong", statement="(50) with −2‖Z̃‖²_F",
                 margin=c50.margin - nzt**2, expected="fails"),
     ]

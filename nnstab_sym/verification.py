@@ -51,6 +51,7 @@ class Inequality:
     assumptions: tuple[str, ...] = ()
     methods: tuple[str, ...] = ("sampling", "falsification", "certificate")
     note: str = ""
+    tol: float = 0.0  # a non-strict claim tolerates margin ≥ −tol (floating-point zeros)
 
     def check(self) -> None:
         if len(self.domain) != len(self.variables):
@@ -101,7 +102,7 @@ class MethodResult:
 
 
 def _violates(m, strict: bool, tol: float = 0.0):
-    return m <= tol if strict else m < -tol
+    return m <= 0 if strict else m < -tol
 
 
 # ---------------------------------------------------------------- sampling
@@ -136,7 +137,7 @@ def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18) -> Meth
             mg, pr = (np.broadcast_to(np.asarray(a, dtype=float), (m,)) for a in f(*X.T))
         active = pr > 0
         mg_a = np.where(active, mg, np.inf)
-        viol += int(np.count_nonzero(active & _violates(mg, claim.strict)))
+        viol += int(np.count_nonzero(active & _violates(mg, claim.strict, claim.tol)))
         i = int(np.argmin(mg_a))
         if mg_a[i] < worst:
             worst, worst_x = float(mg_a[i]), X[i].copy()
@@ -169,7 +170,7 @@ def exact_margin(claim: Inequality, point: Sequence[float]) -> tuple[sp.Float, s
 
 def is_counterexample(claim: Inequality, point) -> bool:
     m, p = exact_margin(claim, point)
-    return bool(p > 0 and (m <= 0 if claim.strict else m < 0))
+    return bool(p > 0 and (m <= 0 if claim.strict else m < -claim.tol))
 
 
 # ---------------------------------------------------------------- falsification
@@ -255,8 +256,8 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
             continue
         M = mf(balls)
         premise_all = P is None or P > 0
-        ok = (M > 0) if claim.strict else (M >= 0)
-        bad = (M <= 0) if claim.strict else (M < 0)
+        ok = (M > 0) if claim.strict else (M >= -claim.tol)
+        bad = (M <= 0) if claim.strict else (M < -claim.tol)
         if ok:  # the margin is positive on the whole box, wherever the premise holds or not
             vol["certified"] += _measure(box)
             continue
@@ -308,7 +309,7 @@ def is_counterexample_fast(claim, mf, pf, point) -> bool:
     if P is not None and not P > 0:
         return False
     M = mf(balls)
-    return bool(M <= 0) if claim.strict else bool(M < 0)
+    return bool(M <= 0) if claim.strict else bool(M < -claim.tol)
 
 
 # ---------------------------------------------------------------- one claim, all its methods
