@@ -29,9 +29,8 @@ def dynamics_audit(model: ReducedModel) -> list[Claim]:
     nu = sp.Matrix(p.nu)
     nu_dot = sp.Matrix(sp.symbols(f"nudot1:{len(p.nu) + 1}", real=True))
     tau = sp.Matrix(p.tau)
-    on = dict(zip(p.qd, model.qdot, strict=True))
-    eq1 = model.M * (model.S * nu_dot + model.S_dot * nu) + model.Vm.subs(on) * model.qdot \
-        + model.F.subs(on) + model.tau_d - p.B * tau
+    on = model.on_motion
+    eq1 = model.lagrange_residual(nu_dot, tau)
     g = "printed §2"
     return [
         Claim("paper.eq5", ("5",), "printed constraint (5) equals A(q)q̇ of the declared rolling constraint",

@@ -36,6 +36,19 @@ class ReducedModel:
         """q̇ = S(q)ν (4), (7)."""
         return self.S * sp.Matrix(self.platform.nu)
 
+    @property
+    def on_motion(self) -> dict[sp.Symbol, sp.Expr]:
+        """q̇ ↦ S(q)ν."""
+        return dict(zip(self.platform.qd, self.qdot, strict=True))
+
+    def lagrange_residual(self, nu_dot: sp.Matrix, tau: sp.Matrix, lam: sp.Matrix | None = None) -> sp.Matrix:
+        """Left minus right side of (1) along (4), q̈ = Sν̇ + Ṡν: Mq̈ + V_mq̇ + F + τ_d − Bτ (+ Aᵀλ)."""
+        p, on = self.platform, self.on_motion
+        nu = sp.Matrix(p.nu)
+        out = self.M * (self.S * nu_dot + self.S_dot * nu) + self.Vm.subs(on) * self.qdot + self.F.subs(on) \
+            + self.tau_d - p.B * tau
+        return out + p.A.T * lam if lam is not None and p.A.rows else out
+
     def reduced_residual(self, nu_dot: sp.Matrix, tau: sp.Matrix) -> sp.Matrix:
         """Left minus right side of (9): M̄ν̇ + V̄_mν + F̄ + τ̄_d − B̄τ."""
         nu = sp.Matrix(self.platform.nu)

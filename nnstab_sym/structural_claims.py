@@ -10,14 +10,10 @@ from .dynamics import ReducedModel
 
 def structural_claims(model: ReducedModel) -> list[Claim]:
     p = model.platform
-    nu = sp.Matrix(p.nu)
     nu_dot = sp.Matrix(sp.symbols(f"nudot1:{len(p.nu) + 1}", real=True))
     tau = sp.Matrix(p.tau)
     lam = sp.Matrix(sp.symbols(f"lambda1:{p.A.rows + 1}", real=True)) if p.A.rows else sp.zeros(0, 1)
-    on_motion = dict(zip(p.qd, model.qdot, strict=True))
-    qdd = model.S * nu_dot + model.S_dot * nu  # derivative of (4)
-    eq1 = model.M * qdd + model.Vm.subs(on_motion) * model.qdot + model.F.subs(on_motion) + model.tau_d \
-        - p.B * tau + (p.A.T * lam if p.A.rows else sp.zeros(p.n, 1))  # (1) on the motion (4)
+    eq1 = model.lagrange_residual(nu_dot, tau, lam)  # (1) on the motion (4), with the constraint forces
     box = {"angles": p.angles}
     pre = p.name
     return [
