@@ -444,13 +444,12 @@ def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
     for n in only or []:
         if n not in known:
             raise UsageError(f"unknown function '{n}' (known: {', '.join(known)})")
-    funcs = {s.name: s.build() for s in all_specs}
+    wanted = [s for s in all_specs if not only or s.name in only]  # --only builds just those
+    funcs = {s.name: s.build() for s in wanted}
     docs = {s.name: s.doc for s in all_specs}
     files: dict[str, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for s in all_specs:
-            if only and s.name not in only:
-                continue
+        for s in wanted:
             cg = ca.CodeGenerator(f"{s.name}.c", {"with_header": True})
             cg.add(funcs[s.name])
             cg.generate(tmp + "/")

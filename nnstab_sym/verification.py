@@ -189,6 +189,13 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     rng = np.random.default_rng(seed)
     pts = [np.asarray(s, dtype=float) for s in starts] + list(sample_box(rng, claim.domain, 4, 0.0))
     best, best_x = math.inf, None
+
+    def found(point, detail: str) -> MethodResult:
+        m, _ = exact_margin(claim, point)
+        return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=1, worst_margin=float(m),
+                            counterexample=dict(zip(names, map(float, point), strict=True)),
+                            seconds=time.perf_counter() - t0, detail=detail)
+
     for s in pts:
         sol = solver(x0=s, lbx=lo, ubx=hi, lbg=PREMISE_MARGIN, ubg=math.inf)
         xs = np.clip(np.array(sol["x"]).ravel(), lo, hi)
@@ -196,19 +203,11 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
         if val < best:
             best, best_x = val, xs
         if is_counterexample(claim, xs):
-            m, _ = exact_margin(claim, xs)
-            return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=1,
-                                worst_margin=float(m), counterexample=dict(zip(names, map(float, xs), strict=True)),
-                                seconds=time.perf_counter() - t0,
-                                detail=f"IPOPT from {len(pts)} starts; counterexample re-checked in 50 digits")
+            return found(xs, f"IPOPT from {len(pts)} starts; counterexample re-checked in 50 digits")
     for k, s in enumerate(pts):  # IPOPT found none: a start point that violates still is a counterexample
         if is_counterexample(claim, s):
-            m, _ = exact_margin(claim, s)
-            return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=1,
-                                worst_margin=float(m), counterexample=dict(zip(names, map(float, s), strict=True)),
-                                seconds=time.perf_counter() - t0,
-                                detail=f"IPOPT did not end at a violation; start {k} (a worst sample) violates "
-                                       "(re-checked in 50 digits)")
+            return found(s, f"IPOPT did not end at a violation; start {k} (a worst sample) violates "
+                            "(re-checked in 50 digits)")
     return MethodResult(claim, "falsification", "holds", samples=len(pts), worst_margin=None if best_x is None
                         else best, seconds=time.perf_counter() - t0,
                         detail=f"IPOPT from {len(pts)} starts (worst samples first) found no counterexample; "
