@@ -13,12 +13,13 @@ from pathlib import Path
 import numpy as np
 
 from . import errors
+from .audit.report import summary_lines
+from .output import write_all
 from .paths import generated_dir, verify_dir
-from .reports import summary_lines, write_all
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
-    from .derivation import platform_names, run_derivation
+    from .audit.derivation import platform_names, run_derivation
 
     out = Path(args.out) if args.out else verify_dir() / "derivation"
     files: dict[Path, str] = {}
@@ -42,14 +43,20 @@ def _t(v: float | None) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from . import scenario, scenario_report
+    from .simulation import report as scenario_report
+    from .simulation import scenario
 
     sc = scenario.load(args.scenario)
     for w in sc.warnings():
         print(f"warning: {w}", file=sys.stderr)
     out = Path(args.out) if args.out else Path(args.scenario).with_suffix("")
     t0 = time.perf_counter()
-    files, result = scenario_report.run(sc, backend=args.backend)
+    step = None
+    if args.backend == "c":
+        from .codegen.cbuild import compiled_step
+
+        step = compiled_step(sc.law, sc.n_hidden)
+    files, result = scenario_report.run(sc, step=step)
     write_all({out / name: data for name, data in files.items()})
     elapsed = time.perf_counter() - t0
     for mode, m in result["controllers"].items():
@@ -62,7 +69,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    from . import campaign
+    from .verification import campaign
 
     path = Path(args.campaign) if args.campaign else verify_dir() / "campaigns" / "default.toml"
     c = campaign.load(path)
@@ -98,7 +105,9 @@ def _cwd(path: Path):
 
 
 def cmd_codegen(args: argparse.Namespace) -> int:
-    from . import cbuild, codegen, scenario
+    from .codegen import cbuild
+    from .codegen import generate as codegen
+    from .simulation import scenario
 
     out = Path(args.out) if args.out else generated_dir()
     sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
@@ -113,7 +122,7 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     demo = cbuild.run_demo(build, build / "demo.csv")
     print(f"built with make; the C demo ran in {time.perf_counter() - t0:.2f} s (including writing its CSV)")
-    from .simulation import simulate
+    from .simulation.integrate import simulate
 
     ref = simulate(sc, "nn")
     diff = float(np.abs(demo[:, 1:7] - ref.X[:, :6]).max())
@@ -124,7 +133,7 @@ def cmd_codegen(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     import json
 
-    from . import bench
+    from .codegen import bench
 
     out = Path(args.out) if args.out else verify_dir() / "bench"
     r = bench.run()

@@ -1,7 +1,7 @@
 import pytest
 
-from nnstab_sym.dynamics import derive
-from nnstab_sym.platforms import get_platform
+from nnstab_sym.model.dynamics import derive
+from nnstab_sym.model.platforms import get_platform
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from nnstab_sym.derivation import platform_names, run_derivation
+from nnstab_sym.audit.derivation import platform_names, run_derivation
 from nnstab_sym.paths import verify_dir
 
 COMMITTED = verify_dir() / "derivation"
@@ -30,7 +30,8 @@ SCENARIOS = sorted((verify_dir() / "scenarios").glob("*.toml"))
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_committed_scenario_outputs_are_fresh(path):
-    from nnstab_sym import scenario, scenario_report
+    from nnstab_sym.simulation import report as scenario_report
+    from nnstab_sym.simulation import scenario
 
     files, _ = scenario_report.run(scenario.load(path))
     out = path.with_suffix("")
@@ -42,8 +43,8 @@ def test_committed_scenario_outputs_are_fresh(path):
 
 
 def test_committed_campaign_report_is_fresh():
-    from nnstab_sym import campaign
     from nnstab_sym.cli import _cwd
+    from nnstab_sym.verification import campaign
 
     path = verify_dir() / "campaigns" / "default.toml"
     with _cwd(verify_dir().parent):
@@ -55,8 +56,9 @@ def test_committed_campaign_report_is_fresh():
 
 
 def test_committed_generated_c_is_fresh():
-    from nnstab_sym import codegen, scenario
+    from nnstab_sym.codegen import generate as codegen
     from nnstab_sym.paths import generated_dir
+    from nnstab_sym.simulation import scenario
 
     sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
     files = codegen.generate(sc)
@@ -72,7 +74,7 @@ def test_committed_bench_table_renders_its_own_measurements():
     the committed bench.json (the README quotes the table)."""
     import json
 
-    from nnstab_sym import bench
+    from nnstab_sym.codegen import bench
 
     d = verify_dir() / "bench"
     assert (d / "bench.md").read_text() == bench.markdown(json.loads((d / "bench.json").read_text()))

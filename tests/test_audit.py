@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from nnstab_sym import audit_claims as ac
-from nnstab_sym import control_laws as cl
-from nnstab_sym import error_model as em
-from nnstab_sym import lyapunov as ly
-from nnstab_sym import neural_net as nn
-from nnstab_sym import printed as pr
-from nnstab_sym.checkers import NUMPY_FUNCS, run
-from nnstab_sym.claims import Claim, Verdict
-from nnstab_sym.symbols import e1, e2, e3, eta1, k1, k2, k3, omega, v_r, vdot_r, vL
+from nnstab_sym.audit import audit_claims as ac
+from nnstab_sym.audit import printed as pr
+from nnstab_sym.audit.checkers import run
+from nnstab_sym.audit.claims import Claim, Verdict
+from nnstab_sym.model import control_laws as cl
+from nnstab_sym.model import error_model as em
+from nnstab_sym.model import lyapunov as ly
+from nnstab_sym.model import neural_net as nn
+from nnstab_sym.model.functions import NUMPY_FUNCS
+from nnstab_sym.model.symbols import e1, e2, e3, eta1, k1, k2, k3, omega, v_r, vdot_r, vL
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +124,7 @@ def test_dimension_checker_rejects_a_mis_shaped_expression():
 
 
 def test_mutant_non_homogeneous_law(audit):
-    from nnstab_sym import chained_form as cf
+    from nnstab_sym.model import chained_form as cf
 
     bad = cf.nu_c_chained() + sp.Matrix([eta1**2, 0])
     c = audit[0]["cf.law-homogeneous"]

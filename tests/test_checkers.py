@@ -2,8 +2,8 @@
 
 import sympy as sp
 
-from nnstab_sym.checkers import run
-from nnstab_sym.claims import Claim, Verdict
+from nnstab_sym.audit.checkers import run
+from nnstab_sym.audit.claims import Claim, Verdict
 
 x, y = sp.symbols("x y", real=True)
 a = sp.Symbol("a", positive=True)

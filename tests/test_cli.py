@@ -43,7 +43,7 @@ def test_unwritable_output_keeps_old_report(tmp_path):
 
 
 def test_failed_write_leaves_previous_file(tmp_path, monkeypatch):
-    from nnstab_sym import reports
+    from nnstab_sym import output as reports
 
     target = tmp_path / "r.md"
     target.write_text("previous")

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from nnstab_sym import cbuild, codegen
-from nnstab_sym import simulation as sim
-from nnstab_sym.checkers import NUMPY_FUNCS
+from nnstab_sym.codegen import cbuild
+from nnstab_sym.codegen import generate as codegen
+from nnstab_sym.model.functions import NUMPY_FUNCS
+from nnstab_sym.model.symbols import t as t_sym
 from nnstab_sym.paths import generated_dir, verify_dir
-from nnstab_sym.scenario import load, parse
-from nnstab_sym.symbols import t as t_sym
+from nnstab_sym.simulation import integrate as sim
+from nnstab_sym.simulation.scenario import load, parse
 
 GEN = generated_dir()
 HARNESS = Path(__file__).parent / "c" / "harness.c"
@@ -258,7 +259,7 @@ def test_cmake_builds_the_demo_and_serves_a_consumer_project(build, tmp_path):
 
 def test_simulate_can_use_the_c_backend():
     sc = parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 2.0}})
-    a, b = sim.simulate(sc, "nn", backend="vm"), sim.simulate(sc, "nn", backend="c")
+    a, b = sim.simulate(sc, "nn"), sim.simulate(sc, "nn", step=cbuild.compiled_step(sc.law))
     assert np.abs(a.X - b.X).max() < 1e-12
 
 

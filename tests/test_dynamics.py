@@ -6,11 +6,11 @@ import pytest
 import sympy as sp
 import sympy.physics.mechanics as me
 
-from nnstab_sym.checkers import run
-from nnstab_sym.claims import Verdict
-from nnstab_sym.dynamics import derive, smooth_null_space
-from nnstab_sym.platforms import PlatformError, differential_drive, get_platform
-from nnstab_sym.structural_claims import structural_claims
+from nnstab_sym.audit.checkers import run
+from nnstab_sym.audit.claims import Verdict
+from nnstab_sym.audit.structural_claims import structural_claims
+from nnstab_sym.model.dynamics import derive, smooth_null_space
+from nnstab_sym.model.platforms import PlatformError, differential_drive, get_platform
 
 
 def kane_reduced(d_value):

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from nnstab_sym import closed_loop as cl
-from nnstab_sym import lowering
-from nnstab_sym import simulation as sim
 from nnstab_sym.errors import UsageError
+from nnstab_sym.model import lowering
+from nnstab_sym.model.symbols import t as t_sym
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.scenario import load, parse
-from nnstab_sym.symbols import t as t_sym
+from nnstab_sym.simulation import closed_loop as cl
+from nnstab_sym.simulation import integrate as sim
+from nnstab_sym.simulation.scenario import load, parse
 
 SCEN = verify_dir() / "scenarios"
 RHS_INSTRUCTIONS = {"smooth": 1208, "exponential": 1251}  # measured with the staged closed loop

@@ -4,12 +4,12 @@ tuning laws against (43) as printed (with the conformed σ̂′ of (44))."""
 import numpy as np
 import sympy as sp
 
-from nnstab_sym import closed_loop as cl
-from nnstab_sym import lowering
-from nnstab_sym import neural_net as nn
-from nnstab_sym import printed as pr
-from nnstab_sym.staging import Stages
-from nnstab_sym.symbols import kappa
+from nnstab_sym.audit import printed as pr
+from nnstab_sym.model import lowering
+from nnstab_sym.model import neural_net as nn
+from nnstab_sym.model.staging import Stages
+from nnstab_sym.model.symbols import kappa
+from nnstab_sym.simulation import closed_loop as cl
 
 x, y, z, th = sp.symbols("x y z theta", real=True)
 

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from nnstab_sym import lyapunov_claims as lc
-from nnstab_sym import verification as V
-from nnstab_sym.campaign import parse
 from nnstab_sym.errors import UsageError
-from nnstab_sym.functions import Sinc
-from nnstab_sym.intervals import compile_interval, interval
+from nnstab_sym.model.functions import Sinc
+from nnstab_sym.verification import lyapunov_claims as lc
+from nnstab_sym.verification import methods as V
+from nnstab_sym.verification.campaign import parse
+from nnstab_sym.verification.intervals import compile_interval, interval
 
 GAINS = {"k1": 10.0, "k2": 5.0, "k3": 4.0}
 CONST = {"K4min": 25.0, "C0": 2.0, "C1": 1.0, "kappa": 0.1, "Z_M": 10.0}

@@ -8,6 +8,7 @@ of 0/0.  ``explicit`` rewrites them into the printed quotient forms for audits.
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
 
@@ -119,3 +120,27 @@ def simplify_sinc(expr):
     if any(den.has(a) for a in args):
         return sp.expand(expr)
     return e
+
+
+# ---------------------------------------------------------------- NumPy versions (for lambdify)
+def _np_sinc(x):
+    return np.sinc(np.asarray(x, dtype=float) / np.pi)
+
+
+def _np_sincd(x):
+    x = np.asarray(x, dtype=float)
+    small = np.abs(x) < 1e-3
+    xs = np.where(small, 1.0, x)
+    return np.where(small, -x / 3 + x**3 / 30, (xs * np.cos(xs) - np.sin(xs)) / xs**2)
+
+
+def _np_sincdd(x):
+    x = np.asarray(x, dtype=float)
+    small = np.abs(x) < 1e-3
+    xs = np.where(small, 1.0, x)
+    full = ((2 - xs**2) * np.sin(xs) - 2 * xs * np.cos(xs)) / xs**3
+    return np.where(small, -1 / 3 + x**2 / 10, full)
+
+
+#: NumPy implementations of the Sinc family, for ``sympy.lambdify(..., modules=[NUMPY_FUNCS, "numpy"])``.
+NUMPY_FUNCS = {"Sinc": _np_sinc, "SincD": _np_sincd, "SincDD": _np_sincdd}

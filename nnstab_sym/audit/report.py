@@ -1,45 +1,14 @@
-"""Render results as Markdown (LaTeX that renders on a code host) and JSON; write atomically."""
+"""Render audit results as Markdown (LaTeX that renders on a code host) and JSON."""
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections import Counter
 from collections.abc import Iterable, Sequence
-from pathlib import Path
 
 import sympy as sp
 
 from .claims import Result, latex
-
-
-class OutputError(OSError):
-    """The output folder cannot be written (one line for the CLI)."""
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write to a temporary file beside `path`, then rename: a failed run leaves the old file."""
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    except OSError as exc:
-        raise OutputError(f"cannot write to {path.parent}: {exc.strerror}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def write_all(files: dict[Path, str | bytes]) -> None:
-    """Everything is computed before the first write; each file is replaced atomically."""
-    for path, data in files.items():
-        write_atomic(path, data)
 
 
 def _cell(tex: str | None) -> str:

@@ -16,14 +16,14 @@ from functools import cache, cached_property
 
 import sympy as sp
 
-from . import chained_form as cf
-from . import control_laws as cl
-from . import error_model as em
-from . import neural_net as nn
-from .kinematics import paper_model, pose, time_derivative
-from .lyapunov import V as lyapunov_V
-from .staging import Stages
-from .symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, t, theta, v_r, vdot_r, vL, x, x_r, y
+from ..model import chained_form as cf
+from ..model import control_laws as cl
+from ..model import error_model as em
+from ..model import neural_net as nn
+from ..model.kinematics import paper_model, pose, time_derivative
+from ..model.lyapunov import V as lyapunov_V
+from ..model.staging import Stages
+from ..model.symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, t, theta, v_r, vdot_r, vL, x, x_r, y
 
 NORM_FLOOR = 1e-12  # ‖e_c‖ and ‖Ẑ‖_F as sqrt(‖·‖² + floor²): finite derivatives at 0
 RHO_FLOOR = 1e-9  # ρ(η) floored inside (70): the law is extended by continuity (0) at η = 0

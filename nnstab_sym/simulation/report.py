@@ -6,13 +6,14 @@ import io
 import json
 from dataclasses import replace
 
+import casadi as ca
 import numpy as np
 
+from ..paths import display_path
 from . import figures
 from .closed_loop import params_spec
-from .paths import display_path
+from .integrate import metrics, reference, simulate
 from .scenario import Scenario
-from .simulation import metrics, reference, simulate
 
 CSV_COLUMNS = ["t", "x", "y", "theta", "v_L", "omega", "x_r", "tau_R", "tau_L", "e1", "e2", "e3", "e4", "e5",
                "V", "Z_norm", "g"]
@@ -52,8 +53,11 @@ def integration_checks(sc: Scenario, main) -> dict:
     return out
 
 
-def run(sc: Scenario, backend: str = "vm") -> tuple[dict[str, str | bytes], dict]:
-    runs = {mode: simulate(sc, mode, backend=backend) for mode in sc.controllers}
+def run(sc: Scenario, step: ca.Function | None = None) -> tuple[dict[str, str | bytes], dict]:
+    """Simulate every controller of the scenario and render its output set in memory:
+    figure PNGs, ``metrics.json``, ``trajectory.csv`` and ``report.md`` (file name -> content),
+    with the metrics as a dict.  ``step`` as in :func:`~nnstab_sym.simulation.integrate.simulate`."""
+    runs = {mode: simulate(sc, mode, step=step) for mode in sc.controllers}
     main = runs[sc.controllers[0]]
     table = {mode: metrics(sc, tr) for mode, tr in runs.items()}
     checks = integration_checks(sc, main) if sc.reference_check else {}

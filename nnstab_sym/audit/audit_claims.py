@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import sympy as sp
 
-from . import chained_form as cf
-from . import control_laws as cl
-from . import error_model as em
-from . import lyapunov as ly
-from . import neural_net as nn
+from ..model import chained_form as cf
+from ..model import control_laws as cl
+from ..model import error_model as em
+from ..model import lyapunov as ly
+from ..model import neural_net as nn
+from ..model.dynamics import ReducedModel
+from ..model.symbols import e1, e2, e3, e4, e5, eta1, eta3, kappa, nu1, nu2, t, vL
 from . import printed as pr
 from .claims import Claim, Correction, Verdict
-from .dynamics import ReducedModel
-from .symbols import e1, e2, e3, e4, e5, eta1, eta3, kappa, nu1, nu2, t, vL
 
 PD, H, F_ = Verdict.PRINTED_DIFFERS, Verdict.HOLDS, Verdict.FAILS
 NH = 10  # paper's N_h

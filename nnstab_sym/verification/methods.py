@@ -26,8 +26,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from . import lowering
-from .checkers import NUMPY_FUNCS
+from ..model import lowering
+from ..model.functions import NUMPY_FUNCS
 from .intervals import compile_interval, interval
 
 PREMISE_MARGIN = 1e-6  # IPOPT keeps premise ≥ this, so its optimum survives the exact re-check

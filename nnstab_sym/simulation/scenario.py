@@ -9,8 +9,8 @@ from pathlib import Path
 
 import sympy as sp
 
+from ..errors import UsageError
 from .closed_loop import LAWS, MODES, params_spec
-from .errors import UsageError
 
 TOP_KEYS = {"name", "description", "law", "controllers", "initial", "sim", "nn", "params", "chosen"}
 INITIAL_KEYS = {"pose", "velocity", "x_r", "weights_seed", "V_scale"}
@@ -49,7 +49,7 @@ class Scenario:
 
     def warnings(self) -> list[str]:
         """Gains that break the proof's conditions are allowed, but said."""
-        from .lyapunov import negative_definite_conditions
+        from ..model.lyapunov import negative_definite_conditions
 
         v = self.param_values()
         out = []

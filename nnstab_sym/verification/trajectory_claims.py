@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from . import chained_form as cf
-from . import lyapunov as ly
-from .matrix_norms import vec_norm
-from .scenario import Scenario
-from .simulation import Trajectory, simulate
-from .symbols import e1, e3, e4, e5, k1, k2, k3
-from .verification import Inequality, MethodResult
+from ..model import chained_form as cf
+from ..model import lyapunov as ly
+from ..model.matrix_norms import vec_norm
+from ..model.symbols import e1, e3, e4, e5, k1, k2, k3
+from ..simulation.integrate import Trajectory, simulate
+from ..simulation.scenario import Scenario
+from .methods import Inequality, MethodResult
 
 
 def _placeholder(cid: str, eqs: tuple[str, ...], statement: str) -> Inequality:

@@ -1,6 +1,6 @@
 """Claims are data: what is asserted, about which expressions, on which domain.
 
-A claim computes nothing; a checker (:mod:`nnstab_sym.checkers`) evaluates it and
+A claim computes nothing; a checker (:mod:`nnstab_sym.audit.checkers`) evaluates it and
 returns a :class:`Result`; :mod:`nnstab_sym.reports` renders results.
 """
 
@@ -85,6 +85,6 @@ def latex(obj: Any) -> str | None:
         return None
     if isinstance(obj, str):
         return obj
-    from .functions import explicit
+    from ..model.functions import explicit
 
     return sp.latex(explicit(obj) if isinstance(obj, sp.Basic | sp.MatrixBase) else obj)

@@ -17,15 +17,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 
-from . import lyapunov as ly  # noqa: E402
+from ..errors import UsageError  # noqa: E402
+from ..model import lyapunov as ly  # noqa: E402
+from ..model.symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
+from ..paths import display_path  # noqa: E402
+from ..simulation.figures import STYLE, png_bytes  # noqa: E402
+from ..simulation.scenario import load as load_scenario  # noqa: E402
 from . import lyapunov_claims as lc  # noqa: E402
 from . import trajectory_claims as tc  # noqa: E402
-from .errors import UsageError  # noqa: E402
-from .figures import STYLE, png_bytes  # noqa: E402
-from .paths import display_path  # noqa: E402
-from .scenario import load as load_scenario  # noqa: E402
-from .symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
-from .verification import Inequality, MethodResult, certificate, sampling, verify  # noqa: E402
+from .methods import Inequality, MethodResult, certificate, sampling, verify  # noqa: E402
 
 KEYS = {"name", "description", "seed", "samples", "falsification_starts", "certificate_max_boxes", "gains",
         "constants", "slack", "claims", "mutants", "gain_map", "trajectories", "domains"}

@@ -9,11 +9,10 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from . import lowering
+from ..model import lowering
+from ..model.symbols import t as t_sym
 from .closed_loop import MODES, ClosedLoopModel, build, params_spec
-from .errors import UsageError
 from .scenario import Scenario
-from .symbols import t as t_sym
 
 
 @dataclass(frozen=True)
@@ -78,24 +77,8 @@ def _chunked(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:
 
 
 @cache
-def step_function(law: str, n_hidden: int, backend: str = "vm") -> ca.Function:
-    """The RK4 step: CasADi's VM, or the generated C loaded from generated/build (built if needed)."""
-    if backend == "vm":
-        return compiled(law, n_hidden).step
-    if backend == "c":
-        from . import cbuild
-        from .paths import generated_dir
-
-        if n_hidden != 10:
-            raise UsageError("the generated C is for N_h = 10")
-        build = cbuild.make(generated_dir(), generated_dir() / "build")
-        return cbuild.external(f"nnstab_step_{law}", build)
-    raise UsageError(f"unknown backend '{backend}' (known: vm, c)")
-
-
-@cache
-def _sim_function(law: str, n_hidden: int, per_log: int, n_logs: int, backend: str = "vm") -> ca.Function:
-    return _chunked(step_function(law, n_hidden, backend), per_log, n_logs)
+def _sim_function(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:
+    return _chunked(step, per_log, n_logs)
 
 
 def evaluate_outputs(comp: Compiled, t: np.ndarray, X: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
@@ -104,15 +87,21 @@ def evaluate_outputs(comp: Compiled, t: np.ndarray, X: np.ndarray, p: np.ndarray
     return {name: np.array(res[i]).T for i, name in enumerate(comp.outputs.name_out())}
 
 
-def simulate(sc: Scenario, mode: str, dt: float | None = None, backend: str = "vm") -> Trajectory:
-    """RK4 at sc.dt (or dt), logging every sc.log_every steps; the initial state is logged too."""
+def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function | None = None) -> Trajectory:
+    """Simulate one controller of a scenario: RK4 at ``sc.dt`` (or ``dt``, s), logging every
+    ``sc.log_every`` steps; the initial state is logged too.
+
+    ``mode`` is one of the scenario's controllers (``nn``, ``pd``, ``oracle``, ``perfect_velocity``).
+    ``step`` replaces CasADi's VM for the RK4 step (x, t, dt, p) -> x_next, e.g. the generated C
+    loaded by :func:`nnstab_sym.codegen.cbuild.compiled_step`.
+    """
     dt = sc.dt if dt is None else dt
     per_log = sc.log_every if dt == sc.dt else max(1, int(round(sc.log_every * sc.dt / dt)))
     n_logs = max(1, int(round(sc.horizon / dt)) // per_log)
     comp = compiled(sc.law, sc.n_hidden)
     p, x0 = param_vector(sc, mode), initial_state(sc)
     t_logs = dt * per_log * np.arange(n_logs)
-    sim = _sim_function(sc.law, sc.n_hidden, per_log, n_logs, backend)
+    sim = _sim_function(comp.step if step is None else step, per_log, n_logs)
     X = np.array(sim(x0, t_logs[None, :], dt, p)).T
     t = np.concatenate([[0.0], t_logs + dt * per_log])
     X = np.vstack([x0, X])

@@ -10,13 +10,13 @@ from dataclasses import replace
 
 import sympy as sp
 
-from . import error_model as em
-from . import lyapunov as ly
-from .dynamics import derive, time_derivative
-from .matrix_norms import vec_norm
-from .platforms import get_platform
-from .symbols import Z_M, e1, e2, e3, e4, e5, k1, k2, k3, kappa, v_r
-from .verification import Inequality, with_values
+from ..model import error_model as em
+from ..model import lyapunov as ly
+from ..model.dynamics import derive, time_derivative
+from ..model.matrix_norms import vec_norm
+from ..model.platforms import get_platform
+from ..model.symbols import Z_M, e1, e2, e3, e4, e5, k1, k2, k3, kappa, v_r
+from .methods import Inequality, with_values
 
 E4 = (e1, e3, e4, e5)
 UNIT4 = ((-1.0, 1.0),) * 4

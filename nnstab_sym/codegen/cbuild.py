@@ -5,12 +5,14 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .errors import UsageError
+from ..errors import UsageError
+from ..paths import generated_dir
 
 
 def compiler() -> str:
@@ -49,3 +51,15 @@ def run_demo(build: Path, out_csv: Path) -> np.ndarray:
 def external(name: str, build: Path) -> ca.Function:
     """A generated function from the compiled shared library, as a CasADi Function."""
     return ca.external(name, str(build / "libnnstab.so"))
+
+
+@cache
+def compiled_step(law: str, n_hidden: int = 10) -> ca.Function:
+    """The generated C RK4 step ``nnstab_step_<law>`` from generated/build (built if needed), as a
+    CasADi Function with the signature of the VM's step: (x, t, dt, p) -> x_next.
+
+    Pass it as ``step=`` to :func:`nnstab_sym.simulation.integrate.simulate`."""
+    if n_hidden != 10:
+        raise UsageError("the generated C is for N_h = 10")
+    build = make(generated_dir(), generated_dir() / "build")
+    return external(f"nnstab_step_{law}", build)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..model.dynamics import ReducedModel
 from .claims import Claim
-from .dynamics import ReducedModel
 
 
 def structural_claims(model: ReducedModel) -> list[Claim]:

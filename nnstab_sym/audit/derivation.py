@@ -7,16 +7,16 @@ from pathlib import Path
 
 import sympy as sp
 
-from . import chained_form as cf
-from . import control_laws as cl
-from . import error_model as em
-from . import lyapunov as ly
+from ..model import chained_form as cf
+from ..model import control_laws as cl
+from ..model import error_model as em
+from ..model import lyapunov as ly
+from ..model.dynamics import ReducedModel, derive
+from ..model.platforms import BUILTIN, get_platform
 from .audit_claims import all_audit_claims
 from .checkers import run
 from .claims import Result, Verdict
-from .dynamics import ReducedModel, derive
-from .platforms import BUILTIN, get_platform
-from .reports import derivation_markdown, results_json
+from .report import derivation_markdown, results_json
 from .structural_claims import structural_claims
 
 PAPER_PLATFORM = "diffdrive"

@@ -1,7 +1,7 @@
 """Platforms declared as data (paper §2.1): coordinates, kinetic energy, A(q), B(q).
 
 Nothing here is a dynamics matrix: M(q), V_m, S(q) and the reduced model (7)–(9)
-are derived from these declarations by :mod:`nnstab_sym.dynamics`.
+are derived from these declarations by :mod:`nnstab_sym.model.dynamics`.
 """
 
 from __future__ import annotations
@@ -11,9 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-
-class PlatformError(ValueError):
-    """A platform declaration that cannot be used (one line, for the CLI)."""
+from ..errors import PlatformError
 
 
 @dataclass(frozen=True)

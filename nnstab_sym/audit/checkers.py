@@ -15,34 +15,11 @@ import numpy as np
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
+from ..model.functions import NUMPY_FUNCS, explicit
 from .claims import Claim, Result, Verdict, latex
-from .functions import explicit
 
 TOL = 1e-9
 N_SAMPLES = 64
-
-
-# ---------------------------------------------------------------- numerics
-def _np_sinc(x):
-    return np.sinc(np.asarray(x, dtype=float) / np.pi)
-
-
-def _np_sincd(x):
-    x = np.asarray(x, dtype=float)
-    small = np.abs(x) < 1e-3
-    xs = np.where(small, 1.0, x)
-    return np.where(small, -x / 3 + x**3 / 30, (xs * np.cos(xs) - np.sin(xs)) / xs**2)
-
-
-def _np_sincdd(x):
-    x = np.asarray(x, dtype=float)
-    small = np.abs(x) < 1e-3
-    xs = np.where(small, 1.0, x)
-    full = ((2 - xs**2) * np.sin(xs) - 2 * xs * np.cos(xs)) / xs**3
-    return np.where(small, -1 / 3 + x**2 / 10, full)
-
-
-NUMPY_FUNCS = {"Sinc": _np_sinc, "SincD": _np_sincd, "SincDD": _np_sincdd}
 
 
 def opaque(obj):

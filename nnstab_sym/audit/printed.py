@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .matrix_norms import lambda_min, spectral_norm, vec_norm
-from .symbols import (
+from ..model.matrix_norms import lambda_min, spectral_norm, vec_norm
+from ..model.symbols import (
     Z_M,
     e1,
     e2,

@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping, Sequence
 import sympy as sp
 from flint import arb
 
-from .functions import Sinc
+from ..model.functions import Sinc
 
 Env = Mapping[sp.Symbol, arb]
 

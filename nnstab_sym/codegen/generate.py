@@ -1,0 +1,262 @@
+"""`nnstab codegen`: C for the closed-loop step, the controller and the kinematic laws.
+
+Declarative: each generated function is a Spec (name, builder, doc); the builders take the
+very CasADi functions that simulation and verification use, lowered once from SymPy.  The
+backend is CasADi's CodeGenerator, plus one deterministic post-pass that marks unused
+parameters (`(void)iw;` …), a known CasADi limitation (casadi#1875, #2014) that otherwise
+breaks `-Wextra -Werror`.  A thin wrapper (nnstab.h/.c) gives a fixed-size, allocation-free
+API that refuses non-finite inputs.
+"""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from ..errors import UsageError
+from ..model import control_laws as cl
+from ..model import error_model as em
+from ..model import lowering
+from ..model.kinematics import pose
+from ..model.staging import Stages
+from ..model.symbols import e1, e2, e3, k1, k2, k3, omega, t, v_r, vdot_r, vL, x_r
+from ..paths import display_path
+from ..simulation.closed_loop import MODES, build, kinematic_law, params_spec
+from ..simulation.integrate import compiled, initial_state, param_vector
+from ..simulation.scenario import Scenario
+from . import templates
+
+PREFIX = "nnstab_"
+LAWS = ("smooth", "exponential")
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    doc: str
+    build: Callable[[], ca.Function]
+
+
+def _renamed(f: ca.Function, name: str) -> ca.Function:
+    return ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
+
+
+CONTROLLER_MODE = dict(zip(("c_nn", "c_or", "c_ff", "c_fb", "c_rob"), MODES["nn"], strict=True))
+
+
+@cache
+def controller_params(law: str = "smooth") -> tuple[sp.Symbol, ...]:
+    """The parameters the NN controller uses under either law (one vector for both; a law
+    ignores what it does not use); no plant parameter may remain."""
+    m = build(law)
+    used = set().union(*[st.explicit(e).free_symbols for lw in LAWS for exprs, st in [_controller_exprs(lw)]
+                         for e in exprs])
+    used &= set(m.params)
+    plant = {s for s in used if str(s) in {"m", "I", "R", "r", "d", "fv_1", "fv_2", "fc_1", "fc_2", "v_s",
+                                           "dist_1", "dist_2", "dist_w"}}
+    if plant:
+        raise RuntimeError(f"the controller depends on plant parameters {sorted(map(str, plant))}")
+    return tuple(s for s in m.params if s in used)
+
+
+@cache
+def _controller_exprs(law: str) -> tuple[tuple[sp.Matrix, ...], Stages]:
+    """τ, ẋ_r, Ŵ̇, V̂̇ of the closed loop in the NN mode, and its stages in that mode."""
+    m = build(law)
+    sub = {s: v for s in m.params for n, v in CONTROLLER_MODE.items() if str(s) == n}
+    nh = m.n_hidden
+    rhs = m.rhs.xreplace(sub)
+    tau = m.outputs["tau"].xreplace(sub)
+    return (tau, rhs[5:6, :], rhs[6:6 + 2 * (nh + 1), :], rhs[6 + 2 * (nh + 1):, :]), m.stages.specialised(sub)
+
+
+def controller(law: str) -> ca.Function:
+    """One controller period: τ from the measured state, and an explicit Euler update of
+    x_r (23b) and of Ŵ, V̂ (43) over the period dt."""
+    m = build(law)
+    nh = m.n_hidden
+    (tau, xr_dot, W_dot, V_dot), stages = _controller_exprs(law)
+    st = m.state
+    dt = sp.Symbol("dt", positive=True)
+    W, V = st[6:6 + 2 * (nh + 1)], st[6 + 2 * (nh + 1):]
+    outs = [("tau", tau), ("x_r_next", sp.Matrix([x_r]) + dt * xr_dot),
+            ("W_next", sp.Matrix(W) + dt * W_dot), ("V_next", sp.Matrix(V) + dt * V_dot)]
+    ins = [("q", st[0:3]), ("nu", st[3:5]), ("t", [t]), ("x_r", [x_r]), ("W", W), ("V", V), ("dt", [dt]),
+           ("p", controller_params(law))]
+    return lowering.function(f"{PREFIX}controller_{law}", ins, outs, stages)
+
+
+def law_function(law: str) -> ca.Function:
+    """The kinematic laws alone: ν_c and ν̇_c (along the measured ν)."""
+    if law == "smooth":
+        ins = [("e_p", [e1, e2, e3]), ("v_r", [v_r]), ("vdot_r", [vdot_r]), ("nu", [vL, omega]),
+               ("gains", [k1, k2, k3])]
+        outs = [("nu_c", cl.nu_c()), ("nu_c_dot", cl.nu_c_dot(em.ep_dot()))]  # (21), (22) with (20)
+    else:
+        stages = Stages()
+        nuc, nucdot, *_ = kinematic_law("exponential", {"eps": sp.Symbol("eps")}, stages)
+        ins = [("q", list(pose())), ("nu", [vL, omega]), ("t", [t])]
+        outs = [("nu_c", nuc), ("nu_c_dot", nucdot)]  # (70)-(71) via the input transformation
+        return lowering.function(f"{PREFIX}law_{law}", ins, outs, stages)
+    return lowering.function(f"{PREFIX}law_{law}", ins, outs)
+
+
+def specs() -> list[Spec]:
+    out = []
+    for law in LAWS:
+        out.append(Spec(f"{PREFIX}step_{law}", f"one RK4 step of the closed loop, {law} law",
+                        lambda law=law: _renamed(compiled(law, 10).step, f"{PREFIX}step_{law}")))
+    for law in LAWS:
+        out.append(Spec(f"{PREFIX}controller_{law}", f"the NN controller, {law} law", lambda law=law: controller(law)))
+    for law in LAWS:
+        out.append(Spec(f"{PREFIX}law_{law}", f"the {law} kinematic law", lambda law=law: law_function(law)))
+    return out
+
+
+_SIG = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                  r"casadi_int\* iw, casadi_real\* w, int mem\) \{)$", re.M)
+
+
+_RELEASE = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)$", re.M)
+
+
+def postprocess(c_source: str) -> str:
+    """Mark the unused parameters of CasADi's generated function bodies."""
+    c_source = _SIG.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", c_source)
+    return _RELEASE.sub(r"\1\n  (void)mem;", c_source)
+
+
+def op_histogram(f: ca.Function) -> Counter:
+    names = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
+    return Counter(names.get(f.instruction_id(k), "?") for k in range(f.n_instructions()))
+
+
+OP_CLASSES = {
+    "add/sub": {"add", "sub", "neg", "twice"}, "mul": {"mul", "sq"}, "div": {"div", "inv"},
+    "exp/log": {"exp", "log", "pow", "constpow", "tanh"}, "sin/cos": {"sin", "cos", "tan"},
+    "sqrt": {"sqrt"}, "compare/select": {"lt", "le", "eq", "ne", "not", "and", "or", "if_else_zero", "fabs",
+                                          "fmin", "fmax", "sign"},
+    "memory": {"const", "input", "output", "assign", "parameter"},
+}
+
+
+def op_classes(f: ca.Function) -> dict[str, int]:
+    h = op_histogram(f)
+    out = {k: sum(h[o] for o in ops) for k, ops in OP_CLASSES.items()}
+    known = set().union(*OP_CLASSES.values())
+    out["other"] = sum(v for k, v in h.items() if k not in known)
+    return out
+
+
+# ---------------------------------------------------------------- the wrapper, demo and build files
+def _sizes(f: ca.Function) -> dict[str, int]:
+    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
+
+
+def wrapper_sources(funcs: dict[str, ca.Function]) -> tuple[str, str]:
+    step, ctrl = funcs[f"{PREFIX}step_smooth"], funcs[f"{PREFIX}controller_smooth"]
+    nx, n_p = step.size1_in(0), step.size1_in(3)
+    npc = ctrl.size1_in(7)
+    nw, nv = ctrl.size1_in(4), ctrl.size1_in(5)
+    for law in LAWS:
+        assert funcs[f"{PREFIX}step_{law}"].size1_in(0) == nx
+        assert funcs[f"{PREFIX}controller_{law}"].size1_in(7) == npc, "controller parameters differ by law"
+    mx = {k: max(_sizes(f)[k] for f in funcs.values()) for k in ("arg", "res", "iw", "w")}
+    names_p = ", ".join(p.name for p in params_spec())
+    names_pc = ", ".join(str(s) for s in controller_params("smooth"))
+    h = templates.render("nnstab.h", nx=nx, n_p=n_p, npc=npc, names_p=names_p, names_pc=names_pc, nw=nw, nv=nv)
+    includes = "\n".join(f'#include "{n}.h"' for n in funcs)
+    c = templates.render("nnstab.c", includes=includes, w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1),
+                         arg_max=mx["arg"], res_max=mx["res"])
+    return h, c
+
+
+def _array(name: str, values) -> str:
+    body = ",\n  ".join(", ".join(f"{v:.17g}" for v in values[i:i + 6]) for i in range(0, len(values), 6))
+    return f"static const double {name}[{len(values)}] = {{\n  {body}\n}};\n"
+
+
+def scenario_header(sc: Scenario) -> str:
+    x0, p = initial_state(sc), param_vector(sc, sc.controllers[0])
+    guard = "NNSTAB_SCENARIO_H"
+    return (f"/* The scenario `{sc.name}` ({display_path(sc.source)}), NN controller.\n"
+            " * Generated by `nnstab codegen`; do not edit. */\n"
+            f"#ifndef {guard}\n#define {guard}\n#include \"nnstab.h\"\n"
+            f"#define SCENARIO_LAW {'NNSTAB_SMOOTH' if sc.law == 'smooth' else 'NNSTAB_EXPONENTIAL'}\n"
+            f"#define SCENARIO_DT {sc.dt!r}\n#define SCENARIO_STEPS {sc.n_steps}L\n"
+            f"#define SCENARIO_LOG_EVERY {sc.log_every}L\n"
+            + _array("scenario_x0", x0) + _array("scenario_p", p) + "#endif\n")
+
+
+DEMO = "demo.c"  # template in codegen/templates/
+
+
+
+def makefile(names: list[str]) -> str:
+    srcs = " ".join(f"{n}.c" for n in ["nnstab", *names])
+    return templates.render("Makefile", srcs=srcs)
+
+
+def cmakelists(names: list[str]) -> str:
+    srcs = " ".join(f"{n}.c" for n in ["nnstab", *names])
+    return templates.render("CMakeLists.txt", srcs=srcs)
+
+
+def report(funcs: dict[str, ca.Function], docs: dict[str, str]) -> str:
+    cls = list(OP_CLASSES) + ["other"]
+    out = ["# Generated C", "", "Generated by `nnstab codegen`; do not edit. SX instruction counts and the op "
+           "classes of each generated function (CasADi's instruction list; 'memory' counts inputs, outputs and "
+           "constants).", "",
+           "| function | what | inputs | outputs | SX instructions | " + " | ".join(cls) + " |",
+           "|---|---|---|---|---|" + "---|" * len(cls)]
+    for name, f in funcs.items():
+        ins = ", ".join(f"{f.name_in(i)}[{f.size1_in(i)}]" for i in range(f.n_in()))
+        outs = ", ".join(f"{f.name_out(i)}[{f.size1_out(i)}]" for i in range(f.n_out()))
+        oc = op_classes(f)
+        out.append(f"| `{name}` | {docs[name]} | {ins} | {outs} | {f.n_instructions()} | "
+                   + " | ".join(str(oc[c]) for c in cls) + " |")
+    out += ["", "Build: `make -C generated` (or CMake); `nnstab codegen --build` builds and runs the demo.", ""]
+    return "\n".join(out)
+
+
+def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
+    """Every generated file's name and text, computed in memory (nothing written)."""
+    all_specs = specs()
+    known = [s.name for s in all_specs]
+    for n in only or []:
+        if n not in known:
+            raise UsageError(f"unknown function '{n}' (known: {', '.join(known)})")
+    wanted = [s for s in all_specs if not only or s.name in only]  # --only builds just those
+    funcs = {s.name: s.build() for s in wanted}
+    docs = {s.name: s.doc for s in all_specs}
+    files: dict[str, str] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for s in wanted:
+            cg = ca.CodeGenerator(f"{s.name}.c", {"with_header": True})
+            cg.add(funcs[s.name])
+            cg.generate(tmp + "/")
+            files[f"{s.name}.c"] = postprocess(Path(tmp, f"{s.name}.c").read_text())
+            files[f"{s.name}.h"] = Path(tmp, f"{s.name}.h").read_text()
+    if not only:
+        h, c = wrapper_sources(funcs)
+        files |= {"nnstab.h": h, "nnstab.c": c, "nnstab_scenario.h": scenario_header(sc),
+                  "demo.c": templates.render(DEMO), "Makefile": makefile(known),
+                  "CMakeLists.txt": cmakelists(known), "REPORT.md": report(funcs, docs)}
+    return files
+
+
+def instruction_counts() -> dict[str, int]:
+    return {s.name: s.build().n_instructions() for s in specs()}
+
+
+def read_demo_csv(path: Path) -> np.ndarray:
+    return np.loadtxt(path, delimiter=",", skiprows=1)

@@ -1,0 +1,2 @@
+"""Simulation: the closed loop of Fig. 3 assembled from the model, scenario files, RK4/CVODES
+integration, metrics, figures and the scenario report."""
