@@ -1,4 +1,5 @@
-"""Figures 5–8 of the paper and the error plots, as deterministic PNG bytes."""
+"""Figures 5–8 of the paper and the error plots: each as a matplotlib ``Figure``
+(``*_figure``) and as deterministic PNG bytes (the same name without the suffix)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3}
 
 
-def png_bytes(fig) -> bytes:
+def png_bytes(fig: Figure) -> bytes:
+    """The figure as PNG bytes without a timestamp or software tag (byte-reproducible); closes it."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
     plt.close(fig)
@@ -28,7 +31,7 @@ def _robot_outline(ax, x, y, th, L=0.12, W=0.1, **kw):
     ax.plot([x, x + L * c], [y, y + L * s], lw=0.8, **kw)
 
 
-def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14) -> bytes:
+def trajectory_figure(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14) -> Figure:
     """Figs 5 and 8: the path in the plane with robot outlines along it."""
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(5.5, 5))
@@ -45,10 +48,10 @@ def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(title)
         ax.legend(loc="best", fontsize=7)
-        return png_bytes(fig)
+        return fig
 
 
-def weights(t, W: np.ndarray, title: str) -> bytes:
+def weights_figure(t, W: np.ndarray, title: str) -> Figure:
     """Fig. 6: output-layer weights Ŵ over time."""
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(6, 3.2))
@@ -56,10 +59,10 @@ def weights(t, W: np.ndarray, title: str) -> bytes:
         ax.set_xlabel("t (s)")
         ax.set_ylabel("entries of Ŵ")
         ax.set_title(title)
-        return png_bytes(fig)
+        return fig
 
 
-def torques(t, tau: np.ndarray, title: str) -> bytes:
+def torques_figure(t, tau: np.ndarray, title: str) -> Figure:
     """Fig. 7: applied torques, (–) right and (– –) left wheel."""
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(6, 3.2))
@@ -69,10 +72,10 @@ def torques(t, tau: np.ndarray, title: str) -> bytes:
         ax.set_ylabel("τ (N m)")
         ax.set_title(title)
         ax.legend(fontsize=7)
-        return png_bytes(fig)
+        return fig
 
 
-def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:
+def errors_figure(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> Figure:
     """‖e_p‖ for every controller, e_c and V of (60) for the NN controller."""
     with plt.rc_context(STYLE):
         fig, axs = plt.subplots(3, 1, figsize=(6, 7), sharex=True)
@@ -89,4 +92,29 @@ def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:
         axs[2].semilogy(t, np.maximum(V, 1e-14), lw=0.9)
         axs[2].set_ylabel("V of (60)")
         axs[2].set_xlabel("t (s)")
-        return png_bytes(fig)
+        return fig
+
+
+def _png(make, *args, **kw) -> bytes:
+    with plt.rc_context(STYLE):
+        return png_bytes(make(*args, **kw))
+
+
+def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14) -> bytes:
+    """PNG of :func:`trajectory_figure`."""
+    return _png(trajectory_figure, t, X, title, others, n_outlines)
+
+
+def weights(t, W: np.ndarray, title: str) -> bytes:
+    """PNG of :func:`weights_figure`."""
+    return _png(weights_figure, t, W, title)
+
+
+def torques(t, tau: np.ndarray, title: str) -> bytes:
+    """PNG of :func:`torques_figure`."""
+    return _png(torques_figure, t, tau, title)
+
+
+def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:
+    """PNG of :func:`errors_figure`."""
+    return _png(errors_figure, t, ep, ec, V, eps, runs)

@@ -60,10 +60,37 @@ def initial_state(sc: Scenario) -> np.ndarray:
 
 @dataclass
 class Trajectory:
+    """One simulated run of one controller, logged every ``log_every`` steps (initial state included).
+
+    ``t`` (s) has shape (n,); ``X`` (n, n_state) holds the closed-loop state in the order of
+    ``state_names``: the pose ``x_c``, ``y_c`` (m), ``theta`` (rad), the velocities ``v_L`` (m/s) and
+    ``omega`` (rad/s), ``x_r`` of (23b), then Ŵ and V̂ row-major as ``W_i_j``, ``V_i_j``. ``out`` maps
+    each output of the loop (``tau`` (N m), ``e_p``, ``e_c``, ``nu_c``, ``V``, ``Z_norm``, ``g``) to an
+    (n, k) array.
+    """
+
     mode: str
     t: np.ndarray  # (n,)
     X: np.ndarray  # (n, n_state)
     out: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (n, k)
+    state_names: tuple[str, ...] = ()
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every logged series by name: ``t``, the state (``state_names``) and the outputs
+        (``tau[0]``, ``e_p[2]``, ...)."""
+        names = self.state_names or tuple(f"x{i}" for i in range(self.X.shape[1]))
+        cols = {"t": self.t} | {n: self.X[:, i] for i, n in enumerate(names)}
+        for k, v in self.out.items():
+            cols |= {f"{k}[{j}]": v[:, j] for j in range(v.shape[1])}
+        return cols
+
+    def to_pandas(self):
+        """The run as a ``pandas.DataFrame`` (one row per logged time); needs pandas installed."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Trajectory.to_pandas needs pandas (pip install pandas)") from None
+        return pd.DataFrame(self.columns())
 
 
 def _chunked(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:
@@ -79,6 +106,11 @@ def _chunked(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:
 @cache
 def _sim_function(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:
     return _chunked(step, per_log, n_logs)
+
+
+def state_names(model: ClosedLoopModel) -> tuple[str, ...]:
+    """Names of the closed-loop state entries, in order (``W_i_j``, ``V_i_j`` for the weights)."""
+    return tuple(str(v) for v in model.state)
 
 
 def evaluate_outputs(comp: Compiled, t: np.ndarray, X: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
@@ -105,7 +137,7 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
     X = np.array(sim(x0, t_logs[None, :], dt, p)).T
     t = np.concatenate([[0.0], t_logs + dt * per_log])
     X = np.vstack([x0, X])
-    return Trajectory(mode, t, X, evaluate_outputs(comp, t, X, p))
+    return Trajectory(mode, t, X, evaluate_outputs(comp, t, X, p), state_names(comp.model))
 
 
 def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:

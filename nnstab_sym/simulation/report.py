@@ -57,7 +57,11 @@ def run(sc: Scenario, step: ca.Function | None = None) -> tuple[dict[str, str | 
     """Simulate every controller of the scenario and render its output set in memory:
     figure PNGs, ``metrics.json``, ``trajectory.csv`` and ``report.md`` (file name -> content),
     with the metrics as a dict.  ``step`` as in :func:`~nnstab_sym.simulation.integrate.simulate`."""
-    runs = {mode: simulate(sc, mode, step=step) for mode in sc.controllers}
+    return render(sc, {mode: simulate(sc, mode, step=step) for mode in sc.controllers})
+
+
+def render(sc: Scenario, runs: dict) -> tuple[dict[str, str | bytes], dict]:
+    """The output set of a scenario from its runs (controller -> Trajectory), in memory."""
     main = runs[sc.controllers[0]]
     table = {mode: metrics(sc, tr) for mode, tr in runs.items()}
     checks = integration_checks(sc, main) if sc.reference_check else {}

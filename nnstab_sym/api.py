@@ -1,0 +1,227 @@
+"""The public API for scripts: one function per thing a user does, each composing the stages.
+
+Everything here is re-exported from :mod:`nnstab_sym` (``import nnstab_sym as ns``). The CLI is
+a thin layer over the same stages, so a script and ``nnstab`` give the same numbers and files.
+
+User stories (runnable versions in ``examples/``):
+
+- own platform: declare a :class:`Platform`, ``check_platform(p)`` derives (7)–(9) and checks the
+  structural claims of §2.2;
+- own plant: ``load_scenario(...)``, ``scenario.with_params(m=15.0)``, ``simulate(...)`` gives a
+  :class:`Trajectory` (arrays, ``.to_pandas()``), ``run_scenario`` all controllers with metrics
+  and figures;
+- own claim: an :class:`Inequality` through ``verify_claim`` (sampling, falsification,
+  certificate) or through a campaign's report (``run_campaign(c, extra_claims=[...])``);
+- own controller C: ``generate_c(scenario)`` with the scenario's gains, ``write_files`` and
+  ``build_c``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+from matplotlib.figure import Figure
+
+from .audit.checkers import run as check_claim
+from .audit.claims import Result
+from .audit.derivation import PAPER_PLATFORM, Derivation, run_derivation
+from .audit.structural_claims import structural_claims
+from .codegen import cbuild
+from .codegen import generate as _generate
+from .errors import UsageError
+from .model.dynamics import ReducedModel
+from .model.dynamics import derive as _derive
+from .model.platforms import BUILTIN, Platform, get_platform
+from .output import write_all
+from .paths import verify_dir
+from .simulation import figures
+from .simulation import report as _scenario_report
+from .simulation import scenario as _scenario
+from .simulation.integrate import Trajectory, metrics
+from .simulation.integrate import simulate as _simulate
+from .simulation.scenario import Scenario
+from .verification import campaign as _campaign
+from .verification.methods import Inequality, MethodResult
+from .verification.methods import verify as _verify
+
+
+# ------------------------------------------------------------------------------ model and audit
+def platform(name_or_platform: str | Platform) -> Platform:
+    """A built-in platform by name (``diffdrive``, ``tricycle``, ``omni``), or a user's
+    :class:`Platform` checked for shape errors (:meth:`Platform.check`)."""
+    if isinstance(name_or_platform, Platform):
+        name_or_platform.check()
+        return name_or_platform
+    if not isinstance(name_or_platform, str):
+        raise UsageError(f"a platform is a built-in name or a Platform, got {type(name_or_platform).__name__}")
+    return get_platform(name_or_platform)
+
+
+def derive(p: str | Platform) -> ReducedModel:
+    """Derive M(q) (Hessian of T), V_m (Christoffel symbols), a smooth basis S(q) of null(A) and the
+    reduced model (7)–(9) (M̄, V̄_m, B̄) of a platform."""
+    return _derive(platform(p))
+
+
+def check_platform(p: str | Platform) -> Derivation:
+    """Derive a platform and check its structural claims (SᵀAᵀ = 0, M̄ ≻ 0, dM̄/dt − 2V̄_m skew,
+    B̄ invertible, boundedness; §2.2). For the paper's platform (``diffdrive`` by name) the audit of
+    §2–§3.5 runs too. ``.results`` holds one :class:`Result` per claim; ``.ok`` is True when every
+    verdict is the expected one; ``.files(out)`` renders ``report.md`` and ``derivation.json``."""
+    if isinstance(p, str) and p == PAPER_PLATFORM:
+        return run_derivation(p)
+    model = derive(p)
+    return Derivation(model, [check_claim(c) for c in structural_claims(model)])
+
+
+def builtin_platforms() -> list[str]:
+    """Names of the built-in platforms."""
+    return list(BUILTIN)
+
+
+# ------------------------------------------------------------------------------ simulation
+def load_scenario(path: str | Path) -> Scenario:
+    """A scenario file (TOML; the keys are listed in the docs' file formats page), validated."""
+    return _scenario.load(path)
+
+
+def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
+    """A scenario from a dict with the layout of a scenario file, validated like a file."""
+    return _scenario.parse(data, source)
+
+
+def with_params(sc: Scenario, **values: float) -> Scenario:
+    """A copy of a scenario with some closed-loop parameters replaced (by name: the gains ``k1`` …,
+    the true plant ``m``, ``I``, ``d``, friction ``fv_1`` …; see the docs' parameter table).
+    Validated like a file's ``[params]`` table."""
+    data = scenario_dict(sc)
+    data["params"] = {**data.get("params", {}), **values}
+    return _scenario.parse(data, sc.source or "<scenario>")
+
+
+def scenario_dict(sc: Scenario) -> dict:
+    """The scenario as the dict a scenario file would hold (so that it can be re-validated)."""
+    return {"name": sc.name, "description": sc.description, "law": sc.law, "controllers": list(sc.controllers),
+            "initial": {"pose": list(sc.pose), "velocity": list(sc.velocity), "x_r": sc.x_r,
+                        "weights_seed": sc.weights_seed, "V_scale": sc.V_scale},
+            "sim": {"horizon": sc.horizon, "dt": sc.dt, "log_every": sc.log_every,
+                    "reference_check": sc.reference_check},
+            "nn": {"n_hidden": sc.n_hidden}, "params": dict(sc.params), "chosen": sc.chosen}
+
+
+def _step(backend: str, sc: Scenario) -> ca.Function | None:
+    if backend == "vm":
+        return None
+    if backend == "c":
+        return cbuild.compiled_step(sc.law, sc.n_hidden)
+    raise UsageError(f"unknown backend {backend!r} (known: vm, c)")
+
+
+def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "vm", dt: float | None = None) -> Trajectory:
+    """Simulate one controller of a scenario (``nn``, ``pd``, ``oracle``, ``perfect_velocity``) on the
+    scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="c"`` runs the generated C of
+    ``generated/`` (built on first use). Returns a :class:`Trajectory`."""
+    return _simulate(sc, controller, dt=dt, step=_step(backend, sc))
+
+
+@dataclass
+class ScenarioRun:
+    """Every controller of a scenario simulated on the same plant, with metrics and figures."""
+
+    scenario: Scenario
+    trajectories: dict[str, Trajectory]
+    metrics: dict[str, dict]
+    files: dict[str, str | bytes] = field(repr=False)
+    result: dict = field(repr=False)
+
+    def figures(self) -> dict[str, Figure]:
+        """Figs 5–8 and the error plots of the first controller, as matplotlib Figures."""
+        sc, main = self.scenario, self.trajectories[self.scenario.controllers[0]]
+        nh = sc.n_hidden
+        others = {m: tr.X for m, tr in self.trajectories.items() if tr is not main}
+        return {
+            "trajectory": figures.trajectory_figure(main.t, main.X, sc.name, others),
+            "weights": figures.weights_figure(main.t, main.X[:, 6:6 + 2 * (nh + 1)], f"{sc.name}: Ŵ"),
+            "torques": figures.torques_figure(main.t, main.out["tau"], f"{sc.name}: τ"),
+            "errors": figures.errors_figure(
+                main.t, main.out["e_p"], main.out["e_c"], main.out["V"][:, 0], sc.param_values()["eps"],
+                {m: (tr.out["e_p"] ** 2).sum(axis=1) ** 0.5 for m, tr in self.trajectories.items()}),
+        }
+
+    def write(self, out: str | Path) -> list[Path]:
+        """Write the output set (``report.md``, ``metrics.json``, ``trajectory.csv``, PNGs) under ``out``."""
+        files = {Path(out) / name: data for name, data in self.files.items()}
+        write_all(files)
+        return sorted(files)
+
+
+def run_scenario(sc: Scenario, *, backend: str = "vm") -> ScenarioRun:
+    """Every controller of the scenario, its metrics table, integration checks and report files
+    (what ``nnstab simulate`` writes)."""
+    step = _step(backend, sc)
+    trajs = {mode: _simulate(sc, mode, step=step) for mode in sc.controllers}
+    files, result = _scenario_report.render(sc, trajs)
+    return ScenarioRun(sc, trajs, {m: metrics(sc, tr) for m, tr in trajs.items()}, files, result)
+
+
+# ------------------------------------------------------------------------------ verification
+def verify_claim(claim: Inequality, samples: int = 20_000, seed: int = 0, *, starts: int = 8,
+                 max_boxes: int = 200_000) -> list[MethodResult]:
+    """Check an inequality claim with the three methods: seeded sampling (``statistical``), IPOPT
+    falsification (``falsification``) and the Arb branch-and-bound certificate (``sound``).
+    One :class:`MethodResult` per method, each with its verdict and guarantee label."""
+    claim.check()
+    return _verify(claim, samples, seed, starts, max_boxes)
+
+
+def load_campaign(path: str | Path | None = None) -> _campaign.Campaign:
+    """A campaign file (TOML), by default ``verify/campaigns/default.toml``."""
+    return _campaign.load(path or verify_dir() / "campaigns" / "default.toml")
+
+
+def run_campaign(c: _campaign.Campaign, extra_claims: Sequence[Inequality] = ()) -> _campaign.CampaignResult:
+    """Run a campaign: its claims, trajectory claims, mutants and gain map; ``extra_claims`` are claims
+    built in Python, verified and reported like the built-in ones. Render with :func:`campaign_files`."""
+    if extra_claims:
+        return _campaign.run(c, extra_claims=tuple(extra_claims))
+    return _campaign.run(c)
+
+
+def campaign_files(cr: _campaign.CampaignResult) -> dict[str, str | bytes]:
+    """The campaign report set (``report.md``, ``results.json``, figures) as file name -> content."""
+    return _campaign.files(cr)
+
+
+# ------------------------------------------------------------------------------ C
+def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) -> dict[str, str]:
+    """Every generated C file (step, controller and laws for both laws, the wrapper ``nnstab.h/.c``,
+    ``nnstab_scenario.h`` with the scenario's initial state and parameters, the demo, Makefile,
+    CMakeLists.txt, REPORT.md) as file name -> text; nothing is written. The default scenario is
+    ``verify/scenarios/paper-smooth.toml``."""
+    sc = sc or _scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    return _generate.generate(sc, list(only) if only else None)
+
+
+def write_files(files: dict[str, str | bytes], out: str | Path) -> list[Path]:
+    """Write a set of files (name -> content) under ``out``; each is replaced atomically."""
+    paths = {Path(out) / name: data for name, data in files.items()}
+    write_all(paths)
+    return sorted(paths)
+
+
+def build_c(src: str | Path, build: str | Path | None = None) -> Path:
+    """Build a generated folder with its Makefile (gcc/``$CC`` and make needed); returns the build folder
+    holding ``libnnstab.a``, ``libnnstab.so`` and ``nnstab_demo``."""
+    src = Path(src)
+    return cbuild.make(src, Path(build) if build else src / "build")
+
+
+__all__ = [
+    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
+    "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
+    "load_campaign", "load_scenario", "parse_scenario", "platform", "run_campaign", "run_scenario",
+    "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
+]
