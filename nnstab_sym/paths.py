@@ -12,10 +12,12 @@ def project_root() -> Path:
 
 
 def verify_dir() -> Path:
+    """The project's ``verify/`` folder (committed reports)."""
     return project_root() / "verify"
 
 
 def generated_dir() -> Path:
+    """The project's ``generated/`` folder (committed C)."""
     return project_root() / "generated"
 
 

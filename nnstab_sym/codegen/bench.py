@@ -71,6 +71,8 @@ def _timeit(fn, n: int) -> float:
 
 
 def run() -> dict:
+    """Measure every benchmark row (C at -O2 and -O3 -march=native, the CasADi VM, the fair NumPy baseline,
+    sampling and the certificate) and return the table as a dict; machine-dependent."""
     sc = load(verify_dir() / "scenarios" / "paper-smooth.toml")
     comp = compiled(sc.law, sc.n_hidden)
     x, p = initial_state(sc), param_vector(sc, "nn")
@@ -194,6 +196,7 @@ def _versions() -> str:
 
 
 def markdown(r: dict) -> str:
+    """The committed bench table (``verify/bench/bench.md``) rendered from :func:`run`'s dict."""
     o2, o3 = r["c_O2"], r["c_O3_native"]
     ratio, ratio3 = r["numpy_step_us"] / o2["raw_step_us"], r["numpy_step_us"] / o3["raw_step_us"]
     ratio_api = r["numpy_step_us"] / o2["step_us"]

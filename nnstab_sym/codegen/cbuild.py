@@ -16,6 +16,7 @@ from ..paths import generated_dir
 
 
 def compiler() -> str:
+    """The C compiler to use (``$CC``, default gcc); a missing compiler or make is a one-line UsageError."""
     cc = os.environ.get("CC", "gcc")
     if shutil.which(cc) is None:
         raise UsageError(f"C compiler '{cc}' not found (set CC or install gcc)")
@@ -42,6 +43,7 @@ def first_error(p: subprocess.CompletedProcess, tool: str) -> str:
 
 
 def run_demo(build: Path, out_csv: Path) -> np.ndarray:
+    """Run the built C demo, writing its CSV to ``out_csv``; returns the rows (t and the first six state entries)."""
     p = subprocess.run([str(build / "nnstab_demo"), str(out_csv)], capture_output=True, text=True)
     if p.returncode != 0:
         raise UsageError(f"the C demo failed: {p.stderr.strip()}")

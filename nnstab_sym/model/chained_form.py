@@ -13,6 +13,7 @@ lam = sp.Symbol("lambda", positive=True)
 
 
 def eta() -> sp.Matrix:
+    """(68): the chained-form coordinates η = (η1, η2, η3) as functions of the pose."""
     return sp.Matrix([eta1, eta2, eta3])
 
 

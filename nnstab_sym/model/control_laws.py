@@ -9,6 +9,7 @@ from .symbols import e1, e2, e3, k1, k2, k3, k5, t, v_r, vdot_r, x_r
 
 
 def errors() -> sp.Matrix:
+    """e_p = (e1, e2, e3) of (19) as symbols."""
     return sp.Matrix([e1, e2, e3])
 
 

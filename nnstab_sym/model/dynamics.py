@@ -16,6 +16,8 @@ from .platforms import Platform, PlatformError
 
 @dataclass(frozen=True)
 class ReducedModel:
+    """A platform's derived dynamics: M(q), V_m(q, q̇) of (1), the null-space basis S(q) of (3)–(4), and the
+    reduced model (9): M̄ = SᵀMS, V̄_m = Sᵀ(MṠ + V_mS), B̄ = SᵀB, F̄, τ̄_d, with dM̄/dt along q̇ = Sν."""
     platform: Platform
     M: sp.Matrix  # (1) inertia
     Vm: sp.Matrix  # (1) centripetal/Coriolis, V_m(q, q̇)

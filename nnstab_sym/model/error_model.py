@@ -37,6 +37,7 @@ def pose_from_errors() -> dict[sp.Symbol, sp.Expr]:
 
 
 def in_errors(expr):
+    """Rewrite an expression in the pose (x, y, θ) and x_r into the errors e1, e2, e3 of (19), simplified."""
     return sp.simplify(expr.subs(pose_from_errors()))
 
 
@@ -53,6 +54,7 @@ def e_c() -> sp.Matrix:
 
 
 def velocity_error() -> sp.Matrix:
+    """e_c = (e4, e5) of (24)/(52) as symbols."""
     return sp.Matrix([e4, e5])
 
 

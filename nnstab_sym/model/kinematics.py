@@ -18,10 +18,12 @@ def paper_model() -> ReducedModel:
 
 
 def pose() -> sp.Matrix:
+    """The pose q = (x, y, θ) of Fig. 1 as a column."""
     return sp.Matrix([x, y, theta])
 
 
 def velocity() -> sp.Matrix:
+    """The reduced velocities ν = (v_L, ω) of (6) as a column."""
     return sp.Matrix([vL, omega])
 
 

@@ -55,6 +55,8 @@ def _balanced(items: list, op):
 
 
 class LoweringError(TypeError):
+    """A SymPy construct that the lowering to CasADi does not support (a bug of ours, or an unsupported user
+    expression)."""
     pass
 
 

@@ -33,6 +33,7 @@ def V_dot_closed_loop() -> sp.Expr:
 
 
 def e13() -> sp.Matrix:
+    """e13 = (e1, e3), the errors that (63)–(67) bound."""
     return sp.Matrix([e1, e3])
 
 
@@ -46,10 +47,12 @@ def Q_P() -> tuple[sp.Matrix, sp.Matrix]:
 
 
 def lambda_min_Q() -> sp.Expr:
+    """λ_min(Q) of (64) for the Q read off (62)–(63), in the gains."""
     return lambda_min(Q_P()[0])
 
 
 def norm2_P() -> sp.Expr:
+    """‖P‖₂ of (65) (spectral norm) for the P read off (62)–(63)."""
     return spectral_norm(Q_P()[1])
 
 
@@ -91,10 +94,12 @@ def kinematic_54() -> sp.Expr:
 
 
 def quadratic_variables() -> list[sp.Symbol]:
+    """The variables (e1, e4, e3, e5) of (54)'s quadratic part, in the order of its Hessian."""
     return [e1, e4, e3, e5]
 
 
 def hessian_54() -> sp.Matrix:
+    """The Hessian of (54)'s first four terms in (e1, e4, e3, e5): a constant matrix in the gains."""
     return sp.hessian(kinematic_54(), quadratic_variables())
 
 
@@ -117,19 +122,23 @@ def negative_definite_conditions() -> list[sp.Expr]:
 
 
 def gains() -> tuple[sp.Symbol, ...]:
+    """The kinematic gains K = (k1, k2, k3, k5) of Assumption 4."""
     return (k1, k2, k3, k5)
 
 
 # (55)-(57): the term in braces, its completed square, and the radii b_c, b_z
 def brace_55() -> sp.Expr:
+    """The term in braces of (55): K4min‖e_c‖ + κ‖Z̃‖(‖Z̃‖ − Z_M) − C0 − C1‖Z̃‖."""
     return K4min * r_c + kappa * z * (z - Z_M) - C0 - C1 * z
 
 
 def C3() -> sp.Expr:
+    """C3 = (Z_M + C1/κ)/2 of (56), where the completed square of (55) is least."""
     return (Z_M + C1 / kappa) / 2
 
 
 def completed_square_55() -> sp.Expr:
+    """(55)'s brace with the square in ‖Z̃‖ completed around C3."""
     return K4min * r_c + kappa * (z - C3()) ** 2 - C0 - kappa * C3() ** 2
 
 

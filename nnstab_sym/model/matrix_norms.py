@@ -16,4 +16,5 @@ def spectral_norm(M: sp.Matrix) -> sp.Expr:
 
 
 def lambda_min(M: sp.Matrix) -> sp.Expr:
+    """The smallest eigenvalue of a symmetric 2×2 (or diagonal) symbolic matrix, in closed form."""
     return sp.Min(*M.eigenvals())

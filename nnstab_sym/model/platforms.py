@@ -16,6 +16,11 @@ from ..errors import PlatformError
 
 @dataclass(frozen=True)
 class Platform:
+    """A platform as data (§2.1): coordinates q with velocities qd, reduced velocities ν (n − m of them), inputs τ,
+    the kinetic energy T(q, q̇), the constraint matrix A(q) (m × n, A q̇ = 0, (2)) and the input map B(q) (n
+    × r, (1)). ``positive`` lists parameters that must be > 0, ``params`` their numeric defaults, ``angles``
+    the coordinates that enter only through sin/cos; S(q) is derived unless given. Symbols must be real
+    (``real=True`` or ``positive=True``)."""
     name: str
     title: str
     q: tuple[sp.Symbol, ...]
@@ -188,6 +193,8 @@ BUILTIN: dict[str, Callable[[], Platform]] = {
 
 
 def get_platform(name: str) -> Platform:
+    """A built-in platform by name (``diffdrive``, ``tricycle``, ``omni``); an unknown name is a one-line
+    PlatformError."""
     try:
         factory = BUILTIN[name]
     except KeyError:

@@ -14,6 +14,8 @@ import sympy as sp
 
 
 class Stages:
+    """Named intermediates of the closed loop (e_p, ν_c, e_c, σ̂, f̂, τ, …): each stage is defined once as a
+    symbol, so that SymPy and the lowering form it once; :meth:`explicit` substitutes them back."""
     def __init__(self) -> None:
         self._defs: list[tuple[sp.Symbol, sp.Expr]] = []
         self._names: set[str] = set()

@@ -39,6 +39,8 @@ MODES = {  # c_nn, c_or, c_ff, c_fb, c_rob
 
 @dataclass(frozen=True)
 class Param:
+    """One numeric parameter of the closed loop: its name in scenario files and in the C vector p, its default (the
+    paper's value where it gives one), a description, and whether it must be > 0."""
     name: str
     default: float
     doc: str
@@ -87,6 +89,9 @@ def params_spec() -> list[Param]:
 
 @dataclass(frozen=True)
 class ClosedLoopModel:
+    """The closed loop of Fig. 3 in SymPy: the state (pose, ν, x_r, Ŵ, V̂ row-major), the parameters, the right-
+    hand side in terms of the stages, the named outputs (τ, e_p, e_c, ν_c, V, ‖Ẑ‖, g) and the stages
+    themselves."""
     law: str
     n_hidden: int
     state: tuple[sp.Symbol, ...]
@@ -116,10 +121,12 @@ def _sym(name: str, positive: bool = False) -> sp.Symbol:
 
 
 def smooth_norm(v: sp.Matrix) -> sp.Expr:
+    """√(‖v‖² + floor²): a norm that is smooth at 0 (used where (41)'s γ divides by ‖e_c‖)."""
     return sp.sqrt(sum(c**2 for c in v) + NORM_FLOOR**2)
 
 
 def weight_symbols(n_hidden: int) -> tuple[sp.Matrix, sp.Matrix]:
+    """The NN weights as symbols: Ŵ ((N_h + 1) × 2, augmented with the bias row) and V̂ (7 × N_h) of (10), (27)."""
     W = sp.Matrix(n_hidden + 1, 2, lambda i, j: sp.Symbol(f"W_{i}_{j}", real=True))
     V = sp.Matrix(7, n_hidden, lambda i, j: sp.Symbol(f"V_{i}_{j}", real=True))
     return W, V
@@ -151,6 +158,9 @@ def kinematic_law(law: str, P: dict[str, sp.Symbol], stages: Stages):
 
 @cache
 def build(law: str = "smooth", n_hidden: int = 10) -> ClosedLoopModel:
+    """The closed loop for a kinematic law (``smooth``: (21)–(23), ``exponential``: (70)–(71)) and N_h hidden
+    neurons, assembled in stages from the derived pieces: plant (9), law, NN controller (36), (41), tuning
+    (43)."""
     P = {p.name: _sym(p.name, p.positive) for p in params_spec()}
     W, V = weight_symbols(n_hidden)
     nu = sp.Matrix([vL, omega])

@@ -17,6 +17,8 @@ from .scenario import Scenario
 
 @dataclass(frozen=True)
 class Compiled:
+    """The lowered CasADi functions of one closed loop: its model, the right-hand side (x, t, p) -> ẋ, the outputs
+    (x, t, p) -> τ, e_p, …, and the RK4 step (x, t, dt, p) -> x_next."""
     model: ClosedLoopModel
     rhs: ca.Function  # (x, t, p) -> xdot
     outputs: ca.Function  # (x, t, p) -> tau, e_p, e_c, nu_c, V, Z_norm, g
@@ -24,6 +26,8 @@ class Compiled:
 
 
 def rk4(rhs: ca.Function, name: str = "closed_loop_step") -> ca.Function:
+    """One classical RK4 step of ``rhs`` as a CasADi Function (x, t, dt, p) -> x + h/6(k1 + k4) + h/3(k2 + k3),
+    with what the stages share merged."""
     n, n_p = rhs.size1_in(0), rhs.size1_in(2)
     X, T, DT, P = ca.SX.sym("x", n), ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("p", n_p)
     k1 = rhs(X, T, P)
@@ -37,6 +41,7 @@ def rk4(rhs: ca.Function, name: str = "closed_loop_step") -> ca.Function:
 
 @cache
 def compiled(law: str, n_hidden: int) -> Compiled:
+    """The lowered functions of the closed loop for a law and N_h (cached: lowering runs once per process)."""
     m = build(law, n_hidden)
     ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
     rhs = lowering.function("closed_loop_rhs", ins, [("xdot", m.rhs)], m.stages)
@@ -45,12 +50,15 @@ def compiled(law: str, n_hidden: int) -> Compiled:
 
 
 def param_vector(sc: Scenario, mode: str) -> np.ndarray:
+    """The closed-loop parameter vector p of a scenario for one controller (order of ``params_spec()``; the
+    controller switches c_nn, c_or, c_ff, c_fb, c_rob set by the mode)."""
     values = sc.param_values()
     values.update(dict(zip(("c_nn", "c_or", "c_ff", "c_fb", "c_rob"), map(float, MODES[mode]), strict=True)))
     return np.array([values[p.name] for p in params_spec()], dtype=float)
 
 
 def initial_state(sc: Scenario) -> np.ndarray:
+    """The initial closed-loop state of a scenario: pose, ν, x_r, Ŵ(0) = 0, V̂(0) uniform in ±V_scale (seeded)."""
     rng = np.random.default_rng(sc.weights_seed)
     nh = sc.n_hidden
     W0 = np.zeros((nh + 1) * 2)  # Ŵ(0) = 0
@@ -114,6 +122,7 @@ def state_names(model: ClosedLoopModel) -> tuple[str, ...]:
 
 
 def evaluate_outputs(comp: Compiled, t: np.ndarray, X: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+    """The named outputs (τ, e_p, e_c, ν_c, V, ‖Ẑ‖, g) along a logged trajectory: name -> (n, k) array."""
     f = comp.outputs.map(len(t))
     res = f(X.T, t[None, :], p)
     return {name: np.array(res[i]).T for i, name in enumerate(comp.outputs.name_out())}
@@ -152,6 +161,9 @@ def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
 
 
 def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
+    """Per-run metrics: final ‖e_p‖, the times of entering and of staying in the ε-ball (s), final distance and
+    |θ|, max |τ| (N m), max ‖Ẑ‖, RMS ‖e_c‖, the number of switches of g, and whether everything stayed
+    finite."""
     eps = sc.param_values()["eps"]
     ep = np.linalg.norm(tr.out["e_p"], axis=1)
     ec = np.linalg.norm(tr.out["e_c"], axis=1)

@@ -102,6 +102,7 @@ CONTROLLER_TEXT = {
 
 
 def markdown(sc: Scenario, table: dict, checks: dict) -> str:
+    """The scenario report: the baseline table, the integration checks and every parameter with its source."""
     values = sc.param_values()
     spec = {p.name: p for p in params_spec()}
     cols = ["final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball", "final_distance_to_origin",

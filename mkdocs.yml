@@ -1,0 +1,43 @@
+site_name: nnstab-sym
+site_description: Symbolic design and verification of NN computed-torque controllers for nonholonomic mobile robots
+repo_url: ""
+strict: true
+theme:
+  name: material
+  features: [navigation.sections, content.code.copy]
+nav:
+  - Home: index.md
+  - User stories:
+      - Your own platform: stories/own-platform.md
+      - Your own plant: stories/own-plant.md
+      - Your own claim: stories/own-claim.md
+      - Your own controller in C: stories/own-controller-c.md
+  - File formats: file-formats.md
+  - C API: c-api.md
+  - Python API: python-api.md
+  - Command line: cli.md
+hooks:
+  - docs/hooks.py
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: ["."]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            heading_level: 3
+            filters: ["!^_"]
