@@ -129,6 +129,8 @@ class _Lowerer:
                     out = out * b
                 return 1 / out
             return b ** self(ex) if not ex.is_Number else b ** float(ex)
+        if f is sp.atan2:
+            return ca.atan2(self(e.args[0]), self(e.args[1]))
         if f in FOLDS:
             args = [self(a) for a in e.args]
             out = args[0]

@@ -20,15 +20,18 @@ from ..model import chained_form as cf
 from ..model import control_laws as cl
 from ..model import error_model as em
 from ..model import neural_net as nn
+from ..model import tracking as tk
 from ..model.kinematics import paper_model, pose, time_derivative
 from ..model.lyapunov import V as lyapunov_V
+from ..model.references import Reference
 from ..model.staging import Stages
 from ..model.symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, t, theta, v_r, vdot_r, vL, x, x_r, y
 
 NORM_FLOOR = 1e-12  # ‖e_c‖ and ‖Ẑ‖_F as sqrt(‖·‖² + floor²): finite derivatives at 0
 RHO_FLOOR = 1e-9  # ρ(η) floored inside (70): the law is extended by continuity (0) at η = 0
 
-LAWS = ("smooth", "exponential")
+LAWS = ("smooth", "exponential")  # point stabilization (the paper)
+TASK_LAWS = (*LAWS, "tracking")  # and §5's tracking of a reference curve
 MODES = {  # c_nn, c_or, c_ff, c_fb, c_rob
     "nn": (1, 0, 0, 1, 1),
     "pd": (0, 0, 0, 1, 0),
@@ -132,8 +135,10 @@ def weight_symbols(n_hidden: int) -> tuple[sp.Matrix, sp.Matrix]:
     return W, V
 
 
-def kinematic_law(law: str, P: dict[str, sp.Symbol], stages: Stages):
+def kinematic_law(law: str, P: dict[str, sp.Symbol], stages: Stages, reference: Reference | None = None):
     """ν_c, ν̇_c (along the measured motion), e_p, ẋ_r and g for the chosen law, as stages."""
+    if law == "tracking":
+        return _tracking_law(reference, stages)
     ep = stages.define("e_p", em.e_p())  # (19)
     if law == "smooth":
         on = stages.define("ep_norm", sp.sqrt(sum(c**2 for c in ep))) >= P["eps"]
@@ -156,8 +161,28 @@ def kinematic_law(law: str, P: dict[str, sp.Symbol], stages: Stages):
     raise ValueError(f"unknown law '{law}'")
 
 
+def _tracking_law(reference: Reference | None, stages: Stages):
+    """§5's tracking: (19) against the reference cart (17) on the given curve, the tracking law
+    (:mod:`nnstab_sym.model.tracking`), ν̇_c along the measured motion and the reference's rates."""
+    if reference is None:
+        raise ValueError("the tracking law needs a reference")
+    r = reference
+    vr, wr = stages.define("v_r", r.v), stages.define("omega_r", r.omega)
+    cr, sr = stages.define("cos_theta_r", r.xd[0] / vr), stages.define("sin_theta_r", r.xd[1] / vr)
+    c, s = sp.cos(theta), sp.sin(theta)
+    dx, dy = r.x - x, r.y - y
+    # e3 = θ_r − θ wrapped into (−π, π]: continuous where atan2(ẏ_r, ẋ_r) would jump by 2π
+    e3w = sp.atan2(sr * c - cr * s, cr * c + sr * s)
+    ep = stages.define("e_p", sp.Matrix([c * dx + s * dy, -s * dx + c * dy, e3w]))
+    at = {e1: ep[0], e2: ep[1], e3: ep[2], v_r: vr, tk.w_r: wr,
+          tk.vdot_r: stages.define("vdot_r", r.v_dot), tk.wdot_r: stages.define("omegadot_r", r.omega_dot)}
+    nuc = stages.define("nu_c", tk.nu_c().xreplace(at))
+    nucdot = stages.define("nu_c_dot", tk.nu_c_dot(tk.ep_dot()).xreplace(at))
+    return nuc, nucdot, ep, sp.S.Zero, sp.S.Zero
+
+
 @cache
-def build(law: str = "smooth", n_hidden: int = 10) -> ClosedLoopModel:
+def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None = None) -> ClosedLoopModel:
     """The closed loop for a kinematic law (``smooth``: (21)–(23), ``exponential``: (70)–(71)) and N_h hidden
     neurons, assembled in stages from the derived pieces: plant (9), law, NN controller (36), (41), tuning
     (43)."""
@@ -165,7 +190,7 @@ def build(law: str = "smooth", n_hidden: int = 10) -> ClosedLoopModel:
     W, V = weight_symbols(n_hidden)
     nu = sp.Matrix([vL, omega])
     S = Stages()
-    nuc, nucdot, ep, xr_dot, g = kinematic_law(law, P, S)
+    nuc, nucdot, ep, xr_dot, g = kinematic_law(law, P, S, reference)
     ec = S.define("e_c", nuc - nu)  # (24)
     xin = nn.nn_input(nu, nuc, nucdot)  # (27)
     sig = S.define("sigma", S.define("z", V.T * xin).applyfunc(nn.sigmoid))  # (10b) at z = V̂ᵀx

@@ -31,7 +31,8 @@ def _robot_outline(ax, x, y, th, L=0.12, W=0.1, **kw):
     ax.plot([x, x + L * c], [y, y + L * s], lw=0.8, **kw)
 
 
-def trajectory_figure(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14) -> Figure:
+def trajectory_figure(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14,
+                      reference: np.ndarray | None = None) -> Figure:
     """Figs 5 and 8: the path in the plane with robot outlines along it."""
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(5.5, 5))
@@ -42,7 +43,10 @@ def trajectory_figure(t, X, title: str, others: dict[str, np.ndarray] | None = N
         for i in idx:
             _robot_outline(ax, X[i, 0], X[i, 1], X[i, 2], color="tab:blue")
         ax.plot(X[0, 0], X[0, 1], "go", ms=5, label="start")
-        ax.plot(0, 0, "r+", ms=10, label="origin")
+        if reference is None:
+            ax.plot(0, 0, "r+", ms=10, label="origin")
+        else:
+            ax.plot(reference[:, 0], reference[:, 1], "r--", lw=1.0, label="reference")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal", adjustable="datalim")
@@ -100,9 +104,10 @@ def _png(make, *args, **kw) -> bytes:
         return png_bytes(make(*args, **kw))
 
 
-def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14) -> bytes:
+def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14,
+               reference: np.ndarray | None = None) -> bytes:
     """PNG of :func:`trajectory_figure`."""
-    return _png(trajectory_figure, t, X, title, others, n_outlines)
+    return _png(trajectory_figure, t, X, title, others, n_outlines, reference)
 
 
 def weights(t, W: np.ndarray, title: str) -> bytes:

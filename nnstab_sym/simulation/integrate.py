@@ -10,6 +10,7 @@ import casadi as ca
 import numpy as np
 
 from ..model import lowering
+from ..model.references import Reference
 from ..model.symbols import t as t_sym
 from .closed_loop import MODES, ClosedLoopModel, build, params_spec
 from .scenario import Scenario
@@ -40,13 +41,19 @@ def rk4(rhs: ca.Function, name: str = "closed_loop_step") -> ca.Function:
 
 
 @cache
-def compiled(law: str, n_hidden: int) -> Compiled:
-    """The lowered functions of the closed loop for a law and N_h (cached: lowering runs once per process)."""
-    m = build(law, n_hidden)
+def compiled(law: str, n_hidden: int, reference: Reference | None = None) -> Compiled:
+    """The lowered functions of the closed loop for a law, N_h and (for ``tracking``) the reference curve
+    (cached: lowering runs once per process)."""
+    m = build(law, n_hidden, reference)
     ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
     rhs = lowering.function("closed_loop_rhs", ins, [("xdot", m.rhs)], m.stages)
     outs = lowering.function("closed_loop_outputs", ins, list(m.outputs.items()), m.stages)
     return Compiled(m, rhs, outs, rk4(rhs))
+
+
+def compiled_for(sc: Scenario) -> Compiled:
+    """The lowered functions of a scenario's closed loop (its law, N_h and reference)."""
+    return compiled(sc.law, sc.n_hidden, getattr(sc, "reference", None))
 
 
 def param_vector(sc: Scenario, mode: str) -> np.ndarray:
@@ -139,7 +146,7 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
     dt = sc.dt if dt is None else dt
     per_log = sc.log_every if dt == sc.dt else max(1, int(round(sc.log_every * sc.dt / dt)))
     n_logs = max(1, int(round(sc.horizon / dt)) // per_log)
-    comp = compiled(sc.law, sc.n_hidden)
+    comp = compiled_for(sc)
     p, x0 = param_vector(sc, mode), initial_state(sc)
     t_logs = dt * per_log * np.arange(n_logs)
     sim = _sim_function(comp.step if step is None else step, per_log, n_logs)
@@ -151,7 +158,7 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
 
 def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
     """CVODES (tolerances 1e-12) on the same right-hand side, at the times t."""
-    comp = compiled(sc.law, sc.n_hidden)
+    comp = compiled_for(sc)
     x, tt, p = ca.SX.sym("x", comp.model.n_state), ca.SX.sym("t"), ca.SX.sym("p", len(comp.model.params))
     dae = {"x": x, "t": tt, "p": p, "ode": comp.rhs(x, tt, p)}
     F = ca.integrator("reference", "cvodes", dae, float(t[0]), [float(v) for v in t[1:]],
@@ -185,4 +192,29 @@ def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
         "rms_ec_norm": float(np.sqrt(np.mean(ec**2))),
         "g_switches": int(np.count_nonzero(np.diff((tr.out["g"][:, 0] != 0).astype(int)))),
         "finite": finite,
-    }
+    } | (tracking_metrics(sc, tr) if sc.law == "tracking" else {})
+
+
+def tracking_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
+    """Tracking of a reference curve: the position error ‖(e1, e2)‖ (m) of (19) — RMS and max after the
+    transient, the time from which it stays within the band — and max |e3| (rad) after the transient."""
+    ref = sc.reference
+    pos = np.hypot(tr.out["e_p"][:, 0], tr.out["e_p"][:, 1])
+    after = tr.t >= ref_transient(sc)
+    out_band = np.nonzero(pos >= ref_band(sc))[0]
+    within = None if (len(out_band) and out_band[-1] == len(pos) - 1) else (
+        float(tr.t[out_band[-1] + 1]) if len(out_band) else 0.0)
+    return {"rms_position_error_after_transient": float(np.sqrt(np.mean(pos[after] ** 2))) if after.any() else None,
+            "max_position_error_after_transient": float(pos[after].max()) if after.any() else None,
+            "max_abs_e3_after_transient": float(np.abs(tr.out["e_p"][after, 2]).max()) if after.any() else None,
+            "time_within_band": within, "reference_kind": ref.name}
+
+
+def ref_transient(sc: Scenario) -> float:
+    """The transient (s) after which tracking errors are measured (scenario ``[reference] transient``)."""
+    return float(getattr(sc, "transient", 10.0))
+
+
+def ref_band(sc: Scenario) -> float:
+    """The band (m) for ``time_within_band`` (scenario ``[reference] band``)."""
+    return float(getattr(sc, "band", 0.05))

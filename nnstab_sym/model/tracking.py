@@ -1,0 +1,78 @@
+"""Trajectory tracking on the paper's base (§3.1's reference cart (17) in general, §5's "redefining ν_c").
+
+The reference cart (17) moves on any curve: q_r = (x_r, y_r, θ_r), ν_r = (v_r, ω_r). The error is
+still (19), e_p = T_e(q_r − q), now with y_r, θ_r ≠ 0; its rate along (7) and (17) is derived here (not
+typed), and is (20) with the extra ω_r:
+
+    ė_p = [ω e2 − v_L + v_r cos e3,  −ω e1 + v_r sin e3,  ω_r − ω].
+
+The tracking law is (21) with the reference's turn rate added (it reduces to (21) when ω_r = 0):
+
+    ν_c = [v_r cos e3 + k1 e1,  ω_r + k2 v_r (sin e3 / e3) e2 + k3 e3],
+
+the tracking law of Kanayama et al. (1990) — the paper's source for (19) — in the form of (21). Along
+ν = ν_c, V of (60) has V̇ = −k1 k2 e1² − k3 e3² (checked by :func:`lyapunov_rate_at_nu_c`).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import sympy as sp
+
+from .error_model import T_e
+from .functions import Sinc, simplify_sinc
+from .kinematics import pose, qdot, time_derivative
+from .lyapunov import V
+from .symbols import e1, e2, e3, k1, k2, k3, omega, t, theta, v_r, vL, x, y
+
+# the reference cart (17) as symbols: pose and velocities, and the velocities' rates
+x_ref, y_ref, th_ref = sp.symbols("x_ref y_ref theta_ref", real=True)
+w_r = sp.Symbol("omega_r", real=True)
+vdot_r, wdot_r = sp.symbols(r"\dot{v}_r \dot{\omega}_r", real=True)
+
+
+def q_ref() -> sp.Matrix:
+    """(17): the reference pose q_r = (x_r, y_r, θ_r) as symbols."""
+    return sp.Matrix([x_ref, y_ref, th_ref])
+
+
+def e_p() -> sp.Matrix:
+    """(19) for a general reference: e_p = T_e(q_r − q)."""
+    return T_e() * (q_ref() - pose())
+
+
+@cache
+def ep_dot() -> sp.Matrix:
+    """ė_p along q̇ = Sν (7) and the reference cart (17), rewritten in the errors e1, e2, e3."""
+    rates = dict(zip(pose(), qdot(), strict=True))
+    rates |= {x_ref: v_r * sp.cos(th_ref), y_ref: v_r * sp.sin(th_ref), th_ref: w_r}
+    raw = time_derivative(e_p(), rates)
+    # back into the errors: x_r − x = c e1 − s e2, y_r − y = s e1 + c e2 with c, s of θ; θ_r = θ + e3
+    c, s = sp.cos(theta), sp.sin(theta)
+    back = {x_ref: x + c * e1 - s * e2, y_ref: y + s * e1 + c * e2, th_ref: theta + e3}
+    return raw.subs(back).applyfunc(lambda v: sp.simplify(sp.expand_trig(sp.expand(v))))
+
+
+def nu_c() -> sp.Matrix:
+    """The tracking law: (21) with ω_r added to its second row."""
+    return sp.Matrix([v_r * sp.cos(e3) + k1 * e1, w_r + k2 * v_r * Sinc(e3) * e2 + k3 * e3])
+
+
+def nu_c_dot(ep_rate: sp.Matrix) -> sp.Matrix:
+    """ν̇_c by the chain rule, as (22): ∂ν_c/∂(v_r, ω_r)·(v̇_r, ω̇_r) + ∂ν_c/∂e_p · ė_p."""
+    f = nu_c()
+    return f.diff(v_r) * vdot_r + f.diff(w_r) * wdot_r + f.jacobian([e1, e2, e3]) * ep_rate
+
+
+def lyapunov_rate_at_nu_c() -> sp.Expr:
+    """V̇ of (60) along ė_p with ν = ν_c (perfect velocity tracking): −k1 k2 e1² − k3 e3²."""
+    rate = ep_dot().subs({vL: nu_c()[0], omega: nu_c()[1]})
+    grad = sp.Matrix([V()]).jacobian([e1, e2, e3])
+    return simplify_sinc((grad * rate)[0])
+
+
+REFERENCE_SYMBOLS = (x_ref, y_ref, th_ref, v_r, w_r, vdot_r, wdot_r)
+"""The reference's symbols that a concrete reference replaces by functions of t."""
+
+__all__ = ["REFERENCE_SYMBOLS", "e_p", "ep_dot", "lyapunov_rate_at_nu_c", "nu_c", "nu_c_dot", "q_ref", "t"]
