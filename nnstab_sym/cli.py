@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import errors
+from . import errors, limits
 from .audit.report import summary_lines
-from .output import write_all
+from .output import check_target, interrupted_message, write_set
 from .paths import generated_dir, verify_dir
 
 
@@ -24,14 +24,39 @@ def cmd_derive(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else verify_dir() / "derivation"
     files: dict[Path, str] = {}
     ok = True
-    for name in platform_names(args.platform):
+    names = platform_names(args.platform)
+    for name in names:  # each platform's folder is one output set, checked before any work
+        check_target(out / name, DERIVATION_FILES)
+    for name in names:
         d = run_derivation(name)
         files |= d.files(out)
         ok &= d.ok
         print("\n".join(summary_lines(name, d.results)))
-    write_all(files)
+    for name in names:
+        write_set(out / name, {p.name: data for p, data in files.items() if p.parent == out / name})
     print(f"wrote {len(files)} files under {out}")
     return 0 if ok else 1
+
+
+DERIVATION_FILES = ("report.md", "derivation.json")
+SCENARIO_FILES = ("trajectory.png", "weights.png", "torques.png", "errors.png", "metrics.json", "trajectory.csv",
+                  "report.md")
+CAMPAIGN_FILES = ("report.md", "results.json", "vdot_plane.png", "margins.png", "trajectories.png", "gain_map.png")
+CODEGEN_WRAPPER = ("nnstab.h", "nnstab.c", "nnstab_scenario.h", "demo.c", "Makefile", "CMakeLists.txt", "REPORT.md")
+MAX_MEMORY_HELP = (f"refuse runs estimated to need more memory than this (default "
+                   f"{limits.Limits.max_memory_gib:g} GiB; the estimate is in nnstab_sym/limits.py)")
+ALLOW_LONG_HELP = ("lift the bounds on steps, N_h, samples, boxes and grid points that stop a typo from "
+                   "becoming a run of hours (memory is still checked)")
+
+
+def _gib(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of GiB, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number of GiB, got {text!r}")
+    return value
 
 
 def scenario_files() -> list[Path]:
@@ -46,10 +71,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .simulation import report as scenario_report
     from .simulation import scenario
 
-    sc = scenario.load(args.scenario)
+    sc = scenario.load(args.scenario)  # sizes checked against the limits (--max-memory, --allow-long)
+    out = Path(args.out) if args.out else Path(args.scenario).with_suffix("")
+    check_target(out, SCENARIO_FILES)
+    scenario.check_step(sc)
     for w in sc.warnings():
         print(f"warning: {w}", file=sys.stderr)
-    out = Path(args.out) if args.out else Path(args.scenario).with_suffix("")
     t0 = time.perf_counter()
     step = None
     if args.backend == "c":
@@ -57,7 +84,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         step = compiled_step(sc.law, sc.n_hidden)
     files, result = scenario_report.run(sc, step=step)
-    write_all({out / name: data for name, data in files.items()})
+    write_set(out, files, ours=SCENARIO_FILES)
     elapsed = time.perf_counter() - t0
     for mode, m in result["controllers"].items():
         print(f"{sc.name} [{mode}]: final ‖e_p‖ = {m['final_ep_norm']:.4g}, max |τ| = {m['max_abs_tau']:.4g}, "
@@ -78,12 +105,17 @@ def cmd_verify(args: argparse.Namespace) -> int:
             raise errors.UsageError(f"--samples must be positive, got {args.samples}")
         c.samples = args.samples
     if args.seed is not None:
+        if not 0 <= args.seed < 2**32:
+            raise errors.UsageError(f"--seed must be an integer in [0, 2**32), got {args.seed}")
         c.seed = args.seed
+    out = Path(args.out) if args.out else path.with_suffix("")
+    with _cwd(verify_dir().parent):
+        c.check_sizes()
+    check_target(out, CAMPAIGN_FILES)
     with _cwd(verify_dir().parent):  # trajectory scenarios are named relative to the project
         t0 = time.perf_counter()
         cr = campaign.run(c)
-    out = Path(args.out) if args.out else path.with_suffix("")
-    write_all({out / name: data for name, data in campaign.files(cr).items()})
+    write_set(out, campaign.files(cr), ours=CAMPAIGN_FILES)
     s = cr.summary()
     for r in cr.results:
         flag = "" if r.as_expected else f"   (expected {r.claim.expected})"
@@ -110,11 +142,11 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     from .simulation import scenario
 
     out = Path(args.out) if args.out else generated_dir()
+    ours = [f"{spec.name}.{ext}" for spec in codegen.specs() for ext in ("c", "h")] + list(CODEGEN_WRAPPER)
+    check_target(out, ours, keep=("build",))
     sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
     files = codegen.generate(sc, args.only)
-    if out.exists() and not os.access(out, os.W_OK):
-        raise errors.UsageError(f"cannot write to {out}: permission denied")
-    write_all({out / name: text for name, text in files.items()})
+    write_set(out, files, keep=("build",), ours=ours)
     print(f"wrote {len(files)} files under {out}")
     if not args.build:
         return 0
@@ -136,8 +168,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from .codegen import bench
 
     out = Path(args.out) if args.out else verify_dir() / "bench"
+    check_target(out, ("bench.md", "bench.json"))
     r = bench.run()
-    write_all({out / "bench.md": bench.markdown(r), out / "bench.json": json.dumps(r, indent=2) + "\n"})
+    write_set(out, {"bench.md": bench.markdown(r), "bench.json": json.dumps(r, indent=2) + "\n"})
     print(bench.markdown(r))
     return 0
 
@@ -163,12 +196,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default: beside the scenario, named after it)")
     s.add_argument("--backend", choices=["vm", "c"], default="vm",
                    help="RK4 step: CasADi's VM (default) or the generated C of generated/")
+    s.add_argument("--max-memory", type=_gib, metavar="GIB", help=MAX_MEMORY_HELP)
+    s.add_argument("--allow-long", action="store_true", help=ALLOW_LONG_HELP)
     s.set_defaults(func=cmd_simulate)
     v = sub.add_parser("verify", help="run a verification campaign (default: verify/campaigns/default.toml)")
     v.add_argument("campaign", nargs="?", help="campaign file (TOML)")
     v.add_argument("--out", help="output folder (default: beside the campaign, named after it)")
     v.add_argument("--samples", type=int, help="samples per claim (overrides the campaign)")
     v.add_argument("--seed", type=int, help="seed (overrides the campaign)")
+    v.add_argument("--max-memory", type=_gib, metavar="GIB", help=MAX_MEMORY_HELP)
+    v.add_argument("--allow-long", action="store_true", help=ALLOW_LONG_HELP)
     v.set_defaults(func=cmd_verify)
     c = sub.add_parser("codegen", help="generate the C code into generated/ (and build it with --build)")
     c.add_argument("--out", help="output folder (default: generated/)")
@@ -186,12 +223,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)):
+            return args.func(args)
     except errors.USER_ERRORS as exc:
         print(f"nnstab: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("nnstab: interrupted; earlier reports are unchanged", file=sys.stderr)
+        print(interrupted_message(), file=sys.stderr)
         return 130
 
 

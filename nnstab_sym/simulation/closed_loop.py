@@ -21,6 +21,7 @@ from ..model import control_laws as cl
 from ..model import error_model as em
 from ..model import neural_net as nn
 from ..model import tracking as tk
+from ..model.dynamics import ReducedModel
 from ..model.kinematics import paper_model, pose, time_derivative
 from ..model.lyapunov import V as lyapunov_V
 from ..model.references import Reference
@@ -128,10 +129,11 @@ def smooth_norm(v: sp.Matrix) -> sp.Expr:
     return sp.sqrt(sum(c**2 for c in v) + NORM_FLOOR**2)
 
 
-def weight_symbols(n_hidden: int) -> tuple[sp.Matrix, sp.Matrix]:
-    """The NN weights as symbols: Ŵ ((N_h + 1) × 2, augmented with the bias row) and V̂ (7 × N_h) of (10), (27)."""
-    W = sp.Matrix(n_hidden + 1, 2, lambda i, j: sp.Symbol(f"W_{i}_{j}", real=True))
-    V = sp.Matrix(7, n_hidden, lambda i, j: sp.Symbol(f"V_{i}_{j}", real=True))
+def weight_symbols(n_hidden: int, n: int = 2) -> tuple[sp.Matrix, sp.Matrix]:
+    """The NN weights as symbols for n velocities: Ŵ ((N_h + 1) × n, augmented with the bias row) and
+    V̂ ((1 + 3n) × N_h) of (10), (27) (for the paper's base, n = 2: 11 × 2 and 7 × N_h)."""
+    W = sp.Matrix(n_hidden + 1, n, lambda i, j: sp.Symbol(f"W_{i}_{j}", real=True))
+    V = sp.Matrix(1 + 3 * n, n_hidden, lambda i, j: sp.Symbol(f"V_{i}_{j}", real=True))
     return W, V
 
 
@@ -183,14 +185,43 @@ def _tracking_law(reference: Reference | None, stages: Stages):
 
 @cache
 def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None = None) -> ClosedLoopModel:
-    """The closed loop for a kinematic law (``smooth``: (21)–(23), ``exponential``: (70)–(71)) and N_h hidden
-    neurons, assembled in stages from the derived pieces: plant (9), law, NN controller (36), (41), tuning
-    (43)."""
+    """The closed loop of the paper's base for a kinematic law (``smooth``: (21)–(23), ``exponential``:
+    (70)–(71), ``tracking``: §5 with a reference curve) and N_h hidden neurons, assembled in stages
+    from the derived pieces: plant (9), law, NN controller (36), (41), tuning (43)."""
     P = {p.name: _sym(p.name, p.positive) for p in params_spec()}
-    W, V = weight_symbols(n_hidden)
-    nu = sp.Matrix([vL, omega])
     S = Stages()
-    nuc, nucdot, ep, xr_dot, g = kinematic_law(law, P, S, reference)
+    law_out = kinematic_law(law, P, S, reference)
+    model = paper_model()
+    return assemble(law, n_hidden, P, model, LoopShape(pose=(x, y, theta), nu=(vL, omega), extra=(x_r,),
+                                                        errors=(e1, e2, e3), lyapunov=lyapunov_V()), law_out, S)
+
+
+@dataclass(frozen=True)
+class LoopShape:
+    """What the assembly needs to know of a platform's loop: the pose and velocity symbols (the state
+    starts with them), extra law states (the paper's x_r), and the error symbols that the Lyapunov
+    function ``lyapunov`` (reported as output V) is written in."""
+
+    pose: tuple[sp.Symbol, ...]
+    nu: tuple[sp.Symbol, ...]
+    extra: tuple[sp.Symbol, ...]
+    errors: tuple[sp.Symbol, ...]
+    lyapunov: sp.Expr
+
+
+def assemble(law: str, n_hidden: int, P: dict[str, sp.Symbol], model: ReducedModel, shape: LoopShape,
+             law_out: tuple, S: Stages) -> ClosedLoopModel:
+    """The NN computed-torque loop (Fig. 3) for any platform of form (9) with B̄ square and invertible:
+    the law's ν_c, ν̇_c (``law_out`` = ν_c, ν̇_c, e_p, rates of the extra states, g), the NN of (10)–(13)
+    on the input (27), the torque (36) with (41), the plant (7), (9) with the true parameters, friction
+    and disturbance, and the tuning laws (43). ``P`` names every parameter: the gains ``k4_i``, the NN's
+    ``kappa``, ``K_z``, ``Z_M``, ``nn_F``, ``nn_G``, the switches ``c_*``, each platform parameter with
+    its nominal ``<name>_n`` (a parameter without one is 0 for the controller), friction ``fv_i``,
+    ``fc_i``, ``v_s`` and disturbance ``dist_i``, ``dist_w`` per velocity channel i = 1..n."""
+    nuc, nucdot, ep, xr_dot, g = law_out
+    n = len(shape.nu)
+    W, V = weight_symbols(n_hidden, n)
+    nu = sp.Matrix(shape.nu)
     ec = S.define("e_c", nuc - nu)  # (24)
     xin = nn.nn_input(nu, nuc, nucdot)  # (27)
     sig = S.define("sigma", S.define("z", V.T * xin).applyfunc(nn.sigmoid))  # (10b) at z = V̂ᵀx
@@ -199,20 +230,20 @@ def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None =
     Zn = S.define("Z_norm", smooth_norm(sp.Matrix(list(W) + list(V))))
     ecn = S.define("ec_norm", smooth_norm(ec))
     gamma = S.define("gamma", cl.robustifying_term(Zn, ec))  # (41)
-    K4 = sp.diag(P["k4_1"], P["k4_2"])
+    K4 = sp.diag(*[P[f"k4_{i + 1}"] for i in range(n)])
 
-    model = paper_model()
     plant_syms = {str(s): s for s in model.Mbar.free_symbols | model.Bbar.free_symbols | model.Vbar.free_symbols}
-    true = {plant_syms[k]: P[k] for k in ("m", "I", "R", "r", "d") if k in plant_syms}
-    nominal = {plant_syms[k]: P[k + "_n"] for k in ("m", "I", "R", "r") if k in plant_syms}
-    nominal |= {plant_syms["d"]: 0} if "d" in plant_syms else {}
+    names = [str(s) for s in model.platform.params]
+    true = {plant_syms[k]: P[k] for k in names if k in plant_syms}
+    nominal = {plant_syms[k]: P[k + "_n"] for k in names if k in plant_syms and k + "_n" in P}
+    nominal |= {plant_syms[k]: 0 for k in names if k in plant_syms and k + "_n" not in P}
     Mb, Vb, Bb = (model.Mbar.subs(true), model.Vbar.subs(true), model.Bbar.subs(true))
     Mn, Vn, Bn = (model.Mbar.subs(nominal), model.Vbar.subs(nominal), model.Bbar.subs(nominal))
-    Fbar = sp.Matrix([P["fv_1"] * vL + P["fc_1"] * sp.tanh(vL / P["v_s"]),
-                      P["fv_2"] * omega + P["fc_2"] * sp.tanh(omega / P["v_s"])])
-    taud = sp.Matrix([P["dist_1"] * sp.sin(P["dist_w"] * t), P["dist_2"] * sp.cos(P["dist_w"] * t)])
-    f_exact = Mb * nucdot + Vb.subs(omega, nuc[1]) * nuc + Fbar  # (26), V̄_m at ν_c (oracle)
-    f_ff = Mn * nucdot + Vn.subs(omega, nuc[1]) * nuc  # (8) with ν = ν_c, nominal, no friction
+    Fbar = sp.Matrix([P[f"fv_{i + 1}"] * v + P[f"fc_{i + 1}"] * sp.tanh(v / P["v_s"]) for i, v in enumerate(nu)])
+    taud = sp.Matrix([P[f"dist_{i + 1}"] * (sp.sin if i % 2 == 0 else sp.cos)(P["dist_w"] * t) for i in range(n)])
+    at_c = dict(zip(shape.nu, nuc, strict=True))
+    f_exact = Mb * nucdot + Vb.subs(at_c) * nuc + Fbar  # (26), V̄_m at ν_c (oracle)
+    f_ff = Mn * nucdot + Vn.subs(at_c) * nuc  # (8) with ν = ν_c, nominal, no friction
     taubar = S.define("tau_bar", P["c_nn"] * f_hat + P["c_or"] * f_exact + P["c_ff"] * f_ff
                       + P["c_fb"] * K4 * ec - P["c_rob"] * gamma)  # (36)
     tau = S.define("tau", Bn.inv() * taubar)  # τ = B̄⁻¹τ̄ (nominal geometry)
@@ -220,13 +251,15 @@ def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None =
     q_dot = model.S * nu  # (7)
     # (43), switched by c_nn: c_nn·Ŵ̇(F) = Ŵ̇(c_nn·F), the laws being linear in F and G
     W_dot, V_dot = nn.tuning(W, V, xin, ec, P["c_nn"] * P["nn_F"] * sp.eye(n_hidden + 1),
-                             P["c_nn"] * P["nn_G"] * sp.eye(7), kappa, ecn, nn.augment(sig), sig_prime, S.define)
-    rhs = sp.Matrix.vstack(q_dot, nu_dot, sp.Matrix([xr_dot]),
-                           W_dot.reshape((n_hidden + 1) * 2, 1), V_dot.reshape(7 * n_hidden, 1))
-    state = (x, y, theta, vL, omega, x_r, *list(W), *list(V))
-    ep_sub = {e1: ep[0], e2: ep[1], e3: ep[2]}
+                             P["c_nn"] * P["nn_G"] * sp.eye(1 + 3 * n), kappa, ecn, nn.augment(sig), sig_prime,
+                             S.define)
+    extra_dot = [xr_dot] if shape.extra else []
+    rhs = sp.Matrix.vstack(q_dot, nu_dot, sp.Matrix(extra_dot) if extra_dot else sp.zeros(0, 1),
+                           W_dot.reshape((n_hidden + 1) * n, 1), V_dot.reshape((1 + 3 * n) * n_hidden, 1))
+    state = (*shape.pose, *shape.nu, *shape.extra, *list(W), *list(V))
+    ep_sub = dict(zip(shape.errors, ep, strict=True))
     outputs = {
-        "tau": tau, "e_p": ep, "e_c": ec, "nu_c": nuc, "V": sp.Matrix([lyapunov_V().subs(ep_sub)]),
+        "tau": tau, "e_p": ep, "e_c": ec, "nu_c": nuc, "V": sp.Matrix([shape.lyapunov.subs(ep_sub)]),
         "Z_norm": sp.Matrix([Zn]), "g": sp.Matrix([g]),
     }
     return ClosedLoopModel(law, n_hidden, state, tuple(P.values()), rhs, outputs, S)

@@ -1,25 +1,202 @@
-"""Scenario files (TOML): what to simulate, validated field by field with one-line errors."""
+"""Scenario files (TOML): what to simulate, validated with one-line errors.
+
+The schema is declared once (:data:`FIELDS`, pydantic v2): it validates a file (:func:`parse`,
+:func:`load`), a :class:`Scenario` built or copied in Python (``Scenario(...)``,
+``dataclasses.replace``), and gives the JSON Schema of the file format (:func:`json_schema`).
+Types are strict (a boolean is a TOML boolean, an integer a TOML integer), unknown keys are errors
+anywhere, values are range-checked, and the sizes of the run are checked against
+:mod:`nnstab_sym.limits` before anything is built.
+"""
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
 import sympy as sp
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError, create_model
 
+from .. import limits
 from ..errors import UsageError
 from .closed_loop import LAWS, MODES, params_spec
 
-TOP_KEYS = {"name", "description", "law", "controllers", "initial", "sim", "nn", "params", "chosen"}
-INITIAL_KEYS = {"pose", "velocity", "x_r", "weights_seed", "V_scale"}
-SIM_KEYS = {"horizon", "dt", "log_every", "reference_check"}
-NN_KEYS = {"n_hidden"}
+# ------------------------------------------------------------------------------ value types
+Real = Annotated[float, Strict(), AllowInfNan(False)]
+Int = Annotated[int, Strict()]
+Bool = Annotated[bool, Strict()]
+Text = Annotated[str, Strict()]
+
+#: |x|, |y| of the pose and x_r (m), |θ| (rad): beyond, CVODES and the figures lose meaning
+POSE_MAX = 1e3
+VELOCITY_MAX = 1e2  # m/s, rad/s
+V_SCALE_MAX = 10.0  # initial first-layer weights uniform in ±V_scale
+PARAM_MAX = 1e6  # every closed-loop parameter
+HORIZON_MAX = 1e6  # s (the step count is bounded separately)
+DT_MIN = 1e-9  # s
+
+Coord = Annotated[Real, Field(ge=-POSE_MAX, le=POSE_MAX)]
+Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
+
+#: flat field -> (section of the file, type, default, description); `...` = required
+FIELDS: dict[str, tuple[str, Any, Any, str]] = {
+    "name": ("", Annotated[Text, Field(min_length=1, max_length=200)], ..., "name of the run"),
+    "description": ("", Text, "", "one paragraph for the report"),
+    "law": ("", Literal[tuple(LAWS)], ..., "kinematic law: smooth (21), (23) or exponential (70)"),
+    "controllers": ("", Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
+                    ["nn"], "controllers simulated on the same plant; the first is the main run"),
+    "pose": ("initial", tuple[Coord, Coord, Coord], ..., "start pose (x, y, θ) in m, m, rad"),
+    "velocity": ("initial", tuple[Speed, Speed], (0.0, 0.0), "start velocity (v_L, ω)"),
+    "x_r": ("initial", Coord, 0.0, "start of x_r of (23b)"),
+    "weights_seed": ("initial", Annotated[Int, Field(ge=0, lt=2**32)], 0, "seed of V̂(0)"),
+    "V_scale": ("initial", Annotated[Real, Field(ge=0, le=V_SCALE_MAX)], 0.1, "V̂(0) uniform in ±V_scale"),
+    "horizon": ("sim", Annotated[Real, Field(gt=0, le=HORIZON_MAX)], 30.0, "simulated time (s)"),
+    "dt": ("sim", Annotated[Real, Field(gt=0)], 1e-3, "RK4 step (s)"),
+    "log_every": ("sim", Annotated[Int, Field(ge=1)], 10, "log one row every this many steps"),
+    "reference_check": ("sim", Bool, True, "compare RK4 with CVODES and with RK4 at dt/2"),
+    "n_hidden": ("nn", Annotated[Int, Field(ge=1)], 10, "hidden neurons N_h"),
+}
+SECTIONS = {"initial": "start of the run", "sim": "integration", "nn": "neural network"}
+FILE_KEY = {k: f"{sec}.{k}" if sec else k for k, (sec, *_rest) in FIELDS.items()} | {"params": "params",
+                                                                                      "chosen": "chosen"}
+VECTORS = {"pose": 3, "velocity": 2}
+
+# the old names, kept for readers of the key sets
+TOP_KEYS = {k for k, v in FIELDS.items() if not v[0]} | set(SECTIONS) | {"params", "chosen"}
+INITIAL_KEYS = {k for k, v in FIELDS.items() if v[0] == "initial"}
+SIM_KEYS = {k for k, v in FIELDS.items() if v[0] == "sim"}
+NN_KEYS = {k for k, v in FIELDS.items() if v[0] == "nn"}
+
+_STRICT = ConfigDict(extra="forbid")
 
 
+@cache
+def params_model() -> type[BaseModel]:
+    """The ``[params]`` table: one optional number per closed-loop parameter."""
+    fields: dict[str, Any] = {}
+    for p in params_spec():
+        bounds = {"gt": 0} if p.positive else ({"ge": 0} if p.name == "eps" else {"ge": -PARAM_MAX})
+        fields[p.name] = (Annotated[Real | None, Field(le=PARAM_MAX, description=p.doc, **bounds)], None)
+    return create_model("Params", __config__=_STRICT, **fields)
+
+
+class Chosen(BaseModel):
+    model_config = _STRICT
+    notes: Text = Field("", description="what was chosen here that the paper does not give")
+
+
+def _field(name: str):
+    _sec, typ, default, doc = FIELDS[name]
+    return (typ, Field(default, description=doc))
+
+
+@cache
+def file_model() -> type[BaseModel]:
+    """The scenario file's layout: top-level keys, then one table per section."""
+    tables = {}
+    for sec, doc in SECTIONS.items():
+        names = [k for k, v in FIELDS.items() if v[0] == sec]
+        model = create_model(f"Scenario_{sec}", __config__=_STRICT, **{k: _field(k) for k in names})
+        required = any(FIELDS[k][2] is ... for k in names)
+        tables[sec] = (model, Field(..., description=doc) if required
+                       else Field(default_factory=model, description=doc))
+    top = {k: _field(k) for k, v in FIELDS.items() if not v[0]}
+    return create_model("ScenarioFile", __config__=_STRICT, **top, **tables,
+                        params=(params_model(), Field(default_factory=params_model(),
+                                                      description="closed-loop parameters (defaults: §4)")),
+                        chosen=(Chosen | Text, Field(default_factory=Chosen,
+                                                     description="notes on what was chosen (a table or a string)")))
+
+
+@cache
+def _flat_model() -> type[BaseModel]:
+    return create_model("ScenarioFields", __config__=_STRICT, **{k: _field(k) for k in FIELDS},
+                        params=(params_model(), Field(default_factory=params_model())), chosen=(Text, ""),
+                        source=(Text, ""))
+
+
+def json_schema() -> dict:
+    """JSON Schema of the scenario file format."""
+    return file_model().model_json_schema()
+
+
+# ------------------------------------------------------------------------------ errors
+def _short(v: Any) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _where(loc: tuple, flat: bool) -> str:
+    parts = list(loc)
+    if flat and parts and parts[0] in FILE_KEY:
+        parts[0] = FILE_KEY[parts[0]]
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out
+
+
+def _message(err: dict, flat: bool) -> str:
+    loc, typ, ctx, got = tuple(err["loc"]), err["type"], err.get("ctx") or {}, err.get("input")
+    key = _where(loc, flat)
+    vec = next((v for v in VECTORS if v in loc[:2]), None)
+    if vec and typ in ("missing", "too_long", "too_short", "tuple_type") and len(loc) <= (2 if flat else 3):
+        whole = _where(loc[:loc.index(vec) + 1], flat)
+        return f"{whole} must be a list of {VECTORS[vec]} numbers, got {_short(got)}"
+    if typ == "extra_forbidden":
+        return f"unknown field {key}"
+    if typ == "missing":
+        return f"missing field {key}"
+    if typ in ("model_type", "model_attributes_type", "dict_type"):
+        return f"{key} must be a table, got {_short(got)}"
+    if typ == "literal_error":
+        if loc and loc[0] == "controllers":
+            return f"unknown controller {_short(got)} (known: {', '.join(MODES)})"
+        return f"{key} must be one of {ctx.get('expected', '')}, got {_short(got)}"
+    if typ == "too_short" and ctx.get("min_length") == 1 and loc and loc[0] == "controllers":
+        return "controllers must be a non-empty list"
+    if typ == "finite_number":
+        return f"{key} must be finite, got {_short(got)}"
+    if typ in ("float_type", "float_parsing"):
+        return f"{key} must be a number, got {_short(got)}"
+    if typ in ("int_type", "int_parsing", "int_from_float"):
+        return f"{key} must be an integer, got {_short(got)}"
+    if typ in ("bool_type", "bool_parsing"):
+        return f"{key} must be true or false (a TOML boolean), got {_short(got)}"
+    if typ in ("string_type",):
+        return f"{key} must be a string, got {_short(got)}"
+    if typ in ("list_type", "tuple_type"):
+        return f"{key} must be a list, got {_short(got)}"
+    if typ == "greater_than":
+        return (f"{key} must be positive, got {_short(got)}" if ctx.get("gt") == 0
+                else f"{key} must be greater than {ctx.get('gt')}, got {_short(got)}")
+    if typ == "greater_than_equal":
+        ge = ctx.get("ge")
+        return (f"{key} must be non-negative, got {_short(got)}" if ge == 0
+                else f"{key} must be at least {ge}, got {_short(got)}")
+    if typ in ("less_than_equal", "less_than"):
+        return f"{key} must be at most {ctx.get('le', ctx.get('lt'))}, got {_short(got)}"
+    if typ in ("too_long", "too_short", "string_too_long", "string_too_short"):
+        return f"{key}: {err['msg'].lower()}"
+    return f"{key}: {err['msg']}"
+
+
+def _fail(src: str, msg: str) -> UsageError:
+    return UsageError(f"{src}: {msg}")
+
+
+def validation_error(src: str, exc: ValidationError, flat: bool = False) -> UsageError:
+    """The first error of a pydantic validation as one line ``src: key ... , got value``."""
+    return _fail(src, _message(exc.errors(include_url=False)[0], flat))
+
+
+# ------------------------------------------------------------------------------ the scenario
 @dataclass
 class Scenario:
+    """One scenario: validated on construction (and by ``dataclasses.replace``) exactly like a file."""
+
     name: str
     description: str
     law: str
@@ -38,6 +215,27 @@ class Scenario:
     chosen: str = ""
     source: str = ""
 
+    def __post_init__(self) -> None:
+        src = self.source or "<scenario>"
+        values = {k: getattr(self, k) for k in (*FIELDS, "params", "chosen", "source")}
+        if isinstance(values["params"], dict):
+            values["params"] = dict(values["params"])
+        try:
+            m = _flat_model().model_validate(values)
+        except ValidationError as exc:
+            raise validation_error(src, exc, flat=True) from None
+        for k in FIELDS:
+            setattr(self, k, getattr(m, k))
+        self.controllers = list(self.controllers)
+        self.params = {k: float(v) for k, v in m.params.model_dump(exclude_unset=True).items()}
+        if len(set(self.controllers)) != len(self.controllers):
+            raise _fail(src, f"controllers lists one twice: {self.controllers}")
+        if self.horizon < self.dt:
+            raise _fail(src, f"sim.horizon {self.horizon} is shorter than one step dt = {self.dt}")
+        if self.dt < DT_MIN:
+            raise _fail(src, f"sim.dt must be at least {DT_MIN} s, got {self.dt}")
+        self.check_sizes()
+
     def param_values(self) -> dict[str, float]:
         values = {p.name: p.default for p in params_spec()}
         values.update(self.params)
@@ -46,6 +244,34 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         return int(round(self.horizon / self.dt))
+
+    @property
+    def n_state(self) -> int:
+        """Closed-loop state size: pose, ν, x_r, Ŵ ((N_h + 1)·2), V̂ (7·N_h)."""
+        return 7 + 2 * (self.n_hidden + 1) + 7 * self.n_hidden
+
+    def memory_bytes(self) -> int:
+        """Estimated peak memory of ``nnstab simulate`` on this scenario (see :mod:`nnstab_sym.limits`)."""
+        per_log = min(self.log_every, max(1, self.n_steps))
+        rows = max(1, self.n_steps // per_log) + 1
+        return limits.simulation_bytes(self.n_state, rows, per_log, len(self.controllers), self.reference_check)
+
+    def check_sizes(self) -> None:
+        """Refuse a run over the limits in force (:func:`nnstab_sym.limits.current`), before anything is built."""
+        lim, src = limits.current(), self.source or "<scenario>"
+        if not lim.long:
+            if self.n_hidden > lim.max_n_hidden:
+                raise _fail(src, f"nn.n_hidden = {self.n_hidden} is over the limit of {lim.max_n_hidden} "
+                                 "(--allow-long lifts it)")
+            if self.n_steps > lim.max_steps:
+                raise _fail(src, f"sim.horizon / sim.dt = {self.n_steps:.3g} RK4 steps is over the limit of "
+                                 f"{lim.max_steps:.3g} per controller (--allow-long lifts it)")
+        need = self.memory_bytes()
+        if need > lim.max_memory_gib * limits.GIB:
+            raise _fail(src, f"the run needs about {limits.gib(need)} of memory ({self.n_steps:.3g} steps, "
+                             f"{self.n_steps // min(self.log_every, max(1, self.n_steps)) + 1:.3g} logged rows of "
+                             f"{self.n_state} states), over the limit of {lim.max_memory_gib:g} GiB "
+                             "(raise sim.log_every, or --max-memory GIB)")
 
     def warnings(self) -> list[str]:
         """Gains that break the proof's conditions are allowed, but said."""
@@ -60,104 +286,77 @@ class Scenario:
         return out
 
 
-def _fail(src: str, msg: str) -> UsageError:
-    return UsageError(f"{src}: {msg}")
+#: |1 + z + z²/2 + z³/6 + z⁴/24| = 1 on the negative real axis at z ≈ −2.785
+RK4_REAL_LIMIT = 2.785
 
 
-def _number(src, key, value, *, positive=False, nonneg=False, integer=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise _fail(src, f"{key} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise _fail(src, f"{key} must be finite, got {value!r}")
-    if integer and int(value) != value:
-        raise _fail(src, f"{key} must be an integer, got {value!r}")
-    if positive and not value > 0:
-        raise _fail(src, f"{key} must be positive, got {value!r}")
-    if nonneg and value < 0:
-        raise _fail(src, f"{key} must be non-negative, got {value!r}")
-    return float(value)
+def check_step(sc: Scenario) -> float:
+    """Refuse a step dt that makes RK4 unstable for the fastest mode of the closed loop linearised
+    at the start (the eigenvalues λ of ∂f/∂x at x(0), t = 0, each controller); returns max |λ|·dt.
+    Builds the model (seconds): call it after :meth:`Scenario.check_sizes`, before simulating."""
+    import casadi as ca
+    import numpy as np
 
+    from .integrate import compiled, initial_state, param_vector
 
-def _vector(src, key, value, n) -> tuple[float, ...]:
-    if not isinstance(value, list) or len(value) != n:
-        raise _fail(src, f"{key} must be a list of {n} numbers, got {value!r}")
-    return tuple(_number(src, f"{key}[{i}]", v) for i, v in enumerate(value))
-
-
-def _unknown(src, section, keys, allowed):
-    extra = sorted(set(keys) - allowed)
-    if extra:
-        raise _fail(src, f"unknown field {section}{extra[0]}")
+    comp = compiled(sc.law, sc.n_hidden)
+    x, t, p = ca.SX.sym("x", comp.model.n_state), ca.SX.sym("t"), ca.SX.sym("p", comp.rhs.size1_in(2))
+    jac = ca.Function("rk4_jacobian", [x, t, p], [ca.jacobian(comp.rhs(x, t, p), x)])
+    worst = 0.0
+    for mode in sc.controllers:
+        J = np.array(jac(initial_state(sc), 0.0, param_vector(sc, mode)))
+        if not np.isfinite(J).all():
+            raise _fail(sc.source or "<scenario>", f"the closed loop is not finite at the start ({mode})")
+        lam = np.linalg.eigvals(J)
+        z = lam * sc.dt
+        growth = np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+        unstable = (growth > 1 + 1e-9) & (lam.real < 0)
+        if unstable.any():
+            fast = float(np.abs(lam[unstable]).max())
+            raise _fail(sc.source or "<scenario>",
+                        f"sim.dt = {sc.dt} makes RK4 unstable for the fastest mode of the {mode} loop at the start "
+                        f"(|λ| = {fast:.3g} 1/s): take sim.dt < {RK4_REAL_LIMIT / fast:.3g}")
+        worst = max(worst, float(np.abs(z).max()))
+    return worst
 
 
 def parse(data: dict, src: str = "<scenario>") -> Scenario:
-    _unknown(src, "", data, TOP_KEYS)
-    for k in ("name", "law", "initial"):
-        if k not in data:
-            raise _fail(src, f"missing field {k}")
-    law = data["law"]
-    if law not in LAWS:
-        raise _fail(src, f"law must be one of {', '.join(LAWS)}, got {law!r}")
-    controllers = data.get("controllers", ["nn"])
-    if not isinstance(controllers, list) or not controllers:
-        raise _fail(src, "controllers must be a non-empty list")
-    for c in controllers:
-        if c not in MODES:
-            raise _fail(src, f"unknown controller {c!r} (known: {', '.join(MODES)})")
-    ini, sim, nn = data["initial"], data.get("sim", {}), data.get("nn", {})
-    for sec, keys, allowed in (("initial.", ini, INITIAL_KEYS), ("sim.", sim, SIM_KEYS), ("nn.", nn, NN_KEYS)):
-        if not isinstance(keys, dict):
-            raise _fail(src, f"{sec[:-1]} must be a table")
-        _unknown(src, sec, keys, allowed)
-    if "pose" not in ini:
-        raise _fail(src, "missing field initial.pose")
-    s = Scenario(name=str(data["name"]), description=str(data.get("description", "")), law=law,
-                 controllers=list(controllers), pose=_vector(src, "initial.pose", ini["pose"], 3), source=src)
-    if "velocity" in ini:
-        s.velocity = _vector(src, "initial.velocity", ini["velocity"], 2)
-    if "x_r" in ini:
-        s.x_r = _number(src, "initial.x_r", ini["x_r"])
-    if "weights_seed" in ini:
-        s.weights_seed = int(_number(src, "initial.weights_seed", ini["weights_seed"], integer=True, nonneg=True))
-    if "V_scale" in ini:
-        s.V_scale = _number(src, "initial.V_scale", ini["V_scale"], nonneg=True)
-    if "dt" in sim:
-        s.dt = _number(src, "sim.dt", sim["dt"], positive=True)
-    if "horizon" in sim:
-        s.horizon = _number(src, "sim.horizon", sim["horizon"], positive=True)
-    if s.horizon < s.dt:
-        raise _fail(src, f"sim.horizon {s.horizon} is shorter than one step dt = {s.dt}")
-    if "log_every" in sim:
-        s.log_every = int(_number(src, "sim.log_every", sim["log_every"], integer=True, positive=True))
-    if "reference_check" in sim:
-        s.reference_check = bool(sim["reference_check"])
-    if "n_hidden" in nn:
-        s.n_hidden = int(_number(src, "nn.n_hidden", nn["n_hidden"], integer=True))
-        if s.n_hidden < 1:
-            raise _fail(src, f"nn.n_hidden must be at least 1, got {s.n_hidden}")
-    spec = {p.name: p for p in params_spec()}
-    params = data.get("params", {})
-    if not isinstance(params, dict):
-        raise _fail(src, "params must be a table")
-    for k, v in params.items():
-        if k not in spec:
-            raise _fail(src, f"unknown field params.{k}")
-        s.params[k] = _number(src, f"params.{k}", v, positive=spec[k].positive, nonneg=(k == "eps"))
-    chosen = data.get("chosen", {})
-    s.chosen = str(chosen.get("notes", "")) if isinstance(chosen, dict) else str(chosen)
-    return s
+    """A scenario from the dict of a scenario file, validated (one-line :class:`UsageError`)."""
+    if not isinstance(data, dict):
+        raise _fail(src, f"a scenario is a table, got {_short(data)}")
+    try:
+        f = file_model().model_validate(data)
+    except ValidationError as exc:
+        raise validation_error(src, exc) from None
+    flat = {k: getattr(getattr(f, sec), k) if sec else getattr(f, k) for k, (sec, *_r) in FIELDS.items()}
+    params = {k: v for k, v in f.params.model_dump(exclude_unset=True).items()}
+    chosen = f.chosen if isinstance(f.chosen, str) else f.chosen.notes
+    return Scenario(**flat, params=params, chosen=chosen, source=src)
+
+
+def read_toml(path: str | Path, what: str) -> dict:
+    """A TOML file as a dict; a missing, unreadable, non-UTF-8 or malformed file is one line."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise UsageError(f"{what} file not found: {path}") from None
+    except IsADirectoryError:
+        raise UsageError(f"{what} file {path} is a folder, not a file") from None
+    except OSError as exc:
+        raise UsageError(f"cannot read {what} {path}: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"{path}: not UTF-8 text (byte {exc.start}); TOML files are UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"{path}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise UsageError(f"{path}: malformed TOML: nested too deeply") from None
 
 
 def load(path: str | Path) -> Scenario:
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise UsageError(f"scenario file not found: {path}") from None
-    except OSError as exc:
-        raise UsageError(f"cannot read scenario {path}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"{path}: malformed TOML: {exc}") from None
-    return parse(data, str(path))
+    return parse(read_toml(path, "scenario"), str(path))
+

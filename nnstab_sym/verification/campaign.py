@@ -5,10 +5,10 @@ from __future__ import annotations
 import json
 import math
 import sys
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Annotated
 
 import matplotlib
 
@@ -16,12 +16,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator  # noqa: E402
 
+from .. import limits  # noqa: E402
 from ..errors import UsageError  # noqa: E402
 from ..model import lyapunov as ly  # noqa: E402
 from ..model.symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
 from ..paths import display_path  # noqa: E402
 from ..simulation.figures import STYLE, png_bytes  # noqa: E402
+from ..simulation.scenario import Bool, Int, Real, Text, check_step, read_toml, validation_error  # noqa: E402
 from ..simulation.scenario import load as load_scenario  # noqa: E402
 from . import lyapunov_claims as lc  # noqa: E402
 from . import trajectory_claims as tc  # noqa: E402
@@ -30,9 +33,92 @@ from .methods import Inequality, MethodResult, certificate, sampling, verify  # 
 KEYS = {"name", "description", "seed", "samples", "falsification_starts", "certificate_max_boxes", "gains",
         "constants", "slack", "claims", "mutants", "gain_map", "trajectories", "domains"}
 
+# ------------------------------------------------------------------------------ the file format
+# One pydantic schema validates a file (parse, load) and a Campaign built in Python; json_schema()
+# renders it. Strict types (a boolean is a TOML boolean), unknown keys are errors anywhere; a new
+# table (e.g. [[claim]]) is one more field of CampaignFile.
+_PosReal = Annotated[Real, Field(gt=0, le=1e6)]
+_Count = Annotated[Int, Field(gt=0)]
+
+
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Gains(_Table):
+    k1: _PosReal = Field(10.0, description="gain k1 (§4)")
+    k2: _PosReal = Field(5.0, description="gain k2")
+    k3: _PosReal = Field(4.0, description="gain k3")
+
+
+class Constants(_Table):
+    K4min: _PosReal = Field(25.0, description="smallest entry of K4")
+    C0: _PosReal = Field(2.0, description="Lemma 3's C0 (illustrative)")
+    C1: _PosReal = Field(1.0, description="Lemma 3's C1 (illustrative)")
+    kappa: _PosReal = Field(0.1, description="e-modification κ")
+    Z_M: _PosReal = Field(10.0, description="bound Z_M on the ideal weights")
+
+
+class GainMap(_Table):
+    k1: tuple[_PosReal, _PosReal] = Field((0.1, 3.0), description="k1 range [lo, hi]")
+    k2: tuple[_PosReal, _PosReal] = Field((0.1, 10.0), description="k2 range [lo, hi]")
+    k3: _PosReal | None = Field(None, description="k3 (default: gains.k3)")
+    n: Annotated[Int, Field(ge=2)] = Field(12, description="grid points per axis")
+    samples: _Count = Field(4000, description="samples per grid point")
+    max_boxes: _Count = Field(4000, description="certificate boxes per grid point")
+
+    @model_validator(mode="after")
+    def _ranges(self):
+        for key in ("k1", "k2"):
+            lo, hi = getattr(self, key)
+            if not lo < hi:
+                raise ValueError(f"gain_map.{key} is empty or inverted: [{lo}, {hi}]")
+        return self
+
+
+class CampaignFile(_Table):
+    name: Annotated[Text, Field(min_length=1, max_length=200)] = Field(description="name of the campaign")
+    description: Text = ""
+    seed: Annotated[Int, Field(ge=0, lt=2**32)] = Field(0, description="seed of sampling and falsification")
+    samples: _Count = Field(1_000_000, description="samples per claim (1/50 for claims of 16+ variables)")
+    falsification_starts: _Count = Field(8, description="IPOPT starts from the worst samples")
+    certificate_max_boxes: _Count = Field(200_000, description="interval boxes per certificate")
+    gains: Gains = Field(default_factory=Gains)
+    constants: Constants = Field(default_factory=Constants)
+    slack: Annotated[Real, Field(gt=0, le=1e3)] = Field(0.01, description="slack on b_c, b_z of (55)-(57)")
+    claims: list[Text] | None = Field(None, description="claim ids (default: every known claim)")
+    mutants: Bool = Field(True, description="also run the wrong claims the engine must reject")
+    gain_map: GainMap | None = Field(None, description="(54) over a (k1, k2) grid")
+    trajectories: dict[Text, Text] = Field(default_factory=dict, description="trajectory claim id -> scenario file")
+    domains: dict[Text, dict[Text, tuple[Real, Real]]] = Field(
+        default_factory=dict, description="claim id -> variable -> [lo, hi] replacing the claim's box")
+
+
+def json_schema() -> dict:
+    """JSON Schema of the campaign file format."""
+    return CampaignFile.model_json_schema()
+
+
+def _known_claims() -> set[str]:
+    return set(registry(None)) | set(TRAJECTORY_CLAIMS)  # type: ignore[arg-type]  # ids only, nothing built
+
+
+def _message(src: str, exc: ValidationError) -> UsageError:
+    err = exc.errors(include_url=False)[0]
+    loc = [p for p in err["loc"]]
+    if err["type"] == "extra_forbidden" and len(loc) == 1:
+        return UsageError(f"{src}: unknown field {loc[0]}")
+    if err["type"] == "value_error":
+        return UsageError(f"{src}: {str(err.get('ctx', {}).get('error', err['msg']))}")
+    if len(loc) >= 2 and loc[0] == "domains" and err["type"] in ("too_short", "too_long", "tuple_type", "missing"):
+        return UsageError(f"{src}: domains.{loc[1]}.{loc[2] if len(loc) > 2 else '?'} must be [lo, hi]")
+    return validation_error(src, exc)
+
 
 @dataclass
 class Campaign:
+    """A verification campaign: validated on construction exactly like a file (:class:`CampaignFile`)."""
+
     name: str
     description: str = ""
     seed: int = 0
@@ -49,6 +135,71 @@ class Campaign:
     trajectories: dict[str, str] = field(default_factory=dict)
     domains: dict[str, dict[str, list[float]]] = field(default_factory=dict)
     source: str = "<campaign>"
+
+    def __post_init__(self) -> None:
+        data = {"name": self.name, "description": self.description, "seed": self.seed, "samples": self.samples,
+                "falsification_starts": self.starts, "certificate_max_boxes": self.max_boxes,
+                "gains": self.gains, "constants": self.constants, "slack": self.slack, "claims": self.claims,
+                "mutants": self.mutants, "gain_map": self.gain_map, "trajectories": self.trajectories,
+                "domains": self.domains}
+        f = _validate(data, self.source)
+        self.seed, self.samples, self.starts, self.max_boxes = (f.seed, f.samples, f.falsification_starts,
+                                                                f.certificate_max_boxes)
+        self.gains, self.constants, self.slack = f.gains.model_dump(), f.constants.model_dump(), f.slack
+        self.claims = list(f.claims or [])
+        self.gain_map = None if f.gain_map is None else f.gain_map.model_dump(exclude_unset=True)
+        self.trajectories = dict(f.trajectories)
+        self.domains = {cid: {v: list(r) for v, r in dom.items()} for cid, dom in f.domains.items()}
+
+    def check_sizes(self) -> None:
+        """Refuse a campaign over the limits in force (:mod:`nnstab_sym.limits`), and load its
+        trajectory scenarios (validated, sizes checked), before anything is built. Scenario paths
+        are relative to the working directory."""
+        lim, src = limits.current(), self.source
+        if not lim.long:
+            for key, value, most in (("samples", self.samples, lim.max_samples),
+                                     ("certificate_max_boxes", self.max_boxes, lim.max_boxes)):
+                if value > most:
+                    raise UsageError(f"{src}: {key} = {value} is over the limit of {most:.3g} (--allow-long lifts it)")
+            g = self.gain_map or {}
+            if g.get("n", 12) > lim.max_grid:
+                raise UsageError(f"{src}: gain_map.n = {g['n']} is over the limit of {lim.max_grid} "
+                                 "(--allow-long lifts it)")
+            for key, most in (("samples", lim.max_samples), ("max_boxes", lim.max_boxes)):
+                if g.get(key, 0) * g.get("n", 12) ** 2 > most:
+                    raise UsageError(f"{src}: gain_map.{key} × n² = {g[key] * g.get('n', 12) ** 2:.3g} is over the "
+                                     f"limit of {most:.3g} (--allow-long lifts it)")
+        for cid in self.claims:
+            if cid in TRAJECTORY_CLAIMS:
+                check_step(load_scenario(self.trajectories[cid]))
+
+
+def _validate(data: dict, src: str) -> CampaignFile:
+    try:
+        f = CampaignFile.model_validate(data)
+    except ValidationError as exc:
+        raise _message(src, exc) from None
+    known = _known_claims()
+    for cid in f.claims or []:
+        if cid not in known:
+            raise UsageError(f"{src}: unknown claim id {cid!r} (known: {', '.join(sorted(known))})")
+    if f.claims is not None and len(set(f.claims)) != len(f.claims):
+        raise UsageError(f"{src}: claims lists an id twice")
+    for cid in f.trajectories:
+        if cid not in TRAJECTORY_CLAIMS:
+            raise UsageError(f"{src}: unknown trajectory claim {cid!r} (known: {', '.join(TRAJECTORY_CLAIMS)})")
+    for cid in f.claims or []:
+        if cid in TRAJECTORY_CLAIMS and cid not in f.trajectories:
+            raise UsageError(f"{src}: claim {cid} needs trajectories.{cid} = 'scenario file'")
+    for cid, dom in f.domains.items():
+        if cid not in known or cid in TRAJECTORY_CLAIMS:
+            raise UsageError(f"{src}: domains.{cid}: unknown claim id")
+        for var, (lo, hi) in dom.items():
+            if not lo < hi:
+                raise UsageError(f"{src}: domains.{cid}.{var} is empty or inverted: [{lo}, {hi}]")
+            if max(abs(lo), abs(hi)) > 1e6:
+                raise UsageError(f"{src}: domains.{cid}.{var} must lie within ±1e6, got [{lo}, {hi}]")
+    return f
 
 
 def registry(c: Campaign) -> dict[str, Callable[[], Inequality]]:
@@ -80,65 +231,22 @@ def _num(src, key, v, positive=False, integer=False):
 
 
 def parse(data: dict, src: str) -> Campaign:
-    extra = sorted(set(data) - KEYS)
-    if extra:
-        raise UsageError(f"{src}: unknown field {extra[0]}")
-    if "name" not in data:
-        raise UsageError(f"{src}: missing field name")
-    c = Campaign(name=str(data["name"]), description=str(data.get("description", "")), source=src)
-    if "seed" in data:
-        c.seed = int(_num(src, "seed", data["seed"], integer=True))
-    for key, attr in (("samples", "samples"), ("falsification_starts", "starts"),
-                      ("certificate_max_boxes", "max_boxes")):
-        if key in data:
-            setattr(c, attr, int(_num(src, key, data[key], positive=True, integer=True)))
-    for key in ("gains", "constants"):
-        if key in data:
-            table = data[key]
-            if not isinstance(table, dict):
-                raise UsageError(f"{src}: {key} must be a table")
-            for k, v in table.items():
-                if k not in getattr(c, key):
-                    raise UsageError(f"{src}: unknown field {key}.{k}")
-                getattr(c, key)[k] = float(_num(src, f"{key}.{k}", v, positive=True))
-    if "slack" in data:
-        c.slack = float(_num(src, "slack", data["slack"], positive=True))
-    known = set(registry(c)) | set(TRAJECTORY_CLAIMS)
-    c.claims = list(data.get("claims", sorted(known)))
-    for cid in c.claims:
-        if cid not in known:
-            raise UsageError(f"{src}: unknown claim id {cid!r} (known: {', '.join(sorted(known))})")
-    c.mutants = bool(data.get("mutants", True))
-    c.gain_map = data.get("gain_map")
-    c.trajectories = dict(data.get("trajectories", {}))
-    for cid in c.trajectories:
-        if cid not in TRAJECTORY_CLAIMS:
-            raise UsageError(f"{src}: unknown trajectory claim {cid!r}")
-    for cid in c.claims:
-        if cid in TRAJECTORY_CLAIMS and cid not in c.trajectories:
-            raise UsageError(f"{src}: claim {cid} needs trajectories.{cid} = 'scenario file'")
-    c.domains = dict(data.get("domains", {}))
-    for cid, dom in c.domains.items():
-        if cid not in registry(c):
-            raise UsageError(f"{src}: domains.{cid}: unknown claim id")
-        for var, rng in dom.items():
-            if not (isinstance(rng, list) and len(rng) == 2):
-                raise UsageError(f"{src}: domains.{cid}.{var} must be [lo, hi]")
-            lo, hi = (_num(src, f"domains.{cid}.{var}", v) for v in rng)
-            if not lo < hi:
-                raise UsageError(f"{src}: domains.{cid}.{var} is empty or inverted: [{lo}, {hi}]")
-    return c
+    """A campaign from the dict of a campaign file, validated (one-line :class:`UsageError`)."""
+    if not isinstance(data, dict):
+        raise UsageError(f"{src}: a campaign is a table, got {type(data).__name__}")
+    f = _validate(data, src)
+    return Campaign(name=f.name, description=f.description, seed=f.seed, samples=f.samples,
+                    starts=f.falsification_starts, max_boxes=f.certificate_max_boxes, gains=f.gains.model_dump(),
+                    constants=f.constants.model_dump(), slack=f.slack,
+                    claims=list(f.claims) if f.claims is not None else sorted(_known_claims()), mutants=f.mutants,
+                    gain_map=None if f.gain_map is None else f.gain_map.model_dump(exclude_unset=True),
+                    trajectories=dict(f.trajectories),
+                    domains={cid: {v: list(r) for v, r in dom.items()} for cid, dom in f.domains.items()},
+                    source=src)
 
 
 def load(path: str | Path) -> Campaign:
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise UsageError(f"campaign file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"{path}: malformed TOML: {exc}") from None
-    return parse(data, str(path))
+    return parse(read_toml(path, "campaign"), str(path))
 
 
 def _with_domain(claim: Inequality, dom: dict[str, list[float]], src: str) -> Inequality:
@@ -181,6 +289,7 @@ def _progress(i: int, n: int, text: str) -> None:
 
 
 def run(c: Campaign) -> CampaignResult:
+    c.check_sizes()
     reg = registry(c)
     claims = [cid for cid in c.claims if cid in reg]
     trajs = [cid for cid in c.claims if cid in TRAJECTORY_CLAIMS]
