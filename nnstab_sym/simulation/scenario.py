@@ -128,8 +128,11 @@ def _short(v: Any) -> str:
     return r if len(r) <= 60 else r[:57] + "..."
 
 
+_UNION_TAGS = {"Chosen", "str"}  # pydantic names the member of a union in the location: not a key
+
+
 def _where(loc: tuple, flat: bool) -> str:
-    parts = list(loc)
+    parts = [p for p in loc if p not in _UNION_TAGS]
     if flat and parts and parts[0] in FILE_KEY:
         parts[0] = FILE_KEY[parts[0]]
     out = ""
