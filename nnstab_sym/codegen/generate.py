@@ -162,6 +162,36 @@ def _sizes(f: ca.Function) -> dict[str, int]:
     return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
 
 
+def param_range(name: str) -> str:
+    """The valid range of parameter `name` beyond finiteness, as the scenario parser checks it:
+    'positive' (> 0), 'nonneg' (>= 0, eps: 0 never switches g off) or 'finite'."""
+    if name == "eps":
+        return "nonneg"
+    return "positive" if {p.name: p for p in params_spec()}[name].positive else "finite"
+
+
+def range_masks(names: list[str]) -> tuple[str, str]:
+    """NNSTAB_P[C]_POSITIVE and _NONNEG: bit i set when parameter i must be > 0 (>= 0)."""
+    if len(names) > 64:
+        raise RuntimeError("more than 64 parameters: the range masks are 64-bit")
+    return tuple(f"0x{sum(1 << i for i, n in enumerate(names) if param_range(n) == kind):016x}"
+                 for kind in ("positive", "nonneg"))
+
+
+def _range_lines(names: list[str]) -> str:
+    out = []
+    for kind, what in (("positive", "> 0"), ("nonneg", ">= 0"), ("finite", "any finite value")):
+        words, line = [n for n in names if param_range(n) == kind], f" *                     {what}:"
+        for w in words:
+            if len(line) + len(w) + 2 > 104:
+                out.append(line + ",")
+                line = " *                       " + w
+            else:
+                line += (" " if line.endswith(":") else ", ") + w
+        out.append(line)
+    return "\n".join(out)
+
+
 def wrapper_sources(funcs: dict[str, ca.Function]) -> tuple[str, str]:
     step, ctrl = funcs[f"{PREFIX}step_smooth"], funcs[f"{PREFIX}controller_smooth"]
     nx, n_p = step.size1_in(0), step.size1_in(3)
@@ -171,9 +201,14 @@ def wrapper_sources(funcs: dict[str, ca.Function]) -> tuple[str, str]:
         assert funcs[f"{PREFIX}step_{law}"].size1_in(0) == nx
         assert funcs[f"{PREFIX}controller_{law}"].size1_in(7) == npc, "controller parameters differ by law"
     mx = {k: max(_sizes(f)[k] for f in funcs.values()) for k in ("arg", "res", "iw", "w")}
-    names_p = ", ".join(p.name for p in params_spec())
-    names_pc = ", ".join(str(s) for s in controller_params("smooth"))
-    h = templates.render("nnstab.h", nx=nx, n_p=n_p, npc=npc, names_p=names_p, names_pc=names_pc, nw=nw, nv=nv)
+    p_names = [p.name for p in params_spec()]
+    pc_names = [str(s) for s in controller_params("smooth")]
+    assert len(p_names) == n_p and len(pc_names) == npc
+    (p_pos, p_nonneg), (pc_pos, pc_nonneg) = range_masks(p_names), range_masks(pc_names)
+    h = templates.render("nnstab.h", nx=nx, n_p=n_p, npc=npc, names_p=", ".join(p_names),
+                         names_pc=", ".join(pc_names), nw=nw, nv=nv, p_ranges=_range_lines(p_names),
+                         mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
+                         mask_pc_nonneg=pc_nonneg)
     includes = "\n".join(f'#include "{n}.h"' for n in funcs)
     c = templates.render("nnstab.c", includes=includes, w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1),
                          arg_max=mx["arg"], res_max=mx["res"])
