@@ -9,7 +9,7 @@ import sympy as sp
 from nnstab_sym.audit import audit_claims as ac
 from nnstab_sym.audit import printed as pr
 from nnstab_sym.audit.checkers import run
-from nnstab_sym.audit.claims import Claim, Verdict
+from nnstab_sym.audit.claims import Claim, Kind, Verdict
 from nnstab_sym.model import control_laws as cl
 from nnstab_sym.model import error_model as em
 from nnstab_sym.model import lyapunov as ly
@@ -47,13 +47,16 @@ def test_eq66_lost_its_minus_sign(audit):
     assert "Min(k3, k1*k2)" in r.correction
 
 
-def test_eq69_n1_is_eta1(audit):
-    assert audit[1]["cf.eq69"].correction == "read n1 as eta1"
+def test_eq69_n1_is_the_transcriptions_eta1(audit):
+    r = audit[1]["cf.eq69"]
+    assert r.verdict == Verdict.HOLDS and r.undefined == ["n_{1}"] and r.correction is None
+    assert "$n_{1}$ (defined nowhere) is $\\eta_{1}$" in r.holds_under
 
 
 def test_skew_property_printed_without_the_dot(audit):
     r = audit[1]["paper.skew-2.2"]
-    assert r.verdict == Verdict.PRINTED_DIFFERS and "time derivative" in r.correction
+    assert r.verdict == Verdict.PRINTED_DIFFERS and r.kind == Kind.NOTATION
+    assert r.correction == "$\\bar{M}$ read as $\\dot{\\bar{M}}$ (the dot restored)"
 
 
 def test_assumption4_alone_is_refuted_with_an_exact_counterexample(audit):
@@ -72,8 +75,9 @@ def test_derived_gain_conditions_are_exact():
 
 def test_nn_findings(audit):
     res = audit[1]
-    assert res["nn.eq10a"].verdict == Verdict.PRINTED_DIFFERS and "outside the sum" in res["nn.eq10a"].correction
-    assert res["nn.eq43b-dims"].verdict == Verdict.PRINTED_DIFFERS and "σ̂'ᵀ" in res["nn.eq43b-dims"].correction
+    assert res["nn.eq10a"].kind == Kind.MINOR and "belongs outside" in res["nn.eq10a"].correction
+    assert res["nn.eq43b-dims"].kind == Kind.MATHEMATICS and "σ̂'ᵀ" in res["nn.eq43b-dims"].correction
+    assert res["nn.eq38"].kind == res["nn.eq37c"].kind == Kind.NOTATION
     assert res["nn.eq38"].correction and res["nn.eq37c"].correction
     assert res["nn.eq49"].verdict == Verdict.HOLDS and res["nn.eq48"].verdict == Verdict.HOLDS
 

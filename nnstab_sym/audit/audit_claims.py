@@ -16,9 +16,10 @@ from ..model import neural_net as nn
 from ..model.dynamics import ReducedModel
 from ..model.symbols import e1, e2, e3, e4, e5, eta1, eta3, kappa, nu1, nu2, t, vL
 from . import printed as pr
-from .claims import Claim, Correction, Verdict
+from .claims import Claim, Correction, Kind, Verdict
 
 PD, H, F_ = Verdict.PRINTED_DIFFERS, Verdict.HOLDS, Verdict.FAILS
+MATH, NOTATION, MINOR = Kind.MATHEMATICS, Kind.NOTATION, Kind.MINOR
 NH = 10  # paper's N_h
 N_IN = 7  # (27) augmented: [1, ν, ν_c, ν̇_c]
 
@@ -32,6 +33,7 @@ def dynamics_audit(model: ReducedModel) -> list[Claim]:
     on = model.on_motion
     eq1 = model.lagrange_residual(nu_dot, tau)
     g = "printed §2"
+    Mb, Mb_dot, Vb = pr.mbar_symbols(model.Mbar.rows)
     return [
         Claim("paper.eq5", ("5",), "printed constraint (5) equals A(q)q̇ of the declared rolling constraint",
               "identity", {"lhs": pr.eq5(p.qd[0], p.qd[1]), "rhs": (p.A * sp.Matrix(p.qd))[0]},
@@ -42,10 +44,9 @@ def dynamics_audit(model: ReducedModel) -> list[Claim]:
               {"lhs": pr.eq8(model.M, model.Vm.subs(on), model.S, model.S_dot, model.F.subs(on), model.tau_d,
                              p.B, nu, nu_dot, tau), "rhs": model.S.T * eq1}, group=g, printed=True),
         Claim("paper.skew-2.2", ("§2.2",), "printed: 'M̄ − 2V̄_m is skew symmetric'", "skew",
-              {"matrix": pr.skew_matrix_22(model.Mbar, model.Vbar), "derived": model.Mbar_dot - 2 * model.Vbar},
-              group=g, printed=True, expected=PD,
-              corrections=(Correction("the time derivative on M̄ was lost: dM̄/dt − 2V̄_m (as used in (48))",
-                                      model.Mbar_dot - 2 * model.Vbar),)),
+              {"matrix": pr.skew_matrix_22(model.Mbar.rows), "derived": model.Mbar_dot - 2 * model.Vbar,
+               "meaning": {Mb: model.Mbar, Mb_dot: model.Mbar_dot, Vb: model.Vbar}},
+              group=g, printed=True, expected=PD, expected_kind=NOTATION),
     ]
 
 
@@ -78,6 +79,7 @@ def error_model_audit() -> list[Claim]:
               {"lhs": pr.eq52(), "rhs": em.e_c()}, group=g, printed=True, domain=sinc_box),
         Claim("em.eq58", ("58", "24"), "closed-loop kinematics q̇ = S(ν_c − e_c)", "identity",
               {"lhs": pr.eq58(nc1, nc2), "rhs": em.qdot_closed_loop()}, group=g, printed=True, expected=PD,
+              expected_kind=MATH,
               corrections=(Correction("(58) uses e_c = ν − ν_c (e4 → −e4, e5 → −e5), contradicting (24) "
                                       "and (59); the derivation supports (24)/(59)",
                                       pr.eq58(nc1, nc2).subs({e4: -e4, e5: -e5}, simultaneous=True)),)),
@@ -110,7 +112,7 @@ def lyapunov_audit() -> list[Claim]:
               {"lhs": (-e13.T * Q * e13)[0], "rhs": -ly.lambda_min_Q() * (e1**2 + e3**2)}, group=g),
         Claim("ly.eq66", ("66",), "bound (66) in ‖e13‖ = r_13, ‖e_c‖ = r_c", "identity",
               {"lhs": pr.eq66_rhs(ly.r13, ly.r_c), "rhs": ly.bound_66()}, group=g, printed=True, expected=PD,
-              corrections=()),
+              expected_kind=MATH),
         Claim("ly.eq67", ("67",), "radius b13: the positive root of (66)", "identity",
               {"lhs": pr.eq67(ly.r_c), "rhs": ly.b13()}, group=g, printed=True),
     ]
@@ -149,7 +151,7 @@ def chained_audit() -> list[Claim]:
         Claim("cf.eq68", ("68",), "change of coordinates", "identity",
               {"lhs": pr.eq68(), "rhs": cf.eta_of_pose()}, group=g, printed=True),
         Claim("cf.eq69", ("69",), "chained form: η̇ along (6) with the input transformation", "identity",
-              {"lhs": pr.eq69(), "rhs": cf.chained_system()}, group=g, printed=True, expected=PD),
+              {"lhs": pr.eq69(), "rhs": cf.chained_system()}, group=g, printed=True),
         Claim("cf.inputs", ("6", "69"), "(v_L, ω) = (ν1 + η3ν2, ν2) maps (6) onto η̇ = (ν1, ν2, η1ν2)",
               "identity", {"lhs": cf.eta_dot().subs({vL: nu1 + eta3 * nu2, sp.Symbol("omega", real=True): nu2}),
                            "rhs": sp.Matrix([nu1, nu2, eta1 * nu2])}, group=g),
@@ -192,26 +194,16 @@ def _inst_37b(rng):
     return pr.eq37b(d["Wt"], d["sig_h"], d["W"], d["sig_t"]), rhs, ("(37b)", "(37a)"), {}
 
 
-def _inst_37c(rng):
+def _nn_env(rng):
+    """An instance: every typeset NN symbol the text defines, with its value (O from (33c)), and
+    the NN terms of (37a), Wᵀσ − Ŵᵀσ̂."""
     d = _nn_instance(rng)
-    rhs = d["W"].T * d["sig"] - d["Wh"].T * d["sig_h"]
-    fixed = d["Wt"].T * d["sig_h"] + d["Wh"].T * d["sig_t"] + d["Wt"].T * d["sig_t"]
-    return (pr.eq37c(d["Wt"], d["sig_h"], d["W"], d["Wh"], d["sig_t"]), rhs,
-            (r"\tilde W^T\hat\sigma + W^T\hat\sigma + \tilde W^T\hat\sigma", r"W^T\sigma - \hat W^T\hat\sigma"),
-            {"last two terms Ŵᵀσ̃ + W̃ᵀσ̃ (hats and tildes swapped in print)": fixed})
-
-
-def _inst_38(rng):
-    d = _nn_instance(rng)
+    s = pr.nn_symbols()
     O = d["sig_t"] - d["sig_p"] * d["Vt"].T * d["x"]  # (33c) defines the higher-order term
-    rhs = d["W"].T * d["sig"] - d["Wh"].T * d["sig_h"]  # NN terms of (37a)
-    w = d["Wt"].T * d["sig_p"] * d["V"].T * d["x"] + d["W"].T * O
-    fixed = d["Wt"].T * (d["sig_h"] - d["sig_p"] * d["Vh"].T * d["x"]) + d["Wh"].T * d["sig_p"] * d["Vt"].T * d["x"] + w
-    printed = pr.eq38_39(d["Wt"], d["sig_h"], d["sig_p"], d["Vt"], d["Vh"], d["V"], d["W"], d["Wh"], d["x"], O)
-    return (printed, rhs,
-            (r"\tilde W^T(\hat\sigma - \hat\sigma'\tilde V^Tx) + W^T\hat\sigma'\tilde V^Tx + w",
-             r"W^T\sigma - \hat W^T\hat\sigma"),
-            {"W̃ᵀ(σ̂ − σ̂'V̂ᵀx) + Ŵᵀσ̂'Ṽᵀx: V̂ in the first term, Ŵ in the second": fixed})
+    env = {s["W"]: d["W"], s["What"]: d["Wh"], s["Wtilde"]: d["Wt"], s["V"]: d["V"], s["Vhat"]: d["Vh"],
+           s["Vtilde"]: d["Vt"], s["sigma"]: d["sig"], s["sigmahat"]: d["sig_h"], s["sigmatilde"]: d["sig_t"],
+           s["sigmahat'"]: d["sig_p"], s["x"]: d["x"], s["O"]: O}
+    return env, d["W"].T * d["sig"] - d["Wh"].T * d["sig_h"]
 
 
 def _inst_48(rng):
@@ -253,9 +245,9 @@ def _nn_symbolic():
     xin = sp.Matrix(sp.symbols(f"x1:{n + 1}", real=True))
     W = sp.Matrix.vstack(th_w.T, w.T)  # thresholds as the first row (§2.3)
     V = sp.Matrix.vstack(th_v.T, v.T)
-    printed = pr.eq10a(w, v, th_v, th_w, xin, nn.sigmoid)
-    fixed = printed - (nh - 1) * th_w
-    return printed, nn.net(W, V, xin), fixed
+    ix = pr.NN_INDEXED
+    meaning = {ix["w"]: w, ix["v"]: v, ix["theta_v"]: th_v, ix["theta_w"]: th_w, ix["x"]: xin}
+    return pr.eq10a(m, nh, n, nn.sigmoid), nn.net(W, V, xin), meaning
 
 
 def _shapes_43(F, sig_prime_nh):
@@ -265,9 +257,17 @@ def _shapes_43(F, sig_prime_nh):
     return dict(F=F, sig_hat=sig_h, sig_prime=sig_prime_nh, Vhat=Vh, x_aug=x, ec=ec, What=Wh, ec_norm=1)
 
 
+def _operands_43(gain, sig_prime):
+    """The operands of (43) as the text prints them: x of (27) (6 entries), σ̂ = σ(V̂ᵀx) of (11)
+    (N_h entries), V̂ ∈ R^{7×N_h}, Ŵ ∈ R^{(N_h+1)×2}, the given σ̂' and gain F (or G)."""
+    return {"F": gain, "G": gain, pr.SIG_HAT: sp.ones(NH, 1) / 2, pr.SIG_HAT_PRIME: sig_prime,
+            pr.V_HAT: sp.ones(N_IN, NH), pr.W_HAT: sp.ones(NH + 1, 2), "x": sp.ones(N_IN - 1, 1),
+            "e_c": sp.ones(2, 1), pr.EC_NORM: 1}
+
+
 def neural_net_audit() -> list[Claim]:
     g = "neural network §2.3, §3.3"
-    p10, d11, fixed10 = _nn_symbolic()
+    p10, d11, meaning10 = _nn_symbolic()
     z = sp.Symbol("z", real=True)
     zs = sp.Matrix(sp.symbols("z1:4", real=True))
     sig = zs.applyfunc(nn.sigmoid)
@@ -277,34 +277,33 @@ def neural_net_audit() -> list[Claim]:
     sp_printed = pr.eq16_44(sp.ones(NH, 1) / 2)  # N_h x N_h
     sp_aug = sp.Matrix.vstack(sp.zeros(1, NH), sp_printed)
     F10, G10 = 10 * sp.eye(NH + 1), 10 * sp.eye(N_IN)
+    d37 = r"W^T\sigma - \hat W^T\hat\sigma \text{ (37a)}"
     shapes = (rf"\hat W\in\mathbb R^{{{NH + 1}\times 2}},\ \hat V\in\mathbb R^{{{N_IN}\times {NH}}},"
               rf"\ x\in\mathbb R^{N_IN}")
     return [
         Claim("nn.eq10a", ("10a", "11"), "(10a) equals the augmented matrix form (11) (n = 2, N_h = 3, m = 2)",
-              "identity", {"lhs": p10, "rhs": d11}, group=g, printed=True, expected=PD,
-              corrections=(Correction("θ_wi belongs outside the sum over j", fixed10),)),
+              "identity", {"lhs": p10, "rhs": d11, "meaning": meaning10}, group=g, printed=True, expected=PD,
+              expected_kind=MINOR),
         Claim("nn.eq15", ("15",), "σ' = σ(1 − σ) for the sigmoid (10b)", "identity",
               {"lhs": pr.eq15(nn.sigmoid(z)), "rhs": sp.diff(nn.sigmoid(z), z)}, group=g, printed=True),
         Claim("nn.eq16", ("16", "44"), "diag{σ}[I − diag{σ}] is the Jacobian of σ(z) (N_h = 3)", "identity",
               {"lhs": pr.eq16_44(sig), "rhs": sig.jacobian(zs)}, group=g, printed=True),
         Claim("nn.eq27-dims", ("27", "§2.3"), "V̂ᵀx with V̂ ∈ R^{7×N_h} and x of (27)", "conforms",
-              {"build": lambda: Vh.T * sp.ones(N_IN - 1, 1), "shape": (NH, 1), "shapes": shapes},
-              group=g, printed=True, expected=PD,
-              corrections=(Correction("x augmented with the leading 1 of §2.3 (7 entries)",
-                                      lambda: Vh.T * x7),)),
-        Claim("nn.eq44-in-43a", ("43a", "44"), "(43a) with σ̂' of (44) and the augmented σ̂", "conforms",
-              {"build": lambda: pr.eq43a(**{**_shapes_43(F10, sp_printed)}), "shape": (NH + 1, 2),
-               "shapes": shapes}, group=g, printed=True, expected=PD,
-              corrections=(Correction("σ̂' with a zero first row, (N_h+1)×N_h (the threshold has no gradient)",
-                                      lambda: pr.eq43a(**_shapes_43(F10, sp_aug))),)),
+              {"build": pr.eq27_in_Vx, "env": {pr.V_HAT: Vh, "x": sp.ones(N_IN - 1, 1)}, "shape": (NH, 1),
+               "shapes": shapes, "conventions": (pr.AUGMENTED,)}, group=g, printed=True),
+        Claim("nn.eq44-in-43a", ("43a", "44"), "(43a) with σ̂' of (44)", "conforms",
+              {"build": pr.eq43a_of, "env": _operands_43(F10, sp_printed), "shape": (NH + 1, 2),
+               "shapes": shapes, "conventions": (pr.AUGMENTED,)}, group=g, printed=True, expected=PD,
+              expected_kind=MINOR),
         Claim("nn.eq43b-dims", ("43b",), "(43b) as printed, with σ̂ᵀ", "conforms",
-              {"build": lambda: pr.eq43b(G10, half, Wh, Vh, x7, ec, 1), "shape": (N_IN, NH), "shapes": shapes},
-              group=g, printed=True, expected=PD,
+              {"build": pr.eq43b_of, "env": _operands_43(G10, sp_printed), "shape": (N_IN, NH), "shapes": shapes,
+               "conventions": (pr.AUGMENTED,)}, group=g, printed=True, expected=PD, expected_kind=MATH,
               corrections=(Correction("σ̂'ᵀ (the gradient), as in (14) and as (48) needs",
                                       lambda: pr.eq43b(G10, sp_aug, Wh, Vh, x7, ec, 1)),)),
         Claim("nn.F-G-dims", ("§4", "43"), "§4's F = G = diag{10, 10} in (43)", "conforms",
-              {"build": lambda: pr.eq43a(**_shapes_43(pr.section4_F_G(), sp_aug)), "shape": (NH + 1, 2),
-               "shapes": shapes}, group=g, printed=True, expected=PD,
+              {"build": pr.eq43a_of, "env": _operands_43(pr.section4_F_G(), sp_aug), "shape": (NH + 1, 2),
+               "shapes": shapes, "conventions": (pr.AUGMENTED,)}, group=g, printed=True, expected=PD,
+              expected_kind=MATH,
               corrections=(Correction("F = 10·I_{N_h+1}, G = 10·I_7",
                                       lambda: pr.eq43a(**_shapes_43(F10, sp_aug))),)),
         Claim("nn.eq43-dims", ("43a", "43b"), "the derived tuning laws give Ŵ̇, V̂̇ of the weights' shapes",
@@ -313,9 +312,11 @@ def neural_net_audit() -> list[Claim]:
         Claim("nn.eq37b", ("37a", "37b"), "adding and subtracting Wᵀσ̂", "exact-instances",
               {"instance": _inst_37b, "instances": 4}, group=g, printed=True),
         Claim("nn.eq37c", ("37c",), "adding and subtracting Ŵᵀσ̃", "exact-instances",
-              {"instance": _inst_37c, "instances": 4}, group=g, printed=True, expected=PD),
+              {"printed_expr": pr.eq37c(), "instance": _nn_env, "instances": 4, "derived_tex": d37},
+              group=g, printed=True, expected=PD, expected_kind=NOTATION),
         Claim("nn.eq38", ("33c", "38", "39"), "error system (38) with w of (39), O from (33c)",
-              "exact-instances", {"instance": _inst_38, "instances": 4}, group=g, printed=True, expected=PD),
+              "exact-instances", {"printed_expr": pr.eq38_39(), "instance": _nn_env, "instances": 4,
+                                  "derived_tex": d37}, group=g, printed=True, expected=PD, expected_kind=NOTATION),
         Claim("nn.eq48", ("46", "48"), "V̇1 of (46) along the corrected (38) is (48)", "exact-instances",
               {"instance": _inst_48, "instances": 4}, group=g, printed=True),
         Claim("nn.eq49", ("43", "48", "49"), "(48) with the tuning laws (43) reduces to (49), any W, V",

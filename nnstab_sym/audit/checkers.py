@@ -4,6 +4,13 @@ Order of evidence: a symbolic decision where SymPy reaches one (method ``symboli
 otherwise seeded sampling that reports the largest residual (method ``sampled``); a
 nonzero residual at a sample is a counterexample (a printed form then ``printed-differs``,
 a derivation step ``fails``).  Nothing is ``holds`` without one of these.
+
+A printed form that differs is then read again, in this order (:mod:`.marks`): under each
+convention the paper states (then it ``holds``, the convention cited); with each undefined
+symbol read as its defined glyph twin (the transcription's reading: ``holds``, cited); with
+at most three marks of its own symbols changed (``notation``); with a term moved out of a sum
+it does not index, or an operand padded with the zero the dimensions force (``minor``).  If no
+reading holds, the difference is ``mathematics`` and the smallest correction found is reported.
 """
 
 from __future__ import annotations
@@ -16,7 +23,8 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from ..model.functions import NUMPY_FUNCS, explicit
-from .claims import Claim, Result, Verdict, latex
+from . import marks as mk
+from .claims import Claim, Kind, Result, Verdict, latex
 
 TOL = 1e-9
 N_SAMPLES = 64
@@ -133,6 +141,177 @@ def find_correction(claim: Claim, printed, derived) -> str | None:
     return None
 
 
+# ---------------------------------------------------------------- printed forms and their readings
+def as_matrix(obj) -> sp.Matrix:
+    return sp.Matrix(obj) if isinstance(obj, sp.MatrixBase) else sp.Matrix([[obj]])
+
+
+def mat_eval(expr, env):
+    """The value of a matrix expression over typeset symbols, each given its matrix in env
+    (KeyError for a symbol without one, ShapeError when the operands do not conform)."""
+    if isinstance(expr, sp.MatrixSymbol):
+        return sp.Matrix(env[expr])
+    if isinstance(expr, sp.MatAdd):
+        parts = [mat_eval(a, env) for a in expr.args]
+        out = parts[0]
+        for p in parts[1:]:
+            out = out + p
+        return out
+    if isinstance(expr, sp.MatMul):
+        out = None
+        scalar = sp.S.One
+        for a in expr.args:
+            if isinstance(a, sp.MatrixExpr):
+                v = mat_eval(a, env)
+                out = v if out is None else out * v
+            else:
+                scalar *= a.xreplace({k: v for k, v in env.items() if not isinstance(k, sp.MatrixSymbol)})
+        return scalar * out
+    if isinstance(expr, sp.Transpose):
+        return mat_eval(expr.arg, env).T
+    if isinstance(expr, sp.MatrixBase):
+        return sp.Matrix(expr)
+    raise TypeError(f"cannot evaluate {type(expr).__name__}")
+
+
+def realize(expr, meaning):
+    """A printed expression's value: sums done, typeset (and indexed) symbols given their meaning."""
+    if isinstance(expr, sp.MatrixBase):
+        return expr.applyfunc(lambda a: realize(a, meaning))
+    if isinstance(expr, sp.MatrixExpr):
+        return mat_eval(expr, meaning)
+    e = expr.doit() if expr.has(sp.Sum) else expr
+    if not meaning:
+        return e
+    indexed = {k: sp.Matrix(v) for k, v in meaning.items() if isinstance(k, sp.IndexedBase)}
+    if indexed:
+        def known(a):
+            return isinstance(a, sp.Indexed) and a.base in indexed and all(i.is_Integer for i in a.indices)
+
+        def entry(a):
+            at = tuple(int(i) - 1 for i in a.indices)
+            return indexed[a.base][at if len(at) > 1 else at[0]]
+
+        e = e.replace(known, entry)
+    return e.xreplace({k: v for k, v in meaning.items() if isinstance(k, sp.Symbol)})
+
+
+def _quick_nonzero(diff, claim: Claim) -> bool:
+    """A cheap reject before the symbolic decision: nonzero at one of 4 seeded samples."""
+    syms = free_symbols(diff)
+    try:
+        vals = np.abs(evaluate(diff, syms, sample_points(syms, claim, 4, seed=1))).reshape(4, -1)
+    except (TypeError, ValueError, NameError, ZeroDivisionError):
+        return False
+    return bool(np.any(np.isfinite(vals) & (vals > 1e3 * TOL)))
+
+
+def _symbols_of(obj) -> set:
+    return mk._symbols(obj)
+
+
+def _judge(claim: Claim, printed, decide, defined, candidates, method_if_undefined: str) -> dict:
+    """The verdict on a printed form and, if it differs, what kind of difference (see module doc).
+
+    decide(expr, quick) -> (ok, method, residual, worst); candidates: the corrections to try last."""
+    und = mk.undefined_symbols(printed)
+    out: dict = {"undefined": [sp.latex(u) for u in und] or None}
+    if und:
+        ok, method, res, worst = False, method_if_undefined, None, None
+    else:
+        ok, method, res, worst = decide(printed, False)
+        if ok:
+            return {**out, "verdict": Verdict.HOLDS, "method": method, "residual": res}
+        if ok is None:
+            return {**out, "verdict": Verdict.UNDECIDED, "method": method, "residual": None}
+
+    def first(readings):
+        for r in readings:
+            ok_, m_, res_, _ = decide(r.expr, True)
+            if ok_:
+                return r, m_, res_
+        return None
+
+    if hit := first(mk.glyph_readings(printed, defined)):
+        return {**out, "verdict": Verdict.HOLDS, "method": hit[1], "residual": hit[2],
+                "holds_under": "the transcription's reading: " + hit[0].text}
+    differs = {**out, "verdict": Verdict.PRINTED_DIFFERS, "method": method, "residual": res,
+               "counterexample": worst}
+    if marks := _fewest(mk.mark_readings(printed, defined), decide):
+        return {**differs, "kind": Kind.NOTATION, "correction": " — or: ".join(marks)}
+    if hit := first(mk.index_placements(printed)):
+        return {**differs, "kind": Kind.MINOR, "correction": hit[0].text}
+    hit = first(candidates)
+    return {**differs, "kind": Kind.MATHEMATICS, "correction": hit[0].text if hit else None}
+
+
+def _fewest(readings, decide, most: int = 3) -> list[str]:
+    """The texts of the distinct readings that hold with the fewest changed marks (at most `most`)."""
+    found: dict[str, str] = {}
+    size = None
+    for r in readings:
+        if size is not None and r.size > size:
+            break
+        key = mk.canonical(r.expr)
+        if key in found or not decide(r.expr, True)[0]:
+            continue
+        found[key], size = r.text, r.size
+    return list(found.values())[:most]
+
+
+def _undefined_detail(undefined) -> str:
+    return ("printed with " + ", ".join(f"${u}$" for u in undefined)
+            + ", defined nowhere in the text: no value as printed") if undefined else ""
+
+
+def _printed_identity(claim: Claim, printed, derived, meaning, transform=None, derived_tex=None) -> Result:
+    """A printed form against the derived one (transform: applied to both before comparing)."""
+    tf = transform or (lambda m: m)
+    R = tf(as_matrix(derived))
+    defined = mk.glyph_index(set(meaning) | _symbols_of(as_matrix(derived)))
+
+    def value(expr):
+        return tf(as_matrix(realize(expr, meaning)))
+
+    def decide(expr, quick):
+        if mk.undefined_symbols(expr):
+            return False, "symbolic", None, None
+        try:
+            L = value(expr)
+        except (KeyError, sp.ShapeError, TypeError, ValueError):
+            return False, "symbolic", None, None
+        if L.shape != R.shape:
+            return False, "symbolic", None, None
+        if quick and _quick_nonzero(L - R, claim):
+            return False, "sampled", None, None
+        return residual_decision(L - R, claim, n=16 if quick else N_SAMPLES)
+
+    def candidates():
+        for c in claim.corrections:
+            yield mk.Reading(c.text, c.expr)
+        try:
+            L = as_matrix(realize(printed, meaning))
+        except (KeyError, sp.ShapeError, TypeError, ValueError):
+            return
+        for text, cand in _single_changes(L, set(free_symbols(as_matrix(derived)))):
+            yield mk.Reading(text, cand)
+
+    j = _judge(claim, printed, decide, defined, candidates(), "symbolic")
+    p_tex, d_tex = latex(printed), derived_tex or latex(derived)
+    detail = _undefined_detail(j["undefined"])
+    if j["verdict"] == Verdict.PRINTED_DIFFERS and not j["undefined"]:
+        L = value(printed)
+        if L.shape != R.shape:
+            detail = f"shapes do not conform: {L.shape} vs {R.shape}"
+        else:
+            detail = f"residual (printed − derived) = ${latex(sp.simplify(explicit(L - R)))}$"
+    elif j.get("holds_under"):
+        detail = (detail + "; " if detail else "") + "holds as read"
+    return Result(claim, j["verdict"], j["method"], j["residual"], p_tex, d_tex, detail=detail,
+                  correction=j.get("correction"), counterexample=j.get("counterexample"), kind=j.get("kind"),
+                  holds_under=j.get("holds_under"), undefined=j["undefined"])
+
+
 # ---------------------------------------------------------------- checkers
 def _mismatch(claim: Claim) -> Verdict:
     return Verdict.PRINTED_DIFFERS if claim.printed else Verdict.FAILS
@@ -141,6 +320,8 @@ def _mismatch(claim: Claim) -> Verdict:
 def check_identity(claim: Claim) -> Result:
     """lhs == rhs (for printed claims lhs is the printed form, rhs the derived one)."""
     lhs, rhs = claim.data["lhs"], claim.data["rhs"]
+    if claim.printed:
+        return _printed_identity(claim, lhs, rhs, claim.data.get("meaning", {}))
     printed = latex(lhs) if claim.printed else None
     derived = latex(rhs)
     L = sp.Matrix(lhs) if isinstance(lhs, sp.MatrixBase) else sp.Matrix([[lhs]])
@@ -173,6 +354,11 @@ def check_zero(claim: Claim) -> Result:
 
 def check_skew(claim: Claim) -> Result:
     N = claim.data["matrix"]
+    if claim.printed:
+        derived = claim.data["derived"]
+        r = _printed_identity(claim, N, sp.zeros(*derived.shape), claim.data.get("meaning", {}),
+                              transform=lambda m: m + m.T, derived_tex=latex(derived))
+        return r
     sub = Claim(**{**claim.__dict__, "data": {"lhs": N + N.T, "rhs": sp.zeros(*N.shape)},
                    "corrections": tuple(type(c)(c.text, c.expr + c.expr.T) for c in claim.corrections)})
     r = check_identity(sub)
@@ -340,11 +526,17 @@ def check_exact_instances(claim: Claim) -> Result:
     random instances (a polynomial identity that holds on random points: Schwartz–Zippel).
 
     ``data["instance"](rng)`` returns (lhs, rhs, (printed LaTeX, derived LaTeX), variants),
-    variants mapping a correction's text to the corrected lhs on the same instance."""
+    variants mapping a correction's text to the corrected lhs on the same instance.
+
+    A printed claim may instead give ``data["printed_expr"]`` (a matrix expression over typeset
+    symbols) and ``data["instance"](rng)`` returning (env, rhs): env gives each defined typeset
+    symbol its value on the instance; the printed form and its readings are evaluated on it."""
     build: Callable = claim.data["instance"]
     seed = claim.data.get("seed", 0)
     rng = np.random.default_rng(seed)
     count = claim.data.get("instances", 8)
+    if "printed_expr" in claim.data:
+        return _printed_instances(claim, [build(rng) for _ in range(count)], seed)
     printed = derived = None
     survivors: dict[str, bool] | None = None
     bad = None
@@ -363,6 +555,36 @@ def check_exact_instances(claim: Claim) -> Result:
     return Result(claim, _mismatch(claim), "exact-instances", bad[1], printed, derived,
                   detail=f"nonzero residual on instance {bad[0]} (exact rationals, seed {seed})",
                   correction=fix, counterexample={"instance": bad[0], "seed": seed})
+
+
+def _printed_instances(claim: Claim, instances, seed: int) -> Result:
+    printed = claim.data["printed_expr"]
+    defined = mk.glyph_index(set(instances[0][0]))
+
+    def decide(expr, quick):
+        for k, (env, rhs) in enumerate(instances):
+            try:
+                diff = mat_eval(expr, env) - sp.Matrix(rhs)
+            except (KeyError, sp.ShapeError):
+                return False, "exact-instances", None, None
+            if not diff.is_zero_matrix:
+                return False, "exact-instances", float(max(abs(v) for v in diff)), {"instance": k, "seed": seed}
+        return True, "exact-instances", 0.0, None
+
+    cands = (mk.Reading(c.text, c.expr) for c in claim.corrections)
+    j = _judge(claim, printed, decide, defined, cands, "exact-instances")
+    n = len(instances)
+    if j["verdict"] == Verdict.HOLDS:
+        detail = f"exact zero on {n} random rational instances (seed {seed})"
+        if j.get("holds_under"):
+            detail += ", as read"
+    elif j["undefined"]:
+        detail = _undefined_detail(j["undefined"])
+    else:
+        detail = f"nonzero residual on instance {j['counterexample']['instance']} (exact rationals, seed {seed})"
+    return Result(claim, j["verdict"], j["method"], j["residual"], latex(printed), claim.data.get("derived_tex"),
+                  detail=detail, correction=j.get("correction"), counterexample=j.get("counterexample"),
+                  kind=j.get("kind"), holds_under=j.get("holds_under"), undefined=j["undefined"])
 
 
 def _positive_multiple(a: sp.Expr, b: sp.Expr) -> bool:
@@ -434,6 +656,8 @@ def check_conforms(claim: Claim) -> Result:
         want = claim.data["shape"]
         return (out, None) if shape == want else (None, f"result has shape {shape}, expected {want}")
 
+    if "env" in claim.data:
+        return _printed_conforms(claim, attempt)
     out, why = attempt(claim.data["build"])
     shapes = claim.data.get("shapes", "")
     if out is not None:
@@ -445,6 +669,34 @@ def check_conforms(claim: Claim) -> Result:
             break
     return Result(claim, _mismatch(claim), "symbolic", None, shapes, None,
                   detail=f"shapes do not conform: {why}", correction=fix)
+
+
+def _printed_conforms(claim: Claim, attempt) -> Result:
+    """A printed form of the dimensions: as printed; under each stated convention (holds, cited);
+    with one operand zero-padded where the augmentation puts its 1 (minor); else mathematics."""
+    build, env = claim.data["build"], claim.data["env"]
+    conventions = claim.data.get("conventions", ())
+    shapes = claim.data.get("shapes", "")
+
+    def res(verdict, detail, **kw):
+        return Result(claim, verdict, "symbolic", None, shapes, None, detail=detail, **kw)
+
+    out, why = attempt(lambda: build(env))
+    if out is not None:
+        return res(Verdict.HOLDS, "shapes conform")
+    env_c = dict(env)
+    for conv in conventions:
+        if attempt(lambda c=conv: build(c.apply(env)))[0] is not None:
+            return res(Verdict.HOLDS, "shapes conform under the stated convention",
+                       holds_under=f"{conv.cite}: {conv.text}")
+        env_c = conv.apply(env_c)
+    differs = f"shapes do not conform: {why}"
+    under = ("with " + "; ".join(c.cite for c in conventions) + " applied, ") if conventions else ""
+    for r in mk.zero_paddings(env_c):
+        if attempt(lambda e=r.expr: build(e))[0] is not None:
+            return res(Verdict.PRINTED_DIFFERS, differs, kind=Kind.MINOR, correction=under + r.text)
+    fix = next((c.text for c in claim.corrections if attempt(c.expr)[0] is not None), None)
+    return res(Verdict.PRINTED_DIFFERS, differs, kind=Kind.MATHEMATICS, correction=fix)
 
 
 def check_inequality(claim: Claim) -> Result:
@@ -489,7 +741,10 @@ def run(claim: Claim) -> Result:
         checker = CHECKERS[claim.check]
     except KeyError:
         raise ValueError(f"claim {claim.id}: unknown checker '{claim.check}'") from None
-    return checker(claim)
+    r = checker(claim)
+    if r.verdict in (Verdict.PRINTED_DIFFERS, Verdict.FAILS) and r.kind is None:
+        r.kind = Kind.MATHEMATICS  # no reading of the marks was found (or tried) to remove it
+    return r
 
 
 def register(name: str, fn: Callable[[Claim], Result]) -> None:

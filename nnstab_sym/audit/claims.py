@@ -21,6 +21,20 @@ class Verdict(StrEnum):
     UNDECIDED = "undecided"
 
 
+class Kind(StrEnum):
+    """What a printed form's difference is, decided from the reading or correction the checker finds.
+
+    ``notation``: a reading that only changes marks (dots, hats, tildes, primes, look-alike glyphs)
+    makes it hold — possibly the transcription's; ``minor``: right up to an index placement or a
+    zero padding the dimensions force; ``mathematics``: no such reading does (a sign, a term, a
+    dimension, a condition).  A form that holds under a convention the paper states is not a
+    difference: the verdict is ``holds`` with the convention cited (``Result.holds_under``)."""
+
+    MATHEMATICS = "mathematics"
+    NOTATION = "notation"
+    MINOR = "minor"
+
+
 @dataclass(frozen=True)
 class Correction:
     """A candidate fix of a printed equation, tested by the checker, never assumed."""
@@ -39,6 +53,7 @@ class Claim:
     domain: Mapping[str, tuple[float, float]] = field(default_factory=dict)  # symbol name -> box
     assumptions: tuple[str, ...] = ()
     expected: Verdict = Verdict.HOLDS
+    expected_kind: Kind | None = None  # for expected printed-differs (fails is always mathematics)
     group: str = "structural"
     printed: bool = False  # compares a printed form: a mismatch is printed-differs, not fails
     corrections: tuple[Correction, ...] = ()
@@ -55,10 +70,18 @@ class Result:
     detail: str = ""
     correction: str | None = None
     counterexample: dict[str, float] | None = None
+    kind: Kind | None = None  # for printed-differs and fails
+    holds_under: str | None = None  # the stated convention or transcription reading a `holds` rests on
+    undefined: list[str] | None = None  # LaTeX of printed symbols the text defines nowhere
+
+    @property
+    def expected_kind(self) -> Kind | None:
+        c = self.claim
+        return Kind.MATHEMATICS if c.expected == Verdict.FAILS else c.expected_kind
 
     @property
     def as_expected(self) -> bool:
-        return self.verdict == self.claim.expected
+        return self.verdict == self.claim.expected and self.kind == self.expected_kind
 
     def to_json(self) -> dict[str, Any]:
         c = self.claim
@@ -71,6 +94,10 @@ class Result:
             "method": self.method,
             "verdict": str(self.verdict),
             "expected": str(c.expected),
+            "kind": None if self.kind is None else str(self.kind),
+            "expected_kind": None if self.expected_kind is None else str(self.expected_kind),
+            "holds_under": self.holds_under,
+            "undefined": self.undefined,
             "residual": None if self.residual is None else float(f"{self.residual:.6e}"),
             "printed": self.printed,
             "derived": self.derived,
@@ -87,4 +114,6 @@ def latex(obj: Any) -> str | None:
         return obj
     from ..model.functions import explicit
 
+    if isinstance(obj, sp.MatrixExpr):  # a printed form in typeset symbols: keep the printed order of terms
+        return sp.latex(obj, order="none")
     return sp.latex(explicit(obj) if isinstance(obj, sp.Basic | sp.MatrixBase) else obj)

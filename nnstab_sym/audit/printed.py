@@ -1,7 +1,12 @@
 """The paper's equations AS PRINTED (Fierro & Lewis), transcribed once, with their numbers.
 
 Used only by the audit (:mod:`nnstab_sym.audit_claims`), which compares each with the
-derived one.  Typos are transcribed faithfully; nothing here is corrected.
+derived one.  The source is the text transcription ``../shared/seed/000_af63363f67c0feb2.txt``
+of the typeset paper; its typos are transcribed faithfully and nothing here is corrected.
+Where the marks matter (dots, hats, tildes, primes, glyphs) an equation is written in typeset
+symbols, which the audit gives their meaning; a symbol the text never defines is an
+:class:`~nnstab_sym.audit.marks.UndefinedSymbol` (or ``UndefinedMatrixSymbol``).  The
+conventions the text states are :class:`~nnstab_sym.audit.marks.Convention` objects, cited.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ from ..model.symbols import (
     x_r,
     y,
 )
+from .marks import Convention, UndefinedMatrixSymbol, UndefinedSymbol, augment_leading_one
 
 s3 = sp.sin(e3) / e3  # the printed quotient sin e3 / e3
 
@@ -56,8 +62,15 @@ def eq8(M, Vm, S, S_dot, F, tau_d, B, nu, nu_dot, tau) -> sp.Matrix:
     return S.T * M * S * nu_dot + S.T * (M * S_dot + Vm * S) * nu + S.T * F + S.T * tau_d - S.T * B * tau
 
 
-def skew_matrix_22(Mbar, Vbar) -> sp.Matrix:
-    """§2.2: 'The matrix M̄ − 2V̄_m is skew symmetric' (no time derivative on M̄)."""
+def mbar_symbols(n: int) -> tuple[sp.MatrixSymbol, sp.MatrixSymbol, sp.MatrixSymbol]:
+    """The typeset M̄, dM̄/dt (as (48) prints it) and V̄_m, n × n."""
+    return (sp.MatrixSymbol(r"\bar{M}", n, n), sp.MatrixSymbol(r"\dot{\bar{M}}", n, n),
+            sp.MatrixSymbol(r"\bar{V}_m", n, n))
+
+
+def skew_matrix_22(n: int = 2) -> sp.MatrixExpr:
+    """§2.2 (seed line 77): 'The matrix M̄ − 2V̄_m is skew symmetric' (no dot on M̄)."""
+    Mbar, _, Vbar = mbar_symbols(n)
     return Mbar - 2 * Vbar
 
 
@@ -218,7 +231,7 @@ def eq57(C0, C1) -> sp.Expr:
 
 
 # ------------------------------------------------------------------ §3.5
-n1 = sp.Symbol("n1", real=True)  # printed in (69) where η1 is meant (or not)
+n1 = UndefinedSymbol("n1", real=True)  # printed in (69); the text defines no n1 (η1 is defined in (68))
 
 
 def eq68() -> sp.Matrix:
@@ -239,20 +252,30 @@ def eq70_71() -> sp.Matrix:
 
 
 # ------------------------------------------------------------------ §2.3 and §3.3 (NN)
-def eq10a(w, v, theta_v, theta_w, x_in, sigma) -> sp.Matrix:
-    """(10a): y_i = Σ_j [w_ij σ(Σ_k v_jk x_k + θ_vj) + θ_wi] (θ_wi inside the sum, as printed)."""
-    m, Nh = w.shape
-    n = len(x_in)
+NN_INDEXED = {name: sp.IndexedBase(name) for name in ("w", "v", "theta_v", "theta_w", "x")}
+
+
+def eq10a(m: int, Nh: int, n: int, sigma) -> sp.Matrix:
+    """(10a): y_i = Σ_j [w_ij σ(Σ_k v_jk x_k + θ_vj) + θ_wi] (θ_wi inside the sum, as printed),
+    over the indexed symbols NN_INDEXED (indices from 1)."""
+    w, v, th_v, th_w, x_ = (NN_INDEXED[k] for k in ("w", "v", "theta_v", "theta_w", "x"))
+    j, k = sp.symbols("j k", integer=True, positive=True)
     return sp.Matrix([
-        sum(w[i, j] * sigma(sum(v[j, k] * x_in[k] for k in range(n)) + theta_v[j]) + theta_w[i]
-            for j in range(Nh))
-        for i in range(m)
+        sp.Sum(w[i, j] * sigma(sp.Sum(v[j, k] * x_[k], (k, 1, n)) + th_v[j]) + th_w[i], (j, 1, Nh))
+        for i in range(1, m + 1)
     ])
 
 
 def eq15(sigma_z) -> sp.Expr:
     """(15): ∂σ/∂z = σ(z)[1 − σ(z)]."""
     return sigma_z * (1 - sigma_z)
+
+
+AUGMENTED = Convention(
+    "§2.3 (seed line 96)",
+    "the thresholds are the first columns of the weight matrices, so x and σ(·) are augmented by "
+    "placing a 1 as their first element",
+    augment_leading_one(("x", "sigma")))
 
 
 def eq16_44(sig: sp.Matrix) -> sp.Matrix:
@@ -271,14 +294,52 @@ def eq43b(G, sig_hat, What, Vhat, x_aug, ec, ec_norm) -> sp.Matrix:
     return G * x_aug * (sig_hat.T * What * ec).T - kappa * ec_norm * G * Vhat
 
 
+# The operands of (27), (43) and (44) by their typeset names (a printed form of the dimensions).
+SIG_HAT, SIG_HAT_PRIME, V_HAT, W_HAT, EC_NORM = r"\hat{\sigma}", r"\hat{\sigma}'", r"\hat{V}", r"\hat{W}", r"\|e_c\|"
+
+
+def eq27_in_Vx(env) -> sp.Matrix:
+    """V̂ᵀx with x of (27): x ≡ [νᵀ ν_cᵀ ν̇_cᵀ]ᵀ."""
+    return env[V_HAT].T * env["x"]
+
+
+def eq43a_of(env) -> sp.Matrix:
+    """(43a) on the operands F, σ̂, σ̂' (of (44)), V̂, x, e_c, Ŵ, ‖e_c‖."""
+    return eq43a(env["F"], env[SIG_HAT], env[SIG_HAT_PRIME], env[V_HAT], env["x"], env["e_c"], env[W_HAT],
+                 env[EC_NORM])
+
+
+def eq43b_of(env) -> sp.Matrix:
+    """(43b) on the operands G, σ̂, Ŵ, V̂, x, e_c, ‖e_c‖."""
+    return eq43b(env["G"], env[SIG_HAT], env[W_HAT], env[V_HAT], env["x"], env["e_c"], env[EC_NORM])
+
+
 def section4_F_G() -> sp.Matrix:
     """§4: F = G = diag{10, 10}."""
     return sp.diag(10, 10)
 
 
-def eq37c(Wt, sig_hat, W, Wh, sig_t) -> sp.Matrix:
+def nn_symbols() -> dict[str, sp.MatrixSymbol]:
+    """The typeset NN symbols of §3.3 (Definitions 5, 6; (33)), with their shapes in N_h, n, m:
+    W, Ŵ, W̃; V, V̂, Ṽ; σ, σ̂, σ̃ (augmented); σ̂' (augmented gradient); x; O (the higher-order
+    terms O(Ṽᵀx)); and σ̃', which (38) prints but the text defines nowhere."""
+    Nh, n, m = sp.symbols("N_h n m", integer=True, positive=True)
+    out: dict[str, sp.MatrixSymbol] = {}
+    for acc, tex in (("", "{}"), ("hat", r"\hat{{{}}}"), ("tilde", r"\tilde{{{}}}")):
+        out["W" + acc] = sp.MatrixSymbol(tex.format("W"), Nh + 1, m)
+        out["V" + acc] = sp.MatrixSymbol(tex.format("V"), n + 1, Nh)
+        out["sigma" + acc] = sp.MatrixSymbol(tex.format(r"\sigma"), Nh + 1, 1)
+    out["sigmahat'"] = sp.MatrixSymbol(r"\hat{\sigma}'", Nh + 1, Nh)
+    out["sigmatilde'"] = UndefinedMatrixSymbol(r"\tilde{\sigma}'", Nh + 1, Nh)
+    out["x"] = sp.MatrixSymbol("x", n + 1, 1)
+    out["O"] = sp.MatrixSymbol("O", Nh + 1, 1)
+    return out
+
+
+def eq37c() -> sp.MatrixExpr:
     """(37c) NN terms: W̃ᵀσ̂ + Wᵀσ̂ + W̃ᵀσ̂ (as printed)."""
-    return Wt.T * sig_hat + W.T * sig_hat + Wt.T * sig_hat
+    s = nn_symbols()
+    return sp.MatAdd(s["Wtilde"].T * s["sigmahat"], s["W"].T * s["sigmahat"], s["Wtilde"].T * s["sigmahat"])
 
 
 def eq37b(Wt, sig_hat, W, sig_t) -> sp.Matrix:
@@ -286,11 +347,14 @@ def eq37b(Wt, sig_hat, W, sig_t) -> sp.Matrix:
     return Wt.T * sig_hat + W.T * sig_t
 
 
-def eq38_39(Wt, sig_hat, sig_prime, Vt, Vhat, V, W, Wh, x_aug, O) -> sp.Matrix:
-    """(38) NN terms with w of (39) (ε, τ̄_d, γ left out): W̃ᵀ(σ̂ − σ̂'Ṽᵀx) + Wᵀσ̂'Ṽᵀx + w,
-    w = W̃ᵀσ̂'Vᵀx + WᵀO (the printed σ̃' read as σ̂', the only gradient defined)."""
-    w = Wt.T * sig_prime * V.T * x_aug + W.T * O
-    return Wt.T * (sig_hat - sig_prime * Vt.T * x_aug) + W.T * sig_prime * Vt.T * x_aug + w
+def eq38_39() -> sp.MatrixExpr:
+    """(38) NN terms with w of (39) (ε, τ̄_d, γ left out): W̃ᵀ(σ̂ − σ̂'Ṽᵀx) + Wᵀσ̃'Ṽᵀx + w,
+    w = W̃ᵀσ̂'Vᵀx + WᵀO(Ṽᵀx); σ̃' as printed (undefined)."""
+    s = nn_symbols()
+    Wt, W, sh, shp, stp, Vt, V, x_ = (s[k] for k in ("Wtilde", "W", "sigmahat", "sigmahat'", "sigmatilde'",
+                                                     "Vtilde", "V", "x"))
+    w = sp.MatAdd(Wt.T * shp * V.T * x_, W.T * s["O"])
+    return sp.MatAdd(Wt.T * sp.MatAdd(sh, -shp * Vt.T * x_), W.T * stp * Vt.T * x_, w)
 
 
 def eq48_traces(Wt, Vt, Finv, Ginv, Wt_dot, Vt_dot, sig_hat, sig_prime, Vhat, What, x_aug, ec) -> sp.Expr:

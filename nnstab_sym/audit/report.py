@@ -8,7 +8,12 @@ from collections.abc import Iterable, Sequence
 
 import sympy as sp
 
-from .claims import Result, latex
+from .claims import Kind, Result, Verdict, latex
+
+SEED = "../shared/seed/000_af63363f67c0feb2.txt"  # the text transcription the printed forms come from
+KIND_SECTIONS = ((Kind.MATHEMATICS, "Errors in the mathematics"),
+                 (Kind.NOTATION, "Differences of notation (possibly the transcription's)"),
+                 (Kind.MINOR, "Minor"))
 
 
 def _cell(tex: str | None) -> str:
@@ -37,8 +42,10 @@ def claims_table(results: Sequence[Result]) -> list[str]:
         c = r.claim
         res = "—" if r.residual is None else f"{r.residual:.3g}"
         mark = "" if r.as_expected else " ⚠"
+        got = f"**{r.verdict}**" + (f" ({r.kind})" if r.kind else "") + (" (as stated/read)" if r.holds_under else "")
+        want = f"{c.expected}" + (f" ({r.expected_kind})" if r.expected_kind else "")
         lines.append(f"| `{c.id}` | {', '.join(c.equations)} | {c.statement.replace('|', '∣')} | "
-                     f"**{r.verdict}**{mark} | {c.expected} | {r.method} | {res} |")
+                     f"{got}{mark} | {want} | {r.method} | {res} |")
     return lines
 
 
@@ -49,21 +56,57 @@ def claim_details(results: Iterable[Result]) -> list[str]:
         out += [f"### `{c.id}` — ({', '.join(c.equations)}) {c.statement}", ""]
         if r.printed is not None or r.derived is not None:
             out += ["| printed | derived |", "|---|---|", f"| {_cell(r.printed)} | {_cell(r.derived)} |", ""]
-        verdict = f"Verdict: **{r.verdict}** (method: {r.method}"
+        verdict = f"Verdict: **{r.verdict}**" + (f", kind **{r.kind}**" if r.kind else "") + f" (method: {r.method}"
         verdict += f", residual {r.residual:.3g})" if r.residual is not None else ")"
-        out.append("- " + verdict + ("" if r.as_expected else f" — expected **{c.expected}**"))
+        want = f"{c.expected}" + (f", {r.expected_kind}" if r.expected_kind else "")
+        out.append("- " + verdict + ("" if r.as_expected else f" — expected **{want}**"))
+        if r.holds_under:
+            out.append(f"- Holds under: {r.holds_under}")
+        if r.undefined:
+            out.append("- Undefined in the text: " + ", ".join(f"${u}$" for u in r.undefined))
         if c.assumptions:
             out.append(f"- Assumptions: {', '.join(c.assumptions)}.")
         if r.detail:
             out.append(f"- Detail: {r.detail}")
         if r.correction:
-            out.append(f"- Smallest correction found: {r.correction}")
+            label = ("Reading that makes it hold" if r.kind in (Kind.NOTATION, Kind.MINOR)
+                     else "Smallest correction found")
+            out.append(f"- {label}: {r.correction}")
         if r.counterexample:
             ce = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
                            for k, v in r.counterexample.items())
             out.append(f"- Counterexample: {ce}")
         out.append("")
     return out
+
+
+def findings(results: Sequence[Result]) -> list[str]:
+    """The audit of the printed text, by kind (empty when no claim compares a printed form)."""
+    paper = [r for r in results if r.claim.printed or (r.claim.group != "structural" and r.kind)]
+    if not any(r.claim.printed for r in paper):
+        return []
+    out = ["## What the audit finds in the printed text", "",
+           f"The printed forms are those of the text transcription `{SEED}` of the typeset paper; a "
+           "transcription can lose or swap marks (dots, hats, tildes, primes) and misread glyphs, so "
+           "a difference a reading of the marks removes is listed as notation, not as an error.", ""]
+
+    def line(r: Result, what: str | None) -> str:
+        c = r.claim
+        return f"- `{c.id}` ({', '.join(c.equations)}) {c.statement}" + (f": {what}" if what else "")
+
+    for kind, title in KIND_SECTIONS:
+        rs = [r for r in paper if r.kind == kind]
+        out += [f"### {title}", ""]
+        out += [line(r, r.correction or (r.detail if r.verdict == Verdict.FAILS else None)) for r in rs] or ["none"]
+        out.append("")
+    under = [r for r in paper if r.verdict == Verdict.HOLDS and r.holds_under]
+    out += ["### Holds under a stated convention or the transcription's reading", ""]
+    out += [line(r, r.holds_under) for r in under] or ["none"]
+    out.append("")
+    undefined = [r for r in paper if r.undefined]
+    out += ["### Symbols printed but defined nowhere in the text", ""]
+    out += [line(r, ", ".join(f"${u}$" for u in r.undefined)) for r in undefined] or ["none"]
+    return out + [""]
 
 
 def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequence[tuple[str, list]] = ()) -> str:
@@ -102,6 +145,7 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
     out += [f"| {v} | {counts[v]} |" for v in sorted(counts)]
     unexpected = [r.claim.id for r in results if not r.as_expected]
     out += ["", f"Claims whose verdict differs from the expected one: {', '.join(unexpected) or 'none'}.", ""]
+    out += findings(results)
     groups: dict[str, list[Result]] = {}
     for r in results:
         groups.setdefault(r.claim.group, []).append(r)
@@ -115,5 +159,6 @@ def summary_lines(name: str, results: Sequence[Result]) -> list[str]:
     bad = [r for r in results if not r.as_expected]
     head = f"{name}: {len(results)} claims — " + ", ".join(f"{v} {counts[v]}" for v in sorted(counts))
     lines = [head]
-    lines += [f"  ! {r.claim.id}: {r.verdict} (expected {r.claim.expected})" for r in bad]
+    lines += [f"  ! {r.claim.id}: {r.verdict}" + (f" ({r.kind})" if r.kind else "")
+              + f" (expected {r.claim.expected}" + (f", {r.expected_kind})" if r.expected_kind else ")") for r in bad]
     return lines
