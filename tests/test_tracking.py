@@ -68,3 +68,61 @@ def test_the_tracking_law_makes_V_of_60_decrease():
 
     vdot = (sp.Matrix([V()]).jacobian([e1, e2, e3]) * rate)[0]
     assert sp.simplify(vdot + k1 * k2 * e1**2 + k3 * e3**2) != 0
+
+
+def test_the_error_rate_is_derived_for_any_planar_platform_and_the_omni_law_decreases_V():
+    from nnstab_sym.model.dynamics import derive
+    from nnstab_sym.model.platforms import get_platform
+
+    m = derive(get_platform("omni"))
+    rate = tracking.planar_error_rate(m)
+    vx, vy, w = m.platform.nu
+    assert sp.simplify(rate - sp.Matrix([w * e2 - vx + v_r * sp.cos(e3), -w * e1 + v_r * sp.sin(e3) - vy,
+                                         tracking.w_r - w])) == sp.zeros(3, 1)
+    law = tracking.omni_nu_c()
+    at = rate.subs(dict(zip(m.platform.nu, law, strict=True)))
+    vdot = sp.simplify(e1 * at[0] + e2 * at[1] + e3 * at[2])
+    assert sp.expand(vdot + k1 * e1**2 + k2 * e2**2 + k3 * e3**2) == 0
+    # mutant: a law that forgets the reference's lateral term v_r sin e3 does not decrease V
+    bad = law + sp.Matrix([0, -v_r * sp.sin(e3), 0])
+    at = rate.subs(dict(zip(m.platform.nu, bad, strict=True)))
+    assert sp.expand(sp.simplify(e1 * at[0] + e2 * at[1] + e3 * at[2]) + k1 * e1**2 + k2 * e2**2 + k3 * e3**2) != 0
+
+
+def test_the_nn_loop_runs_on_the_omni_platform_and_reports_the_error_it_defines():
+    import casadi as ca
+
+    from nnstab_sym.model import lowering
+    from nnstab_sym.model.platforms import get_platform
+    from nnstab_sym.model.symbols import t as t_sym
+    from nnstab_sym.simulation.closed_loop import MODES, build_tracking, platform_params
+    from nnstab_sym.simulation.integrate import rk4
+
+    ref = references.from_spec({"kind": "circle", "radius": 1.0, "period": 20})
+    m = build_tracking("omni", 3, ref)
+    assert m.n_state == 3 + 3 + 4 * 3 + 10 * 3  # pose, ν, Ŵ (N_h+1)×3, V̂ 10×N_h
+    ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
+    step = rk4(lowering.function("rhs", ins, [("xdot", m.rhs)], m.stages))
+    outs = lowering.function("outs", ins, list(m.outputs.items()), m.stages)
+    vals = {p.name: p.default for p in platform_params(get_platform("omni"))}
+    vals |= dict(zip(("c_nn", "c_or", "c_ff", "c_fb", "c_rob"), MODES["nn"], strict=True)) | {"m": 15.0}
+    p = np.array([vals[str(s)] for s in m.params])
+    x = np.concatenate([[0.2, -1.3, 0.3], np.zeros(3 + 12), np.full(30, 0.05)])
+    for k in range(500):
+        x = np.array(step(x, 1e-3 * k, 1e-3, p)).ravel()
+    assert np.isfinite(x).all()
+    ep = np.array(outs(x, 0.5, p)[1]).ravel()
+    f = ref.numeric()
+    c, s = np.cos(x[2]), np.sin(x[2])
+    dx, dy = f["x"](0.5) - x[0], f["y"](0.5) - x[1]
+    e3 = np.angle(np.exp(1j * (f["theta"](0.5) - x[2])))
+    assert np.allclose(ep, [c * dx + s * dy, -s * dx + c * dy, e3], atol=1e-12)
+    assert isinstance(step, ca.Function)
+
+
+def test_a_platform_without_a_square_invertible_bbar_or_a_law_is_refused():
+    from nnstab_sym.simulation.closed_loop import build_tracking
+
+    ref = references.from_spec({"kind": "circle"})
+    with pytest.raises(ValueError, match="no tracking law"):
+        build_tracking("tricycle", 3, ref)

@@ -20,11 +20,12 @@ from functools import cache
 
 import sympy as sp
 
+from .dynamics import ReducedModel
 from .error_model import T_e
 from .functions import Sinc, simplify_sinc
-from .kinematics import pose, qdot, time_derivative
+from .kinematics import paper_model, pose, time_derivative
 from .lyapunov import V
-from .symbols import e1, e2, e3, k1, k2, k3, omega, t, theta, v_r, vL, x, y
+from .symbols import e1, e2, e3, k1, k2, k3, omega, t, v_r, vL
 
 # the reference cart (17) as symbols: pose and velocities, and the velocities' rates
 x_ref, y_ref, th_ref = sp.symbols("x_ref y_ref theta_ref", real=True)
@@ -44,14 +45,8 @@ def e_p() -> sp.Matrix:
 
 @cache
 def ep_dot() -> sp.Matrix:
-    """ė_p along q̇ = Sν (7) and the reference cart (17), rewritten in the errors e1, e2, e3."""
-    rates = dict(zip(pose(), qdot(), strict=True))
-    rates |= {x_ref: v_r * sp.cos(th_ref), y_ref: v_r * sp.sin(th_ref), th_ref: w_r}
-    raw = time_derivative(e_p(), rates)
-    # back into the errors: x_r − x = c e1 − s e2, y_r − y = s e1 + c e2 with c, s of θ; θ_r = θ + e3
-    c, s = sp.cos(theta), sp.sin(theta)
-    back = {x_ref: x + c * e1 - s * e2, y_ref: y + s * e1 + c * e2, th_ref: theta + e3}
-    return raw.subs(back).applyfunc(lambda v: sp.simplify(sp.expand_trig(sp.expand(v))))
+    """ė_p along q̇ = Sν (7) of the paper's base and the reference cart (17), in the errors e1, e2, e3."""
+    return planar_error_rate(paper_model())
 
 
 def nu_c() -> sp.Matrix:
@@ -61,8 +56,7 @@ def nu_c() -> sp.Matrix:
 
 def nu_c_dot(ep_rate: sp.Matrix) -> sp.Matrix:
     """ν̇_c by the chain rule, as (22): ∂ν_c/∂(v_r, ω_r)·(v̇_r, ω̇_r) + ∂ν_c/∂e_p · ė_p."""
-    f = nu_c()
-    return f.diff(v_r) * vdot_r + f.diff(w_r) * wdot_r + f.jacobian([e1, e2, e3]) * ep_rate
+    return law_rate(nu_c(), ep_rate)
 
 
 def lyapunov_rate_at_nu_c() -> sp.Expr:
@@ -72,7 +66,35 @@ def lyapunov_rate_at_nu_c() -> sp.Expr:
     return simplify_sinc((grad * rate)[0])
 
 
+def planar_error_rate(model: ReducedModel) -> sp.Matrix:
+    """ė_p of e_p = T_e(q_r − q) (19) for any planar platform whose q starts with (x, y, θ), along
+    q̇ = S(q)ν (7) of its derived model and the reference cart (17), in the errors e1, e2, e3."""
+    q = model.platform.q
+    px, py, pth = q[:3]
+    c, s = sp.cos(pth), sp.sin(pth)
+    err = sp.Matrix([[c, s, 0], [-s, c, 0], [0, 0, 1]]) * (q_ref() - sp.Matrix([px, py, pth]))
+    rates = dict(zip(q, model.qdot, strict=True))
+    rates |= {x_ref: v_r * sp.cos(th_ref), y_ref: v_r * sp.sin(th_ref), th_ref: w_r}
+    raw = time_derivative(err, rates)
+    back = {x_ref: px + c * e1 - s * e2, y_ref: py + s * e1 + c * e2, th_ref: pth + e3}
+    return raw.subs(back).applyfunc(lambda v: sp.simplify(sp.expand_trig(sp.expand(v))))
+
+
+def omni_nu_c() -> sp.Matrix:
+    """A tracking law for the omnidirectional base (body velocities v_x, v_y, ω): the reference's
+    velocity in the body frame plus proportional feedback on the body-frame error,
+    ν_c = [v_r cos e3 + k1 e1,  v_r sin e3 + k2 e2,  ω_r + k3 e3]. Along ν = ν_c, V = ½‖e_p‖² has
+    V̇ = −k1 e1² − k2 e2² − k3 e3² (checked in the tests)."""
+    return sp.Matrix([v_r * sp.cos(e3) + k1 * e1, v_r * sp.sin(e3) + k2 * e2, w_r + k3 * e3])
+
+
+def law_rate(nu_c: sp.Matrix, ep_rate: sp.Matrix) -> sp.Matrix:
+    """ν̇_c of a tracking law ν_c(e_p, v_r, ω_r) by the chain rule along ė_p and (v̇_r, ω̇_r)."""
+    return nu_c.diff(v_r) * vdot_r + nu_c.diff(w_r) * wdot_r + nu_c.jacobian([e1, e2, e3]) * ep_rate
+
+
 REFERENCE_SYMBOLS = (x_ref, y_ref, th_ref, v_r, w_r, vdot_r, wdot_r)
 """The reference's symbols that a concrete reference replaces by functions of t."""
 
-__all__ = ["REFERENCE_SYMBOLS", "e_p", "ep_dot", "lyapunov_rate_at_nu_c", "nu_c", "nu_c_dot", "q_ref", "t"]
+__all__ = ["REFERENCE_SYMBOLS", "e_p", "ep_dot", "law_rate", "lyapunov_rate_at_nu_c", "nu_c", "nu_c_dot",
+           "omni_nu_c", "planar_error_rate", "q_ref", "t"]

@@ -21,9 +21,10 @@ from ..model import control_laws as cl
 from ..model import error_model as em
 from ..model import neural_net as nn
 from ..model import tracking as tk
-from ..model.dynamics import ReducedModel
+from ..model.dynamics import ReducedModel, derive
 from ..model.kinematics import paper_model, pose, time_derivative
 from ..model.lyapunov import V as lyapunov_V
+from ..model.platforms import Platform, get_platform
 from ..model.references import Reference
 from ..model.staging import Stages
 from ..model.symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, t, theta, v_r, vdot_r, vL, x, x_r, y
@@ -163,24 +164,80 @@ def kinematic_law(law: str, P: dict[str, sp.Symbol], stages: Stages, reference: 
     raise ValueError(f"unknown law '{law}'")
 
 
-def _tracking_law(reference: Reference | None, stages: Stages):
-    """§5's tracking: (19) against the reference cart (17) on the given curve, the tracking law
-    (:mod:`nnstab_sym.model.tracking`), ν̇_c along the measured motion and the reference's rates."""
+def _tracking_law(reference: Reference | None, stages: Stages, law: sp.Matrix | None = None,
+                  ep_rate: sp.Matrix | None = None, pose_syms: tuple[sp.Symbol, ...] = (x, y, theta)):
+    """§5's tracking: (19) against the reference cart (17) on the given curve, a tracking law ν_c(e_p,
+    v_r, ω_r) (default: the paper base's, :func:`nnstab_sym.model.tracking.nu_c`) and ν̇_c along the
+    measured motion (ė_p = ``ep_rate``) and the reference's rates."""
     if reference is None:
         raise ValueError("the tracking law needs a reference")
+    law = tk.nu_c() if law is None else law
+    ep_rate = tk.ep_dot() if ep_rate is None else ep_rate
     r = reference
+    px, py, pth = pose_syms
     vr, wr = stages.define("v_r", r.v), stages.define("omega_r", r.omega)
     cr, sr = stages.define("cos_theta_r", r.xd[0] / vr), stages.define("sin_theta_r", r.xd[1] / vr)
-    c, s = sp.cos(theta), sp.sin(theta)
-    dx, dy = r.x - x, r.y - y
+    c, s = sp.cos(pth), sp.sin(pth)
+    dx, dy = r.x - px, r.y - py
     # e3 = θ_r − θ wrapped into (−π, π]: continuous where atan2(ẏ_r, ẋ_r) would jump by 2π
     e3w = sp.atan2(sr * c - cr * s, cr * c + sr * s)
     ep = stages.define("e_p", sp.Matrix([c * dx + s * dy, -s * dx + c * dy, e3w]))
     at = {e1: ep[0], e2: ep[1], e3: ep[2], v_r: vr, tk.w_r: wr,
           tk.vdot_r: stages.define("vdot_r", r.v_dot), tk.wdot_r: stages.define("omegadot_r", r.omega_dot)}
-    nuc = stages.define("nu_c", tk.nu_c().xreplace(at))
-    nucdot = stages.define("nu_c_dot", tk.nu_c_dot(tk.ep_dot()).xreplace(at))
+    nuc = stages.define("nu_c", law.xreplace(at))
+    nucdot = stages.define("nu_c_dot", tk.law_rate(law, ep_rate).xreplace(at))
     return nuc, nucdot, ep, sp.S.Zero, sp.S.Zero
+
+
+def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k3")) -> list[Param]:
+    """The parameters of the NN tracking loop on a platform with n velocities: the law's gains, K4 = diag
+    (25, …), the NN's (as §4), the controller switches, each platform parameter (true) with its nominal
+    ``<name>_n`` (both the platform's default), and friction/disturbance per channel (0 by default)."""
+    n = len(platform.nu)
+    paper = {p.name: p for p in params_spec()}
+    out = [paper[g] for g in gains] + [Param(f"k4_{i + 1}", 25.0, f"K4 entry {i + 1}", True) for i in range(n)]
+    out += [paper[k] for k in ("kappa", "K_z", "Z_M", "nn_F", "nn_G", "c_nn", "c_or", "c_ff", "c_fb", "c_rob")]
+    positive = set(platform.positive)
+    for sym, value in platform.params.items():
+        out.append(Param(str(sym), float(value), f"true {sym} of {platform.name}", sym in positive))
+    for sym, value in platform.params.items():
+        out.append(Param(f"{sym}_n", float(value), f"controller's nominal {sym}", sym in positive))
+    for i in range(n):
+        out += [Param(f"fv_{i + 1}", 0.0, f"viscous friction on ν_{i + 1}"),
+                Param(f"fc_{i + 1}", 0.0, f"Coulomb friction on ν_{i + 1} (fc·tanh(ν/v_s))")]
+    out.append(paper["v_s"])
+    out += [Param(f"dist_{i + 1}", 0.0, f"disturbance amplitude on channel {i + 1}") for i in range(n)]
+    out.append(paper["dist_w"])
+    return out
+
+
+#: tracking laws of the platforms that are not the paper's base
+PLATFORM_LAWS = {"omni": tk.omni_nu_c}
+
+
+@cache
+def build_tracking(platform_name: str, n_hidden: int, reference: Reference) -> ClosedLoopModel:
+    """The NN tracking loop on a built-in platform: the paper's base through :func:`build`, the others
+    through :func:`assemble` with the platform's tracking law (:data:`PLATFORM_LAWS`). A platform whose
+    B̄ is not square and invertible is refused (the torque (36) needs B̄⁻¹)."""
+    if platform_name == "diffdrive":
+        return build("tracking", n_hidden, reference)
+    if platform_name not in PLATFORM_LAWS:
+        raise ValueError(f"no tracking law for platform {platform_name!r} (known: diffdrive, "
+                         f"{', '.join(PLATFORM_LAWS)})")
+    model = derive(get_platform(platform_name))
+    if model.Bbar.rows != model.Bbar.cols or sp.simplify(model.Bbar.det()) == 0:
+        raise ValueError(f"platform {platform_name}: B̄ is {model.Bbar.shape} or singular; the NN computed "
+                         "torque needs B̄ square and invertible (structural claim Bbar-invertible)")
+    P = {p.name: _sym(p.name, p.positive) for p in platform_params(model.platform)}
+    # the platform's own symbols for its parameters (same names and assumptions)
+    P |= {str(s): s for s in model.platform.params}
+    S = Stages()
+    pose_syms = model.platform.q[:3]
+    law_out = _tracking_law(reference, S, PLATFORM_LAWS[platform_name](), tk.planar_error_rate(model), pose_syms)
+    shape = LoopShape(pose=tuple(model.platform.q), nu=tuple(model.platform.nu), extra=(), errors=(e1, e2, e3),
+                      lyapunov=(e1**2 + e2**2 + e3**2) / 2)
+    return assemble("tracking", n_hidden, P, model, shape, law_out, S)
 
 
 @cache
