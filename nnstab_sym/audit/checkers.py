@@ -296,8 +296,8 @@ def _printed_identity(claim: Claim, printed, derived, meaning, transform=None, d
         for text, cand in _single_changes(L, set(free_symbols(as_matrix(derived)))):
             yield mk.Reading(text, cand)
 
+    p_tex, d_tex = latex(printed), derived_tex or latex(derived)  # before judging (SymPy's printing order)
     j = _judge(claim, printed, decide, defined, candidates(), "symbolic")
-    p_tex, d_tex = latex(printed), derived_tex or latex(derived)
     detail = _undefined_detail(j["undefined"])
     if j["verdict"] == Verdict.PRINTED_DIFFERS and not j["undefined"]:
         L = value(printed)
@@ -690,8 +690,10 @@ def _printed_conforms(claim: Claim, attempt) -> Result:
             return res(Verdict.HOLDS, "shapes conform under the stated convention",
                        holds_under=f"{conv.cite}: {conv.text}")
         env_c = conv.apply(env_c)
-    differs = f"shapes do not conform: {why}"
+    differs = f"shapes do not conform: {why.rstrip('.')}"
     under = ("with " + "; ".join(c.cite for c in conventions) + " applied, ") if conventions else ""
+    if conventions:
+        differs += f"; {under}{attempt(lambda: build(env_c))[1].rstrip('.')}"
     for r in mk.zero_paddings(env_c):
         if attempt(lambda e=r.expr: build(e))[0] is not None:
             return res(Verdict.PRINTED_DIFFERS, differs, kind=Kind.MINOR, correction=under + r.text)
