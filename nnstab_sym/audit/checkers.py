@@ -206,10 +206,6 @@ def _quick_nonzero(diff, claim: Claim) -> bool:
     return bool(np.any(np.isfinite(vals) & (vals > 1e3 * TOL)))
 
 
-def _symbols_of(obj) -> set:
-    return mk._symbols(obj)
-
-
 def _judge(claim: Claim, printed, decide, defined, candidates, method_if_undefined: str) -> dict:
     """The verdict on a printed form and, if it differs, what kind of difference (see module doc).
 
@@ -268,7 +264,7 @@ def _printed_identity(claim: Claim, printed, derived, meaning, transform=None, d
     """A printed form against the derived one (transform: applied to both before comparing)."""
     tf = transform or (lambda m: m)
     R = tf(as_matrix(derived))
-    defined = mk.glyph_index(set(meaning) | _symbols_of(as_matrix(derived)))
+    defined = mk.glyph_index(set(meaning) | mk.symbols_in(as_matrix(derived)))
 
     def value(expr):
         return tf(as_matrix(realize(expr, meaning)))
@@ -580,8 +576,10 @@ def _printed_instances(claim: Claim, instances, seed: int) -> Result:
             detail += ", as read"
     elif j["undefined"]:
         detail = _undefined_detail(j["undefined"])
-    else:
+    elif j.get("counterexample"):
         detail = f"nonzero residual on instance {j['counterexample']['instance']} (exact rationals, seed {seed})"
+    else:
+        detail = "the printed form cannot be evaluated on the instances (a symbol without a value, or shapes)"
     return Result(claim, j["verdict"], j["method"], j["residual"], latex(printed), claim.data.get("derived_tex"),
                   detail=detail, correction=j.get("correction"), counterexample=j.get("counterexample"),
                   kind=j.get("kind"), holds_under=j.get("holds_under"), undefined=j["undefined"])

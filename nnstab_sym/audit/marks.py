@@ -48,17 +48,18 @@ def is_undefined(s) -> bool:
     return isinstance(s, UndefinedSymbol | UndefinedMatrixSymbol)
 
 
-def _symbols(expr) -> set:
+def symbols_in(expr) -> set:
+    """The (matrix) symbols of an expression or of a matrix's entries."""
     if isinstance(expr, sp.MatrixBase):
         out: set = set()
         for e in expr:
-            out |= _symbols(e)
+            out |= symbols_in(e)
         return out
     return {a for a in sp.preorder_traversal(expr) if isinstance(a, sp.Symbol | sp.MatrixSymbol)}
 
 
 def undefined_symbols(expr) -> list:
-    return sorted((s for s in _symbols(expr) if is_undefined(s)), key=str)
+    return sorted((s for s in symbols_in(expr) if is_undefined(s)), key=str)
 
 
 def display(s) -> str:
