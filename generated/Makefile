@@ -3,23 +3,27 @@ CC ?= gcc
 OPT ?= -O2
 CFLAGS ?= -std=c99 -Wall -Wextra -Werror -pedantic $(OPT)
 BUILD ?= build
-SRC = nnstab.c nnstab_step_smooth.c nnstab_step_exponential.c nnstab_controller_smooth.c nnstab_controller_exponential.c nnstab_law_smooth.c nnstab_law_exponential.c
+# OMP=-fopenmp runs the blocks of the batched kernel (nnstab_batch.h) in parallel
+OMP ?=
+# -fno-semantic-interposition: with -fPIC, calls to CasADi's helpers (casadi_sq, ...) inline again
+PIC = -fPIC -fno-semantic-interposition
+SRC = nnstab.c nnstab_step_smooth.c nnstab_step_exponential.c nnstab_controller_smooth.c nnstab_controller_exponential.c nnstab_law_smooth.c nnstab_law_exponential.c nnstab_batch_smooth.c nnstab_batch_exponential.c
 OBJ = $(SRC:%.c=$(BUILD)/%.o)
 
 all: $(BUILD)/libnnstab.a $(BUILD)/libnnstab.so $(BUILD)/nnstab_demo
 
 $(BUILD)/%.o: %.c
 	@mkdir -p $(BUILD)
-	$(CC) $(CFLAGS) -fPIC -c $< -o $@
+	$(CC) $(CFLAGS) $(PIC) $(OMP) -c $< -o $@
 
 $(BUILD)/libnnstab.a: $(OBJ)
 	ar rcs $@ $^
 
 $(BUILD)/libnnstab.so: $(OBJ)
-	$(CC) -shared -o $@ $^ -lm
+	$(CC) -shared $(OMP) -o $@ $^ -lm
 
 $(BUILD)/nnstab_demo: demo.c $(BUILD)/libnnstab.a
-	$(CC) $(CFLAGS) -o $@ demo.c $(BUILD)/libnnstab.a -lm
+	$(CC) $(CFLAGS) $(OMP) -o $@ demo.c $(BUILD)/libnnstab.a -lm
 
 clean:
 	rm -rf $(BUILD)

@@ -142,7 +142,10 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     from .simulation import scenario
 
     out = Path(args.out) if args.out else generated_dir()
-    ours = [f"{spec.name}.{ext}" for spec in codegen.specs() for ext in ("c", "h")] + list(CODEGEN_WRAPPER)
+    from .codegen.batched import file_names as batch_files
+
+    ours = [f"{spec.name}.{ext}" for spec in codegen.specs() for ext in ("c", "h")] + list(CODEGEN_WRAPPER) \
+        + batch_files()
     check_target(out, ours, keep=("build",))
     sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
     files = codegen.generate(sc, args.only)

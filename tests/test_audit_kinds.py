@@ -160,3 +160,20 @@ def test_eq44_padding_is_minor_and_the_padded_form_holds(claims):
 def test_expected_kind_is_checked(claims):
     r = run(replace(claims["em.eq58"], expected_kind=Kind.NOTATION))
     assert r.kind == Kind.MATHEMATICS and not r.as_expected
+
+
+# ---------------------------------------------------------------- the readings come from the symbols themselves
+def test_glyphs_are_parsed_from_the_names():
+    assert mk.parse(r"\dot{\bar{M}}") == mk.Glyph("bar{M}", dot=True)
+    assert mk.parse(r"\hat{\sigma}'") == mk.Glyph("sigma", accent="hat", prime=True)
+    assert mk.parse(r"\dot{e}_1") == mk.Glyph("e", "1", dot=True) and mk.parse("e1") == mk.Glyph("e", "1")
+    assert mk.parse("eta1") == mk.Glyph("eta", "1") and mk.parse("nu_c1") == mk.Glyph("nu", "c1")
+
+
+def test_a_dropped_dot_on_a_fresh_claim_is_notation_without_any_list():
+    xd = sp.Symbol(r"\dot{x}", real=True)
+    r = run(Claim("t", ("0",), "dot", "identity", {"lhs": 2 * x + y, "rhs": 2 * xd + y}, printed=True))
+    assert r.kind == Kind.NOTATION and r.correction == "$x$ read as $\\dot{x}$ (the dot restored)"
+    r = run(Claim("t", ("0",), "glyph", "identity", {"lhs": sp.Symbol("n2", real=True) * y,
+                                                       "rhs": sp.Symbol("eta2", real=True) * y}, printed=True))
+    assert r.kind == Kind.NOTATION and "glyph n2 read as η2" in r.correction  # a defined n2: not the transcription's

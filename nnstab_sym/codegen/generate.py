@@ -286,6 +286,9 @@ def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
         files |= {"nnstab.h": h, "nnstab.c": c, "nnstab_scenario.h": scenario_header(sc),
                   "demo.c": templates.render(DEMO), "Makefile": makefile(known),
                   "CMakeLists.txt": cmakelists(known), "REPORT.md": report(funcs, docs)}
+        from . import batched  # the batched kernel from the same lowered program (codegen/batched.py)
+
+        files |= batched.sources()
     return files
 
 
