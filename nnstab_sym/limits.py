@@ -8,10 +8,15 @@ validated, before anything is built; a run over a limit is refused with one line
   typo (``horizon = 1e9``, ``samples = 1e12``) is not a run of hours; ``--allow-long`` lifts
   these bounds (memory is still checked).
 
-The memory model is measured (``/usr/bin/time``-free: ``ru_maxrss`` of a child running
-``simulation.report.run`` on paper-smooth variants, N_h = 10 and 40; see the README): about
-``BYTES_PER_STATE_ROW`` per state entry per logged row and ``BYTES_PER_STATE_STEP`` per state
-entry per RK4 step between two logged rows, on top of ``BASE_BYTES``.
+The memory model is measured: peak ``ru_maxrss`` of a child process running
+``simulation.report.run`` on paper-smooth variants (N_h = 10 and 40; 1 or 4 controllers, with and
+without the integration checks; logged rows 3 000 to 30 000, steps per row 10 to 30 000). Per state
+entry and logged row: ``ROW_BYTES`` + ``ROW_BYTES_PER_CONTROLLER`` per controller +
+``ROW_BYTES_CHECKS`` with the integration checks; per state entry and RK4 step between two logged
+rows: ``STEP_BYTES`` (twice that with the checks, which rerun at dt/2); ``BASE_BYTES`` on top.
+Measured peak (estimate), MiB: N_h = 10, 1 controller, 30 000 rows: 568 (633), with the checks
+750 (846); 3 000 rows: 182 (225); 4 controllers with the checks, 12 000 rows: 678 (684); one row of
+30 000 steps: 568 (605); the same at N_h = 40: 1 771 (1 764).
 """
 
 from __future__ import annotations
@@ -22,22 +27,22 @@ from dataclasses import dataclass, replace
 
 GIB = 1 << 30
 
-#: peak RSS of a run with one logged row (interpreter, NumPy, CasADi, SymPy, matplotlib loaded)
-BASE_BYTES = 200 * (1 << 20)
-#: per state entry and logged row, with the integration checks (RK4 at dt/2, CVODES, ε = 0 twin)
-BYTES_PER_STATE_ROW = 240
-#: per state entry and RK4 step inside one logging interval (CasADi's map over the interval)
-BYTES_PER_STATE_STEP = 160
+#: peak RSS of a run with one logged row (interpreter, NumPy, CasADi, SymPy, matplotlib, the model)
+BASE_BYTES = 180 * (1 << 20)
+ROW_BYTES = 90
+ROW_BYTES_PER_CONTROLLER = 70
+ROW_BYTES_CHECKS = 75
+STEP_BYTES = 150
 
 
 @dataclass(frozen=True)
 class Limits:
     max_memory_gib: float = 4.0
     """estimated peak memory of a simulation (``--max-memory``)"""
-    max_steps: int = 20_000_000
-    """RK4 steps of one controller (the committed scenarios take 30 000)"""
+    max_steps: int = 10_000_000
+    """RK4 steps of one controller (the committed scenarios take 30 000; about 30 µs a step measured)"""
     max_n_hidden: int = 100
-    """hidden neurons N_h (the symbolic model grows as N_h²; the paper uses 10)"""
+    """hidden neurons N_h (building the model took 1.3 s at N_h = 10, 9.7 s at 40, 59 s at 100)"""
     max_samples: int = 100_000_000
     """samples per claim of a campaign (the committed campaign takes 10⁶)"""
     max_boxes: int = 10_000_000
@@ -74,10 +79,9 @@ def override(max_memory_gib: float | None = None, allow_long: bool = False) -> I
 
 def simulation_bytes(n_state: int, rows: int, per_log: int, controllers: int, checks: bool) -> int:
     """Estimated peak memory of simulating `controllers` runs of `rows` logged rows with `per_log`
-    RK4 steps between rows (the integration checks double the steps per row and add two runs)."""
-    runs = controllers + (2 if checks else 0)
-    return int(BASE_BYTES + BYTES_PER_STATE_ROW * n_state * rows * runs
-               + BYTES_PER_STATE_STEP * n_state * per_log * (2 if checks else 1))
+    RK4 steps between two rows, with or without the integration checks."""
+    per_row = ROW_BYTES + ROW_BYTES_PER_CONTROLLER * controllers + (ROW_BYTES_CHECKS if checks else 0)
+    return int(BASE_BYTES + per_row * n_state * rows + STEP_BYTES * n_state * per_log * (2 if checks else 1))
 
 
 def gib(n_bytes: float) -> str:

@@ -218,9 +218,10 @@ def write_set(folder: Path, files: dict[str, str | bytes], *, keep: Iterable[str
             except OSError as exc:
                 raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
             written.append(folder)
-        for k in keep:  # tmp now holds the old set
-            if (tmp / k).exists() and not (folder / k).exists():
-                os.rename(tmp / k, folder / k)
+            for k in keep:  # tmp now holds the old set
+                if (tmp / k).exists() and not (folder / k).exists():
+                    os.rename(tmp / k, folder / k)
+            shutil.rmtree(tmp, ignore_errors=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
         if old.exists() and folder.exists():

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -75,3 +76,86 @@ def test_bench_with_a_failing_compiler_is_one_line_exit_2(tmp_path):
                        capture_output=True, text=True, env={**os.environ, "CC": "false"})
     assert p.returncode == 2 and p.stderr.strip().count("\n") == 0, p.stderr
     assert "building the C benchmark failed" in p.stderr and not (tmp_path / "b").exists()
+
+
+# ---------------------------------------------------------------- bad input found by trying (#15)
+GOOD_SCENARIO = 'name = "b"\nlaw = "smooth"\n[initial]\npose = [0, 1, 0]\n'
+
+
+@pytest.mark.parametrize("text,needle", [
+    (GOOD_SCENARIO + "[sim]\nhorizon = 1e9\n", "sim.horizon must be at most"),
+    (GOOD_SCENARIO + "[sim]\nhorizon = 1e5\ndt = 1e-3\n", "RK4 steps is over the limit"),
+    (GOOD_SCENARIO + "[sim]\ndt = 1e-9\nhorizon = 0.01\nlog_every = 1\n", "of memory"),
+    (GOOD_SCENARIO + "[sim]\nlog_every = 100000000\n", "more than the run's 30000 steps"),
+    (GOOD_SCENARIO + "[nn]\nn_hidden = 10000\n", "nn.n_hidden = 10000 is over the limit"),
+    (GOOD_SCENARIO + "[sim]\nreference_check = \"no\"\n", "must be true or false"),
+    (GOOD_SCENARIO.replace("[0, 1, 0]", "[1e300, 0, 0]"), "initial.pose[0] must be at most"),
+    (GOOD_SCENARIO + "V_scale = 1e300\n", "initial.V_scale must be at most"),
+    (GOOD_SCENARIO + "weights_seed = -1\n", "initial.weights_seed must be non-negative"),
+    (GOOD_SCENARIO.replace('law = "smooth"', 'law = "smooth"\ncontrollers = {nn = 1}'), "controllers must be a list"),
+    (GOOD_SCENARIO + "[sim]\ndt = 10.0\nhorizon = 30.0\nlog_every = 1\n", "makes RK4 unstable"),
+])
+def test_simulate_refuses_in_one_line_before_work(tmp_path, capsys, text, needle):
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    t0 = time.perf_counter()
+    assert main(["simulate", str(f), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("nnstab: error: ") and err.count("\n") == 1 and needle in err, err
+    assert time.perf_counter() - t0 < 20 and not (tmp_path / "out").exists()
+
+
+def test_max_memory_flag_overrides_the_limit(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text(GOOD_SCENARIO)
+    assert main(["simulate", str(f), "--max-memory", "0.01", "--out", str(tmp_path / "o")]) == 2
+    assert "over the limit of 0.01 GiB" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", str(f), "--max-memory", "-1"])
+    assert exc.value.code == 2
+
+
+def test_out_folder_that_is_a_file_is_refused_before_work(tmp_path, capsys):
+    blocker = tmp_path / "out"
+    blocker.write_text("mine")
+    f = tmp_path / "s.toml"
+    f.write_text(GOOD_SCENARIO)
+    t0 = time.perf_counter()
+    assert main(["simulate", str(f), "--out", str(blocker)]) == 2
+    assert time.perf_counter() - t0 < 5 and "it is a file, not a folder" in capsys.readouterr().err
+    assert blocker.read_text() == "mine"
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["verify", "--seed", "-1"], "--seed must be an integer in [0, 2**32)"),
+    (["verify", "--samples", "1000000000000"], "samples = 1000000000000 is over the limit"),
+])
+def test_verify_flags_are_checked(tmp_path, capsys, args, needle):
+    assert main([*args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err, err
+
+
+@pytest.mark.parametrize("text,needle", [
+    ('name = "x"\nmutants = "no"\n', "mutants must be true or false"),
+    ('name = "x"\nseed = -1\n', "seed must be non-negative"),
+    ('name = "x"\ngain_map = {n = 0}\n', "gain_map.n must be at least 2"),
+    ('name = "x"\ngain_map = {colour = 1}\n', "unknown field gain_map.colour"),
+    ('name = "x"\ndomains = [1]\n', "domains must be a table"),
+    ('name = "x"\ntrajectories = "a"\n', "trajectories must be a table"),
+    ('name = "x"\nclaims = "ly.67"\n', "claims must be a list"),
+])
+def test_bad_campaigns_are_one_line(tmp_path, capsys, text, needle):
+    f = tmp_path / "c.toml"
+    f.write_text(text)
+    assert main(["verify", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err, err
+
+
+def test_unreadable_files_are_one_line(tmp_path):
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(GOOD_SCENARIO.replace('"b"', '"caf\xe9"').encode("latin-1"))
+    for args, needle in ((["simulate", str(latin)], "not UTF-8"), (["verify", str(tmp_path)], "is a folder")):
+        p = _run(*args)
+        assert p.returncode == 2 and needle in p.stderr and p.stderr.count("\n") == 1, p.stderr

@@ -255,9 +255,13 @@ class Scenario:
 
     def memory_bytes(self) -> int:
         """Estimated peak memory of ``nnstab simulate`` on this scenario (see :mod:`nnstab_sym.limits`)."""
-        per_log = min(self.log_every, max(1, self.n_steps))
-        rows = max(1, self.n_steps // per_log) + 1
-        return limits.simulation_bytes(self.n_state, rows, per_log, len(self.controllers), self.reference_check)
+        return limits.simulation_bytes(self.n_state, self.n_rows, self.log_every, len(self.controllers),
+                                       self.reference_check)
+
+    @property
+    def n_rows(self) -> int:
+        """Logged rows of one run (the initial state included), as :func:`~.integrate.simulate` logs them."""
+        return max(1, self.n_steps // self.log_every) + 1
 
     def check_sizes(self) -> None:
         """Refuse a run over the limits in force (:func:`nnstab_sym.limits.current`), before anything is built."""
@@ -269,12 +273,14 @@ class Scenario:
             if self.n_steps > lim.max_steps:
                 raise _fail(src, f"sim.horizon / sim.dt = {self.n_steps:.3g} RK4 steps is over the limit of "
                                  f"{lim.max_steps:.3g} per controller (--allow-long lifts it)")
+        if self.log_every > max(1, self.n_steps):
+            raise _fail(src, f"sim.log_every = {self.log_every} is more than the run's {self.n_steps} steps "
+                             "(nothing would be logged but the start)")
         need = self.memory_bytes()
         if need > lim.max_memory_gib * limits.GIB:
             raise _fail(src, f"the run needs about {limits.gib(need)} of memory ({self.n_steps:.3g} steps, "
-                             f"{self.n_steps // min(self.log_every, max(1, self.n_steps)) + 1:.3g} logged rows of "
-                             f"{self.n_state} states), over the limit of {lim.max_memory_gib:g} GiB "
-                             "(raise sim.log_every, or --max-memory GIB)")
+                             f"{self.n_rows:.3g} logged rows of {self.n_state} states), over the limit of "
+                             f"{lim.max_memory_gib:g} GiB (raise sim.log_every, or --max-memory GIB)")
 
     def warnings(self) -> list[str]:
         """Gains that break the proof's conditions are allowed, but said."""
