@@ -149,7 +149,9 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     check_target(out, ours, keep=("build",))
     sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
     files = codegen.generate(sc, args.only)
-    write_set(out, files, keep=("build",), ours=ours)
+    # --only regenerates just those files: the set's other files stay as they are
+    others = tuple(n for n in ours if n not in files) if args.only else ()
+    write_set(out, files, keep=("build", *others), ours=ours)
     print(f"wrote {len(files)} files under {out}")
     if not args.build:
         return 0
@@ -230,6 +232,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return args.func(args)
     except errors.USER_ERRORS as exc:
         print(f"nnstab: error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:  # CVODES giving up on a run the checks let through: the input's, said in one line
+        if "CVode returned" not in str(exc):
+            raise
+        code = str(exc).split('CVode returned "')[-1].split('"')[0]
+        print(f"nnstab: error: the CVODES reference of the integration checks failed ({code}): the run is too "
+              "stiff or diverges; set sim.reference_check = false to skip the checks", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(interrupted_message(), file=sys.stderr)

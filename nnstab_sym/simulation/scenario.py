@@ -313,9 +313,14 @@ def check_step(sc: Scenario) -> float:
     jac = ca.Function("rk4_jacobian", [x, t, p], [ca.jacobian(comp.rhs(x, t, p), x)])
     worst = 0.0
     for mode in sc.controllers:
-        J = np.array(jac(initial_state(sc), 0.0, param_vector(sc, mode)))
-        if not np.isfinite(J).all():
-            raise _fail(sc.source or "<scenario>", f"the closed loop is not finite at the start ({mode})")
+        x0, p0 = initial_state(sc), param_vector(sc, mode)
+        if not np.isfinite(np.array(comp.rhs(x0, 0.0, p0))).all():
+            raise _fail(sc.source or "<scenario>", f"the {mode} loop's right-hand side is not finite at the start "
+                                                   "(initial.pose, initial.velocity or params too large?)")
+        J = np.array(jac(x0, 0.0, p0))
+        if not np.isfinite(J).all():  # e.g. exp overflow in a derivative: CVODES would fail on it too
+            raise _fail(sc.source or "<scenario>", f"the Jacobian of the {mode} loop is not finite at the start "
+                                                   "(initial.pose, initial.velocity or params too large?)")
         lam = np.linalg.eigvals(J)
         z = lam * sc.dt
         growth = np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
