@@ -217,3 +217,27 @@ def test_header_documents_every_code_and_parameter():
         assert len(re.findall(rf"(?<=[\s,:]){re.escape(p.name)}(?=[,\n])", p_block)) == 1, p.name
     for arg in ("dt", "n_steps", "log_every", "gains", "x_r", "t0"):
         assert re.search(rf"\b{arg}\b", ranges), arg
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cc", COMPILERS)
+def test_probes_with_every_source_instrumented_under_fast_math(tmp_path, cc):
+    """The configurations above instrument the wrapper and the probes; here the generated functions
+    too, at -O3 -ffast-math (tests/test_codegen.py instruments them all without -ffast-math)."""
+    if not _links_sanitizers(cc):
+        pytest.skip(f"{cc} has no sanitizer runtime installed")
+    flags = ["-O3", "-ffast-math", *SAN.split()]
+    sources = [PROBES, GEN / "nnstab.c", *(GEN / f"{s.name}.c" for s in codegen.specs())]
+
+    def compile_one(src):
+        out = tmp_path / f"{src.stem}.o"
+        p = _run([cc, *STRICT, *flags, "-I", str(GEN), "-c", str(src), "-o", str(out)])
+        assert p.returncode == 0, p.stderr
+        return str(out)
+
+    with ThreadPoolExecutor(2) as pool:
+        objs = list(pool.map(compile_one, sources))
+    p = _run([cc, *flags, *objs, "-lm", "-o", str(tmp_path / "probes")])
+    assert p.returncode == 0, p.stderr
+    r = _run([str(tmp_path / "probes")], env=ENV)
+    assert r.returncode == 0 and _summary(r)[1] == 0, (r.stdout[-3000:], r.stderr[-3000:])
