@@ -94,6 +94,8 @@ GOOD_SCENARIO = 'name = "b"\nlaw = "smooth"\n[initial]\npose = [0, 1, 0]\n'
     (GOOD_SCENARIO + "weights_seed = -1\n", "initial.weights_seed must be non-negative"),
     (GOOD_SCENARIO.replace('law = "smooth"', 'law = "smooth"\ncontrollers = {nn = 1}'), "controllers must be a list"),
     (GOOD_SCENARIO + "[sim]\ndt = 10.0\nhorizon = 30.0\nlog_every = 1\n", "makes RK4 unstable"),
+    (GOOD_SCENARIO.replace("[0, 1, 0]", "[1000.0, -1000.0, 1000.0]\nvelocity = [100.0, -100.0]"),
+     "is not finite at the start"),
 ])
 def test_simulate_refuses_in_one_line_before_work(tmp_path, capsys, text, needle):
     f = tmp_path / "s.toml"
