@@ -107,7 +107,7 @@ def _exchange(a: Path, b: Path) -> bool:
             f = ctypes.CDLL(None, use_errno=True).renameat2
             f.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
             _EXCHANGE = f
-        except (OSError, AttributeError):
+        except (OSError, AttributeError, TypeError):  # no renameat2 (not Linux, old glibc)
             _EXCHANGE = False
     if not _EXCHANGE:
         return False
