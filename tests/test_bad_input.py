@@ -191,3 +191,36 @@ def test_cli_simulate_exit_0_or_one_line_exit_2(tmp_path_factory, no_simulation,
 
 def test_toml_writer_of_these_tests_round_trips():
     assert tomllib.loads(_toml(SCENARIO)) == SCENARIO and tomllib.loads(_toml(CAMPAIGN)) == CAMPAIGN
+
+
+# ------------------------------------------------------------------------------ objects built in Python (#10)
+def test_scenario_built_in_python_is_validated_like_a_file():
+    import dataclasses
+
+    sc = scenario.Scenario("p", "", "smooth", ["nn"], [0, 1, 0], params={"m": 12})
+    assert sc.pose == (0.0, 1.0, 0.0) and sc.params == {"m": 12.0}
+    for kwargs, needle in (({"params": {"m": -1.0}}, "params.m must be positive"),
+                           ({"params": {"mass": 1.0}}, "unknown field params.mass"),
+                           ({"reference_check": "no"}, "sim.reference_check must be true or false"),
+                           ({"horizon": 1e5}, "RK4 steps is over the limit")):
+        with pytest.raises(UsageError, match=needle):
+            scenario.Scenario("p", "", "smooth", ["nn"], (0, 1, 0), **kwargs)
+    with pytest.raises(UsageError, match="sim.dt must be positive"):
+        dataclasses.replace(sc, dt=-1.0)
+
+
+def test_campaign_built_in_python_is_validated_like_a_file():
+    assert campaign.Campaign("c", claims=["ly.67"]).gains == {"k1": 10.0, "k2": 5.0, "k3": 4.0}
+    for kwargs, needle in (({"mutants": "no"}, "mutants must be true or false"),
+                           ({"claims": ["ly.99"]}, "unknown claim id"),
+                           ({"gain_map": {"n": 0}}, "gain_map.n must be at least 2"),
+                           ({"gains": {"k1": -1.0, "k2": 5.0, "k3": 4.0}}, "gains.k1 must be positive")):
+        with pytest.raises(UsageError, match=needle):
+            campaign.Campaign("c", **kwargs)
+
+
+def test_json_schemas_of_the_file_formats():
+    s, c = scenario.json_schema(), campaign.json_schema()
+    assert {"name", "law", "initial", "sim", "nn", "params", "chosen"} <= set(s["properties"])
+    assert s.get("additionalProperties") is False and "name" in s["required"]
+    assert {"samples", "gain_map", "domains", "claims"} <= set(c["properties"]) and c["additionalProperties"] is False
