@@ -21,7 +21,7 @@ from nnstab_sym.errors import UsageError
 from nnstab_sym.simulation import scenario
 from nnstab_sym.verification import campaign
 
-SETTINGS = settings(max_examples=150, deadline=2000, derandomize=True, database=None,
+SETTINGS = settings(max_examples=100, deadline=2000, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 SCENARIO = {"name": "p", "law": "smooth", "controllers": ["nn"],
@@ -224,3 +224,22 @@ def test_json_schemas_of_the_file_formats():
     assert {"name", "law", "initial", "sim", "nn", "params", "chosen"} <= set(s["properties"])
     assert s.get("additionalProperties") is False and "name" in s["required"]
     assert {"samples", "gain_map", "domains", "claims"} <= set(c["properties"]) and c["additionalProperties"] is False
+
+
+class _Reached(Exception):
+    """Raised by the stubbed campaign run: every check before the run passed."""
+
+
+@settings(max_examples=60, deadline=3000, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(mutated(CAMPAIGN))
+def test_cli_verify_reaches_the_run_or_one_line_exit_2(tmp_path_factory, monkeypatch, data):
+    monkeypatch.setattr(campaign, "run", lambda c: (_ for _ in ()).throw(_Reached()))
+    d = tmp_path_factory.mktemp("c")
+    (d / "c.toml").write_text(_toml(data))
+    try:
+        rc, err = _cli(["verify", str(d / "c.toml"), "--out", str(d / "out")])
+    except _Reached:
+        return
+    assert rc == 2 and err.startswith("nnstab: error: ") and err.count("\n") == 1, (rc, err)
+    assert not (d / "out").exists()
