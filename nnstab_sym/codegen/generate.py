@@ -5,7 +5,9 @@ very CasADi functions that simulation and verification use, lowered once from Sy
 backend is CasADi's CodeGenerator, plus one deterministic post-pass that marks unused
 parameters (`(void)iw;` …), a known CasADi limitation (casadi#1875, #2014) that otherwise
 breaks `-Wextra -Werror`.  A thin wrapper (nnstab.h/.c) gives a fixed-size, allocation-free
-API that refuses non-finite inputs.
+API that refuses non-finite inputs (1), out-of-range arguments (3) and unknown laws (4), and
+leaves every output untouched unless it returns 0; its checks read bits, so they survive
+-ffast-math.  The parameter ranges it enforces are the scenario parser's (`param_range`).
 """
 
 from __future__ import annotations

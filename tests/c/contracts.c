@@ -254,6 +254,25 @@ static void probe_simulate(const struct api *f) {
   sim_steps = 5; sim_log = 2;
 }
 
+/* ------------------------------------------------------------------ outputs overlapping inputs */
+static void probe_in_place(const struct api *step, const struct api *control) {
+  double x[NX], y[NX], in[MAX_IN], out[3 + NW + NV], sep[3 + NW + NV];
+  int s1, s2;
+  memcpy(x, step->in, sizeof x);  /* x_next == x */
+  s1 = nnstab_step(SCENARIO_LAW, step->in, step->in[NX], step->in[NX + 1], step->in + NX + 2, y);
+  s2 = nnstab_step(SCENARIO_LAW, x, step->in[NX], step->in[NX + 1], step->in + NX + 2, x);
+  ++n_run;
+  if (s1 || s2 || !same_bits(x, y, NX)) fail(step, "x_next == x", 0, s2);
+  memcpy(in, control->in, sizeof in);  /* W_next == W, V_next == V, x_r_next == &x_r */
+  s1 = call_control(SCENARIO_LAW, control->in, sep, -1);
+  s2 = nnstab_control(SCENARIO_LAW, in, in + 3, in[C_T], in[C_XR], in + C_W, in + C_V, in[C_DT], in + C_P, out,
+                      in + C_XR, in + C_W, in + C_V);
+  ++n_run;
+  if (s1 || s2 || !same_bits(out, sep, 2) || !same_bits(in + C_XR, sep + 2, 1) || !same_bits(in + C_W, sep + 3, NW)
+      || !same_bits(in + C_V, sep + 3 + NW, NV))
+    fail(control, "W_next == W, V_next == V, x_r_next == &x_r", 0, s2);
+}
+
 /* ------------------------------------------------------------------ the inputs */
 static void fill(double *dst, const double *src, int n) { memcpy(dst, src, n * sizeof(double)); }
 
@@ -313,6 +332,7 @@ int main(void) {
     probe_all(&fs[i]);
     if (fs[i].call == call_simulate) probe_simulate(&fs[i]);
   }
+  probe_in_place(&fs[0], &fs[2]);
   printf("probes: %ld run, %ld failed\n", n_run, n_failed);
   return n_failed != 0;
 }
