@@ -16,7 +16,7 @@ def test_expressions_are_parsed_not_executed():
     assert expressions.parse("2*sin(t)**2 + 0.5", {"t": t}) == 2 * sp.sin(t) ** 2 + sp.Rational(1, 2)
     assert expressions.parse("atan2(1, t) - pi", {"t": t}) == sp.atan2(1, t) - sp.pi
     for bad in ("__import__('os').system('true')", "t.real", "(lambda: 1)()", "[t]", "'t'", "t if t else 1",
-                "sin(t, 1)", "foo(t)", "x + 1", "sin(x=t)", "t; t", "1 < t"):
+                "sin(t, 1)", "foo(t)", "x + 1", "sin(x=t)", "t; t", "1 < t", "9**9**9**9", "t**1000"):
         with pytest.raises(UsageError):
             expressions.parse(bad, {"t": t}, "reference.x")
     with pytest.raises(UsageError, match=r"reference\.y: unknown name 'u' .*column 5"):
@@ -126,3 +126,35 @@ def test_a_platform_without_a_square_invertible_bbar_or_a_law_is_refused():
     ref = references.from_spec({"kind": "circle"})
     with pytest.raises(ValueError, match="no tracking law"):
         build_tracking("tricycle", 3, ref)
+
+
+def test_tracking_scenarios_are_validated_like_any_file():
+    from nnstab_sym.simulation.scenario import parse
+
+    base = {"name": "t", "law": "tracking", "initial": {"pose": [0, 0, 0]}, "sim": {"horizon": 20.0}}
+    sc = parse(base | {"reference": {"kind": "circle", "radius": 1.0, "transient": 5.0}})
+    assert sc.curve.name == "circle" and sc.transient == 5.0 and sc.band == 0.05 and sc.warnings() == []
+    for ref, msg in ((None, "needs a \\[reference\\] table"), ({"kind": "bogus"}, "reference.kind"),
+                     ({"kind": "circle", "radius": True}, "reference.radius must be a number"),
+                     ({"kind": "expression", "x": "sin(t)", "y": "0"}, "comes near 0"),
+                     ({"kind": "circle", "transient": 30.0}, "reference.transient")):
+        with pytest.raises(UsageError, match=msg):
+            parse(base | ({"reference": ref} if ref is not None else {}))
+    with pytest.raises(UsageError, match="is for law = 'tracking'"):
+        parse(base | {"law": "smooth", "reference": {"kind": "circle"}})
+
+
+def test_tracking_metrics_are_measured_on_the_error_the_loop_defines():
+    import nnstab_sym as ns
+
+    sc = ns.parse_scenario({"name": "t", "law": "tracking", "controllers": ["nn"], "initial": {"pose": [0, -1.2, 0.3]},
+                            "sim": {"horizon": 3.0, "reference_check": False},
+                            "reference": {"kind": "circle", "radius": 1.0, "period": 20.0, "transient": 1.0,
+                                          "band": 0.5}})
+    tr = ns.simulate(sc)
+    f = sc.curve.numeric()
+    pos = np.hypot(f["x"](tr.t) - tr.X[:, 0], f["y"](tr.t) - tr.X[:, 1])  # rotation keeps the length
+    m = ns.run_scenario(sc).metrics["nn"]
+    after = tr.t >= 1.0
+    assert np.isclose(m["rms_position_error_after_transient"], np.sqrt(np.mean(pos[after] ** 2)), rtol=1e-9)
+    assert np.isclose(m["max_position_error_after_transient"], pos[after].max(), rtol=1e-9)

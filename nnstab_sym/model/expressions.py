@@ -25,6 +25,7 @@ FUNCTIONS: dict[str, tuple[object, int]] = {
 CONSTANTS = {"pi": sp.pi}
 MAX_LENGTH = 2000  # characters; a longer expression is refused before parsing
 MAX_NODES = 500
+MAX_POWER = 64  # |numeric exponent|: 9**9**9 would not finish
 
 _BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
            ast.Div: lambda a, b: a / b, ast.Pow: lambda a, b: a**b}
@@ -68,7 +69,10 @@ def _convert(node: ast.AST, names: Mapping[str, sp.Expr], where: str) -> sp.Expr
         known = ", ".join(sorted(set(names) | set(CONSTANTS)))
         raise _fail(node, where, f"unknown name {node.id!r} (known: {known})")
     if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-        return _BINOPS[type(node.op)](_convert(node.left, names, where), _convert(node.right, names, where))
+        left, right = _convert(node.left, names, where), _convert(node.right, names, where)
+        if isinstance(node.op, ast.Pow) and right.is_Number and abs(right) > MAX_POWER:
+            raise _fail(node, where, f"a numeric exponent beyond ±{MAX_POWER}")
+        return _BINOPS[type(node.op)](left, right)
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
         v = _convert(node.operand, names, where)
         return -v if isinstance(node.op, ast.USub) else v

@@ -53,7 +53,7 @@ def compiled(law: str, n_hidden: int, reference: Reference | None = None) -> Com
 
 def compiled_for(sc: Scenario) -> Compiled:
     """The lowered functions of a scenario's closed loop (its law, N_h and reference)."""
-    return compiled(sc.law, sc.n_hidden, getattr(sc, "reference", None))
+    return compiled(sc.law, sc.n_hidden, sc.curve)
 
 
 def param_vector(sc: Scenario, mode: str) -> np.ndarray:
@@ -198,7 +198,7 @@ def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
 def tracking_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
     """Tracking of a reference curve: the position error ‖(e1, e2)‖ (m) of (19) — RMS and max after the
     transient, the time from which it stays within the band — and max |e3| (rad) after the transient."""
-    ref = sc.reference
+    ref = sc.curve
     pos = np.hypot(tr.out["e_p"][:, 0], tr.out["e_p"][:, 1])
     after = tr.t >= ref_transient(sc)
     out_band = np.nonzero(pos >= ref_band(sc))[0]
@@ -212,9 +212,9 @@ def tracking_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
 
 def ref_transient(sc: Scenario) -> float:
     """The transient (s) after which tracking errors are measured (scenario ``[reference] transient``)."""
-    return float(getattr(sc, "transient", 10.0))
+    return sc.transient
 
 
 def ref_band(sc: Scenario) -> float:
     """The band (m) for ``time_within_band`` (scenario ``[reference] band``)."""
-    return float(getattr(sc, "band", 0.05))
+    return sc.band

@@ -21,7 +21,7 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 
 from .. import limits
 from ..errors import UsageError
-from .closed_loop import LAWS, MODES, params_spec
+from .closed_loop import MODES, TASK_LAWS, params_spec
 
 # ------------------------------------------------------------------------------ value types
 Real = Annotated[float, Strict(), AllowInfNan(False)]
@@ -44,7 +44,11 @@ Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
 FIELDS: dict[str, tuple[str, Any, Any, str]] = {
     "name": ("", Annotated[Text, Field(min_length=1, max_length=200)], ..., "name of the run"),
     "description": ("", Text, "", "one paragraph for the report"),
-    "law": ("", Literal[tuple(LAWS)], ..., "kinematic law: smooth (21), (23) or exponential (70)"),
+    "law": ("", Literal[tuple(TASK_LAWS)], ..., "kinematic law: smooth (21), (23) or exponential (70) "
+            "(point stabilization), or tracking (§5: (21) with the reference's ω_r, on [reference])"),
+    "reference": ("", dict[str, Real | Text] | None, None, "the reference curve of law = tracking: kind = "
+                  "circle | lemniscate | line | expression, its fields, and transient (s), band (m) of the "
+                  "tracking metrics"),
     "controllers": ("", Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
                     ["nn"], "controllers simulated on the same plant; the first is the main run"),
     "pose": ("initial", tuple[Coord, Coord, Coord], ..., "start pose (x, y, θ) in m, m, rad"),
@@ -128,7 +132,7 @@ def _short(v: Any) -> str:
     return r if len(r) <= 60 else r[:57] + "..."
 
 
-_UNION_TAGS = {"Chosen", "str"}  # pydantic names the member of a union in the location: not a key
+_UNION_TAGS = {"Chosen", "str", "float"}  # pydantic names the member of a union in the location: not a key
 
 
 def _where(loc: tuple, flat: bool) -> str:
@@ -214,6 +218,7 @@ class Scenario:
     log_every: int = 10
     reference_check: bool = True
     n_hidden: int = 10
+    reference: dict | None = None  # law = "tracking": the [reference] table (the curve is self.curve)
     params: dict[str, float] = field(default_factory=dict)
     chosen: str = ""
     source: str = ""
@@ -231,6 +236,7 @@ class Scenario:
             setattr(self, k, getattr(m, k))
         self.controllers = list(self.controllers)
         self.params = {k: float(v) for k, v in m.params.model_dump(exclude_unset=True).items()}
+        self._set_reference(src)
         if len(set(self.controllers)) != len(self.controllers):
             raise _fail(src, f"controllers lists one twice: {self.controllers}")
         if self.horizon < self.dt:
@@ -238,6 +244,33 @@ class Scenario:
         if self.dt < DT_MIN:
             raise _fail(src, f"sim.dt must be at least {DT_MIN} s, got {self.dt}")
         self.check_sizes()
+
+    def _set_reference(self, src: str) -> None:
+        """Validate the reference table against the law; keep the curve (:attr:`curve`)."""
+        from ..model.references import from_spec
+
+        self.curve = None
+        if self.law != "tracking":
+            if self.reference is not None:
+                raise _fail(src, f"reference is for law = 'tracking' (this scenario's law is {self.law!r})")
+            return
+        if self.reference is None:
+            raise _fail(src, "law = 'tracking' needs a [reference] table (kind = circle | lemniscate | line | "
+                             "expression)")
+        spec = dict(self.reference)
+        for key in ("transient", "band"):
+            v = spec.get(key, 0.0)
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise _fail(src, f"reference.{key} must be a number, got {_short(v)}")
+        self.transient = float(spec.pop("transient", 10.0))
+        self.band = float(spec.pop("band", 0.05))
+        if not (0 <= self.transient < self.horizon) or not self.band > 0:
+            raise _fail(src, f"reference.transient must be in [0, sim.horizon) and reference.band > 0, got "
+                             f"{self.transient}, {self.band}")
+        self.curve = from_spec(spec, f"{src}: reference")
+        problems = self.curve.check(self.horizon)
+        if problems:
+            raise _fail(src, problems[0])
 
     def param_values(self) -> dict[str, float]:
         values = {p.name: p.default for p in params_spec()}
@@ -286,6 +319,8 @@ class Scenario:
         """Gains that break the proof's conditions are allowed, but said."""
         from ..model.lyapunov import negative_definite_conditions
 
+        if self.law == "tracking":
+            return []
         v = self.param_values()
         out = []
         subs = {sp.Symbol(k, positive=True): v[k] for k in ("k1", "k2", "k3", "k5")}
@@ -306,9 +341,9 @@ def check_step(sc: Scenario) -> float:
     import casadi as ca
     import numpy as np
 
-    from .integrate import compiled, initial_state, param_vector
+    from .integrate import compiled_for, initial_state, param_vector
 
-    comp = compiled(sc.law, sc.n_hidden)
+    comp = compiled_for(sc)
     x, t, p = ca.SX.sym("x", comp.model.n_state), ca.SX.sym("t"), ca.SX.sym("p", comp.rhs.size1_in(2))
     jac = ca.Function("rk4_jacobian", [x, t, p], [ca.jacobian(comp.rhs(x, t, p), x)])
     worst = 0.0
