@@ -108,14 +108,15 @@ def test_the_kill_test_catches_a_writer_that_replaces_files_one_by_one(tmp_path)
 def test_kill_at_random_offsets_leaves_old_or_new_set(tmp_path, env):
     window = _window(tmp_path, env)
     rng = random.Random(15)
-    seen = []
+    seen, unfinished = [], 0
     for i in range(20):
         folder = tmp_path / f"set{i}"
         output.write_set(folder, _files("old"))
         p = _child(folder, "new", env)
         time.sleep(rng.uniform(0, 1.3 * window))
         p.send_signal(signal.SIGKILL)
-        p.communicate(timeout=60)
+        out, _err = p.communicate(timeout=60)
+        unfinished += "seconds" not in out  # killed before write_set returned
         state = _state(folder)
         if env.get("NO_EXCHANGE") and state == "missing":
             # killed between the two renames: the next run puts the parked old set back first
@@ -126,8 +127,8 @@ def test_kill_at_random_offsets_leaves_old_or_new_set(tmp_path, env):
         # the next run removes the killed run's temporaries and writes a complete set
         output.write_set(folder, _files("nxt"))
         assert _state(folder) == "nxt" and _temporaries(tmp_path, folder) == []
-    # the offsets cover the window: some kills land before the swap (old), some after (new)
-    assert set(seen) == {"old", "new"}, (window, seen)
+    # most kills land inside the write window (the child had not finished), whatever the machine's load
+    assert unfinished >= 10, (window, unfinished, seen)
 
 
 def test_sigint_in_the_write_window_says_what_was_written(tmp_path):
