@@ -55,6 +55,7 @@ def _ep_dot_symbols() -> sp.Matrix:
 
 
 def error_model_audit() -> list[Claim]:
+    """Claims auditing §3.1's error model and law: (19)–(24), (52), (58)–(59) as printed against the derivation."""
     g = "error model §3.1, §3.4"
     gsym = sp.Function("g")(e1, e2, e3, t)
     nc1, nc2 = sp.symbols("nu_c1 nu_c2", real=True)
@@ -89,6 +90,7 @@ def error_model_audit() -> list[Claim]:
 
 
 def lyapunov_audit() -> list[Claim]:
+    """Claims auditing the Lyapunov derivative (60)–(67) as printed against the derivation."""
     g = "Lyapunov §3.4"
     Q, P = ly.Q_P()
     e13 = ly.e13()
@@ -119,6 +121,7 @@ def lyapunov_audit() -> list[Claim]:
 
 
 def theorem1_audit() -> list[Claim]:
+    """Claims auditing Theorem 1's algebra (53)–(57), with the exact gain conditions of (54)."""
     g = "Theorem 1"
     gains = ly.gains()[:3]
     cond = {"derived": ly.negative_definite_conditions(), "gains": gains, "hessian": ly.hessian_54() / 2,
@@ -144,6 +147,8 @@ def theorem1_audit() -> list[Claim]:
 
 
 def chained_audit() -> list[Claim]:
+    """Claims auditing §3.5: the chained form (68)–(69), the input transformation, the law (70)–(71) and its
+    homogeneity."""
     g = "chained form §3.5"
     rho = cf.rho()
     box = {"eta1": (-2.0, 2.0), "eta2": (-2.0, 2.0), "eta3": (-2.0, 2.0)}
@@ -266,6 +271,7 @@ def _operands_43(gain, sig_prime):
 
 
 def neural_net_audit() -> list[Claim]:
+    """Claims auditing the NN pieces (10)–(16), (27), (37)–(49), including their dimensions."""
     g = "neural network §2.3, §3.3"
     p10, d11, meaning10 = _nn_symbolic()
     z = sp.Symbol("z", real=True)
@@ -325,6 +331,7 @@ def neural_net_audit() -> list[Claim]:
 
 
 def all_audit_claims(model: ReducedModel) -> list[Claim]:
+    """Every audit claim of the paper's platform (§2–§3.5), for its derived model."""
     return (dynamics_audit(model) + error_model_audit() + lyapunov_audit() + theorem1_audit()
             + chained_audit() + neural_net_audit())
 

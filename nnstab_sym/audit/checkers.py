@@ -40,6 +40,7 @@ def opaque(obj):
 
 
 def free_symbols(obj) -> list[sp.Symbol]:
+    """The free symbols of an expression or matrix, unknown functions replaced by symbols (sorted by name)."""
     return sorted(opaque(obj).free_symbols, key=str)
 
 
@@ -75,6 +76,7 @@ def _factor_powers(e):
 
 
 def symbolic_zero(m) -> bool:
+    """True when SymPy proves every entry of m zero (Sinc family written out)."""
     m = sp.Matrix(m) if isinstance(m, sp.MatrixBase) else sp.Matrix([[m]])
     m = explicit(m)
     for e in m:
@@ -128,6 +130,8 @@ def _single_changes(expr, derived_syms: set) -> list[tuple[str, object]]:
 
 
 def find_correction(claim: Claim, printed, derived) -> str | None:
+    """The first candidate correction of a printed form (the claim's own, then single changes of the printed
+    expression) that equals the derived one, or None."""
     d = sp.Matrix(derived) if isinstance(derived, sp.MatrixBase) else sp.Matrix([[derived]])
     candidates = [(c.text, c.expr) for c in claim.corrections]
     candidates += _single_changes(printed, set(free_symbols(d)))
@@ -143,6 +147,7 @@ def find_correction(claim: Claim, printed, derived) -> str | None:
 
 # ---------------------------------------------------------------- printed forms and their readings
 def as_matrix(obj) -> sp.Matrix:
+    """obj as a SymPy Matrix (a scalar becomes 1×1)."""
     return sp.Matrix(obj) if isinstance(obj, sp.MatrixBase) else sp.Matrix([[obj]])
 
 
@@ -340,6 +345,7 @@ def check_identity(claim: Claim) -> Result:
 
 
 def check_zero(claim: Claim) -> Result:
+    """Checker: the claim's expression ``expr`` is identically zero."""
     expr = claim.data["expr"]
     zero = sp.zeros(*expr.shape) if isinstance(expr, sp.MatrixBase) else sp.S.Zero
     sub = Claim(**{**claim.__dict__, "data": {"lhs": expr, "rhs": zero}})
@@ -349,6 +355,7 @@ def check_zero(claim: Claim) -> Result:
 
 
 def check_skew(claim: Claim) -> Result:
+    """Checker: the claim's matrix ``M`` is skew-symmetric (M + Mᵀ = 0)."""
     N = claim.data["matrix"]
     if claim.printed:
         derived = claim.data["derived"]
@@ -365,6 +372,7 @@ def check_skew(claim: Claim) -> Result:
 
 
 def check_symmetric(claim: Claim) -> Result:
+    """Checker: the claim's matrix ``M`` is symmetric."""
     N = claim.data["matrix"]
     sub = Claim(**{**claim.__dict__, "data": {"lhs": N - N.T, "rhs": sp.zeros(*N.shape)}})
     r = check_identity(sub)
@@ -445,6 +453,8 @@ def check_spd(claim: Claim) -> Result:
 
 
 def check_invertible(claim: Claim) -> Result:
+    """Checker: the claim's square matrix ``M`` is invertible (its determinant is not identically zero, and sampled
+    away from zero where it must be)."""
     Bm, angles = claim.data["matrix"], claim.data.get("angles", ())
     if Bm.rows != Bm.cols:
         return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(Bm),
@@ -737,6 +747,8 @@ CHECKERS: dict[str, Callable[[Claim], Result]] = {
 
 
 def run(claim: Claim) -> Result:
+    """The result of a claim by its checker (``claim.check``); a printed difference without a reading found is of kind
+    ``mathematics``."""
     try:
         checker = CHECKERS[claim.check]
     except KeyError:
@@ -748,4 +760,5 @@ def run(claim: Claim) -> Result:
 
 
 def register(name: str, fn: Callable[[Claim], Result]) -> None:
+    """Add a checker under a name, for claims whose ``check`` names it."""
     CHECKERS[name] = fn

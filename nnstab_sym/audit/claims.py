@@ -15,6 +15,8 @@ import sympy as sp
 
 
 class Verdict(StrEnum):
+    """The verdict of an audit or structural claim: ``holds``, ``printed-differs`` (the printed form is not what the
+    derivation gives), ``fails`` (a step does not follow) or ``undecided``."""
     HOLDS = "holds"
     PRINTED_DIFFERS = "printed-differs"
     FAILS = "fails"
@@ -45,6 +47,9 @@ class Correction:
 
 @dataclass(frozen=True)
 class Claim:
+    """A claim as data: an id, the equations it concerns, a statement, the checker that decides it and the named SymPy
+    objects it consumes, a sampling box, assumptions, the expected verdict (and kind), and candidate
+    corrections. A claim computes nothing."""
     id: str
     equations: tuple[str, ...]
     statement: str
@@ -61,6 +66,9 @@ class Claim:
 
 @dataclass
 class Result:
+    """A claim's verdict with the method it rests on (``symbolic``, ``sampled``, ``exact-instances``,
+    ``counterexample``), the residual, printed and derived LaTeX, the correction found, a counterexample, and
+    for a difference its kind."""
     claim: Claim
     verdict: Verdict
     method: str  # symbolic | sampled | exact-instances | counterexample
@@ -76,14 +84,17 @@ class Result:
 
     @property
     def expected_kind(self) -> Kind | None:
+        """The kind the claim expects (a ``fails`` is always ``mathematics``)."""
         c = self.claim
         return Kind.MATHEMATICS if c.expected == Verdict.FAILS else c.expected_kind
 
     @property
     def as_expected(self) -> bool:
+        """True when verdict and kind are the claim's expected ones."""
         return self.verdict == self.claim.expected and self.kind == self.expected_kind
 
     def to_json(self) -> dict[str, Any]:
+        """The result as one JSON object (the committed ``derivation.json`` rows)."""
         c = self.claim
         return {
             "id": c.id,
@@ -108,6 +119,7 @@ class Result:
 
 
 def latex(obj: Any) -> str | None:
+    """LaTeX of a SymPy object (None for None)."""
     if obj is None:
         return None
     if isinstance(obj, str):

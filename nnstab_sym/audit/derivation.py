@@ -24,22 +24,27 @@ PAPER_PLATFORM = "diffdrive"
 
 @dataclass
 class Derivation:
+    """A platform's derived model and the results of its claims (structural, and the audit for the paper's platform)."""
     model: ReducedModel
     results: list[Result]
 
     @property
     def name(self) -> str:
+        """The platform's name."""
         return self.model.platform.name
 
     @property
     def structural_ok(self) -> bool:
+        """True when every structural claim holds."""
         return all(r.verdict == Verdict.HOLDS for r in self.results if r.claim.group == "structural")
 
     @property
     def ok(self) -> bool:
+        """True when the structural claims hold and every verdict is the expected one."""
         return self.structural_ok and all(r.as_expected for r in self.results)
 
     def files(self, out_dir: Path) -> dict[Path, str]:
+        """The ``report.md`` and ``derivation.json`` of the platform under ``out_dir/<name>/`` (path -> text)."""
         extra = paper_sections() if self.name == PAPER_PLATFORM else ()
         return {
             out_dir / self.name / "report.md": derivation_markdown(self.model, self.results, extra),
@@ -72,6 +77,7 @@ def paper_sections() -> list[tuple[str, list]]:
 
 
 def run_derivation(name: str) -> Derivation:
+    """Derive a built-in platform and check its claims (the audit too, for the paper's platform)."""
     model = derive(get_platform(name))
     claims = structural_claims(model)
     if name == PAPER_PLATFORM:
@@ -80,6 +86,8 @@ def run_derivation(name: str) -> Derivation:
 
 
 def platform_names(selected: str | None) -> list[str]:
+    """The platforms to derive: all built-in ones (the paper's first) or the one selected (an unknown name is a one-
+    line error)."""
     if selected is None:
         return sorted(BUILTIN, key=lambda n: (n != PAPER_PLATFORM, n))
     get_platform(selected)  # raises a one-line PlatformError for unknown names

@@ -45,6 +45,7 @@ class UndefinedMatrixSymbol(sp.MatrixSymbol):
 
 
 def is_undefined(s) -> bool:
+    """True for a symbol the text prints but defines nowhere."""
     return isinstance(s, UndefinedSymbol | UndefinedMatrixSymbol)
 
 
@@ -59,6 +60,7 @@ def symbols_in(expr) -> set:
 
 
 def undefined_symbols(expr) -> list:
+    """The undefined symbols of a printed expression, sorted by name."""
     return sorted((s for s in symbols_in(expr) if is_undefined(s)), key=str)
 
 
@@ -70,6 +72,7 @@ def display(s) -> str:
 # ------------------------------------------------------------------ glyphs
 @dataclass(frozen=True)
 class Glyph:
+    """A symbol's name parsed into its letter, subscript and accent marks (hat, tilde, dot, prime)."""
     base: str
     sub: str = ""
     accent: str = ""
@@ -152,6 +155,7 @@ def variants_of(s, defined: Mapping[Glyph, object]) -> list:
 
 
 def glyph_index(symbols) -> dict[Glyph, object]:
+    """The symbols by their parsed glyphs."""
     out: dict[Glyph, object] = {}
     for s in sorted(symbols, key=str):
         if isinstance(s, sp.Symbol | sp.MatrixSymbol) and not is_undefined(s):
@@ -202,6 +206,8 @@ def replace_at(expr, changes: Mapping[Path, object]):
 
 @dataclass(frozen=True)
 class Reading:
+    """A reading of a printed expression: what it changes (text), the expression it gives, and how many occurrences it
+    changes."""
     text: str
     expr: object
     size: int = 0  # how many occurrences it changes (mark readings)

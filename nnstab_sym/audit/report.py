@@ -28,14 +28,17 @@ def _display(name: str, obj) -> str:
 
 
 def summary_counts(results: Sequence[Result]) -> Counter:
+    """How many results have each verdict."""
     return Counter(str(r.verdict) for r in results)
 
 
 def results_json(results: Sequence[Result]) -> str:
+    """The results as the committed ``derivation.json`` (one object per claim)."""
     return json.dumps([r.to_json() for r in results], indent=2, ensure_ascii=False) + "\n"
 
 
 def claims_table(results: Sequence[Result]) -> list[str]:
+    """The Markdown table of claims: id, equations, verdict (with kind), method."""
     lines = ["| id | eq. | statement | verdict | expected | method | residual |",
              "|---|---|---|---|---|---|---|"]
     for r in results:
@@ -50,6 +53,7 @@ def claims_table(results: Sequence[Result]) -> list[str]:
 
 
 def claim_details(results: Iterable[Result]) -> list[str]:
+    """Per claim: statement, printed and derived forms (LaTeX), residual, correction, counterexample."""
     out: list[str] = []
     for r in results:
         c = r.claim
@@ -110,6 +114,7 @@ def findings(results: Sequence[Result]) -> list[str]:
 
 
 def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequence[tuple[str, list]] = ()) -> str:
+    """The derivation report of a platform: the derived matrices, the claims table and details, and extra sections."""
     p = model.platform
     counts = summary_counts(results)
     out = [
@@ -155,6 +160,7 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
 
 
 def summary_lines(name: str, results: Sequence[Result]) -> list[str]:
+    """The lines ``nnstab derive`` prints for a platform: counts by verdict and the unexpected ones."""
     counts = summary_counts(results)
     bad = [r for r in results if not r.as_expected]
     head = f"{name}: {len(results)} claims — " + ", ".join(f"{v} {counts[v]}" for v in sorted(counts))

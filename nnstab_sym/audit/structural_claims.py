@@ -9,6 +9,8 @@ from .claims import Claim
 
 
 def structural_claims(model: ReducedModel) -> list[Claim]:
+    """The structural claims of §2.2 for a derived model: SᵀAᵀ = 0, S a basis, M ≻ 0, the reduced model, M̄ symmetric
+    and ≻ 0, dM̄/dt − 2V̄_m skew, B̄ invertible, M̄ and V̄_m bounded."""
     p = model.platform
     nu_dot = sp.Matrix(sp.symbols(f"nudot1:{len(p.nu) + 1}", real=True))
     tau = sp.Matrix(p.tau)

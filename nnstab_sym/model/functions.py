@@ -28,12 +28,14 @@ class Sinc(sp.Function):
 
     @classmethod
     def eval(cls, x):
+        """Sinc(0) = 1 and Sinc(−x) = Sinc(x); other arguments stay unevaluated."""
         if x.is_zero:
             return sp.S.One
         if x.could_extract_minus_sign():
             return cls(-x)
 
     def fdiff(self, argindex=1):
+        """d/dx Sinc = SincD."""
         return SincD(self.args[0])
 
     def _eval_rewrite_as_sin(self, x, **kwargs):
@@ -53,12 +55,14 @@ class SincD(sp.Function):
 
     @classmethod
     def eval(cls, x):
+        """SincD(0) = 0 and SincD(−x) = −SincD(x)."""
         if x.is_zero:
             return sp.S.Zero
         if x.could_extract_minus_sign():
             return -cls(-x)
 
     def fdiff(self, argindex=1):
+        """d/dx SincD = SincDD."""
         return SincDD(self.args[0])
 
     def _eval_rewrite_as_sin(self, x, **kwargs):
@@ -78,6 +82,7 @@ class SincDD(sp.Function):
 
     @classmethod
     def eval(cls, x):
+        """SincDD(0) = −1/3 and SincDD(−x) = SincDD(x)."""
         if x.is_zero:
             return sp.Rational(-1, 3)
         if x.could_extract_minus_sign():

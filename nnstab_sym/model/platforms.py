@@ -38,6 +38,7 @@ class Platform:
 
     @property
     def n(self) -> int:
+        """The number n of generalized coordinates."""
         return len(self.q)
 
     def check(self) -> None:

@@ -38,10 +38,12 @@ class Reference:
 
     @cached_property
     def xd(self) -> tuple[sp.Expr, sp.Expr]:
+        """(ẋ_r, ẏ_r)."""
         return sp.diff(self.x, t), sp.diff(self.y, t)
 
     @cached_property
     def xdd(self) -> tuple[sp.Expr, sp.Expr]:
+        """(ẍ_r, ÿ_r)."""
         return sp.diff(self.x, t, 2), sp.diff(self.y, t, 2)
 
     @cached_property

@@ -112,9 +112,11 @@ class ClosedLoopModel:
 
     @property
     def n_state(self) -> int:
+        """The size of the closed-loop state."""
         return len(self.state)
 
     def index(self, name: str) -> int:
+        """The position of a state entry by name (e.g. ``theta``, ``W_0_1``)."""
         return [str(s) for s in self.state].index(name)
 
 

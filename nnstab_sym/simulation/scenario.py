@@ -87,6 +87,7 @@ def params_model() -> type[BaseModel]:
 
 
 class Chosen(BaseModel):
+    """The ``[chosen]`` table: notes on what the scenario chose that the paper does not give."""
     model_config = _STRICT
     notes: Text = Field("", description="what was chosen here that the paper does not give")
 
@@ -273,12 +274,14 @@ class Scenario:
             raise _fail(src, problems[0])
 
     def param_values(self) -> dict[str, float]:
+        """Every closed-loop parameter's value: the scenario's ``[params]`` over the defaults."""
         values = {p.name: p.default for p in params_spec()}
         values.update(self.params)
         return values
 
     @property
     def n_steps(self) -> int:
+        """RK4 steps of one run: horizon / dt."""
         return int(round(self.horizon / self.dt))
 
     @property
@@ -407,5 +410,6 @@ def read_toml(path: str | Path, what: str) -> dict:
 
 
 def load(path: str | Path) -> Scenario:
+    """A scenario file, validated (one-line UsageError for a missing, unreadable or bad file)."""
     return parse(read_toml(path, "scenario"), str(path))
 
