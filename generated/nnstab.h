@@ -19,9 +19,9 @@
  * Valid ranges ("finite": neither NaN nor +-inf; -0.0 is zero, so it is not > 0 but it is >= 0):
  *   x, x0, q, nu, x_r, W, V, e_p, v_r, vdot_r, t, t0   finite, any value
  *   dt              finite and > 0 (the step, or the controller period)
- *   p               finite, and in the ranges `nnstab simulate` accepts in a scenario (bit i of
- *                   NNSTAB_P_POSITIVE / NNSTAB_P_NONNEG set: p[i] > 0 / >= 0; the controller's p: the
- *                   same by name, NNSTAB_PC_POSITIVE / NNSTAB_PC_NONNEG):
+ *   p               finite, and of the sign a scenario of `nnstab simulate` requires (its files also cap
+ *                   the size, the C does not); bit i of NNSTAB_P_POSITIVE / NNSTAB_P_NONNEG set: p[i] > 0
+ *                   / >= 0; the controller's p: the same by name, NNSTAB_PC_POSITIVE / NNSTAB_PC_NONNEG:
  *                     > 0: k1, k2, k3, k5, k4_1, k4_2, kappa, K_z, Z_M, nn_F, nn_G, m, I, R, r, m_n,
  *                       I_n, R_n, r_n, v_s
  *                     >= 0: eps

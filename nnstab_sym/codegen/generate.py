@@ -165,8 +165,9 @@ def _sizes(f: ca.Function) -> dict[str, int]:
 
 
 def param_range(name: str) -> str:
-    """The valid range of parameter `name` beyond finiteness, as the scenario parser checks it:
-    'positive' (> 0), 'nonneg' (>= 0, eps: 0 never switches g off) or 'finite'."""
+    """The valid range of parameter `name` in the C API beyond finiteness: the sign the scenario
+    parser requires ('positive': > 0, 'nonneg': >= 0 for eps, whose 0 never switches g off, or
+    'finite'; the parser's cap on the size of a scenario's values is not the C's)."""
     if name == "eps":
         return "nonneg"
     return "positive" if {p.name: p for p in params_spec()}[name].positive else "finite"
