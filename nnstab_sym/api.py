@@ -195,6 +195,22 @@ def campaign_files(cr: _campaign.CampaignResult) -> dict[str, str | bytes]:
     return _campaign.files(cr)
 
 
+def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
+    """Theorem 1 in numbers for a scenario (a :class:`Scenario`, a file, or the name of a committed one): the
+    compact set U_x, the fitted ideal weights and Z_M, ε_N (sampled and IPOPT lower bound, Arb certificate),
+    d_M, C0–C2, b_c, b_z, b13, the claim (55)–(57) through the sound certificate, the comparison with the
+    simulated run and the gain K4min (and κ) that brings b_c below ``target_bc``. Each constant carries its
+    method and guarantee label. ``.files()`` renders what ``nnstab theorem`` writes."""
+    from .verification import theorem1 as _theorem1
+
+    if not isinstance(scenario, Scenario):
+        path = Path(scenario)
+        if path.suffix != ".toml" and not path.exists():
+            path = verify_dir() / "scenarios" / f"{scenario}.toml"
+        scenario = _scenario.load(path)
+    return _theorem1.theorem1(scenario, _theorem1.SetSpec(target_bc=target_bc))
+
+
 # ------------------------------------------------------------------------------ C
 def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) -> dict[str, str]:
     """Every generated C file (step, controller and laws for both laws, the wrapper ``nnstab.h/.c``,
@@ -224,4 +240,5 @@ __all__ = [
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
     "load_campaign", "load_scenario", "parse_scenario", "platform", "run_campaign", "run_scenario",
     "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
+    "theorem1",
 ]

@@ -180,12 +180,40 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+THEOREM_SCENARIOS = ("paper-smooth", "mismatch")  # committed under verify/theorem1/
+
+
+def cmd_theorem(args: argparse.Namespace) -> int:
+    from . import progress
+    from .simulation import scenario
+    from .verification import theorem1, theorem1_report
+
+    path = Path(args.scenario)
+    if path.suffix != ".toml" and not path.exists():  # a committed scenario by name
+        path = verify_dir() / "scenarios" / f"{args.scenario}.toml"
+    sc = scenario.load(path)
+    if args.target is not None and not (np.isfinite(args.target) and args.target > 0):
+        raise errors.UsageError(f"--target must be a positive number, got {args.target}")
+    spec = theorem1.SetSpec() if args.target is None else theorem1.SetSpec(target_bc=args.target)
+    out = Path(args.out) if args.out else verify_dir() / "theorem1" / path.stem
+    check_target(out, theorem1_report.FILES)
+    t0 = time.perf_counter()
+    with progress.stage(f"theorem 1 for {sc.name}"):
+        r = theorem1.theorem1(sc, spec)
+    write_set(out, theorem1_report.files(r), ours=theorem1_report.FILES)
+    print("\n".join(theorem1_report.summary_lines(r)))
+    print(f"wrote the report under {out} ({time.perf_counter() - t0:.1f} s)")
+    return 0 if r.claim is not None and r.claim.verdict == "holds" else 1
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     status = cmd_derive(argparse.Namespace(platform=None, out=None))
     for path in scenario_files():
         status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="vm")))
     status = max(status, cmd_verify(argparse.Namespace(campaign=None, out=None, samples=None, seed=None)))
     status = max(status, cmd_codegen(argparse.Namespace(out=None, only=None, build=True)))
+    for name in THEOREM_SCENARIOS:
+        status = max(status, cmd_theorem(argparse.Namespace(scenario=name, out=None, target=None)))
     return status
 
 
@@ -220,6 +248,12 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="measure speeds; writes verify/bench/bench.md (machine-dependent)")
     b.add_argument("--out", help="output folder (default: verify/bench)")
     b.set_defaults(func=cmd_bench)
+    th = sub.add_parser("theorem", help="Theorem 1 in numbers: ε_N, C0–C2, b_c, b_z, b13 of a scenario, "
+                        "held against its run; writes verify/theorem1/<scenario>/")
+    th.add_argument("scenario", help="scenario file or the name of one in verify/scenarios, e.g. paper-smooth")
+    th.add_argument("--out", help="output folder (default: verify/theorem1/<scenario>)")
+    th.add_argument("--target", type=float, help="design direction: the b_c (m/s) to reach (default 0.1)")
+    th.set_defaults(func=cmd_theorem)
     r = sub.add_parser("reproduce", help="the main job: refresh every committed artifact")
     r.set_defaults(func=cmd_reproduce)
     return p

@@ -1,0 +1,598 @@
+"""Theorem 1 in numbers: the compact set U_x, the ideal weights (Assumption 1), ε_N of (12), d_M of
+Assumption 2, C0–C2 of Lemmas 1–3 / (40), and the ultimate bounds b_c, b_z (56)–(57) and b13 (67)
+of one design (a scenario), held against its simulated run.
+
+Every constant carries the method that produced it and a guarantee label: ``exact`` (closed form
+or a computed value of a known object), ``sound`` (Arb enclosure or the engine's certificate),
+``statistical`` (seeded sampling, with IPOPT polishing), ``falsification``. A bound inherits the
+weakest label of its inputs.
+
+The set (a stated choice, see :class:`SetSpec`): the position error in the level set of (60)
+through e_p(0); x_r, v_r, v̇_r within what (23) allows for |g| ≤ 1, |ġ| ≤ 1; |e4|, |e5| ≤ E_c.
+U_x is the box hull (Arb, sound) of the NN input (27) over that set.  The NN's target is
+f(x) of (26) without the Coulomb part of the friction, which is bounded and goes into d_M with
+τ̄_d (a sigmoid net fits tanh(v/v_s) only with weights of order 1/v_s, which Z_M would pay for).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field, replace
+from functools import cache
+
+import numpy as np
+import sympy as sp
+from scipy.optimize import least_squares
+
+from ..errors import UsageError
+from ..model import control_laws as cl
+from ..model import error_model as em
+from ..model import lyapunov as ly
+from ..model.functions import NUMPY_FUNCS, SincD
+from ..model.kinematics import paper_model
+from ..model.symbols import Z_M, e1, e2, e3, e4, e5, k1, k2, k3, k5, kappa, omega, v_r, vdot_r, vL
+from ..simulation.integrate import Trajectory, simulate
+from ..simulation.scenario import Scenario
+from .intervals import compile_interval, interval
+from .lyapunov_claims import claim_55_57
+from .methods import Inequality, MethodResult, certificate, falsification, sample_box
+
+WEAKEST = ("exact", "sound", "statistical", "falsification")  # the order of trust: a bound takes the last
+
+
+def weakest(*labels: str) -> str:
+    return max(labels, key=WEAKEST.index)
+
+
+@dataclass(frozen=True)
+class SetSpec:
+    """The stated choices behind U_x and the fit (the defaults are the committed reports')."""
+    ec_max: float = 2.0  # |e4|, |e5| ≤ E_c (m/s, rad/s): a choice, checked against b_c afterwards
+    level: float = 1.0  # e_p in {V60 ≤ level·V60(e_p(0))}
+    fit_samples: int = 1000
+    fit_seed: int = 0
+    ridge: float = 1e-6  # Tikhonov weight on Z in the fit (keeps Z_M from growing without gain)
+    eps_samples: int = 100_000
+    eps_starts: int = 4
+    cert_boxes: int = 1500  # cap of the ε_N certificate (6-D)
+    cert_factor: float = 1.5  # the certificate is asked for ‖f − NN‖ < factor·(lower bound)
+    grid: int = 4  # splits of e3 (2 of the others) for the Arb enclosures of U_x and Lemma 1
+    slack: float = 0.01  # claim (55)–(57) at (1 + slack)·b_c, b_z
+    target_bc: float = 0.1  # design direction: b_c below this (m/s)
+
+
+@dataclass
+class Const:
+    """One number of the theorem with where it comes from."""
+    name: str
+    value: float
+    method: str
+    guarantee: str
+    equations: str
+    formula: str = ""
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "value": _round(self.value), "method": self.method, "guarantee": self.guarantee,
+                "equations": self.equations, "formula": self.formula}
+
+
+def _round(v: float, digits: int = 6) -> float | None:
+    if v is None or not math.isfinite(v):
+        return None
+    return float(f"{v:.{digits}g}")
+
+
+# ------------------------------------------------------------------------------ the design's numbers
+def design_values(sc: Scenario) -> dict[str, float]:
+    if sc.law != "smooth":
+        raise UsageError(f"scenario {sc.name!r}: Theorem 1 is stated for the smooth law (21), not {sc.law!r}")
+    p = sc.param_values()
+    if (p["R"], p["r"]) != (p["R_n"], p["r_n"]):
+        raise UsageError(f"scenario {sc.name!r}: the true R, r differ from the nominal ones, so τ̄ reaches the plant "
+                         "as B̄B̄ₙ⁻¹τ̄ and (25) does not hold; Theorem 1's constants are not defined for it")
+    return p
+
+
+X_NAMES = ("v_L", "omega", "nu_c1", "nu_c2", "nuc_dot1", "nuc_dot2")
+X_SYMS = sp.symbols("x1:7", real=True)
+s_d, c_g = sp.symbols("s_D c_g", real=True)  # s_D stands for SincD(e3); c_g for ġ ∈ [−1, 1]
+P_SYMS = (e1, e2, e3, v_r, c_g, s_d, e4, e5)
+
+
+@cache
+def _input_map_symbolic():
+    """x of (27) (without the leading 1) in the primitives (e1, e2, e3, v_r, ġ, e4, e5): ν_c by (21),
+    ν = ν_c − e_c by (24), ν̇_c by (22) with ė_p of (20) at the measured ν and v̇_r = −k5 v_r + ġ."""
+    nuc = cl.nu_c()
+    nu = nuc - em.velocity_error()
+    nucdot = cl.nu_c_dot(em.ep_dot()).xreplace({vL: nu[0], omega: nu[1], vdot_r: -k5 * v_r + c_g})
+    return sp.Matrix.vstack(nu, nuc, nucdot)
+
+
+def input_map(p: dict[str, float]) -> sp.Matrix:
+    gains = {k: sp.nsimplify(p[str(k)]) for k in (k1, k2, k3, k5)}
+    return _input_map_symbolic().xreplace(gains)
+
+
+def true_f(p: dict[str, float]) -> tuple[sp.Matrix, sp.Matrix]:
+    """f(x) of (26) at the true plant, in x = X_SYMS: M̄ν̇_c + V̄_m(ω)ν_c + F̄_visc(ν) (the NN's target),
+    and the Coulomb part F̄_C(ν) (bounded by |fc|, counted in d_M)."""
+    model = paper_model()
+    syms = {str(s): s for s in model.Mbar.free_symbols | model.Vbar.free_symbols}
+    true = {syms[k]: sp.nsimplify(p[k]) for k in ("m", "I", "d") if k in syms}
+    x = X_SYMS
+    Mb, Vb = model.Mbar.xreplace(true), model.Vbar.xreplace(true).xreplace({omega: x[1]})
+    nuc, nucdot = sp.Matrix(x[2:4]), sp.Matrix(x[4:6])
+    visc = sp.Matrix([sp.nsimplify(p["fv_1"]) * x[0], sp.nsimplify(p["fv_2"]) * x[1]])
+    coul = sp.Matrix([sp.nsimplify(p["fc_1"]) * sp.tanh(x[0] / sp.nsimplify(p["v_s"])),
+                      sp.nsimplify(p["fc_2"]) * sp.tanh(x[1] / sp.nsimplify(p["v_s"]))])
+    return Mb * nucdot + Vb * nuc + visc, coul
+
+
+# ------------------------------------------------------------------------------ 1. the compact set
+@dataclass
+class CompactSet:
+    primitives: dict[str, tuple[float, float]]  # the box P of the primitives (s_D: the SincD stand-in)
+    U_x: list[tuple[float, float]]  # sound box hull of x over P
+    c1: Const
+    c2: Const
+    level: float
+    boxes: int
+
+
+def primitive_box(sc: Scenario, p: dict[str, float], spec: SetSpec) -> tuple[dict[str, tuple[float, float]], float]:
+    """P: e_p in the box around the level set {V60 ≤ L} with L = level·V60(e_p(0)); |x_r| ≤ max(|x_r(0)|, 1/k5)
+    by (23b) with |g| ≤ 1, so |v_r| ≤ k5·x_M + 1 (23a) and v̇_r = −k5v_r + ġ, |ġ| ≤ 1; |SincD(e3)| ≤ |e3|/3."""
+    x0, y0, th0 = sc.pose
+    c, s = math.cos(th0), math.sin(th0)
+    dx, dy = sc.x_r - x0, -y0
+    ep0 = (c * dx + s * dy, -s * dx + c * dy, -th0)
+    L = spec.level * (p["k2"] / 2 * (ep0[0] ** 2 + ep0[1] ** 2) + ep0[2] ** 2 / 2)
+    if L <= 0:
+        raise UsageError(f"scenario {sc.name!r}: e_p(0) = 0, the level set of (60) is a point; give a start error")
+    a12, a3 = math.sqrt(2 * L / p["k2"]), math.sqrt(2 * L)
+    xM = max(abs(sc.x_r), 1 / p["k5"])
+    vM = p["k5"] * xM + 1
+    E = spec.ec_max
+    box = {"e1": (-a12, a12), "e2": (-a12, a12), "e3": (-a3, a3), "v_r": (-vM, vM), "c_g": (-1.0, 1.0),
+           "s_D": (-a3 / 3, a3 / 3), "e4": (-E, E), "e5": (-E, E)}
+    return box, L
+
+
+def _grid_boxes(box: list[tuple[float, float]], splits: list[int]):
+    edges = [np.linspace(lo, hi, n + 1) for (lo, hi), n in zip(box, splits, strict=True)]
+    for idx in itertools.product(*[range(n) for n in splits]):
+        yield [(float(edges[i][j]), float(edges[i][j + 1])) for i, j in enumerate(idx)]
+
+
+def _balls_on_grid(exprs: list[sp.Expr], box: list[tuple[float, float]], splits: list[int]):
+    """Arb balls of each expression on every sub-box of a uniform grid (a number is its own ball)."""
+    fs = [None if e.is_number else compile_interval(e, P_SYMS) for e in exprs]
+    consts = [interval(float(e), float(e)) if e.is_number else None for e in exprs]
+    for sub in _grid_boxes(box, splits):
+        balls = [interval(a, b) for a, b in sub]
+        yield [c if f is None else f(balls) for f, c in zip(fs, consts, strict=True)]
+
+
+def _abs_upper(b) -> float:
+    return float(b.abs_upper())
+
+
+def _sampled_lemma1(x0: sp.Matrix, Lm: sp.Matrix, box, seed: int, n: int = 20_000) -> tuple[float, float]:
+    """sup ‖[1; x0]‖ and sup ‖L‖_F over seeded samples of P (what the sound enclosure is compared with)."""
+    names = [s for s in P_SYMS if s != s_d]
+    f = sp.lambdify(names, list(x0) + list(Lm), modules=[NUMPY_FUNCS, "numpy"])
+    X = sample_box(np.random.default_rng(seed + 2), [box[str(s)] for s in names], n)
+    cols = np.column_stack([np.broadcast_to(c, (n,)) for c in f(*X.T)])
+    c1 = float(np.sqrt(1 + (cols[:, :6] ** 2).sum(axis=1)).max())
+    return c1, float(np.sqrt((cols[:, 6:] ** 2).sum(axis=1)).max())
+
+
+def compact_set(sc: Scenario, p: dict[str, float], spec: SetSpec) -> CompactSet:
+    box, L = primitive_box(sc, p, spec)
+    P = [box[str(s)] for s in P_SYMS]
+    xm = input_map(p).xreplace({SincD(e3): s_d})
+    # x = x0 + L·e_c exactly (e_c enters (27) linearly): enclose x0 and L on the grid, e_c ∈ [−E_c, E_c]²
+    x0 = xm.xreplace({e4: 0, e5: 0})
+    Lm = xm.jacobian([e4, e5])
+    splits = [2, 2, spec.grid, 2, 2, 2, 1, 1]  # e3 most: it enters through cos, sin, Sinc
+    E = interval(-spec.ec_max, spec.ec_max)
+    lo, hi = [math.inf] * 6, [-math.inf] * 6
+    c1sq = c2sq = 0.0
+    n = 0
+    for balls in _balls_on_grid(list(x0) + list(Lm), P, splits):
+        n += 1
+        b0, bL = balls[:6], balls[6:]
+        for i in range(6):
+            xi = b0[i] + bL[2 * i] * E + bL[2 * i + 1] * E
+            lo[i], hi[i] = min(lo[i], float(xi.lower())), max(hi[i], float(xi.upper()))
+        # Lemma 1 (34): ‖[1; x]‖ ≤ ‖[1; x0]‖ + ‖L‖₂‖e_c‖ ≤ c1 + c2‖e_c‖, with ‖L‖₂ ≤ ‖L‖_F
+        c1sq = max(c1sq, 1 + sum(_abs_upper(b) ** 2 for b in b0))
+        c2sq = max(c2sq, sum(_abs_upper(b) ** 2 for b in bL))
+    hull = list(zip(lo, hi, strict=True))
+    s1, s2 = _sampled_lemma1(x0.xreplace({s_d: SincD(e3)}), Lm.xreplace({s_d: SincD(e3)}), box, spec.fit_seed)
+    c1 = Const("c1", math.sqrt(c1sq), f"Arb enclosure of sup ‖[1; x0]‖ over P on a grid of {n} boxes "
+               f"(seeded samples of P reach {s1:.4g})", "sound", "34, 27, 21, 22", "x0 = x of (27) at e_c = 0")
+    c2 = Const("c2", math.sqrt(c2sq), f"Arb enclosure of sup ‖∂x/∂e_c‖_F over P on a grid of {n} boxes "
+               f"(seeded samples reach {s2:.4g})", "sound", "34, 24, 22, 20",
+               "∂x/∂e_c = [−I; 0; −(∂ν_c/∂e_p)(∂ė_p/∂ν)]")
+    return CompactSet(box, hull, c1, c2, L, n)
+
+
+# ------------------------------------------------------------------------------ 2. ideal weights
+def _net(theta: np.ndarray, X: np.ndarray, nh: int):
+    W = theta[: (nh + 1) * 2].reshape(nh + 1, 2)
+    V = theta[(nh + 1) * 2:].reshape(7, nh)
+    Xa = np.hstack([np.ones((len(X), 1)), X])
+    Z = Xa @ V
+    S = 1 / (1 + np.exp(-Z))
+    H = np.hstack([np.ones((len(X), 1)), S])
+    return H @ W, W, V, Xa, S, H
+
+
+@dataclass
+class Fit:
+    W: np.ndarray  # (N_h+1) × 2
+    V: np.ndarray  # 7 × N_h
+    rms: float
+    nfev: int
+    Z_M: Const
+
+    @property
+    def theta(self) -> np.ndarray:
+        return np.concatenate([self.W.ravel(), self.V.ravel()])
+
+
+def _f_numpy(p: dict[str, float]):
+    f, _ = true_f(p)
+    return sp.lambdify(X_SYMS, list(f), modules=["numpy"])
+
+
+def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec) -> Fit:
+    """W, V of (12) by SciPy least squares (Levenberg–Marquardt, analytic Jacobian) on seeded uniform samples of
+    U_x, with a small ridge on Z; V starts seeded, W by linear least squares at that V."""
+    rng = np.random.default_rng(spec.fit_seed)
+    X = sample_box(rng, U_x, spec.fit_samples, 0.1)
+    F = np.column_stack([np.broadcast_to(v, (len(X),)) for v in _f_numpy(p)(*X.T)])
+    half = np.array([(hi - lo) / 2 for lo, hi in U_x])
+    mid = np.array([(hi + lo) / 2 for lo, hi in U_x])
+    V0 = np.vstack([np.zeros((1, nh)), rng.normal(0, 1, (6, nh)) / half[:, None] / math.sqrt(6)])
+    V0[0] = -mid @ V0[1:] + rng.uniform(-1, 1, nh)
+    _, _, _, _, _, H = _net(np.concatenate([np.zeros((nh + 1) * 2), V0.ravel()]), X, nh)
+    W0 = np.linalg.lstsq(H, F, rcond=None)[0]
+    lam = math.sqrt(spec.ridge)
+    n = len(X)
+    scale = 1 / math.sqrt(n)
+
+    def res(th):
+        Y, *_ = _net(th, X, nh)
+        return np.concatenate([((Y - F) * scale).ravel(), lam * th])
+
+    def jac(th):
+        Y, W, V, Xa, S, H = _net(th, X, nh)
+        nw = (nh + 1) * 2
+        J = np.zeros((n, 2, len(th)))
+        for k in range(2):
+            J[:, k, k:nw:2] = H  # ∂y_k/∂W_{jk}
+            dS = S * (1 - S) * W[1:, k]  # ∂y_k/∂z_j
+            J[:, k, nw:] = (Xa[:, :, None] * dS[:, None, :]).reshape(n, -1)  # ∂y_k/∂V_{ij}
+        return np.vstack([J.reshape(2 * n, -1) * scale, lam * np.eye(len(th))])
+
+    sol = least_squares(res, np.concatenate([W0.ravel(), V0.ravel()]), jac=jac, method="lm", max_nfev=60,
+                        xtol=1e-10, ftol=1e-10)
+    th = sol.x
+    Y, W, V, *_ = _net(th, X, nh)
+    rms = float(np.sqrt(np.mean(np.sum((Y - F) ** 2, axis=1))))
+    zm = float(np.linalg.norm(th))
+    return Fit(W.copy(), V.copy(), rms, int(sol.nfev),
+               Const("Z_M", zm, f"‖Z‖_F of the fitted ideal weights (SciPy least_squares, {spec.fit_samples} seeded "
+                     f"samples of U_x, seed {spec.fit_seed}, ridge {spec.ridge:g})", "exact", "A1, 12",
+                     "Z = diag{W, V}, ‖Z‖_F² = ‖W‖_F² + ‖V‖_F²"))
+
+
+def nn_symbolic(fit: Fit) -> sp.Matrix:
+    xa = sp.Matrix([1, *X_SYMS])
+    z = sp.Matrix(fit.V).T * xa
+    h = sp.Matrix([1, *[1 / (1 + sp.exp(-zi)) for zi in z]])
+    return sp.Matrix(fit.W).T * h
+
+
+# ------------------------------------------------------------------------------ 3. ε_N
+@dataclass
+class EpsResult:
+    sampled: float
+    lower: Const  # sampling + IPOPT
+    falsification: MethodResult
+    cert: MethodResult
+    cert_bound: float
+    value: Const  # what the bounds use
+
+
+def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> EpsResult:
+    fn = _f_numpy(p)
+    rng = np.random.default_rng(spec.fit_seed + 1)
+    X = sample_box(rng, U_x, spec.eps_samples)
+    F = np.column_stack([np.broadcast_to(v, (len(X),)) for v in fn(*X.T)])
+    Y, *_ = _net(fit.theta, X, nh)
+    err = np.linalg.norm(Y - F, axis=1)
+    order = np.argsort(-err)
+    sampled = float(err[order[0]])
+    f, _ = true_f(p)
+    r = f - nn_symbolic(fit)
+    err2 = sum(v**2 for v in r)
+    base = Inequality("t1.eps", ("12",), "‖f(x) − Wᵀσ(Vᵀx)‖ < ε on U_x", X_SYMS, sp.Float(sampled**2) - err2,
+                      tuple(U_x), expected=None)
+    fals = falsification(base, [X[i] for i in order[: spec.eps_starts]], spec.fit_seed)
+    wm = fals.worst_margin if fals.worst_margin is not None else 0.0
+    lower = math.sqrt(max(sampled**2 - min(wm, 0.0), sampled**2))
+    bound = spec.cert_factor * lower
+    claim = replace(base, id="t1.eps-cert", statement=f"‖f(x) − Wᵀσ(Vᵀx)‖ < {bound:.4g} on U_x",
+                    margin=sp.Float(bound**2) - err2, expected="holds")
+    cert = certificate(claim, max_boxes=spec.cert_boxes)
+    lo = Const("ε_N (lower)", lower, f"max of {spec.eps_samples} seeded samples of U_x, then IPOPT from the "
+               f"{spec.eps_starts} worst ({fals.detail.split(';')[0]})", "statistical", "12")
+    if cert.verdict == "holds":
+        value = Const("ε_N", bound, f"Arb branch and bound: ‖f − NN‖ < {spec.cert_factor:g}·(lower bound) proved on "
+                      f"U_x in {cert.samples} boxes", "sound", "12")
+    else:
+        why = "cap reached" if cert.extra.get("cap_reached") else cert.verdict
+        value = Const("ε_N", lower, f"the sampled lower bound: the Arb certificate of ‖f − NN‖ < "
+                      f"{spec.cert_factor:g}·(lower bound) is {cert.verdict} on the 6-D U_x ({cert.samples} boxes, "
+                      f"{why}, certified fraction {cert.fractions['certified']:.3g} of the volume)",
+                      "statistical", "12")
+    return EpsResult(sampled, lo, fals, cert, bound, value)
+
+
+# ------------------------------------------------------------------------------ 4.–5. constants and bounds
+def d_M(p: dict[str, float]) -> Const:
+    dist = max(abs(p["dist_1"]), abs(p["dist_2"]))  # ‖(a sin ωt, b cos ωt)‖ ≤ max(|a|, |b|), reached
+    coul = math.hypot(p["fc_1"], p["fc_2"])  # |fc tanh(·)| < |fc|
+    return Const("d_M", dist + coul, "sup_t ‖τ̄_d(t)‖ = max(|dist_1|, |dist_2|) plus ‖(fc_1, fc_2)‖ (Coulomb "
+                 "friction, not in the NN's target)", "exact", "A2, 9",
+                 f"{dist:g} + √({p['fc_1']:g}² + {p['fc_2']:g}²)")
+
+
+def lemma_constants(eps: Const, dM: Const, ZM: Const, c1: Const, c2: Const, nh: int) -> dict[str, Const]:
+    """Lemmas 2–3 as in Lewis et al. (1996): ‖σ(Vᵀx) − σ(V̂ᵀx)‖ ≤ √N_h (each hidden output in (0, 1), the bias
+    entries cancel), ‖σ̂′‖₂ ≤ 1/4 (44), ‖W‖_F, ‖V‖_F ≤ Z_M, ‖W̃‖_F, ‖Ṽ‖_F ≤ ‖Z̃‖_F and Lemma 1's ‖x‖ ≤ c1 + c2‖e_c‖:
+    ‖O‖ ≤ c3 + (1/4)‖Z̃‖_F(c1 + c2‖e_c‖) (35), ‖W̃ᵀσ̂′Vᵀx‖ ≤ (1/4)Z_M‖Z̃‖_F(c1 + c2‖e_c‖), so (40) holds with
+    C0 = ε_N + d_M + c3Z_M, C1 = c1Z_M/2, C2 = c2Z_M/2."""
+    c3 = math.sqrt(nh)
+    g = weakest(eps.guarantee, dM.guarantee, ZM.guarantee)
+    gc = weakest(ZM.guarantee, c1.guarantee, c2.guarantee)
+    return {
+        "c3": Const("c3", c3, "√N_h: the N_h hidden outputs differ by less than 1 each", "exact", "35, 32, 10b",
+                    "√N_h"),
+        "c4": Const("c4", c1.value / 4, "c1·‖σ̂′‖₂ with ‖σ̂′‖₂ ≤ 1/4", gc, "35, 44, 34", "c1/4"),
+        "c5": Const("c5", c2.value / 4, "c2·‖σ̂′‖₂", gc, "35, 44, 34", "c2/4"),
+        "C0": Const("C0", eps.value + dM.value + c3 * ZM.value, "Lemma 3", g, "40, 39, 12, A2",
+                    f"ε_N + d_M + c3·Z_M = {eps.value:.4g} + {dM.value:.4g} + {c3:.4g}·{ZM.value:.4g}"),
+        "C1": Const("C1", c1.value * ZM.value / 2, "Lemma 3: (1/4)Z_M c1 from W̃ᵀσ̂′Vᵀx and from WᵀO", gc, "40, 39",
+                    f"c1·Z_M/2 = {c1.value:.4g}·{ZM.value:.4g}/2"),
+        "C2": Const("C2", c2.value * ZM.value / 2, "Lemma 3: (1/4)Z_M c2, twice", gc, "40, 39",
+                    f"c2·Z_M/2 = {c2.value:.4g}·{ZM.value:.4g}/2"),
+    }
+
+
+def bounds(K: Const, kap: float, C0: Const, C1: Const, ZM: Const, p: dict[str, float]) -> dict[str, Const]:
+    sub = {ly.K4min: K.value, ly.C0: C0.value, ly.C1: C1.value, kappa: kap, Z_M: ZM.value}
+    g = weakest(C0.guarantee, C1.guarantee, ZM.guarantee)
+    C3 = float(ly.C3().xreplace(sub))
+    bc = float(ly.b_c().xreplace(sub))
+    bz = float(ly.b_z().xreplace(sub))
+    gains = {k1: p["k1"], k2: p["k2"], k3: p["k3"]}
+    b13_per = float(ly.b13().xreplace(gains).xreplace({ly.r_c: 1}))
+    return {
+        "C3": Const("C3", C3, "(56)", g, "56", f"(Z_M + C1/κ)/2 = ({ZM.value:.4g} + {C1.value:.4g}/{kap:g})/2"),
+        "b_c": Const("b_c", bc, "(56)", g, "56",
+                     f"(κC3² + C0)/K4min = ({kap:g}·{C3:.4g}² + {C0.value:.4g})/{K.value:g}"),
+        "b_z": Const("b_z", bz, "(57)", g, "57",
+                     f"C3 + √(C3² + C0/κ) = {C3:.4g} + √({C3:.4g}² + {C0.value:.4g}/{kap:g})"),
+        "b13/‖e_c‖": Const("b13/‖e_c‖", b13_per, "(67) with the Q, P read off (62)–(63)", "exact", "63, 67",
+                           f"‖P‖₂/λ_min(Q) = {float(ly.norm2_P().xreplace(gains)):g}/"
+                           f"{float(ly.lambda_min_Q().xreplace(gains)):g}"),
+        "b13": Const("b13", b13_per * bc, "(67) at ‖e_c‖ = b_c", g, "67, 56", f"{b13_per:.4g}·b_c"),
+    }
+
+
+u_c, u_z = sp.symbols("u_c u_z", nonnegative=True)
+
+
+def claim_55_57_scaled(consts: dict[str, float], slack: float) -> Inequality:
+    """`lyapunov_claims.claim_55_57` in the scaled variables u_c = ‖e_c‖/b_c, u_z = ‖Z̃‖_F/b_z and with its margin
+    divided by κC3² + C0 (exact binary rationals: the same claim, a bijection of its box), so that the branch and
+    bound splits the box evenly however large b_c and b_z are (it splits the widest side first)."""
+    base = claim_55_57(consts, slack)
+    (_, hi_c), (_, hi_z) = base.domain
+    sc_c, sc_z = sp.Rational(hi_c / 10), sp.Rational(hi_z / 3)
+    sub = {ly.r_c: sc_c * u_c, ly.z: sc_z * u_z}
+    norm = sp.Rational(consts["kappa"] * float(ly.C3().xreplace(
+        {Z_M: consts["Z_M"], ly.C1: consts["C1"], kappa: consts["kappa"]})) ** 2 + consts["C0"])
+    return replace(base, variables=(u_c, u_z), margin=sp.expand(base.margin.xreplace(sub) / norm),
+                   premise=base.premise.xreplace(sub), domain=((0.0, 10.0), (0.0, 3.0)),
+                   statement=base.statement + " (in u_c = ‖e_c‖/b_c, u_z = ‖Z̃‖_F/b_z, margin ÷ (κC3² + C0))")
+
+
+def dominating(bc_terms: dict[str, float]) -> str:
+    return max(bc_terms, key=bc_terms.get)
+
+
+# ------------------------------------------------------------------------------ 6. against the run
+def run_inputs(sc: Scenario, p: dict[str, float], tr: Trajectory) -> np.ndarray:
+    """x of (27) along the run: ν from the state, ν_c from the outputs, ν̇_c from (22) at the logged e_p, v_r."""
+    ep = tr.out["e_p"]
+    on = np.linalg.norm(ep, axis=1) >= p["eps"] if p["eps"] > 0 else np.ones(len(tr.t), bool)
+    g = np.where(on, np.sin(tr.t), 0.0)
+    gd = np.where(on, np.cos(tr.t), 0.0)
+    xr = tr.X[:, 5]
+    vr = -p["k5"] * xr + g
+    ec = tr.out["e_c"]
+    f = sp.lambdify(P_SYMS[:5] + P_SYMS[6:], list(input_map(p)), modules=[NUMPY_FUNCS, "numpy"])
+    cols = f(ep[:, 0], ep[:, 1], ep[:, 2], vr, gd, ec[:, 0], ec[:, 1])
+    return np.column_stack([np.broadcast_to(c, (len(tr.t),)) for c in cols])
+
+
+def _stays_after(t: np.ndarray, inside: np.ndarray) -> float | None:
+    if not inside[-1]:
+        return None
+    out = np.where(~inside)[0]
+    return float(t[out[-1] + 1]) if len(out) else 0.0
+
+
+def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per: float) -> dict:
+    ecn = np.linalg.norm(tr.out["e_c"], axis=1)
+    nw = (nh + 1) * 2
+    Zhat = tr.X[:, 6:6 + nw + 7 * nh]
+    zt = np.linalg.norm(Zhat - fit.theta[None, :], axis=1)
+    e13 = np.linalg.norm(tr.out["e_p"][:, [0, 2]], axis=1)
+    b13t = b13_per * ecn
+    rows = {}
+    for name, actual, bound in (("‖e_c‖ vs b_c", ecn, np.full_like(ecn, bc)),
+                                ("‖Z̃‖_F vs b_z", zt, np.full_like(zt, bz)),
+                                ("‖e13‖ vs b13(‖e_c(t)‖)", e13, b13t)):
+        inside = actual <= bound
+        ratio = np.where(bound > 0, actual / np.where(bound > 0, bound, 1), np.inf)
+        half = tr.t >= tr.t[-1] / 2
+        rows[name] = {"max_actual": _round(float(actual.max())), "stays_inside_after": _stays_after(tr.t, inside),
+                      "fraction_inside": _round(float(inside.mean()), 4),
+                      "max_ratio": _round(float(ratio.max())),
+                      "max_ratio_second_half": _round(float(ratio[half].max()))}
+    return {"rows": rows, "series": {"t": tr.t, "ec": ecn, "zt": zt, "e13": e13, "b13": b13t}}
+
+
+# ------------------------------------------------------------------------------ the whole theorem
+@dataclass
+class Theorem1Result:
+    scenario: Scenario
+    spec: SetSpec
+    values: dict[str, float]
+    cset: CompactSet
+    envelope: list[tuple[float, float]]
+    fit: Fit
+    eps: EpsResult
+    constants: dict[str, Const]
+    bounds: dict[str, Const]
+    claim: MethodResult | None
+    findings: list[str]
+    run: dict | None
+    design: dict | None
+    seconds: dict[str, float] = field(default_factory=dict)  # measured, printed, never committed
+
+    def files(self) -> dict[str, str | bytes]:
+        """The report set (report.md, results.json, bounds.png, set.png) as file name -> content."""
+        from .theorem1_report import files
+
+        return files(self)
+
+
+def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = None):
+    """Steps 1–5 without the simulation: the set, the fit, ε_N and the constants (fast enough for tests)."""
+    seconds = {} if seconds is None else seconds
+    p = design_values(sc)
+    nh = sc.n_hidden
+    t0 = time.perf_counter()
+    cset = compact_set(sc, p, spec)
+    seconds["set"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    fit = fit_weights(p, cset.U_x, nh, spec)
+    seconds["fit"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    eps = epsilon_N(p, cset.U_x, fit, nh, spec)
+    seconds["eps_lower"] = eps.falsification.seconds
+    seconds["eps_certificate"] = eps.cert.seconds
+    seconds["eps"] = time.perf_counter() - t0
+    dM = d_M(p)
+    K = Const("K4min", min(p["k4_1"], p["k4_2"]), "smallest singular value of K4 = diag(k4_1, k4_2)", "exact", "51, A5")
+    kap = Const("κ", p["kappa"], "the design's e-modification gain", "exact", "43")
+    consts = {"c1": cset.c1, "c2": cset.c2, "Z_M": fit.Z_M, "ε_N": eps.value, "d_M": dM, "K4min": K, "κ": kap}
+    consts |= lemma_constants(eps.value, dM, fit.Z_M, cset.c1, cset.c2, nh)
+    bnds = bounds(K, p["kappa"], consts["C0"], consts["C1"], fit.Z_M, p)
+    return p, cset, fit, eps, consts, bnds
+
+
+def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True) -> Theorem1Result:
+    seconds: dict[str, float] = {}
+    p, cset, fit, eps, consts, bnds = constants(sc, spec, seconds)
+    nh = sc.n_hidden
+    K, kap, ZM, C0, C1, C2 = (consts[k].value for k in ("K4min", "κ", "Z_M", "C0", "C1", "C2"))
+    bc, bz, b13_per = bnds["b_c"].value, bnds["b_z"].value, bnds["b13/‖e_c‖"].value
+    t0 = time.perf_counter()
+    cres = certificate(claim_55_57_scaled({"K4min": K, "C0": C0, "C1": C1, "kappa": kap, "Z_M": ZM}, spec.slack))
+    seconds["claim_55_57"] = time.perf_counter() - t0
+    findings = _findings(p, consts, bnds, cset, spec)
+    env, run, design = None, None, None
+    if simulate_run:
+        t0 = time.perf_counter()
+        tr = simulate(sc, "nn")
+        xs = run_inputs(sc, p, tr)
+        env = [(float(a), float(b)) for a, b in zip(xs.min(axis=0), xs.max(axis=0), strict=True)]
+        run = against_run(tr, fit, nh, bc, bz, b13_per)
+        run["max_ec"] = float(run["series"]["ec"].max())
+        seconds["run"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        design = design_direction(sc, consts, bnds, spec)
+        seconds["design"] = time.perf_counter() - t0
+    return Theorem1Result(sc, spec, p, cset, env or [], fit, eps, consts, bnds, cres, findings, run, design, seconds)
+
+
+def _findings(p, consts, bnds, cset: CompactSet, spec: SetSpec) -> list[str]:
+    out = []
+    K, kap, ZM = consts["K4min"].value, consts["κ"].value, consts["Z_M"].value
+    C0, C1, C2 = consts["C0"].value, consts["C1"].value, consts["C2"].value
+    C3 = bnds["C3"].value
+    bc, bz = bnds["b_c"].value, bnds["b_z"].value
+    terms = {"κ·(Z_M/2)²/K4min": kap * (ZM / 2) ** 2 / K, "κ·(C1/(2κ))²/K4min": C1**2 / (4 * kap) / K,
+             "cross term Z_M·C1/(2K4min)": ZM * C1 / 2 / K, "C0/K4min": C0 / K}
+    dom = dominating(terms)
+    c0_terms = {"ε_N": consts["ε_N"].value, "d_M": consts["d_M"].value, "c3·Z_M": consts["c3"].value * ZM}
+    if bc >= spec.ec_max:
+        out.append(f"b_c = {bc:.4g} ≥ E_c = {spec.ec_max:g}, the bound on ‖e_c‖ that U_x was built with: the bound is "
+                   f"vacuous on this set (the argument does not close); dominating term of b_c: {dom} = "
+                   f"{terms[dom]:.4g} (C3 = {C3:.4g}, C1/κ = {C1 / kap:.4g}); of C0: {dominating(c0_terms)}")
+    else:
+        out.append(f"b_c = {bc:.4g} < E_c = {spec.ec_max:g}: the bound closes on the set; largest term {dom}")
+    out.append(f"b_z = {bz:.4g} against ‖Z‖_F = Z_M = {ZM:.4g} of the fitted weights: "
+               + ("vacuous (larger than the distance from Ẑ = 0 to Z by a factor "
+                  f"{bz / ZM:.3g})" if bz > ZM else "below Z_M"))
+    if p["K_z"] <= C2:
+        out.append(f"(42) K_z > C2 fails: the design's K_z = {p['K_z']:g}, C2 = {C2:.4g}; Theorem 1's hypothesis "
+                   "is not met by the design, so its conclusion is not guaranteed for the simulated run")
+    if p["Z_M"] < ZM:
+        out.append(f"the design's Z_M = {p['Z_M']:g} in (41) is below ‖Z‖_F = {ZM:.4g} of the fitted ideal weights "
+                   "(Assumption 1 asks Z_M ≥ ‖Z‖_F)")
+    return out
+
+
+# ------------------------------------------------------------------------------ 7. design direction
+def design_direction(sc: Scenario, consts: dict[str, Const], bnds: dict[str, Const], spec: SetSpec) -> dict:
+    """(56) in K4min and κ: κC3² = (κZ_M² + 2Z_MC1 + C1²/κ)/4 is least at κ* = C1/Z_M, where it is Z_M·C1;
+    so b_c < target needs K4min > (κC3² + C0)/target at the design's κ, and > (Z_MC1 + C0)/target at κ*."""
+    ZM, C0, C1, C2, kap = (consts[k].value for k in ("Z_M", "C0", "C1", "C2", "κ"))
+    target = spec.target_bc
+    k_star = C1 / ZM
+    K_design_kappa = (kap * bnds["C3"].value ** 2 + C0) / target
+    K_best = (ZM * C1 + C0) / target
+    out = {"target_b_c": target, "kappa_star": _round(k_star), "K4min_at_design_kappa": _round(K_design_kappa),
+           "K4min_at_kappa_star": _round(K_best), "K_z_needed": _round(C2),
+           "formula": "κ* = C1/Z_M; K4min > (Z_M·C1 + C0)/target (56)"}
+    # a simulation at that gain: RK4 with dt·(K4min + K_z(‖Ẑ‖ + Z_M))/min(m, I) ≤ 1, horizon 1 s, within 50 000 steps
+    p = sc.param_values()
+    stiff = (K_best + C2 * 1.01 * (2 * ZM)) / min(p["m"], p["I"] + p["d"] ** 2 * p["m"])
+    dt = min(sc.dt, 1.0 / stiff)
+    horizon = 1.0
+    steps = horizon / dt
+    if steps > 50_000:
+        out["simulation"] = {"done": False, "reason": f"the gain needs dt ≤ {dt:.3g} s for RK4 (stiffness "
+                             f"{stiff:.3g} 1/s), {steps:.3g} steps for 1 s: beyond the 50 000-step budget"}
+    else:
+        from dataclasses import replace as dc_replace
+        params = dict(sc.params) | {"k4_1": K_best, "k4_2": K_best, "kappa": k_star, "K_z": 1.01 * C2, "Z_M": ZM}
+        s2 = dc_replace(sc, params=params, horizon=horizon, dt=dt, log_every=max(1, int(round(0.01 / dt))))
+        tr = simulate(s2, "nn")
+        ecn = np.linalg.norm(tr.out["e_c"], axis=1)
+        out["simulation"] = {"done": True, "dt": _round(dt), "horizon": horizon, "max_ec": _round(float(ecn.max())),
+                             "final_ec": _round(float(ecn[-1])),
+                             "finite": bool(np.isfinite(tr.X).all())}
+    return out

@@ -1,0 +1,196 @@
+"""`nnstab theorem`: the files of one design's Theorem 1 report (report.md, results.json, figures)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from ..simulation.figures import STYLE, png_bytes
+from .theorem1 import X_NAMES, Theorem1Result, _round
+
+FILES = ("report.md", "results.json", "bounds.png", "set.png")
+
+
+def _g(v: float | None) -> str:
+    return "—" if v is None else f"{v:.4g}"
+
+
+def _t(v: float | None) -> str:
+    return "never (outside at the end)" if v is None else f"{v:.3g} s"
+
+
+def results_json(r: Theorem1Result) -> dict:
+    c = r.claim
+    return {
+        "scenario": r.scenario.name,
+        "set": {"spec": {k: getattr(r.spec, k) for k in r.spec.__dataclass_fields__},
+                "primitives": {k: [_round(a), _round(b)] for k, (a, b) in r.cset.primitives.items()},
+                "level_V60": _round(r.cset.level), "enclosure_boxes": r.cset.boxes,
+                "U_x": {n: [_round(a), _round(b)] for n, (a, b) in zip(X_NAMES, r.cset.U_x, strict=True)},
+                "visited": {n: [_round(a), _round(b)] for n, (a, b) in zip(X_NAMES, r.envelope, strict=True)}},
+        "fit": {"rms": _round(r.fit.rms), "nfev": r.fit.nfev, "W": np.round(r.fit.W, 8).tolist(),
+                "V": np.round(r.fit.V, 8).tolist()},
+        "epsilon_N": {"sampled_max": _round(r.eps.sampled), "lower": r.eps.lower.to_json(),
+                      "falsification": r.eps.falsification.to_json(), "certificate": r.eps.cert.to_json(),
+                      "certificate_bound": _round(r.eps.cert_bound), "used": r.eps.value.to_json()},
+        "constants": {k: v.to_json() for k, v in r.constants.items()},
+        "bounds": {k: v.to_json() for k, v in r.bounds.items()},
+        "claim_55_57": None if c is None else c.to_json(),
+        "findings": r.findings,
+        "run": None if r.run is None else r.run["rows"],
+        "design_direction": r.design,
+    }
+
+
+def _const_rows(items) -> list[str]:
+    rows = ["| constant | value | formula | equations | method | guarantee |", "|---|---|---|---|---|---|"]
+    for c in items:
+        rows.append(f"| {c.name} | {c.value:.4g} | {c.formula or '—'} | {c.equations} | {c.method} | `{c.guarantee}` |")
+    return rows
+
+
+def markdown(r: Theorem1Result) -> str:
+    sc, s = r.scenario, r.spec
+    k = r.constants
+    b = r.bounds
+    L = [f"# Theorem 1 in numbers: {sc.name}", "",
+         f"{sc.description}", "",
+         "Every constant of Theorem 1 (§3.3) computed for this design, with its method and guarantee label "
+         "(`exact`, `sound`, `statistical`, `falsification`); a bound takes the weakest label of its inputs. "
+         "Reproduce with `nnstab theorem " + sc.name + "` (the timings are printed, not committed).", "",
+         "## 1. The compact set U_x (Lemma 1, (34))", "",
+         f"Primitives P (stated choices): e_p in the box around the level set V(60) ≤ {r.cset.level:.4g} through "
+         f"e_p(0) (level factor {s.level:g}); |x_r| ≤ max(|x_r(0)|, 1/k5) by (23b) with |g| ≤ 1, hence "
+         "|v_r| ≤ k5·max(|x_r(0)|, 1/k5) + 1 (23a) and v̇_r = −k5v_r + ġ with |ġ| ≤ 1; "
+         f"|e4|, |e5| ≤ E_c = {s.ec_max:g} (a choice, checked against b_c below); SincD(e3) of (22) enclosed by "
+         "|SincD(e3)| ≤ |e3|/3.", "",
+         "| primitive | range |", "|---|---|"]
+    what = {"c_g": "ġ of (23c), v̇_r = −k5v_r + ġ", "s_D": "stands for SincD(e3) in (22)"}
+    L[-2:] = ["| primitive | range | note |", "|---|---|---|"]
+    L += [f"| {n} | [{lo:.4g}, {hi:.4g}] | {what.get(n, '')} |" for n, (lo, hi) in r.cset.primitives.items()]
+    L += ["", f"U_x is the box hull of x = [ν, ν_c, ν̇_c] of (27) over P, enclosed with Arb balls on a grid of "
+          f"{r.cset.boxes} boxes (`sound`; x is linear in e_c, so e_c is not split). Beside it, the envelope the "
+          "simulated run of the NN controller visits:", "",
+          "| x | U_x (sound hull) | visited by the run | visited / U_x half-width |", "|---|---|---|---|"]
+    for n, (lo, hi), (a, bb) in zip(X_NAMES, r.cset.U_x, r.envelope or [(np.nan, np.nan)] * 6, strict=True):
+        frac = max(abs(a), abs(bb)) / max(abs(lo), abs(hi))
+        L.append(f"| {n} | [{lo:.4g}, {hi:.4g}] | [{a:.4g}, {bb:.4g}] | {frac:.3g} |")
+    L += ["", "## 2. Ideal weights W, V (Assumption 1)", "",
+          f"The NN target is f(x) of (26) at the true plant without its Coulomb part: M̄ν̇_c + V̄_m(ω)ν_c + F̄_visc(ν) "
+          f"(the Coulomb friction |fc·tanh(v/v_s)| < |fc| is bounded and counted in d_M). Fitted with the design's "
+          f"N_h = {sc.n_hidden} sigmoid neurons and the layout of (10), (27) by SciPy `least_squares` (Levenberg–"
+          f"Marquardt, analytic Jacobian) on {s.fit_samples} seeded uniform samples of U_x (seed {s.fit_seed}), "
+          f"ridge {s.ridge:g} on Z: "
+          f"{r.fit.nfev} evaluations, RMS residual {r.fit.rms:.4g}, Z_M = ‖Z‖_F = {k['Z_M'].value:.4g} (`exact`: "
+          "the norm of the weights that the next step measures ε_N for).", "",
+          "## 3. ε_N of (12) on U_x", "",
+          f"- lower bound: max of {s.eps_samples} seeded samples of U_x = {r.eps.sampled:.4g}, then IPOPT "
+          f"(`methods.falsification` of ‖f − NN‖ < {r.eps.sampled:.4g}) from the {s.eps_starts} worst samples: "
+          f"{r.eps.lower.value:.4g} (`statistical`; "
+          + ("IPOPT found larger errors than the samples" if r.eps.falsification.verdict == "fails"
+             else "IPOPT found no larger error than the samples") + ")",
+          f"- sound upper bound: `methods.certificate` (Arb branch and bound) of ‖f − NN‖ < "
+          f"{s.cert_factor:g}·{r.eps.lower.value:.4g} = {r.eps.cert_bound:.4g} on the 6-D U_x with a cap of "
+          f"{s.cert_boxes} boxes: **{r.eps.cert.verdict}** ({r.eps.cert.samples} boxes; "
+          + ", ".join(f"{kk} {v:.3g}" for kk, v in (r.eps.cert.fractions or {}).items()) + ")",
+          f"- used: ε_N = {k['ε_N'].value:.4g}, `{k['ε_N'].guarantee}` — {k['ε_N'].method}", "",
+          "## 4. The other constants (Lemmas 1–3, (40))", "",
+          "Lemma 2 and 3 as in Lewis et al. (1996): ‖σ(Vᵀx) − σ(V̂ᵀx)‖ ≤ √N_h, ‖σ̂′‖₂ ≤ 1/4 (44), ‖W‖_F, ‖V‖_F ≤ Z_M, "
+          "‖W̃‖_F, ‖Ṽ‖_F ≤ ‖Z̃‖_F and Lemma 1's ‖x‖ ≤ c1 + c2‖e_c‖ give ‖O(Ṽᵀx)‖ ≤ c3 + c4‖Ṽ‖_F + c5‖Ṽ‖_F‖e_c‖ (35) "
+          "and, term by term in w of (39), ‖w‖ ≤ C0 + C1‖Z̃‖_F + C2‖Z̃‖_F‖e_c‖ (40) with C0 = ε_N + d_M + c3Z_M, "
+          "C1 = c1Z_M/2, C2 = c2Z_M/2.", ""]
+    L += _const_rows(k[n] for n in ("c1", "c2", "Z_M", "ε_N", "d_M", "c3", "c4", "c5", "C0", "C1", "C2", "K4min", "κ"))
+    L += ["", "## 5. The bounds (56), (57), (67)", ""]
+    L += _const_rows(b[n] for n in ("C3", "b_c", "b_z", "b13/‖e_c‖", "b13"))
+    L += ["", "For ‖e_p‖: (67) bounds e13 = (e1, e3) only, ultimately ‖e13‖ ≤ b13(‖e_c‖) ≤ b13(b_c) as the paper "
+          "reads it; e2 is not in V̇'s negative part, so (67) says nothing of it.", "", "Findings:", ""]
+    L += [f"- {f}" for f in r.findings]
+    if r.claim is not None:
+        c = r.claim
+        L += ["", f"Claim `{c.claim.id}` — {c.claim.statement} — through the sound certificate "
+              f"(`methods.certificate`, {c.technique}): **{c.verdict}** ({c.detail}).", ""]
+    if r.run is not None:
+        L += ["## 6. Held against the simulated run (NN controller)", "",
+              "‖Z̃(t)‖_F is measured against the fitted Z (ideal weights are not unique: any permutation of the hidden "
+              "neurons is as ideal). Ratio = actual/bound (how conservative the theorem is).", "",
+              "| comparison | max actual | stays inside after | fraction of time inside | max ratio | "
+              "max ratio, second half |", "|---|---|---|---|---|---|"]
+        for name, row in r.run["rows"].items():
+            L.append(f"| {name} | {_g(row['max_actual'])} | {_t(row['stays_inside_after'])} | "
+                     f"{row['fraction_inside']:.3g} | {_g(row['max_ratio'])} | {_g(row['max_ratio_second_half'])} |")
+        L += ["", "![bounds](bounds.png)", "", "![set](set.png)", ""]
+    if r.design is not None:
+        d = r.design
+        L += ["## 7. Design direction", "",
+              f"K4 does not enter C0–C2 (U_x is fixed by the set's choices), so (56) gives b_c < {d['target_b_c']:g} "
+              f"for K4min > (κC3² + C0)/target = {_g(d['K4min_at_design_kappa'])} at the design's κ; "
+              f"κC3² is least at κ* = C1/Z_M = {_g(d['kappa_star'])}, where it is Z_M·C1, so the smallest gain is "
+              f"K4min > (Z_M·C1 + C0)/target = {_g(d['K4min_at_kappa_star'])} at κ*; (42) then needs "
+              f"K_z > C2 = {_g(d['K_z_needed'])}.", ""]
+        sim = d["simulation"]
+        if sim["done"]:
+            L.append(f"Simulated at that gain for {sim['horizon']:g} s with dt = {sim['dt']:.3g} s: max ‖e_c‖ = "
+                     f"{_g(sim['max_ec'])}, final ‖e_c‖ = {_g(sim['final_ec'])}, finite: {sim['finite']}.")
+        else:
+            L.append(f"Not simulated: {sim['reason']}.")
+        L.append("")
+    return "\n".join(L)
+
+
+def bounds_png(r: Theorem1Result) -> bytes:
+    import matplotlib.pyplot as plt
+
+    s = r.run["series"]
+    t = s["t"]
+    with plt.rc_context(STYLE):
+        fig, axs = plt.subplots(3, 1, figsize=(6, 7), sharex=True)
+        axs[0].semilogy(t, np.maximum(s["ec"], 1e-12), lw=0.9, label="‖e_c(t)‖")
+        axs[0].axhline(r.bounds["b_c"].value, color="r", ls="--", lw=0.9, label=f"b_c = {r.bounds['b_c'].value:.3g}")
+        axs[1].semilogy(t, s["zt"], lw=0.9, label="‖Z̃(t)‖_F (fitted Z)")
+        axs[1].axhline(r.bounds["b_z"].value, color="r", ls="--", lw=0.9, label=f"b_z = {r.bounds['b_z'].value:.3g}")
+        axs[2].semilogy(t, np.maximum(s["e13"], 1e-12), lw=0.9, label="‖e13(t)‖")
+        axs[2].semilogy(t, np.maximum(s["b13"], 1e-12), "r--", lw=0.9, label="b13(‖e_c(t)‖) of (67)")
+        for ax in axs:
+            ax.legend(fontsize=7, loc="best")
+        axs[2].set_xlabel("t (s)")
+        axs[0].set_title(f"{r.scenario.name}: Theorem 1's bounds against the run")
+        return png_bytes(fig)
+
+
+def set_png(r: Theorem1Result) -> bytes:
+    import matplotlib.pyplot as plt
+
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        y = np.arange(len(X_NAMES))
+        for i, ((lo, hi), (a, b)) in enumerate(zip(r.cset.U_x, r.envelope, strict=True)):
+            h = max(abs(lo), abs(hi))
+            ax.plot([lo / h, hi / h], [i, i], color="0.7", lw=8, solid_capstyle="butt")
+            ax.plot([a / h, b / h], [i, i], color="tab:blue", lw=4, solid_capstyle="butt")
+        ax.set_yticks(y, X_NAMES)
+        ax.set_xlabel("fraction of U_x's half-width (grey: U_x, blue: visited by the run)")
+        ax.set_title(f"{r.scenario.name}: the compact set U_x and the run's envelope")
+        return png_bytes(fig)
+
+
+def files(r: Theorem1Result) -> dict[str, str | bytes]:
+    out: dict[str, str | bytes] = {"report.md": markdown(r),
+                                   "results.json": json.dumps(results_json(r), indent=2, ensure_ascii=False) + "\n"}
+    if r.run is not None:
+        out |= {"bounds.png": bounds_png(r), "set.png": set_png(r)}
+    return out
+
+
+def summary_lines(r: Theorem1Result) -> list[str]:
+    """What `nnstab theorem` prints: the constants, the bounds, the claim, the findings and the timings."""
+    name = r.scenario.name
+    out = [f"{name}: {c.name} = {c.value:.4g} [{c.guarantee}]" for c in (*r.constants.values(), *r.bounds.values())]
+    if r.claim is not None:
+        out.append(f"{name}: claim {r.claim.claim.id} (55)–(57) at these constants: {r.claim.verdict} "
+                   f"[{r.claim.guarantee}, {r.claim.technique}, {r.claim.samples} boxes]")
+    out.append(f"{name}: ε_N certificate: {r.eps.cert.verdict} after {r.eps.cert.samples} boxes "
+               f"({r.eps.cert.seconds:.2f} s)")
+    out += [f"{name}: finding: {f}" for f in r.findings]
+    out.append(f"{name}: times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in r.seconds.items()))
+    return out

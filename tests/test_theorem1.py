@@ -1,0 +1,139 @@
+"""Theorem 1 in numbers (issue #13): committed reports fresh, the numbers move with the plant, the sound
+pieces cover what sampling sees, the claim (55)–(57) is decided by the certificate and its mutant refused."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from functools import cache
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from nnstab_sym.cli import THEOREM_SCENARIOS, main
+from nnstab_sym.paths import verify_dir
+from nnstab_sym.simulation import scenario
+from nnstab_sym.verification import theorem1 as T
+from nnstab_sym.verification import theorem1_report as R
+from nnstab_sym.verification.methods import certificate
+
+COMMITTED = verify_dir() / "theorem1"
+
+
+def _load(name: str):
+    return scenario.load(verify_dir() / "scenarios" / f"{name}.toml")
+
+
+@cache
+def _result(name: str) -> T.Theorem1Result:
+    return T.theorem1(_load(name))
+
+
+@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+def test_committed_theorem1_report_is_fresh(name):
+    files = _result(name).files()
+    assert set(files) == set(R.FILES)
+    for fname, data in files.items():
+        committed = COMMITTED / name / fname
+        want = data.encode() if isinstance(data, str) else data
+        assert committed.is_file(), f"{committed} missing: run `nnstab theorem {name}`"
+        assert committed.read_bytes() == want, f"{committed} is stale: run `nnstab theorem {name}`"
+
+
+def test_no_unexpected_files_in_committed_theorem1():
+    present = {p.relative_to(COMMITTED).as_posix() for p in COMMITTED.rglob("*") if p.is_file()}
+    assert present == {f"{n}/{f}" for n in THEOREM_SCENARIOS for f in R.FILES}
+
+
+@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+def test_every_constant_has_a_method_and_a_label_and_the_claim_holds(name):
+    r = _result(name)
+    for c in (*r.constants.values(), *r.bounds.values()):
+        assert c.method and c.equations and c.guarantee in T.WEAKEST, c
+    # a bound is no stronger than its weakest input: ε_N is the sampled lower bound here
+    assert r.constants["ε_N"].guarantee == "statistical" and r.bounds["b_c"].guarantee == "statistical"
+    assert r.claim.method == "certificate" and r.claim.guarantee == "sound" and r.claim.verdict == "holds"
+    # the bound is vacuous on the set: said so, with its dominating term
+    assert any("vacuous" in f and "dominating term" in f for f in r.findings)
+    data = json.loads((COMMITTED / name / "results.json").read_text())
+    assert data["constants"]["C0"]["guarantee"] == "statistical"
+
+
+@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+def test_the_run_stays_inside_U_x_and_a_shrunk_set_does_not_hold_it(name):
+    r = _result(name)
+
+    def contains(box, env):
+        return all(lo <= a and b <= hi for (lo, hi), (a, b) in zip(box, env, strict=True))
+
+    assert contains(r.cset.U_x, r.envelope)
+    shrunk = [(lo / 20, hi / 20) for lo, hi in r.cset.U_x]  # mutant: the set without its margin
+    assert not contains(shrunk, r.envelope)
+
+
+def test_lemma1_constants_cover_samples_of_the_set():
+    """c1, c2 (Arb, sound) are ≥ what seeded samples of P give; a mutant c1 at a quarter of the value is not."""
+    sc = _load("paper-smooth")
+    p = T.design_values(sc)
+    spec = T.SetSpec()
+    cs = T.compact_set(sc, p, spec)
+    xm = T.input_map(p)
+    names = [s for s in T.P_SYMS if s != T.s_d]
+    f0 = sp.lambdify(names, list(xm.xreplace({T.e4: 0, T.e5: 0})), modules=[T.NUMPY_FUNCS, "numpy"])
+    fL = sp.lambdify(names, list(xm.jacobian([T.e4, T.e5])), modules=[T.NUMPY_FUNCS, "numpy"])
+    rng = np.random.default_rng(3)
+    X = T.sample_box(rng, [cs.primitives[str(s)] for s in names], 20_000)
+    n = len(X)
+    x0 = np.column_stack([np.broadcast_to(c, (n,)) for c in f0(*X.T)])
+    L = np.column_stack([np.broadcast_to(c, (n,)) for c in fL(*X.T)])
+    c1_sampled = float(np.sqrt(1 + (x0**2).sum(axis=1)).max())
+    c2_sampled = float(np.sqrt((L**2).sum(axis=1)).max())
+    assert c1_sampled <= cs.c1.value and c2_sampled <= cs.c2.value
+    assert not c1_sampled <= cs.c1.value / 4  # mutant: a c1 too small by 4 (the enclosure is ≈ 2× loose)
+
+
+def test_a_worse_fit_makes_epsilon_N_and_the_bounds_grow():
+    """Perturb the plant (heavier, centre of mass ahead of the axle: a bilinear V̄_m(ω)ν_c term, larger f):
+    the fit's residual, ε_N, C0 and the bounds grow — the numbers are computed, not constants."""
+    spec = T.SetSpec(eps_samples=20_000, cert_boxes=20)
+    base = _load("paper-smooth")
+    hard = replace(base, params={**base.params, "m": 30.0, "I": 15.0, "d": 0.3})
+    _, _, fit0, eps0, c0, b0 = T.constants(base, spec)
+    _, _, fit1, eps1, c1, b1 = T.constants(hard, spec)
+    assert fit1.rms > fit0.rms
+    assert eps1.lower.value > eps0.lower.value
+    assert c1["C0"].value > c0["C0"].value
+    for k in ("b_c", "b_z", "b13"):
+        assert b1[k].value > b0[k].value, k
+
+
+def test_scaled_claim_55_57_holds_and_its_mutant_fails():
+    r = _result("paper-smooth")
+    k = r.constants
+    consts = {"K4min": k["K4min"].value, "C0": k["C0"].value, "C1": k["C1"].value, "kappa": k["κ"].value,
+              "Z_M": k["Z_M"].value}
+    claim = T.claim_55_57_scaled(consts, 0.01)
+    assert certificate(claim).verdict == "holds"
+    # mutant: ‖Z̃‖_F > b_z/2 alone is claimed to make the brace positive (u_z = ‖Z̃‖_F/b_z)
+    mutant = replace(claim, premise=T.u_z - sp.Rational(1, 2), expected="fails")
+    bad = certificate(mutant)
+    assert bad.verdict == "fails" and bad.counterexample is not None
+
+
+def test_design_direction_follows_56():
+    r = _result("paper-smooth")
+    d = r.design
+    k = r.constants
+    assert d["kappa_star"] == pytest.approx(k["C1"].value / k["Z_M"].value, rel=1e-5)
+    want = (k["Z_M"].value * k["C1"].value + k["C0"].value) / r.spec.target_bc
+    assert d["K4min_at_kappa_star"] == pytest.approx(want, rel=1e-5)
+    assert d["K4min_at_kappa_star"] <= d["K4min_at_design_kappa"]
+
+
+@pytest.mark.parametrize("argv", [["theorem", "no-such-scenario"], ["theorem", "paper-smooth", "--target", "-1"],
+                                  ["theorem", "paper-exponential"]])
+def test_theorem_bad_input_is_one_line(argv, capsys, tmp_path):
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("nnstab: error: ")
