@@ -243,3 +243,19 @@ def test_cli_verify_reaches_the_run_or_one_line_exit_2(tmp_path_factory, monkeyp
         return
     assert rc == 2 and err.startswith("nnstab: error: ") and err.count("\n") == 1, (rc, err)
     assert not (d / "out").exists()
+
+
+def test_limits_are_overridden_only_explicitly():
+    from nnstab_sym import limits
+
+    big = {**SCENARIO, "sim": {"horizon": 5000.0, "dt": 0.001, "log_every": 1}}  # 5e6 rows: about 107 GiB estimated
+    with pytest.raises(UsageError, match="over the limit of 4 GiB"):
+        scenario.parse(big)
+    with limits.override(max_memory_gib=1000):
+        assert scenario.parse(big).memory_bytes() > 4 * 2**30
+    long = {**SCENARIO, "sim": {"horizon": 20000.0, "dt": 0.001, "log_every": 100000}}  # 2e7 steps, little memory
+    with pytest.raises(UsageError, match="RK4 steps is over the limit"):
+        scenario.parse(long)
+    with limits.override(allow_long=True):
+        assert scenario.parse(long).n_steps == 20_000_000
+    assert limits.current() == limits.Limits()  # restored
