@@ -158,3 +158,29 @@ def test_tracking_metrics_are_measured_on_the_error_the_loop_defines():
     after = tr.t >= 1.0
     assert np.isclose(m["rms_position_error_after_transient"], np.sqrt(np.mean(pos[after] ** 2)), rtol=1e-9)
     assert np.isclose(m["max_position_error_after_transient"], pos[after].max(), rtol=1e-9)
+
+
+def test_omni_scenarios_go_through_the_same_pipeline():
+    from nnstab_sym.simulation import integrate
+    from nnstab_sym.simulation import report as scenario_report
+    from nnstab_sym.simulation.scenario import parse
+
+    base = {"name": "o", "platform": "omni", "law": "tracking", "controllers": ["nn", "pd"],
+            "initial": {"pose": [0.0, -1.2, 0.3]}, "sim": {"horizon": 2.0, "reference_check": False},
+            "reference": {"kind": "circle", "radius": 1.0, "period": 20.0, "transient": 1.0}}
+    for bad, msg in (({"law": "smooth", "reference": None}, "only the tracking law"),
+                     ({"initial": {"pose": [0, 0, 0], "velocity": [0, 0]}}, "3 numbers on omni"),
+                     ({"params": {"eps": 0.1}}, "params.eps for platform omni")):
+        data = {k: v for k, v in (base | bad).items() if v is not None}
+        with pytest.raises(UsageError, match=msg):
+            parse(data)
+    sc = parse(base | {"params": {"m": 15.0}})
+    assert sc.velocity == (0.0, 0.0, 0.0) and sc.n_state == 3 + 3 + 3 * 11 + 10 * 10
+    x0 = integrate.initial_state(sc)
+    assert x0.shape == (sc.n_state,)
+    files, result = scenario_report.run(sc)
+    header = files["trajectory.csv"].splitlines()[0].split(",")
+    assert header[:7] == ["t", "x", "y", "theta", "v_x", "v_y", "omega"] and "tau_3" in header
+    m = result["controllers"]
+    assert m["nn"]["finite"] and m["pd"]["finite"] and m["nn"]["rms_position_error_after_transient"] is not None
+    assert "unknown" not in files["report.md"] and "`k4_3`" in files["report.md"]

@@ -61,6 +61,8 @@ def compiled_step(law: str, n_hidden: int = 10) -> ca.Function:
     CasADi Function with the signature of the VM's step: (x, t, dt, p) -> x_next.
 
     Pass it as ``step=`` to :func:`nnstab_sym.simulation.integrate.simulate`."""
+    if law not in ("smooth", "exponential"):
+        raise UsageError(f"the generated C is for the paper's laws smooth and exponential, not {law!r}")
     if n_hidden != 10:
         raise UsageError("the generated C is for N_h = 10")
     build = make(generated_dir(), generated_dir() / "build")

@@ -70,8 +70,12 @@ def torques_figure(t, tau: np.ndarray, title: str) -> Figure:
     """Fig. 7: applied torques, (–) right and (– –) left wheel."""
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(6, 3.2))
-        ax.plot(t, tau[:, 0], "-", lw=0.9, label="right")
-        ax.plot(t, tau[:, 1], "--", lw=0.9, label="left")
+        if tau.shape[1] == 2:
+            ax.plot(t, tau[:, 0], "-", lw=0.9, label="right")
+            ax.plot(t, tau[:, 1], "--", lw=0.9, label="left")
+        else:
+            for i in range(tau.shape[1]):
+                ax.plot(t, tau[:, i], lw=0.9, label=f"τ_{i + 1}")
         ax.set_xlabel("t (s)")
         ax.set_ylabel("τ (N m)")
         ax.set_title(title)
@@ -89,12 +93,16 @@ def errors_figure(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> Figu
             axs[0].axhline(eps, color="k", ls=":", lw=0.8, label="ε")
         axs[0].set_ylabel("‖e_p‖")
         axs[0].legend(fontsize=7)
-        axs[1].plot(t, ec[:, 0], lw=0.8, label="e4 = ν_c1 − v_L")
-        axs[1].plot(t, ec[:, 1], lw=0.8, label="e5 = ν_c2 − ω")
+        if ec.shape[1] == 2:
+            axs[1].plot(t, ec[:, 0], lw=0.8, label="e4 = ν_c1 − v_L")
+            axs[1].plot(t, ec[:, 1], lw=0.8, label="e5 = ν_c2 − ω")
+        else:
+            for i in range(ec.shape[1]):
+                axs[1].plot(t, ec[:, i], lw=0.8, label=f"e_c{i + 1} = ν_c{i + 1} − ν_{i + 1}")
         axs[1].set_ylabel("e_c")
         axs[1].legend(fontsize=7)
         axs[2].semilogy(t, np.maximum(V, 1e-14), lw=0.9)
-        axs[2].set_ylabel("V of (60)")
+        axs[2].set_ylabel("V of (60)" if ec.shape[1] == 2 else "V = ½‖e_p‖²")
         axs[2].set_xlabel("t (s)")
         return fig
 

@@ -12,7 +12,7 @@ import numpy as np
 from ..model import lowering
 from ..model.references import Reference
 from ..model.symbols import t as t_sym
-from .closed_loop import MODES, ClosedLoopModel, build, params_spec
+from .closed_loop import MODES, ClosedLoopModel, build, build_tracking
 from .scenario import Scenario
 
 
@@ -53,7 +53,19 @@ def compiled(law: str, n_hidden: int, reference: Reference | None = None) -> Com
 
 def compiled_for(sc: Scenario) -> Compiled:
     """The lowered functions of a scenario's closed loop (its law, N_h and reference)."""
+    if sc.platform != "diffdrive":
+        return compiled_platform(sc.platform, sc.n_hidden, sc.curve)
     return compiled(sc.law, sc.n_hidden, sc.curve)
+
+
+@cache
+def compiled_platform(platform: str, n_hidden: int, reference: Reference) -> Compiled:
+    """The lowered functions of the NN tracking loop on another platform (:func:`build_tracking`)."""
+    m = build_tracking(platform, n_hidden, reference)
+    ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
+    rhs = lowering.function("closed_loop_rhs", ins, [("xdot", m.rhs)], m.stages)
+    outs = lowering.function("closed_loop_outputs", ins, list(m.outputs.items()), m.stages)
+    return Compiled(m, rhs, outs, rk4(rhs))
 
 
 def param_vector(sc: Scenario, mode: str) -> np.ndarray:
@@ -61,16 +73,17 @@ def param_vector(sc: Scenario, mode: str) -> np.ndarray:
     controller switches c_nn, c_or, c_ff, c_fb, c_rob set by the mode)."""
     values = sc.param_values()
     values.update(dict(zip(("c_nn", "c_or", "c_ff", "c_fb", "c_rob"), map(float, MODES[mode]), strict=True)))
-    return np.array([values[p.name] for p in params_spec()], dtype=float)
+    return np.array([values[p.name] for p in sc.spec()], dtype=float)
 
 
 def initial_state(sc: Scenario) -> np.ndarray:
     """The initial closed-loop state of a scenario: pose, ν, x_r, Ŵ(0) = 0, V̂(0) uniform in ±V_scale (seeded)."""
     rng = np.random.default_rng(sc.weights_seed)
-    nh = sc.n_hidden
-    W0 = np.zeros((nh + 1) * 2)  # Ŵ(0) = 0
-    V0 = rng.uniform(-sc.V_scale, sc.V_scale, 7 * nh)  # V̂(0) small and random
-    return np.concatenate([sc.pose, sc.velocity, [sc.x_r], W0, V0])
+    nh, n = sc.n_hidden, len(sc.velocity)
+    W0 = np.zeros((nh + 1) * n)  # Ŵ(0) = 0
+    V0 = rng.uniform(-sc.V_scale, sc.V_scale, (1 + 3 * n) * nh)  # V̂(0) small and random
+    extra = [sc.x_r] if sc.platform == "diffdrive" else []  # the paper's loop keeps x_r of (23b)
+    return np.concatenate([sc.pose, sc.velocity, extra, W0, V0])
 
 
 @dataclass
@@ -171,7 +184,7 @@ def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
     """Per-run metrics: final ‖e_p‖, the times of entering and of staying in the ε-ball (s), final distance and
     |θ|, max |τ| (N m), max ‖Ẑ‖, RMS ‖e_c‖, the number of switches of g, and whether everything stayed
     finite."""
-    eps = sc.param_values()["eps"]
+    eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
     ep = np.linalg.norm(tr.out["e_p"], axis=1)
     ec = np.linalg.norm(tr.out["e_c"], axis=1)
     inside = ep < eps if eps > 0 else np.zeros_like(ep, dtype=bool)

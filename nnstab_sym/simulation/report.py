@@ -11,7 +11,6 @@ import numpy as np
 
 from ..paths import display_path
 from . import figures
-from .closed_loop import params_spec
 from .integrate import metrics, reference, simulate
 from .scenario import Scenario
 
@@ -20,10 +19,17 @@ CSV_COLUMNS = ["t", "x", "y", "theta", "v_L", "omega", "x_r", "tau_R", "tau_L", 
 
 
 def _csv(tr) -> str:
-    cols = [tr.t[:, None], tr.X[:, :6], tr.out["tau"], tr.out["e_p"], tr.out["e_c"], tr.out["V"],
+    n = tr.out["tau"].shape[1]
+    if n == 2:  # the paper's base: pose, ν, x_r
+        lead, header = tr.X[:, :6], CSV_COLUMNS
+    else:
+        lead = tr.X[:, :3 + n]
+        header = (["t", "x", "y", "theta", *tr.state_names[3:3 + n]] + [f"tau_{i + 1}" for i in range(n)]
+                  + ["e1", "e2", "e3"] + [f"ec_{i + 1}" for i in range(n)] + ["V", "Z_norm", "g"])
+    cols = [tr.t[:, None], lead, tr.out["tau"], tr.out["e_p"], tr.out["e_c"], tr.out["V"],
             tr.out["Z_norm"], tr.out["g"]]
     buf = io.StringIO()
-    np.savetxt(buf, np.hstack(cols), delimiter=",", fmt="%.10g", header=",".join(CSV_COLUMNS), comments="")
+    np.savetxt(buf, np.hstack(cols), delimiter=",", fmt="%.10g", header=",".join(header), comments="")
     return buf.getvalue()
 
 
@@ -31,7 +37,7 @@ def integration_checks(sc: Scenario, main) -> dict:
     """RK4 against CVODES on this run and on its ε = 0 twin (no switching); RK4 at dt against dt/2."""
     out: dict = {}
     mode = main.mode
-    eps = sc.param_values()["eps"]
+    eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
     near = np.linalg.norm(main.out["e_p"], axis=1) < 1.2 * eps  # the switch of (23c) is near
     switched = np.nonzero(near)[0] if sc.law == "smooth" else np.array([], dtype=int)
     # CVODES up to 50 ms before ‖e_p‖ first comes within 1.2ε: it cannot step across the chattering switch
@@ -65,9 +71,10 @@ def render(sc: Scenario, runs: dict) -> tuple[dict[str, str | bytes], dict]:
     main = runs[sc.controllers[0]]
     table = {mode: metrics(sc, tr) for mode, tr in runs.items()}
     checks = integration_checks(sc, main) if sc.reference_check else {}
-    eps = sc.param_values()["eps"]
-    nh = sc.n_hidden
-    W = main.X[:, 6:6 + 2 * (nh + 1)]
+    eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
+    nh, n = sc.n_hidden, len(sc.velocity)
+    w0 = 3 + n + (sc.platform == "diffdrive")  # Ŵ follows pose, ν (and the paper's x_r)
+    W = main.X[:, w0:w0 + n * (nh + 1)]
     title = f"{sc.name}: {LAW_TEXT[sc.law]}"
     ref_xy = None
     if sc.curve is not None:
@@ -123,7 +130,7 @@ def _tracking_finding(table: dict) -> list[str]:
 def markdown(sc: Scenario, table: dict, checks: dict) -> str:
     """The scenario report: the baseline table, the integration checks and every parameter with its source."""
     values = sc.param_values()
-    spec = {p.name: p for p in params_spec()}
+    spec = {p.name: p for p in sc.spec()}
     cols = ["final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball", "final_distance_to_origin",
             "max_abs_tau", "max_Z_norm", "rms_ec_norm", "finite"]
     if sc.law == "tracking":

@@ -21,7 +21,29 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 
 from .. import limits
 from ..errors import UsageError
-from .closed_loop import MODES, TASK_LAWS, params_spec
+from .closed_loop import MODES, TASK_LAWS, params_spec, platform_params
+
+PLATFORMS = ("diffdrive", "omni")  # the platforms with a closed loop (the others: derive and verify)
+
+
+@cache
+def platform_spec(name: str) -> list:
+    """The closed-loop parameters on a platform: the paper's ``params_spec()`` on diffdrive, else
+    :func:`~nnstab_sym.simulation.closed_loop.platform_params` of the built-in platform."""
+    if name == "diffdrive":
+        return params_spec()
+    from ..model.platforms import get_platform
+
+    return platform_params(get_platform(name))
+
+
+def all_params() -> list:
+    """Every parameter name any platform's loop has (first definition wins), for the ``[params]`` schema."""
+    seen: dict = {}
+    for name in PLATFORMS:
+        for p in platform_spec(name):
+            seen.setdefault(p.name, p)
+    return list(seen.values())
 
 # ------------------------------------------------------------------------------ value types
 Real = Annotated[float, Strict(), AllowInfNan(False)]
@@ -43,6 +65,8 @@ Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
 #: flat field -> (section of the file, type, default, description); `...` = required
 FIELDS: dict[str, tuple[str, Any, Any, str]] = {
     "name": ("", Annotated[Text, Field(min_length=1, max_length=200)], ..., "name of the run"),
+    "platform": ("", Literal[tuple(PLATFORMS)], "diffdrive", "the robot: diffdrive (the paper's base, Fig. 1) or "
+                 "omni (three omni wheels; law = tracking only)"),
     "description": ("", Text, "", "one paragraph for the report"),
     "law": ("", Literal[tuple(TASK_LAWS)], ..., "kinematic law: smooth (21), (23) or exponential (70) "
             "(point stabilization), or tracking (§5: (21) with the reference's ω_r, on [reference])"),
@@ -52,7 +76,8 @@ FIELDS: dict[str, tuple[str, Any, Any, str]] = {
     "controllers": ("", Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
                     ["nn"], "controllers simulated on the same plant; the first is the main run"),
     "pose": ("initial", tuple[Coord, Coord, Coord], ..., "start pose (x, y, θ) in m, m, rad"),
-    "velocity": ("initial", tuple[Speed, Speed], (0.0, 0.0), "start velocity (v_L, ω)"),
+    "velocity": ("initial", Annotated[tuple[Speed, ...], Field(min_length=2, max_length=3)] | None, None,
+                 "start velocity ν: (v_L, ω) on diffdrive, (v_x, v_y, ω) on omni; default at rest"),
     "x_r": ("initial", Coord, 0.0, "start of x_r of (23b)"),
     "weights_seed": ("initial", Annotated[Int, Field(ge=0, lt=2**32)], 0, "seed of V̂(0)"),
     "V_scale": ("initial", Annotated[Real, Field(ge=0, le=V_SCALE_MAX)], 0.1, "V̂(0) uniform in ±V_scale"),
@@ -65,7 +90,7 @@ FIELDS: dict[str, tuple[str, Any, Any, str]] = {
 SECTIONS = {"initial": "start of the run", "sim": "integration", "nn": "neural network"}
 FILE_KEY = {k: f"{sec}.{k}" if sec else k for k, (sec, *_rest) in FIELDS.items()} | {"params": "params",
                                                                                       "chosen": "chosen"}
-VECTORS = {"pose": 3, "velocity": 2}
+VECTORS = {"pose": 3, "velocity": "2 (diffdrive) or 3 (omni)"}
 
 # the old names, kept for readers of the key sets
 TOP_KEYS = {k for k, v in FIELDS.items() if not v[0]} | set(SECTIONS) | {"params", "chosen"}
@@ -80,7 +105,7 @@ _STRICT = ConfigDict(extra="forbid")
 def params_model() -> type[BaseModel]:
     """The ``[params]`` table: one optional number per closed-loop parameter."""
     fields: dict[str, Any] = {}
-    for p in params_spec():
+    for p in all_params():
         bounds = {"gt": 0} if p.positive else ({"ge": 0} if p.name == "eps" else {"ge": -PARAM_MAX})
         fields[p.name] = (Annotated[Real | None, Field(le=PARAM_MAX, description=p.doc, **bounds)], None)
     return create_model("Params", __config__=_STRICT, **fields)
@@ -210,7 +235,7 @@ class Scenario:
     law: str
     controllers: list[str]
     pose: tuple[float, float, float]
-    velocity: tuple[float, float] = (0.0, 0.0)
+    velocity: tuple[float, ...] | None = None  # None: at rest
     x_r: float = 0.0
     weights_seed: int = 0
     V_scale: float = 0.1
@@ -220,6 +245,7 @@ class Scenario:
     reference_check: bool = True
     n_hidden: int = 10
     reference: dict | None = None  # law = "tracking": the [reference] table (the curve is self.curve)
+    platform: str = "diffdrive"
     params: dict[str, float] = field(default_factory=dict)
     chosen: str = ""
     source: str = ""
@@ -237,6 +263,7 @@ class Scenario:
             setattr(self, k, getattr(m, k))
         self.controllers = list(self.controllers)
         self.params = {k: float(v) for k, v in m.params.model_dump(exclude_unset=True).items()}
+        self._set_platform(src)
         self._set_reference(src)
         if len(set(self.controllers)) != len(self.controllers):
             raise _fail(src, f"controllers lists one twice: {self.controllers}")
@@ -245,6 +272,26 @@ class Scenario:
         if self.dt < DT_MIN:
             raise _fail(src, f"sim.dt must be at least {DT_MIN} s, got {self.dt}")
         self.check_sizes()
+
+    def spec(self) -> list:
+        """The closed-loop parameters of this scenario's platform (``params_spec()`` on the paper's base)."""
+        return platform_spec(self.platform)
+
+    def _set_platform(self, src: str) -> None:
+        """Check the law, the velocity's length and the parameter names against the platform."""
+        n = 2 if self.platform == "diffdrive" else 3
+        if self.platform != "diffdrive" and self.law != "tracking":
+            raise _fail(src, f"platform {self.platform} has only the tracking law (law = 'tracking'), "
+                             f"got {self.law!r}")
+        if self.velocity is None:
+            self.velocity = (0.0,) * n
+        if len(self.velocity) != n:
+            raise _fail(src, f"initial.velocity must be a list of {n} numbers on {self.platform}, "
+                             f"got {list(self.velocity)}")
+        known = {p.name for p in self.spec()}
+        extra = sorted(set(self.params) - known)
+        if extra:
+            raise _fail(src, f"unknown field params.{extra[0]} for platform {self.platform}")
 
     def _set_reference(self, src: str) -> None:
         """Validate the reference table against the law; keep the curve (:attr:`curve`)."""
@@ -275,7 +322,7 @@ class Scenario:
 
     def param_values(self) -> dict[str, float]:
         """Every closed-loop parameter's value: the scenario's ``[params]`` over the defaults."""
-        values = {p.name: p.default for p in params_spec()}
+        values = {p.name: p.default for p in self.spec()}
         values.update(self.params)
         return values
 
@@ -286,8 +333,9 @@ class Scenario:
 
     @property
     def n_state(self) -> int:
-        """Closed-loop state size: pose, ν, x_r, Ŵ ((N_h + 1)·2), V̂ (7·N_h)."""
-        return 7 + 2 * (self.n_hidden + 1) + 7 * self.n_hidden
+        """Closed-loop state size: pose, ν (n), x_r (the paper's base), Ŵ ((N_h + 1)·n), V̂ ((1 + 3n)·N_h)."""
+        n = 2 if self.platform == "diffdrive" else 3
+        return 3 + n + (self.platform == "diffdrive") + n * (self.n_hidden + 1) + (1 + 3 * n) * self.n_hidden
 
     def memory_bytes(self) -> int:
         """Estimated peak memory of ``nnstab simulate`` on this scenario (see :mod:`nnstab_sym.limits`)."""
