@@ -16,13 +16,14 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from pathlib import Path
 
+import pydantic
 import pytest
 
 from nnstab_sym.codegen import generate as codegen
 from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import generated_dir
+from nnstab_sym.simulation import scenario
 from nnstab_sym.simulation.closed_loop import params_spec
-from nnstab_sym.simulation.scenario import parse
 
 GEN = generated_dir()
 PROBES = Path(__file__).parent / "c" / "contracts.c"
@@ -180,9 +181,11 @@ def _header_masks() -> dict[str, int]:
 
 
 def _parser_accepts(name: str, value: float) -> bool:
+    """Whether a scenario's [params] table accepts `name` = `value` (the parser's own model of the
+    table: parse() itself takes ~0.4 s to refuse a value, see test below)."""
     try:
-        parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "params": {name: value}})
-    except UsageError:
+        scenario.params_model().model_validate({name: value})
+    except pydantic.ValidationError:
         return False
     return True
 
@@ -192,9 +195,11 @@ def test_header_ranges_are_the_scenario_parsers():
     (-0) or p[i] = -1: the C enforces the ranges `nnstab simulate` accepts, by name for the controller."""
     masks = _header_masks()
     assert set(masks) == {"NNSTAB_P_POSITIVE", "NNSTAB_P_NONNEG", "NNSTAB_PC_POSITIVE", "NNSTAB_PC_NONNEG"}
-    p_names = [p.name for p in params_spec()]
-    pc_names = [str(s) for s in codegen.controller_params("smooth")]
-    accepts = {name: [_parser_accepts(name, v) for v in (0.0, -1.0)] for name in p_names}  # ~50 ms a parse
+    text = (GEN / "nnstab.h").read_text()  # the names as the header lists them (fresh: test_artifacts)
+    p_names, pc_names = (re.search(rf"#define {macro} \d+ +/\* [a-z -]+: (.*) \*/", text).group(1).split(", ")
+                         for macro in ("NNSTAB_NP", "NNSTAB_NPC"))
+    assert p_names == [p.name for p in params_spec()] and set(pc_names) < set(p_names)
+    accepts = {name: [_parser_accepts(name, v) for v in (0.0, -1.0)] for name in p_names}
     for prefix, names in (("NNSTAB_P", p_names), ("NNSTAB_PC", pc_names)):
         for i, name in enumerate(names):
             pos, nonneg = (masks[f"{prefix}_POSITIVE"] >> i) & 1, (masks[f"{prefix}_NONNEG"] >> i) & 1
@@ -203,6 +208,8 @@ def test_header_ranges_are_the_scenario_parsers():
         assert masks[f"{prefix}_POSITIVE"] >> len(names) == 0 and masks[f"{prefix}_NONNEG"] >> len(names) == 0
     # -0.0 is not > 0 but is >= 0, the smallest denormal is > 0: in C (contracts.c) as in the parser
     assert [_parser_accepts(n, v) for n in ("m", "eps", "d") for v in (-0.0, 5e-324)] == [False, True] + [True] * 4
+    with pytest.raises(UsageError, match="params.m"):  # the model above is the one parse() applies
+        scenario.parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "params": {"m": 0.0}})
 
 
 def test_header_documents_every_code_and_parameter():
