@@ -12,8 +12,8 @@
  * Outputs are written last, from locals, once every input has been read: an output may overlap an
  * input (x_next == x is fine); outputs must not overlap one another.  Array arguments must hold the
  * number of doubles their declaration says (not checkable in C).
- * Every check reads the bits of a double (exponent all ones: NaN or inf; sign; zero), never isfinite()
- * or a comparison, so it holds under -ffast-math / -ffinite-math-only too.
+ * Every check of a double reads its bits (exponent all ones: NaN or inf; sign; zero), never isfinite()
+ * or a floating-point comparison, so it holds under -ffast-math / -ffinite-math-only too.
  * No allocation and no global mutable state: every call is reentrant.
  *
  * Valid ranges ("finite": neither NaN nor +-inf; -0.0 is zero, so it is not > 0 but it is >= 0):
