@@ -44,9 +44,11 @@ class Limits:
     max_n_hidden: int = 100
     """hidden neurons N_h (building the model took 1.3 s at N_h = 10, 9.7 s at 40, 59 s at 100)"""
     max_samples: int = 100_000_000
-    """samples per claim of a campaign (the committed campaign takes 10⁶)"""
-    max_boxes: int = 10_000_000
-    """certificate boxes per claim (the committed campaign allows 2·10⁵)"""
+    """samples per claim of a campaign (the committed campaign takes 10⁶; 0.65–1.1 s per 10⁶ measured)"""
+    max_boxes: int = 2_000_000
+    """certificate boxes per claim (the committed campaign allows 2·10⁵; 10⁵ boxes took 30 s and 15 MiB)"""
+    max_starts: int = 1000
+    """IPOPT starts per claim (the committed campaign takes 8)"""
     max_grid: int = 100
     """points per axis of a campaign's gain map (the committed one has 12)"""
     long: bool = False

@@ -158,6 +158,7 @@ class Campaign:
         lim, src = limits.current(), self.source
         if not lim.long:
             for key, value, most in (("samples", self.samples, lim.max_samples),
+                                     ("falsification_starts", self.starts, lim.max_starts),
                                      ("certificate_max_boxes", self.max_boxes, lim.max_boxes)):
                 if value > most:
                     raise UsageError(f"{src}: {key} = {value} is over the limit of {most:.3g} (--allow-long lifts it)")
