@@ -42,7 +42,10 @@ class Platform:
         return len(self.q)
 
     def check(self) -> None:
-        """Reject declarations that are malformed before any derivation runs."""
+        """Reject declarations that are malformed before any derivation runs (one line each): symbols that
+        are strings or not declared real (the Coriolis terms would silently come out wrong), A or B not a
+        SymPy Matrix, a velocity the kinetic energy does not contain, and shape mismatches."""
+        self._check_types()
         n = self.n
         if len(self.qd) != n:
             raise PlatformError(f"platform {self.name}: {len(self.qd)} velocities for {n} coordinates")
@@ -68,6 +71,32 @@ class Platform:
             raise PlatformError(
                 f"platform {self.name}: S has shape {self.S.shape}, expected ({n}, {n - self.A.rows})"
             )
+
+    def _check_types(self) -> None:
+        for what, group in (("coordinate", self.q), ("velocity", self.qd), ("reduced velocity", self.nu),
+                            ("input", self.tau), ("parameter", tuple(self.params))):
+            if not isinstance(group, tuple | list):
+                raise PlatformError(f"platform {self.name}: the {what}s must be a tuple of sympy Symbols, "
+                                    f"got {type(group).__name__}")
+            for sym in group:
+                if not isinstance(sym, sp.Symbol):
+                    raise PlatformError(f"platform {self.name}: {what} {sym!r} is a {type(sym).__name__}, not a "
+                                        "sympy Symbol (declare it with sympy.Symbol(name, real=True))")
+                if sym.is_real is not True:
+                    raise PlatformError(f"platform {self.name}: {what} {sym} is not declared real: use "
+                                        f"sympy.Symbol({str(sym)!r}, real=True) (or positive=True); complex "
+                                        "symbols make conjugates appear and the derived matrices wrong")
+        for name in ("A", "B"):
+            if not isinstance(getattr(self, name), sp.MatrixBase):
+                raise PlatformError(f"platform {self.name}: {name} must be a sympy Matrix, got "
+                                    f"{type(getattr(self, name)).__name__} (wrap it: sympy.Matrix(...))")
+        if not isinstance(self.kinetic_energy, sp.Expr):
+            raise PlatformError(f"platform {self.name}: the kinetic energy must be a sympy expression, got "
+                                f"{type(self.kinetic_energy).__name__}")
+        missing = [v for v in self.qd if not self.kinetic_energy.has(v)]
+        if missing:
+            raise PlatformError(f"platform {self.name}: velocity {missing[0]} does not appear in the kinetic energy "
+                                "(M(q) would be singular)")
 
     def with_params(self, **values: float) -> Platform:
         """A copy with some numeric defaults replaced (by symbol name)."""
