@@ -12,7 +12,7 @@ from ..model import control_laws as cl
 from ..model import error_model as em
 from ..model import lyapunov as ly
 from ..model.dynamics import ReducedModel, derive
-from ..model.platforms import BUILTIN, get_platform
+from ..model.platforms import BUILTIN, Platform, get_platform
 from .audit_claims import all_audit_claims
 from .checkers import run
 from .claims import Result, Verdict
@@ -74,6 +74,14 @@ def paper_sections() -> list[tuple[str, list]]:
             ("(70) as robot velocities (v_L, ω)", cf.robot_velocity_law()),
         ]),
     ]
+
+
+def derive_platform(platform: Platform) -> Derivation:
+    """Derive a platform given as data (a user's :class:`Platform` or one from a platform file) and
+    check its structural claims; the audit of the paper's equations runs for the paper's platform only."""
+    platform.check()
+    model = derive(platform)
+    return Derivation(model, [run(c) for c in structural_claims(model)])
 
 
 def run_derivation(name: str) -> Derivation:

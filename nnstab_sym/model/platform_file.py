@@ -1,0 +1,123 @@
+"""Platforms declared in a TOML file: data, parsed with the expression whitelist, never executed.
+
+A platform file names the coordinates, their velocities, the reduced velocities and the inputs
+(all real symbols), the parameters with their defaults (``positive`` lists those that must be > 0),
+the kinetic energy T(q, q̇) and the matrices A(q) (constraints, rows of A q̇ = 0) and B(q) (input map)
+as expressions in those names; optionally a basis S(q) of null(A). Example: ``examples/wheeled.toml``.
+``nnstab derive --platform FILE.toml`` derives and checks it like a built-in platform.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+
+from ..errors import PlatformError
+from .expressions import parse
+from .platforms import Platform
+
+KEYS = {"name", "title", "coordinates", "velocities", "reduced_velocities", "inputs", "angles", "parameters",
+        "positive", "kinetic_energy", "A", "B", "S", "notes"}
+REQUIRED = ("name", "coordinates", "velocities", "reduced_velocities", "inputs", "kinetic_energy", "A", "B")
+NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+MAX_N = 12  # coordinates: the derivation is symbolic, beyond this it would not finish in reasonable time
+MAX_FILE_BYTES = 1 << 20
+
+
+def _names(data: dict, key: str, src: str, max_len: int = MAX_N) -> list[str]:
+    v = data.get(key, [])
+    if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
+        raise PlatformError(f"{src}: {key} must be a list of names (strings)")
+    if len(v) > max_len:
+        raise PlatformError(f"{src}: {key} has {len(v)} names, more than {max_len}")
+    for s in v:
+        if not NAME.match(s):
+            raise PlatformError(f"{src}: {key}: {s!r} is not a name (letters, digits, _; a letter first)")
+    return v
+
+
+def _matrix(data: Any, key: str, names: dict[str, sp.Expr], src: str) -> sp.Matrix:
+    if not isinstance(data, list) or not all(isinstance(r, list) for r in data):
+        raise PlatformError(f"{src}: {key} must be a list of rows (lists of expressions)")
+    if len({len(r) for r in data}) > 1:
+        raise PlatformError(f"{src}: {key}: rows of different lengths")
+    if not data:
+        return sp.zeros(0, 0)
+    return sp.Matrix([[parse(e, names, f"{src}: {key}[{i}][{j}]") for j, e in enumerate(r)]
+                      for i, r in enumerate(data)])
+
+
+def parse_platform(data: dict, src: str = "<platform>") -> Platform:
+    """A :class:`Platform` from the dict of a platform file (one-line :class:`PlatformError` or
+    :class:`UsageError` on anything malformed)."""
+    if not isinstance(data, dict):
+        raise PlatformError(f"{src}: a platform file is a table")
+    extra = sorted(set(data) - KEYS)
+    if extra:
+        raise PlatformError(f"{src}: unknown field {extra[0]}")
+    for k in REQUIRED:
+        if k not in data:
+            raise PlatformError(f"{src}: missing field {k}")
+    if not isinstance(data["name"], str) or not NAME.match(data["name"]):
+        raise PlatformError(f"{src}: name must be a name (letters, digits, _), got {data['name']!r}")
+    q, qd = _names(data, "coordinates", src), _names(data, "velocities", src)
+    nu, tau = _names(data, "reduced_velocities", src), _names(data, "inputs", src)
+    angles, positive = _names(data, "angles", src), _names(data, "positive", src, 64)
+    params = data.get("parameters", {})
+    if not isinstance(params, dict) or len(params) > 64:
+        raise PlatformError(f"{src}: parameters must be a table of at most 64 name = default value")
+    for k, v in params.items():
+        if not NAME.match(k) or isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise PlatformError(f"{src}: parameters.{k} must be a finite number, got {v!r}")
+    all_names = q + qd + nu + tau + list(params)
+    dup = sorted({n for n in all_names if all_names.count(n) > 1})
+    if dup:
+        raise PlatformError(f"{src}: the name {dup[0]} is used twice")
+    for k, group in (("angles", angles), ("positive", positive)):
+        unknown = [a for a in group if a not in (q if k == "angles" else params)]
+        if unknown:
+            raise PlatformError(f"{src}: {k}: {unknown[0]} is not a {'coordinate' if k == 'angles' else 'parameter'}")
+    sym = {n: sp.Symbol(n, real=True) for n in q + qd + nu + tau}
+    sym |= {n: sp.Symbol(n, positive=True) if n in positive else sp.Symbol(n, real=True) for n in params}
+    allowed_T = {n: sym[n] for n in q + qd + list(params)}
+    allowed_q = {n: sym[n] for n in q + list(params)}
+    T = parse(data["kinetic_energy"], allowed_T, f"{src}: kinetic_energy")
+    A = _matrix(data["A"], "A", allowed_q, src)
+    if A.shape == (0, 0):
+        A = sp.zeros(0, len(q))
+    B = _matrix(data["B"], "B", allowed_q, src)
+    S = _matrix(data["S"], "S", allowed_q, src) if "S" in data else None
+    p = Platform(name=data["name"], title=str(data.get("title", data["name"])), q=tuple(sym[n] for n in q),
+                 qd=tuple(sym[n] for n in qd), nu=tuple(sym[n] for n in nu), tau=tuple(sym[n] for n in tau),
+                 kinetic_energy=T, A=A, B=B, S=S, positive=tuple(sym[n] for n in positive),
+                 params={sym[k]: float(v) for k, v in params.items()}, angles=tuple(sym[n] for n in angles),
+                 notes=str(data.get("notes", "")))
+    p.check()
+    return p
+
+
+def load_platform(path: str | Path) -> Platform:
+    """A platform file (TOML), parsed as data and checked."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise PlatformError(f"platform file not found: {path}") from None
+    except IsADirectoryError:
+        raise PlatformError(f"platform file {path} is a folder, not a file") from None
+    except OSError as exc:
+        raise PlatformError(f"cannot read platform {path}: {exc.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise PlatformError(f"{path}: larger than {MAX_FILE_BYTES} bytes")
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise PlatformError(f"{path}: not UTF-8 text") from None
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise PlatformError(f"{path}: malformed TOML: {exc}") from None
+    return parse_platform(data, str(path))
