@@ -51,13 +51,18 @@ def test_every_constant_has_a_method_and_a_label_and_the_claim_holds(name):
     r = _result(name)
     for c in (*r.constants.values(), *r.bounds.values()):
         assert c.method and c.equations and c.guarantee in T.WEAKEST, c
-    # a bound is no stronger than its weakest input: ε_N is the sampled lower bound here
-    assert r.constants["ε_N"].guarantee == "statistical" and r.bounds["b_c"].guarantee == "statistical"
+    # ε_N is the smallest ε̄ the certificate proved (sound), above the sampled + IPOPT lower bound; a bound is no
+    # stronger than its weakest input, and the claim at the constants is proved
+    eps = r.constants["ε_N"]
+    assert eps.guarantee == "sound" and eps.value >= r.eps.lower.value
+    assert [c.verdict for _, c in r.eps.attempts][:-1] == ["holds"] * (len(r.eps.attempts) - 1)
+    assert eps.value == min(b for b, c in r.eps.attempts if c.verdict == "holds")
+    assert r.bounds["b_c"].guarantee == T.weakest(eps.guarantee, r.constants["C1"].guarantee, "exact") == "sound"
     assert r.claim.method == "certificate" and r.claim.guarantee == "sound" and r.claim.verdict == "holds"
     # the bound is vacuous on the set: said so, with its dominating term
     assert any("vacuous" in f and "dominating term" in f for f in r.findings)
     data = json.loads((COMMITTED / name / "results.json").read_text())
-    assert data["constants"]["C0"]["guarantee"] == "statistical"
+    assert data["constants"]["C0"]["guarantee"] == "sound"
 
 
 @pytest.mark.parametrize("name", THEOREM_SCENARIOS)
@@ -137,3 +142,15 @@ def test_theorem_bad_input_is_one_line(argv, capsys, tmp_path):
     assert main([*argv, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("nnstab: error: ")
+
+
+def test_epsilon_certificate_refutes_a_bound_below_the_error():
+    """Mutant: ε̄ at a tenth of the sampled lower bound is refuted by the same certificate (a counterexample)."""
+    r = _result("paper-smooth")
+    f, _ = T.true_f(r.values)
+    err2 = sum(v**2 for v in f - T.nn_symbolic(r.fit))
+    bound = sp.Rational(float(f"{r.eps.lower.value / 10:.3g}"))
+    claim = T.Inequality("mut.eps", ("12",), "‖f − NN‖ < ε̄/10", T.X_SYMS, bound**2 - err2, tuple(r.cset.U_x),
+                         expected="fails")
+    res = certificate(claim, max_boxes=2000)
+    assert res.verdict == "fails" and res.counterexample is not None

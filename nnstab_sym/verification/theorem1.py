@@ -49,15 +49,15 @@ def weakest(*labels: str) -> str:
 @dataclass(frozen=True)
 class SetSpec:
     """The stated choices behind U_x and the fit (the defaults are the committed reports')."""
-    ec_max: float = 2.0  # |e4|, |e5| ≤ E_c (m/s, rad/s): a choice, checked against b_c afterwards
+    ec_max: float = 2.5  # |e4|, |e5| ≤ E_c (m/s, rad/s): a choice, checked against b_c and the runs afterwards
     level: float = 1.0  # e_p in {V60 ≤ level·V60(e_p(0))}
     fit_samples: int = 1000
     fit_seed: int = 0
     ridge: float = 1e-6  # Tikhonov weight on Z in the fit (keeps Z_M from growing without gain)
     eps_samples: int = 100_000
     eps_starts: int = 4
-    cert_boxes: int = 1500  # cap of the ε_N certificate (6-D)
-    cert_factor: float = 1.5  # the certificate is asked for ‖f − NN‖ < factor·(lower bound)
+    cert_boxes: int = 1000  # cap of each ε_N certificate (6-D)
+    cert_factors: tuple[float, ...] = (2, 4, 8, 16, 32, 64, 128)  # ε̄ = factor·(lower bound) tried, largest first
     grid: int = 4  # splits of e3 (2 of the others) for the Arb enclosures of U_x and Lemma 1
     slack: float = 0.01  # claim (55)–(57) at (1 + slack)·b_c, b_z
     target_bc: float = 0.1  # design direction: b_c below this (m/s)
@@ -305,9 +305,12 @@ class EpsResult:
     sampled: float
     lower: Const  # sampling + IPOPT
     falsification: MethodResult
-    cert: MethodResult
-    cert_bound: float
+    attempts: list[tuple[float, MethodResult]]  # (ε̄, certificate of ‖f − NN‖ < ε̄), largest ε̄ first
     value: Const  # what the bounds use
+
+    @property
+    def cert_seconds(self) -> float:
+        return sum(c.seconds for _, c in self.attempts)
 
 
 def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> EpsResult:
@@ -327,22 +330,32 @@ def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> Eps
     fals = falsification(base, [X[i] for i in order[: spec.eps_starts]], spec.fit_seed)
     wm = fals.worst_margin if fals.worst_margin is not None else 0.0
     lower = math.sqrt(max(sampled**2 - min(wm, 0.0), sampled**2))
-    bound = spec.cert_factor * lower
-    claim = replace(base, id="t1.eps-cert", statement=f"‖f(x) − Wᵀσ(Vᵀx)‖ < {bound:.4g} on U_x",
-                    margin=sp.Float(bound**2) - err2, expected="holds")
-    cert = certificate(claim, max_boxes=spec.cert_boxes)
     lo = Const("ε_N (lower)", lower, f"max of {spec.eps_samples} seeded samples of U_x, then IPOPT from the "
                f"{spec.eps_starts} worst ({fals.detail.split(';')[0]})", "statistical", "12")
-    if cert.verdict == "holds":
-        value = Const("ε_N", bound, f"Arb branch and bound: ‖f − NN‖ < {spec.cert_factor:g}·(lower bound) proved on "
-                      f"U_x in {cert.samples} boxes", "sound", "12")
+    # sound upper bound: the certificate of ‖f − NN‖ < ε̄ for ε̄ = factor·(lower bound), largest factor first; the
+    # smallest ε̄ proved before the first failure (within the box cap) is the bound
+    attempts: list[tuple[float, MethodResult]] = []
+    proved: tuple[float, MethodResult] | None = None
+    for fct in sorted(spec.cert_factors, reverse=True):
+        bound = float(f"{fct * lower:.3g}")
+        claim = replace(base, id="t1.eps-cert", statement=f"‖f(x) − Wᵀσ(Vᵀx)‖ < {bound:g} on U_x",
+                        margin=sp.Rational(bound) ** 2 - err2, expected="holds")
+        cert = certificate(claim, max_boxes=spec.cert_boxes)
+        attempts.append((bound, cert))
+        if cert.verdict != "holds":
+            break
+        proved = (bound, cert)
+    tried = "; ".join(f"ε̄ = {b:g}: {c.verdict} ({c.samples} boxes)" for b, c in attempts)
+    if proved is not None:
+        bound, cert = proved
+        value = Const("ε_N", bound, f"Arb branch and bound (`methods.certificate`, cap {spec.cert_boxes} boxes per "
+                      f"try): ‖f − NN‖ < ε̄ proved on U_x for ε̄ = {bound:g} in {cert.samples} boxes; tries, largest "
+                      f"first: {tried}", "sound", "12")
     else:
-        why = "cap reached" if cert.extra.get("cap_reached") else cert.verdict
-        value = Const("ε_N", lower, f"the sampled lower bound: the Arb certificate of ‖f − NN‖ < "
-                      f"{spec.cert_factor:g}·(lower bound) is {cert.verdict} on the 6-D U_x ({cert.samples} boxes, "
-                      f"{why}, certified fraction {cert.fractions['certified']:.3g} of the volume)",
-                      "statistical", "12")
-    return EpsResult(sampled, lo, fals, cert, bound, value)
+        cert = attempts[-1][1]
+        value = Const("ε_N", lower, f"the sampled lower bound: the Arb certificate is undecided on the 6-D U_x even "
+                      f"for the largest ε̄ tried ({tried})", "statistical", "12")
+    return EpsResult(sampled, lo, fals, attempts, value)
 
 
 # ------------------------------------------------------------------------------ 4.–5. constants and bounds
@@ -412,6 +425,7 @@ def claim_55_57_scaled(consts: dict[str, float], slack: float) -> Inequality:
         {Z_M: consts["Z_M"], ly.C1: consts["C1"], kappa: consts["kappa"]})) ** 2 + consts["C0"])
     return replace(base, variables=(u_c, u_z), margin=sp.expand(base.margin.xreplace(sub) / norm),
                    premise=base.premise.xreplace(sub), domain=((0.0, 10.0), (0.0, 3.0)),
+                   expected="holds",
                    statement=base.statement + " (in u_c = ‖e_c‖/b_c, u_z = ‖Z̃‖_F/b_z, margin ÷ (κC3² + C0))")
 
 
@@ -453,13 +467,14 @@ def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per
                                 ("‖Z̃‖_F vs b_z", zt, np.full_like(zt, bz)),
                                 ("‖e13‖ vs b13(‖e_c(t)‖)", e13, b13t)):
         inside = actual <= bound
-        ratio = np.where(bound > 0, actual / np.where(bound > 0, bound, 1), np.inf)
+        ratio = np.where(bound > 0, actual / np.where(bound > 0, bound, 1), np.nan)  # where the bound is 0: none
         half = tr.t >= tr.t[-1] / 2
         rows[name] = {"max_actual": _round(float(actual.max())), "stays_inside_after": _stays_after(tr.t, inside),
                       "fraction_inside": _round(float(inside.mean()), 4),
-                      "max_ratio": _round(float(ratio.max())),
-                      "max_ratio_second_half": _round(float(ratio[half].max()))}
-    return {"rows": rows, "series": {"t": tr.t, "ec": ecn, "zt": zt, "e13": e13, "b13": b13t}}
+                      "max_ratio": _round(float(np.nanmax(ratio))),
+                      "max_ratio_second_half": _round(float(np.nanmax(ratio[half])))}
+    return {"rows": rows, "max_abs_ec": [_round(float(v)) for v in np.abs(tr.out["e_c"]).max(axis=0)],
+            "series": {"t": tr.t, "ec": ecn, "zt": zt, "e13": e13, "b13": b13t}}
 
 
 # ------------------------------------------------------------------------------ the whole theorem
@@ -501,7 +516,7 @@ def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = No
     t0 = time.perf_counter()
     eps = epsilon_N(p, cset.U_x, fit, nh, spec)
     seconds["eps_lower"] = eps.falsification.seconds
-    seconds["eps_certificate"] = eps.cert.seconds
+    seconds["eps_certificate"] = eps.cert_seconds
     seconds["eps"] = time.perf_counter() - t0
     dM = d_M(p)
     K = Const("K4min", min(p["k4_1"], p["k4_2"]), "smallest singular value of K4 = diag(k4_1, k4_2)", "exact", "51, A5")

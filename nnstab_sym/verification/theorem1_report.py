@@ -32,13 +32,14 @@ def results_json(r: Theorem1Result) -> dict:
         "fit": {"rms": _round(r.fit.rms), "nfev": r.fit.nfev, "W": np.round(r.fit.W, 8).tolist(),
                 "V": np.round(r.fit.V, 8).tolist()},
         "epsilon_N": {"sampled_max": _round(r.eps.sampled), "lower": r.eps.lower.to_json(),
-                      "falsification": r.eps.falsification.to_json(), "certificate": r.eps.cert.to_json(),
-                      "certificate_bound": _round(r.eps.cert_bound), "used": r.eps.value.to_json()},
+                      "falsification": r.eps.falsification.to_json(),
+                      "certificates": [{"bound": b, **c.to_json()} for b, c in r.eps.attempts],
+                      "used": r.eps.value.to_json()},
         "constants": {k: v.to_json() for k, v in r.constants.items()},
         "bounds": {k: v.to_json() for k, v in r.bounds.items()},
         "claim_55_57": None if c is None else c.to_json(),
         "findings": r.findings,
-        "run": None if r.run is None else r.run["rows"],
+        "run": None if r.run is None else {"max_abs_ec": r.run["max_abs_ec"], **r.run["rows"]},
         "design_direction": r.design,
     }
 
@@ -90,10 +91,12 @@ def markdown(r: Theorem1Result) -> str:
           f"{r.eps.lower.value:.4g} (`statistical`; "
           + ("IPOPT found larger errors than the samples" if r.eps.falsification.verdict == "fails"
              else "IPOPT found no larger error than the samples") + ")",
-          f"- sound upper bound: `methods.certificate` (Arb branch and bound) of ‖f − NN‖ < "
-          f"{s.cert_factor:g}·{r.eps.lower.value:.4g} = {r.eps.cert_bound:.4g} on the 6-D U_x with a cap of "
-          f"{s.cert_boxes} boxes: **{r.eps.cert.verdict}** ({r.eps.cert.samples} boxes; "
-          + ", ".join(f"{kk} {v:.3g}" for kk, v in (r.eps.cert.fractions or {}).items()) + ")",
+          "- sound upper bound: `methods.certificate` (Arb branch and bound) of ‖f − NN‖ < ε̄ on the 6-D U_x, "
+          f"ε̄ = factor·(lower bound), largest factor first, at most {s.cert_boxes} boxes per try:", ""]
+    L += ["| ε̄ | verdict | boxes | certified fraction | undecided fraction |", "|---|---|---|---|---|"]
+    L += [f"| {bnd:g} | **{c.verdict}** | {c.samples} | {(c.fractions or {}).get('certified', 0):.3g} | "
+          f"{(c.fractions or {}).get('undecided', 0):.3g} |" for bnd, c in r.eps.attempts]
+    L += ["",
           f"- used: ε_N = {k['ε_N'].value:.4g}, `{k['ε_N'].guarantee}` — {k['ε_N'].method}", "",
           "## 4. The other constants (Lemmas 1–3, (40))", "",
           "Lemma 2 and 3 as in Lewis et al. (1996): ‖σ(Vᵀx) − σ(V̂ᵀx)‖ ≤ √N_h, ‖σ̂′‖₂ ≤ 1/4 (44), ‖W‖_F, ‖V‖_F ≤ Z_M, "
@@ -113,7 +116,10 @@ def markdown(r: Theorem1Result) -> str:
     if r.run is not None:
         L += ["## 6. Held against the simulated run (NN controller)", "",
               "‖Z̃(t)‖_F is measured against the fitted Z (ideal weights are not unique: any permutation of the hidden "
-              "neurons is as ideal). Ratio = actual/bound (how conservative the theorem is).", "",
+              "neurons is as ideal). Ratio = actual/bound (how conservative the theorem is), where the bound is > 0. "
+              f"The run's max |e4|, |e5| = {r.run['max_abs_ec'][0]:.4g}, {r.run['max_abs_ec'][1]:.4g}: "
+              + ("inside" if max(r.run["max_abs_ec"]) <= s.ec_max else "**outside**")
+              + f" the box |e4|, |e5| ≤ E_c = {s.ec_max:g} that U_x assumes.", "",
               "| comparison | max actual | stays inside after | fraction of time inside | max ratio | "
               "max ratio, second half |", "|---|---|---|---|---|---|"]
         for name, row in r.run["rows"].items():
@@ -189,8 +195,8 @@ def summary_lines(r: Theorem1Result) -> list[str]:
     if r.claim is not None:
         out.append(f"{name}: claim {r.claim.claim.id} (55)–(57) at these constants: {r.claim.verdict} "
                    f"[{r.claim.guarantee}, {r.claim.technique}, {r.claim.samples} boxes]")
-    out.append(f"{name}: ε_N certificate: {r.eps.cert.verdict} after {r.eps.cert.samples} boxes "
-               f"({r.eps.cert.seconds:.2f} s)")
+    out += [f"{name}: ε_N certificate ‖f − NN‖ < {b:g}: {c.verdict} after {c.samples} boxes ({c.seconds:.2f} s)"
+            for b, c in r.eps.attempts]
     out += [f"{name}: finding: {f}" for f in r.findings]
     out.append(f"{name}: times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in r.seconds.items()))
     return out
