@@ -108,8 +108,9 @@ def test_the_kill_test_catches_a_writer_that_replaces_files_one_by_one(tmp_path)
 def test_kill_at_random_offsets_leaves_old_or_new_set(tmp_path, env):
     window = _window(tmp_path, env)
     rng = random.Random(15)
-    seen, unfinished = [], 0
-    for i in range(20):
+    seen, unfinished, i = [], 0, 0
+    while unfinished < 20 and i < 60:  # 20 kills inside the write window, whatever the machine's load
+        i += 1
         folder = tmp_path / f"set{i}"
         output.write_set(folder, _files("old"))
         p = _child(folder, "new", env)
@@ -127,8 +128,7 @@ def test_kill_at_random_offsets_leaves_old_or_new_set(tmp_path, env):
         # the next run removes the killed run's temporaries and writes a complete set
         output.write_set(folder, _files("nxt"))
         assert _state(folder) == "nxt" and _temporaries(tmp_path, folder) == []
-    # most kills land inside the write window (the child had not finished), whatever the machine's load
-    assert unfinished >= 10, (window, unfinished, seen)
+    assert unfinished == 20, (window, i, seen)
 
 
 def test_sigint_in_the_write_window_says_what_was_written(tmp_path):
