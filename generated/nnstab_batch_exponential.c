@@ -3,12 +3,40 @@
  * loop's outputs; do not edit. */
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 #include "nnstab_batch.h"
+
+#ifdef NNSTAB_BATCH_VECMATH
+/* Built with -DNNSTAB_BATCH_VECMATH -fopenmp-simd (and -fno-math-errno), linked with -lmvec: the loops
+ * of exp, sin, cos, tanh call glibc's vector math library, within 4 ulp of libm; a lane then equals
+ * the scalar step to about 1e-15 relative, no longer bit for bit. */
+#pragma omp declare simd notinbranch
+extern double exp(double);
+#pragma omp declare simd notinbranch
+extern double sin(double);
+#pragma omp declare simd notinbranch
+extern double cos(double);
+#pragma omp declare simd notinbranch
+extern double tanh(double);
+#endif
 
 #define NX 98
 #define NP 34
 #define NO 12
 #define LOOP for (l = 0; l < NL; ++l)
+
+/* c ? b : 0 without a branch (a loop with a branch does not vectorise): b's bits masked, so -0.0,
+ * inf and NaN pass exactly as the conditional passes them */
+static double nn_select(double c, double b)
+{
+  uint64_t u, mask = (uint64_t)0 - (uint64_t)(c != 0.0);
+  double r;
+  memcpy(&u, &b, sizeof u);
+  u &= mask;
+  memcpy(&r, &u, sizeof r);
+  return r;
+}
 #define W(i) w[i][l]
 
 /* Each function reads input entry j of lane l at in[j * ld + l] (s1, s2: scalars for every lane)
@@ -20,14 +48,40 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
   double w[537][NL];
   int l;
   LOOP { int j; for (j = 0; j < 98; ++j) o[j * ldo + l] = 0.0; }
+  const double u1 = s2;
+  const double u2 = 6.0;
+  const double u3 = u1 / u2;
+  const double u9 = 2.0;
+  const double u10 = u1 / u9;
+  const double u11 = 0.5;
+  const double u18 = 1.0000000000000003e-36;
+  const double u37 = -0.25;
+  const double u39 = s1;
+  const double u40 = cos(u39);
+  const double u43 = sin(u39);
+  const double u44 = -0.75;
+  const double u54 = 1e-24;
+  const double u69 = 1.0;
+  const double u84 = -1.25;
+  const double u97 = -1.75;
+  const double u100 = 3.0;
+  const double u102 = 1.5;
+  const double u113 = 2.0 * u43;
+  const double u147 = 0.75;
+  const double u148 = 4.0;
+  const double u163 = 0.25;
+  const double u817 = u39 + u10;
+  const double u818 = cos(u817);
+  const double u821 = sin(u817);
+  const double u867 = 2.0 * u821;
+  const double u3059 = u1 / u100;
+  const double u3166 = u39 + u1;
+  const double u3167 = cos(u3166);
+  const double u3170 = sin(u3166);
+  const double u3214 = 2.0 * u3170;
   LOOP {
     const double a0 = x[0 * ld + l];
     w[0][l] = a0;
-    const double a1 = s2;
-    w[1][l] = a1;
-    const double a2 = 6.0;
-    const double a3 = a1 / a2;
-    w[2][l] = a3;
     const double a4 = x[2 * ld + l];
     w[3][l] = a4;
   }
@@ -41,13 +95,8 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[6][l] = a7;
     const double a8 = x[4 * ld + l];
     w[7][l] = a8;
-    const double a9 = 2.0;
-    const double a10 = w[1][l] / a9;
-    w[8][l] = a10;
-    const double a11 = 0.5;
-    w[9][l] = a11;
     const double a12 = p[25 * ld + l];
-    const double a13 = a11 * a12;
+    const double a13 = u11 * a12;
     w[10][l] = a13;
     const double a14 = x[6 * ld + l];
     w[11][l] = a14;
@@ -56,8 +105,6 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a16 = p[9 * ld + l];
     const double a17 = a15 * a16;
     w[13][l] = a17;
-    const double a18 = 1.0000000000000003e-36;
-    w[14][l] = a18;
   }
   LOOP {
     w[15][l] = sin(w[3][l]);
@@ -91,42 +138,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[24][l] = a35;
   }
   LOOP {
-    w[24][l] = fmax(w[14][l], w[24][l]);
+    w[24][l] = fmax(u18, w[24][l]);
   }
   LOOP {
-    const double a37 = -0.25;
-    w[26][l] = a37;
+    w[27][l] = pow(w[24][l], u37);
   }
   LOOP {
-    w[27][l] = pow(w[24][l], w[26][l]);
-  }
-  LOOP {
-    const double a39 = s1;
-    w[28][l] = a39;
-  }
-  LOOP {
-    w[29][l] = cos(w[28][l]);
-  }
-  LOOP {
-    const double a41 = w[27][l] * w[29][l];
+    const double a41 = w[27][l] * u40;
     w[30][l] = a41;
     const double a42 = a41 * w[18][l];
     w[31][l] = a42;
   }
   LOOP {
-    w[32][l] = sin(w[28][l]);
-  }
-  LOOP {
-    const double a44 = -0.75;
-    w[33][l] = a44;
-  }
-  LOOP {
-    w[34][l] = pow(w[24][l], w[33][l]);
+    w[34][l] = pow(w[24][l], u44);
   }
   LOOP {
     const double a46 = w[34][l] * w[19][l];
     w[35][l] = a46;
-    const double a47 = w[32][l] * a46;
+    const double a47 = u43 * a46;
     const double a48 = w[3][l] + a47;
     w[36][l] = a48;
     const double a49 = a48 * w[18][l];
@@ -136,31 +165,33 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a52 = a51 - w[5][l];
     w[37][l] = a52;
     const double a53 = w[13][l] * a52;
-    const double a54 = 1e-24;
-    w[39][l] = a54;
+    w[38][l] = a53;
     const double a55 = a52 * a52;
-    const double a56 = a54 + a55;
+    const double a56 = u54 + a55;
     const double a57 = a48 + w[7][l];
     w[41][l] = a57;
     const double a58 = a57 * a57;
     const double a59 = a56 + a58;
-    const double a60 = sqrt(a59);
+    w[40][l] = a59;
+  }
+  LOOP {
+    w[40][l] = sqrt(w[40][l]);
+  }
+  LOOP {
     const double a61 = p[6 * ld + l];
     w[42][l] = a61;
-    const double a62 = a60 * a61;
+    const double a62 = w[40][l] * a61;
     w[40][l] = a62;
     const double a63 = w[13][l] * a62;
     w[43][l] = a63;
     const double a64 = a63 * w[11][l];
-    const double a65 = a53 - a64;
+    const double a65 = w[38][l] - a64;
     w[38][l] = a65;
-    const double a66 = w[8][l] * a65;
+    const double a66 = u10 * a65;
     const double a67 = w[11][l] + a66;
     w[44][l] = a67;
     const double a68 = x[26 * ld + l];
     w[45][l] = a68;
-    const double a69 = 1.0;
-    w[46][l] = a69;
     const double a70 = x[37 * ld + l];
     w[47][l] = a70;
     const double a71 = x[47 * ld + l];
@@ -172,24 +203,22 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a75 = a74 * w[7][l];
     const double a76 = x[67 * ld + l];
     w[52][l] = a76;
-    const double a77 = a76 * a51;
+    const double a77 = a76 * w[31][l];
     const double a78 = a75 + a77;
     const double a79 = a73 + a78;
     w[49][l] = a79;
     const double a80 = x[87 * ld + l];
     w[51][l] = a80;
     const double a81 = w[15][l] * w[30][l];
-    const double a82 = w[15][l] * a48;
+    const double a82 = w[15][l] * w[36][l];
     const double a83 = a81 - a82;
     w[53][l] = a83;
-    const double a84 = -1.25;
-    w[54][l] = a84;
   }
   LOOP {
-    w[55][l] = pow(w[24][l], w[54][l]);
+    w[55][l] = pow(w[24][l], u84);
   }
   LOOP {
-    const double a86 = w[29][l] * w[55][l];
+    const double a86 = u40 * w[55][l];
     w[55][l] = a86;
     const double a87 = a86 * w[18][l];
     w[56][l] = a87;
@@ -197,31 +226,25 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[57][l] = a88;
     const double a89 = w[15][l] * w[18][l];
     w[58][l] = a89;
-    const double a90 = w[9][l] * a89;
+    const double a90 = u11 * a89;
     const double a91 = a88 + a90;
     const double a92 = a87 * a91;
     w[59][l] = a92;
-    const double a93 = w[32][l] * w[34][l];
+    const double a93 = u43 * w[34][l];
     w[60][l] = a93;
     const double a94 = 2.0 * a93;
     const double a95 = a94 * a89;
     w[61][l] = a95;
-    const double a96 = w[32][l] * w[19][l];
+    const double a96 = u43 * w[19][l];
     w[62][l] = a96;
-    const double a97 = -1.75;
-    w[63][l] = a97;
   }
   LOOP {
-    w[24][l] = pow(w[24][l], w[63][l]);
+    w[24][l] = pow(w[24][l], u97);
   }
   LOOP {
     const double a99 = w[62][l] * w[24][l];
-    const double a100 = 3.0;
-    w[24][l] = a100;
-    const double a101 = a100 * w[57][l];
-    const double a102 = 1.5;
-    w[64][l] = a102;
-    const double a103 = a102 * w[58][l];
+    const double a101 = u100 * w[57][l];
+    const double a103 = u102 * w[58][l];
     const double a104 = a101 + a103;
     const double a105 = a99 * a104;
     const double a106 = w[61][l] - a105;
@@ -232,19 +255,18 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a111 = w[6][l] * a110;
     const double a112 = w[15][l] * w[5][l];
     w[59][l] = a112;
-    const double a113 = 2.0 * w[32][l];
     const double a114 = w[34][l] * w[4][l];
-    const double a115 = a113 * a114;
+    const double a115 = u113 * a114;
     const double a116 = a115 * w[18][l];
     const double a117 = w[4][l] * w[18][l];
-    const double a118 = a102 * a117;
+    const double a118 = u102 * a117;
     const double a119 = w[15][l] * w[23][l];
-    const double a120 = a100 * a119;
+    const double a120 = u100 * a119;
     const double a121 = a118 - a120;
     const double a122 = a99 * a121;
     const double a123 = a116 - a122;
     const double a124 = a123 * w[18][l];
-    const double a125 = w[9][l] * a117;
+    const double a125 = u11 * a117;
     const double a126 = a125 - a119;
     const double a127 = w[18][l] * a126;
     const double a128 = w[55][l] * a127;
@@ -264,39 +286,33 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a142 = a140 + a141;
     const double a143 = w[18][l] * a142;
     const double a144 = a143 * w[60][l];
-    const double a145 = w[46][l] + a144;
-    const double a146 = a100 * w[25][l];
-    const double a147 = 0.75;
-    w[22][l] = a147;
-    const double a148 = 4.0;
-    w[15][l] = a148;
-    const double a149 = a148 * w[4][l];
+    const double a145 = u69 + a144;
+    const double a146 = u100 * w[25][l];
+    const double a149 = u148 * w[4][l];
     const double a150 = a149 * w[17][l];
-    const double a151 = a148 * w[16][l];
+    const double a151 = u148 * w[16][l];
     const double a152 = a150 - a151;
     const double a153 = w[23][l] * a152;
-    const double a154 = a147 * a153;
+    const double a154 = u147 * a153;
     const double a155 = a146 + a154;
-    const double a156 = a147 * a143;
+    const double a156 = u147 * a143;
     const double a157 = a155 + a156;
     const double a158 = a99 * a157;
     const double a159 = a145 - a158;
     const double a160 = a159 * w[18][l];
     const double a161 = a139 - a160;
     const double a162 = a138 + a161;
-    const double a163 = 0.25;
-    w[30][l] = a163;
-    const double a164 = a163 * a153;
+    const double a164 = u163 * a153;
     const double a165 = w[25][l] + a164;
-    const double a166 = a163 * a143;
+    const double a166 = u163 * a143;
     const double a167 = a165 + a166;
     const double a168 = w[56][l] * a167;
     const double a169 = a162 - a168;
     const double a170 = w[7][l] * a169;
     const double a171 = a136 + a170;
-    const double a172 = w[32][l] * w[27][l];
+    const double a172 = u43 * w[27][l];
     const double a173 = a172 * w[18][l];
-    const double a174 = w[34][l] * w[29][l];
+    const double a174 = w[34][l] * u40;
     const double a175 = w[19][l] * w[18][l];
     const double a176 = a174 * a175;
     const double a177 = a173 + a176;
@@ -314,7 +330,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a186 = a106 * w[6][l];
     const double a187 = a185 + a186;
     const double a188 = a184 - a187;
-    const double a189 = w[35][l] * w[29][l];
+    const double a189 = w[35][l] * u40;
     const double a190 = a188 - a189;
     w[57][l] = a190;
     const double a191 = a183 * a190;
@@ -328,10 +344,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[32][l] = exp(w[32][l]);
   }
   LOOP {
-    const double a196 = w[46][l] + w[32][l];
+    const double a196 = u69 + w[32][l];
     w[32][l] = a196;
     const double a197 = 1.0 / a196;
-    const double a198 = w[46][l] - a197;
+    const double a198 = u69 - a197;
     const double a199 = a198 / a196;
     const double a200 = w[49][l] * a199;
     const double a201 = a197 - a200;
@@ -341,7 +357,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a204 = w[43][l] * w[45][l];
     const double a205 = a203 - a204;
     w[49][l] = a205;
-    const double a206 = w[8][l] * a205;
+    const double a206 = u10 * a205;
     const double a207 = w[45][l] + a206;
     w[60][l] = a207;
     const double a208 = p[10 * ld + l];
@@ -360,7 +376,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a217 = a216 * w[47][l];
     const double a218 = a215 - a217;
     w[18][l] = a218;
-    const double a219 = w[8][l] * a218;
+    const double a219 = u10 * a218;
     const double a220 = w[47][l] + a219;
     w[65][l] = a220;
     const double a221 = a209 * w[5][l];
@@ -369,7 +385,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a223 = a216 * w[48][l];
     const double a224 = a222 - a223;
     w[25][l] = a224;
-    const double a225 = w[8][l] * a224;
+    const double a225 = u10 * a224;
     const double a226 = w[48][l] + a225;
     w[20][l] = a226;
     const double a227 = w[45][l] / a196;
@@ -411,7 +427,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[67][l] = exp(w[67][l]);
   }
   LOOP {
-    const double a251 = w[46][l] + w[67][l];
+    const double a251 = u69 + w[67][l];
     w[67][l] = a251;
     const double a252 = w[62][l] / a251;
     w[70][l] = a252;
@@ -451,7 +467,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[78][l] = exp(w[78][l]);
   }
   LOOP {
-    const double a275 = w[46][l] + w[78][l];
+    const double a275 = u69 + w[78][l];
     w[78][l] = a275;
     const double a276 = w[71][l] / a275;
     const double a277 = w[70][l] + a276;
@@ -493,7 +509,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[87][l] = exp(w[87][l]);
   }
   LOOP {
-    const double a301 = w[46][l] + w[87][l];
+    const double a301 = u69 + w[87][l];
     w[87][l] = a301;
     const double a302 = w[70][l] / a301;
     w[90][l] = a302;
@@ -533,7 +549,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[98][l] = exp(w[98][l]);
   }
   LOOP {
-    const double a325 = w[46][l] + w[98][l];
+    const double a325 = u69 + w[98][l];
     w[98][l] = a325;
     const double a326 = w[91][l] / a325;
     const double a327 = w[90][l] + a326;
@@ -574,7 +590,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[108][l] = exp(w[108][l]);
   }
   LOOP {
-    const double a350 = w[46][l] + w[108][l];
+    const double a350 = u69 + w[108][l];
     w[108][l] = a350;
     const double a351 = w[101][l] / a350;
     w[111][l] = a351;
@@ -614,7 +630,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[119][l] = exp(w[119][l]);
   }
   LOOP {
-    const double a374 = w[46][l] + w[119][l];
+    const double a374 = u69 + w[119][l];
     w[119][l] = a374;
     const double a375 = w[112][l] / a374;
     const double a376 = w[111][l] + a375;
@@ -657,7 +673,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[127][l] = exp(w[127][l]);
   }
   LOOP {
-    const double a401 = w[46][l] + w[127][l];
+    const double a401 = u69 + w[127][l];
     w[127][l] = a401;
     const double a402 = w[90][l] / a401;
     w[130][l] = a402;
@@ -697,7 +713,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[138][l] = exp(w[138][l]);
   }
   LOOP {
-    const double a425 = w[46][l] + w[138][l];
+    const double a425 = u69 + w[138][l];
     w[138][l] = a425;
     const double a426 = w[131][l] / a425;
     const double a427 = w[130][l] + a426;
@@ -738,7 +754,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[148][l] = exp(w[148][l]);
   }
   LOOP {
-    const double a450 = w[46][l] + w[148][l];
+    const double a450 = u69 + w[148][l];
     w[148][l] = a450;
     const double a451 = w[141][l] / a450;
     const double a452 = w[130][l] + a451;
@@ -791,10 +807,11 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a481 = a479 * a480;
     const double a482 = a477 + a481;
     const double a483 = a473 + a482;
+    w[23][l] = a483;
     const double a484 = p[7 * ld + l];
     w[159][l] = a484;
     const double a485 = w[21][l] * w[21][l];
-    const double a486 = w[39][l] + a485;
+    const double a486 = u54 + a485;
     const double a487 = w[72][l] * w[72][l];
     const double a488 = w[81][l] * w[81][l];
     const double a489 = a487 + a488;
@@ -997,38 +1014,43 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a676 = a663 + a675;
     const double a677 = a644 + a676;
     const double a678 = a610 + a677;
-    const double a679 = sqrt(a678);
+    w[162][l] = a678;
+  }
+  LOOP {
+    w[162][l] = sqrt(w[162][l]);
+  }
+  LOOP {
     const double a680 = p[8 * ld + l];
     w[164][l] = a680;
-    const double a681 = a679 + a680;
-    const double a682 = a484 * a681;
+    const double a681 = w[162][l] + a680;
+    const double a682 = w[159][l] * a681;
     w[162][l] = a682;
     const double a683 = a682 * w[37][l];
     const double a684 = w[37][l] + a683;
     const double a685 = p[16 * ld + l];
     w[174][l] = a685;
     const double a686 = a684 * a685;
-    const double a687 = a483 + a686;
+    const double a687 = w[23][l] + a686;
     const double a688 = w[10][l] * a687;
     w[23][l] = a688;
     const double a689 = w[27][l] / w[32][l];
-    const double a690 = a626 + a689;
-    const double a691 = a634 / w[67][l];
-    const double a692 = a638 / w[78][l];
+    const double a690 = w[165][l] + a689;
+    const double a691 = w[167][l] / w[67][l];
+    const double a692 = w[169][l] / w[78][l];
     const double a693 = a691 + a692;
     const double a694 = a690 + a693;
-    const double a695 = a645 / w[87][l];
-    const double a696 = a649 / w[98][l];
+    const double a695 = w[166][l] / w[87][l];
+    const double a696 = w[170][l] / w[98][l];
     const double a697 = a695 + a696;
-    const double a698 = a654 / w[108][l];
-    const double a699 = a658 / w[119][l];
+    const double a698 = w[171][l] / w[108][l];
+    const double a699 = w[173][l] / w[119][l];
     const double a700 = a698 + a699;
     const double a701 = a697 + a700;
     const double a702 = a694 + a701;
-    const double a703 = a664 / w[127][l];
-    const double a704 = a668 / w[138][l];
+    const double a703 = w[172][l] / w[127][l];
+    const double a704 = w[175][l] / w[138][l];
     const double a705 = a703 + a704;
-    const double a706 = a673 / w[148][l];
+    const double a706 = w[176][l] / w[148][l];
     const double a707 = a705 + a706;
     const double a708 = a702 + a707;
     const double a709 = a708 * w[12][l];
@@ -1095,7 +1117,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[32][l] = a752;
     const double a753 = p[33 * ld + l];
     w[184][l] = a753;
-    const double a754 = a753 * w[28][l];
+    const double a754 = a753 * u39;
     w[185][l] = a754;
   }
   LOOP {
@@ -1107,7 +1129,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a758 = w[183][l] - a757;
     const double a759 = a758 / w[155][l];
     w[183][l] = a759;
-    const double a760 = w[8][l] * a759;
+    const double a760 = u10 * a759;
     const double a761 = w[5][l] + a760;
     w[153][l] = a761;
     const double a762 = w[20][l] * a761;
@@ -1119,7 +1141,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a766 = w[40][l] * w[50][l];
     const double a767 = a765 - a766;
     w[188][l] = a767;
-    const double a768 = w[8][l] * a767;
+    const double a768 = u10 * a767;
     const double a769 = w[50][l] + a768;
     w[189][l] = a769;
     const double a770 = p[19 * ld + l];
@@ -1144,7 +1166,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a781 = w[23][l] - a780;
     const double a782 = a781 / w[179][l];
     w[23][l] = a782;
-    const double a783 = w[8][l] * a782;
+    const double a783 = u10 * a782;
     const double a784 = w[7][l] + a783;
     w[177][l] = a784;
     const double a785 = w[189][l] * a784;
@@ -1155,10 +1177,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a788 = w[40][l] * w[52][l];
     const double a789 = a787 - a788;
     w[191][l] = a789;
-    const double a790 = w[8][l] * a789;
+    const double a790 = u10 * a789;
     const double a791 = w[52][l] + a790;
     w[192][l] = a791;
-    const double a792 = w[8][l] * w[7][l];
+    const double a792 = u10 * w[7][l];
     const double a793 = w[3][l] + a792;
     w[193][l] = a793;
   }
@@ -1166,7 +1188,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[194][l] = sin(w[193][l]);
   }
   LOOP {
-    const double a795 = w[8][l] * w[6][l];
+    const double a795 = u10 * w[6][l];
     const double a796 = w[0][l] + a795;
     w[195][l] = a796;
     const double a797 = w[194][l] * a796;
@@ -1176,7 +1198,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[197][l] = cos(w[193][l]);
   }
   LOOP {
-    const double a799 = w[8][l] * w[59][l];
+    const double a799 = u10 * w[59][l];
     const double a800 = w[17][l] + a799;
     w[198][l] = a800;
     const double a801 = w[197][l] * a800;
@@ -1203,34 +1225,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[204][l] = a814;
   }
   LOOP {
-    w[204][l] = fmax(w[14][l], w[204][l]);
+    w[204][l] = fmax(u18, w[204][l]);
   }
   LOOP {
-    w[206][l] = pow(w[204][l], w[26][l]);
+    w[206][l] = pow(w[204][l], u37);
   }
   LOOP {
-    const double a817 = w[28][l] + w[8][l];
-    w[207][l] = a817;
-  }
-  LOOP {
-    w[208][l] = cos(w[207][l]);
-  }
-  LOOP {
-    const double a819 = w[206][l] * w[208][l];
+    const double a819 = w[206][l] * u818;
     w[209][l] = a819;
     const double a820 = a819 * w[199][l];
     w[210][l] = a820;
   }
   LOOP {
-    w[211][l] = sin(w[207][l]);
-  }
-  LOOP {
-    w[212][l] = pow(w[204][l], w[33][l]);
+    w[212][l] = pow(w[204][l], u44);
   }
   LOOP {
     const double a823 = w[212][l] * w[200][l];
     w[213][l] = a823;
-    const double a824 = w[211][l] * a823;
+    const double a824 = u821 * a823;
     const double a825 = w[193][l] + a824;
     w[193][l] = a825;
     const double a826 = a825 * w[199][l];
@@ -1247,7 +1259,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a834 = w[40][l] * w[51][l];
     const double a835 = a833 - a834;
     w[185][l] = a835;
-    const double a836 = w[8][l] * a835;
+    const double a836 = u10 * a835;
     const double a837 = w[51][l] + a836;
     w[214][l] = a837;
     const double a838 = w[197][l] * w[153][l];
@@ -1258,10 +1270,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[216][l] = a841;
   }
   LOOP {
-    w[217][l] = pow(w[204][l], w[54][l]);
+    w[217][l] = pow(w[204][l], u84);
   }
   LOOP {
-    const double a843 = w[208][l] * w[217][l];
+    const double a843 = u818 * w[217][l];
     w[217][l] = a843;
     const double a844 = a843 * w[199][l];
     w[218][l] = a844;
@@ -1269,25 +1281,25 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[219][l] = a845;
     const double a846 = w[194][l] * w[199][l];
     w[220][l] = a846;
-    const double a847 = w[9][l] * a846;
+    const double a847 = u11 * a846;
     const double a848 = a845 + a847;
     const double a849 = a844 * a848;
     w[221][l] = a849;
-    const double a850 = w[211][l] * w[212][l];
+    const double a850 = u821 * w[212][l];
     w[222][l] = a850;
     const double a851 = 2.0 * a850;
     const double a852 = a851 * a846;
     w[223][l] = a852;
-    const double a853 = w[211][l] * w[200][l];
+    const double a853 = u821 * w[200][l];
     w[224][l] = a853;
   }
   LOOP {
-    w[204][l] = pow(w[204][l], w[63][l]);
+    w[204][l] = pow(w[204][l], u97);
   }
   LOOP {
     const double a855 = w[224][l] * w[204][l];
-    const double a856 = w[24][l] * w[219][l];
-    const double a857 = w[64][l] * w[220][l];
+    const double a856 = u100 * w[219][l];
+    const double a857 = u102 * w[220][l];
     const double a858 = a856 + a857;
     const double a859 = a855 * a858;
     const double a860 = w[223][l] - a859;
@@ -1298,20 +1310,18 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a865 = w[215][l] * a864;
     const double a866 = w[194][l] * w[153][l];
     w[221][l] = a866;
-    const double a867 = 2.0 * w[211][l];
-    w[219][l] = a867;
     const double a868 = w[212][l] * w[197][l];
-    const double a869 = a867 * a868;
+    const double a869 = u867 * a868;
     const double a870 = a869 * w[199][l];
     const double a871 = w[197][l] * w[199][l];
-    const double a872 = w[64][l] * a871;
+    const double a872 = u102 * a871;
     const double a873 = w[194][l] * w[203][l];
-    const double a874 = w[24][l] * a873;
+    const double a874 = u100 * a873;
     const double a875 = a872 - a874;
     const double a876 = a855 * a875;
     const double a877 = a870 - a876;
     const double a878 = a877 * w[199][l];
-    const double a879 = w[9][l] * a871;
+    const double a879 = u11 * a871;
     const double a880 = a879 - a873;
     const double a881 = w[199][l] * a880;
     const double a882 = w[217][l] * a881;
@@ -1331,33 +1341,33 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a896 = a894 + a895;
     const double a897 = w[199][l] * a896;
     const double a898 = a897 * w[222][l];
-    const double a899 = w[46][l] + a898;
-    const double a900 = w[24][l] * w[205][l];
-    const double a901 = w[15][l] * w[197][l];
+    const double a899 = u69 + a898;
+    const double a900 = u100 * w[205][l];
+    const double a901 = u148 * w[197][l];
     const double a902 = a901 * w[198][l];
-    const double a903 = w[15][l] * w[196][l];
+    const double a903 = u148 * w[196][l];
     const double a904 = a902 - a903;
     const double a905 = w[203][l] * a904;
-    const double a906 = w[22][l] * a905;
+    const double a906 = u147 * a905;
     const double a907 = a900 + a906;
-    const double a908 = w[22][l] * a897;
+    const double a908 = u147 * a897;
     const double a909 = a907 + a908;
     const double a910 = a855 * a909;
     const double a911 = a899 - a910;
     const double a912 = a911 * w[199][l];
     const double a913 = a893 - a912;
     const double a914 = a892 + a913;
-    const double a915 = w[30][l] * a905;
+    const double a915 = u163 * a905;
     const double a916 = w[205][l] + a915;
-    const double a917 = w[30][l] * a897;
+    const double a917 = u163 * a897;
     const double a918 = a916 + a917;
     const double a919 = w[218][l] * a918;
     const double a920 = a914 - a919;
     const double a921 = w[177][l] * a920;
     const double a922 = a890 + a921;
-    const double a923 = w[211][l] * w[206][l];
+    const double a923 = u821 * w[206][l];
     const double a924 = a923 * w[199][l];
-    const double a925 = w[212][l] * w[208][l];
+    const double a925 = w[212][l] * u818;
     const double a926 = w[200][l] * w[199][l];
     const double a927 = a925 * a926;
     const double a928 = a924 + a927;
@@ -1370,7 +1380,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a933 = w[40][l] * w[34][l];
     const double a934 = a932 + a933;
     w[212][l] = a934;
-    const double a935 = w[8][l] * a934;
+    const double a935 = u10 * a934;
     const double a936 = w[34][l] - a935;
     w[200][l] = a936;
     const double a937 = a936 * w[193][l];
@@ -1381,7 +1391,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a941 = w[40][l] * w[19][l];
     const double a942 = a940 - a941;
     w[29][l] = a942;
-    const double a943 = w[8][l] * a942;
+    const double a943 = u10 * a942;
     const double a944 = w[19][l] + a943;
     w[199][l] = a944;
     const double a945 = a877 * a866;
@@ -1389,7 +1399,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a947 = a860 * w[215][l];
     const double a948 = a946 + a947;
     const double a949 = a945 - a948;
-    const double a950 = w[213][l] * w[208][l];
+    const double a950 = w[213][l] * u818;
     const double a951 = a949 - a950;
     w[220][l] = a951;
     const double a952 = a944 * a951;
@@ -1403,13 +1413,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[206][l] = exp(w[206][l]);
   }
   LOOP {
-    const double a957 = w[46][l] + w[206][l];
+    const double a957 = u69 + w[206][l];
     w[206][l] = a957;
     const double a958 = w[60][l] / a957;
     const double a959 = w[44][l] + a958;
     w[213][l] = a959;
     const double a960 = 1.0 / w[67][l];
-    const double a961 = w[46][l] - a960;
+    const double a961 = u69 - a960;
     const double a962 = a961 / w[67][l];
     const double a963 = w[16][l] * a962;
     const double a964 = a960 - a963;
@@ -1419,7 +1429,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a967 = w[43][l] * w[62][l];
     const double a968 = a966 - a967;
     w[16][l] = a968;
-    const double a969 = w[8][l] * a968;
+    const double a969 = u10 * a968;
     const double a970 = w[62][l] + a969;
     w[67][l] = a970;
     const double a971 = w[62][l] * w[37][l];
@@ -1430,14 +1440,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a976 = w[40][l] * w[21][l];
     const double a977 = a975 - a976;
     w[225][l] = a977;
-    const double a978 = w[8][l] * a977;
+    const double a978 = u10 * a977;
     const double a979 = w[21][l] + a978;
     w[218][l] = a979;
     const double a980 = w[56][l] * a974;
     const double a981 = w[40][l] * w[4][l];
     const double a982 = a980 - a981;
     w[205][l] = a982;
-    const double a983 = w[8][l] * a982;
+    const double a983 = u10 * a982;
     const double a984 = w[4][l] + a983;
     w[195][l] = a984;
     const double a985 = a984 * w[153][l];
@@ -1446,7 +1456,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a988 = w[40][l] * w[55][l];
     const double a989 = a987 - a988;
     w[209][l] = a989;
-    const double a990 = w[8][l] * a989;
+    const double a990 = u10 * a989;
     const double a991 = w[55][l] + a990;
     w[224][l] = a991;
     const double a992 = a991 * w[177][l];
@@ -1454,7 +1464,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a994 = w[40][l] * w[66][l];
     const double a995 = a993 - a994;
     w[197][l] = a995;
-    const double a996 = w[8][l] * a995;
+    const double a996 = u10 * a995;
     const double a997 = w[66][l] + a996;
     w[196][l] = a997;
     const double a998 = a997 * w[210][l];
@@ -1464,7 +1474,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1002 = w[40][l] * w[58][l];
     const double a1003 = a1001 - a1002;
     w[201][l] = a1003;
-    const double a1004 = w[8][l] * a1003;
+    const double a1004 = u10 * a1003;
     const double a1005 = w[58][l] + a1004;
     w[198][l] = a1005;
     const double a1006 = a1005 * w[216][l];
@@ -1472,7 +1482,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1008 = w[40][l] * w[68][l];
     const double a1009 = a1007 + a1008;
     w[194][l] = a1009;
-    const double a1010 = w[8][l] * a1009;
+    const double a1010 = u10 * a1009;
     const double a1011 = w[68][l] - a1010;
     w[217][l] = a1011;
     const double a1012 = a1011 * w[193][l];
@@ -1481,7 +1491,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1015 = w[40][l] * w[69][l];
     const double a1016 = a1014 - a1015;
     w[223][l] = a1016;
-    const double a1017 = w[8][l] * a1016;
+    const double a1017 = u10 * a1016;
     const double a1018 = w[69][l] + a1017;
     w[204][l] = a1018;
     const double a1019 = a1018 * w[220][l];
@@ -1495,12 +1505,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[202][l] = exp(w[202][l]);
   }
   LOOP {
-    const double a1024 = w[46][l] + w[202][l];
+    const double a1024 = u69 + w[202][l];
     w[202][l] = a1024;
     const double a1025 = w[67][l] / a1024;
     w[226][l] = a1025;
     const double a1026 = 1.0 / w[78][l];
-    const double a1027 = w[46][l] - a1026;
+    const double a1027 = u69 - a1026;
     const double a1028 = a1027 / w[78][l];
     const double a1029 = w[74][l] * a1028;
     const double a1030 = a1026 - a1029;
@@ -1510,7 +1520,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1033 = w[43][l] * w[71][l];
     const double a1034 = a1032 - a1033;
     w[74][l] = a1034;
-    const double a1035 = w[8][l] * a1034;
+    const double a1035 = u10 * a1034;
     const double a1036 = w[71][l] + a1035;
     w[78][l] = a1036;
     const double a1037 = w[71][l] * w[37][l];
@@ -1521,14 +1531,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1042 = w[40][l] * w[72][l];
     const double a1043 = a1041 - a1042;
     w[229][l] = a1043;
-    const double a1044 = w[8][l] * a1043;
+    const double a1044 = u10 * a1043;
     const double a1045 = w[72][l] + a1044;
     w[230][l] = a1045;
     const double a1046 = w[56][l] * a1040;
     const double a1047 = w[40][l] * w[73][l];
     const double a1048 = a1046 - a1047;
     w[231][l] = a1048;
-    const double a1049 = w[8][l] * a1048;
+    const double a1049 = u10 * a1048;
     const double a1050 = w[73][l] + a1049;
     w[232][l] = a1050;
     const double a1051 = a1050 * w[153][l];
@@ -1537,7 +1547,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1054 = w[40][l] * w[75][l];
     const double a1055 = a1053 - a1054;
     w[234][l] = a1055;
-    const double a1056 = w[8][l] * a1055;
+    const double a1056 = u10 * a1055;
     const double a1057 = w[75][l] + a1056;
     w[235][l] = a1057;
     const double a1058 = a1057 * w[177][l];
@@ -1545,7 +1555,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1060 = w[40][l] * w[77][l];
     const double a1061 = a1059 - a1060;
     w[237][l] = a1061;
-    const double a1062 = w[8][l] * a1061;
+    const double a1062 = u10 * a1061;
     const double a1063 = w[77][l] + a1062;
     w[238][l] = a1063;
     const double a1064 = a1063 * w[210][l];
@@ -1555,7 +1565,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1068 = w[40][l] * w[76][l];
     const double a1069 = a1067 - a1068;
     w[236][l] = a1069;
-    const double a1070 = w[8][l] * a1069;
+    const double a1070 = u10 * a1069;
     const double a1071 = w[76][l] + a1070;
     w[239][l] = a1071;
     const double a1072 = a1071 * w[216][l];
@@ -1563,7 +1573,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1074 = w[40][l] * w[79][l];
     const double a1075 = a1073 + a1074;
     w[241][l] = a1075;
-    const double a1076 = w[8][l] * a1075;
+    const double a1076 = u10 * a1075;
     const double a1077 = w[79][l] - a1076;
     w[242][l] = a1077;
     const double a1078 = a1077 * w[193][l];
@@ -1572,7 +1582,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1081 = w[40][l] * w[80][l];
     const double a1082 = a1080 - a1081;
     w[228][l] = a1082;
-    const double a1083 = w[8][l] * a1082;
+    const double a1083 = u10 * a1082;
     const double a1084 = w[80][l] + a1083;
     w[243][l] = a1084;
     const double a1085 = a1084 * w[220][l];
@@ -1586,14 +1596,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[240][l] = exp(w[240][l]);
   }
   LOOP {
-    const double a1090 = w[46][l] + w[240][l];
+    const double a1090 = u69 + w[240][l];
     w[240][l] = a1090;
     const double a1091 = w[78][l] / a1090;
     const double a1092 = w[226][l] + a1091;
     const double a1093 = w[213][l] + a1092;
     w[213][l] = a1093;
     const double a1094 = 1.0 / w[87][l];
-    const double a1095 = w[46][l] - a1094;
+    const double a1095 = u69 - a1094;
     const double a1096 = a1095 / w[87][l];
     const double a1097 = w[83][l] * a1096;
     const double a1098 = a1094 - a1097;
@@ -1603,7 +1613,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1101 = w[43][l] * w[70][l];
     const double a1102 = a1100 - a1101;
     w[83][l] = a1102;
-    const double a1103 = w[8][l] * a1102;
+    const double a1103 = u10 * a1102;
     const double a1104 = w[70][l] + a1103;
     w[87][l] = a1104;
     const double a1105 = w[70][l] * w[37][l];
@@ -1614,14 +1624,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1110 = w[40][l] * w[81][l];
     const double a1111 = a1109 - a1110;
     w[245][l] = a1111;
-    const double a1112 = w[8][l] * a1111;
+    const double a1112 = u10 * a1111;
     const double a1113 = w[81][l] + a1112;
     w[246][l] = a1113;
     const double a1114 = w[56][l] * a1108;
     const double a1115 = w[40][l] * w[82][l];
     const double a1116 = a1114 - a1115;
     w[247][l] = a1116;
-    const double a1117 = w[8][l] * a1116;
+    const double a1117 = u10 * a1116;
     const double a1118 = w[82][l] + a1117;
     w[248][l] = a1118;
     const double a1119 = a1118 * w[153][l];
@@ -1630,7 +1640,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1122 = w[40][l] * w[84][l];
     const double a1123 = a1121 - a1122;
     w[250][l] = a1123;
-    const double a1124 = w[8][l] * a1123;
+    const double a1124 = u10 * a1123;
     const double a1125 = w[84][l] + a1124;
     w[251][l] = a1125;
     const double a1126 = a1125 * w[177][l];
@@ -1638,7 +1648,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1128 = w[40][l] * w[86][l];
     const double a1129 = a1127 - a1128;
     w[253][l] = a1129;
-    const double a1130 = w[8][l] * a1129;
+    const double a1130 = u10 * a1129;
     const double a1131 = w[86][l] + a1130;
     w[254][l] = a1131;
     const double a1132 = a1131 * w[210][l];
@@ -1648,7 +1658,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1136 = w[40][l] * w[85][l];
     const double a1137 = a1135 - a1136;
     w[252][l] = a1137;
-    const double a1138 = w[8][l] * a1137;
+    const double a1138 = u10 * a1137;
     const double a1139 = w[85][l] + a1138;
     w[255][l] = a1139;
     const double a1140 = a1139 * w[216][l];
@@ -1656,7 +1666,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1142 = w[40][l] * w[88][l];
     const double a1143 = a1141 + a1142;
     w[257][l] = a1143;
-    const double a1144 = w[8][l] * a1143;
+    const double a1144 = u10 * a1143;
     const double a1145 = w[88][l] - a1144;
     w[258][l] = a1145;
     const double a1146 = a1145 * w[193][l];
@@ -1665,7 +1675,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1149 = w[40][l] * w[89][l];
     const double a1150 = a1148 - a1149;
     w[244][l] = a1150;
-    const double a1151 = w[8][l] * a1150;
+    const double a1151 = u10 * a1150;
     const double a1152 = w[89][l] + a1151;
     w[259][l] = a1152;
     const double a1153 = a1152 * w[220][l];
@@ -1679,12 +1689,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[256][l] = exp(w[256][l]);
   }
   LOOP {
-    const double a1158 = w[46][l] + w[256][l];
+    const double a1158 = u69 + w[256][l];
     w[256][l] = a1158;
     const double a1159 = w[87][l] / a1158;
     w[260][l] = a1159;
     const double a1160 = 1.0 / w[98][l];
-    const double a1161 = w[46][l] - a1160;
+    const double a1161 = u69 - a1160;
     const double a1162 = a1161 / w[98][l];
     const double a1163 = w[94][l] * a1162;
     const double a1164 = a1160 - a1163;
@@ -1694,7 +1704,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1167 = w[43][l] * w[91][l];
     const double a1168 = a1166 - a1167;
     w[94][l] = a1168;
-    const double a1169 = w[8][l] * a1168;
+    const double a1169 = u10 * a1168;
     const double a1170 = w[91][l] + a1169;
     w[98][l] = a1170;
     const double a1171 = w[91][l] * w[37][l];
@@ -1705,14 +1715,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1176 = w[40][l] * w[92][l];
     const double a1177 = a1175 - a1176;
     w[263][l] = a1177;
-    const double a1178 = w[8][l] * a1177;
+    const double a1178 = u10 * a1177;
     const double a1179 = w[92][l] + a1178;
     w[264][l] = a1179;
     const double a1180 = w[56][l] * a1174;
     const double a1181 = w[40][l] * w[93][l];
     const double a1182 = a1180 - a1181;
     w[265][l] = a1182;
-    const double a1183 = w[8][l] * a1182;
+    const double a1183 = u10 * a1182;
     const double a1184 = w[93][l] + a1183;
     w[266][l] = a1184;
     const double a1185 = a1184 * w[153][l];
@@ -1721,7 +1731,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1188 = w[40][l] * w[95][l];
     const double a1189 = a1187 - a1188;
     w[268][l] = a1189;
-    const double a1190 = w[8][l] * a1189;
+    const double a1190 = u10 * a1189;
     const double a1191 = w[95][l] + a1190;
     w[269][l] = a1191;
     const double a1192 = a1191 * w[177][l];
@@ -1729,7 +1739,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1194 = w[40][l] * w[97][l];
     const double a1195 = a1193 - a1194;
     w[271][l] = a1195;
-    const double a1196 = w[8][l] * a1195;
+    const double a1196 = u10 * a1195;
     const double a1197 = w[97][l] + a1196;
     w[272][l] = a1197;
     const double a1198 = a1197 * w[210][l];
@@ -1739,7 +1749,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1202 = w[40][l] * w[96][l];
     const double a1203 = a1201 - a1202;
     w[270][l] = a1203;
-    const double a1204 = w[8][l] * a1203;
+    const double a1204 = u10 * a1203;
     const double a1205 = w[96][l] + a1204;
     w[273][l] = a1205;
     const double a1206 = a1205 * w[216][l];
@@ -1747,7 +1757,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1208 = w[40][l] * w[99][l];
     const double a1209 = a1207 + a1208;
     w[275][l] = a1209;
-    const double a1210 = w[8][l] * a1209;
+    const double a1210 = u10 * a1209;
     const double a1211 = w[99][l] - a1210;
     w[276][l] = a1211;
     const double a1212 = a1211 * w[193][l];
@@ -1756,7 +1766,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1215 = w[40][l] * w[100][l];
     const double a1216 = a1214 - a1215;
     w[262][l] = a1216;
-    const double a1217 = w[8][l] * a1216;
+    const double a1217 = u10 * a1216;
     const double a1218 = w[100][l] + a1217;
     w[277][l] = a1218;
     const double a1219 = a1218 * w[220][l];
@@ -1770,13 +1780,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[274][l] = exp(w[274][l]);
   }
   LOOP {
-    const double a1224 = w[46][l] + w[274][l];
+    const double a1224 = u69 + w[274][l];
     w[274][l] = a1224;
     const double a1225 = w[98][l] / a1224;
     const double a1226 = w[260][l] + a1225;
     w[260][l] = a1226;
     const double a1227 = 1.0 / w[108][l];
-    const double a1228 = w[46][l] - a1227;
+    const double a1228 = u69 - a1227;
     const double a1229 = a1228 / w[108][l];
     const double a1230 = w[104][l] * a1229;
     const double a1231 = a1227 - a1230;
@@ -1786,7 +1796,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1234 = w[43][l] * w[101][l];
     const double a1235 = a1233 - a1234;
     w[104][l] = a1235;
-    const double a1236 = w[8][l] * a1235;
+    const double a1236 = u10 * a1235;
     const double a1237 = w[101][l] + a1236;
     w[108][l] = a1237;
     const double a1238 = w[101][l] * w[37][l];
@@ -1797,14 +1807,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1243 = w[40][l] * w[102][l];
     const double a1244 = a1242 - a1243;
     w[280][l] = a1244;
-    const double a1245 = w[8][l] * a1244;
+    const double a1245 = u10 * a1244;
     const double a1246 = w[102][l] + a1245;
     w[281][l] = a1246;
     const double a1247 = w[56][l] * a1241;
     const double a1248 = w[40][l] * w[103][l];
     const double a1249 = a1247 - a1248;
     w[282][l] = a1249;
-    const double a1250 = w[8][l] * a1249;
+    const double a1250 = u10 * a1249;
     const double a1251 = w[103][l] + a1250;
     w[283][l] = a1251;
     const double a1252 = a1251 * w[153][l];
@@ -1813,7 +1823,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1255 = w[40][l] * w[105][l];
     const double a1256 = a1254 - a1255;
     w[285][l] = a1256;
-    const double a1257 = w[8][l] * a1256;
+    const double a1257 = u10 * a1256;
     const double a1258 = w[105][l] + a1257;
     w[286][l] = a1258;
     const double a1259 = a1258 * w[177][l];
@@ -1821,7 +1831,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1261 = w[40][l] * w[107][l];
     const double a1262 = a1260 - a1261;
     w[288][l] = a1262;
-    const double a1263 = w[8][l] * a1262;
+    const double a1263 = u10 * a1262;
     const double a1264 = w[107][l] + a1263;
     w[289][l] = a1264;
     const double a1265 = a1264 * w[210][l];
@@ -1831,7 +1841,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1269 = w[40][l] * w[106][l];
     const double a1270 = a1268 - a1269;
     w[287][l] = a1270;
-    const double a1271 = w[8][l] * a1270;
+    const double a1271 = u10 * a1270;
     const double a1272 = w[106][l] + a1271;
     w[290][l] = a1272;
     const double a1273 = a1272 * w[216][l];
@@ -1839,7 +1849,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1275 = w[40][l] * w[109][l];
     const double a1276 = a1274 + a1275;
     w[292][l] = a1276;
-    const double a1277 = w[8][l] * a1276;
+    const double a1277 = u10 * a1276;
     const double a1278 = w[109][l] - a1277;
     w[293][l] = a1278;
     const double a1279 = a1278 * w[193][l];
@@ -1848,7 +1858,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1282 = w[40][l] * w[110][l];
     const double a1283 = a1281 - a1282;
     w[279][l] = a1283;
-    const double a1284 = w[8][l] * a1283;
+    const double a1284 = u10 * a1283;
     const double a1285 = w[110][l] + a1284;
     w[294][l] = a1285;
     const double a1286 = a1285 * w[220][l];
@@ -1862,12 +1872,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[291][l] = exp(w[291][l]);
   }
   LOOP {
-    const double a1291 = w[46][l] + w[291][l];
+    const double a1291 = u69 + w[291][l];
     w[291][l] = a1291;
     const double a1292 = w[108][l] / a1291;
     w[295][l] = a1292;
     const double a1293 = 1.0 / w[119][l];
-    const double a1294 = w[46][l] - a1293;
+    const double a1294 = u69 - a1293;
     const double a1295 = a1294 / w[119][l];
     const double a1296 = w[115][l] * a1295;
     const double a1297 = a1293 - a1296;
@@ -1877,7 +1887,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1300 = w[43][l] * w[112][l];
     const double a1301 = a1299 - a1300;
     w[115][l] = a1301;
-    const double a1302 = w[8][l] * a1301;
+    const double a1302 = u10 * a1301;
     const double a1303 = w[112][l] + a1302;
     w[119][l] = a1303;
     const double a1304 = w[112][l] * w[37][l];
@@ -1888,14 +1898,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1309 = w[40][l] * w[113][l];
     const double a1310 = a1308 - a1309;
     w[298][l] = a1310;
-    const double a1311 = w[8][l] * a1310;
+    const double a1311 = u10 * a1310;
     const double a1312 = w[113][l] + a1311;
     w[299][l] = a1312;
     const double a1313 = w[56][l] * a1307;
     const double a1314 = w[40][l] * w[114][l];
     const double a1315 = a1313 - a1314;
     w[300][l] = a1315;
-    const double a1316 = w[8][l] * a1315;
+    const double a1316 = u10 * a1315;
     const double a1317 = w[114][l] + a1316;
     w[301][l] = a1317;
     const double a1318 = a1317 * w[153][l];
@@ -1904,7 +1914,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1321 = w[40][l] * w[116][l];
     const double a1322 = a1320 - a1321;
     w[303][l] = a1322;
-    const double a1323 = w[8][l] * a1322;
+    const double a1323 = u10 * a1322;
     const double a1324 = w[116][l] + a1323;
     w[304][l] = a1324;
     const double a1325 = a1324 * w[177][l];
@@ -1912,7 +1922,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1327 = w[40][l] * w[118][l];
     const double a1328 = a1326 - a1327;
     w[306][l] = a1328;
-    const double a1329 = w[8][l] * a1328;
+    const double a1329 = u10 * a1328;
     const double a1330 = w[118][l] + a1329;
     w[307][l] = a1330;
     const double a1331 = a1330 * w[210][l];
@@ -1922,7 +1932,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1335 = w[40][l] * w[117][l];
     const double a1336 = a1334 - a1335;
     w[305][l] = a1336;
-    const double a1337 = w[8][l] * a1336;
+    const double a1337 = u10 * a1336;
     const double a1338 = w[117][l] + a1337;
     w[308][l] = a1338;
     const double a1339 = a1338 * w[216][l];
@@ -1930,7 +1940,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1341 = w[40][l] * w[120][l];
     const double a1342 = a1340 + a1341;
     w[310][l] = a1342;
-    const double a1343 = w[8][l] * a1342;
+    const double a1343 = u10 * a1342;
     const double a1344 = w[120][l] - a1343;
     w[311][l] = a1344;
     const double a1345 = a1344 * w[193][l];
@@ -1939,7 +1949,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1348 = w[40][l] * w[121][l];
     const double a1349 = a1347 - a1348;
     w[297][l] = a1349;
-    const double a1350 = w[8][l] * a1349;
+    const double a1350 = u10 * a1349;
     const double a1351 = w[121][l] + a1350;
     w[312][l] = a1351;
     const double a1352 = a1351 * w[220][l];
@@ -1953,7 +1963,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[309][l] = exp(w[309][l]);
   }
   LOOP {
-    const double a1357 = w[46][l] + w[309][l];
+    const double a1357 = u69 + w[309][l];
     w[309][l] = a1357;
     const double a1358 = w[119][l] / a1357;
     const double a1359 = w[295][l] + a1358;
@@ -1961,7 +1971,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1361 = w[213][l] + a1360;
     w[213][l] = a1361;
     const double a1362 = 1.0 / w[127][l];
-    const double a1363 = w[46][l] - a1362;
+    const double a1363 = u69 - a1362;
     const double a1364 = a1363 / w[127][l];
     const double a1365 = w[123][l] * a1364;
     const double a1366 = a1362 - a1365;
@@ -1971,7 +1981,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1369 = w[43][l] * w[90][l];
     const double a1370 = a1368 - a1369;
     w[123][l] = a1370;
-    const double a1371 = w[8][l] * a1370;
+    const double a1371 = u10 * a1370;
     const double a1372 = w[90][l] + a1371;
     w[127][l] = a1372;
     const double a1373 = w[90][l] * w[37][l];
@@ -1982,14 +1992,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1378 = w[40][l] * w[111][l];
     const double a1379 = a1377 - a1378;
     w[313][l] = a1379;
-    const double a1380 = w[8][l] * a1379;
+    const double a1380 = u10 * a1379;
     const double a1381 = w[111][l] + a1380;
     w[314][l] = a1381;
     const double a1382 = w[56][l] * a1376;
     const double a1383 = w[40][l] * w[122][l];
     const double a1384 = a1382 - a1383;
     w[315][l] = a1384;
-    const double a1385 = w[8][l] * a1384;
+    const double a1385 = u10 * a1384;
     const double a1386 = w[122][l] + a1385;
     w[316][l] = a1386;
     const double a1387 = a1386 * w[153][l];
@@ -1998,7 +2008,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1390 = w[40][l] * w[124][l];
     const double a1391 = a1389 - a1390;
     w[318][l] = a1391;
-    const double a1392 = w[8][l] * a1391;
+    const double a1392 = u10 * a1391;
     const double a1393 = w[124][l] + a1392;
     w[319][l] = a1393;
     const double a1394 = a1393 * w[177][l];
@@ -2006,7 +2016,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1396 = w[40][l] * w[126][l];
     const double a1397 = a1395 - a1396;
     w[321][l] = a1397;
-    const double a1398 = w[8][l] * a1397;
+    const double a1398 = u10 * a1397;
     const double a1399 = w[126][l] + a1398;
     w[322][l] = a1399;
     const double a1400 = a1399 * w[210][l];
@@ -2016,7 +2026,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1404 = w[40][l] * w[125][l];
     const double a1405 = a1403 - a1404;
     w[320][l] = a1405;
-    const double a1406 = w[8][l] * a1405;
+    const double a1406 = u10 * a1405;
     const double a1407 = w[125][l] + a1406;
     w[323][l] = a1407;
     const double a1408 = a1407 * w[216][l];
@@ -2024,7 +2034,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1410 = w[40][l] * w[128][l];
     const double a1411 = a1409 + a1410;
     w[325][l] = a1411;
-    const double a1412 = w[8][l] * a1411;
+    const double a1412 = u10 * a1411;
     const double a1413 = w[128][l] - a1412;
     w[326][l] = a1413;
     const double a1414 = a1413 * w[193][l];
@@ -2033,7 +2043,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1417 = w[40][l] * w[129][l];
     const double a1418 = a1416 - a1417;
     w[295][l] = a1418;
-    const double a1419 = w[8][l] * a1418;
+    const double a1419 = u10 * a1418;
     const double a1420 = w[129][l] + a1419;
     w[327][l] = a1420;
     const double a1421 = a1420 * w[220][l];
@@ -2047,12 +2057,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[324][l] = exp(w[324][l]);
   }
   LOOP {
-    const double a1426 = w[46][l] + w[324][l];
+    const double a1426 = u69 + w[324][l];
     w[324][l] = a1426;
     const double a1427 = w[127][l] / a1426;
     w[328][l] = a1427;
     const double a1428 = 1.0 / w[138][l];
-    const double a1429 = w[46][l] - a1428;
+    const double a1429 = u69 - a1428;
     const double a1430 = a1429 / w[138][l];
     const double a1431 = w[134][l] * a1430;
     const double a1432 = a1428 - a1431;
@@ -2062,7 +2072,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1435 = w[43][l] * w[131][l];
     const double a1436 = a1434 - a1435;
     w[134][l] = a1436;
-    const double a1437 = w[8][l] * a1436;
+    const double a1437 = u10 * a1436;
     const double a1438 = w[131][l] + a1437;
     w[138][l] = a1438;
     const double a1439 = w[131][l] * w[37][l];
@@ -2073,14 +2083,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1444 = w[40][l] * w[132][l];
     const double a1445 = a1443 - a1444;
     w[331][l] = a1445;
-    const double a1446 = w[8][l] * a1445;
+    const double a1446 = u10 * a1445;
     const double a1447 = w[132][l] + a1446;
     w[332][l] = a1447;
     const double a1448 = w[56][l] * a1442;
     const double a1449 = w[40][l] * w[133][l];
     const double a1450 = a1448 - a1449;
     w[333][l] = a1450;
-    const double a1451 = w[8][l] * a1450;
+    const double a1451 = u10 * a1450;
     const double a1452 = w[133][l] + a1451;
     w[334][l] = a1452;
     const double a1453 = a1452 * w[153][l];
@@ -2089,7 +2099,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1456 = w[40][l] * w[135][l];
     const double a1457 = a1455 - a1456;
     w[336][l] = a1457;
-    const double a1458 = w[8][l] * a1457;
+    const double a1458 = u10 * a1457;
     const double a1459 = w[135][l] + a1458;
     w[337][l] = a1459;
     const double a1460 = a1459 * w[177][l];
@@ -2097,7 +2107,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1462 = w[40][l] * w[137][l];
     const double a1463 = a1461 - a1462;
     w[339][l] = a1463;
-    const double a1464 = w[8][l] * a1463;
+    const double a1464 = u10 * a1463;
     const double a1465 = w[137][l] + a1464;
     w[340][l] = a1465;
     const double a1466 = a1465 * w[210][l];
@@ -2107,7 +2117,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1470 = w[40][l] * w[136][l];
     const double a1471 = a1469 - a1470;
     w[338][l] = a1471;
-    const double a1472 = w[8][l] * a1471;
+    const double a1472 = u10 * a1471;
     const double a1473 = w[136][l] + a1472;
     w[341][l] = a1473;
     const double a1474 = a1473 * w[216][l];
@@ -2115,7 +2125,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1476 = w[40][l] * w[139][l];
     const double a1477 = a1475 + a1476;
     w[343][l] = a1477;
-    const double a1478 = w[8][l] * a1477;
+    const double a1478 = u10 * a1477;
     const double a1479 = w[139][l] - a1478;
     w[344][l] = a1479;
     const double a1480 = a1479 * w[193][l];
@@ -2124,7 +2134,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1483 = w[40][l] * w[140][l];
     const double a1484 = a1482 - a1483;
     w[330][l] = a1484;
-    const double a1485 = w[8][l] * a1484;
+    const double a1485 = u10 * a1484;
     const double a1486 = w[140][l] + a1485;
     w[345][l] = a1486;
     const double a1487 = a1486 * w[220][l];
@@ -2138,13 +2148,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[342][l] = exp(w[342][l]);
   }
   LOOP {
-    const double a1492 = w[46][l] + w[342][l];
+    const double a1492 = u69 + w[342][l];
     w[342][l] = a1492;
     const double a1493 = w[138][l] / a1492;
     const double a1494 = w[328][l] + a1493;
     w[328][l] = a1494;
     const double a1495 = 1.0 / w[148][l];
-    const double a1496 = w[46][l] - a1495;
+    const double a1496 = u69 - a1495;
     const double a1497 = a1496 / w[148][l];
     const double a1498 = w[144][l] * a1497;
     const double a1499 = a1495 - a1498;
@@ -2154,7 +2164,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1502 = w[43][l] * w[141][l];
     const double a1503 = a1501 - a1502;
     w[144][l] = a1503;
-    const double a1504 = w[8][l] * a1503;
+    const double a1504 = u10 * a1503;
     const double a1505 = w[141][l] + a1504;
     w[148][l] = a1505;
     const double a1506 = w[141][l] * w[37][l];
@@ -2165,14 +2175,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1511 = w[40][l] * w[142][l];
     const double a1512 = a1510 - a1511;
     w[37][l] = a1512;
-    const double a1513 = w[8][l] * a1512;
+    const double a1513 = u10 * a1512;
     const double a1514 = w[142][l] + a1513;
     w[348][l] = a1514;
     const double a1515 = w[56][l] * a1509;
     const double a1516 = w[40][l] * w[143][l];
     const double a1517 = a1515 - a1516;
     w[56][l] = a1517;
-    const double a1518 = w[8][l] * a1517;
+    const double a1518 = u10 * a1517;
     const double a1519 = w[143][l] + a1518;
     w[349][l] = a1519;
     const double a1520 = a1519 * w[153][l];
@@ -2181,7 +2191,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1523 = w[40][l] * w[145][l];
     const double a1524 = a1522 - a1523;
     w[187][l] = a1524;
-    const double a1525 = w[8][l] * a1524;
+    const double a1525 = u10 * a1524;
     const double a1526 = w[145][l] + a1525;
     w[351][l] = a1526;
     const double a1527 = a1526 * w[177][l];
@@ -2189,7 +2199,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1529 = w[40][l] * w[147][l];
     const double a1530 = a1528 - a1529;
     w[31][l] = a1530;
-    const double a1531 = w[8][l] * a1530;
+    const double a1531 = u10 * a1530;
     const double a1532 = w[147][l] + a1531;
     w[353][l] = a1532;
     const double a1533 = a1532 * w[210][l];
@@ -2199,7 +2209,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1537 = w[40][l] * w[146][l];
     const double a1538 = a1536 - a1537;
     w[53][l] = a1538;
-    const double a1539 = w[8][l] * a1538;
+    const double a1539 = u10 * a1538;
     const double a1540 = w[146][l] + a1539;
     w[352][l] = a1540;
     const double a1541 = a1540 * w[216][l];
@@ -2207,7 +2217,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1543 = w[40][l] * w[149][l];
     const double a1544 = a1542 + a1543;
     w[36][l] = a1544;
-    const double a1545 = w[8][l] * a1544;
+    const double a1545 = u10 * a1544;
     const double a1546 = w[149][l] - a1545;
     w[355][l] = a1546;
     const double a1547 = a1546 * w[193][l];
@@ -2216,7 +2226,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1550 = w[40][l] * w[150][l];
     const double a1551 = a1549 - a1550;
     w[57][l] = a1551;
-    const double a1552 = w[8][l] * a1551;
+    const double a1552 = u10 * a1551;
     const double a1553 = w[150][l] + a1552;
     w[40][l] = a1553;
     const double a1554 = a1553 * w[220][l];
@@ -2230,7 +2240,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[354][l] = exp(w[354][l]);
   }
   LOOP {
-    const double a1559 = w[46][l] + w[354][l];
+    const double a1559 = u69 + w[354][l];
     w[354][l] = a1559;
     const double a1560 = w[148][l] / a1559;
     const double a1561 = w[328][l] + a1560;
@@ -2263,8 +2273,9 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1580 = a1579 * w[163][l];
     const double a1581 = a1578 + a1580;
     const double a1582 = a1575 + a1581;
+    w[213][l] = a1582;
     const double a1583 = w[218][l] * w[218][l];
-    const double a1584 = w[39][l] + a1583;
+    const double a1584 = u54 + a1583;
     const double a1585 = w[230][l] * w[230][l];
     const double a1586 = w[246][l] * w[246][l];
     const double a1587 = a1585 + a1586;
@@ -2408,7 +2419,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1725 = w[43][l] * w[165][l];
     const double a1726 = a1724 + a1725;
     w[358][l] = a1726;
-    const double a1727 = w[8][l] * a1726;
+    const double a1727 = u10 * a1726;
     const double a1728 = w[165][l] - a1727;
     w[359][l] = a1728;
     const double a1729 = a1728 * a1728;
@@ -2418,7 +2429,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1733 = w[43][l] * w[27][l];
     const double a1734 = a1732 + a1733;
     w[35][l] = a1734;
-    const double a1735 = w[8][l] * a1734;
+    const double a1735 = u10 * a1734;
     const double a1736 = w[27][l] - a1735;
     w[361][l] = a1736;
     const double a1737 = a1736 * a1736;
@@ -2429,7 +2440,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1742 = w[43][l] * w[167][l];
     const double a1743 = a1741 + a1742;
     w[222][l] = a1743;
-    const double a1744 = w[8][l] * a1743;
+    const double a1744 = u10 * a1743;
     const double a1745 = w[167][l] - a1744;
     w[362][l] = a1745;
     const double a1746 = a1745 * a1745;
@@ -2439,7 +2450,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1750 = w[43][l] * w[169][l];
     const double a1751 = a1749 + a1750;
     w[227][l] = a1751;
-    const double a1752 = w[8][l] * a1751;
+    const double a1752 = u10 * a1751;
     const double a1753 = w[169][l] - a1752;
     w[364][l] = a1753;
     const double a1754 = a1753 * a1753;
@@ -2452,7 +2463,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1761 = w[43][l] * w[166][l];
     const double a1762 = a1760 + a1761;
     w[226][l] = a1762;
-    const double a1763 = w[8][l] * a1762;
+    const double a1763 = u10 * a1762;
     const double a1764 = w[166][l] - a1763;
     w[360][l] = a1764;
     const double a1765 = a1764 * a1764;
@@ -2462,7 +2473,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1769 = w[43][l] * w[170][l];
     const double a1770 = a1768 + a1769;
     w[261][l] = a1770;
-    const double a1771 = w[8][l] * a1770;
+    const double a1771 = u10 * a1770;
     const double a1772 = w[170][l] - a1771;
     w[365][l] = a1772;
     const double a1773 = a1772 * a1772;
@@ -2473,7 +2484,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1778 = w[43][l] * w[171][l];
     const double a1779 = a1777 + a1778;
     w[278][l] = a1779;
-    const double a1780 = w[8][l] * a1779;
+    const double a1780 = u10 * a1779;
     const double a1781 = w[171][l] - a1780;
     w[366][l] = a1781;
     const double a1782 = a1781 * a1781;
@@ -2483,7 +2494,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1786 = w[43][l] * w[173][l];
     const double a1787 = a1785 + a1786;
     w[296][l] = a1787;
-    const double a1788 = w[8][l] * a1787;
+    const double a1788 = u10 * a1787;
     const double a1789 = w[173][l] - a1788;
     w[368][l] = a1789;
     const double a1790 = a1789 * a1789;
@@ -2495,7 +2506,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1796 = w[43][l] * w[172][l];
     const double a1797 = a1795 + a1796;
     w[260][l] = a1797;
-    const double a1798 = w[8][l] * a1797;
+    const double a1798 = u10 * a1797;
     const double a1799 = w[172][l] - a1798;
     w[367][l] = a1799;
     const double a1800 = a1799 * a1799;
@@ -2505,7 +2516,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1804 = w[43][l] * w[175][l];
     const double a1805 = a1803 + a1804;
     w[329][l] = a1805;
-    const double a1806 = w[8][l] * a1805;
+    const double a1806 = u10 * a1805;
     const double a1807 = w[175][l] - a1806;
     w[370][l] = a1807;
     const double a1808 = a1807 * a1807;
@@ -2516,7 +2527,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1813 = w[43][l] * w[176][l];
     const double a1814 = a1812 + a1813;
     w[346][l] = a1814;
-    const double a1815 = w[8][l] * a1814;
+    const double a1815 = u10 * a1814;
     const double a1816 = w[176][l] - a1815;
     w[43][l] = a1816;
     const double a1817 = a1816 * a1816;
@@ -2524,34 +2535,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1819 = a1794 + a1818;
     const double a1820 = a1759 + a1819;
     const double a1821 = a1708 + a1820;
-    const double a1822 = sqrt(a1821);
-    const double a1823 = a1822 + w[164][l];
+    w[356][l] = a1821;
+  }
+  LOOP {
+    w[356][l] = sqrt(w[356][l]);
+  }
+  LOOP {
+    const double a1823 = w[356][l] + w[164][l];
     const double a1824 = w[159][l] * a1823;
     w[356][l] = a1824;
-    const double a1825 = a1824 * a1576;
-    const double a1826 = a1576 + a1825;
+    const double a1825 = a1824 * w[347][l];
+    const double a1826 = w[347][l] + a1825;
     const double a1827 = a1826 * w[174][l];
-    const double a1828 = a1582 + a1827;
+    const double a1828 = w[213][l] + a1827;
     const double a1829 = w[10][l] * a1828;
     w[213][l] = a1829;
-    const double a1830 = a1736 / w[206][l];
-    const double a1831 = a1728 + a1830;
-    const double a1832 = a1745 / w[202][l];
-    const double a1833 = a1753 / w[240][l];
+    const double a1830 = w[361][l] / w[206][l];
+    const double a1831 = w[359][l] + a1830;
+    const double a1832 = w[362][l] / w[202][l];
+    const double a1833 = w[364][l] / w[240][l];
     const double a1834 = a1832 + a1833;
     const double a1835 = a1831 + a1834;
-    const double a1836 = a1764 / w[256][l];
-    const double a1837 = a1772 / w[274][l];
+    const double a1836 = w[360][l] / w[256][l];
+    const double a1837 = w[365][l] / w[274][l];
     const double a1838 = a1836 + a1837;
-    const double a1839 = a1781 / w[291][l];
-    const double a1840 = a1789 / w[309][l];
+    const double a1839 = w[366][l] / w[291][l];
+    const double a1840 = w[368][l] / w[309][l];
     const double a1841 = a1839 + a1840;
     const double a1842 = a1838 + a1841;
     const double a1843 = a1835 + a1842;
-    const double a1844 = a1799 / w[324][l];
-    const double a1845 = a1807 / w[342][l];
+    const double a1844 = w[367][l] / w[324][l];
+    const double a1845 = w[370][l] / w[342][l];
     const double a1846 = a1844 + a1845;
-    const double a1847 = a1816 / w[354][l];
+    const double a1847 = w[43][l] / w[354][l];
     const double a1848 = a1846 + a1847;
     const double a1849 = a1843 + a1848;
     const double a1850 = a1849 * w[12][l];
@@ -2598,7 +2614,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1881 = a1880 * w[190][l];
     const double a1882 = a1855 + a1881;
     w[363][l] = a1882;
-    const double a1883 = w[184][l] * w[207][l];
+    const double a1883 = w[184][l] * u817;
     w[207][l] = a1883;
   }
   LOOP {
@@ -2614,10 +2630,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1890 = w[369][l] - a1889;
     const double a1891 = a1890 / w[179][l];
     w[369][l] = a1891;
-    const double a1892 = w[8][l] * a1891;
+    const double a1892 = u10 * a1891;
     const double a1893 = w[7][l] + a1892;
     w[363][l] = a1893;
-    const double a1894 = w[1][l] * a1893;
+    const double a1894 = u1 * a1893;
     const double a1895 = w[3][l] + a1894;
     w[371][l] = a1895;
   }
@@ -2626,22 +2642,28 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
   }
   LOOP {
     const double a1897 = w[13][l] * w[347][l];
+    w[373][l] = a1897;
     const double a1898 = w[347][l] * w[347][l];
-    const double a1899 = w[39][l] + a1898;
+    const double a1899 = u54 + a1898;
     const double a1900 = w[41][l] * w[41][l];
     const double a1901 = a1899 + a1900;
-    const double a1902 = sqrt(a1901);
-    const double a1903 = a1902 * w[42][l];
+    w[374][l] = a1901;
+  }
+  LOOP {
+    w[374][l] = sqrt(w[374][l]);
+  }
+  LOOP {
+    const double a1903 = w[374][l] * w[42][l];
     const double a1904 = w[13][l] * a1903;
     w[375][l] = a1904;
     const double a1905 = a1904 * w[44][l];
-    const double a1906 = a1897 - a1905;
+    const double a1906 = w[373][l] - a1905;
     w[373][l] = a1906;
-    const double a1907 = w[8][l] * a1906;
+    const double a1907 = u10 * a1906;
     const double a1908 = w[11][l] + a1907;
     w[44][l] = a1908;
     const double a1909 = 1.0 / w[206][l];
-    const double a1910 = w[46][l] - a1909;
+    const double a1910 = u69 - a1909;
     const double a1911 = a1910 / w[206][l];
     const double a1912 = w[186][l] * a1911;
     const double a1913 = a1909 - a1912;
@@ -2651,7 +2673,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1916 = a1904 * w[60][l];
     const double a1917 = a1915 - a1916;
     w[186][l] = a1917;
-    const double a1918 = w[8][l] * a1917;
+    const double a1918 = u10 * a1917;
     const double a1919 = w[45][l] + a1918;
     w[206][l] = a1919;
     const double a1920 = w[60][l] * w[347][l];
@@ -2665,7 +2687,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1926 = a1925 * w[65][l];
     const double a1927 = a1924 - a1926;
     w[60][l] = a1927;
-    const double a1928 = w[8][l] * a1927;
+    const double a1928 = u10 * a1927;
     const double a1929 = w[47][l] + a1928;
     w[65][l] = a1929;
     const double a1930 = w[61][l] * w[153][l];
@@ -2674,7 +2696,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1932 = a1925 * w[20][l];
     const double a1933 = a1931 - a1932;
     w[378][l] = a1933;
-    const double a1934 = w[8][l] * a1933;
+    const double a1934 = u10 * a1933;
     const double a1935 = w[48][l] + a1934;
     w[20][l] = a1935;
     const double a1936 = w[177][l] * w[177][l];
@@ -2693,7 +2715,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1943 = w[213][l] - a1942;
     const double a1944 = a1943 / w[155][l];
     w[213][l] = a1944;
-    const double a1945 = w[8][l] * a1944;
+    const double a1945 = u10 * a1944;
     const double a1946 = w[5][l] + a1945;
     w[328][l] = a1946;
     const double a1947 = w[20][l] * a1946;
@@ -2705,7 +2727,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1951 = w[374][l] * w[189][l];
     const double a1952 = a1950 - a1951;
     w[380][l] = a1952;
-    const double a1953 = w[8][l] * a1952;
+    const double a1953 = u10 * a1952;
     const double a1954 = w[50][l] + a1953;
     w[189][l] = a1954;
     const double a1955 = a1954 * w[363][l];
@@ -2716,10 +2738,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1958 = w[374][l] * w[192][l];
     const double a1959 = a1957 - a1958;
     w[382][l] = a1959;
-    const double a1960 = w[8][l] * a1959;
+    const double a1960 = u10 * a1959;
     const double a1961 = w[52][l] + a1960;
     w[192][l] = a1961;
-    const double a1962 = w[8][l] * w[177][l];
+    const double a1962 = u10 * w[177][l];
     const double a1963 = w[3][l] + a1962;
     w[383][l] = a1963;
   }
@@ -2727,7 +2749,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[384][l] = sin(w[383][l]);
   }
   LOOP {
-    const double a1965 = w[8][l] * w[215][l];
+    const double a1965 = u10 * w[215][l];
     const double a1966 = w[0][l] + a1965;
     w[385][l] = a1966;
     const double a1967 = w[384][l] * a1966;
@@ -2737,7 +2759,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[387][l] = cos(w[383][l]);
   }
   LOOP {
-    const double a1969 = w[8][l] * w[221][l];
+    const double a1969 = u10 * w[221][l];
     const double a1970 = w[17][l] + a1969;
     w[388][l] = a1970;
     const double a1971 = w[387][l] * a1970;
@@ -2764,24 +2786,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[394][l] = a1984;
   }
   LOOP {
-    w[394][l] = fmax(w[14][l], w[394][l]);
+    w[394][l] = fmax(u18, w[394][l]);
   }
   LOOP {
-    w[396][l] = pow(w[394][l], w[26][l]);
+    w[396][l] = pow(w[394][l], u37);
   }
   LOOP {
-    const double a1987 = w[396][l] * w[208][l];
+    const double a1987 = w[396][l] * u818;
     w[397][l] = a1987;
     const double a1988 = a1987 * w[389][l];
     w[398][l] = a1988;
   }
   LOOP {
-    w[399][l] = pow(w[394][l], w[33][l]);
+    w[399][l] = pow(w[394][l], u44);
   }
   LOOP {
     const double a1990 = w[399][l] * w[390][l];
     w[400][l] = a1990;
-    const double a1991 = w[211][l] * a1990;
+    const double a1991 = u821 * a1990;
     const double a1992 = w[383][l] + a1991;
     w[383][l] = a1992;
     const double a1993 = a1992 * w[389][l];
@@ -2798,7 +2820,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2001 = w[374][l] * w[214][l];
     const double a2002 = a2000 - a2001;
     w[381][l] = a2002;
-    const double a2003 = w[8][l] * a2002;
+    const double a2003 = u10 * a2002;
     const double a2004 = w[51][l] + a2003;
     w[214][l] = a2004;
     const double a2005 = w[387][l] * w[328][l];
@@ -2809,10 +2831,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[402][l] = a2008;
   }
   LOOP {
-    w[403][l] = pow(w[394][l], w[54][l]);
+    w[403][l] = pow(w[394][l], u84);
   }
   LOOP {
-    const double a2010 = w[208][l] * w[403][l];
+    const double a2010 = u818 * w[403][l];
     w[403][l] = a2010;
     const double a2011 = a2010 * w[389][l];
     w[404][l] = a2011;
@@ -2820,25 +2842,25 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[405][l] = a2012;
     const double a2013 = w[384][l] * w[389][l];
     w[406][l] = a2013;
-    const double a2014 = w[9][l] * a2013;
+    const double a2014 = u11 * a2013;
     const double a2015 = a2012 + a2014;
     const double a2016 = a2011 * a2015;
     w[407][l] = a2016;
-    const double a2017 = w[211][l] * w[399][l];
+    const double a2017 = u821 * w[399][l];
     w[408][l] = a2017;
     const double a2018 = 2.0 * a2017;
     const double a2019 = a2018 * a2013;
     w[409][l] = a2019;
-    const double a2020 = w[211][l] * w[390][l];
+    const double a2020 = u821 * w[390][l];
     w[410][l] = a2020;
   }
   LOOP {
-    w[394][l] = pow(w[394][l], w[63][l]);
+    w[394][l] = pow(w[394][l], u97);
   }
   LOOP {
     const double a2022 = w[410][l] * w[394][l];
-    const double a2023 = w[24][l] * w[405][l];
-    const double a2024 = w[64][l] * w[406][l];
+    const double a2023 = u100 * w[405][l];
+    const double a2024 = u102 * w[406][l];
     const double a2025 = a2023 + a2024;
     const double a2026 = a2022 * a2025;
     const double a2027 = w[409][l] - a2026;
@@ -2850,17 +2872,17 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2033 = w[384][l] * w[328][l];
     w[407][l] = a2033;
     const double a2034 = w[399][l] * w[387][l];
-    const double a2035 = w[219][l] * a2034;
+    const double a2035 = u867 * a2034;
     const double a2036 = a2035 * w[389][l];
     const double a2037 = w[387][l] * w[389][l];
-    const double a2038 = w[64][l] * a2037;
+    const double a2038 = u102 * a2037;
     const double a2039 = w[384][l] * w[393][l];
-    const double a2040 = w[24][l] * a2039;
+    const double a2040 = u100 * a2039;
     const double a2041 = a2038 - a2040;
     const double a2042 = a2022 * a2041;
     const double a2043 = a2036 - a2042;
     const double a2044 = a2043 * w[389][l];
-    const double a2045 = w[9][l] * a2037;
+    const double a2045 = u11 * a2037;
     const double a2046 = a2045 - a2039;
     const double a2047 = w[389][l] * a2046;
     const double a2048 = w[403][l] * a2047;
@@ -2880,33 +2902,33 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2062 = a2060 + a2061;
     const double a2063 = w[389][l] * a2062;
     const double a2064 = a2063 * w[408][l];
-    const double a2065 = w[46][l] + a2064;
-    const double a2066 = w[24][l] * w[395][l];
-    const double a2067 = w[15][l] * w[387][l];
+    const double a2065 = u69 + a2064;
+    const double a2066 = u100 * w[395][l];
+    const double a2067 = u148 * w[387][l];
     const double a2068 = a2067 * w[388][l];
-    const double a2069 = w[15][l] * w[386][l];
+    const double a2069 = u148 * w[386][l];
     const double a2070 = a2068 - a2069;
     const double a2071 = w[393][l] * a2070;
-    const double a2072 = w[22][l] * a2071;
+    const double a2072 = u147 * a2071;
     const double a2073 = a2066 + a2072;
-    const double a2074 = w[22][l] * a2063;
+    const double a2074 = u147 * a2063;
     const double a2075 = a2073 + a2074;
     const double a2076 = a2022 * a2075;
     const double a2077 = a2065 - a2076;
     const double a2078 = a2077 * w[389][l];
     const double a2079 = a2059 - a2078;
     const double a2080 = a2058 + a2079;
-    const double a2081 = w[30][l] * a2071;
+    const double a2081 = u163 * a2071;
     const double a2082 = w[395][l] + a2081;
-    const double a2083 = w[30][l] * a2063;
+    const double a2083 = u163 * a2063;
     const double a2084 = a2082 + a2083;
     const double a2085 = w[404][l] * a2084;
     const double a2086 = a2080 - a2085;
     const double a2087 = w[363][l] * a2086;
     const double a2088 = a2056 + a2087;
-    const double a2089 = w[211][l] * w[396][l];
+    const double a2089 = u821 * w[396][l];
     const double a2090 = a2089 * w[389][l];
-    const double a2091 = w[399][l] * w[208][l];
+    const double a2091 = w[399][l] * u818;
     const double a2092 = w[390][l] * w[389][l];
     const double a2093 = a2091 * a2092;
     const double a2094 = a2090 + a2093;
@@ -2919,7 +2941,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2099 = w[374][l] * w[200][l];
     const double a2100 = a2098 + a2099;
     w[399][l] = a2100;
-    const double a2101 = w[8][l] * a2100;
+    const double a2101 = u10 * a2100;
     const double a2102 = w[34][l] - a2101;
     w[200][l] = a2102;
     const double a2103 = a2102 * w[383][l];
@@ -2930,7 +2952,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2107 = w[374][l] * w[199][l];
     const double a2108 = a2106 - a2107;
     w[377][l] = a2108;
-    const double a2109 = w[8][l] * a2108;
+    const double a2109 = u10 * a2108;
     const double a2110 = w[19][l] + a2109;
     w[199][l] = a2110;
     const double a2111 = a2043 * a2033;
@@ -2938,7 +2960,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2113 = a2027 * w[401][l];
     const double a2114 = a2112 + a2113;
     const double a2115 = a2111 - a2114;
-    const double a2116 = w[400][l] * w[208][l];
+    const double a2116 = w[400][l] * u818;
     const double a2117 = a2115 - a2116;
     w[219][l] = a2117;
     const double a2118 = a2110 * a2117;
@@ -2952,13 +2974,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[211][l] = exp(w[211][l]);
   }
   LOOP {
-    const double a2123 = w[46][l] + w[211][l];
+    const double a2123 = u69 + w[211][l];
     w[211][l] = a2123;
     const double a2124 = w[206][l] / a2123;
     const double a2125 = w[44][l] + a2124;
     w[400][l] = a2125;
     const double a2126 = 1.0 / w[202][l];
-    const double a2127 = w[46][l] - a2126;
+    const double a2127 = u69 - a2126;
     const double a2128 = a2127 / w[202][l];
     const double a2129 = w[203][l] * a2128;
     const double a2130 = a2126 - a2129;
@@ -2968,7 +2990,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2133 = w[375][l] * w[67][l];
     const double a2134 = a2132 - a2133;
     w[203][l] = a2134;
-    const double a2135 = w[8][l] * a2134;
+    const double a2135 = u10 * a2134;
     const double a2136 = w[62][l] + a2135;
     w[202][l] = a2136;
     const double a2137 = w[67][l] * w[347][l];
@@ -2979,14 +3001,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2142 = w[374][l] * w[218][l];
     const double a2143 = a2141 - a2142;
     w[67][l] = a2143;
-    const double a2144 = w[8][l] * a2143;
+    const double a2144 = u10 * a2143;
     const double a2145 = w[21][l] + a2144;
     w[218][l] = a2145;
     const double a2146 = w[153][l] * a2140;
     const double a2147 = w[374][l] * w[195][l];
     const double a2148 = a2146 - a2147;
     w[409][l] = a2148;
-    const double a2149 = w[8][l] * a2148;
+    const double a2149 = u10 * a2148;
     const double a2150 = w[4][l] + a2149;
     w[195][l] = a2150;
     const double a2151 = a2150 * w[328][l];
@@ -2995,7 +3017,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2154 = w[374][l] * w[224][l];
     const double a2155 = a2153 - a2154;
     w[389][l] = a2155;
-    const double a2156 = w[8][l] * a2155;
+    const double a2156 = u10 * a2155;
     const double a2157 = w[55][l] + a2156;
     w[224][l] = a2157;
     const double a2158 = a2157 * w[363][l];
@@ -3003,7 +3025,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2160 = w[374][l] * w[196][l];
     const double a2161 = a2159 - a2160;
     w[406][l] = a2161;
-    const double a2162 = w[8][l] * a2161;
+    const double a2162 = u10 * a2161;
     const double a2163 = w[66][l] + a2162;
     w[196][l] = a2163;
     const double a2164 = a2163 * w[398][l];
@@ -3013,7 +3035,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2168 = w[374][l] * w[198][l];
     const double a2169 = a2167 - a2168;
     w[396][l] = a2169;
-    const double a2170 = w[8][l] * a2169;
+    const double a2170 = u10 * a2169;
     const double a2171 = w[58][l] + a2170;
     w[198][l] = a2171;
     const double a2172 = a2171 * w[402][l];
@@ -3021,7 +3043,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2174 = w[374][l] * w[217][l];
     const double a2175 = a2173 + a2174;
     w[395][l] = a2175;
-    const double a2176 = w[8][l] * a2175;
+    const double a2176 = u10 * a2175;
     const double a2177 = w[68][l] - a2176;
     w[217][l] = a2177;
     const double a2178 = a2177 * w[383][l];
@@ -3030,7 +3052,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2181 = w[374][l] * w[204][l];
     const double a2182 = a2180 - a2181;
     w[408][l] = a2182;
-    const double a2183 = w[8][l] * a2182;
+    const double a2183 = u10 * a2182;
     const double a2184 = w[69][l] + a2183;
     w[204][l] = a2184;
     const double a2185 = a2184 * w[219][l];
@@ -3044,12 +3066,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[404][l] = exp(w[404][l]);
   }
   LOOP {
-    const double a2190 = w[46][l] + w[404][l];
+    const double a2190 = u69 + w[404][l];
     w[404][l] = a2190;
     const double a2191 = w[202][l] / a2190;
     w[385][l] = a2191;
     const double a2192 = 1.0 / w[240][l];
-    const double a2193 = w[46][l] - a2192;
+    const double a2193 = u69 - a2192;
     const double a2194 = a2193 / w[240][l];
     const double a2195 = w[233][l] * a2194;
     const double a2196 = a2192 - a2195;
@@ -3059,7 +3081,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2199 = w[375][l] * w[78][l];
     const double a2200 = a2198 - a2199;
     w[233][l] = a2200;
-    const double a2201 = w[8][l] * a2200;
+    const double a2201 = u10 * a2200;
     const double a2202 = w[71][l] + a2201;
     w[240][l] = a2202;
     const double a2203 = w[78][l] * w[347][l];
@@ -3070,14 +3092,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2208 = w[374][l] * w[230][l];
     const double a2209 = a2207 - a2208;
     w[78][l] = a2209;
-    const double a2210 = w[8][l] * a2209;
+    const double a2210 = u10 * a2209;
     const double a2211 = w[72][l] + a2210;
     w[230][l] = a2211;
     const double a2212 = w[153][l] * a2206;
     const double a2213 = w[374][l] * w[232][l];
     const double a2214 = a2212 - a2213;
     w[410][l] = a2214;
-    const double a2215 = w[8][l] * a2214;
+    const double a2215 = u10 * a2214;
     const double a2216 = w[73][l] + a2215;
     w[232][l] = a2216;
     const double a2217 = a2216 * w[328][l];
@@ -3086,7 +3108,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2220 = w[374][l] * w[235][l];
     const double a2221 = a2219 - a2220;
     w[387][l] = a2221;
-    const double a2222 = w[8][l] * a2221;
+    const double a2222 = u10 * a2221;
     const double a2223 = w[75][l] + a2222;
     w[235][l] = a2223;
     const double a2224 = a2223 * w[363][l];
@@ -3094,7 +3116,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2226 = w[374][l] * w[238][l];
     const double a2227 = a2225 - a2226;
     w[388][l] = a2227;
-    const double a2228 = w[8][l] * a2227;
+    const double a2228 = u10 * a2227;
     const double a2229 = w[77][l] + a2228;
     w[238][l] = a2229;
     const double a2230 = a2229 * w[398][l];
@@ -3104,7 +3126,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2234 = w[374][l] * w[239][l];
     const double a2235 = a2233 - a2234;
     w[386][l] = a2235;
-    const double a2236 = w[8][l] * a2235;
+    const double a2236 = u10 * a2235;
     const double a2237 = w[76][l] + a2236;
     w[239][l] = a2237;
     const double a2238 = a2237 * w[402][l];
@@ -3112,7 +3134,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2240 = w[374][l] * w[242][l];
     const double a2241 = a2239 + a2240;
     w[384][l] = a2241;
-    const double a2242 = w[8][l] * a2241;
+    const double a2242 = u10 * a2241;
     const double a2243 = w[79][l] - a2242;
     w[242][l] = a2243;
     const double a2244 = a2243 * w[383][l];
@@ -3121,7 +3143,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2247 = w[374][l] * w[243][l];
     const double a2248 = a2246 - a2247;
     w[397][l] = a2248;
-    const double a2249 = w[8][l] * a2248;
+    const double a2249 = u10 * a2248;
     const double a2250 = w[80][l] + a2249;
     w[243][l] = a2250;
     const double a2251 = a2250 * w[219][l];
@@ -3135,14 +3157,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[392][l] = exp(w[392][l]);
   }
   LOOP {
-    const double a2256 = w[46][l] + w[392][l];
+    const double a2256 = u69 + w[392][l];
     w[392][l] = a2256;
     const double a2257 = w[240][l] / a2256;
     const double a2258 = w[385][l] + a2257;
     const double a2259 = w[400][l] + a2258;
     w[400][l] = a2259;
     const double a2260 = 1.0 / w[256][l];
-    const double a2261 = w[46][l] - a2260;
+    const double a2261 = u69 - a2260;
     const double a2262 = a2261 / w[256][l];
     const double a2263 = w[249][l] * a2262;
     const double a2264 = a2260 - a2263;
@@ -3152,7 +3174,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2267 = w[375][l] * w[87][l];
     const double a2268 = a2266 - a2267;
     w[249][l] = a2268;
-    const double a2269 = w[8][l] * a2268;
+    const double a2269 = u10 * a2268;
     const double a2270 = w[70][l] + a2269;
     w[256][l] = a2270;
     const double a2271 = w[87][l] * w[347][l];
@@ -3163,14 +3185,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2276 = w[374][l] * w[246][l];
     const double a2277 = a2275 - a2276;
     w[87][l] = a2277;
-    const double a2278 = w[8][l] * a2277;
+    const double a2278 = u10 * a2277;
     const double a2279 = w[81][l] + a2278;
     w[246][l] = a2279;
     const double a2280 = w[153][l] * a2274;
     const double a2281 = w[374][l] * w[248][l];
     const double a2282 = a2280 - a2281;
     w[405][l] = a2282;
-    const double a2283 = w[8][l] * a2282;
+    const double a2283 = u10 * a2282;
     const double a2284 = w[82][l] + a2283;
     w[248][l] = a2284;
     const double a2285 = a2284 * w[328][l];
@@ -3179,7 +3201,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2288 = w[374][l] * w[251][l];
     const double a2289 = a2287 - a2288;
     w[411][l] = a2289;
-    const double a2290 = w[8][l] * a2289;
+    const double a2290 = u10 * a2289;
     const double a2291 = w[84][l] + a2290;
     w[251][l] = a2291;
     const double a2292 = a2291 * w[363][l];
@@ -3187,7 +3209,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2294 = w[374][l] * w[254][l];
     const double a2295 = a2293 - a2294;
     w[413][l] = a2295;
-    const double a2296 = w[8][l] * a2295;
+    const double a2296 = u10 * a2295;
     const double a2297 = w[86][l] + a2296;
     w[254][l] = a2297;
     const double a2298 = a2297 * w[398][l];
@@ -3197,7 +3219,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2302 = w[374][l] * w[255][l];
     const double a2303 = a2301 - a2302;
     w[412][l] = a2303;
-    const double a2304 = w[8][l] * a2303;
+    const double a2304 = u10 * a2303;
     const double a2305 = w[85][l] + a2304;
     w[255][l] = a2305;
     const double a2306 = a2305 * w[402][l];
@@ -3205,7 +3227,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2308 = w[374][l] * w[258][l];
     const double a2309 = a2307 + a2308;
     w[415][l] = a2309;
-    const double a2310 = w[8][l] * a2309;
+    const double a2310 = u10 * a2309;
     const double a2311 = w[88][l] - a2310;
     w[258][l] = a2311;
     const double a2312 = a2311 * w[383][l];
@@ -3214,7 +3236,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2315 = w[374][l] * w[259][l];
     const double a2316 = a2314 - a2315;
     w[403][l] = a2316;
-    const double a2317 = w[8][l] * a2316;
+    const double a2317 = u10 * a2316;
     const double a2318 = w[89][l] + a2317;
     w[259][l] = a2318;
     const double a2319 = a2318 * w[219][l];
@@ -3228,12 +3250,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[414][l] = exp(w[414][l]);
   }
   LOOP {
-    const double a2324 = w[46][l] + w[414][l];
+    const double a2324 = u69 + w[414][l];
     w[414][l] = a2324;
     const double a2325 = w[256][l] / a2324;
     w[416][l] = a2325;
     const double a2326 = 1.0 / w[274][l];
-    const double a2327 = w[46][l] - a2326;
+    const double a2327 = u69 - a2326;
     const double a2328 = a2327 / w[274][l];
     const double a2329 = w[267][l] * a2328;
     const double a2330 = a2326 - a2329;
@@ -3243,7 +3265,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2333 = w[375][l] * w[98][l];
     const double a2334 = a2332 - a2333;
     w[267][l] = a2334;
-    const double a2335 = w[8][l] * a2334;
+    const double a2335 = u10 * a2334;
     const double a2336 = w[91][l] + a2335;
     w[274][l] = a2336;
     const double a2337 = w[98][l] * w[347][l];
@@ -3254,14 +3276,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2342 = w[374][l] * w[264][l];
     const double a2343 = a2341 - a2342;
     w[98][l] = a2343;
-    const double a2344 = w[8][l] * a2343;
+    const double a2344 = u10 * a2343;
     const double a2345 = w[92][l] + a2344;
     w[264][l] = a2345;
     const double a2346 = w[153][l] * a2340;
     const double a2347 = w[374][l] * w[266][l];
     const double a2348 = a2346 - a2347;
     w[419][l] = a2348;
-    const double a2349 = w[8][l] * a2348;
+    const double a2349 = u10 * a2348;
     const double a2350 = w[93][l] + a2349;
     w[266][l] = a2350;
     const double a2351 = a2350 * w[328][l];
@@ -3270,7 +3292,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2354 = w[374][l] * w[269][l];
     const double a2355 = a2353 - a2354;
     w[421][l] = a2355;
-    const double a2356 = w[8][l] * a2355;
+    const double a2356 = u10 * a2355;
     const double a2357 = w[95][l] + a2356;
     w[269][l] = a2357;
     const double a2358 = a2357 * w[363][l];
@@ -3278,7 +3300,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2360 = w[374][l] * w[272][l];
     const double a2361 = a2359 - a2360;
     w[423][l] = a2361;
-    const double a2362 = w[8][l] * a2361;
+    const double a2362 = u10 * a2361;
     const double a2363 = w[97][l] + a2362;
     w[272][l] = a2363;
     const double a2364 = a2363 * w[398][l];
@@ -3288,7 +3310,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2368 = w[374][l] * w[273][l];
     const double a2369 = a2367 - a2368;
     w[422][l] = a2369;
-    const double a2370 = w[8][l] * a2369;
+    const double a2370 = u10 * a2369;
     const double a2371 = w[96][l] + a2370;
     w[273][l] = a2371;
     const double a2372 = a2371 * w[402][l];
@@ -3296,7 +3318,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2374 = w[374][l] * w[276][l];
     const double a2375 = a2373 + a2374;
     w[425][l] = a2375;
-    const double a2376 = w[8][l] * a2375;
+    const double a2376 = u10 * a2375;
     const double a2377 = w[99][l] - a2376;
     w[276][l] = a2377;
     const double a2378 = a2377 * w[383][l];
@@ -3305,7 +3327,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2381 = w[374][l] * w[277][l];
     const double a2382 = a2380 - a2381;
     w[418][l] = a2382;
-    const double a2383 = w[8][l] * a2382;
+    const double a2383 = u10 * a2382;
     const double a2384 = w[100][l] + a2383;
     w[277][l] = a2384;
     const double a2385 = a2384 * w[219][l];
@@ -3319,13 +3341,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[424][l] = exp(w[424][l]);
   }
   LOOP {
-    const double a2390 = w[46][l] + w[424][l];
+    const double a2390 = u69 + w[424][l];
     w[424][l] = a2390;
     const double a2391 = w[274][l] / a2390;
     const double a2392 = w[416][l] + a2391;
     w[416][l] = a2392;
     const double a2393 = 1.0 / w[291][l];
-    const double a2394 = w[46][l] - a2393;
+    const double a2394 = u69 - a2393;
     const double a2395 = a2394 / w[291][l];
     const double a2396 = w[284][l] * a2395;
     const double a2397 = a2393 - a2396;
@@ -3335,7 +3357,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2400 = w[375][l] * w[108][l];
     const double a2401 = a2399 - a2400;
     w[284][l] = a2401;
-    const double a2402 = w[8][l] * a2401;
+    const double a2402 = u10 * a2401;
     const double a2403 = w[101][l] + a2402;
     w[291][l] = a2403;
     const double a2404 = w[108][l] * w[347][l];
@@ -3346,14 +3368,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2409 = w[374][l] * w[281][l];
     const double a2410 = a2408 - a2409;
     w[108][l] = a2410;
-    const double a2411 = w[8][l] * a2410;
+    const double a2411 = u10 * a2410;
     const double a2412 = w[102][l] + a2411;
     w[281][l] = a2412;
     const double a2413 = w[153][l] * a2407;
     const double a2414 = w[374][l] * w[283][l];
     const double a2415 = a2413 - a2414;
     w[428][l] = a2415;
-    const double a2416 = w[8][l] * a2415;
+    const double a2416 = u10 * a2415;
     const double a2417 = w[103][l] + a2416;
     w[283][l] = a2417;
     const double a2418 = a2417 * w[328][l];
@@ -3362,7 +3384,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2421 = w[374][l] * w[286][l];
     const double a2422 = a2420 - a2421;
     w[430][l] = a2422;
-    const double a2423 = w[8][l] * a2422;
+    const double a2423 = u10 * a2422;
     const double a2424 = w[105][l] + a2423;
     w[286][l] = a2424;
     const double a2425 = a2424 * w[363][l];
@@ -3370,7 +3392,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2427 = w[374][l] * w[289][l];
     const double a2428 = a2426 - a2427;
     w[432][l] = a2428;
-    const double a2429 = w[8][l] * a2428;
+    const double a2429 = u10 * a2428;
     const double a2430 = w[107][l] + a2429;
     w[289][l] = a2430;
     const double a2431 = a2430 * w[398][l];
@@ -3380,7 +3402,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2435 = w[374][l] * w[290][l];
     const double a2436 = a2434 - a2435;
     w[431][l] = a2436;
-    const double a2437 = w[8][l] * a2436;
+    const double a2437 = u10 * a2436;
     const double a2438 = w[106][l] + a2437;
     w[290][l] = a2438;
     const double a2439 = a2438 * w[402][l];
@@ -3388,7 +3410,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2441 = w[374][l] * w[293][l];
     const double a2442 = a2440 + a2441;
     w[434][l] = a2442;
-    const double a2443 = w[8][l] * a2442;
+    const double a2443 = u10 * a2442;
     const double a2444 = w[109][l] - a2443;
     w[293][l] = a2444;
     const double a2445 = a2444 * w[383][l];
@@ -3397,7 +3419,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2448 = w[374][l] * w[294][l];
     const double a2449 = a2447 - a2448;
     w[427][l] = a2449;
-    const double a2450 = w[8][l] * a2449;
+    const double a2450 = u10 * a2449;
     const double a2451 = w[110][l] + a2450;
     w[294][l] = a2451;
     const double a2452 = a2451 * w[219][l];
@@ -3411,12 +3433,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[433][l] = exp(w[433][l]);
   }
   LOOP {
-    const double a2457 = w[46][l] + w[433][l];
+    const double a2457 = u69 + w[433][l];
     w[433][l] = a2457;
     const double a2458 = w[291][l] / a2457;
     w[435][l] = a2458;
     const double a2459 = 1.0 / w[309][l];
-    const double a2460 = w[46][l] - a2459;
+    const double a2460 = u69 - a2459;
     const double a2461 = a2460 / w[309][l];
     const double a2462 = w[302][l] * a2461;
     const double a2463 = a2459 - a2462;
@@ -3426,7 +3448,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2466 = w[375][l] * w[119][l];
     const double a2467 = a2465 - a2466;
     w[302][l] = a2467;
-    const double a2468 = w[8][l] * a2467;
+    const double a2468 = u10 * a2467;
     const double a2469 = w[112][l] + a2468;
     w[309][l] = a2469;
     const double a2470 = w[119][l] * w[347][l];
@@ -3437,14 +3459,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2475 = w[374][l] * w[299][l];
     const double a2476 = a2474 - a2475;
     w[119][l] = a2476;
-    const double a2477 = w[8][l] * a2476;
+    const double a2477 = u10 * a2476;
     const double a2478 = w[113][l] + a2477;
     w[299][l] = a2478;
     const double a2479 = w[153][l] * a2473;
     const double a2480 = w[374][l] * w[301][l];
     const double a2481 = a2479 - a2480;
     w[438][l] = a2481;
-    const double a2482 = w[8][l] * a2481;
+    const double a2482 = u10 * a2481;
     const double a2483 = w[114][l] + a2482;
     w[301][l] = a2483;
     const double a2484 = a2483 * w[328][l];
@@ -3453,7 +3475,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2487 = w[374][l] * w[304][l];
     const double a2488 = a2486 - a2487;
     w[440][l] = a2488;
-    const double a2489 = w[8][l] * a2488;
+    const double a2489 = u10 * a2488;
     const double a2490 = w[116][l] + a2489;
     w[304][l] = a2490;
     const double a2491 = a2490 * w[363][l];
@@ -3461,7 +3483,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2493 = w[374][l] * w[307][l];
     const double a2494 = a2492 - a2493;
     w[442][l] = a2494;
-    const double a2495 = w[8][l] * a2494;
+    const double a2495 = u10 * a2494;
     const double a2496 = w[118][l] + a2495;
     w[307][l] = a2496;
     const double a2497 = a2496 * w[398][l];
@@ -3471,7 +3493,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2501 = w[374][l] * w[308][l];
     const double a2502 = a2500 - a2501;
     w[441][l] = a2502;
-    const double a2503 = w[8][l] * a2502;
+    const double a2503 = u10 * a2502;
     const double a2504 = w[117][l] + a2503;
     w[308][l] = a2504;
     const double a2505 = a2504 * w[402][l];
@@ -3479,7 +3501,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2507 = w[374][l] * w[311][l];
     const double a2508 = a2506 + a2507;
     w[444][l] = a2508;
-    const double a2509 = w[8][l] * a2508;
+    const double a2509 = u10 * a2508;
     const double a2510 = w[120][l] - a2509;
     w[311][l] = a2510;
     const double a2511 = a2510 * w[383][l];
@@ -3488,7 +3510,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2514 = w[374][l] * w[312][l];
     const double a2515 = a2513 - a2514;
     w[437][l] = a2515;
-    const double a2516 = w[8][l] * a2515;
+    const double a2516 = u10 * a2515;
     const double a2517 = w[121][l] + a2516;
     w[312][l] = a2517;
     const double a2518 = a2517 * w[219][l];
@@ -3502,7 +3524,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[443][l] = exp(w[443][l]);
   }
   LOOP {
-    const double a2523 = w[46][l] + w[443][l];
+    const double a2523 = u69 + w[443][l];
     w[443][l] = a2523;
     const double a2524 = w[309][l] / a2523;
     const double a2525 = w[435][l] + a2524;
@@ -3510,7 +3532,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2527 = w[400][l] + a2526;
     w[400][l] = a2527;
     const double a2528 = 1.0 / w[324][l];
-    const double a2529 = w[46][l] - a2528;
+    const double a2529 = u69 - a2528;
     const double a2530 = a2529 / w[324][l];
     const double a2531 = w[317][l] * a2530;
     const double a2532 = a2528 - a2531;
@@ -3520,7 +3542,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2535 = w[375][l] * w[127][l];
     const double a2536 = a2534 - a2535;
     w[317][l] = a2536;
-    const double a2537 = w[8][l] * a2536;
+    const double a2537 = u10 * a2536;
     const double a2538 = w[90][l] + a2537;
     w[324][l] = a2538;
     const double a2539 = w[127][l] * w[347][l];
@@ -3531,14 +3553,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2544 = w[374][l] * w[314][l];
     const double a2545 = a2543 - a2544;
     w[127][l] = a2545;
-    const double a2546 = w[8][l] * a2545;
+    const double a2546 = u10 * a2545;
     const double a2547 = w[111][l] + a2546;
     w[314][l] = a2547;
     const double a2548 = w[153][l] * a2542;
     const double a2549 = w[374][l] * w[316][l];
     const double a2550 = a2548 - a2549;
     w[445][l] = a2550;
-    const double a2551 = w[8][l] * a2550;
+    const double a2551 = u10 * a2550;
     const double a2552 = w[122][l] + a2551;
     w[316][l] = a2552;
     const double a2553 = a2552 * w[328][l];
@@ -3547,7 +3569,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2556 = w[374][l] * w[319][l];
     const double a2557 = a2555 - a2556;
     w[447][l] = a2557;
-    const double a2558 = w[8][l] * a2557;
+    const double a2558 = u10 * a2557;
     const double a2559 = w[124][l] + a2558;
     w[319][l] = a2559;
     const double a2560 = a2559 * w[363][l];
@@ -3555,7 +3577,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2562 = w[374][l] * w[322][l];
     const double a2563 = a2561 - a2562;
     w[449][l] = a2563;
-    const double a2564 = w[8][l] * a2563;
+    const double a2564 = u10 * a2563;
     const double a2565 = w[126][l] + a2564;
     w[322][l] = a2565;
     const double a2566 = a2565 * w[398][l];
@@ -3565,7 +3587,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2570 = w[374][l] * w[323][l];
     const double a2571 = a2569 - a2570;
     w[448][l] = a2571;
-    const double a2572 = w[8][l] * a2571;
+    const double a2572 = u10 * a2571;
     const double a2573 = w[125][l] + a2572;
     w[323][l] = a2573;
     const double a2574 = a2573 * w[402][l];
@@ -3573,7 +3595,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2576 = w[374][l] * w[326][l];
     const double a2577 = a2575 + a2576;
     w[451][l] = a2577;
-    const double a2578 = w[8][l] * a2577;
+    const double a2578 = u10 * a2577;
     const double a2579 = w[128][l] - a2578;
     w[326][l] = a2579;
     const double a2580 = a2579 * w[383][l];
@@ -3582,7 +3604,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2583 = w[374][l] * w[327][l];
     const double a2584 = a2582 - a2583;
     w[435][l] = a2584;
-    const double a2585 = w[8][l] * a2584;
+    const double a2585 = u10 * a2584;
     const double a2586 = w[129][l] + a2585;
     w[327][l] = a2586;
     const double a2587 = a2586 * w[219][l];
@@ -3596,12 +3618,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[450][l] = exp(w[450][l]);
   }
   LOOP {
-    const double a2592 = w[46][l] + w[450][l];
+    const double a2592 = u69 + w[450][l];
     w[450][l] = a2592;
     const double a2593 = w[324][l] / a2592;
     w[452][l] = a2593;
     const double a2594 = 1.0 / w[342][l];
-    const double a2595 = w[46][l] - a2594;
+    const double a2595 = u69 - a2594;
     const double a2596 = a2595 / w[342][l];
     const double a2597 = w[335][l] * a2596;
     const double a2598 = a2594 - a2597;
@@ -3611,7 +3633,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2601 = w[375][l] * w[138][l];
     const double a2602 = a2600 - a2601;
     w[335][l] = a2602;
-    const double a2603 = w[8][l] * a2602;
+    const double a2603 = u10 * a2602;
     const double a2604 = w[131][l] + a2603;
     w[342][l] = a2604;
     const double a2605 = w[138][l] * w[347][l];
@@ -3622,14 +3644,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2610 = w[374][l] * w[332][l];
     const double a2611 = a2609 - a2610;
     w[138][l] = a2611;
-    const double a2612 = w[8][l] * a2611;
+    const double a2612 = u10 * a2611;
     const double a2613 = w[132][l] + a2612;
     w[332][l] = a2613;
     const double a2614 = w[153][l] * a2608;
     const double a2615 = w[374][l] * w[334][l];
     const double a2616 = a2614 - a2615;
     w[455][l] = a2616;
-    const double a2617 = w[8][l] * a2616;
+    const double a2617 = u10 * a2616;
     const double a2618 = w[133][l] + a2617;
     w[334][l] = a2618;
     const double a2619 = a2618 * w[328][l];
@@ -3638,7 +3660,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2622 = w[374][l] * w[337][l];
     const double a2623 = a2621 - a2622;
     w[457][l] = a2623;
-    const double a2624 = w[8][l] * a2623;
+    const double a2624 = u10 * a2623;
     const double a2625 = w[135][l] + a2624;
     w[337][l] = a2625;
     const double a2626 = a2625 * w[363][l];
@@ -3646,7 +3668,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2628 = w[374][l] * w[340][l];
     const double a2629 = a2627 - a2628;
     w[459][l] = a2629;
-    const double a2630 = w[8][l] * a2629;
+    const double a2630 = u10 * a2629;
     const double a2631 = w[137][l] + a2630;
     w[340][l] = a2631;
     const double a2632 = a2631 * w[398][l];
@@ -3656,7 +3678,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2636 = w[374][l] * w[341][l];
     const double a2637 = a2635 - a2636;
     w[458][l] = a2637;
-    const double a2638 = w[8][l] * a2637;
+    const double a2638 = u10 * a2637;
     const double a2639 = w[136][l] + a2638;
     w[341][l] = a2639;
     const double a2640 = a2639 * w[402][l];
@@ -3664,7 +3686,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2642 = w[374][l] * w[344][l];
     const double a2643 = a2641 + a2642;
     w[461][l] = a2643;
-    const double a2644 = w[8][l] * a2643;
+    const double a2644 = u10 * a2643;
     const double a2645 = w[139][l] - a2644;
     w[344][l] = a2645;
     const double a2646 = a2645 * w[383][l];
@@ -3673,7 +3695,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2649 = w[374][l] * w[345][l];
     const double a2650 = a2648 - a2649;
     w[454][l] = a2650;
-    const double a2651 = w[8][l] * a2650;
+    const double a2651 = u10 * a2650;
     const double a2652 = w[140][l] + a2651;
     w[345][l] = a2652;
     const double a2653 = a2652 * w[219][l];
@@ -3687,13 +3709,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[460][l] = exp(w[460][l]);
   }
   LOOP {
-    const double a2658 = w[46][l] + w[460][l];
+    const double a2658 = u69 + w[460][l];
     w[460][l] = a2658;
     const double a2659 = w[342][l] / a2658;
     const double a2660 = w[452][l] + a2659;
     w[452][l] = a2660;
     const double a2661 = 1.0 / w[354][l];
-    const double a2662 = w[46][l] - a2661;
+    const double a2662 = u69 - a2661;
     const double a2663 = a2662 / w[354][l];
     const double a2664 = w[350][l] * a2663;
     const double a2665 = a2661 - a2664;
@@ -3703,7 +3725,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2668 = w[375][l] * w[148][l];
     const double a2669 = a2667 - a2668;
     w[350][l] = a2669;
-    const double a2670 = w[8][l] * a2669;
+    const double a2670 = u10 * a2669;
     const double a2671 = w[141][l] + a2670;
     w[354][l] = a2671;
     const double a2672 = w[148][l] * w[347][l];
@@ -3714,14 +3736,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2677 = w[374][l] * w[348][l];
     const double a2678 = a2676 - a2677;
     w[148][l] = a2678;
-    const double a2679 = w[8][l] * a2678;
+    const double a2679 = u10 * a2678;
     const double a2680 = w[142][l] + a2679;
     w[348][l] = a2680;
     const double a2681 = w[153][l] * a2675;
     const double a2682 = w[374][l] * w[349][l];
     const double a2683 = a2681 - a2682;
     w[153][l] = a2683;
-    const double a2684 = w[8][l] * a2683;
+    const double a2684 = u10 * a2683;
     const double a2685 = w[143][l] + a2684;
     w[349][l] = a2685;
     const double a2686 = a2685 * w[328][l];
@@ -3730,7 +3752,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2689 = w[374][l] * w[351][l];
     const double a2690 = a2688 - a2689;
     w[379][l] = a2690;
-    const double a2691 = w[8][l] * a2690;
+    const double a2691 = u10 * a2690;
     const double a2692 = w[145][l] + a2691;
     w[351][l] = a2692;
     const double a2693 = a2692 * w[363][l];
@@ -3738,7 +3760,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2695 = w[374][l] * w[353][l];
     const double a2696 = a2694 - a2695;
     w[210][l] = a2696;
-    const double a2697 = w[8][l] * a2696;
+    const double a2697 = u10 * a2696;
     const double a2698 = w[147][l] + a2697;
     w[353][l] = a2698;
     const double a2699 = a2698 * w[398][l];
@@ -3748,7 +3770,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2703 = w[374][l] * w[352][l];
     const double a2704 = a2702 - a2703;
     w[216][l] = a2704;
-    const double a2705 = w[8][l] * a2704;
+    const double a2705 = u10 * a2704;
     const double a2706 = w[146][l] + a2705;
     w[352][l] = a2706;
     const double a2707 = a2706 * w[402][l];
@@ -3756,7 +3778,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2709 = w[374][l] * w[355][l];
     const double a2710 = a2708 + a2709;
     w[193][l] = a2710;
-    const double a2711 = w[8][l] * a2710;
+    const double a2711 = u10 * a2710;
     const double a2712 = w[149][l] - a2711;
     w[355][l] = a2712;
     const double a2713 = a2712 * w[383][l];
@@ -3765,7 +3787,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2716 = w[374][l] * w[40][l];
     const double a2717 = a2715 - a2716;
     w[220][l] = a2717;
-    const double a2718 = w[8][l] * a2717;
+    const double a2718 = u10 * a2717;
     const double a2719 = w[150][l] + a2718;
     w[374][l] = a2719;
     const double a2720 = a2719 * w[219][l];
@@ -3779,7 +3801,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[464][l] = exp(w[464][l]);
   }
   LOOP {
-    const double a2725 = w[46][l] + w[464][l];
+    const double a2725 = u69 + w[464][l];
     w[464][l] = a2725;
     const double a2726 = w[354][l] / a2725;
     const double a2727 = w[452][l] + a2726;
@@ -3812,8 +3834,9 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2746 = a2745 * w[163][l];
     const double a2747 = a2744 + a2746;
     const double a2748 = a2741 + a2747;
+    w[400][l] = a2748;
     const double a2749 = w[218][l] * w[218][l];
-    const double a2750 = w[39][l] + a2749;
+    const double a2750 = u54 + a2749;
     const double a2751 = w[230][l] * w[230][l];
     const double a2752 = w[246][l] * w[246][l];
     const double a2753 = a2751 + a2752;
@@ -3957,7 +3980,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2891 = w[375][l] * w[359][l];
     const double a2892 = a2890 + a2891;
     w[466][l] = a2892;
-    const double a2893 = w[8][l] * a2892;
+    const double a2893 = u10 * a2892;
     const double a2894 = w[165][l] - a2893;
     w[359][l] = a2894;
     const double a2895 = a2894 * a2894;
@@ -3967,7 +3990,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2899 = w[375][l] * w[361][l];
     const double a2900 = a2898 + a2899;
     w[376][l] = a2900;
-    const double a2901 = w[8][l] * a2900;
+    const double a2901 = u10 * a2900;
     const double a2902 = w[27][l] - a2901;
     w[361][l] = a2902;
     const double a2903 = a2902 * a2902;
@@ -3978,7 +4001,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2908 = w[375][l] * w[362][l];
     const double a2909 = a2907 + a2908;
     w[208][l] = a2909;
-    const double a2910 = w[8][l] * a2909;
+    const double a2910 = u10 * a2909;
     const double a2911 = w[167][l] - a2910;
     w[362][l] = a2911;
     const double a2912 = a2911 * a2911;
@@ -3988,7 +4011,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2916 = w[375][l] * w[364][l];
     const double a2917 = a2915 + a2916;
     w[393][l] = a2917;
-    const double a2918 = w[8][l] * a2917;
+    const double a2918 = u10 * a2917;
     const double a2919 = w[169][l] - a2918;
     w[364][l] = a2919;
     const double a2920 = a2919 * a2919;
@@ -4001,7 +4024,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2927 = w[375][l] * w[360][l];
     const double a2928 = a2926 + a2927;
     w[385][l] = a2928;
-    const double a2929 = w[8][l] * a2928;
+    const double a2929 = u10 * a2928;
     const double a2930 = w[166][l] - a2929;
     w[360][l] = a2930;
     const double a2931 = a2930 * a2930;
@@ -4011,7 +4034,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2935 = w[375][l] * w[365][l];
     const double a2936 = a2934 + a2935;
     w[417][l] = a2936;
-    const double a2937 = w[8][l] * a2936;
+    const double a2937 = u10 * a2936;
     const double a2938 = w[170][l] - a2937;
     w[365][l] = a2938;
     const double a2939 = a2938 * a2938;
@@ -4022,7 +4045,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2944 = w[375][l] * w[366][l];
     const double a2945 = a2943 + a2944;
     w[426][l] = a2945;
-    const double a2946 = w[8][l] * a2945;
+    const double a2946 = u10 * a2945;
     const double a2947 = w[171][l] - a2946;
     w[366][l] = a2947;
     const double a2948 = a2947 * a2947;
@@ -4032,7 +4055,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2952 = w[375][l] * w[368][l];
     const double a2953 = a2951 + a2952;
     w[436][l] = a2953;
-    const double a2954 = w[8][l] * a2953;
+    const double a2954 = u10 * a2953;
     const double a2955 = w[173][l] - a2954;
     w[368][l] = a2955;
     const double a2956 = a2955 * a2955;
@@ -4044,7 +4067,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2962 = w[375][l] * w[367][l];
     const double a2963 = a2961 + a2962;
     w[416][l] = a2963;
-    const double a2964 = w[8][l] * a2963;
+    const double a2964 = u10 * a2963;
     const double a2965 = w[172][l] - a2964;
     w[367][l] = a2965;
     const double a2966 = a2965 * a2965;
@@ -4054,7 +4077,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2970 = w[375][l] * w[370][l];
     const double a2971 = a2969 + a2970;
     w[453][l] = a2971;
-    const double a2972 = w[8][l] * a2971;
+    const double a2972 = u10 * a2971;
     const double a2973 = w[175][l] - a2972;
     w[370][l] = a2973;
     const double a2974 = a2973 * a2973;
@@ -4065,7 +4088,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2979 = w[375][l] * w[43][l];
     const double a2980 = a2978 + a2979;
     w[462][l] = a2980;
-    const double a2981 = w[8][l] * a2980;
+    const double a2981 = u10 * a2980;
     const double a2982 = w[176][l] - a2981;
     w[375][l] = a2982;
     const double a2983 = a2982 * a2982;
@@ -4073,34 +4096,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2985 = a2960 + a2984;
     const double a2986 = a2925 + a2985;
     const double a2987 = a2874 + a2986;
-    const double a2988 = sqrt(a2987);
-    const double a2989 = a2988 + w[164][l];
+    w[463][l] = a2987;
+  }
+  LOOP {
+    w[463][l] = sqrt(w[463][l]);
+  }
+  LOOP {
+    const double a2989 = w[463][l] + w[164][l];
     const double a2990 = w[159][l] * a2989;
     w[463][l] = a2990;
-    const double a2991 = a2990 * a2742;
-    const double a2992 = a2742 + a2991;
+    const double a2991 = a2990 * w[40][l];
+    const double a2992 = w[40][l] + a2991;
     const double a2993 = a2992 * w[174][l];
-    const double a2994 = a2748 + a2993;
+    const double a2994 = w[400][l] + a2993;
     const double a2995 = w[10][l] * a2994;
     w[400][l] = a2995;
-    const double a2996 = a2902 / w[211][l];
-    const double a2997 = a2894 + a2996;
-    const double a2998 = a2911 / w[404][l];
-    const double a2999 = a2919 / w[392][l];
+    const double a2996 = w[361][l] / w[211][l];
+    const double a2997 = w[359][l] + a2996;
+    const double a2998 = w[362][l] / w[404][l];
+    const double a2999 = w[364][l] / w[392][l];
     const double a3000 = a2998 + a2999;
     const double a3001 = a2997 + a3000;
-    const double a3002 = a2930 / w[414][l];
-    const double a3003 = a2938 / w[424][l];
+    const double a3002 = w[360][l] / w[414][l];
+    const double a3003 = w[365][l] / w[424][l];
     const double a3004 = a3002 + a3003;
-    const double a3005 = a2947 / w[433][l];
-    const double a3006 = a2955 / w[443][l];
+    const double a3005 = w[366][l] / w[433][l];
+    const double a3006 = w[368][l] / w[443][l];
     const double a3007 = a3005 + a3006;
     const double a3008 = a3004 + a3007;
     const double a3009 = a3001 + a3008;
-    const double a3010 = a2965 / w[450][l];
-    const double a3011 = a2973 / w[460][l];
+    const double a3010 = w[367][l] / w[450][l];
+    const double a3011 = w[370][l] / w[460][l];
     const double a3012 = a3010 + a3011;
-    const double a3013 = a2982 / w[464][l];
+    const double a3013 = w[375][l] / w[464][l];
     const double a3014 = a3012 + a3013;
     const double a3015 = a3009 + a3014;
     const double a3016 = a3015 * w[12][l];
@@ -4151,18 +4179,16 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3051 = a3049 - a3050;
     const double a3052 = a3051 / w[155][l];
     w[468][l] = a3052;
-    const double a3053 = w[1][l] * a3052;
+    const double a3053 = u1 * a3052;
     const double a3054 = w[5][l] + a3053;
     w[452][l] = a3054;
     const double a3055 = w[372][l] * a3054;
     w[207][l] = a3055;
     const double a3056 = w[6][l] + a3055;
-    const double a3057 = w[2][l] * a3056;
+    const double a3057 = u3 * a3056;
     const double a3058 = w[0][l] + a3057;
-    const double a3059 = w[1][l] / w[24][l];
-    w[465][l] = a3059;
     const double a3060 = w[215][l] + w[401][l];
-    const double a3061 = a3059 * a3060;
+    const double a3061 = u3059 * a3060;
     const double a3062 = a3058 + a3061;
     o[0 * ldo + l] = a3062;
   }
@@ -4173,10 +4199,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3065 = w[6][l] * w[452][l];
     w[215][l] = a3065;
     const double a3066 = w[59][l] + a3065;
-    const double a3067 = w[2][l] * a3066;
+    const double a3067 = u3 * a3066;
     const double a3068 = w[17][l] + a3067;
     const double a3069 = w[221][l] + w[407][l];
-    const double a3070 = w[465][l] * a3069;
+    const double a3070 = u3059 * a3069;
     const double a3071 = a3068 + a3070;
     o[1 * ldo + l] = a3071;
     const double a3073 = w[400][l] * w[190][l];
@@ -4189,33 +4215,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3080 = a3073 - a3079;
     const double a3081 = a3080 / w[179][l];
     w[400][l] = a3081;
-    const double a3082 = w[1][l] * a3081;
+    const double a3082 = u1 * a3081;
     const double a3083 = w[7][l] + a3082;
     w[467][l] = a3083;
     const double a3084 = w[7][l] + a3083;
-    const double a3085 = w[2][l] * a3084;
+    const double a3085 = u3 * a3084;
     const double a3086 = w[3][l] + a3085;
     const double a3087 = w[177][l] + w[363][l];
-    const double a3088 = w[465][l] * a3087;
+    const double a3088 = u3059 * a3087;
     const double a3089 = a3086 + a3088;
     o[2 * ldo + l] = a3089;
     const double a3091 = w[13][l] * w[40][l];
+    w[3][l] = a3091;
     const double a3092 = w[40][l] * w[40][l];
-    const double a3093 = w[39][l] + a3092;
+    const double a3093 = u54 + a3092;
     const double a3094 = w[43][l] * w[43][l];
     const double a3095 = a3093 + a3094;
-    const double a3096 = sqrt(a3095);
-    const double a3097 = a3096 * w[42][l];
+    w[177][l] = a3095;
+  }
+  LOOP {
+    w[177][l] = sqrt(w[177][l]);
+  }
+  LOOP {
+    const double a3097 = w[177][l] * w[42][l];
     const double a3098 = w[13][l] * a3097;
     w[357][l] = a3098;
     const double a3099 = a3098 * w[44][l];
-    const double a3100 = a3091 - a3099;
+    const double a3100 = w[3][l] - a3099;
     w[3][l] = a3100;
-    const double a3101 = w[1][l] * a3100;
+    const double a3101 = u1 * a3100;
     const double a3102 = w[11][l] + a3101;
     w[44][l] = a3102;
     const double a3103 = 1.0 / w[211][l];
-    const double a3104 = w[46][l] - a3103;
+    const double a3104 = u69 - a3103;
     const double a3105 = a3104 / w[211][l];
     const double a3106 = w[356][l] * a3105;
     const double a3107 = a3103 - a3106;
@@ -4225,7 +4257,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3110 = a3098 * w[206][l];
     const double a3111 = a3109 - a3110;
     w[356][l] = a3111;
-    const double a3112 = w[1][l] * a3111;
+    const double a3112 = u1 * a3111;
     const double a3113 = w[45][l] + a3112;
     w[211][l] = a3113;
     const double a3114 = w[206][l] * w[40][l];
@@ -4239,7 +4271,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3120 = a3119 * w[65][l];
     const double a3121 = a3118 - a3120;
     w[206][l] = a3121;
-    const double a3122 = w[1][l] * a3121;
+    const double a3122 = u1 * a3121;
     const double a3123 = w[47][l] + a3122;
     w[65][l] = a3123;
     const double a3124 = w[61][l] * w[328][l];
@@ -4248,7 +4280,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3126 = a3119 * w[20][l];
     const double a3127 = a3125 - a3126;
     w[221][l] = a3127;
-    const double a3128 = w[1][l] * a3127;
+    const double a3128 = u1 * a3127;
     const double a3129 = w[48][l] + a3128;
     w[20][l] = a3129;
     const double a3130 = a3129 * w[452][l];
@@ -4260,10 +4292,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3134 = a3119 * w[189][l];
     const double a3135 = a3133 - a3134;
     w[469][l] = a3135;
-    const double a3136 = w[1][l] * a3135;
+    const double a3136 = u1 * a3135;
     const double a3137 = w[50][l] + a3136;
     w[189][l] = a3137;
-    const double a3138 = a3137 * a3083;
+    const double a3138 = a3137 * w[467][l];
     w[470][l] = a3138;
     const double a3139 = w[61][l] * w[398][l];
     w[398][l] = a3139;
@@ -4271,14 +4303,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3141 = a3119 * w[192][l];
     const double a3142 = a3140 - a3141;
     w[471][l] = a3142;
-    const double a3143 = w[1][l] * a3142;
+    const double a3143 = u1 * a3142;
     const double a3144 = w[52][l] + a3143;
     w[192][l] = a3144;
-    const double a3145 = w[1][l] * w[401][l];
+    const double a3145 = u1 * w[401][l];
     const double a3146 = w[0][l] + a3145;
     const double a3147 = w[6][l] * a3146;
     w[401][l] = a3147;
-    const double a3148 = w[1][l] * w[407][l];
+    const double a3148 = u1 * w[407][l];
     const double a3149 = w[17][l] + a3148;
     w[17][l] = a3149;
     const double a3150 = w[372][l] * a3149;
@@ -4305,34 +4337,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[476][l] = a3163;
   }
   LOOP {
-    w[14][l] = fmax(w[14][l], w[476][l]);
+    w[14][l] = fmax(u18, w[476][l]);
   }
   LOOP {
-    w[26][l] = pow(w[14][l], w[26][l]);
+    w[26][l] = pow(w[14][l], u37);
   }
   LOOP {
-    const double a3166 = w[28][l] + w[1][l];
-    w[28][l] = a3166;
-  }
-  LOOP {
-    w[476][l] = cos(w[28][l]);
-  }
-  LOOP {
-    const double a3168 = w[26][l] * w[476][l];
+    const double a3168 = w[26][l] * u3167;
     w[478][l] = a3168;
     const double a3169 = a3168 * w[407][l];
     w[479][l] = a3169;
   }
   LOOP {
-    w[480][l] = sin(w[28][l]);
-  }
-  LOOP {
-    w[33][l] = pow(w[14][l], w[33][l]);
+    w[33][l] = pow(w[14][l], u44);
   }
   LOOP {
     const double a3172 = w[33][l] * w[472][l];
     w[481][l] = a3172;
-    const double a3173 = w[480][l] * a3172;
+    const double a3173 = u3170 * a3172;
     const double a3174 = w[371][l] + a3173;
     w[371][l] = a3174;
     const double a3175 = a3174 * w[407][l];
@@ -4349,7 +4371,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3183 = w[177][l] * w[214][l];
     const double a3184 = a3182 - a3183;
     w[470][l] = a3184;
-    const double a3185 = w[1][l] * a3184;
+    const double a3185 = u1 * a3184;
     const double a3186 = w[51][l] + a3185;
     w[214][l] = a3186;
     const double a3187 = w[6][l] * w[478][l];
@@ -4358,10 +4380,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[482][l] = a3189;
   }
   LOOP {
-    w[54][l] = pow(w[14][l], w[54][l]);
+    w[54][l] = pow(w[14][l], u84);
   }
   LOOP {
-    const double a3191 = w[476][l] * w[54][l];
+    const double a3191 = u3167 * w[54][l];
     w[54][l] = a3191;
     const double a3192 = a3191 * w[407][l];
     w[483][l] = a3192;
@@ -4369,25 +4391,25 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[484][l] = a3193;
     const double a3194 = w[6][l] * w[407][l];
     w[485][l] = a3194;
-    const double a3195 = w[9][l] * a3194;
+    const double a3195 = u11 * a3194;
     const double a3196 = a3193 + a3195;
     const double a3197 = a3192 * a3196;
     w[486][l] = a3197;
-    const double a3198 = w[480][l] * w[33][l];
+    const double a3198 = u3170 * w[33][l];
     w[487][l] = a3198;
     const double a3199 = 2.0 * a3198;
     const double a3200 = a3199 * a3194;
     w[488][l] = a3200;
-    const double a3201 = w[480][l] * w[472][l];
+    const double a3201 = u3170 * w[472][l];
     w[489][l] = a3201;
   }
   LOOP {
-    w[14][l] = pow(w[14][l], w[63][l]);
+    w[14][l] = pow(w[14][l], u97);
   }
   LOOP {
     const double a3203 = w[489][l] * w[14][l];
-    const double a3204 = w[24][l] * w[484][l];
-    const double a3205 = w[64][l] * w[485][l];
+    const double a3204 = u100 * w[484][l];
+    const double a3205 = u102 * w[485][l];
     const double a3206 = a3204 + a3205;
     const double a3207 = a3203 * a3206;
     const double a3208 = w[488][l] - a3207;
@@ -4396,19 +4418,18 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3211 = w[482][l] - a3210;
     const double a3212 = a3211 - w[372][l];
     const double a3213 = w[207][l] * a3212;
-    const double a3214 = 2.0 * w[480][l];
     const double a3215 = w[33][l] * w[372][l];
-    const double a3216 = a3214 * a3215;
+    const double a3216 = u3214 * a3215;
     const double a3217 = a3216 * w[407][l];
     const double a3218 = w[372][l] * w[407][l];
-    const double a3219 = w[64][l] * a3218;
+    const double a3219 = u102 * a3218;
     const double a3220 = w[6][l] * w[475][l];
-    const double a3221 = w[24][l] * a3220;
+    const double a3221 = u100 * a3220;
     const double a3222 = a3219 - a3221;
     const double a3223 = a3203 * a3222;
     const double a3224 = a3217 - a3223;
     const double a3225 = a3224 * w[407][l];
-    const double a3226 = w[9][l] * a3218;
+    const double a3226 = u11 * a3218;
     const double a3227 = a3226 - a3220;
     const double a3228 = w[407][l] * a3227;
     const double a3229 = w[54][l] * a3228;
@@ -4428,33 +4449,33 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3243 = a3241 + a3242;
     const double a3244 = w[407][l] * a3243;
     const double a3245 = a3244 * w[487][l];
-    const double a3246 = w[46][l] + a3245;
-    const double a3247 = w[24][l] * w[477][l];
-    const double a3248 = w[15][l] * w[372][l];
+    const double a3246 = u69 + a3245;
+    const double a3247 = u100 * w[477][l];
+    const double a3248 = u148 * w[372][l];
     const double a3249 = a3248 * w[17][l];
-    const double a3250 = w[15][l] * w[401][l];
+    const double a3250 = u148 * w[401][l];
     const double a3251 = a3249 - a3250;
     const double a3252 = w[475][l] * a3251;
-    const double a3253 = w[22][l] * a3252;
+    const double a3253 = u147 * a3252;
     const double a3254 = a3247 + a3253;
-    const double a3255 = w[22][l] * a3244;
+    const double a3255 = u147 * a3244;
     const double a3256 = a3254 + a3255;
     const double a3257 = a3203 * a3256;
     const double a3258 = a3246 - a3257;
     const double a3259 = a3258 * w[407][l];
     const double a3260 = a3240 - a3259;
     const double a3261 = a3239 + a3260;
-    const double a3262 = w[30][l] * a3252;
+    const double a3262 = u163 * a3252;
     const double a3263 = w[477][l] + a3262;
-    const double a3264 = w[30][l] * a3244;
+    const double a3264 = u163 * a3244;
     const double a3265 = a3263 + a3264;
     const double a3266 = w[483][l] * a3265;
     const double a3267 = a3261 - a3266;
     const double a3268 = w[467][l] * a3267;
     const double a3269 = a3237 + a3268;
-    const double a3270 = w[480][l] * w[26][l];
+    const double a3270 = u3170 * w[26][l];
     const double a3271 = a3270 * w[407][l];
-    const double a3272 = w[33][l] * w[476][l];
+    const double a3272 = w[33][l] * u3167;
     const double a3273 = w[472][l] * w[407][l];
     const double a3274 = a3272 * a3273;
     const double a3275 = a3271 + a3274;
@@ -4467,7 +4488,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3280 = w[177][l] * w[200][l];
     const double a3281 = a3279 + a3280;
     w[33][l] = a3281;
-    const double a3282 = w[1][l] * a3281;
+    const double a3282 = u1 * a3281;
     const double a3283 = w[34][l] - a3282;
     w[200][l] = a3283;
     const double a3284 = a3283 * w[371][l];
@@ -4478,7 +4499,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3288 = w[177][l] * w[199][l];
     const double a3289 = a3287 - a3288;
     w[59][l] = a3289;
-    const double a3290 = w[1][l] * a3289;
+    const double a3290 = u1 * a3289;
     const double a3291 = w[19][l] + a3290;
     w[199][l] = a3291;
     const double a3292 = a3224 * w[215][l];
@@ -4486,7 +4507,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3294 = a3208 * w[207][l];
     const double a3295 = a3293 + a3294;
     const double a3296 = a3292 - a3295;
-    const double a3297 = w[481][l] * w[476][l];
+    const double a3297 = w[481][l] * u3167;
     const double a3298 = a3296 - a3297;
     w[486][l] = a3298;
     const double a3299 = a3291 * a3298;
@@ -4500,13 +4521,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[480][l] = exp(w[480][l]);
   }
   LOOP {
-    const double a3304 = w[46][l] + w[480][l];
+    const double a3304 = u69 + w[480][l];
     w[480][l] = a3304;
     const double a3305 = w[211][l] / a3304;
     const double a3306 = w[44][l] + a3305;
     w[481][l] = a3306;
     const double a3307 = 1.0 / w[404][l];
-    const double a3308 = w[46][l] - a3307;
+    const double a3308 = u69 - a3307;
     const double a3309 = a3308 / w[404][l];
     const double a3310 = w[390][l] * a3309;
     const double a3311 = a3307 - a3310;
@@ -4516,7 +4537,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3314 = w[357][l] * w[202][l];
     const double a3315 = a3313 - a3314;
     w[390][l] = a3315;
-    const double a3316 = w[1][l] * a3315;
+    const double a3316 = u1 * a3315;
     const double a3317 = w[62][l] + a3316;
     w[404][l] = a3317;
     const double a3318 = w[202][l] * w[40][l];
@@ -4527,14 +4548,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3323 = w[177][l] * w[218][l];
     const double a3324 = a3322 - a3323;
     w[202][l] = a3324;
-    const double a3325 = w[1][l] * a3324;
+    const double a3325 = u1 * a3324;
     const double a3326 = w[21][l] + a3325;
     w[218][l] = a3326;
     const double a3327 = w[328][l] * a3321;
     const double a3328 = w[177][l] * w[195][l];
     const double a3329 = a3327 - a3328;
     w[488][l] = a3329;
-    const double a3330 = w[1][l] * a3329;
+    const double a3330 = u1 * a3329;
     const double a3331 = w[4][l] + a3330;
     w[195][l] = a3331;
     const double a3332 = a3331 * w[452][l];
@@ -4543,7 +4564,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3335 = w[177][l] * w[224][l];
     const double a3336 = a3334 - a3335;
     w[215][l] = a3336;
-    const double a3337 = w[1][l] * a3336;
+    const double a3337 = u1 * a3336;
     const double a3338 = w[55][l] + a3337;
     w[224][l] = a3338;
     const double a3339 = a3338 * w[467][l];
@@ -4551,7 +4572,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3341 = w[177][l] * w[196][l];
     const double a3342 = a3340 - a3341;
     w[407][l] = a3342;
-    const double a3343 = w[1][l] * a3342;
+    const double a3343 = u1 * a3342;
     const double a3344 = w[66][l] + a3343;
     w[196][l] = a3344;
     const double a3345 = a3344 * w[479][l];
@@ -4561,7 +4582,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3349 = w[177][l] * w[198][l];
     const double a3350 = a3348 - a3349;
     w[472][l] = a3350;
-    const double a3351 = w[1][l] * a3350;
+    const double a3351 = u1 * a3350;
     const double a3352 = w[58][l] + a3351;
     w[198][l] = a3352;
     const double a3353 = a3352 * w[482][l];
@@ -4569,7 +4590,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3355 = w[177][l] * w[217][l];
     const double a3356 = a3354 + a3355;
     w[64][l] = a3356;
-    const double a3357 = w[1][l] * a3356;
+    const double a3357 = u1 * a3356;
     const double a3358 = w[68][l] - a3357;
     w[217][l] = a3358;
     const double a3359 = a3358 * w[371][l];
@@ -4578,7 +4599,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3362 = w[177][l] * w[204][l];
     const double a3363 = a3361 - a3362;
     w[487][l] = a3363;
-    const double a3364 = w[1][l] * a3363;
+    const double a3364 = u1 * a3363;
     const double a3365 = w[69][l] + a3364;
     w[204][l] = a3365;
     const double a3366 = a3365 * w[486][l];
@@ -4592,12 +4613,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[26][l] = exp(w[26][l]);
   }
   LOOP {
-    const double a3371 = w[46][l] + w[26][l];
+    const double a3371 = u69 + w[26][l];
     w[26][l] = a3371;
     const double a3372 = w[404][l] / a3371;
     w[483][l] = a3372;
     const double a3373 = 1.0 / w[392][l];
-    const double a3374 = w[46][l] - a3373;
+    const double a3374 = u69 - a3373;
     const double a3375 = a3374 / w[392][l];
     const double a3376 = w[391][l] * a3375;
     const double a3377 = a3373 - a3376;
@@ -4607,7 +4628,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3380 = w[357][l] * w[240][l];
     const double a3381 = a3379 - a3380;
     w[391][l] = a3381;
-    const double a3382 = w[1][l] * a3381;
+    const double a3382 = u1 * a3381;
     const double a3383 = w[71][l] + a3382;
     w[392][l] = a3383;
     const double a3384 = w[240][l] * w[40][l];
@@ -4618,14 +4639,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3389 = w[177][l] * w[230][l];
     const double a3390 = a3388 - a3389;
     w[240][l] = a3390;
-    const double a3391 = w[1][l] * a3390;
+    const double a3391 = u1 * a3390;
     const double a3392 = w[72][l] + a3391;
     w[230][l] = a3392;
     const double a3393 = w[328][l] * a3387;
     const double a3394 = w[177][l] * w[232][l];
     const double a3395 = a3393 - a3394;
     w[0][l] = a3395;
-    const double a3396 = w[1][l] * a3395;
+    const double a3396 = u1 * a3395;
     const double a3397 = w[73][l] + a3396;
     w[232][l] = a3397;
     const double a3398 = a3397 * w[452][l];
@@ -4634,7 +4655,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3401 = w[177][l] * w[235][l];
     const double a3402 = a3400 - a3401;
     w[478][l] = a3402;
-    const double a3403 = w[1][l] * a3402;
+    const double a3403 = u1 * a3402;
     const double a3404 = w[75][l] + a3403;
     w[235][l] = a3404;
     const double a3405 = a3404 * w[467][l];
@@ -4642,7 +4663,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3407 = w[177][l] * w[238][l];
     const double a3408 = a3406 - a3407;
     w[24][l] = a3408;
-    const double a3409 = w[1][l] * a3408;
+    const double a3409 = u1 * a3408;
     const double a3410 = w[77][l] + a3409;
     w[238][l] = a3410;
     const double a3411 = a3410 * w[479][l];
@@ -4652,7 +4673,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3415 = w[177][l] * w[239][l];
     const double a3416 = a3414 - a3415;
     w[489][l] = a3416;
-    const double a3417 = w[1][l] * a3416;
+    const double a3417 = u1 * a3416;
     const double a3418 = w[76][l] + a3417;
     w[239][l] = a3418;
     const double a3419 = a3418 * w[482][l];
@@ -4660,7 +4681,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3421 = w[177][l] * w[242][l];
     const double a3422 = a3420 + a3421;
     w[372][l] = a3422;
-    const double a3423 = w[1][l] * a3422;
+    const double a3423 = u1 * a3422;
     const double a3424 = w[79][l] - a3423;
     w[242][l] = a3424;
     const double a3425 = a3424 * w[371][l];
@@ -4669,7 +4690,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3428 = w[177][l] * w[243][l];
     const double a3429 = a3427 - a3428;
     w[30][l] = a3429;
-    const double a3430 = w[1][l] * a3429;
+    const double a3430 = u1 * a3429;
     const double a3431 = w[80][l] + a3430;
     w[243][l] = a3431;
     const double a3432 = a3431 * w[486][l];
@@ -4683,14 +4704,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[22][l] = exp(w[22][l]);
   }
   LOOP {
-    const double a3437 = w[46][l] + w[22][l];
+    const double a3437 = u69 + w[22][l];
     w[22][l] = a3437;
     const double a3438 = w[392][l] / a3437;
     const double a3439 = w[483][l] + a3438;
     const double a3440 = w[481][l] + a3439;
     w[481][l] = a3440;
     const double a3441 = 1.0 / w[414][l];
-    const double a3442 = w[46][l] - a3441;
+    const double a3442 = u69 - a3441;
     const double a3443 = a3442 / w[414][l];
     const double a3444 = w[394][l] * a3443;
     const double a3445 = a3441 - a3444;
@@ -4700,7 +4721,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3448 = w[357][l] * w[256][l];
     const double a3449 = a3447 - a3448;
     w[394][l] = a3449;
-    const double a3450 = w[1][l] * a3449;
+    const double a3450 = u1 * a3449;
     const double a3451 = w[70][l] + a3450;
     w[414][l] = a3451;
     const double a3452 = w[256][l] * w[40][l];
@@ -4711,14 +4732,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3457 = w[177][l] * w[246][l];
     const double a3458 = a3456 - a3457;
     w[256][l] = a3458;
-    const double a3459 = w[1][l] * a3458;
+    const double a3459 = u1 * a3458;
     const double a3460 = w[81][l] + a3459;
     w[246][l] = a3460;
     const double a3461 = w[328][l] * a3455;
     const double a3462 = w[177][l] * w[248][l];
     const double a3463 = a3461 - a3462;
     w[401][l] = a3463;
-    const double a3464 = w[1][l] * a3463;
+    const double a3464 = u1 * a3463;
     const double a3465 = w[82][l] + a3464;
     w[248][l] = a3465;
     const double a3466 = a3465 * w[452][l];
@@ -4727,7 +4748,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3469 = w[177][l] * w[251][l];
     const double a3470 = a3468 - a3469;
     w[473][l] = a3470;
-    const double a3471 = w[1][l] * a3470;
+    const double a3471 = u1 * a3470;
     const double a3472 = w[84][l] + a3471;
     w[251][l] = a3472;
     const double a3473 = a3472 * w[467][l];
@@ -4735,7 +4756,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3475 = w[177][l] * w[254][l];
     const double a3476 = a3474 - a3475;
     w[6][l] = a3476;
-    const double a3477 = w[1][l] * a3476;
+    const double a3477 = u1 * a3476;
     const double a3478 = w[86][l] + a3477;
     w[254][l] = a3478;
     const double a3479 = a3478 * w[479][l];
@@ -4745,7 +4766,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3483 = w[177][l] * w[255][l];
     const double a3484 = a3482 - a3483;
     w[474][l] = a3484;
-    const double a3485 = w[1][l] * a3484;
+    const double a3485 = u1 * a3484;
     const double a3486 = w[85][l] + a3485;
     w[255][l] = a3486;
     const double a3487 = a3486 * w[482][l];
@@ -4753,7 +4774,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3489 = w[177][l] * w[258][l];
     const double a3490 = a3488 + a3489;
     w[9][l] = a3490;
-    const double a3491 = w[1][l] * a3490;
+    const double a3491 = u1 * a3490;
     const double a3492 = w[88][l] - a3491;
     w[258][l] = a3492;
     const double a3493 = a3492 * w[371][l];
@@ -4762,7 +4783,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3496 = w[177][l] * w[259][l];
     const double a3497 = a3495 - a3496;
     w[15][l] = a3497;
-    const double a3498 = w[1][l] * a3497;
+    const double a3498 = u1 * a3497;
     const double a3499 = w[89][l] + a3498;
     w[259][l] = a3499;
     const double a3500 = a3499 * w[486][l];
@@ -4776,12 +4797,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[54][l] = exp(w[54][l]);
   }
   LOOP {
-    const double a3505 = w[46][l] + w[54][l];
+    const double a3505 = u69 + w[54][l];
     w[54][l] = a3505;
     const double a3506 = w[414][l] / a3505;
     w[485][l] = a3506;
     const double a3507 = 1.0 / w[424][l];
-    const double a3508 = w[46][l] - a3507;
+    const double a3508 = u69 - a3507;
     const double a3509 = a3508 / w[424][l];
     const double a3510 = w[420][l] * a3509;
     const double a3511 = a3507 - a3510;
@@ -4791,7 +4812,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3514 = w[357][l] * w[274][l];
     const double a3515 = a3513 - a3514;
     w[420][l] = a3515;
-    const double a3516 = w[1][l] * a3515;
+    const double a3516 = u1 * a3515;
     const double a3517 = w[91][l] + a3516;
     w[424][l] = a3517;
     const double a3518 = w[274][l] * w[40][l];
@@ -4802,14 +4823,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3523 = w[177][l] * w[264][l];
     const double a3524 = a3522 - a3523;
     w[274][l] = a3524;
-    const double a3525 = w[1][l] * a3524;
+    const double a3525 = u1 * a3524;
     const double a3526 = w[92][l] + a3525;
     w[264][l] = a3526;
     const double a3527 = w[328][l] * a3521;
     const double a3528 = w[177][l] * w[266][l];
     const double a3529 = a3527 - a3528;
     w[63][l] = a3529;
-    const double a3530 = w[1][l] * a3529;
+    const double a3530 = u1 * a3529;
     const double a3531 = w[93][l] + a3530;
     w[266][l] = a3531;
     const double a3532 = a3531 * w[452][l];
@@ -4818,7 +4839,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3535 = w[177][l] * w[269][l];
     const double a3536 = a3534 - a3535;
     w[491][l] = a3536;
-    const double a3537 = w[1][l] * a3536;
+    const double a3537 = u1 * a3536;
     const double a3538 = w[95][l] + a3537;
     w[269][l] = a3538;
     const double a3539 = a3538 * w[467][l];
@@ -4826,7 +4847,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3541 = w[177][l] * w[272][l];
     const double a3542 = a3540 - a3541;
     w[493][l] = a3542;
-    const double a3543 = w[1][l] * a3542;
+    const double a3543 = u1 * a3542;
     const double a3544 = w[97][l] + a3543;
     w[272][l] = a3544;
     const double a3545 = a3544 * w[479][l];
@@ -4836,7 +4857,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3549 = w[177][l] * w[273][l];
     const double a3550 = a3548 - a3549;
     w[492][l] = a3550;
-    const double a3551 = w[1][l] * a3550;
+    const double a3551 = u1 * a3550;
     const double a3552 = w[96][l] + a3551;
     w[273][l] = a3552;
     const double a3553 = a3552 * w[482][l];
@@ -4844,7 +4865,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3555 = w[177][l] * w[276][l];
     const double a3556 = a3554 + a3555;
     w[495][l] = a3556;
-    const double a3557 = w[1][l] * a3556;
+    const double a3557 = u1 * a3556;
     const double a3558 = w[99][l] - a3557;
     w[276][l] = a3558;
     const double a3559 = a3558 * w[371][l];
@@ -4853,7 +4874,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3562 = w[177][l] * w[277][l];
     const double a3563 = a3561 - a3562;
     w[14][l] = a3563;
-    const double a3564 = w[1][l] * a3563;
+    const double a3564 = u1 * a3563;
     const double a3565 = w[100][l] + a3564;
     w[277][l] = a3565;
     const double a3566 = a3565 * w[486][l];
@@ -4867,13 +4888,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[494][l] = exp(w[494][l]);
   }
   LOOP {
-    const double a3571 = w[46][l] + w[494][l];
+    const double a3571 = u69 + w[494][l];
     w[494][l] = a3571;
     const double a3572 = w[424][l] / a3571;
     const double a3573 = w[485][l] + a3572;
     w[485][l] = a3573;
     const double a3574 = 1.0 / w[433][l];
-    const double a3575 = w[46][l] - a3574;
+    const double a3575 = u69 - a3574;
     const double a3576 = a3575 / w[433][l];
     const double a3577 = w[429][l] * a3576;
     const double a3578 = a3574 - a3577;
@@ -4883,7 +4904,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3581 = w[357][l] * w[291][l];
     const double a3582 = a3580 - a3581;
     w[429][l] = a3582;
-    const double a3583 = w[1][l] * a3582;
+    const double a3583 = u1 * a3582;
     const double a3584 = w[101][l] + a3583;
     w[433][l] = a3584;
     const double a3585 = w[291][l] * w[40][l];
@@ -4894,14 +4915,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3590 = w[177][l] * w[281][l];
     const double a3591 = a3589 - a3590;
     w[291][l] = a3591;
-    const double a3592 = w[1][l] * a3591;
+    const double a3592 = u1 * a3591;
     const double a3593 = w[102][l] + a3592;
     w[281][l] = a3593;
     const double a3594 = w[328][l] * a3588;
     const double a3595 = w[177][l] * w[283][l];
     const double a3596 = a3594 - a3595;
     w[498][l] = a3596;
-    const double a3597 = w[1][l] * a3596;
+    const double a3597 = u1 * a3596;
     const double a3598 = w[103][l] + a3597;
     w[283][l] = a3598;
     const double a3599 = a3598 * w[452][l];
@@ -4910,7 +4931,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3602 = w[177][l] * w[286][l];
     const double a3603 = a3601 - a3602;
     w[500][l] = a3603;
-    const double a3604 = w[1][l] * a3603;
+    const double a3604 = u1 * a3603;
     const double a3605 = w[105][l] + a3604;
     w[286][l] = a3605;
     const double a3606 = a3605 * w[467][l];
@@ -4918,7 +4939,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3608 = w[177][l] * w[289][l];
     const double a3609 = a3607 - a3608;
     w[502][l] = a3609;
-    const double a3610 = w[1][l] * a3609;
+    const double a3610 = u1 * a3609;
     const double a3611 = w[107][l] + a3610;
     w[289][l] = a3611;
     const double a3612 = a3611 * w[479][l];
@@ -4928,7 +4949,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3616 = w[177][l] * w[290][l];
     const double a3617 = a3615 - a3616;
     w[501][l] = a3617;
-    const double a3618 = w[1][l] * a3617;
+    const double a3618 = u1 * a3617;
     const double a3619 = w[106][l] + a3618;
     w[290][l] = a3619;
     const double a3620 = a3619 * w[482][l];
@@ -4936,7 +4957,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3622 = w[177][l] * w[293][l];
     const double a3623 = a3621 + a3622;
     w[504][l] = a3623;
-    const double a3624 = w[1][l] * a3623;
+    const double a3624 = u1 * a3623;
     const double a3625 = w[109][l] - a3624;
     w[293][l] = a3625;
     const double a3626 = a3625 * w[371][l];
@@ -4945,7 +4966,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3629 = w[177][l] * w[294][l];
     const double a3630 = a3628 - a3629;
     w[497][l] = a3630;
-    const double a3631 = w[1][l] * a3630;
+    const double a3631 = u1 * a3630;
     const double a3632 = w[110][l] + a3631;
     w[294][l] = a3632;
     const double a3633 = a3632 * w[486][l];
@@ -4959,12 +4980,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[503][l] = exp(w[503][l]);
   }
   LOOP {
-    const double a3638 = w[46][l] + w[503][l];
+    const double a3638 = u69 + w[503][l];
     w[503][l] = a3638;
     const double a3639 = w[433][l] / a3638;
     w[505][l] = a3639;
     const double a3640 = 1.0 / w[443][l];
-    const double a3641 = w[46][l] - a3640;
+    const double a3641 = u69 - a3640;
     const double a3642 = a3641 / w[443][l];
     const double a3643 = w[439][l] * a3642;
     const double a3644 = a3640 - a3643;
@@ -4974,7 +4995,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3647 = w[357][l] * w[309][l];
     const double a3648 = a3646 - a3647;
     w[439][l] = a3648;
-    const double a3649 = w[1][l] * a3648;
+    const double a3649 = u1 * a3648;
     const double a3650 = w[112][l] + a3649;
     w[443][l] = a3650;
     const double a3651 = w[309][l] * w[40][l];
@@ -4985,14 +5006,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3656 = w[177][l] * w[299][l];
     const double a3657 = a3655 - a3656;
     w[309][l] = a3657;
-    const double a3658 = w[1][l] * a3657;
+    const double a3658 = u1 * a3657;
     const double a3659 = w[113][l] + a3658;
     w[299][l] = a3659;
     const double a3660 = w[328][l] * a3654;
     const double a3661 = w[177][l] * w[301][l];
     const double a3662 = a3660 - a3661;
     w[508][l] = a3662;
-    const double a3663 = w[1][l] * a3662;
+    const double a3663 = u1 * a3662;
     const double a3664 = w[114][l] + a3663;
     w[301][l] = a3664;
     const double a3665 = a3664 * w[452][l];
@@ -5001,7 +5022,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3668 = w[177][l] * w[304][l];
     const double a3669 = a3667 - a3668;
     w[510][l] = a3669;
-    const double a3670 = w[1][l] * a3669;
+    const double a3670 = u1 * a3669;
     const double a3671 = w[116][l] + a3670;
     w[304][l] = a3671;
     const double a3672 = a3671 * w[467][l];
@@ -5009,7 +5030,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3674 = w[177][l] * w[307][l];
     const double a3675 = a3673 - a3674;
     w[512][l] = a3675;
-    const double a3676 = w[1][l] * a3675;
+    const double a3676 = u1 * a3675;
     const double a3677 = w[118][l] + a3676;
     w[307][l] = a3677;
     const double a3678 = a3677 * w[479][l];
@@ -5019,7 +5040,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3682 = w[177][l] * w[308][l];
     const double a3683 = a3681 - a3682;
     w[511][l] = a3683;
-    const double a3684 = w[1][l] * a3683;
+    const double a3684 = u1 * a3683;
     const double a3685 = w[117][l] + a3684;
     w[308][l] = a3685;
     const double a3686 = a3685 * w[482][l];
@@ -5027,7 +5048,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3688 = w[177][l] * w[311][l];
     const double a3689 = a3687 + a3688;
     w[514][l] = a3689;
-    const double a3690 = w[1][l] * a3689;
+    const double a3690 = u1 * a3689;
     const double a3691 = w[120][l] - a3690;
     w[311][l] = a3691;
     const double a3692 = a3691 * w[371][l];
@@ -5036,7 +5057,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3695 = w[177][l] * w[312][l];
     const double a3696 = a3694 - a3695;
     w[507][l] = a3696;
-    const double a3697 = w[1][l] * a3696;
+    const double a3697 = u1 * a3696;
     const double a3698 = w[121][l] + a3697;
     w[312][l] = a3698;
     const double a3699 = a3698 * w[486][l];
@@ -5050,7 +5071,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[513][l] = exp(w[513][l]);
   }
   LOOP {
-    const double a3704 = w[46][l] + w[513][l];
+    const double a3704 = u69 + w[513][l];
     w[513][l] = a3704;
     const double a3705 = w[443][l] / a3704;
     const double a3706 = w[505][l] + a3705;
@@ -5058,7 +5079,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3708 = w[481][l] + a3707;
     w[481][l] = a3708;
     const double a3709 = 1.0 / w[450][l];
-    const double a3710 = w[46][l] - a3709;
+    const double a3710 = u69 - a3709;
     const double a3711 = a3710 / w[450][l];
     const double a3712 = w[446][l] * a3711;
     const double a3713 = a3709 - a3712;
@@ -5068,7 +5089,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3716 = w[357][l] * w[324][l];
     const double a3717 = a3715 - a3716;
     w[446][l] = a3717;
-    const double a3718 = w[1][l] * a3717;
+    const double a3718 = u1 * a3717;
     const double a3719 = w[90][l] + a3718;
     w[450][l] = a3719;
     const double a3720 = w[324][l] * w[40][l];
@@ -5079,14 +5100,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3725 = w[177][l] * w[314][l];
     const double a3726 = a3724 - a3725;
     w[324][l] = a3726;
-    const double a3727 = w[1][l] * a3726;
+    const double a3727 = u1 * a3726;
     const double a3728 = w[111][l] + a3727;
     w[314][l] = a3728;
     const double a3729 = w[328][l] * a3723;
     const double a3730 = w[177][l] * w[316][l];
     const double a3731 = a3729 - a3730;
     w[515][l] = a3731;
-    const double a3732 = w[1][l] * a3731;
+    const double a3732 = u1 * a3731;
     const double a3733 = w[122][l] + a3732;
     w[316][l] = a3733;
     const double a3734 = a3733 * w[452][l];
@@ -5095,7 +5116,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3737 = w[177][l] * w[319][l];
     const double a3738 = a3736 - a3737;
     w[517][l] = a3738;
-    const double a3739 = w[1][l] * a3738;
+    const double a3739 = u1 * a3738;
     const double a3740 = w[124][l] + a3739;
     w[319][l] = a3740;
     const double a3741 = a3740 * w[467][l];
@@ -5103,7 +5124,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3743 = w[177][l] * w[322][l];
     const double a3744 = a3742 - a3743;
     w[519][l] = a3744;
-    const double a3745 = w[1][l] * a3744;
+    const double a3745 = u1 * a3744;
     const double a3746 = w[126][l] + a3745;
     w[322][l] = a3746;
     const double a3747 = a3746 * w[479][l];
@@ -5113,7 +5134,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3751 = w[177][l] * w[323][l];
     const double a3752 = a3750 - a3751;
     w[518][l] = a3752;
-    const double a3753 = w[1][l] * a3752;
+    const double a3753 = u1 * a3752;
     const double a3754 = w[125][l] + a3753;
     w[323][l] = a3754;
     const double a3755 = a3754 * w[482][l];
@@ -5121,7 +5142,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3757 = w[177][l] * w[326][l];
     const double a3758 = a3756 + a3757;
     w[521][l] = a3758;
-    const double a3759 = w[1][l] * a3758;
+    const double a3759 = u1 * a3758;
     const double a3760 = w[128][l] - a3759;
     w[326][l] = a3760;
     const double a3761 = a3760 * w[371][l];
@@ -5130,7 +5151,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3764 = w[177][l] * w[327][l];
     const double a3765 = a3763 - a3764;
     w[505][l] = a3765;
-    const double a3766 = w[1][l] * a3765;
+    const double a3766 = u1 * a3765;
     const double a3767 = w[129][l] + a3766;
     w[327][l] = a3767;
     const double a3768 = a3767 * w[486][l];
@@ -5144,12 +5165,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[520][l] = exp(w[520][l]);
   }
   LOOP {
-    const double a3773 = w[46][l] + w[520][l];
+    const double a3773 = u69 + w[520][l];
     w[520][l] = a3773;
     const double a3774 = w[450][l] / a3773;
     w[522][l] = a3774;
     const double a3775 = 1.0 / w[460][l];
-    const double a3776 = w[46][l] - a3775;
+    const double a3776 = u69 - a3775;
     const double a3777 = a3776 / w[460][l];
     const double a3778 = w[456][l] * a3777;
     const double a3779 = a3775 - a3778;
@@ -5159,7 +5180,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3782 = w[357][l] * w[342][l];
     const double a3783 = a3781 - a3782;
     w[456][l] = a3783;
-    const double a3784 = w[1][l] * a3783;
+    const double a3784 = u1 * a3783;
     const double a3785 = w[131][l] + a3784;
     w[460][l] = a3785;
     const double a3786 = w[342][l] * w[40][l];
@@ -5170,14 +5191,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3791 = w[177][l] * w[332][l];
     const double a3792 = a3790 - a3791;
     w[342][l] = a3792;
-    const double a3793 = w[1][l] * a3792;
+    const double a3793 = u1 * a3792;
     const double a3794 = w[132][l] + a3793;
     w[332][l] = a3794;
     const double a3795 = w[328][l] * a3789;
     const double a3796 = w[177][l] * w[334][l];
     const double a3797 = a3795 - a3796;
     w[525][l] = a3797;
-    const double a3798 = w[1][l] * a3797;
+    const double a3798 = u1 * a3797;
     const double a3799 = w[133][l] + a3798;
     w[334][l] = a3799;
     const double a3800 = a3799 * w[452][l];
@@ -5186,7 +5207,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3803 = w[177][l] * w[337][l];
     const double a3804 = a3802 - a3803;
     w[527][l] = a3804;
-    const double a3805 = w[1][l] * a3804;
+    const double a3805 = u1 * a3804;
     const double a3806 = w[135][l] + a3805;
     w[337][l] = a3806;
     const double a3807 = a3806 * w[467][l];
@@ -5194,7 +5215,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3809 = w[177][l] * w[340][l];
     const double a3810 = a3808 - a3809;
     w[529][l] = a3810;
-    const double a3811 = w[1][l] * a3810;
+    const double a3811 = u1 * a3810;
     const double a3812 = w[137][l] + a3811;
     w[340][l] = a3812;
     const double a3813 = a3812 * w[479][l];
@@ -5204,7 +5225,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3817 = w[177][l] * w[341][l];
     const double a3818 = a3816 - a3817;
     w[528][l] = a3818;
-    const double a3819 = w[1][l] * a3818;
+    const double a3819 = u1 * a3818;
     const double a3820 = w[136][l] + a3819;
     w[341][l] = a3820;
     const double a3821 = a3820 * w[482][l];
@@ -5212,7 +5233,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3823 = w[177][l] * w[344][l];
     const double a3824 = a3822 + a3823;
     w[531][l] = a3824;
-    const double a3825 = w[1][l] * a3824;
+    const double a3825 = u1 * a3824;
     const double a3826 = w[139][l] - a3825;
     w[344][l] = a3826;
     const double a3827 = a3826 * w[371][l];
@@ -5221,7 +5242,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3830 = w[177][l] * w[345][l];
     const double a3831 = a3829 - a3830;
     w[524][l] = a3831;
-    const double a3832 = w[1][l] * a3831;
+    const double a3832 = u1 * a3831;
     const double a3833 = w[140][l] + a3832;
     w[345][l] = a3833;
     const double a3834 = a3833 * w[486][l];
@@ -5235,13 +5256,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[530][l] = exp(w[530][l]);
   }
   LOOP {
-    const double a3839 = w[46][l] + w[530][l];
+    const double a3839 = u69 + w[530][l];
     w[530][l] = a3839;
     const double a3840 = w[460][l] / a3839;
     const double a3841 = w[522][l] + a3840;
     w[522][l] = a3841;
     const double a3842 = 1.0 / w[464][l];
-    const double a3843 = w[46][l] - a3842;
+    const double a3843 = u69 - a3842;
     const double a3844 = a3843 / w[464][l];
     const double a3845 = w[347][l] * a3844;
     const double a3846 = a3842 - a3845;
@@ -5251,7 +5272,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3849 = w[357][l] * w[354][l];
     const double a3850 = a3848 - a3849;
     w[347][l] = a3850;
-    const double a3851 = w[1][l] * a3850;
+    const double a3851 = u1 * a3850;
     const double a3852 = w[141][l] + a3851;
     w[464][l] = a3852;
     const double a3853 = w[354][l] * w[40][l];
@@ -5262,14 +5283,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3858 = w[177][l] * w[348][l];
     const double a3859 = a3857 - a3858;
     w[354][l] = a3859;
-    const double a3860 = w[1][l] * a3859;
+    const double a3860 = u1 * a3859;
     const double a3861 = w[142][l] + a3860;
     w[348][l] = a3861;
     const double a3862 = w[328][l] * a3856;
     const double a3863 = w[177][l] * w[349][l];
     const double a3864 = a3862 - a3863;
     w[328][l] = a3864;
-    const double a3865 = w[1][l] * a3864;
+    const double a3865 = u1 * a3864;
     const double a3866 = w[143][l] + a3865;
     w[349][l] = a3866;
     const double a3867 = a3866 * w[452][l];
@@ -5278,7 +5299,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3870 = w[177][l] * w[351][l];
     const double a3871 = a3869 - a3870;
     w[363][l] = a3871;
-    const double a3872 = w[1][l] * a3871;
+    const double a3872 = u1 * a3871;
     const double a3873 = w[145][l] + a3872;
     w[351][l] = a3873;
     const double a3874 = a3873 * w[467][l];
@@ -5286,7 +5307,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3876 = w[177][l] * w[353][l];
     const double a3877 = a3875 - a3876;
     w[398][l] = a3877;
-    const double a3878 = w[1][l] * a3877;
+    const double a3878 = u1 * a3877;
     const double a3879 = w[147][l] + a3878;
     w[353][l] = a3879;
     const double a3880 = a3879 * w[479][l];
@@ -5296,7 +5317,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3884 = w[177][l] * w[352][l];
     const double a3885 = a3883 - a3884;
     w[402][l] = a3885;
-    const double a3886 = w[1][l] * a3885;
+    const double a3886 = u1 * a3885;
     const double a3887 = w[146][l] + a3886;
     w[352][l] = a3887;
     const double a3888 = a3887 * w[482][l];
@@ -5304,7 +5325,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3890 = w[177][l] * w[355][l];
     const double a3891 = a3889 + a3890;
     w[383][l] = a3891;
-    const double a3892 = w[1][l] * a3891;
+    const double a3892 = u1 * a3891;
     const double a3893 = w[149][l] - a3892;
     w[355][l] = a3893;
     const double a3894 = a3893 * w[371][l];
@@ -5313,7 +5334,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3897 = w[177][l] * w[374][l];
     const double a3898 = a3896 - a3897;
     w[219][l] = a3898;
-    const double a3899 = w[1][l] * a3898;
+    const double a3899 = u1 * a3898;
     const double a3900 = w[150][l] + a3899;
     w[177][l] = a3900;
     const double a3901 = a3900 * w[486][l];
@@ -5327,7 +5348,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[534][l] = exp(w[534][l]);
   }
   LOOP {
-    const double a3906 = w[46][l] + w[534][l];
+    const double a3906 = u69 + w[534][l];
     w[534][l] = a3906;
     const double a3907 = w[464][l] / a3906;
     const double a3908 = w[522][l] + a3907;
@@ -5360,8 +5381,9 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3927 = a3926 * w[163][l];
     const double a3928 = a3925 + a3927;
     const double a3929 = a3922 + a3928;
+    w[481][l] = a3929;
     const double a3930 = w[218][l] * w[218][l];
-    const double a3931 = w[39][l] + a3930;
+    const double a3931 = u54 + a3930;
     const double a3932 = w[230][l] * w[230][l];
     const double a3933 = w[246][l] * w[246][l];
     const double a3934 = a3932 + a3933;
@@ -5505,7 +5527,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4072 = w[357][l] * w[359][l];
     const double a4073 = a4071 + a4072;
     w[163][l] = a4073;
-    const double a4074 = w[1][l] * a4073;
+    const double a4074 = u1 * a4073;
     const double a4075 = w[165][l] - a4074;
     w[359][l] = a4075;
     const double a4076 = a4075 * a4075;
@@ -5515,7 +5537,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4080 = w[357][l] * w[361][l];
     const double a4081 = a4079 + a4080;
     w[463][l] = a4081;
-    const double a4082 = w[1][l] * a4081;
+    const double a4082 = u1 * a4081;
     const double a4083 = w[27][l] - a4082;
     w[361][l] = a4083;
     const double a4084 = a4083 * a4083;
@@ -5526,7 +5548,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4089 = w[357][l] * w[362][l];
     const double a4090 = a4088 + a4089;
     w[476][l] = a4090;
-    const double a4091 = w[1][l] * a4090;
+    const double a4091 = u1 * a4090;
     const double a4092 = w[167][l] - a4091;
     w[362][l] = a4092;
     const double a4093 = a4092 * a4092;
@@ -5536,7 +5558,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4097 = w[357][l] * w[364][l];
     const double a4098 = a4096 + a4097;
     w[477][l] = a4098;
-    const double a4099 = w[1][l] * a4098;
+    const double a4099 = u1 * a4098;
     const double a4100 = w[169][l] - a4099;
     w[364][l] = a4100;
     const double a4101 = a4100 * a4100;
@@ -5549,7 +5571,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4108 = w[357][l] * w[360][l];
     const double a4109 = a4107 + a4108;
     w[483][l] = a4109;
-    const double a4110 = w[1][l] * a4109;
+    const double a4110 = u1 * a4109;
     const double a4111 = w[166][l] - a4110;
     w[360][l] = a4111;
     const double a4112 = a4111 * a4111;
@@ -5559,7 +5581,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4116 = w[357][l] * w[365][l];
     const double a4117 = a4115 + a4116;
     w[484][l] = a4117;
-    const double a4118 = w[1][l] * a4117;
+    const double a4118 = u1 * a4117;
     const double a4119 = w[170][l] - a4118;
     w[365][l] = a4119;
     const double a4120 = a4119 * a4119;
@@ -5570,7 +5592,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4125 = w[357][l] * w[366][l];
     const double a4126 = a4124 + a4125;
     w[496][l] = a4126;
-    const double a4127 = w[1][l] * a4126;
+    const double a4127 = u1 * a4126;
     const double a4128 = w[171][l] - a4127;
     w[366][l] = a4128;
     const double a4129 = a4128 * a4128;
@@ -5580,7 +5602,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4133 = w[357][l] * w[368][l];
     const double a4134 = a4132 + a4133;
     w[506][l] = a4134;
-    const double a4135 = w[1][l] * a4134;
+    const double a4135 = u1 * a4134;
     const double a4136 = w[173][l] - a4135;
     w[368][l] = a4136;
     const double a4137 = a4136 * a4136;
@@ -5592,7 +5614,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4143 = w[357][l] * w[367][l];
     const double a4144 = a4142 + a4143;
     w[485][l] = a4144;
-    const double a4145 = w[1][l] * a4144;
+    const double a4145 = u1 * a4144;
     const double a4146 = w[172][l] - a4145;
     w[367][l] = a4146;
     const double a4147 = a4146 * a4146;
@@ -5602,7 +5624,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4151 = w[357][l] * w[370][l];
     const double a4152 = a4150 + a4151;
     w[523][l] = a4152;
-    const double a4153 = w[1][l] * a4152;
+    const double a4153 = u1 * a4152;
     const double a4154 = w[175][l] - a4153;
     w[370][l] = a4154;
     const double a4155 = a4154 * a4154;
@@ -5613,7 +5635,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4160 = w[357][l] * w[375][l];
     const double a4161 = a4159 + a4160;
     w[532][l] = a4161;
-    const double a4162 = w[1][l] * a4161;
+    const double a4162 = u1 * a4161;
     const double a4163 = w[176][l] - a4162;
     w[357][l] = a4163;
     const double a4164 = a4163 * a4163;
@@ -5621,34 +5643,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4166 = a4141 + a4165;
     const double a4167 = a4106 + a4166;
     const double a4168 = a4055 + a4167;
-    const double a4169 = sqrt(a4168);
-    const double a4170 = a4169 + w[164][l];
+    w[522][l] = a4168;
+  }
+  LOOP {
+    w[522][l] = sqrt(w[522][l]);
+  }
+  LOOP {
+    const double a4170 = w[522][l] + w[164][l];
     const double a4171 = w[159][l] * a4170;
     w[159][l] = a4171;
-    const double a4172 = a4171 * a3923;
-    const double a4173 = a3923 + a4172;
+    const double a4172 = a4171 * w[154][l];
+    const double a4173 = w[154][l] + a4172;
     const double a4174 = a4173 * w[174][l];
-    const double a4175 = a3929 + a4174;
+    const double a4175 = w[481][l] + a4174;
     const double a4176 = w[10][l] * a4175;
     w[481][l] = a4176;
-    const double a4177 = a4083 / w[480][l];
-    const double a4178 = a4075 + a4177;
-    const double a4179 = a4092 / w[26][l];
-    const double a4180 = a4100 / w[22][l];
+    const double a4177 = w[361][l] / w[480][l];
+    const double a4178 = w[359][l] + a4177;
+    const double a4179 = w[362][l] / w[26][l];
+    const double a4180 = w[364][l] / w[22][l];
     const double a4181 = a4179 + a4180;
     const double a4182 = a4178 + a4181;
-    const double a4183 = a4111 / w[54][l];
-    const double a4184 = a4119 / w[494][l];
+    const double a4183 = w[360][l] / w[54][l];
+    const double a4184 = w[365][l] / w[494][l];
     const double a4185 = a4183 + a4184;
-    const double a4186 = a4128 / w[503][l];
-    const double a4187 = a4136 / w[513][l];
+    const double a4186 = w[366][l] / w[503][l];
+    const double a4187 = w[368][l] / w[513][l];
     const double a4188 = a4186 + a4187;
     const double a4189 = a4185 + a4188;
     const double a4190 = a4182 + a4189;
-    const double a4191 = a4146 / w[520][l];
-    const double a4192 = a4154 / w[530][l];
+    const double a4191 = w[367][l] / w[520][l];
+    const double a4192 = w[370][l] / w[530][l];
     const double a4193 = a4191 + a4192;
-    const double a4194 = a4163 / w[534][l];
+    const double a4194 = w[357][l] / w[534][l];
     const double a4195 = a4193 + a4194;
     const double a4196 = a4190 + a4195;
     const double a4197 = a4196 * w[12][l];
@@ -5696,7 +5723,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[481][l] = a4229;
     const double a4230 = a4227 + a4229;
     w[522][l] = a4230;
-    const double a4231 = w[184][l] * w[28][l];
+    const double a4231 = w[184][l] * u3166;
     w[184][l] = a4231;
   }
   LOOP {
@@ -5708,10 +5735,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4235 = w[522][l] - a4234;
     const double a4236 = a4235 / w[155][l];
     const double a4237 = w[183][l] + a4236;
-    const double a4238 = w[2][l] * a4237;
+    const double a4238 = u3 * a4237;
     const double a4239 = w[5][l] + a4238;
     const double a4240 = w[213][l] + w[468][l];
-    const double a4241 = w[465][l] * a4240;
+    const double a4241 = u3059 * a4240;
     const double a4242 = a4239 + a4241;
     o[3 * ldo + l] = a4242;
     const double a4244 = w[481][l] * w[190][l];
@@ -5732,60 +5759,66 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4253 = w[481][l] - a4252;
     const double a4254 = a4253 / w[179][l];
     const double a4255 = w[23][l] + a4254;
-    const double a4256 = w[2][l] * a4255;
+    const double a4256 = u3 * a4255;
     const double a4257 = w[7][l] + a4256;
     const double a4258 = w[369][l] + w[400][l];
-    const double a4259 = w[465][l] * a4258;
+    const double a4259 = u3059 * a4258;
     const double a4260 = a4257 + a4259;
     o[4 * ldo + l] = a4260;
     const double a4262 = x[5 * ld + l];
     const double a4263 = p[3 * ld + l];
     const double a4264 = a4262 * a4263;
-    const double a4265 = w[8][l] * a4264;
+    const double a4265 = u10 * a4264;
     const double a4266 = a4262 - a4265;
     const double a4267 = a4266 * a4263;
-    const double a4268 = w[8][l] * a4267;
+    const double a4268 = u10 * a4267;
     const double a4269 = a4262 - a4268;
     const double a4270 = a4269 * a4263;
-    const double a4271 = w[1][l] * a4270;
+    const double a4271 = u1 * a4270;
     const double a4272 = a4262 - a4271;
     const double a4273 = a4272 * a4263;
     const double a4274 = a4264 + a4273;
-    const double a4275 = w[2][l] * a4274;
+    const double a4275 = u3 * a4274;
     const double a4276 = a4262 - a4275;
     const double a4277 = a4267 + a4270;
-    const double a4278 = w[465][l] * a4277;
+    const double a4278 = u3059 * a4277;
     const double a4279 = a4276 - a4278;
     o[5 * ldo + l] = a4279;
     const double a4281 = w[13][l] * w[154][l];
+    w[7][l] = a4281;
     const double a4282 = w[154][l] * w[154][l];
-    const double a4283 = w[39][l] + a4282;
+    const double a4283 = u54 + a4282;
     const double a4284 = w[180][l] * w[180][l];
     const double a4285 = a4283 + a4284;
-    const double a4286 = sqrt(a4285);
-    const double a4287 = a4286 * w[42][l];
+    w[39][l] = a4285;
+  }
+  LOOP {
+    w[39][l] = sqrt(w[39][l]);
+  }
+  LOOP {
+    const double a4287 = w[39][l] * w[42][l];
     const double a4288 = w[13][l] * a4287;
     const double a4289 = a4288 * w[44][l];
-    const double a4290 = a4281 - a4289;
+    const double a4290 = w[7][l] - a4289;
     const double a4291 = w[38][l] + a4290;
-    const double a4292 = w[2][l] * a4291;
+    const double a4292 = u3 * a4291;
     const double a4293 = w[11][l] + a4292;
     const double a4294 = w[373][l] + w[3][l];
-    const double a4295 = w[465][l] * a4294;
+    const double a4295 = u3059 * a4294;
     const double a4296 = a4293 + a4295;
     o[6 * ldo + l] = a4296;
     const double a4298 = w[13][l] * w[180][l];
     const double a4299 = a4288 * w[359][l];
     const double a4300 = a4298 + a4299;
     const double a4301 = w[358][l] + a4300;
-    const double a4302 = w[2][l] * a4301;
+    const double a4302 = u3 * a4301;
     const double a4303 = w[165][l] - a4302;
     const double a4304 = w[466][l] + w[163][l];
-    const double a4305 = w[465][l] * a4304;
+    const double a4305 = u3059 * a4304;
     const double a4306 = a4303 - a4305;
     o[7 * ldo + l] = a4306;
     const double a4308 = 1.0 / w[26][l];
-    const double a4309 = w[46][l] - a4308;
+    const double a4309 = u69 - a4308;
     const double a4310 = a4309 / w[26][l];
     const double a4311 = w[207][l] * a4310;
     const double a4312 = a4308 - a4311;
@@ -5794,24 +5827,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4315 = a4288 * w[404][l];
     const double a4316 = a4314 - a4315;
     const double a4317 = w[16][l] + a4316;
-    const double a4318 = w[2][l] * a4317;
+    const double a4318 = u3 * a4317;
     const double a4319 = w[62][l] + a4318;
     const double a4320 = w[203][l] + w[390][l];
-    const double a4321 = w[465][l] * a4320;
+    const double a4321 = u3059 * a4320;
     const double a4322 = a4319 + a4321;
     o[8 * ldo + l] = a4322;
     const double a4324 = a4313 * w[180][l];
     const double a4325 = a4288 * w[362][l];
     const double a4326 = a4324 + a4325;
     const double a4327 = w[222][l] + a4326;
-    const double a4328 = w[2][l] * a4327;
+    const double a4328 = u3 * a4327;
     const double a4329 = w[167][l] - a4328;
     const double a4330 = w[208][l] + w[476][l];
-    const double a4331 = w[465][l] * a4330;
+    const double a4331 = u3059 * a4330;
     const double a4332 = a4329 - a4331;
     o[9 * ldo + l] = a4332;
     const double a4334 = 1.0 / w[22][l];
-    const double a4335 = w[46][l] - a4334;
+    const double a4335 = u69 - a4334;
     const double a4336 = a4335 / w[22][l];
     const double a4337 = w[475][l] * a4336;
     const double a4338 = a4334 - a4337;
@@ -5820,24 +5853,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4341 = a4288 * w[392][l];
     const double a4342 = a4340 - a4341;
     const double a4343 = w[74][l] + a4342;
-    const double a4344 = w[2][l] * a4343;
+    const double a4344 = u3 * a4343;
     const double a4345 = w[71][l] + a4344;
     const double a4346 = w[233][l] + w[391][l];
-    const double a4347 = w[465][l] * a4346;
+    const double a4347 = u3059 * a4346;
     const double a4348 = a4345 + a4347;
     o[10 * ldo + l] = a4348;
     const double a4350 = a4339 * w[180][l];
     const double a4351 = a4288 * w[364][l];
     const double a4352 = a4350 + a4351;
     const double a4353 = w[227][l] + a4352;
-    const double a4354 = w[2][l] * a4353;
+    const double a4354 = u3 * a4353;
     const double a4355 = w[169][l] - a4354;
     const double a4356 = w[393][l] + w[477][l];
-    const double a4357 = w[465][l] * a4356;
+    const double a4357 = u3059 * a4356;
     const double a4358 = a4355 - a4357;
     o[11 * ldo + l] = a4358;
     const double a4360 = 1.0 / w[54][l];
-    const double a4361 = w[46][l] - a4360;
+    const double a4361 = u69 - a4360;
     const double a4362 = a4361 / w[54][l];
     const double a4363 = w[17][l] * a4362;
     const double a4364 = a4360 - a4363;
@@ -5846,24 +5879,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4367 = a4288 * w[414][l];
     const double a4368 = a4366 - a4367;
     const double a4369 = w[83][l] + a4368;
-    const double a4370 = w[2][l] * a4369;
+    const double a4370 = u3 * a4369;
     const double a4371 = w[70][l] + a4370;
     const double a4372 = w[249][l] + w[394][l];
-    const double a4373 = w[465][l] * a4372;
+    const double a4373 = u3059 * a4372;
     const double a4374 = a4371 + a4373;
     o[12 * ldo + l] = a4374;
     const double a4376 = a4365 * w[180][l];
     const double a4377 = a4288 * w[360][l];
     const double a4378 = a4376 + a4377;
     const double a4379 = w[226][l] + a4378;
-    const double a4380 = w[2][l] * a4379;
+    const double a4380 = u3 * a4379;
     const double a4381 = w[166][l] - a4380;
     const double a4382 = w[385][l] + w[483][l];
-    const double a4383 = w[465][l] * a4382;
+    const double a4383 = u3059 * a4382;
     const double a4384 = a4381 - a4383;
     o[13 * ldo + l] = a4384;
     const double a4386 = 1.0 / w[494][l];
-    const double a4387 = w[46][l] - a4386;
+    const double a4387 = u69 - a4386;
     const double a4388 = a4387 / w[494][l];
     const double a4389 = w[490][l] * a4388;
     const double a4390 = a4386 - a4389;
@@ -5872,24 +5905,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4393 = a4288 * w[424][l];
     const double a4394 = a4392 - a4393;
     const double a4395 = w[94][l] + a4394;
-    const double a4396 = w[2][l] * a4395;
+    const double a4396 = u3 * a4395;
     const double a4397 = w[91][l] + a4396;
     const double a4398 = w[267][l] + w[420][l];
-    const double a4399 = w[465][l] * a4398;
+    const double a4399 = u3059 * a4398;
     const double a4400 = a4397 + a4399;
     o[14 * ldo + l] = a4400;
     const double a4402 = a4391 * w[180][l];
     const double a4403 = a4288 * w[365][l];
     const double a4404 = a4402 + a4403;
     const double a4405 = w[261][l] + a4404;
-    const double a4406 = w[2][l] * a4405;
+    const double a4406 = u3 * a4405;
     const double a4407 = w[170][l] - a4406;
     const double a4408 = w[417][l] + w[484][l];
-    const double a4409 = w[465][l] * a4408;
+    const double a4409 = u3059 * a4408;
     const double a4410 = a4407 - a4409;
     o[15 * ldo + l] = a4410;
     const double a4412 = 1.0 / w[503][l];
-    const double a4413 = w[46][l] - a4412;
+    const double a4413 = u69 - a4412;
     const double a4414 = a4413 / w[503][l];
     const double a4415 = w[499][l] * a4414;
     const double a4416 = a4412 - a4415;
@@ -5898,24 +5931,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4419 = a4288 * w[433][l];
     const double a4420 = a4418 - a4419;
     const double a4421 = w[104][l] + a4420;
-    const double a4422 = w[2][l] * a4421;
+    const double a4422 = u3 * a4421;
     const double a4423 = w[101][l] + a4422;
     const double a4424 = w[284][l] + w[429][l];
-    const double a4425 = w[465][l] * a4424;
+    const double a4425 = u3059 * a4424;
     const double a4426 = a4423 + a4425;
     o[16 * ldo + l] = a4426;
     const double a4428 = a4417 * w[180][l];
     const double a4429 = a4288 * w[366][l];
     const double a4430 = a4428 + a4429;
     const double a4431 = w[278][l] + a4430;
-    const double a4432 = w[2][l] * a4431;
+    const double a4432 = u3 * a4431;
     const double a4433 = w[171][l] - a4432;
     const double a4434 = w[426][l] + w[496][l];
-    const double a4435 = w[465][l] * a4434;
+    const double a4435 = u3059 * a4434;
     const double a4436 = a4433 - a4435;
     o[17 * ldo + l] = a4436;
     const double a4438 = 1.0 / w[513][l];
-    const double a4439 = w[46][l] - a4438;
+    const double a4439 = u69 - a4438;
     const double a4440 = a4439 / w[513][l];
     const double a4441 = w[509][l] * a4440;
     const double a4442 = a4438 - a4441;
@@ -5924,24 +5957,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4445 = a4288 * w[443][l];
     const double a4446 = a4444 - a4445;
     const double a4447 = w[115][l] + a4446;
-    const double a4448 = w[2][l] * a4447;
+    const double a4448 = u3 * a4447;
     const double a4449 = w[112][l] + a4448;
     const double a4450 = w[302][l] + w[439][l];
-    const double a4451 = w[465][l] * a4450;
+    const double a4451 = u3059 * a4450;
     const double a4452 = a4449 + a4451;
     o[18 * ldo + l] = a4452;
     const double a4454 = a4443 * w[180][l];
     const double a4455 = a4288 * w[368][l];
     const double a4456 = a4454 + a4455;
     const double a4457 = w[296][l] + a4456;
-    const double a4458 = w[2][l] * a4457;
+    const double a4458 = u3 * a4457;
     const double a4459 = w[173][l] - a4458;
     const double a4460 = w[436][l] + w[506][l];
-    const double a4461 = w[465][l] * a4460;
+    const double a4461 = u3059 * a4460;
     const double a4462 = a4459 - a4461;
     o[19 * ldo + l] = a4462;
     const double a4464 = 1.0 / w[520][l];
-    const double a4465 = w[46][l] - a4464;
+    const double a4465 = u69 - a4464;
     const double a4466 = a4465 / w[520][l];
     const double a4467 = w[516][l] * a4466;
     const double a4468 = a4464 - a4467;
@@ -5950,24 +5983,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4471 = a4288 * w[450][l];
     const double a4472 = a4470 - a4471;
     const double a4473 = w[123][l] + a4472;
-    const double a4474 = w[2][l] * a4473;
+    const double a4474 = u3 * a4473;
     const double a4475 = w[90][l] + a4474;
     const double a4476 = w[317][l] + w[446][l];
-    const double a4477 = w[465][l] * a4476;
+    const double a4477 = u3059 * a4476;
     const double a4478 = a4475 + a4477;
     o[20 * ldo + l] = a4478;
     const double a4480 = a4469 * w[180][l];
     const double a4481 = a4288 * w[367][l];
     const double a4482 = a4480 + a4481;
     const double a4483 = w[260][l] + a4482;
-    const double a4484 = w[2][l] * a4483;
+    const double a4484 = u3 * a4483;
     const double a4485 = w[172][l] - a4484;
     const double a4486 = w[416][l] + w[485][l];
-    const double a4487 = w[465][l] * a4486;
+    const double a4487 = u3059 * a4486;
     const double a4488 = a4485 - a4487;
     o[21 * ldo + l] = a4488;
     const double a4490 = 1.0 / w[530][l];
-    const double a4491 = w[46][l] - a4490;
+    const double a4491 = u69 - a4490;
     const double a4492 = a4491 / w[530][l];
     const double a4493 = w[526][l] * a4492;
     const double a4494 = a4490 - a4493;
@@ -5976,24 +6009,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4497 = a4288 * w[460][l];
     const double a4498 = a4496 - a4497;
     const double a4499 = w[134][l] + a4498;
-    const double a4500 = w[2][l] * a4499;
+    const double a4500 = u3 * a4499;
     const double a4501 = w[131][l] + a4500;
     const double a4502 = w[335][l] + w[456][l];
-    const double a4503 = w[465][l] * a4502;
+    const double a4503 = u3059 * a4502;
     const double a4504 = a4501 + a4503;
     o[22 * ldo + l] = a4504;
     const double a4506 = a4495 * w[180][l];
     const double a4507 = a4288 * w[370][l];
     const double a4508 = a4506 + a4507;
     const double a4509 = w[329][l] + a4508;
-    const double a4510 = w[2][l] * a4509;
+    const double a4510 = u3 * a4509;
     const double a4511 = w[175][l] - a4510;
     const double a4512 = w[453][l] + w[523][l];
-    const double a4513 = w[465][l] * a4512;
+    const double a4513 = u3059 * a4512;
     const double a4514 = a4511 - a4513;
     o[23 * ldo + l] = a4514;
     const double a4516 = 1.0 / w[534][l];
-    const double a4517 = w[46][l] - a4516;
+    const double a4517 = u69 - a4516;
     const double a4518 = a4517 / w[534][l];
     const double a4519 = w[40][l] * a4518;
     const double a4520 = a4516 - a4519;
@@ -6002,24 +6035,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4523 = a4288 * w[464][l];
     const double a4524 = a4522 - a4523;
     const double a4525 = w[144][l] + a4524;
-    const double a4526 = w[2][l] * a4525;
+    const double a4526 = u3 * a4525;
     const double a4527 = w[141][l] + a4526;
     const double a4528 = w[350][l] + w[347][l];
-    const double a4529 = w[465][l] * a4528;
+    const double a4529 = u3059 * a4528;
     const double a4530 = a4527 + a4529;
     o[24 * ldo + l] = a4530;
     const double a4532 = a4521 * w[180][l];
     const double a4533 = a4288 * w[357][l];
     const double a4534 = a4532 + a4533;
     const double a4535 = w[346][l] + a4534;
-    const double a4536 = w[2][l] * a4535;
+    const double a4536 = u3 * a4535;
     const double a4537 = w[176][l] - a4536;
     const double a4538 = w[462][l] + w[532][l];
-    const double a4539 = w[465][l] * a4538;
+    const double a4539 = u3059 * a4538;
     const double a4540 = a4537 - a4539;
     o[25 * ldo + l] = a4540;
     const double a4542 = 1.0 / w[480][l];
-    const double a4543 = w[46][l] - a4542;
+    const double a4543 = u69 - a4542;
     const double a4544 = a4543 / w[480][l];
     const double a4545 = w[41][l] * a4544;
     const double a4546 = a4542 - a4545;
@@ -6028,20 +6061,20 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4549 = a4288 * w[211][l];
     const double a4550 = a4548 - a4549;
     const double a4551 = w[49][l] + a4550;
-    const double a4552 = w[2][l] * a4551;
+    const double a4552 = u3 * a4551;
     const double a4553 = w[45][l] + a4552;
     const double a4554 = w[186][l] + w[356][l];
-    const double a4555 = w[465][l] * a4554;
+    const double a4555 = u3059 * a4554;
     const double a4556 = a4553 + a4555;
     o[26 * ldo + l] = a4556;
     const double a4558 = a4547 * w[180][l];
     const double a4559 = a4288 * w[361][l];
     const double a4560 = a4558 + a4559;
     const double a4561 = w[35][l] + a4560;
-    const double a4562 = w[2][l] * a4561;
+    const double a4562 = u3 * a4561;
     const double a4563 = w[27][l] - a4562;
     const double a4564 = w[376][l] + w[463][l];
-    const double a4565 = w[465][l] * a4564;
+    const double a4565 = u3059 * a4564;
     const double a4566 = a4563 - a4565;
     o[27 * ldo + l] = a4566;
     const double a4568 = w[404][l] * w[154][l];
@@ -6053,10 +6086,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4574 = a4573 * w[218][l];
     const double a4575 = a4572 - a4574;
     const double a4576 = w[225][l] + a4575;
-    const double a4577 = w[2][l] * a4576;
+    const double a4577 = u3 * a4576;
     const double a4578 = w[21][l] + a4577;
     const double a4579 = w[67][l] + w[202][l];
-    const double a4580 = w[465][l] * a4579;
+    const double a4580 = u3059 * a4579;
     const double a4581 = a4578 + a4580;
     o[28 * ldo + l] = a4581;
     const double a4583 = w[392][l] * w[154][l];
@@ -6067,10 +6100,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4588 = a4573 * w[230][l];
     const double a4589 = a4587 - a4588;
     const double a4590 = w[229][l] + a4589;
-    const double a4591 = w[2][l] * a4590;
+    const double a4591 = u3 * a4590;
     const double a4592 = w[72][l] + a4591;
     const double a4593 = w[78][l] + w[240][l];
-    const double a4594 = w[465][l] * a4593;
+    const double a4594 = u3059 * a4593;
     const double a4595 = a4592 + a4594;
     o[29 * ldo + l] = a4595;
     const double a4597 = w[414][l] * w[154][l];
@@ -6081,10 +6114,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4602 = a4573 * w[246][l];
     const double a4603 = a4601 - a4602;
     const double a4604 = w[245][l] + a4603;
-    const double a4605 = w[2][l] * a4604;
+    const double a4605 = u3 * a4604;
     const double a4606 = w[81][l] + a4605;
     const double a4607 = w[87][l] + w[256][l];
-    const double a4608 = w[465][l] * a4607;
+    const double a4608 = u3059 * a4607;
     const double a4609 = a4606 + a4608;
     o[30 * ldo + l] = a4609;
     const double a4611 = w[424][l] * w[154][l];
@@ -6095,10 +6128,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4616 = a4573 * w[264][l];
     const double a4617 = a4615 - a4616;
     const double a4618 = w[263][l] + a4617;
-    const double a4619 = w[2][l] * a4618;
+    const double a4619 = u3 * a4618;
     const double a4620 = w[92][l] + a4619;
     const double a4621 = w[98][l] + w[274][l];
-    const double a4622 = w[465][l] * a4621;
+    const double a4622 = u3059 * a4621;
     const double a4623 = a4620 + a4622;
     o[31 * ldo + l] = a4623;
     const double a4625 = w[433][l] * w[154][l];
@@ -6109,10 +6142,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4630 = a4573 * w[281][l];
     const double a4631 = a4629 - a4630;
     const double a4632 = w[280][l] + a4631;
-    const double a4633 = w[2][l] * a4632;
+    const double a4633 = u3 * a4632;
     const double a4634 = w[102][l] + a4633;
     const double a4635 = w[108][l] + w[291][l];
-    const double a4636 = w[465][l] * a4635;
+    const double a4636 = u3059 * a4635;
     const double a4637 = a4634 + a4636;
     o[32 * ldo + l] = a4637;
     const double a4639 = w[443][l] * w[154][l];
@@ -6123,10 +6156,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4644 = a4573 * w[299][l];
     const double a4645 = a4643 - a4644;
     const double a4646 = w[298][l] + a4645;
-    const double a4647 = w[2][l] * a4646;
+    const double a4647 = u3 * a4646;
     const double a4648 = w[113][l] + a4647;
     const double a4649 = w[119][l] + w[309][l];
-    const double a4650 = w[465][l] * a4649;
+    const double a4650 = u3059 * a4649;
     const double a4651 = a4648 + a4650;
     o[33 * ldo + l] = a4651;
     const double a4653 = w[450][l] * w[154][l];
@@ -6137,10 +6170,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4658 = a4573 * w[314][l];
     const double a4659 = a4657 - a4658;
     const double a4660 = w[313][l] + a4659;
-    const double a4661 = w[2][l] * a4660;
+    const double a4661 = u3 * a4660;
     const double a4662 = w[111][l] + a4661;
     const double a4663 = w[127][l] + w[324][l];
-    const double a4664 = w[465][l] * a4663;
+    const double a4664 = u3059 * a4663;
     const double a4665 = a4662 + a4664;
     o[34 * ldo + l] = a4665;
     const double a4667 = w[460][l] * w[154][l];
@@ -6151,10 +6184,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4672 = a4573 * w[332][l];
     const double a4673 = a4671 - a4672;
     const double a4674 = w[331][l] + a4673;
-    const double a4675 = w[2][l] * a4674;
+    const double a4675 = u3 * a4674;
     const double a4676 = w[132][l] + a4675;
     const double a4677 = w[138][l] + w[342][l];
-    const double a4678 = w[465][l] * a4677;
+    const double a4678 = u3059 * a4677;
     const double a4679 = a4676 + a4678;
     o[35 * ldo + l] = a4679;
     const double a4681 = w[464][l] * w[154][l];
@@ -6165,10 +6198,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4686 = a4573 * w[348][l];
     const double a4687 = a4685 - a4686;
     const double a4688 = w[37][l] + a4687;
-    const double a4689 = w[2][l] * a4688;
+    const double a4689 = u3 * a4688;
     const double a4690 = w[142][l] + a4689;
     const double a4691 = w[148][l] + w[354][l];
-    const double a4692 = w[465][l] * a4691;
+    const double a4692 = u3059 * a4691;
     const double a4693 = a4690 + a4692;
     o[36 * ldo + l] = a4693;
     const double a4695 = w[211][l] * w[154][l];
@@ -6179,10 +6212,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4700 = a4573 * w[65][l];
     const double a4701 = a4699 - a4700;
     const double a4702 = w[18][l] + a4701;
-    const double a4703 = w[2][l] * a4702;
+    const double a4703 = u3 * a4702;
     const double a4704 = w[47][l] + a4703;
     const double a4705 = w[60][l] + w[206][l];
-    const double a4706 = w[465][l] * a4705;
+    const double a4706 = u3059 * a4705;
     const double a4707 = a4704 + a4706;
     o[37 * ldo + l] = a4707;
     const double a4709 = w[61][l] * w[452][l];
@@ -6190,100 +6223,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4711 = a4573 * w[195][l];
     const double a4712 = a4710 - a4711;
     const double a4713 = w[205][l] + a4712;
-    const double a4714 = w[2][l] * a4713;
+    const double a4714 = u3 * a4713;
     const double a4715 = w[4][l] + a4714;
     const double a4716 = w[409][l] + w[488][l];
-    const double a4717 = w[465][l] * a4716;
+    const double a4717 = u3059 * a4716;
     const double a4718 = a4715 + a4717;
     o[38 * ldo + l] = a4718;
     const double a4720 = a4709 * a4586;
     const double a4721 = a4573 * w[232][l];
     const double a4722 = a4720 - a4721;
     const double a4723 = w[231][l] + a4722;
-    const double a4724 = w[2][l] * a4723;
+    const double a4724 = u3 * a4723;
     const double a4725 = w[73][l] + a4724;
     const double a4726 = w[410][l] + w[0][l];
-    const double a4727 = w[465][l] * a4726;
+    const double a4727 = u3059 * a4726;
     const double a4728 = a4725 + a4727;
     o[39 * ldo + l] = a4728;
     const double a4730 = a4709 * a4600;
     const double a4731 = a4573 * w[248][l];
     const double a4732 = a4730 - a4731;
     const double a4733 = w[247][l] + a4732;
-    const double a4734 = w[2][l] * a4733;
+    const double a4734 = u3 * a4733;
     const double a4735 = w[82][l] + a4734;
     const double a4736 = w[405][l] + w[401][l];
-    const double a4737 = w[465][l] * a4736;
+    const double a4737 = u3059 * a4736;
     const double a4738 = a4735 + a4737;
     o[40 * ldo + l] = a4738;
     const double a4740 = a4709 * a4614;
     const double a4741 = a4573 * w[266][l];
     const double a4742 = a4740 - a4741;
     const double a4743 = w[265][l] + a4742;
-    const double a4744 = w[2][l] * a4743;
+    const double a4744 = u3 * a4743;
     const double a4745 = w[93][l] + a4744;
     const double a4746 = w[419][l] + w[63][l];
-    const double a4747 = w[465][l] * a4746;
+    const double a4747 = u3059 * a4746;
     const double a4748 = a4745 + a4747;
     o[41 * ldo + l] = a4748;
     const double a4750 = a4709 * a4628;
     const double a4751 = a4573 * w[283][l];
     const double a4752 = a4750 - a4751;
     const double a4753 = w[282][l] + a4752;
-    const double a4754 = w[2][l] * a4753;
+    const double a4754 = u3 * a4753;
     const double a4755 = w[103][l] + a4754;
     const double a4756 = w[428][l] + w[498][l];
-    const double a4757 = w[465][l] * a4756;
+    const double a4757 = u3059 * a4756;
     const double a4758 = a4755 + a4757;
     o[42 * ldo + l] = a4758;
     const double a4760 = a4709 * a4642;
     const double a4761 = a4573 * w[301][l];
     const double a4762 = a4760 - a4761;
     const double a4763 = w[300][l] + a4762;
-    const double a4764 = w[2][l] * a4763;
+    const double a4764 = u3 * a4763;
     const double a4765 = w[114][l] + a4764;
     const double a4766 = w[438][l] + w[508][l];
-    const double a4767 = w[465][l] * a4766;
+    const double a4767 = u3059 * a4766;
     const double a4768 = a4765 + a4767;
     o[43 * ldo + l] = a4768;
     const double a4770 = a4709 * a4656;
     const double a4771 = a4573 * w[316][l];
     const double a4772 = a4770 - a4771;
     const double a4773 = w[315][l] + a4772;
-    const double a4774 = w[2][l] * a4773;
+    const double a4774 = u3 * a4773;
     const double a4775 = w[122][l] + a4774;
     const double a4776 = w[445][l] + w[515][l];
-    const double a4777 = w[465][l] * a4776;
+    const double a4777 = u3059 * a4776;
     const double a4778 = a4775 + a4777;
     o[44 * ldo + l] = a4778;
     const double a4780 = a4709 * a4670;
     const double a4781 = a4573 * w[334][l];
     const double a4782 = a4780 - a4781;
     const double a4783 = w[333][l] + a4782;
-    const double a4784 = w[2][l] * a4783;
+    const double a4784 = u3 * a4783;
     const double a4785 = w[133][l] + a4784;
     const double a4786 = w[455][l] + w[525][l];
-    const double a4787 = w[465][l] * a4786;
+    const double a4787 = u3059 * a4786;
     const double a4788 = a4785 + a4787;
     o[45 * ldo + l] = a4788;
     const double a4790 = a4709 * a4684;
     const double a4791 = a4573 * w[349][l];
     const double a4792 = a4790 - a4791;
     const double a4793 = w[56][l] + a4792;
-    const double a4794 = w[2][l] * a4793;
+    const double a4794 = u3 * a4793;
     const double a4795 = w[143][l] + a4794;
     const double a4796 = w[153][l] + w[328][l];
-    const double a4797 = w[465][l] * a4796;
+    const double a4797 = u3059 * a4796;
     const double a4798 = a4795 + a4797;
     o[46 * ldo + l] = a4798;
     const double a4800 = a4709 * a4698;
     const double a4801 = a4573 * w[20][l];
     const double a4802 = a4800 - a4801;
     const double a4803 = w[25][l] + a4802;
-    const double a4804 = w[2][l] * a4803;
+    const double a4804 = u3 * a4803;
     const double a4805 = w[48][l] + a4804;
     const double a4806 = w[378][l] + w[221][l];
-    const double a4807 = w[465][l] * a4806;
+    const double a4807 = u3059 * a4806;
     const double a4808 = a4805 + a4807;
     o[47 * ldo + l] = a4808;
     const double a4810 = w[61][l] * w[467][l];
@@ -6291,100 +6324,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4812 = a4573 * w[224][l];
     const double a4813 = a4811 - a4812;
     const double a4814 = w[209][l] + a4813;
-    const double a4815 = w[2][l] * a4814;
+    const double a4815 = u3 * a4814;
     const double a4816 = w[55][l] + a4815;
     const double a4817 = w[389][l] + w[215][l];
-    const double a4818 = w[465][l] * a4817;
+    const double a4818 = u3059 * a4817;
     const double a4819 = a4816 + a4818;
     o[48 * ldo + l] = a4819;
     const double a4821 = a4810 * a4586;
     const double a4822 = a4573 * w[235][l];
     const double a4823 = a4821 - a4822;
     const double a4824 = w[234][l] + a4823;
-    const double a4825 = w[2][l] * a4824;
+    const double a4825 = u3 * a4824;
     const double a4826 = w[75][l] + a4825;
     const double a4827 = w[387][l] + w[478][l];
-    const double a4828 = w[465][l] * a4827;
+    const double a4828 = u3059 * a4827;
     const double a4829 = a4826 + a4828;
     o[49 * ldo + l] = a4829;
     const double a4831 = a4810 * a4600;
     const double a4832 = a4573 * w[251][l];
     const double a4833 = a4831 - a4832;
     const double a4834 = w[250][l] + a4833;
-    const double a4835 = w[2][l] * a4834;
+    const double a4835 = u3 * a4834;
     const double a4836 = w[84][l] + a4835;
     const double a4837 = w[411][l] + w[473][l];
-    const double a4838 = w[465][l] * a4837;
+    const double a4838 = u3059 * a4837;
     const double a4839 = a4836 + a4838;
     o[50 * ldo + l] = a4839;
     const double a4841 = a4810 * a4614;
     const double a4842 = a4573 * w[269][l];
     const double a4843 = a4841 - a4842;
     const double a4844 = w[268][l] + a4843;
-    const double a4845 = w[2][l] * a4844;
+    const double a4845 = u3 * a4844;
     const double a4846 = w[95][l] + a4845;
     const double a4847 = w[421][l] + w[491][l];
-    const double a4848 = w[465][l] * a4847;
+    const double a4848 = u3059 * a4847;
     const double a4849 = a4846 + a4848;
     o[51 * ldo + l] = a4849;
     const double a4851 = a4810 * a4628;
     const double a4852 = a4573 * w[286][l];
     const double a4853 = a4851 - a4852;
     const double a4854 = w[285][l] + a4853;
-    const double a4855 = w[2][l] * a4854;
+    const double a4855 = u3 * a4854;
     const double a4856 = w[105][l] + a4855;
     const double a4857 = w[430][l] + w[500][l];
-    const double a4858 = w[465][l] * a4857;
+    const double a4858 = u3059 * a4857;
     const double a4859 = a4856 + a4858;
     o[52 * ldo + l] = a4859;
     const double a4861 = a4810 * a4642;
     const double a4862 = a4573 * w[304][l];
     const double a4863 = a4861 - a4862;
     const double a4864 = w[303][l] + a4863;
-    const double a4865 = w[2][l] * a4864;
+    const double a4865 = u3 * a4864;
     const double a4866 = w[116][l] + a4865;
     const double a4867 = w[440][l] + w[510][l];
-    const double a4868 = w[465][l] * a4867;
+    const double a4868 = u3059 * a4867;
     const double a4869 = a4866 + a4868;
     o[53 * ldo + l] = a4869;
     const double a4871 = a4810 * a4656;
     const double a4872 = a4573 * w[319][l];
     const double a4873 = a4871 - a4872;
     const double a4874 = w[318][l] + a4873;
-    const double a4875 = w[2][l] * a4874;
+    const double a4875 = u3 * a4874;
     const double a4876 = w[124][l] + a4875;
     const double a4877 = w[447][l] + w[517][l];
-    const double a4878 = w[465][l] * a4877;
+    const double a4878 = u3059 * a4877;
     const double a4879 = a4876 + a4878;
     o[54 * ldo + l] = a4879;
     const double a4881 = a4810 * a4670;
     const double a4882 = a4573 * w[337][l];
     const double a4883 = a4881 - a4882;
     const double a4884 = w[336][l] + a4883;
-    const double a4885 = w[2][l] * a4884;
+    const double a4885 = u3 * a4884;
     const double a4886 = w[135][l] + a4885;
     const double a4887 = w[457][l] + w[527][l];
-    const double a4888 = w[465][l] * a4887;
+    const double a4888 = u3059 * a4887;
     const double a4889 = a4886 + a4888;
     o[55 * ldo + l] = a4889;
     const double a4891 = a4810 * a4684;
     const double a4892 = a4573 * w[351][l];
     const double a4893 = a4891 - a4892;
     const double a4894 = w[187][l] + a4893;
-    const double a4895 = w[2][l] * a4894;
+    const double a4895 = u3 * a4894;
     const double a4896 = w[145][l] + a4895;
     const double a4897 = w[379][l] + w[363][l];
-    const double a4898 = w[465][l] * a4897;
+    const double a4898 = u3059 * a4897;
     const double a4899 = a4896 + a4898;
     o[56 * ldo + l] = a4899;
     const double a4901 = a4810 * a4698;
     const double a4902 = a4573 * w[189][l];
     const double a4903 = a4901 - a4902;
     const double a4904 = w[188][l] + a4903;
-    const double a4905 = w[2][l] * a4904;
+    const double a4905 = u3 * a4904;
     const double a4906 = w[50][l] + a4905;
     const double a4907 = w[380][l] + w[469][l];
-    const double a4908 = w[465][l] * a4907;
+    const double a4908 = u3059 * a4907;
     const double a4909 = a4906 + a4908;
     o[57 * ldo + l] = a4909;
     const double a4911 = w[61][l] * w[479][l];
@@ -6392,100 +6425,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4913 = a4573 * w[196][l];
     const double a4914 = a4912 - a4913;
     const double a4915 = w[197][l] + a4914;
-    const double a4916 = w[2][l] * a4915;
+    const double a4916 = u3 * a4915;
     const double a4917 = w[66][l] + a4916;
     const double a4918 = w[406][l] + w[407][l];
-    const double a4919 = w[465][l] * a4918;
+    const double a4919 = u3059 * a4918;
     const double a4920 = a4917 + a4919;
     o[58 * ldo + l] = a4920;
     const double a4922 = a4911 * a4586;
     const double a4923 = a4573 * w[238][l];
     const double a4924 = a4922 - a4923;
     const double a4925 = w[237][l] + a4924;
-    const double a4926 = w[2][l] * a4925;
+    const double a4926 = u3 * a4925;
     const double a4927 = w[77][l] + a4926;
     const double a4928 = w[388][l] + w[24][l];
-    const double a4929 = w[465][l] * a4928;
+    const double a4929 = u3059 * a4928;
     const double a4930 = a4927 + a4929;
     o[59 * ldo + l] = a4930;
     const double a4932 = a4911 * a4600;
     const double a4933 = a4573 * w[254][l];
     const double a4934 = a4932 - a4933;
     const double a4935 = w[253][l] + a4934;
-    const double a4936 = w[2][l] * a4935;
+    const double a4936 = u3 * a4935;
     const double a4937 = w[86][l] + a4936;
     const double a4938 = w[413][l] + w[6][l];
-    const double a4939 = w[465][l] * a4938;
+    const double a4939 = u3059 * a4938;
     const double a4940 = a4937 + a4939;
     o[60 * ldo + l] = a4940;
     const double a4942 = a4911 * a4614;
     const double a4943 = a4573 * w[272][l];
     const double a4944 = a4942 - a4943;
     const double a4945 = w[271][l] + a4944;
-    const double a4946 = w[2][l] * a4945;
+    const double a4946 = u3 * a4945;
     const double a4947 = w[97][l] + a4946;
     const double a4948 = w[423][l] + w[493][l];
-    const double a4949 = w[465][l] * a4948;
+    const double a4949 = u3059 * a4948;
     const double a4950 = a4947 + a4949;
     o[61 * ldo + l] = a4950;
     const double a4952 = a4911 * a4628;
     const double a4953 = a4573 * w[289][l];
     const double a4954 = a4952 - a4953;
     const double a4955 = w[288][l] + a4954;
-    const double a4956 = w[2][l] * a4955;
+    const double a4956 = u3 * a4955;
     const double a4957 = w[107][l] + a4956;
     const double a4958 = w[432][l] + w[502][l];
-    const double a4959 = w[465][l] * a4958;
+    const double a4959 = u3059 * a4958;
     const double a4960 = a4957 + a4959;
     o[62 * ldo + l] = a4960;
     const double a4962 = a4911 * a4642;
     const double a4963 = a4573 * w[307][l];
     const double a4964 = a4962 - a4963;
     const double a4965 = w[306][l] + a4964;
-    const double a4966 = w[2][l] * a4965;
+    const double a4966 = u3 * a4965;
     const double a4967 = w[118][l] + a4966;
     const double a4968 = w[442][l] + w[512][l];
-    const double a4969 = w[465][l] * a4968;
+    const double a4969 = u3059 * a4968;
     const double a4970 = a4967 + a4969;
     o[63 * ldo + l] = a4970;
     const double a4972 = a4911 * a4656;
     const double a4973 = a4573 * w[322][l];
     const double a4974 = a4972 - a4973;
     const double a4975 = w[321][l] + a4974;
-    const double a4976 = w[2][l] * a4975;
+    const double a4976 = u3 * a4975;
     const double a4977 = w[126][l] + a4976;
     const double a4978 = w[449][l] + w[519][l];
-    const double a4979 = w[465][l] * a4978;
+    const double a4979 = u3059 * a4978;
     const double a4980 = a4977 + a4979;
     o[64 * ldo + l] = a4980;
     const double a4982 = a4911 * a4670;
     const double a4983 = a4573 * w[340][l];
     const double a4984 = a4982 - a4983;
     const double a4985 = w[339][l] + a4984;
-    const double a4986 = w[2][l] * a4985;
+    const double a4986 = u3 * a4985;
     const double a4987 = w[137][l] + a4986;
     const double a4988 = w[459][l] + w[529][l];
-    const double a4989 = w[465][l] * a4988;
+    const double a4989 = u3059 * a4988;
     const double a4990 = a4987 + a4989;
     o[65 * ldo + l] = a4990;
     const double a4992 = a4911 * a4684;
     const double a4993 = a4573 * w[353][l];
     const double a4994 = a4992 - a4993;
     const double a4995 = w[31][l] + a4994;
-    const double a4996 = w[2][l] * a4995;
+    const double a4996 = u3 * a4995;
     const double a4997 = w[147][l] + a4996;
     const double a4998 = w[210][l] + w[398][l];
-    const double a4999 = w[465][l] * a4998;
+    const double a4999 = u3059 * a4998;
     const double a5000 = a4997 + a4999;
     o[66 * ldo + l] = a5000;
     const double a5002 = a4911 * a4698;
     const double a5003 = a4573 * w[192][l];
     const double a5004 = a5002 - a5003;
     const double a5005 = w[191][l] + a5004;
-    const double a5006 = w[2][l] * a5005;
+    const double a5006 = u3 * a5005;
     const double a5007 = w[52][l] + a5006;
     const double a5008 = w[382][l] + w[471][l];
-    const double a5009 = w[465][l] * a5008;
+    const double a5009 = u3059 * a5008;
     const double a5010 = a5007 + a5009;
     o[67 * ldo + l] = a5010;
     const double a5012 = w[61][l] * w[371][l];
@@ -6493,100 +6526,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a5014 = a4573 * w[217][l];
     const double a5015 = a5013 + a5014;
     const double a5016 = w[194][l] + a5015;
-    const double a5017 = w[2][l] * a5016;
+    const double a5017 = u3 * a5016;
     const double a5018 = w[68][l] - a5017;
     const double a5019 = w[395][l] + w[64][l];
-    const double a5020 = w[465][l] * a5019;
+    const double a5020 = u3059 * a5019;
     const double a5021 = a5018 - a5020;
     o[68 * ldo + l] = a5021;
     const double a5023 = a5012 * a4586;
     const double a5024 = a4573 * w[242][l];
     const double a5025 = a5023 + a5024;
     const double a5026 = w[241][l] + a5025;
-    const double a5027 = w[2][l] * a5026;
+    const double a5027 = u3 * a5026;
     const double a5028 = w[79][l] - a5027;
     const double a5029 = w[384][l] + w[372][l];
-    const double a5030 = w[465][l] * a5029;
+    const double a5030 = u3059 * a5029;
     const double a5031 = a5028 - a5030;
     o[69 * ldo + l] = a5031;
     const double a5033 = a5012 * a4600;
     const double a5034 = a4573 * w[258][l];
     const double a5035 = a5033 + a5034;
     const double a5036 = w[257][l] + a5035;
-    const double a5037 = w[2][l] * a5036;
+    const double a5037 = u3 * a5036;
     const double a5038 = w[88][l] - a5037;
     const double a5039 = w[415][l] + w[9][l];
-    const double a5040 = w[465][l] * a5039;
+    const double a5040 = u3059 * a5039;
     const double a5041 = a5038 - a5040;
     o[70 * ldo + l] = a5041;
     const double a5043 = a5012 * a4614;
     const double a5044 = a4573 * w[276][l];
     const double a5045 = a5043 + a5044;
     const double a5046 = w[275][l] + a5045;
-    const double a5047 = w[2][l] * a5046;
+    const double a5047 = u3 * a5046;
     const double a5048 = w[99][l] - a5047;
     const double a5049 = w[425][l] + w[495][l];
-    const double a5050 = w[465][l] * a5049;
+    const double a5050 = u3059 * a5049;
     const double a5051 = a5048 - a5050;
     o[71 * ldo + l] = a5051;
     const double a5053 = a5012 * a4628;
     const double a5054 = a4573 * w[293][l];
     const double a5055 = a5053 + a5054;
     const double a5056 = w[292][l] + a5055;
-    const double a5057 = w[2][l] * a5056;
+    const double a5057 = u3 * a5056;
     const double a5058 = w[109][l] - a5057;
     const double a5059 = w[434][l] + w[504][l];
-    const double a5060 = w[465][l] * a5059;
+    const double a5060 = u3059 * a5059;
     const double a5061 = a5058 - a5060;
     o[72 * ldo + l] = a5061;
     const double a5063 = a5012 * a4642;
     const double a5064 = a4573 * w[311][l];
     const double a5065 = a5063 + a5064;
     const double a5066 = w[310][l] + a5065;
-    const double a5067 = w[2][l] * a5066;
+    const double a5067 = u3 * a5066;
     const double a5068 = w[120][l] - a5067;
     const double a5069 = w[444][l] + w[514][l];
-    const double a5070 = w[465][l] * a5069;
+    const double a5070 = u3059 * a5069;
     const double a5071 = a5068 - a5070;
     o[73 * ldo + l] = a5071;
     const double a5073 = a5012 * a4656;
     const double a5074 = a4573 * w[326][l];
     const double a5075 = a5073 + a5074;
     const double a5076 = w[325][l] + a5075;
-    const double a5077 = w[2][l] * a5076;
+    const double a5077 = u3 * a5076;
     const double a5078 = w[128][l] - a5077;
     const double a5079 = w[451][l] + w[521][l];
-    const double a5080 = w[465][l] * a5079;
+    const double a5080 = u3059 * a5079;
     const double a5081 = a5078 - a5080;
     o[74 * ldo + l] = a5081;
     const double a5083 = a5012 * a4670;
     const double a5084 = a4573 * w[344][l];
     const double a5085 = a5083 + a5084;
     const double a5086 = w[343][l] + a5085;
-    const double a5087 = w[2][l] * a5086;
+    const double a5087 = u3 * a5086;
     const double a5088 = w[139][l] - a5087;
     const double a5089 = w[461][l] + w[531][l];
-    const double a5090 = w[465][l] * a5089;
+    const double a5090 = u3059 * a5089;
     const double a5091 = a5088 - a5090;
     o[75 * ldo + l] = a5091;
     const double a5093 = a5012 * a4684;
     const double a5094 = a4573 * w[355][l];
     const double a5095 = a5093 + a5094;
     const double a5096 = w[36][l] + a5095;
-    const double a5097 = w[2][l] * a5096;
+    const double a5097 = u3 * a5096;
     const double a5098 = w[149][l] - a5097;
     const double a5099 = w[193][l] + w[383][l];
-    const double a5100 = w[465][l] * a5099;
+    const double a5100 = u3059 * a5099;
     const double a5101 = a5098 - a5100;
     o[76 * ldo + l] = a5101;
     const double a5103 = a5012 * a4698;
     const double a5104 = a4573 * w[200][l];
     const double a5105 = a5103 + a5104;
     const double a5106 = w[212][l] + a5105;
-    const double a5107 = w[2][l] * a5106;
+    const double a5107 = u3 * a5106;
     const double a5108 = w[34][l] - a5107;
     const double a5109 = w[399][l] + w[33][l];
-    const double a5110 = w[465][l] * a5109;
+    const double a5110 = u3059 * a5109;
     const double a5111 = a5108 - a5110;
     o[77 * ldo + l] = a5111;
     const double a5113 = w[61][l] * w[482][l];
@@ -6594,100 +6627,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a5115 = a4573 * w[198][l];
     const double a5116 = a5114 - a5115;
     const double a5117 = w[201][l] + a5116;
-    const double a5118 = w[2][l] * a5117;
+    const double a5118 = u3 * a5117;
     const double a5119 = w[58][l] + a5118;
     const double a5120 = w[396][l] + w[472][l];
-    const double a5121 = w[465][l] * a5120;
+    const double a5121 = u3059 * a5120;
     const double a5122 = a5119 + a5121;
     o[78 * ldo + l] = a5122;
     const double a5124 = a5113 * a4586;
     const double a5125 = a4573 * w[239][l];
     const double a5126 = a5124 - a5125;
     const double a5127 = w[236][l] + a5126;
-    const double a5128 = w[2][l] * a5127;
+    const double a5128 = u3 * a5127;
     const double a5129 = w[76][l] + a5128;
     const double a5130 = w[386][l] + w[489][l];
-    const double a5131 = w[465][l] * a5130;
+    const double a5131 = u3059 * a5130;
     const double a5132 = a5129 + a5131;
     o[79 * ldo + l] = a5132;
     const double a5134 = a5113 * a4600;
     const double a5135 = a4573 * w[255][l];
     const double a5136 = a5134 - a5135;
     const double a5137 = w[252][l] + a5136;
-    const double a5138 = w[2][l] * a5137;
+    const double a5138 = u3 * a5137;
     const double a5139 = w[85][l] + a5138;
     const double a5140 = w[412][l] + w[474][l];
-    const double a5141 = w[465][l] * a5140;
+    const double a5141 = u3059 * a5140;
     const double a5142 = a5139 + a5141;
     o[80 * ldo + l] = a5142;
     const double a5144 = a5113 * a4614;
     const double a5145 = a4573 * w[273][l];
     const double a5146 = a5144 - a5145;
     const double a5147 = w[270][l] + a5146;
-    const double a5148 = w[2][l] * a5147;
+    const double a5148 = u3 * a5147;
     const double a5149 = w[96][l] + a5148;
     const double a5150 = w[422][l] + w[492][l];
-    const double a5151 = w[465][l] * a5150;
+    const double a5151 = u3059 * a5150;
     const double a5152 = a5149 + a5151;
     o[81 * ldo + l] = a5152;
     const double a5154 = a5113 * a4628;
     const double a5155 = a4573 * w[290][l];
     const double a5156 = a5154 - a5155;
     const double a5157 = w[287][l] + a5156;
-    const double a5158 = w[2][l] * a5157;
+    const double a5158 = u3 * a5157;
     const double a5159 = w[106][l] + a5158;
     const double a5160 = w[431][l] + w[501][l];
-    const double a5161 = w[465][l] * a5160;
+    const double a5161 = u3059 * a5160;
     const double a5162 = a5159 + a5161;
     o[82 * ldo + l] = a5162;
     const double a5164 = a5113 * a4642;
     const double a5165 = a4573 * w[308][l];
     const double a5166 = a5164 - a5165;
     const double a5167 = w[305][l] + a5166;
-    const double a5168 = w[2][l] * a5167;
+    const double a5168 = u3 * a5167;
     const double a5169 = w[117][l] + a5168;
     const double a5170 = w[441][l] + w[511][l];
-    const double a5171 = w[465][l] * a5170;
+    const double a5171 = u3059 * a5170;
     const double a5172 = a5169 + a5171;
     o[83 * ldo + l] = a5172;
     const double a5174 = a5113 * a4656;
     const double a5175 = a4573 * w[323][l];
     const double a5176 = a5174 - a5175;
     const double a5177 = w[320][l] + a5176;
-    const double a5178 = w[2][l] * a5177;
+    const double a5178 = u3 * a5177;
     const double a5179 = w[125][l] + a5178;
     const double a5180 = w[448][l] + w[518][l];
-    const double a5181 = w[465][l] * a5180;
+    const double a5181 = u3059 * a5180;
     const double a5182 = a5179 + a5181;
     o[84 * ldo + l] = a5182;
     const double a5184 = a5113 * a4670;
     const double a5185 = a4573 * w[341][l];
     const double a5186 = a5184 - a5185;
     const double a5187 = w[338][l] + a5186;
-    const double a5188 = w[2][l] * a5187;
+    const double a5188 = u3 * a5187;
     const double a5189 = w[136][l] + a5188;
     const double a5190 = w[458][l] + w[528][l];
-    const double a5191 = w[465][l] * a5190;
+    const double a5191 = u3059 * a5190;
     const double a5192 = a5189 + a5191;
     o[85 * ldo + l] = a5192;
     const double a5194 = a5113 * a4684;
     const double a5195 = a4573 * w[352][l];
     const double a5196 = a5194 - a5195;
     const double a5197 = w[53][l] + a5196;
-    const double a5198 = w[2][l] * a5197;
+    const double a5198 = u3 * a5197;
     const double a5199 = w[146][l] + a5198;
     const double a5200 = w[216][l] + w[402][l];
-    const double a5201 = w[465][l] * a5200;
+    const double a5201 = u3059 * a5200;
     const double a5202 = a5199 + a5201;
     o[86 * ldo + l] = a5202;
     const double a5204 = a5113 * a4698;
     const double a5205 = a4573 * w[214][l];
     const double a5206 = a5204 - a5205;
     const double a5207 = w[185][l] + a5206;
-    const double a5208 = w[2][l] * a5207;
+    const double a5208 = u3 * a5207;
     const double a5209 = w[51][l] + a5208;
     const double a5210 = w[381][l] + w[470][l];
-    const double a5211 = w[465][l] * a5210;
+    const double a5211 = u3059 * a5210;
     const double a5212 = a5209 + a5211;
     o[87 * ldo + l] = a5212;
     const double a5214 = w[61][l] * w[486][l];
@@ -6695,100 +6728,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a5216 = a4573 * w[204][l];
     const double a5217 = a5215 - a5216;
     const double a5218 = w[223][l] + a5217;
-    const double a5219 = w[2][l] * a5218;
+    const double a5219 = u3 * a5218;
     const double a5220 = w[69][l] + a5219;
     const double a5221 = w[408][l] + w[487][l];
-    const double a5222 = w[465][l] * a5221;
+    const double a5222 = u3059 * a5221;
     const double a5223 = a5220 + a5222;
     o[88 * ldo + l] = a5223;
     const double a5225 = a5214 * a4586;
     const double a5226 = a4573 * w[243][l];
     const double a5227 = a5225 - a5226;
     const double a5228 = w[228][l] + a5227;
-    const double a5229 = w[2][l] * a5228;
+    const double a5229 = u3 * a5228;
     const double a5230 = w[80][l] + a5229;
     const double a5231 = w[397][l] + w[30][l];
-    const double a5232 = w[465][l] * a5231;
+    const double a5232 = u3059 * a5231;
     const double a5233 = a5230 + a5232;
     o[89 * ldo + l] = a5233;
     const double a5235 = a5214 * a4600;
     const double a5236 = a4573 * w[259][l];
     const double a5237 = a5235 - a5236;
     const double a5238 = w[244][l] + a5237;
-    const double a5239 = w[2][l] * a5238;
+    const double a5239 = u3 * a5238;
     const double a5240 = w[89][l] + a5239;
     const double a5241 = w[403][l] + w[15][l];
-    const double a5242 = w[465][l] * a5241;
+    const double a5242 = u3059 * a5241;
     const double a5243 = a5240 + a5242;
     o[90 * ldo + l] = a5243;
     const double a5245 = a5214 * a4614;
     const double a5246 = a4573 * w[277][l];
     const double a5247 = a5245 - a5246;
     const double a5248 = w[262][l] + a5247;
-    const double a5249 = w[2][l] * a5248;
+    const double a5249 = u3 * a5248;
     const double a5250 = w[100][l] + a5249;
     const double a5251 = w[418][l] + w[14][l];
-    const double a5252 = w[465][l] * a5251;
+    const double a5252 = u3059 * a5251;
     const double a5253 = a5250 + a5252;
     o[91 * ldo + l] = a5253;
     const double a5255 = a5214 * a4628;
     const double a5256 = a4573 * w[294][l];
     const double a5257 = a5255 - a5256;
     const double a5258 = w[279][l] + a5257;
-    const double a5259 = w[2][l] * a5258;
+    const double a5259 = u3 * a5258;
     const double a5260 = w[110][l] + a5259;
     const double a5261 = w[427][l] + w[497][l];
-    const double a5262 = w[465][l] * a5261;
+    const double a5262 = u3059 * a5261;
     const double a5263 = a5260 + a5262;
     o[92 * ldo + l] = a5263;
     const double a5265 = a5214 * a4642;
     const double a5266 = a4573 * w[312][l];
     const double a5267 = a5265 - a5266;
     const double a5268 = w[297][l] + a5267;
-    const double a5269 = w[2][l] * a5268;
+    const double a5269 = u3 * a5268;
     const double a5270 = w[121][l] + a5269;
     const double a5271 = w[437][l] + w[507][l];
-    const double a5272 = w[465][l] * a5271;
+    const double a5272 = u3059 * a5271;
     const double a5273 = a5270 + a5272;
     o[93 * ldo + l] = a5273;
     const double a5275 = a5214 * a4656;
     const double a5276 = a4573 * w[327][l];
     const double a5277 = a5275 - a5276;
     const double a5278 = w[295][l] + a5277;
-    const double a5279 = w[2][l] * a5278;
+    const double a5279 = u3 * a5278;
     const double a5280 = w[129][l] + a5279;
     const double a5281 = w[435][l] + w[505][l];
-    const double a5282 = w[465][l] * a5281;
+    const double a5282 = u3059 * a5281;
     const double a5283 = a5280 + a5282;
     o[94 * ldo + l] = a5283;
     const double a5285 = a5214 * a4670;
     const double a5286 = a4573 * w[345][l];
     const double a5287 = a5285 - a5286;
     const double a5288 = w[330][l] + a5287;
-    const double a5289 = w[2][l] * a5288;
+    const double a5289 = u3 * a5288;
     const double a5290 = w[140][l] + a5289;
     const double a5291 = w[454][l] + w[524][l];
-    const double a5292 = w[465][l] * a5291;
+    const double a5292 = u3059 * a5291;
     const double a5293 = a5290 + a5292;
     o[95 * ldo + l] = a5293;
     const double a5295 = a5214 * a4684;
     const double a5296 = a4573 * w[177][l];
     const double a5297 = a5295 - a5296;
     const double a5298 = w[57][l] + a5297;
-    const double a5299 = w[2][l] * a5298;
+    const double a5299 = u3 * a5298;
     const double a5300 = w[150][l] + a5299;
     const double a5301 = w[220][l] + w[219][l];
-    const double a5302 = w[465][l] * a5301;
+    const double a5302 = u3059 * a5301;
     const double a5303 = a5300 + a5302;
     o[96 * ldo + l] = a5303;
     const double a5305 = a5214 * a4698;
     const double a5306 = a4573 * w[199][l];
     const double a5307 = a5305 - a5306;
     const double a5308 = w[29][l] + a5307;
-    const double a5309 = w[2][l] * a5308;
+    const double a5309 = u3 * a5308;
     const double a5310 = w[19][l] + a5309;
     const double a5311 = w[377][l] + w[59][l];
-    const double a5312 = w[465][l] * a5311;
+    const double a5312 = u3059 * a5311;
     const double a5313 = a5310 + a5312;
     o[97 * ldo + l] = a5313;
   }
@@ -6800,18 +6833,31 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
   double w[116][NL];
   int l;
   LOOP { int j; for (j = 0; j < 12; ++j) o[j * ldo + l] = 0.0; }
+  const double u0 = 0.5;
+  const double u5 = 1.0;
+  const double u15 = 1.0000000000000003e-36;
+  const double u37 = -0.25;
+  const double u39 = s1;
+  const double u40 = cos(u39);
+  const double u43 = -0.75;
+  const double u46 = sin(u39);
+  const double u61 = -1.25;
+  const double u76 = -1.75;
+  const double u79 = 3.0;
+  const double u81 = 1.5;
+  const double u129 = 0.75;
+  const double u130 = 4.0;
+  const double u145 = 0.25;
+  const double u440 = 1e-24;
+  const double u733 = 0.0;
   LOOP {
-    const double a0 = 0.5;
-    w[0][l] = a0;
     const double a1 = p[25 * ld + l];
-    const double a2 = a0 * a1;
+    const double a2 = u0 * a1;
     w[1][l] = a2;
     const double a3 = x[6 * ld + l];
     w[2][l] = a3;
     const double a4 = x[26 * ld + l];
     w[3][l] = a4;
-    const double a5 = 1.0;
-    w[4][l] = a5;
     const double a6 = x[37 * ld + l];
     w[5][l] = a6;
     const double a7 = x[47 * ld + l];
@@ -6829,8 +6875,6 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[11][l] = a13;
     const double a14 = x[67 * ld + l];
     w[12][l] = a14;
-    const double a15 = 1.0000000000000003e-36;
-    w[13][l] = a15;
     const double a16 = x[2 * ld + l];
     w[14][l] = a16;
   }
@@ -6872,41 +6916,23 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[26][l] = a35;
   }
   LOOP {
-    w[13][l] = fmax(w[13][l], w[26][l]);
+    w[13][l] = fmax(u15, w[26][l]);
   }
   LOOP {
-    const double a37 = -0.25;
-    w[26][l] = a37;
+    w[26][l] = pow(w[13][l], u37);
   }
   LOOP {
-    w[26][l] = pow(w[13][l], w[26][l]);
-  }
-  LOOP {
-    const double a39 = s1;
-    w[27][l] = a39;
-  }
-  LOOP {
-    w[28][l] = cos(w[27][l]);
-  }
-  LOOP {
-    const double a41 = w[26][l] * w[28][l];
+    const double a41 = w[26][l] * u40;
     const double a42 = a41 * w[21][l];
     w[29][l] = a42;
-    const double a43 = -0.75;
-    w[30][l] = a43;
   }
   LOOP {
-    w[30][l] = pow(w[13][l], w[30][l]);
+    w[30][l] = pow(w[13][l], u43);
   }
   LOOP {
     const double a45 = w[30][l] * w[22][l];
     w[31][l] = a45;
-  }
-  LOOP {
-    w[27][l] = sin(w[27][l]);
-  }
-  LOOP {
-    const double a47 = w[31][l] * w[27][l];
+    const double a47 = a45 * u46;
     const double a48 = w[14][l] + a47;
     w[32][l] = a48;
     const double a49 = a48 * w[21][l];
@@ -6921,20 +6947,18 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[11][l] = a55;
     const double a56 = w[18][l] * w[7][l];
     w[33][l] = a56;
-    const double a57 = w[26][l] * w[28][l];
+    const double a57 = w[26][l] * u40;
     w[34][l] = a57;
     const double a58 = w[15][l] * a57;
     const double a59 = w[15][l] * a48;
     const double a60 = a58 - a59;
     w[35][l] = a60;
-    const double a61 = -1.25;
-    w[36][l] = a61;
   }
   LOOP {
-    w[36][l] = pow(w[13][l], w[36][l]);
+    w[36][l] = pow(w[13][l], u61);
   }
   LOOP {
-    const double a63 = w[28][l] * w[36][l];
+    const double a63 = u40 * w[36][l];
     const double a64 = a63 * w[21][l];
     w[37][l] = a64;
     const double a65 = w[25][l] * w[25][l];
@@ -6944,29 +6968,25 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[39][l] = a67;
     const double a68 = w[15][l] * w[21][l];
     w[40][l] = a68;
-    const double a69 = w[0][l] * a68;
+    const double a69 = u0 * a68;
     const double a70 = a67 + a69;
     const double a71 = a64 * a70;
     w[41][l] = a71;
-    const double a72 = w[30][l] * w[27][l];
+    const double a72 = w[30][l] * u46;
     w[42][l] = a72;
     const double a73 = 2.0 * a72;
     const double a74 = a73 * a68;
     w[43][l] = a74;
-    const double a75 = w[27][l] * w[22][l];
+    const double a75 = u46 * w[22][l];
     w[22][l] = a75;
-    const double a76 = -1.75;
-    w[44][l] = a76;
   }
   LOOP {
-    w[13][l] = pow(w[13][l], w[44][l]);
+    w[13][l] = pow(w[13][l], u76);
   }
   LOOP {
     const double a78 = w[22][l] * w[13][l];
-    const double a79 = 3.0;
-    const double a80 = a79 * w[39][l];
-    const double a81 = 1.5;
-    const double a82 = a81 * w[40][l];
+    const double a80 = u79 * w[39][l];
+    const double a82 = u81 * w[40][l];
     const double a83 = a80 + a82;
     const double a84 = a78 * a83;
     const double a85 = w[43][l] - a84;
@@ -6977,19 +6997,19 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a90 = w[33][l] * a89;
     const double a91 = w[15][l] * w[7][l];
     const double a92 = 2.0 * w[30][l];
-    const double a93 = w[18][l] * w[27][l];
+    const double a93 = w[18][l] * u46;
     const double a94 = a92 * a93;
     const double a95 = a94 * w[21][l];
     const double a96 = w[18][l] * w[21][l];
-    const double a97 = a81 * a96;
+    const double a97 = u81 * a96;
     const double a98 = w[15][l] * w[38][l];
-    const double a99 = a79 * a98;
+    const double a99 = u79 * a98;
     const double a100 = a97 - a99;
     const double a101 = a78 * a100;
     const double a102 = a95 - a101;
     const double a103 = a102 * w[21][l];
-    const double a104 = w[28][l] * w[36][l];
-    const double a105 = w[0][l] * a96;
+    const double a104 = u40 * w[36][l];
+    const double a105 = u0 * a96;
     const double a106 = a105 - a98;
     const double a107 = w[21][l] * a106;
     const double a108 = a104 * a107;
@@ -7009,40 +7029,37 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a122 = a120 + a121;
     const double a123 = w[21][l] * a122;
     const double a124 = a123 * w[42][l];
-    const double a125 = w[4][l] + a124;
+    const double a125 = u5 + a124;
     const double a126 = w[14][l] * w[14][l];
     const double a127 = a126 * w[14][l];
-    const double a128 = a79 * a127;
-    const double a129 = 0.75;
-    const double a130 = 4.0;
-    const double a131 = a130 * w[18][l];
+    const double a128 = u79 * a127;
+    const double a131 = u130 * w[18][l];
     const double a132 = a131 * w[19][l];
-    const double a133 = a130 * w[17][l];
+    const double a133 = u130 * w[17][l];
     const double a134 = a132 - a133;
     const double a135 = w[38][l] * a134;
-    const double a136 = a129 * a135;
+    const double a136 = u129 * a135;
     const double a137 = a128 + a136;
-    const double a138 = a129 * a123;
+    const double a138 = u129 * a123;
     const double a139 = a137 + a138;
     const double a140 = a78 * a139;
     const double a141 = a125 - a140;
     const double a142 = a141 * w[21][l];
     const double a143 = a119 - a142;
     const double a144 = a118 + a143;
-    const double a145 = 0.25;
-    const double a146 = a145 * a135;
+    const double a146 = u145 * a135;
     const double a147 = a127 + a146;
-    const double a148 = a145 * a123;
+    const double a148 = u145 * a123;
     const double a149 = a147 + a148;
     const double a150 = w[37][l] * a149;
     const double a151 = a144 - a150;
     const double a152 = w[10][l] * a151;
     const double a153 = a116 + a152;
-    const double a154 = w[30][l] * w[28][l];
+    const double a154 = w[30][l] * u40;
     const double a155 = w[21][l] * w[21][l];
     const double a156 = a155 * w[21][l];
     const double a157 = a154 * a156;
-    const double a158 = w[26][l] * w[27][l];
+    const double a158 = w[26][l] * u46;
     const double a159 = a158 * w[21][l];
     const double a160 = a157 + a159;
     const double a161 = a153 - a160;
@@ -7059,7 +7076,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a169 = a85 * w[33][l];
     const double a170 = a168 + a169;
     const double a171 = a167 - a170;
-    const double a172 = w[31][l] * w[28][l];
+    const double a172 = w[31][l] * u40;
     const double a173 = a171 - a172;
     w[39][l] = a173;
     const double a174 = a166 * a173;
@@ -7072,7 +7089,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[8][l] = exp(w[8][l]);
   }
   LOOP {
-    const double a179 = w[4][l] + w[8][l];
+    const double a179 = u5 + w[8][l];
     w[8][l] = a179;
     const double a180 = w[3][l] / a179;
     const double a181 = w[2][l] + a180;
@@ -7112,7 +7129,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[43][l] = exp(w[43][l]);
   }
   LOOP {
-    const double a204 = w[4][l] + w[43][l];
+    const double a204 = u5 + w[43][l];
     w[43][l] = a204;
     const double a205 = w[31][l] / a204;
     w[44][l] = a205;
@@ -7151,7 +7168,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[22][l] = exp(w[22][l]);
   }
   LOOP {
-    const double a228 = w[4][l] + w[22][l];
+    const double a228 = u5 + w[22][l];
     w[22][l] = a228;
     const double a229 = w[25][l] / a228;
     const double a230 = w[44][l] + a229;
@@ -7192,7 +7209,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[47][l] = exp(w[47][l]);
   }
   LOOP {
-    const double a254 = w[4][l] + w[47][l];
+    const double a254 = u5 + w[47][l];
     w[47][l] = a254;
     const double a255 = w[44][l] / a254;
     w[51][l] = a255;
@@ -7231,7 +7248,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[57][l] = exp(w[57][l]);
   }
   LOOP {
-    const double a278 = w[4][l] + w[57][l];
+    const double a278 = u5 + w[57][l];
     w[57][l] = a278;
     const double a279 = w[54][l] / a278;
     const double a280 = w[51][l] + a279;
@@ -7271,7 +7288,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[66][l] = exp(w[66][l]);
   }
   LOOP {
-    const double a303 = w[4][l] + w[66][l];
+    const double a303 = u5 + w[66][l];
     w[66][l] = a303;
     const double a304 = w[61][l] / a303;
     w[70][l] = a304;
@@ -7310,7 +7327,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[76][l] = exp(w[76][l]);
   }
   LOOP {
-    const double a327 = w[4][l] + w[76][l];
+    const double a327 = u5 + w[76][l];
     w[76][l] = a327;
     const double a328 = w[73][l] / a327;
     const double a329 = w[70][l] + a328;
@@ -7352,7 +7369,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[83][l] = exp(w[83][l]);
   }
   LOOP {
-    const double a354 = w[4][l] + w[83][l];
+    const double a354 = u5 + w[83][l];
     w[83][l] = a354;
     const double a355 = w[51][l] / a354;
     w[87][l] = a355;
@@ -7391,7 +7408,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[93][l] = exp(w[93][l]);
   }
   LOOP {
-    const double a378 = w[4][l] + w[93][l];
+    const double a378 = u5 + w[93][l];
     w[93][l] = a378;
     const double a379 = w[90][l] / a378;
     const double a380 = w[87][l] + a379;
@@ -7431,7 +7448,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[102][l] = exp(w[102][l]);
   }
   LOOP {
-    const double a403 = w[4][l] + w[102][l];
+    const double a403 = u5 + w[102][l];
     w[4][l] = a403;
     const double a404 = w[97][l] / a403;
     const double a405 = w[87][l] + a404;
@@ -7463,6 +7480,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a419 = a418 * w[7][l];
     const double a420 = a417 + a419;
     const double a421 = p[21 * ld + l];
+    w[110][l] = a421;
     const double a422 = a421 * w[106][l];
     w[112][l] = a422;
     const double a423 = w[32][l] * w[32][l];
@@ -7484,10 +7502,11 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a436 = a434 * a435;
     const double a437 = a432 + a436;
     const double a438 = a427 + a437;
+    w[30][l] = a438;
     const double a439 = p[7 * ld + l];
-    const double a440 = 1e-24;
+    w[113][l] = a439;
     const double a441 = w[28][l] * w[28][l];
-    const double a442 = a440 + a441;
+    const double a442 = u440 + a441;
     const double a443 = w[34][l] * w[34][l];
     const double a444 = w[40][l] * w[40][l];
     const double a445 = a443 + a444;
@@ -7628,19 +7647,23 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a580 = a576 + a579;
     const double a581 = a573 + a580;
     const double a582 = x[7 * ld + l];
+    w[99][l] = a582;
     const double a583 = a582 * a582;
     const double a584 = w[3][l] * w[3][l];
     const double a585 = a583 + a584;
     const double a586 = x[27 * ld + l];
+    w[3][l] = a586;
     const double a587 = a586 * a586;
     const double a588 = w[31][l] * w[31][l];
     const double a589 = a587 + a588;
     const double a590 = a585 + a589;
     const double a591 = x[9 * ld + l];
+    w[2][l] = a591;
     const double a592 = a591 * a591;
     const double a593 = w[25][l] * w[25][l];
     const double a594 = a592 + a593;
     const double a595 = x[11 * ld + l];
+    w[25][l] = a595;
     const double a596 = a595 * a595;
     const double a597 = w[44][l] * w[44][l];
     const double a598 = a596 + a597;
@@ -7648,77 +7671,88 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a600 = a590 + a599;
     const double a601 = a581 + a600;
     const double a602 = x[13 * ld + l];
+    w[21][l] = a602;
     const double a603 = a602 * a602;
     const double a604 = w[54][l] * w[54][l];
     const double a605 = a603 + a604;
     const double a606 = x[15 * ld + l];
+    w[54][l] = a606;
     const double a607 = a606 * a606;
     const double a608 = w[61][l] * w[61][l];
     const double a609 = a607 + a608;
     const double a610 = a605 + a609;
     const double a611 = x[17 * ld + l];
+    w[108][l] = a611;
     const double a612 = a611 * a611;
     const double a613 = w[73][l] * w[73][l];
     const double a614 = a612 + a613;
     const double a615 = x[19 * ld + l];
+    w[73][l] = a615;
     const double a616 = a615 * a615;
     const double a617 = w[51][l] * w[51][l];
     const double a618 = a616 + a617;
     const double a619 = a614 + a618;
     const double a620 = a610 + a619;
     const double a621 = x[21 * ld + l];
+    w[61][l] = a621;
     const double a622 = a621 * a621;
     const double a623 = w[90][l] * w[90][l];
     const double a624 = a622 + a623;
     const double a625 = x[23 * ld + l];
+    w[90][l] = a625;
     const double a626 = a625 * a625;
     const double a627 = w[97][l] * w[97][l];
     const double a628 = a626 + a627;
     const double a629 = a624 + a628;
     const double a630 = x[25 * ld + l];
+    w[51][l] = a630;
     const double a631 = a630 * a630;
     const double a632 = a629 + a631;
     const double a633 = a620 + a632;
     const double a634 = a601 + a633;
     const double a635 = a566 + a634;
-    const double a636 = sqrt(a635);
-    w[35][l] = a636;
+    w[35][l] = a635;
+  }
+  LOOP {
+    w[35][l] = sqrt(w[35][l]);
+  }
+  LOOP {
     const double a637 = p[8 * ld + l];
-    const double a638 = a636 + a637;
-    const double a639 = a439 * a638;
+    const double a638 = w[35][l] + a637;
+    const double a639 = w[113][l] * a638;
     w[113][l] = a639;
-    const double a640 = a639 * a428;
-    const double a641 = a428 + a640;
+    const double a640 = a639 * w[7][l];
+    const double a641 = w[7][l] + a640;
     const double a642 = p[16 * ld + l];
     w[31][l] = a642;
     const double a643 = a641 * a642;
-    const double a644 = a438 + a643;
+    const double a644 = w[30][l] + a643;
     const double a645 = w[1][l] * a644;
     w[30][l] = a645;
-    const double a646 = a586 / w[8][l];
-    const double a647 = a582 + a646;
-    const double a648 = a591 / w[43][l];
-    const double a649 = a595 / w[22][l];
+    const double a646 = w[3][l] / w[8][l];
+    const double a647 = w[99][l] + a646;
+    const double a648 = w[2][l] / w[43][l];
+    const double a649 = w[25][l] / w[22][l];
     const double a650 = a648 + a649;
     const double a651 = a647 + a650;
-    const double a652 = a602 / w[47][l];
-    const double a653 = a606 / w[57][l];
+    const double a652 = w[21][l] / w[47][l];
+    const double a653 = w[54][l] / w[57][l];
     const double a654 = a652 + a653;
-    const double a655 = a611 / w[66][l];
-    const double a656 = a615 / w[76][l];
+    const double a655 = w[108][l] / w[66][l];
+    const double a656 = w[73][l] / w[76][l];
     const double a657 = a655 + a656;
     const double a658 = a654 + a657;
     const double a659 = a651 + a658;
-    const double a660 = a621 / w[83][l];
-    const double a661 = a625 / w[93][l];
+    const double a660 = w[61][l] / w[83][l];
+    const double a661 = w[90][l] / w[93][l];
     const double a662 = a660 + a661;
-    const double a663 = a630 / w[4][l];
+    const double a663 = w[51][l] / w[4][l];
     const double a664 = a662 + a663;
     const double a665 = a659 + a664;
     const double a666 = a665 * w[87][l];
     w[99][l] = a666;
     const double a667 = p[18 * ld + l];
-    const double a668 = a421 * a421;
+    const double a668 = w[110][l] * w[110][l];
     const double a669 = w[106][l] * a668;
     const double a670 = a667 + a669;
     const double a671 = w[39][l] * a670;
@@ -7780,9 +7814,9 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a720 = -w[32][l];
     o[8 * ldo + l] = a720;
     const double a722 = w[14][l] * w[14][l];
-    const double a723 = w[0][l] * a722;
+    const double a723 = u0 * a722;
     const double a724 = p[1 * ld + l];
-    const double a725 = w[0][l] * a724;
+    const double a725 = u0 * a724;
     const double a726 = a708 * a708;
     const double a727 = a711 * a711;
     const double a728 = a726 + a727;
@@ -7790,8 +7824,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a730 = a723 + a729;
     o[9 * ldo + l] = a730;
     o[10 * ldo + l] = w[35][l];
-    const double a733 = 0.0;
-    o[11 * ldo + l] = a733;
+    o[11 * ldo + l] = u733;
   }
 }
 #undef NL
@@ -7803,14 +7836,40 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
   double w[537][NL];
   int l;
   LOOP { int j; for (j = 0; j < 98; ++j) o[j * ldo + l] = 0.0; }
+  const double u1 = s2;
+  const double u2 = 6.0;
+  const double u3 = u1 / u2;
+  const double u9 = 2.0;
+  const double u10 = u1 / u9;
+  const double u11 = 0.5;
+  const double u18 = 1.0000000000000003e-36;
+  const double u37 = -0.25;
+  const double u39 = s1;
+  const double u40 = cos(u39);
+  const double u43 = sin(u39);
+  const double u44 = -0.75;
+  const double u54 = 1e-24;
+  const double u69 = 1.0;
+  const double u84 = -1.25;
+  const double u97 = -1.75;
+  const double u100 = 3.0;
+  const double u102 = 1.5;
+  const double u113 = 2.0 * u43;
+  const double u147 = 0.75;
+  const double u148 = 4.0;
+  const double u163 = 0.25;
+  const double u817 = u39 + u10;
+  const double u818 = cos(u817);
+  const double u821 = sin(u817);
+  const double u867 = 2.0 * u821;
+  const double u3059 = u1 / u100;
+  const double u3166 = u39 + u1;
+  const double u3167 = cos(u3166);
+  const double u3170 = sin(u3166);
+  const double u3214 = 2.0 * u3170;
   LOOP {
     const double a0 = x[0 * ld + l];
     w[0][l] = a0;
-    const double a1 = s2;
-    w[1][l] = a1;
-    const double a2 = 6.0;
-    const double a3 = a1 / a2;
-    w[2][l] = a3;
     const double a4 = x[2 * ld + l];
     w[3][l] = a4;
   }
@@ -7824,13 +7883,8 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[6][l] = a7;
     const double a8 = x[4 * ld + l];
     w[7][l] = a8;
-    const double a9 = 2.0;
-    const double a10 = w[1][l] / a9;
-    w[8][l] = a10;
-    const double a11 = 0.5;
-    w[9][l] = a11;
     const double a12 = p[25 * ld + l];
-    const double a13 = a11 * a12;
+    const double a13 = u11 * a12;
     w[10][l] = a13;
     const double a14 = x[6 * ld + l];
     w[11][l] = a14;
@@ -7839,8 +7893,6 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a16 = p[9 * ld + l];
     const double a17 = a15 * a16;
     w[13][l] = a17;
-    const double a18 = 1.0000000000000003e-36;
-    w[14][l] = a18;
   }
   LOOP {
     w[15][l] = sin(w[3][l]);
@@ -7874,42 +7926,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[24][l] = a35;
   }
   LOOP {
-    w[24][l] = fmax(w[14][l], w[24][l]);
+    w[24][l] = fmax(u18, w[24][l]);
   }
   LOOP {
-    const double a37 = -0.25;
-    w[26][l] = a37;
+    w[27][l] = pow(w[24][l], u37);
   }
   LOOP {
-    w[27][l] = pow(w[24][l], w[26][l]);
-  }
-  LOOP {
-    const double a39 = s1;
-    w[28][l] = a39;
-  }
-  LOOP {
-    w[29][l] = cos(w[28][l]);
-  }
-  LOOP {
-    const double a41 = w[27][l] * w[29][l];
+    const double a41 = w[27][l] * u40;
     w[30][l] = a41;
     const double a42 = a41 * w[18][l];
     w[31][l] = a42;
   }
   LOOP {
-    w[32][l] = sin(w[28][l]);
-  }
-  LOOP {
-    const double a44 = -0.75;
-    w[33][l] = a44;
-  }
-  LOOP {
-    w[34][l] = pow(w[24][l], w[33][l]);
+    w[34][l] = pow(w[24][l], u44);
   }
   LOOP {
     const double a46 = w[34][l] * w[19][l];
     w[35][l] = a46;
-    const double a47 = w[32][l] * a46;
+    const double a47 = u43 * a46;
     const double a48 = w[3][l] + a47;
     w[36][l] = a48;
     const double a49 = a48 * w[18][l];
@@ -7919,31 +7953,33 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a52 = a51 - w[5][l];
     w[37][l] = a52;
     const double a53 = w[13][l] * a52;
-    const double a54 = 1e-24;
-    w[39][l] = a54;
+    w[38][l] = a53;
     const double a55 = a52 * a52;
-    const double a56 = a54 + a55;
+    const double a56 = u54 + a55;
     const double a57 = a48 + w[7][l];
     w[41][l] = a57;
     const double a58 = a57 * a57;
     const double a59 = a56 + a58;
-    const double a60 = sqrt(a59);
+    w[40][l] = a59;
+  }
+  LOOP {
+    w[40][l] = sqrt(w[40][l]);
+  }
+  LOOP {
     const double a61 = p[6 * ld + l];
     w[42][l] = a61;
-    const double a62 = a60 * a61;
+    const double a62 = w[40][l] * a61;
     w[40][l] = a62;
     const double a63 = w[13][l] * a62;
     w[43][l] = a63;
     const double a64 = a63 * w[11][l];
-    const double a65 = a53 - a64;
+    const double a65 = w[38][l] - a64;
     w[38][l] = a65;
-    const double a66 = w[8][l] * a65;
+    const double a66 = u10 * a65;
     const double a67 = w[11][l] + a66;
     w[44][l] = a67;
     const double a68 = x[26 * ld + l];
     w[45][l] = a68;
-    const double a69 = 1.0;
-    w[46][l] = a69;
     const double a70 = x[37 * ld + l];
     w[47][l] = a70;
     const double a71 = x[47 * ld + l];
@@ -7955,24 +7991,22 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a75 = a74 * w[7][l];
     const double a76 = x[67 * ld + l];
     w[52][l] = a76;
-    const double a77 = a76 * a51;
+    const double a77 = a76 * w[31][l];
     const double a78 = a75 + a77;
     const double a79 = a73 + a78;
     w[49][l] = a79;
     const double a80 = x[87 * ld + l];
     w[51][l] = a80;
     const double a81 = w[15][l] * w[30][l];
-    const double a82 = w[15][l] * a48;
+    const double a82 = w[15][l] * w[36][l];
     const double a83 = a81 - a82;
     w[53][l] = a83;
-    const double a84 = -1.25;
-    w[54][l] = a84;
   }
   LOOP {
-    w[55][l] = pow(w[24][l], w[54][l]);
+    w[55][l] = pow(w[24][l], u84);
   }
   LOOP {
-    const double a86 = w[29][l] * w[55][l];
+    const double a86 = u40 * w[55][l];
     w[55][l] = a86;
     const double a87 = a86 * w[18][l];
     w[56][l] = a87;
@@ -7980,31 +8014,25 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[57][l] = a88;
     const double a89 = w[15][l] * w[18][l];
     w[58][l] = a89;
-    const double a90 = w[9][l] * a89;
+    const double a90 = u11 * a89;
     const double a91 = a88 + a90;
     const double a92 = a87 * a91;
     w[59][l] = a92;
-    const double a93 = w[32][l] * w[34][l];
+    const double a93 = u43 * w[34][l];
     w[60][l] = a93;
     const double a94 = 2.0 * a93;
     const double a95 = a94 * a89;
     w[61][l] = a95;
-    const double a96 = w[32][l] * w[19][l];
+    const double a96 = u43 * w[19][l];
     w[62][l] = a96;
-    const double a97 = -1.75;
-    w[63][l] = a97;
   }
   LOOP {
-    w[24][l] = pow(w[24][l], w[63][l]);
+    w[24][l] = pow(w[24][l], u97);
   }
   LOOP {
     const double a99 = w[62][l] * w[24][l];
-    const double a100 = 3.0;
-    w[24][l] = a100;
-    const double a101 = a100 * w[57][l];
-    const double a102 = 1.5;
-    w[64][l] = a102;
-    const double a103 = a102 * w[58][l];
+    const double a101 = u100 * w[57][l];
+    const double a103 = u102 * w[58][l];
     const double a104 = a101 + a103;
     const double a105 = a99 * a104;
     const double a106 = w[61][l] - a105;
@@ -8015,19 +8043,18 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a111 = w[6][l] * a110;
     const double a112 = w[15][l] * w[5][l];
     w[59][l] = a112;
-    const double a113 = 2.0 * w[32][l];
     const double a114 = w[34][l] * w[4][l];
-    const double a115 = a113 * a114;
+    const double a115 = u113 * a114;
     const double a116 = a115 * w[18][l];
     const double a117 = w[4][l] * w[18][l];
-    const double a118 = a102 * a117;
+    const double a118 = u102 * a117;
     const double a119 = w[15][l] * w[23][l];
-    const double a120 = a100 * a119;
+    const double a120 = u100 * a119;
     const double a121 = a118 - a120;
     const double a122 = a99 * a121;
     const double a123 = a116 - a122;
     const double a124 = a123 * w[18][l];
-    const double a125 = w[9][l] * a117;
+    const double a125 = u11 * a117;
     const double a126 = a125 - a119;
     const double a127 = w[18][l] * a126;
     const double a128 = w[55][l] * a127;
@@ -8047,39 +8074,33 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a142 = a140 + a141;
     const double a143 = w[18][l] * a142;
     const double a144 = a143 * w[60][l];
-    const double a145 = w[46][l] + a144;
-    const double a146 = a100 * w[25][l];
-    const double a147 = 0.75;
-    w[22][l] = a147;
-    const double a148 = 4.0;
-    w[15][l] = a148;
-    const double a149 = a148 * w[4][l];
+    const double a145 = u69 + a144;
+    const double a146 = u100 * w[25][l];
+    const double a149 = u148 * w[4][l];
     const double a150 = a149 * w[17][l];
-    const double a151 = a148 * w[16][l];
+    const double a151 = u148 * w[16][l];
     const double a152 = a150 - a151;
     const double a153 = w[23][l] * a152;
-    const double a154 = a147 * a153;
+    const double a154 = u147 * a153;
     const double a155 = a146 + a154;
-    const double a156 = a147 * a143;
+    const double a156 = u147 * a143;
     const double a157 = a155 + a156;
     const double a158 = a99 * a157;
     const double a159 = a145 - a158;
     const double a160 = a159 * w[18][l];
     const double a161 = a139 - a160;
     const double a162 = a138 + a161;
-    const double a163 = 0.25;
-    w[30][l] = a163;
-    const double a164 = a163 * a153;
+    const double a164 = u163 * a153;
     const double a165 = w[25][l] + a164;
-    const double a166 = a163 * a143;
+    const double a166 = u163 * a143;
     const double a167 = a165 + a166;
     const double a168 = w[56][l] * a167;
     const double a169 = a162 - a168;
     const double a170 = w[7][l] * a169;
     const double a171 = a136 + a170;
-    const double a172 = w[32][l] * w[27][l];
+    const double a172 = u43 * w[27][l];
     const double a173 = a172 * w[18][l];
-    const double a174 = w[34][l] * w[29][l];
+    const double a174 = w[34][l] * u40;
     const double a175 = w[19][l] * w[18][l];
     const double a176 = a174 * a175;
     const double a177 = a173 + a176;
@@ -8097,7 +8118,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a186 = a106 * w[6][l];
     const double a187 = a185 + a186;
     const double a188 = a184 - a187;
-    const double a189 = w[35][l] * w[29][l];
+    const double a189 = w[35][l] * u40;
     const double a190 = a188 - a189;
     w[57][l] = a190;
     const double a191 = a183 * a190;
@@ -8111,10 +8132,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[32][l] = exp(w[32][l]);
   }
   LOOP {
-    const double a196 = w[46][l] + w[32][l];
+    const double a196 = u69 + w[32][l];
     w[32][l] = a196;
     const double a197 = 1.0 / a196;
-    const double a198 = w[46][l] - a197;
+    const double a198 = u69 - a197;
     const double a199 = a198 / a196;
     const double a200 = w[49][l] * a199;
     const double a201 = a197 - a200;
@@ -8124,7 +8145,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a204 = w[43][l] * w[45][l];
     const double a205 = a203 - a204;
     w[49][l] = a205;
-    const double a206 = w[8][l] * a205;
+    const double a206 = u10 * a205;
     const double a207 = w[45][l] + a206;
     w[60][l] = a207;
     const double a208 = p[10 * ld + l];
@@ -8143,7 +8164,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a217 = a216 * w[47][l];
     const double a218 = a215 - a217;
     w[18][l] = a218;
-    const double a219 = w[8][l] * a218;
+    const double a219 = u10 * a218;
     const double a220 = w[47][l] + a219;
     w[65][l] = a220;
     const double a221 = a209 * w[5][l];
@@ -8152,7 +8173,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a223 = a216 * w[48][l];
     const double a224 = a222 - a223;
     w[25][l] = a224;
-    const double a225 = w[8][l] * a224;
+    const double a225 = u10 * a224;
     const double a226 = w[48][l] + a225;
     w[20][l] = a226;
     const double a227 = w[45][l] / a196;
@@ -8194,7 +8215,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[67][l] = exp(w[67][l]);
   }
   LOOP {
-    const double a251 = w[46][l] + w[67][l];
+    const double a251 = u69 + w[67][l];
     w[67][l] = a251;
     const double a252 = w[62][l] / a251;
     w[70][l] = a252;
@@ -8234,7 +8255,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[78][l] = exp(w[78][l]);
   }
   LOOP {
-    const double a275 = w[46][l] + w[78][l];
+    const double a275 = u69 + w[78][l];
     w[78][l] = a275;
     const double a276 = w[71][l] / a275;
     const double a277 = w[70][l] + a276;
@@ -8276,7 +8297,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[87][l] = exp(w[87][l]);
   }
   LOOP {
-    const double a301 = w[46][l] + w[87][l];
+    const double a301 = u69 + w[87][l];
     w[87][l] = a301;
     const double a302 = w[70][l] / a301;
     w[90][l] = a302;
@@ -8316,7 +8337,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[98][l] = exp(w[98][l]);
   }
   LOOP {
-    const double a325 = w[46][l] + w[98][l];
+    const double a325 = u69 + w[98][l];
     w[98][l] = a325;
     const double a326 = w[91][l] / a325;
     const double a327 = w[90][l] + a326;
@@ -8357,7 +8378,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[108][l] = exp(w[108][l]);
   }
   LOOP {
-    const double a350 = w[46][l] + w[108][l];
+    const double a350 = u69 + w[108][l];
     w[108][l] = a350;
     const double a351 = w[101][l] / a350;
     w[111][l] = a351;
@@ -8397,7 +8418,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[119][l] = exp(w[119][l]);
   }
   LOOP {
-    const double a374 = w[46][l] + w[119][l];
+    const double a374 = u69 + w[119][l];
     w[119][l] = a374;
     const double a375 = w[112][l] / a374;
     const double a376 = w[111][l] + a375;
@@ -8440,7 +8461,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[127][l] = exp(w[127][l]);
   }
   LOOP {
-    const double a401 = w[46][l] + w[127][l];
+    const double a401 = u69 + w[127][l];
     w[127][l] = a401;
     const double a402 = w[90][l] / a401;
     w[130][l] = a402;
@@ -8480,7 +8501,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[138][l] = exp(w[138][l]);
   }
   LOOP {
-    const double a425 = w[46][l] + w[138][l];
+    const double a425 = u69 + w[138][l];
     w[138][l] = a425;
     const double a426 = w[131][l] / a425;
     const double a427 = w[130][l] + a426;
@@ -8521,7 +8542,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[148][l] = exp(w[148][l]);
   }
   LOOP {
-    const double a450 = w[46][l] + w[148][l];
+    const double a450 = u69 + w[148][l];
     w[148][l] = a450;
     const double a451 = w[141][l] / a450;
     const double a452 = w[130][l] + a451;
@@ -8574,10 +8595,11 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a481 = a479 * a480;
     const double a482 = a477 + a481;
     const double a483 = a473 + a482;
+    w[23][l] = a483;
     const double a484 = p[7 * ld + l];
     w[159][l] = a484;
     const double a485 = w[21][l] * w[21][l];
-    const double a486 = w[39][l] + a485;
+    const double a486 = u54 + a485;
     const double a487 = w[72][l] * w[72][l];
     const double a488 = w[81][l] * w[81][l];
     const double a489 = a487 + a488;
@@ -8780,38 +8802,43 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a676 = a663 + a675;
     const double a677 = a644 + a676;
     const double a678 = a610 + a677;
-    const double a679 = sqrt(a678);
+    w[162][l] = a678;
+  }
+  LOOP {
+    w[162][l] = sqrt(w[162][l]);
+  }
+  LOOP {
     const double a680 = p[8 * ld + l];
     w[164][l] = a680;
-    const double a681 = a679 + a680;
-    const double a682 = a484 * a681;
+    const double a681 = w[162][l] + a680;
+    const double a682 = w[159][l] * a681;
     w[162][l] = a682;
     const double a683 = a682 * w[37][l];
     const double a684 = w[37][l] + a683;
     const double a685 = p[16 * ld + l];
     w[174][l] = a685;
     const double a686 = a684 * a685;
-    const double a687 = a483 + a686;
+    const double a687 = w[23][l] + a686;
     const double a688 = w[10][l] * a687;
     w[23][l] = a688;
     const double a689 = w[27][l] / w[32][l];
-    const double a690 = a626 + a689;
-    const double a691 = a634 / w[67][l];
-    const double a692 = a638 / w[78][l];
+    const double a690 = w[165][l] + a689;
+    const double a691 = w[167][l] / w[67][l];
+    const double a692 = w[169][l] / w[78][l];
     const double a693 = a691 + a692;
     const double a694 = a690 + a693;
-    const double a695 = a645 / w[87][l];
-    const double a696 = a649 / w[98][l];
+    const double a695 = w[166][l] / w[87][l];
+    const double a696 = w[170][l] / w[98][l];
     const double a697 = a695 + a696;
-    const double a698 = a654 / w[108][l];
-    const double a699 = a658 / w[119][l];
+    const double a698 = w[171][l] / w[108][l];
+    const double a699 = w[173][l] / w[119][l];
     const double a700 = a698 + a699;
     const double a701 = a697 + a700;
     const double a702 = a694 + a701;
-    const double a703 = a664 / w[127][l];
-    const double a704 = a668 / w[138][l];
+    const double a703 = w[172][l] / w[127][l];
+    const double a704 = w[175][l] / w[138][l];
     const double a705 = a703 + a704;
-    const double a706 = a673 / w[148][l];
+    const double a706 = w[176][l] / w[148][l];
     const double a707 = a705 + a706;
     const double a708 = a702 + a707;
     const double a709 = a708 * w[12][l];
@@ -8878,7 +8905,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[32][l] = a752;
     const double a753 = p[33 * ld + l];
     w[184][l] = a753;
-    const double a754 = a753 * w[28][l];
+    const double a754 = a753 * u39;
     w[185][l] = a754;
   }
   LOOP {
@@ -8890,7 +8917,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a758 = w[183][l] - a757;
     const double a759 = a758 / w[155][l];
     w[183][l] = a759;
-    const double a760 = w[8][l] * a759;
+    const double a760 = u10 * a759;
     const double a761 = w[5][l] + a760;
     w[153][l] = a761;
     const double a762 = w[20][l] * a761;
@@ -8902,7 +8929,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a766 = w[40][l] * w[50][l];
     const double a767 = a765 - a766;
     w[188][l] = a767;
-    const double a768 = w[8][l] * a767;
+    const double a768 = u10 * a767;
     const double a769 = w[50][l] + a768;
     w[189][l] = a769;
     const double a770 = p[19 * ld + l];
@@ -8927,7 +8954,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a781 = w[23][l] - a780;
     const double a782 = a781 / w[179][l];
     w[23][l] = a782;
-    const double a783 = w[8][l] * a782;
+    const double a783 = u10 * a782;
     const double a784 = w[7][l] + a783;
     w[177][l] = a784;
     const double a785 = w[189][l] * a784;
@@ -8938,10 +8965,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a788 = w[40][l] * w[52][l];
     const double a789 = a787 - a788;
     w[191][l] = a789;
-    const double a790 = w[8][l] * a789;
+    const double a790 = u10 * a789;
     const double a791 = w[52][l] + a790;
     w[192][l] = a791;
-    const double a792 = w[8][l] * w[7][l];
+    const double a792 = u10 * w[7][l];
     const double a793 = w[3][l] + a792;
     w[193][l] = a793;
   }
@@ -8949,7 +8976,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[194][l] = sin(w[193][l]);
   }
   LOOP {
-    const double a795 = w[8][l] * w[6][l];
+    const double a795 = u10 * w[6][l];
     const double a796 = w[0][l] + a795;
     w[195][l] = a796;
     const double a797 = w[194][l] * a796;
@@ -8959,7 +8986,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[197][l] = cos(w[193][l]);
   }
   LOOP {
-    const double a799 = w[8][l] * w[59][l];
+    const double a799 = u10 * w[59][l];
     const double a800 = w[17][l] + a799;
     w[198][l] = a800;
     const double a801 = w[197][l] * a800;
@@ -8986,34 +9013,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[204][l] = a814;
   }
   LOOP {
-    w[204][l] = fmax(w[14][l], w[204][l]);
+    w[204][l] = fmax(u18, w[204][l]);
   }
   LOOP {
-    w[206][l] = pow(w[204][l], w[26][l]);
+    w[206][l] = pow(w[204][l], u37);
   }
   LOOP {
-    const double a817 = w[28][l] + w[8][l];
-    w[207][l] = a817;
-  }
-  LOOP {
-    w[208][l] = cos(w[207][l]);
-  }
-  LOOP {
-    const double a819 = w[206][l] * w[208][l];
+    const double a819 = w[206][l] * u818;
     w[209][l] = a819;
     const double a820 = a819 * w[199][l];
     w[210][l] = a820;
   }
   LOOP {
-    w[211][l] = sin(w[207][l]);
-  }
-  LOOP {
-    w[212][l] = pow(w[204][l], w[33][l]);
+    w[212][l] = pow(w[204][l], u44);
   }
   LOOP {
     const double a823 = w[212][l] * w[200][l];
     w[213][l] = a823;
-    const double a824 = w[211][l] * a823;
+    const double a824 = u821 * a823;
     const double a825 = w[193][l] + a824;
     w[193][l] = a825;
     const double a826 = a825 * w[199][l];
@@ -9030,7 +9047,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a834 = w[40][l] * w[51][l];
     const double a835 = a833 - a834;
     w[185][l] = a835;
-    const double a836 = w[8][l] * a835;
+    const double a836 = u10 * a835;
     const double a837 = w[51][l] + a836;
     w[214][l] = a837;
     const double a838 = w[197][l] * w[153][l];
@@ -9041,10 +9058,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[216][l] = a841;
   }
   LOOP {
-    w[217][l] = pow(w[204][l], w[54][l]);
+    w[217][l] = pow(w[204][l], u84);
   }
   LOOP {
-    const double a843 = w[208][l] * w[217][l];
+    const double a843 = u818 * w[217][l];
     w[217][l] = a843;
     const double a844 = a843 * w[199][l];
     w[218][l] = a844;
@@ -9052,25 +9069,25 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[219][l] = a845;
     const double a846 = w[194][l] * w[199][l];
     w[220][l] = a846;
-    const double a847 = w[9][l] * a846;
+    const double a847 = u11 * a846;
     const double a848 = a845 + a847;
     const double a849 = a844 * a848;
     w[221][l] = a849;
-    const double a850 = w[211][l] * w[212][l];
+    const double a850 = u821 * w[212][l];
     w[222][l] = a850;
     const double a851 = 2.0 * a850;
     const double a852 = a851 * a846;
     w[223][l] = a852;
-    const double a853 = w[211][l] * w[200][l];
+    const double a853 = u821 * w[200][l];
     w[224][l] = a853;
   }
   LOOP {
-    w[204][l] = pow(w[204][l], w[63][l]);
+    w[204][l] = pow(w[204][l], u97);
   }
   LOOP {
     const double a855 = w[224][l] * w[204][l];
-    const double a856 = w[24][l] * w[219][l];
-    const double a857 = w[64][l] * w[220][l];
+    const double a856 = u100 * w[219][l];
+    const double a857 = u102 * w[220][l];
     const double a858 = a856 + a857;
     const double a859 = a855 * a858;
     const double a860 = w[223][l] - a859;
@@ -9081,20 +9098,18 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a865 = w[215][l] * a864;
     const double a866 = w[194][l] * w[153][l];
     w[221][l] = a866;
-    const double a867 = 2.0 * w[211][l];
-    w[219][l] = a867;
     const double a868 = w[212][l] * w[197][l];
-    const double a869 = a867 * a868;
+    const double a869 = u867 * a868;
     const double a870 = a869 * w[199][l];
     const double a871 = w[197][l] * w[199][l];
-    const double a872 = w[64][l] * a871;
+    const double a872 = u102 * a871;
     const double a873 = w[194][l] * w[203][l];
-    const double a874 = w[24][l] * a873;
+    const double a874 = u100 * a873;
     const double a875 = a872 - a874;
     const double a876 = a855 * a875;
     const double a877 = a870 - a876;
     const double a878 = a877 * w[199][l];
-    const double a879 = w[9][l] * a871;
+    const double a879 = u11 * a871;
     const double a880 = a879 - a873;
     const double a881 = w[199][l] * a880;
     const double a882 = w[217][l] * a881;
@@ -9114,33 +9129,33 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a896 = a894 + a895;
     const double a897 = w[199][l] * a896;
     const double a898 = a897 * w[222][l];
-    const double a899 = w[46][l] + a898;
-    const double a900 = w[24][l] * w[205][l];
-    const double a901 = w[15][l] * w[197][l];
+    const double a899 = u69 + a898;
+    const double a900 = u100 * w[205][l];
+    const double a901 = u148 * w[197][l];
     const double a902 = a901 * w[198][l];
-    const double a903 = w[15][l] * w[196][l];
+    const double a903 = u148 * w[196][l];
     const double a904 = a902 - a903;
     const double a905 = w[203][l] * a904;
-    const double a906 = w[22][l] * a905;
+    const double a906 = u147 * a905;
     const double a907 = a900 + a906;
-    const double a908 = w[22][l] * a897;
+    const double a908 = u147 * a897;
     const double a909 = a907 + a908;
     const double a910 = a855 * a909;
     const double a911 = a899 - a910;
     const double a912 = a911 * w[199][l];
     const double a913 = a893 - a912;
     const double a914 = a892 + a913;
-    const double a915 = w[30][l] * a905;
+    const double a915 = u163 * a905;
     const double a916 = w[205][l] + a915;
-    const double a917 = w[30][l] * a897;
+    const double a917 = u163 * a897;
     const double a918 = a916 + a917;
     const double a919 = w[218][l] * a918;
     const double a920 = a914 - a919;
     const double a921 = w[177][l] * a920;
     const double a922 = a890 + a921;
-    const double a923 = w[211][l] * w[206][l];
+    const double a923 = u821 * w[206][l];
     const double a924 = a923 * w[199][l];
-    const double a925 = w[212][l] * w[208][l];
+    const double a925 = w[212][l] * u818;
     const double a926 = w[200][l] * w[199][l];
     const double a927 = a925 * a926;
     const double a928 = a924 + a927;
@@ -9153,7 +9168,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a933 = w[40][l] * w[34][l];
     const double a934 = a932 + a933;
     w[212][l] = a934;
-    const double a935 = w[8][l] * a934;
+    const double a935 = u10 * a934;
     const double a936 = w[34][l] - a935;
     w[200][l] = a936;
     const double a937 = a936 * w[193][l];
@@ -9164,7 +9179,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a941 = w[40][l] * w[19][l];
     const double a942 = a940 - a941;
     w[29][l] = a942;
-    const double a943 = w[8][l] * a942;
+    const double a943 = u10 * a942;
     const double a944 = w[19][l] + a943;
     w[199][l] = a944;
     const double a945 = a877 * a866;
@@ -9172,7 +9187,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a947 = a860 * w[215][l];
     const double a948 = a946 + a947;
     const double a949 = a945 - a948;
-    const double a950 = w[213][l] * w[208][l];
+    const double a950 = w[213][l] * u818;
     const double a951 = a949 - a950;
     w[220][l] = a951;
     const double a952 = a944 * a951;
@@ -9186,13 +9201,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[206][l] = exp(w[206][l]);
   }
   LOOP {
-    const double a957 = w[46][l] + w[206][l];
+    const double a957 = u69 + w[206][l];
     w[206][l] = a957;
     const double a958 = w[60][l] / a957;
     const double a959 = w[44][l] + a958;
     w[213][l] = a959;
     const double a960 = 1.0 / w[67][l];
-    const double a961 = w[46][l] - a960;
+    const double a961 = u69 - a960;
     const double a962 = a961 / w[67][l];
     const double a963 = w[16][l] * a962;
     const double a964 = a960 - a963;
@@ -9202,7 +9217,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a967 = w[43][l] * w[62][l];
     const double a968 = a966 - a967;
     w[16][l] = a968;
-    const double a969 = w[8][l] * a968;
+    const double a969 = u10 * a968;
     const double a970 = w[62][l] + a969;
     w[67][l] = a970;
     const double a971 = w[62][l] * w[37][l];
@@ -9213,14 +9228,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a976 = w[40][l] * w[21][l];
     const double a977 = a975 - a976;
     w[225][l] = a977;
-    const double a978 = w[8][l] * a977;
+    const double a978 = u10 * a977;
     const double a979 = w[21][l] + a978;
     w[218][l] = a979;
     const double a980 = w[56][l] * a974;
     const double a981 = w[40][l] * w[4][l];
     const double a982 = a980 - a981;
     w[205][l] = a982;
-    const double a983 = w[8][l] * a982;
+    const double a983 = u10 * a982;
     const double a984 = w[4][l] + a983;
     w[195][l] = a984;
     const double a985 = a984 * w[153][l];
@@ -9229,7 +9244,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a988 = w[40][l] * w[55][l];
     const double a989 = a987 - a988;
     w[209][l] = a989;
-    const double a990 = w[8][l] * a989;
+    const double a990 = u10 * a989;
     const double a991 = w[55][l] + a990;
     w[224][l] = a991;
     const double a992 = a991 * w[177][l];
@@ -9237,7 +9252,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a994 = w[40][l] * w[66][l];
     const double a995 = a993 - a994;
     w[197][l] = a995;
-    const double a996 = w[8][l] * a995;
+    const double a996 = u10 * a995;
     const double a997 = w[66][l] + a996;
     w[196][l] = a997;
     const double a998 = a997 * w[210][l];
@@ -9247,7 +9262,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1002 = w[40][l] * w[58][l];
     const double a1003 = a1001 - a1002;
     w[201][l] = a1003;
-    const double a1004 = w[8][l] * a1003;
+    const double a1004 = u10 * a1003;
     const double a1005 = w[58][l] + a1004;
     w[198][l] = a1005;
     const double a1006 = a1005 * w[216][l];
@@ -9255,7 +9270,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1008 = w[40][l] * w[68][l];
     const double a1009 = a1007 + a1008;
     w[194][l] = a1009;
-    const double a1010 = w[8][l] * a1009;
+    const double a1010 = u10 * a1009;
     const double a1011 = w[68][l] - a1010;
     w[217][l] = a1011;
     const double a1012 = a1011 * w[193][l];
@@ -9264,7 +9279,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1015 = w[40][l] * w[69][l];
     const double a1016 = a1014 - a1015;
     w[223][l] = a1016;
-    const double a1017 = w[8][l] * a1016;
+    const double a1017 = u10 * a1016;
     const double a1018 = w[69][l] + a1017;
     w[204][l] = a1018;
     const double a1019 = a1018 * w[220][l];
@@ -9278,12 +9293,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[202][l] = exp(w[202][l]);
   }
   LOOP {
-    const double a1024 = w[46][l] + w[202][l];
+    const double a1024 = u69 + w[202][l];
     w[202][l] = a1024;
     const double a1025 = w[67][l] / a1024;
     w[226][l] = a1025;
     const double a1026 = 1.0 / w[78][l];
-    const double a1027 = w[46][l] - a1026;
+    const double a1027 = u69 - a1026;
     const double a1028 = a1027 / w[78][l];
     const double a1029 = w[74][l] * a1028;
     const double a1030 = a1026 - a1029;
@@ -9293,7 +9308,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1033 = w[43][l] * w[71][l];
     const double a1034 = a1032 - a1033;
     w[74][l] = a1034;
-    const double a1035 = w[8][l] * a1034;
+    const double a1035 = u10 * a1034;
     const double a1036 = w[71][l] + a1035;
     w[78][l] = a1036;
     const double a1037 = w[71][l] * w[37][l];
@@ -9304,14 +9319,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1042 = w[40][l] * w[72][l];
     const double a1043 = a1041 - a1042;
     w[229][l] = a1043;
-    const double a1044 = w[8][l] * a1043;
+    const double a1044 = u10 * a1043;
     const double a1045 = w[72][l] + a1044;
     w[230][l] = a1045;
     const double a1046 = w[56][l] * a1040;
     const double a1047 = w[40][l] * w[73][l];
     const double a1048 = a1046 - a1047;
     w[231][l] = a1048;
-    const double a1049 = w[8][l] * a1048;
+    const double a1049 = u10 * a1048;
     const double a1050 = w[73][l] + a1049;
     w[232][l] = a1050;
     const double a1051 = a1050 * w[153][l];
@@ -9320,7 +9335,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1054 = w[40][l] * w[75][l];
     const double a1055 = a1053 - a1054;
     w[234][l] = a1055;
-    const double a1056 = w[8][l] * a1055;
+    const double a1056 = u10 * a1055;
     const double a1057 = w[75][l] + a1056;
     w[235][l] = a1057;
     const double a1058 = a1057 * w[177][l];
@@ -9328,7 +9343,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1060 = w[40][l] * w[77][l];
     const double a1061 = a1059 - a1060;
     w[237][l] = a1061;
-    const double a1062 = w[8][l] * a1061;
+    const double a1062 = u10 * a1061;
     const double a1063 = w[77][l] + a1062;
     w[238][l] = a1063;
     const double a1064 = a1063 * w[210][l];
@@ -9338,7 +9353,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1068 = w[40][l] * w[76][l];
     const double a1069 = a1067 - a1068;
     w[236][l] = a1069;
-    const double a1070 = w[8][l] * a1069;
+    const double a1070 = u10 * a1069;
     const double a1071 = w[76][l] + a1070;
     w[239][l] = a1071;
     const double a1072 = a1071 * w[216][l];
@@ -9346,7 +9361,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1074 = w[40][l] * w[79][l];
     const double a1075 = a1073 + a1074;
     w[241][l] = a1075;
-    const double a1076 = w[8][l] * a1075;
+    const double a1076 = u10 * a1075;
     const double a1077 = w[79][l] - a1076;
     w[242][l] = a1077;
     const double a1078 = a1077 * w[193][l];
@@ -9355,7 +9370,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1081 = w[40][l] * w[80][l];
     const double a1082 = a1080 - a1081;
     w[228][l] = a1082;
-    const double a1083 = w[8][l] * a1082;
+    const double a1083 = u10 * a1082;
     const double a1084 = w[80][l] + a1083;
     w[243][l] = a1084;
     const double a1085 = a1084 * w[220][l];
@@ -9369,14 +9384,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[240][l] = exp(w[240][l]);
   }
   LOOP {
-    const double a1090 = w[46][l] + w[240][l];
+    const double a1090 = u69 + w[240][l];
     w[240][l] = a1090;
     const double a1091 = w[78][l] / a1090;
     const double a1092 = w[226][l] + a1091;
     const double a1093 = w[213][l] + a1092;
     w[213][l] = a1093;
     const double a1094 = 1.0 / w[87][l];
-    const double a1095 = w[46][l] - a1094;
+    const double a1095 = u69 - a1094;
     const double a1096 = a1095 / w[87][l];
     const double a1097 = w[83][l] * a1096;
     const double a1098 = a1094 - a1097;
@@ -9386,7 +9401,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1101 = w[43][l] * w[70][l];
     const double a1102 = a1100 - a1101;
     w[83][l] = a1102;
-    const double a1103 = w[8][l] * a1102;
+    const double a1103 = u10 * a1102;
     const double a1104 = w[70][l] + a1103;
     w[87][l] = a1104;
     const double a1105 = w[70][l] * w[37][l];
@@ -9397,14 +9412,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1110 = w[40][l] * w[81][l];
     const double a1111 = a1109 - a1110;
     w[245][l] = a1111;
-    const double a1112 = w[8][l] * a1111;
+    const double a1112 = u10 * a1111;
     const double a1113 = w[81][l] + a1112;
     w[246][l] = a1113;
     const double a1114 = w[56][l] * a1108;
     const double a1115 = w[40][l] * w[82][l];
     const double a1116 = a1114 - a1115;
     w[247][l] = a1116;
-    const double a1117 = w[8][l] * a1116;
+    const double a1117 = u10 * a1116;
     const double a1118 = w[82][l] + a1117;
     w[248][l] = a1118;
     const double a1119 = a1118 * w[153][l];
@@ -9413,7 +9428,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1122 = w[40][l] * w[84][l];
     const double a1123 = a1121 - a1122;
     w[250][l] = a1123;
-    const double a1124 = w[8][l] * a1123;
+    const double a1124 = u10 * a1123;
     const double a1125 = w[84][l] + a1124;
     w[251][l] = a1125;
     const double a1126 = a1125 * w[177][l];
@@ -9421,7 +9436,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1128 = w[40][l] * w[86][l];
     const double a1129 = a1127 - a1128;
     w[253][l] = a1129;
-    const double a1130 = w[8][l] * a1129;
+    const double a1130 = u10 * a1129;
     const double a1131 = w[86][l] + a1130;
     w[254][l] = a1131;
     const double a1132 = a1131 * w[210][l];
@@ -9431,7 +9446,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1136 = w[40][l] * w[85][l];
     const double a1137 = a1135 - a1136;
     w[252][l] = a1137;
-    const double a1138 = w[8][l] * a1137;
+    const double a1138 = u10 * a1137;
     const double a1139 = w[85][l] + a1138;
     w[255][l] = a1139;
     const double a1140 = a1139 * w[216][l];
@@ -9439,7 +9454,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1142 = w[40][l] * w[88][l];
     const double a1143 = a1141 + a1142;
     w[257][l] = a1143;
-    const double a1144 = w[8][l] * a1143;
+    const double a1144 = u10 * a1143;
     const double a1145 = w[88][l] - a1144;
     w[258][l] = a1145;
     const double a1146 = a1145 * w[193][l];
@@ -9448,7 +9463,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1149 = w[40][l] * w[89][l];
     const double a1150 = a1148 - a1149;
     w[244][l] = a1150;
-    const double a1151 = w[8][l] * a1150;
+    const double a1151 = u10 * a1150;
     const double a1152 = w[89][l] + a1151;
     w[259][l] = a1152;
     const double a1153 = a1152 * w[220][l];
@@ -9462,12 +9477,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[256][l] = exp(w[256][l]);
   }
   LOOP {
-    const double a1158 = w[46][l] + w[256][l];
+    const double a1158 = u69 + w[256][l];
     w[256][l] = a1158;
     const double a1159 = w[87][l] / a1158;
     w[260][l] = a1159;
     const double a1160 = 1.0 / w[98][l];
-    const double a1161 = w[46][l] - a1160;
+    const double a1161 = u69 - a1160;
     const double a1162 = a1161 / w[98][l];
     const double a1163 = w[94][l] * a1162;
     const double a1164 = a1160 - a1163;
@@ -9477,7 +9492,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1167 = w[43][l] * w[91][l];
     const double a1168 = a1166 - a1167;
     w[94][l] = a1168;
-    const double a1169 = w[8][l] * a1168;
+    const double a1169 = u10 * a1168;
     const double a1170 = w[91][l] + a1169;
     w[98][l] = a1170;
     const double a1171 = w[91][l] * w[37][l];
@@ -9488,14 +9503,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1176 = w[40][l] * w[92][l];
     const double a1177 = a1175 - a1176;
     w[263][l] = a1177;
-    const double a1178 = w[8][l] * a1177;
+    const double a1178 = u10 * a1177;
     const double a1179 = w[92][l] + a1178;
     w[264][l] = a1179;
     const double a1180 = w[56][l] * a1174;
     const double a1181 = w[40][l] * w[93][l];
     const double a1182 = a1180 - a1181;
     w[265][l] = a1182;
-    const double a1183 = w[8][l] * a1182;
+    const double a1183 = u10 * a1182;
     const double a1184 = w[93][l] + a1183;
     w[266][l] = a1184;
     const double a1185 = a1184 * w[153][l];
@@ -9504,7 +9519,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1188 = w[40][l] * w[95][l];
     const double a1189 = a1187 - a1188;
     w[268][l] = a1189;
-    const double a1190 = w[8][l] * a1189;
+    const double a1190 = u10 * a1189;
     const double a1191 = w[95][l] + a1190;
     w[269][l] = a1191;
     const double a1192 = a1191 * w[177][l];
@@ -9512,7 +9527,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1194 = w[40][l] * w[97][l];
     const double a1195 = a1193 - a1194;
     w[271][l] = a1195;
-    const double a1196 = w[8][l] * a1195;
+    const double a1196 = u10 * a1195;
     const double a1197 = w[97][l] + a1196;
     w[272][l] = a1197;
     const double a1198 = a1197 * w[210][l];
@@ -9522,7 +9537,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1202 = w[40][l] * w[96][l];
     const double a1203 = a1201 - a1202;
     w[270][l] = a1203;
-    const double a1204 = w[8][l] * a1203;
+    const double a1204 = u10 * a1203;
     const double a1205 = w[96][l] + a1204;
     w[273][l] = a1205;
     const double a1206 = a1205 * w[216][l];
@@ -9530,7 +9545,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1208 = w[40][l] * w[99][l];
     const double a1209 = a1207 + a1208;
     w[275][l] = a1209;
-    const double a1210 = w[8][l] * a1209;
+    const double a1210 = u10 * a1209;
     const double a1211 = w[99][l] - a1210;
     w[276][l] = a1211;
     const double a1212 = a1211 * w[193][l];
@@ -9539,7 +9554,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1215 = w[40][l] * w[100][l];
     const double a1216 = a1214 - a1215;
     w[262][l] = a1216;
-    const double a1217 = w[8][l] * a1216;
+    const double a1217 = u10 * a1216;
     const double a1218 = w[100][l] + a1217;
     w[277][l] = a1218;
     const double a1219 = a1218 * w[220][l];
@@ -9553,13 +9568,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[274][l] = exp(w[274][l]);
   }
   LOOP {
-    const double a1224 = w[46][l] + w[274][l];
+    const double a1224 = u69 + w[274][l];
     w[274][l] = a1224;
     const double a1225 = w[98][l] / a1224;
     const double a1226 = w[260][l] + a1225;
     w[260][l] = a1226;
     const double a1227 = 1.0 / w[108][l];
-    const double a1228 = w[46][l] - a1227;
+    const double a1228 = u69 - a1227;
     const double a1229 = a1228 / w[108][l];
     const double a1230 = w[104][l] * a1229;
     const double a1231 = a1227 - a1230;
@@ -9569,7 +9584,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1234 = w[43][l] * w[101][l];
     const double a1235 = a1233 - a1234;
     w[104][l] = a1235;
-    const double a1236 = w[8][l] * a1235;
+    const double a1236 = u10 * a1235;
     const double a1237 = w[101][l] + a1236;
     w[108][l] = a1237;
     const double a1238 = w[101][l] * w[37][l];
@@ -9580,14 +9595,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1243 = w[40][l] * w[102][l];
     const double a1244 = a1242 - a1243;
     w[280][l] = a1244;
-    const double a1245 = w[8][l] * a1244;
+    const double a1245 = u10 * a1244;
     const double a1246 = w[102][l] + a1245;
     w[281][l] = a1246;
     const double a1247 = w[56][l] * a1241;
     const double a1248 = w[40][l] * w[103][l];
     const double a1249 = a1247 - a1248;
     w[282][l] = a1249;
-    const double a1250 = w[8][l] * a1249;
+    const double a1250 = u10 * a1249;
     const double a1251 = w[103][l] + a1250;
     w[283][l] = a1251;
     const double a1252 = a1251 * w[153][l];
@@ -9596,7 +9611,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1255 = w[40][l] * w[105][l];
     const double a1256 = a1254 - a1255;
     w[285][l] = a1256;
-    const double a1257 = w[8][l] * a1256;
+    const double a1257 = u10 * a1256;
     const double a1258 = w[105][l] + a1257;
     w[286][l] = a1258;
     const double a1259 = a1258 * w[177][l];
@@ -9604,7 +9619,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1261 = w[40][l] * w[107][l];
     const double a1262 = a1260 - a1261;
     w[288][l] = a1262;
-    const double a1263 = w[8][l] * a1262;
+    const double a1263 = u10 * a1262;
     const double a1264 = w[107][l] + a1263;
     w[289][l] = a1264;
     const double a1265 = a1264 * w[210][l];
@@ -9614,7 +9629,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1269 = w[40][l] * w[106][l];
     const double a1270 = a1268 - a1269;
     w[287][l] = a1270;
-    const double a1271 = w[8][l] * a1270;
+    const double a1271 = u10 * a1270;
     const double a1272 = w[106][l] + a1271;
     w[290][l] = a1272;
     const double a1273 = a1272 * w[216][l];
@@ -9622,7 +9637,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1275 = w[40][l] * w[109][l];
     const double a1276 = a1274 + a1275;
     w[292][l] = a1276;
-    const double a1277 = w[8][l] * a1276;
+    const double a1277 = u10 * a1276;
     const double a1278 = w[109][l] - a1277;
     w[293][l] = a1278;
     const double a1279 = a1278 * w[193][l];
@@ -9631,7 +9646,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1282 = w[40][l] * w[110][l];
     const double a1283 = a1281 - a1282;
     w[279][l] = a1283;
-    const double a1284 = w[8][l] * a1283;
+    const double a1284 = u10 * a1283;
     const double a1285 = w[110][l] + a1284;
     w[294][l] = a1285;
     const double a1286 = a1285 * w[220][l];
@@ -9645,12 +9660,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[291][l] = exp(w[291][l]);
   }
   LOOP {
-    const double a1291 = w[46][l] + w[291][l];
+    const double a1291 = u69 + w[291][l];
     w[291][l] = a1291;
     const double a1292 = w[108][l] / a1291;
     w[295][l] = a1292;
     const double a1293 = 1.0 / w[119][l];
-    const double a1294 = w[46][l] - a1293;
+    const double a1294 = u69 - a1293;
     const double a1295 = a1294 / w[119][l];
     const double a1296 = w[115][l] * a1295;
     const double a1297 = a1293 - a1296;
@@ -9660,7 +9675,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1300 = w[43][l] * w[112][l];
     const double a1301 = a1299 - a1300;
     w[115][l] = a1301;
-    const double a1302 = w[8][l] * a1301;
+    const double a1302 = u10 * a1301;
     const double a1303 = w[112][l] + a1302;
     w[119][l] = a1303;
     const double a1304 = w[112][l] * w[37][l];
@@ -9671,14 +9686,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1309 = w[40][l] * w[113][l];
     const double a1310 = a1308 - a1309;
     w[298][l] = a1310;
-    const double a1311 = w[8][l] * a1310;
+    const double a1311 = u10 * a1310;
     const double a1312 = w[113][l] + a1311;
     w[299][l] = a1312;
     const double a1313 = w[56][l] * a1307;
     const double a1314 = w[40][l] * w[114][l];
     const double a1315 = a1313 - a1314;
     w[300][l] = a1315;
-    const double a1316 = w[8][l] * a1315;
+    const double a1316 = u10 * a1315;
     const double a1317 = w[114][l] + a1316;
     w[301][l] = a1317;
     const double a1318 = a1317 * w[153][l];
@@ -9687,7 +9702,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1321 = w[40][l] * w[116][l];
     const double a1322 = a1320 - a1321;
     w[303][l] = a1322;
-    const double a1323 = w[8][l] * a1322;
+    const double a1323 = u10 * a1322;
     const double a1324 = w[116][l] + a1323;
     w[304][l] = a1324;
     const double a1325 = a1324 * w[177][l];
@@ -9695,7 +9710,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1327 = w[40][l] * w[118][l];
     const double a1328 = a1326 - a1327;
     w[306][l] = a1328;
-    const double a1329 = w[8][l] * a1328;
+    const double a1329 = u10 * a1328;
     const double a1330 = w[118][l] + a1329;
     w[307][l] = a1330;
     const double a1331 = a1330 * w[210][l];
@@ -9705,7 +9720,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1335 = w[40][l] * w[117][l];
     const double a1336 = a1334 - a1335;
     w[305][l] = a1336;
-    const double a1337 = w[8][l] * a1336;
+    const double a1337 = u10 * a1336;
     const double a1338 = w[117][l] + a1337;
     w[308][l] = a1338;
     const double a1339 = a1338 * w[216][l];
@@ -9713,7 +9728,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1341 = w[40][l] * w[120][l];
     const double a1342 = a1340 + a1341;
     w[310][l] = a1342;
-    const double a1343 = w[8][l] * a1342;
+    const double a1343 = u10 * a1342;
     const double a1344 = w[120][l] - a1343;
     w[311][l] = a1344;
     const double a1345 = a1344 * w[193][l];
@@ -9722,7 +9737,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1348 = w[40][l] * w[121][l];
     const double a1349 = a1347 - a1348;
     w[297][l] = a1349;
-    const double a1350 = w[8][l] * a1349;
+    const double a1350 = u10 * a1349;
     const double a1351 = w[121][l] + a1350;
     w[312][l] = a1351;
     const double a1352 = a1351 * w[220][l];
@@ -9736,7 +9751,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[309][l] = exp(w[309][l]);
   }
   LOOP {
-    const double a1357 = w[46][l] + w[309][l];
+    const double a1357 = u69 + w[309][l];
     w[309][l] = a1357;
     const double a1358 = w[119][l] / a1357;
     const double a1359 = w[295][l] + a1358;
@@ -9744,7 +9759,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1361 = w[213][l] + a1360;
     w[213][l] = a1361;
     const double a1362 = 1.0 / w[127][l];
-    const double a1363 = w[46][l] - a1362;
+    const double a1363 = u69 - a1362;
     const double a1364 = a1363 / w[127][l];
     const double a1365 = w[123][l] * a1364;
     const double a1366 = a1362 - a1365;
@@ -9754,7 +9769,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1369 = w[43][l] * w[90][l];
     const double a1370 = a1368 - a1369;
     w[123][l] = a1370;
-    const double a1371 = w[8][l] * a1370;
+    const double a1371 = u10 * a1370;
     const double a1372 = w[90][l] + a1371;
     w[127][l] = a1372;
     const double a1373 = w[90][l] * w[37][l];
@@ -9765,14 +9780,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1378 = w[40][l] * w[111][l];
     const double a1379 = a1377 - a1378;
     w[313][l] = a1379;
-    const double a1380 = w[8][l] * a1379;
+    const double a1380 = u10 * a1379;
     const double a1381 = w[111][l] + a1380;
     w[314][l] = a1381;
     const double a1382 = w[56][l] * a1376;
     const double a1383 = w[40][l] * w[122][l];
     const double a1384 = a1382 - a1383;
     w[315][l] = a1384;
-    const double a1385 = w[8][l] * a1384;
+    const double a1385 = u10 * a1384;
     const double a1386 = w[122][l] + a1385;
     w[316][l] = a1386;
     const double a1387 = a1386 * w[153][l];
@@ -9781,7 +9796,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1390 = w[40][l] * w[124][l];
     const double a1391 = a1389 - a1390;
     w[318][l] = a1391;
-    const double a1392 = w[8][l] * a1391;
+    const double a1392 = u10 * a1391;
     const double a1393 = w[124][l] + a1392;
     w[319][l] = a1393;
     const double a1394 = a1393 * w[177][l];
@@ -9789,7 +9804,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1396 = w[40][l] * w[126][l];
     const double a1397 = a1395 - a1396;
     w[321][l] = a1397;
-    const double a1398 = w[8][l] * a1397;
+    const double a1398 = u10 * a1397;
     const double a1399 = w[126][l] + a1398;
     w[322][l] = a1399;
     const double a1400 = a1399 * w[210][l];
@@ -9799,7 +9814,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1404 = w[40][l] * w[125][l];
     const double a1405 = a1403 - a1404;
     w[320][l] = a1405;
-    const double a1406 = w[8][l] * a1405;
+    const double a1406 = u10 * a1405;
     const double a1407 = w[125][l] + a1406;
     w[323][l] = a1407;
     const double a1408 = a1407 * w[216][l];
@@ -9807,7 +9822,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1410 = w[40][l] * w[128][l];
     const double a1411 = a1409 + a1410;
     w[325][l] = a1411;
-    const double a1412 = w[8][l] * a1411;
+    const double a1412 = u10 * a1411;
     const double a1413 = w[128][l] - a1412;
     w[326][l] = a1413;
     const double a1414 = a1413 * w[193][l];
@@ -9816,7 +9831,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1417 = w[40][l] * w[129][l];
     const double a1418 = a1416 - a1417;
     w[295][l] = a1418;
-    const double a1419 = w[8][l] * a1418;
+    const double a1419 = u10 * a1418;
     const double a1420 = w[129][l] + a1419;
     w[327][l] = a1420;
     const double a1421 = a1420 * w[220][l];
@@ -9830,12 +9845,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[324][l] = exp(w[324][l]);
   }
   LOOP {
-    const double a1426 = w[46][l] + w[324][l];
+    const double a1426 = u69 + w[324][l];
     w[324][l] = a1426;
     const double a1427 = w[127][l] / a1426;
     w[328][l] = a1427;
     const double a1428 = 1.0 / w[138][l];
-    const double a1429 = w[46][l] - a1428;
+    const double a1429 = u69 - a1428;
     const double a1430 = a1429 / w[138][l];
     const double a1431 = w[134][l] * a1430;
     const double a1432 = a1428 - a1431;
@@ -9845,7 +9860,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1435 = w[43][l] * w[131][l];
     const double a1436 = a1434 - a1435;
     w[134][l] = a1436;
-    const double a1437 = w[8][l] * a1436;
+    const double a1437 = u10 * a1436;
     const double a1438 = w[131][l] + a1437;
     w[138][l] = a1438;
     const double a1439 = w[131][l] * w[37][l];
@@ -9856,14 +9871,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1444 = w[40][l] * w[132][l];
     const double a1445 = a1443 - a1444;
     w[331][l] = a1445;
-    const double a1446 = w[8][l] * a1445;
+    const double a1446 = u10 * a1445;
     const double a1447 = w[132][l] + a1446;
     w[332][l] = a1447;
     const double a1448 = w[56][l] * a1442;
     const double a1449 = w[40][l] * w[133][l];
     const double a1450 = a1448 - a1449;
     w[333][l] = a1450;
-    const double a1451 = w[8][l] * a1450;
+    const double a1451 = u10 * a1450;
     const double a1452 = w[133][l] + a1451;
     w[334][l] = a1452;
     const double a1453 = a1452 * w[153][l];
@@ -9872,7 +9887,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1456 = w[40][l] * w[135][l];
     const double a1457 = a1455 - a1456;
     w[336][l] = a1457;
-    const double a1458 = w[8][l] * a1457;
+    const double a1458 = u10 * a1457;
     const double a1459 = w[135][l] + a1458;
     w[337][l] = a1459;
     const double a1460 = a1459 * w[177][l];
@@ -9880,7 +9895,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1462 = w[40][l] * w[137][l];
     const double a1463 = a1461 - a1462;
     w[339][l] = a1463;
-    const double a1464 = w[8][l] * a1463;
+    const double a1464 = u10 * a1463;
     const double a1465 = w[137][l] + a1464;
     w[340][l] = a1465;
     const double a1466 = a1465 * w[210][l];
@@ -9890,7 +9905,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1470 = w[40][l] * w[136][l];
     const double a1471 = a1469 - a1470;
     w[338][l] = a1471;
-    const double a1472 = w[8][l] * a1471;
+    const double a1472 = u10 * a1471;
     const double a1473 = w[136][l] + a1472;
     w[341][l] = a1473;
     const double a1474 = a1473 * w[216][l];
@@ -9898,7 +9913,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1476 = w[40][l] * w[139][l];
     const double a1477 = a1475 + a1476;
     w[343][l] = a1477;
-    const double a1478 = w[8][l] * a1477;
+    const double a1478 = u10 * a1477;
     const double a1479 = w[139][l] - a1478;
     w[344][l] = a1479;
     const double a1480 = a1479 * w[193][l];
@@ -9907,7 +9922,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1483 = w[40][l] * w[140][l];
     const double a1484 = a1482 - a1483;
     w[330][l] = a1484;
-    const double a1485 = w[8][l] * a1484;
+    const double a1485 = u10 * a1484;
     const double a1486 = w[140][l] + a1485;
     w[345][l] = a1486;
     const double a1487 = a1486 * w[220][l];
@@ -9921,13 +9936,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[342][l] = exp(w[342][l]);
   }
   LOOP {
-    const double a1492 = w[46][l] + w[342][l];
+    const double a1492 = u69 + w[342][l];
     w[342][l] = a1492;
     const double a1493 = w[138][l] / a1492;
     const double a1494 = w[328][l] + a1493;
     w[328][l] = a1494;
     const double a1495 = 1.0 / w[148][l];
-    const double a1496 = w[46][l] - a1495;
+    const double a1496 = u69 - a1495;
     const double a1497 = a1496 / w[148][l];
     const double a1498 = w[144][l] * a1497;
     const double a1499 = a1495 - a1498;
@@ -9937,7 +9952,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1502 = w[43][l] * w[141][l];
     const double a1503 = a1501 - a1502;
     w[144][l] = a1503;
-    const double a1504 = w[8][l] * a1503;
+    const double a1504 = u10 * a1503;
     const double a1505 = w[141][l] + a1504;
     w[148][l] = a1505;
     const double a1506 = w[141][l] * w[37][l];
@@ -9948,14 +9963,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1511 = w[40][l] * w[142][l];
     const double a1512 = a1510 - a1511;
     w[37][l] = a1512;
-    const double a1513 = w[8][l] * a1512;
+    const double a1513 = u10 * a1512;
     const double a1514 = w[142][l] + a1513;
     w[348][l] = a1514;
     const double a1515 = w[56][l] * a1509;
     const double a1516 = w[40][l] * w[143][l];
     const double a1517 = a1515 - a1516;
     w[56][l] = a1517;
-    const double a1518 = w[8][l] * a1517;
+    const double a1518 = u10 * a1517;
     const double a1519 = w[143][l] + a1518;
     w[349][l] = a1519;
     const double a1520 = a1519 * w[153][l];
@@ -9964,7 +9979,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1523 = w[40][l] * w[145][l];
     const double a1524 = a1522 - a1523;
     w[187][l] = a1524;
-    const double a1525 = w[8][l] * a1524;
+    const double a1525 = u10 * a1524;
     const double a1526 = w[145][l] + a1525;
     w[351][l] = a1526;
     const double a1527 = a1526 * w[177][l];
@@ -9972,7 +9987,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1529 = w[40][l] * w[147][l];
     const double a1530 = a1528 - a1529;
     w[31][l] = a1530;
-    const double a1531 = w[8][l] * a1530;
+    const double a1531 = u10 * a1530;
     const double a1532 = w[147][l] + a1531;
     w[353][l] = a1532;
     const double a1533 = a1532 * w[210][l];
@@ -9982,7 +9997,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1537 = w[40][l] * w[146][l];
     const double a1538 = a1536 - a1537;
     w[53][l] = a1538;
-    const double a1539 = w[8][l] * a1538;
+    const double a1539 = u10 * a1538;
     const double a1540 = w[146][l] + a1539;
     w[352][l] = a1540;
     const double a1541 = a1540 * w[216][l];
@@ -9990,7 +10005,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1543 = w[40][l] * w[149][l];
     const double a1544 = a1542 + a1543;
     w[36][l] = a1544;
-    const double a1545 = w[8][l] * a1544;
+    const double a1545 = u10 * a1544;
     const double a1546 = w[149][l] - a1545;
     w[355][l] = a1546;
     const double a1547 = a1546 * w[193][l];
@@ -9999,7 +10014,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1550 = w[40][l] * w[150][l];
     const double a1551 = a1549 - a1550;
     w[57][l] = a1551;
-    const double a1552 = w[8][l] * a1551;
+    const double a1552 = u10 * a1551;
     const double a1553 = w[150][l] + a1552;
     w[40][l] = a1553;
     const double a1554 = a1553 * w[220][l];
@@ -10013,7 +10028,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[354][l] = exp(w[354][l]);
   }
   LOOP {
-    const double a1559 = w[46][l] + w[354][l];
+    const double a1559 = u69 + w[354][l];
     w[354][l] = a1559;
     const double a1560 = w[148][l] / a1559;
     const double a1561 = w[328][l] + a1560;
@@ -10046,8 +10061,9 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1580 = a1579 * w[163][l];
     const double a1581 = a1578 + a1580;
     const double a1582 = a1575 + a1581;
+    w[213][l] = a1582;
     const double a1583 = w[218][l] * w[218][l];
-    const double a1584 = w[39][l] + a1583;
+    const double a1584 = u54 + a1583;
     const double a1585 = w[230][l] * w[230][l];
     const double a1586 = w[246][l] * w[246][l];
     const double a1587 = a1585 + a1586;
@@ -10191,7 +10207,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1725 = w[43][l] * w[165][l];
     const double a1726 = a1724 + a1725;
     w[358][l] = a1726;
-    const double a1727 = w[8][l] * a1726;
+    const double a1727 = u10 * a1726;
     const double a1728 = w[165][l] - a1727;
     w[359][l] = a1728;
     const double a1729 = a1728 * a1728;
@@ -10201,7 +10217,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1733 = w[43][l] * w[27][l];
     const double a1734 = a1732 + a1733;
     w[35][l] = a1734;
-    const double a1735 = w[8][l] * a1734;
+    const double a1735 = u10 * a1734;
     const double a1736 = w[27][l] - a1735;
     w[361][l] = a1736;
     const double a1737 = a1736 * a1736;
@@ -10212,7 +10228,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1742 = w[43][l] * w[167][l];
     const double a1743 = a1741 + a1742;
     w[222][l] = a1743;
-    const double a1744 = w[8][l] * a1743;
+    const double a1744 = u10 * a1743;
     const double a1745 = w[167][l] - a1744;
     w[362][l] = a1745;
     const double a1746 = a1745 * a1745;
@@ -10222,7 +10238,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1750 = w[43][l] * w[169][l];
     const double a1751 = a1749 + a1750;
     w[227][l] = a1751;
-    const double a1752 = w[8][l] * a1751;
+    const double a1752 = u10 * a1751;
     const double a1753 = w[169][l] - a1752;
     w[364][l] = a1753;
     const double a1754 = a1753 * a1753;
@@ -10235,7 +10251,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1761 = w[43][l] * w[166][l];
     const double a1762 = a1760 + a1761;
     w[226][l] = a1762;
-    const double a1763 = w[8][l] * a1762;
+    const double a1763 = u10 * a1762;
     const double a1764 = w[166][l] - a1763;
     w[360][l] = a1764;
     const double a1765 = a1764 * a1764;
@@ -10245,7 +10261,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1769 = w[43][l] * w[170][l];
     const double a1770 = a1768 + a1769;
     w[261][l] = a1770;
-    const double a1771 = w[8][l] * a1770;
+    const double a1771 = u10 * a1770;
     const double a1772 = w[170][l] - a1771;
     w[365][l] = a1772;
     const double a1773 = a1772 * a1772;
@@ -10256,7 +10272,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1778 = w[43][l] * w[171][l];
     const double a1779 = a1777 + a1778;
     w[278][l] = a1779;
-    const double a1780 = w[8][l] * a1779;
+    const double a1780 = u10 * a1779;
     const double a1781 = w[171][l] - a1780;
     w[366][l] = a1781;
     const double a1782 = a1781 * a1781;
@@ -10266,7 +10282,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1786 = w[43][l] * w[173][l];
     const double a1787 = a1785 + a1786;
     w[296][l] = a1787;
-    const double a1788 = w[8][l] * a1787;
+    const double a1788 = u10 * a1787;
     const double a1789 = w[173][l] - a1788;
     w[368][l] = a1789;
     const double a1790 = a1789 * a1789;
@@ -10278,7 +10294,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1796 = w[43][l] * w[172][l];
     const double a1797 = a1795 + a1796;
     w[260][l] = a1797;
-    const double a1798 = w[8][l] * a1797;
+    const double a1798 = u10 * a1797;
     const double a1799 = w[172][l] - a1798;
     w[367][l] = a1799;
     const double a1800 = a1799 * a1799;
@@ -10288,7 +10304,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1804 = w[43][l] * w[175][l];
     const double a1805 = a1803 + a1804;
     w[329][l] = a1805;
-    const double a1806 = w[8][l] * a1805;
+    const double a1806 = u10 * a1805;
     const double a1807 = w[175][l] - a1806;
     w[370][l] = a1807;
     const double a1808 = a1807 * a1807;
@@ -10299,7 +10315,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1813 = w[43][l] * w[176][l];
     const double a1814 = a1812 + a1813;
     w[346][l] = a1814;
-    const double a1815 = w[8][l] * a1814;
+    const double a1815 = u10 * a1814;
     const double a1816 = w[176][l] - a1815;
     w[43][l] = a1816;
     const double a1817 = a1816 * a1816;
@@ -10307,34 +10323,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1819 = a1794 + a1818;
     const double a1820 = a1759 + a1819;
     const double a1821 = a1708 + a1820;
-    const double a1822 = sqrt(a1821);
-    const double a1823 = a1822 + w[164][l];
+    w[356][l] = a1821;
+  }
+  LOOP {
+    w[356][l] = sqrt(w[356][l]);
+  }
+  LOOP {
+    const double a1823 = w[356][l] + w[164][l];
     const double a1824 = w[159][l] * a1823;
     w[356][l] = a1824;
-    const double a1825 = a1824 * a1576;
-    const double a1826 = a1576 + a1825;
+    const double a1825 = a1824 * w[347][l];
+    const double a1826 = w[347][l] + a1825;
     const double a1827 = a1826 * w[174][l];
-    const double a1828 = a1582 + a1827;
+    const double a1828 = w[213][l] + a1827;
     const double a1829 = w[10][l] * a1828;
     w[213][l] = a1829;
-    const double a1830 = a1736 / w[206][l];
-    const double a1831 = a1728 + a1830;
-    const double a1832 = a1745 / w[202][l];
-    const double a1833 = a1753 / w[240][l];
+    const double a1830 = w[361][l] / w[206][l];
+    const double a1831 = w[359][l] + a1830;
+    const double a1832 = w[362][l] / w[202][l];
+    const double a1833 = w[364][l] / w[240][l];
     const double a1834 = a1832 + a1833;
     const double a1835 = a1831 + a1834;
-    const double a1836 = a1764 / w[256][l];
-    const double a1837 = a1772 / w[274][l];
+    const double a1836 = w[360][l] / w[256][l];
+    const double a1837 = w[365][l] / w[274][l];
     const double a1838 = a1836 + a1837;
-    const double a1839 = a1781 / w[291][l];
-    const double a1840 = a1789 / w[309][l];
+    const double a1839 = w[366][l] / w[291][l];
+    const double a1840 = w[368][l] / w[309][l];
     const double a1841 = a1839 + a1840;
     const double a1842 = a1838 + a1841;
     const double a1843 = a1835 + a1842;
-    const double a1844 = a1799 / w[324][l];
-    const double a1845 = a1807 / w[342][l];
+    const double a1844 = w[367][l] / w[324][l];
+    const double a1845 = w[370][l] / w[342][l];
     const double a1846 = a1844 + a1845;
-    const double a1847 = a1816 / w[354][l];
+    const double a1847 = w[43][l] / w[354][l];
     const double a1848 = a1846 + a1847;
     const double a1849 = a1843 + a1848;
     const double a1850 = a1849 * w[12][l];
@@ -10381,7 +10402,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1881 = a1880 * w[190][l];
     const double a1882 = a1855 + a1881;
     w[363][l] = a1882;
-    const double a1883 = w[184][l] * w[207][l];
+    const double a1883 = w[184][l] * u817;
     w[207][l] = a1883;
   }
   LOOP {
@@ -10397,10 +10418,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1890 = w[369][l] - a1889;
     const double a1891 = a1890 / w[179][l];
     w[369][l] = a1891;
-    const double a1892 = w[8][l] * a1891;
+    const double a1892 = u10 * a1891;
     const double a1893 = w[7][l] + a1892;
     w[363][l] = a1893;
-    const double a1894 = w[1][l] * a1893;
+    const double a1894 = u1 * a1893;
     const double a1895 = w[3][l] + a1894;
     w[371][l] = a1895;
   }
@@ -10409,22 +10430,28 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
   }
   LOOP {
     const double a1897 = w[13][l] * w[347][l];
+    w[373][l] = a1897;
     const double a1898 = w[347][l] * w[347][l];
-    const double a1899 = w[39][l] + a1898;
+    const double a1899 = u54 + a1898;
     const double a1900 = w[41][l] * w[41][l];
     const double a1901 = a1899 + a1900;
-    const double a1902 = sqrt(a1901);
-    const double a1903 = a1902 * w[42][l];
+    w[374][l] = a1901;
+  }
+  LOOP {
+    w[374][l] = sqrt(w[374][l]);
+  }
+  LOOP {
+    const double a1903 = w[374][l] * w[42][l];
     const double a1904 = w[13][l] * a1903;
     w[375][l] = a1904;
     const double a1905 = a1904 * w[44][l];
-    const double a1906 = a1897 - a1905;
+    const double a1906 = w[373][l] - a1905;
     w[373][l] = a1906;
-    const double a1907 = w[8][l] * a1906;
+    const double a1907 = u10 * a1906;
     const double a1908 = w[11][l] + a1907;
     w[44][l] = a1908;
     const double a1909 = 1.0 / w[206][l];
-    const double a1910 = w[46][l] - a1909;
+    const double a1910 = u69 - a1909;
     const double a1911 = a1910 / w[206][l];
     const double a1912 = w[186][l] * a1911;
     const double a1913 = a1909 - a1912;
@@ -10434,7 +10461,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1916 = a1904 * w[60][l];
     const double a1917 = a1915 - a1916;
     w[186][l] = a1917;
-    const double a1918 = w[8][l] * a1917;
+    const double a1918 = u10 * a1917;
     const double a1919 = w[45][l] + a1918;
     w[206][l] = a1919;
     const double a1920 = w[60][l] * w[347][l];
@@ -10448,7 +10475,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1926 = a1925 * w[65][l];
     const double a1927 = a1924 - a1926;
     w[60][l] = a1927;
-    const double a1928 = w[8][l] * a1927;
+    const double a1928 = u10 * a1927;
     const double a1929 = w[47][l] + a1928;
     w[65][l] = a1929;
     const double a1930 = w[61][l] * w[153][l];
@@ -10457,7 +10484,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1932 = a1925 * w[20][l];
     const double a1933 = a1931 - a1932;
     w[378][l] = a1933;
-    const double a1934 = w[8][l] * a1933;
+    const double a1934 = u10 * a1933;
     const double a1935 = w[48][l] + a1934;
     w[20][l] = a1935;
     const double a1936 = w[177][l] * w[177][l];
@@ -10476,7 +10503,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1943 = w[213][l] - a1942;
     const double a1944 = a1943 / w[155][l];
     w[213][l] = a1944;
-    const double a1945 = w[8][l] * a1944;
+    const double a1945 = u10 * a1944;
     const double a1946 = w[5][l] + a1945;
     w[328][l] = a1946;
     const double a1947 = w[20][l] * a1946;
@@ -10488,7 +10515,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1951 = w[374][l] * w[189][l];
     const double a1952 = a1950 - a1951;
     w[380][l] = a1952;
-    const double a1953 = w[8][l] * a1952;
+    const double a1953 = u10 * a1952;
     const double a1954 = w[50][l] + a1953;
     w[189][l] = a1954;
     const double a1955 = a1954 * w[363][l];
@@ -10499,10 +10526,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1958 = w[374][l] * w[192][l];
     const double a1959 = a1957 - a1958;
     w[382][l] = a1959;
-    const double a1960 = w[8][l] * a1959;
+    const double a1960 = u10 * a1959;
     const double a1961 = w[52][l] + a1960;
     w[192][l] = a1961;
-    const double a1962 = w[8][l] * w[177][l];
+    const double a1962 = u10 * w[177][l];
     const double a1963 = w[3][l] + a1962;
     w[383][l] = a1963;
   }
@@ -10510,7 +10537,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[384][l] = sin(w[383][l]);
   }
   LOOP {
-    const double a1965 = w[8][l] * w[215][l];
+    const double a1965 = u10 * w[215][l];
     const double a1966 = w[0][l] + a1965;
     w[385][l] = a1966;
     const double a1967 = w[384][l] * a1966;
@@ -10520,7 +10547,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[387][l] = cos(w[383][l]);
   }
   LOOP {
-    const double a1969 = w[8][l] * w[221][l];
+    const double a1969 = u10 * w[221][l];
     const double a1970 = w[17][l] + a1969;
     w[388][l] = a1970;
     const double a1971 = w[387][l] * a1970;
@@ -10547,24 +10574,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[394][l] = a1984;
   }
   LOOP {
-    w[394][l] = fmax(w[14][l], w[394][l]);
+    w[394][l] = fmax(u18, w[394][l]);
   }
   LOOP {
-    w[396][l] = pow(w[394][l], w[26][l]);
+    w[396][l] = pow(w[394][l], u37);
   }
   LOOP {
-    const double a1987 = w[396][l] * w[208][l];
+    const double a1987 = w[396][l] * u818;
     w[397][l] = a1987;
     const double a1988 = a1987 * w[389][l];
     w[398][l] = a1988;
   }
   LOOP {
-    w[399][l] = pow(w[394][l], w[33][l]);
+    w[399][l] = pow(w[394][l], u44);
   }
   LOOP {
     const double a1990 = w[399][l] * w[390][l];
     w[400][l] = a1990;
-    const double a1991 = w[211][l] * a1990;
+    const double a1991 = u821 * a1990;
     const double a1992 = w[383][l] + a1991;
     w[383][l] = a1992;
     const double a1993 = a1992 * w[389][l];
@@ -10581,7 +10608,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2001 = w[374][l] * w[214][l];
     const double a2002 = a2000 - a2001;
     w[381][l] = a2002;
-    const double a2003 = w[8][l] * a2002;
+    const double a2003 = u10 * a2002;
     const double a2004 = w[51][l] + a2003;
     w[214][l] = a2004;
     const double a2005 = w[387][l] * w[328][l];
@@ -10592,10 +10619,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[402][l] = a2008;
   }
   LOOP {
-    w[403][l] = pow(w[394][l], w[54][l]);
+    w[403][l] = pow(w[394][l], u84);
   }
   LOOP {
-    const double a2010 = w[208][l] * w[403][l];
+    const double a2010 = u818 * w[403][l];
     w[403][l] = a2010;
     const double a2011 = a2010 * w[389][l];
     w[404][l] = a2011;
@@ -10603,25 +10630,25 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[405][l] = a2012;
     const double a2013 = w[384][l] * w[389][l];
     w[406][l] = a2013;
-    const double a2014 = w[9][l] * a2013;
+    const double a2014 = u11 * a2013;
     const double a2015 = a2012 + a2014;
     const double a2016 = a2011 * a2015;
     w[407][l] = a2016;
-    const double a2017 = w[211][l] * w[399][l];
+    const double a2017 = u821 * w[399][l];
     w[408][l] = a2017;
     const double a2018 = 2.0 * a2017;
     const double a2019 = a2018 * a2013;
     w[409][l] = a2019;
-    const double a2020 = w[211][l] * w[390][l];
+    const double a2020 = u821 * w[390][l];
     w[410][l] = a2020;
   }
   LOOP {
-    w[394][l] = pow(w[394][l], w[63][l]);
+    w[394][l] = pow(w[394][l], u97);
   }
   LOOP {
     const double a2022 = w[410][l] * w[394][l];
-    const double a2023 = w[24][l] * w[405][l];
-    const double a2024 = w[64][l] * w[406][l];
+    const double a2023 = u100 * w[405][l];
+    const double a2024 = u102 * w[406][l];
     const double a2025 = a2023 + a2024;
     const double a2026 = a2022 * a2025;
     const double a2027 = w[409][l] - a2026;
@@ -10633,17 +10660,17 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2033 = w[384][l] * w[328][l];
     w[407][l] = a2033;
     const double a2034 = w[399][l] * w[387][l];
-    const double a2035 = w[219][l] * a2034;
+    const double a2035 = u867 * a2034;
     const double a2036 = a2035 * w[389][l];
     const double a2037 = w[387][l] * w[389][l];
-    const double a2038 = w[64][l] * a2037;
+    const double a2038 = u102 * a2037;
     const double a2039 = w[384][l] * w[393][l];
-    const double a2040 = w[24][l] * a2039;
+    const double a2040 = u100 * a2039;
     const double a2041 = a2038 - a2040;
     const double a2042 = a2022 * a2041;
     const double a2043 = a2036 - a2042;
     const double a2044 = a2043 * w[389][l];
-    const double a2045 = w[9][l] * a2037;
+    const double a2045 = u11 * a2037;
     const double a2046 = a2045 - a2039;
     const double a2047 = w[389][l] * a2046;
     const double a2048 = w[403][l] * a2047;
@@ -10663,33 +10690,33 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2062 = a2060 + a2061;
     const double a2063 = w[389][l] * a2062;
     const double a2064 = a2063 * w[408][l];
-    const double a2065 = w[46][l] + a2064;
-    const double a2066 = w[24][l] * w[395][l];
-    const double a2067 = w[15][l] * w[387][l];
+    const double a2065 = u69 + a2064;
+    const double a2066 = u100 * w[395][l];
+    const double a2067 = u148 * w[387][l];
     const double a2068 = a2067 * w[388][l];
-    const double a2069 = w[15][l] * w[386][l];
+    const double a2069 = u148 * w[386][l];
     const double a2070 = a2068 - a2069;
     const double a2071 = w[393][l] * a2070;
-    const double a2072 = w[22][l] * a2071;
+    const double a2072 = u147 * a2071;
     const double a2073 = a2066 + a2072;
-    const double a2074 = w[22][l] * a2063;
+    const double a2074 = u147 * a2063;
     const double a2075 = a2073 + a2074;
     const double a2076 = a2022 * a2075;
     const double a2077 = a2065 - a2076;
     const double a2078 = a2077 * w[389][l];
     const double a2079 = a2059 - a2078;
     const double a2080 = a2058 + a2079;
-    const double a2081 = w[30][l] * a2071;
+    const double a2081 = u163 * a2071;
     const double a2082 = w[395][l] + a2081;
-    const double a2083 = w[30][l] * a2063;
+    const double a2083 = u163 * a2063;
     const double a2084 = a2082 + a2083;
     const double a2085 = w[404][l] * a2084;
     const double a2086 = a2080 - a2085;
     const double a2087 = w[363][l] * a2086;
     const double a2088 = a2056 + a2087;
-    const double a2089 = w[211][l] * w[396][l];
+    const double a2089 = u821 * w[396][l];
     const double a2090 = a2089 * w[389][l];
-    const double a2091 = w[399][l] * w[208][l];
+    const double a2091 = w[399][l] * u818;
     const double a2092 = w[390][l] * w[389][l];
     const double a2093 = a2091 * a2092;
     const double a2094 = a2090 + a2093;
@@ -10702,7 +10729,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2099 = w[374][l] * w[200][l];
     const double a2100 = a2098 + a2099;
     w[399][l] = a2100;
-    const double a2101 = w[8][l] * a2100;
+    const double a2101 = u10 * a2100;
     const double a2102 = w[34][l] - a2101;
     w[200][l] = a2102;
     const double a2103 = a2102 * w[383][l];
@@ -10713,7 +10740,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2107 = w[374][l] * w[199][l];
     const double a2108 = a2106 - a2107;
     w[377][l] = a2108;
-    const double a2109 = w[8][l] * a2108;
+    const double a2109 = u10 * a2108;
     const double a2110 = w[19][l] + a2109;
     w[199][l] = a2110;
     const double a2111 = a2043 * a2033;
@@ -10721,7 +10748,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2113 = a2027 * w[401][l];
     const double a2114 = a2112 + a2113;
     const double a2115 = a2111 - a2114;
-    const double a2116 = w[400][l] * w[208][l];
+    const double a2116 = w[400][l] * u818;
     const double a2117 = a2115 - a2116;
     w[219][l] = a2117;
     const double a2118 = a2110 * a2117;
@@ -10735,13 +10762,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[211][l] = exp(w[211][l]);
   }
   LOOP {
-    const double a2123 = w[46][l] + w[211][l];
+    const double a2123 = u69 + w[211][l];
     w[211][l] = a2123;
     const double a2124 = w[206][l] / a2123;
     const double a2125 = w[44][l] + a2124;
     w[400][l] = a2125;
     const double a2126 = 1.0 / w[202][l];
-    const double a2127 = w[46][l] - a2126;
+    const double a2127 = u69 - a2126;
     const double a2128 = a2127 / w[202][l];
     const double a2129 = w[203][l] * a2128;
     const double a2130 = a2126 - a2129;
@@ -10751,7 +10778,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2133 = w[375][l] * w[67][l];
     const double a2134 = a2132 - a2133;
     w[203][l] = a2134;
-    const double a2135 = w[8][l] * a2134;
+    const double a2135 = u10 * a2134;
     const double a2136 = w[62][l] + a2135;
     w[202][l] = a2136;
     const double a2137 = w[67][l] * w[347][l];
@@ -10762,14 +10789,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2142 = w[374][l] * w[218][l];
     const double a2143 = a2141 - a2142;
     w[67][l] = a2143;
-    const double a2144 = w[8][l] * a2143;
+    const double a2144 = u10 * a2143;
     const double a2145 = w[21][l] + a2144;
     w[218][l] = a2145;
     const double a2146 = w[153][l] * a2140;
     const double a2147 = w[374][l] * w[195][l];
     const double a2148 = a2146 - a2147;
     w[409][l] = a2148;
-    const double a2149 = w[8][l] * a2148;
+    const double a2149 = u10 * a2148;
     const double a2150 = w[4][l] + a2149;
     w[195][l] = a2150;
     const double a2151 = a2150 * w[328][l];
@@ -10778,7 +10805,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2154 = w[374][l] * w[224][l];
     const double a2155 = a2153 - a2154;
     w[389][l] = a2155;
-    const double a2156 = w[8][l] * a2155;
+    const double a2156 = u10 * a2155;
     const double a2157 = w[55][l] + a2156;
     w[224][l] = a2157;
     const double a2158 = a2157 * w[363][l];
@@ -10786,7 +10813,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2160 = w[374][l] * w[196][l];
     const double a2161 = a2159 - a2160;
     w[406][l] = a2161;
-    const double a2162 = w[8][l] * a2161;
+    const double a2162 = u10 * a2161;
     const double a2163 = w[66][l] + a2162;
     w[196][l] = a2163;
     const double a2164 = a2163 * w[398][l];
@@ -10796,7 +10823,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2168 = w[374][l] * w[198][l];
     const double a2169 = a2167 - a2168;
     w[396][l] = a2169;
-    const double a2170 = w[8][l] * a2169;
+    const double a2170 = u10 * a2169;
     const double a2171 = w[58][l] + a2170;
     w[198][l] = a2171;
     const double a2172 = a2171 * w[402][l];
@@ -10804,7 +10831,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2174 = w[374][l] * w[217][l];
     const double a2175 = a2173 + a2174;
     w[395][l] = a2175;
-    const double a2176 = w[8][l] * a2175;
+    const double a2176 = u10 * a2175;
     const double a2177 = w[68][l] - a2176;
     w[217][l] = a2177;
     const double a2178 = a2177 * w[383][l];
@@ -10813,7 +10840,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2181 = w[374][l] * w[204][l];
     const double a2182 = a2180 - a2181;
     w[408][l] = a2182;
-    const double a2183 = w[8][l] * a2182;
+    const double a2183 = u10 * a2182;
     const double a2184 = w[69][l] + a2183;
     w[204][l] = a2184;
     const double a2185 = a2184 * w[219][l];
@@ -10827,12 +10854,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[404][l] = exp(w[404][l]);
   }
   LOOP {
-    const double a2190 = w[46][l] + w[404][l];
+    const double a2190 = u69 + w[404][l];
     w[404][l] = a2190;
     const double a2191 = w[202][l] / a2190;
     w[385][l] = a2191;
     const double a2192 = 1.0 / w[240][l];
-    const double a2193 = w[46][l] - a2192;
+    const double a2193 = u69 - a2192;
     const double a2194 = a2193 / w[240][l];
     const double a2195 = w[233][l] * a2194;
     const double a2196 = a2192 - a2195;
@@ -10842,7 +10869,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2199 = w[375][l] * w[78][l];
     const double a2200 = a2198 - a2199;
     w[233][l] = a2200;
-    const double a2201 = w[8][l] * a2200;
+    const double a2201 = u10 * a2200;
     const double a2202 = w[71][l] + a2201;
     w[240][l] = a2202;
     const double a2203 = w[78][l] * w[347][l];
@@ -10853,14 +10880,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2208 = w[374][l] * w[230][l];
     const double a2209 = a2207 - a2208;
     w[78][l] = a2209;
-    const double a2210 = w[8][l] * a2209;
+    const double a2210 = u10 * a2209;
     const double a2211 = w[72][l] + a2210;
     w[230][l] = a2211;
     const double a2212 = w[153][l] * a2206;
     const double a2213 = w[374][l] * w[232][l];
     const double a2214 = a2212 - a2213;
     w[410][l] = a2214;
-    const double a2215 = w[8][l] * a2214;
+    const double a2215 = u10 * a2214;
     const double a2216 = w[73][l] + a2215;
     w[232][l] = a2216;
     const double a2217 = a2216 * w[328][l];
@@ -10869,7 +10896,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2220 = w[374][l] * w[235][l];
     const double a2221 = a2219 - a2220;
     w[387][l] = a2221;
-    const double a2222 = w[8][l] * a2221;
+    const double a2222 = u10 * a2221;
     const double a2223 = w[75][l] + a2222;
     w[235][l] = a2223;
     const double a2224 = a2223 * w[363][l];
@@ -10877,7 +10904,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2226 = w[374][l] * w[238][l];
     const double a2227 = a2225 - a2226;
     w[388][l] = a2227;
-    const double a2228 = w[8][l] * a2227;
+    const double a2228 = u10 * a2227;
     const double a2229 = w[77][l] + a2228;
     w[238][l] = a2229;
     const double a2230 = a2229 * w[398][l];
@@ -10887,7 +10914,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2234 = w[374][l] * w[239][l];
     const double a2235 = a2233 - a2234;
     w[386][l] = a2235;
-    const double a2236 = w[8][l] * a2235;
+    const double a2236 = u10 * a2235;
     const double a2237 = w[76][l] + a2236;
     w[239][l] = a2237;
     const double a2238 = a2237 * w[402][l];
@@ -10895,7 +10922,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2240 = w[374][l] * w[242][l];
     const double a2241 = a2239 + a2240;
     w[384][l] = a2241;
-    const double a2242 = w[8][l] * a2241;
+    const double a2242 = u10 * a2241;
     const double a2243 = w[79][l] - a2242;
     w[242][l] = a2243;
     const double a2244 = a2243 * w[383][l];
@@ -10904,7 +10931,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2247 = w[374][l] * w[243][l];
     const double a2248 = a2246 - a2247;
     w[397][l] = a2248;
-    const double a2249 = w[8][l] * a2248;
+    const double a2249 = u10 * a2248;
     const double a2250 = w[80][l] + a2249;
     w[243][l] = a2250;
     const double a2251 = a2250 * w[219][l];
@@ -10918,14 +10945,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[392][l] = exp(w[392][l]);
   }
   LOOP {
-    const double a2256 = w[46][l] + w[392][l];
+    const double a2256 = u69 + w[392][l];
     w[392][l] = a2256;
     const double a2257 = w[240][l] / a2256;
     const double a2258 = w[385][l] + a2257;
     const double a2259 = w[400][l] + a2258;
     w[400][l] = a2259;
     const double a2260 = 1.0 / w[256][l];
-    const double a2261 = w[46][l] - a2260;
+    const double a2261 = u69 - a2260;
     const double a2262 = a2261 / w[256][l];
     const double a2263 = w[249][l] * a2262;
     const double a2264 = a2260 - a2263;
@@ -10935,7 +10962,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2267 = w[375][l] * w[87][l];
     const double a2268 = a2266 - a2267;
     w[249][l] = a2268;
-    const double a2269 = w[8][l] * a2268;
+    const double a2269 = u10 * a2268;
     const double a2270 = w[70][l] + a2269;
     w[256][l] = a2270;
     const double a2271 = w[87][l] * w[347][l];
@@ -10946,14 +10973,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2276 = w[374][l] * w[246][l];
     const double a2277 = a2275 - a2276;
     w[87][l] = a2277;
-    const double a2278 = w[8][l] * a2277;
+    const double a2278 = u10 * a2277;
     const double a2279 = w[81][l] + a2278;
     w[246][l] = a2279;
     const double a2280 = w[153][l] * a2274;
     const double a2281 = w[374][l] * w[248][l];
     const double a2282 = a2280 - a2281;
     w[405][l] = a2282;
-    const double a2283 = w[8][l] * a2282;
+    const double a2283 = u10 * a2282;
     const double a2284 = w[82][l] + a2283;
     w[248][l] = a2284;
     const double a2285 = a2284 * w[328][l];
@@ -10962,7 +10989,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2288 = w[374][l] * w[251][l];
     const double a2289 = a2287 - a2288;
     w[411][l] = a2289;
-    const double a2290 = w[8][l] * a2289;
+    const double a2290 = u10 * a2289;
     const double a2291 = w[84][l] + a2290;
     w[251][l] = a2291;
     const double a2292 = a2291 * w[363][l];
@@ -10970,7 +10997,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2294 = w[374][l] * w[254][l];
     const double a2295 = a2293 - a2294;
     w[413][l] = a2295;
-    const double a2296 = w[8][l] * a2295;
+    const double a2296 = u10 * a2295;
     const double a2297 = w[86][l] + a2296;
     w[254][l] = a2297;
     const double a2298 = a2297 * w[398][l];
@@ -10980,7 +11007,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2302 = w[374][l] * w[255][l];
     const double a2303 = a2301 - a2302;
     w[412][l] = a2303;
-    const double a2304 = w[8][l] * a2303;
+    const double a2304 = u10 * a2303;
     const double a2305 = w[85][l] + a2304;
     w[255][l] = a2305;
     const double a2306 = a2305 * w[402][l];
@@ -10988,7 +11015,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2308 = w[374][l] * w[258][l];
     const double a2309 = a2307 + a2308;
     w[415][l] = a2309;
-    const double a2310 = w[8][l] * a2309;
+    const double a2310 = u10 * a2309;
     const double a2311 = w[88][l] - a2310;
     w[258][l] = a2311;
     const double a2312 = a2311 * w[383][l];
@@ -10997,7 +11024,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2315 = w[374][l] * w[259][l];
     const double a2316 = a2314 - a2315;
     w[403][l] = a2316;
-    const double a2317 = w[8][l] * a2316;
+    const double a2317 = u10 * a2316;
     const double a2318 = w[89][l] + a2317;
     w[259][l] = a2318;
     const double a2319 = a2318 * w[219][l];
@@ -11011,12 +11038,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[414][l] = exp(w[414][l]);
   }
   LOOP {
-    const double a2324 = w[46][l] + w[414][l];
+    const double a2324 = u69 + w[414][l];
     w[414][l] = a2324;
     const double a2325 = w[256][l] / a2324;
     w[416][l] = a2325;
     const double a2326 = 1.0 / w[274][l];
-    const double a2327 = w[46][l] - a2326;
+    const double a2327 = u69 - a2326;
     const double a2328 = a2327 / w[274][l];
     const double a2329 = w[267][l] * a2328;
     const double a2330 = a2326 - a2329;
@@ -11026,7 +11053,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2333 = w[375][l] * w[98][l];
     const double a2334 = a2332 - a2333;
     w[267][l] = a2334;
-    const double a2335 = w[8][l] * a2334;
+    const double a2335 = u10 * a2334;
     const double a2336 = w[91][l] + a2335;
     w[274][l] = a2336;
     const double a2337 = w[98][l] * w[347][l];
@@ -11037,14 +11064,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2342 = w[374][l] * w[264][l];
     const double a2343 = a2341 - a2342;
     w[98][l] = a2343;
-    const double a2344 = w[8][l] * a2343;
+    const double a2344 = u10 * a2343;
     const double a2345 = w[92][l] + a2344;
     w[264][l] = a2345;
     const double a2346 = w[153][l] * a2340;
     const double a2347 = w[374][l] * w[266][l];
     const double a2348 = a2346 - a2347;
     w[419][l] = a2348;
-    const double a2349 = w[8][l] * a2348;
+    const double a2349 = u10 * a2348;
     const double a2350 = w[93][l] + a2349;
     w[266][l] = a2350;
     const double a2351 = a2350 * w[328][l];
@@ -11053,7 +11080,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2354 = w[374][l] * w[269][l];
     const double a2355 = a2353 - a2354;
     w[421][l] = a2355;
-    const double a2356 = w[8][l] * a2355;
+    const double a2356 = u10 * a2355;
     const double a2357 = w[95][l] + a2356;
     w[269][l] = a2357;
     const double a2358 = a2357 * w[363][l];
@@ -11061,7 +11088,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2360 = w[374][l] * w[272][l];
     const double a2361 = a2359 - a2360;
     w[423][l] = a2361;
-    const double a2362 = w[8][l] * a2361;
+    const double a2362 = u10 * a2361;
     const double a2363 = w[97][l] + a2362;
     w[272][l] = a2363;
     const double a2364 = a2363 * w[398][l];
@@ -11071,7 +11098,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2368 = w[374][l] * w[273][l];
     const double a2369 = a2367 - a2368;
     w[422][l] = a2369;
-    const double a2370 = w[8][l] * a2369;
+    const double a2370 = u10 * a2369;
     const double a2371 = w[96][l] + a2370;
     w[273][l] = a2371;
     const double a2372 = a2371 * w[402][l];
@@ -11079,7 +11106,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2374 = w[374][l] * w[276][l];
     const double a2375 = a2373 + a2374;
     w[425][l] = a2375;
-    const double a2376 = w[8][l] * a2375;
+    const double a2376 = u10 * a2375;
     const double a2377 = w[99][l] - a2376;
     w[276][l] = a2377;
     const double a2378 = a2377 * w[383][l];
@@ -11088,7 +11115,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2381 = w[374][l] * w[277][l];
     const double a2382 = a2380 - a2381;
     w[418][l] = a2382;
-    const double a2383 = w[8][l] * a2382;
+    const double a2383 = u10 * a2382;
     const double a2384 = w[100][l] + a2383;
     w[277][l] = a2384;
     const double a2385 = a2384 * w[219][l];
@@ -11102,13 +11129,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[424][l] = exp(w[424][l]);
   }
   LOOP {
-    const double a2390 = w[46][l] + w[424][l];
+    const double a2390 = u69 + w[424][l];
     w[424][l] = a2390;
     const double a2391 = w[274][l] / a2390;
     const double a2392 = w[416][l] + a2391;
     w[416][l] = a2392;
     const double a2393 = 1.0 / w[291][l];
-    const double a2394 = w[46][l] - a2393;
+    const double a2394 = u69 - a2393;
     const double a2395 = a2394 / w[291][l];
     const double a2396 = w[284][l] * a2395;
     const double a2397 = a2393 - a2396;
@@ -11118,7 +11145,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2400 = w[375][l] * w[108][l];
     const double a2401 = a2399 - a2400;
     w[284][l] = a2401;
-    const double a2402 = w[8][l] * a2401;
+    const double a2402 = u10 * a2401;
     const double a2403 = w[101][l] + a2402;
     w[291][l] = a2403;
     const double a2404 = w[108][l] * w[347][l];
@@ -11129,14 +11156,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2409 = w[374][l] * w[281][l];
     const double a2410 = a2408 - a2409;
     w[108][l] = a2410;
-    const double a2411 = w[8][l] * a2410;
+    const double a2411 = u10 * a2410;
     const double a2412 = w[102][l] + a2411;
     w[281][l] = a2412;
     const double a2413 = w[153][l] * a2407;
     const double a2414 = w[374][l] * w[283][l];
     const double a2415 = a2413 - a2414;
     w[428][l] = a2415;
-    const double a2416 = w[8][l] * a2415;
+    const double a2416 = u10 * a2415;
     const double a2417 = w[103][l] + a2416;
     w[283][l] = a2417;
     const double a2418 = a2417 * w[328][l];
@@ -11145,7 +11172,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2421 = w[374][l] * w[286][l];
     const double a2422 = a2420 - a2421;
     w[430][l] = a2422;
-    const double a2423 = w[8][l] * a2422;
+    const double a2423 = u10 * a2422;
     const double a2424 = w[105][l] + a2423;
     w[286][l] = a2424;
     const double a2425 = a2424 * w[363][l];
@@ -11153,7 +11180,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2427 = w[374][l] * w[289][l];
     const double a2428 = a2426 - a2427;
     w[432][l] = a2428;
-    const double a2429 = w[8][l] * a2428;
+    const double a2429 = u10 * a2428;
     const double a2430 = w[107][l] + a2429;
     w[289][l] = a2430;
     const double a2431 = a2430 * w[398][l];
@@ -11163,7 +11190,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2435 = w[374][l] * w[290][l];
     const double a2436 = a2434 - a2435;
     w[431][l] = a2436;
-    const double a2437 = w[8][l] * a2436;
+    const double a2437 = u10 * a2436;
     const double a2438 = w[106][l] + a2437;
     w[290][l] = a2438;
     const double a2439 = a2438 * w[402][l];
@@ -11171,7 +11198,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2441 = w[374][l] * w[293][l];
     const double a2442 = a2440 + a2441;
     w[434][l] = a2442;
-    const double a2443 = w[8][l] * a2442;
+    const double a2443 = u10 * a2442;
     const double a2444 = w[109][l] - a2443;
     w[293][l] = a2444;
     const double a2445 = a2444 * w[383][l];
@@ -11180,7 +11207,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2448 = w[374][l] * w[294][l];
     const double a2449 = a2447 - a2448;
     w[427][l] = a2449;
-    const double a2450 = w[8][l] * a2449;
+    const double a2450 = u10 * a2449;
     const double a2451 = w[110][l] + a2450;
     w[294][l] = a2451;
     const double a2452 = a2451 * w[219][l];
@@ -11194,12 +11221,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[433][l] = exp(w[433][l]);
   }
   LOOP {
-    const double a2457 = w[46][l] + w[433][l];
+    const double a2457 = u69 + w[433][l];
     w[433][l] = a2457;
     const double a2458 = w[291][l] / a2457;
     w[435][l] = a2458;
     const double a2459 = 1.0 / w[309][l];
-    const double a2460 = w[46][l] - a2459;
+    const double a2460 = u69 - a2459;
     const double a2461 = a2460 / w[309][l];
     const double a2462 = w[302][l] * a2461;
     const double a2463 = a2459 - a2462;
@@ -11209,7 +11236,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2466 = w[375][l] * w[119][l];
     const double a2467 = a2465 - a2466;
     w[302][l] = a2467;
-    const double a2468 = w[8][l] * a2467;
+    const double a2468 = u10 * a2467;
     const double a2469 = w[112][l] + a2468;
     w[309][l] = a2469;
     const double a2470 = w[119][l] * w[347][l];
@@ -11220,14 +11247,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2475 = w[374][l] * w[299][l];
     const double a2476 = a2474 - a2475;
     w[119][l] = a2476;
-    const double a2477 = w[8][l] * a2476;
+    const double a2477 = u10 * a2476;
     const double a2478 = w[113][l] + a2477;
     w[299][l] = a2478;
     const double a2479 = w[153][l] * a2473;
     const double a2480 = w[374][l] * w[301][l];
     const double a2481 = a2479 - a2480;
     w[438][l] = a2481;
-    const double a2482 = w[8][l] * a2481;
+    const double a2482 = u10 * a2481;
     const double a2483 = w[114][l] + a2482;
     w[301][l] = a2483;
     const double a2484 = a2483 * w[328][l];
@@ -11236,7 +11263,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2487 = w[374][l] * w[304][l];
     const double a2488 = a2486 - a2487;
     w[440][l] = a2488;
-    const double a2489 = w[8][l] * a2488;
+    const double a2489 = u10 * a2488;
     const double a2490 = w[116][l] + a2489;
     w[304][l] = a2490;
     const double a2491 = a2490 * w[363][l];
@@ -11244,7 +11271,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2493 = w[374][l] * w[307][l];
     const double a2494 = a2492 - a2493;
     w[442][l] = a2494;
-    const double a2495 = w[8][l] * a2494;
+    const double a2495 = u10 * a2494;
     const double a2496 = w[118][l] + a2495;
     w[307][l] = a2496;
     const double a2497 = a2496 * w[398][l];
@@ -11254,7 +11281,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2501 = w[374][l] * w[308][l];
     const double a2502 = a2500 - a2501;
     w[441][l] = a2502;
-    const double a2503 = w[8][l] * a2502;
+    const double a2503 = u10 * a2502;
     const double a2504 = w[117][l] + a2503;
     w[308][l] = a2504;
     const double a2505 = a2504 * w[402][l];
@@ -11262,7 +11289,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2507 = w[374][l] * w[311][l];
     const double a2508 = a2506 + a2507;
     w[444][l] = a2508;
-    const double a2509 = w[8][l] * a2508;
+    const double a2509 = u10 * a2508;
     const double a2510 = w[120][l] - a2509;
     w[311][l] = a2510;
     const double a2511 = a2510 * w[383][l];
@@ -11271,7 +11298,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2514 = w[374][l] * w[312][l];
     const double a2515 = a2513 - a2514;
     w[437][l] = a2515;
-    const double a2516 = w[8][l] * a2515;
+    const double a2516 = u10 * a2515;
     const double a2517 = w[121][l] + a2516;
     w[312][l] = a2517;
     const double a2518 = a2517 * w[219][l];
@@ -11285,7 +11312,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[443][l] = exp(w[443][l]);
   }
   LOOP {
-    const double a2523 = w[46][l] + w[443][l];
+    const double a2523 = u69 + w[443][l];
     w[443][l] = a2523;
     const double a2524 = w[309][l] / a2523;
     const double a2525 = w[435][l] + a2524;
@@ -11293,7 +11320,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2527 = w[400][l] + a2526;
     w[400][l] = a2527;
     const double a2528 = 1.0 / w[324][l];
-    const double a2529 = w[46][l] - a2528;
+    const double a2529 = u69 - a2528;
     const double a2530 = a2529 / w[324][l];
     const double a2531 = w[317][l] * a2530;
     const double a2532 = a2528 - a2531;
@@ -11303,7 +11330,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2535 = w[375][l] * w[127][l];
     const double a2536 = a2534 - a2535;
     w[317][l] = a2536;
-    const double a2537 = w[8][l] * a2536;
+    const double a2537 = u10 * a2536;
     const double a2538 = w[90][l] + a2537;
     w[324][l] = a2538;
     const double a2539 = w[127][l] * w[347][l];
@@ -11314,14 +11341,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2544 = w[374][l] * w[314][l];
     const double a2545 = a2543 - a2544;
     w[127][l] = a2545;
-    const double a2546 = w[8][l] * a2545;
+    const double a2546 = u10 * a2545;
     const double a2547 = w[111][l] + a2546;
     w[314][l] = a2547;
     const double a2548 = w[153][l] * a2542;
     const double a2549 = w[374][l] * w[316][l];
     const double a2550 = a2548 - a2549;
     w[445][l] = a2550;
-    const double a2551 = w[8][l] * a2550;
+    const double a2551 = u10 * a2550;
     const double a2552 = w[122][l] + a2551;
     w[316][l] = a2552;
     const double a2553 = a2552 * w[328][l];
@@ -11330,7 +11357,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2556 = w[374][l] * w[319][l];
     const double a2557 = a2555 - a2556;
     w[447][l] = a2557;
-    const double a2558 = w[8][l] * a2557;
+    const double a2558 = u10 * a2557;
     const double a2559 = w[124][l] + a2558;
     w[319][l] = a2559;
     const double a2560 = a2559 * w[363][l];
@@ -11338,7 +11365,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2562 = w[374][l] * w[322][l];
     const double a2563 = a2561 - a2562;
     w[449][l] = a2563;
-    const double a2564 = w[8][l] * a2563;
+    const double a2564 = u10 * a2563;
     const double a2565 = w[126][l] + a2564;
     w[322][l] = a2565;
     const double a2566 = a2565 * w[398][l];
@@ -11348,7 +11375,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2570 = w[374][l] * w[323][l];
     const double a2571 = a2569 - a2570;
     w[448][l] = a2571;
-    const double a2572 = w[8][l] * a2571;
+    const double a2572 = u10 * a2571;
     const double a2573 = w[125][l] + a2572;
     w[323][l] = a2573;
     const double a2574 = a2573 * w[402][l];
@@ -11356,7 +11383,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2576 = w[374][l] * w[326][l];
     const double a2577 = a2575 + a2576;
     w[451][l] = a2577;
-    const double a2578 = w[8][l] * a2577;
+    const double a2578 = u10 * a2577;
     const double a2579 = w[128][l] - a2578;
     w[326][l] = a2579;
     const double a2580 = a2579 * w[383][l];
@@ -11365,7 +11392,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2583 = w[374][l] * w[327][l];
     const double a2584 = a2582 - a2583;
     w[435][l] = a2584;
-    const double a2585 = w[8][l] * a2584;
+    const double a2585 = u10 * a2584;
     const double a2586 = w[129][l] + a2585;
     w[327][l] = a2586;
     const double a2587 = a2586 * w[219][l];
@@ -11379,12 +11406,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[450][l] = exp(w[450][l]);
   }
   LOOP {
-    const double a2592 = w[46][l] + w[450][l];
+    const double a2592 = u69 + w[450][l];
     w[450][l] = a2592;
     const double a2593 = w[324][l] / a2592;
     w[452][l] = a2593;
     const double a2594 = 1.0 / w[342][l];
-    const double a2595 = w[46][l] - a2594;
+    const double a2595 = u69 - a2594;
     const double a2596 = a2595 / w[342][l];
     const double a2597 = w[335][l] * a2596;
     const double a2598 = a2594 - a2597;
@@ -11394,7 +11421,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2601 = w[375][l] * w[138][l];
     const double a2602 = a2600 - a2601;
     w[335][l] = a2602;
-    const double a2603 = w[8][l] * a2602;
+    const double a2603 = u10 * a2602;
     const double a2604 = w[131][l] + a2603;
     w[342][l] = a2604;
     const double a2605 = w[138][l] * w[347][l];
@@ -11405,14 +11432,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2610 = w[374][l] * w[332][l];
     const double a2611 = a2609 - a2610;
     w[138][l] = a2611;
-    const double a2612 = w[8][l] * a2611;
+    const double a2612 = u10 * a2611;
     const double a2613 = w[132][l] + a2612;
     w[332][l] = a2613;
     const double a2614 = w[153][l] * a2608;
     const double a2615 = w[374][l] * w[334][l];
     const double a2616 = a2614 - a2615;
     w[455][l] = a2616;
-    const double a2617 = w[8][l] * a2616;
+    const double a2617 = u10 * a2616;
     const double a2618 = w[133][l] + a2617;
     w[334][l] = a2618;
     const double a2619 = a2618 * w[328][l];
@@ -11421,7 +11448,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2622 = w[374][l] * w[337][l];
     const double a2623 = a2621 - a2622;
     w[457][l] = a2623;
-    const double a2624 = w[8][l] * a2623;
+    const double a2624 = u10 * a2623;
     const double a2625 = w[135][l] + a2624;
     w[337][l] = a2625;
     const double a2626 = a2625 * w[363][l];
@@ -11429,7 +11456,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2628 = w[374][l] * w[340][l];
     const double a2629 = a2627 - a2628;
     w[459][l] = a2629;
-    const double a2630 = w[8][l] * a2629;
+    const double a2630 = u10 * a2629;
     const double a2631 = w[137][l] + a2630;
     w[340][l] = a2631;
     const double a2632 = a2631 * w[398][l];
@@ -11439,7 +11466,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2636 = w[374][l] * w[341][l];
     const double a2637 = a2635 - a2636;
     w[458][l] = a2637;
-    const double a2638 = w[8][l] * a2637;
+    const double a2638 = u10 * a2637;
     const double a2639 = w[136][l] + a2638;
     w[341][l] = a2639;
     const double a2640 = a2639 * w[402][l];
@@ -11447,7 +11474,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2642 = w[374][l] * w[344][l];
     const double a2643 = a2641 + a2642;
     w[461][l] = a2643;
-    const double a2644 = w[8][l] * a2643;
+    const double a2644 = u10 * a2643;
     const double a2645 = w[139][l] - a2644;
     w[344][l] = a2645;
     const double a2646 = a2645 * w[383][l];
@@ -11456,7 +11483,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2649 = w[374][l] * w[345][l];
     const double a2650 = a2648 - a2649;
     w[454][l] = a2650;
-    const double a2651 = w[8][l] * a2650;
+    const double a2651 = u10 * a2650;
     const double a2652 = w[140][l] + a2651;
     w[345][l] = a2652;
     const double a2653 = a2652 * w[219][l];
@@ -11470,13 +11497,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[460][l] = exp(w[460][l]);
   }
   LOOP {
-    const double a2658 = w[46][l] + w[460][l];
+    const double a2658 = u69 + w[460][l];
     w[460][l] = a2658;
     const double a2659 = w[342][l] / a2658;
     const double a2660 = w[452][l] + a2659;
     w[452][l] = a2660;
     const double a2661 = 1.0 / w[354][l];
-    const double a2662 = w[46][l] - a2661;
+    const double a2662 = u69 - a2661;
     const double a2663 = a2662 / w[354][l];
     const double a2664 = w[350][l] * a2663;
     const double a2665 = a2661 - a2664;
@@ -11486,7 +11513,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2668 = w[375][l] * w[148][l];
     const double a2669 = a2667 - a2668;
     w[350][l] = a2669;
-    const double a2670 = w[8][l] * a2669;
+    const double a2670 = u10 * a2669;
     const double a2671 = w[141][l] + a2670;
     w[354][l] = a2671;
     const double a2672 = w[148][l] * w[347][l];
@@ -11497,14 +11524,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2677 = w[374][l] * w[348][l];
     const double a2678 = a2676 - a2677;
     w[148][l] = a2678;
-    const double a2679 = w[8][l] * a2678;
+    const double a2679 = u10 * a2678;
     const double a2680 = w[142][l] + a2679;
     w[348][l] = a2680;
     const double a2681 = w[153][l] * a2675;
     const double a2682 = w[374][l] * w[349][l];
     const double a2683 = a2681 - a2682;
     w[153][l] = a2683;
-    const double a2684 = w[8][l] * a2683;
+    const double a2684 = u10 * a2683;
     const double a2685 = w[143][l] + a2684;
     w[349][l] = a2685;
     const double a2686 = a2685 * w[328][l];
@@ -11513,7 +11540,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2689 = w[374][l] * w[351][l];
     const double a2690 = a2688 - a2689;
     w[379][l] = a2690;
-    const double a2691 = w[8][l] * a2690;
+    const double a2691 = u10 * a2690;
     const double a2692 = w[145][l] + a2691;
     w[351][l] = a2692;
     const double a2693 = a2692 * w[363][l];
@@ -11521,7 +11548,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2695 = w[374][l] * w[353][l];
     const double a2696 = a2694 - a2695;
     w[210][l] = a2696;
-    const double a2697 = w[8][l] * a2696;
+    const double a2697 = u10 * a2696;
     const double a2698 = w[147][l] + a2697;
     w[353][l] = a2698;
     const double a2699 = a2698 * w[398][l];
@@ -11531,7 +11558,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2703 = w[374][l] * w[352][l];
     const double a2704 = a2702 - a2703;
     w[216][l] = a2704;
-    const double a2705 = w[8][l] * a2704;
+    const double a2705 = u10 * a2704;
     const double a2706 = w[146][l] + a2705;
     w[352][l] = a2706;
     const double a2707 = a2706 * w[402][l];
@@ -11539,7 +11566,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2709 = w[374][l] * w[355][l];
     const double a2710 = a2708 + a2709;
     w[193][l] = a2710;
-    const double a2711 = w[8][l] * a2710;
+    const double a2711 = u10 * a2710;
     const double a2712 = w[149][l] - a2711;
     w[355][l] = a2712;
     const double a2713 = a2712 * w[383][l];
@@ -11548,7 +11575,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2716 = w[374][l] * w[40][l];
     const double a2717 = a2715 - a2716;
     w[220][l] = a2717;
-    const double a2718 = w[8][l] * a2717;
+    const double a2718 = u10 * a2717;
     const double a2719 = w[150][l] + a2718;
     w[374][l] = a2719;
     const double a2720 = a2719 * w[219][l];
@@ -11562,7 +11589,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[464][l] = exp(w[464][l]);
   }
   LOOP {
-    const double a2725 = w[46][l] + w[464][l];
+    const double a2725 = u69 + w[464][l];
     w[464][l] = a2725;
     const double a2726 = w[354][l] / a2725;
     const double a2727 = w[452][l] + a2726;
@@ -11595,8 +11622,9 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2746 = a2745 * w[163][l];
     const double a2747 = a2744 + a2746;
     const double a2748 = a2741 + a2747;
+    w[400][l] = a2748;
     const double a2749 = w[218][l] * w[218][l];
-    const double a2750 = w[39][l] + a2749;
+    const double a2750 = u54 + a2749;
     const double a2751 = w[230][l] * w[230][l];
     const double a2752 = w[246][l] * w[246][l];
     const double a2753 = a2751 + a2752;
@@ -11740,7 +11768,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2891 = w[375][l] * w[359][l];
     const double a2892 = a2890 + a2891;
     w[466][l] = a2892;
-    const double a2893 = w[8][l] * a2892;
+    const double a2893 = u10 * a2892;
     const double a2894 = w[165][l] - a2893;
     w[359][l] = a2894;
     const double a2895 = a2894 * a2894;
@@ -11750,7 +11778,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2899 = w[375][l] * w[361][l];
     const double a2900 = a2898 + a2899;
     w[376][l] = a2900;
-    const double a2901 = w[8][l] * a2900;
+    const double a2901 = u10 * a2900;
     const double a2902 = w[27][l] - a2901;
     w[361][l] = a2902;
     const double a2903 = a2902 * a2902;
@@ -11761,7 +11789,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2908 = w[375][l] * w[362][l];
     const double a2909 = a2907 + a2908;
     w[208][l] = a2909;
-    const double a2910 = w[8][l] * a2909;
+    const double a2910 = u10 * a2909;
     const double a2911 = w[167][l] - a2910;
     w[362][l] = a2911;
     const double a2912 = a2911 * a2911;
@@ -11771,7 +11799,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2916 = w[375][l] * w[364][l];
     const double a2917 = a2915 + a2916;
     w[393][l] = a2917;
-    const double a2918 = w[8][l] * a2917;
+    const double a2918 = u10 * a2917;
     const double a2919 = w[169][l] - a2918;
     w[364][l] = a2919;
     const double a2920 = a2919 * a2919;
@@ -11784,7 +11812,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2927 = w[375][l] * w[360][l];
     const double a2928 = a2926 + a2927;
     w[385][l] = a2928;
-    const double a2929 = w[8][l] * a2928;
+    const double a2929 = u10 * a2928;
     const double a2930 = w[166][l] - a2929;
     w[360][l] = a2930;
     const double a2931 = a2930 * a2930;
@@ -11794,7 +11822,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2935 = w[375][l] * w[365][l];
     const double a2936 = a2934 + a2935;
     w[417][l] = a2936;
-    const double a2937 = w[8][l] * a2936;
+    const double a2937 = u10 * a2936;
     const double a2938 = w[170][l] - a2937;
     w[365][l] = a2938;
     const double a2939 = a2938 * a2938;
@@ -11805,7 +11833,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2944 = w[375][l] * w[366][l];
     const double a2945 = a2943 + a2944;
     w[426][l] = a2945;
-    const double a2946 = w[8][l] * a2945;
+    const double a2946 = u10 * a2945;
     const double a2947 = w[171][l] - a2946;
     w[366][l] = a2947;
     const double a2948 = a2947 * a2947;
@@ -11815,7 +11843,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2952 = w[375][l] * w[368][l];
     const double a2953 = a2951 + a2952;
     w[436][l] = a2953;
-    const double a2954 = w[8][l] * a2953;
+    const double a2954 = u10 * a2953;
     const double a2955 = w[173][l] - a2954;
     w[368][l] = a2955;
     const double a2956 = a2955 * a2955;
@@ -11827,7 +11855,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2962 = w[375][l] * w[367][l];
     const double a2963 = a2961 + a2962;
     w[416][l] = a2963;
-    const double a2964 = w[8][l] * a2963;
+    const double a2964 = u10 * a2963;
     const double a2965 = w[172][l] - a2964;
     w[367][l] = a2965;
     const double a2966 = a2965 * a2965;
@@ -11837,7 +11865,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2970 = w[375][l] * w[370][l];
     const double a2971 = a2969 + a2970;
     w[453][l] = a2971;
-    const double a2972 = w[8][l] * a2971;
+    const double a2972 = u10 * a2971;
     const double a2973 = w[175][l] - a2972;
     w[370][l] = a2973;
     const double a2974 = a2973 * a2973;
@@ -11848,7 +11876,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2979 = w[375][l] * w[43][l];
     const double a2980 = a2978 + a2979;
     w[462][l] = a2980;
-    const double a2981 = w[8][l] * a2980;
+    const double a2981 = u10 * a2980;
     const double a2982 = w[176][l] - a2981;
     w[375][l] = a2982;
     const double a2983 = a2982 * a2982;
@@ -11856,34 +11884,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2985 = a2960 + a2984;
     const double a2986 = a2925 + a2985;
     const double a2987 = a2874 + a2986;
-    const double a2988 = sqrt(a2987);
-    const double a2989 = a2988 + w[164][l];
+    w[463][l] = a2987;
+  }
+  LOOP {
+    w[463][l] = sqrt(w[463][l]);
+  }
+  LOOP {
+    const double a2989 = w[463][l] + w[164][l];
     const double a2990 = w[159][l] * a2989;
     w[463][l] = a2990;
-    const double a2991 = a2990 * a2742;
-    const double a2992 = a2742 + a2991;
+    const double a2991 = a2990 * w[40][l];
+    const double a2992 = w[40][l] + a2991;
     const double a2993 = a2992 * w[174][l];
-    const double a2994 = a2748 + a2993;
+    const double a2994 = w[400][l] + a2993;
     const double a2995 = w[10][l] * a2994;
     w[400][l] = a2995;
-    const double a2996 = a2902 / w[211][l];
-    const double a2997 = a2894 + a2996;
-    const double a2998 = a2911 / w[404][l];
-    const double a2999 = a2919 / w[392][l];
+    const double a2996 = w[361][l] / w[211][l];
+    const double a2997 = w[359][l] + a2996;
+    const double a2998 = w[362][l] / w[404][l];
+    const double a2999 = w[364][l] / w[392][l];
     const double a3000 = a2998 + a2999;
     const double a3001 = a2997 + a3000;
-    const double a3002 = a2930 / w[414][l];
-    const double a3003 = a2938 / w[424][l];
+    const double a3002 = w[360][l] / w[414][l];
+    const double a3003 = w[365][l] / w[424][l];
     const double a3004 = a3002 + a3003;
-    const double a3005 = a2947 / w[433][l];
-    const double a3006 = a2955 / w[443][l];
+    const double a3005 = w[366][l] / w[433][l];
+    const double a3006 = w[368][l] / w[443][l];
     const double a3007 = a3005 + a3006;
     const double a3008 = a3004 + a3007;
     const double a3009 = a3001 + a3008;
-    const double a3010 = a2965 / w[450][l];
-    const double a3011 = a2973 / w[460][l];
+    const double a3010 = w[367][l] / w[450][l];
+    const double a3011 = w[370][l] / w[460][l];
     const double a3012 = a3010 + a3011;
-    const double a3013 = a2982 / w[464][l];
+    const double a3013 = w[375][l] / w[464][l];
     const double a3014 = a3012 + a3013;
     const double a3015 = a3009 + a3014;
     const double a3016 = a3015 * w[12][l];
@@ -11934,18 +11967,16 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3051 = a3049 - a3050;
     const double a3052 = a3051 / w[155][l];
     w[468][l] = a3052;
-    const double a3053 = w[1][l] * a3052;
+    const double a3053 = u1 * a3052;
     const double a3054 = w[5][l] + a3053;
     w[452][l] = a3054;
     const double a3055 = w[372][l] * a3054;
     w[207][l] = a3055;
     const double a3056 = w[6][l] + a3055;
-    const double a3057 = w[2][l] * a3056;
+    const double a3057 = u3 * a3056;
     const double a3058 = w[0][l] + a3057;
-    const double a3059 = w[1][l] / w[24][l];
-    w[465][l] = a3059;
     const double a3060 = w[215][l] + w[401][l];
-    const double a3061 = a3059 * a3060;
+    const double a3061 = u3059 * a3060;
     const double a3062 = a3058 + a3061;
     o[0 * ldo + l] = a3062;
   }
@@ -11956,10 +11987,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3065 = w[6][l] * w[452][l];
     w[215][l] = a3065;
     const double a3066 = w[59][l] + a3065;
-    const double a3067 = w[2][l] * a3066;
+    const double a3067 = u3 * a3066;
     const double a3068 = w[17][l] + a3067;
     const double a3069 = w[221][l] + w[407][l];
-    const double a3070 = w[465][l] * a3069;
+    const double a3070 = u3059 * a3069;
     const double a3071 = a3068 + a3070;
     o[1 * ldo + l] = a3071;
     const double a3073 = w[400][l] * w[190][l];
@@ -11972,33 +12003,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3080 = a3073 - a3079;
     const double a3081 = a3080 / w[179][l];
     w[400][l] = a3081;
-    const double a3082 = w[1][l] * a3081;
+    const double a3082 = u1 * a3081;
     const double a3083 = w[7][l] + a3082;
     w[467][l] = a3083;
     const double a3084 = w[7][l] + a3083;
-    const double a3085 = w[2][l] * a3084;
+    const double a3085 = u3 * a3084;
     const double a3086 = w[3][l] + a3085;
     const double a3087 = w[177][l] + w[363][l];
-    const double a3088 = w[465][l] * a3087;
+    const double a3088 = u3059 * a3087;
     const double a3089 = a3086 + a3088;
     o[2 * ldo + l] = a3089;
     const double a3091 = w[13][l] * w[40][l];
+    w[3][l] = a3091;
     const double a3092 = w[40][l] * w[40][l];
-    const double a3093 = w[39][l] + a3092;
+    const double a3093 = u54 + a3092;
     const double a3094 = w[43][l] * w[43][l];
     const double a3095 = a3093 + a3094;
-    const double a3096 = sqrt(a3095);
-    const double a3097 = a3096 * w[42][l];
+    w[177][l] = a3095;
+  }
+  LOOP {
+    w[177][l] = sqrt(w[177][l]);
+  }
+  LOOP {
+    const double a3097 = w[177][l] * w[42][l];
     const double a3098 = w[13][l] * a3097;
     w[357][l] = a3098;
     const double a3099 = a3098 * w[44][l];
-    const double a3100 = a3091 - a3099;
+    const double a3100 = w[3][l] - a3099;
     w[3][l] = a3100;
-    const double a3101 = w[1][l] * a3100;
+    const double a3101 = u1 * a3100;
     const double a3102 = w[11][l] + a3101;
     w[44][l] = a3102;
     const double a3103 = 1.0 / w[211][l];
-    const double a3104 = w[46][l] - a3103;
+    const double a3104 = u69 - a3103;
     const double a3105 = a3104 / w[211][l];
     const double a3106 = w[356][l] * a3105;
     const double a3107 = a3103 - a3106;
@@ -12008,7 +12045,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3110 = a3098 * w[206][l];
     const double a3111 = a3109 - a3110;
     w[356][l] = a3111;
-    const double a3112 = w[1][l] * a3111;
+    const double a3112 = u1 * a3111;
     const double a3113 = w[45][l] + a3112;
     w[211][l] = a3113;
     const double a3114 = w[206][l] * w[40][l];
@@ -12022,7 +12059,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3120 = a3119 * w[65][l];
     const double a3121 = a3118 - a3120;
     w[206][l] = a3121;
-    const double a3122 = w[1][l] * a3121;
+    const double a3122 = u1 * a3121;
     const double a3123 = w[47][l] + a3122;
     w[65][l] = a3123;
     const double a3124 = w[61][l] * w[328][l];
@@ -12031,7 +12068,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3126 = a3119 * w[20][l];
     const double a3127 = a3125 - a3126;
     w[221][l] = a3127;
-    const double a3128 = w[1][l] * a3127;
+    const double a3128 = u1 * a3127;
     const double a3129 = w[48][l] + a3128;
     w[20][l] = a3129;
     const double a3130 = a3129 * w[452][l];
@@ -12043,10 +12080,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3134 = a3119 * w[189][l];
     const double a3135 = a3133 - a3134;
     w[469][l] = a3135;
-    const double a3136 = w[1][l] * a3135;
+    const double a3136 = u1 * a3135;
     const double a3137 = w[50][l] + a3136;
     w[189][l] = a3137;
-    const double a3138 = a3137 * a3083;
+    const double a3138 = a3137 * w[467][l];
     w[470][l] = a3138;
     const double a3139 = w[61][l] * w[398][l];
     w[398][l] = a3139;
@@ -12054,14 +12091,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3141 = a3119 * w[192][l];
     const double a3142 = a3140 - a3141;
     w[471][l] = a3142;
-    const double a3143 = w[1][l] * a3142;
+    const double a3143 = u1 * a3142;
     const double a3144 = w[52][l] + a3143;
     w[192][l] = a3144;
-    const double a3145 = w[1][l] * w[401][l];
+    const double a3145 = u1 * w[401][l];
     const double a3146 = w[0][l] + a3145;
     const double a3147 = w[6][l] * a3146;
     w[401][l] = a3147;
-    const double a3148 = w[1][l] * w[407][l];
+    const double a3148 = u1 * w[407][l];
     const double a3149 = w[17][l] + a3148;
     w[17][l] = a3149;
     const double a3150 = w[372][l] * a3149;
@@ -12088,34 +12125,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[476][l] = a3163;
   }
   LOOP {
-    w[14][l] = fmax(w[14][l], w[476][l]);
+    w[14][l] = fmax(u18, w[476][l]);
   }
   LOOP {
-    w[26][l] = pow(w[14][l], w[26][l]);
+    w[26][l] = pow(w[14][l], u37);
   }
   LOOP {
-    const double a3166 = w[28][l] + w[1][l];
-    w[28][l] = a3166;
-  }
-  LOOP {
-    w[476][l] = cos(w[28][l]);
-  }
-  LOOP {
-    const double a3168 = w[26][l] * w[476][l];
+    const double a3168 = w[26][l] * u3167;
     w[478][l] = a3168;
     const double a3169 = a3168 * w[407][l];
     w[479][l] = a3169;
   }
   LOOP {
-    w[480][l] = sin(w[28][l]);
-  }
-  LOOP {
-    w[33][l] = pow(w[14][l], w[33][l]);
+    w[33][l] = pow(w[14][l], u44);
   }
   LOOP {
     const double a3172 = w[33][l] * w[472][l];
     w[481][l] = a3172;
-    const double a3173 = w[480][l] * a3172;
+    const double a3173 = u3170 * a3172;
     const double a3174 = w[371][l] + a3173;
     w[371][l] = a3174;
     const double a3175 = a3174 * w[407][l];
@@ -12132,7 +12159,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3183 = w[177][l] * w[214][l];
     const double a3184 = a3182 - a3183;
     w[470][l] = a3184;
-    const double a3185 = w[1][l] * a3184;
+    const double a3185 = u1 * a3184;
     const double a3186 = w[51][l] + a3185;
     w[214][l] = a3186;
     const double a3187 = w[6][l] * w[478][l];
@@ -12141,10 +12168,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[482][l] = a3189;
   }
   LOOP {
-    w[54][l] = pow(w[14][l], w[54][l]);
+    w[54][l] = pow(w[14][l], u84);
   }
   LOOP {
-    const double a3191 = w[476][l] * w[54][l];
+    const double a3191 = u3167 * w[54][l];
     w[54][l] = a3191;
     const double a3192 = a3191 * w[407][l];
     w[483][l] = a3192;
@@ -12152,25 +12179,25 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[484][l] = a3193;
     const double a3194 = w[6][l] * w[407][l];
     w[485][l] = a3194;
-    const double a3195 = w[9][l] * a3194;
+    const double a3195 = u11 * a3194;
     const double a3196 = a3193 + a3195;
     const double a3197 = a3192 * a3196;
     w[486][l] = a3197;
-    const double a3198 = w[480][l] * w[33][l];
+    const double a3198 = u3170 * w[33][l];
     w[487][l] = a3198;
     const double a3199 = 2.0 * a3198;
     const double a3200 = a3199 * a3194;
     w[488][l] = a3200;
-    const double a3201 = w[480][l] * w[472][l];
+    const double a3201 = u3170 * w[472][l];
     w[489][l] = a3201;
   }
   LOOP {
-    w[14][l] = pow(w[14][l], w[63][l]);
+    w[14][l] = pow(w[14][l], u97);
   }
   LOOP {
     const double a3203 = w[489][l] * w[14][l];
-    const double a3204 = w[24][l] * w[484][l];
-    const double a3205 = w[64][l] * w[485][l];
+    const double a3204 = u100 * w[484][l];
+    const double a3205 = u102 * w[485][l];
     const double a3206 = a3204 + a3205;
     const double a3207 = a3203 * a3206;
     const double a3208 = w[488][l] - a3207;
@@ -12179,19 +12206,18 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3211 = w[482][l] - a3210;
     const double a3212 = a3211 - w[372][l];
     const double a3213 = w[207][l] * a3212;
-    const double a3214 = 2.0 * w[480][l];
     const double a3215 = w[33][l] * w[372][l];
-    const double a3216 = a3214 * a3215;
+    const double a3216 = u3214 * a3215;
     const double a3217 = a3216 * w[407][l];
     const double a3218 = w[372][l] * w[407][l];
-    const double a3219 = w[64][l] * a3218;
+    const double a3219 = u102 * a3218;
     const double a3220 = w[6][l] * w[475][l];
-    const double a3221 = w[24][l] * a3220;
+    const double a3221 = u100 * a3220;
     const double a3222 = a3219 - a3221;
     const double a3223 = a3203 * a3222;
     const double a3224 = a3217 - a3223;
     const double a3225 = a3224 * w[407][l];
-    const double a3226 = w[9][l] * a3218;
+    const double a3226 = u11 * a3218;
     const double a3227 = a3226 - a3220;
     const double a3228 = w[407][l] * a3227;
     const double a3229 = w[54][l] * a3228;
@@ -12211,33 +12237,33 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3243 = a3241 + a3242;
     const double a3244 = w[407][l] * a3243;
     const double a3245 = a3244 * w[487][l];
-    const double a3246 = w[46][l] + a3245;
-    const double a3247 = w[24][l] * w[477][l];
-    const double a3248 = w[15][l] * w[372][l];
+    const double a3246 = u69 + a3245;
+    const double a3247 = u100 * w[477][l];
+    const double a3248 = u148 * w[372][l];
     const double a3249 = a3248 * w[17][l];
-    const double a3250 = w[15][l] * w[401][l];
+    const double a3250 = u148 * w[401][l];
     const double a3251 = a3249 - a3250;
     const double a3252 = w[475][l] * a3251;
-    const double a3253 = w[22][l] * a3252;
+    const double a3253 = u147 * a3252;
     const double a3254 = a3247 + a3253;
-    const double a3255 = w[22][l] * a3244;
+    const double a3255 = u147 * a3244;
     const double a3256 = a3254 + a3255;
     const double a3257 = a3203 * a3256;
     const double a3258 = a3246 - a3257;
     const double a3259 = a3258 * w[407][l];
     const double a3260 = a3240 - a3259;
     const double a3261 = a3239 + a3260;
-    const double a3262 = w[30][l] * a3252;
+    const double a3262 = u163 * a3252;
     const double a3263 = w[477][l] + a3262;
-    const double a3264 = w[30][l] * a3244;
+    const double a3264 = u163 * a3244;
     const double a3265 = a3263 + a3264;
     const double a3266 = w[483][l] * a3265;
     const double a3267 = a3261 - a3266;
     const double a3268 = w[467][l] * a3267;
     const double a3269 = a3237 + a3268;
-    const double a3270 = w[480][l] * w[26][l];
+    const double a3270 = u3170 * w[26][l];
     const double a3271 = a3270 * w[407][l];
-    const double a3272 = w[33][l] * w[476][l];
+    const double a3272 = w[33][l] * u3167;
     const double a3273 = w[472][l] * w[407][l];
     const double a3274 = a3272 * a3273;
     const double a3275 = a3271 + a3274;
@@ -12250,7 +12276,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3280 = w[177][l] * w[200][l];
     const double a3281 = a3279 + a3280;
     w[33][l] = a3281;
-    const double a3282 = w[1][l] * a3281;
+    const double a3282 = u1 * a3281;
     const double a3283 = w[34][l] - a3282;
     w[200][l] = a3283;
     const double a3284 = a3283 * w[371][l];
@@ -12261,7 +12287,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3288 = w[177][l] * w[199][l];
     const double a3289 = a3287 - a3288;
     w[59][l] = a3289;
-    const double a3290 = w[1][l] * a3289;
+    const double a3290 = u1 * a3289;
     const double a3291 = w[19][l] + a3290;
     w[199][l] = a3291;
     const double a3292 = a3224 * w[215][l];
@@ -12269,7 +12295,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3294 = a3208 * w[207][l];
     const double a3295 = a3293 + a3294;
     const double a3296 = a3292 - a3295;
-    const double a3297 = w[481][l] * w[476][l];
+    const double a3297 = w[481][l] * u3167;
     const double a3298 = a3296 - a3297;
     w[486][l] = a3298;
     const double a3299 = a3291 * a3298;
@@ -12283,13 +12309,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[480][l] = exp(w[480][l]);
   }
   LOOP {
-    const double a3304 = w[46][l] + w[480][l];
+    const double a3304 = u69 + w[480][l];
     w[480][l] = a3304;
     const double a3305 = w[211][l] / a3304;
     const double a3306 = w[44][l] + a3305;
     w[481][l] = a3306;
     const double a3307 = 1.0 / w[404][l];
-    const double a3308 = w[46][l] - a3307;
+    const double a3308 = u69 - a3307;
     const double a3309 = a3308 / w[404][l];
     const double a3310 = w[390][l] * a3309;
     const double a3311 = a3307 - a3310;
@@ -12299,7 +12325,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3314 = w[357][l] * w[202][l];
     const double a3315 = a3313 - a3314;
     w[390][l] = a3315;
-    const double a3316 = w[1][l] * a3315;
+    const double a3316 = u1 * a3315;
     const double a3317 = w[62][l] + a3316;
     w[404][l] = a3317;
     const double a3318 = w[202][l] * w[40][l];
@@ -12310,14 +12336,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3323 = w[177][l] * w[218][l];
     const double a3324 = a3322 - a3323;
     w[202][l] = a3324;
-    const double a3325 = w[1][l] * a3324;
+    const double a3325 = u1 * a3324;
     const double a3326 = w[21][l] + a3325;
     w[218][l] = a3326;
     const double a3327 = w[328][l] * a3321;
     const double a3328 = w[177][l] * w[195][l];
     const double a3329 = a3327 - a3328;
     w[488][l] = a3329;
-    const double a3330 = w[1][l] * a3329;
+    const double a3330 = u1 * a3329;
     const double a3331 = w[4][l] + a3330;
     w[195][l] = a3331;
     const double a3332 = a3331 * w[452][l];
@@ -12326,7 +12352,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3335 = w[177][l] * w[224][l];
     const double a3336 = a3334 - a3335;
     w[215][l] = a3336;
-    const double a3337 = w[1][l] * a3336;
+    const double a3337 = u1 * a3336;
     const double a3338 = w[55][l] + a3337;
     w[224][l] = a3338;
     const double a3339 = a3338 * w[467][l];
@@ -12334,7 +12360,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3341 = w[177][l] * w[196][l];
     const double a3342 = a3340 - a3341;
     w[407][l] = a3342;
-    const double a3343 = w[1][l] * a3342;
+    const double a3343 = u1 * a3342;
     const double a3344 = w[66][l] + a3343;
     w[196][l] = a3344;
     const double a3345 = a3344 * w[479][l];
@@ -12344,7 +12370,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3349 = w[177][l] * w[198][l];
     const double a3350 = a3348 - a3349;
     w[472][l] = a3350;
-    const double a3351 = w[1][l] * a3350;
+    const double a3351 = u1 * a3350;
     const double a3352 = w[58][l] + a3351;
     w[198][l] = a3352;
     const double a3353 = a3352 * w[482][l];
@@ -12352,7 +12378,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3355 = w[177][l] * w[217][l];
     const double a3356 = a3354 + a3355;
     w[64][l] = a3356;
-    const double a3357 = w[1][l] * a3356;
+    const double a3357 = u1 * a3356;
     const double a3358 = w[68][l] - a3357;
     w[217][l] = a3358;
     const double a3359 = a3358 * w[371][l];
@@ -12361,7 +12387,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3362 = w[177][l] * w[204][l];
     const double a3363 = a3361 - a3362;
     w[487][l] = a3363;
-    const double a3364 = w[1][l] * a3363;
+    const double a3364 = u1 * a3363;
     const double a3365 = w[69][l] + a3364;
     w[204][l] = a3365;
     const double a3366 = a3365 * w[486][l];
@@ -12375,12 +12401,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[26][l] = exp(w[26][l]);
   }
   LOOP {
-    const double a3371 = w[46][l] + w[26][l];
+    const double a3371 = u69 + w[26][l];
     w[26][l] = a3371;
     const double a3372 = w[404][l] / a3371;
     w[483][l] = a3372;
     const double a3373 = 1.0 / w[392][l];
-    const double a3374 = w[46][l] - a3373;
+    const double a3374 = u69 - a3373;
     const double a3375 = a3374 / w[392][l];
     const double a3376 = w[391][l] * a3375;
     const double a3377 = a3373 - a3376;
@@ -12390,7 +12416,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3380 = w[357][l] * w[240][l];
     const double a3381 = a3379 - a3380;
     w[391][l] = a3381;
-    const double a3382 = w[1][l] * a3381;
+    const double a3382 = u1 * a3381;
     const double a3383 = w[71][l] + a3382;
     w[392][l] = a3383;
     const double a3384 = w[240][l] * w[40][l];
@@ -12401,14 +12427,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3389 = w[177][l] * w[230][l];
     const double a3390 = a3388 - a3389;
     w[240][l] = a3390;
-    const double a3391 = w[1][l] * a3390;
+    const double a3391 = u1 * a3390;
     const double a3392 = w[72][l] + a3391;
     w[230][l] = a3392;
     const double a3393 = w[328][l] * a3387;
     const double a3394 = w[177][l] * w[232][l];
     const double a3395 = a3393 - a3394;
     w[0][l] = a3395;
-    const double a3396 = w[1][l] * a3395;
+    const double a3396 = u1 * a3395;
     const double a3397 = w[73][l] + a3396;
     w[232][l] = a3397;
     const double a3398 = a3397 * w[452][l];
@@ -12417,7 +12443,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3401 = w[177][l] * w[235][l];
     const double a3402 = a3400 - a3401;
     w[478][l] = a3402;
-    const double a3403 = w[1][l] * a3402;
+    const double a3403 = u1 * a3402;
     const double a3404 = w[75][l] + a3403;
     w[235][l] = a3404;
     const double a3405 = a3404 * w[467][l];
@@ -12425,7 +12451,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3407 = w[177][l] * w[238][l];
     const double a3408 = a3406 - a3407;
     w[24][l] = a3408;
-    const double a3409 = w[1][l] * a3408;
+    const double a3409 = u1 * a3408;
     const double a3410 = w[77][l] + a3409;
     w[238][l] = a3410;
     const double a3411 = a3410 * w[479][l];
@@ -12435,7 +12461,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3415 = w[177][l] * w[239][l];
     const double a3416 = a3414 - a3415;
     w[489][l] = a3416;
-    const double a3417 = w[1][l] * a3416;
+    const double a3417 = u1 * a3416;
     const double a3418 = w[76][l] + a3417;
     w[239][l] = a3418;
     const double a3419 = a3418 * w[482][l];
@@ -12443,7 +12469,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3421 = w[177][l] * w[242][l];
     const double a3422 = a3420 + a3421;
     w[372][l] = a3422;
-    const double a3423 = w[1][l] * a3422;
+    const double a3423 = u1 * a3422;
     const double a3424 = w[79][l] - a3423;
     w[242][l] = a3424;
     const double a3425 = a3424 * w[371][l];
@@ -12452,7 +12478,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3428 = w[177][l] * w[243][l];
     const double a3429 = a3427 - a3428;
     w[30][l] = a3429;
-    const double a3430 = w[1][l] * a3429;
+    const double a3430 = u1 * a3429;
     const double a3431 = w[80][l] + a3430;
     w[243][l] = a3431;
     const double a3432 = a3431 * w[486][l];
@@ -12466,14 +12492,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[22][l] = exp(w[22][l]);
   }
   LOOP {
-    const double a3437 = w[46][l] + w[22][l];
+    const double a3437 = u69 + w[22][l];
     w[22][l] = a3437;
     const double a3438 = w[392][l] / a3437;
     const double a3439 = w[483][l] + a3438;
     const double a3440 = w[481][l] + a3439;
     w[481][l] = a3440;
     const double a3441 = 1.0 / w[414][l];
-    const double a3442 = w[46][l] - a3441;
+    const double a3442 = u69 - a3441;
     const double a3443 = a3442 / w[414][l];
     const double a3444 = w[394][l] * a3443;
     const double a3445 = a3441 - a3444;
@@ -12483,7 +12509,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3448 = w[357][l] * w[256][l];
     const double a3449 = a3447 - a3448;
     w[394][l] = a3449;
-    const double a3450 = w[1][l] * a3449;
+    const double a3450 = u1 * a3449;
     const double a3451 = w[70][l] + a3450;
     w[414][l] = a3451;
     const double a3452 = w[256][l] * w[40][l];
@@ -12494,14 +12520,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3457 = w[177][l] * w[246][l];
     const double a3458 = a3456 - a3457;
     w[256][l] = a3458;
-    const double a3459 = w[1][l] * a3458;
+    const double a3459 = u1 * a3458;
     const double a3460 = w[81][l] + a3459;
     w[246][l] = a3460;
     const double a3461 = w[328][l] * a3455;
     const double a3462 = w[177][l] * w[248][l];
     const double a3463 = a3461 - a3462;
     w[401][l] = a3463;
-    const double a3464 = w[1][l] * a3463;
+    const double a3464 = u1 * a3463;
     const double a3465 = w[82][l] + a3464;
     w[248][l] = a3465;
     const double a3466 = a3465 * w[452][l];
@@ -12510,7 +12536,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3469 = w[177][l] * w[251][l];
     const double a3470 = a3468 - a3469;
     w[473][l] = a3470;
-    const double a3471 = w[1][l] * a3470;
+    const double a3471 = u1 * a3470;
     const double a3472 = w[84][l] + a3471;
     w[251][l] = a3472;
     const double a3473 = a3472 * w[467][l];
@@ -12518,7 +12544,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3475 = w[177][l] * w[254][l];
     const double a3476 = a3474 - a3475;
     w[6][l] = a3476;
-    const double a3477 = w[1][l] * a3476;
+    const double a3477 = u1 * a3476;
     const double a3478 = w[86][l] + a3477;
     w[254][l] = a3478;
     const double a3479 = a3478 * w[479][l];
@@ -12528,7 +12554,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3483 = w[177][l] * w[255][l];
     const double a3484 = a3482 - a3483;
     w[474][l] = a3484;
-    const double a3485 = w[1][l] * a3484;
+    const double a3485 = u1 * a3484;
     const double a3486 = w[85][l] + a3485;
     w[255][l] = a3486;
     const double a3487 = a3486 * w[482][l];
@@ -12536,7 +12562,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3489 = w[177][l] * w[258][l];
     const double a3490 = a3488 + a3489;
     w[9][l] = a3490;
-    const double a3491 = w[1][l] * a3490;
+    const double a3491 = u1 * a3490;
     const double a3492 = w[88][l] - a3491;
     w[258][l] = a3492;
     const double a3493 = a3492 * w[371][l];
@@ -12545,7 +12571,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3496 = w[177][l] * w[259][l];
     const double a3497 = a3495 - a3496;
     w[15][l] = a3497;
-    const double a3498 = w[1][l] * a3497;
+    const double a3498 = u1 * a3497;
     const double a3499 = w[89][l] + a3498;
     w[259][l] = a3499;
     const double a3500 = a3499 * w[486][l];
@@ -12559,12 +12585,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[54][l] = exp(w[54][l]);
   }
   LOOP {
-    const double a3505 = w[46][l] + w[54][l];
+    const double a3505 = u69 + w[54][l];
     w[54][l] = a3505;
     const double a3506 = w[414][l] / a3505;
     w[485][l] = a3506;
     const double a3507 = 1.0 / w[424][l];
-    const double a3508 = w[46][l] - a3507;
+    const double a3508 = u69 - a3507;
     const double a3509 = a3508 / w[424][l];
     const double a3510 = w[420][l] * a3509;
     const double a3511 = a3507 - a3510;
@@ -12574,7 +12600,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3514 = w[357][l] * w[274][l];
     const double a3515 = a3513 - a3514;
     w[420][l] = a3515;
-    const double a3516 = w[1][l] * a3515;
+    const double a3516 = u1 * a3515;
     const double a3517 = w[91][l] + a3516;
     w[424][l] = a3517;
     const double a3518 = w[274][l] * w[40][l];
@@ -12585,14 +12611,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3523 = w[177][l] * w[264][l];
     const double a3524 = a3522 - a3523;
     w[274][l] = a3524;
-    const double a3525 = w[1][l] * a3524;
+    const double a3525 = u1 * a3524;
     const double a3526 = w[92][l] + a3525;
     w[264][l] = a3526;
     const double a3527 = w[328][l] * a3521;
     const double a3528 = w[177][l] * w[266][l];
     const double a3529 = a3527 - a3528;
     w[63][l] = a3529;
-    const double a3530 = w[1][l] * a3529;
+    const double a3530 = u1 * a3529;
     const double a3531 = w[93][l] + a3530;
     w[266][l] = a3531;
     const double a3532 = a3531 * w[452][l];
@@ -12601,7 +12627,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3535 = w[177][l] * w[269][l];
     const double a3536 = a3534 - a3535;
     w[491][l] = a3536;
-    const double a3537 = w[1][l] * a3536;
+    const double a3537 = u1 * a3536;
     const double a3538 = w[95][l] + a3537;
     w[269][l] = a3538;
     const double a3539 = a3538 * w[467][l];
@@ -12609,7 +12635,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3541 = w[177][l] * w[272][l];
     const double a3542 = a3540 - a3541;
     w[493][l] = a3542;
-    const double a3543 = w[1][l] * a3542;
+    const double a3543 = u1 * a3542;
     const double a3544 = w[97][l] + a3543;
     w[272][l] = a3544;
     const double a3545 = a3544 * w[479][l];
@@ -12619,7 +12645,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3549 = w[177][l] * w[273][l];
     const double a3550 = a3548 - a3549;
     w[492][l] = a3550;
-    const double a3551 = w[1][l] * a3550;
+    const double a3551 = u1 * a3550;
     const double a3552 = w[96][l] + a3551;
     w[273][l] = a3552;
     const double a3553 = a3552 * w[482][l];
@@ -12627,7 +12653,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3555 = w[177][l] * w[276][l];
     const double a3556 = a3554 + a3555;
     w[495][l] = a3556;
-    const double a3557 = w[1][l] * a3556;
+    const double a3557 = u1 * a3556;
     const double a3558 = w[99][l] - a3557;
     w[276][l] = a3558;
     const double a3559 = a3558 * w[371][l];
@@ -12636,7 +12662,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3562 = w[177][l] * w[277][l];
     const double a3563 = a3561 - a3562;
     w[14][l] = a3563;
-    const double a3564 = w[1][l] * a3563;
+    const double a3564 = u1 * a3563;
     const double a3565 = w[100][l] + a3564;
     w[277][l] = a3565;
     const double a3566 = a3565 * w[486][l];
@@ -12650,13 +12676,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[494][l] = exp(w[494][l]);
   }
   LOOP {
-    const double a3571 = w[46][l] + w[494][l];
+    const double a3571 = u69 + w[494][l];
     w[494][l] = a3571;
     const double a3572 = w[424][l] / a3571;
     const double a3573 = w[485][l] + a3572;
     w[485][l] = a3573;
     const double a3574 = 1.0 / w[433][l];
-    const double a3575 = w[46][l] - a3574;
+    const double a3575 = u69 - a3574;
     const double a3576 = a3575 / w[433][l];
     const double a3577 = w[429][l] * a3576;
     const double a3578 = a3574 - a3577;
@@ -12666,7 +12692,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3581 = w[357][l] * w[291][l];
     const double a3582 = a3580 - a3581;
     w[429][l] = a3582;
-    const double a3583 = w[1][l] * a3582;
+    const double a3583 = u1 * a3582;
     const double a3584 = w[101][l] + a3583;
     w[433][l] = a3584;
     const double a3585 = w[291][l] * w[40][l];
@@ -12677,14 +12703,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3590 = w[177][l] * w[281][l];
     const double a3591 = a3589 - a3590;
     w[291][l] = a3591;
-    const double a3592 = w[1][l] * a3591;
+    const double a3592 = u1 * a3591;
     const double a3593 = w[102][l] + a3592;
     w[281][l] = a3593;
     const double a3594 = w[328][l] * a3588;
     const double a3595 = w[177][l] * w[283][l];
     const double a3596 = a3594 - a3595;
     w[498][l] = a3596;
-    const double a3597 = w[1][l] * a3596;
+    const double a3597 = u1 * a3596;
     const double a3598 = w[103][l] + a3597;
     w[283][l] = a3598;
     const double a3599 = a3598 * w[452][l];
@@ -12693,7 +12719,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3602 = w[177][l] * w[286][l];
     const double a3603 = a3601 - a3602;
     w[500][l] = a3603;
-    const double a3604 = w[1][l] * a3603;
+    const double a3604 = u1 * a3603;
     const double a3605 = w[105][l] + a3604;
     w[286][l] = a3605;
     const double a3606 = a3605 * w[467][l];
@@ -12701,7 +12727,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3608 = w[177][l] * w[289][l];
     const double a3609 = a3607 - a3608;
     w[502][l] = a3609;
-    const double a3610 = w[1][l] * a3609;
+    const double a3610 = u1 * a3609;
     const double a3611 = w[107][l] + a3610;
     w[289][l] = a3611;
     const double a3612 = a3611 * w[479][l];
@@ -12711,7 +12737,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3616 = w[177][l] * w[290][l];
     const double a3617 = a3615 - a3616;
     w[501][l] = a3617;
-    const double a3618 = w[1][l] * a3617;
+    const double a3618 = u1 * a3617;
     const double a3619 = w[106][l] + a3618;
     w[290][l] = a3619;
     const double a3620 = a3619 * w[482][l];
@@ -12719,7 +12745,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3622 = w[177][l] * w[293][l];
     const double a3623 = a3621 + a3622;
     w[504][l] = a3623;
-    const double a3624 = w[1][l] * a3623;
+    const double a3624 = u1 * a3623;
     const double a3625 = w[109][l] - a3624;
     w[293][l] = a3625;
     const double a3626 = a3625 * w[371][l];
@@ -12728,7 +12754,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3629 = w[177][l] * w[294][l];
     const double a3630 = a3628 - a3629;
     w[497][l] = a3630;
-    const double a3631 = w[1][l] * a3630;
+    const double a3631 = u1 * a3630;
     const double a3632 = w[110][l] + a3631;
     w[294][l] = a3632;
     const double a3633 = a3632 * w[486][l];
@@ -12742,12 +12768,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[503][l] = exp(w[503][l]);
   }
   LOOP {
-    const double a3638 = w[46][l] + w[503][l];
+    const double a3638 = u69 + w[503][l];
     w[503][l] = a3638;
     const double a3639 = w[433][l] / a3638;
     w[505][l] = a3639;
     const double a3640 = 1.0 / w[443][l];
-    const double a3641 = w[46][l] - a3640;
+    const double a3641 = u69 - a3640;
     const double a3642 = a3641 / w[443][l];
     const double a3643 = w[439][l] * a3642;
     const double a3644 = a3640 - a3643;
@@ -12757,7 +12783,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3647 = w[357][l] * w[309][l];
     const double a3648 = a3646 - a3647;
     w[439][l] = a3648;
-    const double a3649 = w[1][l] * a3648;
+    const double a3649 = u1 * a3648;
     const double a3650 = w[112][l] + a3649;
     w[443][l] = a3650;
     const double a3651 = w[309][l] * w[40][l];
@@ -12768,14 +12794,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3656 = w[177][l] * w[299][l];
     const double a3657 = a3655 - a3656;
     w[309][l] = a3657;
-    const double a3658 = w[1][l] * a3657;
+    const double a3658 = u1 * a3657;
     const double a3659 = w[113][l] + a3658;
     w[299][l] = a3659;
     const double a3660 = w[328][l] * a3654;
     const double a3661 = w[177][l] * w[301][l];
     const double a3662 = a3660 - a3661;
     w[508][l] = a3662;
-    const double a3663 = w[1][l] * a3662;
+    const double a3663 = u1 * a3662;
     const double a3664 = w[114][l] + a3663;
     w[301][l] = a3664;
     const double a3665 = a3664 * w[452][l];
@@ -12784,7 +12810,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3668 = w[177][l] * w[304][l];
     const double a3669 = a3667 - a3668;
     w[510][l] = a3669;
-    const double a3670 = w[1][l] * a3669;
+    const double a3670 = u1 * a3669;
     const double a3671 = w[116][l] + a3670;
     w[304][l] = a3671;
     const double a3672 = a3671 * w[467][l];
@@ -12792,7 +12818,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3674 = w[177][l] * w[307][l];
     const double a3675 = a3673 - a3674;
     w[512][l] = a3675;
-    const double a3676 = w[1][l] * a3675;
+    const double a3676 = u1 * a3675;
     const double a3677 = w[118][l] + a3676;
     w[307][l] = a3677;
     const double a3678 = a3677 * w[479][l];
@@ -12802,7 +12828,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3682 = w[177][l] * w[308][l];
     const double a3683 = a3681 - a3682;
     w[511][l] = a3683;
-    const double a3684 = w[1][l] * a3683;
+    const double a3684 = u1 * a3683;
     const double a3685 = w[117][l] + a3684;
     w[308][l] = a3685;
     const double a3686 = a3685 * w[482][l];
@@ -12810,7 +12836,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3688 = w[177][l] * w[311][l];
     const double a3689 = a3687 + a3688;
     w[514][l] = a3689;
-    const double a3690 = w[1][l] * a3689;
+    const double a3690 = u1 * a3689;
     const double a3691 = w[120][l] - a3690;
     w[311][l] = a3691;
     const double a3692 = a3691 * w[371][l];
@@ -12819,7 +12845,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3695 = w[177][l] * w[312][l];
     const double a3696 = a3694 - a3695;
     w[507][l] = a3696;
-    const double a3697 = w[1][l] * a3696;
+    const double a3697 = u1 * a3696;
     const double a3698 = w[121][l] + a3697;
     w[312][l] = a3698;
     const double a3699 = a3698 * w[486][l];
@@ -12833,7 +12859,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[513][l] = exp(w[513][l]);
   }
   LOOP {
-    const double a3704 = w[46][l] + w[513][l];
+    const double a3704 = u69 + w[513][l];
     w[513][l] = a3704;
     const double a3705 = w[443][l] / a3704;
     const double a3706 = w[505][l] + a3705;
@@ -12841,7 +12867,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3708 = w[481][l] + a3707;
     w[481][l] = a3708;
     const double a3709 = 1.0 / w[450][l];
-    const double a3710 = w[46][l] - a3709;
+    const double a3710 = u69 - a3709;
     const double a3711 = a3710 / w[450][l];
     const double a3712 = w[446][l] * a3711;
     const double a3713 = a3709 - a3712;
@@ -12851,7 +12877,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3716 = w[357][l] * w[324][l];
     const double a3717 = a3715 - a3716;
     w[446][l] = a3717;
-    const double a3718 = w[1][l] * a3717;
+    const double a3718 = u1 * a3717;
     const double a3719 = w[90][l] + a3718;
     w[450][l] = a3719;
     const double a3720 = w[324][l] * w[40][l];
@@ -12862,14 +12888,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3725 = w[177][l] * w[314][l];
     const double a3726 = a3724 - a3725;
     w[324][l] = a3726;
-    const double a3727 = w[1][l] * a3726;
+    const double a3727 = u1 * a3726;
     const double a3728 = w[111][l] + a3727;
     w[314][l] = a3728;
     const double a3729 = w[328][l] * a3723;
     const double a3730 = w[177][l] * w[316][l];
     const double a3731 = a3729 - a3730;
     w[515][l] = a3731;
-    const double a3732 = w[1][l] * a3731;
+    const double a3732 = u1 * a3731;
     const double a3733 = w[122][l] + a3732;
     w[316][l] = a3733;
     const double a3734 = a3733 * w[452][l];
@@ -12878,7 +12904,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3737 = w[177][l] * w[319][l];
     const double a3738 = a3736 - a3737;
     w[517][l] = a3738;
-    const double a3739 = w[1][l] * a3738;
+    const double a3739 = u1 * a3738;
     const double a3740 = w[124][l] + a3739;
     w[319][l] = a3740;
     const double a3741 = a3740 * w[467][l];
@@ -12886,7 +12912,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3743 = w[177][l] * w[322][l];
     const double a3744 = a3742 - a3743;
     w[519][l] = a3744;
-    const double a3745 = w[1][l] * a3744;
+    const double a3745 = u1 * a3744;
     const double a3746 = w[126][l] + a3745;
     w[322][l] = a3746;
     const double a3747 = a3746 * w[479][l];
@@ -12896,7 +12922,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3751 = w[177][l] * w[323][l];
     const double a3752 = a3750 - a3751;
     w[518][l] = a3752;
-    const double a3753 = w[1][l] * a3752;
+    const double a3753 = u1 * a3752;
     const double a3754 = w[125][l] + a3753;
     w[323][l] = a3754;
     const double a3755 = a3754 * w[482][l];
@@ -12904,7 +12930,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3757 = w[177][l] * w[326][l];
     const double a3758 = a3756 + a3757;
     w[521][l] = a3758;
-    const double a3759 = w[1][l] * a3758;
+    const double a3759 = u1 * a3758;
     const double a3760 = w[128][l] - a3759;
     w[326][l] = a3760;
     const double a3761 = a3760 * w[371][l];
@@ -12913,7 +12939,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3764 = w[177][l] * w[327][l];
     const double a3765 = a3763 - a3764;
     w[505][l] = a3765;
-    const double a3766 = w[1][l] * a3765;
+    const double a3766 = u1 * a3765;
     const double a3767 = w[129][l] + a3766;
     w[327][l] = a3767;
     const double a3768 = a3767 * w[486][l];
@@ -12927,12 +12953,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[520][l] = exp(w[520][l]);
   }
   LOOP {
-    const double a3773 = w[46][l] + w[520][l];
+    const double a3773 = u69 + w[520][l];
     w[520][l] = a3773;
     const double a3774 = w[450][l] / a3773;
     w[522][l] = a3774;
     const double a3775 = 1.0 / w[460][l];
-    const double a3776 = w[46][l] - a3775;
+    const double a3776 = u69 - a3775;
     const double a3777 = a3776 / w[460][l];
     const double a3778 = w[456][l] * a3777;
     const double a3779 = a3775 - a3778;
@@ -12942,7 +12968,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3782 = w[357][l] * w[342][l];
     const double a3783 = a3781 - a3782;
     w[456][l] = a3783;
-    const double a3784 = w[1][l] * a3783;
+    const double a3784 = u1 * a3783;
     const double a3785 = w[131][l] + a3784;
     w[460][l] = a3785;
     const double a3786 = w[342][l] * w[40][l];
@@ -12953,14 +12979,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3791 = w[177][l] * w[332][l];
     const double a3792 = a3790 - a3791;
     w[342][l] = a3792;
-    const double a3793 = w[1][l] * a3792;
+    const double a3793 = u1 * a3792;
     const double a3794 = w[132][l] + a3793;
     w[332][l] = a3794;
     const double a3795 = w[328][l] * a3789;
     const double a3796 = w[177][l] * w[334][l];
     const double a3797 = a3795 - a3796;
     w[525][l] = a3797;
-    const double a3798 = w[1][l] * a3797;
+    const double a3798 = u1 * a3797;
     const double a3799 = w[133][l] + a3798;
     w[334][l] = a3799;
     const double a3800 = a3799 * w[452][l];
@@ -12969,7 +12995,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3803 = w[177][l] * w[337][l];
     const double a3804 = a3802 - a3803;
     w[527][l] = a3804;
-    const double a3805 = w[1][l] * a3804;
+    const double a3805 = u1 * a3804;
     const double a3806 = w[135][l] + a3805;
     w[337][l] = a3806;
     const double a3807 = a3806 * w[467][l];
@@ -12977,7 +13003,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3809 = w[177][l] * w[340][l];
     const double a3810 = a3808 - a3809;
     w[529][l] = a3810;
-    const double a3811 = w[1][l] * a3810;
+    const double a3811 = u1 * a3810;
     const double a3812 = w[137][l] + a3811;
     w[340][l] = a3812;
     const double a3813 = a3812 * w[479][l];
@@ -12987,7 +13013,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3817 = w[177][l] * w[341][l];
     const double a3818 = a3816 - a3817;
     w[528][l] = a3818;
-    const double a3819 = w[1][l] * a3818;
+    const double a3819 = u1 * a3818;
     const double a3820 = w[136][l] + a3819;
     w[341][l] = a3820;
     const double a3821 = a3820 * w[482][l];
@@ -12995,7 +13021,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3823 = w[177][l] * w[344][l];
     const double a3824 = a3822 + a3823;
     w[531][l] = a3824;
-    const double a3825 = w[1][l] * a3824;
+    const double a3825 = u1 * a3824;
     const double a3826 = w[139][l] - a3825;
     w[344][l] = a3826;
     const double a3827 = a3826 * w[371][l];
@@ -13004,7 +13030,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3830 = w[177][l] * w[345][l];
     const double a3831 = a3829 - a3830;
     w[524][l] = a3831;
-    const double a3832 = w[1][l] * a3831;
+    const double a3832 = u1 * a3831;
     const double a3833 = w[140][l] + a3832;
     w[345][l] = a3833;
     const double a3834 = a3833 * w[486][l];
@@ -13018,13 +13044,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[530][l] = exp(w[530][l]);
   }
   LOOP {
-    const double a3839 = w[46][l] + w[530][l];
+    const double a3839 = u69 + w[530][l];
     w[530][l] = a3839;
     const double a3840 = w[460][l] / a3839;
     const double a3841 = w[522][l] + a3840;
     w[522][l] = a3841;
     const double a3842 = 1.0 / w[464][l];
-    const double a3843 = w[46][l] - a3842;
+    const double a3843 = u69 - a3842;
     const double a3844 = a3843 / w[464][l];
     const double a3845 = w[347][l] * a3844;
     const double a3846 = a3842 - a3845;
@@ -13034,7 +13060,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3849 = w[357][l] * w[354][l];
     const double a3850 = a3848 - a3849;
     w[347][l] = a3850;
-    const double a3851 = w[1][l] * a3850;
+    const double a3851 = u1 * a3850;
     const double a3852 = w[141][l] + a3851;
     w[464][l] = a3852;
     const double a3853 = w[354][l] * w[40][l];
@@ -13045,14 +13071,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3858 = w[177][l] * w[348][l];
     const double a3859 = a3857 - a3858;
     w[354][l] = a3859;
-    const double a3860 = w[1][l] * a3859;
+    const double a3860 = u1 * a3859;
     const double a3861 = w[142][l] + a3860;
     w[348][l] = a3861;
     const double a3862 = w[328][l] * a3856;
     const double a3863 = w[177][l] * w[349][l];
     const double a3864 = a3862 - a3863;
     w[328][l] = a3864;
-    const double a3865 = w[1][l] * a3864;
+    const double a3865 = u1 * a3864;
     const double a3866 = w[143][l] + a3865;
     w[349][l] = a3866;
     const double a3867 = a3866 * w[452][l];
@@ -13061,7 +13087,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3870 = w[177][l] * w[351][l];
     const double a3871 = a3869 - a3870;
     w[363][l] = a3871;
-    const double a3872 = w[1][l] * a3871;
+    const double a3872 = u1 * a3871;
     const double a3873 = w[145][l] + a3872;
     w[351][l] = a3873;
     const double a3874 = a3873 * w[467][l];
@@ -13069,7 +13095,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3876 = w[177][l] * w[353][l];
     const double a3877 = a3875 - a3876;
     w[398][l] = a3877;
-    const double a3878 = w[1][l] * a3877;
+    const double a3878 = u1 * a3877;
     const double a3879 = w[147][l] + a3878;
     w[353][l] = a3879;
     const double a3880 = a3879 * w[479][l];
@@ -13079,7 +13105,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3884 = w[177][l] * w[352][l];
     const double a3885 = a3883 - a3884;
     w[402][l] = a3885;
-    const double a3886 = w[1][l] * a3885;
+    const double a3886 = u1 * a3885;
     const double a3887 = w[146][l] + a3886;
     w[352][l] = a3887;
     const double a3888 = a3887 * w[482][l];
@@ -13087,7 +13113,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3890 = w[177][l] * w[355][l];
     const double a3891 = a3889 + a3890;
     w[383][l] = a3891;
-    const double a3892 = w[1][l] * a3891;
+    const double a3892 = u1 * a3891;
     const double a3893 = w[149][l] - a3892;
     w[355][l] = a3893;
     const double a3894 = a3893 * w[371][l];
@@ -13096,7 +13122,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3897 = w[177][l] * w[374][l];
     const double a3898 = a3896 - a3897;
     w[219][l] = a3898;
-    const double a3899 = w[1][l] * a3898;
+    const double a3899 = u1 * a3898;
     const double a3900 = w[150][l] + a3899;
     w[177][l] = a3900;
     const double a3901 = a3900 * w[486][l];
@@ -13110,7 +13136,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[534][l] = exp(w[534][l]);
   }
   LOOP {
-    const double a3906 = w[46][l] + w[534][l];
+    const double a3906 = u69 + w[534][l];
     w[534][l] = a3906;
     const double a3907 = w[464][l] / a3906;
     const double a3908 = w[522][l] + a3907;
@@ -13143,8 +13169,9 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3927 = a3926 * w[163][l];
     const double a3928 = a3925 + a3927;
     const double a3929 = a3922 + a3928;
+    w[481][l] = a3929;
     const double a3930 = w[218][l] * w[218][l];
-    const double a3931 = w[39][l] + a3930;
+    const double a3931 = u54 + a3930;
     const double a3932 = w[230][l] * w[230][l];
     const double a3933 = w[246][l] * w[246][l];
     const double a3934 = a3932 + a3933;
@@ -13288,7 +13315,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4072 = w[357][l] * w[359][l];
     const double a4073 = a4071 + a4072;
     w[163][l] = a4073;
-    const double a4074 = w[1][l] * a4073;
+    const double a4074 = u1 * a4073;
     const double a4075 = w[165][l] - a4074;
     w[359][l] = a4075;
     const double a4076 = a4075 * a4075;
@@ -13298,7 +13325,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4080 = w[357][l] * w[361][l];
     const double a4081 = a4079 + a4080;
     w[463][l] = a4081;
-    const double a4082 = w[1][l] * a4081;
+    const double a4082 = u1 * a4081;
     const double a4083 = w[27][l] - a4082;
     w[361][l] = a4083;
     const double a4084 = a4083 * a4083;
@@ -13309,7 +13336,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4089 = w[357][l] * w[362][l];
     const double a4090 = a4088 + a4089;
     w[476][l] = a4090;
-    const double a4091 = w[1][l] * a4090;
+    const double a4091 = u1 * a4090;
     const double a4092 = w[167][l] - a4091;
     w[362][l] = a4092;
     const double a4093 = a4092 * a4092;
@@ -13319,7 +13346,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4097 = w[357][l] * w[364][l];
     const double a4098 = a4096 + a4097;
     w[477][l] = a4098;
-    const double a4099 = w[1][l] * a4098;
+    const double a4099 = u1 * a4098;
     const double a4100 = w[169][l] - a4099;
     w[364][l] = a4100;
     const double a4101 = a4100 * a4100;
@@ -13332,7 +13359,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4108 = w[357][l] * w[360][l];
     const double a4109 = a4107 + a4108;
     w[483][l] = a4109;
-    const double a4110 = w[1][l] * a4109;
+    const double a4110 = u1 * a4109;
     const double a4111 = w[166][l] - a4110;
     w[360][l] = a4111;
     const double a4112 = a4111 * a4111;
@@ -13342,7 +13369,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4116 = w[357][l] * w[365][l];
     const double a4117 = a4115 + a4116;
     w[484][l] = a4117;
-    const double a4118 = w[1][l] * a4117;
+    const double a4118 = u1 * a4117;
     const double a4119 = w[170][l] - a4118;
     w[365][l] = a4119;
     const double a4120 = a4119 * a4119;
@@ -13353,7 +13380,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4125 = w[357][l] * w[366][l];
     const double a4126 = a4124 + a4125;
     w[496][l] = a4126;
-    const double a4127 = w[1][l] * a4126;
+    const double a4127 = u1 * a4126;
     const double a4128 = w[171][l] - a4127;
     w[366][l] = a4128;
     const double a4129 = a4128 * a4128;
@@ -13363,7 +13390,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4133 = w[357][l] * w[368][l];
     const double a4134 = a4132 + a4133;
     w[506][l] = a4134;
-    const double a4135 = w[1][l] * a4134;
+    const double a4135 = u1 * a4134;
     const double a4136 = w[173][l] - a4135;
     w[368][l] = a4136;
     const double a4137 = a4136 * a4136;
@@ -13375,7 +13402,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4143 = w[357][l] * w[367][l];
     const double a4144 = a4142 + a4143;
     w[485][l] = a4144;
-    const double a4145 = w[1][l] * a4144;
+    const double a4145 = u1 * a4144;
     const double a4146 = w[172][l] - a4145;
     w[367][l] = a4146;
     const double a4147 = a4146 * a4146;
@@ -13385,7 +13412,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4151 = w[357][l] * w[370][l];
     const double a4152 = a4150 + a4151;
     w[523][l] = a4152;
-    const double a4153 = w[1][l] * a4152;
+    const double a4153 = u1 * a4152;
     const double a4154 = w[175][l] - a4153;
     w[370][l] = a4154;
     const double a4155 = a4154 * a4154;
@@ -13396,7 +13423,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4160 = w[357][l] * w[375][l];
     const double a4161 = a4159 + a4160;
     w[532][l] = a4161;
-    const double a4162 = w[1][l] * a4161;
+    const double a4162 = u1 * a4161;
     const double a4163 = w[176][l] - a4162;
     w[357][l] = a4163;
     const double a4164 = a4163 * a4163;
@@ -13404,34 +13431,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4166 = a4141 + a4165;
     const double a4167 = a4106 + a4166;
     const double a4168 = a4055 + a4167;
-    const double a4169 = sqrt(a4168);
-    const double a4170 = a4169 + w[164][l];
+    w[522][l] = a4168;
+  }
+  LOOP {
+    w[522][l] = sqrt(w[522][l]);
+  }
+  LOOP {
+    const double a4170 = w[522][l] + w[164][l];
     const double a4171 = w[159][l] * a4170;
     w[159][l] = a4171;
-    const double a4172 = a4171 * a3923;
-    const double a4173 = a3923 + a4172;
+    const double a4172 = a4171 * w[154][l];
+    const double a4173 = w[154][l] + a4172;
     const double a4174 = a4173 * w[174][l];
-    const double a4175 = a3929 + a4174;
+    const double a4175 = w[481][l] + a4174;
     const double a4176 = w[10][l] * a4175;
     w[481][l] = a4176;
-    const double a4177 = a4083 / w[480][l];
-    const double a4178 = a4075 + a4177;
-    const double a4179 = a4092 / w[26][l];
-    const double a4180 = a4100 / w[22][l];
+    const double a4177 = w[361][l] / w[480][l];
+    const double a4178 = w[359][l] + a4177;
+    const double a4179 = w[362][l] / w[26][l];
+    const double a4180 = w[364][l] / w[22][l];
     const double a4181 = a4179 + a4180;
     const double a4182 = a4178 + a4181;
-    const double a4183 = a4111 / w[54][l];
-    const double a4184 = a4119 / w[494][l];
+    const double a4183 = w[360][l] / w[54][l];
+    const double a4184 = w[365][l] / w[494][l];
     const double a4185 = a4183 + a4184;
-    const double a4186 = a4128 / w[503][l];
-    const double a4187 = a4136 / w[513][l];
+    const double a4186 = w[366][l] / w[503][l];
+    const double a4187 = w[368][l] / w[513][l];
     const double a4188 = a4186 + a4187;
     const double a4189 = a4185 + a4188;
     const double a4190 = a4182 + a4189;
-    const double a4191 = a4146 / w[520][l];
-    const double a4192 = a4154 / w[530][l];
+    const double a4191 = w[367][l] / w[520][l];
+    const double a4192 = w[370][l] / w[530][l];
     const double a4193 = a4191 + a4192;
-    const double a4194 = a4163 / w[534][l];
+    const double a4194 = w[357][l] / w[534][l];
     const double a4195 = a4193 + a4194;
     const double a4196 = a4190 + a4195;
     const double a4197 = a4196 * w[12][l];
@@ -13479,7 +13511,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[481][l] = a4229;
     const double a4230 = a4227 + a4229;
     w[522][l] = a4230;
-    const double a4231 = w[184][l] * w[28][l];
+    const double a4231 = w[184][l] * u3166;
     w[184][l] = a4231;
   }
   LOOP {
@@ -13491,10 +13523,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4235 = w[522][l] - a4234;
     const double a4236 = a4235 / w[155][l];
     const double a4237 = w[183][l] + a4236;
-    const double a4238 = w[2][l] * a4237;
+    const double a4238 = u3 * a4237;
     const double a4239 = w[5][l] + a4238;
     const double a4240 = w[213][l] + w[468][l];
-    const double a4241 = w[465][l] * a4240;
+    const double a4241 = u3059 * a4240;
     const double a4242 = a4239 + a4241;
     o[3 * ldo + l] = a4242;
     const double a4244 = w[481][l] * w[190][l];
@@ -13515,60 +13547,66 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4253 = w[481][l] - a4252;
     const double a4254 = a4253 / w[179][l];
     const double a4255 = w[23][l] + a4254;
-    const double a4256 = w[2][l] * a4255;
+    const double a4256 = u3 * a4255;
     const double a4257 = w[7][l] + a4256;
     const double a4258 = w[369][l] + w[400][l];
-    const double a4259 = w[465][l] * a4258;
+    const double a4259 = u3059 * a4258;
     const double a4260 = a4257 + a4259;
     o[4 * ldo + l] = a4260;
     const double a4262 = x[5 * ld + l];
     const double a4263 = p[3 * ld + l];
     const double a4264 = a4262 * a4263;
-    const double a4265 = w[8][l] * a4264;
+    const double a4265 = u10 * a4264;
     const double a4266 = a4262 - a4265;
     const double a4267 = a4266 * a4263;
-    const double a4268 = w[8][l] * a4267;
+    const double a4268 = u10 * a4267;
     const double a4269 = a4262 - a4268;
     const double a4270 = a4269 * a4263;
-    const double a4271 = w[1][l] * a4270;
+    const double a4271 = u1 * a4270;
     const double a4272 = a4262 - a4271;
     const double a4273 = a4272 * a4263;
     const double a4274 = a4264 + a4273;
-    const double a4275 = w[2][l] * a4274;
+    const double a4275 = u3 * a4274;
     const double a4276 = a4262 - a4275;
     const double a4277 = a4267 + a4270;
-    const double a4278 = w[465][l] * a4277;
+    const double a4278 = u3059 * a4277;
     const double a4279 = a4276 - a4278;
     o[5 * ldo + l] = a4279;
     const double a4281 = w[13][l] * w[154][l];
+    w[7][l] = a4281;
     const double a4282 = w[154][l] * w[154][l];
-    const double a4283 = w[39][l] + a4282;
+    const double a4283 = u54 + a4282;
     const double a4284 = w[180][l] * w[180][l];
     const double a4285 = a4283 + a4284;
-    const double a4286 = sqrt(a4285);
-    const double a4287 = a4286 * w[42][l];
+    w[39][l] = a4285;
+  }
+  LOOP {
+    w[39][l] = sqrt(w[39][l]);
+  }
+  LOOP {
+    const double a4287 = w[39][l] * w[42][l];
     const double a4288 = w[13][l] * a4287;
     const double a4289 = a4288 * w[44][l];
-    const double a4290 = a4281 - a4289;
+    const double a4290 = w[7][l] - a4289;
     const double a4291 = w[38][l] + a4290;
-    const double a4292 = w[2][l] * a4291;
+    const double a4292 = u3 * a4291;
     const double a4293 = w[11][l] + a4292;
     const double a4294 = w[373][l] + w[3][l];
-    const double a4295 = w[465][l] * a4294;
+    const double a4295 = u3059 * a4294;
     const double a4296 = a4293 + a4295;
     o[6 * ldo + l] = a4296;
     const double a4298 = w[13][l] * w[180][l];
     const double a4299 = a4288 * w[359][l];
     const double a4300 = a4298 + a4299;
     const double a4301 = w[358][l] + a4300;
-    const double a4302 = w[2][l] * a4301;
+    const double a4302 = u3 * a4301;
     const double a4303 = w[165][l] - a4302;
     const double a4304 = w[466][l] + w[163][l];
-    const double a4305 = w[465][l] * a4304;
+    const double a4305 = u3059 * a4304;
     const double a4306 = a4303 - a4305;
     o[7 * ldo + l] = a4306;
     const double a4308 = 1.0 / w[26][l];
-    const double a4309 = w[46][l] - a4308;
+    const double a4309 = u69 - a4308;
     const double a4310 = a4309 / w[26][l];
     const double a4311 = w[207][l] * a4310;
     const double a4312 = a4308 - a4311;
@@ -13577,24 +13615,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4315 = a4288 * w[404][l];
     const double a4316 = a4314 - a4315;
     const double a4317 = w[16][l] + a4316;
-    const double a4318 = w[2][l] * a4317;
+    const double a4318 = u3 * a4317;
     const double a4319 = w[62][l] + a4318;
     const double a4320 = w[203][l] + w[390][l];
-    const double a4321 = w[465][l] * a4320;
+    const double a4321 = u3059 * a4320;
     const double a4322 = a4319 + a4321;
     o[8 * ldo + l] = a4322;
     const double a4324 = a4313 * w[180][l];
     const double a4325 = a4288 * w[362][l];
     const double a4326 = a4324 + a4325;
     const double a4327 = w[222][l] + a4326;
-    const double a4328 = w[2][l] * a4327;
+    const double a4328 = u3 * a4327;
     const double a4329 = w[167][l] - a4328;
     const double a4330 = w[208][l] + w[476][l];
-    const double a4331 = w[465][l] * a4330;
+    const double a4331 = u3059 * a4330;
     const double a4332 = a4329 - a4331;
     o[9 * ldo + l] = a4332;
     const double a4334 = 1.0 / w[22][l];
-    const double a4335 = w[46][l] - a4334;
+    const double a4335 = u69 - a4334;
     const double a4336 = a4335 / w[22][l];
     const double a4337 = w[475][l] * a4336;
     const double a4338 = a4334 - a4337;
@@ -13603,24 +13641,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4341 = a4288 * w[392][l];
     const double a4342 = a4340 - a4341;
     const double a4343 = w[74][l] + a4342;
-    const double a4344 = w[2][l] * a4343;
+    const double a4344 = u3 * a4343;
     const double a4345 = w[71][l] + a4344;
     const double a4346 = w[233][l] + w[391][l];
-    const double a4347 = w[465][l] * a4346;
+    const double a4347 = u3059 * a4346;
     const double a4348 = a4345 + a4347;
     o[10 * ldo + l] = a4348;
     const double a4350 = a4339 * w[180][l];
     const double a4351 = a4288 * w[364][l];
     const double a4352 = a4350 + a4351;
     const double a4353 = w[227][l] + a4352;
-    const double a4354 = w[2][l] * a4353;
+    const double a4354 = u3 * a4353;
     const double a4355 = w[169][l] - a4354;
     const double a4356 = w[393][l] + w[477][l];
-    const double a4357 = w[465][l] * a4356;
+    const double a4357 = u3059 * a4356;
     const double a4358 = a4355 - a4357;
     o[11 * ldo + l] = a4358;
     const double a4360 = 1.0 / w[54][l];
-    const double a4361 = w[46][l] - a4360;
+    const double a4361 = u69 - a4360;
     const double a4362 = a4361 / w[54][l];
     const double a4363 = w[17][l] * a4362;
     const double a4364 = a4360 - a4363;
@@ -13629,24 +13667,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4367 = a4288 * w[414][l];
     const double a4368 = a4366 - a4367;
     const double a4369 = w[83][l] + a4368;
-    const double a4370 = w[2][l] * a4369;
+    const double a4370 = u3 * a4369;
     const double a4371 = w[70][l] + a4370;
     const double a4372 = w[249][l] + w[394][l];
-    const double a4373 = w[465][l] * a4372;
+    const double a4373 = u3059 * a4372;
     const double a4374 = a4371 + a4373;
     o[12 * ldo + l] = a4374;
     const double a4376 = a4365 * w[180][l];
     const double a4377 = a4288 * w[360][l];
     const double a4378 = a4376 + a4377;
     const double a4379 = w[226][l] + a4378;
-    const double a4380 = w[2][l] * a4379;
+    const double a4380 = u3 * a4379;
     const double a4381 = w[166][l] - a4380;
     const double a4382 = w[385][l] + w[483][l];
-    const double a4383 = w[465][l] * a4382;
+    const double a4383 = u3059 * a4382;
     const double a4384 = a4381 - a4383;
     o[13 * ldo + l] = a4384;
     const double a4386 = 1.0 / w[494][l];
-    const double a4387 = w[46][l] - a4386;
+    const double a4387 = u69 - a4386;
     const double a4388 = a4387 / w[494][l];
     const double a4389 = w[490][l] * a4388;
     const double a4390 = a4386 - a4389;
@@ -13655,24 +13693,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4393 = a4288 * w[424][l];
     const double a4394 = a4392 - a4393;
     const double a4395 = w[94][l] + a4394;
-    const double a4396 = w[2][l] * a4395;
+    const double a4396 = u3 * a4395;
     const double a4397 = w[91][l] + a4396;
     const double a4398 = w[267][l] + w[420][l];
-    const double a4399 = w[465][l] * a4398;
+    const double a4399 = u3059 * a4398;
     const double a4400 = a4397 + a4399;
     o[14 * ldo + l] = a4400;
     const double a4402 = a4391 * w[180][l];
     const double a4403 = a4288 * w[365][l];
     const double a4404 = a4402 + a4403;
     const double a4405 = w[261][l] + a4404;
-    const double a4406 = w[2][l] * a4405;
+    const double a4406 = u3 * a4405;
     const double a4407 = w[170][l] - a4406;
     const double a4408 = w[417][l] + w[484][l];
-    const double a4409 = w[465][l] * a4408;
+    const double a4409 = u3059 * a4408;
     const double a4410 = a4407 - a4409;
     o[15 * ldo + l] = a4410;
     const double a4412 = 1.0 / w[503][l];
-    const double a4413 = w[46][l] - a4412;
+    const double a4413 = u69 - a4412;
     const double a4414 = a4413 / w[503][l];
     const double a4415 = w[499][l] * a4414;
     const double a4416 = a4412 - a4415;
@@ -13681,24 +13719,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4419 = a4288 * w[433][l];
     const double a4420 = a4418 - a4419;
     const double a4421 = w[104][l] + a4420;
-    const double a4422 = w[2][l] * a4421;
+    const double a4422 = u3 * a4421;
     const double a4423 = w[101][l] + a4422;
     const double a4424 = w[284][l] + w[429][l];
-    const double a4425 = w[465][l] * a4424;
+    const double a4425 = u3059 * a4424;
     const double a4426 = a4423 + a4425;
     o[16 * ldo + l] = a4426;
     const double a4428 = a4417 * w[180][l];
     const double a4429 = a4288 * w[366][l];
     const double a4430 = a4428 + a4429;
     const double a4431 = w[278][l] + a4430;
-    const double a4432 = w[2][l] * a4431;
+    const double a4432 = u3 * a4431;
     const double a4433 = w[171][l] - a4432;
     const double a4434 = w[426][l] + w[496][l];
-    const double a4435 = w[465][l] * a4434;
+    const double a4435 = u3059 * a4434;
     const double a4436 = a4433 - a4435;
     o[17 * ldo + l] = a4436;
     const double a4438 = 1.0 / w[513][l];
-    const double a4439 = w[46][l] - a4438;
+    const double a4439 = u69 - a4438;
     const double a4440 = a4439 / w[513][l];
     const double a4441 = w[509][l] * a4440;
     const double a4442 = a4438 - a4441;
@@ -13707,24 +13745,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4445 = a4288 * w[443][l];
     const double a4446 = a4444 - a4445;
     const double a4447 = w[115][l] + a4446;
-    const double a4448 = w[2][l] * a4447;
+    const double a4448 = u3 * a4447;
     const double a4449 = w[112][l] + a4448;
     const double a4450 = w[302][l] + w[439][l];
-    const double a4451 = w[465][l] * a4450;
+    const double a4451 = u3059 * a4450;
     const double a4452 = a4449 + a4451;
     o[18 * ldo + l] = a4452;
     const double a4454 = a4443 * w[180][l];
     const double a4455 = a4288 * w[368][l];
     const double a4456 = a4454 + a4455;
     const double a4457 = w[296][l] + a4456;
-    const double a4458 = w[2][l] * a4457;
+    const double a4458 = u3 * a4457;
     const double a4459 = w[173][l] - a4458;
     const double a4460 = w[436][l] + w[506][l];
-    const double a4461 = w[465][l] * a4460;
+    const double a4461 = u3059 * a4460;
     const double a4462 = a4459 - a4461;
     o[19 * ldo + l] = a4462;
     const double a4464 = 1.0 / w[520][l];
-    const double a4465 = w[46][l] - a4464;
+    const double a4465 = u69 - a4464;
     const double a4466 = a4465 / w[520][l];
     const double a4467 = w[516][l] * a4466;
     const double a4468 = a4464 - a4467;
@@ -13733,24 +13771,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4471 = a4288 * w[450][l];
     const double a4472 = a4470 - a4471;
     const double a4473 = w[123][l] + a4472;
-    const double a4474 = w[2][l] * a4473;
+    const double a4474 = u3 * a4473;
     const double a4475 = w[90][l] + a4474;
     const double a4476 = w[317][l] + w[446][l];
-    const double a4477 = w[465][l] * a4476;
+    const double a4477 = u3059 * a4476;
     const double a4478 = a4475 + a4477;
     o[20 * ldo + l] = a4478;
     const double a4480 = a4469 * w[180][l];
     const double a4481 = a4288 * w[367][l];
     const double a4482 = a4480 + a4481;
     const double a4483 = w[260][l] + a4482;
-    const double a4484 = w[2][l] * a4483;
+    const double a4484 = u3 * a4483;
     const double a4485 = w[172][l] - a4484;
     const double a4486 = w[416][l] + w[485][l];
-    const double a4487 = w[465][l] * a4486;
+    const double a4487 = u3059 * a4486;
     const double a4488 = a4485 - a4487;
     o[21 * ldo + l] = a4488;
     const double a4490 = 1.0 / w[530][l];
-    const double a4491 = w[46][l] - a4490;
+    const double a4491 = u69 - a4490;
     const double a4492 = a4491 / w[530][l];
     const double a4493 = w[526][l] * a4492;
     const double a4494 = a4490 - a4493;
@@ -13759,24 +13797,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4497 = a4288 * w[460][l];
     const double a4498 = a4496 - a4497;
     const double a4499 = w[134][l] + a4498;
-    const double a4500 = w[2][l] * a4499;
+    const double a4500 = u3 * a4499;
     const double a4501 = w[131][l] + a4500;
     const double a4502 = w[335][l] + w[456][l];
-    const double a4503 = w[465][l] * a4502;
+    const double a4503 = u3059 * a4502;
     const double a4504 = a4501 + a4503;
     o[22 * ldo + l] = a4504;
     const double a4506 = a4495 * w[180][l];
     const double a4507 = a4288 * w[370][l];
     const double a4508 = a4506 + a4507;
     const double a4509 = w[329][l] + a4508;
-    const double a4510 = w[2][l] * a4509;
+    const double a4510 = u3 * a4509;
     const double a4511 = w[175][l] - a4510;
     const double a4512 = w[453][l] + w[523][l];
-    const double a4513 = w[465][l] * a4512;
+    const double a4513 = u3059 * a4512;
     const double a4514 = a4511 - a4513;
     o[23 * ldo + l] = a4514;
     const double a4516 = 1.0 / w[534][l];
-    const double a4517 = w[46][l] - a4516;
+    const double a4517 = u69 - a4516;
     const double a4518 = a4517 / w[534][l];
     const double a4519 = w[40][l] * a4518;
     const double a4520 = a4516 - a4519;
@@ -13785,24 +13823,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4523 = a4288 * w[464][l];
     const double a4524 = a4522 - a4523;
     const double a4525 = w[144][l] + a4524;
-    const double a4526 = w[2][l] * a4525;
+    const double a4526 = u3 * a4525;
     const double a4527 = w[141][l] + a4526;
     const double a4528 = w[350][l] + w[347][l];
-    const double a4529 = w[465][l] * a4528;
+    const double a4529 = u3059 * a4528;
     const double a4530 = a4527 + a4529;
     o[24 * ldo + l] = a4530;
     const double a4532 = a4521 * w[180][l];
     const double a4533 = a4288 * w[357][l];
     const double a4534 = a4532 + a4533;
     const double a4535 = w[346][l] + a4534;
-    const double a4536 = w[2][l] * a4535;
+    const double a4536 = u3 * a4535;
     const double a4537 = w[176][l] - a4536;
     const double a4538 = w[462][l] + w[532][l];
-    const double a4539 = w[465][l] * a4538;
+    const double a4539 = u3059 * a4538;
     const double a4540 = a4537 - a4539;
     o[25 * ldo + l] = a4540;
     const double a4542 = 1.0 / w[480][l];
-    const double a4543 = w[46][l] - a4542;
+    const double a4543 = u69 - a4542;
     const double a4544 = a4543 / w[480][l];
     const double a4545 = w[41][l] * a4544;
     const double a4546 = a4542 - a4545;
@@ -13811,20 +13849,20 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4549 = a4288 * w[211][l];
     const double a4550 = a4548 - a4549;
     const double a4551 = w[49][l] + a4550;
-    const double a4552 = w[2][l] * a4551;
+    const double a4552 = u3 * a4551;
     const double a4553 = w[45][l] + a4552;
     const double a4554 = w[186][l] + w[356][l];
-    const double a4555 = w[465][l] * a4554;
+    const double a4555 = u3059 * a4554;
     const double a4556 = a4553 + a4555;
     o[26 * ldo + l] = a4556;
     const double a4558 = a4547 * w[180][l];
     const double a4559 = a4288 * w[361][l];
     const double a4560 = a4558 + a4559;
     const double a4561 = w[35][l] + a4560;
-    const double a4562 = w[2][l] * a4561;
+    const double a4562 = u3 * a4561;
     const double a4563 = w[27][l] - a4562;
     const double a4564 = w[376][l] + w[463][l];
-    const double a4565 = w[465][l] * a4564;
+    const double a4565 = u3059 * a4564;
     const double a4566 = a4563 - a4565;
     o[27 * ldo + l] = a4566;
     const double a4568 = w[404][l] * w[154][l];
@@ -13836,10 +13874,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4574 = a4573 * w[218][l];
     const double a4575 = a4572 - a4574;
     const double a4576 = w[225][l] + a4575;
-    const double a4577 = w[2][l] * a4576;
+    const double a4577 = u3 * a4576;
     const double a4578 = w[21][l] + a4577;
     const double a4579 = w[67][l] + w[202][l];
-    const double a4580 = w[465][l] * a4579;
+    const double a4580 = u3059 * a4579;
     const double a4581 = a4578 + a4580;
     o[28 * ldo + l] = a4581;
     const double a4583 = w[392][l] * w[154][l];
@@ -13850,10 +13888,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4588 = a4573 * w[230][l];
     const double a4589 = a4587 - a4588;
     const double a4590 = w[229][l] + a4589;
-    const double a4591 = w[2][l] * a4590;
+    const double a4591 = u3 * a4590;
     const double a4592 = w[72][l] + a4591;
     const double a4593 = w[78][l] + w[240][l];
-    const double a4594 = w[465][l] * a4593;
+    const double a4594 = u3059 * a4593;
     const double a4595 = a4592 + a4594;
     o[29 * ldo + l] = a4595;
     const double a4597 = w[414][l] * w[154][l];
@@ -13864,10 +13902,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4602 = a4573 * w[246][l];
     const double a4603 = a4601 - a4602;
     const double a4604 = w[245][l] + a4603;
-    const double a4605 = w[2][l] * a4604;
+    const double a4605 = u3 * a4604;
     const double a4606 = w[81][l] + a4605;
     const double a4607 = w[87][l] + w[256][l];
-    const double a4608 = w[465][l] * a4607;
+    const double a4608 = u3059 * a4607;
     const double a4609 = a4606 + a4608;
     o[30 * ldo + l] = a4609;
     const double a4611 = w[424][l] * w[154][l];
@@ -13878,10 +13916,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4616 = a4573 * w[264][l];
     const double a4617 = a4615 - a4616;
     const double a4618 = w[263][l] + a4617;
-    const double a4619 = w[2][l] * a4618;
+    const double a4619 = u3 * a4618;
     const double a4620 = w[92][l] + a4619;
     const double a4621 = w[98][l] + w[274][l];
-    const double a4622 = w[465][l] * a4621;
+    const double a4622 = u3059 * a4621;
     const double a4623 = a4620 + a4622;
     o[31 * ldo + l] = a4623;
     const double a4625 = w[433][l] * w[154][l];
@@ -13892,10 +13930,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4630 = a4573 * w[281][l];
     const double a4631 = a4629 - a4630;
     const double a4632 = w[280][l] + a4631;
-    const double a4633 = w[2][l] * a4632;
+    const double a4633 = u3 * a4632;
     const double a4634 = w[102][l] + a4633;
     const double a4635 = w[108][l] + w[291][l];
-    const double a4636 = w[465][l] * a4635;
+    const double a4636 = u3059 * a4635;
     const double a4637 = a4634 + a4636;
     o[32 * ldo + l] = a4637;
     const double a4639 = w[443][l] * w[154][l];
@@ -13906,10 +13944,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4644 = a4573 * w[299][l];
     const double a4645 = a4643 - a4644;
     const double a4646 = w[298][l] + a4645;
-    const double a4647 = w[2][l] * a4646;
+    const double a4647 = u3 * a4646;
     const double a4648 = w[113][l] + a4647;
     const double a4649 = w[119][l] + w[309][l];
-    const double a4650 = w[465][l] * a4649;
+    const double a4650 = u3059 * a4649;
     const double a4651 = a4648 + a4650;
     o[33 * ldo + l] = a4651;
     const double a4653 = w[450][l] * w[154][l];
@@ -13920,10 +13958,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4658 = a4573 * w[314][l];
     const double a4659 = a4657 - a4658;
     const double a4660 = w[313][l] + a4659;
-    const double a4661 = w[2][l] * a4660;
+    const double a4661 = u3 * a4660;
     const double a4662 = w[111][l] + a4661;
     const double a4663 = w[127][l] + w[324][l];
-    const double a4664 = w[465][l] * a4663;
+    const double a4664 = u3059 * a4663;
     const double a4665 = a4662 + a4664;
     o[34 * ldo + l] = a4665;
     const double a4667 = w[460][l] * w[154][l];
@@ -13934,10 +13972,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4672 = a4573 * w[332][l];
     const double a4673 = a4671 - a4672;
     const double a4674 = w[331][l] + a4673;
-    const double a4675 = w[2][l] * a4674;
+    const double a4675 = u3 * a4674;
     const double a4676 = w[132][l] + a4675;
     const double a4677 = w[138][l] + w[342][l];
-    const double a4678 = w[465][l] * a4677;
+    const double a4678 = u3059 * a4677;
     const double a4679 = a4676 + a4678;
     o[35 * ldo + l] = a4679;
     const double a4681 = w[464][l] * w[154][l];
@@ -13948,10 +13986,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4686 = a4573 * w[348][l];
     const double a4687 = a4685 - a4686;
     const double a4688 = w[37][l] + a4687;
-    const double a4689 = w[2][l] * a4688;
+    const double a4689 = u3 * a4688;
     const double a4690 = w[142][l] + a4689;
     const double a4691 = w[148][l] + w[354][l];
-    const double a4692 = w[465][l] * a4691;
+    const double a4692 = u3059 * a4691;
     const double a4693 = a4690 + a4692;
     o[36 * ldo + l] = a4693;
     const double a4695 = w[211][l] * w[154][l];
@@ -13962,10 +14000,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4700 = a4573 * w[65][l];
     const double a4701 = a4699 - a4700;
     const double a4702 = w[18][l] + a4701;
-    const double a4703 = w[2][l] * a4702;
+    const double a4703 = u3 * a4702;
     const double a4704 = w[47][l] + a4703;
     const double a4705 = w[60][l] + w[206][l];
-    const double a4706 = w[465][l] * a4705;
+    const double a4706 = u3059 * a4705;
     const double a4707 = a4704 + a4706;
     o[37 * ldo + l] = a4707;
     const double a4709 = w[61][l] * w[452][l];
@@ -13973,100 +14011,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4711 = a4573 * w[195][l];
     const double a4712 = a4710 - a4711;
     const double a4713 = w[205][l] + a4712;
-    const double a4714 = w[2][l] * a4713;
+    const double a4714 = u3 * a4713;
     const double a4715 = w[4][l] + a4714;
     const double a4716 = w[409][l] + w[488][l];
-    const double a4717 = w[465][l] * a4716;
+    const double a4717 = u3059 * a4716;
     const double a4718 = a4715 + a4717;
     o[38 * ldo + l] = a4718;
     const double a4720 = a4709 * a4586;
     const double a4721 = a4573 * w[232][l];
     const double a4722 = a4720 - a4721;
     const double a4723 = w[231][l] + a4722;
-    const double a4724 = w[2][l] * a4723;
+    const double a4724 = u3 * a4723;
     const double a4725 = w[73][l] + a4724;
     const double a4726 = w[410][l] + w[0][l];
-    const double a4727 = w[465][l] * a4726;
+    const double a4727 = u3059 * a4726;
     const double a4728 = a4725 + a4727;
     o[39 * ldo + l] = a4728;
     const double a4730 = a4709 * a4600;
     const double a4731 = a4573 * w[248][l];
     const double a4732 = a4730 - a4731;
     const double a4733 = w[247][l] + a4732;
-    const double a4734 = w[2][l] * a4733;
+    const double a4734 = u3 * a4733;
     const double a4735 = w[82][l] + a4734;
     const double a4736 = w[405][l] + w[401][l];
-    const double a4737 = w[465][l] * a4736;
+    const double a4737 = u3059 * a4736;
     const double a4738 = a4735 + a4737;
     o[40 * ldo + l] = a4738;
     const double a4740 = a4709 * a4614;
     const double a4741 = a4573 * w[266][l];
     const double a4742 = a4740 - a4741;
     const double a4743 = w[265][l] + a4742;
-    const double a4744 = w[2][l] * a4743;
+    const double a4744 = u3 * a4743;
     const double a4745 = w[93][l] + a4744;
     const double a4746 = w[419][l] + w[63][l];
-    const double a4747 = w[465][l] * a4746;
+    const double a4747 = u3059 * a4746;
     const double a4748 = a4745 + a4747;
     o[41 * ldo + l] = a4748;
     const double a4750 = a4709 * a4628;
     const double a4751 = a4573 * w[283][l];
     const double a4752 = a4750 - a4751;
     const double a4753 = w[282][l] + a4752;
-    const double a4754 = w[2][l] * a4753;
+    const double a4754 = u3 * a4753;
     const double a4755 = w[103][l] + a4754;
     const double a4756 = w[428][l] + w[498][l];
-    const double a4757 = w[465][l] * a4756;
+    const double a4757 = u3059 * a4756;
     const double a4758 = a4755 + a4757;
     o[42 * ldo + l] = a4758;
     const double a4760 = a4709 * a4642;
     const double a4761 = a4573 * w[301][l];
     const double a4762 = a4760 - a4761;
     const double a4763 = w[300][l] + a4762;
-    const double a4764 = w[2][l] * a4763;
+    const double a4764 = u3 * a4763;
     const double a4765 = w[114][l] + a4764;
     const double a4766 = w[438][l] + w[508][l];
-    const double a4767 = w[465][l] * a4766;
+    const double a4767 = u3059 * a4766;
     const double a4768 = a4765 + a4767;
     o[43 * ldo + l] = a4768;
     const double a4770 = a4709 * a4656;
     const double a4771 = a4573 * w[316][l];
     const double a4772 = a4770 - a4771;
     const double a4773 = w[315][l] + a4772;
-    const double a4774 = w[2][l] * a4773;
+    const double a4774 = u3 * a4773;
     const double a4775 = w[122][l] + a4774;
     const double a4776 = w[445][l] + w[515][l];
-    const double a4777 = w[465][l] * a4776;
+    const double a4777 = u3059 * a4776;
     const double a4778 = a4775 + a4777;
     o[44 * ldo + l] = a4778;
     const double a4780 = a4709 * a4670;
     const double a4781 = a4573 * w[334][l];
     const double a4782 = a4780 - a4781;
     const double a4783 = w[333][l] + a4782;
-    const double a4784 = w[2][l] * a4783;
+    const double a4784 = u3 * a4783;
     const double a4785 = w[133][l] + a4784;
     const double a4786 = w[455][l] + w[525][l];
-    const double a4787 = w[465][l] * a4786;
+    const double a4787 = u3059 * a4786;
     const double a4788 = a4785 + a4787;
     o[45 * ldo + l] = a4788;
     const double a4790 = a4709 * a4684;
     const double a4791 = a4573 * w[349][l];
     const double a4792 = a4790 - a4791;
     const double a4793 = w[56][l] + a4792;
-    const double a4794 = w[2][l] * a4793;
+    const double a4794 = u3 * a4793;
     const double a4795 = w[143][l] + a4794;
     const double a4796 = w[153][l] + w[328][l];
-    const double a4797 = w[465][l] * a4796;
+    const double a4797 = u3059 * a4796;
     const double a4798 = a4795 + a4797;
     o[46 * ldo + l] = a4798;
     const double a4800 = a4709 * a4698;
     const double a4801 = a4573 * w[20][l];
     const double a4802 = a4800 - a4801;
     const double a4803 = w[25][l] + a4802;
-    const double a4804 = w[2][l] * a4803;
+    const double a4804 = u3 * a4803;
     const double a4805 = w[48][l] + a4804;
     const double a4806 = w[378][l] + w[221][l];
-    const double a4807 = w[465][l] * a4806;
+    const double a4807 = u3059 * a4806;
     const double a4808 = a4805 + a4807;
     o[47 * ldo + l] = a4808;
     const double a4810 = w[61][l] * w[467][l];
@@ -14074,100 +14112,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4812 = a4573 * w[224][l];
     const double a4813 = a4811 - a4812;
     const double a4814 = w[209][l] + a4813;
-    const double a4815 = w[2][l] * a4814;
+    const double a4815 = u3 * a4814;
     const double a4816 = w[55][l] + a4815;
     const double a4817 = w[389][l] + w[215][l];
-    const double a4818 = w[465][l] * a4817;
+    const double a4818 = u3059 * a4817;
     const double a4819 = a4816 + a4818;
     o[48 * ldo + l] = a4819;
     const double a4821 = a4810 * a4586;
     const double a4822 = a4573 * w[235][l];
     const double a4823 = a4821 - a4822;
     const double a4824 = w[234][l] + a4823;
-    const double a4825 = w[2][l] * a4824;
+    const double a4825 = u3 * a4824;
     const double a4826 = w[75][l] + a4825;
     const double a4827 = w[387][l] + w[478][l];
-    const double a4828 = w[465][l] * a4827;
+    const double a4828 = u3059 * a4827;
     const double a4829 = a4826 + a4828;
     o[49 * ldo + l] = a4829;
     const double a4831 = a4810 * a4600;
     const double a4832 = a4573 * w[251][l];
     const double a4833 = a4831 - a4832;
     const double a4834 = w[250][l] + a4833;
-    const double a4835 = w[2][l] * a4834;
+    const double a4835 = u3 * a4834;
     const double a4836 = w[84][l] + a4835;
     const double a4837 = w[411][l] + w[473][l];
-    const double a4838 = w[465][l] * a4837;
+    const double a4838 = u3059 * a4837;
     const double a4839 = a4836 + a4838;
     o[50 * ldo + l] = a4839;
     const double a4841 = a4810 * a4614;
     const double a4842 = a4573 * w[269][l];
     const double a4843 = a4841 - a4842;
     const double a4844 = w[268][l] + a4843;
-    const double a4845 = w[2][l] * a4844;
+    const double a4845 = u3 * a4844;
     const double a4846 = w[95][l] + a4845;
     const double a4847 = w[421][l] + w[491][l];
-    const double a4848 = w[465][l] * a4847;
+    const double a4848 = u3059 * a4847;
     const double a4849 = a4846 + a4848;
     o[51 * ldo + l] = a4849;
     const double a4851 = a4810 * a4628;
     const double a4852 = a4573 * w[286][l];
     const double a4853 = a4851 - a4852;
     const double a4854 = w[285][l] + a4853;
-    const double a4855 = w[2][l] * a4854;
+    const double a4855 = u3 * a4854;
     const double a4856 = w[105][l] + a4855;
     const double a4857 = w[430][l] + w[500][l];
-    const double a4858 = w[465][l] * a4857;
+    const double a4858 = u3059 * a4857;
     const double a4859 = a4856 + a4858;
     o[52 * ldo + l] = a4859;
     const double a4861 = a4810 * a4642;
     const double a4862 = a4573 * w[304][l];
     const double a4863 = a4861 - a4862;
     const double a4864 = w[303][l] + a4863;
-    const double a4865 = w[2][l] * a4864;
+    const double a4865 = u3 * a4864;
     const double a4866 = w[116][l] + a4865;
     const double a4867 = w[440][l] + w[510][l];
-    const double a4868 = w[465][l] * a4867;
+    const double a4868 = u3059 * a4867;
     const double a4869 = a4866 + a4868;
     o[53 * ldo + l] = a4869;
     const double a4871 = a4810 * a4656;
     const double a4872 = a4573 * w[319][l];
     const double a4873 = a4871 - a4872;
     const double a4874 = w[318][l] + a4873;
-    const double a4875 = w[2][l] * a4874;
+    const double a4875 = u3 * a4874;
     const double a4876 = w[124][l] + a4875;
     const double a4877 = w[447][l] + w[517][l];
-    const double a4878 = w[465][l] * a4877;
+    const double a4878 = u3059 * a4877;
     const double a4879 = a4876 + a4878;
     o[54 * ldo + l] = a4879;
     const double a4881 = a4810 * a4670;
     const double a4882 = a4573 * w[337][l];
     const double a4883 = a4881 - a4882;
     const double a4884 = w[336][l] + a4883;
-    const double a4885 = w[2][l] * a4884;
+    const double a4885 = u3 * a4884;
     const double a4886 = w[135][l] + a4885;
     const double a4887 = w[457][l] + w[527][l];
-    const double a4888 = w[465][l] * a4887;
+    const double a4888 = u3059 * a4887;
     const double a4889 = a4886 + a4888;
     o[55 * ldo + l] = a4889;
     const double a4891 = a4810 * a4684;
     const double a4892 = a4573 * w[351][l];
     const double a4893 = a4891 - a4892;
     const double a4894 = w[187][l] + a4893;
-    const double a4895 = w[2][l] * a4894;
+    const double a4895 = u3 * a4894;
     const double a4896 = w[145][l] + a4895;
     const double a4897 = w[379][l] + w[363][l];
-    const double a4898 = w[465][l] * a4897;
+    const double a4898 = u3059 * a4897;
     const double a4899 = a4896 + a4898;
     o[56 * ldo + l] = a4899;
     const double a4901 = a4810 * a4698;
     const double a4902 = a4573 * w[189][l];
     const double a4903 = a4901 - a4902;
     const double a4904 = w[188][l] + a4903;
-    const double a4905 = w[2][l] * a4904;
+    const double a4905 = u3 * a4904;
     const double a4906 = w[50][l] + a4905;
     const double a4907 = w[380][l] + w[469][l];
-    const double a4908 = w[465][l] * a4907;
+    const double a4908 = u3059 * a4907;
     const double a4909 = a4906 + a4908;
     o[57 * ldo + l] = a4909;
     const double a4911 = w[61][l] * w[479][l];
@@ -14175,100 +14213,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4913 = a4573 * w[196][l];
     const double a4914 = a4912 - a4913;
     const double a4915 = w[197][l] + a4914;
-    const double a4916 = w[2][l] * a4915;
+    const double a4916 = u3 * a4915;
     const double a4917 = w[66][l] + a4916;
     const double a4918 = w[406][l] + w[407][l];
-    const double a4919 = w[465][l] * a4918;
+    const double a4919 = u3059 * a4918;
     const double a4920 = a4917 + a4919;
     o[58 * ldo + l] = a4920;
     const double a4922 = a4911 * a4586;
     const double a4923 = a4573 * w[238][l];
     const double a4924 = a4922 - a4923;
     const double a4925 = w[237][l] + a4924;
-    const double a4926 = w[2][l] * a4925;
+    const double a4926 = u3 * a4925;
     const double a4927 = w[77][l] + a4926;
     const double a4928 = w[388][l] + w[24][l];
-    const double a4929 = w[465][l] * a4928;
+    const double a4929 = u3059 * a4928;
     const double a4930 = a4927 + a4929;
     o[59 * ldo + l] = a4930;
     const double a4932 = a4911 * a4600;
     const double a4933 = a4573 * w[254][l];
     const double a4934 = a4932 - a4933;
     const double a4935 = w[253][l] + a4934;
-    const double a4936 = w[2][l] * a4935;
+    const double a4936 = u3 * a4935;
     const double a4937 = w[86][l] + a4936;
     const double a4938 = w[413][l] + w[6][l];
-    const double a4939 = w[465][l] * a4938;
+    const double a4939 = u3059 * a4938;
     const double a4940 = a4937 + a4939;
     o[60 * ldo + l] = a4940;
     const double a4942 = a4911 * a4614;
     const double a4943 = a4573 * w[272][l];
     const double a4944 = a4942 - a4943;
     const double a4945 = w[271][l] + a4944;
-    const double a4946 = w[2][l] * a4945;
+    const double a4946 = u3 * a4945;
     const double a4947 = w[97][l] + a4946;
     const double a4948 = w[423][l] + w[493][l];
-    const double a4949 = w[465][l] * a4948;
+    const double a4949 = u3059 * a4948;
     const double a4950 = a4947 + a4949;
     o[61 * ldo + l] = a4950;
     const double a4952 = a4911 * a4628;
     const double a4953 = a4573 * w[289][l];
     const double a4954 = a4952 - a4953;
     const double a4955 = w[288][l] + a4954;
-    const double a4956 = w[2][l] * a4955;
+    const double a4956 = u3 * a4955;
     const double a4957 = w[107][l] + a4956;
     const double a4958 = w[432][l] + w[502][l];
-    const double a4959 = w[465][l] * a4958;
+    const double a4959 = u3059 * a4958;
     const double a4960 = a4957 + a4959;
     o[62 * ldo + l] = a4960;
     const double a4962 = a4911 * a4642;
     const double a4963 = a4573 * w[307][l];
     const double a4964 = a4962 - a4963;
     const double a4965 = w[306][l] + a4964;
-    const double a4966 = w[2][l] * a4965;
+    const double a4966 = u3 * a4965;
     const double a4967 = w[118][l] + a4966;
     const double a4968 = w[442][l] + w[512][l];
-    const double a4969 = w[465][l] * a4968;
+    const double a4969 = u3059 * a4968;
     const double a4970 = a4967 + a4969;
     o[63 * ldo + l] = a4970;
     const double a4972 = a4911 * a4656;
     const double a4973 = a4573 * w[322][l];
     const double a4974 = a4972 - a4973;
     const double a4975 = w[321][l] + a4974;
-    const double a4976 = w[2][l] * a4975;
+    const double a4976 = u3 * a4975;
     const double a4977 = w[126][l] + a4976;
     const double a4978 = w[449][l] + w[519][l];
-    const double a4979 = w[465][l] * a4978;
+    const double a4979 = u3059 * a4978;
     const double a4980 = a4977 + a4979;
     o[64 * ldo + l] = a4980;
     const double a4982 = a4911 * a4670;
     const double a4983 = a4573 * w[340][l];
     const double a4984 = a4982 - a4983;
     const double a4985 = w[339][l] + a4984;
-    const double a4986 = w[2][l] * a4985;
+    const double a4986 = u3 * a4985;
     const double a4987 = w[137][l] + a4986;
     const double a4988 = w[459][l] + w[529][l];
-    const double a4989 = w[465][l] * a4988;
+    const double a4989 = u3059 * a4988;
     const double a4990 = a4987 + a4989;
     o[65 * ldo + l] = a4990;
     const double a4992 = a4911 * a4684;
     const double a4993 = a4573 * w[353][l];
     const double a4994 = a4992 - a4993;
     const double a4995 = w[31][l] + a4994;
-    const double a4996 = w[2][l] * a4995;
+    const double a4996 = u3 * a4995;
     const double a4997 = w[147][l] + a4996;
     const double a4998 = w[210][l] + w[398][l];
-    const double a4999 = w[465][l] * a4998;
+    const double a4999 = u3059 * a4998;
     const double a5000 = a4997 + a4999;
     o[66 * ldo + l] = a5000;
     const double a5002 = a4911 * a4698;
     const double a5003 = a4573 * w[192][l];
     const double a5004 = a5002 - a5003;
     const double a5005 = w[191][l] + a5004;
-    const double a5006 = w[2][l] * a5005;
+    const double a5006 = u3 * a5005;
     const double a5007 = w[52][l] + a5006;
     const double a5008 = w[382][l] + w[471][l];
-    const double a5009 = w[465][l] * a5008;
+    const double a5009 = u3059 * a5008;
     const double a5010 = a5007 + a5009;
     o[67 * ldo + l] = a5010;
     const double a5012 = w[61][l] * w[371][l];
@@ -14276,100 +14314,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a5014 = a4573 * w[217][l];
     const double a5015 = a5013 + a5014;
     const double a5016 = w[194][l] + a5015;
-    const double a5017 = w[2][l] * a5016;
+    const double a5017 = u3 * a5016;
     const double a5018 = w[68][l] - a5017;
     const double a5019 = w[395][l] + w[64][l];
-    const double a5020 = w[465][l] * a5019;
+    const double a5020 = u3059 * a5019;
     const double a5021 = a5018 - a5020;
     o[68 * ldo + l] = a5021;
     const double a5023 = a5012 * a4586;
     const double a5024 = a4573 * w[242][l];
     const double a5025 = a5023 + a5024;
     const double a5026 = w[241][l] + a5025;
-    const double a5027 = w[2][l] * a5026;
+    const double a5027 = u3 * a5026;
     const double a5028 = w[79][l] - a5027;
     const double a5029 = w[384][l] + w[372][l];
-    const double a5030 = w[465][l] * a5029;
+    const double a5030 = u3059 * a5029;
     const double a5031 = a5028 - a5030;
     o[69 * ldo + l] = a5031;
     const double a5033 = a5012 * a4600;
     const double a5034 = a4573 * w[258][l];
     const double a5035 = a5033 + a5034;
     const double a5036 = w[257][l] + a5035;
-    const double a5037 = w[2][l] * a5036;
+    const double a5037 = u3 * a5036;
     const double a5038 = w[88][l] - a5037;
     const double a5039 = w[415][l] + w[9][l];
-    const double a5040 = w[465][l] * a5039;
+    const double a5040 = u3059 * a5039;
     const double a5041 = a5038 - a5040;
     o[70 * ldo + l] = a5041;
     const double a5043 = a5012 * a4614;
     const double a5044 = a4573 * w[276][l];
     const double a5045 = a5043 + a5044;
     const double a5046 = w[275][l] + a5045;
-    const double a5047 = w[2][l] * a5046;
+    const double a5047 = u3 * a5046;
     const double a5048 = w[99][l] - a5047;
     const double a5049 = w[425][l] + w[495][l];
-    const double a5050 = w[465][l] * a5049;
+    const double a5050 = u3059 * a5049;
     const double a5051 = a5048 - a5050;
     o[71 * ldo + l] = a5051;
     const double a5053 = a5012 * a4628;
     const double a5054 = a4573 * w[293][l];
     const double a5055 = a5053 + a5054;
     const double a5056 = w[292][l] + a5055;
-    const double a5057 = w[2][l] * a5056;
+    const double a5057 = u3 * a5056;
     const double a5058 = w[109][l] - a5057;
     const double a5059 = w[434][l] + w[504][l];
-    const double a5060 = w[465][l] * a5059;
+    const double a5060 = u3059 * a5059;
     const double a5061 = a5058 - a5060;
     o[72 * ldo + l] = a5061;
     const double a5063 = a5012 * a4642;
     const double a5064 = a4573 * w[311][l];
     const double a5065 = a5063 + a5064;
     const double a5066 = w[310][l] + a5065;
-    const double a5067 = w[2][l] * a5066;
+    const double a5067 = u3 * a5066;
     const double a5068 = w[120][l] - a5067;
     const double a5069 = w[444][l] + w[514][l];
-    const double a5070 = w[465][l] * a5069;
+    const double a5070 = u3059 * a5069;
     const double a5071 = a5068 - a5070;
     o[73 * ldo + l] = a5071;
     const double a5073 = a5012 * a4656;
     const double a5074 = a4573 * w[326][l];
     const double a5075 = a5073 + a5074;
     const double a5076 = w[325][l] + a5075;
-    const double a5077 = w[2][l] * a5076;
+    const double a5077 = u3 * a5076;
     const double a5078 = w[128][l] - a5077;
     const double a5079 = w[451][l] + w[521][l];
-    const double a5080 = w[465][l] * a5079;
+    const double a5080 = u3059 * a5079;
     const double a5081 = a5078 - a5080;
     o[74 * ldo + l] = a5081;
     const double a5083 = a5012 * a4670;
     const double a5084 = a4573 * w[344][l];
     const double a5085 = a5083 + a5084;
     const double a5086 = w[343][l] + a5085;
-    const double a5087 = w[2][l] * a5086;
+    const double a5087 = u3 * a5086;
     const double a5088 = w[139][l] - a5087;
     const double a5089 = w[461][l] + w[531][l];
-    const double a5090 = w[465][l] * a5089;
+    const double a5090 = u3059 * a5089;
     const double a5091 = a5088 - a5090;
     o[75 * ldo + l] = a5091;
     const double a5093 = a5012 * a4684;
     const double a5094 = a4573 * w[355][l];
     const double a5095 = a5093 + a5094;
     const double a5096 = w[36][l] + a5095;
-    const double a5097 = w[2][l] * a5096;
+    const double a5097 = u3 * a5096;
     const double a5098 = w[149][l] - a5097;
     const double a5099 = w[193][l] + w[383][l];
-    const double a5100 = w[465][l] * a5099;
+    const double a5100 = u3059 * a5099;
     const double a5101 = a5098 - a5100;
     o[76 * ldo + l] = a5101;
     const double a5103 = a5012 * a4698;
     const double a5104 = a4573 * w[200][l];
     const double a5105 = a5103 + a5104;
     const double a5106 = w[212][l] + a5105;
-    const double a5107 = w[2][l] * a5106;
+    const double a5107 = u3 * a5106;
     const double a5108 = w[34][l] - a5107;
     const double a5109 = w[399][l] + w[33][l];
-    const double a5110 = w[465][l] * a5109;
+    const double a5110 = u3059 * a5109;
     const double a5111 = a5108 - a5110;
     o[77 * ldo + l] = a5111;
     const double a5113 = w[61][l] * w[482][l];
@@ -14377,100 +14415,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a5115 = a4573 * w[198][l];
     const double a5116 = a5114 - a5115;
     const double a5117 = w[201][l] + a5116;
-    const double a5118 = w[2][l] * a5117;
+    const double a5118 = u3 * a5117;
     const double a5119 = w[58][l] + a5118;
     const double a5120 = w[396][l] + w[472][l];
-    const double a5121 = w[465][l] * a5120;
+    const double a5121 = u3059 * a5120;
     const double a5122 = a5119 + a5121;
     o[78 * ldo + l] = a5122;
     const double a5124 = a5113 * a4586;
     const double a5125 = a4573 * w[239][l];
     const double a5126 = a5124 - a5125;
     const double a5127 = w[236][l] + a5126;
-    const double a5128 = w[2][l] * a5127;
+    const double a5128 = u3 * a5127;
     const double a5129 = w[76][l] + a5128;
     const double a5130 = w[386][l] + w[489][l];
-    const double a5131 = w[465][l] * a5130;
+    const double a5131 = u3059 * a5130;
     const double a5132 = a5129 + a5131;
     o[79 * ldo + l] = a5132;
     const double a5134 = a5113 * a4600;
     const double a5135 = a4573 * w[255][l];
     const double a5136 = a5134 - a5135;
     const double a5137 = w[252][l] + a5136;
-    const double a5138 = w[2][l] * a5137;
+    const double a5138 = u3 * a5137;
     const double a5139 = w[85][l] + a5138;
     const double a5140 = w[412][l] + w[474][l];
-    const double a5141 = w[465][l] * a5140;
+    const double a5141 = u3059 * a5140;
     const double a5142 = a5139 + a5141;
     o[80 * ldo + l] = a5142;
     const double a5144 = a5113 * a4614;
     const double a5145 = a4573 * w[273][l];
     const double a5146 = a5144 - a5145;
     const double a5147 = w[270][l] + a5146;
-    const double a5148 = w[2][l] * a5147;
+    const double a5148 = u3 * a5147;
     const double a5149 = w[96][l] + a5148;
     const double a5150 = w[422][l] + w[492][l];
-    const double a5151 = w[465][l] * a5150;
+    const double a5151 = u3059 * a5150;
     const double a5152 = a5149 + a5151;
     o[81 * ldo + l] = a5152;
     const double a5154 = a5113 * a4628;
     const double a5155 = a4573 * w[290][l];
     const double a5156 = a5154 - a5155;
     const double a5157 = w[287][l] + a5156;
-    const double a5158 = w[2][l] * a5157;
+    const double a5158 = u3 * a5157;
     const double a5159 = w[106][l] + a5158;
     const double a5160 = w[431][l] + w[501][l];
-    const double a5161 = w[465][l] * a5160;
+    const double a5161 = u3059 * a5160;
     const double a5162 = a5159 + a5161;
     o[82 * ldo + l] = a5162;
     const double a5164 = a5113 * a4642;
     const double a5165 = a4573 * w[308][l];
     const double a5166 = a5164 - a5165;
     const double a5167 = w[305][l] + a5166;
-    const double a5168 = w[2][l] * a5167;
+    const double a5168 = u3 * a5167;
     const double a5169 = w[117][l] + a5168;
     const double a5170 = w[441][l] + w[511][l];
-    const double a5171 = w[465][l] * a5170;
+    const double a5171 = u3059 * a5170;
     const double a5172 = a5169 + a5171;
     o[83 * ldo + l] = a5172;
     const double a5174 = a5113 * a4656;
     const double a5175 = a4573 * w[323][l];
     const double a5176 = a5174 - a5175;
     const double a5177 = w[320][l] + a5176;
-    const double a5178 = w[2][l] * a5177;
+    const double a5178 = u3 * a5177;
     const double a5179 = w[125][l] + a5178;
     const double a5180 = w[448][l] + w[518][l];
-    const double a5181 = w[465][l] * a5180;
+    const double a5181 = u3059 * a5180;
     const double a5182 = a5179 + a5181;
     o[84 * ldo + l] = a5182;
     const double a5184 = a5113 * a4670;
     const double a5185 = a4573 * w[341][l];
     const double a5186 = a5184 - a5185;
     const double a5187 = w[338][l] + a5186;
-    const double a5188 = w[2][l] * a5187;
+    const double a5188 = u3 * a5187;
     const double a5189 = w[136][l] + a5188;
     const double a5190 = w[458][l] + w[528][l];
-    const double a5191 = w[465][l] * a5190;
+    const double a5191 = u3059 * a5190;
     const double a5192 = a5189 + a5191;
     o[85 * ldo + l] = a5192;
     const double a5194 = a5113 * a4684;
     const double a5195 = a4573 * w[352][l];
     const double a5196 = a5194 - a5195;
     const double a5197 = w[53][l] + a5196;
-    const double a5198 = w[2][l] * a5197;
+    const double a5198 = u3 * a5197;
     const double a5199 = w[146][l] + a5198;
     const double a5200 = w[216][l] + w[402][l];
-    const double a5201 = w[465][l] * a5200;
+    const double a5201 = u3059 * a5200;
     const double a5202 = a5199 + a5201;
     o[86 * ldo + l] = a5202;
     const double a5204 = a5113 * a4698;
     const double a5205 = a4573 * w[214][l];
     const double a5206 = a5204 - a5205;
     const double a5207 = w[185][l] + a5206;
-    const double a5208 = w[2][l] * a5207;
+    const double a5208 = u3 * a5207;
     const double a5209 = w[51][l] + a5208;
     const double a5210 = w[381][l] + w[470][l];
-    const double a5211 = w[465][l] * a5210;
+    const double a5211 = u3059 * a5210;
     const double a5212 = a5209 + a5211;
     o[87 * ldo + l] = a5212;
     const double a5214 = w[61][l] * w[486][l];
@@ -14478,100 +14516,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a5216 = a4573 * w[204][l];
     const double a5217 = a5215 - a5216;
     const double a5218 = w[223][l] + a5217;
-    const double a5219 = w[2][l] * a5218;
+    const double a5219 = u3 * a5218;
     const double a5220 = w[69][l] + a5219;
     const double a5221 = w[408][l] + w[487][l];
-    const double a5222 = w[465][l] * a5221;
+    const double a5222 = u3059 * a5221;
     const double a5223 = a5220 + a5222;
     o[88 * ldo + l] = a5223;
     const double a5225 = a5214 * a4586;
     const double a5226 = a4573 * w[243][l];
     const double a5227 = a5225 - a5226;
     const double a5228 = w[228][l] + a5227;
-    const double a5229 = w[2][l] * a5228;
+    const double a5229 = u3 * a5228;
     const double a5230 = w[80][l] + a5229;
     const double a5231 = w[397][l] + w[30][l];
-    const double a5232 = w[465][l] * a5231;
+    const double a5232 = u3059 * a5231;
     const double a5233 = a5230 + a5232;
     o[89 * ldo + l] = a5233;
     const double a5235 = a5214 * a4600;
     const double a5236 = a4573 * w[259][l];
     const double a5237 = a5235 - a5236;
     const double a5238 = w[244][l] + a5237;
-    const double a5239 = w[2][l] * a5238;
+    const double a5239 = u3 * a5238;
     const double a5240 = w[89][l] + a5239;
     const double a5241 = w[403][l] + w[15][l];
-    const double a5242 = w[465][l] * a5241;
+    const double a5242 = u3059 * a5241;
     const double a5243 = a5240 + a5242;
     o[90 * ldo + l] = a5243;
     const double a5245 = a5214 * a4614;
     const double a5246 = a4573 * w[277][l];
     const double a5247 = a5245 - a5246;
     const double a5248 = w[262][l] + a5247;
-    const double a5249 = w[2][l] * a5248;
+    const double a5249 = u3 * a5248;
     const double a5250 = w[100][l] + a5249;
     const double a5251 = w[418][l] + w[14][l];
-    const double a5252 = w[465][l] * a5251;
+    const double a5252 = u3059 * a5251;
     const double a5253 = a5250 + a5252;
     o[91 * ldo + l] = a5253;
     const double a5255 = a5214 * a4628;
     const double a5256 = a4573 * w[294][l];
     const double a5257 = a5255 - a5256;
     const double a5258 = w[279][l] + a5257;
-    const double a5259 = w[2][l] * a5258;
+    const double a5259 = u3 * a5258;
     const double a5260 = w[110][l] + a5259;
     const double a5261 = w[427][l] + w[497][l];
-    const double a5262 = w[465][l] * a5261;
+    const double a5262 = u3059 * a5261;
     const double a5263 = a5260 + a5262;
     o[92 * ldo + l] = a5263;
     const double a5265 = a5214 * a4642;
     const double a5266 = a4573 * w[312][l];
     const double a5267 = a5265 - a5266;
     const double a5268 = w[297][l] + a5267;
-    const double a5269 = w[2][l] * a5268;
+    const double a5269 = u3 * a5268;
     const double a5270 = w[121][l] + a5269;
     const double a5271 = w[437][l] + w[507][l];
-    const double a5272 = w[465][l] * a5271;
+    const double a5272 = u3059 * a5271;
     const double a5273 = a5270 + a5272;
     o[93 * ldo + l] = a5273;
     const double a5275 = a5214 * a4656;
     const double a5276 = a4573 * w[327][l];
     const double a5277 = a5275 - a5276;
     const double a5278 = w[295][l] + a5277;
-    const double a5279 = w[2][l] * a5278;
+    const double a5279 = u3 * a5278;
     const double a5280 = w[129][l] + a5279;
     const double a5281 = w[435][l] + w[505][l];
-    const double a5282 = w[465][l] * a5281;
+    const double a5282 = u3059 * a5281;
     const double a5283 = a5280 + a5282;
     o[94 * ldo + l] = a5283;
     const double a5285 = a5214 * a4670;
     const double a5286 = a4573 * w[345][l];
     const double a5287 = a5285 - a5286;
     const double a5288 = w[330][l] + a5287;
-    const double a5289 = w[2][l] * a5288;
+    const double a5289 = u3 * a5288;
     const double a5290 = w[140][l] + a5289;
     const double a5291 = w[454][l] + w[524][l];
-    const double a5292 = w[465][l] * a5291;
+    const double a5292 = u3059 * a5291;
     const double a5293 = a5290 + a5292;
     o[95 * ldo + l] = a5293;
     const double a5295 = a5214 * a4684;
     const double a5296 = a4573 * w[177][l];
     const double a5297 = a5295 - a5296;
     const double a5298 = w[57][l] + a5297;
-    const double a5299 = w[2][l] * a5298;
+    const double a5299 = u3 * a5298;
     const double a5300 = w[150][l] + a5299;
     const double a5301 = w[220][l] + w[219][l];
-    const double a5302 = w[465][l] * a5301;
+    const double a5302 = u3059 * a5301;
     const double a5303 = a5300 + a5302;
     o[96 * ldo + l] = a5303;
     const double a5305 = a5214 * a4698;
     const double a5306 = a4573 * w[199][l];
     const double a5307 = a5305 - a5306;
     const double a5308 = w[29][l] + a5307;
-    const double a5309 = w[2][l] * a5308;
+    const double a5309 = u3 * a5308;
     const double a5310 = w[19][l] + a5309;
     const double a5311 = w[377][l] + w[59][l];
-    const double a5312 = w[465][l] * a5311;
+    const double a5312 = u3059 * a5311;
     const double a5313 = a5310 + a5312;
     o[97 * ldo + l] = a5313;
   }
@@ -14583,18 +14621,31 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
   double w[116][NL];
   int l;
   LOOP { int j; for (j = 0; j < 12; ++j) o[j * ldo + l] = 0.0; }
+  const double u0 = 0.5;
+  const double u5 = 1.0;
+  const double u15 = 1.0000000000000003e-36;
+  const double u37 = -0.25;
+  const double u39 = s1;
+  const double u40 = cos(u39);
+  const double u43 = -0.75;
+  const double u46 = sin(u39);
+  const double u61 = -1.25;
+  const double u76 = -1.75;
+  const double u79 = 3.0;
+  const double u81 = 1.5;
+  const double u129 = 0.75;
+  const double u130 = 4.0;
+  const double u145 = 0.25;
+  const double u440 = 1e-24;
+  const double u733 = 0.0;
   LOOP {
-    const double a0 = 0.5;
-    w[0][l] = a0;
     const double a1 = p[25 * ld + l];
-    const double a2 = a0 * a1;
+    const double a2 = u0 * a1;
     w[1][l] = a2;
     const double a3 = x[6 * ld + l];
     w[2][l] = a3;
     const double a4 = x[26 * ld + l];
     w[3][l] = a4;
-    const double a5 = 1.0;
-    w[4][l] = a5;
     const double a6 = x[37 * ld + l];
     w[5][l] = a6;
     const double a7 = x[47 * ld + l];
@@ -14612,8 +14663,6 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[11][l] = a13;
     const double a14 = x[67 * ld + l];
     w[12][l] = a14;
-    const double a15 = 1.0000000000000003e-36;
-    w[13][l] = a15;
     const double a16 = x[2 * ld + l];
     w[14][l] = a16;
   }
@@ -14655,41 +14704,23 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[26][l] = a35;
   }
   LOOP {
-    w[13][l] = fmax(w[13][l], w[26][l]);
+    w[13][l] = fmax(u15, w[26][l]);
   }
   LOOP {
-    const double a37 = -0.25;
-    w[26][l] = a37;
+    w[26][l] = pow(w[13][l], u37);
   }
   LOOP {
-    w[26][l] = pow(w[13][l], w[26][l]);
-  }
-  LOOP {
-    const double a39 = s1;
-    w[27][l] = a39;
-  }
-  LOOP {
-    w[28][l] = cos(w[27][l]);
-  }
-  LOOP {
-    const double a41 = w[26][l] * w[28][l];
+    const double a41 = w[26][l] * u40;
     const double a42 = a41 * w[21][l];
     w[29][l] = a42;
-    const double a43 = -0.75;
-    w[30][l] = a43;
   }
   LOOP {
-    w[30][l] = pow(w[13][l], w[30][l]);
+    w[30][l] = pow(w[13][l], u43);
   }
   LOOP {
     const double a45 = w[30][l] * w[22][l];
     w[31][l] = a45;
-  }
-  LOOP {
-    w[27][l] = sin(w[27][l]);
-  }
-  LOOP {
-    const double a47 = w[31][l] * w[27][l];
+    const double a47 = a45 * u46;
     const double a48 = w[14][l] + a47;
     w[32][l] = a48;
     const double a49 = a48 * w[21][l];
@@ -14704,20 +14735,18 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[11][l] = a55;
     const double a56 = w[18][l] * w[7][l];
     w[33][l] = a56;
-    const double a57 = w[26][l] * w[28][l];
+    const double a57 = w[26][l] * u40;
     w[34][l] = a57;
     const double a58 = w[15][l] * a57;
     const double a59 = w[15][l] * a48;
     const double a60 = a58 - a59;
     w[35][l] = a60;
-    const double a61 = -1.25;
-    w[36][l] = a61;
   }
   LOOP {
-    w[36][l] = pow(w[13][l], w[36][l]);
+    w[36][l] = pow(w[13][l], u61);
   }
   LOOP {
-    const double a63 = w[28][l] * w[36][l];
+    const double a63 = u40 * w[36][l];
     const double a64 = a63 * w[21][l];
     w[37][l] = a64;
     const double a65 = w[25][l] * w[25][l];
@@ -14727,29 +14756,25 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[39][l] = a67;
     const double a68 = w[15][l] * w[21][l];
     w[40][l] = a68;
-    const double a69 = w[0][l] * a68;
+    const double a69 = u0 * a68;
     const double a70 = a67 + a69;
     const double a71 = a64 * a70;
     w[41][l] = a71;
-    const double a72 = w[30][l] * w[27][l];
+    const double a72 = w[30][l] * u46;
     w[42][l] = a72;
     const double a73 = 2.0 * a72;
     const double a74 = a73 * a68;
     w[43][l] = a74;
-    const double a75 = w[27][l] * w[22][l];
+    const double a75 = u46 * w[22][l];
     w[22][l] = a75;
-    const double a76 = -1.75;
-    w[44][l] = a76;
   }
   LOOP {
-    w[13][l] = pow(w[13][l], w[44][l]);
+    w[13][l] = pow(w[13][l], u76);
   }
   LOOP {
     const double a78 = w[22][l] * w[13][l];
-    const double a79 = 3.0;
-    const double a80 = a79 * w[39][l];
-    const double a81 = 1.5;
-    const double a82 = a81 * w[40][l];
+    const double a80 = u79 * w[39][l];
+    const double a82 = u81 * w[40][l];
     const double a83 = a80 + a82;
     const double a84 = a78 * a83;
     const double a85 = w[43][l] - a84;
@@ -14760,19 +14785,19 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a90 = w[33][l] * a89;
     const double a91 = w[15][l] * w[7][l];
     const double a92 = 2.0 * w[30][l];
-    const double a93 = w[18][l] * w[27][l];
+    const double a93 = w[18][l] * u46;
     const double a94 = a92 * a93;
     const double a95 = a94 * w[21][l];
     const double a96 = w[18][l] * w[21][l];
-    const double a97 = a81 * a96;
+    const double a97 = u81 * a96;
     const double a98 = w[15][l] * w[38][l];
-    const double a99 = a79 * a98;
+    const double a99 = u79 * a98;
     const double a100 = a97 - a99;
     const double a101 = a78 * a100;
     const double a102 = a95 - a101;
     const double a103 = a102 * w[21][l];
-    const double a104 = w[28][l] * w[36][l];
-    const double a105 = w[0][l] * a96;
+    const double a104 = u40 * w[36][l];
+    const double a105 = u0 * a96;
     const double a106 = a105 - a98;
     const double a107 = w[21][l] * a106;
     const double a108 = a104 * a107;
@@ -14792,40 +14817,37 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a122 = a120 + a121;
     const double a123 = w[21][l] * a122;
     const double a124 = a123 * w[42][l];
-    const double a125 = w[4][l] + a124;
+    const double a125 = u5 + a124;
     const double a126 = w[14][l] * w[14][l];
     const double a127 = a126 * w[14][l];
-    const double a128 = a79 * a127;
-    const double a129 = 0.75;
-    const double a130 = 4.0;
-    const double a131 = a130 * w[18][l];
+    const double a128 = u79 * a127;
+    const double a131 = u130 * w[18][l];
     const double a132 = a131 * w[19][l];
-    const double a133 = a130 * w[17][l];
+    const double a133 = u130 * w[17][l];
     const double a134 = a132 - a133;
     const double a135 = w[38][l] * a134;
-    const double a136 = a129 * a135;
+    const double a136 = u129 * a135;
     const double a137 = a128 + a136;
-    const double a138 = a129 * a123;
+    const double a138 = u129 * a123;
     const double a139 = a137 + a138;
     const double a140 = a78 * a139;
     const double a141 = a125 - a140;
     const double a142 = a141 * w[21][l];
     const double a143 = a119 - a142;
     const double a144 = a118 + a143;
-    const double a145 = 0.25;
-    const double a146 = a145 * a135;
+    const double a146 = u145 * a135;
     const double a147 = a127 + a146;
-    const double a148 = a145 * a123;
+    const double a148 = u145 * a123;
     const double a149 = a147 + a148;
     const double a150 = w[37][l] * a149;
     const double a151 = a144 - a150;
     const double a152 = w[10][l] * a151;
     const double a153 = a116 + a152;
-    const double a154 = w[30][l] * w[28][l];
+    const double a154 = w[30][l] * u40;
     const double a155 = w[21][l] * w[21][l];
     const double a156 = a155 * w[21][l];
     const double a157 = a154 * a156;
-    const double a158 = w[26][l] * w[27][l];
+    const double a158 = w[26][l] * u46;
     const double a159 = a158 * w[21][l];
     const double a160 = a157 + a159;
     const double a161 = a153 - a160;
@@ -14842,7 +14864,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a169 = a85 * w[33][l];
     const double a170 = a168 + a169;
     const double a171 = a167 - a170;
-    const double a172 = w[31][l] * w[28][l];
+    const double a172 = w[31][l] * u40;
     const double a173 = a171 - a172;
     w[39][l] = a173;
     const double a174 = a166 * a173;
@@ -14855,7 +14877,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[8][l] = exp(w[8][l]);
   }
   LOOP {
-    const double a179 = w[4][l] + w[8][l];
+    const double a179 = u5 + w[8][l];
     w[8][l] = a179;
     const double a180 = w[3][l] / a179;
     const double a181 = w[2][l] + a180;
@@ -14895,7 +14917,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[43][l] = exp(w[43][l]);
   }
   LOOP {
-    const double a204 = w[4][l] + w[43][l];
+    const double a204 = u5 + w[43][l];
     w[43][l] = a204;
     const double a205 = w[31][l] / a204;
     w[44][l] = a205;
@@ -14934,7 +14956,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[22][l] = exp(w[22][l]);
   }
   LOOP {
-    const double a228 = w[4][l] + w[22][l];
+    const double a228 = u5 + w[22][l];
     w[22][l] = a228;
     const double a229 = w[25][l] / a228;
     const double a230 = w[44][l] + a229;
@@ -14975,7 +14997,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[47][l] = exp(w[47][l]);
   }
   LOOP {
-    const double a254 = w[4][l] + w[47][l];
+    const double a254 = u5 + w[47][l];
     w[47][l] = a254;
     const double a255 = w[44][l] / a254;
     w[51][l] = a255;
@@ -15014,7 +15036,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[57][l] = exp(w[57][l]);
   }
   LOOP {
-    const double a278 = w[4][l] + w[57][l];
+    const double a278 = u5 + w[57][l];
     w[57][l] = a278;
     const double a279 = w[54][l] / a278;
     const double a280 = w[51][l] + a279;
@@ -15054,7 +15076,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[66][l] = exp(w[66][l]);
   }
   LOOP {
-    const double a303 = w[4][l] + w[66][l];
+    const double a303 = u5 + w[66][l];
     w[66][l] = a303;
     const double a304 = w[61][l] / a303;
     w[70][l] = a304;
@@ -15093,7 +15115,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[76][l] = exp(w[76][l]);
   }
   LOOP {
-    const double a327 = w[4][l] + w[76][l];
+    const double a327 = u5 + w[76][l];
     w[76][l] = a327;
     const double a328 = w[73][l] / a327;
     const double a329 = w[70][l] + a328;
@@ -15135,7 +15157,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[83][l] = exp(w[83][l]);
   }
   LOOP {
-    const double a354 = w[4][l] + w[83][l];
+    const double a354 = u5 + w[83][l];
     w[83][l] = a354;
     const double a355 = w[51][l] / a354;
     w[87][l] = a355;
@@ -15174,7 +15196,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[93][l] = exp(w[93][l]);
   }
   LOOP {
-    const double a378 = w[4][l] + w[93][l];
+    const double a378 = u5 + w[93][l];
     w[93][l] = a378;
     const double a379 = w[90][l] / a378;
     const double a380 = w[87][l] + a379;
@@ -15214,7 +15236,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[102][l] = exp(w[102][l]);
   }
   LOOP {
-    const double a403 = w[4][l] + w[102][l];
+    const double a403 = u5 + w[102][l];
     w[4][l] = a403;
     const double a404 = w[97][l] / a403;
     const double a405 = w[87][l] + a404;
@@ -15246,6 +15268,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a419 = a418 * w[7][l];
     const double a420 = a417 + a419;
     const double a421 = p[21 * ld + l];
+    w[110][l] = a421;
     const double a422 = a421 * w[106][l];
     w[112][l] = a422;
     const double a423 = w[32][l] * w[32][l];
@@ -15267,10 +15290,11 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a436 = a434 * a435;
     const double a437 = a432 + a436;
     const double a438 = a427 + a437;
+    w[30][l] = a438;
     const double a439 = p[7 * ld + l];
-    const double a440 = 1e-24;
+    w[113][l] = a439;
     const double a441 = w[28][l] * w[28][l];
-    const double a442 = a440 + a441;
+    const double a442 = u440 + a441;
     const double a443 = w[34][l] * w[34][l];
     const double a444 = w[40][l] * w[40][l];
     const double a445 = a443 + a444;
@@ -15411,19 +15435,23 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a580 = a576 + a579;
     const double a581 = a573 + a580;
     const double a582 = x[7 * ld + l];
+    w[99][l] = a582;
     const double a583 = a582 * a582;
     const double a584 = w[3][l] * w[3][l];
     const double a585 = a583 + a584;
     const double a586 = x[27 * ld + l];
+    w[3][l] = a586;
     const double a587 = a586 * a586;
     const double a588 = w[31][l] * w[31][l];
     const double a589 = a587 + a588;
     const double a590 = a585 + a589;
     const double a591 = x[9 * ld + l];
+    w[2][l] = a591;
     const double a592 = a591 * a591;
     const double a593 = w[25][l] * w[25][l];
     const double a594 = a592 + a593;
     const double a595 = x[11 * ld + l];
+    w[25][l] = a595;
     const double a596 = a595 * a595;
     const double a597 = w[44][l] * w[44][l];
     const double a598 = a596 + a597;
@@ -15431,77 +15459,88 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a600 = a590 + a599;
     const double a601 = a581 + a600;
     const double a602 = x[13 * ld + l];
+    w[21][l] = a602;
     const double a603 = a602 * a602;
     const double a604 = w[54][l] * w[54][l];
     const double a605 = a603 + a604;
     const double a606 = x[15 * ld + l];
+    w[54][l] = a606;
     const double a607 = a606 * a606;
     const double a608 = w[61][l] * w[61][l];
     const double a609 = a607 + a608;
     const double a610 = a605 + a609;
     const double a611 = x[17 * ld + l];
+    w[108][l] = a611;
     const double a612 = a611 * a611;
     const double a613 = w[73][l] * w[73][l];
     const double a614 = a612 + a613;
     const double a615 = x[19 * ld + l];
+    w[73][l] = a615;
     const double a616 = a615 * a615;
     const double a617 = w[51][l] * w[51][l];
     const double a618 = a616 + a617;
     const double a619 = a614 + a618;
     const double a620 = a610 + a619;
     const double a621 = x[21 * ld + l];
+    w[61][l] = a621;
     const double a622 = a621 * a621;
     const double a623 = w[90][l] * w[90][l];
     const double a624 = a622 + a623;
     const double a625 = x[23 * ld + l];
+    w[90][l] = a625;
     const double a626 = a625 * a625;
     const double a627 = w[97][l] * w[97][l];
     const double a628 = a626 + a627;
     const double a629 = a624 + a628;
     const double a630 = x[25 * ld + l];
+    w[51][l] = a630;
     const double a631 = a630 * a630;
     const double a632 = a629 + a631;
     const double a633 = a620 + a632;
     const double a634 = a601 + a633;
     const double a635 = a566 + a634;
-    const double a636 = sqrt(a635);
-    w[35][l] = a636;
+    w[35][l] = a635;
+  }
+  LOOP {
+    w[35][l] = sqrt(w[35][l]);
+  }
+  LOOP {
     const double a637 = p[8 * ld + l];
-    const double a638 = a636 + a637;
-    const double a639 = a439 * a638;
+    const double a638 = w[35][l] + a637;
+    const double a639 = w[113][l] * a638;
     w[113][l] = a639;
-    const double a640 = a639 * a428;
-    const double a641 = a428 + a640;
+    const double a640 = a639 * w[7][l];
+    const double a641 = w[7][l] + a640;
     const double a642 = p[16 * ld + l];
     w[31][l] = a642;
     const double a643 = a641 * a642;
-    const double a644 = a438 + a643;
+    const double a644 = w[30][l] + a643;
     const double a645 = w[1][l] * a644;
     w[30][l] = a645;
-    const double a646 = a586 / w[8][l];
-    const double a647 = a582 + a646;
-    const double a648 = a591 / w[43][l];
-    const double a649 = a595 / w[22][l];
+    const double a646 = w[3][l] / w[8][l];
+    const double a647 = w[99][l] + a646;
+    const double a648 = w[2][l] / w[43][l];
+    const double a649 = w[25][l] / w[22][l];
     const double a650 = a648 + a649;
     const double a651 = a647 + a650;
-    const double a652 = a602 / w[47][l];
-    const double a653 = a606 / w[57][l];
+    const double a652 = w[21][l] / w[47][l];
+    const double a653 = w[54][l] / w[57][l];
     const double a654 = a652 + a653;
-    const double a655 = a611 / w[66][l];
-    const double a656 = a615 / w[76][l];
+    const double a655 = w[108][l] / w[66][l];
+    const double a656 = w[73][l] / w[76][l];
     const double a657 = a655 + a656;
     const double a658 = a654 + a657;
     const double a659 = a651 + a658;
-    const double a660 = a621 / w[83][l];
-    const double a661 = a625 / w[93][l];
+    const double a660 = w[61][l] / w[83][l];
+    const double a661 = w[90][l] / w[93][l];
     const double a662 = a660 + a661;
-    const double a663 = a630 / w[4][l];
+    const double a663 = w[51][l] / w[4][l];
     const double a664 = a662 + a663;
     const double a665 = a659 + a664;
     const double a666 = a665 * w[87][l];
     w[99][l] = a666;
     const double a667 = p[18 * ld + l];
-    const double a668 = a421 * a421;
+    const double a668 = w[110][l] * w[110][l];
     const double a669 = w[106][l] * a668;
     const double a670 = a667 + a669;
     const double a671 = w[39][l] * a670;
@@ -15563,9 +15602,9 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a720 = -w[32][l];
     o[8 * ldo + l] = a720;
     const double a722 = w[14][l] * w[14][l];
-    const double a723 = w[0][l] * a722;
+    const double a723 = u0 * a722;
     const double a724 = p[1 * ld + l];
-    const double a725 = w[0][l] * a724;
+    const double a725 = u0 * a724;
     const double a726 = a708 * a708;
     const double a727 = a711 * a711;
     const double a728 = a726 + a727;
@@ -15573,8 +15612,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a730 = a723 + a729;
     o[9 * ldo + l] = a730;
     o[10 * ldo + l] = w[35][l];
-    const double a733 = 0.0;
-    o[11 * ldo + l] = a733;
+    o[11 * ldo + l] = u733;
   }
 }
 #undef NL
@@ -15667,6 +15705,7 @@ int nnstab_batch_step_exponential(long n, const double *x, double t, double dt, 
                              double *x_next)
 {
   long b, r;
+  (void)nn_select; /* not every law's program has a select */
   if (n < 0 || ld < n || !x || !p || !x_next) return 3;
   for (b = 0; b + NNSTAB_LANES <= n; b += NNSTAB_LANES) step_block(x + b, t, dt, p + b, ld, x_next + b, ld);
   for (r = b; r < n; ++r) step_one(x + r, t, dt, p + r, ld, x_next + r, ld);

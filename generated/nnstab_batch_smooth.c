@@ -3,12 +3,40 @@
  * loop's outputs; do not edit. */
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 #include "nnstab_batch.h"
+
+#ifdef NNSTAB_BATCH_VECMATH
+/* Built with -DNNSTAB_BATCH_VECMATH -fopenmp-simd (and -fno-math-errno), linked with -lmvec: the loops
+ * of exp, sin, cos, tanh call glibc's vector math library, within 4 ulp of libm; a lane then equals
+ * the scalar step to about 1e-15 relative, no longer bit for bit. */
+#pragma omp declare simd notinbranch
+extern double exp(double);
+#pragma omp declare simd notinbranch
+extern double sin(double);
+#pragma omp declare simd notinbranch
+extern double cos(double);
+#pragma omp declare simd notinbranch
+extern double tanh(double);
+#endif
 
 #define NX 98
 #define NP 34
 #define NO 12
 #define LOOP for (l = 0; l < NL; ++l)
+
+/* c ? b : 0 without a branch (a loop with a branch does not vectorise): b's bits masked, so -0.0,
+ * inf and NaN pass exactly as the conditional passes them */
+static double nn_select(double c, double b)
+{
+  uint64_t u, mask = (uint64_t)0 - (uint64_t)(c != 0.0);
+  double r;
+  memcpy(&u, &b, sizeof u);
+  u &= mask;
+  memcpy(&r, &u, sizeof r);
+  return r;
+}
 #define W(i) w[i][l]
 
 /* Each function reads input entry j of lane l at in[j * ld + l] (s1, s2: scalars for every lane)
@@ -20,15 +48,31 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
   double w[541][NL];
   int l;
   LOOP { int j; for (j = 0; j < 98; ++j) o[j * ldo + l] = 0.0; }
+  const double u1 = s2;
+  const double u2 = 6.0;
+  const double u3 = u1 / u2;
+  const double u9 = 2.0;
+  const double u10 = u1 / u9;
+  const double u11 = 0.5;
+  const double u36 = s1;
+  const double u37 = sin(u36);
+  const double u48 = 1e-24;
+  const double u52 = 0.001;
+  const double u54 = 1.0;
+  const double u58 = 120.0;
+  const double u99 = cos(u36);
+  const double u126 = 30.0;
+  const double u128 = 3.0;
+  const double u768 = u36 + u10;
+  const double u769 = sin(u768);
+  const double u785 = cos(u768);
+  const double u2918 = u1 / u128;
+  const double u3026 = u36 + u1;
+  const double u3027 = sin(u3026);
+  const double u3043 = cos(u3026);
   LOOP {
     const double a0 = x[0 * ld + l];
     w[0][l] = a0;
-    const double a1 = s2;
-    w[1][l] = a1;
-    const double a2 = 6.0;
-    w[2][l] = a2;
-    const double a3 = a1 / a2;
-    w[3][l] = a3;
     const double a4 = x[2 * ld + l];
     w[4][l] = a4;
   }
@@ -42,12 +86,8 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[7][l] = a7;
     const double a8 = x[4 * ld + l];
     w[8][l] = a8;
-    const double a9 = 2.0;
-    const double a10 = w[1][l] / a9;
-    w[9][l] = a10;
-    const double a11 = 0.5;
     const double a12 = p[25 * ld + l];
-    const double a13 = a11 * a12;
+    const double a13 = u11 * a12;
     w[10][l] = a13;
     const double a14 = x[6 * ld + l];
     w[11][l] = a14;
@@ -84,17 +124,15 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a32 = w[4][l] * w[4][l];
     w[21][l] = a32;
     const double a33 = a31 + a32;
-    const double a34 = sqrt(a33);
-    const double a35 = w[14][l] <= a34;
+    w[20][l] = a33;
+  }
+  LOOP {
+    w[20][l] = sqrt(w[20][l]);
+  }
+  LOOP {
+    const double a35 = w[14][l] <= w[20][l];
     w[20][l] = a35;
-    const double a36 = s1;
-    w[22][l] = a36;
-  }
-  LOOP {
-    w[23][l] = sin(w[22][l]);
-  }
-  LOOP {
-    const double a38 = w[20][l] ? w[23][l] : 0.0;
+    const double a38 = nn_select(a35, u37);
     const double a39 = p[3 * ld + l];
     w[24][l] = a39;
     const double a40 = w[15][l] * a39;
@@ -110,33 +148,26 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a46 = a45 - w[6][l];
     w[28][l] = a46;
     const double a47 = w[13][l] * a46;
-    const double a48 = 1e-24;
-    w[30][l] = a48;
+    w[29][l] = a47;
     const double a49 = a46 * a46;
-    const double a50 = a48 + a49;
+    const double a50 = u48 + a49;
     const double a51 = fabs(w[4][l]);
-    const double a52 = 0.001;
-    w[33][l] = a52;
-    const double a53 = a51 < a52;
+    const double a53 = a51 < u52;
     w[32][l] = a53;
-    const double a54 = 1.0;
-    w[34][l] = a54;
-    const double a55 = w[21][l] / w[2][l];
-    const double a56 = a54 - a55;
+    const double a55 = w[21][l] / u2;
+    const double a56 = u54 - a55;
     const double a57 = w[21][l] * w[21][l];
-    const double a58 = 120.0;
-    w[37][l] = a58;
-    const double a59 = a57 / a58;
+    const double a59 = a57 / u58;
     const double a60 = a56 + a59;
-    const double a61 = a53 ? a60 : 0.0;
-    const double a62 = !a53;
+    const double a61 = nn_select(a53, a60);
+    const double a62 = (double)(a53 == 0.0);
     w[36][l] = a62;
-    const double a63 = a53 ? a54 : 0.0;
-    const double a64 = a62 ? w[4][l] : 0.0;
+    const double a63 = nn_select(a53, u54);
+    const double a64 = nn_select(a62, w[4][l]);
     const double a65 = a63 + a64;
     w[38][l] = a65;
     const double a66 = w[18][l] / a65;
-    const double a67 = a62 ? a66 : 0.0;
+    const double a67 = nn_select(a62, a66);
     const double a68 = a61 + a67;
     w[35][l] = a68;
     const double a69 = w[16][l] * a41;
@@ -154,17 +185,22 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[43][l] = a76;
     const double a77 = a76 * a76;
     const double a78 = a50 + a77;
-    const double a79 = sqrt(a78);
+    w[31][l] = a78;
+  }
+  LOOP {
+    w[31][l] = sqrt(w[31][l]);
+  }
+  LOOP {
     const double a80 = p[6 * ld + l];
     w[44][l] = a80;
-    const double a81 = a79 * a80;
+    const double a81 = w[31][l] * a80;
     w[31][l] = a81;
     const double a82 = w[13][l] * a81;
     w[45][l] = a82;
     const double a83 = a82 * w[11][l];
-    const double a84 = a47 - a83;
+    const double a84 = w[29][l] - a83;
     w[29][l] = a84;
-    const double a85 = w[9][l] * a84;
+    const double a85 = u10 * a84;
     const double a86 = w[11][l] + a85;
     w[46][l] = a86;
     const double a87 = x[26 * ld + l];
@@ -180,18 +216,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a93 = a92 * w[8][l];
     const double a94 = x[67 * ld + l];
     w[53][l] = a94;
-    const double a95 = a94 * a45;
+    const double a95 = a94 * w[27][l];
     const double a96 = a93 + a95;
     const double a97 = a91 + a96;
-    w[50][l] = a97;
     const double a98 = x[87 * ld + l];
     w[52][l] = a98;
-  }
-  LOOP {
-    w[54][l] = cos(w[22][l]);
-  }
-  LOOP {
-    const double a100 = w[20][l] ? w[54][l] : 0.0;
+    const double a100 = nn_select(w[20][l], u99);
     const double a101 = w[23][l] * w[24][l];
     const double a102 = a100 - a101;
     const double a103 = w[5][l] * a102;
@@ -204,7 +234,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a110 = a109 * w[8][l];
     const double a111 = a108 - a110;
     w[54][l] = a111;
-    const double a112 = w[52][l] * a111;
+    const double a112 = a98 * a111;
     const double a113 = x[77 * ld + l];
     w[56][l] = a113;
     const double a114 = a113 * w[41][l];
@@ -220,19 +250,15 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a123 = a120 * a122;
     const double a124 = a119 + a123;
     const double a125 = w[4][l] * w[21][l];
-    const double a126 = 30.0;
-    w[35][l] = a126;
-    const double a127 = a125 / a126;
-    const double a128 = 3.0;
-    w[25][l] = a128;
-    const double a129 = w[4][l] / a128;
+    const double a127 = a125 / u126;
+    const double a129 = w[4][l] / u128;
     const double a130 = a127 - a129;
-    const double a131 = w[32][l] ? a130 : 0.0;
+    const double a131 = nn_select(w[32][l], a130);
     const double a132 = w[4][l] * w[5][l];
     const double a133 = a132 - w[18][l];
     const double a134 = w[38][l] * w[38][l];
     const double a135 = a133 / a134;
-    const double a136 = w[36][l] ? a135 : 0.0;
+    const double a136 = nn_select(w[36][l], a135);
     const double a137 = a131 + a136;
     const double a138 = w[39][l] * a137;
     const double a139 = w[42][l] + a138;
@@ -241,7 +267,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[16][l] = a141;
     const double a142 = a116 * a141;
     const double a143 = a115 - a142;
-    const double a144 = w[50][l] + a143;
+    const double a144 = a97 + a143;
     w[50][l] = a144;
     const double a145 = -a144;
     w[55][l] = a145;
@@ -250,10 +276,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[55][l] = exp(w[55][l]);
   }
   LOOP {
-    const double a147 = w[34][l] + w[55][l];
+    const double a147 = u54 + w[55][l];
     w[55][l] = a147;
     const double a148 = 1.0 / a147;
-    const double a149 = w[34][l] - a148;
+    const double a149 = u54 - a148;
     const double a150 = a149 / a147;
     const double a151 = w[50][l] * a150;
     const double a152 = a148 - a151;
@@ -263,7 +289,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a155 = w[45][l] * w[47][l];
     const double a156 = a154 - a155;
     w[50][l] = a156;
-    const double a157 = w[9][l] * a156;
+    const double a157 = u10 * a156;
     const double a158 = w[47][l] + a157;
     w[36][l] = a158;
     const double a159 = p[10 * ld + l];
@@ -282,7 +308,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a168 = a167 * w[48][l];
     const double a169 = a166 - a168;
     w[38][l] = a169;
-    const double a170 = w[9][l] * a169;
+    const double a170 = u10 * a169;
     const double a171 = w[48][l] + a170;
     w[17][l] = a171;
     const double a172 = a160 * w[6][l];
@@ -291,7 +317,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a174 = a167 * w[49][l];
     const double a175 = a173 - a174;
     w[58][l] = a175;
-    const double a176 = w[9][l] * a175;
+    const double a176 = u10 * a175;
     const double a177 = w[49][l] + a176;
     w[59][l] = a177;
     const double a178 = w[47][l] / a147;
@@ -333,7 +359,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[68][l] = exp(w[68][l]);
   }
   LOOP {
-    const double a202 = w[34][l] + w[68][l];
+    const double a202 = u54 + w[68][l];
     w[68][l] = a202;
     const double a203 = w[61][l] / a202;
     w[71][l] = a203;
@@ -373,7 +399,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[79][l] = exp(w[79][l]);
   }
   LOOP {
-    const double a226 = w[34][l] + w[79][l];
+    const double a226 = u54 + w[79][l];
     w[79][l] = a226;
     const double a227 = w[72][l] / a226;
     const double a228 = w[71][l] + a227;
@@ -415,7 +441,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[88][l] = exp(w[88][l]);
   }
   LOOP {
-    const double a252 = w[34][l] + w[88][l];
+    const double a252 = u54 + w[88][l];
     w[88][l] = a252;
     const double a253 = w[71][l] / a252;
     w[91][l] = a253;
@@ -455,7 +481,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[99][l] = exp(w[99][l]);
   }
   LOOP {
-    const double a276 = w[34][l] + w[99][l];
+    const double a276 = u54 + w[99][l];
     w[99][l] = a276;
     const double a277 = w[92][l] / a276;
     const double a278 = w[91][l] + a277;
@@ -496,7 +522,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[109][l] = exp(w[109][l]);
   }
   LOOP {
-    const double a301 = w[34][l] + w[109][l];
+    const double a301 = u54 + w[109][l];
     w[109][l] = a301;
     const double a302 = w[102][l] / a301;
     w[112][l] = a302;
@@ -536,7 +562,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[120][l] = exp(w[120][l]);
   }
   LOOP {
-    const double a325 = w[34][l] + w[120][l];
+    const double a325 = u54 + w[120][l];
     w[120][l] = a325;
     const double a326 = w[113][l] / a325;
     const double a327 = w[112][l] + a326;
@@ -579,7 +605,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[128][l] = exp(w[128][l]);
   }
   LOOP {
-    const double a352 = w[34][l] + w[128][l];
+    const double a352 = u54 + w[128][l];
     w[128][l] = a352;
     const double a353 = w[91][l] / a352;
     w[131][l] = a353;
@@ -619,7 +645,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[139][l] = exp(w[139][l]);
   }
   LOOP {
-    const double a376 = w[34][l] + w[139][l];
+    const double a376 = u54 + w[139][l];
     w[139][l] = a376;
     const double a377 = w[132][l] / a376;
     const double a378 = w[131][l] + a377;
@@ -660,7 +686,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[149][l] = exp(w[149][l]);
   }
   LOOP {
-    const double a401 = w[34][l] + w[149][l];
+    const double a401 = u54 + w[149][l];
     w[149][l] = a401;
     const double a402 = w[142][l] / a401;
     const double a403 = w[131][l] + a402;
@@ -713,10 +739,11 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a432 = a430 * a431;
     const double a433 = a428 + a432;
     const double a434 = a424 + a433;
+    w[60][l] = a434;
     const double a435 = p[7 * ld + l];
     w[160][l] = a435;
     const double a436 = w[62][l] * w[62][l];
-    const double a437 = w[30][l] + a436;
+    const double a437 = u48 + a436;
     const double a438 = w[73][l] * w[73][l];
     const double a439 = w[82][l] * w[82][l];
     const double a440 = a438 + a439;
@@ -919,38 +946,43 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a627 = a614 + a626;
     const double a628 = a595 + a627;
     const double a629 = a561 + a628;
-    const double a630 = sqrt(a629);
+    w[163][l] = a629;
+  }
+  LOOP {
+    w[163][l] = sqrt(w[163][l]);
+  }
+  LOOP {
     const double a631 = p[8 * ld + l];
     w[165][l] = a631;
-    const double a632 = a630 + a631;
-    const double a633 = a435 * a632;
+    const double a632 = w[163][l] + a631;
+    const double a633 = w[160][l] * a632;
     w[163][l] = a633;
     const double a634 = a633 * w[28][l];
     const double a635 = w[28][l] + a634;
     const double a636 = p[16 * ld + l];
     w[175][l] = a636;
     const double a637 = a635 * a636;
-    const double a638 = a434 + a637;
+    const double a638 = w[60][l] + a637;
     const double a639 = w[10][l] * a638;
     w[60][l] = a639;
     const double a640 = w[21][l] / w[55][l];
-    const double a641 = a577 + a640;
-    const double a642 = a585 / w[68][l];
-    const double a643 = a589 / w[79][l];
+    const double a641 = w[166][l] + a640;
+    const double a642 = w[168][l] / w[68][l];
+    const double a643 = w[170][l] / w[79][l];
     const double a644 = a642 + a643;
     const double a645 = a641 + a644;
-    const double a646 = a596 / w[88][l];
-    const double a647 = a600 / w[99][l];
+    const double a646 = w[167][l] / w[88][l];
+    const double a647 = w[171][l] / w[99][l];
     const double a648 = a646 + a647;
-    const double a649 = a605 / w[109][l];
-    const double a650 = a609 / w[120][l];
+    const double a649 = w[172][l] / w[109][l];
+    const double a650 = w[174][l] / w[120][l];
     const double a651 = a649 + a650;
     const double a652 = a648 + a651;
     const double a653 = a645 + a652;
-    const double a654 = a615 / w[128][l];
-    const double a655 = a619 / w[139][l];
+    const double a654 = w[173][l] / w[128][l];
+    const double a655 = w[176][l] / w[139][l];
     const double a656 = a654 + a655;
-    const double a657 = a624 / w[149][l];
+    const double a657 = w[177][l] / w[149][l];
     const double a658 = a656 + a657;
     const double a659 = a653 + a658;
     const double a660 = a659 * w[12][l];
@@ -1017,7 +1049,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[55][l] = a703;
     const double a704 = p[33 * ld + l];
     w[185][l] = a704;
-    const double a705 = a704 * w[22][l];
+    const double a705 = a704 * u36;
     w[186][l] = a705;
   }
   LOOP {
@@ -1029,7 +1061,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a709 = w[184][l] - a708;
     const double a710 = a709 / w[156][l];
     w[184][l] = a710;
-    const double a711 = w[9][l] * a710;
+    const double a711 = u10 * a710;
     const double a712 = w[6][l] + a711;
     w[154][l] = a712;
     const double a713 = w[59][l] * a712;
@@ -1041,7 +1073,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a717 = w[31][l] * w[51][l];
     const double a718 = a716 - a717;
     w[189][l] = a718;
-    const double a719 = w[9][l] * a718;
+    const double a719 = u10 * a718;
     const double a720 = w[51][l] + a719;
     w[190][l] = a720;
     const double a721 = p[19 * ld + l];
@@ -1066,7 +1098,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a732 = w[60][l] - a731;
     const double a733 = a732 / w[180][l];
     w[60][l] = a733;
-    const double a734 = w[9][l] * a733;
+    const double a734 = u10 * a733;
     const double a735 = w[8][l] + a734;
     w[178][l] = a735;
     const double a736 = w[190][l] * a735;
@@ -1077,10 +1109,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a739 = w[31][l] * w[53][l];
     const double a740 = a738 - a739;
     w[192][l] = a740;
-    const double a741 = w[9][l] * a740;
+    const double a741 = u10 * a740;
     const double a742 = w[53][l] + a741;
     w[193][l] = a742;
-    const double a743 = w[9][l] * w[8][l];
+    const double a743 = u10 * w[8][l];
     const double a744 = w[4][l] + a743;
     w[194][l] = a744;
   }
@@ -1088,10 +1120,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[195][l] = cos(w[194][l]);
   }
   LOOP {
-    const double a746 = w[9][l] * w[23][l];
+    const double a746 = u10 * w[23][l];
     const double a747 = w[15][l] + a746;
     w[196][l] = a747;
-    const double a748 = w[9][l] * w[7][l];
+    const double a748 = u10 * w[7][l];
     const double a749 = w[0][l] + a748;
     const double a750 = a747 - a749;
     w[197][l] = a750;
@@ -1104,7 +1136,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
   LOOP {
     const double a753 = w[18][l] * w[6][l];
     w[18][l] = a753;
-    const double a754 = w[9][l] * a753;
+    const double a754 = u10 * a753;
     const double a755 = w[19][l] + a754;
     const double a756 = w[199][l] * a755;
     const double a757 = w[198][l] - a756;
@@ -1119,82 +1151,72 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a764 = w[194][l] * w[194][l];
     w[200][l] = a764;
     const double a765 = a763 + a764;
-    const double a766 = sqrt(a765);
-    const double a767 = w[14][l] <= a766;
-    w[201][l] = a767;
-    const double a768 = w[22][l] + w[9][l];
-    w[202][l] = a768;
+    w[201][l] = a765;
   }
   LOOP {
-    w[203][l] = sin(w[202][l]);
+    w[201][l] = sqrt(w[201][l]);
   }
   LOOP {
-    const double a770 = w[201][l] ? w[203][l] : 0.0;
+    const double a767 = w[14][l] <= w[201][l];
+    const double a770 = nn_select(a767, u769);
     const double a771 = w[196][l] * w[24][l];
     const double a772 = a770 - a771;
     w[204][l] = a772;
     const double a773 = w[195][l] * a772;
-    w[196][l] = a773;
     const double a774 = w[198][l] * w[26][l];
     const double a775 = a773 + a774;
     w[205][l] = a775;
     const double a776 = w[193][l] * a775;
     const double a777 = w[186][l] + a776;
     const double a778 = w[187][l] + a777;
-    w[187][l] = a778;
     const double a779 = w[5][l] * w[54][l];
     w[54][l] = a779;
     const double a780 = a779 * w[32][l];
     const double a781 = w[31][l] * w[52][l];
     const double a782 = a780 - a781;
     w[186][l] = a782;
-    const double a783 = w[9][l] * a782;
+    const double a783 = u10 * a782;
     const double a784 = w[52][l] + a783;
     w[206][l] = a784;
-  }
-  LOOP {
-    w[207][l] = cos(w[202][l]);
-  }
-  LOOP {
-    const double a786 = w[201][l] ? w[207][l] : 0.0;
-    const double a787 = w[204][l] * w[24][l];
+    const double a786 = nn_select(a767, u785);
+    const double a787 = a772 * w[24][l];
     const double a788 = a786 - a787;
     const double a789 = w[195][l] * a788;
-    const double a790 = w[196][l] - w[154][l];
+    const double a790 = a773 - w[154][l];
     const double a791 = w[197][l] * w[178][l];
     const double a792 = a790 - a791;
     const double a793 = w[26][l] * a792;
     const double a794 = a789 + a793;
-    const double a795 = w[199][l] * w[204][l];
+    const double a795 = w[199][l] * a772;
     const double a796 = a795 * w[178][l];
     const double a797 = a794 - a796;
     w[208][l] = a797;
-    const double a798 = w[206][l] * a797;
+    const double a798 = a784 * a797;
     const double a799 = w[5][l] * w[41][l];
     w[41][l] = a799;
     const double a800 = a799 * w[32][l];
     const double a801 = w[31][l] * w[56][l];
     const double a802 = a800 + a801;
     w[210][l] = a802;
-    const double a803 = w[9][l] * a802;
+    const double a803 = u10 * a802;
     const double a804 = w[56][l] - a803;
     w[211][l] = a804;
     const double a805 = fabs(w[194][l]);
-    const double a806 = a805 < w[33][l];
-    const double a807 = w[200][l] / w[2][l];
-    const double a808 = w[34][l] - a807;
+    const double a806 = a805 < u52;
+    const double a807 = w[200][l] / u2;
+    const double a808 = u54 - a807;
     const double a809 = w[200][l] * w[200][l];
-    const double a810 = a809 / w[37][l];
+    const double a810 = a809 / u58;
     const double a811 = a808 + a810;
-    const double a812 = a806 ? a811 : 0.0;
-    const double a813 = !a806;
-    const double a814 = a806 ? w[34][l] : 0.0;
-    const double a815 = a813 ? w[194][l] : 0.0;
+    const double a812 = nn_select(a806, a811);
+    const double a813 = (double)(a806 == 0.0);
+    const double a814 = nn_select(a806, u54);
+    const double a815 = nn_select(a813, w[194][l]);
     const double a816 = a814 + a815;
     const double a817 = w[199][l] / a816;
-    const double a818 = a813 ? a817 : 0.0;
+    const double a818 = nn_select(a813, a817);
     const double a819 = a812 + a818;
-    const double a820 = w[197][l] * w[204][l];
+    const double a820 = w[197][l] * a772;
     const double a821 = a820 * w[40][l];
     const double a822 = a819 * a821;
     const double a823 = w[194][l] * w[42][l];
@@ -1208,27 +1230,27 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a829 = w[31][l] * w[57][l];
     const double a830 = a828 + a829;
     w[32][l] = a830;
-    const double a831 = w[9][l] * a830;
+    const double a831 = u10 * a830;
     const double a832 = w[57][l] - a831;
     w[218][l] = a832;
     const double a833 = a819 * w[40][l];
     const double a834 = a833 * w[197][l];
     const double a835 = a834 * a788;
-    const double a836 = a833 * w[204][l];
+    const double a836 = a833 * a772;
     const double a837 = w[198][l] * w[178][l];
     const double a838 = a795 + a837;
     const double a839 = a836 * a838;
     const double a840 = a835 + a839;
     const double a841 = w[194][l] * w[200][l];
-    const double a842 = a841 / w[35][l];
-    const double a843 = w[194][l] / w[25][l];
+    const double a842 = a841 / u126;
+    const double a843 = w[194][l] / u128;
     const double a844 = a842 - a843;
-    const double a845 = a806 ? a844 : 0.0;
+    const double a845 = nn_select(a806, a844);
     const double a846 = w[194][l] * w[195][l];
     const double a847 = a846 - w[199][l];
     const double a848 = a816 * a816;
     const double a849 = a847 / a848;
-    const double a850 = a813 ? a849 : 0.0;
+    const double a850 = nn_select(a813, a849);
     const double a851 = a845 + a850;
     const double a852 = a821 * a851;
     const double a853 = w[42][l] + a852;
@@ -1237,7 +1259,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[197][l] = a855;
     const double a856 = a832 * a855;
     const double a857 = a826 - a856;
-    const double a858 = w[187][l] + a857;
+    const double a858 = a778 + a857;
     w[187][l] = a858;
     const double a859 = -a858;
     w[209][l] = a859;
@@ -1246,13 +1268,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[209][l] = exp(w[209][l]);
   }
   LOOP {
-    const double a861 = w[34][l] + w[209][l];
+    const double a861 = u54 + w[209][l];
     w[209][l] = a861;
     const double a862 = w[36][l] / a861;
     const double a863 = w[46][l] + a862;
     w[216][l] = a863;
     const double a864 = 1.0 / w[68][l];
-    const double a865 = w[34][l] - a864;
+    const double a865 = u54 - a864;
     const double a866 = a865 / w[68][l];
     const double a867 = w[64][l] * a866;
     const double a868 = a864 - a867;
@@ -1262,7 +1284,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a871 = w[45][l] * w[61][l];
     const double a872 = a870 - a871;
     w[64][l] = a872;
-    const double a873 = w[9][l] * a872;
+    const double a873 = u10 * a872;
     const double a874 = w[61][l] + a873;
     w[68][l] = a874;
     const double a875 = w[61][l] * w[28][l];
@@ -1273,14 +1295,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a880 = w[31][l] * w[62][l];
     const double a881 = a879 - a880;
     w[194][l] = a881;
-    const double a882 = w[9][l] * a881;
+    const double a882 = u10 * a881;
     const double a883 = w[62][l] + a882;
     w[215][l] = a883;
     const double a884 = w[20][l] * a878;
     const double a885 = w[31][l] * w[63][l];
     const double a886 = a884 - a885;
     w[200][l] = a886;
-    const double a887 = w[9][l] * a886;
+    const double a887 = u10 * a886;
     const double a888 = w[63][l] + a887;
     w[213][l] = a888;
     const double a889 = a888 * w[154][l];
@@ -1289,7 +1311,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a892 = w[31][l] * w[65][l];
     const double a893 = a891 - a892;
     w[198][l] = a893;
-    const double a894 = w[9][l] * a893;
+    const double a894 = u10 * a893;
     const double a895 = w[65][l] + a894;
     w[201][l] = a895;
     const double a896 = a895 * w[178][l];
@@ -1297,7 +1319,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a898 = w[31][l] * w[67][l];
     const double a899 = a897 - a898;
     w[220][l] = a899;
-    const double a900 = w[9][l] * a899;
+    const double a900 = u10 * a899;
     const double a901 = w[67][l] + a900;
     w[221][l] = a901;
     const double a902 = a901 * w[205][l];
@@ -1307,7 +1329,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a906 = w[31][l] * w[66][l];
     const double a907 = a905 - a906;
     w[219][l] = a907;
-    const double a908 = w[9][l] * a907;
+    const double a908 = u10 * a907;
     const double a909 = w[66][l] + a908;
     w[222][l] = a909;
     const double a910 = a909 * w[208][l];
@@ -1315,7 +1337,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a912 = w[31][l] * w[69][l];
     const double a913 = a911 + a912;
     w[224][l] = a913;
-    const double a914 = w[9][l] * a913;
+    const double a914 = u10 * a913;
     const double a915 = w[69][l] - a914;
     w[225][l] = a915;
     const double a916 = a915 * w[217][l];
@@ -1324,7 +1346,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a919 = w[31][l] * w[70][l];
     const double a920 = a918 + a919;
     w[214][l] = a920;
-    const double a921 = w[9][l] * a920;
+    const double a921 = u10 * a920;
     const double a922 = w[70][l] - a921;
     w[226][l] = a922;
     const double a923 = a922 * w[197][l];
@@ -1338,12 +1360,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[223][l] = exp(w[223][l]);
   }
   LOOP {
-    const double a928 = w[34][l] + w[223][l];
+    const double a928 = u54 + w[223][l];
     w[223][l] = a928;
     const double a929 = w[68][l] / a928;
     w[227][l] = a929;
     const double a930 = 1.0 / w[79][l];
-    const double a931 = w[34][l] - a930;
+    const double a931 = u54 - a930;
     const double a932 = a931 / w[79][l];
     const double a933 = w[75][l] * a932;
     const double a934 = a930 - a933;
@@ -1353,7 +1375,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a937 = w[45][l] * w[72][l];
     const double a938 = a936 - a937;
     w[75][l] = a938;
-    const double a939 = w[9][l] * a938;
+    const double a939 = u10 * a938;
     const double a940 = w[72][l] + a939;
     w[79][l] = a940;
     const double a941 = w[72][l] * w[28][l];
@@ -1364,14 +1386,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a946 = w[31][l] * w[73][l];
     const double a947 = a945 - a946;
     w[230][l] = a947;
-    const double a948 = w[9][l] * a947;
+    const double a948 = u10 * a947;
     const double a949 = w[73][l] + a948;
     w[231][l] = a949;
     const double a950 = w[20][l] * a944;
     const double a951 = w[31][l] * w[74][l];
     const double a952 = a950 - a951;
     w[232][l] = a952;
-    const double a953 = w[9][l] * a952;
+    const double a953 = u10 * a952;
     const double a954 = w[74][l] + a953;
     w[233][l] = a954;
     const double a955 = a954 * w[154][l];
@@ -1380,7 +1402,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a958 = w[31][l] * w[76][l];
     const double a959 = a957 - a958;
     w[235][l] = a959;
-    const double a960 = w[9][l] * a959;
+    const double a960 = u10 * a959;
     const double a961 = w[76][l] + a960;
     w[236][l] = a961;
     const double a962 = a961 * w[178][l];
@@ -1388,7 +1410,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a964 = w[31][l] * w[78][l];
     const double a965 = a963 - a964;
     w[238][l] = a965;
-    const double a966 = w[9][l] * a965;
+    const double a966 = u10 * a965;
     const double a967 = w[78][l] + a966;
     w[239][l] = a967;
     const double a968 = a967 * w[205][l];
@@ -1398,7 +1420,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a972 = w[31][l] * w[77][l];
     const double a973 = a971 - a972;
     w[237][l] = a973;
-    const double a974 = w[9][l] * a973;
+    const double a974 = u10 * a973;
     const double a975 = w[77][l] + a974;
     w[240][l] = a975;
     const double a976 = a975 * w[208][l];
@@ -1406,7 +1428,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a978 = w[31][l] * w[80][l];
     const double a979 = a977 + a978;
     w[242][l] = a979;
-    const double a980 = w[9][l] * a979;
+    const double a980 = u10 * a979;
     const double a981 = w[80][l] - a980;
     w[243][l] = a981;
     const double a982 = a981 * w[217][l];
@@ -1415,7 +1437,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a985 = w[31][l] * w[81][l];
     const double a986 = a984 + a985;
     w[229][l] = a986;
-    const double a987 = w[9][l] * a986;
+    const double a987 = u10 * a986;
     const double a988 = w[81][l] - a987;
     w[244][l] = a988;
     const double a989 = a988 * w[197][l];
@@ -1429,14 +1451,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[241][l] = exp(w[241][l]);
   }
   LOOP {
-    const double a994 = w[34][l] + w[241][l];
+    const double a994 = u54 + w[241][l];
     w[241][l] = a994;
     const double a995 = w[79][l] / a994;
     const double a996 = w[227][l] + a995;
     const double a997 = w[216][l] + a996;
     w[216][l] = a997;
     const double a998 = 1.0 / w[88][l];
-    const double a999 = w[34][l] - a998;
+    const double a999 = u54 - a998;
     const double a1000 = a999 / w[88][l];
     const double a1001 = w[84][l] * a1000;
     const double a1002 = a998 - a1001;
@@ -1446,7 +1468,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1005 = w[45][l] * w[71][l];
     const double a1006 = a1004 - a1005;
     w[84][l] = a1006;
-    const double a1007 = w[9][l] * a1006;
+    const double a1007 = u10 * a1006;
     const double a1008 = w[71][l] + a1007;
     w[88][l] = a1008;
     const double a1009 = w[71][l] * w[28][l];
@@ -1457,14 +1479,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1014 = w[31][l] * w[82][l];
     const double a1015 = a1013 - a1014;
     w[246][l] = a1015;
-    const double a1016 = w[9][l] * a1015;
+    const double a1016 = u10 * a1015;
     const double a1017 = w[82][l] + a1016;
     w[247][l] = a1017;
     const double a1018 = w[20][l] * a1012;
     const double a1019 = w[31][l] * w[83][l];
     const double a1020 = a1018 - a1019;
     w[248][l] = a1020;
-    const double a1021 = w[9][l] * a1020;
+    const double a1021 = u10 * a1020;
     const double a1022 = w[83][l] + a1021;
     w[249][l] = a1022;
     const double a1023 = a1022 * w[154][l];
@@ -1473,7 +1495,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1026 = w[31][l] * w[85][l];
     const double a1027 = a1025 - a1026;
     w[251][l] = a1027;
-    const double a1028 = w[9][l] * a1027;
+    const double a1028 = u10 * a1027;
     const double a1029 = w[85][l] + a1028;
     w[252][l] = a1029;
     const double a1030 = a1029 * w[178][l];
@@ -1481,7 +1503,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1032 = w[31][l] * w[87][l];
     const double a1033 = a1031 - a1032;
     w[254][l] = a1033;
-    const double a1034 = w[9][l] * a1033;
+    const double a1034 = u10 * a1033;
     const double a1035 = w[87][l] + a1034;
     w[255][l] = a1035;
     const double a1036 = a1035 * w[205][l];
@@ -1491,7 +1513,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1040 = w[31][l] * w[86][l];
     const double a1041 = a1039 - a1040;
     w[253][l] = a1041;
-    const double a1042 = w[9][l] * a1041;
+    const double a1042 = u10 * a1041;
     const double a1043 = w[86][l] + a1042;
     w[256][l] = a1043;
     const double a1044 = a1043 * w[208][l];
@@ -1499,7 +1521,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1046 = w[31][l] * w[89][l];
     const double a1047 = a1045 + a1046;
     w[258][l] = a1047;
-    const double a1048 = w[9][l] * a1047;
+    const double a1048 = u10 * a1047;
     const double a1049 = w[89][l] - a1048;
     w[259][l] = a1049;
     const double a1050 = a1049 * w[217][l];
@@ -1508,7 +1530,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1053 = w[31][l] * w[90][l];
     const double a1054 = a1052 + a1053;
     w[245][l] = a1054;
-    const double a1055 = w[9][l] * a1054;
+    const double a1055 = u10 * a1054;
     const double a1056 = w[90][l] - a1055;
     w[260][l] = a1056;
     const double a1057 = a1056 * w[197][l];
@@ -1522,12 +1544,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[257][l] = exp(w[257][l]);
   }
   LOOP {
-    const double a1062 = w[34][l] + w[257][l];
+    const double a1062 = u54 + w[257][l];
     w[257][l] = a1062;
     const double a1063 = w[88][l] / a1062;
     w[261][l] = a1063;
     const double a1064 = 1.0 / w[99][l];
-    const double a1065 = w[34][l] - a1064;
+    const double a1065 = u54 - a1064;
     const double a1066 = a1065 / w[99][l];
     const double a1067 = w[95][l] * a1066;
     const double a1068 = a1064 - a1067;
@@ -1537,7 +1559,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1071 = w[45][l] * w[92][l];
     const double a1072 = a1070 - a1071;
     w[95][l] = a1072;
-    const double a1073 = w[9][l] * a1072;
+    const double a1073 = u10 * a1072;
     const double a1074 = w[92][l] + a1073;
     w[99][l] = a1074;
     const double a1075 = w[92][l] * w[28][l];
@@ -1548,14 +1570,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1080 = w[31][l] * w[93][l];
     const double a1081 = a1079 - a1080;
     w[264][l] = a1081;
-    const double a1082 = w[9][l] * a1081;
+    const double a1082 = u10 * a1081;
     const double a1083 = w[93][l] + a1082;
     w[265][l] = a1083;
     const double a1084 = w[20][l] * a1078;
     const double a1085 = w[31][l] * w[94][l];
     const double a1086 = a1084 - a1085;
     w[266][l] = a1086;
-    const double a1087 = w[9][l] * a1086;
+    const double a1087 = u10 * a1086;
     const double a1088 = w[94][l] + a1087;
     w[267][l] = a1088;
     const double a1089 = a1088 * w[154][l];
@@ -1564,7 +1586,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1092 = w[31][l] * w[96][l];
     const double a1093 = a1091 - a1092;
     w[269][l] = a1093;
-    const double a1094 = w[9][l] * a1093;
+    const double a1094 = u10 * a1093;
     const double a1095 = w[96][l] + a1094;
     w[270][l] = a1095;
     const double a1096 = a1095 * w[178][l];
@@ -1572,7 +1594,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1098 = w[31][l] * w[98][l];
     const double a1099 = a1097 - a1098;
     w[272][l] = a1099;
-    const double a1100 = w[9][l] * a1099;
+    const double a1100 = u10 * a1099;
     const double a1101 = w[98][l] + a1100;
     w[273][l] = a1101;
     const double a1102 = a1101 * w[205][l];
@@ -1582,7 +1604,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1106 = w[31][l] * w[97][l];
     const double a1107 = a1105 - a1106;
     w[271][l] = a1107;
-    const double a1108 = w[9][l] * a1107;
+    const double a1108 = u10 * a1107;
     const double a1109 = w[97][l] + a1108;
     w[274][l] = a1109;
     const double a1110 = a1109 * w[208][l];
@@ -1590,7 +1612,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1112 = w[31][l] * w[100][l];
     const double a1113 = a1111 + a1112;
     w[276][l] = a1113;
-    const double a1114 = w[9][l] * a1113;
+    const double a1114 = u10 * a1113;
     const double a1115 = w[100][l] - a1114;
     w[277][l] = a1115;
     const double a1116 = a1115 * w[217][l];
@@ -1599,7 +1621,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1119 = w[31][l] * w[101][l];
     const double a1120 = a1118 + a1119;
     w[263][l] = a1120;
-    const double a1121 = w[9][l] * a1120;
+    const double a1121 = u10 * a1120;
     const double a1122 = w[101][l] - a1121;
     w[278][l] = a1122;
     const double a1123 = a1122 * w[197][l];
@@ -1613,13 +1635,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[275][l] = exp(w[275][l]);
   }
   LOOP {
-    const double a1128 = w[34][l] + w[275][l];
+    const double a1128 = u54 + w[275][l];
     w[275][l] = a1128;
     const double a1129 = w[99][l] / a1128;
     const double a1130 = w[261][l] + a1129;
     w[261][l] = a1130;
     const double a1131 = 1.0 / w[109][l];
-    const double a1132 = w[34][l] - a1131;
+    const double a1132 = u54 - a1131;
     const double a1133 = a1132 / w[109][l];
     const double a1134 = w[105][l] * a1133;
     const double a1135 = a1131 - a1134;
@@ -1629,7 +1651,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1138 = w[45][l] * w[102][l];
     const double a1139 = a1137 - a1138;
     w[105][l] = a1139;
-    const double a1140 = w[9][l] * a1139;
+    const double a1140 = u10 * a1139;
     const double a1141 = w[102][l] + a1140;
     w[109][l] = a1141;
     const double a1142 = w[102][l] * w[28][l];
@@ -1640,14 +1662,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1147 = w[31][l] * w[103][l];
     const double a1148 = a1146 - a1147;
     w[281][l] = a1148;
-    const double a1149 = w[9][l] * a1148;
+    const double a1149 = u10 * a1148;
     const double a1150 = w[103][l] + a1149;
     w[282][l] = a1150;
     const double a1151 = w[20][l] * a1145;
     const double a1152 = w[31][l] * w[104][l];
     const double a1153 = a1151 - a1152;
     w[283][l] = a1153;
-    const double a1154 = w[9][l] * a1153;
+    const double a1154 = u10 * a1153;
     const double a1155 = w[104][l] + a1154;
     w[284][l] = a1155;
     const double a1156 = a1155 * w[154][l];
@@ -1656,7 +1678,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1159 = w[31][l] * w[106][l];
     const double a1160 = a1158 - a1159;
     w[286][l] = a1160;
-    const double a1161 = w[9][l] * a1160;
+    const double a1161 = u10 * a1160;
     const double a1162 = w[106][l] + a1161;
     w[287][l] = a1162;
     const double a1163 = a1162 * w[178][l];
@@ -1664,7 +1686,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1165 = w[31][l] * w[108][l];
     const double a1166 = a1164 - a1165;
     w[289][l] = a1166;
-    const double a1167 = w[9][l] * a1166;
+    const double a1167 = u10 * a1166;
     const double a1168 = w[108][l] + a1167;
     w[290][l] = a1168;
     const double a1169 = a1168 * w[205][l];
@@ -1674,7 +1696,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1173 = w[31][l] * w[107][l];
     const double a1174 = a1172 - a1173;
     w[288][l] = a1174;
-    const double a1175 = w[9][l] * a1174;
+    const double a1175 = u10 * a1174;
     const double a1176 = w[107][l] + a1175;
     w[291][l] = a1176;
     const double a1177 = a1176 * w[208][l];
@@ -1682,7 +1704,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1179 = w[31][l] * w[110][l];
     const double a1180 = a1178 + a1179;
     w[293][l] = a1180;
-    const double a1181 = w[9][l] * a1180;
+    const double a1181 = u10 * a1180;
     const double a1182 = w[110][l] - a1181;
     w[294][l] = a1182;
     const double a1183 = a1182 * w[217][l];
@@ -1691,7 +1713,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1186 = w[31][l] * w[111][l];
     const double a1187 = a1185 + a1186;
     w[280][l] = a1187;
-    const double a1188 = w[9][l] * a1187;
+    const double a1188 = u10 * a1187;
     const double a1189 = w[111][l] - a1188;
     w[295][l] = a1189;
     const double a1190 = a1189 * w[197][l];
@@ -1705,12 +1727,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[292][l] = exp(w[292][l]);
   }
   LOOP {
-    const double a1195 = w[34][l] + w[292][l];
+    const double a1195 = u54 + w[292][l];
     w[292][l] = a1195;
     const double a1196 = w[109][l] / a1195;
     w[296][l] = a1196;
     const double a1197 = 1.0 / w[120][l];
-    const double a1198 = w[34][l] - a1197;
+    const double a1198 = u54 - a1197;
     const double a1199 = a1198 / w[120][l];
     const double a1200 = w[116][l] * a1199;
     const double a1201 = a1197 - a1200;
@@ -1720,7 +1742,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1204 = w[45][l] * w[113][l];
     const double a1205 = a1203 - a1204;
     w[116][l] = a1205;
-    const double a1206 = w[9][l] * a1205;
+    const double a1206 = u10 * a1205;
     const double a1207 = w[113][l] + a1206;
     w[120][l] = a1207;
     const double a1208 = w[113][l] * w[28][l];
@@ -1731,14 +1753,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1213 = w[31][l] * w[114][l];
     const double a1214 = a1212 - a1213;
     w[299][l] = a1214;
-    const double a1215 = w[9][l] * a1214;
+    const double a1215 = u10 * a1214;
     const double a1216 = w[114][l] + a1215;
     w[300][l] = a1216;
     const double a1217 = w[20][l] * a1211;
     const double a1218 = w[31][l] * w[115][l];
     const double a1219 = a1217 - a1218;
     w[301][l] = a1219;
-    const double a1220 = w[9][l] * a1219;
+    const double a1220 = u10 * a1219;
     const double a1221 = w[115][l] + a1220;
     w[302][l] = a1221;
     const double a1222 = a1221 * w[154][l];
@@ -1747,7 +1769,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1225 = w[31][l] * w[117][l];
     const double a1226 = a1224 - a1225;
     w[304][l] = a1226;
-    const double a1227 = w[9][l] * a1226;
+    const double a1227 = u10 * a1226;
     const double a1228 = w[117][l] + a1227;
     w[305][l] = a1228;
     const double a1229 = a1228 * w[178][l];
@@ -1755,7 +1777,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1231 = w[31][l] * w[119][l];
     const double a1232 = a1230 - a1231;
     w[307][l] = a1232;
-    const double a1233 = w[9][l] * a1232;
+    const double a1233 = u10 * a1232;
     const double a1234 = w[119][l] + a1233;
     w[308][l] = a1234;
     const double a1235 = a1234 * w[205][l];
@@ -1765,7 +1787,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1239 = w[31][l] * w[118][l];
     const double a1240 = a1238 - a1239;
     w[306][l] = a1240;
-    const double a1241 = w[9][l] * a1240;
+    const double a1241 = u10 * a1240;
     const double a1242 = w[118][l] + a1241;
     w[309][l] = a1242;
     const double a1243 = a1242 * w[208][l];
@@ -1773,7 +1795,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1245 = w[31][l] * w[121][l];
     const double a1246 = a1244 + a1245;
     w[311][l] = a1246;
-    const double a1247 = w[9][l] * a1246;
+    const double a1247 = u10 * a1246;
     const double a1248 = w[121][l] - a1247;
     w[312][l] = a1248;
     const double a1249 = a1248 * w[217][l];
@@ -1782,7 +1804,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1252 = w[31][l] * w[122][l];
     const double a1253 = a1251 + a1252;
     w[298][l] = a1253;
-    const double a1254 = w[9][l] * a1253;
+    const double a1254 = u10 * a1253;
     const double a1255 = w[122][l] - a1254;
     w[313][l] = a1255;
     const double a1256 = a1255 * w[197][l];
@@ -1796,7 +1818,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[310][l] = exp(w[310][l]);
   }
   LOOP {
-    const double a1261 = w[34][l] + w[310][l];
+    const double a1261 = u54 + w[310][l];
     w[310][l] = a1261;
     const double a1262 = w[120][l] / a1261;
     const double a1263 = w[296][l] + a1262;
@@ -1804,7 +1826,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1265 = w[216][l] + a1264;
     w[216][l] = a1265;
     const double a1266 = 1.0 / w[128][l];
-    const double a1267 = w[34][l] - a1266;
+    const double a1267 = u54 - a1266;
     const double a1268 = a1267 / w[128][l];
     const double a1269 = w[124][l] * a1268;
     const double a1270 = a1266 - a1269;
@@ -1814,7 +1836,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1273 = w[45][l] * w[91][l];
     const double a1274 = a1272 - a1273;
     w[124][l] = a1274;
-    const double a1275 = w[9][l] * a1274;
+    const double a1275 = u10 * a1274;
     const double a1276 = w[91][l] + a1275;
     w[128][l] = a1276;
     const double a1277 = w[91][l] * w[28][l];
@@ -1825,14 +1847,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1282 = w[31][l] * w[112][l];
     const double a1283 = a1281 - a1282;
     w[314][l] = a1283;
-    const double a1284 = w[9][l] * a1283;
+    const double a1284 = u10 * a1283;
     const double a1285 = w[112][l] + a1284;
     w[315][l] = a1285;
     const double a1286 = w[20][l] * a1280;
     const double a1287 = w[31][l] * w[123][l];
     const double a1288 = a1286 - a1287;
     w[316][l] = a1288;
-    const double a1289 = w[9][l] * a1288;
+    const double a1289 = u10 * a1288;
     const double a1290 = w[123][l] + a1289;
     w[317][l] = a1290;
     const double a1291 = a1290 * w[154][l];
@@ -1841,7 +1863,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1294 = w[31][l] * w[125][l];
     const double a1295 = a1293 - a1294;
     w[319][l] = a1295;
-    const double a1296 = w[9][l] * a1295;
+    const double a1296 = u10 * a1295;
     const double a1297 = w[125][l] + a1296;
     w[320][l] = a1297;
     const double a1298 = a1297 * w[178][l];
@@ -1849,7 +1871,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1300 = w[31][l] * w[127][l];
     const double a1301 = a1299 - a1300;
     w[322][l] = a1301;
-    const double a1302 = w[9][l] * a1301;
+    const double a1302 = u10 * a1301;
     const double a1303 = w[127][l] + a1302;
     w[323][l] = a1303;
     const double a1304 = a1303 * w[205][l];
@@ -1859,7 +1881,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1308 = w[31][l] * w[126][l];
     const double a1309 = a1307 - a1308;
     w[321][l] = a1309;
-    const double a1310 = w[9][l] * a1309;
+    const double a1310 = u10 * a1309;
     const double a1311 = w[126][l] + a1310;
     w[324][l] = a1311;
     const double a1312 = a1311 * w[208][l];
@@ -1867,7 +1889,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1314 = w[31][l] * w[129][l];
     const double a1315 = a1313 + a1314;
     w[326][l] = a1315;
-    const double a1316 = w[9][l] * a1315;
+    const double a1316 = u10 * a1315;
     const double a1317 = w[129][l] - a1316;
     w[327][l] = a1317;
     const double a1318 = a1317 * w[217][l];
@@ -1876,7 +1898,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1321 = w[31][l] * w[130][l];
     const double a1322 = a1320 + a1321;
     w[296][l] = a1322;
-    const double a1323 = w[9][l] * a1322;
+    const double a1323 = u10 * a1322;
     const double a1324 = w[130][l] - a1323;
     w[328][l] = a1324;
     const double a1325 = a1324 * w[197][l];
@@ -1890,12 +1912,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[325][l] = exp(w[325][l]);
   }
   LOOP {
-    const double a1330 = w[34][l] + w[325][l];
+    const double a1330 = u54 + w[325][l];
     w[325][l] = a1330;
     const double a1331 = w[128][l] / a1330;
     w[329][l] = a1331;
     const double a1332 = 1.0 / w[139][l];
-    const double a1333 = w[34][l] - a1332;
+    const double a1333 = u54 - a1332;
     const double a1334 = a1333 / w[139][l];
     const double a1335 = w[135][l] * a1334;
     const double a1336 = a1332 - a1335;
@@ -1905,7 +1927,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1339 = w[45][l] * w[132][l];
     const double a1340 = a1338 - a1339;
     w[135][l] = a1340;
-    const double a1341 = w[9][l] * a1340;
+    const double a1341 = u10 * a1340;
     const double a1342 = w[132][l] + a1341;
     w[139][l] = a1342;
     const double a1343 = w[132][l] * w[28][l];
@@ -1916,14 +1938,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1348 = w[31][l] * w[133][l];
     const double a1349 = a1347 - a1348;
     w[332][l] = a1349;
-    const double a1350 = w[9][l] * a1349;
+    const double a1350 = u10 * a1349;
     const double a1351 = w[133][l] + a1350;
     w[333][l] = a1351;
     const double a1352 = w[20][l] * a1346;
     const double a1353 = w[31][l] * w[134][l];
     const double a1354 = a1352 - a1353;
     w[334][l] = a1354;
-    const double a1355 = w[9][l] * a1354;
+    const double a1355 = u10 * a1354;
     const double a1356 = w[134][l] + a1355;
     w[335][l] = a1356;
     const double a1357 = a1356 * w[154][l];
@@ -1932,7 +1954,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1360 = w[31][l] * w[136][l];
     const double a1361 = a1359 - a1360;
     w[337][l] = a1361;
-    const double a1362 = w[9][l] * a1361;
+    const double a1362 = u10 * a1361;
     const double a1363 = w[136][l] + a1362;
     w[338][l] = a1363;
     const double a1364 = a1363 * w[178][l];
@@ -1940,7 +1962,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1366 = w[31][l] * w[138][l];
     const double a1367 = a1365 - a1366;
     w[340][l] = a1367;
-    const double a1368 = w[9][l] * a1367;
+    const double a1368 = u10 * a1367;
     const double a1369 = w[138][l] + a1368;
     w[341][l] = a1369;
     const double a1370 = a1369 * w[205][l];
@@ -1950,7 +1972,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1374 = w[31][l] * w[137][l];
     const double a1375 = a1373 - a1374;
     w[339][l] = a1375;
-    const double a1376 = w[9][l] * a1375;
+    const double a1376 = u10 * a1375;
     const double a1377 = w[137][l] + a1376;
     w[342][l] = a1377;
     const double a1378 = a1377 * w[208][l];
@@ -1958,7 +1980,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1380 = w[31][l] * w[140][l];
     const double a1381 = a1379 + a1380;
     w[344][l] = a1381;
-    const double a1382 = w[9][l] * a1381;
+    const double a1382 = u10 * a1381;
     const double a1383 = w[140][l] - a1382;
     w[345][l] = a1383;
     const double a1384 = a1383 * w[217][l];
@@ -1967,7 +1989,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1387 = w[31][l] * w[141][l];
     const double a1388 = a1386 + a1387;
     w[331][l] = a1388;
-    const double a1389 = w[9][l] * a1388;
+    const double a1389 = u10 * a1388;
     const double a1390 = w[141][l] - a1389;
     w[346][l] = a1390;
     const double a1391 = a1390 * w[197][l];
@@ -1981,13 +2003,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[343][l] = exp(w[343][l]);
   }
   LOOP {
-    const double a1396 = w[34][l] + w[343][l];
+    const double a1396 = u54 + w[343][l];
     w[343][l] = a1396;
     const double a1397 = w[139][l] / a1396;
     const double a1398 = w[329][l] + a1397;
     w[329][l] = a1398;
     const double a1399 = 1.0 / w[149][l];
-    const double a1400 = w[34][l] - a1399;
+    const double a1400 = u54 - a1399;
     const double a1401 = a1400 / w[149][l];
     const double a1402 = w[145][l] * a1401;
     const double a1403 = a1399 - a1402;
@@ -1997,7 +2019,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1406 = w[45][l] * w[142][l];
     const double a1407 = a1405 - a1406;
     w[145][l] = a1407;
-    const double a1408 = w[9][l] * a1407;
+    const double a1408 = u10 * a1407;
     const double a1409 = w[142][l] + a1408;
     w[149][l] = a1409;
     const double a1410 = w[142][l] * w[28][l];
@@ -2008,14 +2030,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1415 = w[31][l] * w[143][l];
     const double a1416 = a1414 - a1415;
     w[28][l] = a1416;
-    const double a1417 = w[9][l] * a1416;
+    const double a1417 = u10 * a1416;
     const double a1418 = w[143][l] + a1417;
     w[349][l] = a1418;
     const double a1419 = w[20][l] * a1413;
     const double a1420 = w[31][l] * w[144][l];
     const double a1421 = a1419 - a1420;
     w[20][l] = a1421;
-    const double a1422 = w[9][l] * a1421;
+    const double a1422 = u10 * a1421;
     const double a1423 = w[144][l] + a1422;
     w[350][l] = a1423;
     const double a1424 = a1423 * w[154][l];
@@ -2024,7 +2046,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1427 = w[31][l] * w[146][l];
     const double a1428 = a1426 - a1427;
     w[188][l] = a1428;
-    const double a1429 = w[9][l] * a1428;
+    const double a1429 = u10 * a1428;
     const double a1430 = w[146][l] + a1429;
     w[352][l] = a1430;
     const double a1431 = a1430 * w[178][l];
@@ -2032,7 +2054,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1433 = w[31][l] * w[148][l];
     const double a1434 = a1432 - a1433;
     w[27][l] = a1434;
-    const double a1435 = w[9][l] * a1434;
+    const double a1435 = u10 * a1434;
     const double a1436 = w[148][l] + a1435;
     w[354][l] = a1436;
     const double a1437 = a1436 * w[205][l];
@@ -2042,7 +2064,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1441 = w[31][l] * w[147][l];
     const double a1442 = a1440 - a1441;
     w[54][l] = a1442;
-    const double a1443 = w[9][l] * a1442;
+    const double a1443 = u10 * a1442;
     const double a1444 = w[147][l] + a1443;
     w[353][l] = a1444;
     const double a1445 = a1444 * w[208][l];
@@ -2050,7 +2072,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1447 = w[31][l] * w[150][l];
     const double a1448 = a1446 + a1447;
     w[41][l] = a1448;
-    const double a1449 = w[9][l] * a1448;
+    const double a1449 = u10 * a1448;
     const double a1450 = w[150][l] - a1449;
     w[356][l] = a1450;
     const double a1451 = a1450 * w[217][l];
@@ -2059,7 +2081,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1454 = w[31][l] * w[151][l];
     const double a1455 = a1453 + a1454;
     w[16][l] = a1455;
-    const double a1456 = w[9][l] * a1455;
+    const double a1456 = u10 * a1455;
     const double a1457 = w[151][l] - a1456;
     w[31][l] = a1457;
     const double a1458 = a1457 * w[197][l];
@@ -2073,7 +2095,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[355][l] = exp(w[355][l]);
   }
   LOOP {
-    const double a1463 = w[34][l] + w[355][l];
+    const double a1463 = u54 + w[355][l];
     w[355][l] = a1463;
     const double a1464 = w[149][l] / a1463;
     const double a1465 = w[329][l] + a1464;
@@ -2106,8 +2128,9 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1484 = a1483 * w[164][l];
     const double a1485 = a1482 + a1484;
     const double a1486 = a1479 + a1485;
+    w[216][l] = a1486;
     const double a1487 = w[215][l] * w[215][l];
-    const double a1488 = w[30][l] + a1487;
+    const double a1488 = u48 + a1487;
     const double a1489 = w[231][l] * w[231][l];
     const double a1490 = w[247][l] * w[247][l];
     const double a1491 = a1489 + a1490;
@@ -2251,7 +2274,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1629 = w[45][l] * w[166][l];
     const double a1630 = a1628 + a1629;
     w[359][l] = a1630;
-    const double a1631 = w[9][l] * a1630;
+    const double a1631 = u10 * a1630;
     const double a1632 = w[166][l] - a1631;
     w[360][l] = a1632;
     const double a1633 = a1632 * a1632;
@@ -2261,7 +2284,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1637 = w[45][l] * w[21][l];
     const double a1638 = a1636 + a1637;
     w[39][l] = a1638;
-    const double a1639 = w[9][l] * a1638;
+    const double a1639 = u10 * a1638;
     const double a1640 = w[21][l] - a1639;
     w[362][l] = a1640;
     const double a1641 = a1640 * a1640;
@@ -2272,7 +2295,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1646 = w[45][l] * w[168][l];
     const double a1647 = a1645 + a1646;
     w[212][l] = a1647;
-    const double a1648 = w[9][l] * a1647;
+    const double a1648 = u10 * a1647;
     const double a1649 = w[168][l] - a1648;
     w[363][l] = a1649;
     const double a1650 = a1649 * a1649;
@@ -2282,7 +2305,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1654 = w[45][l] * w[170][l];
     const double a1655 = a1653 + a1654;
     w[228][l] = a1655;
-    const double a1656 = w[9][l] * a1655;
+    const double a1656 = u10 * a1655;
     const double a1657 = w[170][l] - a1656;
     w[365][l] = a1657;
     const double a1658 = a1657 * a1657;
@@ -2295,7 +2318,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1665 = w[45][l] * w[167][l];
     const double a1666 = a1664 + a1665;
     w[227][l] = a1666;
-    const double a1667 = w[9][l] * a1666;
+    const double a1667 = u10 * a1666;
     const double a1668 = w[167][l] - a1667;
     w[361][l] = a1668;
     const double a1669 = a1668 * a1668;
@@ -2305,7 +2328,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1673 = w[45][l] * w[171][l];
     const double a1674 = a1672 + a1673;
     w[262][l] = a1674;
-    const double a1675 = w[9][l] * a1674;
+    const double a1675 = u10 * a1674;
     const double a1676 = w[171][l] - a1675;
     w[366][l] = a1676;
     const double a1677 = a1676 * a1676;
@@ -2316,7 +2339,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1682 = w[45][l] * w[172][l];
     const double a1683 = a1681 + a1682;
     w[279][l] = a1683;
-    const double a1684 = w[9][l] * a1683;
+    const double a1684 = u10 * a1683;
     const double a1685 = w[172][l] - a1684;
     w[367][l] = a1685;
     const double a1686 = a1685 * a1685;
@@ -2326,7 +2349,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1690 = w[45][l] * w[174][l];
     const double a1691 = a1689 + a1690;
     w[297][l] = a1691;
-    const double a1692 = w[9][l] * a1691;
+    const double a1692 = u10 * a1691;
     const double a1693 = w[174][l] - a1692;
     w[369][l] = a1693;
     const double a1694 = a1693 * a1693;
@@ -2338,7 +2361,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1700 = w[45][l] * w[173][l];
     const double a1701 = a1699 + a1700;
     w[261][l] = a1701;
-    const double a1702 = w[9][l] * a1701;
+    const double a1702 = u10 * a1701;
     const double a1703 = w[173][l] - a1702;
     w[368][l] = a1703;
     const double a1704 = a1703 * a1703;
@@ -2348,7 +2371,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1708 = w[45][l] * w[176][l];
     const double a1709 = a1707 + a1708;
     w[330][l] = a1709;
-    const double a1710 = w[9][l] * a1709;
+    const double a1710 = u10 * a1709;
     const double a1711 = w[176][l] - a1710;
     w[371][l] = a1711;
     const double a1712 = a1711 * a1711;
@@ -2359,7 +2382,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1717 = w[45][l] * w[177][l];
     const double a1718 = a1716 + a1717;
     w[347][l] = a1718;
-    const double a1719 = w[9][l] * a1718;
+    const double a1719 = u10 * a1718;
     const double a1720 = w[177][l] - a1719;
     w[45][l] = a1720;
     const double a1721 = a1720 * a1720;
@@ -2367,34 +2390,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1723 = a1698 + a1722;
     const double a1724 = a1663 + a1723;
     const double a1725 = a1612 + a1724;
-    const double a1726 = sqrt(a1725);
-    const double a1727 = a1726 + w[165][l];
+    w[357][l] = a1725;
+  }
+  LOOP {
+    w[357][l] = sqrt(w[357][l]);
+  }
+  LOOP {
+    const double a1727 = w[357][l] + w[165][l];
     const double a1728 = w[160][l] * a1727;
     w[357][l] = a1728;
-    const double a1729 = a1728 * a1480;
-    const double a1730 = a1480 + a1729;
+    const double a1729 = a1728 * w[348][l];
+    const double a1730 = w[348][l] + a1729;
     const double a1731 = a1730 * w[175][l];
-    const double a1732 = a1486 + a1731;
+    const double a1732 = w[216][l] + a1731;
     const double a1733 = w[10][l] * a1732;
     w[216][l] = a1733;
-    const double a1734 = a1640 / w[209][l];
-    const double a1735 = a1632 + a1734;
-    const double a1736 = a1649 / w[223][l];
-    const double a1737 = a1657 / w[241][l];
+    const double a1734 = w[362][l] / w[209][l];
+    const double a1735 = w[360][l] + a1734;
+    const double a1736 = w[363][l] / w[223][l];
+    const double a1737 = w[365][l] / w[241][l];
     const double a1738 = a1736 + a1737;
     const double a1739 = a1735 + a1738;
-    const double a1740 = a1668 / w[257][l];
-    const double a1741 = a1676 / w[275][l];
+    const double a1740 = w[361][l] / w[257][l];
+    const double a1741 = w[366][l] / w[275][l];
     const double a1742 = a1740 + a1741;
-    const double a1743 = a1685 / w[292][l];
-    const double a1744 = a1693 / w[310][l];
+    const double a1743 = w[367][l] / w[292][l];
+    const double a1744 = w[369][l] / w[310][l];
     const double a1745 = a1743 + a1744;
     const double a1746 = a1742 + a1745;
     const double a1747 = a1739 + a1746;
-    const double a1748 = a1703 / w[325][l];
-    const double a1749 = a1711 / w[343][l];
+    const double a1748 = w[368][l] / w[325][l];
+    const double a1749 = w[371][l] / w[343][l];
     const double a1750 = a1748 + a1749;
-    const double a1751 = a1720 / w[355][l];
+    const double a1751 = w[45][l] / w[355][l];
     const double a1752 = a1750 + a1751;
     const double a1753 = a1747 + a1752;
     const double a1754 = a1753 * w[12][l];
@@ -2441,7 +2469,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1785 = a1784 * w[191][l];
     const double a1786 = a1759 + a1785;
     w[364][l] = a1786;
-    const double a1787 = w[185][l] * w[202][l];
+    const double a1787 = w[185][l] * u768;
     w[202][l] = a1787;
   }
   LOOP {
@@ -2457,10 +2485,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1794 = w[43][l] - a1793;
     const double a1795 = a1794 / w[180][l];
     w[43][l] = a1795;
-    const double a1796 = w[9][l] * a1795;
+    const double a1796 = u10 * a1795;
     const double a1797 = w[8][l] + a1796;
     w[364][l] = a1797;
-    const double a1798 = w[1][l] * a1797;
+    const double a1798 = u1 * a1797;
     const double a1799 = w[4][l] + a1798;
     w[372][l] = a1799;
   }
@@ -2469,22 +2497,28 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
   }
   LOOP {
     const double a1801 = w[13][l] * w[348][l];
+    w[374][l] = a1801;
     const double a1802 = w[348][l] * w[348][l];
-    const double a1803 = w[30][l] + a1802;
+    const double a1803 = u48 + a1802;
     const double a1804 = w[370][l] * w[370][l];
     const double a1805 = a1803 + a1804;
-    const double a1806 = sqrt(a1805);
-    const double a1807 = a1806 * w[44][l];
+    w[375][l] = a1805;
+  }
+  LOOP {
+    w[375][l] = sqrt(w[375][l]);
+  }
+  LOOP {
+    const double a1807 = w[375][l] * w[44][l];
     const double a1808 = w[13][l] * a1807;
     w[376][l] = a1808;
     const double a1809 = a1808 * w[46][l];
-    const double a1810 = a1801 - a1809;
+    const double a1810 = w[374][l] - a1809;
     w[374][l] = a1810;
-    const double a1811 = w[9][l] * a1810;
+    const double a1811 = u10 * a1810;
     const double a1812 = w[11][l] + a1811;
     w[46][l] = a1812;
     const double a1813 = 1.0 / w[209][l];
-    const double a1814 = w[34][l] - a1813;
+    const double a1814 = u54 - a1813;
     const double a1815 = a1814 / w[209][l];
     const double a1816 = w[187][l] * a1815;
     const double a1817 = a1813 - a1816;
@@ -2494,7 +2528,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1820 = a1808 * w[36][l];
     const double a1821 = a1819 - a1820;
     w[187][l] = a1821;
-    const double a1822 = w[9][l] * a1821;
+    const double a1822 = u10 * a1821;
     const double a1823 = w[47][l] + a1822;
     w[209][l] = a1823;
     const double a1824 = w[36][l] * w[348][l];
@@ -2508,7 +2542,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1830 = a1829 * w[17][l];
     const double a1831 = a1828 - a1830;
     w[36][l] = a1831;
-    const double a1832 = w[9][l] * a1831;
+    const double a1832 = u10 * a1831;
     const double a1833 = w[48][l] + a1832;
     w[17][l] = a1833;
     const double a1834 = w[5][l] * w[154][l];
@@ -2517,7 +2551,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1836 = a1829 * w[59][l];
     const double a1837 = a1835 - a1836;
     w[380][l] = a1837;
-    const double a1838 = w[9][l] * a1837;
+    const double a1838 = u10 * a1837;
     const double a1839 = w[49][l] + a1838;
     w[59][l] = a1839;
     const double a1840 = w[178][l] * w[178][l];
@@ -2536,7 +2570,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1847 = w[216][l] - a1846;
     const double a1848 = a1847 / w[156][l];
     w[216][l] = a1848;
-    const double a1849 = w[9][l] * a1848;
+    const double a1849 = u10 * a1848;
     const double a1850 = w[6][l] + a1849;
     w[329][l] = a1850;
     const double a1851 = w[59][l] * a1850;
@@ -2548,7 +2582,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1855 = w[375][l] * w[190][l];
     const double a1856 = a1854 - a1855;
     w[382][l] = a1856;
-    const double a1857 = w[9][l] * a1856;
+    const double a1857 = u10 * a1856;
     const double a1858 = w[51][l] + a1857;
     w[190][l] = a1858;
     const double a1859 = a1858 * w[364][l];
@@ -2559,10 +2593,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1862 = w[375][l] * w[193][l];
     const double a1863 = a1861 - a1862;
     w[384][l] = a1863;
-    const double a1864 = w[9][l] * a1863;
+    const double a1864 = u10 * a1863;
     const double a1865 = w[53][l] + a1864;
     w[193][l] = a1865;
-    const double a1866 = w[9][l] * w[178][l];
+    const double a1866 = u10 * w[178][l];
     const double a1867 = w[4][l] + a1866;
     w[385][l] = a1867;
   }
@@ -2570,12 +2604,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[386][l] = cos(w[385][l]);
   }
   LOOP {
-    const double a1869 = w[9][l] * w[204][l];
+    const double a1869 = u10 * w[204][l];
     const double a1870 = w[15][l] + a1869;
     w[387][l] = a1870;
     const double a1871 = w[195][l] * w[154][l];
     w[195][l] = a1871;
-    const double a1872 = w[9][l] * a1871;
+    const double a1872 = u10 * a1871;
     const double a1873 = w[0][l] + a1872;
     const double a1874 = a1870 - a1873;
     w[388][l] = a1874;
@@ -2588,26 +2622,34 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
   LOOP {
     const double a1877 = w[199][l] * w[154][l];
     w[199][l] = a1877;
-    const double a1878 = w[9][l] * a1877;
+    const double a1878 = u10 * a1877;
     const double a1879 = w[19][l] + a1878;
     const double a1880 = w[390][l] * a1879;
     const double a1881 = w[389][l] - a1880;
+    w[389][l] = a1881;
     const double a1882 = a1881 * a1881;
     const double a1883 = w[390][l] * w[388][l];
     const double a1884 = w[386][l] * a1879;
     const double a1885 = a1883 + a1884;
+    w[388][l] = a1885;
     const double a1886 = a1885 * a1885;
     const double a1887 = a1882 + a1886;
     const double a1888 = w[385][l] * w[385][l];
+    w[154][l] = a1888;
     const double a1889 = a1887 + a1888;
-    const double a1890 = sqrt(a1889);
-    const double a1891 = w[14][l] <= a1890;
-    const double a1892 = a1891 ? w[203][l] : 0.0;
+    w[391][l] = a1889;
+  }
+  LOOP {
+    w[391][l] = sqrt(w[391][l]);
+  }
+  LOOP {
+    const double a1891 = w[14][l] <= w[391][l];
+    const double a1892 = nn_select(a1891, u769);
     const double a1893 = w[387][l] * w[24][l];
     const double a1894 = a1892 - a1893;
     w[203][l] = a1894;
     const double a1895 = w[386][l] * a1894;
-    const double a1896 = a1881 * w[26][l];
+    const double a1896 = w[389][l] * w[26][l];
     const double a1897 = a1895 + a1896;
     w[392][l] = a1897;
     const double a1898 = w[193][l] * a1897;
@@ -2619,15 +2661,15 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1903 = w[375][l] * w[206][l];
     const double a1904 = a1902 - a1903;
     w[383][l] = a1904;
-    const double a1905 = w[9][l] * a1904;
+    const double a1905 = u10 * a1904;
     const double a1906 = w[52][l] + a1905;
     w[206][l] = a1906;
-    const double a1907 = a1891 ? w[207][l] : 0.0;
+    const double a1907 = nn_select(a1891, u785);
     const double a1908 = a1894 * w[24][l];
     const double a1909 = a1907 - a1908;
     const double a1910 = w[386][l] * a1909;
     const double a1911 = a1895 - w[329][l];
-    const double a1912 = a1885 * w[364][l];
+    const double a1912 = w[388][l] * w[364][l];
     const double a1913 = a1911 - a1912;
     const double a1914 = w[26][l] * a1913;
     const double a1915 = a1910 + a1914;
@@ -2642,25 +2684,25 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1922 = w[375][l] * w[211][l];
     const double a1923 = a1921 + a1922;
     w[394][l] = a1923;
-    const double a1924 = w[9][l] * a1923;
+    const double a1924 = u10 * a1923;
     const double a1925 = w[56][l] - a1924;
     w[211][l] = a1925;
     const double a1926 = fabs(w[385][l]);
-    const double a1927 = a1926 < w[33][l];
-    const double a1928 = a1888 / w[2][l];
-    const double a1929 = w[34][l] - a1928;
-    const double a1930 = a1888 * a1888;
-    const double a1931 = a1930 / w[37][l];
+    const double a1927 = a1926 < u52;
+    const double a1928 = w[154][l] / u2;
+    const double a1929 = u54 - a1928;
+    const double a1930 = w[154][l] * w[154][l];
+    const double a1931 = a1930 / u58;
     const double a1932 = a1929 + a1931;
-    const double a1933 = a1927 ? a1932 : 0.0;
-    const double a1934 = !a1927;
-    const double a1935 = a1927 ? w[34][l] : 0.0;
-    const double a1936 = a1934 ? w[385][l] : 0.0;
+    const double a1933 = nn_select(a1927, a1932);
+    const double a1934 = (double)(a1927 == 0.0);
+    const double a1935 = nn_select(a1927, u54);
+    const double a1936 = nn_select(a1934, w[385][l]);
     const double a1937 = a1935 + a1936;
     const double a1938 = w[390][l] / a1937;
-    const double a1939 = a1934 ? a1938 : 0.0;
+    const double a1939 = nn_select(a1934, a1938);
     const double a1940 = a1933 + a1939;
-    const double a1941 = a1885 * a1894;
+    const double a1941 = w[388][l] * a1894;
     const double a1942 = a1941 * w[40][l];
     const double a1943 = a1940 * a1942;
     const double a1944 = w[385][l] * w[42][l];
@@ -2674,27 +2716,27 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1950 = w[375][l] * w[218][l];
     const double a1951 = a1949 + a1950;
     w[378][l] = a1951;
-    const double a1952 = w[9][l] * a1951;
+    const double a1952 = u10 * a1951;
     const double a1953 = w[57][l] - a1952;
     w[218][l] = a1953;
     const double a1954 = a1940 * w[40][l];
-    const double a1955 = a1954 * a1885;
+    const double a1955 = a1954 * w[388][l];
     const double a1956 = a1955 * a1909;
     const double a1957 = a1954 * a1894;
-    const double a1958 = a1881 * w[364][l];
+    const double a1958 = w[389][l] * w[364][l];
     const double a1959 = a1916 + a1958;
     const double a1960 = a1957 * a1959;
     const double a1961 = a1956 + a1960;
-    const double a1962 = w[385][l] * a1888;
-    const double a1963 = a1962 / w[35][l];
-    const double a1964 = w[385][l] / w[25][l];
+    const double a1962 = w[385][l] * w[154][l];
+    const double a1963 = a1962 / u126;
+    const double a1964 = w[385][l] / u128;
     const double a1965 = a1963 - a1964;
-    const double a1966 = a1927 ? a1965 : 0.0;
+    const double a1966 = nn_select(a1927, a1965);
     const double a1967 = w[385][l] * w[386][l];
     const double a1968 = a1967 - w[390][l];
     const double a1969 = a1937 * a1937;
     const double a1970 = a1968 / a1969;
-    const double a1971 = a1934 ? a1970 : 0.0;
+    const double a1971 = nn_select(a1934, a1970);
     const double a1972 = a1966 + a1971;
     const double a1973 = a1942 * a1972;
     const double a1974 = w[42][l] + a1973;
@@ -2712,13 +2754,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[393][l] = exp(w[393][l]);
   }
   LOOP {
-    const double a1982 = w[34][l] + w[393][l];
+    const double a1982 = u54 + w[393][l];
     w[393][l] = a1982;
     const double a1983 = w[209][l] / a1982;
     const double a1984 = w[46][l] + a1983;
     w[399][l] = a1984;
     const double a1985 = 1.0 / w[223][l];
-    const double a1986 = w[34][l] - a1985;
+    const double a1986 = u54 - a1985;
     const double a1987 = a1986 / w[223][l];
     const double a1988 = w[196][l] * a1987;
     const double a1989 = a1985 - a1988;
@@ -2728,7 +2770,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a1992 = w[376][l] * w[68][l];
     const double a1993 = a1991 - a1992;
     w[196][l] = a1993;
-    const double a1994 = w[9][l] * a1993;
+    const double a1994 = u10 * a1993;
     const double a1995 = w[61][l] + a1994;
     w[223][l] = a1995;
     const double a1996 = w[68][l] * w[348][l];
@@ -2739,14 +2781,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2001 = w[375][l] * w[215][l];
     const double a2002 = a2000 - a2001;
     w[68][l] = a2002;
-    const double a2003 = w[9][l] * a2002;
+    const double a2003 = u10 * a2002;
     const double a2004 = w[62][l] + a2003;
     w[215][l] = a2004;
     const double a2005 = w[379][l] * a1999;
     const double a2006 = w[375][l] * w[213][l];
     const double a2007 = a2005 - a2006;
     w[385][l] = a2007;
-    const double a2008 = w[9][l] * a2007;
+    const double a2008 = u10 * a2007;
     const double a2009 = w[63][l] + a2008;
     w[213][l] = a2009;
     const double a2010 = a2009 * w[329][l];
@@ -2755,7 +2797,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2013 = w[375][l] * w[201][l];
     const double a2014 = a2012 - a2013;
     w[154][l] = a2014;
-    const double a2015 = w[9][l] * a2014;
+    const double a2015 = u10 * a2014;
     const double a2016 = w[65][l] + a2015;
     w[201][l] = a2016;
     const double a2017 = a2016 * w[364][l];
@@ -2763,7 +2805,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2019 = w[375][l] * w[221][l];
     const double a2020 = a2018 - a2019;
     w[387][l] = a2020;
-    const double a2021 = w[9][l] * a2020;
+    const double a2021 = u10 * a2020;
     const double a2022 = w[67][l] + a2021;
     w[221][l] = a2022;
     const double a2023 = a2022 * w[392][l];
@@ -2773,7 +2815,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2027 = w[375][l] * w[222][l];
     const double a2028 = a2026 - a2027;
     w[396][l] = a2028;
-    const double a2029 = w[9][l] * a2028;
+    const double a2029 = u10 * a2028;
     const double a2030 = w[66][l] + a2029;
     w[222][l] = a2030;
     const double a2031 = a2030 * w[207][l];
@@ -2781,7 +2823,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2033 = w[375][l] * w[225][l];
     const double a2034 = a2032 + a2033;
     w[391][l] = a2034;
-    const double a2035 = w[9][l] * a2034;
+    const double a2035 = u10 * a2034;
     const double a2036 = w[69][l] - a2035;
     w[225][l] = a2036;
     const double a2037 = a2036 * w[400][l];
@@ -2790,7 +2832,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2040 = w[375][l] * w[226][l];
     const double a2041 = a2039 + a2040;
     w[397][l] = a2041;
-    const double a2042 = w[9][l] * a2041;
+    const double a2042 = u10 * a2041;
     const double a2043 = w[70][l] - a2042;
     w[226][l] = a2043;
     const double a2044 = a2043 * w[388][l];
@@ -2804,12 +2846,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[389][l] = exp(w[389][l]);
   }
   LOOP {
-    const double a2049 = w[34][l] + w[389][l];
+    const double a2049 = u54 + w[389][l];
     w[389][l] = a2049;
     const double a2050 = w[223][l] / a2049;
     w[401][l] = a2050;
     const double a2051 = 1.0 / w[241][l];
-    const double a2052 = w[34][l] - a2051;
+    const double a2052 = u54 - a2051;
     const double a2053 = a2052 / w[241][l];
     const double a2054 = w[234][l] * a2053;
     const double a2055 = a2051 - a2054;
@@ -2819,7 +2861,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2058 = w[376][l] * w[79][l];
     const double a2059 = a2057 - a2058;
     w[234][l] = a2059;
-    const double a2060 = w[9][l] * a2059;
+    const double a2060 = u10 * a2059;
     const double a2061 = w[72][l] + a2060;
     w[241][l] = a2061;
     const double a2062 = w[79][l] * w[348][l];
@@ -2830,14 +2872,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2067 = w[375][l] * w[231][l];
     const double a2068 = a2066 - a2067;
     w[79][l] = a2068;
-    const double a2069 = w[9][l] * a2068;
+    const double a2069 = u10 * a2068;
     const double a2070 = w[73][l] + a2069;
     w[231][l] = a2070;
     const double a2071 = w[379][l] * a2065;
     const double a2072 = w[375][l] * w[233][l];
     const double a2073 = a2071 - a2072;
     w[404][l] = a2073;
-    const double a2074 = w[9][l] * a2073;
+    const double a2074 = u10 * a2073;
     const double a2075 = w[74][l] + a2074;
     w[233][l] = a2075;
     const double a2076 = a2075 * w[329][l];
@@ -2846,7 +2888,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2079 = w[375][l] * w[236][l];
     const double a2080 = a2078 - a2079;
     w[406][l] = a2080;
-    const double a2081 = w[9][l] * a2080;
+    const double a2081 = u10 * a2080;
     const double a2082 = w[76][l] + a2081;
     w[236][l] = a2082;
     const double a2083 = a2082 * w[364][l];
@@ -2854,7 +2896,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2085 = w[375][l] * w[239][l];
     const double a2086 = a2084 - a2085;
     w[408][l] = a2086;
-    const double a2087 = w[9][l] * a2086;
+    const double a2087 = u10 * a2086;
     const double a2088 = w[78][l] + a2087;
     w[239][l] = a2088;
     const double a2089 = a2088 * w[392][l];
@@ -2864,7 +2906,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2093 = w[375][l] * w[240][l];
     const double a2094 = a2092 - a2093;
     w[407][l] = a2094;
-    const double a2095 = w[9][l] * a2094;
+    const double a2095 = u10 * a2094;
     const double a2096 = w[77][l] + a2095;
     w[240][l] = a2096;
     const double a2097 = a2096 * w[207][l];
@@ -2872,7 +2914,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2099 = w[375][l] * w[243][l];
     const double a2100 = a2098 + a2099;
     w[410][l] = a2100;
-    const double a2101 = w[9][l] * a2100;
+    const double a2101 = u10 * a2100;
     const double a2102 = w[80][l] - a2101;
     w[243][l] = a2102;
     const double a2103 = a2102 * w[400][l];
@@ -2881,7 +2923,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2106 = w[375][l] * w[244][l];
     const double a2107 = a2105 + a2106;
     w[403][l] = a2107;
-    const double a2108 = w[9][l] * a2107;
+    const double a2108 = u10 * a2107;
     const double a2109 = w[81][l] - a2108;
     w[244][l] = a2109;
     const double a2110 = a2109 * w[388][l];
@@ -2895,14 +2937,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[409][l] = exp(w[409][l]);
   }
   LOOP {
-    const double a2115 = w[34][l] + w[409][l];
+    const double a2115 = u54 + w[409][l];
     w[409][l] = a2115;
     const double a2116 = w[241][l] / a2115;
     const double a2117 = w[401][l] + a2116;
     const double a2118 = w[399][l] + a2117;
     w[399][l] = a2118;
     const double a2119 = 1.0 / w[257][l];
-    const double a2120 = w[34][l] - a2119;
+    const double a2120 = u54 - a2119;
     const double a2121 = a2120 / w[257][l];
     const double a2122 = w[250][l] * a2121;
     const double a2123 = a2119 - a2122;
@@ -2912,7 +2954,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2126 = w[376][l] * w[88][l];
     const double a2127 = a2125 - a2126;
     w[250][l] = a2127;
-    const double a2128 = w[9][l] * a2127;
+    const double a2128 = u10 * a2127;
     const double a2129 = w[71][l] + a2128;
     w[257][l] = a2129;
     const double a2130 = w[88][l] * w[348][l];
@@ -2923,14 +2965,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2135 = w[375][l] * w[247][l];
     const double a2136 = a2134 - a2135;
     w[88][l] = a2136;
-    const double a2137 = w[9][l] * a2136;
+    const double a2137 = u10 * a2136;
     const double a2138 = w[82][l] + a2137;
     w[247][l] = a2138;
     const double a2139 = w[379][l] * a2133;
     const double a2140 = w[375][l] * w[249][l];
     const double a2141 = a2139 - a2140;
     w[412][l] = a2141;
-    const double a2142 = w[9][l] * a2141;
+    const double a2142 = u10 * a2141;
     const double a2143 = w[83][l] + a2142;
     w[249][l] = a2143;
     const double a2144 = a2143 * w[329][l];
@@ -2939,7 +2981,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2147 = w[375][l] * w[252][l];
     const double a2148 = a2146 - a2147;
     w[414][l] = a2148;
-    const double a2149 = w[9][l] * a2148;
+    const double a2149 = u10 * a2148;
     const double a2150 = w[85][l] + a2149;
     w[252][l] = a2150;
     const double a2151 = a2150 * w[364][l];
@@ -2947,7 +2989,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2153 = w[375][l] * w[255][l];
     const double a2154 = a2152 - a2153;
     w[416][l] = a2154;
-    const double a2155 = w[9][l] * a2154;
+    const double a2155 = u10 * a2154;
     const double a2156 = w[87][l] + a2155;
     w[255][l] = a2156;
     const double a2157 = a2156 * w[392][l];
@@ -2957,7 +2999,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2161 = w[375][l] * w[256][l];
     const double a2162 = a2160 - a2161;
     w[415][l] = a2162;
-    const double a2163 = w[9][l] * a2162;
+    const double a2163 = u10 * a2162;
     const double a2164 = w[86][l] + a2163;
     w[256][l] = a2164;
     const double a2165 = a2164 * w[207][l];
@@ -2965,7 +3007,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2167 = w[375][l] * w[259][l];
     const double a2168 = a2166 + a2167;
     w[418][l] = a2168;
-    const double a2169 = w[9][l] * a2168;
+    const double a2169 = u10 * a2168;
     const double a2170 = w[89][l] - a2169;
     w[259][l] = a2170;
     const double a2171 = a2170 * w[400][l];
@@ -2974,7 +3016,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2174 = w[375][l] * w[260][l];
     const double a2175 = a2173 + a2174;
     w[411][l] = a2175;
-    const double a2176 = w[9][l] * a2175;
+    const double a2176 = u10 * a2175;
     const double a2177 = w[90][l] - a2176;
     w[260][l] = a2177;
     const double a2178 = a2177 * w[388][l];
@@ -2988,12 +3030,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[417][l] = exp(w[417][l]);
   }
   LOOP {
-    const double a2183 = w[34][l] + w[417][l];
+    const double a2183 = u54 + w[417][l];
     w[417][l] = a2183;
     const double a2184 = w[257][l] / a2183;
     w[419][l] = a2184;
     const double a2185 = 1.0 / w[275][l];
-    const double a2186 = w[34][l] - a2185;
+    const double a2186 = u54 - a2185;
     const double a2187 = a2186 / w[275][l];
     const double a2188 = w[268][l] * a2187;
     const double a2189 = a2185 - a2188;
@@ -3003,7 +3045,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2192 = w[376][l] * w[99][l];
     const double a2193 = a2191 - a2192;
     w[268][l] = a2193;
-    const double a2194 = w[9][l] * a2193;
+    const double a2194 = u10 * a2193;
     const double a2195 = w[92][l] + a2194;
     w[275][l] = a2195;
     const double a2196 = w[99][l] * w[348][l];
@@ -3014,14 +3056,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2201 = w[375][l] * w[265][l];
     const double a2202 = a2200 - a2201;
     w[99][l] = a2202;
-    const double a2203 = w[9][l] * a2202;
+    const double a2203 = u10 * a2202;
     const double a2204 = w[93][l] + a2203;
     w[265][l] = a2204;
     const double a2205 = w[379][l] * a2199;
     const double a2206 = w[375][l] * w[267][l];
     const double a2207 = a2205 - a2206;
     w[422][l] = a2207;
-    const double a2208 = w[9][l] * a2207;
+    const double a2208 = u10 * a2207;
     const double a2209 = w[94][l] + a2208;
     w[267][l] = a2209;
     const double a2210 = a2209 * w[329][l];
@@ -3030,7 +3072,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2213 = w[375][l] * w[270][l];
     const double a2214 = a2212 - a2213;
     w[424][l] = a2214;
-    const double a2215 = w[9][l] * a2214;
+    const double a2215 = u10 * a2214;
     const double a2216 = w[96][l] + a2215;
     w[270][l] = a2216;
     const double a2217 = a2216 * w[364][l];
@@ -3038,7 +3080,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2219 = w[375][l] * w[273][l];
     const double a2220 = a2218 - a2219;
     w[426][l] = a2220;
-    const double a2221 = w[9][l] * a2220;
+    const double a2221 = u10 * a2220;
     const double a2222 = w[98][l] + a2221;
     w[273][l] = a2222;
     const double a2223 = a2222 * w[392][l];
@@ -3048,7 +3090,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2227 = w[375][l] * w[274][l];
     const double a2228 = a2226 - a2227;
     w[425][l] = a2228;
-    const double a2229 = w[9][l] * a2228;
+    const double a2229 = u10 * a2228;
     const double a2230 = w[97][l] + a2229;
     w[274][l] = a2230;
     const double a2231 = a2230 * w[207][l];
@@ -3056,7 +3098,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2233 = w[375][l] * w[277][l];
     const double a2234 = a2232 + a2233;
     w[428][l] = a2234;
-    const double a2235 = w[9][l] * a2234;
+    const double a2235 = u10 * a2234;
     const double a2236 = w[100][l] - a2235;
     w[277][l] = a2236;
     const double a2237 = a2236 * w[400][l];
@@ -3065,7 +3107,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2240 = w[375][l] * w[278][l];
     const double a2241 = a2239 + a2240;
     w[421][l] = a2241;
-    const double a2242 = w[9][l] * a2241;
+    const double a2242 = u10 * a2241;
     const double a2243 = w[101][l] - a2242;
     w[278][l] = a2243;
     const double a2244 = a2243 * w[388][l];
@@ -3079,13 +3121,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[427][l] = exp(w[427][l]);
   }
   LOOP {
-    const double a2249 = w[34][l] + w[427][l];
+    const double a2249 = u54 + w[427][l];
     w[427][l] = a2249;
     const double a2250 = w[275][l] / a2249;
     const double a2251 = w[419][l] + a2250;
     w[419][l] = a2251;
     const double a2252 = 1.0 / w[292][l];
-    const double a2253 = w[34][l] - a2252;
+    const double a2253 = u54 - a2252;
     const double a2254 = a2253 / w[292][l];
     const double a2255 = w[285][l] * a2254;
     const double a2256 = a2252 - a2255;
@@ -3095,7 +3137,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2259 = w[376][l] * w[109][l];
     const double a2260 = a2258 - a2259;
     w[285][l] = a2260;
-    const double a2261 = w[9][l] * a2260;
+    const double a2261 = u10 * a2260;
     const double a2262 = w[102][l] + a2261;
     w[292][l] = a2262;
     const double a2263 = w[109][l] * w[348][l];
@@ -3106,14 +3148,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2268 = w[375][l] * w[282][l];
     const double a2269 = a2267 - a2268;
     w[109][l] = a2269;
-    const double a2270 = w[9][l] * a2269;
+    const double a2270 = u10 * a2269;
     const double a2271 = w[103][l] + a2270;
     w[282][l] = a2271;
     const double a2272 = w[379][l] * a2266;
     const double a2273 = w[375][l] * w[284][l];
     const double a2274 = a2272 - a2273;
     w[431][l] = a2274;
-    const double a2275 = w[9][l] * a2274;
+    const double a2275 = u10 * a2274;
     const double a2276 = w[104][l] + a2275;
     w[284][l] = a2276;
     const double a2277 = a2276 * w[329][l];
@@ -3122,7 +3164,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2280 = w[375][l] * w[287][l];
     const double a2281 = a2279 - a2280;
     w[433][l] = a2281;
-    const double a2282 = w[9][l] * a2281;
+    const double a2282 = u10 * a2281;
     const double a2283 = w[106][l] + a2282;
     w[287][l] = a2283;
     const double a2284 = a2283 * w[364][l];
@@ -3130,7 +3172,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2286 = w[375][l] * w[290][l];
     const double a2287 = a2285 - a2286;
     w[435][l] = a2287;
-    const double a2288 = w[9][l] * a2287;
+    const double a2288 = u10 * a2287;
     const double a2289 = w[108][l] + a2288;
     w[290][l] = a2289;
     const double a2290 = a2289 * w[392][l];
@@ -3140,7 +3182,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2294 = w[375][l] * w[291][l];
     const double a2295 = a2293 - a2294;
     w[434][l] = a2295;
-    const double a2296 = w[9][l] * a2295;
+    const double a2296 = u10 * a2295;
     const double a2297 = w[107][l] + a2296;
     w[291][l] = a2297;
     const double a2298 = a2297 * w[207][l];
@@ -3148,7 +3190,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2300 = w[375][l] * w[294][l];
     const double a2301 = a2299 + a2300;
     w[437][l] = a2301;
-    const double a2302 = w[9][l] * a2301;
+    const double a2302 = u10 * a2301;
     const double a2303 = w[110][l] - a2302;
     w[294][l] = a2303;
     const double a2304 = a2303 * w[400][l];
@@ -3157,7 +3199,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2307 = w[375][l] * w[295][l];
     const double a2308 = a2306 + a2307;
     w[430][l] = a2308;
-    const double a2309 = w[9][l] * a2308;
+    const double a2309 = u10 * a2308;
     const double a2310 = w[111][l] - a2309;
     w[295][l] = a2310;
     const double a2311 = a2310 * w[388][l];
@@ -3171,12 +3213,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[436][l] = exp(w[436][l]);
   }
   LOOP {
-    const double a2316 = w[34][l] + w[436][l];
+    const double a2316 = u54 + w[436][l];
     w[436][l] = a2316;
     const double a2317 = w[292][l] / a2316;
     w[438][l] = a2317;
     const double a2318 = 1.0 / w[310][l];
-    const double a2319 = w[34][l] - a2318;
+    const double a2319 = u54 - a2318;
     const double a2320 = a2319 / w[310][l];
     const double a2321 = w[303][l] * a2320;
     const double a2322 = a2318 - a2321;
@@ -3186,7 +3228,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2325 = w[376][l] * w[120][l];
     const double a2326 = a2324 - a2325;
     w[303][l] = a2326;
-    const double a2327 = w[9][l] * a2326;
+    const double a2327 = u10 * a2326;
     const double a2328 = w[113][l] + a2327;
     w[310][l] = a2328;
     const double a2329 = w[120][l] * w[348][l];
@@ -3197,14 +3239,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2334 = w[375][l] * w[300][l];
     const double a2335 = a2333 - a2334;
     w[120][l] = a2335;
-    const double a2336 = w[9][l] * a2335;
+    const double a2336 = u10 * a2335;
     const double a2337 = w[114][l] + a2336;
     w[300][l] = a2337;
     const double a2338 = w[379][l] * a2332;
     const double a2339 = w[375][l] * w[302][l];
     const double a2340 = a2338 - a2339;
     w[441][l] = a2340;
-    const double a2341 = w[9][l] * a2340;
+    const double a2341 = u10 * a2340;
     const double a2342 = w[115][l] + a2341;
     w[302][l] = a2342;
     const double a2343 = a2342 * w[329][l];
@@ -3213,7 +3255,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2346 = w[375][l] * w[305][l];
     const double a2347 = a2345 - a2346;
     w[443][l] = a2347;
-    const double a2348 = w[9][l] * a2347;
+    const double a2348 = u10 * a2347;
     const double a2349 = w[117][l] + a2348;
     w[305][l] = a2349;
     const double a2350 = a2349 * w[364][l];
@@ -3221,7 +3263,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2352 = w[375][l] * w[308][l];
     const double a2353 = a2351 - a2352;
     w[445][l] = a2353;
-    const double a2354 = w[9][l] * a2353;
+    const double a2354 = u10 * a2353;
     const double a2355 = w[119][l] + a2354;
     w[308][l] = a2355;
     const double a2356 = a2355 * w[392][l];
@@ -3231,7 +3273,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2360 = w[375][l] * w[309][l];
     const double a2361 = a2359 - a2360;
     w[444][l] = a2361;
-    const double a2362 = w[9][l] * a2361;
+    const double a2362 = u10 * a2361;
     const double a2363 = w[118][l] + a2362;
     w[309][l] = a2363;
     const double a2364 = a2363 * w[207][l];
@@ -3239,7 +3281,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2366 = w[375][l] * w[312][l];
     const double a2367 = a2365 + a2366;
     w[447][l] = a2367;
-    const double a2368 = w[9][l] * a2367;
+    const double a2368 = u10 * a2367;
     const double a2369 = w[121][l] - a2368;
     w[312][l] = a2369;
     const double a2370 = a2369 * w[400][l];
@@ -3248,7 +3290,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2373 = w[375][l] * w[313][l];
     const double a2374 = a2372 + a2373;
     w[440][l] = a2374;
-    const double a2375 = w[9][l] * a2374;
+    const double a2375 = u10 * a2374;
     const double a2376 = w[122][l] - a2375;
     w[313][l] = a2376;
     const double a2377 = a2376 * w[388][l];
@@ -3262,7 +3304,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[446][l] = exp(w[446][l]);
   }
   LOOP {
-    const double a2382 = w[34][l] + w[446][l];
+    const double a2382 = u54 + w[446][l];
     w[446][l] = a2382;
     const double a2383 = w[310][l] / a2382;
     const double a2384 = w[438][l] + a2383;
@@ -3270,7 +3312,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2386 = w[399][l] + a2385;
     w[399][l] = a2386;
     const double a2387 = 1.0 / w[325][l];
-    const double a2388 = w[34][l] - a2387;
+    const double a2388 = u54 - a2387;
     const double a2389 = a2388 / w[325][l];
     const double a2390 = w[318][l] * a2389;
     const double a2391 = a2387 - a2390;
@@ -3280,7 +3322,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2394 = w[376][l] * w[128][l];
     const double a2395 = a2393 - a2394;
     w[318][l] = a2395;
-    const double a2396 = w[9][l] * a2395;
+    const double a2396 = u10 * a2395;
     const double a2397 = w[91][l] + a2396;
     w[325][l] = a2397;
     const double a2398 = w[128][l] * w[348][l];
@@ -3291,14 +3333,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2403 = w[375][l] * w[315][l];
     const double a2404 = a2402 - a2403;
     w[128][l] = a2404;
-    const double a2405 = w[9][l] * a2404;
+    const double a2405 = u10 * a2404;
     const double a2406 = w[112][l] + a2405;
     w[315][l] = a2406;
     const double a2407 = w[379][l] * a2401;
     const double a2408 = w[375][l] * w[317][l];
     const double a2409 = a2407 - a2408;
     w[448][l] = a2409;
-    const double a2410 = w[9][l] * a2409;
+    const double a2410 = u10 * a2409;
     const double a2411 = w[123][l] + a2410;
     w[317][l] = a2411;
     const double a2412 = a2411 * w[329][l];
@@ -3307,7 +3349,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2415 = w[375][l] * w[320][l];
     const double a2416 = a2414 - a2415;
     w[450][l] = a2416;
-    const double a2417 = w[9][l] * a2416;
+    const double a2417 = u10 * a2416;
     const double a2418 = w[125][l] + a2417;
     w[320][l] = a2418;
     const double a2419 = a2418 * w[364][l];
@@ -3315,7 +3357,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2421 = w[375][l] * w[323][l];
     const double a2422 = a2420 - a2421;
     w[452][l] = a2422;
-    const double a2423 = w[9][l] * a2422;
+    const double a2423 = u10 * a2422;
     const double a2424 = w[127][l] + a2423;
     w[323][l] = a2424;
     const double a2425 = a2424 * w[392][l];
@@ -3325,7 +3367,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2429 = w[375][l] * w[324][l];
     const double a2430 = a2428 - a2429;
     w[451][l] = a2430;
-    const double a2431 = w[9][l] * a2430;
+    const double a2431 = u10 * a2430;
     const double a2432 = w[126][l] + a2431;
     w[324][l] = a2432;
     const double a2433 = a2432 * w[207][l];
@@ -3333,7 +3375,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2435 = w[375][l] * w[327][l];
     const double a2436 = a2434 + a2435;
     w[454][l] = a2436;
-    const double a2437 = w[9][l] * a2436;
+    const double a2437 = u10 * a2436;
     const double a2438 = w[129][l] - a2437;
     w[327][l] = a2438;
     const double a2439 = a2438 * w[400][l];
@@ -3342,7 +3384,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2442 = w[375][l] * w[328][l];
     const double a2443 = a2441 + a2442;
     w[438][l] = a2443;
-    const double a2444 = w[9][l] * a2443;
+    const double a2444 = u10 * a2443;
     const double a2445 = w[130][l] - a2444;
     w[328][l] = a2445;
     const double a2446 = a2445 * w[388][l];
@@ -3356,12 +3398,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[453][l] = exp(w[453][l]);
   }
   LOOP {
-    const double a2451 = w[34][l] + w[453][l];
+    const double a2451 = u54 + w[453][l];
     w[453][l] = a2451;
     const double a2452 = w[325][l] / a2451;
     w[455][l] = a2452;
     const double a2453 = 1.0 / w[343][l];
-    const double a2454 = w[34][l] - a2453;
+    const double a2454 = u54 - a2453;
     const double a2455 = a2454 / w[343][l];
     const double a2456 = w[336][l] * a2455;
     const double a2457 = a2453 - a2456;
@@ -3371,7 +3413,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2460 = w[376][l] * w[139][l];
     const double a2461 = a2459 - a2460;
     w[336][l] = a2461;
-    const double a2462 = w[9][l] * a2461;
+    const double a2462 = u10 * a2461;
     const double a2463 = w[132][l] + a2462;
     w[343][l] = a2463;
     const double a2464 = w[139][l] * w[348][l];
@@ -3382,14 +3424,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2469 = w[375][l] * w[333][l];
     const double a2470 = a2468 - a2469;
     w[139][l] = a2470;
-    const double a2471 = w[9][l] * a2470;
+    const double a2471 = u10 * a2470;
     const double a2472 = w[133][l] + a2471;
     w[333][l] = a2472;
     const double a2473 = w[379][l] * a2467;
     const double a2474 = w[375][l] * w[335][l];
     const double a2475 = a2473 - a2474;
     w[458][l] = a2475;
-    const double a2476 = w[9][l] * a2475;
+    const double a2476 = u10 * a2475;
     const double a2477 = w[134][l] + a2476;
     w[335][l] = a2477;
     const double a2478 = a2477 * w[329][l];
@@ -3398,7 +3440,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2481 = w[375][l] * w[338][l];
     const double a2482 = a2480 - a2481;
     w[460][l] = a2482;
-    const double a2483 = w[9][l] * a2482;
+    const double a2483 = u10 * a2482;
     const double a2484 = w[136][l] + a2483;
     w[338][l] = a2484;
     const double a2485 = a2484 * w[364][l];
@@ -3406,7 +3448,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2487 = w[375][l] * w[341][l];
     const double a2488 = a2486 - a2487;
     w[462][l] = a2488;
-    const double a2489 = w[9][l] * a2488;
+    const double a2489 = u10 * a2488;
     const double a2490 = w[138][l] + a2489;
     w[341][l] = a2490;
     const double a2491 = a2490 * w[392][l];
@@ -3416,7 +3458,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2495 = w[375][l] * w[342][l];
     const double a2496 = a2494 - a2495;
     w[461][l] = a2496;
-    const double a2497 = w[9][l] * a2496;
+    const double a2497 = u10 * a2496;
     const double a2498 = w[137][l] + a2497;
     w[342][l] = a2498;
     const double a2499 = a2498 * w[207][l];
@@ -3424,7 +3466,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2501 = w[375][l] * w[345][l];
     const double a2502 = a2500 + a2501;
     w[464][l] = a2502;
-    const double a2503 = w[9][l] * a2502;
+    const double a2503 = u10 * a2502;
     const double a2504 = w[140][l] - a2503;
     w[345][l] = a2504;
     const double a2505 = a2504 * w[400][l];
@@ -3433,7 +3475,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2508 = w[375][l] * w[346][l];
     const double a2509 = a2507 + a2508;
     w[457][l] = a2509;
-    const double a2510 = w[9][l] * a2509;
+    const double a2510 = u10 * a2509;
     const double a2511 = w[141][l] - a2510;
     w[346][l] = a2511;
     const double a2512 = a2511 * w[388][l];
@@ -3447,13 +3489,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[463][l] = exp(w[463][l]);
   }
   LOOP {
-    const double a2517 = w[34][l] + w[463][l];
+    const double a2517 = u54 + w[463][l];
     w[463][l] = a2517;
     const double a2518 = w[343][l] / a2517;
     const double a2519 = w[455][l] + a2518;
     w[455][l] = a2519;
     const double a2520 = 1.0 / w[355][l];
-    const double a2521 = w[34][l] - a2520;
+    const double a2521 = u54 - a2520;
     const double a2522 = a2521 / w[355][l];
     const double a2523 = w[351][l] * a2522;
     const double a2524 = a2520 - a2523;
@@ -3463,7 +3505,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2527 = w[376][l] * w[149][l];
     const double a2528 = a2526 - a2527;
     w[351][l] = a2528;
-    const double a2529 = w[9][l] * a2528;
+    const double a2529 = u10 * a2528;
     const double a2530 = w[142][l] + a2529;
     w[355][l] = a2530;
     const double a2531 = w[149][l] * w[348][l];
@@ -3474,14 +3516,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2536 = w[375][l] * w[349][l];
     const double a2537 = a2535 - a2536;
     w[149][l] = a2537;
-    const double a2538 = w[9][l] * a2537;
+    const double a2538 = u10 * a2537;
     const double a2539 = w[143][l] + a2538;
     w[349][l] = a2539;
     const double a2540 = w[379][l] * a2534;
     const double a2541 = w[375][l] * w[350][l];
     const double a2542 = a2540 - a2541;
     w[379][l] = a2542;
-    const double a2543 = w[9][l] * a2542;
+    const double a2543 = u10 * a2542;
     const double a2544 = w[144][l] + a2543;
     w[350][l] = a2544;
     const double a2545 = a2544 * w[329][l];
@@ -3490,7 +3532,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2548 = w[375][l] * w[352][l];
     const double a2549 = a2547 - a2548;
     w[381][l] = a2549;
-    const double a2550 = w[9][l] * a2549;
+    const double a2550 = u10 * a2549;
     const double a2551 = w[146][l] + a2550;
     w[352][l] = a2551;
     const double a2552 = a2551 * w[364][l];
@@ -3498,7 +3540,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2554 = w[375][l] * w[354][l];
     const double a2555 = a2553 - a2554;
     w[205][l] = a2555;
-    const double a2556 = w[9][l] * a2555;
+    const double a2556 = u10 * a2555;
     const double a2557 = w[148][l] + a2556;
     w[354][l] = a2557;
     const double a2558 = a2557 * w[392][l];
@@ -3508,7 +3550,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2562 = w[375][l] * w[353][l];
     const double a2563 = a2561 - a2562;
     w[208][l] = a2563;
-    const double a2564 = w[9][l] * a2563;
+    const double a2564 = u10 * a2563;
     const double a2565 = w[147][l] + a2564;
     w[353][l] = a2565;
     const double a2566 = a2565 * w[207][l];
@@ -3516,7 +3558,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2568 = w[375][l] * w[356][l];
     const double a2569 = a2567 + a2568;
     w[217][l] = a2569;
-    const double a2570 = w[9][l] * a2569;
+    const double a2570 = u10 * a2569;
     const double a2571 = w[150][l] - a2570;
     w[356][l] = a2571;
     const double a2572 = a2571 * w[400][l];
@@ -3525,7 +3567,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2575 = w[375][l] * w[31][l];
     const double a2576 = a2574 + a2575;
     w[197][l] = a2576;
-    const double a2577 = w[9][l] * a2576;
+    const double a2577 = u10 * a2576;
     const double a2578 = w[151][l] - a2577;
     w[375][l] = a2578;
     const double a2579 = a2578 * w[388][l];
@@ -3539,7 +3581,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[467][l] = exp(w[467][l]);
   }
   LOOP {
-    const double a2584 = w[34][l] + w[467][l];
+    const double a2584 = u54 + w[467][l];
     w[467][l] = a2584;
     const double a2585 = w[355][l] / a2584;
     const double a2586 = w[455][l] + a2585;
@@ -3572,8 +3614,9 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2605 = a2604 * w[164][l];
     const double a2606 = a2603 + a2605;
     const double a2607 = a2600 + a2606;
+    w[399][l] = a2607;
     const double a2608 = w[215][l] * w[215][l];
-    const double a2609 = w[30][l] + a2608;
+    const double a2609 = u48 + a2608;
     const double a2610 = w[231][l] * w[231][l];
     const double a2611 = w[247][l] * w[247][l];
     const double a2612 = a2610 + a2611;
@@ -3717,7 +3760,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2750 = w[376][l] * w[360][l];
     const double a2751 = a2749 + a2750;
     w[469][l] = a2751;
-    const double a2752 = w[9][l] * a2751;
+    const double a2752 = u10 * a2751;
     const double a2753 = w[166][l] - a2752;
     w[360][l] = a2753;
     const double a2754 = a2753 * a2753;
@@ -3727,7 +3770,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2758 = w[376][l] * w[362][l];
     const double a2759 = a2757 + a2758;
     w[377][l] = a2759;
-    const double a2760 = w[9][l] * a2759;
+    const double a2760 = u10 * a2759;
     const double a2761 = w[21][l] - a2760;
     w[362][l] = a2761;
     const double a2762 = a2761 * a2761;
@@ -3738,7 +3781,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2767 = w[376][l] * w[363][l];
     const double a2768 = a2766 + a2767;
     w[395][l] = a2768;
-    const double a2769 = w[9][l] * a2768;
+    const double a2769 = u10 * a2768;
     const double a2770 = w[168][l] - a2769;
     w[363][l] = a2770;
     const double a2771 = a2770 * a2770;
@@ -3748,7 +3791,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2775 = w[376][l] * w[365][l];
     const double a2776 = a2774 + a2775;
     w[402][l] = a2776;
-    const double a2777 = w[9][l] * a2776;
+    const double a2777 = u10 * a2776;
     const double a2778 = w[170][l] - a2777;
     w[365][l] = a2778;
     const double a2779 = a2778 * a2778;
@@ -3761,7 +3804,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2786 = w[376][l] * w[361][l];
     const double a2787 = a2785 + a2786;
     w[401][l] = a2787;
-    const double a2788 = w[9][l] * a2787;
+    const double a2788 = u10 * a2787;
     const double a2789 = w[167][l] - a2788;
     w[361][l] = a2789;
     const double a2790 = a2789 * a2789;
@@ -3771,7 +3814,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2794 = w[376][l] * w[366][l];
     const double a2795 = a2793 + a2794;
     w[420][l] = a2795;
-    const double a2796 = w[9][l] * a2795;
+    const double a2796 = u10 * a2795;
     const double a2797 = w[171][l] - a2796;
     w[366][l] = a2797;
     const double a2798 = a2797 * a2797;
@@ -3782,7 +3825,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2803 = w[376][l] * w[367][l];
     const double a2804 = a2802 + a2803;
     w[429][l] = a2804;
-    const double a2805 = w[9][l] * a2804;
+    const double a2805 = u10 * a2804;
     const double a2806 = w[172][l] - a2805;
     w[367][l] = a2806;
     const double a2807 = a2806 * a2806;
@@ -3792,7 +3835,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2811 = w[376][l] * w[369][l];
     const double a2812 = a2810 + a2811;
     w[439][l] = a2812;
-    const double a2813 = w[9][l] * a2812;
+    const double a2813 = u10 * a2812;
     const double a2814 = w[174][l] - a2813;
     w[369][l] = a2814;
     const double a2815 = a2814 * a2814;
@@ -3804,7 +3847,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2821 = w[376][l] * w[368][l];
     const double a2822 = a2820 + a2821;
     w[419][l] = a2822;
-    const double a2823 = w[9][l] * a2822;
+    const double a2823 = u10 * a2822;
     const double a2824 = w[173][l] - a2823;
     w[368][l] = a2824;
     const double a2825 = a2824 * a2824;
@@ -3814,7 +3857,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2829 = w[376][l] * w[371][l];
     const double a2830 = a2828 + a2829;
     w[456][l] = a2830;
-    const double a2831 = w[9][l] * a2830;
+    const double a2831 = u10 * a2830;
     const double a2832 = w[176][l] - a2831;
     w[371][l] = a2832;
     const double a2833 = a2832 * a2832;
@@ -3825,7 +3868,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2838 = w[376][l] * w[45][l];
     const double a2839 = a2837 + a2838;
     w[465][l] = a2839;
-    const double a2840 = w[9][l] * a2839;
+    const double a2840 = u10 * a2839;
     const double a2841 = w[177][l] - a2840;
     w[9][l] = a2841;
     const double a2842 = a2841 * a2841;
@@ -3833,34 +3876,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2844 = a2819 + a2843;
     const double a2845 = a2784 + a2844;
     const double a2846 = a2733 + a2845;
-    const double a2847 = sqrt(a2846);
-    const double a2848 = a2847 + w[165][l];
+    w[466][l] = a2846;
+  }
+  LOOP {
+    w[466][l] = sqrt(w[466][l]);
+  }
+  LOOP {
+    const double a2848 = w[466][l] + w[165][l];
     const double a2849 = w[160][l] * a2848;
     w[466][l] = a2849;
-    const double a2850 = a2849 * a2601;
-    const double a2851 = a2601 + a2850;
+    const double a2850 = a2849 * w[31][l];
+    const double a2851 = w[31][l] + a2850;
     const double a2852 = a2851 * w[175][l];
-    const double a2853 = a2607 + a2852;
+    const double a2853 = w[399][l] + a2852;
     const double a2854 = w[10][l] * a2853;
     w[399][l] = a2854;
-    const double a2855 = a2761 / w[393][l];
-    const double a2856 = a2753 + a2855;
-    const double a2857 = a2770 / w[389][l];
-    const double a2858 = a2778 / w[409][l];
+    const double a2855 = w[362][l] / w[393][l];
+    const double a2856 = w[360][l] + a2855;
+    const double a2857 = w[363][l] / w[389][l];
+    const double a2858 = w[365][l] / w[409][l];
     const double a2859 = a2857 + a2858;
     const double a2860 = a2856 + a2859;
-    const double a2861 = a2789 / w[417][l];
-    const double a2862 = a2797 / w[427][l];
+    const double a2861 = w[361][l] / w[417][l];
+    const double a2862 = w[366][l] / w[427][l];
     const double a2863 = a2861 + a2862;
-    const double a2864 = a2806 / w[436][l];
-    const double a2865 = a2814 / w[446][l];
+    const double a2864 = w[367][l] / w[436][l];
+    const double a2865 = w[369][l] / w[446][l];
     const double a2866 = a2864 + a2865;
     const double a2867 = a2863 + a2866;
     const double a2868 = a2860 + a2867;
-    const double a2869 = a2824 / w[453][l];
-    const double a2870 = a2832 / w[463][l];
+    const double a2869 = w[368][l] / w[453][l];
+    const double a2870 = w[371][l] / w[463][l];
     const double a2871 = a2869 + a2870;
-    const double a2872 = a2841 / w[467][l];
+    const double a2872 = w[9][l] / w[467][l];
     const double a2873 = a2871 + a2872;
     const double a2874 = a2868 + a2873;
     const double a2875 = a2874 * w[12][l];
@@ -3911,19 +3959,17 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2910 = a2908 - a2909;
     const double a2911 = a2910 / w[156][l];
     w[376][l] = a2911;
-    const double a2912 = w[1][l] * a2911;
+    const double a2912 = u1 * a2911;
     const double a2913 = w[6][l] + a2912;
     w[455][l] = a2913;
     const double a2914 = w[373][l] * a2913;
     const double a2915 = w[7][l] + a2914;
-    const double a2916 = w[3][l] * a2915;
+    const double a2916 = u3 * a2915;
     const double a2917 = w[0][l] + a2916;
-    const double a2918 = w[1][l] / w[25][l];
-    w[202][l] = a2918;
     const double a2919 = w[386][l] * w[329][l];
     w[386][l] = a2919;
     const double a2920 = w[195][l] + a2919;
-    const double a2921 = a2918 * a2920;
+    const double a2921 = u2918 * a2920;
     const double a2922 = a2917 + a2921;
     o[0 * ldo + l] = a2922;
   }
@@ -3933,11 +3979,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
   LOOP {
     const double a2925 = w[7][l] * w[455][l];
     const double a2926 = w[18][l] + a2925;
-    const double a2927 = w[3][l] * a2926;
+    const double a2927 = u3 * a2926;
     const double a2928 = w[19][l] + a2927;
     const double a2929 = w[390][l] * w[329][l];
+    w[390][l] = a2929;
     const double a2930 = w[199][l] + a2929;
-    const double a2931 = w[202][l] * a2930;
+    const double a2931 = u2918 * a2930;
     const double a2932 = a2928 + a2931;
     o[1 * ldo + l] = a2932;
     const double a2934 = w[399][l] * w[191][l];
@@ -3950,33 +3997,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2941 = a2934 - a2940;
     const double a2942 = a2941 / w[180][l];
     w[399][l] = a2942;
-    const double a2943 = w[1][l] * a2942;
+    const double a2943 = u1 * a2942;
     const double a2944 = w[8][l] + a2943;
     w[470][l] = a2944;
     const double a2945 = w[8][l] + a2944;
-    const double a2946 = w[3][l] * a2945;
+    const double a2946 = u3 * a2945;
     const double a2947 = w[4][l] + a2946;
     const double a2948 = w[178][l] + w[364][l];
-    const double a2949 = w[202][l] * a2948;
+    const double a2949 = u2918 * a2948;
     const double a2950 = a2947 + a2949;
     o[2 * ldo + l] = a2950;
     const double a2952 = w[13][l] * w[31][l];
+    w[4][l] = a2952;
     const double a2953 = w[31][l] * w[31][l];
-    const double a2954 = w[30][l] + a2953;
+    const double a2954 = u48 + a2953;
     const double a2955 = w[471][l] * w[471][l];
     const double a2956 = a2954 + a2955;
-    const double a2957 = sqrt(a2956);
-    const double a2958 = a2957 * w[44][l];
+    w[178][l] = a2956;
+  }
+  LOOP {
+    w[178][l] = sqrt(w[178][l]);
+  }
+  LOOP {
+    const double a2958 = w[178][l] * w[44][l];
     const double a2959 = w[13][l] * a2958;
     w[358][l] = a2959;
     const double a2960 = a2959 * w[46][l];
-    const double a2961 = a2952 - a2960;
+    const double a2961 = w[4][l] - a2960;
     w[4][l] = a2961;
-    const double a2962 = w[1][l] * a2961;
+    const double a2962 = u1 * a2961;
     const double a2963 = w[11][l] + a2962;
     w[46][l] = a2963;
     const double a2964 = 1.0 / w[393][l];
-    const double a2965 = w[34][l] - a2964;
+    const double a2965 = u54 - a2964;
     const double a2966 = a2965 / w[393][l];
     const double a2967 = w[357][l] * a2966;
     const double a2968 = a2964 - a2967;
@@ -3986,7 +4039,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2971 = a2959 * w[209][l];
     const double a2972 = a2970 - a2971;
     w[357][l] = a2972;
-    const double a2973 = w[1][l] * a2972;
+    const double a2973 = u1 * a2972;
     const double a2974 = w[47][l] + a2973;
     w[393][l] = a2974;
     const double a2975 = w[209][l] * w[31][l];
@@ -4000,7 +4053,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2981 = a2980 * w[17][l];
     const double a2982 = a2979 - a2981;
     w[209][l] = a2982;
-    const double a2983 = w[1][l] * a2982;
+    const double a2983 = u1 * a2982;
     const double a2984 = w[48][l] + a2983;
     w[17][l] = a2984;
     const double a2985 = w[5][l] * w[329][l];
@@ -4009,7 +4062,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2987 = a2980 * w[59][l];
     const double a2988 = a2986 - a2987;
     w[199][l] = a2988;
-    const double a2989 = w[1][l] * a2988;
+    const double a2989 = u1 * a2988;
     const double a2990 = w[49][l] + a2989;
     w[59][l] = a2990;
     const double a2991 = a2990 * w[455][l];
@@ -4021,10 +4074,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a2995 = a2980 * w[190][l];
     const double a2996 = a2994 - a2995;
     w[468][l] = a2996;
-    const double a2997 = w[1][l] * a2996;
+    const double a2997 = u1 * a2996;
     const double a2998 = w[51][l] + a2997;
     w[190][l] = a2998;
-    const double a2999 = a2998 * a2944;
+    const double a2999 = a2998 * w[470][l];
     w[45][l] = a2999;
     const double a3000 = w[5][l] * w[392][l];
     w[392][l] = a3000;
@@ -4032,17 +4085,17 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3002 = a2980 * w[193][l];
     const double a3003 = a3001 - a3002;
     w[370][l] = a3003;
-    const double a3004 = w[1][l] * a3003;
+    const double a3004 = u1 * a3003;
     const double a3005 = w[53][l] + a3004;
     w[193][l] = a3005;
-    const double a3006 = w[1][l] * w[203][l];
+    const double a3006 = u1 * w[203][l];
     const double a3007 = w[15][l] + a3006;
     w[472][l] = a3007;
-    const double a3008 = w[1][l] * w[386][l];
+    const double a3008 = u1 * w[386][l];
     const double a3009 = w[0][l] + a3008;
     const double a3010 = a3007 - a3009;
     const double a3011 = a3010 * w[373][l];
-    const double a3012 = w[1][l] * a2929;
+    const double a3012 = u1 * w[390][l];
     const double a3013 = w[19][l] + a3012;
     const double a3014 = w[7][l] * a3013;
     const double a3015 = a3011 - a3014;
@@ -4057,82 +4110,72 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3022 = w[372][l] * w[372][l];
     w[19][l] = a3022;
     const double a3023 = a3021 + a3022;
-    const double a3024 = sqrt(a3023);
-    const double a3025 = w[14][l] <= a3024;
-    w[14][l] = a3025;
-    const double a3026 = w[22][l] + w[1][l];
-    w[22][l] = a3026;
+    w[390][l] = a3023;
   }
   LOOP {
-    w[390][l] = sin(w[22][l]);
+    w[390][l] = sqrt(w[390][l]);
   }
   LOOP {
-    const double a3028 = w[14][l] ? w[390][l] : 0.0;
+    const double a3025 = w[14][l] <= w[390][l];
+    const double a3028 = nn_select(a3025, u3027);
     const double a3029 = w[472][l] * w[24][l];
     const double a3030 = a3028 - a3029;
     w[390][l] = a3030;
     const double a3031 = w[373][l] * a3030;
-    w[472][l] = a3031;
     const double a3032 = w[386][l] * w[26][l];
     const double a3033 = a3031 + a3032;
     w[473][l] = a3033;
     const double a3034 = w[193][l] * a3033;
     const double a3035 = w[45][l] + a3034;
     const double a3036 = w[195][l] + a3035;
-    w[195][l] = a3036;
     const double a3037 = w[5][l] * w[207][l];
     w[207][l] = a3037;
     const double a3038 = a3037 * w[18][l];
     const double a3039 = w[178][l] * w[206][l];
     const double a3040 = a3038 - a3039;
     w[45][l] = a3040;
-    const double a3041 = w[1][l] * a3040;
+    const double a3041 = u1 * a3040;
     const double a3042 = w[52][l] + a3041;
     w[206][l] = a3042;
-  }
-  LOOP {
-    w[474][l] = cos(w[22][l]);
-  }
-  LOOP {
-    const double a3044 = w[14][l] ? w[474][l] : 0.0;
-    const double a3045 = w[390][l] * w[24][l];
+    const double a3044 = nn_select(a3025, u3043);
+    const double a3045 = a3030 * w[24][l];
     const double a3046 = a3044 - a3045;
     const double a3047 = w[373][l] * a3046;
-    const double a3048 = w[472][l] - w[455][l];
+    const double a3048 = a3031 - w[455][l];
     const double a3049 = w[0][l] * w[470][l];
     const double a3050 = a3048 - a3049;
     const double a3051 = w[26][l] * a3050;
     const double a3052 = a3047 + a3051;
-    const double a3053 = w[7][l] * w[390][l];
+    const double a3053 = w[7][l] * a3030;
     const double a3054 = a3053 * w[470][l];
     const double a3055 = a3052 - a3054;
     w[24][l] = a3055;
-    const double a3056 = w[206][l] * a3055;
+    const double a3056 = a3042 * a3055;
     const double a3057 = w[5][l] * w[400][l];
     w[400][l] = a3057;
     const double a3058 = a3057 * w[18][l];
     const double a3059 = w[178][l] * w[211][l];
     const double a3060 = a3058 + a3059;
     w[474][l] = a3060;
-    const double a3061 = w[1][l] * a3060;
+    const double a3061 = u1 * a3060;
     const double a3062 = w[56][l] - a3061;
     w[211][l] = a3062;
     const double a3063 = fabs(w[372][l]);
-    const double a3064 = a3063 < w[33][l];
-    const double a3065 = w[19][l] / w[2][l];
-    const double a3066 = w[34][l] - a3065;
+    const double a3064 = a3063 < u52;
+    const double a3065 = w[19][l] / u2;
+    const double a3066 = u54 - a3065;
     const double a3067 = w[19][l] * w[19][l];
-    const double a3068 = a3067 / w[37][l];
+    const double a3068 = a3067 / u58;
     const double a3069 = a3066 + a3068;
-    const double a3070 = a3064 ? a3069 : 0.0;
-    const double a3071 = !a3064;
-    const double a3072 = a3064 ? w[34][l] : 0.0;
-    const double a3073 = a3071 ? w[372][l] : 0.0;
+    const double a3070 = nn_select(a3064, a3069);
+    const double a3071 = (double)(a3064 == 0.0);
+    const double a3072 = nn_select(a3064, u54);
+    const double a3073 = nn_select(a3071, w[372][l]);
     const double a3074 = a3072 + a3073;
     const double a3075 = w[7][l] / a3074;
-    const double a3076 = a3071 ? a3075 : 0.0;
+    const double a3076 = nn_select(a3071, a3075);
     const double a3077 = a3070 + a3076;
-    const double a3078 = w[0][l] * w[390][l];
+    const double a3078 = w[0][l] * a3030;
     const double a3079 = a3078 * w[40][l];
     const double a3080 = a3077 * a3079;
     const double a3081 = w[372][l] * w[42][l];
@@ -4146,27 +4189,27 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3087 = w[178][l] * w[218][l];
     const double a3088 = a3086 + a3087;
     w[18][l] = a3088;
-    const double a3089 = w[1][l] * a3088;
+    const double a3089 = u1 * a3088;
     const double a3090 = w[57][l] - a3089;
     w[218][l] = a3090;
     const double a3091 = a3077 * w[40][l];
     const double a3092 = a3091 * w[0][l];
     const double a3093 = a3092 * a3046;
-    const double a3094 = a3091 * w[390][l];
+    const double a3094 = a3091 * a3030;
     const double a3095 = w[386][l] * w[470][l];
     const double a3096 = a3053 + a3095;
     const double a3097 = a3094 * a3096;
     const double a3098 = a3093 + a3097;
     const double a3099 = w[372][l] * w[19][l];
-    const double a3100 = a3099 / w[35][l];
-    const double a3101 = w[372][l] / w[25][l];
+    const double a3100 = a3099 / u126;
+    const double a3101 = w[372][l] / u128;
     const double a3102 = a3100 - a3101;
-    const double a3103 = a3064 ? a3102 : 0.0;
+    const double a3103 = nn_select(a3064, a3102);
     const double a3104 = w[372][l] * w[373][l];
     const double a3105 = a3104 - w[7][l];
     const double a3106 = a3074 * a3074;
     const double a3107 = a3105 / a3106;
-    const double a3108 = a3071 ? a3107 : 0.0;
+    const double a3108 = nn_select(a3071, a3107);
     const double a3109 = a3103 + a3108;
     const double a3110 = a3079 * a3109;
     const double a3111 = w[42][l] + a3110;
@@ -4175,7 +4218,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[0][l] = a3113;
     const double a3114 = a3090 * a3113;
     const double a3115 = a3084 - a3114;
-    const double a3116 = w[195][l] + a3115;
+    const double a3116 = a3036 + a3115;
     w[195][l] = a3116;
     const double a3117 = -a3116;
     w[472][l] = a3117;
@@ -4184,13 +4227,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[472][l] = exp(w[472][l]);
   }
   LOOP {
-    const double a3119 = w[34][l] + w[472][l];
+    const double a3119 = u54 + w[472][l];
     w[472][l] = a3119;
     const double a3120 = w[393][l] / a3119;
     const double a3121 = w[46][l] + a3120;
     w[42][l] = a3121;
     const double a3122 = 1.0 / w[389][l];
-    const double a3123 = w[34][l] - a3122;
+    const double a3123 = u54 - a3122;
     const double a3124 = a3123 / w[389][l];
     const double a3125 = w[398][l] * a3124;
     const double a3126 = a3122 - a3125;
@@ -4200,7 +4243,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3129 = w[358][l] * w[223][l];
     const double a3130 = a3128 - a3129;
     w[398][l] = a3130;
-    const double a3131 = w[1][l] * a3130;
+    const double a3131 = u1 * a3130;
     const double a3132 = w[61][l] + a3131;
     w[389][l] = a3132;
     const double a3133 = w[223][l] * w[31][l];
@@ -4211,14 +4254,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3138 = w[178][l] * w[215][l];
     const double a3139 = a3137 - a3138;
     w[223][l] = a3139;
-    const double a3140 = w[1][l] * a3139;
+    const double a3140 = u1 * a3139;
     const double a3141 = w[62][l] + a3140;
     w[215][l] = a3141;
     const double a3142 = w[329][l] * a3136;
     const double a3143 = w[178][l] * w[213][l];
     const double a3144 = a3142 - a3143;
     w[33][l] = a3144;
-    const double a3145 = w[1][l] * a3144;
+    const double a3145 = u1 * a3144;
     const double a3146 = w[63][l] + a3145;
     w[213][l] = a3146;
     const double a3147 = a3146 * w[455][l];
@@ -4227,7 +4270,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3150 = w[178][l] * w[201][l];
     const double a3151 = a3149 - a3150;
     w[37][l] = a3151;
-    const double a3152 = w[1][l] * a3151;
+    const double a3152 = u1 * a3151;
     const double a3153 = w[65][l] + a3152;
     w[201][l] = a3153;
     const double a3154 = a3153 * w[470][l];
@@ -4235,7 +4278,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3156 = w[178][l] * w[221][l];
     const double a3157 = a3155 - a3156;
     w[373][l] = a3157;
-    const double a3158 = w[1][l] * a3157;
+    const double a3158 = u1 * a3157;
     const double a3159 = w[67][l] + a3158;
     w[221][l] = a3159;
     const double a3160 = a3159 * w[473][l];
@@ -4245,7 +4288,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3164 = w[178][l] * w[222][l];
     const double a3165 = a3163 - a3164;
     w[7][l] = a3165;
-    const double a3166 = w[1][l] * a3165;
+    const double a3166 = u1 * a3165;
     const double a3167 = w[66][l] + a3166;
     w[222][l] = a3167;
     const double a3168 = a3167 * w[24][l];
@@ -4253,7 +4296,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3170 = w[178][l] * w[225][l];
     const double a3171 = a3169 + a3170;
     w[25][l] = a3171;
-    const double a3172 = w[1][l] * a3171;
+    const double a3172 = u1 * a3171;
     const double a3173 = w[69][l] - a3172;
     w[225][l] = a3173;
     const double a3174 = a3173 * w[477][l];
@@ -4262,7 +4305,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3177 = w[178][l] * w[226][l];
     const double a3178 = a3176 + a3177;
     w[475][l] = a3178;
-    const double a3179 = w[1][l] * a3178;
+    const double a3179 = u1 * a3178;
     const double a3180 = w[70][l] - a3179;
     w[226][l] = a3180;
     const double a3181 = a3180 * w[0][l];
@@ -4276,12 +4319,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[19][l] = exp(w[19][l]);
   }
   LOOP {
-    const double a3186 = w[34][l] + w[19][l];
+    const double a3186 = u54 + w[19][l];
     w[19][l] = a3186;
     const double a3187 = w[389][l] / a3186;
     w[35][l] = a3187;
     const double a3188 = 1.0 / w[409][l];
-    const double a3189 = w[34][l] - a3188;
+    const double a3189 = u54 - a3188;
     const double a3190 = a3189 / w[409][l];
     const double a3191 = w[405][l] * a3190;
     const double a3192 = a3188 - a3191;
@@ -4291,7 +4334,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3195 = w[358][l] * w[241][l];
     const double a3196 = a3194 - a3195;
     w[405][l] = a3196;
-    const double a3197 = w[1][l] * a3196;
+    const double a3197 = u1 * a3196;
     const double a3198 = w[72][l] + a3197;
     w[409][l] = a3198;
     const double a3199 = w[241][l] * w[31][l];
@@ -4302,14 +4345,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3204 = w[178][l] * w[231][l];
     const double a3205 = a3203 - a3204;
     w[241][l] = a3205;
-    const double a3206 = w[1][l] * a3205;
+    const double a3206 = u1 * a3205;
     const double a3207 = w[73][l] + a3206;
     w[231][l] = a3207;
     const double a3208 = w[329][l] * a3202;
     const double a3209 = w[178][l] * w[233][l];
     const double a3210 = a3208 - a3209;
     w[386][l] = a3210;
-    const double a3211 = w[1][l] * a3210;
+    const double a3211 = u1 * a3210;
     const double a3212 = w[74][l] + a3211;
     w[233][l] = a3212;
     const double a3213 = a3212 * w[455][l];
@@ -4318,7 +4361,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3216 = w[178][l] * w[236][l];
     const double a3217 = a3215 - a3216;
     w[40][l] = a3217;
-    const double a3218 = w[1][l] * a3217;
+    const double a3218 = u1 * a3217;
     const double a3219 = w[76][l] + a3218;
     w[236][l] = a3219;
     const double a3220 = a3219 * w[470][l];
@@ -4326,7 +4369,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3222 = w[178][l] * w[239][l];
     const double a3223 = a3221 - a3222;
     w[479][l] = a3223;
-    const double a3224 = w[1][l] * a3223;
+    const double a3224 = u1 * a3223;
     const double a3225 = w[78][l] + a3224;
     w[239][l] = a3225;
     const double a3226 = a3225 * w[473][l];
@@ -4336,7 +4379,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3230 = w[178][l] * w[240][l];
     const double a3231 = a3229 - a3230;
     w[478][l] = a3231;
-    const double a3232 = w[1][l] * a3231;
+    const double a3232 = u1 * a3231;
     const double a3233 = w[77][l] + a3232;
     w[240][l] = a3233;
     const double a3234 = a3233 * w[24][l];
@@ -4344,7 +4387,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3236 = w[178][l] * w[243][l];
     const double a3237 = a3235 + a3236;
     w[481][l] = a3237;
-    const double a3238 = w[1][l] * a3237;
+    const double a3238 = u1 * a3237;
     const double a3239 = w[80][l] - a3238;
     w[243][l] = a3239;
     const double a3240 = a3239 * w[477][l];
@@ -4353,7 +4396,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3243 = w[178][l] * w[244][l];
     const double a3244 = a3242 + a3243;
     w[26][l] = a3244;
-    const double a3245 = w[1][l] * a3244;
+    const double a3245 = u1 * a3244;
     const double a3246 = w[81][l] - a3245;
     w[244][l] = a3246;
     const double a3247 = a3246 * w[0][l];
@@ -4367,14 +4410,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[480][l] = exp(w[480][l]);
   }
   LOOP {
-    const double a3252 = w[34][l] + w[480][l];
+    const double a3252 = u54 + w[480][l];
     w[480][l] = a3252;
     const double a3253 = w[409][l] / a3252;
     const double a3254 = w[35][l] + a3253;
     const double a3255 = w[42][l] + a3254;
     w[42][l] = a3255;
     const double a3256 = 1.0 / w[417][l];
-    const double a3257 = w[34][l] - a3256;
+    const double a3257 = u54 - a3256;
     const double a3258 = a3257 / w[417][l];
     const double a3259 = w[413][l] * a3258;
     const double a3260 = a3256 - a3259;
@@ -4384,7 +4427,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3263 = w[358][l] * w[257][l];
     const double a3264 = a3262 - a3263;
     w[413][l] = a3264;
-    const double a3265 = w[1][l] * a3264;
+    const double a3265 = u1 * a3264;
     const double a3266 = w[71][l] + a3265;
     w[417][l] = a3266;
     const double a3267 = w[257][l] * w[31][l];
@@ -4395,14 +4438,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3272 = w[178][l] * w[247][l];
     const double a3273 = a3271 - a3272;
     w[257][l] = a3273;
-    const double a3274 = w[1][l] * a3273;
+    const double a3274 = u1 * a3273;
     const double a3275 = w[82][l] + a3274;
     w[247][l] = a3275;
     const double a3276 = w[329][l] * a3270;
     const double a3277 = w[178][l] * w[249][l];
     const double a3278 = a3276 - a3277;
     w[483][l] = a3278;
-    const double a3279 = w[1][l] * a3278;
+    const double a3279 = u1 * a3278;
     const double a3280 = w[83][l] + a3279;
     w[249][l] = a3280;
     const double a3281 = a3280 * w[455][l];
@@ -4411,7 +4454,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3284 = w[178][l] * w[252][l];
     const double a3285 = a3283 - a3284;
     w[485][l] = a3285;
-    const double a3286 = w[1][l] * a3285;
+    const double a3286 = u1 * a3285;
     const double a3287 = w[85][l] + a3286;
     w[252][l] = a3287;
     const double a3288 = a3287 * w[470][l];
@@ -4419,7 +4462,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3290 = w[178][l] * w[255][l];
     const double a3291 = a3289 - a3290;
     w[487][l] = a3291;
-    const double a3292 = w[1][l] * a3291;
+    const double a3292 = u1 * a3291;
     const double a3293 = w[87][l] + a3292;
     w[255][l] = a3293;
     const double a3294 = a3293 * w[473][l];
@@ -4429,7 +4472,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3298 = w[178][l] * w[256][l];
     const double a3299 = a3297 - a3298;
     w[486][l] = a3299;
-    const double a3300 = w[1][l] * a3299;
+    const double a3300 = u1 * a3299;
     const double a3301 = w[86][l] + a3300;
     w[256][l] = a3301;
     const double a3302 = a3301 * w[24][l];
@@ -4437,7 +4480,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3304 = w[178][l] * w[259][l];
     const double a3305 = a3303 + a3304;
     w[489][l] = a3305;
-    const double a3306 = w[1][l] * a3305;
+    const double a3306 = u1 * a3305;
     const double a3307 = w[89][l] - a3306;
     w[259][l] = a3307;
     const double a3308 = a3307 * w[477][l];
@@ -4446,7 +4489,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3311 = w[178][l] * w[260][l];
     const double a3312 = a3310 + a3311;
     w[482][l] = a3312;
-    const double a3313 = w[1][l] * a3312;
+    const double a3313 = u1 * a3312;
     const double a3314 = w[90][l] - a3313;
     w[260][l] = a3314;
     const double a3315 = a3314 * w[0][l];
@@ -4460,12 +4503,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[488][l] = exp(w[488][l]);
   }
   LOOP {
-    const double a3320 = w[34][l] + w[488][l];
+    const double a3320 = u54 + w[488][l];
     w[488][l] = a3320;
     const double a3321 = w[417][l] / a3320;
     w[490][l] = a3321;
     const double a3322 = 1.0 / w[427][l];
-    const double a3323 = w[34][l] - a3322;
+    const double a3323 = u54 - a3322;
     const double a3324 = a3323 / w[427][l];
     const double a3325 = w[423][l] * a3324;
     const double a3326 = a3322 - a3325;
@@ -4475,7 +4518,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3329 = w[358][l] * w[275][l];
     const double a3330 = a3328 - a3329;
     w[423][l] = a3330;
-    const double a3331 = w[1][l] * a3330;
+    const double a3331 = u1 * a3330;
     const double a3332 = w[92][l] + a3331;
     w[427][l] = a3332;
     const double a3333 = w[275][l] * w[31][l];
@@ -4486,14 +4529,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3338 = w[178][l] * w[265][l];
     const double a3339 = a3337 - a3338;
     w[275][l] = a3339;
-    const double a3340 = w[1][l] * a3339;
+    const double a3340 = u1 * a3339;
     const double a3341 = w[93][l] + a3340;
     w[265][l] = a3341;
     const double a3342 = w[329][l] * a3336;
     const double a3343 = w[178][l] * w[267][l];
     const double a3344 = a3342 - a3343;
     w[493][l] = a3344;
-    const double a3345 = w[1][l] * a3344;
+    const double a3345 = u1 * a3344;
     const double a3346 = w[94][l] + a3345;
     w[267][l] = a3346;
     const double a3347 = a3346 * w[455][l];
@@ -4502,7 +4545,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3350 = w[178][l] * w[270][l];
     const double a3351 = a3349 - a3350;
     w[495][l] = a3351;
-    const double a3352 = w[1][l] * a3351;
+    const double a3352 = u1 * a3351;
     const double a3353 = w[96][l] + a3352;
     w[270][l] = a3353;
     const double a3354 = a3353 * w[470][l];
@@ -4510,7 +4553,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3356 = w[178][l] * w[273][l];
     const double a3357 = a3355 - a3356;
     w[497][l] = a3357;
-    const double a3358 = w[1][l] * a3357;
+    const double a3358 = u1 * a3357;
     const double a3359 = w[98][l] + a3358;
     w[273][l] = a3359;
     const double a3360 = a3359 * w[473][l];
@@ -4520,7 +4563,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3364 = w[178][l] * w[274][l];
     const double a3365 = a3363 - a3364;
     w[496][l] = a3365;
-    const double a3366 = w[1][l] * a3365;
+    const double a3366 = u1 * a3365;
     const double a3367 = w[97][l] + a3366;
     w[274][l] = a3367;
     const double a3368 = a3367 * w[24][l];
@@ -4528,7 +4571,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3370 = w[178][l] * w[277][l];
     const double a3371 = a3369 + a3370;
     w[499][l] = a3371;
-    const double a3372 = w[1][l] * a3371;
+    const double a3372 = u1 * a3371;
     const double a3373 = w[100][l] - a3372;
     w[277][l] = a3373;
     const double a3374 = a3373 * w[477][l];
@@ -4537,7 +4580,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3377 = w[178][l] * w[278][l];
     const double a3378 = a3376 + a3377;
     w[492][l] = a3378;
-    const double a3379 = w[1][l] * a3378;
+    const double a3379 = u1 * a3378;
     const double a3380 = w[101][l] - a3379;
     w[278][l] = a3380;
     const double a3381 = a3380 * w[0][l];
@@ -4551,13 +4594,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[498][l] = exp(w[498][l]);
   }
   LOOP {
-    const double a3386 = w[34][l] + w[498][l];
+    const double a3386 = u54 + w[498][l];
     w[498][l] = a3386;
     const double a3387 = w[427][l] / a3386;
     const double a3388 = w[490][l] + a3387;
     w[490][l] = a3388;
     const double a3389 = 1.0 / w[436][l];
-    const double a3390 = w[34][l] - a3389;
+    const double a3390 = u54 - a3389;
     const double a3391 = a3390 / w[436][l];
     const double a3392 = w[432][l] * a3391;
     const double a3393 = a3389 - a3392;
@@ -4567,7 +4610,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3396 = w[358][l] * w[292][l];
     const double a3397 = a3395 - a3396;
     w[432][l] = a3397;
-    const double a3398 = w[1][l] * a3397;
+    const double a3398 = u1 * a3397;
     const double a3399 = w[102][l] + a3398;
     w[436][l] = a3399;
     const double a3400 = w[292][l] * w[31][l];
@@ -4578,14 +4621,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3405 = w[178][l] * w[282][l];
     const double a3406 = a3404 - a3405;
     w[292][l] = a3406;
-    const double a3407 = w[1][l] * a3406;
+    const double a3407 = u1 * a3406;
     const double a3408 = w[103][l] + a3407;
     w[282][l] = a3408;
     const double a3409 = w[329][l] * a3403;
     const double a3410 = w[178][l] * w[284][l];
     const double a3411 = a3409 - a3410;
     w[502][l] = a3411;
-    const double a3412 = w[1][l] * a3411;
+    const double a3412 = u1 * a3411;
     const double a3413 = w[104][l] + a3412;
     w[284][l] = a3413;
     const double a3414 = a3413 * w[455][l];
@@ -4594,7 +4637,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3417 = w[178][l] * w[287][l];
     const double a3418 = a3416 - a3417;
     w[504][l] = a3418;
-    const double a3419 = w[1][l] * a3418;
+    const double a3419 = u1 * a3418;
     const double a3420 = w[106][l] + a3419;
     w[287][l] = a3420;
     const double a3421 = a3420 * w[470][l];
@@ -4602,7 +4645,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3423 = w[178][l] * w[290][l];
     const double a3424 = a3422 - a3423;
     w[506][l] = a3424;
-    const double a3425 = w[1][l] * a3424;
+    const double a3425 = u1 * a3424;
     const double a3426 = w[108][l] + a3425;
     w[290][l] = a3426;
     const double a3427 = a3426 * w[473][l];
@@ -4612,7 +4655,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3431 = w[178][l] * w[291][l];
     const double a3432 = a3430 - a3431;
     w[505][l] = a3432;
-    const double a3433 = w[1][l] * a3432;
+    const double a3433 = u1 * a3432;
     const double a3434 = w[107][l] + a3433;
     w[291][l] = a3434;
     const double a3435 = a3434 * w[24][l];
@@ -4620,7 +4663,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3437 = w[178][l] * w[294][l];
     const double a3438 = a3436 + a3437;
     w[508][l] = a3438;
-    const double a3439 = w[1][l] * a3438;
+    const double a3439 = u1 * a3438;
     const double a3440 = w[110][l] - a3439;
     w[294][l] = a3440;
     const double a3441 = a3440 * w[477][l];
@@ -4629,7 +4672,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3444 = w[178][l] * w[295][l];
     const double a3445 = a3443 + a3444;
     w[501][l] = a3445;
-    const double a3446 = w[1][l] * a3445;
+    const double a3446 = u1 * a3445;
     const double a3447 = w[111][l] - a3446;
     w[295][l] = a3447;
     const double a3448 = a3447 * w[0][l];
@@ -4643,12 +4686,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[507][l] = exp(w[507][l]);
   }
   LOOP {
-    const double a3453 = w[34][l] + w[507][l];
+    const double a3453 = u54 + w[507][l];
     w[507][l] = a3453;
     const double a3454 = w[436][l] / a3453;
     w[509][l] = a3454;
     const double a3455 = 1.0 / w[446][l];
-    const double a3456 = w[34][l] - a3455;
+    const double a3456 = u54 - a3455;
     const double a3457 = a3456 / w[446][l];
     const double a3458 = w[442][l] * a3457;
     const double a3459 = a3455 - a3458;
@@ -4658,7 +4701,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3462 = w[358][l] * w[310][l];
     const double a3463 = a3461 - a3462;
     w[442][l] = a3463;
-    const double a3464 = w[1][l] * a3463;
+    const double a3464 = u1 * a3463;
     const double a3465 = w[113][l] + a3464;
     w[446][l] = a3465;
     const double a3466 = w[310][l] * w[31][l];
@@ -4669,14 +4712,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3471 = w[178][l] * w[300][l];
     const double a3472 = a3470 - a3471;
     w[310][l] = a3472;
-    const double a3473 = w[1][l] * a3472;
+    const double a3473 = u1 * a3472;
     const double a3474 = w[114][l] + a3473;
     w[300][l] = a3474;
     const double a3475 = w[329][l] * a3469;
     const double a3476 = w[178][l] * w[302][l];
     const double a3477 = a3475 - a3476;
     w[512][l] = a3477;
-    const double a3478 = w[1][l] * a3477;
+    const double a3478 = u1 * a3477;
     const double a3479 = w[115][l] + a3478;
     w[302][l] = a3479;
     const double a3480 = a3479 * w[455][l];
@@ -4685,7 +4728,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3483 = w[178][l] * w[305][l];
     const double a3484 = a3482 - a3483;
     w[514][l] = a3484;
-    const double a3485 = w[1][l] * a3484;
+    const double a3485 = u1 * a3484;
     const double a3486 = w[117][l] + a3485;
     w[305][l] = a3486;
     const double a3487 = a3486 * w[470][l];
@@ -4693,7 +4736,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3489 = w[178][l] * w[308][l];
     const double a3490 = a3488 - a3489;
     w[516][l] = a3490;
-    const double a3491 = w[1][l] * a3490;
+    const double a3491 = u1 * a3490;
     const double a3492 = w[119][l] + a3491;
     w[308][l] = a3492;
     const double a3493 = a3492 * w[473][l];
@@ -4703,7 +4746,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3497 = w[178][l] * w[309][l];
     const double a3498 = a3496 - a3497;
     w[515][l] = a3498;
-    const double a3499 = w[1][l] * a3498;
+    const double a3499 = u1 * a3498;
     const double a3500 = w[118][l] + a3499;
     w[309][l] = a3500;
     const double a3501 = a3500 * w[24][l];
@@ -4711,7 +4754,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3503 = w[178][l] * w[312][l];
     const double a3504 = a3502 + a3503;
     w[518][l] = a3504;
-    const double a3505 = w[1][l] * a3504;
+    const double a3505 = u1 * a3504;
     const double a3506 = w[121][l] - a3505;
     w[312][l] = a3506;
     const double a3507 = a3506 * w[477][l];
@@ -4720,7 +4763,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3510 = w[178][l] * w[313][l];
     const double a3511 = a3509 + a3510;
     w[511][l] = a3511;
-    const double a3512 = w[1][l] * a3511;
+    const double a3512 = u1 * a3511;
     const double a3513 = w[122][l] - a3512;
     w[313][l] = a3513;
     const double a3514 = a3513 * w[0][l];
@@ -4734,7 +4777,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[517][l] = exp(w[517][l]);
   }
   LOOP {
-    const double a3519 = w[34][l] + w[517][l];
+    const double a3519 = u54 + w[517][l];
     w[517][l] = a3519;
     const double a3520 = w[446][l] / a3519;
     const double a3521 = w[509][l] + a3520;
@@ -4742,7 +4785,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3523 = w[42][l] + a3522;
     w[42][l] = a3523;
     const double a3524 = 1.0 / w[453][l];
-    const double a3525 = w[34][l] - a3524;
+    const double a3525 = u54 - a3524;
     const double a3526 = a3525 / w[453][l];
     const double a3527 = w[449][l] * a3526;
     const double a3528 = a3524 - a3527;
@@ -4752,7 +4795,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3531 = w[358][l] * w[325][l];
     const double a3532 = a3530 - a3531;
     w[449][l] = a3532;
-    const double a3533 = w[1][l] * a3532;
+    const double a3533 = u1 * a3532;
     const double a3534 = w[91][l] + a3533;
     w[453][l] = a3534;
     const double a3535 = w[325][l] * w[31][l];
@@ -4763,14 +4806,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3540 = w[178][l] * w[315][l];
     const double a3541 = a3539 - a3540;
     w[325][l] = a3541;
-    const double a3542 = w[1][l] * a3541;
+    const double a3542 = u1 * a3541;
     const double a3543 = w[112][l] + a3542;
     w[315][l] = a3543;
     const double a3544 = w[329][l] * a3538;
     const double a3545 = w[178][l] * w[317][l];
     const double a3546 = a3544 - a3545;
     w[519][l] = a3546;
-    const double a3547 = w[1][l] * a3546;
+    const double a3547 = u1 * a3546;
     const double a3548 = w[123][l] + a3547;
     w[317][l] = a3548;
     const double a3549 = a3548 * w[455][l];
@@ -4779,7 +4822,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3552 = w[178][l] * w[320][l];
     const double a3553 = a3551 - a3552;
     w[521][l] = a3553;
-    const double a3554 = w[1][l] * a3553;
+    const double a3554 = u1 * a3553;
     const double a3555 = w[125][l] + a3554;
     w[320][l] = a3555;
     const double a3556 = a3555 * w[470][l];
@@ -4787,7 +4830,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3558 = w[178][l] * w[323][l];
     const double a3559 = a3557 - a3558;
     w[523][l] = a3559;
-    const double a3560 = w[1][l] * a3559;
+    const double a3560 = u1 * a3559;
     const double a3561 = w[127][l] + a3560;
     w[323][l] = a3561;
     const double a3562 = a3561 * w[473][l];
@@ -4797,7 +4840,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3566 = w[178][l] * w[324][l];
     const double a3567 = a3565 - a3566;
     w[522][l] = a3567;
-    const double a3568 = w[1][l] * a3567;
+    const double a3568 = u1 * a3567;
     const double a3569 = w[126][l] + a3568;
     w[324][l] = a3569;
     const double a3570 = a3569 * w[24][l];
@@ -4805,7 +4848,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3572 = w[178][l] * w[327][l];
     const double a3573 = a3571 + a3572;
     w[525][l] = a3573;
-    const double a3574 = w[1][l] * a3573;
+    const double a3574 = u1 * a3573;
     const double a3575 = w[129][l] - a3574;
     w[327][l] = a3575;
     const double a3576 = a3575 * w[477][l];
@@ -4814,7 +4857,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3579 = w[178][l] * w[328][l];
     const double a3580 = a3578 + a3579;
     w[509][l] = a3580;
-    const double a3581 = w[1][l] * a3580;
+    const double a3581 = u1 * a3580;
     const double a3582 = w[130][l] - a3581;
     w[328][l] = a3582;
     const double a3583 = a3582 * w[0][l];
@@ -4828,12 +4871,12 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[524][l] = exp(w[524][l]);
   }
   LOOP {
-    const double a3588 = w[34][l] + w[524][l];
+    const double a3588 = u54 + w[524][l];
     w[524][l] = a3588;
     const double a3589 = w[453][l] / a3588;
     w[526][l] = a3589;
     const double a3590 = 1.0 / w[463][l];
-    const double a3591 = w[34][l] - a3590;
+    const double a3591 = u54 - a3590;
     const double a3592 = a3591 / w[463][l];
     const double a3593 = w[459][l] * a3592;
     const double a3594 = a3590 - a3593;
@@ -4843,7 +4886,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3597 = w[358][l] * w[343][l];
     const double a3598 = a3596 - a3597;
     w[459][l] = a3598;
-    const double a3599 = w[1][l] * a3598;
+    const double a3599 = u1 * a3598;
     const double a3600 = w[132][l] + a3599;
     w[463][l] = a3600;
     const double a3601 = w[343][l] * w[31][l];
@@ -4854,14 +4897,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3606 = w[178][l] * w[333][l];
     const double a3607 = a3605 - a3606;
     w[343][l] = a3607;
-    const double a3608 = w[1][l] * a3607;
+    const double a3608 = u1 * a3607;
     const double a3609 = w[133][l] + a3608;
     w[333][l] = a3609;
     const double a3610 = w[329][l] * a3604;
     const double a3611 = w[178][l] * w[335][l];
     const double a3612 = a3610 - a3611;
     w[529][l] = a3612;
-    const double a3613 = w[1][l] * a3612;
+    const double a3613 = u1 * a3612;
     const double a3614 = w[134][l] + a3613;
     w[335][l] = a3614;
     const double a3615 = a3614 * w[455][l];
@@ -4870,7 +4913,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3618 = w[178][l] * w[338][l];
     const double a3619 = a3617 - a3618;
     w[531][l] = a3619;
-    const double a3620 = w[1][l] * a3619;
+    const double a3620 = u1 * a3619;
     const double a3621 = w[136][l] + a3620;
     w[338][l] = a3621;
     const double a3622 = a3621 * w[470][l];
@@ -4878,7 +4921,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3624 = w[178][l] * w[341][l];
     const double a3625 = a3623 - a3624;
     w[533][l] = a3625;
-    const double a3626 = w[1][l] * a3625;
+    const double a3626 = u1 * a3625;
     const double a3627 = w[138][l] + a3626;
     w[341][l] = a3627;
     const double a3628 = a3627 * w[473][l];
@@ -4888,7 +4931,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3632 = w[178][l] * w[342][l];
     const double a3633 = a3631 - a3632;
     w[532][l] = a3633;
-    const double a3634 = w[1][l] * a3633;
+    const double a3634 = u1 * a3633;
     const double a3635 = w[137][l] + a3634;
     w[342][l] = a3635;
     const double a3636 = a3635 * w[24][l];
@@ -4896,7 +4939,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3638 = w[178][l] * w[345][l];
     const double a3639 = a3637 + a3638;
     w[535][l] = a3639;
-    const double a3640 = w[1][l] * a3639;
+    const double a3640 = u1 * a3639;
     const double a3641 = w[140][l] - a3640;
     w[345][l] = a3641;
     const double a3642 = a3641 * w[477][l];
@@ -4905,7 +4948,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3645 = w[178][l] * w[346][l];
     const double a3646 = a3644 + a3645;
     w[528][l] = a3646;
-    const double a3647 = w[1][l] * a3646;
+    const double a3647 = u1 * a3646;
     const double a3648 = w[141][l] - a3647;
     w[346][l] = a3648;
     const double a3649 = a3648 * w[0][l];
@@ -4919,13 +4962,13 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[534][l] = exp(w[534][l]);
   }
   LOOP {
-    const double a3654 = w[34][l] + w[534][l];
+    const double a3654 = u54 + w[534][l];
     w[534][l] = a3654;
     const double a3655 = w[463][l] / a3654;
     const double a3656 = w[526][l] + a3655;
     w[526][l] = a3656;
     const double a3657 = 1.0 / w[467][l];
-    const double a3658 = w[34][l] - a3657;
+    const double a3658 = u54 - a3657;
     const double a3659 = a3658 / w[467][l];
     const double a3660 = w[348][l] * a3659;
     const double a3661 = a3657 - a3660;
@@ -4935,7 +4978,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3664 = w[358][l] * w[355][l];
     const double a3665 = a3663 - a3664;
     w[348][l] = a3665;
-    const double a3666 = w[1][l] * a3665;
+    const double a3666 = u1 * a3665;
     const double a3667 = w[142][l] + a3666;
     w[467][l] = a3667;
     const double a3668 = w[355][l] * w[31][l];
@@ -4946,14 +4989,14 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3673 = w[178][l] * w[349][l];
     const double a3674 = a3672 - a3673;
     w[355][l] = a3674;
-    const double a3675 = w[1][l] * a3674;
+    const double a3675 = u1 * a3674;
     const double a3676 = w[143][l] + a3675;
     w[349][l] = a3676;
     const double a3677 = w[329][l] * a3671;
     const double a3678 = w[178][l] * w[350][l];
     const double a3679 = a3677 - a3678;
     w[329][l] = a3679;
-    const double a3680 = w[1][l] * a3679;
+    const double a3680 = u1 * a3679;
     const double a3681 = w[144][l] + a3680;
     w[350][l] = a3681;
     const double a3682 = a3681 * w[455][l];
@@ -4962,7 +5005,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3685 = w[178][l] * w[352][l];
     const double a3686 = a3684 - a3685;
     w[364][l] = a3686;
-    const double a3687 = w[1][l] * a3686;
+    const double a3687 = u1 * a3686;
     const double a3688 = w[146][l] + a3687;
     w[352][l] = a3688;
     const double a3689 = a3688 * w[470][l];
@@ -4970,7 +5013,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3691 = w[178][l] * w[354][l];
     const double a3692 = a3690 - a3691;
     w[392][l] = a3692;
-    const double a3693 = w[1][l] * a3692;
+    const double a3693 = u1 * a3692;
     const double a3694 = w[148][l] + a3693;
     w[354][l] = a3694;
     const double a3695 = a3694 * w[473][l];
@@ -4980,7 +5023,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3699 = w[178][l] * w[353][l];
     const double a3700 = a3698 - a3699;
     w[207][l] = a3700;
-    const double a3701 = w[1][l] * a3700;
+    const double a3701 = u1 * a3700;
     const double a3702 = w[147][l] + a3701;
     w[353][l] = a3702;
     const double a3703 = a3702 * w[24][l];
@@ -4988,7 +5031,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3705 = w[178][l] * w[356][l];
     const double a3706 = a3704 + a3705;
     w[400][l] = a3706;
-    const double a3707 = w[1][l] * a3706;
+    const double a3707 = u1 * a3706;
     const double a3708 = w[150][l] - a3707;
     w[356][l] = a3708;
     const double a3709 = a3708 * w[477][l];
@@ -4997,7 +5040,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3712 = w[178][l] * w[375][l];
     const double a3713 = a3711 + a3712;
     w[388][l] = a3713;
-    const double a3714 = w[1][l] * a3713;
+    const double a3714 = u1 * a3713;
     const double a3715 = w[151][l] - a3714;
     w[178][l] = a3715;
     const double a3716 = a3715 * w[0][l];
@@ -5011,7 +5054,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[538][l] = exp(w[538][l]);
   }
   LOOP {
-    const double a3721 = w[34][l] + w[538][l];
+    const double a3721 = u54 + w[538][l];
     w[538][l] = a3721;
     const double a3722 = w[467][l] / a3721;
     const double a3723 = w[526][l] + a3722;
@@ -5044,8 +5087,9 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3742 = a3741 * w[164][l];
     const double a3743 = a3740 + a3742;
     const double a3744 = a3737 + a3743;
+    w[42][l] = a3744;
     const double a3745 = w[215][l] * w[215][l];
-    const double a3746 = w[30][l] + a3745;
+    const double a3746 = u48 + a3745;
     const double a3747 = w[231][l] * w[231][l];
     const double a3748 = w[247][l] * w[247][l];
     const double a3749 = a3747 + a3748;
@@ -5189,7 +5233,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3887 = w[358][l] * w[360][l];
     const double a3888 = a3886 + a3887;
     w[164][l] = a3888;
-    const double a3889 = w[1][l] * a3888;
+    const double a3889 = u1 * a3888;
     const double a3890 = w[166][l] - a3889;
     w[360][l] = a3890;
     const double a3891 = a3890 * a3890;
@@ -5199,7 +5243,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3895 = w[358][l] * w[362][l];
     const double a3896 = a3894 + a3895;
     w[466][l] = a3896;
-    const double a3897 = w[1][l] * a3896;
+    const double a3897 = u1 * a3896;
     const double a3898 = w[21][l] - a3897;
     w[362][l] = a3898;
     const double a3899 = a3898 * a3898;
@@ -5210,7 +5254,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3904 = w[358][l] * w[363][l];
     const double a3905 = a3903 + a3904;
     w[476][l] = a3905;
-    const double a3906 = w[1][l] * a3905;
+    const double a3906 = u1 * a3905;
     const double a3907 = w[168][l] - a3906;
     w[363][l] = a3907;
     const double a3908 = a3907 * a3907;
@@ -5220,7 +5264,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3912 = w[358][l] * w[365][l];
     const double a3913 = a3911 + a3912;
     w[2][l] = a3913;
-    const double a3914 = w[1][l] * a3913;
+    const double a3914 = u1 * a3913;
     const double a3915 = w[170][l] - a3914;
     w[365][l] = a3915;
     const double a3916 = a3915 * a3915;
@@ -5233,7 +5277,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3923 = w[358][l] * w[361][l];
     const double a3924 = a3922 + a3923;
     w[35][l] = a3924;
-    const double a3925 = w[1][l] * a3924;
+    const double a3925 = u1 * a3924;
     const double a3926 = w[167][l] - a3925;
     w[361][l] = a3926;
     const double a3927 = a3926 * a3926;
@@ -5243,7 +5287,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3931 = w[358][l] * w[366][l];
     const double a3932 = a3930 + a3931;
     w[491][l] = a3932;
-    const double a3933 = w[1][l] * a3932;
+    const double a3933 = u1 * a3932;
     const double a3934 = w[171][l] - a3933;
     w[366][l] = a3934;
     const double a3935 = a3934 * a3934;
@@ -5254,7 +5298,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3940 = w[358][l] * w[367][l];
     const double a3941 = a3939 + a3940;
     w[500][l] = a3941;
-    const double a3942 = w[1][l] * a3941;
+    const double a3942 = u1 * a3941;
     const double a3943 = w[172][l] - a3942;
     w[367][l] = a3943;
     const double a3944 = a3943 * a3943;
@@ -5264,7 +5308,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3948 = w[358][l] * w[369][l];
     const double a3949 = a3947 + a3948;
     w[510][l] = a3949;
-    const double a3950 = w[1][l] * a3949;
+    const double a3950 = u1 * a3949;
     const double a3951 = w[174][l] - a3950;
     w[369][l] = a3951;
     const double a3952 = a3951 * a3951;
@@ -5276,7 +5320,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3958 = w[358][l] * w[368][l];
     const double a3959 = a3957 + a3958;
     w[490][l] = a3959;
-    const double a3960 = w[1][l] * a3959;
+    const double a3960 = u1 * a3959;
     const double a3961 = w[173][l] - a3960;
     w[368][l] = a3961;
     const double a3962 = a3961 * a3961;
@@ -5286,7 +5330,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3966 = w[358][l] * w[371][l];
     const double a3967 = a3965 + a3966;
     w[527][l] = a3967;
-    const double a3968 = w[1][l] * a3967;
+    const double a3968 = u1 * a3967;
     const double a3969 = w[176][l] - a3968;
     w[371][l] = a3969;
     const double a3970 = a3969 * a3969;
@@ -5297,7 +5341,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3975 = w[358][l] * w[9][l];
     const double a3976 = a3974 + a3975;
     w[536][l] = a3976;
-    const double a3977 = w[1][l] * a3976;
+    const double a3977 = u1 * a3976;
     const double a3978 = w[177][l] - a3977;
     w[1][l] = a3978;
     const double a3979 = a3978 * a3978;
@@ -5305,34 +5349,39 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a3981 = a3956 + a3980;
     const double a3982 = a3921 + a3981;
     const double a3983 = a3870 + a3982;
-    const double a3984 = sqrt(a3983);
-    const double a3985 = a3984 + w[165][l];
+    w[526][l] = a3983;
+  }
+  LOOP {
+    w[526][l] = sqrt(w[526][l]);
+  }
+  LOOP {
+    const double a3985 = w[526][l] + w[165][l];
     const double a3986 = w[160][l] * a3985;
     w[160][l] = a3986;
-    const double a3987 = a3986 * a3738;
-    const double a3988 = a3738 + a3987;
+    const double a3987 = a3986 * w[155][l];
+    const double a3988 = w[155][l] + a3987;
     const double a3989 = a3988 * w[175][l];
-    const double a3990 = a3744 + a3989;
+    const double a3990 = w[42][l] + a3989;
     const double a3991 = w[10][l] * a3990;
     w[42][l] = a3991;
-    const double a3992 = a3898 / w[472][l];
-    const double a3993 = a3890 + a3992;
-    const double a3994 = a3907 / w[19][l];
-    const double a3995 = a3915 / w[480][l];
+    const double a3992 = w[362][l] / w[472][l];
+    const double a3993 = w[360][l] + a3992;
+    const double a3994 = w[363][l] / w[19][l];
+    const double a3995 = w[365][l] / w[480][l];
     const double a3996 = a3994 + a3995;
     const double a3997 = a3993 + a3996;
-    const double a3998 = a3926 / w[488][l];
-    const double a3999 = a3934 / w[498][l];
+    const double a3998 = w[361][l] / w[488][l];
+    const double a3999 = w[366][l] / w[498][l];
     const double a4000 = a3998 + a3999;
-    const double a4001 = a3943 / w[507][l];
-    const double a4002 = a3951 / w[517][l];
+    const double a4001 = w[367][l] / w[507][l];
+    const double a4002 = w[369][l] / w[517][l];
     const double a4003 = a4001 + a4002;
     const double a4004 = a4000 + a4003;
     const double a4005 = a3997 + a4004;
-    const double a4006 = a3961 / w[524][l];
-    const double a4007 = a3969 / w[534][l];
+    const double a4006 = w[368][l] / w[524][l];
+    const double a4007 = w[371][l] / w[534][l];
     const double a4008 = a4006 + a4007;
-    const double a4009 = a3978 / w[538][l];
+    const double a4009 = w[1][l] / w[538][l];
     const double a4010 = a4008 + a4009;
     const double a4011 = a4005 + a4010;
     const double a4012 = a4011 * w[12][l];
@@ -5380,7 +5429,7 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     w[42][l] = a4044;
     const double a4045 = a4042 + a4044;
     w[526][l] = a4045;
-    const double a4046 = w[185][l] * w[22][l];
+    const double a4046 = w[185][l] * u3026;
     w[185][l] = a4046;
   }
   LOOP {
@@ -5392,10 +5441,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4050 = w[526][l] - a4049;
     const double a4051 = a4050 / w[156][l];
     const double a4052 = w[184][l] + a4051;
-    const double a4053 = w[3][l] * a4052;
+    const double a4053 = u3 * a4052;
     const double a4054 = w[6][l] + a4053;
     const double a4055 = w[216][l] + w[376][l];
-    const double a4056 = w[202][l] * a4055;
+    const double a4056 = u2918 * a4055;
     const double a4057 = a4054 + a4056;
     o[3 * ldo + l] = a4057;
     const double a4059 = w[42][l] * w[191][l];
@@ -5416,48 +5465,54 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4068 = w[42][l] - a4067;
     const double a4069 = a4068 / w[180][l];
     const double a4070 = w[60][l] + a4069;
-    const double a4071 = w[3][l] * a4070;
+    const double a4071 = u3 * a4070;
     const double a4072 = w[8][l] + a4071;
     const double a4073 = w[43][l] + w[399][l];
-    const double a4074 = w[202][l] * a4073;
+    const double a4074 = u2918 * a4073;
     const double a4075 = a4072 + a4074;
     o[4 * ldo + l] = a4075;
     const double a4077 = w[23][l] + w[390][l];
-    const double a4078 = w[3][l] * a4077;
+    const double a4078 = u3 * a4077;
     const double a4079 = w[15][l] + a4078;
     const double a4080 = w[204][l] + w[203][l];
-    const double a4081 = w[202][l] * a4080;
+    const double a4081 = u2918 * a4080;
     const double a4082 = a4079 + a4081;
     o[5 * ldo + l] = a4082;
     const double a4084 = w[13][l] * w[155][l];
+    w[15][l] = a4084;
     const double a4085 = w[155][l] * w[155][l];
-    const double a4086 = w[30][l] + a4085;
+    const double a4086 = u48 + a4085;
     const double a4087 = w[131][l] * w[131][l];
     const double a4088 = a4086 + a4087;
-    const double a4089 = sqrt(a4088);
-    const double a4090 = a4089 * w[44][l];
+    w[30][l] = a4088;
+  }
+  LOOP {
+    w[30][l] = sqrt(w[30][l]);
+  }
+  LOOP {
+    const double a4090 = w[30][l] * w[44][l];
     const double a4091 = w[13][l] * a4090;
     const double a4092 = a4091 * w[46][l];
-    const double a4093 = a4084 - a4092;
+    const double a4093 = w[15][l] - a4092;
     const double a4094 = w[29][l] + a4093;
-    const double a4095 = w[3][l] * a4094;
+    const double a4095 = u3 * a4094;
     const double a4096 = w[11][l] + a4095;
     const double a4097 = w[374][l] + w[4][l];
-    const double a4098 = w[202][l] * a4097;
+    const double a4098 = u2918 * a4097;
     const double a4099 = a4096 + a4098;
     o[6 * ldo + l] = a4099;
     const double a4101 = w[13][l] * w[131][l];
     const double a4102 = a4091 * w[360][l];
     const double a4103 = a4101 + a4102;
     const double a4104 = w[359][l] + a4103;
-    const double a4105 = w[3][l] * a4104;
+    const double a4105 = u3 * a4104;
     const double a4106 = w[166][l] - a4105;
     const double a4107 = w[469][l] + w[164][l];
-    const double a4108 = w[202][l] * a4107;
+    const double a4108 = u2918 * a4107;
     const double a4109 = a4106 - a4108;
     o[7 * ldo + l] = a4109;
     const double a4111 = 1.0 / w[19][l];
-    const double a4112 = w[34][l] - a4111;
+    const double a4112 = u54 - a4111;
     const double a4113 = a4112 / w[19][l];
     const double a4114 = w[372][l] * a4113;
     const double a4115 = a4111 - a4114;
@@ -5466,24 +5521,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4118 = a4091 * w[389][l];
     const double a4119 = a4117 - a4118;
     const double a4120 = w[64][l] + a4119;
-    const double a4121 = w[3][l] * a4120;
+    const double a4121 = u3 * a4120;
     const double a4122 = w[61][l] + a4121;
     const double a4123 = w[196][l] + w[398][l];
-    const double a4124 = w[202][l] * a4123;
+    const double a4124 = u2918 * a4123;
     const double a4125 = a4122 + a4124;
     o[8 * ldo + l] = a4125;
     const double a4127 = a4116 * w[131][l];
     const double a4128 = a4091 * w[363][l];
     const double a4129 = a4127 + a4128;
     const double a4130 = w[212][l] + a4129;
-    const double a4131 = w[3][l] * a4130;
+    const double a4131 = u3 * a4130;
     const double a4132 = w[168][l] - a4131;
     const double a4133 = w[395][l] + w[476][l];
-    const double a4134 = w[202][l] * a4133;
+    const double a4134 = u2918 * a4133;
     const double a4135 = a4132 - a4134;
     o[9 * ldo + l] = a4135;
     const double a4137 = 1.0 / w[480][l];
-    const double a4138 = w[34][l] - a4137;
+    const double a4138 = u54 - a4137;
     const double a4139 = a4138 / w[480][l];
     const double a4140 = w[14][l] * a4139;
     const double a4141 = a4137 - a4140;
@@ -5492,24 +5547,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4144 = a4091 * w[409][l];
     const double a4145 = a4143 - a4144;
     const double a4146 = w[75][l] + a4145;
-    const double a4147 = w[3][l] * a4146;
+    const double a4147 = u3 * a4146;
     const double a4148 = w[72][l] + a4147;
     const double a4149 = w[234][l] + w[405][l];
-    const double a4150 = w[202][l] * a4149;
+    const double a4150 = u2918 * a4149;
     const double a4151 = a4148 + a4150;
     o[10 * ldo + l] = a4151;
     const double a4153 = a4142 * w[131][l];
     const double a4154 = a4091 * w[365][l];
     const double a4155 = a4153 + a4154;
     const double a4156 = w[228][l] + a4155;
-    const double a4157 = w[3][l] * a4156;
+    const double a4157 = u3 * a4156;
     const double a4158 = w[170][l] - a4157;
     const double a4159 = w[402][l] + w[2][l];
-    const double a4160 = w[202][l] * a4159;
+    const double a4160 = u2918 * a4159;
     const double a4161 = a4158 - a4160;
     o[11 * ldo + l] = a4161;
     const double a4163 = 1.0 / w[488][l];
-    const double a4164 = w[34][l] - a4163;
+    const double a4164 = u54 - a4163;
     const double a4165 = a4164 / w[488][l];
     const double a4166 = w[484][l] * a4165;
     const double a4167 = a4163 - a4166;
@@ -5518,24 +5573,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4170 = a4091 * w[417][l];
     const double a4171 = a4169 - a4170;
     const double a4172 = w[84][l] + a4171;
-    const double a4173 = w[3][l] * a4172;
+    const double a4173 = u3 * a4172;
     const double a4174 = w[71][l] + a4173;
     const double a4175 = w[250][l] + w[413][l];
-    const double a4176 = w[202][l] * a4175;
+    const double a4176 = u2918 * a4175;
     const double a4177 = a4174 + a4176;
     o[12 * ldo + l] = a4177;
     const double a4179 = a4168 * w[131][l];
     const double a4180 = a4091 * w[361][l];
     const double a4181 = a4179 + a4180;
     const double a4182 = w[227][l] + a4181;
-    const double a4183 = w[3][l] * a4182;
+    const double a4183 = u3 * a4182;
     const double a4184 = w[167][l] - a4183;
     const double a4185 = w[401][l] + w[35][l];
-    const double a4186 = w[202][l] * a4185;
+    const double a4186 = u2918 * a4185;
     const double a4187 = a4184 - a4186;
     o[13 * ldo + l] = a4187;
     const double a4189 = 1.0 / w[498][l];
-    const double a4190 = w[34][l] - a4189;
+    const double a4190 = u54 - a4189;
     const double a4191 = a4190 / w[498][l];
     const double a4192 = w[494][l] * a4191;
     const double a4193 = a4189 - a4192;
@@ -5544,24 +5599,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4196 = a4091 * w[427][l];
     const double a4197 = a4195 - a4196;
     const double a4198 = w[95][l] + a4197;
-    const double a4199 = w[3][l] * a4198;
+    const double a4199 = u3 * a4198;
     const double a4200 = w[92][l] + a4199;
     const double a4201 = w[268][l] + w[423][l];
-    const double a4202 = w[202][l] * a4201;
+    const double a4202 = u2918 * a4201;
     const double a4203 = a4200 + a4202;
     o[14 * ldo + l] = a4203;
     const double a4205 = a4194 * w[131][l];
     const double a4206 = a4091 * w[366][l];
     const double a4207 = a4205 + a4206;
     const double a4208 = w[262][l] + a4207;
-    const double a4209 = w[3][l] * a4208;
+    const double a4209 = u3 * a4208;
     const double a4210 = w[171][l] - a4209;
     const double a4211 = w[420][l] + w[491][l];
-    const double a4212 = w[202][l] * a4211;
+    const double a4212 = u2918 * a4211;
     const double a4213 = a4210 - a4212;
     o[15 * ldo + l] = a4213;
     const double a4215 = 1.0 / w[507][l];
-    const double a4216 = w[34][l] - a4215;
+    const double a4216 = u54 - a4215;
     const double a4217 = a4216 / w[507][l];
     const double a4218 = w[503][l] * a4217;
     const double a4219 = a4215 - a4218;
@@ -5570,24 +5625,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4222 = a4091 * w[436][l];
     const double a4223 = a4221 - a4222;
     const double a4224 = w[105][l] + a4223;
-    const double a4225 = w[3][l] * a4224;
+    const double a4225 = u3 * a4224;
     const double a4226 = w[102][l] + a4225;
     const double a4227 = w[285][l] + w[432][l];
-    const double a4228 = w[202][l] * a4227;
+    const double a4228 = u2918 * a4227;
     const double a4229 = a4226 + a4228;
     o[16 * ldo + l] = a4229;
     const double a4231 = a4220 * w[131][l];
     const double a4232 = a4091 * w[367][l];
     const double a4233 = a4231 + a4232;
     const double a4234 = w[279][l] + a4233;
-    const double a4235 = w[3][l] * a4234;
+    const double a4235 = u3 * a4234;
     const double a4236 = w[172][l] - a4235;
     const double a4237 = w[429][l] + w[500][l];
-    const double a4238 = w[202][l] * a4237;
+    const double a4238 = u2918 * a4237;
     const double a4239 = a4236 - a4238;
     o[17 * ldo + l] = a4239;
     const double a4241 = 1.0 / w[517][l];
-    const double a4242 = w[34][l] - a4241;
+    const double a4242 = u54 - a4241;
     const double a4243 = a4242 / w[517][l];
     const double a4244 = w[513][l] * a4243;
     const double a4245 = a4241 - a4244;
@@ -5596,24 +5651,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4248 = a4091 * w[446][l];
     const double a4249 = a4247 - a4248;
     const double a4250 = w[116][l] + a4249;
-    const double a4251 = w[3][l] * a4250;
+    const double a4251 = u3 * a4250;
     const double a4252 = w[113][l] + a4251;
     const double a4253 = w[303][l] + w[442][l];
-    const double a4254 = w[202][l] * a4253;
+    const double a4254 = u2918 * a4253;
     const double a4255 = a4252 + a4254;
     o[18 * ldo + l] = a4255;
     const double a4257 = a4246 * w[131][l];
     const double a4258 = a4091 * w[369][l];
     const double a4259 = a4257 + a4258;
     const double a4260 = w[297][l] + a4259;
-    const double a4261 = w[3][l] * a4260;
+    const double a4261 = u3 * a4260;
     const double a4262 = w[174][l] - a4261;
     const double a4263 = w[439][l] + w[510][l];
-    const double a4264 = w[202][l] * a4263;
+    const double a4264 = u2918 * a4263;
     const double a4265 = a4262 - a4264;
     o[19 * ldo + l] = a4265;
     const double a4267 = 1.0 / w[524][l];
-    const double a4268 = w[34][l] - a4267;
+    const double a4268 = u54 - a4267;
     const double a4269 = a4268 / w[524][l];
     const double a4270 = w[520][l] * a4269;
     const double a4271 = a4267 - a4270;
@@ -5622,24 +5677,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4274 = a4091 * w[453][l];
     const double a4275 = a4273 - a4274;
     const double a4276 = w[124][l] + a4275;
-    const double a4277 = w[3][l] * a4276;
+    const double a4277 = u3 * a4276;
     const double a4278 = w[91][l] + a4277;
     const double a4279 = w[318][l] + w[449][l];
-    const double a4280 = w[202][l] * a4279;
+    const double a4280 = u2918 * a4279;
     const double a4281 = a4278 + a4280;
     o[20 * ldo + l] = a4281;
     const double a4283 = a4272 * w[131][l];
     const double a4284 = a4091 * w[368][l];
     const double a4285 = a4283 + a4284;
     const double a4286 = w[261][l] + a4285;
-    const double a4287 = w[3][l] * a4286;
+    const double a4287 = u3 * a4286;
     const double a4288 = w[173][l] - a4287;
     const double a4289 = w[419][l] + w[490][l];
-    const double a4290 = w[202][l] * a4289;
+    const double a4290 = u2918 * a4289;
     const double a4291 = a4288 - a4290;
     o[21 * ldo + l] = a4291;
     const double a4293 = 1.0 / w[534][l];
-    const double a4294 = w[34][l] - a4293;
+    const double a4294 = u54 - a4293;
     const double a4295 = a4294 / w[534][l];
     const double a4296 = w[530][l] * a4295;
     const double a4297 = a4293 - a4296;
@@ -5648,24 +5703,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4300 = a4091 * w[463][l];
     const double a4301 = a4299 - a4300;
     const double a4302 = w[135][l] + a4301;
-    const double a4303 = w[3][l] * a4302;
+    const double a4303 = u3 * a4302;
     const double a4304 = w[132][l] + a4303;
     const double a4305 = w[336][l] + w[459][l];
-    const double a4306 = w[202][l] * a4305;
+    const double a4306 = u2918 * a4305;
     const double a4307 = a4304 + a4306;
     o[22 * ldo + l] = a4307;
     const double a4309 = a4298 * w[131][l];
     const double a4310 = a4091 * w[371][l];
     const double a4311 = a4309 + a4310;
     const double a4312 = w[330][l] + a4311;
-    const double a4313 = w[3][l] * a4312;
+    const double a4313 = u3 * a4312;
     const double a4314 = w[176][l] - a4313;
     const double a4315 = w[456][l] + w[527][l];
-    const double a4316 = w[202][l] * a4315;
+    const double a4316 = u2918 * a4315;
     const double a4317 = a4314 - a4316;
     o[23 * ldo + l] = a4317;
     const double a4319 = 1.0 / w[538][l];
-    const double a4320 = w[34][l] - a4319;
+    const double a4320 = u54 - a4319;
     const double a4321 = a4320 / w[538][l];
     const double a4322 = w[31][l] * a4321;
     const double a4323 = a4319 - a4322;
@@ -5674,24 +5729,24 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4326 = a4091 * w[467][l];
     const double a4327 = a4325 - a4326;
     const double a4328 = w[145][l] + a4327;
-    const double a4329 = w[3][l] * a4328;
+    const double a4329 = u3 * a4328;
     const double a4330 = w[142][l] + a4329;
     const double a4331 = w[351][l] + w[348][l];
-    const double a4332 = w[202][l] * a4331;
+    const double a4332 = u2918 * a4331;
     const double a4333 = a4330 + a4332;
     o[24 * ldo + l] = a4333;
     const double a4335 = a4324 * w[131][l];
     const double a4336 = a4091 * w[1][l];
     const double a4337 = a4335 + a4336;
     const double a4338 = w[347][l] + a4337;
-    const double a4339 = w[3][l] * a4338;
+    const double a4339 = u3 * a4338;
     const double a4340 = w[177][l] - a4339;
     const double a4341 = w[465][l] + w[536][l];
-    const double a4342 = w[202][l] * a4341;
+    const double a4342 = u2918 * a4341;
     const double a4343 = a4340 - a4342;
     o[25 * ldo + l] = a4343;
     const double a4345 = 1.0 / w[472][l];
-    const double a4346 = w[34][l] - a4345;
+    const double a4346 = u54 - a4345;
     const double a4347 = a4346 / w[472][l];
     const double a4348 = w[195][l] * a4347;
     const double a4349 = a4345 - a4348;
@@ -5700,20 +5755,20 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4352 = a4091 * w[393][l];
     const double a4353 = a4351 - a4352;
     const double a4354 = w[50][l] + a4353;
-    const double a4355 = w[3][l] * a4354;
+    const double a4355 = u3 * a4354;
     const double a4356 = w[47][l] + a4355;
     const double a4357 = w[187][l] + w[357][l];
-    const double a4358 = w[202][l] * a4357;
+    const double a4358 = u2918 * a4357;
     const double a4359 = a4356 + a4358;
     o[26 * ldo + l] = a4359;
     const double a4361 = a4350 * w[131][l];
     const double a4362 = a4091 * w[362][l];
     const double a4363 = a4361 + a4362;
     const double a4364 = w[39][l] + a4363;
-    const double a4365 = w[3][l] * a4364;
+    const double a4365 = u3 * a4364;
     const double a4366 = w[21][l] - a4365;
     const double a4367 = w[377][l] + w[466][l];
-    const double a4368 = w[202][l] * a4367;
+    const double a4368 = u2918 * a4367;
     const double a4369 = a4366 - a4368;
     o[27 * ldo + l] = a4369;
     const double a4371 = w[389][l] * w[155][l];
@@ -5725,10 +5780,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4377 = a4376 * w[215][l];
     const double a4378 = a4375 - a4377;
     const double a4379 = w[194][l] + a4378;
-    const double a4380 = w[3][l] * a4379;
+    const double a4380 = u3 * a4379;
     const double a4381 = w[62][l] + a4380;
     const double a4382 = w[68][l] + w[223][l];
-    const double a4383 = w[202][l] * a4382;
+    const double a4383 = u2918 * a4382;
     const double a4384 = a4381 + a4383;
     o[28 * ldo + l] = a4384;
     const double a4386 = w[409][l] * w[155][l];
@@ -5739,10 +5794,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4391 = a4376 * w[231][l];
     const double a4392 = a4390 - a4391;
     const double a4393 = w[230][l] + a4392;
-    const double a4394 = w[3][l] * a4393;
+    const double a4394 = u3 * a4393;
     const double a4395 = w[73][l] + a4394;
     const double a4396 = w[79][l] + w[241][l];
-    const double a4397 = w[202][l] * a4396;
+    const double a4397 = u2918 * a4396;
     const double a4398 = a4395 + a4397;
     o[29 * ldo + l] = a4398;
     const double a4400 = w[417][l] * w[155][l];
@@ -5753,10 +5808,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4405 = a4376 * w[247][l];
     const double a4406 = a4404 - a4405;
     const double a4407 = w[246][l] + a4406;
-    const double a4408 = w[3][l] * a4407;
+    const double a4408 = u3 * a4407;
     const double a4409 = w[82][l] + a4408;
     const double a4410 = w[88][l] + w[257][l];
-    const double a4411 = w[202][l] * a4410;
+    const double a4411 = u2918 * a4410;
     const double a4412 = a4409 + a4411;
     o[30 * ldo + l] = a4412;
     const double a4414 = w[427][l] * w[155][l];
@@ -5767,10 +5822,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4419 = a4376 * w[265][l];
     const double a4420 = a4418 - a4419;
     const double a4421 = w[264][l] + a4420;
-    const double a4422 = w[3][l] * a4421;
+    const double a4422 = u3 * a4421;
     const double a4423 = w[93][l] + a4422;
     const double a4424 = w[99][l] + w[275][l];
-    const double a4425 = w[202][l] * a4424;
+    const double a4425 = u2918 * a4424;
     const double a4426 = a4423 + a4425;
     o[31 * ldo + l] = a4426;
     const double a4428 = w[436][l] * w[155][l];
@@ -5781,10 +5836,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4433 = a4376 * w[282][l];
     const double a4434 = a4432 - a4433;
     const double a4435 = w[281][l] + a4434;
-    const double a4436 = w[3][l] * a4435;
+    const double a4436 = u3 * a4435;
     const double a4437 = w[103][l] + a4436;
     const double a4438 = w[109][l] + w[292][l];
-    const double a4439 = w[202][l] * a4438;
+    const double a4439 = u2918 * a4438;
     const double a4440 = a4437 + a4439;
     o[32 * ldo + l] = a4440;
     const double a4442 = w[446][l] * w[155][l];
@@ -5795,10 +5850,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4447 = a4376 * w[300][l];
     const double a4448 = a4446 - a4447;
     const double a4449 = w[299][l] + a4448;
-    const double a4450 = w[3][l] * a4449;
+    const double a4450 = u3 * a4449;
     const double a4451 = w[114][l] + a4450;
     const double a4452 = w[120][l] + w[310][l];
-    const double a4453 = w[202][l] * a4452;
+    const double a4453 = u2918 * a4452;
     const double a4454 = a4451 + a4453;
     o[33 * ldo + l] = a4454;
     const double a4456 = w[453][l] * w[155][l];
@@ -5809,10 +5864,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4461 = a4376 * w[315][l];
     const double a4462 = a4460 - a4461;
     const double a4463 = w[314][l] + a4462;
-    const double a4464 = w[3][l] * a4463;
+    const double a4464 = u3 * a4463;
     const double a4465 = w[112][l] + a4464;
     const double a4466 = w[128][l] + w[325][l];
-    const double a4467 = w[202][l] * a4466;
+    const double a4467 = u2918 * a4466;
     const double a4468 = a4465 + a4467;
     o[34 * ldo + l] = a4468;
     const double a4470 = w[463][l] * w[155][l];
@@ -5823,10 +5878,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4475 = a4376 * w[333][l];
     const double a4476 = a4474 - a4475;
     const double a4477 = w[332][l] + a4476;
-    const double a4478 = w[3][l] * a4477;
+    const double a4478 = u3 * a4477;
     const double a4479 = w[133][l] + a4478;
     const double a4480 = w[139][l] + w[343][l];
-    const double a4481 = w[202][l] * a4480;
+    const double a4481 = u2918 * a4480;
     const double a4482 = a4479 + a4481;
     o[35 * ldo + l] = a4482;
     const double a4484 = w[467][l] * w[155][l];
@@ -5837,10 +5892,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4489 = a4376 * w[349][l];
     const double a4490 = a4488 - a4489;
     const double a4491 = w[28][l] + a4490;
-    const double a4492 = w[3][l] * a4491;
+    const double a4492 = u3 * a4491;
     const double a4493 = w[143][l] + a4492;
     const double a4494 = w[149][l] + w[355][l];
-    const double a4495 = w[202][l] * a4494;
+    const double a4495 = u2918 * a4494;
     const double a4496 = a4493 + a4495;
     o[36 * ldo + l] = a4496;
     const double a4498 = w[393][l] * w[155][l];
@@ -5851,10 +5906,10 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4503 = a4376 * w[17][l];
     const double a4504 = a4502 - a4503;
     const double a4505 = w[38][l] + a4504;
-    const double a4506 = w[3][l] * a4505;
+    const double a4506 = u3 * a4505;
     const double a4507 = w[48][l] + a4506;
     const double a4508 = w[36][l] + w[209][l];
-    const double a4509 = w[202][l] * a4508;
+    const double a4509 = u2918 * a4508;
     const double a4510 = a4507 + a4509;
     o[37 * ldo + l] = a4510;
     const double a4512 = w[5][l] * w[455][l];
@@ -5862,100 +5917,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4514 = a4376 * w[213][l];
     const double a4515 = a4513 - a4514;
     const double a4516 = w[200][l] + a4515;
-    const double a4517 = w[3][l] * a4516;
+    const double a4517 = u3 * a4516;
     const double a4518 = w[63][l] + a4517;
     const double a4519 = w[385][l] + w[33][l];
-    const double a4520 = w[202][l] * a4519;
+    const double a4520 = u2918 * a4519;
     const double a4521 = a4518 + a4520;
     o[38 * ldo + l] = a4521;
     const double a4523 = a4512 * a4389;
     const double a4524 = a4376 * w[233][l];
     const double a4525 = a4523 - a4524;
     const double a4526 = w[232][l] + a4525;
-    const double a4527 = w[3][l] * a4526;
+    const double a4527 = u3 * a4526;
     const double a4528 = w[74][l] + a4527;
     const double a4529 = w[404][l] + w[386][l];
-    const double a4530 = w[202][l] * a4529;
+    const double a4530 = u2918 * a4529;
     const double a4531 = a4528 + a4530;
     o[39 * ldo + l] = a4531;
     const double a4533 = a4512 * a4403;
     const double a4534 = a4376 * w[249][l];
     const double a4535 = a4533 - a4534;
     const double a4536 = w[248][l] + a4535;
-    const double a4537 = w[3][l] * a4536;
+    const double a4537 = u3 * a4536;
     const double a4538 = w[83][l] + a4537;
     const double a4539 = w[412][l] + w[483][l];
-    const double a4540 = w[202][l] * a4539;
+    const double a4540 = u2918 * a4539;
     const double a4541 = a4538 + a4540;
     o[40 * ldo + l] = a4541;
     const double a4543 = a4512 * a4417;
     const double a4544 = a4376 * w[267][l];
     const double a4545 = a4543 - a4544;
     const double a4546 = w[266][l] + a4545;
-    const double a4547 = w[3][l] * a4546;
+    const double a4547 = u3 * a4546;
     const double a4548 = w[94][l] + a4547;
     const double a4549 = w[422][l] + w[493][l];
-    const double a4550 = w[202][l] * a4549;
+    const double a4550 = u2918 * a4549;
     const double a4551 = a4548 + a4550;
     o[41 * ldo + l] = a4551;
     const double a4553 = a4512 * a4431;
     const double a4554 = a4376 * w[284][l];
     const double a4555 = a4553 - a4554;
     const double a4556 = w[283][l] + a4555;
-    const double a4557 = w[3][l] * a4556;
+    const double a4557 = u3 * a4556;
     const double a4558 = w[104][l] + a4557;
     const double a4559 = w[431][l] + w[502][l];
-    const double a4560 = w[202][l] * a4559;
+    const double a4560 = u2918 * a4559;
     const double a4561 = a4558 + a4560;
     o[42 * ldo + l] = a4561;
     const double a4563 = a4512 * a4445;
     const double a4564 = a4376 * w[302][l];
     const double a4565 = a4563 - a4564;
     const double a4566 = w[301][l] + a4565;
-    const double a4567 = w[3][l] * a4566;
+    const double a4567 = u3 * a4566;
     const double a4568 = w[115][l] + a4567;
     const double a4569 = w[441][l] + w[512][l];
-    const double a4570 = w[202][l] * a4569;
+    const double a4570 = u2918 * a4569;
     const double a4571 = a4568 + a4570;
     o[43 * ldo + l] = a4571;
     const double a4573 = a4512 * a4459;
     const double a4574 = a4376 * w[317][l];
     const double a4575 = a4573 - a4574;
     const double a4576 = w[316][l] + a4575;
-    const double a4577 = w[3][l] * a4576;
+    const double a4577 = u3 * a4576;
     const double a4578 = w[123][l] + a4577;
     const double a4579 = w[448][l] + w[519][l];
-    const double a4580 = w[202][l] * a4579;
+    const double a4580 = u2918 * a4579;
     const double a4581 = a4578 + a4580;
     o[44 * ldo + l] = a4581;
     const double a4583 = a4512 * a4473;
     const double a4584 = a4376 * w[335][l];
     const double a4585 = a4583 - a4584;
     const double a4586 = w[334][l] + a4585;
-    const double a4587 = w[3][l] * a4586;
+    const double a4587 = u3 * a4586;
     const double a4588 = w[134][l] + a4587;
     const double a4589 = w[458][l] + w[529][l];
-    const double a4590 = w[202][l] * a4589;
+    const double a4590 = u2918 * a4589;
     const double a4591 = a4588 + a4590;
     o[45 * ldo + l] = a4591;
     const double a4593 = a4512 * a4487;
     const double a4594 = a4376 * w[350][l];
     const double a4595 = a4593 - a4594;
     const double a4596 = w[20][l] + a4595;
-    const double a4597 = w[3][l] * a4596;
+    const double a4597 = u3 * a4596;
     const double a4598 = w[144][l] + a4597;
     const double a4599 = w[379][l] + w[329][l];
-    const double a4600 = w[202][l] * a4599;
+    const double a4600 = u2918 * a4599;
     const double a4601 = a4598 + a4600;
     o[46 * ldo + l] = a4601;
     const double a4603 = a4512 * a4501;
     const double a4604 = a4376 * w[59][l];
     const double a4605 = a4603 - a4604;
     const double a4606 = w[58][l] + a4605;
-    const double a4607 = w[3][l] * a4606;
+    const double a4607 = u3 * a4606;
     const double a4608 = w[49][l] + a4607;
     const double a4609 = w[380][l] + w[199][l];
-    const double a4610 = w[202][l] * a4609;
+    const double a4610 = u2918 * a4609;
     const double a4611 = a4608 + a4610;
     o[47 * ldo + l] = a4611;
     const double a4613 = w[5][l] * w[470][l];
@@ -5963,100 +6018,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4615 = a4376 * w[201][l];
     const double a4616 = a4614 - a4615;
     const double a4617 = w[198][l] + a4616;
-    const double a4618 = w[3][l] * a4617;
+    const double a4618 = u3 * a4617;
     const double a4619 = w[65][l] + a4618;
     const double a4620 = w[154][l] + w[37][l];
-    const double a4621 = w[202][l] * a4620;
+    const double a4621 = u2918 * a4620;
     const double a4622 = a4619 + a4621;
     o[48 * ldo + l] = a4622;
     const double a4624 = a4613 * a4389;
     const double a4625 = a4376 * w[236][l];
     const double a4626 = a4624 - a4625;
     const double a4627 = w[235][l] + a4626;
-    const double a4628 = w[3][l] * a4627;
+    const double a4628 = u3 * a4627;
     const double a4629 = w[76][l] + a4628;
     const double a4630 = w[406][l] + w[40][l];
-    const double a4631 = w[202][l] * a4630;
+    const double a4631 = u2918 * a4630;
     const double a4632 = a4629 + a4631;
     o[49 * ldo + l] = a4632;
     const double a4634 = a4613 * a4403;
     const double a4635 = a4376 * w[252][l];
     const double a4636 = a4634 - a4635;
     const double a4637 = w[251][l] + a4636;
-    const double a4638 = w[3][l] * a4637;
+    const double a4638 = u3 * a4637;
     const double a4639 = w[85][l] + a4638;
     const double a4640 = w[414][l] + w[485][l];
-    const double a4641 = w[202][l] * a4640;
+    const double a4641 = u2918 * a4640;
     const double a4642 = a4639 + a4641;
     o[50 * ldo + l] = a4642;
     const double a4644 = a4613 * a4417;
     const double a4645 = a4376 * w[270][l];
     const double a4646 = a4644 - a4645;
     const double a4647 = w[269][l] + a4646;
-    const double a4648 = w[3][l] * a4647;
+    const double a4648 = u3 * a4647;
     const double a4649 = w[96][l] + a4648;
     const double a4650 = w[424][l] + w[495][l];
-    const double a4651 = w[202][l] * a4650;
+    const double a4651 = u2918 * a4650;
     const double a4652 = a4649 + a4651;
     o[51 * ldo + l] = a4652;
     const double a4654 = a4613 * a4431;
     const double a4655 = a4376 * w[287][l];
     const double a4656 = a4654 - a4655;
     const double a4657 = w[286][l] + a4656;
-    const double a4658 = w[3][l] * a4657;
+    const double a4658 = u3 * a4657;
     const double a4659 = w[106][l] + a4658;
     const double a4660 = w[433][l] + w[504][l];
-    const double a4661 = w[202][l] * a4660;
+    const double a4661 = u2918 * a4660;
     const double a4662 = a4659 + a4661;
     o[52 * ldo + l] = a4662;
     const double a4664 = a4613 * a4445;
     const double a4665 = a4376 * w[305][l];
     const double a4666 = a4664 - a4665;
     const double a4667 = w[304][l] + a4666;
-    const double a4668 = w[3][l] * a4667;
+    const double a4668 = u3 * a4667;
     const double a4669 = w[117][l] + a4668;
     const double a4670 = w[443][l] + w[514][l];
-    const double a4671 = w[202][l] * a4670;
+    const double a4671 = u2918 * a4670;
     const double a4672 = a4669 + a4671;
     o[53 * ldo + l] = a4672;
     const double a4674 = a4613 * a4459;
     const double a4675 = a4376 * w[320][l];
     const double a4676 = a4674 - a4675;
     const double a4677 = w[319][l] + a4676;
-    const double a4678 = w[3][l] * a4677;
+    const double a4678 = u3 * a4677;
     const double a4679 = w[125][l] + a4678;
     const double a4680 = w[450][l] + w[521][l];
-    const double a4681 = w[202][l] * a4680;
+    const double a4681 = u2918 * a4680;
     const double a4682 = a4679 + a4681;
     o[54 * ldo + l] = a4682;
     const double a4684 = a4613 * a4473;
     const double a4685 = a4376 * w[338][l];
     const double a4686 = a4684 - a4685;
     const double a4687 = w[337][l] + a4686;
-    const double a4688 = w[3][l] * a4687;
+    const double a4688 = u3 * a4687;
     const double a4689 = w[136][l] + a4688;
     const double a4690 = w[460][l] + w[531][l];
-    const double a4691 = w[202][l] * a4690;
+    const double a4691 = u2918 * a4690;
     const double a4692 = a4689 + a4691;
     o[55 * ldo + l] = a4692;
     const double a4694 = a4613 * a4487;
     const double a4695 = a4376 * w[352][l];
     const double a4696 = a4694 - a4695;
     const double a4697 = w[188][l] + a4696;
-    const double a4698 = w[3][l] * a4697;
+    const double a4698 = u3 * a4697;
     const double a4699 = w[146][l] + a4698;
     const double a4700 = w[381][l] + w[364][l];
-    const double a4701 = w[202][l] * a4700;
+    const double a4701 = u2918 * a4700;
     const double a4702 = a4699 + a4701;
     o[56 * ldo + l] = a4702;
     const double a4704 = a4613 * a4501;
     const double a4705 = a4376 * w[190][l];
     const double a4706 = a4704 - a4705;
     const double a4707 = w[189][l] + a4706;
-    const double a4708 = w[3][l] * a4707;
+    const double a4708 = u3 * a4707;
     const double a4709 = w[51][l] + a4708;
     const double a4710 = w[382][l] + w[468][l];
-    const double a4711 = w[202][l] * a4710;
+    const double a4711 = u2918 * a4710;
     const double a4712 = a4709 + a4711;
     o[57 * ldo + l] = a4712;
     const double a4714 = w[5][l] * w[473][l];
@@ -6064,100 +6119,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4716 = a4376 * w[221][l];
     const double a4717 = a4715 - a4716;
     const double a4718 = w[220][l] + a4717;
-    const double a4719 = w[3][l] * a4718;
+    const double a4719 = u3 * a4718;
     const double a4720 = w[67][l] + a4719;
     const double a4721 = w[387][l] + w[373][l];
-    const double a4722 = w[202][l] * a4721;
+    const double a4722 = u2918 * a4721;
     const double a4723 = a4720 + a4722;
     o[58 * ldo + l] = a4723;
     const double a4725 = a4714 * a4389;
     const double a4726 = a4376 * w[239][l];
     const double a4727 = a4725 - a4726;
     const double a4728 = w[238][l] + a4727;
-    const double a4729 = w[3][l] * a4728;
+    const double a4729 = u3 * a4728;
     const double a4730 = w[78][l] + a4729;
     const double a4731 = w[408][l] + w[479][l];
-    const double a4732 = w[202][l] * a4731;
+    const double a4732 = u2918 * a4731;
     const double a4733 = a4730 + a4732;
     o[59 * ldo + l] = a4733;
     const double a4735 = a4714 * a4403;
     const double a4736 = a4376 * w[255][l];
     const double a4737 = a4735 - a4736;
     const double a4738 = w[254][l] + a4737;
-    const double a4739 = w[3][l] * a4738;
+    const double a4739 = u3 * a4738;
     const double a4740 = w[87][l] + a4739;
     const double a4741 = w[416][l] + w[487][l];
-    const double a4742 = w[202][l] * a4741;
+    const double a4742 = u2918 * a4741;
     const double a4743 = a4740 + a4742;
     o[60 * ldo + l] = a4743;
     const double a4745 = a4714 * a4417;
     const double a4746 = a4376 * w[273][l];
     const double a4747 = a4745 - a4746;
     const double a4748 = w[272][l] + a4747;
-    const double a4749 = w[3][l] * a4748;
+    const double a4749 = u3 * a4748;
     const double a4750 = w[98][l] + a4749;
     const double a4751 = w[426][l] + w[497][l];
-    const double a4752 = w[202][l] * a4751;
+    const double a4752 = u2918 * a4751;
     const double a4753 = a4750 + a4752;
     o[61 * ldo + l] = a4753;
     const double a4755 = a4714 * a4431;
     const double a4756 = a4376 * w[290][l];
     const double a4757 = a4755 - a4756;
     const double a4758 = w[289][l] + a4757;
-    const double a4759 = w[3][l] * a4758;
+    const double a4759 = u3 * a4758;
     const double a4760 = w[108][l] + a4759;
     const double a4761 = w[435][l] + w[506][l];
-    const double a4762 = w[202][l] * a4761;
+    const double a4762 = u2918 * a4761;
     const double a4763 = a4760 + a4762;
     o[62 * ldo + l] = a4763;
     const double a4765 = a4714 * a4445;
     const double a4766 = a4376 * w[308][l];
     const double a4767 = a4765 - a4766;
     const double a4768 = w[307][l] + a4767;
-    const double a4769 = w[3][l] * a4768;
+    const double a4769 = u3 * a4768;
     const double a4770 = w[119][l] + a4769;
     const double a4771 = w[445][l] + w[516][l];
-    const double a4772 = w[202][l] * a4771;
+    const double a4772 = u2918 * a4771;
     const double a4773 = a4770 + a4772;
     o[63 * ldo + l] = a4773;
     const double a4775 = a4714 * a4459;
     const double a4776 = a4376 * w[323][l];
     const double a4777 = a4775 - a4776;
     const double a4778 = w[322][l] + a4777;
-    const double a4779 = w[3][l] * a4778;
+    const double a4779 = u3 * a4778;
     const double a4780 = w[127][l] + a4779;
     const double a4781 = w[452][l] + w[523][l];
-    const double a4782 = w[202][l] * a4781;
+    const double a4782 = u2918 * a4781;
     const double a4783 = a4780 + a4782;
     o[64 * ldo + l] = a4783;
     const double a4785 = a4714 * a4473;
     const double a4786 = a4376 * w[341][l];
     const double a4787 = a4785 - a4786;
     const double a4788 = w[340][l] + a4787;
-    const double a4789 = w[3][l] * a4788;
+    const double a4789 = u3 * a4788;
     const double a4790 = w[138][l] + a4789;
     const double a4791 = w[462][l] + w[533][l];
-    const double a4792 = w[202][l] * a4791;
+    const double a4792 = u2918 * a4791;
     const double a4793 = a4790 + a4792;
     o[65 * ldo + l] = a4793;
     const double a4795 = a4714 * a4487;
     const double a4796 = a4376 * w[354][l];
     const double a4797 = a4795 - a4796;
     const double a4798 = w[27][l] + a4797;
-    const double a4799 = w[3][l] * a4798;
+    const double a4799 = u3 * a4798;
     const double a4800 = w[148][l] + a4799;
     const double a4801 = w[205][l] + w[392][l];
-    const double a4802 = w[202][l] * a4801;
+    const double a4802 = u2918 * a4801;
     const double a4803 = a4800 + a4802;
     o[66 * ldo + l] = a4803;
     const double a4805 = a4714 * a4501;
     const double a4806 = a4376 * w[193][l];
     const double a4807 = a4805 - a4806;
     const double a4808 = w[192][l] + a4807;
-    const double a4809 = w[3][l] * a4808;
+    const double a4809 = u3 * a4808;
     const double a4810 = w[53][l] + a4809;
     const double a4811 = w[384][l] + w[370][l];
-    const double a4812 = w[202][l] * a4811;
+    const double a4812 = u2918 * a4811;
     const double a4813 = a4810 + a4812;
     o[67 * ldo + l] = a4813;
     const double a4815 = w[5][l] * w[477][l];
@@ -6165,100 +6220,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4817 = a4376 * w[225][l];
     const double a4818 = a4816 + a4817;
     const double a4819 = w[224][l] + a4818;
-    const double a4820 = w[3][l] * a4819;
+    const double a4820 = u3 * a4819;
     const double a4821 = w[69][l] - a4820;
     const double a4822 = w[391][l] + w[25][l];
-    const double a4823 = w[202][l] * a4822;
+    const double a4823 = u2918 * a4822;
     const double a4824 = a4821 - a4823;
     o[68 * ldo + l] = a4824;
     const double a4826 = a4815 * a4389;
     const double a4827 = a4376 * w[243][l];
     const double a4828 = a4826 + a4827;
     const double a4829 = w[242][l] + a4828;
-    const double a4830 = w[3][l] * a4829;
+    const double a4830 = u3 * a4829;
     const double a4831 = w[80][l] - a4830;
     const double a4832 = w[410][l] + w[481][l];
-    const double a4833 = w[202][l] * a4832;
+    const double a4833 = u2918 * a4832;
     const double a4834 = a4831 - a4833;
     o[69 * ldo + l] = a4834;
     const double a4836 = a4815 * a4403;
     const double a4837 = a4376 * w[259][l];
     const double a4838 = a4836 + a4837;
     const double a4839 = w[258][l] + a4838;
-    const double a4840 = w[3][l] * a4839;
+    const double a4840 = u3 * a4839;
     const double a4841 = w[89][l] - a4840;
     const double a4842 = w[418][l] + w[489][l];
-    const double a4843 = w[202][l] * a4842;
+    const double a4843 = u2918 * a4842;
     const double a4844 = a4841 - a4843;
     o[70 * ldo + l] = a4844;
     const double a4846 = a4815 * a4417;
     const double a4847 = a4376 * w[277][l];
     const double a4848 = a4846 + a4847;
     const double a4849 = w[276][l] + a4848;
-    const double a4850 = w[3][l] * a4849;
+    const double a4850 = u3 * a4849;
     const double a4851 = w[100][l] - a4850;
     const double a4852 = w[428][l] + w[499][l];
-    const double a4853 = w[202][l] * a4852;
+    const double a4853 = u2918 * a4852;
     const double a4854 = a4851 - a4853;
     o[71 * ldo + l] = a4854;
     const double a4856 = a4815 * a4431;
     const double a4857 = a4376 * w[294][l];
     const double a4858 = a4856 + a4857;
     const double a4859 = w[293][l] + a4858;
-    const double a4860 = w[3][l] * a4859;
+    const double a4860 = u3 * a4859;
     const double a4861 = w[110][l] - a4860;
     const double a4862 = w[437][l] + w[508][l];
-    const double a4863 = w[202][l] * a4862;
+    const double a4863 = u2918 * a4862;
     const double a4864 = a4861 - a4863;
     o[72 * ldo + l] = a4864;
     const double a4866 = a4815 * a4445;
     const double a4867 = a4376 * w[312][l];
     const double a4868 = a4866 + a4867;
     const double a4869 = w[311][l] + a4868;
-    const double a4870 = w[3][l] * a4869;
+    const double a4870 = u3 * a4869;
     const double a4871 = w[121][l] - a4870;
     const double a4872 = w[447][l] + w[518][l];
-    const double a4873 = w[202][l] * a4872;
+    const double a4873 = u2918 * a4872;
     const double a4874 = a4871 - a4873;
     o[73 * ldo + l] = a4874;
     const double a4876 = a4815 * a4459;
     const double a4877 = a4376 * w[327][l];
     const double a4878 = a4876 + a4877;
     const double a4879 = w[326][l] + a4878;
-    const double a4880 = w[3][l] * a4879;
+    const double a4880 = u3 * a4879;
     const double a4881 = w[129][l] - a4880;
     const double a4882 = w[454][l] + w[525][l];
-    const double a4883 = w[202][l] * a4882;
+    const double a4883 = u2918 * a4882;
     const double a4884 = a4881 - a4883;
     o[74 * ldo + l] = a4884;
     const double a4886 = a4815 * a4473;
     const double a4887 = a4376 * w[345][l];
     const double a4888 = a4886 + a4887;
     const double a4889 = w[344][l] + a4888;
-    const double a4890 = w[3][l] * a4889;
+    const double a4890 = u3 * a4889;
     const double a4891 = w[140][l] - a4890;
     const double a4892 = w[464][l] + w[535][l];
-    const double a4893 = w[202][l] * a4892;
+    const double a4893 = u2918 * a4892;
     const double a4894 = a4891 - a4893;
     o[75 * ldo + l] = a4894;
     const double a4896 = a4815 * a4487;
     const double a4897 = a4376 * w[356][l];
     const double a4898 = a4896 + a4897;
     const double a4899 = w[41][l] + a4898;
-    const double a4900 = w[3][l] * a4899;
+    const double a4900 = u3 * a4899;
     const double a4901 = w[150][l] - a4900;
     const double a4902 = w[217][l] + w[400][l];
-    const double a4903 = w[202][l] * a4902;
+    const double a4903 = u2918 * a4902;
     const double a4904 = a4901 - a4903;
     o[76 * ldo + l] = a4904;
     const double a4906 = a4815 * a4501;
     const double a4907 = a4376 * w[211][l];
     const double a4908 = a4906 + a4907;
     const double a4909 = w[210][l] + a4908;
-    const double a4910 = w[3][l] * a4909;
+    const double a4910 = u3 * a4909;
     const double a4911 = w[56][l] - a4910;
     const double a4912 = w[394][l] + w[474][l];
-    const double a4913 = w[202][l] * a4912;
+    const double a4913 = u2918 * a4912;
     const double a4914 = a4911 - a4913;
     o[77 * ldo + l] = a4914;
     const double a4916 = w[5][l] * w[24][l];
@@ -6266,100 +6321,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a4918 = a4376 * w[222][l];
     const double a4919 = a4917 - a4918;
     const double a4920 = w[219][l] + a4919;
-    const double a4921 = w[3][l] * a4920;
+    const double a4921 = u3 * a4920;
     const double a4922 = w[66][l] + a4921;
     const double a4923 = w[396][l] + w[7][l];
-    const double a4924 = w[202][l] * a4923;
+    const double a4924 = u2918 * a4923;
     const double a4925 = a4922 + a4924;
     o[78 * ldo + l] = a4925;
     const double a4927 = a4916 * a4389;
     const double a4928 = a4376 * w[240][l];
     const double a4929 = a4927 - a4928;
     const double a4930 = w[237][l] + a4929;
-    const double a4931 = w[3][l] * a4930;
+    const double a4931 = u3 * a4930;
     const double a4932 = w[77][l] + a4931;
     const double a4933 = w[407][l] + w[478][l];
-    const double a4934 = w[202][l] * a4933;
+    const double a4934 = u2918 * a4933;
     const double a4935 = a4932 + a4934;
     o[79 * ldo + l] = a4935;
     const double a4937 = a4916 * a4403;
     const double a4938 = a4376 * w[256][l];
     const double a4939 = a4937 - a4938;
     const double a4940 = w[253][l] + a4939;
-    const double a4941 = w[3][l] * a4940;
+    const double a4941 = u3 * a4940;
     const double a4942 = w[86][l] + a4941;
     const double a4943 = w[415][l] + w[486][l];
-    const double a4944 = w[202][l] * a4943;
+    const double a4944 = u2918 * a4943;
     const double a4945 = a4942 + a4944;
     o[80 * ldo + l] = a4945;
     const double a4947 = a4916 * a4417;
     const double a4948 = a4376 * w[274][l];
     const double a4949 = a4947 - a4948;
     const double a4950 = w[271][l] + a4949;
-    const double a4951 = w[3][l] * a4950;
+    const double a4951 = u3 * a4950;
     const double a4952 = w[97][l] + a4951;
     const double a4953 = w[425][l] + w[496][l];
-    const double a4954 = w[202][l] * a4953;
+    const double a4954 = u2918 * a4953;
     const double a4955 = a4952 + a4954;
     o[81 * ldo + l] = a4955;
     const double a4957 = a4916 * a4431;
     const double a4958 = a4376 * w[291][l];
     const double a4959 = a4957 - a4958;
     const double a4960 = w[288][l] + a4959;
-    const double a4961 = w[3][l] * a4960;
+    const double a4961 = u3 * a4960;
     const double a4962 = w[107][l] + a4961;
     const double a4963 = w[434][l] + w[505][l];
-    const double a4964 = w[202][l] * a4963;
+    const double a4964 = u2918 * a4963;
     const double a4965 = a4962 + a4964;
     o[82 * ldo + l] = a4965;
     const double a4967 = a4916 * a4445;
     const double a4968 = a4376 * w[309][l];
     const double a4969 = a4967 - a4968;
     const double a4970 = w[306][l] + a4969;
-    const double a4971 = w[3][l] * a4970;
+    const double a4971 = u3 * a4970;
     const double a4972 = w[118][l] + a4971;
     const double a4973 = w[444][l] + w[515][l];
-    const double a4974 = w[202][l] * a4973;
+    const double a4974 = u2918 * a4973;
     const double a4975 = a4972 + a4974;
     o[83 * ldo + l] = a4975;
     const double a4977 = a4916 * a4459;
     const double a4978 = a4376 * w[324][l];
     const double a4979 = a4977 - a4978;
     const double a4980 = w[321][l] + a4979;
-    const double a4981 = w[3][l] * a4980;
+    const double a4981 = u3 * a4980;
     const double a4982 = w[126][l] + a4981;
     const double a4983 = w[451][l] + w[522][l];
-    const double a4984 = w[202][l] * a4983;
+    const double a4984 = u2918 * a4983;
     const double a4985 = a4982 + a4984;
     o[84 * ldo + l] = a4985;
     const double a4987 = a4916 * a4473;
     const double a4988 = a4376 * w[342][l];
     const double a4989 = a4987 - a4988;
     const double a4990 = w[339][l] + a4989;
-    const double a4991 = w[3][l] * a4990;
+    const double a4991 = u3 * a4990;
     const double a4992 = w[137][l] + a4991;
     const double a4993 = w[461][l] + w[532][l];
-    const double a4994 = w[202][l] * a4993;
+    const double a4994 = u2918 * a4993;
     const double a4995 = a4992 + a4994;
     o[85 * ldo + l] = a4995;
     const double a4997 = a4916 * a4487;
     const double a4998 = a4376 * w[353][l];
     const double a4999 = a4997 - a4998;
     const double a5000 = w[54][l] + a4999;
-    const double a5001 = w[3][l] * a5000;
+    const double a5001 = u3 * a5000;
     const double a5002 = w[147][l] + a5001;
     const double a5003 = w[208][l] + w[207][l];
-    const double a5004 = w[202][l] * a5003;
+    const double a5004 = u2918 * a5003;
     const double a5005 = a5002 + a5004;
     o[86 * ldo + l] = a5005;
     const double a5007 = a4916 * a4501;
     const double a5008 = a4376 * w[206][l];
     const double a5009 = a5007 - a5008;
     const double a5010 = w[186][l] + a5009;
-    const double a5011 = w[3][l] * a5010;
+    const double a5011 = u3 * a5010;
     const double a5012 = w[52][l] + a5011;
     const double a5013 = w[383][l] + w[45][l];
-    const double a5014 = w[202][l] * a5013;
+    const double a5014 = u2918 * a5013;
     const double a5015 = a5012 + a5014;
     o[87 * ldo + l] = a5015;
     const double a5017 = w[5][l] * w[0][l];
@@ -6367,100 +6422,100 @@ static void step_block(const double *x, double s1, double s2, const double *p, l
     const double a5019 = a4376 * w[226][l];
     const double a5020 = a5018 + a5019;
     const double a5021 = w[214][l] + a5020;
-    const double a5022 = w[3][l] * a5021;
+    const double a5022 = u3 * a5021;
     const double a5023 = w[70][l] - a5022;
     const double a5024 = w[397][l] + w[475][l];
-    const double a5025 = w[202][l] * a5024;
+    const double a5025 = u2918 * a5024;
     const double a5026 = a5023 - a5025;
     o[88 * ldo + l] = a5026;
     const double a5028 = a5017 * a4389;
     const double a5029 = a4376 * w[244][l];
     const double a5030 = a5028 + a5029;
     const double a5031 = w[229][l] + a5030;
-    const double a5032 = w[3][l] * a5031;
+    const double a5032 = u3 * a5031;
     const double a5033 = w[81][l] - a5032;
     const double a5034 = w[403][l] + w[26][l];
-    const double a5035 = w[202][l] * a5034;
+    const double a5035 = u2918 * a5034;
     const double a5036 = a5033 - a5035;
     o[89 * ldo + l] = a5036;
     const double a5038 = a5017 * a4403;
     const double a5039 = a4376 * w[260][l];
     const double a5040 = a5038 + a5039;
     const double a5041 = w[245][l] + a5040;
-    const double a5042 = w[3][l] * a5041;
+    const double a5042 = u3 * a5041;
     const double a5043 = w[90][l] - a5042;
     const double a5044 = w[411][l] + w[482][l];
-    const double a5045 = w[202][l] * a5044;
+    const double a5045 = u2918 * a5044;
     const double a5046 = a5043 - a5045;
     o[90 * ldo + l] = a5046;
     const double a5048 = a5017 * a4417;
     const double a5049 = a4376 * w[278][l];
     const double a5050 = a5048 + a5049;
     const double a5051 = w[263][l] + a5050;
-    const double a5052 = w[3][l] * a5051;
+    const double a5052 = u3 * a5051;
     const double a5053 = w[101][l] - a5052;
     const double a5054 = w[421][l] + w[492][l];
-    const double a5055 = w[202][l] * a5054;
+    const double a5055 = u2918 * a5054;
     const double a5056 = a5053 - a5055;
     o[91 * ldo + l] = a5056;
     const double a5058 = a5017 * a4431;
     const double a5059 = a4376 * w[295][l];
     const double a5060 = a5058 + a5059;
     const double a5061 = w[280][l] + a5060;
-    const double a5062 = w[3][l] * a5061;
+    const double a5062 = u3 * a5061;
     const double a5063 = w[111][l] - a5062;
     const double a5064 = w[430][l] + w[501][l];
-    const double a5065 = w[202][l] * a5064;
+    const double a5065 = u2918 * a5064;
     const double a5066 = a5063 - a5065;
     o[92 * ldo + l] = a5066;
     const double a5068 = a5017 * a4445;
     const double a5069 = a4376 * w[313][l];
     const double a5070 = a5068 + a5069;
     const double a5071 = w[298][l] + a5070;
-    const double a5072 = w[3][l] * a5071;
+    const double a5072 = u3 * a5071;
     const double a5073 = w[122][l] - a5072;
     const double a5074 = w[440][l] + w[511][l];
-    const double a5075 = w[202][l] * a5074;
+    const double a5075 = u2918 * a5074;
     const double a5076 = a5073 - a5075;
     o[93 * ldo + l] = a5076;
     const double a5078 = a5017 * a4459;
     const double a5079 = a4376 * w[328][l];
     const double a5080 = a5078 + a5079;
     const double a5081 = w[296][l] + a5080;
-    const double a5082 = w[3][l] * a5081;
+    const double a5082 = u3 * a5081;
     const double a5083 = w[130][l] - a5082;
     const double a5084 = w[438][l] + w[509][l];
-    const double a5085 = w[202][l] * a5084;
+    const double a5085 = u2918 * a5084;
     const double a5086 = a5083 - a5085;
     o[94 * ldo + l] = a5086;
     const double a5088 = a5017 * a4473;
     const double a5089 = a4376 * w[346][l];
     const double a5090 = a5088 + a5089;
     const double a5091 = w[331][l] + a5090;
-    const double a5092 = w[3][l] * a5091;
+    const double a5092 = u3 * a5091;
     const double a5093 = w[141][l] - a5092;
     const double a5094 = w[457][l] + w[528][l];
-    const double a5095 = w[202][l] * a5094;
+    const double a5095 = u2918 * a5094;
     const double a5096 = a5093 - a5095;
     o[95 * ldo + l] = a5096;
     const double a5098 = a5017 * a4487;
     const double a5099 = a4376 * w[178][l];
     const double a5100 = a5098 + a5099;
     const double a5101 = w[16][l] + a5100;
-    const double a5102 = w[3][l] * a5101;
+    const double a5102 = u3 * a5101;
     const double a5103 = w[151][l] - a5102;
     const double a5104 = w[197][l] + w[388][l];
-    const double a5105 = w[202][l] * a5104;
+    const double a5105 = u2918 * a5104;
     const double a5106 = a5103 - a5105;
     o[96 * ldo + l] = a5106;
     const double a5108 = a5017 * a4501;
     const double a5109 = a4376 * w[218][l];
     const double a5110 = a5108 + a5109;
     const double a5111 = w[32][l] + a5110;
-    const double a5112 = w[3][l] * a5111;
+    const double a5112 = u3 * a5111;
     const double a5113 = w[57][l] - a5112;
     const double a5114 = w[378][l] + w[18][l];
-    const double a5115 = w[202][l] * a5114;
+    const double a5115 = u2918 * a5114;
     const double a5116 = a5113 - a5115;
     o[97 * ldo + l] = a5116;
   }
@@ -6472,18 +6527,25 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
   double w[117][NL];
   int l;
   LOOP { int j; for (j = 0; j < 12; ++j) o[j * ldo + l] = 0.0; }
+  const double u0 = 0.5;
+  const double u5 = 1.0;
+  const double u36 = s1;
+  const double u37 = sin(u36);
+  const double u50 = cos(u36);
+  const double u66 = 0.001;
+  const double u69 = 6.0;
+  const double u74 = 120.0;
+  const double u106 = 30.0;
+  const double u108 = 3.0;
+  const double u389 = 1e-24;
   LOOP {
-    const double a0 = 0.5;
-    w[0][l] = a0;
     const double a1 = p[25 * ld + l];
-    const double a2 = a0 * a1;
+    const double a2 = u0 * a1;
     w[1][l] = a2;
     const double a3 = x[6 * ld + l];
     w[2][l] = a3;
     const double a4 = x[26 * ld + l];
     w[3][l] = a4;
-    const double a5 = 1.0;
-    w[4][l] = a5;
     const double a6 = x[37 * ld + l];
     w[5][l] = a6;
     const double a7 = x[47 * ld + l];
@@ -6537,79 +6599,63 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a32 = a27 + a31;
     w[22][l] = a32;
     const double a33 = w[16][l] + a32;
-    const double a34 = sqrt(a33);
-    const double a35 = w[15][l] <= a34;
-    w[15][l] = a35;
-    const double a36 = s1;
-    w[21][l] = a36;
+    w[21][l] = a33;
   }
   LOOP {
-    w[23][l] = sin(w[21][l]);
+    w[21][l] = sqrt(w[21][l]);
   }
   LOOP {
-    const double a38 = w[15][l] ? w[23][l] : 0.0;
+    const double a35 = w[15][l] <= w[21][l];
+    const double a38 = nn_select(a35, u37);
     w[23][l] = a38;
     const double a39 = p[3 * ld + l];
-    w[24][l] = a39;
     const double a40 = w[17][l] * a39;
     const double a41 = a38 - a40;
-    w[17][l] = a41;
     const double a42 = w[14][l] * a41;
-    w[25][l] = a42;
     const double a43 = p[0 * ld + l];
-    w[26][l] = a43;
     const double a44 = w[19][l] * a43;
     const double a45 = a42 + a44;
     w[27][l] = a45;
     const double a46 = w[12][l] * a45;
     const double a47 = w[11][l] + a46;
     const double a48 = w[8][l] + a47;
-    w[8][l] = a48;
     const double a49 = x[87 * ld + l];
     w[11][l] = a49;
-  }
-  LOOP {
-    w[21][l] = cos(w[21][l]);
-  }
-  LOOP {
-    const double a51 = w[15][l] ? w[21][l] : 0.0;
-    const double a52 = w[17][l] * w[24][l];
+    const double a51 = nn_select(a35, u50);
+    const double a52 = a41 * a39;
     const double a53 = a51 - a52;
     const double a54 = w[14][l] * a53;
-    const double a55 = w[25][l] - w[7][l];
+    const double a55 = a42 - w[7][l];
     const double a56 = w[18][l] * w[10][l];
     const double a57 = a55 - a56;
-    const double a58 = w[26][l] * a57;
+    const double a58 = a43 * a57;
     const double a59 = a54 + a58;
-    const double a60 = w[20][l] * w[17][l];
+    const double a60 = w[20][l] * a41;
     const double a61 = a60 * w[10][l];
     const double a62 = a59 - a61;
     w[24][l] = a62;
-    const double a63 = w[11][l] * a62;
+    const double a63 = a49 * a62;
     const double a64 = x[77 * ld + l];
     w[21][l] = a64;
     const double a65 = fabs(w[13][l]);
-    const double a66 = 0.001;
-    const double a67 = a65 < a66;
+    const double a67 = a65 < u66;
     const double a68 = w[13][l] * w[13][l];
-    const double a69 = 6.0;
-    const double a70 = a68 / a69;
-    const double a71 = w[4][l] - a70;
+    const double a70 = a68 / u69;
+    const double a71 = u5 - a70;
     const double a72 = w[13][l] * w[13][l];
     const double a73 = a72 * a72;
-    const double a74 = 120.0;
-    const double a75 = a73 / a74;
+    const double a75 = a73 / u74;
     const double a76 = a71 + a75;
-    const double a77 = a67 ? a76 : 0.0;
-    const double a78 = !a67;
-    const double a79 = a67 ? w[4][l] : 0.0;
-    const double a80 = !a67;
-    const double a81 = a80 ? w[13][l] : 0.0;
+    const double a77 = nn_select(a67, a76);
+    const double a78 = (double)(a67 == 0.0);
+    const double a79 = nn_select(a67, u5);
+    const double a80 = (double)(a67 == 0.0);
+    const double a81 = nn_select(a80, w[13][l]);
     const double a82 = a79 + a81;
     const double a83 = w[20][l] / a82;
-    const double a84 = a78 ? a83 : 0.0;
+    const double a84 = nn_select(a78, a83);
     const double a85 = a77 + a84;
-    const double a86 = w[18][l] * w[17][l];
+    const double a86 = w[18][l] * a41;
     const double a87 = p[1 * ld + l];
     w[32][l] = a87;
     const double a88 = a86 * a87;
@@ -6625,25 +6671,23 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a96 = a85 * a87;
     const double a97 = a96 * w[18][l];
     const double a98 = a97 * a53;
-    const double a99 = a96 * w[17][l];
+    const double a99 = a96 * a41;
     const double a100 = w[19][l] * w[10][l];
     const double a101 = a60 + a100;
     const double a102 = a99 * a101;
     const double a103 = a98 + a102;
     const double a104 = w[13][l] * w[13][l];
     const double a105 = w[13][l] * a104;
-    const double a106 = 30.0;
-    const double a107 = a105 / a106;
-    const double a108 = 3.0;
-    const double a109 = w[13][l] / a108;
+    const double a107 = a105 / u106;
+    const double a109 = w[13][l] / u108;
     const double a110 = a107 - a109;
-    const double a111 = a67 ? a110 : 0.0;
-    const double a112 = !a67;
+    const double a111 = nn_select(a67, a110);
+    const double a112 = (double)(a67 == 0.0);
     const double a113 = w[13][l] * w[14][l];
     const double a114 = a113 - w[20][l];
     const double a115 = a82 * a82;
     const double a116 = a114 / a115;
-    const double a117 = a112 ? a116 : 0.0;
+    const double a117 = nn_select(a112, a116);
     const double a118 = a111 + a117;
     const double a119 = a88 * a118;
     const double a120 = a90 + a119;
@@ -6652,7 +6696,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[36][l] = a122;
     const double a123 = a95 * a122;
     const double a124 = a94 - a123;
-    const double a125 = w[8][l] + a124;
+    const double a125 = a48 + a124;
     const double a126 = -a125;
     w[8][l] = a126;
   }
@@ -6660,7 +6704,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[8][l] = exp(w[8][l]);
   }
   LOOP {
-    const double a128 = w[4][l] + w[8][l];
+    const double a128 = u5 + w[8][l];
     w[8][l] = a128;
     const double a129 = w[3][l] / a128;
     const double a130 = w[2][l] + a129;
@@ -6700,7 +6744,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[28][l] = exp(w[28][l]);
   }
   LOOP {
-    const double a153 = w[4][l] + w[28][l];
+    const double a153 = u5 + w[28][l];
     w[28][l] = a153;
     const double a154 = w[34][l] / a153;
     w[26][l] = a154;
@@ -6739,7 +6783,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[40][l] = exp(w[40][l]);
   }
   LOOP {
-    const double a177 = w[4][l] + w[40][l];
+    const double a177 = u5 + w[40][l];
     w[40][l] = a177;
     const double a178 = w[37][l] / a177;
     const double a179 = w[26][l] + a178;
@@ -6780,7 +6824,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[48][l] = exp(w[48][l]);
   }
   LOOP {
-    const double a203 = w[4][l] + w[48][l];
+    const double a203 = u5 + w[48][l];
     w[48][l] = a203;
     const double a204 = w[26][l] / a203;
     w[52][l] = a204;
@@ -6819,7 +6863,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[58][l] = exp(w[58][l]);
   }
   LOOP {
-    const double a227 = w[4][l] + w[58][l];
+    const double a227 = u5 + w[58][l];
     w[58][l] = a227;
     const double a228 = w[55][l] / a227;
     const double a229 = w[52][l] + a228;
@@ -6859,7 +6903,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[67][l] = exp(w[67][l]);
   }
   LOOP {
-    const double a252 = w[4][l] + w[67][l];
+    const double a252 = u5 + w[67][l];
     w[67][l] = a252;
     const double a253 = w[62][l] / a252;
     w[71][l] = a253;
@@ -6898,7 +6942,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[77][l] = exp(w[77][l]);
   }
   LOOP {
-    const double a276 = w[4][l] + w[77][l];
+    const double a276 = u5 + w[77][l];
     w[77][l] = a276;
     const double a277 = w[74][l] / a276;
     const double a278 = w[71][l] + a277;
@@ -6940,7 +6984,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[84][l] = exp(w[84][l]);
   }
   LOOP {
-    const double a303 = w[4][l] + w[84][l];
+    const double a303 = u5 + w[84][l];
     w[84][l] = a303;
     const double a304 = w[52][l] / a303;
     w[88][l] = a304;
@@ -6979,7 +7023,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[94][l] = exp(w[94][l]);
   }
   LOOP {
-    const double a327 = w[4][l] + w[94][l];
+    const double a327 = u5 + w[94][l];
     w[94][l] = a327;
     const double a328 = w[91][l] / a327;
     const double a329 = w[88][l] + a328;
@@ -7019,7 +7063,7 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     w[103][l] = exp(w[103][l]);
   }
   LOOP {
-    const double a352 = w[4][l] + w[103][l];
+    const double a352 = u5 + w[103][l];
     w[4][l] = a352;
     const double a353 = w[98][l] / a352;
     const double a354 = w[88][l] + a353;
@@ -7073,10 +7117,11 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a385 = a383 * a384;
     const double a386 = a381 + a385;
     const double a387 = a376 + a386;
+    w[25][l] = a387;
     const double a388 = p[7 * ld + l];
-    const double a389 = 1e-24;
+    w[114][l] = a388;
     const double a390 = w[30][l] * w[30][l];
-    const double a391 = a389 + a390;
+    const double a391 = u389 + a390;
     const double a392 = w[38][l] * w[38][l];
     const double a393 = w[44][l] * w[44][l];
     const double a394 = a392 + a393;
@@ -7217,19 +7262,23 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a529 = a525 + a528;
     const double a530 = a522 + a529;
     const double a531 = x[7 * ld + l];
+    w[100][l] = a531;
     const double a532 = a531 * a531;
     const double a533 = w[3][l] * w[3][l];
     const double a534 = a532 + a533;
     const double a535 = x[27 * ld + l];
+    w[3][l] = a535;
     const double a536 = a535 * a535;
     const double a537 = w[34][l] * w[34][l];
     const double a538 = a536 + a537;
     const double a539 = a534 + a538;
     const double a540 = x[9 * ld + l];
+    w[2][l] = a540;
     const double a541 = a540 * a540;
     const double a542 = w[37][l] * w[37][l];
     const double a543 = a541 + a542;
     const double a544 = x[11 * ld + l];
+    w[37][l] = a544;
     const double a545 = a544 * a544;
     const double a546 = w[26][l] * w[26][l];
     const double a547 = a545 + a546;
@@ -7237,71 +7286,82 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     const double a549 = a539 + a548;
     const double a550 = a530 + a549;
     const double a551 = x[13 * ld + l];
+    w[35][l] = a551;
     const double a552 = a551 * a551;
     const double a553 = w[55][l] * w[55][l];
     const double a554 = a552 + a553;
     const double a555 = x[15 * ld + l];
+    w[55][l] = a555;
     const double a556 = a555 * a555;
     const double a557 = w[62][l] * w[62][l];
     const double a558 = a556 + a557;
     const double a559 = a554 + a558;
     const double a560 = x[17 * ld + l];
+    w[109][l] = a560;
     const double a561 = a560 * a560;
     const double a562 = w[74][l] * w[74][l];
     const double a563 = a561 + a562;
     const double a564 = x[19 * ld + l];
+    w[74][l] = a564;
     const double a565 = a564 * a564;
     const double a566 = w[52][l] * w[52][l];
     const double a567 = a565 + a566;
     const double a568 = a563 + a567;
     const double a569 = a559 + a568;
     const double a570 = x[21 * ld + l];
+    w[62][l] = a570;
     const double a571 = a570 * a570;
     const double a572 = w[91][l] * w[91][l];
     const double a573 = a571 + a572;
     const double a574 = x[23 * ld + l];
+    w[91][l] = a574;
     const double a575 = a574 * a574;
     const double a576 = w[98][l] * w[98][l];
     const double a577 = a575 + a576;
     const double a578 = a573 + a577;
     const double a579 = x[25 * ld + l];
+    w[52][l] = a579;
     const double a580 = a579 * a579;
     const double a581 = a578 + a580;
     const double a582 = a569 + a581;
     const double a583 = a550 + a582;
     const double a584 = a515 + a583;
-    const double a585 = sqrt(a584);
-    w[24][l] = a585;
+    w[24][l] = a584;
+  }
+  LOOP {
+    w[24][l] = sqrt(w[24][l]);
+  }
+  LOOP {
     const double a586 = p[8 * ld + l];
-    const double a587 = a585 + a586;
-    const double a588 = a388 * a587;
+    const double a587 = w[24][l] + a586;
+    const double a588 = w[114][l] * a587;
     w[114][l] = a588;
-    const double a589 = a588 * a377;
-    const double a590 = a377 + a589;
+    const double a589 = a588 * w[7][l];
+    const double a590 = w[7][l] + a589;
     const double a591 = p[16 * ld + l];
     w[34][l] = a591;
     const double a592 = a590 * a591;
-    const double a593 = a387 + a592;
+    const double a593 = w[25][l] + a592;
     const double a594 = w[1][l] * a593;
     w[25][l] = a594;
-    const double a595 = a535 / w[8][l];
-    const double a596 = a531 + a595;
-    const double a597 = a540 / w[28][l];
-    const double a598 = a544 / w[40][l];
+    const double a595 = w[3][l] / w[8][l];
+    const double a596 = w[100][l] + a595;
+    const double a597 = w[2][l] / w[28][l];
+    const double a598 = w[37][l] / w[40][l];
     const double a599 = a597 + a598;
     const double a600 = a596 + a599;
-    const double a601 = a551 / w[48][l];
-    const double a602 = a555 / w[58][l];
+    const double a601 = w[35][l] / w[48][l];
+    const double a602 = w[55][l] / w[58][l];
     const double a603 = a601 + a602;
-    const double a604 = a560 / w[67][l];
-    const double a605 = a564 / w[77][l];
+    const double a604 = w[109][l] / w[67][l];
+    const double a605 = w[74][l] / w[77][l];
     const double a606 = a604 + a605;
     const double a607 = a603 + a606;
     const double a608 = a600 + a607;
-    const double a609 = a570 / w[84][l];
-    const double a610 = a574 / w[94][l];
+    const double a609 = w[62][l] / w[84][l];
+    const double a610 = w[91][l] / w[94][l];
     const double a611 = a609 + a610;
-    const double a612 = a579 / w[4][l];
+    const double a612 = w[52][l] / w[4][l];
     const double a613 = a611 + a612;
     const double a614 = a608 + a613;
     const double a615 = a614 * w[88][l];
@@ -7361,8 +7421,8 @@ static void outputs_block(const double *x, double s1, const double *p, long ld, 
     o[7 * ldo + l] = w[27][l];
     const double a663 = -w[33][l];
     o[8 * ldo + l] = a663;
-    const double a665 = w[0][l] * w[16][l];
-    const double a666 = w[0][l] * w[22][l];
+    const double a665 = u0 * w[16][l];
+    const double a666 = u0 * w[22][l];
     const double a667 = a666 * w[32][l];
     const double a668 = a665 + a667;
     o[9 * ldo + l] = a668;
@@ -7379,15 +7439,31 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
   double w[541][NL];
   int l;
   LOOP { int j; for (j = 0; j < 98; ++j) o[j * ldo + l] = 0.0; }
+  const double u1 = s2;
+  const double u2 = 6.0;
+  const double u3 = u1 / u2;
+  const double u9 = 2.0;
+  const double u10 = u1 / u9;
+  const double u11 = 0.5;
+  const double u36 = s1;
+  const double u37 = sin(u36);
+  const double u48 = 1e-24;
+  const double u52 = 0.001;
+  const double u54 = 1.0;
+  const double u58 = 120.0;
+  const double u99 = cos(u36);
+  const double u126 = 30.0;
+  const double u128 = 3.0;
+  const double u768 = u36 + u10;
+  const double u769 = sin(u768);
+  const double u785 = cos(u768);
+  const double u2918 = u1 / u128;
+  const double u3026 = u36 + u1;
+  const double u3027 = sin(u3026);
+  const double u3043 = cos(u3026);
   LOOP {
     const double a0 = x[0 * ld + l];
     w[0][l] = a0;
-    const double a1 = s2;
-    w[1][l] = a1;
-    const double a2 = 6.0;
-    w[2][l] = a2;
-    const double a3 = a1 / a2;
-    w[3][l] = a3;
     const double a4 = x[2 * ld + l];
     w[4][l] = a4;
   }
@@ -7401,12 +7477,8 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[7][l] = a7;
     const double a8 = x[4 * ld + l];
     w[8][l] = a8;
-    const double a9 = 2.0;
-    const double a10 = w[1][l] / a9;
-    w[9][l] = a10;
-    const double a11 = 0.5;
     const double a12 = p[25 * ld + l];
-    const double a13 = a11 * a12;
+    const double a13 = u11 * a12;
     w[10][l] = a13;
     const double a14 = x[6 * ld + l];
     w[11][l] = a14;
@@ -7443,17 +7515,15 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a32 = w[4][l] * w[4][l];
     w[21][l] = a32;
     const double a33 = a31 + a32;
-    const double a34 = sqrt(a33);
-    const double a35 = w[14][l] <= a34;
+    w[20][l] = a33;
+  }
+  LOOP {
+    w[20][l] = sqrt(w[20][l]);
+  }
+  LOOP {
+    const double a35 = w[14][l] <= w[20][l];
     w[20][l] = a35;
-    const double a36 = s1;
-    w[22][l] = a36;
-  }
-  LOOP {
-    w[23][l] = sin(w[22][l]);
-  }
-  LOOP {
-    const double a38 = w[20][l] ? w[23][l] : 0.0;
+    const double a38 = nn_select(a35, u37);
     const double a39 = p[3 * ld + l];
     w[24][l] = a39;
     const double a40 = w[15][l] * a39;
@@ -7469,33 +7539,26 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a46 = a45 - w[6][l];
     w[28][l] = a46;
     const double a47 = w[13][l] * a46;
-    const double a48 = 1e-24;
-    w[30][l] = a48;
+    w[29][l] = a47;
     const double a49 = a46 * a46;
-    const double a50 = a48 + a49;
+    const double a50 = u48 + a49;
     const double a51 = fabs(w[4][l]);
-    const double a52 = 0.001;
-    w[33][l] = a52;
-    const double a53 = a51 < a52;
+    const double a53 = a51 < u52;
     w[32][l] = a53;
-    const double a54 = 1.0;
-    w[34][l] = a54;
-    const double a55 = w[21][l] / w[2][l];
-    const double a56 = a54 - a55;
+    const double a55 = w[21][l] / u2;
+    const double a56 = u54 - a55;
     const double a57 = w[21][l] * w[21][l];
-    const double a58 = 120.0;
-    w[37][l] = a58;
-    const double a59 = a57 / a58;
+    const double a59 = a57 / u58;
     const double a60 = a56 + a59;
-    const double a61 = a53 ? a60 : 0.0;
-    const double a62 = !a53;
+    const double a61 = nn_select(a53, a60);
+    const double a62 = (double)(a53 == 0.0);
     w[36][l] = a62;
-    const double a63 = a53 ? a54 : 0.0;
-    const double a64 = a62 ? w[4][l] : 0.0;
+    const double a63 = nn_select(a53, u54);
+    const double a64 = nn_select(a62, w[4][l]);
     const double a65 = a63 + a64;
     w[38][l] = a65;
     const double a66 = w[18][l] / a65;
-    const double a67 = a62 ? a66 : 0.0;
+    const double a67 = nn_select(a62, a66);
     const double a68 = a61 + a67;
     w[35][l] = a68;
     const double a69 = w[16][l] * a41;
@@ -7513,17 +7576,22 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[43][l] = a76;
     const double a77 = a76 * a76;
     const double a78 = a50 + a77;
-    const double a79 = sqrt(a78);
+    w[31][l] = a78;
+  }
+  LOOP {
+    w[31][l] = sqrt(w[31][l]);
+  }
+  LOOP {
     const double a80 = p[6 * ld + l];
     w[44][l] = a80;
-    const double a81 = a79 * a80;
+    const double a81 = w[31][l] * a80;
     w[31][l] = a81;
     const double a82 = w[13][l] * a81;
     w[45][l] = a82;
     const double a83 = a82 * w[11][l];
-    const double a84 = a47 - a83;
+    const double a84 = w[29][l] - a83;
     w[29][l] = a84;
-    const double a85 = w[9][l] * a84;
+    const double a85 = u10 * a84;
     const double a86 = w[11][l] + a85;
     w[46][l] = a86;
     const double a87 = x[26 * ld + l];
@@ -7539,18 +7607,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a93 = a92 * w[8][l];
     const double a94 = x[67 * ld + l];
     w[53][l] = a94;
-    const double a95 = a94 * a45;
+    const double a95 = a94 * w[27][l];
     const double a96 = a93 + a95;
     const double a97 = a91 + a96;
-    w[50][l] = a97;
     const double a98 = x[87 * ld + l];
     w[52][l] = a98;
-  }
-  LOOP {
-    w[54][l] = cos(w[22][l]);
-  }
-  LOOP {
-    const double a100 = w[20][l] ? w[54][l] : 0.0;
+    const double a100 = nn_select(w[20][l], u99);
     const double a101 = w[23][l] * w[24][l];
     const double a102 = a100 - a101;
     const double a103 = w[5][l] * a102;
@@ -7563,7 +7625,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a110 = a109 * w[8][l];
     const double a111 = a108 - a110;
     w[54][l] = a111;
-    const double a112 = w[52][l] * a111;
+    const double a112 = a98 * a111;
     const double a113 = x[77 * ld + l];
     w[56][l] = a113;
     const double a114 = a113 * w[41][l];
@@ -7579,19 +7641,15 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a123 = a120 * a122;
     const double a124 = a119 + a123;
     const double a125 = w[4][l] * w[21][l];
-    const double a126 = 30.0;
-    w[35][l] = a126;
-    const double a127 = a125 / a126;
-    const double a128 = 3.0;
-    w[25][l] = a128;
-    const double a129 = w[4][l] / a128;
+    const double a127 = a125 / u126;
+    const double a129 = w[4][l] / u128;
     const double a130 = a127 - a129;
-    const double a131 = w[32][l] ? a130 : 0.0;
+    const double a131 = nn_select(w[32][l], a130);
     const double a132 = w[4][l] * w[5][l];
     const double a133 = a132 - w[18][l];
     const double a134 = w[38][l] * w[38][l];
     const double a135 = a133 / a134;
-    const double a136 = w[36][l] ? a135 : 0.0;
+    const double a136 = nn_select(w[36][l], a135);
     const double a137 = a131 + a136;
     const double a138 = w[39][l] * a137;
     const double a139 = w[42][l] + a138;
@@ -7600,7 +7658,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[16][l] = a141;
     const double a142 = a116 * a141;
     const double a143 = a115 - a142;
-    const double a144 = w[50][l] + a143;
+    const double a144 = a97 + a143;
     w[50][l] = a144;
     const double a145 = -a144;
     w[55][l] = a145;
@@ -7609,10 +7667,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[55][l] = exp(w[55][l]);
   }
   LOOP {
-    const double a147 = w[34][l] + w[55][l];
+    const double a147 = u54 + w[55][l];
     w[55][l] = a147;
     const double a148 = 1.0 / a147;
-    const double a149 = w[34][l] - a148;
+    const double a149 = u54 - a148;
     const double a150 = a149 / a147;
     const double a151 = w[50][l] * a150;
     const double a152 = a148 - a151;
@@ -7622,7 +7680,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a155 = w[45][l] * w[47][l];
     const double a156 = a154 - a155;
     w[50][l] = a156;
-    const double a157 = w[9][l] * a156;
+    const double a157 = u10 * a156;
     const double a158 = w[47][l] + a157;
     w[36][l] = a158;
     const double a159 = p[10 * ld + l];
@@ -7641,7 +7699,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a168 = a167 * w[48][l];
     const double a169 = a166 - a168;
     w[38][l] = a169;
-    const double a170 = w[9][l] * a169;
+    const double a170 = u10 * a169;
     const double a171 = w[48][l] + a170;
     w[17][l] = a171;
     const double a172 = a160 * w[6][l];
@@ -7650,7 +7708,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a174 = a167 * w[49][l];
     const double a175 = a173 - a174;
     w[58][l] = a175;
-    const double a176 = w[9][l] * a175;
+    const double a176 = u10 * a175;
     const double a177 = w[49][l] + a176;
     w[59][l] = a177;
     const double a178 = w[47][l] / a147;
@@ -7692,7 +7750,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[68][l] = exp(w[68][l]);
   }
   LOOP {
-    const double a202 = w[34][l] + w[68][l];
+    const double a202 = u54 + w[68][l];
     w[68][l] = a202;
     const double a203 = w[61][l] / a202;
     w[71][l] = a203;
@@ -7732,7 +7790,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[79][l] = exp(w[79][l]);
   }
   LOOP {
-    const double a226 = w[34][l] + w[79][l];
+    const double a226 = u54 + w[79][l];
     w[79][l] = a226;
     const double a227 = w[72][l] / a226;
     const double a228 = w[71][l] + a227;
@@ -7774,7 +7832,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[88][l] = exp(w[88][l]);
   }
   LOOP {
-    const double a252 = w[34][l] + w[88][l];
+    const double a252 = u54 + w[88][l];
     w[88][l] = a252;
     const double a253 = w[71][l] / a252;
     w[91][l] = a253;
@@ -7814,7 +7872,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[99][l] = exp(w[99][l]);
   }
   LOOP {
-    const double a276 = w[34][l] + w[99][l];
+    const double a276 = u54 + w[99][l];
     w[99][l] = a276;
     const double a277 = w[92][l] / a276;
     const double a278 = w[91][l] + a277;
@@ -7855,7 +7913,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[109][l] = exp(w[109][l]);
   }
   LOOP {
-    const double a301 = w[34][l] + w[109][l];
+    const double a301 = u54 + w[109][l];
     w[109][l] = a301;
     const double a302 = w[102][l] / a301;
     w[112][l] = a302;
@@ -7895,7 +7953,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[120][l] = exp(w[120][l]);
   }
   LOOP {
-    const double a325 = w[34][l] + w[120][l];
+    const double a325 = u54 + w[120][l];
     w[120][l] = a325;
     const double a326 = w[113][l] / a325;
     const double a327 = w[112][l] + a326;
@@ -7938,7 +7996,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[128][l] = exp(w[128][l]);
   }
   LOOP {
-    const double a352 = w[34][l] + w[128][l];
+    const double a352 = u54 + w[128][l];
     w[128][l] = a352;
     const double a353 = w[91][l] / a352;
     w[131][l] = a353;
@@ -7978,7 +8036,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[139][l] = exp(w[139][l]);
   }
   LOOP {
-    const double a376 = w[34][l] + w[139][l];
+    const double a376 = u54 + w[139][l];
     w[139][l] = a376;
     const double a377 = w[132][l] / a376;
     const double a378 = w[131][l] + a377;
@@ -8019,7 +8077,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[149][l] = exp(w[149][l]);
   }
   LOOP {
-    const double a401 = w[34][l] + w[149][l];
+    const double a401 = u54 + w[149][l];
     w[149][l] = a401;
     const double a402 = w[142][l] / a401;
     const double a403 = w[131][l] + a402;
@@ -8072,10 +8130,11 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a432 = a430 * a431;
     const double a433 = a428 + a432;
     const double a434 = a424 + a433;
+    w[60][l] = a434;
     const double a435 = p[7 * ld + l];
     w[160][l] = a435;
     const double a436 = w[62][l] * w[62][l];
-    const double a437 = w[30][l] + a436;
+    const double a437 = u48 + a436;
     const double a438 = w[73][l] * w[73][l];
     const double a439 = w[82][l] * w[82][l];
     const double a440 = a438 + a439;
@@ -8278,38 +8337,43 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a627 = a614 + a626;
     const double a628 = a595 + a627;
     const double a629 = a561 + a628;
-    const double a630 = sqrt(a629);
+    w[163][l] = a629;
+  }
+  LOOP {
+    w[163][l] = sqrt(w[163][l]);
+  }
+  LOOP {
     const double a631 = p[8 * ld + l];
     w[165][l] = a631;
-    const double a632 = a630 + a631;
-    const double a633 = a435 * a632;
+    const double a632 = w[163][l] + a631;
+    const double a633 = w[160][l] * a632;
     w[163][l] = a633;
     const double a634 = a633 * w[28][l];
     const double a635 = w[28][l] + a634;
     const double a636 = p[16 * ld + l];
     w[175][l] = a636;
     const double a637 = a635 * a636;
-    const double a638 = a434 + a637;
+    const double a638 = w[60][l] + a637;
     const double a639 = w[10][l] * a638;
     w[60][l] = a639;
     const double a640 = w[21][l] / w[55][l];
-    const double a641 = a577 + a640;
-    const double a642 = a585 / w[68][l];
-    const double a643 = a589 / w[79][l];
+    const double a641 = w[166][l] + a640;
+    const double a642 = w[168][l] / w[68][l];
+    const double a643 = w[170][l] / w[79][l];
     const double a644 = a642 + a643;
     const double a645 = a641 + a644;
-    const double a646 = a596 / w[88][l];
-    const double a647 = a600 / w[99][l];
+    const double a646 = w[167][l] / w[88][l];
+    const double a647 = w[171][l] / w[99][l];
     const double a648 = a646 + a647;
-    const double a649 = a605 / w[109][l];
-    const double a650 = a609 / w[120][l];
+    const double a649 = w[172][l] / w[109][l];
+    const double a650 = w[174][l] / w[120][l];
     const double a651 = a649 + a650;
     const double a652 = a648 + a651;
     const double a653 = a645 + a652;
-    const double a654 = a615 / w[128][l];
-    const double a655 = a619 / w[139][l];
+    const double a654 = w[173][l] / w[128][l];
+    const double a655 = w[176][l] / w[139][l];
     const double a656 = a654 + a655;
-    const double a657 = a624 / w[149][l];
+    const double a657 = w[177][l] / w[149][l];
     const double a658 = a656 + a657;
     const double a659 = a653 + a658;
     const double a660 = a659 * w[12][l];
@@ -8376,7 +8440,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[55][l] = a703;
     const double a704 = p[33 * ld + l];
     w[185][l] = a704;
-    const double a705 = a704 * w[22][l];
+    const double a705 = a704 * u36;
     w[186][l] = a705;
   }
   LOOP {
@@ -8388,7 +8452,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a709 = w[184][l] - a708;
     const double a710 = a709 / w[156][l];
     w[184][l] = a710;
-    const double a711 = w[9][l] * a710;
+    const double a711 = u10 * a710;
     const double a712 = w[6][l] + a711;
     w[154][l] = a712;
     const double a713 = w[59][l] * a712;
@@ -8400,7 +8464,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a717 = w[31][l] * w[51][l];
     const double a718 = a716 - a717;
     w[189][l] = a718;
-    const double a719 = w[9][l] * a718;
+    const double a719 = u10 * a718;
     const double a720 = w[51][l] + a719;
     w[190][l] = a720;
     const double a721 = p[19 * ld + l];
@@ -8425,7 +8489,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a732 = w[60][l] - a731;
     const double a733 = a732 / w[180][l];
     w[60][l] = a733;
-    const double a734 = w[9][l] * a733;
+    const double a734 = u10 * a733;
     const double a735 = w[8][l] + a734;
     w[178][l] = a735;
     const double a736 = w[190][l] * a735;
@@ -8436,10 +8500,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a739 = w[31][l] * w[53][l];
     const double a740 = a738 - a739;
     w[192][l] = a740;
-    const double a741 = w[9][l] * a740;
+    const double a741 = u10 * a740;
     const double a742 = w[53][l] + a741;
     w[193][l] = a742;
-    const double a743 = w[9][l] * w[8][l];
+    const double a743 = u10 * w[8][l];
     const double a744 = w[4][l] + a743;
     w[194][l] = a744;
   }
@@ -8447,10 +8511,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[195][l] = cos(w[194][l]);
   }
   LOOP {
-    const double a746 = w[9][l] * w[23][l];
+    const double a746 = u10 * w[23][l];
     const double a747 = w[15][l] + a746;
     w[196][l] = a747;
-    const double a748 = w[9][l] * w[7][l];
+    const double a748 = u10 * w[7][l];
     const double a749 = w[0][l] + a748;
     const double a750 = a747 - a749;
     w[197][l] = a750;
@@ -8463,7 +8527,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
   LOOP {
     const double a753 = w[18][l] * w[6][l];
     w[18][l] = a753;
-    const double a754 = w[9][l] * a753;
+    const double a754 = u10 * a753;
     const double a755 = w[19][l] + a754;
     const double a756 = w[199][l] * a755;
     const double a757 = w[198][l] - a756;
@@ -8478,82 +8542,72 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a764 = w[194][l] * w[194][l];
     w[200][l] = a764;
     const double a765 = a763 + a764;
-    const double a766 = sqrt(a765);
-    const double a767 = w[14][l] <= a766;
-    w[201][l] = a767;
-    const double a768 = w[22][l] + w[9][l];
-    w[202][l] = a768;
+    w[201][l] = a765;
   }
   LOOP {
-    w[203][l] = sin(w[202][l]);
+    w[201][l] = sqrt(w[201][l]);
   }
   LOOP {
-    const double a770 = w[201][l] ? w[203][l] : 0.0;
+    const double a767 = w[14][l] <= w[201][l];
+    const double a770 = nn_select(a767, u769);
     const double a771 = w[196][l] * w[24][l];
     const double a772 = a770 - a771;
     w[204][l] = a772;
     const double a773 = w[195][l] * a772;
-    w[196][l] = a773;
     const double a774 = w[198][l] * w[26][l];
     const double a775 = a773 + a774;
     w[205][l] = a775;
     const double a776 = w[193][l] * a775;
     const double a777 = w[186][l] + a776;
     const double a778 = w[187][l] + a777;
-    w[187][l] = a778;
     const double a779 = w[5][l] * w[54][l];
     w[54][l] = a779;
     const double a780 = a779 * w[32][l];
     const double a781 = w[31][l] * w[52][l];
     const double a782 = a780 - a781;
     w[186][l] = a782;
-    const double a783 = w[9][l] * a782;
+    const double a783 = u10 * a782;
     const double a784 = w[52][l] + a783;
     w[206][l] = a784;
-  }
-  LOOP {
-    w[207][l] = cos(w[202][l]);
-  }
-  LOOP {
-    const double a786 = w[201][l] ? w[207][l] : 0.0;
-    const double a787 = w[204][l] * w[24][l];
+    const double a786 = nn_select(a767, u785);
+    const double a787 = a772 * w[24][l];
     const double a788 = a786 - a787;
     const double a789 = w[195][l] * a788;
-    const double a790 = w[196][l] - w[154][l];
+    const double a790 = a773 - w[154][l];
     const double a791 = w[197][l] * w[178][l];
     const double a792 = a790 - a791;
     const double a793 = w[26][l] * a792;
     const double a794 = a789 + a793;
-    const double a795 = w[199][l] * w[204][l];
+    const double a795 = w[199][l] * a772;
     const double a796 = a795 * w[178][l];
     const double a797 = a794 - a796;
     w[208][l] = a797;
-    const double a798 = w[206][l] * a797;
+    const double a798 = a784 * a797;
     const double a799 = w[5][l] * w[41][l];
     w[41][l] = a799;
     const double a800 = a799 * w[32][l];
     const double a801 = w[31][l] * w[56][l];
     const double a802 = a800 + a801;
     w[210][l] = a802;
-    const double a803 = w[9][l] * a802;
+    const double a803 = u10 * a802;
     const double a804 = w[56][l] - a803;
     w[211][l] = a804;
     const double a805 = fabs(w[194][l]);
-    const double a806 = a805 < w[33][l];
-    const double a807 = w[200][l] / w[2][l];
-    const double a808 = w[34][l] - a807;
+    const double a806 = a805 < u52;
+    const double a807 = w[200][l] / u2;
+    const double a808 = u54 - a807;
     const double a809 = w[200][l] * w[200][l];
-    const double a810 = a809 / w[37][l];
+    const double a810 = a809 / u58;
     const double a811 = a808 + a810;
-    const double a812 = a806 ? a811 : 0.0;
-    const double a813 = !a806;
-    const double a814 = a806 ? w[34][l] : 0.0;
-    const double a815 = a813 ? w[194][l] : 0.0;
+    const double a812 = nn_select(a806, a811);
+    const double a813 = (double)(a806 == 0.0);
+    const double a814 = nn_select(a806, u54);
+    const double a815 = nn_select(a813, w[194][l]);
     const double a816 = a814 + a815;
     const double a817 = w[199][l] / a816;
-    const double a818 = a813 ? a817 : 0.0;
+    const double a818 = nn_select(a813, a817);
     const double a819 = a812 + a818;
-    const double a820 = w[197][l] * w[204][l];
+    const double a820 = w[197][l] * a772;
     const double a821 = a820 * w[40][l];
     const double a822 = a819 * a821;
     const double a823 = w[194][l] * w[42][l];
@@ -8567,27 +8621,27 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a829 = w[31][l] * w[57][l];
     const double a830 = a828 + a829;
     w[32][l] = a830;
-    const double a831 = w[9][l] * a830;
+    const double a831 = u10 * a830;
     const double a832 = w[57][l] - a831;
     w[218][l] = a832;
     const double a833 = a819 * w[40][l];
     const double a834 = a833 * w[197][l];
     const double a835 = a834 * a788;
-    const double a836 = a833 * w[204][l];
+    const double a836 = a833 * a772;
     const double a837 = w[198][l] * w[178][l];
     const double a838 = a795 + a837;
     const double a839 = a836 * a838;
     const double a840 = a835 + a839;
     const double a841 = w[194][l] * w[200][l];
-    const double a842 = a841 / w[35][l];
-    const double a843 = w[194][l] / w[25][l];
+    const double a842 = a841 / u126;
+    const double a843 = w[194][l] / u128;
     const double a844 = a842 - a843;
-    const double a845 = a806 ? a844 : 0.0;
+    const double a845 = nn_select(a806, a844);
     const double a846 = w[194][l] * w[195][l];
     const double a847 = a846 - w[199][l];
     const double a848 = a816 * a816;
     const double a849 = a847 / a848;
-    const double a850 = a813 ? a849 : 0.0;
+    const double a850 = nn_select(a813, a849);
     const double a851 = a845 + a850;
     const double a852 = a821 * a851;
     const double a853 = w[42][l] + a852;
@@ -8596,7 +8650,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[197][l] = a855;
     const double a856 = a832 * a855;
     const double a857 = a826 - a856;
-    const double a858 = w[187][l] + a857;
+    const double a858 = a778 + a857;
     w[187][l] = a858;
     const double a859 = -a858;
     w[209][l] = a859;
@@ -8605,13 +8659,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[209][l] = exp(w[209][l]);
   }
   LOOP {
-    const double a861 = w[34][l] + w[209][l];
+    const double a861 = u54 + w[209][l];
     w[209][l] = a861;
     const double a862 = w[36][l] / a861;
     const double a863 = w[46][l] + a862;
     w[216][l] = a863;
     const double a864 = 1.0 / w[68][l];
-    const double a865 = w[34][l] - a864;
+    const double a865 = u54 - a864;
     const double a866 = a865 / w[68][l];
     const double a867 = w[64][l] * a866;
     const double a868 = a864 - a867;
@@ -8621,7 +8675,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a871 = w[45][l] * w[61][l];
     const double a872 = a870 - a871;
     w[64][l] = a872;
-    const double a873 = w[9][l] * a872;
+    const double a873 = u10 * a872;
     const double a874 = w[61][l] + a873;
     w[68][l] = a874;
     const double a875 = w[61][l] * w[28][l];
@@ -8632,14 +8686,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a880 = w[31][l] * w[62][l];
     const double a881 = a879 - a880;
     w[194][l] = a881;
-    const double a882 = w[9][l] * a881;
+    const double a882 = u10 * a881;
     const double a883 = w[62][l] + a882;
     w[215][l] = a883;
     const double a884 = w[20][l] * a878;
     const double a885 = w[31][l] * w[63][l];
     const double a886 = a884 - a885;
     w[200][l] = a886;
-    const double a887 = w[9][l] * a886;
+    const double a887 = u10 * a886;
     const double a888 = w[63][l] + a887;
     w[213][l] = a888;
     const double a889 = a888 * w[154][l];
@@ -8648,7 +8702,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a892 = w[31][l] * w[65][l];
     const double a893 = a891 - a892;
     w[198][l] = a893;
-    const double a894 = w[9][l] * a893;
+    const double a894 = u10 * a893;
     const double a895 = w[65][l] + a894;
     w[201][l] = a895;
     const double a896 = a895 * w[178][l];
@@ -8656,7 +8710,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a898 = w[31][l] * w[67][l];
     const double a899 = a897 - a898;
     w[220][l] = a899;
-    const double a900 = w[9][l] * a899;
+    const double a900 = u10 * a899;
     const double a901 = w[67][l] + a900;
     w[221][l] = a901;
     const double a902 = a901 * w[205][l];
@@ -8666,7 +8720,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a906 = w[31][l] * w[66][l];
     const double a907 = a905 - a906;
     w[219][l] = a907;
-    const double a908 = w[9][l] * a907;
+    const double a908 = u10 * a907;
     const double a909 = w[66][l] + a908;
     w[222][l] = a909;
     const double a910 = a909 * w[208][l];
@@ -8674,7 +8728,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a912 = w[31][l] * w[69][l];
     const double a913 = a911 + a912;
     w[224][l] = a913;
-    const double a914 = w[9][l] * a913;
+    const double a914 = u10 * a913;
     const double a915 = w[69][l] - a914;
     w[225][l] = a915;
     const double a916 = a915 * w[217][l];
@@ -8683,7 +8737,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a919 = w[31][l] * w[70][l];
     const double a920 = a918 + a919;
     w[214][l] = a920;
-    const double a921 = w[9][l] * a920;
+    const double a921 = u10 * a920;
     const double a922 = w[70][l] - a921;
     w[226][l] = a922;
     const double a923 = a922 * w[197][l];
@@ -8697,12 +8751,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[223][l] = exp(w[223][l]);
   }
   LOOP {
-    const double a928 = w[34][l] + w[223][l];
+    const double a928 = u54 + w[223][l];
     w[223][l] = a928;
     const double a929 = w[68][l] / a928;
     w[227][l] = a929;
     const double a930 = 1.0 / w[79][l];
-    const double a931 = w[34][l] - a930;
+    const double a931 = u54 - a930;
     const double a932 = a931 / w[79][l];
     const double a933 = w[75][l] * a932;
     const double a934 = a930 - a933;
@@ -8712,7 +8766,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a937 = w[45][l] * w[72][l];
     const double a938 = a936 - a937;
     w[75][l] = a938;
-    const double a939 = w[9][l] * a938;
+    const double a939 = u10 * a938;
     const double a940 = w[72][l] + a939;
     w[79][l] = a940;
     const double a941 = w[72][l] * w[28][l];
@@ -8723,14 +8777,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a946 = w[31][l] * w[73][l];
     const double a947 = a945 - a946;
     w[230][l] = a947;
-    const double a948 = w[9][l] * a947;
+    const double a948 = u10 * a947;
     const double a949 = w[73][l] + a948;
     w[231][l] = a949;
     const double a950 = w[20][l] * a944;
     const double a951 = w[31][l] * w[74][l];
     const double a952 = a950 - a951;
     w[232][l] = a952;
-    const double a953 = w[9][l] * a952;
+    const double a953 = u10 * a952;
     const double a954 = w[74][l] + a953;
     w[233][l] = a954;
     const double a955 = a954 * w[154][l];
@@ -8739,7 +8793,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a958 = w[31][l] * w[76][l];
     const double a959 = a957 - a958;
     w[235][l] = a959;
-    const double a960 = w[9][l] * a959;
+    const double a960 = u10 * a959;
     const double a961 = w[76][l] + a960;
     w[236][l] = a961;
     const double a962 = a961 * w[178][l];
@@ -8747,7 +8801,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a964 = w[31][l] * w[78][l];
     const double a965 = a963 - a964;
     w[238][l] = a965;
-    const double a966 = w[9][l] * a965;
+    const double a966 = u10 * a965;
     const double a967 = w[78][l] + a966;
     w[239][l] = a967;
     const double a968 = a967 * w[205][l];
@@ -8757,7 +8811,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a972 = w[31][l] * w[77][l];
     const double a973 = a971 - a972;
     w[237][l] = a973;
-    const double a974 = w[9][l] * a973;
+    const double a974 = u10 * a973;
     const double a975 = w[77][l] + a974;
     w[240][l] = a975;
     const double a976 = a975 * w[208][l];
@@ -8765,7 +8819,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a978 = w[31][l] * w[80][l];
     const double a979 = a977 + a978;
     w[242][l] = a979;
-    const double a980 = w[9][l] * a979;
+    const double a980 = u10 * a979;
     const double a981 = w[80][l] - a980;
     w[243][l] = a981;
     const double a982 = a981 * w[217][l];
@@ -8774,7 +8828,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a985 = w[31][l] * w[81][l];
     const double a986 = a984 + a985;
     w[229][l] = a986;
-    const double a987 = w[9][l] * a986;
+    const double a987 = u10 * a986;
     const double a988 = w[81][l] - a987;
     w[244][l] = a988;
     const double a989 = a988 * w[197][l];
@@ -8788,14 +8842,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[241][l] = exp(w[241][l]);
   }
   LOOP {
-    const double a994 = w[34][l] + w[241][l];
+    const double a994 = u54 + w[241][l];
     w[241][l] = a994;
     const double a995 = w[79][l] / a994;
     const double a996 = w[227][l] + a995;
     const double a997 = w[216][l] + a996;
     w[216][l] = a997;
     const double a998 = 1.0 / w[88][l];
-    const double a999 = w[34][l] - a998;
+    const double a999 = u54 - a998;
     const double a1000 = a999 / w[88][l];
     const double a1001 = w[84][l] * a1000;
     const double a1002 = a998 - a1001;
@@ -8805,7 +8859,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1005 = w[45][l] * w[71][l];
     const double a1006 = a1004 - a1005;
     w[84][l] = a1006;
-    const double a1007 = w[9][l] * a1006;
+    const double a1007 = u10 * a1006;
     const double a1008 = w[71][l] + a1007;
     w[88][l] = a1008;
     const double a1009 = w[71][l] * w[28][l];
@@ -8816,14 +8870,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1014 = w[31][l] * w[82][l];
     const double a1015 = a1013 - a1014;
     w[246][l] = a1015;
-    const double a1016 = w[9][l] * a1015;
+    const double a1016 = u10 * a1015;
     const double a1017 = w[82][l] + a1016;
     w[247][l] = a1017;
     const double a1018 = w[20][l] * a1012;
     const double a1019 = w[31][l] * w[83][l];
     const double a1020 = a1018 - a1019;
     w[248][l] = a1020;
-    const double a1021 = w[9][l] * a1020;
+    const double a1021 = u10 * a1020;
     const double a1022 = w[83][l] + a1021;
     w[249][l] = a1022;
     const double a1023 = a1022 * w[154][l];
@@ -8832,7 +8886,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1026 = w[31][l] * w[85][l];
     const double a1027 = a1025 - a1026;
     w[251][l] = a1027;
-    const double a1028 = w[9][l] * a1027;
+    const double a1028 = u10 * a1027;
     const double a1029 = w[85][l] + a1028;
     w[252][l] = a1029;
     const double a1030 = a1029 * w[178][l];
@@ -8840,7 +8894,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1032 = w[31][l] * w[87][l];
     const double a1033 = a1031 - a1032;
     w[254][l] = a1033;
-    const double a1034 = w[9][l] * a1033;
+    const double a1034 = u10 * a1033;
     const double a1035 = w[87][l] + a1034;
     w[255][l] = a1035;
     const double a1036 = a1035 * w[205][l];
@@ -8850,7 +8904,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1040 = w[31][l] * w[86][l];
     const double a1041 = a1039 - a1040;
     w[253][l] = a1041;
-    const double a1042 = w[9][l] * a1041;
+    const double a1042 = u10 * a1041;
     const double a1043 = w[86][l] + a1042;
     w[256][l] = a1043;
     const double a1044 = a1043 * w[208][l];
@@ -8858,7 +8912,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1046 = w[31][l] * w[89][l];
     const double a1047 = a1045 + a1046;
     w[258][l] = a1047;
-    const double a1048 = w[9][l] * a1047;
+    const double a1048 = u10 * a1047;
     const double a1049 = w[89][l] - a1048;
     w[259][l] = a1049;
     const double a1050 = a1049 * w[217][l];
@@ -8867,7 +8921,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1053 = w[31][l] * w[90][l];
     const double a1054 = a1052 + a1053;
     w[245][l] = a1054;
-    const double a1055 = w[9][l] * a1054;
+    const double a1055 = u10 * a1054;
     const double a1056 = w[90][l] - a1055;
     w[260][l] = a1056;
     const double a1057 = a1056 * w[197][l];
@@ -8881,12 +8935,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[257][l] = exp(w[257][l]);
   }
   LOOP {
-    const double a1062 = w[34][l] + w[257][l];
+    const double a1062 = u54 + w[257][l];
     w[257][l] = a1062;
     const double a1063 = w[88][l] / a1062;
     w[261][l] = a1063;
     const double a1064 = 1.0 / w[99][l];
-    const double a1065 = w[34][l] - a1064;
+    const double a1065 = u54 - a1064;
     const double a1066 = a1065 / w[99][l];
     const double a1067 = w[95][l] * a1066;
     const double a1068 = a1064 - a1067;
@@ -8896,7 +8950,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1071 = w[45][l] * w[92][l];
     const double a1072 = a1070 - a1071;
     w[95][l] = a1072;
-    const double a1073 = w[9][l] * a1072;
+    const double a1073 = u10 * a1072;
     const double a1074 = w[92][l] + a1073;
     w[99][l] = a1074;
     const double a1075 = w[92][l] * w[28][l];
@@ -8907,14 +8961,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1080 = w[31][l] * w[93][l];
     const double a1081 = a1079 - a1080;
     w[264][l] = a1081;
-    const double a1082 = w[9][l] * a1081;
+    const double a1082 = u10 * a1081;
     const double a1083 = w[93][l] + a1082;
     w[265][l] = a1083;
     const double a1084 = w[20][l] * a1078;
     const double a1085 = w[31][l] * w[94][l];
     const double a1086 = a1084 - a1085;
     w[266][l] = a1086;
-    const double a1087 = w[9][l] * a1086;
+    const double a1087 = u10 * a1086;
     const double a1088 = w[94][l] + a1087;
     w[267][l] = a1088;
     const double a1089 = a1088 * w[154][l];
@@ -8923,7 +8977,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1092 = w[31][l] * w[96][l];
     const double a1093 = a1091 - a1092;
     w[269][l] = a1093;
-    const double a1094 = w[9][l] * a1093;
+    const double a1094 = u10 * a1093;
     const double a1095 = w[96][l] + a1094;
     w[270][l] = a1095;
     const double a1096 = a1095 * w[178][l];
@@ -8931,7 +8985,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1098 = w[31][l] * w[98][l];
     const double a1099 = a1097 - a1098;
     w[272][l] = a1099;
-    const double a1100 = w[9][l] * a1099;
+    const double a1100 = u10 * a1099;
     const double a1101 = w[98][l] + a1100;
     w[273][l] = a1101;
     const double a1102 = a1101 * w[205][l];
@@ -8941,7 +8995,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1106 = w[31][l] * w[97][l];
     const double a1107 = a1105 - a1106;
     w[271][l] = a1107;
-    const double a1108 = w[9][l] * a1107;
+    const double a1108 = u10 * a1107;
     const double a1109 = w[97][l] + a1108;
     w[274][l] = a1109;
     const double a1110 = a1109 * w[208][l];
@@ -8949,7 +9003,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1112 = w[31][l] * w[100][l];
     const double a1113 = a1111 + a1112;
     w[276][l] = a1113;
-    const double a1114 = w[9][l] * a1113;
+    const double a1114 = u10 * a1113;
     const double a1115 = w[100][l] - a1114;
     w[277][l] = a1115;
     const double a1116 = a1115 * w[217][l];
@@ -8958,7 +9012,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1119 = w[31][l] * w[101][l];
     const double a1120 = a1118 + a1119;
     w[263][l] = a1120;
-    const double a1121 = w[9][l] * a1120;
+    const double a1121 = u10 * a1120;
     const double a1122 = w[101][l] - a1121;
     w[278][l] = a1122;
     const double a1123 = a1122 * w[197][l];
@@ -8972,13 +9026,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[275][l] = exp(w[275][l]);
   }
   LOOP {
-    const double a1128 = w[34][l] + w[275][l];
+    const double a1128 = u54 + w[275][l];
     w[275][l] = a1128;
     const double a1129 = w[99][l] / a1128;
     const double a1130 = w[261][l] + a1129;
     w[261][l] = a1130;
     const double a1131 = 1.0 / w[109][l];
-    const double a1132 = w[34][l] - a1131;
+    const double a1132 = u54 - a1131;
     const double a1133 = a1132 / w[109][l];
     const double a1134 = w[105][l] * a1133;
     const double a1135 = a1131 - a1134;
@@ -8988,7 +9042,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1138 = w[45][l] * w[102][l];
     const double a1139 = a1137 - a1138;
     w[105][l] = a1139;
-    const double a1140 = w[9][l] * a1139;
+    const double a1140 = u10 * a1139;
     const double a1141 = w[102][l] + a1140;
     w[109][l] = a1141;
     const double a1142 = w[102][l] * w[28][l];
@@ -8999,14 +9053,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1147 = w[31][l] * w[103][l];
     const double a1148 = a1146 - a1147;
     w[281][l] = a1148;
-    const double a1149 = w[9][l] * a1148;
+    const double a1149 = u10 * a1148;
     const double a1150 = w[103][l] + a1149;
     w[282][l] = a1150;
     const double a1151 = w[20][l] * a1145;
     const double a1152 = w[31][l] * w[104][l];
     const double a1153 = a1151 - a1152;
     w[283][l] = a1153;
-    const double a1154 = w[9][l] * a1153;
+    const double a1154 = u10 * a1153;
     const double a1155 = w[104][l] + a1154;
     w[284][l] = a1155;
     const double a1156 = a1155 * w[154][l];
@@ -9015,7 +9069,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1159 = w[31][l] * w[106][l];
     const double a1160 = a1158 - a1159;
     w[286][l] = a1160;
-    const double a1161 = w[9][l] * a1160;
+    const double a1161 = u10 * a1160;
     const double a1162 = w[106][l] + a1161;
     w[287][l] = a1162;
     const double a1163 = a1162 * w[178][l];
@@ -9023,7 +9077,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1165 = w[31][l] * w[108][l];
     const double a1166 = a1164 - a1165;
     w[289][l] = a1166;
-    const double a1167 = w[9][l] * a1166;
+    const double a1167 = u10 * a1166;
     const double a1168 = w[108][l] + a1167;
     w[290][l] = a1168;
     const double a1169 = a1168 * w[205][l];
@@ -9033,7 +9087,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1173 = w[31][l] * w[107][l];
     const double a1174 = a1172 - a1173;
     w[288][l] = a1174;
-    const double a1175 = w[9][l] * a1174;
+    const double a1175 = u10 * a1174;
     const double a1176 = w[107][l] + a1175;
     w[291][l] = a1176;
     const double a1177 = a1176 * w[208][l];
@@ -9041,7 +9095,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1179 = w[31][l] * w[110][l];
     const double a1180 = a1178 + a1179;
     w[293][l] = a1180;
-    const double a1181 = w[9][l] * a1180;
+    const double a1181 = u10 * a1180;
     const double a1182 = w[110][l] - a1181;
     w[294][l] = a1182;
     const double a1183 = a1182 * w[217][l];
@@ -9050,7 +9104,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1186 = w[31][l] * w[111][l];
     const double a1187 = a1185 + a1186;
     w[280][l] = a1187;
-    const double a1188 = w[9][l] * a1187;
+    const double a1188 = u10 * a1187;
     const double a1189 = w[111][l] - a1188;
     w[295][l] = a1189;
     const double a1190 = a1189 * w[197][l];
@@ -9064,12 +9118,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[292][l] = exp(w[292][l]);
   }
   LOOP {
-    const double a1195 = w[34][l] + w[292][l];
+    const double a1195 = u54 + w[292][l];
     w[292][l] = a1195;
     const double a1196 = w[109][l] / a1195;
     w[296][l] = a1196;
     const double a1197 = 1.0 / w[120][l];
-    const double a1198 = w[34][l] - a1197;
+    const double a1198 = u54 - a1197;
     const double a1199 = a1198 / w[120][l];
     const double a1200 = w[116][l] * a1199;
     const double a1201 = a1197 - a1200;
@@ -9079,7 +9133,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1204 = w[45][l] * w[113][l];
     const double a1205 = a1203 - a1204;
     w[116][l] = a1205;
-    const double a1206 = w[9][l] * a1205;
+    const double a1206 = u10 * a1205;
     const double a1207 = w[113][l] + a1206;
     w[120][l] = a1207;
     const double a1208 = w[113][l] * w[28][l];
@@ -9090,14 +9144,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1213 = w[31][l] * w[114][l];
     const double a1214 = a1212 - a1213;
     w[299][l] = a1214;
-    const double a1215 = w[9][l] * a1214;
+    const double a1215 = u10 * a1214;
     const double a1216 = w[114][l] + a1215;
     w[300][l] = a1216;
     const double a1217 = w[20][l] * a1211;
     const double a1218 = w[31][l] * w[115][l];
     const double a1219 = a1217 - a1218;
     w[301][l] = a1219;
-    const double a1220 = w[9][l] * a1219;
+    const double a1220 = u10 * a1219;
     const double a1221 = w[115][l] + a1220;
     w[302][l] = a1221;
     const double a1222 = a1221 * w[154][l];
@@ -9106,7 +9160,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1225 = w[31][l] * w[117][l];
     const double a1226 = a1224 - a1225;
     w[304][l] = a1226;
-    const double a1227 = w[9][l] * a1226;
+    const double a1227 = u10 * a1226;
     const double a1228 = w[117][l] + a1227;
     w[305][l] = a1228;
     const double a1229 = a1228 * w[178][l];
@@ -9114,7 +9168,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1231 = w[31][l] * w[119][l];
     const double a1232 = a1230 - a1231;
     w[307][l] = a1232;
-    const double a1233 = w[9][l] * a1232;
+    const double a1233 = u10 * a1232;
     const double a1234 = w[119][l] + a1233;
     w[308][l] = a1234;
     const double a1235 = a1234 * w[205][l];
@@ -9124,7 +9178,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1239 = w[31][l] * w[118][l];
     const double a1240 = a1238 - a1239;
     w[306][l] = a1240;
-    const double a1241 = w[9][l] * a1240;
+    const double a1241 = u10 * a1240;
     const double a1242 = w[118][l] + a1241;
     w[309][l] = a1242;
     const double a1243 = a1242 * w[208][l];
@@ -9132,7 +9186,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1245 = w[31][l] * w[121][l];
     const double a1246 = a1244 + a1245;
     w[311][l] = a1246;
-    const double a1247 = w[9][l] * a1246;
+    const double a1247 = u10 * a1246;
     const double a1248 = w[121][l] - a1247;
     w[312][l] = a1248;
     const double a1249 = a1248 * w[217][l];
@@ -9141,7 +9195,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1252 = w[31][l] * w[122][l];
     const double a1253 = a1251 + a1252;
     w[298][l] = a1253;
-    const double a1254 = w[9][l] * a1253;
+    const double a1254 = u10 * a1253;
     const double a1255 = w[122][l] - a1254;
     w[313][l] = a1255;
     const double a1256 = a1255 * w[197][l];
@@ -9155,7 +9209,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[310][l] = exp(w[310][l]);
   }
   LOOP {
-    const double a1261 = w[34][l] + w[310][l];
+    const double a1261 = u54 + w[310][l];
     w[310][l] = a1261;
     const double a1262 = w[120][l] / a1261;
     const double a1263 = w[296][l] + a1262;
@@ -9163,7 +9217,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1265 = w[216][l] + a1264;
     w[216][l] = a1265;
     const double a1266 = 1.0 / w[128][l];
-    const double a1267 = w[34][l] - a1266;
+    const double a1267 = u54 - a1266;
     const double a1268 = a1267 / w[128][l];
     const double a1269 = w[124][l] * a1268;
     const double a1270 = a1266 - a1269;
@@ -9173,7 +9227,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1273 = w[45][l] * w[91][l];
     const double a1274 = a1272 - a1273;
     w[124][l] = a1274;
-    const double a1275 = w[9][l] * a1274;
+    const double a1275 = u10 * a1274;
     const double a1276 = w[91][l] + a1275;
     w[128][l] = a1276;
     const double a1277 = w[91][l] * w[28][l];
@@ -9184,14 +9238,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1282 = w[31][l] * w[112][l];
     const double a1283 = a1281 - a1282;
     w[314][l] = a1283;
-    const double a1284 = w[9][l] * a1283;
+    const double a1284 = u10 * a1283;
     const double a1285 = w[112][l] + a1284;
     w[315][l] = a1285;
     const double a1286 = w[20][l] * a1280;
     const double a1287 = w[31][l] * w[123][l];
     const double a1288 = a1286 - a1287;
     w[316][l] = a1288;
-    const double a1289 = w[9][l] * a1288;
+    const double a1289 = u10 * a1288;
     const double a1290 = w[123][l] + a1289;
     w[317][l] = a1290;
     const double a1291 = a1290 * w[154][l];
@@ -9200,7 +9254,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1294 = w[31][l] * w[125][l];
     const double a1295 = a1293 - a1294;
     w[319][l] = a1295;
-    const double a1296 = w[9][l] * a1295;
+    const double a1296 = u10 * a1295;
     const double a1297 = w[125][l] + a1296;
     w[320][l] = a1297;
     const double a1298 = a1297 * w[178][l];
@@ -9208,7 +9262,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1300 = w[31][l] * w[127][l];
     const double a1301 = a1299 - a1300;
     w[322][l] = a1301;
-    const double a1302 = w[9][l] * a1301;
+    const double a1302 = u10 * a1301;
     const double a1303 = w[127][l] + a1302;
     w[323][l] = a1303;
     const double a1304 = a1303 * w[205][l];
@@ -9218,7 +9272,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1308 = w[31][l] * w[126][l];
     const double a1309 = a1307 - a1308;
     w[321][l] = a1309;
-    const double a1310 = w[9][l] * a1309;
+    const double a1310 = u10 * a1309;
     const double a1311 = w[126][l] + a1310;
     w[324][l] = a1311;
     const double a1312 = a1311 * w[208][l];
@@ -9226,7 +9280,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1314 = w[31][l] * w[129][l];
     const double a1315 = a1313 + a1314;
     w[326][l] = a1315;
-    const double a1316 = w[9][l] * a1315;
+    const double a1316 = u10 * a1315;
     const double a1317 = w[129][l] - a1316;
     w[327][l] = a1317;
     const double a1318 = a1317 * w[217][l];
@@ -9235,7 +9289,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1321 = w[31][l] * w[130][l];
     const double a1322 = a1320 + a1321;
     w[296][l] = a1322;
-    const double a1323 = w[9][l] * a1322;
+    const double a1323 = u10 * a1322;
     const double a1324 = w[130][l] - a1323;
     w[328][l] = a1324;
     const double a1325 = a1324 * w[197][l];
@@ -9249,12 +9303,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[325][l] = exp(w[325][l]);
   }
   LOOP {
-    const double a1330 = w[34][l] + w[325][l];
+    const double a1330 = u54 + w[325][l];
     w[325][l] = a1330;
     const double a1331 = w[128][l] / a1330;
     w[329][l] = a1331;
     const double a1332 = 1.0 / w[139][l];
-    const double a1333 = w[34][l] - a1332;
+    const double a1333 = u54 - a1332;
     const double a1334 = a1333 / w[139][l];
     const double a1335 = w[135][l] * a1334;
     const double a1336 = a1332 - a1335;
@@ -9264,7 +9318,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1339 = w[45][l] * w[132][l];
     const double a1340 = a1338 - a1339;
     w[135][l] = a1340;
-    const double a1341 = w[9][l] * a1340;
+    const double a1341 = u10 * a1340;
     const double a1342 = w[132][l] + a1341;
     w[139][l] = a1342;
     const double a1343 = w[132][l] * w[28][l];
@@ -9275,14 +9329,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1348 = w[31][l] * w[133][l];
     const double a1349 = a1347 - a1348;
     w[332][l] = a1349;
-    const double a1350 = w[9][l] * a1349;
+    const double a1350 = u10 * a1349;
     const double a1351 = w[133][l] + a1350;
     w[333][l] = a1351;
     const double a1352 = w[20][l] * a1346;
     const double a1353 = w[31][l] * w[134][l];
     const double a1354 = a1352 - a1353;
     w[334][l] = a1354;
-    const double a1355 = w[9][l] * a1354;
+    const double a1355 = u10 * a1354;
     const double a1356 = w[134][l] + a1355;
     w[335][l] = a1356;
     const double a1357 = a1356 * w[154][l];
@@ -9291,7 +9345,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1360 = w[31][l] * w[136][l];
     const double a1361 = a1359 - a1360;
     w[337][l] = a1361;
-    const double a1362 = w[9][l] * a1361;
+    const double a1362 = u10 * a1361;
     const double a1363 = w[136][l] + a1362;
     w[338][l] = a1363;
     const double a1364 = a1363 * w[178][l];
@@ -9299,7 +9353,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1366 = w[31][l] * w[138][l];
     const double a1367 = a1365 - a1366;
     w[340][l] = a1367;
-    const double a1368 = w[9][l] * a1367;
+    const double a1368 = u10 * a1367;
     const double a1369 = w[138][l] + a1368;
     w[341][l] = a1369;
     const double a1370 = a1369 * w[205][l];
@@ -9309,7 +9363,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1374 = w[31][l] * w[137][l];
     const double a1375 = a1373 - a1374;
     w[339][l] = a1375;
-    const double a1376 = w[9][l] * a1375;
+    const double a1376 = u10 * a1375;
     const double a1377 = w[137][l] + a1376;
     w[342][l] = a1377;
     const double a1378 = a1377 * w[208][l];
@@ -9317,7 +9371,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1380 = w[31][l] * w[140][l];
     const double a1381 = a1379 + a1380;
     w[344][l] = a1381;
-    const double a1382 = w[9][l] * a1381;
+    const double a1382 = u10 * a1381;
     const double a1383 = w[140][l] - a1382;
     w[345][l] = a1383;
     const double a1384 = a1383 * w[217][l];
@@ -9326,7 +9380,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1387 = w[31][l] * w[141][l];
     const double a1388 = a1386 + a1387;
     w[331][l] = a1388;
-    const double a1389 = w[9][l] * a1388;
+    const double a1389 = u10 * a1388;
     const double a1390 = w[141][l] - a1389;
     w[346][l] = a1390;
     const double a1391 = a1390 * w[197][l];
@@ -9340,13 +9394,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[343][l] = exp(w[343][l]);
   }
   LOOP {
-    const double a1396 = w[34][l] + w[343][l];
+    const double a1396 = u54 + w[343][l];
     w[343][l] = a1396;
     const double a1397 = w[139][l] / a1396;
     const double a1398 = w[329][l] + a1397;
     w[329][l] = a1398;
     const double a1399 = 1.0 / w[149][l];
-    const double a1400 = w[34][l] - a1399;
+    const double a1400 = u54 - a1399;
     const double a1401 = a1400 / w[149][l];
     const double a1402 = w[145][l] * a1401;
     const double a1403 = a1399 - a1402;
@@ -9356,7 +9410,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1406 = w[45][l] * w[142][l];
     const double a1407 = a1405 - a1406;
     w[145][l] = a1407;
-    const double a1408 = w[9][l] * a1407;
+    const double a1408 = u10 * a1407;
     const double a1409 = w[142][l] + a1408;
     w[149][l] = a1409;
     const double a1410 = w[142][l] * w[28][l];
@@ -9367,14 +9421,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1415 = w[31][l] * w[143][l];
     const double a1416 = a1414 - a1415;
     w[28][l] = a1416;
-    const double a1417 = w[9][l] * a1416;
+    const double a1417 = u10 * a1416;
     const double a1418 = w[143][l] + a1417;
     w[349][l] = a1418;
     const double a1419 = w[20][l] * a1413;
     const double a1420 = w[31][l] * w[144][l];
     const double a1421 = a1419 - a1420;
     w[20][l] = a1421;
-    const double a1422 = w[9][l] * a1421;
+    const double a1422 = u10 * a1421;
     const double a1423 = w[144][l] + a1422;
     w[350][l] = a1423;
     const double a1424 = a1423 * w[154][l];
@@ -9383,7 +9437,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1427 = w[31][l] * w[146][l];
     const double a1428 = a1426 - a1427;
     w[188][l] = a1428;
-    const double a1429 = w[9][l] * a1428;
+    const double a1429 = u10 * a1428;
     const double a1430 = w[146][l] + a1429;
     w[352][l] = a1430;
     const double a1431 = a1430 * w[178][l];
@@ -9391,7 +9445,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1433 = w[31][l] * w[148][l];
     const double a1434 = a1432 - a1433;
     w[27][l] = a1434;
-    const double a1435 = w[9][l] * a1434;
+    const double a1435 = u10 * a1434;
     const double a1436 = w[148][l] + a1435;
     w[354][l] = a1436;
     const double a1437 = a1436 * w[205][l];
@@ -9401,7 +9455,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1441 = w[31][l] * w[147][l];
     const double a1442 = a1440 - a1441;
     w[54][l] = a1442;
-    const double a1443 = w[9][l] * a1442;
+    const double a1443 = u10 * a1442;
     const double a1444 = w[147][l] + a1443;
     w[353][l] = a1444;
     const double a1445 = a1444 * w[208][l];
@@ -9409,7 +9463,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1447 = w[31][l] * w[150][l];
     const double a1448 = a1446 + a1447;
     w[41][l] = a1448;
-    const double a1449 = w[9][l] * a1448;
+    const double a1449 = u10 * a1448;
     const double a1450 = w[150][l] - a1449;
     w[356][l] = a1450;
     const double a1451 = a1450 * w[217][l];
@@ -9418,7 +9472,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1454 = w[31][l] * w[151][l];
     const double a1455 = a1453 + a1454;
     w[16][l] = a1455;
-    const double a1456 = w[9][l] * a1455;
+    const double a1456 = u10 * a1455;
     const double a1457 = w[151][l] - a1456;
     w[31][l] = a1457;
     const double a1458 = a1457 * w[197][l];
@@ -9432,7 +9486,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[355][l] = exp(w[355][l]);
   }
   LOOP {
-    const double a1463 = w[34][l] + w[355][l];
+    const double a1463 = u54 + w[355][l];
     w[355][l] = a1463;
     const double a1464 = w[149][l] / a1463;
     const double a1465 = w[329][l] + a1464;
@@ -9465,8 +9519,9 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1484 = a1483 * w[164][l];
     const double a1485 = a1482 + a1484;
     const double a1486 = a1479 + a1485;
+    w[216][l] = a1486;
     const double a1487 = w[215][l] * w[215][l];
-    const double a1488 = w[30][l] + a1487;
+    const double a1488 = u48 + a1487;
     const double a1489 = w[231][l] * w[231][l];
     const double a1490 = w[247][l] * w[247][l];
     const double a1491 = a1489 + a1490;
@@ -9610,7 +9665,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1629 = w[45][l] * w[166][l];
     const double a1630 = a1628 + a1629;
     w[359][l] = a1630;
-    const double a1631 = w[9][l] * a1630;
+    const double a1631 = u10 * a1630;
     const double a1632 = w[166][l] - a1631;
     w[360][l] = a1632;
     const double a1633 = a1632 * a1632;
@@ -9620,7 +9675,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1637 = w[45][l] * w[21][l];
     const double a1638 = a1636 + a1637;
     w[39][l] = a1638;
-    const double a1639 = w[9][l] * a1638;
+    const double a1639 = u10 * a1638;
     const double a1640 = w[21][l] - a1639;
     w[362][l] = a1640;
     const double a1641 = a1640 * a1640;
@@ -9631,7 +9686,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1646 = w[45][l] * w[168][l];
     const double a1647 = a1645 + a1646;
     w[212][l] = a1647;
-    const double a1648 = w[9][l] * a1647;
+    const double a1648 = u10 * a1647;
     const double a1649 = w[168][l] - a1648;
     w[363][l] = a1649;
     const double a1650 = a1649 * a1649;
@@ -9641,7 +9696,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1654 = w[45][l] * w[170][l];
     const double a1655 = a1653 + a1654;
     w[228][l] = a1655;
-    const double a1656 = w[9][l] * a1655;
+    const double a1656 = u10 * a1655;
     const double a1657 = w[170][l] - a1656;
     w[365][l] = a1657;
     const double a1658 = a1657 * a1657;
@@ -9654,7 +9709,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1665 = w[45][l] * w[167][l];
     const double a1666 = a1664 + a1665;
     w[227][l] = a1666;
-    const double a1667 = w[9][l] * a1666;
+    const double a1667 = u10 * a1666;
     const double a1668 = w[167][l] - a1667;
     w[361][l] = a1668;
     const double a1669 = a1668 * a1668;
@@ -9664,7 +9719,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1673 = w[45][l] * w[171][l];
     const double a1674 = a1672 + a1673;
     w[262][l] = a1674;
-    const double a1675 = w[9][l] * a1674;
+    const double a1675 = u10 * a1674;
     const double a1676 = w[171][l] - a1675;
     w[366][l] = a1676;
     const double a1677 = a1676 * a1676;
@@ -9675,7 +9730,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1682 = w[45][l] * w[172][l];
     const double a1683 = a1681 + a1682;
     w[279][l] = a1683;
-    const double a1684 = w[9][l] * a1683;
+    const double a1684 = u10 * a1683;
     const double a1685 = w[172][l] - a1684;
     w[367][l] = a1685;
     const double a1686 = a1685 * a1685;
@@ -9685,7 +9740,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1690 = w[45][l] * w[174][l];
     const double a1691 = a1689 + a1690;
     w[297][l] = a1691;
-    const double a1692 = w[9][l] * a1691;
+    const double a1692 = u10 * a1691;
     const double a1693 = w[174][l] - a1692;
     w[369][l] = a1693;
     const double a1694 = a1693 * a1693;
@@ -9697,7 +9752,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1700 = w[45][l] * w[173][l];
     const double a1701 = a1699 + a1700;
     w[261][l] = a1701;
-    const double a1702 = w[9][l] * a1701;
+    const double a1702 = u10 * a1701;
     const double a1703 = w[173][l] - a1702;
     w[368][l] = a1703;
     const double a1704 = a1703 * a1703;
@@ -9707,7 +9762,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1708 = w[45][l] * w[176][l];
     const double a1709 = a1707 + a1708;
     w[330][l] = a1709;
-    const double a1710 = w[9][l] * a1709;
+    const double a1710 = u10 * a1709;
     const double a1711 = w[176][l] - a1710;
     w[371][l] = a1711;
     const double a1712 = a1711 * a1711;
@@ -9718,7 +9773,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1717 = w[45][l] * w[177][l];
     const double a1718 = a1716 + a1717;
     w[347][l] = a1718;
-    const double a1719 = w[9][l] * a1718;
+    const double a1719 = u10 * a1718;
     const double a1720 = w[177][l] - a1719;
     w[45][l] = a1720;
     const double a1721 = a1720 * a1720;
@@ -9726,34 +9781,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1723 = a1698 + a1722;
     const double a1724 = a1663 + a1723;
     const double a1725 = a1612 + a1724;
-    const double a1726 = sqrt(a1725);
-    const double a1727 = a1726 + w[165][l];
+    w[357][l] = a1725;
+  }
+  LOOP {
+    w[357][l] = sqrt(w[357][l]);
+  }
+  LOOP {
+    const double a1727 = w[357][l] + w[165][l];
     const double a1728 = w[160][l] * a1727;
     w[357][l] = a1728;
-    const double a1729 = a1728 * a1480;
-    const double a1730 = a1480 + a1729;
+    const double a1729 = a1728 * w[348][l];
+    const double a1730 = w[348][l] + a1729;
     const double a1731 = a1730 * w[175][l];
-    const double a1732 = a1486 + a1731;
+    const double a1732 = w[216][l] + a1731;
     const double a1733 = w[10][l] * a1732;
     w[216][l] = a1733;
-    const double a1734 = a1640 / w[209][l];
-    const double a1735 = a1632 + a1734;
-    const double a1736 = a1649 / w[223][l];
-    const double a1737 = a1657 / w[241][l];
+    const double a1734 = w[362][l] / w[209][l];
+    const double a1735 = w[360][l] + a1734;
+    const double a1736 = w[363][l] / w[223][l];
+    const double a1737 = w[365][l] / w[241][l];
     const double a1738 = a1736 + a1737;
     const double a1739 = a1735 + a1738;
-    const double a1740 = a1668 / w[257][l];
-    const double a1741 = a1676 / w[275][l];
+    const double a1740 = w[361][l] / w[257][l];
+    const double a1741 = w[366][l] / w[275][l];
     const double a1742 = a1740 + a1741;
-    const double a1743 = a1685 / w[292][l];
-    const double a1744 = a1693 / w[310][l];
+    const double a1743 = w[367][l] / w[292][l];
+    const double a1744 = w[369][l] / w[310][l];
     const double a1745 = a1743 + a1744;
     const double a1746 = a1742 + a1745;
     const double a1747 = a1739 + a1746;
-    const double a1748 = a1703 / w[325][l];
-    const double a1749 = a1711 / w[343][l];
+    const double a1748 = w[368][l] / w[325][l];
+    const double a1749 = w[371][l] / w[343][l];
     const double a1750 = a1748 + a1749;
-    const double a1751 = a1720 / w[355][l];
+    const double a1751 = w[45][l] / w[355][l];
     const double a1752 = a1750 + a1751;
     const double a1753 = a1747 + a1752;
     const double a1754 = a1753 * w[12][l];
@@ -9800,7 +9860,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1785 = a1784 * w[191][l];
     const double a1786 = a1759 + a1785;
     w[364][l] = a1786;
-    const double a1787 = w[185][l] * w[202][l];
+    const double a1787 = w[185][l] * u768;
     w[202][l] = a1787;
   }
   LOOP {
@@ -9816,10 +9876,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1794 = w[43][l] - a1793;
     const double a1795 = a1794 / w[180][l];
     w[43][l] = a1795;
-    const double a1796 = w[9][l] * a1795;
+    const double a1796 = u10 * a1795;
     const double a1797 = w[8][l] + a1796;
     w[364][l] = a1797;
-    const double a1798 = w[1][l] * a1797;
+    const double a1798 = u1 * a1797;
     const double a1799 = w[4][l] + a1798;
     w[372][l] = a1799;
   }
@@ -9828,22 +9888,28 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
   }
   LOOP {
     const double a1801 = w[13][l] * w[348][l];
+    w[374][l] = a1801;
     const double a1802 = w[348][l] * w[348][l];
-    const double a1803 = w[30][l] + a1802;
+    const double a1803 = u48 + a1802;
     const double a1804 = w[370][l] * w[370][l];
     const double a1805 = a1803 + a1804;
-    const double a1806 = sqrt(a1805);
-    const double a1807 = a1806 * w[44][l];
+    w[375][l] = a1805;
+  }
+  LOOP {
+    w[375][l] = sqrt(w[375][l]);
+  }
+  LOOP {
+    const double a1807 = w[375][l] * w[44][l];
     const double a1808 = w[13][l] * a1807;
     w[376][l] = a1808;
     const double a1809 = a1808 * w[46][l];
-    const double a1810 = a1801 - a1809;
+    const double a1810 = w[374][l] - a1809;
     w[374][l] = a1810;
-    const double a1811 = w[9][l] * a1810;
+    const double a1811 = u10 * a1810;
     const double a1812 = w[11][l] + a1811;
     w[46][l] = a1812;
     const double a1813 = 1.0 / w[209][l];
-    const double a1814 = w[34][l] - a1813;
+    const double a1814 = u54 - a1813;
     const double a1815 = a1814 / w[209][l];
     const double a1816 = w[187][l] * a1815;
     const double a1817 = a1813 - a1816;
@@ -9853,7 +9919,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1820 = a1808 * w[36][l];
     const double a1821 = a1819 - a1820;
     w[187][l] = a1821;
-    const double a1822 = w[9][l] * a1821;
+    const double a1822 = u10 * a1821;
     const double a1823 = w[47][l] + a1822;
     w[209][l] = a1823;
     const double a1824 = w[36][l] * w[348][l];
@@ -9867,7 +9933,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1830 = a1829 * w[17][l];
     const double a1831 = a1828 - a1830;
     w[36][l] = a1831;
-    const double a1832 = w[9][l] * a1831;
+    const double a1832 = u10 * a1831;
     const double a1833 = w[48][l] + a1832;
     w[17][l] = a1833;
     const double a1834 = w[5][l] * w[154][l];
@@ -9876,7 +9942,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1836 = a1829 * w[59][l];
     const double a1837 = a1835 - a1836;
     w[380][l] = a1837;
-    const double a1838 = w[9][l] * a1837;
+    const double a1838 = u10 * a1837;
     const double a1839 = w[49][l] + a1838;
     w[59][l] = a1839;
     const double a1840 = w[178][l] * w[178][l];
@@ -9895,7 +9961,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1847 = w[216][l] - a1846;
     const double a1848 = a1847 / w[156][l];
     w[216][l] = a1848;
-    const double a1849 = w[9][l] * a1848;
+    const double a1849 = u10 * a1848;
     const double a1850 = w[6][l] + a1849;
     w[329][l] = a1850;
     const double a1851 = w[59][l] * a1850;
@@ -9907,7 +9973,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1855 = w[375][l] * w[190][l];
     const double a1856 = a1854 - a1855;
     w[382][l] = a1856;
-    const double a1857 = w[9][l] * a1856;
+    const double a1857 = u10 * a1856;
     const double a1858 = w[51][l] + a1857;
     w[190][l] = a1858;
     const double a1859 = a1858 * w[364][l];
@@ -9918,10 +9984,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1862 = w[375][l] * w[193][l];
     const double a1863 = a1861 - a1862;
     w[384][l] = a1863;
-    const double a1864 = w[9][l] * a1863;
+    const double a1864 = u10 * a1863;
     const double a1865 = w[53][l] + a1864;
     w[193][l] = a1865;
-    const double a1866 = w[9][l] * w[178][l];
+    const double a1866 = u10 * w[178][l];
     const double a1867 = w[4][l] + a1866;
     w[385][l] = a1867;
   }
@@ -9929,12 +9995,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[386][l] = cos(w[385][l]);
   }
   LOOP {
-    const double a1869 = w[9][l] * w[204][l];
+    const double a1869 = u10 * w[204][l];
     const double a1870 = w[15][l] + a1869;
     w[387][l] = a1870;
     const double a1871 = w[195][l] * w[154][l];
     w[195][l] = a1871;
-    const double a1872 = w[9][l] * a1871;
+    const double a1872 = u10 * a1871;
     const double a1873 = w[0][l] + a1872;
     const double a1874 = a1870 - a1873;
     w[388][l] = a1874;
@@ -9947,26 +10013,34 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
   LOOP {
     const double a1877 = w[199][l] * w[154][l];
     w[199][l] = a1877;
-    const double a1878 = w[9][l] * a1877;
+    const double a1878 = u10 * a1877;
     const double a1879 = w[19][l] + a1878;
     const double a1880 = w[390][l] * a1879;
     const double a1881 = w[389][l] - a1880;
+    w[389][l] = a1881;
     const double a1882 = a1881 * a1881;
     const double a1883 = w[390][l] * w[388][l];
     const double a1884 = w[386][l] * a1879;
     const double a1885 = a1883 + a1884;
+    w[388][l] = a1885;
     const double a1886 = a1885 * a1885;
     const double a1887 = a1882 + a1886;
     const double a1888 = w[385][l] * w[385][l];
+    w[154][l] = a1888;
     const double a1889 = a1887 + a1888;
-    const double a1890 = sqrt(a1889);
-    const double a1891 = w[14][l] <= a1890;
-    const double a1892 = a1891 ? w[203][l] : 0.0;
+    w[391][l] = a1889;
+  }
+  LOOP {
+    w[391][l] = sqrt(w[391][l]);
+  }
+  LOOP {
+    const double a1891 = w[14][l] <= w[391][l];
+    const double a1892 = nn_select(a1891, u769);
     const double a1893 = w[387][l] * w[24][l];
     const double a1894 = a1892 - a1893;
     w[203][l] = a1894;
     const double a1895 = w[386][l] * a1894;
-    const double a1896 = a1881 * w[26][l];
+    const double a1896 = w[389][l] * w[26][l];
     const double a1897 = a1895 + a1896;
     w[392][l] = a1897;
     const double a1898 = w[193][l] * a1897;
@@ -9978,15 +10052,15 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1903 = w[375][l] * w[206][l];
     const double a1904 = a1902 - a1903;
     w[383][l] = a1904;
-    const double a1905 = w[9][l] * a1904;
+    const double a1905 = u10 * a1904;
     const double a1906 = w[52][l] + a1905;
     w[206][l] = a1906;
-    const double a1907 = a1891 ? w[207][l] : 0.0;
+    const double a1907 = nn_select(a1891, u785);
     const double a1908 = a1894 * w[24][l];
     const double a1909 = a1907 - a1908;
     const double a1910 = w[386][l] * a1909;
     const double a1911 = a1895 - w[329][l];
-    const double a1912 = a1885 * w[364][l];
+    const double a1912 = w[388][l] * w[364][l];
     const double a1913 = a1911 - a1912;
     const double a1914 = w[26][l] * a1913;
     const double a1915 = a1910 + a1914;
@@ -10001,25 +10075,25 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1922 = w[375][l] * w[211][l];
     const double a1923 = a1921 + a1922;
     w[394][l] = a1923;
-    const double a1924 = w[9][l] * a1923;
+    const double a1924 = u10 * a1923;
     const double a1925 = w[56][l] - a1924;
     w[211][l] = a1925;
     const double a1926 = fabs(w[385][l]);
-    const double a1927 = a1926 < w[33][l];
-    const double a1928 = a1888 / w[2][l];
-    const double a1929 = w[34][l] - a1928;
-    const double a1930 = a1888 * a1888;
-    const double a1931 = a1930 / w[37][l];
+    const double a1927 = a1926 < u52;
+    const double a1928 = w[154][l] / u2;
+    const double a1929 = u54 - a1928;
+    const double a1930 = w[154][l] * w[154][l];
+    const double a1931 = a1930 / u58;
     const double a1932 = a1929 + a1931;
-    const double a1933 = a1927 ? a1932 : 0.0;
-    const double a1934 = !a1927;
-    const double a1935 = a1927 ? w[34][l] : 0.0;
-    const double a1936 = a1934 ? w[385][l] : 0.0;
+    const double a1933 = nn_select(a1927, a1932);
+    const double a1934 = (double)(a1927 == 0.0);
+    const double a1935 = nn_select(a1927, u54);
+    const double a1936 = nn_select(a1934, w[385][l]);
     const double a1937 = a1935 + a1936;
     const double a1938 = w[390][l] / a1937;
-    const double a1939 = a1934 ? a1938 : 0.0;
+    const double a1939 = nn_select(a1934, a1938);
     const double a1940 = a1933 + a1939;
-    const double a1941 = a1885 * a1894;
+    const double a1941 = w[388][l] * a1894;
     const double a1942 = a1941 * w[40][l];
     const double a1943 = a1940 * a1942;
     const double a1944 = w[385][l] * w[42][l];
@@ -10033,27 +10107,27 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1950 = w[375][l] * w[218][l];
     const double a1951 = a1949 + a1950;
     w[378][l] = a1951;
-    const double a1952 = w[9][l] * a1951;
+    const double a1952 = u10 * a1951;
     const double a1953 = w[57][l] - a1952;
     w[218][l] = a1953;
     const double a1954 = a1940 * w[40][l];
-    const double a1955 = a1954 * a1885;
+    const double a1955 = a1954 * w[388][l];
     const double a1956 = a1955 * a1909;
     const double a1957 = a1954 * a1894;
-    const double a1958 = a1881 * w[364][l];
+    const double a1958 = w[389][l] * w[364][l];
     const double a1959 = a1916 + a1958;
     const double a1960 = a1957 * a1959;
     const double a1961 = a1956 + a1960;
-    const double a1962 = w[385][l] * a1888;
-    const double a1963 = a1962 / w[35][l];
-    const double a1964 = w[385][l] / w[25][l];
+    const double a1962 = w[385][l] * w[154][l];
+    const double a1963 = a1962 / u126;
+    const double a1964 = w[385][l] / u128;
     const double a1965 = a1963 - a1964;
-    const double a1966 = a1927 ? a1965 : 0.0;
+    const double a1966 = nn_select(a1927, a1965);
     const double a1967 = w[385][l] * w[386][l];
     const double a1968 = a1967 - w[390][l];
     const double a1969 = a1937 * a1937;
     const double a1970 = a1968 / a1969;
-    const double a1971 = a1934 ? a1970 : 0.0;
+    const double a1971 = nn_select(a1934, a1970);
     const double a1972 = a1966 + a1971;
     const double a1973 = a1942 * a1972;
     const double a1974 = w[42][l] + a1973;
@@ -10071,13 +10145,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[393][l] = exp(w[393][l]);
   }
   LOOP {
-    const double a1982 = w[34][l] + w[393][l];
+    const double a1982 = u54 + w[393][l];
     w[393][l] = a1982;
     const double a1983 = w[209][l] / a1982;
     const double a1984 = w[46][l] + a1983;
     w[399][l] = a1984;
     const double a1985 = 1.0 / w[223][l];
-    const double a1986 = w[34][l] - a1985;
+    const double a1986 = u54 - a1985;
     const double a1987 = a1986 / w[223][l];
     const double a1988 = w[196][l] * a1987;
     const double a1989 = a1985 - a1988;
@@ -10087,7 +10161,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a1992 = w[376][l] * w[68][l];
     const double a1993 = a1991 - a1992;
     w[196][l] = a1993;
-    const double a1994 = w[9][l] * a1993;
+    const double a1994 = u10 * a1993;
     const double a1995 = w[61][l] + a1994;
     w[223][l] = a1995;
     const double a1996 = w[68][l] * w[348][l];
@@ -10098,14 +10172,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2001 = w[375][l] * w[215][l];
     const double a2002 = a2000 - a2001;
     w[68][l] = a2002;
-    const double a2003 = w[9][l] * a2002;
+    const double a2003 = u10 * a2002;
     const double a2004 = w[62][l] + a2003;
     w[215][l] = a2004;
     const double a2005 = w[379][l] * a1999;
     const double a2006 = w[375][l] * w[213][l];
     const double a2007 = a2005 - a2006;
     w[385][l] = a2007;
-    const double a2008 = w[9][l] * a2007;
+    const double a2008 = u10 * a2007;
     const double a2009 = w[63][l] + a2008;
     w[213][l] = a2009;
     const double a2010 = a2009 * w[329][l];
@@ -10114,7 +10188,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2013 = w[375][l] * w[201][l];
     const double a2014 = a2012 - a2013;
     w[154][l] = a2014;
-    const double a2015 = w[9][l] * a2014;
+    const double a2015 = u10 * a2014;
     const double a2016 = w[65][l] + a2015;
     w[201][l] = a2016;
     const double a2017 = a2016 * w[364][l];
@@ -10122,7 +10196,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2019 = w[375][l] * w[221][l];
     const double a2020 = a2018 - a2019;
     w[387][l] = a2020;
-    const double a2021 = w[9][l] * a2020;
+    const double a2021 = u10 * a2020;
     const double a2022 = w[67][l] + a2021;
     w[221][l] = a2022;
     const double a2023 = a2022 * w[392][l];
@@ -10132,7 +10206,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2027 = w[375][l] * w[222][l];
     const double a2028 = a2026 - a2027;
     w[396][l] = a2028;
-    const double a2029 = w[9][l] * a2028;
+    const double a2029 = u10 * a2028;
     const double a2030 = w[66][l] + a2029;
     w[222][l] = a2030;
     const double a2031 = a2030 * w[207][l];
@@ -10140,7 +10214,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2033 = w[375][l] * w[225][l];
     const double a2034 = a2032 + a2033;
     w[391][l] = a2034;
-    const double a2035 = w[9][l] * a2034;
+    const double a2035 = u10 * a2034;
     const double a2036 = w[69][l] - a2035;
     w[225][l] = a2036;
     const double a2037 = a2036 * w[400][l];
@@ -10149,7 +10223,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2040 = w[375][l] * w[226][l];
     const double a2041 = a2039 + a2040;
     w[397][l] = a2041;
-    const double a2042 = w[9][l] * a2041;
+    const double a2042 = u10 * a2041;
     const double a2043 = w[70][l] - a2042;
     w[226][l] = a2043;
     const double a2044 = a2043 * w[388][l];
@@ -10163,12 +10237,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[389][l] = exp(w[389][l]);
   }
   LOOP {
-    const double a2049 = w[34][l] + w[389][l];
+    const double a2049 = u54 + w[389][l];
     w[389][l] = a2049;
     const double a2050 = w[223][l] / a2049;
     w[401][l] = a2050;
     const double a2051 = 1.0 / w[241][l];
-    const double a2052 = w[34][l] - a2051;
+    const double a2052 = u54 - a2051;
     const double a2053 = a2052 / w[241][l];
     const double a2054 = w[234][l] * a2053;
     const double a2055 = a2051 - a2054;
@@ -10178,7 +10252,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2058 = w[376][l] * w[79][l];
     const double a2059 = a2057 - a2058;
     w[234][l] = a2059;
-    const double a2060 = w[9][l] * a2059;
+    const double a2060 = u10 * a2059;
     const double a2061 = w[72][l] + a2060;
     w[241][l] = a2061;
     const double a2062 = w[79][l] * w[348][l];
@@ -10189,14 +10263,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2067 = w[375][l] * w[231][l];
     const double a2068 = a2066 - a2067;
     w[79][l] = a2068;
-    const double a2069 = w[9][l] * a2068;
+    const double a2069 = u10 * a2068;
     const double a2070 = w[73][l] + a2069;
     w[231][l] = a2070;
     const double a2071 = w[379][l] * a2065;
     const double a2072 = w[375][l] * w[233][l];
     const double a2073 = a2071 - a2072;
     w[404][l] = a2073;
-    const double a2074 = w[9][l] * a2073;
+    const double a2074 = u10 * a2073;
     const double a2075 = w[74][l] + a2074;
     w[233][l] = a2075;
     const double a2076 = a2075 * w[329][l];
@@ -10205,7 +10279,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2079 = w[375][l] * w[236][l];
     const double a2080 = a2078 - a2079;
     w[406][l] = a2080;
-    const double a2081 = w[9][l] * a2080;
+    const double a2081 = u10 * a2080;
     const double a2082 = w[76][l] + a2081;
     w[236][l] = a2082;
     const double a2083 = a2082 * w[364][l];
@@ -10213,7 +10287,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2085 = w[375][l] * w[239][l];
     const double a2086 = a2084 - a2085;
     w[408][l] = a2086;
-    const double a2087 = w[9][l] * a2086;
+    const double a2087 = u10 * a2086;
     const double a2088 = w[78][l] + a2087;
     w[239][l] = a2088;
     const double a2089 = a2088 * w[392][l];
@@ -10223,7 +10297,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2093 = w[375][l] * w[240][l];
     const double a2094 = a2092 - a2093;
     w[407][l] = a2094;
-    const double a2095 = w[9][l] * a2094;
+    const double a2095 = u10 * a2094;
     const double a2096 = w[77][l] + a2095;
     w[240][l] = a2096;
     const double a2097 = a2096 * w[207][l];
@@ -10231,7 +10305,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2099 = w[375][l] * w[243][l];
     const double a2100 = a2098 + a2099;
     w[410][l] = a2100;
-    const double a2101 = w[9][l] * a2100;
+    const double a2101 = u10 * a2100;
     const double a2102 = w[80][l] - a2101;
     w[243][l] = a2102;
     const double a2103 = a2102 * w[400][l];
@@ -10240,7 +10314,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2106 = w[375][l] * w[244][l];
     const double a2107 = a2105 + a2106;
     w[403][l] = a2107;
-    const double a2108 = w[9][l] * a2107;
+    const double a2108 = u10 * a2107;
     const double a2109 = w[81][l] - a2108;
     w[244][l] = a2109;
     const double a2110 = a2109 * w[388][l];
@@ -10254,14 +10328,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[409][l] = exp(w[409][l]);
   }
   LOOP {
-    const double a2115 = w[34][l] + w[409][l];
+    const double a2115 = u54 + w[409][l];
     w[409][l] = a2115;
     const double a2116 = w[241][l] / a2115;
     const double a2117 = w[401][l] + a2116;
     const double a2118 = w[399][l] + a2117;
     w[399][l] = a2118;
     const double a2119 = 1.0 / w[257][l];
-    const double a2120 = w[34][l] - a2119;
+    const double a2120 = u54 - a2119;
     const double a2121 = a2120 / w[257][l];
     const double a2122 = w[250][l] * a2121;
     const double a2123 = a2119 - a2122;
@@ -10271,7 +10345,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2126 = w[376][l] * w[88][l];
     const double a2127 = a2125 - a2126;
     w[250][l] = a2127;
-    const double a2128 = w[9][l] * a2127;
+    const double a2128 = u10 * a2127;
     const double a2129 = w[71][l] + a2128;
     w[257][l] = a2129;
     const double a2130 = w[88][l] * w[348][l];
@@ -10282,14 +10356,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2135 = w[375][l] * w[247][l];
     const double a2136 = a2134 - a2135;
     w[88][l] = a2136;
-    const double a2137 = w[9][l] * a2136;
+    const double a2137 = u10 * a2136;
     const double a2138 = w[82][l] + a2137;
     w[247][l] = a2138;
     const double a2139 = w[379][l] * a2133;
     const double a2140 = w[375][l] * w[249][l];
     const double a2141 = a2139 - a2140;
     w[412][l] = a2141;
-    const double a2142 = w[9][l] * a2141;
+    const double a2142 = u10 * a2141;
     const double a2143 = w[83][l] + a2142;
     w[249][l] = a2143;
     const double a2144 = a2143 * w[329][l];
@@ -10298,7 +10372,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2147 = w[375][l] * w[252][l];
     const double a2148 = a2146 - a2147;
     w[414][l] = a2148;
-    const double a2149 = w[9][l] * a2148;
+    const double a2149 = u10 * a2148;
     const double a2150 = w[85][l] + a2149;
     w[252][l] = a2150;
     const double a2151 = a2150 * w[364][l];
@@ -10306,7 +10380,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2153 = w[375][l] * w[255][l];
     const double a2154 = a2152 - a2153;
     w[416][l] = a2154;
-    const double a2155 = w[9][l] * a2154;
+    const double a2155 = u10 * a2154;
     const double a2156 = w[87][l] + a2155;
     w[255][l] = a2156;
     const double a2157 = a2156 * w[392][l];
@@ -10316,7 +10390,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2161 = w[375][l] * w[256][l];
     const double a2162 = a2160 - a2161;
     w[415][l] = a2162;
-    const double a2163 = w[9][l] * a2162;
+    const double a2163 = u10 * a2162;
     const double a2164 = w[86][l] + a2163;
     w[256][l] = a2164;
     const double a2165 = a2164 * w[207][l];
@@ -10324,7 +10398,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2167 = w[375][l] * w[259][l];
     const double a2168 = a2166 + a2167;
     w[418][l] = a2168;
-    const double a2169 = w[9][l] * a2168;
+    const double a2169 = u10 * a2168;
     const double a2170 = w[89][l] - a2169;
     w[259][l] = a2170;
     const double a2171 = a2170 * w[400][l];
@@ -10333,7 +10407,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2174 = w[375][l] * w[260][l];
     const double a2175 = a2173 + a2174;
     w[411][l] = a2175;
-    const double a2176 = w[9][l] * a2175;
+    const double a2176 = u10 * a2175;
     const double a2177 = w[90][l] - a2176;
     w[260][l] = a2177;
     const double a2178 = a2177 * w[388][l];
@@ -10347,12 +10421,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[417][l] = exp(w[417][l]);
   }
   LOOP {
-    const double a2183 = w[34][l] + w[417][l];
+    const double a2183 = u54 + w[417][l];
     w[417][l] = a2183;
     const double a2184 = w[257][l] / a2183;
     w[419][l] = a2184;
     const double a2185 = 1.0 / w[275][l];
-    const double a2186 = w[34][l] - a2185;
+    const double a2186 = u54 - a2185;
     const double a2187 = a2186 / w[275][l];
     const double a2188 = w[268][l] * a2187;
     const double a2189 = a2185 - a2188;
@@ -10362,7 +10436,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2192 = w[376][l] * w[99][l];
     const double a2193 = a2191 - a2192;
     w[268][l] = a2193;
-    const double a2194 = w[9][l] * a2193;
+    const double a2194 = u10 * a2193;
     const double a2195 = w[92][l] + a2194;
     w[275][l] = a2195;
     const double a2196 = w[99][l] * w[348][l];
@@ -10373,14 +10447,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2201 = w[375][l] * w[265][l];
     const double a2202 = a2200 - a2201;
     w[99][l] = a2202;
-    const double a2203 = w[9][l] * a2202;
+    const double a2203 = u10 * a2202;
     const double a2204 = w[93][l] + a2203;
     w[265][l] = a2204;
     const double a2205 = w[379][l] * a2199;
     const double a2206 = w[375][l] * w[267][l];
     const double a2207 = a2205 - a2206;
     w[422][l] = a2207;
-    const double a2208 = w[9][l] * a2207;
+    const double a2208 = u10 * a2207;
     const double a2209 = w[94][l] + a2208;
     w[267][l] = a2209;
     const double a2210 = a2209 * w[329][l];
@@ -10389,7 +10463,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2213 = w[375][l] * w[270][l];
     const double a2214 = a2212 - a2213;
     w[424][l] = a2214;
-    const double a2215 = w[9][l] * a2214;
+    const double a2215 = u10 * a2214;
     const double a2216 = w[96][l] + a2215;
     w[270][l] = a2216;
     const double a2217 = a2216 * w[364][l];
@@ -10397,7 +10471,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2219 = w[375][l] * w[273][l];
     const double a2220 = a2218 - a2219;
     w[426][l] = a2220;
-    const double a2221 = w[9][l] * a2220;
+    const double a2221 = u10 * a2220;
     const double a2222 = w[98][l] + a2221;
     w[273][l] = a2222;
     const double a2223 = a2222 * w[392][l];
@@ -10407,7 +10481,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2227 = w[375][l] * w[274][l];
     const double a2228 = a2226 - a2227;
     w[425][l] = a2228;
-    const double a2229 = w[9][l] * a2228;
+    const double a2229 = u10 * a2228;
     const double a2230 = w[97][l] + a2229;
     w[274][l] = a2230;
     const double a2231 = a2230 * w[207][l];
@@ -10415,7 +10489,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2233 = w[375][l] * w[277][l];
     const double a2234 = a2232 + a2233;
     w[428][l] = a2234;
-    const double a2235 = w[9][l] * a2234;
+    const double a2235 = u10 * a2234;
     const double a2236 = w[100][l] - a2235;
     w[277][l] = a2236;
     const double a2237 = a2236 * w[400][l];
@@ -10424,7 +10498,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2240 = w[375][l] * w[278][l];
     const double a2241 = a2239 + a2240;
     w[421][l] = a2241;
-    const double a2242 = w[9][l] * a2241;
+    const double a2242 = u10 * a2241;
     const double a2243 = w[101][l] - a2242;
     w[278][l] = a2243;
     const double a2244 = a2243 * w[388][l];
@@ -10438,13 +10512,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[427][l] = exp(w[427][l]);
   }
   LOOP {
-    const double a2249 = w[34][l] + w[427][l];
+    const double a2249 = u54 + w[427][l];
     w[427][l] = a2249;
     const double a2250 = w[275][l] / a2249;
     const double a2251 = w[419][l] + a2250;
     w[419][l] = a2251;
     const double a2252 = 1.0 / w[292][l];
-    const double a2253 = w[34][l] - a2252;
+    const double a2253 = u54 - a2252;
     const double a2254 = a2253 / w[292][l];
     const double a2255 = w[285][l] * a2254;
     const double a2256 = a2252 - a2255;
@@ -10454,7 +10528,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2259 = w[376][l] * w[109][l];
     const double a2260 = a2258 - a2259;
     w[285][l] = a2260;
-    const double a2261 = w[9][l] * a2260;
+    const double a2261 = u10 * a2260;
     const double a2262 = w[102][l] + a2261;
     w[292][l] = a2262;
     const double a2263 = w[109][l] * w[348][l];
@@ -10465,14 +10539,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2268 = w[375][l] * w[282][l];
     const double a2269 = a2267 - a2268;
     w[109][l] = a2269;
-    const double a2270 = w[9][l] * a2269;
+    const double a2270 = u10 * a2269;
     const double a2271 = w[103][l] + a2270;
     w[282][l] = a2271;
     const double a2272 = w[379][l] * a2266;
     const double a2273 = w[375][l] * w[284][l];
     const double a2274 = a2272 - a2273;
     w[431][l] = a2274;
-    const double a2275 = w[9][l] * a2274;
+    const double a2275 = u10 * a2274;
     const double a2276 = w[104][l] + a2275;
     w[284][l] = a2276;
     const double a2277 = a2276 * w[329][l];
@@ -10481,7 +10555,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2280 = w[375][l] * w[287][l];
     const double a2281 = a2279 - a2280;
     w[433][l] = a2281;
-    const double a2282 = w[9][l] * a2281;
+    const double a2282 = u10 * a2281;
     const double a2283 = w[106][l] + a2282;
     w[287][l] = a2283;
     const double a2284 = a2283 * w[364][l];
@@ -10489,7 +10563,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2286 = w[375][l] * w[290][l];
     const double a2287 = a2285 - a2286;
     w[435][l] = a2287;
-    const double a2288 = w[9][l] * a2287;
+    const double a2288 = u10 * a2287;
     const double a2289 = w[108][l] + a2288;
     w[290][l] = a2289;
     const double a2290 = a2289 * w[392][l];
@@ -10499,7 +10573,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2294 = w[375][l] * w[291][l];
     const double a2295 = a2293 - a2294;
     w[434][l] = a2295;
-    const double a2296 = w[9][l] * a2295;
+    const double a2296 = u10 * a2295;
     const double a2297 = w[107][l] + a2296;
     w[291][l] = a2297;
     const double a2298 = a2297 * w[207][l];
@@ -10507,7 +10581,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2300 = w[375][l] * w[294][l];
     const double a2301 = a2299 + a2300;
     w[437][l] = a2301;
-    const double a2302 = w[9][l] * a2301;
+    const double a2302 = u10 * a2301;
     const double a2303 = w[110][l] - a2302;
     w[294][l] = a2303;
     const double a2304 = a2303 * w[400][l];
@@ -10516,7 +10590,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2307 = w[375][l] * w[295][l];
     const double a2308 = a2306 + a2307;
     w[430][l] = a2308;
-    const double a2309 = w[9][l] * a2308;
+    const double a2309 = u10 * a2308;
     const double a2310 = w[111][l] - a2309;
     w[295][l] = a2310;
     const double a2311 = a2310 * w[388][l];
@@ -10530,12 +10604,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[436][l] = exp(w[436][l]);
   }
   LOOP {
-    const double a2316 = w[34][l] + w[436][l];
+    const double a2316 = u54 + w[436][l];
     w[436][l] = a2316;
     const double a2317 = w[292][l] / a2316;
     w[438][l] = a2317;
     const double a2318 = 1.0 / w[310][l];
-    const double a2319 = w[34][l] - a2318;
+    const double a2319 = u54 - a2318;
     const double a2320 = a2319 / w[310][l];
     const double a2321 = w[303][l] * a2320;
     const double a2322 = a2318 - a2321;
@@ -10545,7 +10619,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2325 = w[376][l] * w[120][l];
     const double a2326 = a2324 - a2325;
     w[303][l] = a2326;
-    const double a2327 = w[9][l] * a2326;
+    const double a2327 = u10 * a2326;
     const double a2328 = w[113][l] + a2327;
     w[310][l] = a2328;
     const double a2329 = w[120][l] * w[348][l];
@@ -10556,14 +10630,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2334 = w[375][l] * w[300][l];
     const double a2335 = a2333 - a2334;
     w[120][l] = a2335;
-    const double a2336 = w[9][l] * a2335;
+    const double a2336 = u10 * a2335;
     const double a2337 = w[114][l] + a2336;
     w[300][l] = a2337;
     const double a2338 = w[379][l] * a2332;
     const double a2339 = w[375][l] * w[302][l];
     const double a2340 = a2338 - a2339;
     w[441][l] = a2340;
-    const double a2341 = w[9][l] * a2340;
+    const double a2341 = u10 * a2340;
     const double a2342 = w[115][l] + a2341;
     w[302][l] = a2342;
     const double a2343 = a2342 * w[329][l];
@@ -10572,7 +10646,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2346 = w[375][l] * w[305][l];
     const double a2347 = a2345 - a2346;
     w[443][l] = a2347;
-    const double a2348 = w[9][l] * a2347;
+    const double a2348 = u10 * a2347;
     const double a2349 = w[117][l] + a2348;
     w[305][l] = a2349;
     const double a2350 = a2349 * w[364][l];
@@ -10580,7 +10654,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2352 = w[375][l] * w[308][l];
     const double a2353 = a2351 - a2352;
     w[445][l] = a2353;
-    const double a2354 = w[9][l] * a2353;
+    const double a2354 = u10 * a2353;
     const double a2355 = w[119][l] + a2354;
     w[308][l] = a2355;
     const double a2356 = a2355 * w[392][l];
@@ -10590,7 +10664,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2360 = w[375][l] * w[309][l];
     const double a2361 = a2359 - a2360;
     w[444][l] = a2361;
-    const double a2362 = w[9][l] * a2361;
+    const double a2362 = u10 * a2361;
     const double a2363 = w[118][l] + a2362;
     w[309][l] = a2363;
     const double a2364 = a2363 * w[207][l];
@@ -10598,7 +10672,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2366 = w[375][l] * w[312][l];
     const double a2367 = a2365 + a2366;
     w[447][l] = a2367;
-    const double a2368 = w[9][l] * a2367;
+    const double a2368 = u10 * a2367;
     const double a2369 = w[121][l] - a2368;
     w[312][l] = a2369;
     const double a2370 = a2369 * w[400][l];
@@ -10607,7 +10681,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2373 = w[375][l] * w[313][l];
     const double a2374 = a2372 + a2373;
     w[440][l] = a2374;
-    const double a2375 = w[9][l] * a2374;
+    const double a2375 = u10 * a2374;
     const double a2376 = w[122][l] - a2375;
     w[313][l] = a2376;
     const double a2377 = a2376 * w[388][l];
@@ -10621,7 +10695,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[446][l] = exp(w[446][l]);
   }
   LOOP {
-    const double a2382 = w[34][l] + w[446][l];
+    const double a2382 = u54 + w[446][l];
     w[446][l] = a2382;
     const double a2383 = w[310][l] / a2382;
     const double a2384 = w[438][l] + a2383;
@@ -10629,7 +10703,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2386 = w[399][l] + a2385;
     w[399][l] = a2386;
     const double a2387 = 1.0 / w[325][l];
-    const double a2388 = w[34][l] - a2387;
+    const double a2388 = u54 - a2387;
     const double a2389 = a2388 / w[325][l];
     const double a2390 = w[318][l] * a2389;
     const double a2391 = a2387 - a2390;
@@ -10639,7 +10713,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2394 = w[376][l] * w[128][l];
     const double a2395 = a2393 - a2394;
     w[318][l] = a2395;
-    const double a2396 = w[9][l] * a2395;
+    const double a2396 = u10 * a2395;
     const double a2397 = w[91][l] + a2396;
     w[325][l] = a2397;
     const double a2398 = w[128][l] * w[348][l];
@@ -10650,14 +10724,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2403 = w[375][l] * w[315][l];
     const double a2404 = a2402 - a2403;
     w[128][l] = a2404;
-    const double a2405 = w[9][l] * a2404;
+    const double a2405 = u10 * a2404;
     const double a2406 = w[112][l] + a2405;
     w[315][l] = a2406;
     const double a2407 = w[379][l] * a2401;
     const double a2408 = w[375][l] * w[317][l];
     const double a2409 = a2407 - a2408;
     w[448][l] = a2409;
-    const double a2410 = w[9][l] * a2409;
+    const double a2410 = u10 * a2409;
     const double a2411 = w[123][l] + a2410;
     w[317][l] = a2411;
     const double a2412 = a2411 * w[329][l];
@@ -10666,7 +10740,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2415 = w[375][l] * w[320][l];
     const double a2416 = a2414 - a2415;
     w[450][l] = a2416;
-    const double a2417 = w[9][l] * a2416;
+    const double a2417 = u10 * a2416;
     const double a2418 = w[125][l] + a2417;
     w[320][l] = a2418;
     const double a2419 = a2418 * w[364][l];
@@ -10674,7 +10748,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2421 = w[375][l] * w[323][l];
     const double a2422 = a2420 - a2421;
     w[452][l] = a2422;
-    const double a2423 = w[9][l] * a2422;
+    const double a2423 = u10 * a2422;
     const double a2424 = w[127][l] + a2423;
     w[323][l] = a2424;
     const double a2425 = a2424 * w[392][l];
@@ -10684,7 +10758,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2429 = w[375][l] * w[324][l];
     const double a2430 = a2428 - a2429;
     w[451][l] = a2430;
-    const double a2431 = w[9][l] * a2430;
+    const double a2431 = u10 * a2430;
     const double a2432 = w[126][l] + a2431;
     w[324][l] = a2432;
     const double a2433 = a2432 * w[207][l];
@@ -10692,7 +10766,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2435 = w[375][l] * w[327][l];
     const double a2436 = a2434 + a2435;
     w[454][l] = a2436;
-    const double a2437 = w[9][l] * a2436;
+    const double a2437 = u10 * a2436;
     const double a2438 = w[129][l] - a2437;
     w[327][l] = a2438;
     const double a2439 = a2438 * w[400][l];
@@ -10701,7 +10775,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2442 = w[375][l] * w[328][l];
     const double a2443 = a2441 + a2442;
     w[438][l] = a2443;
-    const double a2444 = w[9][l] * a2443;
+    const double a2444 = u10 * a2443;
     const double a2445 = w[130][l] - a2444;
     w[328][l] = a2445;
     const double a2446 = a2445 * w[388][l];
@@ -10715,12 +10789,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[453][l] = exp(w[453][l]);
   }
   LOOP {
-    const double a2451 = w[34][l] + w[453][l];
+    const double a2451 = u54 + w[453][l];
     w[453][l] = a2451;
     const double a2452 = w[325][l] / a2451;
     w[455][l] = a2452;
     const double a2453 = 1.0 / w[343][l];
-    const double a2454 = w[34][l] - a2453;
+    const double a2454 = u54 - a2453;
     const double a2455 = a2454 / w[343][l];
     const double a2456 = w[336][l] * a2455;
     const double a2457 = a2453 - a2456;
@@ -10730,7 +10804,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2460 = w[376][l] * w[139][l];
     const double a2461 = a2459 - a2460;
     w[336][l] = a2461;
-    const double a2462 = w[9][l] * a2461;
+    const double a2462 = u10 * a2461;
     const double a2463 = w[132][l] + a2462;
     w[343][l] = a2463;
     const double a2464 = w[139][l] * w[348][l];
@@ -10741,14 +10815,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2469 = w[375][l] * w[333][l];
     const double a2470 = a2468 - a2469;
     w[139][l] = a2470;
-    const double a2471 = w[9][l] * a2470;
+    const double a2471 = u10 * a2470;
     const double a2472 = w[133][l] + a2471;
     w[333][l] = a2472;
     const double a2473 = w[379][l] * a2467;
     const double a2474 = w[375][l] * w[335][l];
     const double a2475 = a2473 - a2474;
     w[458][l] = a2475;
-    const double a2476 = w[9][l] * a2475;
+    const double a2476 = u10 * a2475;
     const double a2477 = w[134][l] + a2476;
     w[335][l] = a2477;
     const double a2478 = a2477 * w[329][l];
@@ -10757,7 +10831,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2481 = w[375][l] * w[338][l];
     const double a2482 = a2480 - a2481;
     w[460][l] = a2482;
-    const double a2483 = w[9][l] * a2482;
+    const double a2483 = u10 * a2482;
     const double a2484 = w[136][l] + a2483;
     w[338][l] = a2484;
     const double a2485 = a2484 * w[364][l];
@@ -10765,7 +10839,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2487 = w[375][l] * w[341][l];
     const double a2488 = a2486 - a2487;
     w[462][l] = a2488;
-    const double a2489 = w[9][l] * a2488;
+    const double a2489 = u10 * a2488;
     const double a2490 = w[138][l] + a2489;
     w[341][l] = a2490;
     const double a2491 = a2490 * w[392][l];
@@ -10775,7 +10849,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2495 = w[375][l] * w[342][l];
     const double a2496 = a2494 - a2495;
     w[461][l] = a2496;
-    const double a2497 = w[9][l] * a2496;
+    const double a2497 = u10 * a2496;
     const double a2498 = w[137][l] + a2497;
     w[342][l] = a2498;
     const double a2499 = a2498 * w[207][l];
@@ -10783,7 +10857,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2501 = w[375][l] * w[345][l];
     const double a2502 = a2500 + a2501;
     w[464][l] = a2502;
-    const double a2503 = w[9][l] * a2502;
+    const double a2503 = u10 * a2502;
     const double a2504 = w[140][l] - a2503;
     w[345][l] = a2504;
     const double a2505 = a2504 * w[400][l];
@@ -10792,7 +10866,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2508 = w[375][l] * w[346][l];
     const double a2509 = a2507 + a2508;
     w[457][l] = a2509;
-    const double a2510 = w[9][l] * a2509;
+    const double a2510 = u10 * a2509;
     const double a2511 = w[141][l] - a2510;
     w[346][l] = a2511;
     const double a2512 = a2511 * w[388][l];
@@ -10806,13 +10880,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[463][l] = exp(w[463][l]);
   }
   LOOP {
-    const double a2517 = w[34][l] + w[463][l];
+    const double a2517 = u54 + w[463][l];
     w[463][l] = a2517;
     const double a2518 = w[343][l] / a2517;
     const double a2519 = w[455][l] + a2518;
     w[455][l] = a2519;
     const double a2520 = 1.0 / w[355][l];
-    const double a2521 = w[34][l] - a2520;
+    const double a2521 = u54 - a2520;
     const double a2522 = a2521 / w[355][l];
     const double a2523 = w[351][l] * a2522;
     const double a2524 = a2520 - a2523;
@@ -10822,7 +10896,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2527 = w[376][l] * w[149][l];
     const double a2528 = a2526 - a2527;
     w[351][l] = a2528;
-    const double a2529 = w[9][l] * a2528;
+    const double a2529 = u10 * a2528;
     const double a2530 = w[142][l] + a2529;
     w[355][l] = a2530;
     const double a2531 = w[149][l] * w[348][l];
@@ -10833,14 +10907,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2536 = w[375][l] * w[349][l];
     const double a2537 = a2535 - a2536;
     w[149][l] = a2537;
-    const double a2538 = w[9][l] * a2537;
+    const double a2538 = u10 * a2537;
     const double a2539 = w[143][l] + a2538;
     w[349][l] = a2539;
     const double a2540 = w[379][l] * a2534;
     const double a2541 = w[375][l] * w[350][l];
     const double a2542 = a2540 - a2541;
     w[379][l] = a2542;
-    const double a2543 = w[9][l] * a2542;
+    const double a2543 = u10 * a2542;
     const double a2544 = w[144][l] + a2543;
     w[350][l] = a2544;
     const double a2545 = a2544 * w[329][l];
@@ -10849,7 +10923,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2548 = w[375][l] * w[352][l];
     const double a2549 = a2547 - a2548;
     w[381][l] = a2549;
-    const double a2550 = w[9][l] * a2549;
+    const double a2550 = u10 * a2549;
     const double a2551 = w[146][l] + a2550;
     w[352][l] = a2551;
     const double a2552 = a2551 * w[364][l];
@@ -10857,7 +10931,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2554 = w[375][l] * w[354][l];
     const double a2555 = a2553 - a2554;
     w[205][l] = a2555;
-    const double a2556 = w[9][l] * a2555;
+    const double a2556 = u10 * a2555;
     const double a2557 = w[148][l] + a2556;
     w[354][l] = a2557;
     const double a2558 = a2557 * w[392][l];
@@ -10867,7 +10941,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2562 = w[375][l] * w[353][l];
     const double a2563 = a2561 - a2562;
     w[208][l] = a2563;
-    const double a2564 = w[9][l] * a2563;
+    const double a2564 = u10 * a2563;
     const double a2565 = w[147][l] + a2564;
     w[353][l] = a2565;
     const double a2566 = a2565 * w[207][l];
@@ -10875,7 +10949,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2568 = w[375][l] * w[356][l];
     const double a2569 = a2567 + a2568;
     w[217][l] = a2569;
-    const double a2570 = w[9][l] * a2569;
+    const double a2570 = u10 * a2569;
     const double a2571 = w[150][l] - a2570;
     w[356][l] = a2571;
     const double a2572 = a2571 * w[400][l];
@@ -10884,7 +10958,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2575 = w[375][l] * w[31][l];
     const double a2576 = a2574 + a2575;
     w[197][l] = a2576;
-    const double a2577 = w[9][l] * a2576;
+    const double a2577 = u10 * a2576;
     const double a2578 = w[151][l] - a2577;
     w[375][l] = a2578;
     const double a2579 = a2578 * w[388][l];
@@ -10898,7 +10972,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[467][l] = exp(w[467][l]);
   }
   LOOP {
-    const double a2584 = w[34][l] + w[467][l];
+    const double a2584 = u54 + w[467][l];
     w[467][l] = a2584;
     const double a2585 = w[355][l] / a2584;
     const double a2586 = w[455][l] + a2585;
@@ -10931,8 +11005,9 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2605 = a2604 * w[164][l];
     const double a2606 = a2603 + a2605;
     const double a2607 = a2600 + a2606;
+    w[399][l] = a2607;
     const double a2608 = w[215][l] * w[215][l];
-    const double a2609 = w[30][l] + a2608;
+    const double a2609 = u48 + a2608;
     const double a2610 = w[231][l] * w[231][l];
     const double a2611 = w[247][l] * w[247][l];
     const double a2612 = a2610 + a2611;
@@ -11076,7 +11151,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2750 = w[376][l] * w[360][l];
     const double a2751 = a2749 + a2750;
     w[469][l] = a2751;
-    const double a2752 = w[9][l] * a2751;
+    const double a2752 = u10 * a2751;
     const double a2753 = w[166][l] - a2752;
     w[360][l] = a2753;
     const double a2754 = a2753 * a2753;
@@ -11086,7 +11161,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2758 = w[376][l] * w[362][l];
     const double a2759 = a2757 + a2758;
     w[377][l] = a2759;
-    const double a2760 = w[9][l] * a2759;
+    const double a2760 = u10 * a2759;
     const double a2761 = w[21][l] - a2760;
     w[362][l] = a2761;
     const double a2762 = a2761 * a2761;
@@ -11097,7 +11172,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2767 = w[376][l] * w[363][l];
     const double a2768 = a2766 + a2767;
     w[395][l] = a2768;
-    const double a2769 = w[9][l] * a2768;
+    const double a2769 = u10 * a2768;
     const double a2770 = w[168][l] - a2769;
     w[363][l] = a2770;
     const double a2771 = a2770 * a2770;
@@ -11107,7 +11182,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2775 = w[376][l] * w[365][l];
     const double a2776 = a2774 + a2775;
     w[402][l] = a2776;
-    const double a2777 = w[9][l] * a2776;
+    const double a2777 = u10 * a2776;
     const double a2778 = w[170][l] - a2777;
     w[365][l] = a2778;
     const double a2779 = a2778 * a2778;
@@ -11120,7 +11195,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2786 = w[376][l] * w[361][l];
     const double a2787 = a2785 + a2786;
     w[401][l] = a2787;
-    const double a2788 = w[9][l] * a2787;
+    const double a2788 = u10 * a2787;
     const double a2789 = w[167][l] - a2788;
     w[361][l] = a2789;
     const double a2790 = a2789 * a2789;
@@ -11130,7 +11205,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2794 = w[376][l] * w[366][l];
     const double a2795 = a2793 + a2794;
     w[420][l] = a2795;
-    const double a2796 = w[9][l] * a2795;
+    const double a2796 = u10 * a2795;
     const double a2797 = w[171][l] - a2796;
     w[366][l] = a2797;
     const double a2798 = a2797 * a2797;
@@ -11141,7 +11216,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2803 = w[376][l] * w[367][l];
     const double a2804 = a2802 + a2803;
     w[429][l] = a2804;
-    const double a2805 = w[9][l] * a2804;
+    const double a2805 = u10 * a2804;
     const double a2806 = w[172][l] - a2805;
     w[367][l] = a2806;
     const double a2807 = a2806 * a2806;
@@ -11151,7 +11226,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2811 = w[376][l] * w[369][l];
     const double a2812 = a2810 + a2811;
     w[439][l] = a2812;
-    const double a2813 = w[9][l] * a2812;
+    const double a2813 = u10 * a2812;
     const double a2814 = w[174][l] - a2813;
     w[369][l] = a2814;
     const double a2815 = a2814 * a2814;
@@ -11163,7 +11238,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2821 = w[376][l] * w[368][l];
     const double a2822 = a2820 + a2821;
     w[419][l] = a2822;
-    const double a2823 = w[9][l] * a2822;
+    const double a2823 = u10 * a2822;
     const double a2824 = w[173][l] - a2823;
     w[368][l] = a2824;
     const double a2825 = a2824 * a2824;
@@ -11173,7 +11248,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2829 = w[376][l] * w[371][l];
     const double a2830 = a2828 + a2829;
     w[456][l] = a2830;
-    const double a2831 = w[9][l] * a2830;
+    const double a2831 = u10 * a2830;
     const double a2832 = w[176][l] - a2831;
     w[371][l] = a2832;
     const double a2833 = a2832 * a2832;
@@ -11184,7 +11259,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2838 = w[376][l] * w[45][l];
     const double a2839 = a2837 + a2838;
     w[465][l] = a2839;
-    const double a2840 = w[9][l] * a2839;
+    const double a2840 = u10 * a2839;
     const double a2841 = w[177][l] - a2840;
     w[9][l] = a2841;
     const double a2842 = a2841 * a2841;
@@ -11192,34 +11267,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2844 = a2819 + a2843;
     const double a2845 = a2784 + a2844;
     const double a2846 = a2733 + a2845;
-    const double a2847 = sqrt(a2846);
-    const double a2848 = a2847 + w[165][l];
+    w[466][l] = a2846;
+  }
+  LOOP {
+    w[466][l] = sqrt(w[466][l]);
+  }
+  LOOP {
+    const double a2848 = w[466][l] + w[165][l];
     const double a2849 = w[160][l] * a2848;
     w[466][l] = a2849;
-    const double a2850 = a2849 * a2601;
-    const double a2851 = a2601 + a2850;
+    const double a2850 = a2849 * w[31][l];
+    const double a2851 = w[31][l] + a2850;
     const double a2852 = a2851 * w[175][l];
-    const double a2853 = a2607 + a2852;
+    const double a2853 = w[399][l] + a2852;
     const double a2854 = w[10][l] * a2853;
     w[399][l] = a2854;
-    const double a2855 = a2761 / w[393][l];
-    const double a2856 = a2753 + a2855;
-    const double a2857 = a2770 / w[389][l];
-    const double a2858 = a2778 / w[409][l];
+    const double a2855 = w[362][l] / w[393][l];
+    const double a2856 = w[360][l] + a2855;
+    const double a2857 = w[363][l] / w[389][l];
+    const double a2858 = w[365][l] / w[409][l];
     const double a2859 = a2857 + a2858;
     const double a2860 = a2856 + a2859;
-    const double a2861 = a2789 / w[417][l];
-    const double a2862 = a2797 / w[427][l];
+    const double a2861 = w[361][l] / w[417][l];
+    const double a2862 = w[366][l] / w[427][l];
     const double a2863 = a2861 + a2862;
-    const double a2864 = a2806 / w[436][l];
-    const double a2865 = a2814 / w[446][l];
+    const double a2864 = w[367][l] / w[436][l];
+    const double a2865 = w[369][l] / w[446][l];
     const double a2866 = a2864 + a2865;
     const double a2867 = a2863 + a2866;
     const double a2868 = a2860 + a2867;
-    const double a2869 = a2824 / w[453][l];
-    const double a2870 = a2832 / w[463][l];
+    const double a2869 = w[368][l] / w[453][l];
+    const double a2870 = w[371][l] / w[463][l];
     const double a2871 = a2869 + a2870;
-    const double a2872 = a2841 / w[467][l];
+    const double a2872 = w[9][l] / w[467][l];
     const double a2873 = a2871 + a2872;
     const double a2874 = a2868 + a2873;
     const double a2875 = a2874 * w[12][l];
@@ -11270,19 +11350,17 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2910 = a2908 - a2909;
     const double a2911 = a2910 / w[156][l];
     w[376][l] = a2911;
-    const double a2912 = w[1][l] * a2911;
+    const double a2912 = u1 * a2911;
     const double a2913 = w[6][l] + a2912;
     w[455][l] = a2913;
     const double a2914 = w[373][l] * a2913;
     const double a2915 = w[7][l] + a2914;
-    const double a2916 = w[3][l] * a2915;
+    const double a2916 = u3 * a2915;
     const double a2917 = w[0][l] + a2916;
-    const double a2918 = w[1][l] / w[25][l];
-    w[202][l] = a2918;
     const double a2919 = w[386][l] * w[329][l];
     w[386][l] = a2919;
     const double a2920 = w[195][l] + a2919;
-    const double a2921 = a2918 * a2920;
+    const double a2921 = u2918 * a2920;
     const double a2922 = a2917 + a2921;
     o[0 * ldo + l] = a2922;
   }
@@ -11292,11 +11370,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
   LOOP {
     const double a2925 = w[7][l] * w[455][l];
     const double a2926 = w[18][l] + a2925;
-    const double a2927 = w[3][l] * a2926;
+    const double a2927 = u3 * a2926;
     const double a2928 = w[19][l] + a2927;
     const double a2929 = w[390][l] * w[329][l];
+    w[390][l] = a2929;
     const double a2930 = w[199][l] + a2929;
-    const double a2931 = w[202][l] * a2930;
+    const double a2931 = u2918 * a2930;
     const double a2932 = a2928 + a2931;
     o[1 * ldo + l] = a2932;
     const double a2934 = w[399][l] * w[191][l];
@@ -11309,33 +11388,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2941 = a2934 - a2940;
     const double a2942 = a2941 / w[180][l];
     w[399][l] = a2942;
-    const double a2943 = w[1][l] * a2942;
+    const double a2943 = u1 * a2942;
     const double a2944 = w[8][l] + a2943;
     w[470][l] = a2944;
     const double a2945 = w[8][l] + a2944;
-    const double a2946 = w[3][l] * a2945;
+    const double a2946 = u3 * a2945;
     const double a2947 = w[4][l] + a2946;
     const double a2948 = w[178][l] + w[364][l];
-    const double a2949 = w[202][l] * a2948;
+    const double a2949 = u2918 * a2948;
     const double a2950 = a2947 + a2949;
     o[2 * ldo + l] = a2950;
     const double a2952 = w[13][l] * w[31][l];
+    w[4][l] = a2952;
     const double a2953 = w[31][l] * w[31][l];
-    const double a2954 = w[30][l] + a2953;
+    const double a2954 = u48 + a2953;
     const double a2955 = w[471][l] * w[471][l];
     const double a2956 = a2954 + a2955;
-    const double a2957 = sqrt(a2956);
-    const double a2958 = a2957 * w[44][l];
+    w[178][l] = a2956;
+  }
+  LOOP {
+    w[178][l] = sqrt(w[178][l]);
+  }
+  LOOP {
+    const double a2958 = w[178][l] * w[44][l];
     const double a2959 = w[13][l] * a2958;
     w[358][l] = a2959;
     const double a2960 = a2959 * w[46][l];
-    const double a2961 = a2952 - a2960;
+    const double a2961 = w[4][l] - a2960;
     w[4][l] = a2961;
-    const double a2962 = w[1][l] * a2961;
+    const double a2962 = u1 * a2961;
     const double a2963 = w[11][l] + a2962;
     w[46][l] = a2963;
     const double a2964 = 1.0 / w[393][l];
-    const double a2965 = w[34][l] - a2964;
+    const double a2965 = u54 - a2964;
     const double a2966 = a2965 / w[393][l];
     const double a2967 = w[357][l] * a2966;
     const double a2968 = a2964 - a2967;
@@ -11345,7 +11430,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2971 = a2959 * w[209][l];
     const double a2972 = a2970 - a2971;
     w[357][l] = a2972;
-    const double a2973 = w[1][l] * a2972;
+    const double a2973 = u1 * a2972;
     const double a2974 = w[47][l] + a2973;
     w[393][l] = a2974;
     const double a2975 = w[209][l] * w[31][l];
@@ -11359,7 +11444,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2981 = a2980 * w[17][l];
     const double a2982 = a2979 - a2981;
     w[209][l] = a2982;
-    const double a2983 = w[1][l] * a2982;
+    const double a2983 = u1 * a2982;
     const double a2984 = w[48][l] + a2983;
     w[17][l] = a2984;
     const double a2985 = w[5][l] * w[329][l];
@@ -11368,7 +11453,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2987 = a2980 * w[59][l];
     const double a2988 = a2986 - a2987;
     w[199][l] = a2988;
-    const double a2989 = w[1][l] * a2988;
+    const double a2989 = u1 * a2988;
     const double a2990 = w[49][l] + a2989;
     w[59][l] = a2990;
     const double a2991 = a2990 * w[455][l];
@@ -11380,10 +11465,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a2995 = a2980 * w[190][l];
     const double a2996 = a2994 - a2995;
     w[468][l] = a2996;
-    const double a2997 = w[1][l] * a2996;
+    const double a2997 = u1 * a2996;
     const double a2998 = w[51][l] + a2997;
     w[190][l] = a2998;
-    const double a2999 = a2998 * a2944;
+    const double a2999 = a2998 * w[470][l];
     w[45][l] = a2999;
     const double a3000 = w[5][l] * w[392][l];
     w[392][l] = a3000;
@@ -11391,17 +11476,17 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3002 = a2980 * w[193][l];
     const double a3003 = a3001 - a3002;
     w[370][l] = a3003;
-    const double a3004 = w[1][l] * a3003;
+    const double a3004 = u1 * a3003;
     const double a3005 = w[53][l] + a3004;
     w[193][l] = a3005;
-    const double a3006 = w[1][l] * w[203][l];
+    const double a3006 = u1 * w[203][l];
     const double a3007 = w[15][l] + a3006;
     w[472][l] = a3007;
-    const double a3008 = w[1][l] * w[386][l];
+    const double a3008 = u1 * w[386][l];
     const double a3009 = w[0][l] + a3008;
     const double a3010 = a3007 - a3009;
     const double a3011 = a3010 * w[373][l];
-    const double a3012 = w[1][l] * a2929;
+    const double a3012 = u1 * w[390][l];
     const double a3013 = w[19][l] + a3012;
     const double a3014 = w[7][l] * a3013;
     const double a3015 = a3011 - a3014;
@@ -11416,82 +11501,72 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3022 = w[372][l] * w[372][l];
     w[19][l] = a3022;
     const double a3023 = a3021 + a3022;
-    const double a3024 = sqrt(a3023);
-    const double a3025 = w[14][l] <= a3024;
-    w[14][l] = a3025;
-    const double a3026 = w[22][l] + w[1][l];
-    w[22][l] = a3026;
+    w[390][l] = a3023;
   }
   LOOP {
-    w[390][l] = sin(w[22][l]);
+    w[390][l] = sqrt(w[390][l]);
   }
   LOOP {
-    const double a3028 = w[14][l] ? w[390][l] : 0.0;
+    const double a3025 = w[14][l] <= w[390][l];
+    const double a3028 = nn_select(a3025, u3027);
     const double a3029 = w[472][l] * w[24][l];
     const double a3030 = a3028 - a3029;
     w[390][l] = a3030;
     const double a3031 = w[373][l] * a3030;
-    w[472][l] = a3031;
     const double a3032 = w[386][l] * w[26][l];
     const double a3033 = a3031 + a3032;
     w[473][l] = a3033;
     const double a3034 = w[193][l] * a3033;
     const double a3035 = w[45][l] + a3034;
     const double a3036 = w[195][l] + a3035;
-    w[195][l] = a3036;
     const double a3037 = w[5][l] * w[207][l];
     w[207][l] = a3037;
     const double a3038 = a3037 * w[18][l];
     const double a3039 = w[178][l] * w[206][l];
     const double a3040 = a3038 - a3039;
     w[45][l] = a3040;
-    const double a3041 = w[1][l] * a3040;
+    const double a3041 = u1 * a3040;
     const double a3042 = w[52][l] + a3041;
     w[206][l] = a3042;
-  }
-  LOOP {
-    w[474][l] = cos(w[22][l]);
-  }
-  LOOP {
-    const double a3044 = w[14][l] ? w[474][l] : 0.0;
-    const double a3045 = w[390][l] * w[24][l];
+    const double a3044 = nn_select(a3025, u3043);
+    const double a3045 = a3030 * w[24][l];
     const double a3046 = a3044 - a3045;
     const double a3047 = w[373][l] * a3046;
-    const double a3048 = w[472][l] - w[455][l];
+    const double a3048 = a3031 - w[455][l];
     const double a3049 = w[0][l] * w[470][l];
     const double a3050 = a3048 - a3049;
     const double a3051 = w[26][l] * a3050;
     const double a3052 = a3047 + a3051;
-    const double a3053 = w[7][l] * w[390][l];
+    const double a3053 = w[7][l] * a3030;
     const double a3054 = a3053 * w[470][l];
     const double a3055 = a3052 - a3054;
     w[24][l] = a3055;
-    const double a3056 = w[206][l] * a3055;
+    const double a3056 = a3042 * a3055;
     const double a3057 = w[5][l] * w[400][l];
     w[400][l] = a3057;
     const double a3058 = a3057 * w[18][l];
     const double a3059 = w[178][l] * w[211][l];
     const double a3060 = a3058 + a3059;
     w[474][l] = a3060;
-    const double a3061 = w[1][l] * a3060;
+    const double a3061 = u1 * a3060;
     const double a3062 = w[56][l] - a3061;
     w[211][l] = a3062;
     const double a3063 = fabs(w[372][l]);
-    const double a3064 = a3063 < w[33][l];
-    const double a3065 = w[19][l] / w[2][l];
-    const double a3066 = w[34][l] - a3065;
+    const double a3064 = a3063 < u52;
+    const double a3065 = w[19][l] / u2;
+    const double a3066 = u54 - a3065;
     const double a3067 = w[19][l] * w[19][l];
-    const double a3068 = a3067 / w[37][l];
+    const double a3068 = a3067 / u58;
     const double a3069 = a3066 + a3068;
-    const double a3070 = a3064 ? a3069 : 0.0;
-    const double a3071 = !a3064;
-    const double a3072 = a3064 ? w[34][l] : 0.0;
-    const double a3073 = a3071 ? w[372][l] : 0.0;
+    const double a3070 = nn_select(a3064, a3069);
+    const double a3071 = (double)(a3064 == 0.0);
+    const double a3072 = nn_select(a3064, u54);
+    const double a3073 = nn_select(a3071, w[372][l]);
     const double a3074 = a3072 + a3073;
     const double a3075 = w[7][l] / a3074;
-    const double a3076 = a3071 ? a3075 : 0.0;
+    const double a3076 = nn_select(a3071, a3075);
     const double a3077 = a3070 + a3076;
-    const double a3078 = w[0][l] * w[390][l];
+    const double a3078 = w[0][l] * a3030;
     const double a3079 = a3078 * w[40][l];
     const double a3080 = a3077 * a3079;
     const double a3081 = w[372][l] * w[42][l];
@@ -11505,27 +11580,27 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3087 = w[178][l] * w[218][l];
     const double a3088 = a3086 + a3087;
     w[18][l] = a3088;
-    const double a3089 = w[1][l] * a3088;
+    const double a3089 = u1 * a3088;
     const double a3090 = w[57][l] - a3089;
     w[218][l] = a3090;
     const double a3091 = a3077 * w[40][l];
     const double a3092 = a3091 * w[0][l];
     const double a3093 = a3092 * a3046;
-    const double a3094 = a3091 * w[390][l];
+    const double a3094 = a3091 * a3030;
     const double a3095 = w[386][l] * w[470][l];
     const double a3096 = a3053 + a3095;
     const double a3097 = a3094 * a3096;
     const double a3098 = a3093 + a3097;
     const double a3099 = w[372][l] * w[19][l];
-    const double a3100 = a3099 / w[35][l];
-    const double a3101 = w[372][l] / w[25][l];
+    const double a3100 = a3099 / u126;
+    const double a3101 = w[372][l] / u128;
     const double a3102 = a3100 - a3101;
-    const double a3103 = a3064 ? a3102 : 0.0;
+    const double a3103 = nn_select(a3064, a3102);
     const double a3104 = w[372][l] * w[373][l];
     const double a3105 = a3104 - w[7][l];
     const double a3106 = a3074 * a3074;
     const double a3107 = a3105 / a3106;
-    const double a3108 = a3071 ? a3107 : 0.0;
+    const double a3108 = nn_select(a3071, a3107);
     const double a3109 = a3103 + a3108;
     const double a3110 = a3079 * a3109;
     const double a3111 = w[42][l] + a3110;
@@ -11534,7 +11609,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[0][l] = a3113;
     const double a3114 = a3090 * a3113;
     const double a3115 = a3084 - a3114;
-    const double a3116 = w[195][l] + a3115;
+    const double a3116 = a3036 + a3115;
     w[195][l] = a3116;
     const double a3117 = -a3116;
     w[472][l] = a3117;
@@ -11543,13 +11618,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[472][l] = exp(w[472][l]);
   }
   LOOP {
-    const double a3119 = w[34][l] + w[472][l];
+    const double a3119 = u54 + w[472][l];
     w[472][l] = a3119;
     const double a3120 = w[393][l] / a3119;
     const double a3121 = w[46][l] + a3120;
     w[42][l] = a3121;
     const double a3122 = 1.0 / w[389][l];
-    const double a3123 = w[34][l] - a3122;
+    const double a3123 = u54 - a3122;
     const double a3124 = a3123 / w[389][l];
     const double a3125 = w[398][l] * a3124;
     const double a3126 = a3122 - a3125;
@@ -11559,7 +11634,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3129 = w[358][l] * w[223][l];
     const double a3130 = a3128 - a3129;
     w[398][l] = a3130;
-    const double a3131 = w[1][l] * a3130;
+    const double a3131 = u1 * a3130;
     const double a3132 = w[61][l] + a3131;
     w[389][l] = a3132;
     const double a3133 = w[223][l] * w[31][l];
@@ -11570,14 +11645,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3138 = w[178][l] * w[215][l];
     const double a3139 = a3137 - a3138;
     w[223][l] = a3139;
-    const double a3140 = w[1][l] * a3139;
+    const double a3140 = u1 * a3139;
     const double a3141 = w[62][l] + a3140;
     w[215][l] = a3141;
     const double a3142 = w[329][l] * a3136;
     const double a3143 = w[178][l] * w[213][l];
     const double a3144 = a3142 - a3143;
     w[33][l] = a3144;
-    const double a3145 = w[1][l] * a3144;
+    const double a3145 = u1 * a3144;
     const double a3146 = w[63][l] + a3145;
     w[213][l] = a3146;
     const double a3147 = a3146 * w[455][l];
@@ -11586,7 +11661,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3150 = w[178][l] * w[201][l];
     const double a3151 = a3149 - a3150;
     w[37][l] = a3151;
-    const double a3152 = w[1][l] * a3151;
+    const double a3152 = u1 * a3151;
     const double a3153 = w[65][l] + a3152;
     w[201][l] = a3153;
     const double a3154 = a3153 * w[470][l];
@@ -11594,7 +11669,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3156 = w[178][l] * w[221][l];
     const double a3157 = a3155 - a3156;
     w[373][l] = a3157;
-    const double a3158 = w[1][l] * a3157;
+    const double a3158 = u1 * a3157;
     const double a3159 = w[67][l] + a3158;
     w[221][l] = a3159;
     const double a3160 = a3159 * w[473][l];
@@ -11604,7 +11679,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3164 = w[178][l] * w[222][l];
     const double a3165 = a3163 - a3164;
     w[7][l] = a3165;
-    const double a3166 = w[1][l] * a3165;
+    const double a3166 = u1 * a3165;
     const double a3167 = w[66][l] + a3166;
     w[222][l] = a3167;
     const double a3168 = a3167 * w[24][l];
@@ -11612,7 +11687,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3170 = w[178][l] * w[225][l];
     const double a3171 = a3169 + a3170;
     w[25][l] = a3171;
-    const double a3172 = w[1][l] * a3171;
+    const double a3172 = u1 * a3171;
     const double a3173 = w[69][l] - a3172;
     w[225][l] = a3173;
     const double a3174 = a3173 * w[477][l];
@@ -11621,7 +11696,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3177 = w[178][l] * w[226][l];
     const double a3178 = a3176 + a3177;
     w[475][l] = a3178;
-    const double a3179 = w[1][l] * a3178;
+    const double a3179 = u1 * a3178;
     const double a3180 = w[70][l] - a3179;
     w[226][l] = a3180;
     const double a3181 = a3180 * w[0][l];
@@ -11635,12 +11710,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[19][l] = exp(w[19][l]);
   }
   LOOP {
-    const double a3186 = w[34][l] + w[19][l];
+    const double a3186 = u54 + w[19][l];
     w[19][l] = a3186;
     const double a3187 = w[389][l] / a3186;
     w[35][l] = a3187;
     const double a3188 = 1.0 / w[409][l];
-    const double a3189 = w[34][l] - a3188;
+    const double a3189 = u54 - a3188;
     const double a3190 = a3189 / w[409][l];
     const double a3191 = w[405][l] * a3190;
     const double a3192 = a3188 - a3191;
@@ -11650,7 +11725,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3195 = w[358][l] * w[241][l];
     const double a3196 = a3194 - a3195;
     w[405][l] = a3196;
-    const double a3197 = w[1][l] * a3196;
+    const double a3197 = u1 * a3196;
     const double a3198 = w[72][l] + a3197;
     w[409][l] = a3198;
     const double a3199 = w[241][l] * w[31][l];
@@ -11661,14 +11736,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3204 = w[178][l] * w[231][l];
     const double a3205 = a3203 - a3204;
     w[241][l] = a3205;
-    const double a3206 = w[1][l] * a3205;
+    const double a3206 = u1 * a3205;
     const double a3207 = w[73][l] + a3206;
     w[231][l] = a3207;
     const double a3208 = w[329][l] * a3202;
     const double a3209 = w[178][l] * w[233][l];
     const double a3210 = a3208 - a3209;
     w[386][l] = a3210;
-    const double a3211 = w[1][l] * a3210;
+    const double a3211 = u1 * a3210;
     const double a3212 = w[74][l] + a3211;
     w[233][l] = a3212;
     const double a3213 = a3212 * w[455][l];
@@ -11677,7 +11752,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3216 = w[178][l] * w[236][l];
     const double a3217 = a3215 - a3216;
     w[40][l] = a3217;
-    const double a3218 = w[1][l] * a3217;
+    const double a3218 = u1 * a3217;
     const double a3219 = w[76][l] + a3218;
     w[236][l] = a3219;
     const double a3220 = a3219 * w[470][l];
@@ -11685,7 +11760,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3222 = w[178][l] * w[239][l];
     const double a3223 = a3221 - a3222;
     w[479][l] = a3223;
-    const double a3224 = w[1][l] * a3223;
+    const double a3224 = u1 * a3223;
     const double a3225 = w[78][l] + a3224;
     w[239][l] = a3225;
     const double a3226 = a3225 * w[473][l];
@@ -11695,7 +11770,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3230 = w[178][l] * w[240][l];
     const double a3231 = a3229 - a3230;
     w[478][l] = a3231;
-    const double a3232 = w[1][l] * a3231;
+    const double a3232 = u1 * a3231;
     const double a3233 = w[77][l] + a3232;
     w[240][l] = a3233;
     const double a3234 = a3233 * w[24][l];
@@ -11703,7 +11778,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3236 = w[178][l] * w[243][l];
     const double a3237 = a3235 + a3236;
     w[481][l] = a3237;
-    const double a3238 = w[1][l] * a3237;
+    const double a3238 = u1 * a3237;
     const double a3239 = w[80][l] - a3238;
     w[243][l] = a3239;
     const double a3240 = a3239 * w[477][l];
@@ -11712,7 +11787,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3243 = w[178][l] * w[244][l];
     const double a3244 = a3242 + a3243;
     w[26][l] = a3244;
-    const double a3245 = w[1][l] * a3244;
+    const double a3245 = u1 * a3244;
     const double a3246 = w[81][l] - a3245;
     w[244][l] = a3246;
     const double a3247 = a3246 * w[0][l];
@@ -11726,14 +11801,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[480][l] = exp(w[480][l]);
   }
   LOOP {
-    const double a3252 = w[34][l] + w[480][l];
+    const double a3252 = u54 + w[480][l];
     w[480][l] = a3252;
     const double a3253 = w[409][l] / a3252;
     const double a3254 = w[35][l] + a3253;
     const double a3255 = w[42][l] + a3254;
     w[42][l] = a3255;
     const double a3256 = 1.0 / w[417][l];
-    const double a3257 = w[34][l] - a3256;
+    const double a3257 = u54 - a3256;
     const double a3258 = a3257 / w[417][l];
     const double a3259 = w[413][l] * a3258;
     const double a3260 = a3256 - a3259;
@@ -11743,7 +11818,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3263 = w[358][l] * w[257][l];
     const double a3264 = a3262 - a3263;
     w[413][l] = a3264;
-    const double a3265 = w[1][l] * a3264;
+    const double a3265 = u1 * a3264;
     const double a3266 = w[71][l] + a3265;
     w[417][l] = a3266;
     const double a3267 = w[257][l] * w[31][l];
@@ -11754,14 +11829,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3272 = w[178][l] * w[247][l];
     const double a3273 = a3271 - a3272;
     w[257][l] = a3273;
-    const double a3274 = w[1][l] * a3273;
+    const double a3274 = u1 * a3273;
     const double a3275 = w[82][l] + a3274;
     w[247][l] = a3275;
     const double a3276 = w[329][l] * a3270;
     const double a3277 = w[178][l] * w[249][l];
     const double a3278 = a3276 - a3277;
     w[483][l] = a3278;
-    const double a3279 = w[1][l] * a3278;
+    const double a3279 = u1 * a3278;
     const double a3280 = w[83][l] + a3279;
     w[249][l] = a3280;
     const double a3281 = a3280 * w[455][l];
@@ -11770,7 +11845,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3284 = w[178][l] * w[252][l];
     const double a3285 = a3283 - a3284;
     w[485][l] = a3285;
-    const double a3286 = w[1][l] * a3285;
+    const double a3286 = u1 * a3285;
     const double a3287 = w[85][l] + a3286;
     w[252][l] = a3287;
     const double a3288 = a3287 * w[470][l];
@@ -11778,7 +11853,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3290 = w[178][l] * w[255][l];
     const double a3291 = a3289 - a3290;
     w[487][l] = a3291;
-    const double a3292 = w[1][l] * a3291;
+    const double a3292 = u1 * a3291;
     const double a3293 = w[87][l] + a3292;
     w[255][l] = a3293;
     const double a3294 = a3293 * w[473][l];
@@ -11788,7 +11863,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3298 = w[178][l] * w[256][l];
     const double a3299 = a3297 - a3298;
     w[486][l] = a3299;
-    const double a3300 = w[1][l] * a3299;
+    const double a3300 = u1 * a3299;
     const double a3301 = w[86][l] + a3300;
     w[256][l] = a3301;
     const double a3302 = a3301 * w[24][l];
@@ -11796,7 +11871,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3304 = w[178][l] * w[259][l];
     const double a3305 = a3303 + a3304;
     w[489][l] = a3305;
-    const double a3306 = w[1][l] * a3305;
+    const double a3306 = u1 * a3305;
     const double a3307 = w[89][l] - a3306;
     w[259][l] = a3307;
     const double a3308 = a3307 * w[477][l];
@@ -11805,7 +11880,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3311 = w[178][l] * w[260][l];
     const double a3312 = a3310 + a3311;
     w[482][l] = a3312;
-    const double a3313 = w[1][l] * a3312;
+    const double a3313 = u1 * a3312;
     const double a3314 = w[90][l] - a3313;
     w[260][l] = a3314;
     const double a3315 = a3314 * w[0][l];
@@ -11819,12 +11894,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[488][l] = exp(w[488][l]);
   }
   LOOP {
-    const double a3320 = w[34][l] + w[488][l];
+    const double a3320 = u54 + w[488][l];
     w[488][l] = a3320;
     const double a3321 = w[417][l] / a3320;
     w[490][l] = a3321;
     const double a3322 = 1.0 / w[427][l];
-    const double a3323 = w[34][l] - a3322;
+    const double a3323 = u54 - a3322;
     const double a3324 = a3323 / w[427][l];
     const double a3325 = w[423][l] * a3324;
     const double a3326 = a3322 - a3325;
@@ -11834,7 +11909,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3329 = w[358][l] * w[275][l];
     const double a3330 = a3328 - a3329;
     w[423][l] = a3330;
-    const double a3331 = w[1][l] * a3330;
+    const double a3331 = u1 * a3330;
     const double a3332 = w[92][l] + a3331;
     w[427][l] = a3332;
     const double a3333 = w[275][l] * w[31][l];
@@ -11845,14 +11920,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3338 = w[178][l] * w[265][l];
     const double a3339 = a3337 - a3338;
     w[275][l] = a3339;
-    const double a3340 = w[1][l] * a3339;
+    const double a3340 = u1 * a3339;
     const double a3341 = w[93][l] + a3340;
     w[265][l] = a3341;
     const double a3342 = w[329][l] * a3336;
     const double a3343 = w[178][l] * w[267][l];
     const double a3344 = a3342 - a3343;
     w[493][l] = a3344;
-    const double a3345 = w[1][l] * a3344;
+    const double a3345 = u1 * a3344;
     const double a3346 = w[94][l] + a3345;
     w[267][l] = a3346;
     const double a3347 = a3346 * w[455][l];
@@ -11861,7 +11936,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3350 = w[178][l] * w[270][l];
     const double a3351 = a3349 - a3350;
     w[495][l] = a3351;
-    const double a3352 = w[1][l] * a3351;
+    const double a3352 = u1 * a3351;
     const double a3353 = w[96][l] + a3352;
     w[270][l] = a3353;
     const double a3354 = a3353 * w[470][l];
@@ -11869,7 +11944,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3356 = w[178][l] * w[273][l];
     const double a3357 = a3355 - a3356;
     w[497][l] = a3357;
-    const double a3358 = w[1][l] * a3357;
+    const double a3358 = u1 * a3357;
     const double a3359 = w[98][l] + a3358;
     w[273][l] = a3359;
     const double a3360 = a3359 * w[473][l];
@@ -11879,7 +11954,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3364 = w[178][l] * w[274][l];
     const double a3365 = a3363 - a3364;
     w[496][l] = a3365;
-    const double a3366 = w[1][l] * a3365;
+    const double a3366 = u1 * a3365;
     const double a3367 = w[97][l] + a3366;
     w[274][l] = a3367;
     const double a3368 = a3367 * w[24][l];
@@ -11887,7 +11962,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3370 = w[178][l] * w[277][l];
     const double a3371 = a3369 + a3370;
     w[499][l] = a3371;
-    const double a3372 = w[1][l] * a3371;
+    const double a3372 = u1 * a3371;
     const double a3373 = w[100][l] - a3372;
     w[277][l] = a3373;
     const double a3374 = a3373 * w[477][l];
@@ -11896,7 +11971,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3377 = w[178][l] * w[278][l];
     const double a3378 = a3376 + a3377;
     w[492][l] = a3378;
-    const double a3379 = w[1][l] * a3378;
+    const double a3379 = u1 * a3378;
     const double a3380 = w[101][l] - a3379;
     w[278][l] = a3380;
     const double a3381 = a3380 * w[0][l];
@@ -11910,13 +11985,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[498][l] = exp(w[498][l]);
   }
   LOOP {
-    const double a3386 = w[34][l] + w[498][l];
+    const double a3386 = u54 + w[498][l];
     w[498][l] = a3386;
     const double a3387 = w[427][l] / a3386;
     const double a3388 = w[490][l] + a3387;
     w[490][l] = a3388;
     const double a3389 = 1.0 / w[436][l];
-    const double a3390 = w[34][l] - a3389;
+    const double a3390 = u54 - a3389;
     const double a3391 = a3390 / w[436][l];
     const double a3392 = w[432][l] * a3391;
     const double a3393 = a3389 - a3392;
@@ -11926,7 +12001,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3396 = w[358][l] * w[292][l];
     const double a3397 = a3395 - a3396;
     w[432][l] = a3397;
-    const double a3398 = w[1][l] * a3397;
+    const double a3398 = u1 * a3397;
     const double a3399 = w[102][l] + a3398;
     w[436][l] = a3399;
     const double a3400 = w[292][l] * w[31][l];
@@ -11937,14 +12012,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3405 = w[178][l] * w[282][l];
     const double a3406 = a3404 - a3405;
     w[292][l] = a3406;
-    const double a3407 = w[1][l] * a3406;
+    const double a3407 = u1 * a3406;
     const double a3408 = w[103][l] + a3407;
     w[282][l] = a3408;
     const double a3409 = w[329][l] * a3403;
     const double a3410 = w[178][l] * w[284][l];
     const double a3411 = a3409 - a3410;
     w[502][l] = a3411;
-    const double a3412 = w[1][l] * a3411;
+    const double a3412 = u1 * a3411;
     const double a3413 = w[104][l] + a3412;
     w[284][l] = a3413;
     const double a3414 = a3413 * w[455][l];
@@ -11953,7 +12028,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3417 = w[178][l] * w[287][l];
     const double a3418 = a3416 - a3417;
     w[504][l] = a3418;
-    const double a3419 = w[1][l] * a3418;
+    const double a3419 = u1 * a3418;
     const double a3420 = w[106][l] + a3419;
     w[287][l] = a3420;
     const double a3421 = a3420 * w[470][l];
@@ -11961,7 +12036,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3423 = w[178][l] * w[290][l];
     const double a3424 = a3422 - a3423;
     w[506][l] = a3424;
-    const double a3425 = w[1][l] * a3424;
+    const double a3425 = u1 * a3424;
     const double a3426 = w[108][l] + a3425;
     w[290][l] = a3426;
     const double a3427 = a3426 * w[473][l];
@@ -11971,7 +12046,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3431 = w[178][l] * w[291][l];
     const double a3432 = a3430 - a3431;
     w[505][l] = a3432;
-    const double a3433 = w[1][l] * a3432;
+    const double a3433 = u1 * a3432;
     const double a3434 = w[107][l] + a3433;
     w[291][l] = a3434;
     const double a3435 = a3434 * w[24][l];
@@ -11979,7 +12054,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3437 = w[178][l] * w[294][l];
     const double a3438 = a3436 + a3437;
     w[508][l] = a3438;
-    const double a3439 = w[1][l] * a3438;
+    const double a3439 = u1 * a3438;
     const double a3440 = w[110][l] - a3439;
     w[294][l] = a3440;
     const double a3441 = a3440 * w[477][l];
@@ -11988,7 +12063,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3444 = w[178][l] * w[295][l];
     const double a3445 = a3443 + a3444;
     w[501][l] = a3445;
-    const double a3446 = w[1][l] * a3445;
+    const double a3446 = u1 * a3445;
     const double a3447 = w[111][l] - a3446;
     w[295][l] = a3447;
     const double a3448 = a3447 * w[0][l];
@@ -12002,12 +12077,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[507][l] = exp(w[507][l]);
   }
   LOOP {
-    const double a3453 = w[34][l] + w[507][l];
+    const double a3453 = u54 + w[507][l];
     w[507][l] = a3453;
     const double a3454 = w[436][l] / a3453;
     w[509][l] = a3454;
     const double a3455 = 1.0 / w[446][l];
-    const double a3456 = w[34][l] - a3455;
+    const double a3456 = u54 - a3455;
     const double a3457 = a3456 / w[446][l];
     const double a3458 = w[442][l] * a3457;
     const double a3459 = a3455 - a3458;
@@ -12017,7 +12092,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3462 = w[358][l] * w[310][l];
     const double a3463 = a3461 - a3462;
     w[442][l] = a3463;
-    const double a3464 = w[1][l] * a3463;
+    const double a3464 = u1 * a3463;
     const double a3465 = w[113][l] + a3464;
     w[446][l] = a3465;
     const double a3466 = w[310][l] * w[31][l];
@@ -12028,14 +12103,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3471 = w[178][l] * w[300][l];
     const double a3472 = a3470 - a3471;
     w[310][l] = a3472;
-    const double a3473 = w[1][l] * a3472;
+    const double a3473 = u1 * a3472;
     const double a3474 = w[114][l] + a3473;
     w[300][l] = a3474;
     const double a3475 = w[329][l] * a3469;
     const double a3476 = w[178][l] * w[302][l];
     const double a3477 = a3475 - a3476;
     w[512][l] = a3477;
-    const double a3478 = w[1][l] * a3477;
+    const double a3478 = u1 * a3477;
     const double a3479 = w[115][l] + a3478;
     w[302][l] = a3479;
     const double a3480 = a3479 * w[455][l];
@@ -12044,7 +12119,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3483 = w[178][l] * w[305][l];
     const double a3484 = a3482 - a3483;
     w[514][l] = a3484;
-    const double a3485 = w[1][l] * a3484;
+    const double a3485 = u1 * a3484;
     const double a3486 = w[117][l] + a3485;
     w[305][l] = a3486;
     const double a3487 = a3486 * w[470][l];
@@ -12052,7 +12127,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3489 = w[178][l] * w[308][l];
     const double a3490 = a3488 - a3489;
     w[516][l] = a3490;
-    const double a3491 = w[1][l] * a3490;
+    const double a3491 = u1 * a3490;
     const double a3492 = w[119][l] + a3491;
     w[308][l] = a3492;
     const double a3493 = a3492 * w[473][l];
@@ -12062,7 +12137,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3497 = w[178][l] * w[309][l];
     const double a3498 = a3496 - a3497;
     w[515][l] = a3498;
-    const double a3499 = w[1][l] * a3498;
+    const double a3499 = u1 * a3498;
     const double a3500 = w[118][l] + a3499;
     w[309][l] = a3500;
     const double a3501 = a3500 * w[24][l];
@@ -12070,7 +12145,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3503 = w[178][l] * w[312][l];
     const double a3504 = a3502 + a3503;
     w[518][l] = a3504;
-    const double a3505 = w[1][l] * a3504;
+    const double a3505 = u1 * a3504;
     const double a3506 = w[121][l] - a3505;
     w[312][l] = a3506;
     const double a3507 = a3506 * w[477][l];
@@ -12079,7 +12154,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3510 = w[178][l] * w[313][l];
     const double a3511 = a3509 + a3510;
     w[511][l] = a3511;
-    const double a3512 = w[1][l] * a3511;
+    const double a3512 = u1 * a3511;
     const double a3513 = w[122][l] - a3512;
     w[313][l] = a3513;
     const double a3514 = a3513 * w[0][l];
@@ -12093,7 +12168,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[517][l] = exp(w[517][l]);
   }
   LOOP {
-    const double a3519 = w[34][l] + w[517][l];
+    const double a3519 = u54 + w[517][l];
     w[517][l] = a3519;
     const double a3520 = w[446][l] / a3519;
     const double a3521 = w[509][l] + a3520;
@@ -12101,7 +12176,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3523 = w[42][l] + a3522;
     w[42][l] = a3523;
     const double a3524 = 1.0 / w[453][l];
-    const double a3525 = w[34][l] - a3524;
+    const double a3525 = u54 - a3524;
     const double a3526 = a3525 / w[453][l];
     const double a3527 = w[449][l] * a3526;
     const double a3528 = a3524 - a3527;
@@ -12111,7 +12186,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3531 = w[358][l] * w[325][l];
     const double a3532 = a3530 - a3531;
     w[449][l] = a3532;
-    const double a3533 = w[1][l] * a3532;
+    const double a3533 = u1 * a3532;
     const double a3534 = w[91][l] + a3533;
     w[453][l] = a3534;
     const double a3535 = w[325][l] * w[31][l];
@@ -12122,14 +12197,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3540 = w[178][l] * w[315][l];
     const double a3541 = a3539 - a3540;
     w[325][l] = a3541;
-    const double a3542 = w[1][l] * a3541;
+    const double a3542 = u1 * a3541;
     const double a3543 = w[112][l] + a3542;
     w[315][l] = a3543;
     const double a3544 = w[329][l] * a3538;
     const double a3545 = w[178][l] * w[317][l];
     const double a3546 = a3544 - a3545;
     w[519][l] = a3546;
-    const double a3547 = w[1][l] * a3546;
+    const double a3547 = u1 * a3546;
     const double a3548 = w[123][l] + a3547;
     w[317][l] = a3548;
     const double a3549 = a3548 * w[455][l];
@@ -12138,7 +12213,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3552 = w[178][l] * w[320][l];
     const double a3553 = a3551 - a3552;
     w[521][l] = a3553;
-    const double a3554 = w[1][l] * a3553;
+    const double a3554 = u1 * a3553;
     const double a3555 = w[125][l] + a3554;
     w[320][l] = a3555;
     const double a3556 = a3555 * w[470][l];
@@ -12146,7 +12221,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3558 = w[178][l] * w[323][l];
     const double a3559 = a3557 - a3558;
     w[523][l] = a3559;
-    const double a3560 = w[1][l] * a3559;
+    const double a3560 = u1 * a3559;
     const double a3561 = w[127][l] + a3560;
     w[323][l] = a3561;
     const double a3562 = a3561 * w[473][l];
@@ -12156,7 +12231,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3566 = w[178][l] * w[324][l];
     const double a3567 = a3565 - a3566;
     w[522][l] = a3567;
-    const double a3568 = w[1][l] * a3567;
+    const double a3568 = u1 * a3567;
     const double a3569 = w[126][l] + a3568;
     w[324][l] = a3569;
     const double a3570 = a3569 * w[24][l];
@@ -12164,7 +12239,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3572 = w[178][l] * w[327][l];
     const double a3573 = a3571 + a3572;
     w[525][l] = a3573;
-    const double a3574 = w[1][l] * a3573;
+    const double a3574 = u1 * a3573;
     const double a3575 = w[129][l] - a3574;
     w[327][l] = a3575;
     const double a3576 = a3575 * w[477][l];
@@ -12173,7 +12248,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3579 = w[178][l] * w[328][l];
     const double a3580 = a3578 + a3579;
     w[509][l] = a3580;
-    const double a3581 = w[1][l] * a3580;
+    const double a3581 = u1 * a3580;
     const double a3582 = w[130][l] - a3581;
     w[328][l] = a3582;
     const double a3583 = a3582 * w[0][l];
@@ -12187,12 +12262,12 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[524][l] = exp(w[524][l]);
   }
   LOOP {
-    const double a3588 = w[34][l] + w[524][l];
+    const double a3588 = u54 + w[524][l];
     w[524][l] = a3588;
     const double a3589 = w[453][l] / a3588;
     w[526][l] = a3589;
     const double a3590 = 1.0 / w[463][l];
-    const double a3591 = w[34][l] - a3590;
+    const double a3591 = u54 - a3590;
     const double a3592 = a3591 / w[463][l];
     const double a3593 = w[459][l] * a3592;
     const double a3594 = a3590 - a3593;
@@ -12202,7 +12277,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3597 = w[358][l] * w[343][l];
     const double a3598 = a3596 - a3597;
     w[459][l] = a3598;
-    const double a3599 = w[1][l] * a3598;
+    const double a3599 = u1 * a3598;
     const double a3600 = w[132][l] + a3599;
     w[463][l] = a3600;
     const double a3601 = w[343][l] * w[31][l];
@@ -12213,14 +12288,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3606 = w[178][l] * w[333][l];
     const double a3607 = a3605 - a3606;
     w[343][l] = a3607;
-    const double a3608 = w[1][l] * a3607;
+    const double a3608 = u1 * a3607;
     const double a3609 = w[133][l] + a3608;
     w[333][l] = a3609;
     const double a3610 = w[329][l] * a3604;
     const double a3611 = w[178][l] * w[335][l];
     const double a3612 = a3610 - a3611;
     w[529][l] = a3612;
-    const double a3613 = w[1][l] * a3612;
+    const double a3613 = u1 * a3612;
     const double a3614 = w[134][l] + a3613;
     w[335][l] = a3614;
     const double a3615 = a3614 * w[455][l];
@@ -12229,7 +12304,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3618 = w[178][l] * w[338][l];
     const double a3619 = a3617 - a3618;
     w[531][l] = a3619;
-    const double a3620 = w[1][l] * a3619;
+    const double a3620 = u1 * a3619;
     const double a3621 = w[136][l] + a3620;
     w[338][l] = a3621;
     const double a3622 = a3621 * w[470][l];
@@ -12237,7 +12312,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3624 = w[178][l] * w[341][l];
     const double a3625 = a3623 - a3624;
     w[533][l] = a3625;
-    const double a3626 = w[1][l] * a3625;
+    const double a3626 = u1 * a3625;
     const double a3627 = w[138][l] + a3626;
     w[341][l] = a3627;
     const double a3628 = a3627 * w[473][l];
@@ -12247,7 +12322,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3632 = w[178][l] * w[342][l];
     const double a3633 = a3631 - a3632;
     w[532][l] = a3633;
-    const double a3634 = w[1][l] * a3633;
+    const double a3634 = u1 * a3633;
     const double a3635 = w[137][l] + a3634;
     w[342][l] = a3635;
     const double a3636 = a3635 * w[24][l];
@@ -12255,7 +12330,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3638 = w[178][l] * w[345][l];
     const double a3639 = a3637 + a3638;
     w[535][l] = a3639;
-    const double a3640 = w[1][l] * a3639;
+    const double a3640 = u1 * a3639;
     const double a3641 = w[140][l] - a3640;
     w[345][l] = a3641;
     const double a3642 = a3641 * w[477][l];
@@ -12264,7 +12339,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3645 = w[178][l] * w[346][l];
     const double a3646 = a3644 + a3645;
     w[528][l] = a3646;
-    const double a3647 = w[1][l] * a3646;
+    const double a3647 = u1 * a3646;
     const double a3648 = w[141][l] - a3647;
     w[346][l] = a3648;
     const double a3649 = a3648 * w[0][l];
@@ -12278,13 +12353,13 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[534][l] = exp(w[534][l]);
   }
   LOOP {
-    const double a3654 = w[34][l] + w[534][l];
+    const double a3654 = u54 + w[534][l];
     w[534][l] = a3654;
     const double a3655 = w[463][l] / a3654;
     const double a3656 = w[526][l] + a3655;
     w[526][l] = a3656;
     const double a3657 = 1.0 / w[467][l];
-    const double a3658 = w[34][l] - a3657;
+    const double a3658 = u54 - a3657;
     const double a3659 = a3658 / w[467][l];
     const double a3660 = w[348][l] * a3659;
     const double a3661 = a3657 - a3660;
@@ -12294,7 +12369,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3664 = w[358][l] * w[355][l];
     const double a3665 = a3663 - a3664;
     w[348][l] = a3665;
-    const double a3666 = w[1][l] * a3665;
+    const double a3666 = u1 * a3665;
     const double a3667 = w[142][l] + a3666;
     w[467][l] = a3667;
     const double a3668 = w[355][l] * w[31][l];
@@ -12305,14 +12380,14 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3673 = w[178][l] * w[349][l];
     const double a3674 = a3672 - a3673;
     w[355][l] = a3674;
-    const double a3675 = w[1][l] * a3674;
+    const double a3675 = u1 * a3674;
     const double a3676 = w[143][l] + a3675;
     w[349][l] = a3676;
     const double a3677 = w[329][l] * a3671;
     const double a3678 = w[178][l] * w[350][l];
     const double a3679 = a3677 - a3678;
     w[329][l] = a3679;
-    const double a3680 = w[1][l] * a3679;
+    const double a3680 = u1 * a3679;
     const double a3681 = w[144][l] + a3680;
     w[350][l] = a3681;
     const double a3682 = a3681 * w[455][l];
@@ -12321,7 +12396,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3685 = w[178][l] * w[352][l];
     const double a3686 = a3684 - a3685;
     w[364][l] = a3686;
-    const double a3687 = w[1][l] * a3686;
+    const double a3687 = u1 * a3686;
     const double a3688 = w[146][l] + a3687;
     w[352][l] = a3688;
     const double a3689 = a3688 * w[470][l];
@@ -12329,7 +12404,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3691 = w[178][l] * w[354][l];
     const double a3692 = a3690 - a3691;
     w[392][l] = a3692;
-    const double a3693 = w[1][l] * a3692;
+    const double a3693 = u1 * a3692;
     const double a3694 = w[148][l] + a3693;
     w[354][l] = a3694;
     const double a3695 = a3694 * w[473][l];
@@ -12339,7 +12414,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3699 = w[178][l] * w[353][l];
     const double a3700 = a3698 - a3699;
     w[207][l] = a3700;
-    const double a3701 = w[1][l] * a3700;
+    const double a3701 = u1 * a3700;
     const double a3702 = w[147][l] + a3701;
     w[353][l] = a3702;
     const double a3703 = a3702 * w[24][l];
@@ -12347,7 +12422,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3705 = w[178][l] * w[356][l];
     const double a3706 = a3704 + a3705;
     w[400][l] = a3706;
-    const double a3707 = w[1][l] * a3706;
+    const double a3707 = u1 * a3706;
     const double a3708 = w[150][l] - a3707;
     w[356][l] = a3708;
     const double a3709 = a3708 * w[477][l];
@@ -12356,7 +12431,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3712 = w[178][l] * w[375][l];
     const double a3713 = a3711 + a3712;
     w[388][l] = a3713;
-    const double a3714 = w[1][l] * a3713;
+    const double a3714 = u1 * a3713;
     const double a3715 = w[151][l] - a3714;
     w[178][l] = a3715;
     const double a3716 = a3715 * w[0][l];
@@ -12370,7 +12445,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[538][l] = exp(w[538][l]);
   }
   LOOP {
-    const double a3721 = w[34][l] + w[538][l];
+    const double a3721 = u54 + w[538][l];
     w[538][l] = a3721;
     const double a3722 = w[467][l] / a3721;
     const double a3723 = w[526][l] + a3722;
@@ -12403,8 +12478,9 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3742 = a3741 * w[164][l];
     const double a3743 = a3740 + a3742;
     const double a3744 = a3737 + a3743;
+    w[42][l] = a3744;
     const double a3745 = w[215][l] * w[215][l];
-    const double a3746 = w[30][l] + a3745;
+    const double a3746 = u48 + a3745;
     const double a3747 = w[231][l] * w[231][l];
     const double a3748 = w[247][l] * w[247][l];
     const double a3749 = a3747 + a3748;
@@ -12548,7 +12624,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3887 = w[358][l] * w[360][l];
     const double a3888 = a3886 + a3887;
     w[164][l] = a3888;
-    const double a3889 = w[1][l] * a3888;
+    const double a3889 = u1 * a3888;
     const double a3890 = w[166][l] - a3889;
     w[360][l] = a3890;
     const double a3891 = a3890 * a3890;
@@ -12558,7 +12634,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3895 = w[358][l] * w[362][l];
     const double a3896 = a3894 + a3895;
     w[466][l] = a3896;
-    const double a3897 = w[1][l] * a3896;
+    const double a3897 = u1 * a3896;
     const double a3898 = w[21][l] - a3897;
     w[362][l] = a3898;
     const double a3899 = a3898 * a3898;
@@ -12569,7 +12645,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3904 = w[358][l] * w[363][l];
     const double a3905 = a3903 + a3904;
     w[476][l] = a3905;
-    const double a3906 = w[1][l] * a3905;
+    const double a3906 = u1 * a3905;
     const double a3907 = w[168][l] - a3906;
     w[363][l] = a3907;
     const double a3908 = a3907 * a3907;
@@ -12579,7 +12655,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3912 = w[358][l] * w[365][l];
     const double a3913 = a3911 + a3912;
     w[2][l] = a3913;
-    const double a3914 = w[1][l] * a3913;
+    const double a3914 = u1 * a3913;
     const double a3915 = w[170][l] - a3914;
     w[365][l] = a3915;
     const double a3916 = a3915 * a3915;
@@ -12592,7 +12668,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3923 = w[358][l] * w[361][l];
     const double a3924 = a3922 + a3923;
     w[35][l] = a3924;
-    const double a3925 = w[1][l] * a3924;
+    const double a3925 = u1 * a3924;
     const double a3926 = w[167][l] - a3925;
     w[361][l] = a3926;
     const double a3927 = a3926 * a3926;
@@ -12602,7 +12678,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3931 = w[358][l] * w[366][l];
     const double a3932 = a3930 + a3931;
     w[491][l] = a3932;
-    const double a3933 = w[1][l] * a3932;
+    const double a3933 = u1 * a3932;
     const double a3934 = w[171][l] - a3933;
     w[366][l] = a3934;
     const double a3935 = a3934 * a3934;
@@ -12613,7 +12689,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3940 = w[358][l] * w[367][l];
     const double a3941 = a3939 + a3940;
     w[500][l] = a3941;
-    const double a3942 = w[1][l] * a3941;
+    const double a3942 = u1 * a3941;
     const double a3943 = w[172][l] - a3942;
     w[367][l] = a3943;
     const double a3944 = a3943 * a3943;
@@ -12623,7 +12699,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3948 = w[358][l] * w[369][l];
     const double a3949 = a3947 + a3948;
     w[510][l] = a3949;
-    const double a3950 = w[1][l] * a3949;
+    const double a3950 = u1 * a3949;
     const double a3951 = w[174][l] - a3950;
     w[369][l] = a3951;
     const double a3952 = a3951 * a3951;
@@ -12635,7 +12711,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3958 = w[358][l] * w[368][l];
     const double a3959 = a3957 + a3958;
     w[490][l] = a3959;
-    const double a3960 = w[1][l] * a3959;
+    const double a3960 = u1 * a3959;
     const double a3961 = w[173][l] - a3960;
     w[368][l] = a3961;
     const double a3962 = a3961 * a3961;
@@ -12645,7 +12721,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3966 = w[358][l] * w[371][l];
     const double a3967 = a3965 + a3966;
     w[527][l] = a3967;
-    const double a3968 = w[1][l] * a3967;
+    const double a3968 = u1 * a3967;
     const double a3969 = w[176][l] - a3968;
     w[371][l] = a3969;
     const double a3970 = a3969 * a3969;
@@ -12656,7 +12732,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3975 = w[358][l] * w[9][l];
     const double a3976 = a3974 + a3975;
     w[536][l] = a3976;
-    const double a3977 = w[1][l] * a3976;
+    const double a3977 = u1 * a3976;
     const double a3978 = w[177][l] - a3977;
     w[1][l] = a3978;
     const double a3979 = a3978 * a3978;
@@ -12664,34 +12740,39 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a3981 = a3956 + a3980;
     const double a3982 = a3921 + a3981;
     const double a3983 = a3870 + a3982;
-    const double a3984 = sqrt(a3983);
-    const double a3985 = a3984 + w[165][l];
+    w[526][l] = a3983;
+  }
+  LOOP {
+    w[526][l] = sqrt(w[526][l]);
+  }
+  LOOP {
+    const double a3985 = w[526][l] + w[165][l];
     const double a3986 = w[160][l] * a3985;
     w[160][l] = a3986;
-    const double a3987 = a3986 * a3738;
-    const double a3988 = a3738 + a3987;
+    const double a3987 = a3986 * w[155][l];
+    const double a3988 = w[155][l] + a3987;
     const double a3989 = a3988 * w[175][l];
-    const double a3990 = a3744 + a3989;
+    const double a3990 = w[42][l] + a3989;
     const double a3991 = w[10][l] * a3990;
     w[42][l] = a3991;
-    const double a3992 = a3898 / w[472][l];
-    const double a3993 = a3890 + a3992;
-    const double a3994 = a3907 / w[19][l];
-    const double a3995 = a3915 / w[480][l];
+    const double a3992 = w[362][l] / w[472][l];
+    const double a3993 = w[360][l] + a3992;
+    const double a3994 = w[363][l] / w[19][l];
+    const double a3995 = w[365][l] / w[480][l];
     const double a3996 = a3994 + a3995;
     const double a3997 = a3993 + a3996;
-    const double a3998 = a3926 / w[488][l];
-    const double a3999 = a3934 / w[498][l];
+    const double a3998 = w[361][l] / w[488][l];
+    const double a3999 = w[366][l] / w[498][l];
     const double a4000 = a3998 + a3999;
-    const double a4001 = a3943 / w[507][l];
-    const double a4002 = a3951 / w[517][l];
+    const double a4001 = w[367][l] / w[507][l];
+    const double a4002 = w[369][l] / w[517][l];
     const double a4003 = a4001 + a4002;
     const double a4004 = a4000 + a4003;
     const double a4005 = a3997 + a4004;
-    const double a4006 = a3961 / w[524][l];
-    const double a4007 = a3969 / w[534][l];
+    const double a4006 = w[368][l] / w[524][l];
+    const double a4007 = w[371][l] / w[534][l];
     const double a4008 = a4006 + a4007;
-    const double a4009 = a3978 / w[538][l];
+    const double a4009 = w[1][l] / w[538][l];
     const double a4010 = a4008 + a4009;
     const double a4011 = a4005 + a4010;
     const double a4012 = a4011 * w[12][l];
@@ -12739,7 +12820,7 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     w[42][l] = a4044;
     const double a4045 = a4042 + a4044;
     w[526][l] = a4045;
-    const double a4046 = w[185][l] * w[22][l];
+    const double a4046 = w[185][l] * u3026;
     w[185][l] = a4046;
   }
   LOOP {
@@ -12751,10 +12832,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4050 = w[526][l] - a4049;
     const double a4051 = a4050 / w[156][l];
     const double a4052 = w[184][l] + a4051;
-    const double a4053 = w[3][l] * a4052;
+    const double a4053 = u3 * a4052;
     const double a4054 = w[6][l] + a4053;
     const double a4055 = w[216][l] + w[376][l];
-    const double a4056 = w[202][l] * a4055;
+    const double a4056 = u2918 * a4055;
     const double a4057 = a4054 + a4056;
     o[3 * ldo + l] = a4057;
     const double a4059 = w[42][l] * w[191][l];
@@ -12775,48 +12856,54 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4068 = w[42][l] - a4067;
     const double a4069 = a4068 / w[180][l];
     const double a4070 = w[60][l] + a4069;
-    const double a4071 = w[3][l] * a4070;
+    const double a4071 = u3 * a4070;
     const double a4072 = w[8][l] + a4071;
     const double a4073 = w[43][l] + w[399][l];
-    const double a4074 = w[202][l] * a4073;
+    const double a4074 = u2918 * a4073;
     const double a4075 = a4072 + a4074;
     o[4 * ldo + l] = a4075;
     const double a4077 = w[23][l] + w[390][l];
-    const double a4078 = w[3][l] * a4077;
+    const double a4078 = u3 * a4077;
     const double a4079 = w[15][l] + a4078;
     const double a4080 = w[204][l] + w[203][l];
-    const double a4081 = w[202][l] * a4080;
+    const double a4081 = u2918 * a4080;
     const double a4082 = a4079 + a4081;
     o[5 * ldo + l] = a4082;
     const double a4084 = w[13][l] * w[155][l];
+    w[15][l] = a4084;
     const double a4085 = w[155][l] * w[155][l];
-    const double a4086 = w[30][l] + a4085;
+    const double a4086 = u48 + a4085;
     const double a4087 = w[131][l] * w[131][l];
     const double a4088 = a4086 + a4087;
-    const double a4089 = sqrt(a4088);
-    const double a4090 = a4089 * w[44][l];
+    w[30][l] = a4088;
+  }
+  LOOP {
+    w[30][l] = sqrt(w[30][l]);
+  }
+  LOOP {
+    const double a4090 = w[30][l] * w[44][l];
     const double a4091 = w[13][l] * a4090;
     const double a4092 = a4091 * w[46][l];
-    const double a4093 = a4084 - a4092;
+    const double a4093 = w[15][l] - a4092;
     const double a4094 = w[29][l] + a4093;
-    const double a4095 = w[3][l] * a4094;
+    const double a4095 = u3 * a4094;
     const double a4096 = w[11][l] + a4095;
     const double a4097 = w[374][l] + w[4][l];
-    const double a4098 = w[202][l] * a4097;
+    const double a4098 = u2918 * a4097;
     const double a4099 = a4096 + a4098;
     o[6 * ldo + l] = a4099;
     const double a4101 = w[13][l] * w[131][l];
     const double a4102 = a4091 * w[360][l];
     const double a4103 = a4101 + a4102;
     const double a4104 = w[359][l] + a4103;
-    const double a4105 = w[3][l] * a4104;
+    const double a4105 = u3 * a4104;
     const double a4106 = w[166][l] - a4105;
     const double a4107 = w[469][l] + w[164][l];
-    const double a4108 = w[202][l] * a4107;
+    const double a4108 = u2918 * a4107;
     const double a4109 = a4106 - a4108;
     o[7 * ldo + l] = a4109;
     const double a4111 = 1.0 / w[19][l];
-    const double a4112 = w[34][l] - a4111;
+    const double a4112 = u54 - a4111;
     const double a4113 = a4112 / w[19][l];
     const double a4114 = w[372][l] * a4113;
     const double a4115 = a4111 - a4114;
@@ -12825,24 +12912,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4118 = a4091 * w[389][l];
     const double a4119 = a4117 - a4118;
     const double a4120 = w[64][l] + a4119;
-    const double a4121 = w[3][l] * a4120;
+    const double a4121 = u3 * a4120;
     const double a4122 = w[61][l] + a4121;
     const double a4123 = w[196][l] + w[398][l];
-    const double a4124 = w[202][l] * a4123;
+    const double a4124 = u2918 * a4123;
     const double a4125 = a4122 + a4124;
     o[8 * ldo + l] = a4125;
     const double a4127 = a4116 * w[131][l];
     const double a4128 = a4091 * w[363][l];
     const double a4129 = a4127 + a4128;
     const double a4130 = w[212][l] + a4129;
-    const double a4131 = w[3][l] * a4130;
+    const double a4131 = u3 * a4130;
     const double a4132 = w[168][l] - a4131;
     const double a4133 = w[395][l] + w[476][l];
-    const double a4134 = w[202][l] * a4133;
+    const double a4134 = u2918 * a4133;
     const double a4135 = a4132 - a4134;
     o[9 * ldo + l] = a4135;
     const double a4137 = 1.0 / w[480][l];
-    const double a4138 = w[34][l] - a4137;
+    const double a4138 = u54 - a4137;
     const double a4139 = a4138 / w[480][l];
     const double a4140 = w[14][l] * a4139;
     const double a4141 = a4137 - a4140;
@@ -12851,24 +12938,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4144 = a4091 * w[409][l];
     const double a4145 = a4143 - a4144;
     const double a4146 = w[75][l] + a4145;
-    const double a4147 = w[3][l] * a4146;
+    const double a4147 = u3 * a4146;
     const double a4148 = w[72][l] + a4147;
     const double a4149 = w[234][l] + w[405][l];
-    const double a4150 = w[202][l] * a4149;
+    const double a4150 = u2918 * a4149;
     const double a4151 = a4148 + a4150;
     o[10 * ldo + l] = a4151;
     const double a4153 = a4142 * w[131][l];
     const double a4154 = a4091 * w[365][l];
     const double a4155 = a4153 + a4154;
     const double a4156 = w[228][l] + a4155;
-    const double a4157 = w[3][l] * a4156;
+    const double a4157 = u3 * a4156;
     const double a4158 = w[170][l] - a4157;
     const double a4159 = w[402][l] + w[2][l];
-    const double a4160 = w[202][l] * a4159;
+    const double a4160 = u2918 * a4159;
     const double a4161 = a4158 - a4160;
     o[11 * ldo + l] = a4161;
     const double a4163 = 1.0 / w[488][l];
-    const double a4164 = w[34][l] - a4163;
+    const double a4164 = u54 - a4163;
     const double a4165 = a4164 / w[488][l];
     const double a4166 = w[484][l] * a4165;
     const double a4167 = a4163 - a4166;
@@ -12877,24 +12964,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4170 = a4091 * w[417][l];
     const double a4171 = a4169 - a4170;
     const double a4172 = w[84][l] + a4171;
-    const double a4173 = w[3][l] * a4172;
+    const double a4173 = u3 * a4172;
     const double a4174 = w[71][l] + a4173;
     const double a4175 = w[250][l] + w[413][l];
-    const double a4176 = w[202][l] * a4175;
+    const double a4176 = u2918 * a4175;
     const double a4177 = a4174 + a4176;
     o[12 * ldo + l] = a4177;
     const double a4179 = a4168 * w[131][l];
     const double a4180 = a4091 * w[361][l];
     const double a4181 = a4179 + a4180;
     const double a4182 = w[227][l] + a4181;
-    const double a4183 = w[3][l] * a4182;
+    const double a4183 = u3 * a4182;
     const double a4184 = w[167][l] - a4183;
     const double a4185 = w[401][l] + w[35][l];
-    const double a4186 = w[202][l] * a4185;
+    const double a4186 = u2918 * a4185;
     const double a4187 = a4184 - a4186;
     o[13 * ldo + l] = a4187;
     const double a4189 = 1.0 / w[498][l];
-    const double a4190 = w[34][l] - a4189;
+    const double a4190 = u54 - a4189;
     const double a4191 = a4190 / w[498][l];
     const double a4192 = w[494][l] * a4191;
     const double a4193 = a4189 - a4192;
@@ -12903,24 +12990,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4196 = a4091 * w[427][l];
     const double a4197 = a4195 - a4196;
     const double a4198 = w[95][l] + a4197;
-    const double a4199 = w[3][l] * a4198;
+    const double a4199 = u3 * a4198;
     const double a4200 = w[92][l] + a4199;
     const double a4201 = w[268][l] + w[423][l];
-    const double a4202 = w[202][l] * a4201;
+    const double a4202 = u2918 * a4201;
     const double a4203 = a4200 + a4202;
     o[14 * ldo + l] = a4203;
     const double a4205 = a4194 * w[131][l];
     const double a4206 = a4091 * w[366][l];
     const double a4207 = a4205 + a4206;
     const double a4208 = w[262][l] + a4207;
-    const double a4209 = w[3][l] * a4208;
+    const double a4209 = u3 * a4208;
     const double a4210 = w[171][l] - a4209;
     const double a4211 = w[420][l] + w[491][l];
-    const double a4212 = w[202][l] * a4211;
+    const double a4212 = u2918 * a4211;
     const double a4213 = a4210 - a4212;
     o[15 * ldo + l] = a4213;
     const double a4215 = 1.0 / w[507][l];
-    const double a4216 = w[34][l] - a4215;
+    const double a4216 = u54 - a4215;
     const double a4217 = a4216 / w[507][l];
     const double a4218 = w[503][l] * a4217;
     const double a4219 = a4215 - a4218;
@@ -12929,24 +13016,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4222 = a4091 * w[436][l];
     const double a4223 = a4221 - a4222;
     const double a4224 = w[105][l] + a4223;
-    const double a4225 = w[3][l] * a4224;
+    const double a4225 = u3 * a4224;
     const double a4226 = w[102][l] + a4225;
     const double a4227 = w[285][l] + w[432][l];
-    const double a4228 = w[202][l] * a4227;
+    const double a4228 = u2918 * a4227;
     const double a4229 = a4226 + a4228;
     o[16 * ldo + l] = a4229;
     const double a4231 = a4220 * w[131][l];
     const double a4232 = a4091 * w[367][l];
     const double a4233 = a4231 + a4232;
     const double a4234 = w[279][l] + a4233;
-    const double a4235 = w[3][l] * a4234;
+    const double a4235 = u3 * a4234;
     const double a4236 = w[172][l] - a4235;
     const double a4237 = w[429][l] + w[500][l];
-    const double a4238 = w[202][l] * a4237;
+    const double a4238 = u2918 * a4237;
     const double a4239 = a4236 - a4238;
     o[17 * ldo + l] = a4239;
     const double a4241 = 1.0 / w[517][l];
-    const double a4242 = w[34][l] - a4241;
+    const double a4242 = u54 - a4241;
     const double a4243 = a4242 / w[517][l];
     const double a4244 = w[513][l] * a4243;
     const double a4245 = a4241 - a4244;
@@ -12955,24 +13042,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4248 = a4091 * w[446][l];
     const double a4249 = a4247 - a4248;
     const double a4250 = w[116][l] + a4249;
-    const double a4251 = w[3][l] * a4250;
+    const double a4251 = u3 * a4250;
     const double a4252 = w[113][l] + a4251;
     const double a4253 = w[303][l] + w[442][l];
-    const double a4254 = w[202][l] * a4253;
+    const double a4254 = u2918 * a4253;
     const double a4255 = a4252 + a4254;
     o[18 * ldo + l] = a4255;
     const double a4257 = a4246 * w[131][l];
     const double a4258 = a4091 * w[369][l];
     const double a4259 = a4257 + a4258;
     const double a4260 = w[297][l] + a4259;
-    const double a4261 = w[3][l] * a4260;
+    const double a4261 = u3 * a4260;
     const double a4262 = w[174][l] - a4261;
     const double a4263 = w[439][l] + w[510][l];
-    const double a4264 = w[202][l] * a4263;
+    const double a4264 = u2918 * a4263;
     const double a4265 = a4262 - a4264;
     o[19 * ldo + l] = a4265;
     const double a4267 = 1.0 / w[524][l];
-    const double a4268 = w[34][l] - a4267;
+    const double a4268 = u54 - a4267;
     const double a4269 = a4268 / w[524][l];
     const double a4270 = w[520][l] * a4269;
     const double a4271 = a4267 - a4270;
@@ -12981,24 +13068,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4274 = a4091 * w[453][l];
     const double a4275 = a4273 - a4274;
     const double a4276 = w[124][l] + a4275;
-    const double a4277 = w[3][l] * a4276;
+    const double a4277 = u3 * a4276;
     const double a4278 = w[91][l] + a4277;
     const double a4279 = w[318][l] + w[449][l];
-    const double a4280 = w[202][l] * a4279;
+    const double a4280 = u2918 * a4279;
     const double a4281 = a4278 + a4280;
     o[20 * ldo + l] = a4281;
     const double a4283 = a4272 * w[131][l];
     const double a4284 = a4091 * w[368][l];
     const double a4285 = a4283 + a4284;
     const double a4286 = w[261][l] + a4285;
-    const double a4287 = w[3][l] * a4286;
+    const double a4287 = u3 * a4286;
     const double a4288 = w[173][l] - a4287;
     const double a4289 = w[419][l] + w[490][l];
-    const double a4290 = w[202][l] * a4289;
+    const double a4290 = u2918 * a4289;
     const double a4291 = a4288 - a4290;
     o[21 * ldo + l] = a4291;
     const double a4293 = 1.0 / w[534][l];
-    const double a4294 = w[34][l] - a4293;
+    const double a4294 = u54 - a4293;
     const double a4295 = a4294 / w[534][l];
     const double a4296 = w[530][l] * a4295;
     const double a4297 = a4293 - a4296;
@@ -13007,24 +13094,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4300 = a4091 * w[463][l];
     const double a4301 = a4299 - a4300;
     const double a4302 = w[135][l] + a4301;
-    const double a4303 = w[3][l] * a4302;
+    const double a4303 = u3 * a4302;
     const double a4304 = w[132][l] + a4303;
     const double a4305 = w[336][l] + w[459][l];
-    const double a4306 = w[202][l] * a4305;
+    const double a4306 = u2918 * a4305;
     const double a4307 = a4304 + a4306;
     o[22 * ldo + l] = a4307;
     const double a4309 = a4298 * w[131][l];
     const double a4310 = a4091 * w[371][l];
     const double a4311 = a4309 + a4310;
     const double a4312 = w[330][l] + a4311;
-    const double a4313 = w[3][l] * a4312;
+    const double a4313 = u3 * a4312;
     const double a4314 = w[176][l] - a4313;
     const double a4315 = w[456][l] + w[527][l];
-    const double a4316 = w[202][l] * a4315;
+    const double a4316 = u2918 * a4315;
     const double a4317 = a4314 - a4316;
     o[23 * ldo + l] = a4317;
     const double a4319 = 1.0 / w[538][l];
-    const double a4320 = w[34][l] - a4319;
+    const double a4320 = u54 - a4319;
     const double a4321 = a4320 / w[538][l];
     const double a4322 = w[31][l] * a4321;
     const double a4323 = a4319 - a4322;
@@ -13033,24 +13120,24 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4326 = a4091 * w[467][l];
     const double a4327 = a4325 - a4326;
     const double a4328 = w[145][l] + a4327;
-    const double a4329 = w[3][l] * a4328;
+    const double a4329 = u3 * a4328;
     const double a4330 = w[142][l] + a4329;
     const double a4331 = w[351][l] + w[348][l];
-    const double a4332 = w[202][l] * a4331;
+    const double a4332 = u2918 * a4331;
     const double a4333 = a4330 + a4332;
     o[24 * ldo + l] = a4333;
     const double a4335 = a4324 * w[131][l];
     const double a4336 = a4091 * w[1][l];
     const double a4337 = a4335 + a4336;
     const double a4338 = w[347][l] + a4337;
-    const double a4339 = w[3][l] * a4338;
+    const double a4339 = u3 * a4338;
     const double a4340 = w[177][l] - a4339;
     const double a4341 = w[465][l] + w[536][l];
-    const double a4342 = w[202][l] * a4341;
+    const double a4342 = u2918 * a4341;
     const double a4343 = a4340 - a4342;
     o[25 * ldo + l] = a4343;
     const double a4345 = 1.0 / w[472][l];
-    const double a4346 = w[34][l] - a4345;
+    const double a4346 = u54 - a4345;
     const double a4347 = a4346 / w[472][l];
     const double a4348 = w[195][l] * a4347;
     const double a4349 = a4345 - a4348;
@@ -13059,20 +13146,20 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4352 = a4091 * w[393][l];
     const double a4353 = a4351 - a4352;
     const double a4354 = w[50][l] + a4353;
-    const double a4355 = w[3][l] * a4354;
+    const double a4355 = u3 * a4354;
     const double a4356 = w[47][l] + a4355;
     const double a4357 = w[187][l] + w[357][l];
-    const double a4358 = w[202][l] * a4357;
+    const double a4358 = u2918 * a4357;
     const double a4359 = a4356 + a4358;
     o[26 * ldo + l] = a4359;
     const double a4361 = a4350 * w[131][l];
     const double a4362 = a4091 * w[362][l];
     const double a4363 = a4361 + a4362;
     const double a4364 = w[39][l] + a4363;
-    const double a4365 = w[3][l] * a4364;
+    const double a4365 = u3 * a4364;
     const double a4366 = w[21][l] - a4365;
     const double a4367 = w[377][l] + w[466][l];
-    const double a4368 = w[202][l] * a4367;
+    const double a4368 = u2918 * a4367;
     const double a4369 = a4366 - a4368;
     o[27 * ldo + l] = a4369;
     const double a4371 = w[389][l] * w[155][l];
@@ -13084,10 +13171,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4377 = a4376 * w[215][l];
     const double a4378 = a4375 - a4377;
     const double a4379 = w[194][l] + a4378;
-    const double a4380 = w[3][l] * a4379;
+    const double a4380 = u3 * a4379;
     const double a4381 = w[62][l] + a4380;
     const double a4382 = w[68][l] + w[223][l];
-    const double a4383 = w[202][l] * a4382;
+    const double a4383 = u2918 * a4382;
     const double a4384 = a4381 + a4383;
     o[28 * ldo + l] = a4384;
     const double a4386 = w[409][l] * w[155][l];
@@ -13098,10 +13185,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4391 = a4376 * w[231][l];
     const double a4392 = a4390 - a4391;
     const double a4393 = w[230][l] + a4392;
-    const double a4394 = w[3][l] * a4393;
+    const double a4394 = u3 * a4393;
     const double a4395 = w[73][l] + a4394;
     const double a4396 = w[79][l] + w[241][l];
-    const double a4397 = w[202][l] * a4396;
+    const double a4397 = u2918 * a4396;
     const double a4398 = a4395 + a4397;
     o[29 * ldo + l] = a4398;
     const double a4400 = w[417][l] * w[155][l];
@@ -13112,10 +13199,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4405 = a4376 * w[247][l];
     const double a4406 = a4404 - a4405;
     const double a4407 = w[246][l] + a4406;
-    const double a4408 = w[3][l] * a4407;
+    const double a4408 = u3 * a4407;
     const double a4409 = w[82][l] + a4408;
     const double a4410 = w[88][l] + w[257][l];
-    const double a4411 = w[202][l] * a4410;
+    const double a4411 = u2918 * a4410;
     const double a4412 = a4409 + a4411;
     o[30 * ldo + l] = a4412;
     const double a4414 = w[427][l] * w[155][l];
@@ -13126,10 +13213,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4419 = a4376 * w[265][l];
     const double a4420 = a4418 - a4419;
     const double a4421 = w[264][l] + a4420;
-    const double a4422 = w[3][l] * a4421;
+    const double a4422 = u3 * a4421;
     const double a4423 = w[93][l] + a4422;
     const double a4424 = w[99][l] + w[275][l];
-    const double a4425 = w[202][l] * a4424;
+    const double a4425 = u2918 * a4424;
     const double a4426 = a4423 + a4425;
     o[31 * ldo + l] = a4426;
     const double a4428 = w[436][l] * w[155][l];
@@ -13140,10 +13227,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4433 = a4376 * w[282][l];
     const double a4434 = a4432 - a4433;
     const double a4435 = w[281][l] + a4434;
-    const double a4436 = w[3][l] * a4435;
+    const double a4436 = u3 * a4435;
     const double a4437 = w[103][l] + a4436;
     const double a4438 = w[109][l] + w[292][l];
-    const double a4439 = w[202][l] * a4438;
+    const double a4439 = u2918 * a4438;
     const double a4440 = a4437 + a4439;
     o[32 * ldo + l] = a4440;
     const double a4442 = w[446][l] * w[155][l];
@@ -13154,10 +13241,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4447 = a4376 * w[300][l];
     const double a4448 = a4446 - a4447;
     const double a4449 = w[299][l] + a4448;
-    const double a4450 = w[3][l] * a4449;
+    const double a4450 = u3 * a4449;
     const double a4451 = w[114][l] + a4450;
     const double a4452 = w[120][l] + w[310][l];
-    const double a4453 = w[202][l] * a4452;
+    const double a4453 = u2918 * a4452;
     const double a4454 = a4451 + a4453;
     o[33 * ldo + l] = a4454;
     const double a4456 = w[453][l] * w[155][l];
@@ -13168,10 +13255,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4461 = a4376 * w[315][l];
     const double a4462 = a4460 - a4461;
     const double a4463 = w[314][l] + a4462;
-    const double a4464 = w[3][l] * a4463;
+    const double a4464 = u3 * a4463;
     const double a4465 = w[112][l] + a4464;
     const double a4466 = w[128][l] + w[325][l];
-    const double a4467 = w[202][l] * a4466;
+    const double a4467 = u2918 * a4466;
     const double a4468 = a4465 + a4467;
     o[34 * ldo + l] = a4468;
     const double a4470 = w[463][l] * w[155][l];
@@ -13182,10 +13269,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4475 = a4376 * w[333][l];
     const double a4476 = a4474 - a4475;
     const double a4477 = w[332][l] + a4476;
-    const double a4478 = w[3][l] * a4477;
+    const double a4478 = u3 * a4477;
     const double a4479 = w[133][l] + a4478;
     const double a4480 = w[139][l] + w[343][l];
-    const double a4481 = w[202][l] * a4480;
+    const double a4481 = u2918 * a4480;
     const double a4482 = a4479 + a4481;
     o[35 * ldo + l] = a4482;
     const double a4484 = w[467][l] * w[155][l];
@@ -13196,10 +13283,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4489 = a4376 * w[349][l];
     const double a4490 = a4488 - a4489;
     const double a4491 = w[28][l] + a4490;
-    const double a4492 = w[3][l] * a4491;
+    const double a4492 = u3 * a4491;
     const double a4493 = w[143][l] + a4492;
     const double a4494 = w[149][l] + w[355][l];
-    const double a4495 = w[202][l] * a4494;
+    const double a4495 = u2918 * a4494;
     const double a4496 = a4493 + a4495;
     o[36 * ldo + l] = a4496;
     const double a4498 = w[393][l] * w[155][l];
@@ -13210,10 +13297,10 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4503 = a4376 * w[17][l];
     const double a4504 = a4502 - a4503;
     const double a4505 = w[38][l] + a4504;
-    const double a4506 = w[3][l] * a4505;
+    const double a4506 = u3 * a4505;
     const double a4507 = w[48][l] + a4506;
     const double a4508 = w[36][l] + w[209][l];
-    const double a4509 = w[202][l] * a4508;
+    const double a4509 = u2918 * a4508;
     const double a4510 = a4507 + a4509;
     o[37 * ldo + l] = a4510;
     const double a4512 = w[5][l] * w[455][l];
@@ -13221,100 +13308,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4514 = a4376 * w[213][l];
     const double a4515 = a4513 - a4514;
     const double a4516 = w[200][l] + a4515;
-    const double a4517 = w[3][l] * a4516;
+    const double a4517 = u3 * a4516;
     const double a4518 = w[63][l] + a4517;
     const double a4519 = w[385][l] + w[33][l];
-    const double a4520 = w[202][l] * a4519;
+    const double a4520 = u2918 * a4519;
     const double a4521 = a4518 + a4520;
     o[38 * ldo + l] = a4521;
     const double a4523 = a4512 * a4389;
     const double a4524 = a4376 * w[233][l];
     const double a4525 = a4523 - a4524;
     const double a4526 = w[232][l] + a4525;
-    const double a4527 = w[3][l] * a4526;
+    const double a4527 = u3 * a4526;
     const double a4528 = w[74][l] + a4527;
     const double a4529 = w[404][l] + w[386][l];
-    const double a4530 = w[202][l] * a4529;
+    const double a4530 = u2918 * a4529;
     const double a4531 = a4528 + a4530;
     o[39 * ldo + l] = a4531;
     const double a4533 = a4512 * a4403;
     const double a4534 = a4376 * w[249][l];
     const double a4535 = a4533 - a4534;
     const double a4536 = w[248][l] + a4535;
-    const double a4537 = w[3][l] * a4536;
+    const double a4537 = u3 * a4536;
     const double a4538 = w[83][l] + a4537;
     const double a4539 = w[412][l] + w[483][l];
-    const double a4540 = w[202][l] * a4539;
+    const double a4540 = u2918 * a4539;
     const double a4541 = a4538 + a4540;
     o[40 * ldo + l] = a4541;
     const double a4543 = a4512 * a4417;
     const double a4544 = a4376 * w[267][l];
     const double a4545 = a4543 - a4544;
     const double a4546 = w[266][l] + a4545;
-    const double a4547 = w[3][l] * a4546;
+    const double a4547 = u3 * a4546;
     const double a4548 = w[94][l] + a4547;
     const double a4549 = w[422][l] + w[493][l];
-    const double a4550 = w[202][l] * a4549;
+    const double a4550 = u2918 * a4549;
     const double a4551 = a4548 + a4550;
     o[41 * ldo + l] = a4551;
     const double a4553 = a4512 * a4431;
     const double a4554 = a4376 * w[284][l];
     const double a4555 = a4553 - a4554;
     const double a4556 = w[283][l] + a4555;
-    const double a4557 = w[3][l] * a4556;
+    const double a4557 = u3 * a4556;
     const double a4558 = w[104][l] + a4557;
     const double a4559 = w[431][l] + w[502][l];
-    const double a4560 = w[202][l] * a4559;
+    const double a4560 = u2918 * a4559;
     const double a4561 = a4558 + a4560;
     o[42 * ldo + l] = a4561;
     const double a4563 = a4512 * a4445;
     const double a4564 = a4376 * w[302][l];
     const double a4565 = a4563 - a4564;
     const double a4566 = w[301][l] + a4565;
-    const double a4567 = w[3][l] * a4566;
+    const double a4567 = u3 * a4566;
     const double a4568 = w[115][l] + a4567;
     const double a4569 = w[441][l] + w[512][l];
-    const double a4570 = w[202][l] * a4569;
+    const double a4570 = u2918 * a4569;
     const double a4571 = a4568 + a4570;
     o[43 * ldo + l] = a4571;
     const double a4573 = a4512 * a4459;
     const double a4574 = a4376 * w[317][l];
     const double a4575 = a4573 - a4574;
     const double a4576 = w[316][l] + a4575;
-    const double a4577 = w[3][l] * a4576;
+    const double a4577 = u3 * a4576;
     const double a4578 = w[123][l] + a4577;
     const double a4579 = w[448][l] + w[519][l];
-    const double a4580 = w[202][l] * a4579;
+    const double a4580 = u2918 * a4579;
     const double a4581 = a4578 + a4580;
     o[44 * ldo + l] = a4581;
     const double a4583 = a4512 * a4473;
     const double a4584 = a4376 * w[335][l];
     const double a4585 = a4583 - a4584;
     const double a4586 = w[334][l] + a4585;
-    const double a4587 = w[3][l] * a4586;
+    const double a4587 = u3 * a4586;
     const double a4588 = w[134][l] + a4587;
     const double a4589 = w[458][l] + w[529][l];
-    const double a4590 = w[202][l] * a4589;
+    const double a4590 = u2918 * a4589;
     const double a4591 = a4588 + a4590;
     o[45 * ldo + l] = a4591;
     const double a4593 = a4512 * a4487;
     const double a4594 = a4376 * w[350][l];
     const double a4595 = a4593 - a4594;
     const double a4596 = w[20][l] + a4595;
-    const double a4597 = w[3][l] * a4596;
+    const double a4597 = u3 * a4596;
     const double a4598 = w[144][l] + a4597;
     const double a4599 = w[379][l] + w[329][l];
-    const double a4600 = w[202][l] * a4599;
+    const double a4600 = u2918 * a4599;
     const double a4601 = a4598 + a4600;
     o[46 * ldo + l] = a4601;
     const double a4603 = a4512 * a4501;
     const double a4604 = a4376 * w[59][l];
     const double a4605 = a4603 - a4604;
     const double a4606 = w[58][l] + a4605;
-    const double a4607 = w[3][l] * a4606;
+    const double a4607 = u3 * a4606;
     const double a4608 = w[49][l] + a4607;
     const double a4609 = w[380][l] + w[199][l];
-    const double a4610 = w[202][l] * a4609;
+    const double a4610 = u2918 * a4609;
     const double a4611 = a4608 + a4610;
     o[47 * ldo + l] = a4611;
     const double a4613 = w[5][l] * w[470][l];
@@ -13322,100 +13409,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4615 = a4376 * w[201][l];
     const double a4616 = a4614 - a4615;
     const double a4617 = w[198][l] + a4616;
-    const double a4618 = w[3][l] * a4617;
+    const double a4618 = u3 * a4617;
     const double a4619 = w[65][l] + a4618;
     const double a4620 = w[154][l] + w[37][l];
-    const double a4621 = w[202][l] * a4620;
+    const double a4621 = u2918 * a4620;
     const double a4622 = a4619 + a4621;
     o[48 * ldo + l] = a4622;
     const double a4624 = a4613 * a4389;
     const double a4625 = a4376 * w[236][l];
     const double a4626 = a4624 - a4625;
     const double a4627 = w[235][l] + a4626;
-    const double a4628 = w[3][l] * a4627;
+    const double a4628 = u3 * a4627;
     const double a4629 = w[76][l] + a4628;
     const double a4630 = w[406][l] + w[40][l];
-    const double a4631 = w[202][l] * a4630;
+    const double a4631 = u2918 * a4630;
     const double a4632 = a4629 + a4631;
     o[49 * ldo + l] = a4632;
     const double a4634 = a4613 * a4403;
     const double a4635 = a4376 * w[252][l];
     const double a4636 = a4634 - a4635;
     const double a4637 = w[251][l] + a4636;
-    const double a4638 = w[3][l] * a4637;
+    const double a4638 = u3 * a4637;
     const double a4639 = w[85][l] + a4638;
     const double a4640 = w[414][l] + w[485][l];
-    const double a4641 = w[202][l] * a4640;
+    const double a4641 = u2918 * a4640;
     const double a4642 = a4639 + a4641;
     o[50 * ldo + l] = a4642;
     const double a4644 = a4613 * a4417;
     const double a4645 = a4376 * w[270][l];
     const double a4646 = a4644 - a4645;
     const double a4647 = w[269][l] + a4646;
-    const double a4648 = w[3][l] * a4647;
+    const double a4648 = u3 * a4647;
     const double a4649 = w[96][l] + a4648;
     const double a4650 = w[424][l] + w[495][l];
-    const double a4651 = w[202][l] * a4650;
+    const double a4651 = u2918 * a4650;
     const double a4652 = a4649 + a4651;
     o[51 * ldo + l] = a4652;
     const double a4654 = a4613 * a4431;
     const double a4655 = a4376 * w[287][l];
     const double a4656 = a4654 - a4655;
     const double a4657 = w[286][l] + a4656;
-    const double a4658 = w[3][l] * a4657;
+    const double a4658 = u3 * a4657;
     const double a4659 = w[106][l] + a4658;
     const double a4660 = w[433][l] + w[504][l];
-    const double a4661 = w[202][l] * a4660;
+    const double a4661 = u2918 * a4660;
     const double a4662 = a4659 + a4661;
     o[52 * ldo + l] = a4662;
     const double a4664 = a4613 * a4445;
     const double a4665 = a4376 * w[305][l];
     const double a4666 = a4664 - a4665;
     const double a4667 = w[304][l] + a4666;
-    const double a4668 = w[3][l] * a4667;
+    const double a4668 = u3 * a4667;
     const double a4669 = w[117][l] + a4668;
     const double a4670 = w[443][l] + w[514][l];
-    const double a4671 = w[202][l] * a4670;
+    const double a4671 = u2918 * a4670;
     const double a4672 = a4669 + a4671;
     o[53 * ldo + l] = a4672;
     const double a4674 = a4613 * a4459;
     const double a4675 = a4376 * w[320][l];
     const double a4676 = a4674 - a4675;
     const double a4677 = w[319][l] + a4676;
-    const double a4678 = w[3][l] * a4677;
+    const double a4678 = u3 * a4677;
     const double a4679 = w[125][l] + a4678;
     const double a4680 = w[450][l] + w[521][l];
-    const double a4681 = w[202][l] * a4680;
+    const double a4681 = u2918 * a4680;
     const double a4682 = a4679 + a4681;
     o[54 * ldo + l] = a4682;
     const double a4684 = a4613 * a4473;
     const double a4685 = a4376 * w[338][l];
     const double a4686 = a4684 - a4685;
     const double a4687 = w[337][l] + a4686;
-    const double a4688 = w[3][l] * a4687;
+    const double a4688 = u3 * a4687;
     const double a4689 = w[136][l] + a4688;
     const double a4690 = w[460][l] + w[531][l];
-    const double a4691 = w[202][l] * a4690;
+    const double a4691 = u2918 * a4690;
     const double a4692 = a4689 + a4691;
     o[55 * ldo + l] = a4692;
     const double a4694 = a4613 * a4487;
     const double a4695 = a4376 * w[352][l];
     const double a4696 = a4694 - a4695;
     const double a4697 = w[188][l] + a4696;
-    const double a4698 = w[3][l] * a4697;
+    const double a4698 = u3 * a4697;
     const double a4699 = w[146][l] + a4698;
     const double a4700 = w[381][l] + w[364][l];
-    const double a4701 = w[202][l] * a4700;
+    const double a4701 = u2918 * a4700;
     const double a4702 = a4699 + a4701;
     o[56 * ldo + l] = a4702;
     const double a4704 = a4613 * a4501;
     const double a4705 = a4376 * w[190][l];
     const double a4706 = a4704 - a4705;
     const double a4707 = w[189][l] + a4706;
-    const double a4708 = w[3][l] * a4707;
+    const double a4708 = u3 * a4707;
     const double a4709 = w[51][l] + a4708;
     const double a4710 = w[382][l] + w[468][l];
-    const double a4711 = w[202][l] * a4710;
+    const double a4711 = u2918 * a4710;
     const double a4712 = a4709 + a4711;
     o[57 * ldo + l] = a4712;
     const double a4714 = w[5][l] * w[473][l];
@@ -13423,100 +13510,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4716 = a4376 * w[221][l];
     const double a4717 = a4715 - a4716;
     const double a4718 = w[220][l] + a4717;
-    const double a4719 = w[3][l] * a4718;
+    const double a4719 = u3 * a4718;
     const double a4720 = w[67][l] + a4719;
     const double a4721 = w[387][l] + w[373][l];
-    const double a4722 = w[202][l] * a4721;
+    const double a4722 = u2918 * a4721;
     const double a4723 = a4720 + a4722;
     o[58 * ldo + l] = a4723;
     const double a4725 = a4714 * a4389;
     const double a4726 = a4376 * w[239][l];
     const double a4727 = a4725 - a4726;
     const double a4728 = w[238][l] + a4727;
-    const double a4729 = w[3][l] * a4728;
+    const double a4729 = u3 * a4728;
     const double a4730 = w[78][l] + a4729;
     const double a4731 = w[408][l] + w[479][l];
-    const double a4732 = w[202][l] * a4731;
+    const double a4732 = u2918 * a4731;
     const double a4733 = a4730 + a4732;
     o[59 * ldo + l] = a4733;
     const double a4735 = a4714 * a4403;
     const double a4736 = a4376 * w[255][l];
     const double a4737 = a4735 - a4736;
     const double a4738 = w[254][l] + a4737;
-    const double a4739 = w[3][l] * a4738;
+    const double a4739 = u3 * a4738;
     const double a4740 = w[87][l] + a4739;
     const double a4741 = w[416][l] + w[487][l];
-    const double a4742 = w[202][l] * a4741;
+    const double a4742 = u2918 * a4741;
     const double a4743 = a4740 + a4742;
     o[60 * ldo + l] = a4743;
     const double a4745 = a4714 * a4417;
     const double a4746 = a4376 * w[273][l];
     const double a4747 = a4745 - a4746;
     const double a4748 = w[272][l] + a4747;
-    const double a4749 = w[3][l] * a4748;
+    const double a4749 = u3 * a4748;
     const double a4750 = w[98][l] + a4749;
     const double a4751 = w[426][l] + w[497][l];
-    const double a4752 = w[202][l] * a4751;
+    const double a4752 = u2918 * a4751;
     const double a4753 = a4750 + a4752;
     o[61 * ldo + l] = a4753;
     const double a4755 = a4714 * a4431;
     const double a4756 = a4376 * w[290][l];
     const double a4757 = a4755 - a4756;
     const double a4758 = w[289][l] + a4757;
-    const double a4759 = w[3][l] * a4758;
+    const double a4759 = u3 * a4758;
     const double a4760 = w[108][l] + a4759;
     const double a4761 = w[435][l] + w[506][l];
-    const double a4762 = w[202][l] * a4761;
+    const double a4762 = u2918 * a4761;
     const double a4763 = a4760 + a4762;
     o[62 * ldo + l] = a4763;
     const double a4765 = a4714 * a4445;
     const double a4766 = a4376 * w[308][l];
     const double a4767 = a4765 - a4766;
     const double a4768 = w[307][l] + a4767;
-    const double a4769 = w[3][l] * a4768;
+    const double a4769 = u3 * a4768;
     const double a4770 = w[119][l] + a4769;
     const double a4771 = w[445][l] + w[516][l];
-    const double a4772 = w[202][l] * a4771;
+    const double a4772 = u2918 * a4771;
     const double a4773 = a4770 + a4772;
     o[63 * ldo + l] = a4773;
     const double a4775 = a4714 * a4459;
     const double a4776 = a4376 * w[323][l];
     const double a4777 = a4775 - a4776;
     const double a4778 = w[322][l] + a4777;
-    const double a4779 = w[3][l] * a4778;
+    const double a4779 = u3 * a4778;
     const double a4780 = w[127][l] + a4779;
     const double a4781 = w[452][l] + w[523][l];
-    const double a4782 = w[202][l] * a4781;
+    const double a4782 = u2918 * a4781;
     const double a4783 = a4780 + a4782;
     o[64 * ldo + l] = a4783;
     const double a4785 = a4714 * a4473;
     const double a4786 = a4376 * w[341][l];
     const double a4787 = a4785 - a4786;
     const double a4788 = w[340][l] + a4787;
-    const double a4789 = w[3][l] * a4788;
+    const double a4789 = u3 * a4788;
     const double a4790 = w[138][l] + a4789;
     const double a4791 = w[462][l] + w[533][l];
-    const double a4792 = w[202][l] * a4791;
+    const double a4792 = u2918 * a4791;
     const double a4793 = a4790 + a4792;
     o[65 * ldo + l] = a4793;
     const double a4795 = a4714 * a4487;
     const double a4796 = a4376 * w[354][l];
     const double a4797 = a4795 - a4796;
     const double a4798 = w[27][l] + a4797;
-    const double a4799 = w[3][l] * a4798;
+    const double a4799 = u3 * a4798;
     const double a4800 = w[148][l] + a4799;
     const double a4801 = w[205][l] + w[392][l];
-    const double a4802 = w[202][l] * a4801;
+    const double a4802 = u2918 * a4801;
     const double a4803 = a4800 + a4802;
     o[66 * ldo + l] = a4803;
     const double a4805 = a4714 * a4501;
     const double a4806 = a4376 * w[193][l];
     const double a4807 = a4805 - a4806;
     const double a4808 = w[192][l] + a4807;
-    const double a4809 = w[3][l] * a4808;
+    const double a4809 = u3 * a4808;
     const double a4810 = w[53][l] + a4809;
     const double a4811 = w[384][l] + w[370][l];
-    const double a4812 = w[202][l] * a4811;
+    const double a4812 = u2918 * a4811;
     const double a4813 = a4810 + a4812;
     o[67 * ldo + l] = a4813;
     const double a4815 = w[5][l] * w[477][l];
@@ -13524,100 +13611,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4817 = a4376 * w[225][l];
     const double a4818 = a4816 + a4817;
     const double a4819 = w[224][l] + a4818;
-    const double a4820 = w[3][l] * a4819;
+    const double a4820 = u3 * a4819;
     const double a4821 = w[69][l] - a4820;
     const double a4822 = w[391][l] + w[25][l];
-    const double a4823 = w[202][l] * a4822;
+    const double a4823 = u2918 * a4822;
     const double a4824 = a4821 - a4823;
     o[68 * ldo + l] = a4824;
     const double a4826 = a4815 * a4389;
     const double a4827 = a4376 * w[243][l];
     const double a4828 = a4826 + a4827;
     const double a4829 = w[242][l] + a4828;
-    const double a4830 = w[3][l] * a4829;
+    const double a4830 = u3 * a4829;
     const double a4831 = w[80][l] - a4830;
     const double a4832 = w[410][l] + w[481][l];
-    const double a4833 = w[202][l] * a4832;
+    const double a4833 = u2918 * a4832;
     const double a4834 = a4831 - a4833;
     o[69 * ldo + l] = a4834;
     const double a4836 = a4815 * a4403;
     const double a4837 = a4376 * w[259][l];
     const double a4838 = a4836 + a4837;
     const double a4839 = w[258][l] + a4838;
-    const double a4840 = w[3][l] * a4839;
+    const double a4840 = u3 * a4839;
     const double a4841 = w[89][l] - a4840;
     const double a4842 = w[418][l] + w[489][l];
-    const double a4843 = w[202][l] * a4842;
+    const double a4843 = u2918 * a4842;
     const double a4844 = a4841 - a4843;
     o[70 * ldo + l] = a4844;
     const double a4846 = a4815 * a4417;
     const double a4847 = a4376 * w[277][l];
     const double a4848 = a4846 + a4847;
     const double a4849 = w[276][l] + a4848;
-    const double a4850 = w[3][l] * a4849;
+    const double a4850 = u3 * a4849;
     const double a4851 = w[100][l] - a4850;
     const double a4852 = w[428][l] + w[499][l];
-    const double a4853 = w[202][l] * a4852;
+    const double a4853 = u2918 * a4852;
     const double a4854 = a4851 - a4853;
     o[71 * ldo + l] = a4854;
     const double a4856 = a4815 * a4431;
     const double a4857 = a4376 * w[294][l];
     const double a4858 = a4856 + a4857;
     const double a4859 = w[293][l] + a4858;
-    const double a4860 = w[3][l] * a4859;
+    const double a4860 = u3 * a4859;
     const double a4861 = w[110][l] - a4860;
     const double a4862 = w[437][l] + w[508][l];
-    const double a4863 = w[202][l] * a4862;
+    const double a4863 = u2918 * a4862;
     const double a4864 = a4861 - a4863;
     o[72 * ldo + l] = a4864;
     const double a4866 = a4815 * a4445;
     const double a4867 = a4376 * w[312][l];
     const double a4868 = a4866 + a4867;
     const double a4869 = w[311][l] + a4868;
-    const double a4870 = w[3][l] * a4869;
+    const double a4870 = u3 * a4869;
     const double a4871 = w[121][l] - a4870;
     const double a4872 = w[447][l] + w[518][l];
-    const double a4873 = w[202][l] * a4872;
+    const double a4873 = u2918 * a4872;
     const double a4874 = a4871 - a4873;
     o[73 * ldo + l] = a4874;
     const double a4876 = a4815 * a4459;
     const double a4877 = a4376 * w[327][l];
     const double a4878 = a4876 + a4877;
     const double a4879 = w[326][l] + a4878;
-    const double a4880 = w[3][l] * a4879;
+    const double a4880 = u3 * a4879;
     const double a4881 = w[129][l] - a4880;
     const double a4882 = w[454][l] + w[525][l];
-    const double a4883 = w[202][l] * a4882;
+    const double a4883 = u2918 * a4882;
     const double a4884 = a4881 - a4883;
     o[74 * ldo + l] = a4884;
     const double a4886 = a4815 * a4473;
     const double a4887 = a4376 * w[345][l];
     const double a4888 = a4886 + a4887;
     const double a4889 = w[344][l] + a4888;
-    const double a4890 = w[3][l] * a4889;
+    const double a4890 = u3 * a4889;
     const double a4891 = w[140][l] - a4890;
     const double a4892 = w[464][l] + w[535][l];
-    const double a4893 = w[202][l] * a4892;
+    const double a4893 = u2918 * a4892;
     const double a4894 = a4891 - a4893;
     o[75 * ldo + l] = a4894;
     const double a4896 = a4815 * a4487;
     const double a4897 = a4376 * w[356][l];
     const double a4898 = a4896 + a4897;
     const double a4899 = w[41][l] + a4898;
-    const double a4900 = w[3][l] * a4899;
+    const double a4900 = u3 * a4899;
     const double a4901 = w[150][l] - a4900;
     const double a4902 = w[217][l] + w[400][l];
-    const double a4903 = w[202][l] * a4902;
+    const double a4903 = u2918 * a4902;
     const double a4904 = a4901 - a4903;
     o[76 * ldo + l] = a4904;
     const double a4906 = a4815 * a4501;
     const double a4907 = a4376 * w[211][l];
     const double a4908 = a4906 + a4907;
     const double a4909 = w[210][l] + a4908;
-    const double a4910 = w[3][l] * a4909;
+    const double a4910 = u3 * a4909;
     const double a4911 = w[56][l] - a4910;
     const double a4912 = w[394][l] + w[474][l];
-    const double a4913 = w[202][l] * a4912;
+    const double a4913 = u2918 * a4912;
     const double a4914 = a4911 - a4913;
     o[77 * ldo + l] = a4914;
     const double a4916 = w[5][l] * w[24][l];
@@ -13625,100 +13712,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a4918 = a4376 * w[222][l];
     const double a4919 = a4917 - a4918;
     const double a4920 = w[219][l] + a4919;
-    const double a4921 = w[3][l] * a4920;
+    const double a4921 = u3 * a4920;
     const double a4922 = w[66][l] + a4921;
     const double a4923 = w[396][l] + w[7][l];
-    const double a4924 = w[202][l] * a4923;
+    const double a4924 = u2918 * a4923;
     const double a4925 = a4922 + a4924;
     o[78 * ldo + l] = a4925;
     const double a4927 = a4916 * a4389;
     const double a4928 = a4376 * w[240][l];
     const double a4929 = a4927 - a4928;
     const double a4930 = w[237][l] + a4929;
-    const double a4931 = w[3][l] * a4930;
+    const double a4931 = u3 * a4930;
     const double a4932 = w[77][l] + a4931;
     const double a4933 = w[407][l] + w[478][l];
-    const double a4934 = w[202][l] * a4933;
+    const double a4934 = u2918 * a4933;
     const double a4935 = a4932 + a4934;
     o[79 * ldo + l] = a4935;
     const double a4937 = a4916 * a4403;
     const double a4938 = a4376 * w[256][l];
     const double a4939 = a4937 - a4938;
     const double a4940 = w[253][l] + a4939;
-    const double a4941 = w[3][l] * a4940;
+    const double a4941 = u3 * a4940;
     const double a4942 = w[86][l] + a4941;
     const double a4943 = w[415][l] + w[486][l];
-    const double a4944 = w[202][l] * a4943;
+    const double a4944 = u2918 * a4943;
     const double a4945 = a4942 + a4944;
     o[80 * ldo + l] = a4945;
     const double a4947 = a4916 * a4417;
     const double a4948 = a4376 * w[274][l];
     const double a4949 = a4947 - a4948;
     const double a4950 = w[271][l] + a4949;
-    const double a4951 = w[3][l] * a4950;
+    const double a4951 = u3 * a4950;
     const double a4952 = w[97][l] + a4951;
     const double a4953 = w[425][l] + w[496][l];
-    const double a4954 = w[202][l] * a4953;
+    const double a4954 = u2918 * a4953;
     const double a4955 = a4952 + a4954;
     o[81 * ldo + l] = a4955;
     const double a4957 = a4916 * a4431;
     const double a4958 = a4376 * w[291][l];
     const double a4959 = a4957 - a4958;
     const double a4960 = w[288][l] + a4959;
-    const double a4961 = w[3][l] * a4960;
+    const double a4961 = u3 * a4960;
     const double a4962 = w[107][l] + a4961;
     const double a4963 = w[434][l] + w[505][l];
-    const double a4964 = w[202][l] * a4963;
+    const double a4964 = u2918 * a4963;
     const double a4965 = a4962 + a4964;
     o[82 * ldo + l] = a4965;
     const double a4967 = a4916 * a4445;
     const double a4968 = a4376 * w[309][l];
     const double a4969 = a4967 - a4968;
     const double a4970 = w[306][l] + a4969;
-    const double a4971 = w[3][l] * a4970;
+    const double a4971 = u3 * a4970;
     const double a4972 = w[118][l] + a4971;
     const double a4973 = w[444][l] + w[515][l];
-    const double a4974 = w[202][l] * a4973;
+    const double a4974 = u2918 * a4973;
     const double a4975 = a4972 + a4974;
     o[83 * ldo + l] = a4975;
     const double a4977 = a4916 * a4459;
     const double a4978 = a4376 * w[324][l];
     const double a4979 = a4977 - a4978;
     const double a4980 = w[321][l] + a4979;
-    const double a4981 = w[3][l] * a4980;
+    const double a4981 = u3 * a4980;
     const double a4982 = w[126][l] + a4981;
     const double a4983 = w[451][l] + w[522][l];
-    const double a4984 = w[202][l] * a4983;
+    const double a4984 = u2918 * a4983;
     const double a4985 = a4982 + a4984;
     o[84 * ldo + l] = a4985;
     const double a4987 = a4916 * a4473;
     const double a4988 = a4376 * w[342][l];
     const double a4989 = a4987 - a4988;
     const double a4990 = w[339][l] + a4989;
-    const double a4991 = w[3][l] * a4990;
+    const double a4991 = u3 * a4990;
     const double a4992 = w[137][l] + a4991;
     const double a4993 = w[461][l] + w[532][l];
-    const double a4994 = w[202][l] * a4993;
+    const double a4994 = u2918 * a4993;
     const double a4995 = a4992 + a4994;
     o[85 * ldo + l] = a4995;
     const double a4997 = a4916 * a4487;
     const double a4998 = a4376 * w[353][l];
     const double a4999 = a4997 - a4998;
     const double a5000 = w[54][l] + a4999;
-    const double a5001 = w[3][l] * a5000;
+    const double a5001 = u3 * a5000;
     const double a5002 = w[147][l] + a5001;
     const double a5003 = w[208][l] + w[207][l];
-    const double a5004 = w[202][l] * a5003;
+    const double a5004 = u2918 * a5003;
     const double a5005 = a5002 + a5004;
     o[86 * ldo + l] = a5005;
     const double a5007 = a4916 * a4501;
     const double a5008 = a4376 * w[206][l];
     const double a5009 = a5007 - a5008;
     const double a5010 = w[186][l] + a5009;
-    const double a5011 = w[3][l] * a5010;
+    const double a5011 = u3 * a5010;
     const double a5012 = w[52][l] + a5011;
     const double a5013 = w[383][l] + w[45][l];
-    const double a5014 = w[202][l] * a5013;
+    const double a5014 = u2918 * a5013;
     const double a5015 = a5012 + a5014;
     o[87 * ldo + l] = a5015;
     const double a5017 = w[5][l] * w[0][l];
@@ -13726,100 +13813,100 @@ static void step_one(const double *x, double s1, double s2, const double *p, lon
     const double a5019 = a4376 * w[226][l];
     const double a5020 = a5018 + a5019;
     const double a5021 = w[214][l] + a5020;
-    const double a5022 = w[3][l] * a5021;
+    const double a5022 = u3 * a5021;
     const double a5023 = w[70][l] - a5022;
     const double a5024 = w[397][l] + w[475][l];
-    const double a5025 = w[202][l] * a5024;
+    const double a5025 = u2918 * a5024;
     const double a5026 = a5023 - a5025;
     o[88 * ldo + l] = a5026;
     const double a5028 = a5017 * a4389;
     const double a5029 = a4376 * w[244][l];
     const double a5030 = a5028 + a5029;
     const double a5031 = w[229][l] + a5030;
-    const double a5032 = w[3][l] * a5031;
+    const double a5032 = u3 * a5031;
     const double a5033 = w[81][l] - a5032;
     const double a5034 = w[403][l] + w[26][l];
-    const double a5035 = w[202][l] * a5034;
+    const double a5035 = u2918 * a5034;
     const double a5036 = a5033 - a5035;
     o[89 * ldo + l] = a5036;
     const double a5038 = a5017 * a4403;
     const double a5039 = a4376 * w[260][l];
     const double a5040 = a5038 + a5039;
     const double a5041 = w[245][l] + a5040;
-    const double a5042 = w[3][l] * a5041;
+    const double a5042 = u3 * a5041;
     const double a5043 = w[90][l] - a5042;
     const double a5044 = w[411][l] + w[482][l];
-    const double a5045 = w[202][l] * a5044;
+    const double a5045 = u2918 * a5044;
     const double a5046 = a5043 - a5045;
     o[90 * ldo + l] = a5046;
     const double a5048 = a5017 * a4417;
     const double a5049 = a4376 * w[278][l];
     const double a5050 = a5048 + a5049;
     const double a5051 = w[263][l] + a5050;
-    const double a5052 = w[3][l] * a5051;
+    const double a5052 = u3 * a5051;
     const double a5053 = w[101][l] - a5052;
     const double a5054 = w[421][l] + w[492][l];
-    const double a5055 = w[202][l] * a5054;
+    const double a5055 = u2918 * a5054;
     const double a5056 = a5053 - a5055;
     o[91 * ldo + l] = a5056;
     const double a5058 = a5017 * a4431;
     const double a5059 = a4376 * w[295][l];
     const double a5060 = a5058 + a5059;
     const double a5061 = w[280][l] + a5060;
-    const double a5062 = w[3][l] * a5061;
+    const double a5062 = u3 * a5061;
     const double a5063 = w[111][l] - a5062;
     const double a5064 = w[430][l] + w[501][l];
-    const double a5065 = w[202][l] * a5064;
+    const double a5065 = u2918 * a5064;
     const double a5066 = a5063 - a5065;
     o[92 * ldo + l] = a5066;
     const double a5068 = a5017 * a4445;
     const double a5069 = a4376 * w[313][l];
     const double a5070 = a5068 + a5069;
     const double a5071 = w[298][l] + a5070;
-    const double a5072 = w[3][l] * a5071;
+    const double a5072 = u3 * a5071;
     const double a5073 = w[122][l] - a5072;
     const double a5074 = w[440][l] + w[511][l];
-    const double a5075 = w[202][l] * a5074;
+    const double a5075 = u2918 * a5074;
     const double a5076 = a5073 - a5075;
     o[93 * ldo + l] = a5076;
     const double a5078 = a5017 * a4459;
     const double a5079 = a4376 * w[328][l];
     const double a5080 = a5078 + a5079;
     const double a5081 = w[296][l] + a5080;
-    const double a5082 = w[3][l] * a5081;
+    const double a5082 = u3 * a5081;
     const double a5083 = w[130][l] - a5082;
     const double a5084 = w[438][l] + w[509][l];
-    const double a5085 = w[202][l] * a5084;
+    const double a5085 = u2918 * a5084;
     const double a5086 = a5083 - a5085;
     o[94 * ldo + l] = a5086;
     const double a5088 = a5017 * a4473;
     const double a5089 = a4376 * w[346][l];
     const double a5090 = a5088 + a5089;
     const double a5091 = w[331][l] + a5090;
-    const double a5092 = w[3][l] * a5091;
+    const double a5092 = u3 * a5091;
     const double a5093 = w[141][l] - a5092;
     const double a5094 = w[457][l] + w[528][l];
-    const double a5095 = w[202][l] * a5094;
+    const double a5095 = u2918 * a5094;
     const double a5096 = a5093 - a5095;
     o[95 * ldo + l] = a5096;
     const double a5098 = a5017 * a4487;
     const double a5099 = a4376 * w[178][l];
     const double a5100 = a5098 + a5099;
     const double a5101 = w[16][l] + a5100;
-    const double a5102 = w[3][l] * a5101;
+    const double a5102 = u3 * a5101;
     const double a5103 = w[151][l] - a5102;
     const double a5104 = w[197][l] + w[388][l];
-    const double a5105 = w[202][l] * a5104;
+    const double a5105 = u2918 * a5104;
     const double a5106 = a5103 - a5105;
     o[96 * ldo + l] = a5106;
     const double a5108 = a5017 * a4501;
     const double a5109 = a4376 * w[218][l];
     const double a5110 = a5108 + a5109;
     const double a5111 = w[32][l] + a5110;
-    const double a5112 = w[3][l] * a5111;
+    const double a5112 = u3 * a5111;
     const double a5113 = w[57][l] - a5112;
     const double a5114 = w[378][l] + w[18][l];
-    const double a5115 = w[202][l] * a5114;
+    const double a5115 = u2918 * a5114;
     const double a5116 = a5113 - a5115;
     o[97 * ldo + l] = a5116;
   }
@@ -13831,18 +13918,25 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
   double w[117][NL];
   int l;
   LOOP { int j; for (j = 0; j < 12; ++j) o[j * ldo + l] = 0.0; }
+  const double u0 = 0.5;
+  const double u5 = 1.0;
+  const double u36 = s1;
+  const double u37 = sin(u36);
+  const double u50 = cos(u36);
+  const double u66 = 0.001;
+  const double u69 = 6.0;
+  const double u74 = 120.0;
+  const double u106 = 30.0;
+  const double u108 = 3.0;
+  const double u389 = 1e-24;
   LOOP {
-    const double a0 = 0.5;
-    w[0][l] = a0;
     const double a1 = p[25 * ld + l];
-    const double a2 = a0 * a1;
+    const double a2 = u0 * a1;
     w[1][l] = a2;
     const double a3 = x[6 * ld + l];
     w[2][l] = a3;
     const double a4 = x[26 * ld + l];
     w[3][l] = a4;
-    const double a5 = 1.0;
-    w[4][l] = a5;
     const double a6 = x[37 * ld + l];
     w[5][l] = a6;
     const double a7 = x[47 * ld + l];
@@ -13896,79 +13990,63 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a32 = a27 + a31;
     w[22][l] = a32;
     const double a33 = w[16][l] + a32;
-    const double a34 = sqrt(a33);
-    const double a35 = w[15][l] <= a34;
-    w[15][l] = a35;
-    const double a36 = s1;
-    w[21][l] = a36;
+    w[21][l] = a33;
   }
   LOOP {
-    w[23][l] = sin(w[21][l]);
+    w[21][l] = sqrt(w[21][l]);
   }
   LOOP {
-    const double a38 = w[15][l] ? w[23][l] : 0.0;
+    const double a35 = w[15][l] <= w[21][l];
+    const double a38 = nn_select(a35, u37);
     w[23][l] = a38;
     const double a39 = p[3 * ld + l];
-    w[24][l] = a39;
     const double a40 = w[17][l] * a39;
     const double a41 = a38 - a40;
-    w[17][l] = a41;
     const double a42 = w[14][l] * a41;
-    w[25][l] = a42;
     const double a43 = p[0 * ld + l];
-    w[26][l] = a43;
     const double a44 = w[19][l] * a43;
     const double a45 = a42 + a44;
     w[27][l] = a45;
     const double a46 = w[12][l] * a45;
     const double a47 = w[11][l] + a46;
     const double a48 = w[8][l] + a47;
-    w[8][l] = a48;
     const double a49 = x[87 * ld + l];
     w[11][l] = a49;
-  }
-  LOOP {
-    w[21][l] = cos(w[21][l]);
-  }
-  LOOP {
-    const double a51 = w[15][l] ? w[21][l] : 0.0;
-    const double a52 = w[17][l] * w[24][l];
+    const double a51 = nn_select(a35, u50);
+    const double a52 = a41 * a39;
     const double a53 = a51 - a52;
     const double a54 = w[14][l] * a53;
-    const double a55 = w[25][l] - w[7][l];
+    const double a55 = a42 - w[7][l];
     const double a56 = w[18][l] * w[10][l];
     const double a57 = a55 - a56;
-    const double a58 = w[26][l] * a57;
+    const double a58 = a43 * a57;
     const double a59 = a54 + a58;
-    const double a60 = w[20][l] * w[17][l];
+    const double a60 = w[20][l] * a41;
     const double a61 = a60 * w[10][l];
     const double a62 = a59 - a61;
     w[24][l] = a62;
-    const double a63 = w[11][l] * a62;
+    const double a63 = a49 * a62;
     const double a64 = x[77 * ld + l];
     w[21][l] = a64;
     const double a65 = fabs(w[13][l]);
-    const double a66 = 0.001;
-    const double a67 = a65 < a66;
+    const double a67 = a65 < u66;
     const double a68 = w[13][l] * w[13][l];
-    const double a69 = 6.0;
-    const double a70 = a68 / a69;
-    const double a71 = w[4][l] - a70;
+    const double a70 = a68 / u69;
+    const double a71 = u5 - a70;
     const double a72 = w[13][l] * w[13][l];
     const double a73 = a72 * a72;
-    const double a74 = 120.0;
-    const double a75 = a73 / a74;
+    const double a75 = a73 / u74;
     const double a76 = a71 + a75;
-    const double a77 = a67 ? a76 : 0.0;
-    const double a78 = !a67;
-    const double a79 = a67 ? w[4][l] : 0.0;
-    const double a80 = !a67;
-    const double a81 = a80 ? w[13][l] : 0.0;
+    const double a77 = nn_select(a67, a76);
+    const double a78 = (double)(a67 == 0.0);
+    const double a79 = nn_select(a67, u5);
+    const double a80 = (double)(a67 == 0.0);
+    const double a81 = nn_select(a80, w[13][l]);
     const double a82 = a79 + a81;
     const double a83 = w[20][l] / a82;
-    const double a84 = a78 ? a83 : 0.0;
+    const double a84 = nn_select(a78, a83);
     const double a85 = a77 + a84;
-    const double a86 = w[18][l] * w[17][l];
+    const double a86 = w[18][l] * a41;
     const double a87 = p[1 * ld + l];
     w[32][l] = a87;
     const double a88 = a86 * a87;
@@ -13984,25 +14062,23 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a96 = a85 * a87;
     const double a97 = a96 * w[18][l];
     const double a98 = a97 * a53;
-    const double a99 = a96 * w[17][l];
+    const double a99 = a96 * a41;
     const double a100 = w[19][l] * w[10][l];
     const double a101 = a60 + a100;
     const double a102 = a99 * a101;
     const double a103 = a98 + a102;
     const double a104 = w[13][l] * w[13][l];
     const double a105 = w[13][l] * a104;
-    const double a106 = 30.0;
-    const double a107 = a105 / a106;
-    const double a108 = 3.0;
-    const double a109 = w[13][l] / a108;
+    const double a107 = a105 / u106;
+    const double a109 = w[13][l] / u108;
     const double a110 = a107 - a109;
-    const double a111 = a67 ? a110 : 0.0;
-    const double a112 = !a67;
+    const double a111 = nn_select(a67, a110);
+    const double a112 = (double)(a67 == 0.0);
     const double a113 = w[13][l] * w[14][l];
     const double a114 = a113 - w[20][l];
     const double a115 = a82 * a82;
     const double a116 = a114 / a115;
-    const double a117 = a112 ? a116 : 0.0;
+    const double a117 = nn_select(a112, a116);
     const double a118 = a111 + a117;
     const double a119 = a88 * a118;
     const double a120 = a90 + a119;
@@ -14011,7 +14087,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[36][l] = a122;
     const double a123 = a95 * a122;
     const double a124 = a94 - a123;
-    const double a125 = w[8][l] + a124;
+    const double a125 = a48 + a124;
     const double a126 = -a125;
     w[8][l] = a126;
   }
@@ -14019,7 +14095,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[8][l] = exp(w[8][l]);
   }
   LOOP {
-    const double a128 = w[4][l] + w[8][l];
+    const double a128 = u5 + w[8][l];
     w[8][l] = a128;
     const double a129 = w[3][l] / a128;
     const double a130 = w[2][l] + a129;
@@ -14059,7 +14135,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[28][l] = exp(w[28][l]);
   }
   LOOP {
-    const double a153 = w[4][l] + w[28][l];
+    const double a153 = u5 + w[28][l];
     w[28][l] = a153;
     const double a154 = w[34][l] / a153;
     w[26][l] = a154;
@@ -14098,7 +14174,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[40][l] = exp(w[40][l]);
   }
   LOOP {
-    const double a177 = w[4][l] + w[40][l];
+    const double a177 = u5 + w[40][l];
     w[40][l] = a177;
     const double a178 = w[37][l] / a177;
     const double a179 = w[26][l] + a178;
@@ -14139,7 +14215,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[48][l] = exp(w[48][l]);
   }
   LOOP {
-    const double a203 = w[4][l] + w[48][l];
+    const double a203 = u5 + w[48][l];
     w[48][l] = a203;
     const double a204 = w[26][l] / a203;
     w[52][l] = a204;
@@ -14178,7 +14254,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[58][l] = exp(w[58][l]);
   }
   LOOP {
-    const double a227 = w[4][l] + w[58][l];
+    const double a227 = u5 + w[58][l];
     w[58][l] = a227;
     const double a228 = w[55][l] / a227;
     const double a229 = w[52][l] + a228;
@@ -14218,7 +14294,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[67][l] = exp(w[67][l]);
   }
   LOOP {
-    const double a252 = w[4][l] + w[67][l];
+    const double a252 = u5 + w[67][l];
     w[67][l] = a252;
     const double a253 = w[62][l] / a252;
     w[71][l] = a253;
@@ -14257,7 +14333,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[77][l] = exp(w[77][l]);
   }
   LOOP {
-    const double a276 = w[4][l] + w[77][l];
+    const double a276 = u5 + w[77][l];
     w[77][l] = a276;
     const double a277 = w[74][l] / a276;
     const double a278 = w[71][l] + a277;
@@ -14299,7 +14375,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[84][l] = exp(w[84][l]);
   }
   LOOP {
-    const double a303 = w[4][l] + w[84][l];
+    const double a303 = u5 + w[84][l];
     w[84][l] = a303;
     const double a304 = w[52][l] / a303;
     w[88][l] = a304;
@@ -14338,7 +14414,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[94][l] = exp(w[94][l]);
   }
   LOOP {
-    const double a327 = w[4][l] + w[94][l];
+    const double a327 = u5 + w[94][l];
     w[94][l] = a327;
     const double a328 = w[91][l] / a327;
     const double a329 = w[88][l] + a328;
@@ -14378,7 +14454,7 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     w[103][l] = exp(w[103][l]);
   }
   LOOP {
-    const double a352 = w[4][l] + w[103][l];
+    const double a352 = u5 + w[103][l];
     w[4][l] = a352;
     const double a353 = w[98][l] / a352;
     const double a354 = w[88][l] + a353;
@@ -14432,10 +14508,11 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a385 = a383 * a384;
     const double a386 = a381 + a385;
     const double a387 = a376 + a386;
+    w[25][l] = a387;
     const double a388 = p[7 * ld + l];
-    const double a389 = 1e-24;
+    w[114][l] = a388;
     const double a390 = w[30][l] * w[30][l];
-    const double a391 = a389 + a390;
+    const double a391 = u389 + a390;
     const double a392 = w[38][l] * w[38][l];
     const double a393 = w[44][l] * w[44][l];
     const double a394 = a392 + a393;
@@ -14576,19 +14653,23 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a529 = a525 + a528;
     const double a530 = a522 + a529;
     const double a531 = x[7 * ld + l];
+    w[100][l] = a531;
     const double a532 = a531 * a531;
     const double a533 = w[3][l] * w[3][l];
     const double a534 = a532 + a533;
     const double a535 = x[27 * ld + l];
+    w[3][l] = a535;
     const double a536 = a535 * a535;
     const double a537 = w[34][l] * w[34][l];
     const double a538 = a536 + a537;
     const double a539 = a534 + a538;
     const double a540 = x[9 * ld + l];
+    w[2][l] = a540;
     const double a541 = a540 * a540;
     const double a542 = w[37][l] * w[37][l];
     const double a543 = a541 + a542;
     const double a544 = x[11 * ld + l];
+    w[37][l] = a544;
     const double a545 = a544 * a544;
     const double a546 = w[26][l] * w[26][l];
     const double a547 = a545 + a546;
@@ -14596,71 +14677,82 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     const double a549 = a539 + a548;
     const double a550 = a530 + a549;
     const double a551 = x[13 * ld + l];
+    w[35][l] = a551;
     const double a552 = a551 * a551;
     const double a553 = w[55][l] * w[55][l];
     const double a554 = a552 + a553;
     const double a555 = x[15 * ld + l];
+    w[55][l] = a555;
     const double a556 = a555 * a555;
     const double a557 = w[62][l] * w[62][l];
     const double a558 = a556 + a557;
     const double a559 = a554 + a558;
     const double a560 = x[17 * ld + l];
+    w[109][l] = a560;
     const double a561 = a560 * a560;
     const double a562 = w[74][l] * w[74][l];
     const double a563 = a561 + a562;
     const double a564 = x[19 * ld + l];
+    w[74][l] = a564;
     const double a565 = a564 * a564;
     const double a566 = w[52][l] * w[52][l];
     const double a567 = a565 + a566;
     const double a568 = a563 + a567;
     const double a569 = a559 + a568;
     const double a570 = x[21 * ld + l];
+    w[62][l] = a570;
     const double a571 = a570 * a570;
     const double a572 = w[91][l] * w[91][l];
     const double a573 = a571 + a572;
     const double a574 = x[23 * ld + l];
+    w[91][l] = a574;
     const double a575 = a574 * a574;
     const double a576 = w[98][l] * w[98][l];
     const double a577 = a575 + a576;
     const double a578 = a573 + a577;
     const double a579 = x[25 * ld + l];
+    w[52][l] = a579;
     const double a580 = a579 * a579;
     const double a581 = a578 + a580;
     const double a582 = a569 + a581;
     const double a583 = a550 + a582;
     const double a584 = a515 + a583;
-    const double a585 = sqrt(a584);
-    w[24][l] = a585;
+    w[24][l] = a584;
+  }
+  LOOP {
+    w[24][l] = sqrt(w[24][l]);
+  }
+  LOOP {
     const double a586 = p[8 * ld + l];
-    const double a587 = a585 + a586;
-    const double a588 = a388 * a587;
+    const double a587 = w[24][l] + a586;
+    const double a588 = w[114][l] * a587;
     w[114][l] = a588;
-    const double a589 = a588 * a377;
-    const double a590 = a377 + a589;
+    const double a589 = a588 * w[7][l];
+    const double a590 = w[7][l] + a589;
     const double a591 = p[16 * ld + l];
     w[34][l] = a591;
     const double a592 = a590 * a591;
-    const double a593 = a387 + a592;
+    const double a593 = w[25][l] + a592;
     const double a594 = w[1][l] * a593;
     w[25][l] = a594;
-    const double a595 = a535 / w[8][l];
-    const double a596 = a531 + a595;
-    const double a597 = a540 / w[28][l];
-    const double a598 = a544 / w[40][l];
+    const double a595 = w[3][l] / w[8][l];
+    const double a596 = w[100][l] + a595;
+    const double a597 = w[2][l] / w[28][l];
+    const double a598 = w[37][l] / w[40][l];
     const double a599 = a597 + a598;
     const double a600 = a596 + a599;
-    const double a601 = a551 / w[48][l];
-    const double a602 = a555 / w[58][l];
+    const double a601 = w[35][l] / w[48][l];
+    const double a602 = w[55][l] / w[58][l];
     const double a603 = a601 + a602;
-    const double a604 = a560 / w[67][l];
-    const double a605 = a564 / w[77][l];
+    const double a604 = w[109][l] / w[67][l];
+    const double a605 = w[74][l] / w[77][l];
     const double a606 = a604 + a605;
     const double a607 = a603 + a606;
     const double a608 = a600 + a607;
-    const double a609 = a570 / w[84][l];
-    const double a610 = a574 / w[94][l];
+    const double a609 = w[62][l] / w[84][l];
+    const double a610 = w[91][l] / w[94][l];
     const double a611 = a609 + a610;
-    const double a612 = a579 / w[4][l];
+    const double a612 = w[52][l] / w[4][l];
     const double a613 = a611 + a612;
     const double a614 = a608 + a613;
     const double a615 = a614 * w[88][l];
@@ -14720,8 +14812,8 @@ static void outputs_one(const double *x, double s1, const double *p, long ld, do
     o[7 * ldo + l] = w[27][l];
     const double a663 = -w[33][l];
     o[8 * ldo + l] = a663;
-    const double a665 = w[0][l] * w[16][l];
-    const double a666 = w[0][l] * w[22][l];
+    const double a665 = u0 * w[16][l];
+    const double a666 = u0 * w[22][l];
     const double a667 = a666 * w[32][l];
     const double a668 = a665 + a667;
     o[9 * ldo + l] = a668;
@@ -14819,6 +14911,7 @@ int nnstab_batch_step_smooth(long n, const double *x, double t, double dt, const
                              double *x_next)
 {
   long b, r;
+  (void)nn_select; /* not every law's program has a select */
   if (n < 0 || ld < n || !x || !p || !x_next) return 3;
   for (b = 0; b + NNSTAB_LANES <= n; b += NNSTAB_LANES) step_block(x + b, t, dt, p + b, ld, x_next + b, ld);
   for (r = b; r < n; ++r) step_one(x + r, t, dt, p + r, ld, x_next + r, ld);

@@ -45,6 +45,20 @@ def test_every_lane_equals_the_scalar_step(law, libs):
     assert np.array_equal(got, ref)
 
 
+def test_vector_math_build_equals_the_scalar_step_to_1e_12():
+    """With glibc's vector exp/sin/cos/tanh (-DNNSTAB_BATCH_VECMATH, libmvec) a lane is no longer bit for
+    bit the scalar step, but within 1e-12."""
+    try:
+        lib = batched.library("smooth", batched.VECMATH_OPT)
+    except Exception as exc:  # no libmvec (not glibc on x86-64): the option is not available here
+        pytest.skip(f"vector math build not available: {exc}")
+    _, x, p = _states("smooth", B)
+    step = compiled("smooth", 10).step
+    got = batched.batch_step("smooth", x, 0.37, 1e-3, p, lib=lib)
+    ref = np.array([np.array(step(x[i], 0.37, 1e-3, p[i])).ravel() for i in range(B)])
+    assert np.abs(got - ref).max() <= 1e-12 * max(1.0, np.abs(ref).max())
+
+
 def test_a_lane_does_not_depend_on_its_block(libs):
     lib = libs["smooth"]
     _, x, p = _states("smooth", B)

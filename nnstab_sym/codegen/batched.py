@@ -52,12 +52,14 @@ METRICS = (
 
 _BINARY = {ca.OP_ADD: "{a} + {b}", ca.OP_SUB: "{a} - {b}", ca.OP_MUL: "{a} * {b}", ca.OP_DIV: "{a} / {b}",
            ca.OP_LT: "{a} < {b}", ca.OP_LE: "{a} <= {b}", ca.OP_EQ: "{a} == {b}", ca.OP_NE: "{a} != {b}",
-           ca.OP_AND: "{a} && {b}", ca.OP_OR: "{a} || {b}", ca.OP_POW: "pow({a}, {b})",
+           ca.OP_AND: "(double)(({a} != 0.0) & ({b} != 0.0))",
+           ca.OP_OR: "(double)(({a} != 0.0) | ({b} != 0.0))", ca.OP_POW: "pow({a}, {b})",
            ca.OP_CONSTPOW: "pow({a}, {b})", ca.OP_FMIN: "fmin({a}, {b})", ca.OP_FMAX: "fmax({a}, {b})",
            ca.OP_ATAN2: "atan2({a}, {b})", ca.OP_COPYSIGN: "copysign({a}, {b})", ca.OP_FMOD: "fmod({a}, {b})",
-           ca.OP_IF_ELSE_ZERO: "{a} ? {b} : 0.0", ca.OP_HYPOT: "hypot({a}, {b})"}
+           ca.OP_IF_ELSE_ZERO: "nn_select({a}, {b})", ca.OP_HYPOT: "hypot({a}, {b})"}
 _UNARY = {ca.OP_ASSIGN: "{a}", ca.OP_NEG: "-{a}", ca.OP_SQ: "{a} * {a}", ca.OP_TWICE: "2.0 * {a}",
-          ca.OP_INV: "1.0 / {a}", ca.OP_NOT: "!{a}", ca.OP_SIGN: "({a} < 0 ? -1.0 : {a} > 0 ? 1.0 : {a})",
+          ca.OP_INV: "1.0 / {a}", ca.OP_NOT: "(double)({a} == 0.0)",
+          ca.OP_SIGN: "({a} < 0 ? -1.0 : {a} > 0 ? 1.0 : {a})",
           **{getattr(ca, f"OP_{n.upper()}"): f"{n}({{a}})" for n in
              ("exp", "log", "sqrt", "sin", "cos", "tan", "asin", "acos", "atan", "fabs", "floor", "ceil",
               "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "erf", "log1p", "expm1")}}
@@ -69,9 +71,10 @@ def _const(v: float) -> str:
     return repr(float(v))
 
 
-#: operations that are library calls: each gets a loop of its own (a loop with a call does not vectorise)
+#: operations that are library calls: each gets a loop of its own (a loop with a call does not vectorise;
+#: sqrt sets errno unless -fno-math-errno, which makes it a branch and a call)
 _CALLS = {getattr(ca, f"OP_{n.upper()}") for n in
-          ("exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh",
+          ("exp", "log", "sqrt", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh",
            "atanh", "erf", "log1p", "expm1", "pow", "constpow", "fmin", "fmax", "atan2", "hypot", "fmod",
            "floor", "ceil")}
 
@@ -94,16 +97,35 @@ def lane_body(f: ca.Function, inputs: list[str | None], out_row: list[int]) -> s
     ops = [f.instruction_id(k) for k in range(n)]
     ins = [f.instruction_input(k) for k in range(n)]
     outs = [f.instruction_output(k) for k in range(n)]
+    reads = {ca.OP_INPUT: 0, ca.OP_CONST: 0, ca.OP_OUTPUT: 1}
+    # lane-uniform values (of the scalar inputs t, dt and constants only: sin t, t + dt/2, ...) are
+    # computed once per call, before the loops
+    uni: list[bool] = []
+    slot_def: dict[int, int] = {}
+    for k in range(n):
+        if ops[k] == ca.OP_OUTPUT:
+            uni.append(False)
+            continue
+        if ops[k] == ca.OP_INPUT:
+            u = inputs[ins[k][0]] is None
+        elif ops[k] == ca.OP_CONST:
+            u = True
+        else:
+            nin = 2 if ops[k] in _BINARY else 1
+            u = all(uni[slot_def[a]] for a in ins[k][:nin])
+        uni.append(u)
+        slot_def[outs[k][0]] = k
     # runs: maximal ranges of non-call instructions; a call is a run of its own
     seg, s = [], 0
     for k in range(n):
-        if ops[k] in _CALLS:
+        if uni[k]:
+            seg.append(-1)
+        elif ops[k] in _CALLS:
             s += 1
             seg.append(s)
             s += 1
         else:
             seg.append(s)
-    reads = {ca.OP_INPUT: 0, ca.OP_CONST: 0, ca.OP_OUTPUT: 1}
     # the reaching definition of every operand, and which definitions are read outside their run
     last: dict[int, int] = {}
     uses: list[list[int]] = []
@@ -113,7 +135,7 @@ def lane_body(f: ca.Function, inputs: list[str | None], out_row: list[int]) -> s
         defs = [last[a] for a in ins[k][:nin]]
         uses.append(defs)
         for d in defs:
-            if seg[d] != seg[k] or ops[k] in _CALLS or ops[d] in _CALLS:
+            if not uni[d] and (seg[d] != seg[k] or ops[k] in _CALLS or ops[d] in _CALLS):
                 escapes.add(d)
         if ops[k] != ca.OP_OUTPUT:
             last[outs[k][0]] = k
@@ -122,6 +144,8 @@ def lane_body(f: ca.Function, inputs: list[str | None], out_row: list[int]) -> s
              f"  LOOP {{ int j; for (j = 0; j < {n_out}; ++j) o[j * ldo + l] = 0.0; }}"]
 
     def val(d: int, k: int) -> str:
+        if uni[d]:
+            return f"u{d}"
         slot = outs[d][0]
         return f"w[{slot}][l]" if (seg[d] != seg[k] or ops[d] in _CALLS or ops[k] in _CALLS) else f"a{d}"
 
@@ -134,10 +158,14 @@ def lane_body(f: ca.Function, inputs: list[str | None], out_row: list[int]) -> s
             lines.append("  }")
             body.clear()
 
+    head = len(lines)
+    prev = None
     for k in range(n):
         op = ops[k]
-        if k and seg[k] != seg[k - 1]:
+        if not uni[k] and prev is not None and seg[k] != prev:
             close()
+        if not uni[k]:
+            prev = seg[k]
         a = [val(d, k) for d in uses[k]]
         if op == ca.OP_OUTPUT:
             kk, nz = outs[k]
@@ -156,7 +184,10 @@ def lane_body(f: ca.Function, inputs: list[str | None], out_row: list[int]) -> s
             e = _UNARY[op].format(a=a[0])
         else:
             raise RuntimeError(f"{f.name()}: SX operation {op} has no batched C form")
-        if op in _CALLS:
+        if uni[k]:
+            lines.insert(head, f"  const double u{k} = {e};")
+            head += 1
+        elif op in _CALLS:
             body.append(f"    w[{outs[k][0]}][l] = {e};")
         else:
             body.append(f"    const double a{k} = {e};")
@@ -210,7 +241,10 @@ def file_names() -> list[str]:
 # ------------------------------------------------------------------------------ loading the kernel
 #: the build of generated/ the studies and the bench load: optimised for this CPU; the results do
 #: not depend on it (IEEE operations in program order, no contraction, no fast-math)
-NATIVE_OPT = "-O3 -march=native -ffp-contract=off"
+NATIVE_OPT = "-O3 -march=native -ffp-contract=off -fno-math-errno"
+#: the same with glibc's vector exp/sin/cos/tanh (libmvec): faster, equal to the scalar step to ~1e-15
+#: rather than bit for bit; for the bench and for users who accept that (not for the committed studies)
+VECMATH_OPT = NATIVE_OPT + " -fopenmp-simd -DNNSTAB_BATCH_VECMATH"
 
 _LOCK = threading.Lock()
 
@@ -232,6 +266,7 @@ def library(law: str = "smooth", opt: str = NATIVE_OPT, openmp: bool = False) ->
     cc = cbuild.compiler()
     flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *opt.split(), "-fPIC", "-shared",
              *(["-fopenmp"] if openmp else [])]
+    libs = ["-lmvec", "-lm"] if "NNSTAB_BATCH_VECMATH" in opt else ["-lm"]
     h = hashlib.sha256("\0".join([cc, *flags, *(p.read_text() for p in srcs),
                                    (generated_dir() / "nnstab_batch.h").read_text()]).encode()).hexdigest()[:16]
     out = generated_dir() / "build" / "batch" / f"libnnstab_batch_{law}-{h}.so"
@@ -239,7 +274,7 @@ def library(law: str = "smooth", opt: str = NATIVE_OPT, openmp: bool = False) ->
         if not out.exists():
             out.parent.mkdir(parents=True, exist_ok=True)
             tmp = out.with_name(f".{out.name}.{os.getpid()}.{threading.get_ident()}")
-            p = subprocess.run([cc, *flags, "-I", str(generated_dir()), *map(str, srcs), "-lm", "-o", str(tmp)],
+            p = subprocess.run([cc, *flags, "-I", str(generated_dir()), *map(str, srcs), *libs, "-o", str(tmp)],
                                capture_output=True, text=True)
             if p.returncode:
                 tmp.unlink(missing_ok=True)

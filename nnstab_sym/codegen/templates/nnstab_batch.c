@@ -3,12 +3,40 @@
  * loop's outputs; do not edit. */
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 #include "nnstab_batch.h"
+
+#ifdef NNSTAB_BATCH_VECMATH
+/* Built with -DNNSTAB_BATCH_VECMATH -fopenmp-simd (and -fno-math-errno), linked with -lmvec: the loops
+ * of exp, sin, cos, tanh call glibc's vector math library, within 4 ulp of libm; a lane then equals
+ * the scalar step to about 1e-15 relative, no longer bit for bit. */
+#pragma omp declare simd notinbranch
+extern double exp(double);
+#pragma omp declare simd notinbranch
+extern double sin(double);
+#pragma omp declare simd notinbranch
+extern double cos(double);
+#pragma omp declare simd notinbranch
+extern double tanh(double);
+#endif
 
 #define NX @{nx}
 #define NP @{n_p}
 #define NO @{n_o}
 #define LOOP for (l = 0; l < NL; ++l)
+
+/* c ? b : 0 without a branch (a loop with a branch does not vectorise): b's bits masked, so -0.0,
+ * inf and NaN pass exactly as the conditional passes them */
+static double nn_select(double c, double b)
+{
+  uint64_t u, mask = (uint64_t)0 - (uint64_t)(c != 0.0);
+  double r;
+  memcpy(&u, &b, sizeof u);
+  u &= mask;
+  memcpy(&r, &u, sizeof r);
+  return r;
+}
 #define W(i) w[i][l]
 
 /* Each function reads input entry j of lane l at in[j * ld + l] (s1, s2: scalars for every lane)
@@ -129,6 +157,7 @@ int nnstab_batch_step_@{law}(long n, const double *x, double t, double dt, const
                              double *x_next)
 {
   long b, r;
+  (void)nn_select; /* not every law's program has a select */
   if (n < 0 || ld < n || !x || !p || !x_next) return 3;
   for (b = 0; b + NNSTAB_LANES <= n; b += NNSTAB_LANES) step_block(x + b, t, dt, p + b, ld, x_next + b, ld);
   for (r = b; r < n; ++r) step_one(x + r, t, dt, p + r, ld, x_next + r, ld);
