@@ -118,12 +118,13 @@ def cmd_verify(args: argparse.Namespace) -> int:
     write_set(out, campaign.files(cr), ours=CAMPAIGN_FILES)
     s = cr.summary()
     for r in cr.results:
-        flag = "" if r.as_expected else f"   (expected {r.claim.expected})"
-        print(f"{r.claim.id:28s} {r.method:13s} {r.guarantee:13s} {r.verdict}{flag}")
+        verdict = f"{r.verdict} (expected)" if r.verdict == "fails" and r.as_expected else r.verdict
+        flag = "" if r.status == "ok" or r.claim.expected is None else f"   (expected {r.claim.expected})"
+        print(f"{r.claim.id:28s} {r.method:13s} {r.guarantee:13s} {verdict}{flag}")
     print(f"mutants: {s['mutants_killed']}/{s['mutant_methods']} method runs killed; false alarms "
           f"{s['false_alarms']}/{s['true_claim_methods']}")
     print(f"wrote the report under {out} ({time.perf_counter() - t0:.1f} s)")
-    return 0 if cr.ok else 1
+    return cr.exit_code  # 0 as expected, 1 a contradicted expectation or an unexpected fails, 3 undecided
 
 
 @contextlib.contextmanager

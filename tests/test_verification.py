@@ -1,7 +1,9 @@
 """The verification engine: interval soundness, mutants killed by every method, no false alarms, bad input."""
 
+import dataclasses
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -13,6 +15,8 @@ from nnstab_sym.verification import lyapunov_claims as lc
 from nnstab_sym.verification import methods as V
 from nnstab_sym.verification.campaign import parse
 from nnstab_sym.verification.intervals import compile_interval, interval
+
+replace = dataclasses.replace
 
 GAINS = {"k1": 10.0, "k2": 5.0, "k3": 4.0}
 CONST = {"K4min": 25.0, "C0": 2.0, "C1": 1.0, "kappa": 0.1, "Z_M": 10.0}
@@ -139,3 +143,177 @@ def test_cli_verify_small_campaign_writes_results(tmp_path):
             "worst_margin", "counterexample"}
     assert all(keys <= set(r) for r in res) and {r["guarantee"] for r in res} == {"statistical", "falsification",
                                                                                   "sound"}
+
+
+# ---------------------------------------------------------------- homogeneity: proved, never trusted
+FALSE_HOMOGENEOUS = V.Inequality(
+    "mut.false-homogeneous", (), "x² + y² − ½ > 0 wherever x² + y² > 1/100, flagged homogeneous", (x, y),
+    x**2 + y**2 - sp.Rational(1, 2), ((-1.0, 1.0),) * 2, premise=x**2 + y**2 - sp.Rational(1, 100),
+    homogeneous=True, expected="fails")
+
+
+def test_false_claim_flagged_homogeneous_is_refuted():
+    r = V.certificate(FALSE_HOMOGENEOUS)
+    assert r.verdict == "fails" and r.technique == "Arb B&B, box", r.detail
+    assert "homogeneous flag is not used" in r.detail
+    assert V.is_counterexample(FALSE_HOMOGENEOUS, [r.counterexample["x"], r.counterexample["y"]])
+    assert all(m.verdict == "fails" for m in V.verify(FALSE_HOMOGENEOUS, 20_000, 0))
+
+
+def test_mutant_trusting_the_flag_is_unsound(monkeypatch):
+    """The engine before the proof trusted the flag: with `homogeneity` replaced by a yes, the false claim
+    comes back `holds` from the sound certificate -- the test above fails against that mutant."""
+    monkeypatch.setattr(V, "homogeneity", lambda c: V.Homogeneity(True, sp.Integer(2), sp.Integer(2)))
+    assert V.certificate(FALSE_HOMOGENEOUS).verdict == "holds"
+
+
+@pytest.mark.parametrize("expr,degree", [
+    (x**2 - 3 * x * y, 2), (x**2 + y**3, None), (x**2 + y**2 - sp.Rational(1, 2), None), (sp.S(3), 0),
+    (sp.sqrt(x**2 + y**2) - 5 * sp.Abs(y) / 4, 1), (sp.sqrt(x**2 + y**2) + 1, None), (x * y / (x**2 + y**2), 0),
+    (sp.Abs(x) ** 3 + y**2 * sp.Abs(y), 3), ((x**4 + y**4) ** sp.Rational(1, 4), 1), (x**3 / (1 + y**2), None),
+    (sp.sin(x) * y, None), (Sinc(x) * x**2, None), (sp.sqrt(sp.Abs(x * y)), 1), (x / sp.sqrt(x**2 + y**2), 0),
+])
+def test_homogeneous_degree_is_proved_or_refused(expr, degree):
+    p, why = V.homogeneous_degree(expr, (x, y), ((-1.0, 1.0),) * 2)
+    assert p == degree, (p, why)
+    assert (why == "") == (degree is not None)
+
+
+def test_premise_must_be_homogeneous_too():
+    c = V.Inequality("c", (), "", (x, y), x**2 + y**2, ((-1.0, 1.0),) * 2, premise=x**2 - sp.Rational(1, 4),
+                     homogeneous=True)
+    h = V.homogeneity(c)
+    assert not h.proved and "premise" in h.reason
+    assert V.homogeneity(replace(c, premise=sp.Abs(x) - y / 2)).proved
+
+
+def test_unflagged_homogeneous_claim_decides_the_origin_exactly():
+    c = V.Inequality("c", (), "x² + y² > 0 on the box (the origin included)", (x, y), x**2 + y**2,
+                     ((-1.0, 1.0),) * 2)
+    r = V.certificate(c)
+    assert r.verdict == "fails" and r.counterexample == {"x": 0.0, "y": 0.0} and r.technique == "exact at the origin"
+    r = V.certificate(replace(c, premise=x**2 + y**2))  # the premise excludes the origin
+    assert r.verdict == "holds" and r.technique == "Arb B&B, faces", r.detail
+    r = V.certificate(replace(c, homogeneous=True))  # the flag excludes it; a quadratic form: exact
+    assert r.verdict == "holds" and r.technique == "Sylvester, exact", r.detail
+
+
+def test_face_reduction_on_a_box_away_from_0():
+    box = ((0.5, 2.0), (-0.25, 2.0))
+    c = V.Inequality("c", (), "", (x, y), 2 * x - y, box)  # homogeneous; fails at (0.5, 2) on a face
+    r = V.certificate(c)
+    assert r.verdict == "fails" and r.technique == "Arb B&B, faces", r.detail
+    assert V.is_counterexample(c, [r.counterexample["x"], r.counterexample["y"]])
+    r = V.certificate(replace(c, margin=4 * x - y))  # ≥ 2 − 2 > 0? no: 4·0.5 − 2 = 0 is a violation
+    assert r.verdict != "holds"
+    r = V.certificate(replace(c, margin=5 * x - y))
+    assert r.verdict == "holds" and r.technique == "Arb B&B, faces", r.detail
+
+
+# ---------------------------------------------------------------- exact decision of quadratic forms; undecided says why
+@pytest.mark.parametrize("delta,verdict", [(1e-3, "holds"), (-1e-3, "fails")])
+def test_54_next_to_the_derived_boundary_is_decided_in_seconds(delta, verdict):
+    claim = lc.claim_54(dict(GAINS, k1=GAINS["k2"] / 4 * (1 + delta)))
+    t0 = time.perf_counter()
+    r = V.certificate(claim)
+    assert time.perf_counter() - t0 < 5
+    assert r.verdict == verdict == claim.expected and r.technique == "Sylvester, exact", r.detail
+    if verdict == "fails":
+        assert V.is_counterexample(claim, [r.counterexample[str(v)] for v in claim.variables])
+
+
+def test_quadratic_form_mutants_are_refuted_exactly():
+    box = ((-1.0, 1.0),) * 2
+    singular = V.Inequality("m", (), "", (x, y), x**2 - 2 * x * y + y**2, box, homogeneous=True)  # 0 on x = y
+    indefinite = replace(singular, margin=x**2 - 3 * x * y + y**2)
+    definite = replace(singular, margin=x**2 - x * y + y**2)
+    for c, want in ((singular, "fails"), (indefinite, "fails"), (definite, "holds")):
+        r = V.certificate(c)
+        assert r.verdict == want and r.technique == "Sylvester, exact", (c.margin, r.detail)
+        if want == "fails":
+            assert V.is_counterexample(c, [r.counterexample["x"], r.counterexample["y"]])
+
+
+def test_undecided_certificate_says_what_is_left_and_why():
+    claim = lc.claim_54(dict(GAINS, k1=GAINS["k2"] / 4 * 1.001))
+    r = V.certificate(claim, max_boxes=20_000, exact=False)
+    assert r.verdict == "undecided" and r.technique == "Arb B&B, faces"
+    assert "cap of 20000 boxes reached" in r.detail and "worst box" in r.detail
+    assert 0 < r.extra["undecided_fraction"] < 1e-2 and r.extra["cap_reached"] and r.extra["worst_box"]
+
+
+# ---------------------------------------------------------------- honest reporting
+def test_falsification_worst_margin_is_over_the_premise(true_claims):
+    """ly.67 used to report IPOPT's objective at a point outside the premise (−0.0323)."""
+    c67 = next(c for c in true_claims if c.id == "ly.67")
+    starts = V._worst_starts(c67, 8, 0)
+    r = V.falsification(c67, starts, 0)
+    assert r.verdict == "holds" and r.worst_margin is not None and r.worst_margin >= 0, r.worst_margin
+    pt = next(s for s in starts)
+    m, p = V.exact_margin(c67, pt)
+    assert p > 0 and r.worst_margin <= float(m)  # no larger than the margin at a start that satisfies it
+
+
+def _result(expected, verdict):
+    return V.MethodResult(V.Inequality("c", (), "", (x,), x, ((0.0, 1.0),), expected=expected), "sampling", verdict)
+
+
+@pytest.mark.parametrize("runs,code", [
+    ([(None, "holds")], 0), ([(None, "fails")], 1), ([(None, "undecided")], 3), ([("fails", "fails")], 0),
+    ([("holds", "fails")], 1), ([("fails", "holds")], 1), ([(None, "undecided"), (None, "fails")], 1),
+    ([("holds", "holds"), ("holds", "undecided")], 3),
+])
+def test_exit_codes(runs, code):
+    from nnstab_sym.verification.campaign import CampaignResult
+
+    cr = CampaignResult(parse({"name": "x", "claims": []}, "c.toml"), [_result(*r) for r in runs], [], None)
+    s = cr.summary()
+    assert cr.exit_code == code and s["exit_code"] == code
+    assert s["false_alarms"] == sum(e == "holds" and v == "fails" for e, v in runs)
+
+
+def test_gains_that_break_54_are_a_right_fails_not_a_false_alarm():
+    from nnstab_sym.verification import campaign
+
+    c = parse({"name": "x", "samples": 5000, "claims": ["t1.54"], "mutants": False, "gains": {"k1": 1.0}}, "c.toml")
+    cr = campaign.run(c)
+    assert {r.verdict for r in cr.results} == {"fails"} and cr.exit_code == 0
+    assert cr.summary()["false_alarms"] == 0 and cr.results[0].claim.expected == "fails"
+
+
+def test_python_claims_in_the_campaign_report():
+    from nnstab_sym.verification import campaign
+
+    true = V.Inequality("mine.true", ("—",), "x² + y² + 1 > 0", (x, y), x**2 + y**2 + 1, ((-1.0, 1.0),) * 2,
+                        expected="holds")
+    false = V.Inequality("mine.false", ("—",), "x − y > 0", (x, y), x - y, ((-1.0, 1.0),) * 2, expected="fails")
+    c = parse({"name": "x", "samples": 5000, "claims": [], "mutants": False}, "c.toml")
+    cr = campaign.run(c, extra_claims=(true, false))
+    verdicts = [(r.claim.id, r.verdict) for r in cr.results]
+    assert verdicts == [("mine.true", "holds")] * 3 + [("mine.false", "fails")] * 3
+    assert cr.exit_code == 0
+    md = campaign.markdown(cr)
+    assert "| `mine.true` | — | certificate (Arb B&B, box) | sound | **holds** | holds |" in md
+    assert "| `mine.false` | — | certificate (exact at the origin) | sound | **fails** | fails |" in md
+    assert "**`mine.false`** — x − y > 0" in md
+    assert campaign.run(c, extra_claims=(replace(false, expected=None),)).exit_code == 1
+    with pytest.raises(UsageError, match="taken"):
+        campaign.run(c, extra_claims=(true, true))
+
+
+def test_cli_prints_fails_expected_and_exits_0(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text('name = "a4"\nsamples = 5000\nclaims = ["t1.54-A4"]\nmutants = false\n')
+    p = subprocess.run([sys.executable, "-m", "nnstab_sym.cli", "verify", str(f), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stdout + p.stderr
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("t1.54-A4")]
+    assert len(lines) == 3 and all(ln.endswith("fails (expected)") for ln in lines), p.stdout
+
+
+def test_the_written_out_54_conditions_are_the_derived_ones():
+    from nnstab_sym.model import lyapunov as ly
+
+    assert tuple(ly.negative_definite_conditions()) == lc.DERIVED_54
+    assert lc.claim_54(GAINS).expected == "holds" and lc.claim_54(dict(GAINS, k3=0.25)).expected == "fails"
+    assert lc.claim_67(dict(GAINS, k1=1.0)).expected is None  # Theorem 1 predicts nothing there

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
-import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated
@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator  # noqa: E402
 
-from .. import limits  # noqa: E402
+from .. import limits, progress  # noqa: E402
 from ..errors import UsageError  # noqa: E402
 from ..model import lyapunov as ly  # noqa: E402
 from ..model.symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
@@ -28,7 +28,7 @@ from ..simulation.scenario import Bool, Int, Real, Text, check_step, read_toml, 
 from ..simulation.scenario import load as load_scenario  # noqa: E402
 from . import lyapunov_claims as lc  # noqa: E402
 from . import trajectory_claims as tc  # noqa: E402
-from .methods import Inequality, MethodResult, certificate, sampling, verify  # noqa: E402
+from .methods import Inequality, MethodResult, certificate, numpy_functions, sampling, verify  # noqa: E402
 
 KEYS = {"name", "description", "seed", "samples", "falsification_starts", "certificate_max_boxes", "gains",
         "constants", "slack", "claims", "mutants", "gain_map", "trajectories", "domains"}
@@ -268,66 +268,90 @@ class CampaignResult:
     gain_map: dict | None
 
     @property
+    def exit_code(self) -> int:
+        """0: every verdict is the expected one (`holds` for a claim without expectation); 1: a verdict
+        contradicts its expectation, or a claim without one fails; 3: otherwise, a verdict is undecided."""
+        status = {r.status for r in self.results + self.mutant_results}
+        return 1 if "failed" in status else 3 if "undecided" in status else 0
+
+    @property
     def ok(self) -> bool:
-        return all(r.as_expected for r in self.results + self.mutant_results)
+        return self.exit_code == 0
 
     def summary(self) -> dict:
         mut = self.mutant_results
         killed = [r for r in mut if r.verdict == "fails" and r.counterexample]
         true_runs = [r for r in self.results if r.claim.expected == "holds"]
-        false_alarms = [r for r in true_runs if r.verdict == "fails"]
+        false_alarms = [r for r in true_runs if r.false_alarm]
         return {"claims_methods": len(self.results), "as_expected": sum(r.as_expected for r in self.results),
+                "failed": sum(r.status == "failed" for r in self.results),
+                "undecided": sum(r.verdict == "undecided" for r in self.results),
                 "mutant_methods": len(mut), "mutants_killed": len(killed),
                 "kill_rate": len(killed) / len(mut) if mut else None,
                 "true_claim_methods": len(true_runs), "false_alarms": len(false_alarms),
-                "false_alarm_rate": len(false_alarms) / len(true_runs) if true_runs else None}
+                "false_alarm_rate": len(false_alarms) / len(true_runs) if true_runs else None,
+                "exit_code": self.exit_code}
 
 
-def _progress(i: int, n: int, text: str) -> None:
-    if sys.stderr.isatty():
-        bar = "#" * int(30 * i / n)
-        print(f"\r[{bar:<30}] {i}/{n} {text[:40]:<40}", end="", file=sys.stderr, flush=True)
+def _samples(c: Campaign, claim: Inequality) -> int:
+    return c.samples if len(claim.variables) < 16 else max(1000, c.samples // 50)
 
 
-def run(c: Campaign) -> CampaignResult:
+def run(c: Campaign, extra_claims: Sequence[Inequality] = ()) -> CampaignResult:
+    """Verify the campaign's claims, then `extra_claims` (Inequality objects built in Python, with their
+    own `expected`), the trajectory claims, the mutants and the gain map."""
     c.check_sizes()
     reg = registry(c)
-    claims = [cid for cid in c.claims if cid in reg]
-    trajs = [cid for cid in c.claims if cid in TRAJECTORY_CLAIMS]
-    muts = lc.mutants(c.gains, c.constants, c.slack) if c.mutants else []
-    steps = len(claims) + len(trajs) + len(muts) + (1 if c.gain_map else 0)
-    done = 0
-    results: list[MethodResult] = []
-    for cid in claims:
-        claim = reg[cid]()
-        if cid in c.domains:
-            claim = _with_domain(claim, c.domains[cid], c.source)
+    claims: list[Inequality] = []
+    with progress.stage("verify: build the claims"):
+        for cid in c.claims:
+            if cid not in reg:
+                continue
+            claim = reg[cid]()
+            if cid in c.domains:
+                claim = _with_domain(claim, c.domains[cid], c.source)
+            claims.append(claim)
+        muts = lc.mutants(c.gains, c.constants, c.slack) if c.mutants else []
+    ids = {cl.id for cl in claims} | set(TRAJECTORY_CLAIMS) | {m.id for m in muts}
+    for extra in extra_claims:
+        if not isinstance(extra, Inequality):
+            raise UsageError(f"extra claim {extra!r} is not an Inequality")
+        if extra.id in ids:
+            raise UsageError(f"extra claim {extra.id}: the id is taken")
+        ids.add(extra.id)
+    claims += list(extra_claims)
+    for claim in claims:
         try:
             claim.check()
         except ValueError as exc:
             raise UsageError(f"{c.source}: {exc}") from None
-        n = c.samples if len(claim.variables) < 16 else max(1000, c.samples // 50)
-        results += verify(claim, n, c.seed, c.starts, c.max_boxes)
-        done += 1
-        _progress(done, steps, cid)
-    for cid in trajs:
-        results.append(TRAJECTORY_CLAIMS[cid](load_scenario(c.trajectories[cid])))
-        done += 1
-        _progress(done, steps, cid)
+    trajs = [cid for cid in c.claims if cid in TRAJECTORY_CLAIMS]
+    results: list[MethodResult] = []
+    with progress.stage(f"verify: {len(claims)} claims"):
+        for claim in progress.bar(claims, "claims"):
+            results += verify(claim, _samples(c, claim), c.seed, c.starts, c.max_boxes)
+    with progress.stage(f"verify: {len(trajs)} trajectory claims"):
+        for cid in progress.bar(trajs, "trajectories"):
+            results.append(TRAJECTORY_CLAIMS[cid](load_scenario(c.trajectories[cid])))
     mutant_results: list[MethodResult] = []
-    for m in muts:
-        n = c.samples if len(m.variables) < 16 else max(1000, c.samples // 50)
-        mutant_results += verify(m, n, c.seed, c.starts, c.max_boxes)
-        done += 1
-        _progress(done, steps, m.id)
-    gmap = gain_map(c) if c.gain_map else None
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+    with progress.stage(f"verify: {len(muts)} mutants"):
+        for m in progress.bar(muts, "mutants"):
+            mutant_results += verify(m, _samples(c, m), c.seed, c.starts, c.max_boxes)
+    gmap = None
+    if c.gain_map:
+        with progress.stage("verify: gain map"):
+            gmap = gain_map(c)
     return CampaignResult(c, results, mutant_results, gmap)
 
 
+def _with_gains_last(f: Callable, gains: tuple[float, ...], *v):
+    return f(*v, *gains)
+
+
 def gain_map(c: Campaign) -> dict:
-    """(54) over a (k1, k2) grid with k3 fixed: sampling and certificate against k1 > k2/4."""
+    """(54) over a (k1, k2) grid with k3 fixed: sampling and certificate against k1 > k2/4.  The certificate
+    is the campaign's (exact Sylvester decision of the quadratic form first, Arb branch and bound otherwise);
+    `techniques` counts which one decided."""
     g = c.gain_map
     n = int(g.get("n", 12))
     k1s = np.linspace(*g.get("k1", [0.1, 3.0]), n)
@@ -336,17 +360,24 @@ def gain_map(c: Campaign) -> dict:
     samp = np.zeros((n, n), dtype=int)
     cert = np.zeros((n, n), dtype=int)  # 1 holds, -1 fails, 0 undecided
     code = {"holds": 1, "fails": -1, "undecided": 0}
-    for i, a in enumerate(k1s):
+    techniques: dict[str, int] = {}
+    base = lc.claim_54(c.gains)
+    with_gains = numpy_functions(replace(base, margin=lc._base_54().margin,
+                                         variables=base.variables + (k1, k2, k3)))  # lambdified once
+    for i, a in enumerate(progress.bar(k1s, "gain map", total=n)):
         for j, b in enumerate(k2s):
             claim = lc.claim_54({"k1": float(a), "k2": float(b), "k3": kk3})
-            samp[i, j] = code[sampling(claim, int(g.get("samples", 4000)), c.seed).verdict]
-            cert[i, j] = code[certificate(claim, max_boxes=int(g.get("max_boxes", 4000))).verdict]
+            f = functools.partial(_with_gains_last, with_gains, (float(a), float(b), kk3))
+            samp[i, j] = code[sampling(claim, int(g.get("samples", 4000)), c.seed, functions=f).verdict]
+            r = certificate(claim, max_boxes=int(g.get("max_boxes", 4000)))
+            cert[i, j] = code[r.verdict]
+            techniques[r.technique] = techniques.get(r.technique, 0) + 1
     symbolic = np.array([[1 if (a > b / 4 and kk3 > 0.25) else -1 for b in k2s] for a in k1s])
     return {"k1": k1s.tolist(), "k2": k2s.tolist(), "k3": kk3, "sampling": samp.tolist(),
             "certificate": cert.tolist(), "symbolic": symbolic.tolist(),
             "sampling_agrees": float(np.mean(samp == symbolic)),
             "certificate_contradicts": int(np.sum((cert != 0) & (cert != symbolic))),
-            "certificate_undecided": int(np.sum(cert == 0))}
+            "certificate_undecided": int(np.sum(cert == 0)), "techniques": dict(sorted(techniques.items()))}
 
 
 # ---------------------------------------------------------------- report
@@ -443,16 +474,23 @@ def markdown(cr: CampaignResult) -> str:
            f"Seed {c.seed}; {c.samples} samples per claim (1/50 of that for claims of 16 or more variables); "
            f"IPOPT from the {c.starts} worst samples and 4 random points; at most {c.max_boxes} boxes per "
            f"certificate. Gains {c.gains}; Lemma 3 constants {c.constants}; slack {c.slack} on b_c, b_z.", "",
-           "Guarantees: **sound** (Arb interval branch and bound; a `holds` is a proof on the stated box), "
+           "Guarantees: **sound** (a `holds` is a proof on the stated box: Arb interval branch and bound on the "
+           "box, or on its faces once SymPy has proved the claim homogeneous, or Sylvester's criterion in rational "
+           "arithmetic for a quadratic form; the technique is in parentheses), "
            "**statistical** (no violation among the samples), **falsification** (IPOPT found no counterexample; "
-           "not a proof), **trajectory** (one simulated run).", "",
+           "not a proof; its worst margin is over points that satisfy the premise), **trajectory** (one simulated "
+           "run).", "",
+           "Exit code of `nnstab verify`: 0 when every verdict is the expected one (`holds` for a claim without "
+           "an expectation, `—`), 1 when a verdict contradicts its expectation or a claim without one fails, "
+           f"3 otherwise when a verdict is undecided. This run: {s['exit_code']}.", "",
            "## Claims", "",
            "| id | eq. | method | guarantee | verdict | expected | samples/boxes | violations | worst margin |",
            "|---|---|---|---|---|---|---|---|---|"]
     for r in cr.results:
-        mark = "" if r.as_expected else " ⚠"
-        out.append(f"| `{r.claim.id}` | {', '.join(r.claim.equations)} | {r.method} | {r.guarantee} | "
-                   f"**{r.verdict}**{mark} | {r.claim.expected} | {r.samples} | {r.violations} | "
+        mark = "" if r.status == "ok" else " ⚠"
+        method = r.method + (f" ({r.technique})" if r.technique else "")
+        out.append(f"| `{r.claim.id}` | {', '.join(r.claim.equations)} | {method} | {r.guarantee} | "
+                   f"**{r.verdict}**{mark} | {r.claim.expected or '—'} | {r.samples} | {r.violations} | "
                    f"{_fmt(r.worst_margin)} |")
     out += ["", "### Details", ""]
     seen = set()
@@ -482,14 +520,15 @@ def markdown(cr: CampaignResult) -> str:
             out.append(f"| `{mid}` | {next(iter(rs.values())).claim.statement} | " + " | ".join(cells) + " |")
         out += ["", f"Kill rate: {s['mutants_killed']}/{s['mutant_methods']} method runs on mutants end in `fails` "
                 f"with a counterexample. False alarms: {s['false_alarms']}/{s['true_claim_methods']} method runs "
-                "on true claims end in `fails`.", ""]
+                "on claims expected to hold end in `fails`.", ""]
     if cr.gain_map:
         gm = cr.gain_map
         out += ["## Gain map of (54)", "", "![gain map](gain_map.png)", "",
                 f"Grid {len(gm['k1'])}×{len(gm['k2'])} over (k1, k2), k3 = {gm['k3']:g}: sampling agrees with the "
                 f"derived condition k1 > k2/4 at {100 * gm['sampling_agrees']:.1f}% of the points; the certificate "
                 f"contradicts it at {gm['certificate_contradicts']} points and is undecided at "
-                f"{gm['certificate_undecided']} (its box budget runs out near the boundary).", ""]
+                f"{gm['certificate_undecided']}; decided by "
+                + ", ".join(f"{t} at {k}" for t, k in gm["techniques"].items()) + " points.", ""]
     out += ["## Figures", "", "![V̇ plane](vdot_plane.png)", "", "![margins](margins.png)", "",
             "![trajectories](trajectories.png)", ""]
     return "\n".join(out)

@@ -2,11 +2,17 @@
 
 Every margin and premise is taken from the derivation (lyapunov.py, dynamics.py); the
 numbers substituted (gains, the constants of Lemma 3) come from the campaign file.
+
+Expectations: a claim whose truth the derivation predicts carries ``expected``; where the
+gains leave the derivation's hypotheses, the expectation is the derived exact condition's
+(t1.54) or none at all (ly.67, ly.61-67), so a verdict at user gains is never a "false alarm".
+The SymPy work that does not depend on the numbers is done once per process (cached).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import cache
 
 import sympy as sp
 
@@ -16,7 +22,7 @@ from ..model.dynamics import derive, time_derivative
 from ..model.matrix_norms import vec_norm
 from ..model.platforms import get_platform
 from ..model.symbols import Z_M, e1, e2, e3, e4, e5, k1, k2, k3, kappa, v_r
-from .methods import Inequality, with_values
+from .methods import Inequality, exact_number, with_values
 
 E4 = (e1, e3, e4, e5)
 UNIT4 = ((-1.0, 1.0),) * 4
@@ -26,19 +32,40 @@ def gain_values(g: dict[str, float]) -> dict[sp.Symbol, float]:
     return {k1: g["k1"], k2: g["k2"], k3: g["k3"]}
 
 
-def claim_54(gains: dict[str, float]) -> Inequality:
-    """(54): the first four terms are negative away from 0 (margin = −terms)."""
-    base = Inequality("t1.54", ("53", "54"), "the first four terms of (54) are < 0 for e ≠ 0 at the given gains",
+#: ly.negative_definite_conditions() (each > 0), as derived; written out because deriving them takes
+#: a second per process, and tests/test_verification.py checks that they are the derived ones
+DERIVED_54 = (k1 - k2 / 4, k3 - sp.Rational(1, 4))
+
+
+def _conditions() -> tuple[sp.Expr, ...]:
+    return DERIVED_54
+
+
+def gains_satisfy_conditions(gains: dict[str, float]) -> bool:
+    """The derived exact condition for (54) (k1 > k2/4, k3 > 1/4 under K > 0), in exact arithmetic."""
+    sub = {k: exact_number(float(v)) for k, v in gain_values(gains).items()}
+    return all(bool(c.xreplace(sub) > 0) for c in _conditions())
+
+
+@cache
+def _base_54() -> Inequality:
+    return Inequality("t1.54", ("53", "54"), "the first four terms of (54) are < 0 for e ≠ 0 at the given gains",
                       E4, -ly.kinematic_54(), UNIT4, homogeneous=True,
                       assumptions=("k1 > k2/4, k2 > 0, k3 > 1/4 (the derived exact condition)",))
-    return with_values(base, gain_values(gains))
+
+
+def claim_54(gains: dict[str, float]) -> Inequality:
+    """(54): the first four terms are negative away from 0 (margin = −terms).  Expected: what the
+    derived exact condition says at these gains."""
+    expected = "holds" if gains_satisfy_conditions(gains) else "fails"
+    return with_values(_base_54(), gain_values(gains), expected=expected)
 
 
 def claim_54_assumption4() -> Inequality:
     """(54) under Assumption 4 alone: the gains are variables of the claim, K > 0 only."""
     box = UNIT4 + ((0.01, 10.0),) * 3
     return Inequality("t1.54-A4", ("54", "A4"), "(54)'s first four terms are < 0 for ‖e‖ ≥ 1/2 under K > 0 alone",
-                      E4 + (k1, k2, k3), -ly.kinematic_54(), box, premise=sum(v**2 for v in E4) - sp.Rational(1, 4),
+                      E4 + (k1, k2, k3), _base_54().margin, box, premise=sum(v**2 for v in E4) - sp.Rational(1, 4),
                       expected="fails", assumptions=("Assumption 4 only",))
 
 
@@ -52,37 +79,60 @@ def claim_55_57(constants: dict[str, float], slack: float) -> Inequality:
     hi_rc, hi_z = 10 * float(bc), 3 * float(bz)
     base = Inequality("t1.55-57", ("55", "56", "57"),
                       f"the brace of (55) is > 0 where ‖e_c‖ > {float(s):g}·b_c or ‖Z̃‖_F > {float(s):g}·b_z",
-                      (ly.r_c, ly.z), ly.brace_55(), ((0.0, hi_rc), (0.0, hi_z)), premise=premise,
+                      (ly.r_c, ly.z), ly.brace_55(), ((0.0, hi_rc), (0.0, hi_z)), premise=premise, expected="holds",
                       assumptions=tuple(f"{k} = {v:g}" for k, v in constants.items()))
     return with_values(base, sub)
 
 
+@cache
+def _premise_67() -> sp.Expr:
+    return vec_norm(ly.e13()) - ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5])))
+
+
+def _theorem_expects(gains: dict[str, float]) -> str | None:
+    """Theorem 1 predicts (67) under the derived gain condition; outside it, nothing is predicted."""
+    return "holds" if gains_satisfy_conditions(gains) else None
+
+
+@cache
+def _base_67() -> Inequality:
+    return Inequality("ly.67", ("62", "63", "64", "65", "66", "67"),
+                      "V̇ of (60) is < 0 wherever ‖e13‖ > b13(‖e_c‖)", E4, -ly.V_dot_closed_loop(), UNIT4,
+                      premise=_premise_67(), homogeneous=True)
+
+
 def claim_67(gains: dict[str, float]) -> Inequality:
     """(62)–(67): V̇ < 0 wherever ‖e13‖ > b13(‖e_c‖)."""
-    premise = vec_norm(ly.e13()) - ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5])))
-    base = Inequality("ly.67", ("62", "63", "64", "65", "66", "67"),
-                      "V̇ of (60) is < 0 wherever ‖e13‖ > b13(‖e_c‖)", E4, -ly.V_dot_closed_loop(), UNIT4,
-                      premise=premise, homogeneous=True)
-    return with_values(base, gain_values(gains))
+    return with_values(_base_67(), gain_values(gains), expected=_theorem_expects(gains))
 
 
-def claim_61(gains: dict[str, float]) -> Inequality:
-    """(61)–(67) over the 6-D box in (e1, e2, e3, e4, e5, v_r), V̇ as ∇V·ė_p with (59), unsimplified."""
-    premise = vec_norm(ly.e13()) - ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5])))
+@cache
+def _base_61() -> Inequality:
+    premise = _premise_67()
     margin = -ly.V_dot(em.ep_dot_closed_loop())
-    base = Inequality("ly.61-67", ("59", "61", "67"),
+    return Inequality("ly.61-67", ("59", "61", "67"),
                       "V̇ = ∇V·ė_p of (61) is < 0 wherever ‖e13‖ > b13(‖e_c‖), over (e1, e2, e3, e4, e5, v_r)",
                       (e1, e2, e3, e4, e5, v_r), margin, ((-1.0, 1.0),) * 6, premise=premise,
                       methods=("sampling", "falsification"),
                       note="the sound certificate runs on the equal 4-D form (62), claim ly.67; (61) = (62) "
                            "is the symbolic identity ly.eq62 of the derivation report")
-    return with_values(base, gain_values(gains))
 
 
+def claim_61(gains: dict[str, float]) -> Inequality:
+    """(61)–(67) over the 6-D box in (e1, e2, e3, e4, e5, v_r), V̇ as ∇V·ė_p with (59), unsimplified."""
+    return with_values(_base_61(), gain_values(gains), expected=_theorem_expects(gains))
+
+
+@cache
+def _model(platform: str):
+    return derive(get_platform(platform))
+
+
+@cache
 def claim_skew(platform: str, symmetric_error: bool = False) -> Inequality:
     """§2.2: dM̄/dt − 2V̄_m is skew (N + Nᵀ = 0) on sampled angles and velocities.
     With symmetric_error, V̄_m gets an added ν1·I (a mutant: no longer skew)."""
-    model = derive(get_platform(platform))
+    model = _model(platform)
     p = model.platform
     values = {s: sp.nsimplify(v) for s, v in p.params.items()}
     on = dict(zip(p.qd, model.qdot, strict=True))
@@ -96,12 +146,14 @@ def claim_skew(platform: str, symmetric_error: bool = False) -> Inequality:
     variables = tuple(sorted(N.free_symbols, key=str)) or (p.nu[0],)
     box = tuple((-float(sp.pi), float(sp.pi)) if v in p.angles else (-2.0, 2.0) for v in variables)
     return Inequality(f"struct.{platform}.skew", ("§2.2",), f"dM̄/dt − 2V̄_m of {platform} is skew-symmetric",
-                      variables, margin, box, strict=False, tol=1e-12, assumptions=("default parameters",),
+                      variables, margin, box, strict=False, tol=1e-12, expected="holds",
+                      assumptions=("default parameters",),
                       methods=("sampling", "falsification"),
                       note="N assembled from the unsimplified products, so the zero is reached numerically; the "
                            "exact zero is proven symbolically by `nnstab derive` (claim <platform>.skew)")
 
 
+@cache
 def claim_50(n_hidden: int = 10, n_in: int = 7) -> Inequality:
     """(50): tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F for matrices of the paper's shapes."""
     n = (n_hidden + 1) * 2 + n_in * n_hidden
@@ -111,13 +163,14 @@ def claim_50(n_hidden: int = 10, n_in: int = 7) -> Inequality:
     nzt, nz = sp.sqrt(sum(a**2 for a in zt)), sp.sqrt(sum(b**2 for b in zz))
     margin = nzt * nz - nzt**2 - inner
     return Inequality("nn.50", ("50",), "tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F (Ŵ 11×2, V̂ 7×10 blocks)",
-                      zt + zz, margin, ((-1.0, 1.0),) * (2 * n), strict=False,
+                      zt + zz, margin, ((-1.0, 1.0),) * (2 * n), strict=False, expected="holds",
                       methods=("sampling", "falsification"), note="184 variables: no interval certificate")
 
 
+@cache
 def claim_mbar_spd(platform: str) -> Inequality:
     """(9): M̄ ≻ 0 over the platform's angles, at its default parameters (Sylvester minors)."""
-    model = derive(get_platform(platform))
+    model = _model(platform)
     p = model.platform
     values = {s: sp.nsimplify(v) for s, v in p.params.items()}
     M = model.Mbar.xreplace(values)
@@ -126,7 +179,8 @@ def claim_mbar_spd(platform: str) -> Inequality:
     variables = angles or (p.angles[0],)
     return Inequality(f"struct.{platform}.Mbar-spd", ("9",), f"M̄ of {platform} is positive definite "
                       "(leading minors > 0) for every angle", variables, sp.Min(*minors),
-                      ((-float(sp.pi), float(sp.pi)),) * len(variables), assumptions=("default parameters",))
+                      ((-float(sp.pi), float(sp.pi)),) * len(variables), expected="holds",
+                      assumptions=("default parameters",))
 
 
 def true_claims(gains: dict[str, float], constants: dict[str, float], slack: float) -> list[Inequality]:
@@ -139,8 +193,8 @@ def mutants(gains: dict[str, float], constants: dict[str, float], slack: float) 
     """Wrong claims the engine must reject, each with a counterexample."""
     c67 = claim_67(gains)
     g = gain_values(gains)
-    vdot = ly.V_dot_closed_loop().xreplace({k: sp.nsimplify(v) for k, v in g.items()})
-    b13 = ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5]))).xreplace({k: sp.nsimplify(v) for k, v in g.items()})
+    vdot = (-_base_67().margin).xreplace({k: sp.nsimplify(v) for k, v in g.items()})
+    b13 = (vec_norm(ly.e13()) - _premise_67()).xreplace({k: sp.nsimplify(v) for k, v in g.items()})
     c55 = claim_55_57(constants, slack)
     weak = dict(gains, k1=gains["k2"] / 5)  # k1 > k2/8 holds, k1 > k2/4 does not
     c50 = claim_50()

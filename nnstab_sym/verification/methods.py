@@ -1,17 +1,22 @@
 """Verification of inequality claims by three methods, each labelled with its guarantee.
 
 A claim says: margin(v) > 0 (or ≥ 0 when not strict) for every v in the box where
-premise(v) > 0.  Methods:
+premise(v) > 0 (and v ≠ 0 when the claim is flagged ``homogeneous``).  Methods:
 
 - ``sampling`` (guarantee ``statistical``): seeded uniform and boundary-biased samples,
   vectorised with NumPy; count, violations, worst sample, margin histogram.
 - ``falsification`` (guarantee ``falsification``): minimise the margin with IPOPT (CasADi
-  ``nlpsol``) subject to the premise, multistart from the worst samples; a candidate is
-  re-checked in 50-digit arithmetic before it counts.
+  ``nlpsol``) subject to the premise, multistart from the worst samples; a candidate counts
+  only once re-checked rigorously (Arb balls at the point; SymPy to 50 digits where they
+  cannot tell).  The worst margin it reports is over points that satisfy the premise only.
 - ``certificate`` (guarantee ``sound``): branch and bound over boxes with Arb balls; reports
-  the certified, refuted and undecided volume fractions.  For positively homogeneous claims
-  (margin and premise scale with a positive power along rays) it suffices, and is what is
-  done, to certify the surface of a box around 0.
+  the certified, refuted and undecided volume fractions, and when undecided what is left and
+  why.  The face reduction (certify the faces of the box only) is used only once SymPy has
+  *proved* margin(λv) = λᵖ·margin(v) and premise(λv) = λ^q·premise(v) for every λ > 0 (see
+  `homogeneity`); a ``homogeneous`` flag alone is never trusted, it only excludes v = 0 from
+  the claim.  A strict claim whose margin is a quadratic form with rational coefficients (no
+  premise, origin excluded, 0 inside the box) is decided exactly first, by Sylvester's
+  criterion in rational arithmetic.  The result's ``technique`` says which of these decided.
 """
 
 from __future__ import annotations
@@ -21,8 +26,10 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 import casadi as ca
+import flint
 import numpy as np
 import sympy as sp
 
@@ -46,8 +53,8 @@ class Inequality:
     domain: tuple[tuple[float, float], ...]
     premise: sp.Expr | None = None
     strict: bool = True
-    homogeneous: bool = False
-    expected: str = "holds"
+    homogeneous: bool = False  # the claim excludes v = 0; see `homogeneity` for what the certificate does with it
+    expected: str | None = None  # holds | fails | None (no expectation: the verdict itself decides the exit code)
     assumptions: tuple[str, ...] = ()
     methods: tuple[str, ...] = ("sampling", "falsification", "certificate")
     note: str = ""
@@ -63,6 +70,12 @@ class Inequality:
             - set(self.variables)
         if extra:
             raise ValueError(f"claim {self.id}: unbound symbols {sorted(map(str, extra))}")
+        if self.expected not in (None, "holds", "fails"):
+            raise ValueError(f"claim {self.id}: expected must be 'holds', 'fails' or None, got {self.expected!r}")
+
+    def excludes(self, point) -> bool:
+        """True at the origin of a claim flagged homogeneous (stated for v ≠ 0)."""
+        return self.homogeneous and all(float(x) == 0.0 for x in point)
 
 
 @dataclass
@@ -79,6 +92,7 @@ class MethodResult:
     histogram: tuple[list[float], list[int]] | None = None
     seconds: float = 0.0  # measured, never written into committed reports
     extra: dict = field(default_factory=dict)
+    technique: str = ""  # how a certificate decided: "Arb B&B, box", "Arb B&B, faces", "Sylvester, exact", ...
 
     @property
     def guarantee(self) -> str:
@@ -86,7 +100,21 @@ class MethodResult:
 
     @property
     def as_expected(self) -> bool:
-        return self.verdict == self.claim.expected
+        """The verdict is the expected one; with no expectation, `holds` is."""
+        return self.verdict == (self.claim.expected or "holds")
+
+    @property
+    def status(self) -> str:
+        """ok (as expected) | undecided | failed (a verdict that contradicts the expectation, or a
+        `fails` where nothing was expected)."""
+        if self.as_expected:
+            return "ok"
+        return "undecided" if self.verdict == "undecided" else "failed"
+
+    @property
+    def false_alarm(self) -> bool:
+        """A claim expected to hold comes back `fails`."""
+        return self.claim.expected == "holds" and self.verdict == "fails"
 
     def to_json(self) -> dict:
         c = self.claim
@@ -97,7 +125,8 @@ class MethodResult:
             "worst_margin": None if self.worst_margin is None else float(f"{self.worst_margin:.6e}"),
             "counterexample": None if self.counterexample is None
             else {k: float(f"{v:.12g}") for k, v in self.counterexample.items()},
-            "fractions": self.fractions, "detail": self.detail, "assumptions": list(c.assumptions),
+            "fractions": self.fractions, "technique": self.technique or None, "detail": self.detail,
+            "assumptions": list(c.assumptions),
         }
 
 
@@ -106,9 +135,19 @@ def _violates(m, strict: bool, tol: float = 0.0):
 
 
 # ---------------------------------------------------------------- sampling
+_NUMPY: dict[tuple, Callable] = {}
+
+
 def numpy_functions(claim: Inequality) -> Callable:
-    exprs = [claim.margin, claim.premise if claim.premise is not None else sp.S.One]
-    return sp.lambdify(claim.variables, exprs, modules=[NUMPY_FUNCS, "numpy"], cse=True)
+    """(margin, premise) as one NumPy function of the variables (cached: sampling, the worst starts and
+    falsification of a claim share it)."""
+    key = (claim.margin, claim.premise, claim.variables)
+    if key not in _NUMPY:
+        if len(_NUMPY) > 512:
+            _NUMPY.clear()
+        exprs = [claim.margin, claim.premise if claim.premise is not None else sp.S.One]
+        _NUMPY[key] = sp.lambdify(claim.variables, exprs, modules=[NUMPY_FUNCS, "numpy"], cse=True)
+    return _NUMPY[key]
 
 
 def sample_box(rng, domain, n: int, boundary_fraction: float = 0.25) -> np.ndarray:
@@ -122,9 +161,12 @@ def sample_box(rng, domain, n: int, boundary_fraction: float = 0.25) -> np.ndarr
     return X
 
 
-def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18) -> MethodResult:
+def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18,
+             functions: Callable | None = None) -> MethodResult:
+    """`functions`: the claim's (margin, premise) as a NumPy function, when the caller has it already
+    (the gain map evaluates one function of the variables and the gains)."""
     claim.check()
-    f = numpy_functions(claim)
+    f = functions or numpy_functions(claim)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
     done = viol = 0
@@ -136,6 +178,8 @@ def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18) -> Meth
         with np.errstate(all="ignore"):
             mg, pr = (np.broadcast_to(np.asarray(a, dtype=float), (m,)) for a in f(*X.T))
         active = pr > 0
+        if claim.homogeneous:
+            active &= np.any(X != 0, axis=1)
         mg_a = np.where(active, mg, np.inf)
         viol += int(np.count_nonzero(active & _violates(mg, claim.strict, claim.tol)))
         i = int(np.argmin(mg_a))
@@ -152,10 +196,14 @@ def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18) -> Meth
         hist = ([float(e) for e in edges], [int(c) for c in counts])
     names = [str(v) for v in claim.variables]
     ce = dict(zip(names, map(float, worst_x), strict=True)) if (viol and worst_x is not None) else None
+    if worst_x is not None and math.isfinite(worst):
+        exact = point_margin(claim, worst_x)  # the worst sample found in floats, its margin exactly
+        worst = exact if math.isfinite(exact) else worst
     return MethodResult(claim, "sampling", "fails" if viol else "holds", samples=n, violations=viol,
                         worst_margin=None if worst == math.inf else worst,
                         counterexample=ce, histogram=hist, seconds=seconds,
-                        detail=f"{n} seeded samples (seed {seed}), 25% on the box faces; {viol} violations",
+                        detail=f"{n} seeded samples (seed {seed}), 25% on the box faces; {viol} violations; "
+                               "worst margin: the exact value at the worst sample",
                         extra={"worst_point": None if worst_x is None else list(map(float, worst_x))})
 
 
@@ -168,7 +216,73 @@ def exact_margin(claim: Inequality, point: Sequence[float]) -> tuple[sp.Float, s
     return m, p
 
 
+_ARB: dict[tuple, tuple[Callable, Callable | None] | None] = {}
+
+
+def interval_functions(claim: Inequality) -> tuple[Callable, Callable | None] | None:
+    """(margin, premise) compiled to Arb ball functions (cached); None without an interval rule."""
+    key = (claim.margin, claim.premise, claim.variables)
+    if key not in _ARB:
+        if len(_ARB) > 512:
+            _ARB.clear()
+        try:
+            _ARB[key] = (compile_interval(claim.margin, claim.variables),
+                         compile_interval(claim.premise, claim.variables) if claim.premise is not None else None)
+        except TypeError:
+            _ARB[key] = None
+    return _ARB[key]
+
+
+def _decide_point(claim: Inequality, point) -> bool | None:
+    """Is the point a counterexample, decided rigorously with Arb balls at the point (exact inputs),
+    53 then 256 bits; None when the balls cannot tell."""
+    fs = interval_functions(claim)
+    if fs is None:
+        return None
+    mf, pf = fs
+    old = flint.ctx.prec
+    try:
+        for prec in (53, 256):
+            flint.ctx.prec = prec
+            balls = [flint.arb(float(x)) for x in point]
+            P = pf(balls) if pf else None
+            if P is not None and P <= 0:
+                return False
+            M = mf(balls)
+            good = (M > 0) if claim.strict else (M >= -claim.tol)
+            if good:
+                return False
+            bad = (M <= 0) if claim.strict else (M < -claim.tol)
+            if bad and (P is None or P > 0):
+                return True
+    finally:
+        flint.ctx.prec = old
+    return None
+
+
+def point_margin(claim: Inequality, point) -> float:
+    """The margin at a point as a float (from a 256-bit Arb ball, or SymPy to 50 digits)."""
+    fs = interval_functions(claim)
+    if fs is not None:
+        old = flint.ctx.prec
+        try:
+            flint.ctx.prec = 256
+            M = fs[0]([flint.arb(float(x)) for x in point])
+            if M.is_finite() and M.rad() < 1e-30 * (1 + abs(float(M.mid()))):
+                return float(M.mid())
+        finally:
+            flint.ctx.prec = old
+    return float(exact_margin(claim, point)[0])
+
+
 def is_counterexample(claim: Inequality, point) -> bool:
+    """The point violates the claim, decided rigorously: Arb balls at the point, and where they cannot
+    tell (or an expression has no interval rule) SymPy's evaluation to 50 digits."""
+    if claim.excludes(point):
+        return False
+    decided = _decide_point(claim, point)
+    if decided is not None:
+        return decided
     m, p = exact_margin(claim, point)
     return bool(p > 0 and (m <= 0 if claim.strict else m < -claim.tol))
 
@@ -188,37 +302,189 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     solver = ca.nlpsol("falsify", "ipopt", nlp, opts)
     rng = np.random.default_rng(seed)
     pts = [np.asarray(s, dtype=float) for s in starts] + list(sample_box(rng, claim.domain, 4, 0.0))
-    best, best_x = math.inf, None
+    f = numpy_functions(claim)
+    best, best_x = math.inf, None  # the worst margin over evaluated points that satisfy the premise
+
+    def admissible_margin(point) -> float:
+        with np.errstate(all="ignore"):
+            m, p = (float(np.asarray(a, dtype=float)) for a in f(*point))
+        return m if (p > 0 and math.isfinite(m) and not claim.excludes(point)) else math.inf
+
+    def candidate(point) -> bool:
+        """Worth the 50-digit re-check: in floats, the premise is not clearly false and the margin not
+        clearly satisfied (a screen only; a counterexample always is the exact re-check's)."""
+        with np.errstate(all="ignore"):
+            m, p = (float(np.asarray(a, dtype=float)) for a in f(*point))
+        slack = 1e-6 * (1 + abs(m))
+        return not (p < -slack or m > (0 if claim.strict else -claim.tol) + slack)
 
     def found(point, detail: str) -> MethodResult:
-        m, _ = exact_margin(claim, point)
-        return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=1, worst_margin=float(m),
+        return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=1,
+                            worst_margin=point_margin(claim, point),
                             counterexample=dict(zip(names, map(float, point), strict=True)),
                             seconds=time.perf_counter() - t0, detail=detail)
 
     for s in pts:
         sol = solver(x0=s, lbx=lo, ubx=hi, lbg=PREMISE_MARGIN, ubg=math.inf)
         xs = np.clip(np.array(sol["x"]).ravel(), lo, hi)
-        val = float(sol["f"])
-        if val < best:
-            best, best_x = val, xs
-        if is_counterexample(claim, xs):
-            return found(xs, f"IPOPT from {len(pts)} starts; counterexample re-checked in 50 digits")
+        for point in (xs, s):
+            m = admissible_margin(point)
+            if m < best:
+                best, best_x = m, point
+        if candidate(xs) and is_counterexample(claim, xs):
+            return found(xs, f"IPOPT from {len(pts)} starts; counterexample re-checked rigorously")
     for k, s in enumerate(pts):  # IPOPT found none: a start point that violates still is a counterexample
-        if is_counterexample(claim, s):
+        if candidate(s) and is_counterexample(claim, s):
             return found(s, f"IPOPT did not end at a violation; start {k} (a worst sample) violates "
-                            "(re-checked in 50 digits)")
-    return MethodResult(claim, "falsification", "holds", samples=len(pts), worst_margin=None if best_x is None
-                        else best, seconds=time.perf_counter() - t0,
+                            "(re-checked rigorously)")
+    where = " (its exact value)" if math.isfinite(best) else "; none of the points it evaluated satisfies the premise"
+    if best_x is not None:
+        exact = point_margin(claim, best_x)
+        best = exact if math.isfinite(exact) else best
+    return MethodResult(claim, "falsification", "holds", samples=len(pts),
+                        worst_margin=best if math.isfinite(best) else None, seconds=time.perf_counter() - t0,
                         detail=f"IPOPT from {len(pts)} starts (worst samples first) found no counterexample; "
-                               "this is not a proof")
+                               f"this is not a proof; worst margin over the points that satisfy the premise{where}")
+
+
+# ---------------------------------------------------------------- homogeneity, proved
+@dataclass(frozen=True)
+class Homogeneity:
+    """Whether the face reduction is valid for a claim, with the proof's outcome in one line."""
+    proved: bool
+    margin_degree: sp.Rational | None = None
+    premise_degree: sp.Rational | None = None  # None with proved = True: no premise
+    reason: str = ""
+
+
+def _degree_candidate(e: sp.Expr, vs: Sequence[sp.Symbol], domain) -> sp.Rational | None:
+    """p from e(v/2)/e(v) = 2^−p at two seeded points of the box (a guess, proved afterwards)."""
+    rng = np.random.default_rng(12345)
+    found: list[sp.Rational] = []
+    for _ in range(8):
+        pt = [sp.Rational(float(x)) for x in rng.uniform(*np.array(domain).T)]
+        try:
+            a = sp.N(e.xreplace(dict(zip(vs, pt, strict=True))), 30)
+            b = sp.N(e.xreplace({v: x / 2 for v, x in zip(vs, pt, strict=True)}), 30)
+        except (TypeError, ValueError, ZeroDivisionError):
+            continue
+        if not (a.is_real and b.is_real and a.is_finite and b.is_finite) or a == 0 or b == 0 or (a > 0) != (b > 0):
+            continue
+        p = -math.log2(float(b / a))
+        q = sp.Rational(p).limit_denominator(12)
+        if abs(float(q) - p) > 1e-9:
+            return None
+        found.append(q)
+        if len(found) == 2:
+            return found[0] if found[0] == found[1] else None
+    return None
+
+
+def homogeneous_degree(expr: sp.Expr, variables: Sequence[sp.Symbol], domain) -> tuple[sp.Rational | None, str]:
+    """p with expr(λv) = λ**p·expr(v) for every λ > 0 and real v, proved with SymPy; (None, why) otherwise.
+
+    A polynomial is homogeneous iff all its terms have one total degree (exact).  Otherwise a degree
+    p is guessed from two numeric ratios and then proved: expr(λv) − λ**p·expr(v), λ a positive
+    symbol and v real symbols, must simplify to exactly 0."""
+    if expr.is_polynomial(*variables):
+        degrees = {sum(m) for m in sp.Poly(expr, *variables).monoms()}
+        if len(degrees) == 1:
+            return sp.Integer(degrees.pop()), ""
+        return None, f"a polynomial with terms of degrees {sorted(degrees)}"
+    real = {v: sp.Dummy(str(v), real=True) for v in variables}  # the claim is over real boxes
+    e = expr.xreplace(real)
+    vs = list(real.values())
+    p = _degree_candidate(e, vs, domain)
+    if p is None:
+        return None, "no degree p with f(v/2) = 2^−p f(v) at sampled points"
+    lam = sp.Dummy("lambda", positive=True)
+    scaled = e.xreplace({v: lam * v for v in vs})
+    d = sp.factor_terms(scaled) - lam**p * e
+    if sp.expand(d) == 0 or sp.simplify(d) == 0:
+        return p, ""
+    return None, f"SymPy could not prove f(λv) = λ^{p}·f(v)"
+
+
+_HOMOGENEITY: dict[tuple, Homogeneity] = {}
+
+
+def homogeneity(claim: Inequality) -> Homogeneity:
+    """Prove that margin and premise are positively homogeneous: then their signs are constant along
+    each open ray from 0.  For v ≠ 0 in the box, {t > 0 : t·v in the box} is an interval containing 1
+    (the box is convex) whose upper end t* ≥ 1 puts w = t*·v on a face whose fixed coordinate is a
+    bound ≠ 0 (the one v's coordinate reaches first); so the claim on the box without the origin is the
+    claim on those faces.  (margin ≥ −tol survives, for p ≥ 0: margin(v) = t*^−p·margin(w).)
+    Cached per (margin, premise, variables, box)."""
+    key = (claim.margin, claim.premise, claim.variables, claim.domain)
+    if key in _HOMOGENEITY:
+        return _HOMOGENEITY[key]
+    p, why = homogeneous_degree(claim.margin, claim.variables, claim.domain)
+    if p is None:
+        h = Homogeneity(False, reason=f"the margin is not proved homogeneous ({why})")
+    elif not claim.strict and claim.tol > 0 and p < 0:  # margin ≥ −tol does not survive scaling up
+        h = Homogeneity(False, reason=f"a tolerance with a margin of negative degree {p}")
+    elif claim.premise is None:
+        h = Homogeneity(True, p, None)
+    else:
+        q, why = homogeneous_degree(claim.premise, claim.variables, claim.domain)
+        h = Homogeneity(q is not None, p, q, "" if q is not None else
+                        f"the premise is not proved homogeneous ({why})")
+    _HOMOGENEITY[key] = h
+    return h
+
+
+# ---------------------------------------------------------------- exact decision of quadratic forms
+def _sylvester(claim: Inequality, hom: Homogeneity) -> tuple[str, list[float] | None, str] | None:
+    """A strict claim margin(v) > 0 for v ≠ 0 whose margin is a quadratic form with rational
+    coefficients, no premise, 0 inside the box: decided exactly (Sylvester's criterion on the
+    Hessian, rational arithmetic); `fails` only with a counterexample re-checked rigorously."""
+    if not (claim.strict and claim.premise is None and hom.proved and hom.margin_degree == 2
+            and claim.homogeneous and all(lo < 0 < hi for lo, hi in claim.domain)):
+        return None
+    vs = claim.variables
+    poly = sp.Poly(claim.margin, *vs)
+    if not all(c.is_Rational for c in poly.coeffs()):
+        return None
+    n = len(vs)
+    H = sp.zeros(n, n)
+    for mono, c in poly.terms():  # the Hessian of a quadratic form from its coefficients
+        idx = [i for i, k in enumerate(mono) for _ in range(k)]
+        i, j = idx
+        H[i, j] += c if i != j else 2 * c
+        if i != j:
+            H[j, i] += c
+    minors = [H[:k, :k].det() for k in range(1, H.rows + 1)]
+    text = "Sylvester's criterion on the Hessian of the quadratic form (rational arithmetic): leading minors " \
+        + ", ".join(f"{float(m):.4g}" for m in minors)
+    if all(m > 0 for m in minors):
+        return "holds", None, text + ", all > 0: positive definite"
+    lo, hi = np.array(claim.domain).T
+    w, V = np.linalg.eigh(np.array(H, dtype=float))
+    candidates = [V[:, int(np.argmin(w))]]
+    if H.det() == 0:  # singular: a null vector with dyadic entries gives an exact zero of the margin
+        for n in H.nullspace():
+            n = n * sp.ilcm(*[sp.fraction(x)[1] for x in n])
+            candidates.append(np.array([int(x) for x in n], dtype=float))
+    for d in candidates:
+        big = float(np.max(np.abs(d)))
+        if big == 0:
+            continue
+        scale = 2.0 ** math.floor(math.log2(0.5 * float(min(np.min(-lo), np.min(hi))) / big))
+        point = [float(x) * scale for x in d]
+        if is_counterexample(claim, point):
+            return "fails", point, text + ": not positive definite; counterexample from an eigenvector " \
+                "(re-checked rigorously)"
+    return None
 
 
 # ---------------------------------------------------------------- certificate (branch and bound)
 def _faces(domain) -> list[list[tuple[float, float]]]:
+    """The faces of a box around 0 that a ray from 0 can leave through (a face at 0 is none)."""
     faces = []
     for i, (lo, hi) in enumerate(domain):
         for side in (lo, hi):
+            if side == 0:
+                continue
             face = list(domain)
             face[i] = (side, side)
             faces.append(face)
@@ -230,23 +496,71 @@ def _measure(box) -> float:
     return float(np.prod(w)) if w else 0.0
 
 
-def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 1e-9) -> MethodResult:
+def _box_text(box, names) -> str:
+    return "[" + ", ".join(f"{n} ∈ [{lo:.4g}, {hi:.4g}]" if lo != hi else f"{n} = {lo:.4g}"
+                           for n, (lo, hi) in zip(names, box, strict=True)) + "]"
+
+
+def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 1e-9,
+                exact: bool = True) -> MethodResult:
+    """Sound verdict: `holds` is a proof on the box (without the origin for a claim flagged homogeneous),
+    `fails` comes with a counterexample re-checked rigorously, anything else is `undecided` with what is
+    left and why.  `exact=False` skips the exact decision of quadratic forms (pure interval method)."""
     claim.check()
     t0 = time.perf_counter()
+    names = [str(v) for v in claim.variables]
+    hom = homogeneity(claim)
+    notes: list[str] = []
+    faces = hom.proved
+    if hom.proved:
+        deg = f"margin of degree {hom.margin_degree}" + ("" if claim.premise is None
+                                                         else f", premise of degree {hom.premise_degree}")
+        notes.append(f"homogeneity proved by SymPy ({deg})")
+        if not claim.homogeneous and all(lo <= 0 <= hi for lo, hi in claim.domain):
+            # the origin is part of the claim (the faces do not cover it): decide it exactly first
+            origin = [0.0] * len(names)
+            m0, p0 = exact_margin(claim, origin)
+            if not all(x.is_real and x.is_finite for x in (m0, p0)):
+                faces = False
+                notes.append("the claim is undefined at the origin, so the faces are not used")
+            elif is_counterexample(claim, origin):
+                return MethodResult(claim, "certificate", "fails", samples=0, violations=1, worst_margin=float(m0),
+                                    counterexample=dict.fromkeys(names, 0.0), technique="exact at the origin",
+                                    seconds=time.perf_counter() - t0,
+                                    detail=f"{notes[0]}; the origin violates the claim (exact)")
+            else:
+                notes.append("the origin satisfies the claim (exact)")
+    elif claim.homogeneous:
+        notes.append(f"the homogeneous flag is not used: {hom.reason}")
+    if exact:
+        decided = _sylvester(claim, hom)
+        if decided is not None:
+            verdict, ce, text = decided
+            res = MethodResult(claim, "certificate", verdict, samples=0, violations=int(ce is not None),
+                               counterexample=None if ce is None else dict(zip(names, ce, strict=True)),
+                               technique="Sylvester, exact", seconds=time.perf_counter() - t0,
+                               detail="; ".join(notes + [text]))
+            if ce is not None:
+                res.worst_margin = point_margin(claim, ce)
+            return res
     mf = compile_interval(claim.margin, claim.variables)
     pf = compile_interval(claim.premise, claim.variables) if claim.premise is not None else None
-    if claim.homogeneous:
-        lo_hi = np.array(claim.domain)
-        if not (lo_hi[:, 0] < 0).all() or not (lo_hi[:, 1] > 0).all():
-            raise ValueError(f"claim {claim.id}: a homogeneous claim needs a box around 0")
-    roots = _faces(claim.domain) if claim.homogeneous else [list(claim.domain)]
+    roots = _faces(claim.domain) if faces else [list(claim.domain)]
     total = sum(_measure(b) for b in roots)
     vol = {"certified": 0.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0}
-    stack = deque(roots)  # breadth first: the largest boxes, spread over the domain, come first
+    stack = deque((b, -math.inf) for b in roots)  # breadth first: the largest boxes come first
     boxes = 0
     ce = None
+    tiny = tiny_vol = indeterminate = 0
+    worst: tuple[float, list] | None = None  # the undecided box with the lowest lower bound of the margin
+
+    def note_worst(bound: float, box) -> None:
+        nonlocal worst
+        if worst is None or bound < worst[0]:
+            worst = (bound, box)
+
     while stack and boxes < max_boxes:
-        box = stack.popleft()
+        box, _ = stack.popleft()
         boxes += 1
         balls = [interval(lo, hi) for lo, hi in box]
         P = pf(balls) if pf else None
@@ -269,36 +583,62 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
         if ce is None and is_counterexample_fast(claim, mf, pf, mid) and is_counterexample(claim, mid):
             ce = mid
             break  # a verified counterexample decides the claim
+        lower = float(M.lower()) if M.is_finite() else -math.inf
+        indeterminate += not M.is_finite()
         widths = [hi - lo for lo, hi in box]
         j = int(np.argmax(widths))
         if widths[j] < min_width:
             vol["undecided"] += _measure(box)
+            tiny += 1
+            tiny_vol += _measure(box)
+            note_worst(lower, box)
             continue
         lo, hi = box[j]
         m = (lo + hi) / 2
         for half in ((lo, m), (m, hi)):
             nb = list(box)
             nb[j] = half
-            stack.append(nb)
-    vol["undecided"] += sum(_measure(b) for b in stack)
+            stack.append((nb, lower))
+    left = len(stack)
+    for b, bound in stack:
+        vol["undecided"] += _measure(b)
+        note_worst(bound, b)
     frac = {k: (v / total if total else 0.0) for k, v in vol.items()}
-    names = [str(v) for v in claim.variables]
     if ce is not None and is_counterexample(claim, ce):
         verdict = "fails"
     elif frac["undecided"] == 0 and frac["refuted"] == 0:
         verdict = "holds"
     else:
         verdict = "undecided"
-    where = "on the 2n faces of the box (homogeneous claim)" if claim.homogeneous else "on the box"
+    where = f"on the {len(roots)} faces of the box away from 0" if faces else "on the box"
+    technique = "Arb B&B, faces" if faces else "Arb B&B, box"
+    text = f"Arb branch and bound {where}: {boxes} boxes; "
+    if verdict == "fails":
+        text += "stopped at a counterexample (a box midpoint, re-checked rigorously)"
+    else:
+        text += "volume fractions " + ", ".join(f"{k} {v:.4g}" for k, v in frac.items())
+    extra: dict = {}
+    if verdict == "undecided":
+        why = []
+        if left:
+            why.append(f"cap of {max_boxes} boxes reached with {left} boxes left")
+        if tiny:
+            why.append(f"{tiny} boxes narrower than {min_width:g} still straddle 0 (the margin touches 0 there, "
+                       f"e.g. where the premise's boundary meets the margin's zero set), "
+                       f"{tiny_vol / total if total else 0:.3g} of the volume")
+        if indeterminate:
+            why.append(f"{indeterminate} enclosures were indeterminate (a division by a ball containing 0)")
+        if worst is not None:
+            why.append(f"worst box {_box_text(worst[1], names)} (margin ≥ {worst[0]:.4g})")
+        text += f"; undecided {frac['undecided']:.4g} of the volume: " + "; ".join(why)
+        extra = {"undecided_fraction": frac["undecided"], "cap_reached": bool(left), "boxes_left": left,
+                 "tiny_boxes": tiny, "worst_box": None if worst is None else [list(b) for b in worst[1]]}
     res = MethodResult(claim, "certificate", verdict, samples=boxes, violations=int(ce is not None),
                        counterexample=dict(zip(names, map(float, ce), strict=True)) if verdict == "fails" else None,
                        fractions={k: float(f"{v:.6g}") for k, v in frac.items()}, seconds=time.perf_counter() - t0,
-                       detail=f"Arb branch and bound {where}: {boxes} boxes; "
-                              + ("stopped at a counterexample (a box midpoint, re-checked in 50 digits)"
-                                 if verdict == "fails" else "volume fractions "
-                                 + ", ".join(f"{k} {v:.4g}" for k, v in frac.items())))
+                       technique=technique, detail="; ".join(notes + [text]), extra=extra)
     if verdict == "fails":
-        res.worst_margin = float(exact_margin(claim, ce)[0])
+        res.worst_margin = point_margin(claim, ce)
     return res
 
 
@@ -338,8 +678,14 @@ def _worst_starts(claim: Inequality, k: int, seed: int, n: int = 20_000) -> list
     return [X[i] for i in np.argsort(score)[:k]]
 
 
+@lru_cache(maxsize=4096)
+def exact_number(v: float) -> sp.Expr:
+    """The SymPy number a float stands for in a claim (``nsimplify``: 0.1 is 1/10), cached."""
+    return sp.nsimplify(v)
+
+
 def with_values(claim: Inequality, values: dict[sp.Symbol, float], **changes) -> Inequality:
     """The claim with some symbols fixed to numbers (gains, constants)."""
-    sub = {k: sp.nsimplify(v) for k, v in values.items()}
+    sub = {k: exact_number(float(v)) for k, v in values.items()}
     return replace(claim, margin=claim.margin.xreplace(sub),
                    premise=None if claim.premise is None else claim.premise.xreplace(sub), **changes)

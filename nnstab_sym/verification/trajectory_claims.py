@@ -15,7 +15,7 @@ from .methods import Inequality, MethodResult
 
 
 def _placeholder(cid: str, eqs: tuple[str, ...], statement: str) -> Inequality:
-    return Inequality(cid, eqs, statement, (), sp.S.Zero, (), methods=("trajectory",))
+    return Inequality(cid, eqs, statement, (), sp.S.Zero, (), expected="holds", methods=("trajectory",))
 
 
 def lyapunov_along(sc: Scenario, tr: Trajectory | None = None) -> MethodResult:
