@@ -88,6 +88,9 @@ def check_target(folder: Path, names: Iterable[str], *, keep: Iterable[str] = ()
         except OSError as exc:
             raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
         for e in entries:
+            if e.name.startswith(".") and any(e.name.startswith(f".{n}.") for n in allowed) \
+                    and e.is_file(follow_symlinks=False):
+                continue  # a temporary of write_atomic left by a killed run: goes with the old set
             is_dir = e.is_dir(follow_symlinks=False)
             mismatch = e.name not in allowed or (e.name in files and is_dir != (e.name in dirs))
             if mismatch and e.name not in set(keep):

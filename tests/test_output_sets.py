@@ -226,3 +226,11 @@ def test_symlinked_output_folder_is_written_through(tmp_path):
     link.symlink_to(real)
     output.write_set(link, {"a": "2"})
     assert link.is_symlink() and (real / "a").read_text() == "2"
+
+
+def test_per_file_temporaries_of_an_older_killed_run_go_with_the_old_set(tmp_path):
+    folder = tmp_path / "out"
+    output.write_set(folder, {"report.md": "old"})
+    (folder / ".report.md.k2j3x9").write_text("half")  # what write_atomic leaves when killed
+    output.write_set(folder, {"report.md": "new"})
+    assert sorted(p.name for p in folder.iterdir()) == ["report.md"]
