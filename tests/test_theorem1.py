@@ -73,6 +73,8 @@ def test_the_run_stays_inside_U_x_and_a_shrunk_set_does_not_hold_it(name):
         return all(lo <= a and b <= hi for (lo, hi), (a, b) in zip(box, env, strict=True))
 
     assert contains(r.cset.U_x, r.envelope)
+    names = list(r.cset.primitives)
+    assert contains([r.cset.primitives[n] for n in names], [r.run["primitives"][n] for n in names])
     shrunk = [(lo / 20, hi / 20) for lo, hi in r.cset.U_x]  # mutant: the set without its margin
     assert not contains(shrunk, r.envelope)
 

@@ -434,8 +434,9 @@ def dominating(bc_terms: dict[str, float]) -> str:
 
 
 # ------------------------------------------------------------------------------ 6. against the run
-def run_inputs(sc: Scenario, p: dict[str, float], tr: Trajectory) -> np.ndarray:
-    """x of (27) along the run: ν from the state, ν_c from the outputs, ν̇_c from (22) at the logged e_p, v_r."""
+def run_inputs(sc: Scenario, p: dict[str, float], tr: Trajectory) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """x of (27) along the run (ν from the state, ν_c from the outputs, ν̇_c from (22) at the logged e_p, v_r), and
+    the primitives of P along it."""
     ep = tr.out["e_p"]
     on = np.linalg.norm(ep, axis=1) >= p["eps"] if p["eps"] > 0 else np.ones(len(tr.t), bool)
     g = np.where(on, np.sin(tr.t), 0.0)
@@ -445,7 +446,9 @@ def run_inputs(sc: Scenario, p: dict[str, float], tr: Trajectory) -> np.ndarray:
     ec = tr.out["e_c"]
     f = sp.lambdify(P_SYMS[:5] + P_SYMS[6:], list(input_map(p)), modules=[NUMPY_FUNCS, "numpy"])
     cols = f(ep[:, 0], ep[:, 1], ep[:, 2], vr, gd, ec[:, 0], ec[:, 1])
-    return np.column_stack([np.broadcast_to(c, (len(tr.t),)) for c in cols])
+    prims = {"e1": ep[:, 0], "e2": ep[:, 1], "e3": ep[:, 2], "v_r": vr, "c_g": gd,
+             "s_D": NUMPY_FUNCS["SincD"](ep[:, 2]), "e4": ec[:, 0], "e5": ec[:, 1]}
+    return np.column_stack([np.broadcast_to(c, (len(tr.t),)) for c in cols]), prims
 
 
 def _stays_after(t: np.ndarray, inside: np.ndarray) -> float | None:
@@ -541,9 +544,10 @@ def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True)
     if simulate_run:
         t0 = time.perf_counter()
         tr = simulate(sc, "nn")
-        xs = run_inputs(sc, p, tr)
+        xs, prims = run_inputs(sc, p, tr)
         env = [(float(a), float(b)) for a, b in zip(xs.min(axis=0), xs.max(axis=0), strict=True)]
         run = against_run(tr, fit, nh, bc, bz, b13_per)
+        run["primitives"] = {k: (float(v.min()), float(v.max())) for k, v in prims.items()}
         run["max_ec"] = float(run["series"]["ec"].max())
         seconds["run"] = time.perf_counter() - t0
         t0 = time.perf_counter()

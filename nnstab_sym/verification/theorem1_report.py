@@ -16,6 +16,10 @@ def _g(v: float | None) -> str:
     return "—" if v is None else f"{v:.4g}"
 
 
+def _pair(v) -> str:
+    return "—" if v is None else f"[{v[0]:.4g}, {v[1]:.4g}]"
+
+
 def _t(v: float | None) -> str:
     return "never (outside at the end)" if v is None else f"{v:.3g} s"
 
@@ -39,7 +43,9 @@ def results_json(r: Theorem1Result) -> dict:
         "bounds": {k: v.to_json() for k, v in r.bounds.items()},
         "claim_55_57": None if c is None else c.to_json(),
         "findings": r.findings,
-        "run": None if r.run is None else {"max_abs_ec": r.run["max_abs_ec"], **r.run["rows"]},
+        "run": None if r.run is None else {"max_abs_ec": r.run["max_abs_ec"], **r.run["rows"],
+                                           "primitives": {k: [_round(a), _round(b)]
+                                                          for k, (a, b) in r.run["primitives"].items()}},
         "design_direction": r.design,
     }
 
@@ -68,8 +74,10 @@ def markdown(r: Theorem1Result) -> str:
          "|SincD(e3)| ≤ |e3|/3.", "",
          "| primitive | range |", "|---|---|"]
     what = {"c_g": "ġ of (23c), v̇_r = −k5v_r + ġ", "s_D": "stands for SincD(e3) in (22)"}
-    L[-2:] = ["| primitive | range | note |", "|---|---|---|"]
-    L += [f"| {n} | [{lo:.4g}, {hi:.4g}] | {what.get(n, '')} |" for n, (lo, hi) in r.cset.primitives.items()]
+    L[-2:] = ["| primitive | range | visited by the run | note |", "|---|---|---|---|"]
+    seen = r.run["primitives"] if r.run is not None else {}
+    L += [f"| {n} | [{lo:.4g}, {hi:.4g}] | {_pair(seen.get(n))} | {what.get(n, '')} |"
+          for n, (lo, hi) in r.cset.primitives.items()]
     L += ["", f"U_x is the box hull of x = [ν, ν_c, ν̇_c] of (27) over P, enclosed with Arb balls on a grid of "
           f"{r.cset.boxes} boxes (`sound`; x is linear in e_c, so e_c is not split). Beside it, the envelope the "
           "simulated run of the NN controller visits:", "",
