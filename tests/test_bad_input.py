@@ -21,7 +21,8 @@ from nnstab_sym.errors import UsageError
 from nnstab_sym.simulation import scenario
 from nnstab_sym.verification import campaign
 
-SETTINGS = settings(max_examples=100, deadline=2000, derandomize=True, database=None,
+# a hang: an example over 10 s (a parse takes milliseconds; a first lazy import on a loaded machine, seconds)
+SETTINGS = settings(max_examples=100, deadline=10_000, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 SCENARIO = {"name": "p", "law": "smooth", "controllers": ["nn"],
@@ -45,7 +46,8 @@ scalars = st.one_of(
 values = st.recursive(scalars, lambda inner: st.one_of(
     st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)), max_leaves=12)
 keys = st.one_of(st.text(max_size=10), st.sampled_from(sorted(scenario.FILE_KEY) + sorted(campaign.KEYS)
-                                                      + ["n", "k1", "notes", "pose", "dt", "traj.67", "e1"]))
+                                                      + ["n", "k1", "notes", "pose", "dt", "traj.67", "e1"]
+                                                      + ["two\nlines", "tab\t", "", " ", "é", "a.b", "[x]"]))
 
 
 def _paths(d: dict, prefix=()) -> list[tuple]:
@@ -176,7 +178,7 @@ def no_simulation(monkeypatch):
                                                               {"controllers": {}, "integration": {}}))
 
 
-@settings(max_examples=60, deadline=3000, derandomize=True, database=None,
+@settings(max_examples=60, deadline=10_000, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(mutated(SCENARIO))
 def test_cli_simulate_exit_0_or_one_line_exit_2(tmp_path_factory, no_simulation, data):
@@ -230,7 +232,7 @@ class _Reached(Exception):
     """Raised by the stubbed campaign run: every check before the run passed."""
 
 
-@settings(max_examples=60, deadline=3000, derandomize=True, database=None,
+@settings(max_examples=60, deadline=10_000, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(mutated(CAMPAIGN))
 def test_cli_verify_reaches_the_run_or_one_line_exit_2(tmp_path_factory, monkeypatch, data):

@@ -10,6 +10,8 @@ anywhere, values are range-checked, and the sizes of the run are checked against
 
 from __future__ import annotations
 
+import json
+import re
 import tomllib
 from dataclasses import dataclass, field
 from functools import cache
@@ -161,13 +163,22 @@ def _short(v: Any) -> str:
 _UNION_TAGS = {"Chosen", "str", "float"}  # pydantic names the member of a union in the location: not a key
 
 
+_BARE = re.compile(r"[A-Za-z0-9_.+-]+")
+
+
+def key_text(k: Any) -> str:
+    """A key as written in TOML: bare when it can be, else quoted (so a message stays one line)."""
+    k = str(k)
+    return k if _BARE.fullmatch(k) else json.dumps(k)
+
+
 def _where(loc: tuple, flat: bool) -> str:
     parts = [p for p in loc if p not in _UNION_TAGS]
     if flat and parts and parts[0] in FILE_KEY:
         parts[0] = FILE_KEY[parts[0]]
     out = ""
     for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+        out += f"[{p}]" if isinstance(p, int) else (f".{key_text(p)}" if out else key_text(p))
     return out
 
 

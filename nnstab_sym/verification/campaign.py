@@ -24,7 +24,16 @@ from ..model import lyapunov as ly  # noqa: E402
 from ..model.symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
 from ..paths import display_path  # noqa: E402
 from ..simulation.figures import STYLE, png_bytes  # noqa: E402
-from ..simulation.scenario import Bool, Int, Real, Text, check_step, read_toml, validation_error  # noqa: E402
+from ..simulation.scenario import (  # noqa: E402
+    Bool,
+    Int,
+    Real,
+    Text,
+    check_step,
+    key_text,
+    read_toml,
+    validation_error,
+)
 from ..simulation.scenario import load as load_scenario  # noqa: E402
 from . import lyapunov_claims as lc  # noqa: E402
 from . import trajectory_claims as tc  # noqa: E402
@@ -107,11 +116,12 @@ def _message(src: str, exc: ValidationError) -> UsageError:
     err = exc.errors(include_url=False)[0]
     loc = [p for p in err["loc"]]
     if err["type"] == "extra_forbidden" and len(loc) == 1:
-        return UsageError(f"{src}: unknown field {loc[0]}")
+        return UsageError(f"{src}: unknown field {key_text(loc[0])}")
     if err["type"] == "value_error":
         return UsageError(f"{src}: {str(err.get('ctx', {}).get('error', err['msg']))}")
     if len(loc) >= 2 and loc[0] == "domains" and err["type"] in ("too_short", "too_long", "tuple_type", "missing"):
-        return UsageError(f"{src}: domains.{loc[1]}.{loc[2] if len(loc) > 2 else '?'} must be [lo, hi]")
+        return UsageError(f"{src}: domains.{key_text(loc[1])}.{key_text(loc[2]) if len(loc) > 2 else '?'} "
+                          "must be [lo, hi]")
     return validation_error(src, exc)
 
 
@@ -188,18 +198,19 @@ def _validate(data: dict, src: str) -> CampaignFile:
         raise UsageError(f"{src}: claims lists an id twice")
     for cid in f.trajectories:
         if cid not in TRAJECTORY_CLAIMS:
-            raise UsageError(f"{src}: unknown trajectory claim {cid!r} (known: {', '.join(TRAJECTORY_CLAIMS)})")
+            raise UsageError(f"{src}: unknown trajectory claim {key_text(cid)} (known: "
+                             f"{', '.join(TRAJECTORY_CLAIMS)})")
     for cid in f.claims or []:
         if cid in TRAJECTORY_CLAIMS and cid not in f.trajectories:
             raise UsageError(f"{src}: claim {cid} needs trajectories.{cid} = 'scenario file'")
     for cid, dom in f.domains.items():
         if cid not in known or cid in TRAJECTORY_CLAIMS:
-            raise UsageError(f"{src}: domains.{cid}: unknown claim id")
+            raise UsageError(f"{src}: domains.{key_text(cid)}: unknown claim id")
         for var, (lo, hi) in dom.items():
             if not lo < hi:
-                raise UsageError(f"{src}: domains.{cid}.{var} is empty or inverted: [{lo}, {hi}]")
+                raise UsageError(f"{src}: domains.{cid}.{key_text(var)} is empty or inverted: [{lo}, {hi}]")
             if max(abs(lo), abs(hi)) > 1e6:
-                raise UsageError(f"{src}: domains.{cid}.{var} must lie within ±1e6, got [{lo}, {hi}]")
+                raise UsageError(f"{src}: domains.{cid}.{key_text(var)} must lie within ±1e6, got [{lo}, {hi}]")
     return f
 
 
@@ -255,7 +266,7 @@ def _with_domain(claim: Inequality, dom: dict[str, list[float]], src: str) -> In
     new = list(claim.domain)
     for var, (lo, hi) in dom.items():
         if var not in names:
-            raise UsageError(f"{src}: domains.{claim.id}: claim has no variable {var}")
+            raise UsageError(f"{src}: domains.{claim.id}: claim has no variable {key_text(var)}")
         new[names.index(var)] = (float(lo), float(hi))
     return replace(claim, domain=tuple(new))
 
