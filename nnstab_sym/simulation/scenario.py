@@ -62,11 +62,13 @@ HORIZON_MAX = 1e6  # s (the step count is bounded separately)
 DT_MIN = 1e-9  # s
 
 Coord = Annotated[Real, Field(ge=-POSE_MAX, le=POSE_MAX)]
+#: a name is printed in reports and messages: one line, no control characters
+Name = Annotated[Text, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$")]
 Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
 
 #: flat field -> (section of the file, type, default, description); `...` = required
 FIELDS: dict[str, tuple[str, Any, Any, str]] = {
-    "name": ("", Annotated[Text, Field(min_length=1, max_length=200)], ..., "name of the run"),
+    "name": ("", Name, ..., "name of the run"),
     "platform": ("", Literal[tuple(PLATFORMS)], "diffdrive", "the robot: diffdrive (the paper's base, Fig. 1) or "
                  "omni (three omni wheels; law = tracking only)"),
     "description": ("", Text, "", "one paragraph for the report"),
@@ -222,6 +224,8 @@ def _message(err: dict, flat: bool) -> str:
                 else f"{key} must be at least {ge}, got {_short(got)}")
     if typ in ("less_than_equal", "less_than"):
         return f"{key} must be at most {ctx.get('le', ctx.get('lt'))}, got {_short(got)}"
+    if typ == "string_pattern_mismatch":
+        return f"{key} must be one line without control characters, got {_short(got)}"
     if typ in ("too_long", "too_short", "string_too_long", "string_too_short"):
         return f"{key}: {err['msg'].lower()}"
     return f"{key}: {err['msg']}"

@@ -27,6 +27,7 @@ from ..simulation.figures import STYLE, png_bytes  # noqa: E402
 from ..simulation.scenario import (  # noqa: E402
     Bool,
     Int,
+    Name,
     Real,
     Text,
     check_step,
@@ -86,7 +87,7 @@ class GainMap(_Table):
 
 
 class CampaignFile(_Table):
-    name: Annotated[Text, Field(min_length=1, max_length=200)] = Field(description="name of the campaign")
+    name: Name = Field(description="name of the campaign")
     description: Text = ""
     seed: Annotated[Int, Field(ge=0, lt=2**32)] = Field(0, description="seed of sampling and falsification")
     samples: _Count = Field(1_000_000, description="samples per claim (1/50 for claims of 16+ variables)")
