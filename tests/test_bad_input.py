@@ -41,7 +41,7 @@ scalars = st.one_of(
     st.booleans(), st.integers(min_value=-(2**63), max_value=2**63 - 1),
     st.sampled_from([0, 1, -1, 10, 10**4, 10**8, 10**12, 2**31, 2**32]),
     st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, -0.0, 1e-12, 1e-9, 10.0, 1e9, 1e300]),
-    st.text(max_size=12), st.sampled_from(["no", "yes", "true", "nn", "smooth", "", "traj.67"]),
+    st.text(max_size=12), st.sampled_from(["no", "yes", "true", "nn", "smooth", "", "traj.67", "two\nlines"]),
     st.dates(), st.times(), st.datetimes(min_value=dt.datetime(1, 1, 2)))
 values = st.recursive(scalars, lambda inner: st.one_of(
     st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)), max_leaves=12)
@@ -118,6 +118,7 @@ def test_scenario_dicts(data):
         assert all(math.isfinite(v) for v in (*sc.pose, *sc.velocity, sc.x_r, sc.V_scale, sc.horizon, sc.dt))
         assert sc.dt > 0 and sc.horizon >= sc.dt and sc.log_every >= 1 and isinstance(sc.reference_check, bool)
         assert sc.memory_bytes() <= 4 * 2**30 and sc.n_hidden <= 100
+        assert sc.name.isprintable() or not any(ch in sc.name for ch in "\n\r\t")
 
 
 @SETTINGS
