@@ -34,7 +34,7 @@ _API = (
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
     "load_campaign", "load_scenario", "parse_scenario", "platform", "run_campaign", "run_scenario",
-    "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
+    "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1",
 )
 __all__ = [*_API, "__version__"]

@@ -40,6 +40,7 @@ from .paths import verify_dir
 from .simulation import figures
 from .simulation import report as _scenario_report
 from .simulation import scenario as _scenario
+from .simulation import study as _study
 from .simulation.integrate import Trajectory, metrics
 from .simulation.integrate import simulate as _simulate
 from .simulation.scenario import Scenario
@@ -167,6 +168,20 @@ def run_scenario(sc: Scenario, *, backend: str = "vm") -> ScenarioRun:
     return ScenarioRun(sc, trajs, {m: metrics(sc, tr) for m, tr in trajs.items()}, files, result)
 
 
+def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler: str | None = None,
+              workers: int | None = None) -> _study.StudyResult:
+    """Run a study (a file or a loaded :class:`~nnstab_sym.simulation.study.Study`): every run's metrics,
+    by the batched C of generated/ (``backend="c"``) or CasADi's VM (``"vm"``, slow), in this process on
+    ``workers`` threads (default all cores) or on the Dask cluster at ``scheduler``. The result's
+    ``metrics``, ``success`` and ``design``; ``nnstab_sym.simulation.study.files(result)`` renders it."""
+    st = study if isinstance(study, _study.Study) else _study.load(study)
+    if backend not in ("c", "vm"):
+        raise UsageError(f"backend must be 'c' or 'vm', got {backend!r}")
+    from .codegen.batched import runner
+
+    return _study.run(st, runner() if backend == "c" else _study.vm_runner, scheduler=scheduler, workers=workers)
+
+
 # ------------------------------------------------------------------------------ verification
 def verify_claim(claim: Inequality, samples: int = 20_000, seed: int = 0, *, starts: int = 8,
                  max_boxes: int = 200_000) -> list[MethodResult]:
@@ -239,6 +254,6 @@ __all__ = [
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
     "load_campaign", "load_scenario", "parse_scenario", "platform", "run_campaign", "run_scenario",
-    "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
+    "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1",
 ]

@@ -168,6 +168,38 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     return 0 if diff < 1e-9 else 1
 
 
+def study_runner(backend: str):
+    """The runner of a study: the batched C of generated/ (default) or CasADi's VM run by run."""
+    from .simulation.study import vm_runner
+
+    if backend == "vm":
+        return vm_runner
+    from .codegen.batched import runner
+
+    return runner()
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from . import progress
+    from .paths import display_path
+    from .simulation import study
+
+    st = study.load(args.study)
+    out = Path(args.out) if args.out else Path(args.study).with_suffix("")
+    check_target(out, study.STUDY_FILES)
+    if args.workers is not None and args.workers < 1:
+        raise errors.UsageError(f"--workers must be at least 1, got {args.workers}")
+    t0 = time.perf_counter()
+    with progress.stage(f"study {st.name}: {st.n_runs} runs"):
+        r = study.run(st, study_runner(args.backend), scheduler=args.scheduler, workers=args.workers)
+    files = study.files(r, out_name=display_path(out))
+    write_set(out, files, ours=study.STUDY_ENTRIES)
+    ok = r.success
+    print(f"{st.name}: {int(ok.sum())}/{len(ok)} runs succeed ({r.where}, {time.perf_counter() - t0:.1f} s)")
+    print(f"wrote {len(files)} files under {out}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -213,6 +245,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="vm")))
     status = max(status, cmd_verify(argparse.Namespace(campaign=None, out=None, samples=None, seed=None)))
     status = max(status, cmd_codegen(argparse.Namespace(out=None, only=None, build=True)))
+    for path in sorted((verify_dir() / "studies").glob("*.toml")):  # after codegen: they run its batched C
+        status = max(status, cmd_study(argparse.Namespace(study=str(path), out=None, scheduler=None, workers=None,
+                                                          backend="c")))
     for name in THEOREM_SCENARIOS:
         status = max(status, cmd_theorem(argparse.Namespace(scenario=name, out=None, target=None)))
     return status
@@ -246,6 +281,14 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--only", nargs="+", metavar="NAME", help="only these functions (no wrapper, demo or build files)")
     c.add_argument("--build", action="store_true", help="build with the Makefile, run the demo, compare with Python")
     c.set_defaults(func=cmd_codegen)
+    st = sub.add_parser("study", help="run a study (TOML): many runs of a scenario; report, CSV, figures")
+    st.add_argument("study", help="study file, e.g. verify/studies/basin-paper-smooth.toml")
+    st.add_argument("--out", help="output folder (default: beside the study, named after it)")
+    st.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on a Dask cluster (tcp://host:port)")
+    st.add_argument("--workers", type=int, help="threads in this process (default: all cores)")
+    st.add_argument("--backend", choices=["c", "vm"], default="c",
+                    help="the batched C of generated/ (default) or CasADi's VM run by run (slow)")
+    st.set_defaults(func=cmd_study)
     b = sub.add_parser("bench", help="measure speeds; writes verify/bench/bench.md (machine-dependent)")
     b.add_argument("--out", help="output folder (default: verify/bench)")
     b.set_defaults(func=cmd_bench)

@@ -1,0 +1,105 @@
+"""Figures of a study (deterministic PNG bytes): the basin map over the initial pose, histograms of
+the time to the ε-ball and of the final error, and the success rate per bin with Wilson intervals."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .figures import STYLE, plt, png_bytes
+from .study import StudyResult, bins, wilson
+
+MAX_THETA_PANELS = 4
+
+
+def basin(r: StudyResult) -> bytes | None:
+    """Success colour over the start (x, y), one panel per start θ (at most MAX_THETA_PANELS)."""
+    v = r.design.values
+    if "x" not in v or "y" not in v:
+        return None
+    th = v.get("theta", np.full(len(r.design.run), r.study.scenario.pose[2]))
+    thetas = np.unique(th)[:MAX_THETA_PANELS]
+    ok = r.success
+    stay = r.column("time_stays_in_eps_ball")
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, len(thetas), figsize=(3.6 * len(thetas), 3.6), squeeze=False)
+        for ax, t0 in zip(axes[0], thetas, strict=True):
+            sel = th == t0
+            sc = ax.scatter(v["x"][sel & ok], v["y"][sel & ok], c=stay[sel & ok], cmap="viridis", s=40,
+                            marker="s", vmin=np.nanmin(stay) if ok.any() else 0, vmax=np.nanmax(stay) if ok.any()
+                            else 1)
+            ax.scatter(v["x"][sel & ~ok], v["y"][sel & ~ok], c="tab:red", s=40, marker="x", label="fails")
+            ax.plot([0], [0], "k+", ms=10)
+            ax.set_title(f"start θ = {t0:.3g} rad")
+            ax.set_xlabel("start x (m)")
+            ax.set_aspect("equal")
+        axes[0][0].set_ylabel("start y (m)")
+        if ok.any():
+            fig.colorbar(sc, ax=axes[0].tolist(), label="in the ε-ball from t (s)")
+        if (~ok).any():
+            axes[0][0].legend(loc="lower left", fontsize=7)
+        fig.suptitle(f"{r.study.name}: basin of the ε-ball")
+        return png_bytes(fig)
+
+
+def histograms(r: StudyResult) -> bytes:
+    te, ep = r.column("time_enter_eps_ball"), r.column("final_ep_norm")
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
+        t = te[~np.isnan(te)]
+        if len(t):
+            a.hist(t, bins=20, color="tab:blue")
+        else:
+            a.text(0.5, 0.5, "no run enters", ha="center", transform=a.transAxes)
+        a.set_xlabel("time to enter the ε-ball (s)")
+        a.set_ylabel("runs")
+        e = ep[np.isfinite(ep) & (ep > 0)]
+        if len(e):
+            b.hist(e, bins=np.geomspace(e.min(), e.max() * (1 + 1e-9), 21), color="tab:orange")
+            b.set_xscale("log")
+        b.axvline(r.study.scenario.param_values()["eps"], color="k", ls="--", lw=0.8, label="ε")
+        b.set_xlabel("final ‖e_p‖")
+        b.legend(fontsize=7)
+        fig.suptitle(f"{r.study.name}: {len(ep)} runs")
+        return png_bytes(fig)
+
+
+def success_rates(r: StudyResult) -> bytes | None:
+    """Success rate with its 95 % Wilson interval per bin of each varied quantity (and per controller)."""
+    panels = [v for v in r.study.variables if v.name != "weights_seed"]
+    if not panels:
+        return None
+    ok = r.success
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.0), squeeze=False)
+        for ax, v in zip(axes[0], panels, strict=True):
+            groups = bins(r, v)
+            for j, mode in enumerate(r.study.controllers):
+                msel = np.array([m == mode for m in r.design.mode])
+                xs, rate, lo, hi = [], [], [], []
+                for pos, (_label, sel) in enumerate(groups):
+                    s = sel & msel
+                    n, k = int(s.sum()), int(ok[s].sum())
+                    if n == 0:
+                        continue
+                    a, b = wilson(k, n)
+                    xs.append(pos + 0.12 * (j - (len(r.study.controllers) - 1) / 2))
+                    rate.append(k / n)
+                    lo.append(max(0.0, k / n - a))  # ≥ 0 despite rounding at k = 0, n
+                    hi.append(max(0.0, b - k / n))
+                ax.errorbar(xs, rate, yerr=[lo, hi], fmt="o", capsize=3, ms=4, label=mode)
+            ax.set_xticks(np.arange(len(groups)), [g[0] for g in groups], rotation=45, ha="right", fontsize=7)
+            ax.set_ylim(-0.05, 1.05)
+            ax.set_xlabel(v.name)
+        axes[0][0].set_ylabel("success rate (Wilson 95 %)")
+        axes[0][0].legend(fontsize=7)
+        fig.suptitle(f"{r.study.name}: success rate per bin")
+        return png_bytes(fig)
+
+
+def render(r: StudyResult) -> dict[str, bytes]:
+    out = {"histograms.png": histograms(r)}
+    for name, make in (("basin.png", basin), ("success_rates.png", success_rates)):
+        png = make(r)
+        if png is not None:
+            out[name] = png
+    return out

@@ -1,0 +1,177 @@
+"""Studies (`nnstab study`): the design, chunk- and scheduler-independence, replay of a worst run,
+the committed studies' freshness, and one-line errors."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from nnstab_sym.cli import main
+from nnstab_sym.codegen.batched import METRICS, runner
+from nnstab_sym.errors import UsageError
+from nnstab_sym.paths import verify_dir
+from nnstab_sym.simulation import scenario, study
+from nnstab_sym.simulation.integrate import metrics, simulate
+
+SMALL = """
+name = "small"
+scenario = "{scenario}"
+controllers = ["nn", "pd"]
+seed = 3
+samples = 2
+chunk = {chunk}
+[sim]
+horizon = 0.6
+log_every = 20
+[vary]
+x = {{ grid = [-0.5, 0.5, 3] }}
+m = {{ uniform = [8.0, 12.0] }}
+weights_seed = {{ values = [0, 7] }}
+"""
+
+
+def _small(tmp_path, chunk=64, **extra):
+    path = tmp_path / f"small-{chunk}.toml"
+    text = SMALL.format(scenario=(verify_dir() / "scenarios" / "paper-smooth.toml").as_posix(), chunk=chunk)
+    for k, v in extra.items():
+        text = text.replace("[sim]", f"{k} = {v}\n[sim]")
+    path.write_text(text)
+    return study.load(path)
+
+
+def test_metric_names_are_those_of_simulate():
+    assert tuple(n for n, _ in METRICS) == study.METRIC_NAMES
+    sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    import dataclasses
+
+    tr = simulate(dataclasses.replace(sc, horizon=0.05), "nn")
+    assert tuple(metrics(sc, tr)) == study.METRIC_NAMES
+
+
+def test_design_is_the_product_of_grids_with_seeded_draws(tmp_path):
+    st = _small(tmp_path)
+    d = study.design(st)
+    assert st.n_runs == len(d.run) == 2 * 3 * 2 * 2  # controllers x (x grid) x (seeds) x samples
+    assert d.mode[:12] == ["nn"] * 12 and d.mode[12:] == ["pd"] * 12
+    # run i draws from default_rng([seed, i]) only
+    assert d.values["m"][5] == np.random.default_rng([3, 5]).uniform(8.0, 12.0)
+    assert len(set(d.values["m"])) == len(d.run)
+    X0, P = study.inputs(st, d)
+    assert (X0[:, 0] == d.values["x"]).all()
+    assert not np.array_equal(X0[0, 6:], X0[2, 6:]) or d.values["weights_seed"][0] == d.values["weights_seed"][2]
+
+
+def test_results_do_not_depend_on_chunking_or_threads(tmp_path):
+    r1 = study.run(_small(tmp_path, chunk=64), runner(), workers=1)
+    r2 = study.run(_small(tmp_path, chunk=5), runner(), workers=2)
+    assert study.csv_text(r1) == study.csv_text(r2)
+    assert np.array_equal(r1.metrics, r2.metrics, equal_nan=True)
+
+
+def test_c_runner_equals_the_vm(tmp_path):
+    st = _small(tmp_path, chunk=7)
+    c = study.run(st, runner(), workers=2)
+    vm = study.run(st, study.vm_runner, workers=1)
+    rms = study.METRIC_NAMES.index("rms_ec_norm")
+    others = [j for j in range(len(study.METRIC_NAMES)) if j != rms]
+    # the same operations in the same order: equal, but for the RMS (NumPy sums pairwise, the kernel in order)
+    assert np.array_equal(c.metrics[:, others], vm.metrics[:, others], equal_nan=True)
+    assert np.allclose(c.metrics[:, rms], vm.metrics[:, rms], rtol=1e-14, atol=0)
+
+
+def test_dask_local_cluster_gives_the_same_bytes(tmp_path):
+    distributed = pytest.importorskip("distributed", reason="Dask distributed not installed (pip install "
+                                                            "'nnstab-sym[dask]'): the Dask path is not tested")
+    st = _small(tmp_path, chunk=5)
+    local = study.run(st, runner(), workers=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        remote = study.run(st, runner(), scheduler=cl.scheduler_address)
+    assert remote.where.startswith("Dask")
+    assert study.csv_text(remote) == study.csv_text(local)
+
+
+def test_a_replayed_worst_run_reproduces_its_row(tmp_path):
+    st = _small(tmp_path)
+    r = study.run(st, runner(), workers=2)
+    files = study.files(r, "out")
+    rows = files["results.csv"].splitlines()
+    header = rows[0].split(",")
+    worst = study.worst_runs(r)
+    assert worst and all(f"worst/run-{i}.toml" in files for i in worst)
+    for i in worst[:2]:
+        path = tmp_path / f"run-{i}.toml"
+        path.write_text(files[f"worst/run-{i}.toml"])
+        sc = scenario.load(path)
+        tr = simulate(sc, sc.controllers[0])
+        m = metrics(sc, tr)
+        row = dict(zip(header, rows[1 + i].split(","), strict=True))
+        for name in study.METRIC_NAMES:
+            v = m[name]
+            assert row[name] == study._g(math.nan if v is None else float(v)), (i, name)
+        assert row["controller"] == sc.controllers[0]
+
+
+def test_wilson_interval():
+    lo, hi = study.wilson(5, 10)
+    assert abs(lo - 0.2365931) < 1e-6 and abs(hi - 0.7634069) < 1e-6
+    assert study.wilson(0, 10)[0] == 0.0 and abs(study.wilson(0, 10)[1] - 0.2775328) < 1e-6
+    assert study.wilson(10, 10)[1] == 1.0
+
+
+@pytest.mark.parametrize("path", sorted((verify_dir() / "studies").glob("*.toml")), ids=lambda p: p.stem)
+def test_committed_study_is_fresh(path):
+    st = study.load(path)
+    r = study.run(st, runner())
+    files = study.files(r, out_name=f"verify/studies/{path.stem}")
+    folder = path.with_suffix("")
+    present = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()}
+    assert present == set(files), f"{folder}: run `nnstab study {path}`"
+    for name, data in files.items():
+        want = (folder / name).read_bytes()
+        assert want == (data.encode() if isinstance(data, str) else data), f"{folder}/{name} is stale"
+
+
+def test_committed_studies_are_small_and_valid():
+    paths = sorted((verify_dir() / "studies").glob("*.toml"))
+    assert {p.stem for p in paths} >= {"basin-paper-smooth", "mismatch-paper-smooth"}
+    steps = sum(study.load(p).n_runs * study.load(p).n_logs * study.load(p).scenario.log_every for p in paths)
+    assert steps <= 4e6  # `nnstab reproduce` runs them: well under 30 s together
+
+
+@pytest.mark.parametrize("edit, message", [
+    ('bogus = 1', "unknown field bogus"),
+    ('[vary]\nfoo = { grid = [0, 1, 2] }', "vary.foo: unknown quantity"),
+    ('[vary]\nx = { grid = [0, 1] }', "vary.x.grid must be [start, stop, count]"),
+    ('[vary]\nx = { uniform = [1, 0] }', "needs low < high"),
+    ('[vary]\nm = { normal = [1, -1] }', "standard deviation"),
+    ('[vary]\neps = { values = [0.1] }', "vary.eps: unknown quantity"),
+    ('controllers = ["nope"]', "controllers must be a list"),
+    ('[sim]\nbogus = 1', "sim: unknown field bogus"),
+    ('[dask]\nscheduler = "nowhere"', "dask.scheduler must be an address"),
+])
+def test_bad_study_files_are_one_line(tmp_path, edit, message):
+    base = f'name = "b"\nscenario = "{(verify_dir() / "scenarios" / "paper-smooth.toml").as_posix()}"\n'
+    path = tmp_path / "bad.toml"
+    path.write_text(base + edit + "\n")
+    tomllib.loads(path.read_text())
+    with pytest.raises(UsageError, match=message.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(")):
+        study.load(path)
+
+
+def test_cli_bad_study_exits_2(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "b"\nscenario = "missing.toml"\n')
+    assert main(["study", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("nnstab: error:")
+
+
+def test_negative_mass_draw_is_refused(tmp_path):
+    st = _small(tmp_path)
+    st.variables = [study.Variable("m", "normal", (1.0, 5.0))]
+    st.samples = 50
+    with pytest.raises(UsageError, match="m must be positive"):
+        study.inputs(st, study.design(st))
