@@ -56,6 +56,7 @@ class SetSpec:
     ridge: float = 1e-6  # Tikhonov weight on Z in the fit (keeps Z_M from growing without gain)
     eps_samples: int = 100_000
     eps_starts: int = 4
+    eps_rounds: int = 3  # IPOPT rounds of the ε_N lower bound
     cert_boxes: int = 1000  # cap of each ε_N certificate (6-D)
     cert_factors: tuple[float, ...] = (2, 4, 8, 16, 32, 64, 128)  # ε̄ = factor·(lower bound) tried, largest first
     grid: int = 4  # splits of e3 (2 of the others) for the Arb enclosures of U_x and Lemma 1
@@ -327,11 +328,19 @@ def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> Eps
     err2 = sum(v**2 for v in r)
     base = Inequality("t1.eps", ("12",), "‖f(x) − Wᵀσ(Vᵀx)‖ < ε on U_x", X_SYMS, sp.Float(sampled**2) - err2,
                       tuple(U_x), expected=None)
-    fals = falsification(base, [X[i] for i in order[: spec.eps_starts]], spec.fit_seed)
-    wm = fals.worst_margin if fals.worst_margin is not None else 0.0
-    lower = math.sqrt(max(sampled**2 - min(wm, 0.0), sampled**2))
+    # IPOPT maximisation: falsify ‖f − NN‖ < (best so far) until it finds nothing larger (or the rounds run out);
+    # each counterexample is a point of U_x, re-checked rigorously, so its error is a lower bound of ε_N
+    lower, starts, rounds = sampled, [X[i] for i in order[: spec.eps_starts]], 0
+    while rounds < spec.eps_rounds:
+        rounds += 1
+        fals = falsification(replace(base, margin=sp.Float(lower**2) - err2), starts, spec.fit_seed)
+        if fals.verdict != "fails" or fals.worst_margin is None or fals.worst_margin >= 0:
+            break
+        lower = math.sqrt(lower**2 - fals.worst_margin)
+    how = ("IPOPT found no larger error" if fals.verdict != "fails"
+           else f"IPOPT still finding larger errors after {rounds} rounds")
     lo = Const("ε_N (lower)", lower, f"max of {spec.eps_samples} seeded samples of U_x, then IPOPT from the "
-               f"{spec.eps_starts} worst ({fals.detail.split(';')[0]})", "statistical", "12")
+               f"{spec.eps_starts} worst, {rounds} rounds ({how})", "statistical", "12")
     # sound upper bound: the certificate of ‖f − NN‖ < ε̄ for ε̄ = factor·(lower bound), largest factor first; the
     # smallest ε̄ proved before the first failure (within the box cap) is the bound
     attempts: list[tuple[float, MethodResult]] = []

@@ -95,10 +95,9 @@ def markdown(r: Theorem1Result) -> str:
           "the norm of the weights that the next step measures ε_N for).", "",
           "## 3. ε_N of (12) on U_x", "",
           f"- lower bound: max of {s.eps_samples} seeded samples of U_x = {r.eps.sampled:.4g}, then IPOPT "
-          f"(`methods.falsification` of ‖f − NN‖ < {r.eps.sampled:.4g}) from the {s.eps_starts} worst samples: "
-          f"{r.eps.lower.value:.4g} (`statistical`; "
-          + ("IPOPT found larger errors than the samples" if r.eps.falsification.verdict == "fails"
-             else "IPOPT found no larger error than the samples") + ")",
+          f"(`methods.falsification` of ‖f − NN‖ < the best so far, from the {s.eps_starts} worst samples, at most "
+          f"{s.eps_rounds} rounds; each counterexample re-checked): {r.eps.lower.value:.4g} (`statistical`; "
+          f"{r.eps.lower.method.split('(')[-1].rstrip(')')})",
           "- sound upper bound: `methods.certificate` (Arb branch and bound) of ‖f − NN‖ < ε̄ on the 6-D U_x, "
           f"ε̄ = factor·(lower bound), largest factor first, at most {s.cert_boxes} boxes per try:", ""]
     L += ["| ε̄ | verdict | boxes | certified fraction | undecided fraction |", "|---|---|---|---|---|"]
