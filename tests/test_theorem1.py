@@ -156,3 +156,16 @@ def test_epsilon_certificate_refutes_a_bound_below_the_error():
                          expected="fails")
     res = certificate(claim, max_boxes=2000)
     assert res.verdict == "fails" and res.counterexample is not None
+
+
+@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+def test_the_vacuity_is_structural(name):
+    """Any weights within ‖f‖/2 (or ‖f‖/10) of f on U_x give, through Lemma 3's C1 = c1·Z_M/2, a b_c far above E_c:
+    no better fit makes the bound non-vacuous on this set."""
+    r = _result(name)
+    k = r.constants
+    args = (r.cset.c1_sampled, r.scenario.n_hidden, k["κ"].value, k["K4min"].value)
+    _, floor10 = T.structural_floor(r.eps.f_max, r.eps.f_max / 10, *args)
+    _, floor2 = T.structural_floor(r.eps.f_max, r.eps.f_max / 2, *args)
+    assert floor10 > floor2 > 1e6 * r.spec.ec_max
+    assert any(f.startswith("the vacuity is structural") for f in r.findings)

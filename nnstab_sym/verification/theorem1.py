@@ -141,6 +141,7 @@ class CompactSet:
     c2: Const
     level: float
     boxes: int
+    c1_sampled: float = 0.0  # sup ‖[1; x0]‖ over seeded samples of P: every valid c1 is at least this
 
 
 def primitive_box(sc: Scenario, p: dict[str, float], spec: SetSpec) -> tuple[dict[str, tuple[float, float]], float]:
@@ -219,7 +220,7 @@ def compact_set(sc: Scenario, p: dict[str, float], spec: SetSpec) -> CompactSet:
     c2 = Const("c2", math.sqrt(c2sq), f"Arb enclosure of sup ‖∂x/∂e_c‖_F over P on a grid of {n} boxes "
                f"(seeded samples reach {s2:.4g})", "sound", "34, 24, 22, 20",
                "∂x/∂e_c = [−I; 0; −(∂ν_c/∂e_p)(∂ė_p/∂ν)]")
-    return CompactSet(box, hull, c1, c2, L, n)
+    return CompactSet(box, hull, c1, c2, L, n, s1)
 
 
 # ------------------------------------------------------------------------------ 2. ideal weights
@@ -308,6 +309,7 @@ class EpsResult:
     falsification: MethodResult
     attempts: list[tuple[float, MethodResult]]  # (ε̄, certificate of ‖f − NN‖ < ε̄), largest ε̄ first
     value: Const  # what the bounds use
+    f_max: float = 0.0  # max ‖f(x)‖ over the samples of U_x (attained: a lower bound of sup ‖f‖)
 
     @property
     def cert_seconds(self) -> float:
@@ -364,7 +366,7 @@ def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> Eps
         cert = attempts[-1][1]
         value = Const("ε_N", lower, f"the sampled lower bound: the Arb certificate is undecided on the 6-D U_x even "
                       f"for the largest ε̄ tried ({tried})", "statistical", "12")
-    return EpsResult(sampled, lo, fals, attempts, value)
+    return EpsResult(sampled, lo, fals, attempts, value, float(np.linalg.norm(F, axis=1).max()))
 
 
 # ------------------------------------------------------------------------------ 4.–5. constants and bounds
@@ -549,6 +551,7 @@ def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True)
     cres = certificate(claim_55_57_scaled({"K4min": K, "C0": C0, "C1": C1, "kappa": kap, "Z_M": ZM}, spec.slack))
     seconds["claim_55_57"] = time.perf_counter() - t0
     findings = _findings(p, consts, bnds, cset, spec)
+    findings.append(_structural_finding(eps, cset, consts, nh))
     env, run, design = None, None, None
     if simulate_run:
         t0 = time.perf_counter()
@@ -563,6 +566,26 @@ def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True)
         design = design_direction(sc, consts, bnds, spec)
         seconds["design"] = time.perf_counter() - t0
     return Theorem1Result(sc, spec, p, cset, env or [], fit, eps, consts, bnds, cres, findings, run, design, seconds)
+
+
+def structural_floor(f_max: float, eps: float, c1_min: float, nh: int, kap: float, K: float) -> tuple[float, float]:
+    """For any weights with ‖f − Wᵀσ(Vᵀx)‖ ≤ ε on U_x: at a point x* with ‖f(x*)‖ = f_max, ‖W‖_F·√(N_h+1) ≥
+    ‖Wᵀσ‖ ≥ f_max − ε (‖σ‖ ≤ √(N_h+1) with the leading 1), so Z_M ≥ (f_max − ε)/√(N_h+1); with Lemma 3's
+    C1 = c1·Z_M/2 and c1 ≥ c1_min, (56) gives b_c ≥ κC3²/K4min ≥ C1²/(4κK4min). Returns (Z_M floor, b_c floor)."""
+    zm = max(f_max - eps, 0.0) / math.sqrt(nh + 1)
+    return zm, (c1_min * zm / 2) ** 2 / (4 * kap * K)
+
+
+def _structural_finding(eps: EpsResult, cset: CompactSet, consts: dict[str, Const], nh: int) -> str:
+    kap, K = consts["κ"].value, consts["K4min"].value
+    parts = []
+    for div in (10, 2):
+        zm, floor = structural_floor(eps.f_max, eps.f_max / div, cset.c1_sampled, nh, kap, K)
+        parts.append(f"at ε = ‖f‖/{div} = {eps.f_max / div:.4g}: Z_M ≥ {zm:.4g}, b_c ≥ {floor:.4g}")
+    return (f"the vacuity is structural, not the fit's: ‖f‖ reaches {eps.f_max:.4g} on U_x (a sample), so any "
+            "weights within ε of f on U_x have Z_M ≥ (‖f‖ − ε)/√(N_h+1), and with any valid c1 (≥ "
+            f"{cset.c1_sampled:.4g}, sampled) Lemma 3's C1 = c1·Z_M/2 gives b_c ≥ C1²/(4κK4min): "
+            + "; ".join(parts))
 
 
 def _findings(p, consts, bnds, cset: CompactSet, spec: SetSpec) -> list[str]:
