@@ -143,9 +143,24 @@ def state_names(model: ClosedLoopModel) -> tuple[str, ...]:
 
 def evaluate_outputs(comp: Compiled, t: np.ndarray, X: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
     """The named outputs (τ, e_p, e_c, ν_c, V, ‖Ẑ‖, g) along a logged trajectory: name -> (n, k) array."""
-    f = comp.outputs.map(len(t))
-    res = f(X.T, t[None, :], p)
-    return {name: np.array(res[i]).T for i, name in enumerate(comp.outputs.name_out())}
+    names = comp.outputs.name_out()
+    parts: dict[str, list[np.ndarray]] = {name: [] for name in names}
+    for a in range(0, len(t), LOG_CHUNK):  # in chunks of rows: memory flat in the horizon
+        b = min(a + LOG_CHUNK, len(t))
+        res = _outputs_map(comp.outputs, b - a)(X[a:b].T, t[None, a:b], p)
+        for i, name in enumerate(names):
+            parts[name].append(np.array(res[i]).T)
+    return {name: np.vstack(v) for name, v in parts.items()}
+
+
+#: logged rows per CasADi call of simulate and evaluate_outputs: the functions' memory is that of a
+#: chunk, not of the horizon (the results are the same numbers: each step has the same inputs)
+LOG_CHUNK = 1000
+
+
+@cache
+def _outputs_map(outputs: ca.Function, n: int) -> ca.Function:
+    return outputs.map(n)
 
 
 def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function | None = None) -> Trajectory:
@@ -162,8 +177,13 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
     comp = compiled_for(sc)
     p, x0 = param_vector(sc, mode), initial_state(sc)
     t_logs = dt * per_log * np.arange(n_logs)
-    sim = _sim_function(comp.step if step is None else step, per_log, n_logs)
-    X = np.array(sim(x0, t_logs[None, :], dt, p)).T
+    fn = comp.step if step is None else step
+    parts, x = [], x0
+    for a in range(0, n_logs, LOG_CHUNK):  # the log in chunks: memory flat in the horizon
+        b = min(a + LOG_CHUNK, n_logs)
+        parts.append(np.array(_sim_function(fn, per_log, b - a)(x, t_logs[None, a:b], dt, p)).T)
+        x = parts[-1][-1]
+    X = np.vstack(parts)
     t = np.concatenate([[0.0], t_logs + dt * per_log])
     X = np.vstack([x0, X])
     return Trajectory(mode, t, X, evaluate_outputs(comp, t, X, p), state_names(comp.model))
