@@ -175,3 +175,19 @@ def test_negative_mass_draw_is_refused(tmp_path):
     st.samples = 50
     with pytest.raises(UsageError, match="m must be positive"):
         study.inputs(st, study.design(st))
+
+
+def test_simulate_in_chunks_of_the_log_is_the_same_run(monkeypatch):
+    """simulate's log in chunks (memory flat in the horizon) gives the numbers of one call, bit for bit."""
+    import dataclasses
+
+    from nnstab_sym.simulation import integrate
+
+    sc = dataclasses.replace(scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml"), horizon=0.5,
+                             log_every=5)
+    monkeypatch.setattr(integrate, "LOG_CHUNK", 10**9)
+    whole = integrate.simulate(sc, "nn")
+    monkeypatch.setattr(integrate, "LOG_CHUNK", 7)  # 100 rows: 14 chunks and a remainder of 2
+    chunked = integrate.simulate(sc, "nn")
+    assert np.array_equal(whole.X, chunked.X) and np.array_equal(whole.t, chunked.t)
+    assert all(np.array_equal(whole.out[k], chunked.out[k]) for k in whole.out)
