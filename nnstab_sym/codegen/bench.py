@@ -44,7 +44,7 @@ def _c_bench(opt: str) -> dict:
         src = Path(tmp) / "bench.c"
         src.write_text(templates.render(BENCH_C))
         exe = Path(tmp) / "bench"
-        srcs = [str(p) for p in sorted(generated_dir().glob("nnstab*.c"))]
+        srcs = [str(p) for p in sorted(generated_dir().glob("nnstab*.c")) if not p.name.startswith("nnstab_batch")]
         p = subprocess.run([cc, "-std=c99", *opt.split(), "-I", str(generated_dir()), str(src), *srcs, "-lm", "-o",
                             str(exe)], capture_output=True, text=True)
         if p.returncode:
@@ -113,8 +113,49 @@ def run() -> dict:
     res["op_costs_ns"] = costs
     res["op_classes"] = classes
     res["bound_us"] = bound
+    res["c_O2_fPIC"] = _c_bench("-O2 -fPIC")  # the flags the shipped Makefile/CMake had
+    res["c_O2_shipped"] = _c_bench(SHIPPED)  # the flags they have now
+    res["batched"] = _batched(sc)
     res.update(_verification())
     return res
+
+
+SHIPPED = "-O2 -fPIC -fno-semantic-interposition"  # generated/Makefile, CMakeLists.txt
+BATCH_ROBOTS = 256
+BATCH_STEPS = 2000
+
+
+def _batched(sc) -> dict:
+    """The batched kernel per core (one thread, BATCH_ROBOTS robots, BATCH_STEPS steps, metrics
+    accumulated), at -O2, -O3 -march=native and with glibc's vector math; and the -O3 build on all cores
+    (one thread per core, the robots split between them), as a study runs it."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from . import batched
+
+    x0, p = initial_state(sc), param_vector(sc, "nn")
+    X, P = np.tile(x0, (BATCH_ROBOTS, 1)), np.tile(p, (BATCH_ROBOTS, 1))
+    out: dict = {"lanes": batched.LANES, "robots": BATCH_ROBOTS, "steps": BATCH_STEPS}
+    eps = sc.param_values()["eps"]
+    for key, opt in (("O2", "-O2"), ("O3_native", batched.NATIVE_OPT), ("O3_native_vecmath", batched.VECMATH_OPT)):
+        lib = batched.library(sc.law, opt)
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            batched.simulate_many(sc.law, X, P, sc.dt, BATCH_STEPS // 10, 10, eps, lib=lib)
+            best = min(best, time.perf_counter() - t0)
+        out[f"robot_step_us_{key}"] = 1e6 * best / (BATCH_ROBOTS * BATCH_STEPS)
+    lib = batched.library(sc.law)
+    n_threads = os.cpu_count() or 1
+    per = BATCH_ROBOTS // n_threads
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(n_threads) as pool:
+        list(pool.map(lambda i: batched.simulate_many(sc.law, X[i * per:(i + 1) * per], P[i * per:(i + 1) * per],
+                                                      sc.dt, BATCH_STEPS // 10, 10, eps, lib=lib),
+                      range(n_threads)))
+    out["all_cores_robot_steps_per_s"] = per * n_threads * BATCH_STEPS / (time.perf_counter() - t0)
+    out["threads"] = n_threads
+    return out
 
 
 class _ScalarNumPyPrinter(NumPyPrinter):
@@ -195,6 +236,35 @@ def _versions() -> str:
             f"{scipy.__version__}, SymPy {sp.__version__}, python-flint {flint.__version__}, {gcc}")
 
 
+def _batched_rows(r: dict) -> list[tuple[str, str, str]]:
+    """Rows of the batched kernel and of the shipped build flags (bench.json files from before have none)."""
+    rows = []
+    if "c_O2_shipped" in r:
+        pic, shipped, o2 = r["c_O2_fPIC"]["raw_step_us"], r["c_O2_shipped"]["raw_step_us"], r["c_O2"]["raw_step_us"]
+        rows += [("generated C, -O2 -fPIC (the shipped build before): one RK4 step", f"{pic:.3g} µs",
+                  f"{pic / o2:.2f}× the -O2 step without -fPIC"),
+                 (f"generated C, {SHIPPED} (the shipped Makefile/CMake now): one RK4 step", f"{shipped:.3g} µs",
+                  f"{shipped / o2:.2f}× the -O2 step without -fPIC")]
+    b = r.get("batched")
+    if b:
+        o3 = "-O3 -march=native"
+        for key, label, slabel, scalar in (("O2", "-O2", "-O2", r["c_O2"]), ("O3_native", o3, o3, r["c_O3_native"]),
+                                           ("O3_native_vecmath", f"{o3} + libmvec (to 1e-12, not bit for bit)", o3,
+                                            r["c_O3_native"])):
+            if f"robot_step_us_{key}" not in b:
+                continue
+            us = b[f"robot_step_us_{key}"]
+            rows.append((f"batched C ({b['lanes']} lanes, metrics in the kernel), {label}: one robot-step, one core",
+                         f"{us:.3g} µs", f"{1e6 / us:.3g} robot-steps/s per core; {scalar['raw_step_us'] / us:.2f}× "
+                                         f"the scalar generated step at {slabel} (target ≥ 4×, ≥ 2.5e6/s)"))
+        rows.append((f"batched C -O3 -march=native on {b['threads']} threads ({b['robots']} robots)",
+                     f"{b['all_cores_robot_steps_per_s']:.3g} robot-steps/s",
+                     f"10 000 runs of 30 s at 1 ms (3e8 robot-steps): "
+                     f"{3e8 / b['all_cores_robot_steps_per_s']:.3g} s (target < 90 s)"))
+        rows.append(("jax.vmap of the same right-hand side", "not measured", "JAX is not installed here"))
+    return rows
+
+
 def markdown(r: dict) -> str:
     """The committed bench table (``verify/bench/bench.md``) rendered from :func:`run`'s dict."""
     o2, o3 = r["c_O2"], r["c_O3_native"]
@@ -236,6 +306,7 @@ def markdown(r: dict) -> str:
         ("default campaign (`nnstab verify`)", f"{r['default_campaign_s']:.3g} s",
          f"exit {r['default_campaign_exit']} (target < 120 s)"),
     ]
+    rows += _batched_rows(r)
     ops = ", ".join(f"{k} {v:.3g} ns" for k, v in r["op_costs_ns"].items())
     out = ["# Benchmarks", "", f"Measured by `nnstab bench` on {r['date']}: {r['machine']}; {r['versions']}. "
            "These are measurements on that machine, not results a test checks; rerun `nnstab bench` to refresh.",
