@@ -126,7 +126,9 @@ def markdown(r: Theorem1Result) -> str:
               "neurons is as ideal). Ratio = actual/bound (how conservative the theorem is), where the bound is > 0. "
               f"The run's max |e4|, |e5| = {r.run['max_abs_ec'][0]:.4g}, {r.run['max_abs_ec'][1]:.4g}: "
               + ("inside" if max(r.run["max_abs_ec"]) <= s.ec_max else "**outside**")
-              + f" the box |e4|, |e5| ≤ E_c = {s.ec_max:g} that U_x assumes.", "",
+              + f" the box |e4|, |e5| ≤ E_c = {s.ec_max:g} that U_x assumes. (67) does not say that ‖e13(t)‖ stays "
+              "below b13(‖e_c(t)‖), only that V of (60) decreases while it is above; the row shows how often it is.",
+              "",
               "| comparison | max actual | stays inside after | fraction of time inside | max ratio | "
               "max ratio, second half |", "|---|---|---|---|---|---|"]
         for name, row in r.run["rows"].items():
