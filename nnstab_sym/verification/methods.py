@@ -38,6 +38,7 @@ from ..model.functions import NUMPY_FUNCS
 from .intervals import compile_interval, interval
 
 PREMISE_MARGIN = 1e-6  # IPOPT keeps premise ≥ this, so its optimum survives the exact re-check
+MAX_ITER = 100  # IPOPT iterations per start (the mutants fall in < 30; a true claim's search does not converge)
 
 GUARANTEE = {"sampling": "statistical", "falsification": "falsification", "certificate": "sound",
              "trajectory": "trajectory", "random-matrices": "statistical"}
@@ -269,10 +270,10 @@ def point_margin(claim: Inequality, point) -> float:
             flint.ctx.prec = 256
             M = fs[0]([flint.arb(float(x)) for x in point])
             if M.is_finite() and M.rad() < 1e-30 * (1 + abs(float(M.mid()))):
-                return float(M.mid())
+                return float(M.mid()) + 0.0  # no −0
         finally:
             flint.ctx.prec = old
-    return float(exact_margin(claim, point)[0])
+    return float(exact_margin(claim, point)[0]) + 0.0
 
 
 def is_counterexample(claim: Inequality, point) -> bool:
@@ -297,8 +298,10 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     margin, premise = lowering.lower([claim.margin, claim.premise if claim.premise is not None else sp.S.One], env)
     lo, hi = (list(a) for a in np.array(claim.domain).T)
     nlp = {"x": x, "f": margin, "g": premise}
-    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300,
+    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": MAX_ITER,
             "error_on_fail": False}
+    if len(claim.variables) >= 16:  # an exact dense Hessian costs more to build than the whole search
+        opts["ipopt.hessian_approximation"] = "limited-memory"
     solver = ca.nlpsol("falsify", "ipopt", nlp, opts)
     rng = np.random.default_rng(seed)
     pts = [np.asarray(s, dtype=float) for s in starts] + list(sample_box(rng, claim.domain, 4, 0.0))
