@@ -174,9 +174,9 @@ def study_runner(backend: str):
 
     if backend == "vm":
         return vm_runner
-    from .codegen.batched import runner
+    from .codegen.batched import NATIVE_OPT, VECMATH_OPT, runner
 
-    return runner()
+    return runner(VECMATH_OPT if backend == "c-vecmath" else NATIVE_OPT)
 
 
 def cmd_study(args: argparse.Namespace) -> int:
@@ -286,8 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--out", help="output folder (default: beside the study, named after it)")
     st.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on a Dask cluster (tcp://host:port)")
     st.add_argument("--workers", type=int, help="threads in this process (default: all cores)")
-    st.add_argument("--backend", choices=["c", "vm"], default="c",
-                    help="the batched C of generated/ (default) or CasADi's VM run by run (slow)")
+    st.add_argument("--backend", choices=["c", "c-vecmath", "vm"], default="c",
+                    help="the batched C of generated/ (default; bit for bit the scalar step), the same with "
+                         "glibc's vector exp/sin/cos/tanh (faster, within 1e-12 per step), or CasADi's VM (slow)")
     st.set_defaults(func=cmd_study)
     b = sub.add_parser("bench", help="measure speeds; writes verify/bench/bench.md (machine-dependent)")
     b.add_argument("--out", help="output folder (default: verify/bench)")
