@@ -317,3 +317,13 @@ def test_the_written_out_54_conditions_are_the_derived_ones():
     assert tuple(ly.negative_definite_conditions()) == lc.DERIVED_54
     assert lc.claim_54(GAINS).expected == "holds" and lc.claim_54(dict(GAINS, k3=0.25)).expected == "fails"
     assert lc.claim_67(dict(GAINS, k1=1.0)).expected is None  # Theorem 1 predicts nothing there
+
+
+def test_cli_exits_3_when_a_certificate_is_undecided(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text('name = "cap"\nsamples = 5000\ncertificate_max_boxes = 10\nclaims = ["t1.55-57"]\nmutants = false\n')
+    p = subprocess.run([sys.executable, "-m", "nnstab_sym.cli", "verify", str(f), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert p.returncode == 3, p.stdout + p.stderr
+    assert "undecided   (expected holds)" in p.stdout
+    assert "cap of 10 boxes reached" in (tmp_path / "o" / "report.md").read_text()

@@ -402,9 +402,12 @@ def homogeneous_degree(expr: sp.Expr, variables: Sequence[sp.Symbol], domain) ->
         return None, "no degree p with f(v/2) = 2^−p f(v) at sampled points"
     lam = sp.Dummy("lambda", positive=True)
     scaled = e.xreplace({v: lam * v for v in vs})
-    d = sp.factor_terms(scaled) - lam**p * e
-    if sp.expand(d) == 0 or sp.simplify(d) == 0:
-        return p, ""
+    try:
+        d = sp.factor_terms(scaled) - lam**p * e
+        if sp.expand(d) == 0 or sp.simplify(d) == 0:
+            return p, ""
+    except Exception as exc:  # noqa: BLE001 -- a failed proof is a refusal, never a crash or a yes
+        return None, f"SymPy failed on f(λv) − λ^{p}·f(v): {type(exc).__name__}"
     return None, f"SymPy could not prove f(λv) = λ^{p}·f(v)"
 
 
