@@ -327,3 +327,13 @@ def test_cli_exits_3_when_a_certificate_is_undecided(tmp_path):
     assert p.returncode == 3, p.stdout + p.stderr
     assert "undecided   (expected holds)" in p.stdout
     assert "cap of 10 boxes reached" in (tmp_path / "o" / "report.md").read_text()
+
+
+def test_tolerance_and_negative_degree_refuse_the_faces():
+    """margin ≥ −tol does not survive scaling when p < 0: x·y/(x²+y²)² (degree −2) is unbounded below
+    near 0, however small it is on the faces."""
+    c = V.Inequality("c", (), "", (x, y), x * y / (x**2 + y**2) ** 2, ((-1.0, 1.0),) * 2, strict=False, tol=1e-3,
+                     homogeneous=True)
+    h = V.homogeneity(c)
+    assert not h.proved and "negative degree" in h.reason
+    assert V.homogeneity(replace(c, tol=0.0)).proved  # with tol = 0 the sign alone matters: the faces are valid

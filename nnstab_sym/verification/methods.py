@@ -420,8 +420,8 @@ def homogeneity(claim: Inequality) -> Homogeneity:
     (the box is convex) whose upper end t* ≥ 1 puts w = t*·v on a face whose fixed coordinate is a
     bound ≠ 0 (the one v's coordinate reaches first); so the claim on the box without the origin is the
     claim on those faces.  (margin ≥ −tol survives, for p ≥ 0: margin(v) = t*^−p·margin(w).)
-    Cached per (margin, premise, variables, box)."""
-    key = (claim.margin, claim.premise, claim.variables, claim.domain)
+    Cached per (margin, premise, variables, box, strictness, tolerance)."""
+    key = (claim.margin, claim.premise, claim.variables, claim.domain, claim.strict, claim.tol)
     if key in _HOMOGENEITY:
         return _HOMOGENEITY[key]
     p, why = homogeneous_degree(claim.margin, claim.variables, claim.domain)
