@@ -191,3 +191,12 @@ def test_simulate_in_chunks_of_the_log_is_the_same_run(monkeypatch):
     chunked = integrate.simulate(sc, "nn")
     assert np.array_equal(whole.X, chunked.X) and np.array_equal(whole.t, chunked.t)
     assert all(np.array_equal(whole.out[k], chunked.out[k]) for k in whole.out)
+
+
+def test_cli_bad_scheduler_exits_2(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\nscenario = "{(verify_dir() / "scenarios" / "paper-smooth.toml").as_posix()}"\n'
+                    "[sim]\nhorizon = 0.01\n")
+    assert main(["study", str(path), "--scheduler", "nowhere"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "tcp://host:8786" in err[0]

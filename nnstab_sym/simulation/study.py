@@ -333,6 +333,8 @@ def run(st: Study, runner=vm_runner, scheduler: str | None = None, workers: int 
     bounds = [(i, min(i + st.chunk, len(d.run))) for i in range(0, len(d.run), st.chunk)]
     args = [(runner, sc.law, X0[a:b], P[a:b], sc.dt, st.n_logs, sc.log_every, eps) for a, b in bounds]
     scheduler = scheduler or st.scheduler
+    if scheduler and "://" not in scheduler:
+        raise UsageError(f"the Dask scheduler must be an address like tcp://host:8786, got {scheduler!r}")
     if scheduler:
         try:
             from distributed import Client
