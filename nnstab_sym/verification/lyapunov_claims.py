@@ -71,9 +71,20 @@ def claim_54_assumption4() -> Inequality:
 
 def claim_55_57(constants: dict[str, float], slack: float) -> Inequality:
     """(55)–(57): the brace is positive once ‖e_c‖ > (1+slack)b_c or ‖Z̃‖_F > (1+slack)b_z."""
+    return _claim_55_57(tuple(constants.items()), slack)
+
+
+@cache
+def _radii() -> tuple[sp.Expr, sp.Expr]:
+    return ly.b_c(), ly.b_z()
+
+
+@cache
+def _claim_55_57(items: tuple[tuple[str, float], ...], slack: float) -> Inequality:
+    constants = dict(items)
     sub = {ly.K4min: constants["K4min"], ly.C0: constants["C0"], ly.C1: constants["C1"], kappa: constants["kappa"],
            Z_M: constants["Z_M"]}
-    bc, bz = ly.b_c().xreplace(sub), ly.b_z().xreplace(sub)
+    bc, bz = (r.xreplace(sub) for r in _radii())
     s = sp.nsimplify(1 + slack)
     premise = sp.Max(ly.r_c - s * bc, ly.z - s * bz)
     hi_rc, hi_z = 10 * float(bc), 3 * float(bz)
@@ -218,4 +229,4 @@ def mutants(gains: dict[str, float], constants: dict[str, float], slack: float) 
 
 def _bz(constants: dict[str, float]) -> sp.Expr:
     sub = {ly.C0: constants["C0"], ly.C1: constants["C1"], kappa: constants["kappa"], Z_M: constants["Z_M"]}
-    return ly.b_z().xreplace(sub)
+    return _radii()[1].xreplace(sub)
