@@ -380,7 +380,8 @@ def gain_map(c: Campaign) -> dict:
         for j, b in enumerate(k2s):
             claim = lc.claim_54({"k1": float(a), "k2": float(b), "k3": kk3})
             f = functools.partial(_with_gains_last, with_gains, (float(a), float(b), kk3))
-            samp[i, j] = code[sampling(claim, int(g.get("samples", 4000)), c.seed, functions=f).verdict]
+            samp[i, j] = code[sampling(claim, int(g.get("samples", 4000)), c.seed, functions=f,
+                                       exact_worst=False).verdict]
             r = certificate(claim, max_boxes=int(g.get("max_boxes", 4000)))
             cert[i, j] = code[r.verdict]
             techniques[r.technique] = techniques.get(r.technique, 0) + 1

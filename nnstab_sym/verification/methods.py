@@ -163,9 +163,10 @@ def sample_box(rng, domain, n: int, boundary_fraction: float = 0.25) -> np.ndarr
 
 
 def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18,
-             functions: Callable | None = None) -> MethodResult:
+             functions: Callable | None = None, exact_worst: bool = True) -> MethodResult:
     """`functions`: the claim's (margin, premise) as a NumPy function, when the caller has it already
-    (the gain map evaluates one function of the variables and the gains)."""
+    (the gain map evaluates one function of the variables and the gains).  `exact_worst=False` keeps
+    the float worst margin (the gain map uses verdicts only)."""
     claim.check()
     f = functions or numpy_functions(claim)
     rng = np.random.default_rng(seed)
@@ -197,14 +198,15 @@ def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18,
         hist = ([float(e) for e in edges], [int(c) for c in counts])
     names = [str(v) for v in claim.variables]
     ce = dict(zip(names, map(float, worst_x), strict=True)) if (viol and worst_x is not None) else None
-    if worst_x is not None and math.isfinite(worst):
+    if exact_worst and worst_x is not None and math.isfinite(worst):
         exact = point_margin(claim, worst_x)  # the worst sample found in floats, its margin exactly
         worst = exact if math.isfinite(exact) else worst
     return MethodResult(claim, "sampling", "fails" if viol else "holds", samples=n, violations=viol,
                         worst_margin=None if worst == math.inf else worst,
                         counterexample=ce, histogram=hist, seconds=seconds,
                         detail=f"{n} seeded samples (seed {seed}), 25% on the box faces; {viol} violations; "
-                               "worst margin: the exact value at the worst sample",
+                               + ("worst margin: the exact value at the worst sample" if exact_worst
+                                  else "worst margin in floats"),
                         extra={"worst_point": None if worst_x is None else list(map(float, worst_x))})
 
 
