@@ -479,9 +479,10 @@ def _sylvester(claim: Inequality, hom: Homogeneity) -> tuple[str, list[float] | 
             continue
         scale = 2.0 ** math.floor(math.log2(0.5 * float(min(np.min(-lo), np.min(hi))) / big))
         point = [float(x) * scale for x in d]
-        if is_counterexample(claim, point):
+        exact = poly(*[sp.Rational(x) for x in point])  # the margin at the (binary) point, in rationals
+        if not claim.excludes(point) and exact <= 0:
             return "fails", point, text + ": not positive definite; counterexample from an eigenvector " \
-                "(re-checked rigorously)"
+                f"(its margin, in rational arithmetic: {float(exact):.4g})"
     return None
 
 
