@@ -115,3 +115,15 @@ def test_the_kernel_refuses_bad_sizes(libs):
     rc = lib.nnstab_batch_simulate_smooth(4, batched._ptr(x), batched._ptr(x), 3, 1e-3, 1, 1, 0.05,
                                           batched._ptr(x), None)
     assert rc == 3  # ld < n
+
+
+def test_openmp_build_gives_the_same_metrics(libs):
+    """Built with -fopenmp the blocks run in parallel threads: the same numbers as one thread."""
+    try:
+        omp = batched.library("smooth", batched.NATIVE_OPT, openmp=True)
+    except Exception as exc:  # a compiler without OpenMP
+        pytest.skip(f"OpenMP build not available: {exc}")
+    sc, x, p = _states("smooth", B)
+    one = batched.simulate_many("smooth", x, p, 1e-3, 3, 5, 0.05, lib=libs["smooth"])
+    par = batched.simulate_many("smooth", x, p, 1e-3, 3, 5, 0.05, lib=omp)
+    assert np.array_equal(one, par, equal_nan=True)
