@@ -33,7 +33,8 @@ except _metadata.PackageNotFoundError:  # running from a source tree that is not
 _API = (
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
-    "load_campaign", "load_scenario", "parse_scenario", "platform", "run_campaign", "run_scenario",
+    "load_campaign", "load_platform", "load_scenario", "parse_scenario", "platform", "run_campaign",
+    "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1",
 )

@@ -25,17 +25,16 @@ from pathlib import Path
 import casadi as ca
 from matplotlib.figure import Figure
 
-from .audit.checkers import run as check_claim
 from .audit.claims import Result
-from .audit.derivation import PAPER_PLATFORM, Derivation, run_derivation
-from .audit.structural_claims import structural_claims
+from .audit.derivation import PAPER_PLATFORM, Derivation, derive_platform, run_derivation
 from .codegen import cbuild
 from .codegen import generate as _generate
 from .errors import UsageError
 from .model.dynamics import ReducedModel
 from .model.dynamics import derive as _derive
+from .model.platform_file import load_platform as _load_platform
 from .model.platforms import BUILTIN, Platform, get_platform
-from .output import write_all
+from .output import write_set
 from .paths import verify_dir
 from .simulation import figures
 from .simulation import report as _scenario_report
@@ -74,8 +73,13 @@ def check_platform(p: str | Platform) -> Derivation:
     verdict is the expected one; ``.files(out)`` renders ``report.md`` and ``derivation.json``."""
     if isinstance(p, str) and p == PAPER_PLATFORM:
         return run_derivation(p)
-    model = derive(p)
-    return Derivation(model, [check_claim(c) for c in structural_claims(model)])
+    return derive_platform(platform(p))
+
+
+def load_platform(path: str | Path) -> Platform:
+    """A platform file (TOML: names, parameters, T, A(q), B(q) as expressions; parsed as data, never
+    executed; example ``examples/wheeled.toml``)."""
+    return _load_platform(path)
 
 
 def builtin_platforms() -> list[str]:
@@ -105,12 +109,15 @@ def with_params(sc: Scenario, **values: float) -> Scenario:
 
 def scenario_dict(sc: Scenario) -> dict:
     """The scenario as the dict a scenario file would hold (so that it can be re-validated)."""
-    return {"name": sc.name, "description": sc.description, "law": sc.law, "controllers": list(sc.controllers),
-            "initial": {"pose": list(sc.pose), "velocity": list(sc.velocity), "x_r": sc.x_r,
-                        "weights_seed": sc.weights_seed, "V_scale": sc.V_scale},
-            "sim": {"horizon": sc.horizon, "dt": sc.dt, "log_every": sc.log_every,
-                    "reference_check": sc.reference_check},
-            "nn": {"n_hidden": sc.n_hidden}, "params": dict(sc.params), "chosen": sc.chosen}
+    extra = {"reference": dict(sc.reference)} if sc.reference is not None else {}
+    return extra | {
+        "name": sc.name, "description": sc.description, "platform": sc.platform, "law": sc.law,
+        "controllers": list(sc.controllers),
+        "initial": {"pose": list(sc.pose), "velocity": list(sc.velocity), "x_r": sc.x_r,
+                    "weights_seed": sc.weights_seed, "V_scale": sc.V_scale},
+        "sim": {"horizon": sc.horizon, "dt": sc.dt, "log_every": sc.log_every,
+                "reference_check": sc.reference_check},
+        "nn": {"n_hidden": sc.n_hidden}, "params": dict(sc.params), "chosen": sc.chosen}
 
 
 def _step(backend: str, sc: Scenario) -> ca.Function | None:
@@ -125,6 +132,7 @@ def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "vm", dt: f
     """Simulate one controller of a scenario (``nn``, ``pd``, ``oracle``, ``perfect_velocity``) on the
     scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="c"`` runs the generated C of
     ``generated/`` (built on first use). Returns a :class:`Trajectory`."""
+    _scenario.check_step(sc)
     return _simulate(sc, controller, dt=dt, step=_step(backend, sc))
 
 
@@ -154,14 +162,14 @@ class ScenarioRun:
 
     def write(self, out: str | Path) -> list[Path]:
         """Write the output set (``report.md``, ``metrics.json``, ``trajectory.csv``, PNGs) under ``out``."""
-        files = {Path(out) / name: data for name, data in self.files.items()}
-        write_all(files)
-        return sorted(files)
+        write_set(Path(out), self.files)
+        return sorted(Path(out) / name for name in self.files)
 
 
 def run_scenario(sc: Scenario, *, backend: str = "vm") -> ScenarioRun:
     """Every controller of the scenario, its metrics table, integration checks and report files
     (what ``nnstab simulate`` writes)."""
+    _scenario.check_step(sc)
     step = _step(backend, sc)
     trajs = {mode: _simulate(sc, mode, step=step) for mode in sc.controllers}
     files, result = _scenario_report.render(sc, trajs)
@@ -237,10 +245,10 @@ def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) ->
 
 
 def write_files(files: dict[str, str | bytes], out: str | Path) -> list[Path]:
-    """Write a set of files (name -> content) under ``out``; each is replaced atomically."""
-    paths = {Path(out) / name: data for name, data in files.items()}
-    write_all(paths)
-    return sorted(paths)
+    """Write a set of files (name -> content) under ``out`` as one unit: a reader sees the old set or the
+    new one, never a mix (``out`` must be new, empty or hold only such a set; ``build/`` is kept)."""
+    write_set(Path(out), files, keep=("build",))
+    return sorted(Path(out) / name for name in files)
 
 
 def build_c(src: str | Path, build: str | Path | None = None) -> Path:
@@ -253,7 +261,8 @@ def build_c(src: str | Path, build: str | Path | None = None) -> Path:
 __all__ = [
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
-    "load_campaign", "load_scenario", "parse_scenario", "platform", "run_campaign", "run_scenario",
+    "load_campaign", "load_platform", "load_scenario", "parse_scenario", "platform", "run_campaign",
+    "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1",
 ]

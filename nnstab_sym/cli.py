@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import os
 import sys
 import time
@@ -12,23 +13,31 @@ from pathlib import Path
 
 import numpy as np
 
-from . import errors, limits
+from . import __version__, errors, limits, progress
 from .audit.report import summary_lines
 from .output import check_target, interrupted_message, write_set
 from .paths import generated_dir, verify_dir
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
-    from .audit.derivation import platform_names, run_derivation
+    from .audit.derivation import derive_platform, platform_names, run_derivation
 
-    out = Path(args.out) if args.out else verify_dir() / "derivation"
+    if args.platform and args.platform.endswith(".toml"):  # a platform file: its report beside it
+        from .model.platform_file import load_platform
+
+        user = load_platform(args.platform)
+        out = Path(args.out) if args.out else Path(args.platform).parent
+        names, derive_one = [user.name], (lambda _name: derive_platform(user))
+    else:
+        out = Path(args.out) if args.out else verify_dir() / "derivation"
+        names, derive_one = platform_names(args.platform), run_derivation
     files: dict[Path, str] = {}
     ok = True
-    names = platform_names(args.platform)
     for name in names:  # each platform's folder is one output set, checked before any work
         check_target(out / name, DERIVATION_FILES)
     for name in names:
-        d = run_derivation(name)
+        with progress.stage(f"derive {name}"):
+            d = derive_one(name)
         files |= d.files(out)
         ok &= d.ok
         print("\n".join(summary_lines(name, d.results)))
@@ -83,10 +92,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from .codegen.cbuild import compiled_step
 
         step = compiled_step(sc.law, sc.n_hidden)
-    files, result = scenario_report.run(sc, step=step)
+    with progress.stage(f"simulate {sc.name} ({', '.join(sc.controllers)})"):
+        files, result = scenario_report.run(sc, step=step)
     write_set(out, files, ours=SCENARIO_FILES)
     elapsed = time.perf_counter() - t0
     for mode, m in result["controllers"].items():
+        if sc.law == "tracking":
+            print(f"{sc.name} [{mode}]: RMS position error after {sc.transient:g} s = "
+                  f"{m['rms_position_error_after_transient']:.4g} m, max |τ| = {m['max_abs_tau']:.4g}, "
+                  f"within {sc.band:g} m from t = {_t(m['time_within_band'])}")
+            continue
         print(f"{sc.name} [{mode}]: final ‖e_p‖ = {m['final_ep_norm']:.4g}, max |τ| = {m['max_abs_tau']:.4g}, "
               f"in the ε-ball from t = {_t(m['time_stays_in_eps_ball'])}")
     for k, v in result["integration"].items():
@@ -149,14 +164,16 @@ def cmd_codegen(args: argparse.Namespace) -> int:
         + batch_files()
     check_target(out, ours, keep=("build",))
     sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
-    files = codegen.generate(sc, args.only)
+    with progress.stage("codegen: lower and generate C"):
+        files = codegen.generate(sc, args.only)
     # --only regenerates just those files: the set's other files stay as they are
     others = tuple(n for n in ours if n not in files) if args.only else ()
     write_set(out, files, keep=("build", *others), ours=ours)
     print(f"wrote {len(files)} files under {out}")
     if not args.build:
         return 0
-    build = cbuild.make(out, out / "build")
+    with progress.stage("codegen: build with make"):
+        build = cbuild.make(out, out / "build")
     t0 = time.perf_counter()
     demo = cbuild.run_demo(build, build / "demo.csv")
     print(f"built with make; the C demo ran in {time.perf_counter() - t0:.2f} s (including writing its CSV)")
@@ -254,10 +271,19 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .model.platforms import BUILTIN
+
     p = argparse.ArgumentParser(prog="nnstab", description=__doc__)
+    p.add_argument("--version", action="version", version=f"nnstab {__version__}")
+    loud = p.add_mutually_exclusive_group()
+    loud.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1, default=0,
+                      help="print only results and errors (no progress or stage times)")
+    loud.add_argument("-v", "--verbose", dest="verbosity", action="store_const", const=1,
+                      help="also print debug messages")
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("derive", help="derive the reduced dynamics and audit the paper's equations")
-    d.add_argument("--platform", help="one built-in platform (default: all)")
+    d.add_argument("--platform", help=f"one built-in platform: {', '.join(BUILTIN)} (default: all), or a "
+                   "platform file (TOML, e.g. examples/wheeled.toml; its report goes beside it)")
     d.add_argument("--out", help="output folder (default: verify/derivation)")
     d.set_defaults(func=cmd_derive)
     s = sub.add_parser("simulate", help="simulate a scenario file (TOML) and write figures, metrics, CSV")
@@ -304,8 +330,22 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def configure_logging(verbosity: int) -> None:
+    """Progress and stage times on stderr through the ``nnstab`` logger: -q warnings only, default
+    one line per stage, -v debug."""
+    level = {-1: logging.WARNING, 0: logging.INFO}.get(verbosity, logging.DEBUG)
+    log = logging.getLogger("nnstab")
+    log.handlers[:] = []
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("nnstab: %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(level)
+    log.propagate = False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    configure_logging(args.verbosity)
     try:
         with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)):
             return args.func(args)
