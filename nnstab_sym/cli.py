@@ -20,6 +20,9 @@ from .paths import generated_dir, verify_dir
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
+    """`nnstab derive`: derive the reduced dynamics of the built-in platforms (all, one, or a platform file's) and
+    audit the paper's equations; writes report.md, derivation.json per platform. Exit 0 when every check holds, else
+    1."""
     from .audit.derivation import derive_platform, platform_names, run_derivation
 
     if args.platform and args.platform.endswith(".toml"):  # a platform file: its report beside it
@@ -69,6 +72,7 @@ def _gib(text: str) -> float:
 
 
 def scenario_files() -> list[Path]:
+    """The committed scenario files, verify/scenarios/*.toml, sorted."""
     return sorted((verify_dir() / "scenarios").glob("*.toml"))
 
 
@@ -77,6 +81,8 @@ def _t(v: float | None) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """`nnstab simulate`: run a scenario file under each of its controllers (CasADi's VM or the generated C step) and
+    write its figures, metrics, CSV and report. Exit 0 when every run stays finite, else 1."""
     from .simulation import report as scenario_report
     from .simulation import scenario
 
@@ -111,6 +117,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
+    """`nnstab verify`: run a campaign file (default verify/campaigns/default.toml; --samples, --seed override it)
+    and write its report. Exit code of :attr:`~.campaign.CampaignResult.exit_code` (0, 1, or 3 undecided)."""
     from .verification import campaign
 
     path = Path(args.campaign) if args.campaign else verify_dir() / "campaigns" / "default.toml"
@@ -153,6 +161,8 @@ def _cwd(path: Path):
 
 
 def cmd_codegen(args: argparse.Namespace) -> int:
+    """`nnstab codegen`: generate the C (steps, controllers, laws, wrapper, batched kernel) into generated/; with
+    --build, build it, run the demo on paper-smooth and compare with the VM (exit 1 beyond 1e-9 in the state)."""
     from .codegen import cbuild
     from .codegen import generate as codegen
     from .simulation import scenario
@@ -197,6 +207,8 @@ def study_runner(backend: str):
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    """`nnstab study`: run a study file (batched C or the VM, in threads or on Dask) and write its report, CSV,
+    figures and worst-run scenarios. Exit 0."""
     from . import progress
     from .paths import display_path
     from .simulation import study
@@ -218,6 +230,7 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    """`nnstab bench`: measure speeds and write bench.md, bench.json (machine-dependent). Exit 0."""
     import json
 
     from .codegen import bench
@@ -234,6 +247,8 @@ THEOREM_SCENARIOS = ("paper-smooth", "mismatch")  # committed under verify/theor
 
 
 def cmd_theorem(args: argparse.Namespace) -> int:
+    """`nnstab theorem`: Theorem 1's constants and bounds for a scenario (a file, or a committed one by name), held
+    against its run; writes verify/theorem1/<scenario>/. Exit 0 when (55)–(57) holds at those constants, else 1."""
     from . import progress
     from .simulation import scenario
     from .verification import theorem1, theorem1_report
@@ -257,6 +272,8 @@ def cmd_theorem(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    """`nnstab reproduce`: refresh every committed artifact (derive, every scenario, the default campaign, codegen
+    with --build, the studies, the Theorem 1 reports); the worst exit status of them."""
     status = cmd_derive(argparse.Namespace(platform=None, out=None))
     for path in scenario_files():
         status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="vm")))
@@ -271,6 +288,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The `nnstab` argument parser: --version, -q/-v, and one subcommand per stage bound to its cmd_* function."""
     from .model.platforms import BUILTIN
 
     p = argparse.ArgumentParser(prog="nnstab", description=__doc__)
@@ -344,6 +362,8 @@ def configure_logging(verbosity: int) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The `nnstab` command: parse `argv` and run the subcommand under --max-memory / --allow-long; a user error or a
+    CVODES failure is one line and exit 2, Ctrl-C exit 130."""
     args = build_parser().parse_args(argv)
     configure_logging(args.verbosity)
     try:

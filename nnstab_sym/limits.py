@@ -37,6 +37,8 @@ STEP_BYTES = 150
 
 @dataclass(frozen=True)
 class Limits:
+    """The size limits of a run (defaults here; :func:`override` puts the CLI's --max-memory and --allow-long in
+    force)."""
     max_memory_gib: float = 4.0
     """estimated peak memory of a simulation (``--max-memory``)"""
     max_steps: int = 10_000_000
@@ -59,6 +61,7 @@ _current = Limits()
 
 
 def current() -> Limits:
+    """The limits in force (the defaults, or those of the innermost :func:`override` block)."""
     return _current
 
 
@@ -87,4 +90,5 @@ def simulation_bytes(n_state: int, rows: int, per_log: int, controllers: int, ch
 
 
 def gib(n_bytes: float) -> str:
+    """A byte count in GiB to three significant digits, e.g. '1.5 GiB' (for messages)."""
     return f"{n_bytes / GIB:.3g} GiB"

@@ -340,6 +340,8 @@ class Runner:
 
 
 def runner(opt: str = NATIVE_OPT) -> Runner:
+    """The batched C runner of a study, its library built with the compiler options `opt` (NATIVE_OPT or
+    VECMATH_OPT)."""
     return Runner(opt)
 
 

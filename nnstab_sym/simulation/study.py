@@ -63,15 +63,18 @@ class Variable:
 
     @property
     def is_grid(self) -> bool:
+        """True for a grid or a list of values (an axis of the full product), False for a distribution."""
         return self.kind in ("grid", "values")
 
     def points(self) -> np.ndarray:
+        """The values of a grid (linspace(a, b, n)) or of a list of values."""
         if self.kind == "grid":
             a, b, n = self.args
             return np.linspace(a, b, int(n))
         return np.array(self.args, dtype=float)
 
     def draw(self, rng: np.random.Generator) -> float:
+        """One draw of a distribution from `rng`: uniform(a, b), normal(mean, sd) or loguniform(a, b)."""
         a, b = self.args
         if self.kind == "uniform":
             return float(rng.uniform(a, b))
@@ -82,6 +85,8 @@ class Variable:
 
 @dataclass
 class Study:
+    """A study, validated: the scenario it varies (with its [sim] overrides), the controllers, seed, draws per grid
+    point, runs per chunk, the varied quantities, the Dask scheduler and how many worst runs to replay."""
     name: str
     description: str
     scenario: scenario_mod.Scenario
@@ -97,11 +102,13 @@ class Study:
 
     @property
     def n_logs(self) -> int:
+        """Logged rows of one run after the initial state: n_steps // log_every, at least 1."""
         sc = self.scenario
         return max(1, sc.n_steps // sc.log_every)
 
     @property
     def n_runs(self) -> int:
+        """Runs of the study: samples × controllers × the product of the grid sizes."""
         n = self.samples * len(self.controllers)
         for v in self.variables:
             if v.is_grid:
@@ -216,6 +223,7 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
 
 
 def load(path: str | Path) -> Study:
+    """A study file (TOML), validated; its scenario path is relative to the file."""
     path = Path(path)
     return parse(scenario_mod.read_toml(path, "study"), str(path), path.parent)
 
@@ -230,6 +238,8 @@ class Design:
 
 
 def design(st: Study) -> Design:
+    """The runs of the study, controller by controller, grid point by grid point, draw by draw: grid values from the
+    full product, the distributions drawn from default_rng([seed, run])."""
     grids = [v for v in st.variables if v.is_grid]
     rand = [v for v in st.variables if not v.is_grid]
     axes = [v.points() for v in grids]
@@ -308,12 +318,15 @@ def _chunk(runner, law, X0, P, dt, n_logs, log_every, eps):
 
 @dataclass
 class StudyResult:
+    """The runs of a study and their metrics, (n, len(METRIC_NAMES)) in the order of METRIC_NAMES, and where they
+    ran."""
     study: Study
     design: Design
     metrics: np.ndarray  # (n, len(METRIC_NAMES))
     where: str = "in-process"
 
     def column(self, name: str) -> np.ndarray:
+        """One metric of every run, (n,), by its name in METRIC_NAMES."""
         return self.metrics[:, METRIC_NAMES.index(name)]
 
     @property
@@ -452,6 +465,8 @@ def worst_runs(r: StudyResult) -> list[int]:
 
 
 def report_md(r: StudyResult, figures_made: list[str], out_name: str) -> str:
+    """report.md of a study: the design, the success rate with Wilson intervals (overall, per controller, per bin),
+    the metrics' ranges and the worst runs with their replay files."""
     st, sc, d = r.study, r.study.scenario, r.design
     n, ok = len(d.run), r.success
     lo, hi = wilson(int(ok.sum()), n)

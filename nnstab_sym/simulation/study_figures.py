@@ -42,6 +42,7 @@ def basin(r: StudyResult) -> bytes | None:
 
 
 def histograms(r: StudyResult) -> bytes:
+    """Histograms of the time to enter the ε-ball (s) and of the final ‖e_p‖ (log bins, ε marked) over the runs."""
     te, ep = r.column("time_enter_eps_ball"), r.column("final_ep_norm")
     with plt.rc_context(STYLE):
         fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
@@ -97,6 +98,8 @@ def success_rates(r: StudyResult) -> bytes | None:
 
 
 def render(r: StudyResult) -> dict[str, bytes]:
+    """The study's figures as PNG bytes by file name: histograms.png, and basin.png, success_rates.png when they
+    apply."""
     out = {"histograms.png": histograms(r)}
     for name, make in (("basin.png", basin), ("success_rates.png", success_rates)):
         png = make(r)

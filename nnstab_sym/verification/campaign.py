@@ -56,12 +56,14 @@ class _Table(BaseModel):
 
 
 class Gains(_Table):
+    """The ``[gains]`` table: k1, k2, k3 of the kinematic law (21)."""
     k1: _PosReal = Field(10.0, description="gain k1 (§4)")
     k2: _PosReal = Field(5.0, description="gain k2")
     k3: _PosReal = Field(4.0, description="gain k3")
 
 
 class Constants(_Table):
+    """The ``[constants]`` table: K4min, Lemma 3's C0, C1, κ and Z_M, put into (55)–(57)."""
     K4min: _PosReal = Field(25.0, description="smallest entry of K4")
     C0: _PosReal = Field(2.0, description="Lemma 3's C0 (illustrative)")
     C1: _PosReal = Field(1.0, description="Lemma 3's C1 (illustrative)")
@@ -70,6 +72,7 @@ class Constants(_Table):
 
 
 class GainMap(_Table):
+    """The ``[gain_map]`` table: the (k1, k2) grid, k3 fixed, over which sampling and the certificate decide (54)."""
     k1: tuple[_PosReal, _PosReal] = Field((0.1, 3.0), description="k1 range [lo, hi]")
     k2: tuple[_PosReal, _PosReal] = Field((0.1, 10.0), description="k2 range [lo, hi]")
     k3: _PosReal | None = Field(None, description="k3 (default: gains.k3)")
@@ -87,6 +90,7 @@ class GainMap(_Table):
 
 
 class CampaignFile(_Table):
+    """The campaign file's layout: top-level keys, then one table per section."""
     name: Name = Field(description="name of the campaign")
     description: Text = ""
     seed: Annotated[Int, Field(ge=0, lt=2**32)] = Field(0, description="seed of sampling and falsification")
@@ -216,6 +220,8 @@ def _validate(data: dict, src: str) -> CampaignFile:
 
 
 def registry(c: Campaign) -> dict[str, Callable[[], Inequality]]:
+    """The inequality claims a campaign can name: id -> builder at the campaign's gains, constants and slack (nothing
+    is built until called)."""
     return {
         "t1.54": lambda: lc.claim_54(c.gains),
         "t1.54-A4": lc.claim_54_assumption4,
@@ -259,6 +265,7 @@ def parse(data: dict, src: str) -> Campaign:
 
 
 def load(path: str | Path) -> Campaign:
+    """A campaign file (TOML), validated (one-line UsageError for a missing, unreadable or bad file)."""
     return parse(read_toml(path, "campaign"), str(path))
 
 
@@ -274,6 +281,8 @@ def _with_domain(claim: Inequality, dom: dict[str, list[float]], src: str) -> In
 
 @dataclass
 class CampaignResult:
+    """The outcome of a campaign: the method results of its claims (trajectory claims included) and of its mutants,
+    and the gain map (None without one)."""
     campaign: Campaign
     results: list[MethodResult]
     mutant_results: list[MethodResult]
@@ -288,9 +297,12 @@ class CampaignResult:
 
     @property
     def ok(self) -> bool:
+        """True when the exit code is 0: every verdict is the expected one."""
         return self.exit_code == 0
 
     def summary(self) -> dict:
+        """The counts of the report and results.json: method runs as expected, failed, undecided; mutants killed and
+        the kill rate; false alarms on claims expected to hold; the exit code."""
         mut = self.mutant_results
         killed = [r for r in mut if r.verdict == "fails" and r.counterexample]
         true_runs = [r for r in self.results if r.claim.expected == "holds"]
@@ -420,6 +432,8 @@ def vdot_plane(c: Campaign, rc: float = 0.2) -> bytes:
 
 
 def gain_map_png(gm: dict) -> bytes:
+    """gain_map.png: the sampling and certificate verdicts of (54) over the (k1, k2) grid (green holds, grey
+    undecided, red fails) with the derived boundary k1 = k2/4."""
     k1s, k2s = np.array(gm["k1"]), np.array(gm["k2"])
     with plt.rc_context(STYLE):
         fig, axs = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
@@ -436,6 +450,7 @@ def gain_map_png(gm: dict) -> bytes:
 
 
 def margins_png(results: list[MethodResult]) -> bytes:
+    """margins.png: the histogram of the sampled margins of each claim's sampling run."""
     hs = [r for r in results if r.method == "sampling" and r.histogram]
     with plt.rc_context(STYLE):
         fig, axs = plt.subplots(len(hs), 1, figsize=(6, 1.6 * len(hs) + 0.5))
@@ -449,6 +464,8 @@ def margins_png(results: list[MethodResult]) -> bytes:
 
 
 def trajectory_png(results: list[MethodResult]) -> bytes:
+    """trajectories.png: V(t) of (60) along the run with where ‖e13‖ > b13(‖e_c‖) (traj.67), and ρ(η(t)) against C
+    e^(−λt) (traj.rho)."""
     tr = [r for r in results if r.claim.id == "traj.67"]
     rho = [r for r in results if r.claim.id == "traj.rho"]
     with plt.rc_context(STYLE):
@@ -480,6 +497,8 @@ def _fmt(v) -> str:
 
 
 def markdown(cr: CampaignResult) -> str:
+    """report.md of a campaign: its settings and the guarantees, the claims with their details, the mutants and the
+    kill rate, the gain map and the figures."""
     c = cr.campaign
     s = cr.summary()
     out = [f"# Verification campaign `{c.name}`", "",
@@ -549,6 +568,7 @@ def markdown(cr: CampaignResult) -> str:
 
 
 def results_json(cr: CampaignResult) -> str:
+    """results.json of a campaign: every method result of the claims and the mutants, the summary and the gain map."""
     data = {"campaign": cr.campaign.name, "results": [r.to_json() for r in cr.results],
             "mutants": [r.to_json() for r in cr.mutant_results], "summary": cr.summary(),
             "gain_map": cr.gain_map}
@@ -556,6 +576,8 @@ def results_json(cr: CampaignResult) -> str:
 
 
 def files(cr: CampaignResult) -> dict[str, str | bytes]:
+    """The output set of a campaign in memory, name -> content: report.md, results.json and the figures (gain_map.png
+    when it has a gain map)."""
     out = {"report.md": markdown(cr), "results.json": results_json(cr), "vdot_plane.png": vdot_plane(cr.campaign),
            "margins.png": margins_png(cr.results), "trajectories.png": trajectory_png(cr.results)}
     if cr.gain_map:

@@ -29,6 +29,7 @@ UNIT4 = ((-1.0, 1.0),) * 4
 
 
 def gain_values(g: dict[str, float]) -> dict[sp.Symbol, float]:
+    """The campaign's gains {'k1', 'k2', 'k3'} keyed by the symbols k1, k2, k3."""
     return {k1: g["k1"], k2: g["k2"], k3: g["k3"]}
 
 
@@ -195,6 +196,8 @@ def claim_mbar_spd(platform: str) -> Inequality:
 
 
 def true_claims(gains: dict[str, float], constants: dict[str, float], slack: float) -> list[Inequality]:
+    """The paper's claims (no mutants) at these gains and constants: (54), (55)–(57), (67), (61)–(67), (50), M̄ ≻ 0
+    (9) and the skew-symmetry of §2.2 on the tricycle and the diffdrive."""
     return [claim_54(gains), claim_55_57(constants, slack), claim_67(gains), claim_61(gains), claim_50(),
             claim_mbar_spd("tricycle"), claim_mbar_spd("diffdrive"), claim_skew("tricycle"),
             claim_skew("diffdrive")]

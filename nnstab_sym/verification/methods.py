@@ -46,6 +46,8 @@ GUARANTEE = {"sampling": "statistical", "falsification": "falsification", "certi
 
 @dataclass(frozen=True)
 class Inequality:
+    """A claim: margin(v) > 0 (≥ −tol when not strict) for every v in the box `domain` where premise(v) > 0 (v ≠ 0
+    when homogeneous), with its equations, statement, expectation and the methods to run."""
     id: str
     equations: tuple[str, ...]
     statement: str
@@ -62,6 +64,8 @@ class Inequality:
     tol: float = 0.0  # a non-strict claim tolerates margin ≥ −tol (floating-point zeros)
 
     def check(self) -> None:
+        """Refuse a malformed claim (ValueError): one finite, non-empty range per variable, no symbol outside
+        `variables`, expected 'holds', 'fails' or None."""
         if len(self.domain) != len(self.variables):
             raise ValueError(f"claim {self.id}: {len(self.domain)} ranges for {len(self.variables)} variables")
         for (lo, hi), v in zip(self.domain, self.variables, strict=True):
@@ -81,6 +85,8 @@ class Inequality:
 
 @dataclass
 class MethodResult:
+    """One method's outcome on one claim: the verdict (holds, fails, undecided), counts, worst margin,
+    counterexample, detail, and what the method measured (fractions, histogram, technique, seconds)."""
     claim: Inequality
     method: str
     verdict: str  # holds | fails | undecided
@@ -97,6 +103,7 @@ class MethodResult:
 
     @property
     def guarantee(self) -> str:
+        """The method's guarantee label (GUARANTEE): statistical, falsification, sound or trajectory."""
         return GUARANTEE[self.method]
 
     @property
@@ -118,6 +125,7 @@ class MethodResult:
         return self.claim.expected == "holds" and self.verdict == "fails"
 
     def to_json(self) -> dict:
+        """The result as results.json records it: worst margin to 7 digits, counterexample to 12, no timings."""
         c = self.claim
         return {
             "id": c.id, "equations": list(c.equations), "statement": c.statement, "method": self.method,
@@ -152,6 +160,8 @@ def numpy_functions(claim: Inequality) -> Callable:
 
 
 def sample_box(rng, domain, n: int, boundary_fraction: float = 0.25) -> np.ndarray:
+    """n seeded points of the box `domain`, (n, d): uniform, the first boundary_fraction·n of them with one
+    coordinate moved to a face."""
     lo, hi = np.array(domain).T
     X = rng.uniform(lo, hi, size=(n, len(lo)))
     k = int(n * boundary_fraction)
@@ -292,6 +302,8 @@ def is_counterexample(claim: Inequality, point) -> bool:
 
 # ---------------------------------------------------------------- falsification
 def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: int) -> MethodResult:
+    """IPOPT minimises the margin subject to the premise from `starts` and 4 seeded points: `fails` with a rigorously
+    re-checked counterexample, else `holds` (not a proof) with the worst admissible margin."""
     claim.check()
     t0 = time.perf_counter()
     names = [str(v) for v in claim.variables]
@@ -652,6 +664,8 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
 
 
 def is_counterexample_fast(claim, mf, pf, point) -> bool:
+    """A one-sided screen before :func:`is_counterexample`: True only when the Arb balls of the compiled margin mf
+    and premise pf at the point prove a violation (the origin is not excluded here)."""
     balls = [interval(x, x) for x in point]
     P = pf(balls) if pf else None
     if P is not None and not P > 0:
@@ -663,6 +677,8 @@ def is_counterexample_fast(claim, mf, pf, point) -> bool:
 # ---------------------------------------------------------------- one claim, all its methods
 def verify(claim: Inequality, samples: int, seed: int, starts: int = 8, max_boxes: int = 200_000,
            methods: Sequence[str] | None = None) -> list[MethodResult]:
+    """The claim's methods (or `methods`), in order: sampling of `samples` points, falsification from the `starts`
+    worst of a separate seeded sample, the certificate within `max_boxes` boxes."""
     out: list[MethodResult] = []
     methods = claim.methods if methods is None else methods
     sampled = None

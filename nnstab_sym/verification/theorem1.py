@@ -43,6 +43,8 @@ WEAKEST = ("exact", "sound", "statistical", "falsification")  # the order of tru
 
 
 def weakest(*labels: str) -> str:
+    """The weakest of the guarantee labels in the order of WEAKEST (exact, sound, statistical, falsification): what a
+    bound computed from them inherits."""
     return max(labels, key=WEAKEST.index)
 
 
@@ -75,6 +77,7 @@ class Const:
     formula: str = ""
 
     def to_json(self) -> dict:
+        """The constant as results.json records it (value to 6 digits, None when not finite)."""
         return {"name": self.name, "value": _round(self.value), "method": self.method, "guarantee": self.guarantee,
                 "equations": self.equations, "formula": self.formula}
 
@@ -87,6 +90,8 @@ def _round(v: float, digits: int = 6) -> float | None:
 
 # ------------------------------------------------------------------------------ the design's numbers
 def design_values(sc: Scenario) -> dict[str, float]:
+    """The parameter values of a scenario's design; refuses (UsageError) a law other than the smooth (21), or true R,
+    r that differ from the nominal ones, where (25) and so Theorem 1's constants do not hold."""
     if sc.law != "smooth":
         raise UsageError(f"scenario {sc.name!r}: Theorem 1 is stated for the smooth law (21), not {sc.law!r}")
     p = sc.param_values()
@@ -113,6 +118,8 @@ def _input_map_symbolic():
 
 
 def input_map(p: dict[str, float]) -> sp.Matrix:
+    """x of (27) without its leading 1 (6 entries: ν, ν_c, ν̇_c) in the primitives P_SYMS, at the design's gains k1,
+    k2, k3, k5 (exact rationals)."""
     gains = {k: sp.nsimplify(p[str(k)]) for k in (k1, k2, k3, k5)}
     return _input_map_symbolic().xreplace(gains)
 
@@ -135,6 +142,8 @@ def true_f(p: dict[str, float]) -> tuple[sp.Matrix, sp.Matrix]:
 # ------------------------------------------------------------------------------ 1. the compact set
 @dataclass
 class CompactSet:
+    """Step 1: the box P of the primitives, the sound box hull U_x of x (27) over it, Lemma 1's c1, c2 (34), the
+    level of (60) and the number of Arb boxes."""
     primitives: dict[str, tuple[float, float]]  # the box P of the primitives (s_D: the SincD stand-in)
     U_x: list[tuple[float, float]]  # sound box hull of x over P
     c1: Const
@@ -193,6 +202,8 @@ def _sampled_lemma1(x0: sp.Matrix, Lm: sp.Matrix, box, seed: int, n: int = 20_00
 
 
 def compact_set(sc: Scenario, p: dict[str, float], spec: SetSpec) -> CompactSet:
+    """Step 1: the box P of the primitives, the sound box hull U_x of x (27) over P (Arb on a grid, with x = x0 +
+    L·e_c) and Lemma 1's c1, c2 (34)."""
     box, L = primitive_box(sc, p, spec)
     P = [box[str(s)] for s in P_SYMS]
     xm = input_map(p).xreplace({SincD(e3): s_d})
@@ -236,6 +247,8 @@ def _net(theta: np.ndarray, X: np.ndarray, nh: int):
 
 @dataclass
 class Fit:
+    """Step 2: the fitted ideal weights of (12), W ((N_h+1) × 2) and V (7 × N_h), their RMS error on the samples, the
+    function evaluations, and Z_M = ‖Z‖_F (Assumption 1)."""
     W: np.ndarray  # (N_h+1) × 2
     V: np.ndarray  # 7 × N_h
     rms: float
@@ -244,6 +257,7 @@ class Fit:
 
     @property
     def theta(self) -> np.ndarray:
+        """W and V flattened into one vector (W, then V, row by row): the layout of Ŵ, V̂ in the closed-loop state."""
         return np.concatenate([self.W.ravel(), self.V.ravel()])
 
 
@@ -295,6 +309,7 @@ def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec) -> Fit:
 
 
 def nn_symbolic(fit: Fit) -> sp.Matrix:
+    """The fitted net Wᵀσ(Vᵀ[1; x]) with sigmoid hidden units and a leading 1, as a SymPy 2-vector in X_SYMS."""
     xa = sp.Matrix([1, *X_SYMS])
     z = sp.Matrix(fit.V).T * xa
     h = sp.Matrix([1, *[1 / (1 + sp.exp(-zi)) for zi in z]])
@@ -304,6 +319,8 @@ def nn_symbolic(fit: Fit) -> sp.Matrix:
 # ------------------------------------------------------------------------------ 3. ε_N
 @dataclass
 class EpsResult:
+    """Step 3, ε_N of (12) on U_x: the sampled max of ‖f − NN‖, the IPOPT lower bound, the certificate tries (ε̄
+    largest first), the value the bounds use, and the sampled max ‖f‖."""
     sampled: float
     lower: Const  # sampling + IPOPT
     falsification: MethodResult
@@ -313,10 +330,13 @@ class EpsResult:
 
     @property
     def cert_seconds(self) -> float:
+        """Seconds spent in the ε_N certificates, all tries (measured)."""
         return sum(c.seconds for _, c in self.attempts)
 
 
 def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> EpsResult:
+    """Step 3: ε_N of (12) on U_x: a lower bound from seeded samples and IPOPT rounds, then the smallest ε̄ =
+    factor·(lower bound) the Arb certificate proves (sound), or the lower bound (statistical) when none is."""
     fn = _f_numpy(p)
     rng = np.random.default_rng(spec.fit_seed + 1)
     X = sample_box(rng, U_x, spec.eps_samples)
@@ -371,6 +391,8 @@ def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> Eps
 
 # ------------------------------------------------------------------------------ 4.–5. constants and bounds
 def d_M(p: dict[str, float]) -> Const:
+    """d_M of Assumption 2: sup ‖τ̄_d(t)‖ of the scenario's disturbance plus the Coulomb friction's bound ‖(fc_1,
+    fc_2)‖ (exact)."""
     dist = max(abs(p["dist_1"]), abs(p["dist_2"]))  # ‖(a sin ωt, b cos ωt)‖ ≤ max(|a|, |b|), reached
     coul = math.hypot(p["fc_1"], p["fc_2"])  # |fc tanh(·)| < |fc|
     return Const("d_M", dist + coul, "sup_t ‖τ̄_d(t)‖ = max(|dist_1|, |dist_2|) plus ‖(fc_1, fc_2)‖ (Coulomb "
@@ -401,6 +423,8 @@ def lemma_constants(eps: Const, dM: Const, ZM: Const, c1: Const, c2: Const, nh: 
 
 
 def bounds(K: Const, kap: float, C0: Const, C1: Const, ZM: Const, p: dict[str, float]) -> dict[str, Const]:
+    """Step 5: C3 and the ultimate bounds b_c (56), b_z (57) at these constants, b13/‖e_c‖ of (67) at the gains and
+    b13 at ‖e_c‖ = b_c, each with the weakest guarantee of its inputs."""
     sub = {ly.K4min: K.value, ly.C0: C0.value, ly.C1: C1.value, kappa: kap, Z_M: ZM.value}
     g = weakest(C0.guarantee, C1.guarantee, ZM.guarantee)
     C3 = float(ly.C3().xreplace(sub))
@@ -441,6 +465,7 @@ def claim_55_57_scaled(consts: dict[str, float], slack: float) -> Inequality:
 
 
 def dominating(bc_terms: dict[str, float]) -> str:
+    """The name of the largest of `bc_terms` (term name -> value)."""
     return max(bc_terms, key=bc_terms.get)
 
 
@@ -470,6 +495,8 @@ def _stays_after(t: np.ndarray, inside: np.ndarray) -> float | None:
 
 
 def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per: float) -> dict:
+    """The bounds held against the run: ‖e_c‖ vs b_c, ‖Z̃‖_F vs b_z (Z̃ = Ẑ − fitted Z), ‖e13‖ vs b13(‖e_c(t)‖); per
+    row the max, the fraction inside, the time it stays inside from; and the series."""
     ecn = np.linalg.norm(tr.out["e_c"], axis=1)
     nw = (nh + 1) * 2
     Zhat = tr.X[:, 6:6 + nw + 7 * nh]
@@ -494,6 +521,8 @@ def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per
 # ------------------------------------------------------------------------------ the whole theorem
 @dataclass
 class Theorem1Result:
+    """Everything `nnstab theorem` reports for one design: set, fit, ε_N, constants, bounds, the certificate of
+    (55)–(57), the findings, and the run and design direction (None without the simulation)."""
     scenario: Scenario
     spec: SetSpec
     values: dict[str, float]
@@ -542,6 +571,8 @@ def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = No
 
 
 def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True) -> Theorem1Result:
+    """Theorem 1 in numbers for a scenario: the constants of steps 1–5, the certificate of (55)–(57) at them, the
+    findings, and with `simulate_run` the run against the bounds and the design direction."""
     seconds: dict[str, float] = {}
     p, cset, fit, eps, consts, bnds = constants(sc, spec, seconds)
     nh = sc.n_hidden

@@ -25,6 +25,8 @@ def _t(v: float | None) -> str:
 
 
 def results_json(r: Theorem1Result) -> dict:
+    """results.json of a Theorem 1 report as a dict: the set, U_x and the run's envelope, the fit, ε_N, the constants
+    and bounds, the (55)–(57) certificate, the findings, the run and the design direction."""
     c = r.claim
     return {
         "scenario": r.scenario.name,
@@ -58,6 +60,8 @@ def _const_rows(items) -> list[str]:
 
 
 def markdown(r: Theorem1Result) -> str:
+    """report.md of a Theorem 1 report: the set U_x, the ideal weights, ε_N, the other constants, the bounds, the run
+    against them and the design direction, each with its method and guarantee."""
     sc, s = r.scenario, r.spec
     k = r.constants
     b = r.bounds
@@ -154,6 +158,8 @@ def markdown(r: Theorem1Result) -> str:
 
 
 def bounds_png(r: Theorem1Result) -> bytes:
+    """bounds.png: ‖e_c(t)‖ against b_c, ‖Z̃(t)‖_F against b_z and ‖e13(t)‖ against b13(‖e_c(t)‖) of (67), log scale,
+    along the run."""
     import matplotlib.pyplot as plt
 
     s = r.run["series"]
@@ -174,6 +180,7 @@ def bounds_png(r: Theorem1Result) -> bytes:
 
 
 def set_png(r: Theorem1Result) -> bytes:
+    """set.png: each entry of x (27) over U_x (grey) and over the run (blue), as fractions of U_x's half-width."""
     import matplotlib.pyplot as plt
 
     with plt.rc_context(STYLE):
@@ -190,6 +197,8 @@ def set_png(r: Theorem1Result) -> bytes:
 
 
 def files(r: Theorem1Result) -> dict[str, str | bytes]:
+    """The report set in memory, name -> content: report.md, results.json, and bounds.png, set.png when the run was
+    simulated."""
     out: dict[str, str | bytes] = {"report.md": markdown(r),
                                    "results.json": json.dumps(results_json(r), indent=2, ensure_ascii=False) + "\n"}
     if r.run is not None:
