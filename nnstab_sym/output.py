@@ -190,46 +190,55 @@ def write_set(folder: Path, files: dict[str, str | bytes], *, keep: Iterable[str
     keep, ours = tuple(keep), tuple(ours)
     folder = check_target(folder, files, keep=keep, ours=ours)
     parent = folder.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        clean_stale(folder, keep)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.{_TMP}{os.getpid()}-", dir=parent))
-    except OSError as exc:
-        raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
-    old = tmp.with_name(tmp.name + ".old")
+    tmp: Path | None = None
     try:
         try:
-            for name, data in files.items():
-                path = tmp / name
-                path.parent.mkdir(parents=True, exist_ok=True)
-                with open(path, "xb") as fh:
-                    fh.write(data.encode() if isinstance(data, str) else data)
-                os.chmod(path, 0o644)
-            for sub in sorted({p.parent for p in tmp.rglob("*") if p.is_file()} - {tmp}):
-                os.chmod(sub, 0o777 & ~_umask())
-            os.chmod(tmp, folder.stat().st_mode & 0o7777 if folder.is_dir() else 0o777 & ~_umask())
+            parent.mkdir(parents=True, exist_ok=True)
+            clean_stale(folder, keep)
+            with _signals_deferred():  # an interrupt between mkdtemp and the assignment would leak it
+                tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.{_TMP}{os.getpid()}-", dir=parent))
         except OSError as exc:
-            raise OutputError(f"cannot write to {folder}: {exc.strerror}; its previous files are unchanged") from None
-        with _signals_deferred():
-            try:
-                if not folder.exists():
-                    os.rename(tmp, folder)
-                elif not _exchange(tmp, folder):
-                    os.rename(folder, old)  # no atomic exchange here: a kill now leaves the old set parked
-                    os.rename(tmp, folder)  # in `old`, which the next run puts back (clean_stale)
-                    os.rename(old, tmp)
-            except OSError as exc:
-                raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
-            written.append(folder)
-            for k in keep:  # tmp now holds the old set
-                if (tmp / k).exists() and not (folder / k).exists():
-                    os.rename(tmp / k, folder / k)
-            shutil.rmtree(tmp, ignore_errors=True)
+            raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
+        _write_and_swap(folder, tmp, files, keep)
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if old.exists() and folder.exists():
-            shutil.rmtree(old, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+            old = tmp.with_name(tmp.name + ".old")
+            if old.exists() and folder.exists():
+                shutil.rmtree(old, ignore_errors=True)
     return folder
+
+
+def _write_and_swap(folder: Path, tmp: Path, files: dict[str, str | bytes], keep: tuple[str, ...]) -> None:
+    """Write the set into `tmp`, then swap it with `folder` (signals deferred); `tmp` ends holding the old set."""
+    old = tmp.with_name(tmp.name + ".old")
+    try:
+        for name, data in files.items():
+            path = tmp / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with open(path, "xb") as fh:
+                fh.write(data.encode() if isinstance(data, str) else data)
+            os.chmod(path, 0o644)
+        for sub in sorted({p.parent for p in tmp.rglob("*") if p.is_file()} - {tmp}):
+            os.chmod(sub, 0o777 & ~_umask())
+        os.chmod(tmp, folder.stat().st_mode & 0o7777 if folder.is_dir() else 0o777 & ~_umask())
+    except OSError as exc:
+        raise OutputError(f"cannot write to {folder}: {exc.strerror}; its previous files are unchanged") from None
+    with _signals_deferred():
+        try:
+            if not folder.exists():
+                os.rename(tmp, folder)
+            elif not _exchange(tmp, folder):
+                os.rename(folder, old)  # no atomic exchange here: a kill now leaves the old set parked
+                os.rename(tmp, folder)  # in `old`, which the next run puts back (clean_stale)
+                os.rename(old, tmp)
+        except OSError as exc:
+            raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
+        written.append(folder)
+        for k in keep:  # tmp now holds the old set
+            if (tmp / k).exists() and not (folder / k).exists():
+                os.rename(tmp / k, folder / k)
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def interrupted_message() -> str:

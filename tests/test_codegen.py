@@ -17,6 +17,7 @@ from nnstab_sym.model.functions import NUMPY_FUNCS
 from nnstab_sym.model.symbols import t as t_sym
 from nnstab_sym.paths import generated_dir, verify_dir
 from nnstab_sym.simulation import integrate as sim
+from nnstab_sym.simulation.closed_loop import params_spec
 from nnstab_sym.simulation.scenario import load, parse
 
 GEN = generated_dir()
@@ -32,8 +33,10 @@ def build(tmp_path_factory):
     return cbuild.make(GEN, tmp_path_factory.mktemp("build"))
 
 
-def _sources():
-    return [str(p) for p in sorted(GEN.glob("nnstab*.c"))]
+def _sources(batched: bool = True):
+    """The generated C sources; without the batched kernel (tests/test_batched.py builds it) for the
+    tests of the scalar API, whose harnesses do not call it (it takes ~16 s of CPU per file at -O2)."""
+    return [str(p) for p in sorted(GEN.glob("nnstab*.c")) if batched or not p.name.startswith("nnstab_batch")]
 
 
 def test_instruction_counts_are_guarded():
@@ -111,7 +114,7 @@ def test_controller_matches_the_closed_loop(build):
     p = _params(law)
     tt, dt = 0.7, 1e-3
     names = [str(s) for s in codegen.controller_params(law)]
-    pc = np.array([p[[q.name for q in sim.params_spec()].index(nm)] for nm in names])
+    pc = np.array([p[[q.name for q in params_spec()].index(nm)] for nm in names])
     ctrl = cbuild.external("nnstab_controller_smooth", build)
     tau, xr_next, W_next, V_next = (np.array(o).ravel() for o in
                                     ctrl(x[0:3], x[3:5], tt, x[5], x[6:28], x[28:98], dt, pc))
@@ -143,7 +146,7 @@ def _trap_records(law):
 def test_sanitizer_build_random_and_singular_states(tmp_path):
     exe = tmp_path / "harness"
     cmd = ["gcc", *STRICT.split(), "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-           "-I", str(GEN), str(HARNESS), *[s for s in _sources()], "-lm", "-o", str(exe)]
+           "-I", str(GEN), str(HARNESS), *_sources(batched=False), "-lm", "-o", str(exe)]
     p = subprocess.run(cmd, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     rng = np.random.default_rng(11)
@@ -234,27 +237,27 @@ int main(void) {
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
 def test_cmake_builds_the_demo_and_serves_a_consumer_project(build, tmp_path):
-    """CMakeLists.txt standalone (the demo's CSV equals the Makefile build's) and through
-    add_subdirectory from a user's project that links the nnstab target."""
+    """CMakeLists.txt through add_subdirectory from a user's project that links the nnstab target; the
+    demo it builds on the way gives the Makefile build's CSV."""
     def cmake(src, out):
-        for cmd in (["cmake", "-S", str(src), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release"],
+        for cmd in (["cmake", "-S", str(src), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release",
+                     "-DCMAKE_C_FLAGS_RELEASE=-O1"],  # -O1: the batched kernel compiles in a fraction of -O3
                     ["cmake", "--build", str(out), "-j2"]):
             p = subprocess.run(cmd, capture_output=True, text=True)
             assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
 
-    cmake(GEN, tmp_path / "alone")
-    demo_cmake = cbuild.run_demo(tmp_path / "alone", tmp_path / "cmake.csv")
-    demo_make = cbuild.run_demo(build, tmp_path / "make.csv")
-    assert np.abs(demo_cmake - demo_make).max() < 1e-12
     user = tmp_path / "user"
     user.mkdir()
     (user / "main.c").write_text(CONSUMER)
     (user / "CMakeLists.txt").write_text(
         "cmake_minimum_required(VERSION 3.13)\nproject(user C)\n"
         f"add_subdirectory({GEN.as_posix()} nnstab)\nadd_executable(user main.c)\ntarget_link_libraries(user nnstab)\n")
-    cmake(user, tmp_path / "user-build")
+    cmake(user, tmp_path / "user-build")  # builds the nnstab targets, the demo among them, once
     out = subprocess.run([str(tmp_path / "user-build" / "user")], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["0", "1"]  # a step, then dt = inf refused
+    demo_cmake = cbuild.run_demo(tmp_path / "user-build" / "nnstab", tmp_path / "cmake.csv")
+    demo_make = cbuild.run_demo(build, tmp_path / "make.csv")
+    assert np.abs(demo_cmake - demo_make).max() < 1e-12
 
 
 def test_simulate_can_use_the_c_backend():
@@ -285,6 +288,7 @@ def test_codegen_bad_input_exit_2_committed_untouched(tmp_path):
 def test_builds_in_other_c_dialects(tmp_path, std):
     """Users compile with their own flags: the sources must not clash with a libc name in any
     dialect (gnu modes declare BSD names such as finite())."""
-    p = subprocess.run(["gcc", *std.split(), "-Wall", "-Wextra", "-Werror", "-O2", "-c", *_sources()], cwd=tmp_path,
+    # -O0: a clash of names is a compile error at any level; every source, the batched kernel too
+    p = subprocess.run(["gcc", *std.split(), "-Wall", "-Wextra", "-Werror", "-O0", "-c", *_sources()], cwd=tmp_path,
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
