@@ -127,3 +127,19 @@ def test_openmp_build_gives_the_same_metrics(libs):
     one = batched.simulate_many("smooth", x, p, 1e-3, 3, 5, 0.05, lib=libs["smooth"])
     par = batched.simulate_many("smooth", x, p, 1e-3, 3, 5, 0.05, lib=omp)
     assert np.array_equal(one, par, equal_nan=True)
+
+
+def test_the_batched_kernel_refuses_to_compile_under_fast_math(tmp_path):
+    """Its lanes equal nnstab_step bit for bit and its finite metric needs IEEE NaN/inf: -ffast-math
+    would silently break both, so it is a compile error with a message."""
+    import shutil as _shutil
+    import subprocess as _subprocess
+
+    from nnstab_sym.paths import generated_dir
+
+    if _shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    src = generated_dir() / "nnstab_batch_smooth.c"
+    p = _subprocess.run(["gcc", "-std=c99", "-O0", "-ffast-math", "-I", str(generated_dir()), "-c", str(src),
+                         "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
+    assert p.returncode != 0 and "build without -ffast-math" in p.stderr

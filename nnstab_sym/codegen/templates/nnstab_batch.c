@@ -6,6 +6,9 @@
 #include <stdint.h>
 #include <string.h>
 #include "nnstab_batch.h"
+#ifdef __FAST_MATH__
+#error "nnstab_batch: build without -ffast-math (its lanes equal nnstab_step bit for bit and its finite metric needs IEEE NaN/inf)"
+#endif
 
 #ifdef NNSTAB_BATCH_VECMATH
 /* Built with -DNNSTAB_BATCH_VECMATH -fopenmp-simd (and -fno-math-errno), linked with -lmvec: the loops
