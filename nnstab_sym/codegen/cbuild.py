@@ -29,7 +29,8 @@ def make(src: Path, build: Path, opt: str = "-O2", extra_cflags: str = "") -> Pa
     """`make` in src with objects and binaries in build; returns build."""
     cc = compiler()
     cflags = f"-std=c99 -Wall -Wextra -Werror -pedantic {opt} {extra_cflags}".strip()
-    p = subprocess.run(["make", "-s", "-C", str(src), f"BUILD={build}", f"CC={cc}", f"CFLAGS={cflags}"],
+    jobs = f"-j{os.cpu_count() or 1}"  # the two batched kernels take ~16 s of CPU each: in parallel
+    p = subprocess.run(["make", "-s", jobs, "-C", str(src), f"BUILD={build}", f"CC={cc}", f"CFLAGS={cflags}"],
                        capture_output=True, text=True)
     if p.returncode != 0:
         raise UsageError(f"building generated C failed: {first_error(p, 'make')}")
