@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import sympy as sp
 
 from ..errors import PlatformError
+from ..inputs import read_toml
 from .expressions import parse
 from .platforms import Platform
 
@@ -104,20 +104,6 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
 def load_platform(path: str | Path) -> Platform:
     """A platform file (TOML), parsed as data and checked."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise PlatformError(f"platform file not found: {path}") from None
-    except IsADirectoryError:
-        raise PlatformError(f"platform file {path} is a folder, not a file") from None
-    except OSError as exc:
-        raise PlatformError(f"cannot read platform {path}: {exc.strerror}") from None
-    if len(raw) > MAX_FILE_BYTES:
+    if path.is_file() and path.stat().st_size > MAX_FILE_BYTES:
         raise PlatformError(f"{path}: larger than {MAX_FILE_BYTES} bytes")
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise PlatformError(f"{path}: not UTF-8 text") from None
-    except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise PlatformError(f"{path}: malformed TOML: {exc}") from None
-    return parse_platform(data, str(path))
+    return parse_platform(read_toml(path, "platform"), str(path))

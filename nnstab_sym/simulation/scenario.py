@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import re
-import tomllib
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -23,6 +22,7 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 
 from .. import limits
 from ..errors import UsageError
+from ..inputs import read_toml  # noqa: F401  (re-exported: campaign and study read through it)
 from .closed_loop import MODES, TASK_LAWS, params_spec, platform_params
 
 PLATFORMS = ("diffdrive", "omni")  # the platforms with a closed loop (the others: derive and verify)
@@ -447,29 +447,6 @@ def parse(data: dict, src: str = "<scenario>") -> Scenario:
     params = {k: v for k, v in f.params.model_dump(exclude_unset=True).items()}
     chosen = f.chosen if isinstance(f.chosen, str) else f.chosen.notes
     return Scenario(**flat, params=params, chosen=chosen, source=src)
-
-
-def read_toml(path: str | Path, what: str) -> dict:
-    """A TOML file as a dict; a missing, unreadable, non-UTF-8 or malformed file is one line."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise UsageError(f"{what} file not found: {path}") from None
-    except IsADirectoryError:
-        raise UsageError(f"{what} file {path} is a folder, not a file") from None
-    except OSError as exc:
-        raise UsageError(f"cannot read {what} {path}: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise UsageError(f"{path}: not UTF-8 text (byte {exc.start}); TOML files are UTF-8") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"{path}: malformed TOML: {exc}") from None
-    except RecursionError:
-        raise UsageError(f"{path}: malformed TOML: nested too deeply") from None
 
 
 def load(path: str | Path) -> Scenario:
