@@ -44,7 +44,11 @@ def rk4(rhs: ca.Function, name: str = "closed_loop_step") -> ca.Function:
 def compiled(law: str, n_hidden: int, reference: Reference | None = None) -> Compiled:
     """The lowered functions of the closed loop for a law, N_h and (for ``tracking``) the reference curve
     (cached: lowering runs once per process)."""
-    m = build(law, n_hidden, reference)
+    return lower(build(law, n_hidden, reference))
+
+
+def lower(m: ClosedLoopModel) -> Compiled:
+    """A closed loop lowered to CasADi: its right-hand side, its outputs and the RK4 step."""
     ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
     rhs = lowering.function("closed_loop_rhs", ins, [("xdot", m.rhs)], m.stages)
     outs = lowering.function("closed_loop_outputs", ins, list(m.outputs.items()), m.stages)
@@ -61,11 +65,7 @@ def compiled_for(sc: Scenario) -> Compiled:
 @cache
 def compiled_platform(platform: str, n_hidden: int, reference: Reference) -> Compiled:
     """The lowered functions of the NN tracking loop on another platform (:func:`build_tracking`)."""
-    m = build_tracking(platform, n_hidden, reference)
-    ins = [("x", m.state), ("t", [t_sym]), ("p", m.params)]
-    rhs = lowering.function("closed_loop_rhs", ins, [("xdot", m.rhs)], m.stages)
-    outs = lowering.function("closed_loop_outputs", ins, list(m.outputs.items()), m.stages)
-    return Compiled(m, rhs, outs, rk4(rhs))
+    return lower(build_tracking(platform, n_hidden, reference))
 
 
 def param_vector(sc: Scenario, mode: str) -> np.ndarray:
