@@ -36,7 +36,6 @@ from .model.platform_file import load_platform as _load_platform
 from .model.platforms import BUILTIN, Platform, get_platform
 from .output import write_set
 from .paths import verify_dir
-from .simulation import figures
 from .simulation import report as _scenario_report
 from .simulation import scenario as _scenario
 from .simulation import study as _study
@@ -147,18 +146,8 @@ class ScenarioRun:
     result: dict = field(repr=False)
 
     def figures(self) -> dict[str, Figure]:
-        """Figs 5–8 and the error plots of the first controller, as matplotlib Figures."""
-        sc, main = self.scenario, self.trajectories[self.scenario.controllers[0]]
-        nh = sc.n_hidden
-        others = {m: tr.X for m, tr in self.trajectories.items() if tr is not main}
-        return {
-            "trajectory": figures.trajectory_figure(main.t, main.X, sc.name, others),
-            "weights": figures.weights_figure(main.t, main.X[:, 6:6 + 2 * (nh + 1)], f"{sc.name}: Ŵ"),
-            "torques": figures.torques_figure(main.t, main.out["tau"], f"{sc.name}: τ"),
-            "errors": figures.errors_figure(
-                main.t, main.out["e_p"], main.out["e_c"], main.out["V"][:, 0], sc.param_values()["eps"],
-                {m: (tr.out["e_p"] ** 2).sum(axis=1) ** 0.5 for m, tr in self.trajectories.items()}),
-        }
+        """Figs 5–8 and the error plots of the first controller, as matplotlib Figures (those of the report)."""
+        return _scenario_report.figure_set(self.scenario, self.trajectories)
 
     def write(self, out: str | Path) -> list[Path]:
         """Write the output set (``report.md``, ``metrics.json``, ``trajectory.csv``, PNGs) under ``out``."""

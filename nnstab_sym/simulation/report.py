@@ -7,6 +7,7 @@ import json
 from dataclasses import replace
 
 import casadi as ca
+import matplotlib.pyplot as plt
 import numpy as np
 
 from ..paths import display_path
@@ -66,33 +67,40 @@ def run(sc: Scenario, step: ca.Function | None = None) -> tuple[dict[str, str | 
     return render(sc, {mode: simulate(sc, mode, step=step) for mode in sc.controllers})
 
 
+def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
+    """Figs 5–8 and the error plots of a scenario's runs (controller -> Trajectory) as matplotlib
+    Figures, by file stem: ``trajectory``, ``weights``, ``torques``, ``errors``."""
+    main = runs[sc.controllers[0]]
+    eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
+    nh, n = sc.n_hidden, len(sc.velocity)
+    w0 = 3 + n + (sc.platform == "diffdrive")  # Ŵ follows pose, ν (and the paper's x_r)
+    W = main.X[:, w0:w0 + n * (nh + 1)]
+    ref_xy = None
+    if sc.curve is not None:
+        f = sc.curve.numeric()
+        ref_xy = np.column_stack([f["x"](main.t), f["y"](main.t)])
+    with plt.rc_context(figures.STYLE):
+        return {
+            "trajectory": figures.trajectory_figure(main.t, main.X, f"{sc.name}: {LAW_TEXT[sc.law]}",
+                                                    {m: tr.X for m, tr in runs.items() if tr is not main},
+                                                    reference=ref_xy),
+            "weights": figures.weights_figure(main.t, W, f"{sc.name}: NN weights Ŵ (Fig. 6)"),
+            "torques": figures.torques_figure(main.t, main.out["tau"], f"{sc.name}: wheel torques (Fig. 7)"),
+            "errors": figures.errors_figure(main.t, main.out["e_p"], main.out["e_c"], main.out["V"][:, 0], eps,
+                                            {m: np.linalg.norm(tr.out["e_p"], axis=1) for m, tr in runs.items()}),
+        }
+
+
 def render(sc: Scenario, runs: dict) -> tuple[dict[str, str | bytes], dict]:
     """The output set of a scenario from its runs (controller -> Trajectory), in memory."""
     main = runs[sc.controllers[0]]
     table = {mode: metrics(sc, tr) for mode, tr in runs.items()}
     checks = integration_checks(sc, main) if sc.reference_check else {}
-    eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
-    nh, n = sc.n_hidden, len(sc.velocity)
-    w0 = 3 + n + (sc.platform == "diffdrive")  # Ŵ follows pose, ν (and the paper's x_r)
-    W = main.X[:, w0:w0 + n * (nh + 1)]
-    title = f"{sc.name}: {LAW_TEXT[sc.law]}"
-    ref_xy = None
-    if sc.curve is not None:
-        f = sc.curve.numeric()
-        ref_xy = np.column_stack([f["x"](main.t), f["y"](main.t)])
     result = {"scenario": sc.name, "law": sc.law, "controllers": table, "integration": checks,
               "dt": sc.dt, "horizon": sc.horizon, "log_every": sc.log_every}
-    files: dict[str, str | bytes] = {
-        "trajectory.png": figures.trajectory(main.t, main.X, title,
-                                             {m: tr.X for m, tr in runs.items() if tr is not main},
-                                             reference=ref_xy),
-        "weights.png": figures.weights(main.t, W, f"{sc.name}: NN weights Ŵ (Fig. 6)"),
-        "torques.png": figures.torques(main.t, main.out["tau"], f"{sc.name}: wheel torques (Fig. 7)"),
-        "errors.png": figures.errors(main.t, main.out["e_p"], main.out["e_c"], main.out["V"][:, 0], eps,
-                                     {m: np.linalg.norm(tr.out["e_p"], axis=1) for m, tr in runs.items()}),
-        "metrics.json": json.dumps(result, indent=2) + "\n",
-        "trajectory.csv": _csv(main),
-    }
+    with plt.rc_context(figures.STYLE):
+        files: dict[str, str | bytes] = {f"{k}.png": figures.png_bytes(fig) for k, fig in figure_set(sc, runs).items()}
+    files |= {"metrics.json": json.dumps(result, indent=2) + "\n", "trajectory.csv": _csv(main)}
     files["report.md"] = markdown(sc, table, checks)
     return files, result
 
