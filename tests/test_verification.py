@@ -206,8 +206,10 @@ def test_face_reduction_on_a_box_away_from_0():
     assert V.is_counterexample(c, [r.counterexample["x"], r.counterexample["y"]])
     r = V.certificate(replace(c, margin=4 * x - y))  # ≥ 2 − 2 > 0? no: 4·0.5 − 2 = 0 is a violation
     assert r.verdict != "holds"
-    r = V.certificate(replace(c, margin=5 * x - y))
+    r = V.certificate(replace(c, margin=5 * x - y), exact=False)
     assert r.verdict == "holds" and r.technique == "Arb B&B, faces", r.detail
+    r = V.certificate(replace(c, margin=5 * x - y))  # linear and positive on the box: decided by signs first
+    assert r.verdict == "holds" and r.technique == "SymPy sign proof", r.detail
 
 
 # ---------------------------------------------------------------- exact decision of quadratic forms; undecided says why
@@ -293,7 +295,7 @@ def test_python_claims_in_the_campaign_report():
     assert verdicts == [("mine.true", "holds")] * 3 + [("mine.false", "fails")] * 3
     assert cr.exit_code == 0
     md = campaign.markdown(cr)
-    assert "| `mine.true` | — | certificate (Arb B&B, box) | sound | **holds** | holds |" in md
+    assert "| `mine.true` | — | certificate (SymPy sign proof) | sound | **holds** | holds |" in md
     assert "| `mine.false` | — | certificate (exact at the origin) | sound | **fails** | fails |" in md
     assert "**`mine.false`** — x − y > 0" in md
     assert campaign.run(c, extra_claims=(replace(false, expected=None),)).exit_code == 1

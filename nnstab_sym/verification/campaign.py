@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -36,12 +35,15 @@ from ..simulation.scenario import (  # noqa: E402
     validation_error,
 )
 from ..simulation.scenario import load as load_scenario  # noqa: E402
+from . import claim_language  # noqa: E402
 from . import lyapunov_claims as lc  # noqa: E402
 from . import trajectory_claims as tc  # noqa: E402
-from .methods import MAX_ITER, Inequality, MethodResult, certificate, numpy_functions, sampling, verify  # noqa: E402
+from .claim_language import ClaimTable  # noqa: E402
+from .gain_regions import gain_region  # noqa: E402
+from .methods import MAX_ITER, Inequality, MethodResult, fingerprint, verify  # noqa: E402
 
 KEYS = {"name", "description", "seed", "samples", "falsification_starts", "certificate_max_boxes", "gains",
-        "constants", "slack", "claims", "mutants", "gain_map", "trajectories", "domains"}
+        "constants", "slack", "claims", "mutants", "gain_map", "trajectories", "domains", "claim"}
 
 # ------------------------------------------------------------------------------ the file format
 # One pydantic schema validates a file (parse, load) and a Campaign built in Python; json_schema()
@@ -72,21 +74,32 @@ class Constants(_Table):
 
 
 class GainMap(_Table):
-    """The ``[gain_map]`` table: the (k1, k2) grid, k3 fixed, over which sampling and the certificate decide (54)."""
-    k1: tuple[_PosReal, _PosReal] = Field((0.1, 3.0), description="k1 range [lo, hi]")
-    k2: tuple[_PosReal, _PosReal] = Field((0.1, 10.0), description="k2 range [lo, hi]")
+    """The ``[gain_map]`` table: a claim over a rectangle of two of its parameters, as cells proved, refuted or left
+    undecided (:mod:`nnstab_sym.verification.gain_regions`); by default (54) over (k1, k2) with k3 fixed."""
+    claim: Text = Field("t1.54", description="id of a [[claim]] of the file or of the paper's claims")
+    axes: dict[Text, tuple[Real, Real]] | None = Field(None, description="two parameters -> [lo, hi] "
+                                                                         "(default: k1, k2 below)")
+    k1: tuple[_PosReal, _PosReal] = Field((0.1, 3.0), description="k1 range [lo, hi] (without axes)")
+    k2: tuple[_PosReal, _PosReal] = Field((0.1, 10.0), description="k2 range [lo, hi] (without axes)")
     k3: _PosReal | None = Field(None, description="k3 (default: gains.k3)")
-    n: Annotated[Int, Field(ge=2)] = Field(12, description="grid points per axis")
-    samples: _Count = Field(4000, description="samples per grid point")
-    max_boxes: _Count = Field(4000, description="certificate boxes per grid point")
+    n: Annotated[Int, Field(ge=2)] = Field(12, description="cells per axis before refinement")
+    depth: Annotated[Int, Field(ge=0, le=8)] = Field(4, description="times an undecided cell is split in four")
+    samples: _Count = Field(4000, description="samples per cell centre")
+    max_boxes: _Count = Field(4000, description="certificate boxes per cell")
 
     @model_validator(mode="after")
     def _ranges(self):
-        for key in ("k1", "k2"):
-            lo, hi = getattr(self, key)
+        ranges = self.axes if self.axes is not None else {"k1": self.k1, "k2": self.k2}
+        if len(ranges) != 2:
+            raise ValueError(f"gain_map.axes needs two parameters, got {len(ranges)}")
+        for key, (lo, hi) in ranges.items():
             if not lo < hi:
                 raise ValueError(f"gain_map.{key} is empty or inverted: [{lo}, {hi}]")
         return self
+
+    def ranges(self) -> dict[str, tuple[float, float]]:
+        """The two axes: parameter name -> [lo, hi]."""
+        return dict(self.axes) if self.axes is not None else {"k1": self.k1, "k2": self.k2}
 
 
 class CampaignFile(_Table):
@@ -106,6 +119,8 @@ class CampaignFile(_Table):
     trajectories: dict[Text, Text] = Field(default_factory=dict, description="trajectory claim id -> scenario file")
     domains: dict[Text, dict[Text, tuple[Real, Real]]] = Field(
         default_factory=dict, description="claim id -> variable -> [lo, hi] replacing the claim's box")
+    claim: list[ClaimTable] = Field(default_factory=list, max_length=200,
+                                    description="[[claim]] tables: claims stated in the claim language")
 
 
 def json_schema() -> dict:
@@ -149,6 +164,7 @@ class Campaign:
     gain_map: dict | None = None
     trajectories: dict[str, str] = field(default_factory=dict)
     domains: dict[str, dict[str, list[float]]] = field(default_factory=dict)
+    claim_tables: list = field(default_factory=list)  # ClaimTable objects or their dicts
     source: str = "<campaign>"
 
     def __post_init__(self) -> None:
@@ -156,8 +172,10 @@ class Campaign:
                 "falsification_starts": self.starts, "certificate_max_boxes": self.max_boxes,
                 "gains": self.gains, "constants": self.constants, "slack": self.slack, "claims": self.claims,
                 "mutants": self.mutants, "gain_map": self.gain_map, "trajectories": self.trajectories,
-                "domains": self.domains}
+                "domains": self.domains,
+                "claim": [t.model_dump() if isinstance(t, ClaimTable) else t for t in self.claim_tables]}
         f = _validate(data, self.source)
+        self.claim_tables = list(f.claim)
         self.seed, self.samples, self.starts, self.max_boxes = (f.seed, f.samples, f.falsification_starts,
                                                                 f.certificate_max_boxes)
         self.gains, self.constants, self.slack = f.gains.model_dump(), f.constants.model_dump(), f.slack
@@ -208,6 +226,15 @@ def _validate(data: dict, src: str) -> CampaignFile:
     for cid in f.claims or []:
         if cid in TRAJECTORY_CLAIMS and cid not in f.trajectories:
             raise UsageError(f"{src}: claim {cid} needs trajectories.{cid} = 'scenario file'")
+    stated = [t.id for t in f.claim]
+    if len(set(stated)) != len(stated):
+        raise UsageError(f"{src}: two [[claim]] tables have the id {next(i for i in stated if stated.count(i) > 1)!r}")
+    for cid in stated:
+        if cid in (f.claims or []) or cid in TRAJECTORY_CLAIMS:
+            raise UsageError(f"{src}: [[claim]] {cid!r} is also listed in claims (a built-in claim of that id)")
+    if f.gain_map is not None and f.gain_map.claim not in set(stated) | set(lc.paper_tables()):
+        raise UsageError(f"{src}: gain_map.claim {f.gain_map.claim!r} is not a [[claim]] of the file nor one of "
+                         f"{', '.join(sorted(lc.paper_tables()))}")
     for cid, dom in f.domains.items():
         if cid not in known or cid in TRAJECTORY_CLAIMS:
             raise UsageError(f"{src}: domains.{key_text(cid)}: unknown claim id")
@@ -257,7 +284,8 @@ def parse(data: dict, src: str) -> Campaign:
     return Campaign(name=f.name, description=f.description, seed=f.seed, samples=f.samples,
                     starts=f.falsification_starts, max_boxes=f.certificate_max_boxes, gains=f.gains.model_dump(),
                     constants=f.constants.model_dump(), slack=f.slack,
-                    claims=list(f.claims) if f.claims is not None else sorted(_known_claims()), mutants=f.mutants,
+                    claims=list(f.claims) if f.claims is not None else [] if f.claim else sorted(_known_claims()),
+                    mutants=f.mutants, claim_tables=list(f.claim),
                     gain_map=None if f.gain_map is None else f.gain_map.model_dump(exclude_unset=True),
                     trajectories=dict(f.trajectories),
                     domains={cid: {v: list(r) for v, r in dom.items()} for cid, dom in f.domains.items()},
@@ -317,6 +345,12 @@ class CampaignResult:
                 "exit_code": self.exit_code}
 
 
+def stated_claims(c: Campaign) -> list[Inequality]:
+    """The campaign's [[claim]] tables built at its gains, constants and slack (one-line errors for a bad one)."""
+    values = lc.parameter_values(c.gains, c.constants, c.slack)
+    return [claim_language.build(t, values, c.source) for t in c.claim_tables]
+
+
 def _samples(c: Campaign, claim: Inequality) -> int:
     return c.samples if len(claim.variables) < 16 else max(1000, c.samples // 50)
 
@@ -336,6 +370,7 @@ def run(c: Campaign, extra_claims: Sequence[Inequality] = ()) -> CampaignResult:
                 claim = _with_domain(claim, c.domains[cid], c.source)
             claims.append(claim)
         muts = lc.mutants(c.gains, c.constants, c.slack) if c.mutants else []
+        claims += stated_claims(c)
     ids = {cl.id for cl in claims} | set(TRAJECTORY_CLAIMS) | {m.id for m in muts}
     for extra in extra_claims:
         if not isinstance(extra, Inequality):
@@ -368,41 +403,18 @@ def run(c: Campaign, extra_claims: Sequence[Inequality] = ()) -> CampaignResult:
     return CampaignResult(c, results, mutant_results, gmap)
 
 
-def _with_gains_last(f: Callable, gains: tuple[float, ...], *v):
-    return f(*v, *gains)
-
-
 def gain_map(c: Campaign) -> dict:
-    """(54) over a (k1, k2) grid with k3 fixed: sampling and certificate against k1 > k2/4.  The certificate
-    is the campaign's (exact Sylvester decision of the quadratic form first, Arb branch and bound otherwise);
-    `techniques` counts which one decided."""
-    g = c.gain_map
-    n = int(g.get("n", 12))
-    k1s = np.linspace(*g.get("k1", [0.1, 3.0]), n)
-    k2s = np.linspace(*g.get("k2", [0.1, 10.0]), n)
-    kk3 = float(g.get("k3", c.gains["k3"]))
-    samp = np.zeros((n, n), dtype=int)
-    cert = np.zeros((n, n), dtype=int)  # 1 holds, -1 fails, 0 undecided
-    code = {"holds": 1, "fails": -1, "undecided": 0}
-    techniques: dict[str, int] = {}
-    base = lc.claim_54(c.gains)
-    with_gains = numpy_functions(replace(base, margin=lc._base_54().margin,
-                                         variables=base.variables + (k1, k2, k3)))  # lambdified once
-    for i, a in enumerate(progress.bar(k1s, "gain map", total=n)):
-        for j, b in enumerate(k2s):
-            claim = lc.claim_54({"k1": float(a), "k2": float(b), "k3": kk3})
-            f = functools.partial(_with_gains_last, with_gains, (float(a), float(b), kk3))
-            samp[i, j] = code[sampling(claim, int(g.get("samples", 4000)), c.seed, functions=f,
-                                       exact_worst=False).verdict]
-            r = certificate(claim, max_boxes=int(g.get("max_boxes", 4000)))
-            cert[i, j] = code[r.verdict]
-            techniques[r.technique] = techniques.get(r.technique, 0) + 1
-    symbolic = np.array([[1 if (a > b / 4 and kk3 > 0.25) else -1 for b in k2s] for a in k1s])
-    return {"k1": k1s.tolist(), "k2": k2s.tolist(), "k3": kk3, "sampling": samp.tolist(),
-            "certificate": cert.tolist(), "symbolic": symbolic.tolist(),
-            "sampling_agrees": float(np.mean(samp == symbolic)),
-            "certificate_contradicts": int(np.sum((cert != 0) & (cert != symbolic))),
-            "certificate_undecided": int(np.sum(cert == 0)), "techniques": dict(sorted(techniques.items()))}
+    """The [gain_map] of a campaign: its claim over the two axes, as cells proved, refuted or undecided
+    (:func:`gain_regions.gain_region`), with sampling at the cell centres and, when the claim has a `when`
+    condition, the comparison with it."""
+    g = GainMap.model_validate(c.gain_map)
+    tables = {t.id: t for t in c.claim_tables}
+    table = tables.get(g.claim) or lc.paper_tables()[g.claim]
+    values = lc.parameter_values(c.gains, c.constants, c.slack)
+    if g.k3 is not None:
+        values["k3"] = g.k3
+    return gain_region(table, values, g.ranges(), n=g.n, depth=g.depth, max_boxes=g.max_boxes, samples=g.samples,
+                       seed=c.seed, src=c.source)
 
 
 # ---------------------------------------------------------------- report
@@ -432,20 +444,30 @@ def vdot_plane(c: Campaign, rc: float = 0.2) -> bytes:
 
 
 def gain_map_png(gm: dict) -> bytes:
-    """gain_map.png: the sampling and certificate verdicts of (54) over the (k1, k2) grid (green holds, grey
-    undecided, red fails) with the derived boundary k1 = k2/4."""
-    k1s, k2s = np.array(gm["k1"]), np.array(gm["k2"])
+    """gain_map.png: sampling at the cell centres (left) and the proved cells (right; green certified, red refuted,
+    grey undecided), with the claim's `when` boundary where it has one."""
+    (nx, ny), colours = gm["axes"], {1: "#2ca02c", 0: "#bbbbbb", -1: "#d62728"}
     with plt.rc_context(STYLE):
         fig, axs = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
-        cmap = matplotlib.colors.ListedColormap(["#d62728", "#bbbbbb", "#2ca02c"])
-        for ax, key, title in ((axs[0], "sampling", "sampling"), (axs[1], "certificate", "certificate (sound)")):
-            ax.pcolormesh(k2s, k1s, np.array(gm[key]), cmap=cmap, vmin=-1, vmax=1, shading="nearest")
-            ax.plot(k2s, k2s / 4, "k-", lw=1.2, label="k1 = k2/4 (derived)")
-            ax.set_xlabel("k2")
-            ax.set_title(f"(54), k3 = {gm['k3']:g}: {title}")
-            ax.set_ylim(k1s[0], k1s[-1])
-        axs[0].set_ylabel("k1")
-        axs[0].legend(fontsize=7)
+        cx, cy = (np.array(v) for v in gm["centres"])
+        cmap = matplotlib.colors.ListedColormap([colours[-1], colours[0], colours[1]])
+        axs[0].pcolormesh(cy, cx, np.array(gm["sampling"]), cmap=cmap, vmin=-1, vmax=1, shading="nearest")
+        axs[0].set_title(f"{gm['claim']}: sampling at the cell centres")
+        for x0, x1, y0, y1, verdict, _ in gm["cells"]:
+            axs[1].add_patch(matplotlib.patches.Rectangle((y0, x0), y1 - y0, x1 - x0, facecolor=colours[verdict],
+                                                          edgecolor="white", linewidth=0.2))
+        f = gm["fractions"]
+        axs[1].set_title(f"{gm['claim']}: proved cells ({100 * f['certified']:.1f}% / {100 * f['refuted']:.1f}% / "
+                         f"{100 * f['undecided']:.1f}%)", fontsize=8)
+        for ax in axs:
+            ax.set_xlim(*gm["y"])
+            ax.set_ylim(*gm["x"])
+            ax.set_xlabel(ny)
+            if gm["claim"] == "t1.54" and (nx, ny) == ("k1", "k2"):
+                ys = np.array(gm["y"])
+                ax.plot(ys, ys / 4, "k-", lw=1.0, label="k1 = k2/4 (derived)")
+                ax.legend(fontsize=7)
+        axs[0].set_ylabel(nx)
         return png_bytes(fig)
 
 
@@ -533,6 +555,11 @@ def markdown(cr: CampaignResult) -> str:
             out += [f"**`{r.claim.id}`** — {r.claim.statement}"
                     + (f" ({'; '.join(r.claim.assumptions)})" if r.claim.assumptions else "")
                     + (f". {r.claim.note}" if r.claim.note else ""), ""]
+            src = r.claim.source
+            if src is not None and src.get("of") == fingerprint(r.claim):
+                premise = src["premise"] if not isinstance(src["premise"], list) else " and ".join(src["premise"])
+                out += [f"Stated as: margin `{src['margin']}`" + (f", premise `{premise}`" if premise else "")
+                        + (", v ≠ 0" if r.claim.homogeneous else "") + ".", ""]
         ce = f" Counterexample: {json.dumps(r.to_json()['counterexample'])}." if r.counterexample else ""
         out += [f"- {r.method}: {r.detail}.{ce}"]
         if r is cr.results[-1] or cr.results[cr.results.index(r) + 1].claim.id != r.claim.id:
@@ -556,12 +583,19 @@ def markdown(cr: CampaignResult) -> str:
                 "on claims expected to hold end in `fails`.", ""]
     if cr.gain_map:
         gm = cr.gain_map
-        out += ["## Gain map of (54)", "", "![gain map](gain_map.png)", "",
-                f"Grid {len(gm['k1'])}×{len(gm['k2'])} over (k1, k2), k3 = {gm['k3']:g}: sampling agrees with the "
-                f"derived condition k1 > k2/4 at {100 * gm['sampling_agrees']:.1f}% of the points; the certificate "
-                f"contradicts it at {gm['certificate_contradicts']} points and is undecided at "
-                f"{gm['certificate_undecided']}; decided by "
-                + ", ".join(f"{t} at {k}" for t, k in gm["techniques"].items()) + " points.", ""]
+        f = gm["fractions"]
+        (nx, ny) = gm["axes"]
+        out += [f"## Gain map of `{gm['claim']}`", "", "![gain map](gain_map.png)", "",
+                f"{gm['n']}×{gm['n']} cells over {nx} ∈ [{gm['x'][0]:g}, {gm['x'][1]:g}], {ny} ∈ [{gm['y'][0]:g}, "
+                f"{gm['y'][1]:g}], an undecided cell split in four up to {gm['depth']} times: {len(gm['cells'])} "
+                f"cells. Area certified {100 * f['certified']:.2f}%, refuted {100 * f['refuted']:.2f}%, undecided "
+                f"{100 * f['undecided']:.2f}% (sound: a certified cell holds at every gain in it, a refuted one fails "
+                "at every gain in it). Decided by "
+                + ", ".join(f"{t} ({k} cells)" for t, k in gm["techniques"].items()) + "."
+                + ("" if gm["expected"] is None else
+                   f" Against the claim's condition `{gm['when']}`: {gm['contradicts']} decided cells contradict it; "
+                   f"sampling at the cell centres agrees with it at {100 * gm['sampling_agrees']:.1f}% of them."),
+                ""]
     out += ["## Figures", "", "![V̇ plane](vdot_plane.png)", "", "![margins](margins.png)", "",
             "![trajectories](trajectories.png)", ""]
     return "\n".join(out)

@@ -54,7 +54,24 @@ def _max(a: arb, b: arb) -> arb:
     return _from_bounds(a.lower().max(b.lower()), a.upper().max(b.upper()))
 
 
-UNARY = {sp.sin: arb.sin, sp.cos: arb.cos, sp.exp: arb.exp, sp.tanh: arb.tanh, sp.Abs: _abs, Sinc: arb.sinc}
+def _mul(a: arb, b: arb) -> arb:
+    """a·b; for two wide balls from the four endpoint products (ball arithmetic loses r_a·r_b, which matters where a
+    product touches 0, e.g. [0, 1]·[0, 1] would reach −1/2)."""
+    if a.rad() == 0 or b.rad() == 0 or not (a.is_finite() and b.is_finite()):
+        return a * b
+    ends = [x * y for x in (a.lower(), a.upper()) for y in (b.lower(), b.upper())]
+    lo, hi = ends[0].lower(), ends[0].upper()
+    for e in ends[1:]:
+        lo, hi = lo.min(e.lower()), hi.max(e.upper())
+    return _from_bounds(lo, hi)
+
+
+def _log(x: arb) -> arb:
+    return x.log()  # Arb gives an indeterminate ball where x may be ≤ 0: the branch and bound splits or gives up
+
+
+UNARY = {sp.sin: arb.sin, sp.cos: arb.cos, sp.exp: arb.exp, sp.tanh: arb.tanh, sp.Abs: _abs, Sinc: arb.sinc,
+         sp.tan: arb.tan, sp.log: _log, sp.atan: arb.atan, sp.sinh: arb.sinh, sp.cosh: arb.cosh}
 
 
 def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[Sequence[arb]], arb]:
@@ -90,7 +107,7 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
             def mul(v):
                 out = parts[0](v)
                 for p in parts[1:]:
-                    out = out * p(v)
+                    out = _mul(out, p(v))
                 return out
             return mul
         if isinstance(e, sp.Pow):
@@ -104,6 +121,9 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
             if ex.is_Rational:
                 p, q = int(ex.p), int(ex.q)
                 return lambda v: _pow(base(v).nonnegative_part().root(q), p)
+        if isinstance(e, sp.atan2):
+            yf, xf = node(e.args[0]), node(e.args[1])
+            return lambda v: arb.atan2(yf(v), xf(v))
         if isinstance(e, sp.Min | sp.Max):
             parts, comb = [node(a) for a in e.args], (_min if isinstance(e, sp.Min) else _max)
 

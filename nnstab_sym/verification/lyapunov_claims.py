@@ -13,16 +13,19 @@ from __future__ import annotations
 
 from dataclasses import replace
 from functools import cache
+from pathlib import Path
 
 import sympy as sp
 
-from ..model import error_model as em
+from ..inputs import read_toml
 from ..model import lyapunov as ly
 from ..model.dynamics import derive, time_derivative
 from ..model.matrix_norms import vec_norm
 from ..model.platforms import get_platform
-from ..model.symbols import Z_M, e1, e2, e3, e4, e5, k1, k2, k3, kappa, v_r
-from .methods import Inequality, exact_number, with_values
+from ..model.symbols import Z_M, e1, e3, e4, e5, k1, k2, k3, kappa
+from . import claim_language
+from .claim_language import ClaimTable
+from .methods import Inequality, exact_number
 
 E4 = (e1, e3, e4, e5)
 UNIT4 = ((-1.0, 1.0),) * 4
@@ -48,31 +51,50 @@ def gains_satisfy_conditions(gains: dict[str, float]) -> bool:
     return all(bool(c.xreplace(sub) > 0) for c in _conditions())
 
 
+PAPER_CLAIMS = Path(__file__).with_name("paper_claims.toml")
+
+
 @cache
-def _base_54() -> Inequality:
-    return Inequality("t1.54", ("53", "54"), "the first four terms of (54) are < 0 for e ≠ 0 at the given gains",
-                      E4, -ly.kinematic_54(), UNIT4, homogeneous=True,
-                      assumptions=("k1 > k2/4, k2 > 0, k3 > 1/4 (the derived exact condition)",))
+def paper_tables() -> dict[str, ClaimTable]:
+    """The paper's claims in the claim language (``paper_claims.toml`` beside this module): id -> table."""
+    tables = read_toml(PAPER_CLAIMS, "claims")["claim"]
+    return {t["id"]: claim_language.validate(t, str(PAPER_CLAIMS)) for t in tables}
+
+
+def parameter_values(gains: dict[str, float] | None = None, constants: dict[str, float] | None = None,
+                     slack: float | None = None) -> dict[str, float]:
+    """The claim language's parameter values from a campaign's gains, constants and slack."""
+    out = dict(gains or {})
+    out.update(constants or {})
+    if slack is not None:
+        out["slack"] = slack
+    return out
+
+
+@cache
+def _paper_claim(cid: str, items: tuple[tuple[str, float], ...]) -> Inequality:
+    return claim_language.build(paper_tables()[cid], dict(items), str(PAPER_CLAIMS))
+
+
+def paper_claim(cid: str, values: dict[str, float]) -> Inequality:
+    """The paper's claim `cid` of ``paper_claims.toml`` at these parameter values (cached)."""
+    return _paper_claim(cid, tuple(sorted((k, float(v)) for k, v in values.items())))
 
 
 def claim_54(gains: dict[str, float]) -> Inequality:
     """(54): the first four terms are negative away from 0 (margin = −terms).  Expected: what the
     derived exact condition says at these gains."""
-    expected = "holds" if gains_satisfy_conditions(gains) else "fails"
-    return with_values(_base_54(), gain_values(gains), expected=expected)
+    return paper_claim("t1.54", gains)
 
 
 def claim_54_assumption4() -> Inequality:
     """(54) under Assumption 4 alone: the gains are variables of the claim, K > 0 only."""
-    box = UNIT4 + ((0.01, 10.0),) * 3
-    return Inequality("t1.54-A4", ("54", "A4"), "(54)'s first four terms are < 0 for ‖e‖ ≥ 1/2 under K > 0 alone",
-                      E4 + (k1, k2, k3), _base_54().margin, box, premise=sum(v**2 for v in E4) - sp.Rational(1, 4),
-                      expected="fails", assumptions=("Assumption 4 only",))
+    return paper_claim("t1.54-A4", {})
 
 
 def claim_55_57(constants: dict[str, float], slack: float) -> Inequality:
     """(55)–(57): the brace is positive once ‖e_c‖ > (1+slack)b_c or ‖Z̃‖_F > (1+slack)b_z."""
-    return _claim_55_57(tuple(constants.items()), slack)
+    return paper_claim("t1.55-57", parameter_values(constants=constants, slack=slack))
 
 
 @cache
@@ -80,59 +102,19 @@ def _radii() -> tuple[sp.Expr, sp.Expr]:
     return ly.b_c(), ly.b_z()
 
 
-@cache
-def _claim_55_57(items: tuple[tuple[str, float], ...], slack: float) -> Inequality:
-    constants = dict(items)
-    sub = {ly.K4min: constants["K4min"], ly.C0: constants["C0"], ly.C1: constants["C1"], kappa: constants["kappa"],
-           Z_M: constants["Z_M"]}
-    bc, bz = (r.xreplace(sub) for r in _radii())
-    s = sp.nsimplify(1 + slack)
-    premise = sp.Max(ly.r_c - s * bc, ly.z - s * bz)
-    hi_rc, hi_z = 10 * float(bc), 3 * float(bz)
-    base = Inequality("t1.55-57", ("55", "56", "57"),
-                      f"the brace of (55) is > 0 where ‖e_c‖ > {float(s):g}·b_c or ‖Z̃‖_F > {float(s):g}·b_z",
-                      (ly.r_c, ly.z), ly.brace_55(), ((0.0, hi_rc), (0.0, hi_z)), premise=premise, expected="holds",
-                      assumptions=tuple(f"{k} = {v:g}" for k, v in constants.items()))
-    return with_values(base, sub)
-
-
-@cache
-def _premise_67() -> sp.Expr:
-    return vec_norm(ly.e13()) - ly.b13().subs(ly.r_c, vec_norm(sp.Matrix([e4, e5])))
-
-
-def _theorem_expects(gains: dict[str, float]) -> str | None:
-    """Theorem 1 predicts (67) under the derived gain condition; outside it, nothing is predicted."""
-    return "holds" if gains_satisfy_conditions(gains) else None
-
-
-@cache
-def _base_67() -> Inequality:
-    return Inequality("ly.67", ("62", "63", "64", "65", "66", "67"),
-                      "V̇ of (60) is < 0 wherever ‖e13‖ > b13(‖e_c‖)", E4, -ly.V_dot_closed_loop(), UNIT4,
-                      premise=_premise_67(), homogeneous=True)
-
-
 def claim_67(gains: dict[str, float]) -> Inequality:
     """(62)–(67): V̇ < 0 wherever ‖e13‖ > b13(‖e_c‖)."""
-    return with_values(_base_67(), gain_values(gains), expected=_theorem_expects(gains))
-
-
-@cache
-def _base_61() -> Inequality:
-    premise = _premise_67()
-    margin = -ly.V_dot(em.ep_dot_closed_loop())
-    return Inequality("ly.61-67", ("59", "61", "67"),
-                      "V̇ = ∇V·ė_p of (61) is < 0 wherever ‖e13‖ > b13(‖e_c‖), over (e1, e2, e3, e4, e5, v_r)",
-                      (e1, e2, e3, e4, e5, v_r), margin, ((-1.0, 1.0),) * 6, premise=premise,
-                      methods=("sampling", "falsification"),
-                      note="the sound certificate runs on the equal 4-D form (62), claim ly.67; (61) = (62) "
-                           "is the symbolic identity ly.eq62 of the derivation report")
+    return paper_claim("ly.67", gains)
 
 
 def claim_61(gains: dict[str, float]) -> Inequality:
     """(61)–(67) over the 6-D box in (e1, e2, e3, e4, e5, v_r), V̇ as ∇V·ė_p with (59), unsimplified."""
-    return with_values(_base_61(), gain_values(gains), expected=_theorem_expects(gains))
+    return paper_claim("ly.61-67", gains)
+
+
+def claim_50() -> Inequality:
+    """(50): tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F for Z = diag(Ŵ, V̂) of the paper's shapes."""
+    return paper_claim("nn.50", {})
 
 
 @cache
@@ -166,20 +148,6 @@ def claim_skew(platform: str, symmetric_error: bool = False) -> Inequality:
 
 
 @cache
-def claim_50(n_hidden: int = 10, n_in: int = 7) -> Inequality:
-    """(50): tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F for matrices of the paper's shapes."""
-    n = (n_hidden + 1) * 2 + n_in * n_hidden
-    zt = sp.symbols(f"zt0:{n}", real=True)
-    zz = sp.symbols(f"z0:{n}", real=True)
-    inner = sum(a * (b - a) for a, b in zip(zt, zz, strict=True))  # tr{Z̃ᵀ(Z − Z̃)} over the blocks of Z
-    nzt, nz = sp.sqrt(sum(a**2 for a in zt)), sp.sqrt(sum(b**2 for b in zz))
-    margin = nzt * nz - nzt**2 - inner
-    return Inequality("nn.50", ("50",), "tr{Z̃ᵀ(Z − Z̃)} ≤ ‖Z̃‖_F‖Z‖_F − ‖Z̃‖²_F (Ŵ 11×2, V̂ 7×10 blocks)",
-                      zt + zz, margin, ((-1.0, 1.0),) * (2 * n), strict=False, expected="holds",
-                      methods=("sampling", "falsification"), note="184 variables: no interval certificate")
-
-
-@cache
 def claim_mbar_spd(platform: str) -> Inequality:
     """(9): M̄ ≻ 0 over the platform's angles, at its default parameters (Sylvester minors)."""
     model = _model(platform)
@@ -207,8 +175,8 @@ def mutants(gains: dict[str, float], constants: dict[str, float], slack: float) 
     """Wrong claims the engine must reject, each with a counterexample."""
     c67 = claim_67(gains)
     g = gain_values(gains)
-    vdot = (-_base_67().margin).xreplace({k: sp.nsimplify(v) for k, v in g.items()})
-    b13 = (vec_norm(ly.e13()) - _premise_67()).xreplace({k: sp.nsimplify(v) for k, v in g.items()})
+    vdot = -c67.margin
+    b13 = vec_norm(ly.e13()) - c67.premise
     c55 = claim_55_57(constants, slack)
     weak = dict(gains, k1=gains["k2"] / 5)  # k1 > k2/8 holds, k1 > k2/4 does not
     c50 = claim_50()

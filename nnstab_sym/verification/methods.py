@@ -21,6 +21,7 @@ premise(v) > 0 (and v ≠ 0 when the claim is flagged ``homogeneous``).  Methods
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections import deque
@@ -34,7 +35,7 @@ import numpy as np
 import sympy as sp
 
 from ..model import lowering
-from ..model.functions import NUMPY_FUNCS
+from ..model.functions import NUMPY_FUNCS, SINC_FAMILY, simplify_sinc
 from .intervals import compile_interval, interval
 
 PREMISE_MARGIN = 1e-6  # IPOPT keeps premise ≥ this, so its optimum survives the exact re-check
@@ -42,6 +43,23 @@ MAX_ITER = 100  # IPOPT iterations per start (the mutants fall in < 30; a true c
 
 GUARANTEE = {"sampling": "statistical", "falsification": "falsification", "certificate": "sound",
              "trajectory": "trajectory", "random-matrices": "statistical"}
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """A claim in other variables that implies the original one (`claim`; None when no reduction applies,
+    `text` then says why), with `lift` mapping a point of it to a point of the original (or None). `of` is the
+    :func:`fingerprint` of the claim it was derived for: a claim changed since (``dataclasses.replace``, a
+    mutant) no longer matches, and the certificate ignores the reduction."""
+    claim: Inequality | None
+    lift: Callable[[list[float]], list[float] | None] | None
+    text: str
+    of: tuple = ()
+
+
+def fingerprint(claim: Inequality) -> tuple:
+    """What a claim asserts: margin, premise, variables, box, strictness, tolerance, origin excluded."""
+    return (claim.margin, claim.premise, claim.variables, claim.domain, claim.strict, claim.tol, claim.homogeneous)
 
 
 @dataclass(frozen=True)
@@ -62,6 +80,8 @@ class Inequality:
     methods: tuple[str, ...] = ("sampling", "falsification", "certificate")
     note: str = ""
     tol: float = 0.0  # a non-strict claim tolerates margin ≥ −tol (floating-point zeros)
+    reduction: Reduction | None = field(default=None, compare=False, hash=False)  # certificate: decide this
+    source: dict | None = field(default=None, compare=False, hash=False)  # the claim language's text, if any
 
     def check(self) -> None:
         """Refuse a malformed claim (ValueError): one finite, non-empty range per variable, no symbol outside
@@ -526,10 +546,23 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
                 exact: bool = True) -> MethodResult:
     """Sound verdict: `holds` is a proof on the box (without the origin for a claim flagged homogeneous),
     `fails` comes with a counterexample re-checked rigorously, anything else is `undecided` with what is
-    left and why.  `exact=False` skips the exact decision of quadratic forms (pure interval method)."""
+    left and why.  Before the branch and bound: a reduction the claim carries (Gram, from the claim language),
+    variables that drop out exactly, a sign proof by SymPy's assumptions, the exact decision of quadratic
+    forms; `exact=False` skips the last two (pure interval method)."""
     claim.check()
+    if claim.reduction is not None and claim.reduction.claim is not None and claim.reduction.of == fingerprint(claim):
+        red = claim.reduction
+        return _via_reduction(claim, red.claim, red.lift, red.text, "Gram reduction", max_boxes, min_width, exact)
+    eliminated = _eliminated(claim)
+    if eliminated is not None:
+        return _via_reduction(claim, *eliminated, max_boxes, min_width, exact)
     t0 = time.perf_counter()
     names = [str(v) for v in claim.variables]
+    proof = _sign_proof(claim) if exact else None
+    if proof is not None:
+        return MethodResult(claim, "certificate", "holds", technique="SymPy sign proof", detail=proof,
+                            fractions={"certified": 1.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0},
+                            seconds=time.perf_counter() - t0)
     hom = homogeneity(claim)
     notes: list[str] = []
     faces = hom.proved
@@ -564,8 +597,13 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
             if ce is not None:
                 res.worst_margin = point_margin(claim, ce)
             return res
-    mf = compile_interval(claim.margin, claim.variables)
-    pf = compile_interval(claim.premise, claim.variables) if claim.premise is not None else None
+    try:
+        mf = compile_interval(claim.margin, claim.variables)
+        pf = compile_interval(claim.premise, claim.variables) if claim.premise is not None else None
+    except TypeError as exc:  # a function without an outward-rounded rule: the certificate declines
+        return MethodResult(claim, "certificate", "undecided", technique="declined", seconds=time.perf_counter() - t0,
+                            detail="; ".join(notes + [f"declined: {exc} (no sound enclosure)"]),
+                            extra={"declined": str(exc)})
     roots = _faces(claim.domain) if faces else [list(claim.domain)]
     total = sum(_measure(b) for b in roots)
     vol = {"certified": 0.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0}
@@ -660,6 +698,93 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
                        technique=technique, detail="; ".join(notes + [text]), extra=extra)
     if verdict == "fails":
         res.worst_margin = point_margin(claim, ce)
+    return res
+
+
+_SIMPLIFIED: dict[sp.Expr, sp.Expr] = {}
+SIGN_PROOF_OPS = 200  # count_ops above which the sign proof is not tried
+SIGN_PROOF_FORMS = 16
+
+
+def _sign_proof(claim: Inequality) -> str | None:
+    """The margin's sign on the whole box from SymPy's assumptions: each variable x in [lo, hi] is written
+    lo + s or hi − s with s ≥ 0 (an identity on the box); if the margin is then provably positive (≥ 0 for a
+    non-strict claim) the claim holds everywhere, premise or not. Exact where SymPy's sign rules decide, a
+    refusal (None) otherwise; tried on small margins with few forms only."""
+    if sp.count_ops(claim.margin) > SIGN_PROOF_OPS:
+        return None
+    choices = []
+    for lo, hi in claim.domain:
+        sides = [("lo", lo)] if lo == 0 else [("hi", hi)] if hi == 0 else [("lo", lo), ("hi", hi)]
+        choices.append(sides)
+    forms = list(itertools.islice(itertools.product(*choices), SIGN_PROOF_FORMS + 1))
+    if len(forms) > SIGN_PROOF_FORMS:
+        return None
+    slack = [sp.Dummy(f"s_{v}", nonnegative=True) for v in claim.variables]
+    for form in forms:
+        sub = {v: exact_number(end) + s if side == "lo" else exact_number(end) - s
+               for v, (side, end), s in zip(claim.variables, form, slack, strict=True)}
+        m = claim.margin.xreplace(sub)
+        sign = m.is_positive if claim.strict else m.is_nonnegative
+        if sign:
+            where = ", ".join(f"{v} = {float(end):g} {'+' if side == 'lo' else '−'} s"
+                              for v, (side, end) in zip(claim.variables, form, strict=True))
+            return f"SymPy proves the margin {'positive' if claim.strict else 'non-negative'} with {where}, s ≥ 0: " \
+                   f"{sp.sstr(sp.factor(m) if m.is_polynomial() else m)[:200]}"
+    return None
+
+
+def _eliminated(claim: Inequality) -> tuple[Inequality, Callable, str, str] | None:
+    """Variables that drop out of the margin and premise once simplified exactly (``expand``; through the Sinc
+    family's quotients with `simplify_sinc`): the claim on the others, with the lift that puts back a non-zero
+    value for each dropped one (the reduced claim keeps its origin, so nothing is lost by dropping them)."""
+    if len(claim.variables) > 16:
+        return None
+    m = claim.margin
+    if m not in _SIMPLIFIED:
+        try:
+            _SIMPLIFIED[m] = simplify_sinc(m) if m.atoms(*SINC_FAMILY) else sp.expand(m)
+        except Exception:  # noqa: BLE001 -- no simplification is no reduction, never a crash
+            _SIMPLIFIED[m] = m
+    m = _SIMPLIFIED[m]
+    used = m.free_symbols | (claim.premise.free_symbols if claim.premise is not None else set())
+    keep = [i for i, v in enumerate(claim.variables) if v in used]
+    if len(keep) == len(claim.variables) or not keep:
+        return None
+    dropped = [claim.variables[i] for i in range(len(claim.variables)) if i not in keep]
+    reduced = replace(claim, id=f"{claim.id} (reduced)", variables=tuple(claim.variables[i] for i in keep),
+                      domain=tuple(claim.domain[i] for i in keep), margin=m, homogeneous=False, reduction=None)
+    fill = [hi if hi != 0 else lo for lo, hi in claim.domain]
+
+    def lift(point: list[float]) -> list[float]:
+        out = list(fill)
+        for i, x in zip(keep, point, strict=True):
+            out[i] = x
+        return out
+
+    text = f"exact simplification: {', '.join(map(str, dropped))} drop out of the margin and premise"
+    return reduced, lift, text, f"elimination of {', '.join(map(str, dropped))}"
+
+
+def _via_reduction(claim: Inequality, reduced: Inequality, lift: Callable, text: str, how: str, max_boxes: int,
+                   min_width: float, exact: bool) -> MethodResult:
+    """The certificate of `claim` decided on `reduced`, which implies it: `holds` carries over; a counterexample
+    carries over once lifted to a point of `claim` and re-checked there; otherwise `undecided`."""
+    t0 = time.perf_counter()
+    r = certificate(reduced, max_boxes=max_boxes, min_width=min_width, exact=exact)
+    names = [str(v) for v in claim.variables]
+    res = MethodResult(claim, "certificate", r.verdict, samples=r.samples, fractions=r.fractions, extra=r.extra,
+                       technique=f"{how} + {r.technique}", detail=f"{text}; {r.detail}")
+    if r.verdict == "fails":
+        point = lift([r.counterexample[str(v)] for v in reduced.variables])
+        if point is not None and is_counterexample(claim, point):
+            res.violations, res.counterexample = 1, dict(zip(names, map(float, point), strict=True))
+            res.worst_margin = point_margin(claim, point)
+        else:
+            res.verdict = "undecided"
+            res.detail += "; the reduced claim's counterexample is not realised by a point of the claim, so the " \
+                          "reduction cannot refute it"
+    res.seconds = time.perf_counter() - t0
     return res
 
 
