@@ -208,3 +208,11 @@ def test_campaign_refuses_bad_claim_tables():
         _campaign([{"id": "a", "margin": "1", "variables": {"x": [0, 1]}, "colour": 1}])
     with pytest.raises(UsageError, match="gain_map.claim"):
         _campaign([], gain_map={"claim": "nope"})
+
+
+def test_the_example_campaign_of_stated_claims_runs_clean():
+    c = campaign.load(ROOT / "examples/own_claims.toml")
+    cr = campaign.run(c)
+    assert cr.exit_code == 0, [(r.claim.id, r.method, r.verdict) for r in cr.results]
+    assert {r.claim.id for r in cr.results} == {"mine.vdot", "mine.cauchy-schwarz", "mine.ranged"}
+    assert cr.gain_map["fractions"]["certified"] > 0.2 and cr.gain_map["fractions"]["refuted"] > 0.2

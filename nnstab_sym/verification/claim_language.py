@@ -36,7 +36,8 @@ from .methods import Inequality, Reduction, exact_number, fingerprint
 
 MAX_ENTRIES = 1000  # scalar variables plus matrix entries of one claim
 MAX_DIM = 1000
-BOUND = 1e6  # |box ends| and |parameter values|
+BOUND = 1e6  # |box ends| and |parameter values| written as numbers
+DERIVED_BOUND = 1e100  # |box ends| written as expressions (finite, so the branch and bound can split them)
 METHODS = ("sampling", "falsification", "certificate")
 
 
@@ -391,8 +392,8 @@ def _end(x: float | str, params: dict, fixed: dict, where: str) -> float:
     if e.free_symbols or not e.is_real:
         raise UsageError(f"{where}: the box end {x!r} must be a number once the parameters are fixed")
     v = float(e)
-    if not abs(v) <= BOUND:
-        raise UsageError(f"{where}: the box end {x!r} = {v:g} is beyond ±{BOUND:g}")
+    if not abs(v) <= DERIVED_BOUND:  # derived radii can be large (b_c of Theorem 1 with fitted constants)
+        raise UsageError(f"{where}: the box end {x!r} = {v:g} is beyond ±{DERIVED_BOUND:g}")
     return v
 
 
