@@ -368,7 +368,7 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
     variables = tuple(scalars.values()) + tuple(entry_syms)
     domain += [tuple(map(float, spec.box)) for _, free, spec in mats.values() for _ in free]
     margin, premise = (_close(e, variables, fixed, where) if e is not None else None for e in (margin, premise))
-    expected = _expected(t, params, fixed, ranged, where)
+    expected = _expected(t, params, fixed, where)
     reduction = None
     if mats:
         reduction = _gram_reduction(t, env_for, scalars, domain[: len(scalars)], mats, fixed, strict)
@@ -436,7 +436,7 @@ def _close(e: sp.Expr, variables, fixed: dict, where: str) -> sp.Expr:
     return e
 
 
-def _expected(t: ClaimTable, params, fixed, ranged, where) -> str | None:
+def _expected(t: ClaimTable, params, fixed, where) -> str | None:
     if t.when is None:
         if t.otherwise is not None:
             raise UsageError(f"{where}: `otherwise` needs `when`")

@@ -31,7 +31,6 @@ from .claim_language import ClaimTable
 from .intervals import compile_interval, interval
 from .methods import Inequality, certificate, exact_number, homogeneous_degree, numpy_functions, sample_box
 
-VERDICT = {"holds": 1, "fails": -1, "undecided": 0}
 NO_EXPECTATION = {"expected": None, "when": None, "otherwise": None}  # a cell's claim predicts nothing
 
 

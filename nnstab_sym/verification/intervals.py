@@ -74,6 +74,16 @@ UNARY = {sp.sin: arb.sin, sp.cos: arb.cos, sp.exp: arb.exp, sp.tanh: arb.tanh, s
          sp.tan: arb.tan, sp.log: _log, sp.atan: arb.atan, sp.sinh: arb.sinh, sp.cosh: arb.cosh}
 
 
+def _fold(parts: list[Callable], comb: Callable[[arb, arb], arb]) -> Callable[[list], arb]:
+    """The enclosure of an n-ary node: `comb` folded over its compiled arguments, left to right."""
+    def run(v):
+        out = parts[0](v)
+        for p in parts[1:]:
+            out = comb(out, p(v))
+        return out
+    return run
+
+
 def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[Sequence[arb]], arb]:
     """Compile once; the result maps a list of balls (in the order of `symbols`) to a ball."""
     replacements, (reduced,) = sp.cse([expr], symbols=sp.numbered_symbols("_iv"), order="none")
@@ -102,14 +112,7 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
             parts = [node(a) for a in e.args]
             return lambda v: sum((p(v) for p in parts[1:]), parts[0](v))
         if isinstance(e, sp.Mul):
-            parts = [node(a) for a in e.args]
-
-            def mul(v):
-                out = parts[0](v)
-                for p in parts[1:]:
-                    out = _mul(out, p(v))
-                return out
-            return mul
+            return _fold([node(a) for a in e.args], _mul)
         if isinstance(e, sp.Pow):
             b, ex = e.args
             base = node(b)
@@ -125,14 +128,7 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
             yf, xf = node(e.args[0]), node(e.args[1])
             return lambda v: arb.atan2(yf(v), xf(v))
         if isinstance(e, sp.Min | sp.Max):
-            parts, comb = [node(a) for a in e.args], (_min if isinstance(e, sp.Min) else _max)
-
-            def mm(v):
-                out = parts[0](v)
-                for p in parts[1:]:
-                    out = comb(out, p(v))
-                return out
-            return mm
+            return _fold([node(a) for a in e.args], _min if isinstance(e, sp.Min) else _max)
         raise TypeError(f"no interval rule for {f.__name__}")
 
     for sym, sub in replacements:

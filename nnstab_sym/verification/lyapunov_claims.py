@@ -1,11 +1,12 @@
 """Inequality claims of the proofs, as data for the verification engine, and their mutants.
 
-Every margin and premise is taken from the derivation (lyapunov.py, dynamics.py); the
-numbers substituted (gains, the constants of Lemma 3) come from the campaign file.
+The paper's inequality claims are tables of the claim language in ``paper_claims.toml``, whose
+names are the derivation's quantities (lyapunov.py); the structural claims are built here from
+dynamics.py. The numbers substituted (gains, the constants of Lemma 3) come from the campaign file.
 
 Expectations: a claim whose truth the derivation predicts carries ``expected``; where the
-gains leave the derivation's hypotheses, the expectation is the derived exact condition's
-(t1.54) or none at all (ly.67, ly.61-67), so a verdict at user gains is never a "false alarm".
+gains leave the derivation's hypotheses (its table's ``when``), the expectation is the derived exact
+condition's (t1.54) or none at all (ly.67, ly.61-67), so a verdict at user gains is never a "false alarm".
 The SymPy work that does not depend on the numbers is done once per process (cached).
 """
 
@@ -22,13 +23,10 @@ from ..model import lyapunov as ly
 from ..model.dynamics import derive, time_derivative
 from ..model.matrix_norms import vec_norm
 from ..model.platforms import get_platform
-from ..model.symbols import Z_M, e1, e3, e4, e5, k1, k2, k3, kappa
+from ..model.symbols import Z_M, e3, k1, k2, k3, kappa
 from . import claim_language
 from .claim_language import ClaimTable
-from .methods import Inequality, exact_number
-
-E4 = (e1, e3, e4, e5)
-UNIT4 = ((-1.0, 1.0),) * 4
+from .methods import Inequality
 
 
 def gain_values(g: dict[str, float]) -> dict[sp.Symbol, float]:
@@ -37,18 +35,9 @@ def gain_values(g: dict[str, float]) -> dict[sp.Symbol, float]:
 
 
 #: ly.negative_definite_conditions() (each > 0), as derived; written out because deriving them takes
-#: a second per process, and tests/test_verification.py checks that they are the derived ones
+#: a second per process; the tests check that they are the derived ones and that the `when` of t1.54
+#: in paper_claims.toml is this condition
 DERIVED_54 = (k1 - k2 / 4, k3 - sp.Rational(1, 4))
-
-
-def _conditions() -> tuple[sp.Expr, ...]:
-    return DERIVED_54
-
-
-def gains_satisfy_conditions(gains: dict[str, float]) -> bool:
-    """The derived exact condition for (54) (k1 > k2/4, k3 > 1/4 under K > 0), in exact arithmetic."""
-    sub = {k: exact_number(float(v)) for k, v in gain_values(gains).items()}
-    return all(bool(c.xreplace(sub) > 0) for c in _conditions())
 
 
 PAPER_CLAIMS = Path(__file__).with_name("paper_claims.toml")
