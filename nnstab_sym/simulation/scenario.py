@@ -81,7 +81,7 @@ FIELDS: dict[str, tuple[str, Any, Any, str]] = {
             "(point stabilization), tracking (§5: (21) with the reference's ω_r, on [reference]), or path "
             "(following the curve of [reference] as a geometric path at params.u_d; Soetanto, Lapierre & Pascoal "
             "2003; diffdrive)"),
-    "reference": ("", dict[str, Real | Text] | None, None, "the reference curve of law = tracking: kind = "
+    "reference": ("", dict[str, Real | Text | Annotated[list[Any], Field(max_length=10_000)]] | None, None, "the reference curve of law = tracking: kind = "
                   "circle | lemniscate | line | expression, its fields, and transient (s), band (m) of the "
                   "tracking metrics; for law = path the curve's parameter t is the path parameter λ, and "
                   "lambda0 is where the virtual target starts (default 0)"),
