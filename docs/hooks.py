@@ -8,10 +8,15 @@ import io
 
 def _params_table() -> str:
     from nnstab_sym.simulation.closed_loop import params_spec
+    from nnstab_sym.simulation.design import section_of
 
-    rows = ["| index | name | default | must be > 0 | meaning |", "|---|---|---|---|---|"]
+    rows = ["| index | name | design key | default | must be > 0 | meaning |", "|---|---|---|---|---|---|"]
     for i, p in enumerate(params_spec()):
-        rows.append(f"| {i} | `{p.name}` | {p.default:g} | {'yes' if p.positive else ''} | {p.doc} |")
+        try:
+            key = f"`{section_of(p.name)}`"
+        except KeyError:
+            key = "set by `controllers`"
+        rows.append(f"| {i} | `{p.name}` | {key} | {p.default:g} | {'yes' if p.positive else ''} | {p.doc} |")
     return "\n".join(rows)
 
 

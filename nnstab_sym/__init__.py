@@ -10,7 +10,7 @@ Quick start::
     import nnstab_sym as ns
 
     d = ns.check_platform("omni")               # derive (7)-(9), check the structural claims
-    sc = ns.load_scenario("verify/scenarios/paper-smooth.toml")
+    sc = ns.load_scenario("verify/designs/paper-smooth.toml")
     tr = ns.simulate(ns.with_params(sc, m=15.0))  # a heavier true plant
     files = ns.generate_c(sc)                   # C sources, name -> text
 
@@ -32,8 +32,9 @@ except _metadata.PackageNotFoundError:  # running from a source tree that is not
 
 _API = (
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
-    "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
-    "load_campaign", "load_platform", "load_scenario", "parse_scenario", "platform", "run_campaign",
+    "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
+    "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_scenario",
+    "platform", "run_campaign",
     "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1",

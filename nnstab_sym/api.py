@@ -37,6 +37,7 @@ from .model.platform_file import load_platform as _load_platform
 from .model.platforms import BUILTIN, Platform, get_platform
 from .output import write_set
 from .paths import verify_dir
+from .simulation import design as _design
 from .simulation import report as _scenario_report
 from .simulation import scenario as _scenario
 from .simulation import study as _study
@@ -89,13 +90,29 @@ def builtin_platforms() -> list[str]:
 
 # ------------------------------------------------------------------------------ simulation
 def load_scenario(path: str | Path) -> Scenario:
-    """A scenario file (TOML; the keys are listed in the docs' file formats page), validated."""
+    """A design file (TOML: platform, task, law, controller, plant, initial, sim; see the docs' file formats page;
+    the older flat scenario layout is read too), validated, as the :class:`Scenario` every stage takes."""
     return _scenario.load(path)
 
 
+load_design = load_scenario
+
+
 def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
-    """A scenario from a dict with the layout of a scenario file, validated like a file."""
+    """A design (or older scenario) from a dict with the layout of its file, validated like a file."""
     return _scenario.parse(data, source)
+
+
+def design_dict(sc: Scenario) -> dict:
+    """The scenario as the table of a design file (``[platform]``, ``[task]``, ``[law]``, ``[controller]``,
+    ``[plant]``, …); :func:`design_text` writes it as TOML."""
+    return _design.to_dict(sc)
+
+
+def design_text(sc: Scenario) -> str:
+    """The scenario as the text of a design file (TOML), which :func:`load_design` reads back to the same
+    scenario."""
+    return _design.dumps(_design.to_dict(sc))
 
 
 def with_params(sc: Scenario, **values: float) -> Scenario:
@@ -227,7 +244,7 @@ def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
     if not isinstance(scenario, Scenario):
         path = Path(scenario)
         if path.suffix != ".toml" and not path.exists():
-            path = verify_dir() / "scenarios" / f"{scenario}.toml"
+            path = verify_dir() / "designs" / f"{scenario}.toml"
         scenario = _scenario.load(path)
     return _theorem1.theorem1(scenario, _theorem1.SetSpec(target_bc=target_bc))
 
@@ -237,8 +254,8 @@ def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) ->
     """Every generated C file (step, controller and laws for both laws, the wrapper ``nnstab.h/.c``,
     ``nnstab_scenario.h`` with the scenario's initial state and parameters, the demo, Makefile,
     CMakeLists.txt, REPORT.md) as file name -> text; nothing is written. The default scenario is
-    ``verify/scenarios/paper-smooth.toml``."""
-    sc = sc or _scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    ``verify/designs/paper-smooth.toml``."""
+    sc = sc or _scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
     return _generate.generate(sc, list(only) if only else None)
 
 
@@ -258,8 +275,9 @@ def build_c(src: str | Path, build: str | Path | None = None) -> Path:
 
 __all__ = [
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
-    "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "generate_c",
-    "load_campaign", "load_platform", "load_scenario", "parse_scenario", "platform", "run_campaign",
+    "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
+    "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_scenario",
+    "platform", "run_campaign",
     "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1",

@@ -72,8 +72,8 @@ def _gib(text: str) -> float:
 
 
 def scenario_files() -> list[Path]:
-    """The committed scenario files, verify/scenarios/*.toml, sorted."""
-    return sorted((verify_dir() / "scenarios").glob("*.toml"))
+    """The committed design files, verify/designs/*.toml, sorted."""
+    return sorted((verify_dir() / "designs").glob("*.toml"))
 
 
 def _t(v: float | None) -> str:
@@ -178,7 +178,7 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     from .codegen import generate as codegen
     from .simulation import scenario
 
-    default = verify_dir() / "scenarios" / "paper-smooth.toml"
+    default = verify_dir() / "designs" / "paper-smooth.toml"
     path = Path(args.scenario) if getattr(args, "scenario", None) else default
     sc = scenario.load(path)  # a design the C does not cover: generate() refuses it, before anything is written
     sc.check_sizes()
@@ -271,7 +271,7 @@ def cmd_theorem(args: argparse.Namespace) -> int:
 
     path = Path(args.scenario)
     if path.suffix != ".toml" and not path.exists():  # a committed scenario by name
-        path = verify_dir() / "scenarios" / f"{args.scenario}.toml"
+        path = verify_dir() / "designs" / f"{args.scenario}.toml"
     sc = scenario.load(path)
     if args.target is not None and not (np.isfinite(args.target) and args.target > 0):
         raise errors.UsageError(f"--target must be a positive number, got {args.target}")
@@ -321,9 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "platform file (TOML, e.g. examples/wheeled.toml; its report goes beside it)")
     d.add_argument("--out", help="output folder (default: verify/derivation)")
     d.set_defaults(func=cmd_derive)
-    s = sub.add_parser("simulate", help="simulate a scenario file (TOML) and write figures, metrics, CSV")
-    s.add_argument("scenario", help="scenario file, e.g. verify/scenarios/paper-smooth.toml")
-    s.add_argument("--out", help="output folder (default: beside the scenario, named after it)")
+    s = sub.add_parser("simulate", help="simulate a design file (TOML) and write figures, metrics, CSV")
+    s.add_argument("scenario", metavar="DESIGN", help="design file, e.g. verify/designs/paper-smooth.toml")
+    s.add_argument("--out", help="output folder (default: beside the design, named after it)")
     s.add_argument("--backend", choices=["vm", "c", "batch"], default="vm",
                    help="RK4 step: CasADi's VM (default), the generated C of generated/, or the batched kernel "
                         "of the studies (one robot: replays a study's run exactly)")
@@ -339,14 +339,14 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--allow-long", action="store_true", help=ALLOW_LONG_HELP)
     v.set_defaults(func=cmd_verify)
     c = sub.add_parser("codegen", help="generate the C code into generated/ (and build it with --build)")
-    c.add_argument("scenario", nargs="?", help="the design (a scenario file of the paper's base and laws; its N_h "
-                   "and its run for the demo; default verify/scenarios/paper-smooth.toml)")
+    c.add_argument("scenario", nargs="?", metavar="DESIGN", help="the design file (the paper's base and laws; its N_h "
+                   "and its run for the demo; default verify/designs/paper-smooth.toml)")
     c.add_argument("--out", help="output folder (default: generated/ for the default scenario, else "
-                   "<scenario>-c/ beside the scenario file)")
+                   "<design>-c/ beside the design file)")
     c.add_argument("--only", nargs="+", metavar="NAME", help="only these functions (no wrapper, demo or build files)")
     c.add_argument("--build", action="store_true", help="build with the Makefile, run the demo, compare with Python")
     c.set_defaults(func=cmd_codegen)
-    st = sub.add_parser("study", help="run a study (TOML): many runs of a scenario; report, CSV, figures")
+    st = sub.add_parser("study", help="run a study (TOML): many runs of a design; report, CSV, figures")
     st.add_argument("study", help="study file, e.g. verify/studies/basin-paper-smooth.toml")
     st.add_argument("--out", help="output folder (default: beside the study, named after it)")
     st.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on a Dask cluster (tcp://host:port)")
@@ -358,9 +358,10 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="measure speeds; writes verify/bench/bench.md (machine-dependent)")
     b.add_argument("--out", help="output folder (default: verify/bench)")
     b.set_defaults(func=cmd_bench)
-    th = sub.add_parser("theorem", help="Theorem 1 in numbers: ε_N, C0–C2, b_c, b_z, b13 of a scenario, "
-                        "held against its run; writes verify/theorem1/<scenario>/")
-    th.add_argument("scenario", help="scenario file or the name of one in verify/scenarios, e.g. paper-smooth")
+    th = sub.add_parser("theorem", help="Theorem 1 in numbers: ε_N, C0–C2, b_c, b_z, b13 of a design, "
+                        "held against its run; writes verify/theorem1/<design>/")
+    th.add_argument("scenario", metavar="DESIGN", help="design file or the name of one in verify/designs, e.g. "
+                    "paper-smooth")
     th.add_argument("--out", help="output folder (default: verify/theorem1/<scenario>)")
     th.add_argument("--target", type=float, help="design direction: the b_c (m/s) to reach (default 0.1)")
     th.set_defaults(func=cmd_theorem)

@@ -1,6 +1,6 @@
 """Writing outputs.
 
-An *output set* is the folder of files one command writes (``verify/scenarios/<name>/``,
+An *output set* is the folder of files one command writes (``verify/designs/<name>/``,
 ``verify/campaigns/<name>/``, ``verify/derivation/<platform>/``, ``generated/``, ``verify/bench/``).
 :func:`write_set` writes the whole set into a hidden sibling folder and swaps it in with one
 rename (``renameat2(RENAME_EXCHANGE)`` on Linux): a reader, a kill (even SIGKILL), an interrupt or

@@ -25,7 +25,7 @@ def test_no_unexpected_files_in_committed_derivation():
     assert present == expected
 
 
-SCENARIOS = sorted((verify_dir() / "scenarios").glob("*.toml"))
+SCENARIOS = sorted((verify_dir() / "designs").glob("*.toml"))
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
@@ -60,7 +60,7 @@ def test_committed_generated_c_is_fresh():
     from nnstab_sym.paths import generated_dir
     from nnstab_sym.simulation import scenario
 
-    sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    sc = scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
     files = codegen.generate(sc)
     for name, text in files.items():
         committed = generated_dir() / name

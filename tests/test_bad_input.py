@@ -143,7 +143,7 @@ def test_campaign_random_tables(data):
     _one_line_or_ok(campaign.parse, data, "c.toml")
 
 
-VALID_TOML = (Path(__file__).resolve().parent.parent / "verify" / "scenarios" / "paper-smooth.toml").read_bytes()
+VALID_TOML = (Path(__file__).resolve().parent.parent / "verify" / "designs" / "paper-smooth.toml").read_bytes()
 
 
 @SETTINGS

@@ -29,7 +29,7 @@ def libs():
 
 
 def _states(law: str, n: int, seed: int = 1):
-    sc = load(verify_dir() / "scenarios" / f"paper-{law}.toml")
+    sc = load(verify_dir() / "designs" / f"paper-{law}.toml")
     rng = np.random.default_rng(seed)
     x0 = initial_state(sc)
     x = x0 + 0.3 * rng.standard_normal((n, len(x0)))
@@ -280,7 +280,7 @@ def test_x_to_a_quarter_power_by_sqrt_is_pow(tmp_path):
 @pytest.mark.parametrize("law", batched.LAWS)
 def test_kernel_metrics_equal_simulate_metrics(law, libs):
     lib = libs[law]
-    sc = dataclasses.replace(load(verify_dir() / "scenarios" / f"paper-{law}.toml"), horizon=1.5)
+    sc = dataclasses.replace(load(verify_dir() / "designs" / f"paper-{law}.toml"), horizon=1.5)
     tr = simulate(sc, "nn")
     ref = metrics(sc, tr)
     x0, p = initial_state(sc), param_vector(sc, "nn")
@@ -298,7 +298,7 @@ def test_kernel_metrics_equal_simulate_metrics(law, libs):
 def test_kernel_times_of_the_ball(libs):
     """A run that enters the ε-ball: the enter / stay times equal simulate's (ε large enough)."""
     lib = libs["smooth"]
-    sc = load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    sc = load(verify_dir() / "designs" / "paper-smooth.toml")
     sc = dataclasses.replace(sc, horizon=3.0, params=dict(sc.params, eps=0.9))
     tr = simulate(sc, "nn")
     ref = metrics(sc, tr)
@@ -315,8 +315,8 @@ def test_kernel_times_of_the_ball(libs):
 def test_a_run_replayed_through_the_kernel_is_its_run_bit_for_bit(law, libs):
     """batched.trajectory (`nnstab simulate --backend batch`): the kernel's own run of one robot, logged; its
     final state is the lane's of simulate_many in a block, and its metrics are the kernel's."""
-    sc = dataclasses.replace(load(verify_dir() / "scenarios" / f"paper-{law}.toml"), horizon=1.2,
-                             params=dict(load(verify_dir() / "scenarios" / f"paper-{law}.toml").params, eps=0.9))
+    sc = dataclasses.replace(load(verify_dir() / "designs" / f"paper-{law}.toml"), horizon=1.2,
+                             params=dict(load(verify_dir() / "designs" / f"paper-{law}.toml").params, eps=0.9))
     tr = batched.trajectory(sc, "nn", lib=libs[law])
     x0, p = initial_state(sc), param_vector(sc, "nn")
     m, xf = batched.simulate_many(law, np.tile(x0, (B, 1)), np.tile(p, (B, 1)), sc.dt, len(tr.t) - 1,

@@ -216,7 +216,7 @@ def test_c_api_finds_a_non_finite_entry_at_any_position(build):
 
 def test_demo_matches_python_simulation(build, tmp_path):
     demo = cbuild.run_demo(build, tmp_path / "demo.csv")
-    sc = load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    sc = load(verify_dir() / "designs" / "paper-smooth.toml")
     ref = sim.simulate(sc, "nn")
     assert demo.shape[0] == len(ref.t)
     assert np.abs(demo[:, 1:7] - ref.X[:, :6]).max() < 1e-9

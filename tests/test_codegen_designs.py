@@ -14,7 +14,7 @@ import pytest
 
 from nnstab_sym.paths import verify_dir
 
-PAPER = verify_dir() / "scenarios" / "paper-smooth.toml"
+PAPER = verify_dir() / "designs" / "paper-smooth.toml"
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +126,7 @@ def test_designs_the_c_does_not_cover_are_one_line(tmp_path):
     from nnstab_sym.errors import UsageError
     from nnstab_sym.simulation import scenario
 
-    track = verify_dir() / "scenarios" / "tracking-figure-eight.toml"
+    track = verify_dir() / "designs" / "tracking-figure-eight.toml"
     p = subprocess.run([sys.executable, "-m", "nnstab_sym", "codegen", str(track), "--out", str(tmp_path / "c")],
                        capture_output=True, text=True)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1

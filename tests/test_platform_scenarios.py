@@ -13,7 +13,19 @@ from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import verify_dir
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "wheeled.toml"
-SCENARIO = verify_dir() / "scenarios" / "wheeled-tracking.toml"
+SCENARIO = verify_dir() / "designs" / "wheeled-tracking.toml"
+
+
+def _put(data: dict, params: dict) -> None:
+    """Parameters into the design tables their names belong to (plant.m, controller.nominal.m for m_n, ...)."""
+    from nnstab_sym.simulation.design import section_of
+
+    for name, v in params.items():
+        home = section_of(name)
+        if home.startswith("controller.nominal."):
+            data.setdefault("controller", {}).setdefault("nominal", {})[name[:-2]] = v
+        else:
+            data.setdefault(home.split(".")[0], {})[name] = v
 
 
 def _load(tmp_path, platform_text: str | None = None, **changes):
@@ -21,13 +33,14 @@ def _load(tmp_path, platform_text: str | None = None, **changes):
 
     (tmp_path / "robot.toml").write_text(EXAMPLE.read_text() if platform_text is None else platform_text)
     data = tomllib.loads(SCENARIO.read_text())
-    data["platform"] = "robot.toml"
+    data["platform"] = {"file": "robot.toml"}
     data["sim"]["horizon"] = 12.0
     for k, v in changes.items():
         if k == "params":
-            data["params"] = {**data["params"], **v}
-        elif v is None:
-            data.pop(k, None)
+            _put(data, v)
+        elif k == "law":
+            data["task"] = {"kind": "point"}
+            data["law"] = {"kind": v}
         else:
             data[k] = v
     return scenario.parse(data, str(tmp_path / "s.toml"))
@@ -43,7 +56,7 @@ def test_the_file_platform_loads_beside_the_scenario_and_its_loop_is_the_paper_o
 
     sc = _load(tmp_path, params={"I_w": 1e-12, "I_w_n": 1e-12})
     assert sc.platform_ref == str(tmp_path / "robot.toml") and len(sc.velocity) == 2
-    ref = tomllib.loads((verify_dir() / "scenarios" / "tracking-figure-eight.toml").read_text())
+    ref = tomllib.loads((verify_dir() / "designs" / "tracking-figure-eight.toml").read_text())
     paper = scenario.parse(ref, "t.toml")
     a, b = sim.compiled_for(sc), sim.compiled_for(paper)
     x_paper = sim.initial_state(paper)
@@ -69,17 +82,18 @@ def test_bad_platform_files_are_one_line(tmp_path, edit, needle):
 
 @pytest.mark.parametrize("changes, needle", [
     ({"platform": "missing.toml"}, "platform missing.toml"),
-    ({"params": {"I_w": "heavy"}}, "params.I_w must be a finite number"),
-    ({"params": {"I_w": -1.0}}, "params.I_w must be a finite number > 0"),
-    ({"params": {"k7": 1.0}}, "unknown field params.k7 for platform robot.toml"),
-    ({"law": "smooth", "reference": None}, "has only the tracking law"),
+    ({"params": {"I_w": "heavy"}}, "plant.I_w must be a finite number"),
+    ({"params": {"I_w": -1.0}}, "plant.I_w must be a finite number > 0"),
+    ({"params": {"I_w_n": -1.0}}, "controller.nominal.I_w must be a finite number > 0"),
+    ({"params": {"k7": 1.0}}, "unknown field plant.k7 for platform robot.toml"),
+    ({"law": "smooth"}, r"has only the tracking law \(law.kind = 'tracking'\)"),
 ])
 def test_bad_scenarios_on_a_file_platform_are_one_line(tmp_path, changes, needle):
     if "platform" in changes:  # a missing file
         from nnstab_sym.simulation import scenario
 
         d = tomllib.loads(SCENARIO.read_text())
-        d["platform"] = changes["platform"]
+        d["platform"] = {"file": changes["platform"]}
         with pytest.raises(UsageError, match=needle):
             scenario.parse(d, str(tmp_path / "s.toml"))
         return
@@ -132,7 +146,7 @@ def test_the_tricycle_law_realises_the_rear_axle_law_through_the_steering():
 def test_the_tricycle_needs_its_steering_angle_in_the_pose(tmp_path):
     from nnstab_sym.simulation import scenario
 
-    data = tomllib.loads((verify_dir() / "scenarios" / "tricycle-tracking.toml").read_text())
+    data = tomllib.loads((verify_dir() / "designs" / "tricycle-tracking.toml").read_text())
     assert scenario.parse(data, "t.toml").n_state == 4 + 2 + 2 * 11 + 7 * 10
     data["initial"]["pose"] = [0.0, -0.3, 0.6]
     with pytest.raises(UsageError, match="initial.pose must be a list of 4 numbers on tricycle"):
@@ -140,10 +154,10 @@ def test_the_tricycle_needs_its_steering_angle_in_the_pose(tmp_path):
 
 
 @pytest.mark.parametrize("params, needle", [
-    ({"foo": 10**400}, "unknown field params.foo"),
-    ({"I_w": 10**400}, "params.I_w must be a finite number > 0"),
-    ({"a\nb": 1.0}, 'unknown field params."a\\\\nb"'),
-    ({"foo": True}, "unknown field params.foo"),
+    ({"foo": 10**400}, "unknown field plant.foo"),
+    ({"I_w": 10**400}, "plant.I_w must be a finite number > 0"),
+    ({"a\nb": 1.0}, 'unknown field plant."a\\\\nb"'),
+    ({"foo": True}, "unknown field plant.foo"),
 ])
 def test_params_of_a_file_platform_are_checked_in_one_line(tmp_path, params, needle):
     with pytest.raises(UsageError, match=needle) as info:
@@ -161,7 +175,7 @@ def test_a_file_parameters_positive_bound_is_its_own(tmp_path):
     """`d` is a built-in name (any sign on diffdrive); declared positive in a file, it must be > 0 there."""
     text = EXAMPLE.read_text().replace("[parameters]\n", "[parameters]\nd = 0.1\n").replace(
         'positive = ["m", "I", "I_w", "R", "r"]', 'positive = ["m", "I", "I_w", "R", "r", "d"]')
-    with pytest.raises(UsageError, match="params.d must be a finite number > 0"):
+    with pytest.raises(UsageError, match="plant.d must be a finite number > 0"):
         _load(tmp_path, text, params={"d": -5.0})
 
 

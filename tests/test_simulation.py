@@ -16,7 +16,7 @@ from nnstab_sym.simulation import closed_loop as cl
 from nnstab_sym.simulation import integrate as sim
 from nnstab_sym.simulation.scenario import load, parse
 
-SCEN = verify_dir() / "scenarios"
+SCEN = verify_dir() / "designs"
 RHS_INSTRUCTIONS = {"smooth": 1208, "exponential": 1251}  # measured with the staged closed loop
 
 

@@ -37,7 +37,7 @@ weights_seed = {{ values = [0, 7] }}
 
 def _small(tmp_path, chunk=64, **extra):
     path = tmp_path / f"small-{chunk}.toml"
-    text = SMALL.format(scenario=(verify_dir() / "scenarios" / "paper-smooth.toml").as_posix(), chunk=chunk)
+    text = SMALL.format(scenario=(verify_dir() / "designs" / "paper-smooth.toml").as_posix(), chunk=chunk)
     for k, v in extra.items():
         text = text.replace("[sim]", f"{k} = {v}\n[sim]")
     path.write_text(text)
@@ -46,7 +46,7 @@ def _small(tmp_path, chunk=64, **extra):
 
 def test_metric_names_are_those_of_simulate():
     assert tuple(n for n, _ in METRICS) == study.METRIC_NAMES
-    sc = scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    sc = scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
     import dataclasses
 
     tr = simulate(dataclasses.replace(sc, horizon=0.05), "nn")
@@ -164,7 +164,7 @@ def test_committed_studies_are_small_and_valid():
     ('[dask]\nscheduler = "nowhere"', "dask.scheduler must be an address"),
 ])
 def test_bad_study_files_are_one_line(tmp_path, edit, message):
-    base = f'name = "b"\nscenario = "{(verify_dir() / "scenarios" / "paper-smooth.toml").as_posix()}"\n'
+    base = f'name = "b"\nscenario = "{(verify_dir() / "designs" / "paper-smooth.toml").as_posix()}"\n'
     path = tmp_path / "bad.toml"
     path.write_text(base + edit + "\n")
     tomllib.loads(path.read_text())
@@ -194,7 +194,7 @@ def test_simulate_in_chunks_of_the_log_is_the_same_run(monkeypatch):
 
     from nnstab_sym.simulation import integrate
 
-    sc = dataclasses.replace(scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml"), horizon=0.5,
+    sc = dataclasses.replace(scenario.load(verify_dir() / "designs" / "paper-smooth.toml"), horizon=0.5,
                              log_every=5)
     monkeypatch.setattr(integrate, "LOG_CHUNK", 10**9)
     whole = integrate.simulate(sc, "nn")
@@ -206,7 +206,7 @@ def test_simulate_in_chunks_of_the_log_is_the_same_run(monkeypatch):
 
 def test_cli_bad_scheduler_exits_2(tmp_path, capsys):
     path = tmp_path / "s.toml"
-    path.write_text(f'name = "s"\nscenario = "{(verify_dir() / "scenarios" / "paper-smooth.toml").as_posix()}"\n'
+    path.write_text(f'name = "s"\nscenario = "{(verify_dir() / "designs" / "paper-smooth.toml").as_posix()}"\n'
                     "[sim]\nhorizon = 0.01\n")
     assert main(["study", str(path), "--scheduler", "nowhere"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -218,7 +218,7 @@ def test_cli_bad_scheduler_exits_2(tmp_path, capsys):
 def test_a_study_of_a_design_the_runners_do_not_cover_is_one_line(tmp_path, capsys, name, backend):
     """The study runners (the batched kernel and the VM runner) are for the paper's point-stabilization laws."""
     path = tmp_path / "s.toml"
-    path.write_text(f'name = "s"\nscenario = "{(verify_dir() / "scenarios" / f"{name}.toml").as_posix()}"\n'
+    path.write_text(f'name = "s"\nscenario = "{(verify_dir() / "designs" / f"{name}.toml").as_posix()}"\n'
                     "[sim]\nhorizon = 12.0\n")
     assert main(["study", str(path), "--backend", backend]) == 2
     err = capsys.readouterr().err.strip().splitlines()

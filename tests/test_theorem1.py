@@ -22,7 +22,7 @@ COMMITTED = verify_dir() / "theorem1"
 
 
 def _load(name: str):
-    return scenario.load(verify_dir() / "scenarios" / f"{name}.toml")
+    return scenario.load(verify_dir() / "designs" / f"{name}.toml")
 
 
 @cache

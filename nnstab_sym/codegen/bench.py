@@ -74,7 +74,7 @@ def _timeit(fn, n: int) -> float:
 def run() -> dict:
     """Measure every benchmark row (C at -O2 and -O3 -march=native, the CasADi VM, the fair NumPy baseline,
     sampling and the certificate) and return the table as a dict; machine-dependent."""
-    sc = load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    sc = load(verify_dir() / "designs" / "paper-smooth.toml")
     comp = compiled(sc.law, sc.n_hidden)
     x, p = initial_state(sc), param_vector(sc, "nn")
     res: dict = {"date": time.strftime("%Y-%m-%d"), "machine": _machine(), "versions": _versions()}

@@ -81,7 +81,7 @@ def generated_for(n_hidden: int) -> Path:
     from ..simulation import scenario
     from .generate import generate
 
-    sc = replace(scenario.load(verify_dir() / "scenarios" / "paper-smooth.toml"), n_hidden=n_hidden)
+    sc = replace(scenario.load(verify_dir() / "designs" / "paper-smooth.toml"), n_hidden=n_hidden)
     src = generated_dir() / "build" / f"nh{n_hidden}" / "src"
     files = generate(sc)
     if not all((src / n).is_file() and (src / n).read_text() == t for n, t in files.items()):

@@ -82,7 +82,7 @@ def jax_step(comp: Compiled) -> Callable:
 
 def _scenario(n_hidden: int | None = None):
     """The paper scenario (paper-smooth), at another N_h when asked, and its lowered functions."""
-    sc = load(verify_dir() / "scenarios" / "paper-smooth.toml")
+    sc = load(verify_dir() / "designs" / "paper-smooth.toml")
     sc = replace(sc, n_hidden=n_hidden or sc.n_hidden)
     return sc, compiled(sc.law, sc.n_hidden)
 

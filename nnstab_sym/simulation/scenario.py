@@ -64,6 +64,8 @@ HORIZON_MAX = 1e6  # s (the step count is bounded separately)
 DT_MIN = 1e-9  # s
 
 Coord = Annotated[Real, Field(ge=-POSE_MAX, le=POSE_MAX)]
+#: a list in a reference table (waypoints, their times): its entries are checked by the curve's parser
+RefList = Annotated[list[Any], Field(max_length=10_000)]
 #: a name is printed in reports and messages: one line, no control characters
 Name = Annotated[Text, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$")]
 Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
@@ -81,7 +83,7 @@ FIELDS: dict[str, tuple[str, Any, Any, str]] = {
             "(point stabilization), tracking (§5: (21) with the reference's ω_r, on [reference]), or path "
             "(following the curve of [reference] as a geometric path at params.u_d; Soetanto, Lapierre & Pascoal "
             "2003; diffdrive)"),
-    "reference": ("", dict[str, Real | Text | Annotated[list[Any], Field(max_length=10_000)]] | None, None, "the reference curve of law = tracking: kind = "
+    "reference": ("", dict[str, Real | Text | RefList] | None, None, "the reference curve of law = tracking: kind = "
                   "circle | lemniscate | line | expression, its fields, and transient (s), band (m) of the "
                   "tracking metrics; for law = path the curve's parameter t is the path parameter λ, and "
                   "lambda0 is where the virtual target starts (default 0)"),
@@ -502,7 +504,12 @@ def check_step(sc: Scenario) -> float:
 
 
 def parse(data: dict, src: str = "<scenario>") -> Scenario:
-    """A scenario from the dict of a scenario file, validated (one-line :class:`UsageError`)."""
+    """A scenario from the dict of a design file (:mod:`.design`, the file format) or of the older flat scenario
+    layout, validated (one-line :class:`UsageError`)."""
+    from . import design
+
+    if design.is_design(data):
+        return design.parse(data, src)
     if not isinstance(data, dict):
         raise _fail(src, f"a scenario is a table, got {_short(data)}")
     try:
@@ -517,5 +524,5 @@ def parse(data: dict, src: str = "<scenario>") -> Scenario:
 
 def load(path: str | Path) -> Scenario:
     """A scenario file, validated (one-line UsageError for a missing, unreadable or bad file)."""
-    return parse(read_toml(path, "scenario"), str(path))
+    return parse(read_toml(path, "design"), str(path))
 

@@ -1,10 +1,10 @@
 """Studies: fleets of runs of one scenario (`nnstab study FILE`).
 
-A study file (TOML, read as data) names a scenario file and varies its initial pose, plant
-parameters (mismatch, friction, disturbance) and gains over grids and seeded distributions::
+A study file (TOML, read as data) names a design file (:mod:`.design`) and varies its initial pose,
+plant parameters (mismatch, friction, disturbance) and gains over grids and seeded distributions::
 
     name = "basin-paper-smooth"
-    scenario = "../scenarios/paper-smooth.toml"   # relative to the study file
+    design = "../designs/paper-smooth.toml"     # relative to the study file (older name: scenario)
     controllers = ["nn"]                          # each design point runs under each controller
     seed = 0                                      # run i draws from default_rng([seed, i])
     samples = 1                                   # random draws per grid point
@@ -30,7 +30,7 @@ import io
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -48,8 +48,8 @@ METRIC_NAMES = ("final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball"
 POSE_VARS = ("x", "y", "theta")
 STATE_VARS = {"x": 0, "y": 1, "theta": 2, "v_L": 3, "omega": 4, "x_r": 5}
 KINDS = ("grid", "values", "uniform", "normal", "loguniform")
-TOP_KEYS = {"name", "description", "scenario", "controllers", "seed", "samples", "chunk", "sim", "vary", "dask",
-            "worst"}
+TOP_KEYS = {"name", "description", "design", "scenario", "controllers", "seed", "samples", "chunk", "sim", "vary",
+            "dask", "worst"}
 SIM_KEYS = {"horizon", "dt", "log_every"}
 MAX_RUNS = 1_000_000
 
@@ -179,7 +179,10 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
     extra = set(data) - TOP_KEYS
     if extra:
         raise _fail(src, f"unknown field {sorted(extra)[0]}")
-    for k in ("name", "scenario"):
+    if "design" in data and "scenario" in data:
+        raise _fail(src, "give design (the design file it varies), not both design and scenario")
+    key = "scenario" if "scenario" in data else "design"  # scenario: the older name of the key
+    for k in ("name", key):
         if k not in data:
             raise _fail(src, f"missing field {k}")
         if not isinstance(data[k], str) or not data[k]:
@@ -187,7 +190,7 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
     if not isinstance(data.get("description", ""), str):
         raise _fail(src, "description must be a string")
     base = base or Path(".")
-    sc_path = (base / data["scenario"]) if not Path(data["scenario"]).is_absolute() else Path(data["scenario"])
+    sc_path = (base / data[key]) if not Path(data[key]).is_absolute() else Path(data[key])
     sc = scenario_mod.load(sc_path)
     if sc.law not in ("smooth", "exponential") or sc.platform != "diffdrive":
         raise _fail(src, f"studies run the paper's base with its point-stabilization laws (smooth, exponential); "
@@ -197,7 +200,6 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
         bad = sorted(set(sim) - SIM_KEYS)[0] if isinstance(sim, dict) else sim
         raise _fail(src, f"sim: unknown field {bad} (known: {', '.join(sorted(SIM_KEYS))})")
     if sim:
-        from dataclasses import replace
 
         sc = replace(sc, **sim, reference_check=False)  # validated as a scenario would be
     controllers = data.get("controllers", [sc.controllers[0]])
@@ -265,7 +267,6 @@ def design(st: Study) -> Design:
 
 
 def _weights0(sc, seed: int) -> np.ndarray:
-    from dataclasses import replace
 
     return initial_state(replace(sc, weights_seed=seed))
 
@@ -446,20 +447,14 @@ def _scenario_toml(r: StudyResult, i: int) -> str:
         else:
             params[k] = val
 
-    def f(x: float) -> str:
-        return repr(float(x))
+    from . import design
 
-    lines = [f"# replay: nnstab simulate run-{i}.toml --backend batch (the study's kernel: its metrics are the row)",
-             f'name = "{st.name}-run-{i}"',
-             f'description = "Run {i} of the study {st.name} ({display_path(st.source)}), replayed: '
-             f'`nnstab simulate --backend batch` gives the study\'s row for it."',
-             f'law = "{sc.law}"', f'controllers = ["{d.mode[i]}"]', "", "[initial]",
-             f"pose = [{', '.join(map(f, pose))}]", f"velocity = [{', '.join(map(f, vel))}]", f"x_r = {f(x_r)}",
-             f"weights_seed = {ws}", f"V_scale = {f(sc.V_scale)}", "", "[sim]", f"horizon = {f(sc.horizon)}",
-             f"dt = {f(sc.dt)}", f"log_every = {sc.log_every}", "reference_check = false", "",
-             f"[nn]\nn_hidden = {sc.n_hidden}", "", "[params]"]
-    lines += [f"{k} = {f(v)}" for k, v in sorted(params.items())]
-    return "\n".join(lines) + "\n"
+    replay = replace(sc, name=f"{st.name}-run-{i}", controllers=[d.mode[i]], pose=tuple(pose), velocity=tuple(vel),
+                     x_r=x_r, weights_seed=ws, params=params, reference_check=False, source="",
+                     description=f"Run {i} of the study {st.name} ({display_path(st.source)}), replayed: "
+                                 "`nnstab simulate --backend batch` gives the study's row for it.", chosen="")
+    return design.dumps(design.to_dict(replay), header=f"replay: nnstab simulate run-{i}.toml --backend batch "
+                                                        "(the study's kernel: its metrics are the row)")
 
 
 def worst_runs(r: StudyResult) -> list[int]:
@@ -476,7 +471,7 @@ def report_md(r: StudyResult, figures_made: list[str], out_name: str) -> str:
     n, ok = len(d.run), r.success
     lo, hi = wilson(int(ok.sum()), n)
     lines = [f"# Study {st.name}", "", st.description, "",
-             f"Scenario `{display_path(st.scenario_path)}` ({sc.law} law), controllers {', '.join(st.controllers)}; "
+             f"Design file `{display_path(st.scenario_path)}` ({sc.law} law), controllers {', '.join(st.controllers)}; "
              f"{n} runs of {sc.horizon:g} s at dt = {sc.dt:g} s ({n * st.n_logs * sc.log_every:.3g} robot-steps), "
              f"metrics at every {sc.log_every}th step as `nnstab simulate` logs them; seed {st.seed}, "
              f"{st.samples} draw(s) per grid point.", "", "## Design", "",

@@ -1,0 +1,358 @@
+"""Design files (TOML): a design = platform + task + kinematic law + controller + plant, one table each.
+
+The one file format of ``verify/designs/*.toml``, read as data (nothing in it is executed)::
+
+    name = "tracking-figure-eight"
+    description = "one paragraph for the report"
+    controllers = ["nn", "pd", "oracle", "kinematic"]   # simulated on the same plant; the first is the main run
+
+    [platform]        # name = "diffdrive" | "omni" | "tricycle", or file = "robot.toml" (relative to this file);
+    name = "diffdrive" # short form: platform = "omni" or platform = "robot.toml" at the top
+
+    [task]            # kind = "point" | "tracking" | "path"; transient (s), band (m) of the tracking metrics;
+    kind = "tracking" # path: u_d (m/s), the commanded speed, and lambda0, where the virtual target starts
+    transient = 10.0
+    band = 0.05
+
+    [task.reference]  # the curve (tracking: in time t; path: in the path parameter λ)
+    kind = "lemniscate"
+    a = 1.5
+    period = 40.0
+
+    [law]             # kind: point: "smooth" (21), (23) | "exponential" (70); tracking: "tracking"; path: "path"
+    kind = "tracking" # (the default for tracking and path); its gains k1, k2, k3, k5, eps, k_phi, theta_a, k_delta
+    k1 = 10.0
+
+    [controller]      # N_h, the NN's gains (F = nn_F·I, G = nn_G·I, κ, K4 = diag(k4_i), K_z, Z_M), V̂(0)
+    n_hidden = 10
+    weights_seed = 0
+    V_scale = 0.1
+
+    [controller.nominal]   # the model the controller believes (oracle and kinematic baselines, B̄⁻¹)
+    m = 10.0
+
+    [plant]           # the true robot: the platform's parameters, friction fv_i, fc_i, v_s, disturbance dist_i, dist_w
+    m = 15.0
+
+    [initial]         # pose (x, y, θ, then the platform's other coordinates), velocity ν, x_r of (23b)
+    pose = [0.0, -0.3, 0.6]
+
+    [sim]             # horizon (s), dt (s), log_every, reference_check
+    horizon = 40.0
+
+    [chosen]
+    notes = "what was chosen that the paper does not give"
+
+:func:`parse` maps a design onto the closed loop's flat parameter vector (:class:`~.scenario.Scenario`, validated
+as before) and says every error in the design's own keys; :func:`to_dict` and :func:`dumps` write a Scenario back
+as a design file. Which table a parameter belongs to is decided by its name (:func:`section_of`), once, here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from functools import cache
+from typing import Any
+
+from ..errors import UsageError
+from .scenario import FIELDS, Scenario, key_text
+from .scenario import parse as parse_flat
+
+TASKS = {"point": ("smooth", "exponential"), "tracking": ("tracking",), "path": ("path",)}
+#: the kinematic law's parameters (the rest of [law] is `kind`)
+LAW_PARAMS = ("k1", "k2", "k3", "k5", "eps", "k_phi", "theta_a", "k_delta")
+#: the NN controller's gains (besides n_hidden, weights_seed, V_scale and [controller.nominal])
+CONTROLLER_PARAMS = ("kappa", "K_z", "Z_M", "nn_F", "nn_G")
+TASK_PARAMS = ("u_d",)
+#: set by `controllers` (each controller is a setting of these switches), not by a file
+SWITCHES = ("c_nn", "c_or", "c_ff", "c_fb", "c_rob")
+
+TOP = {"name", "description", "controllers", "platform", "task", "law", "controller", "plant", "initial", "sim",
+       "chosen"}
+TASK_KEYS = {"kind", "reference", "transient", "band", "lambda0", *TASK_PARAMS}
+PLATFORM_KEYS = {"name", "file"}
+CONTROLLER_KEYS = {"n_hidden", "weights_seed", "V_scale", "nominal"}
+INITIAL_KEYS = {"pose", "velocity", "x_r"}
+SIM_KEYS = {k for k, (sec, *_r) in FIELDS.items() if sec == "sim"}
+
+
+def section_of(name: str) -> str:
+    """The design key of a closed-loop parameter: ``law.k1``, ``controller.k4_1``, ``controller.nominal.m`` (for
+    ``m_n``), ``task.u_d`` or ``plant.m``; a controller switch ``c_*`` has none (raises KeyError)."""
+    if name in SWITCHES:
+        raise KeyError(name)
+    if name in LAW_PARAMS:
+        return f"law.{key_text(name)}"
+    if name in TASK_PARAMS:
+        return f"task.{key_text(name)}"
+    if name in CONTROLLER_PARAMS or re.fullmatch(r"k4_\d+", name):
+        return f"controller.{key_text(name)}"
+    if name.endswith("_n") and len(name) > 2:
+        return f"controller.nominal.{key_text(name[:-2])}"
+    return f"plant.{key_text(name)}"
+
+
+@cache
+def _known() -> frozenset[str]:
+    """Every parameter name of a built-in platform's loop (a platform file's own are checked by the scenario)."""
+    from .scenario import all_params
+
+    return frozenset(p.name for p in all_params())
+
+
+def is_design(data: Any) -> bool:
+    """True for a design file's table (a ``[task]``, or any of ``[platform]``, ``[law]``, ``[controller]``,
+    ``[plant]`` as tables), False for the older flat scenario layout."""
+    return isinstance(data, dict) and ("task" in data or any(isinstance(data.get(k), dict)
+                                                             for k in ("platform", "law", "controller", "plant")))
+
+
+def _fail(src: str, msg: str) -> UsageError:
+    return UsageError(f"{src}: {msg}")
+
+
+def _table(data: dict, key: str, src: str, required: bool = False) -> dict:
+    if key not in data:
+        if required:
+            raise _fail(src, f"missing table [{key}]")
+        return {}
+    v = data[key]
+    if not isinstance(v, dict):
+        raise _fail(src, f"{key} must be a table, got {_short(v)}")
+    return v
+
+
+def _short(v: Any) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _unknown(table: dict, known: set, where: str, src: str) -> None:
+    extra = sorted((k for k in table if k not in known), key=str)
+    if extra:
+        raise _fail(src, f"unknown field {where}.{key_text(extra[0])}")
+
+
+def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], list[str]]:
+    """A design's table as the flat scenario table, the map from each flat key (``params.m``, ``nn.n_hidden``,
+    ``reference.a``, …) to the design key it came from (for the messages), and the messages for parameters that
+    are in the wrong table but whose names only the platform knows (said once the platform has checked them)."""
+    if not isinstance(data, dict):
+        raise _fail(src, f"a design is a table, got {_short(data)}")
+    extra = sorted((k for k in data if k not in TOP), key=str)
+    if extra:
+        raise _fail(src, f"unknown field {key_text(extra[0])} (a design has the tables platform, task, law, "
+                         "controller, plant, initial, sim, chosen)")
+    flat: dict[str, Any] = {k: data[k] for k in ("name", "description", "controllers", "chosen") if k in data}
+    keys: dict[str, str] = {"law": "law.kind", "platform": "platform"}
+
+    plat = data.get("platform", {})
+    if isinstance(plat, str):  # the short form: platform = "omni" or platform = "robot.toml"
+        plat = {"file": plat} if plat.endswith(".toml") else {"name": plat}
+    elif not isinstance(plat, dict):
+        raise _fail(src, f"platform must be a table (name = ... or file = ...) or a string, got {_short(plat)}")
+    _unknown(plat, PLATFORM_KEYS, "platform", src)
+    if "name" in plat and "file" in plat:
+        raise _fail(src, "platform: give name (a built-in platform) or file (a platform file), not both")
+    if "file" in plat:
+        flat["platform"], keys["platform"] = plat["file"], "platform.file"
+        if isinstance(plat["file"], str) and not plat["file"].endswith(".toml"):
+            raise _fail(src, f"platform.file must name a .toml platform file, got {_short(plat['file'])}")
+    elif "name" in plat:
+        flat["platform"], keys["platform"] = plat["name"], "platform.name"
+        if isinstance(plat["name"], str) and plat["name"].endswith(".toml"):
+            raise _fail(src, "platform.name is a built-in platform; a platform file is platform.file")
+
+    task = _table(data, "task", src, required=True)
+    _unknown(task, TASK_KEYS, "task", src)
+    kind = task.get("kind")
+    if kind not in TASKS:
+        raise _fail(src, f"task.kind must be one of {', '.join(TASKS)}, got {_short(kind)}")
+    law = dict(_table(data, "law", src))
+    law_kind = law.pop("kind", TASKS[kind][0] if len(TASKS[kind]) == 1 else None)
+    if law_kind is None:
+        raise _fail(src, f"law.kind is needed for task.kind = {kind!r}: one of {', '.join(TASKS[kind])}")
+    if law_kind not in TASKS[kind]:
+        raise _fail(src, f"law.kind must be one of {', '.join(TASKS[kind])} for task.kind = {kind!r}, "
+                         f"got {_short(law_kind)}")
+    flat["law"] = law_kind
+
+    params: dict[str, Any] = {}
+    misplaced: list[str] = []
+
+    def put(table: dict, where: str) -> None:
+        """Each parameter of a table into the flat [params], checked to be in its own table."""
+        for k, v in table.items():
+            design_key = f"{where}.{key_text(k)}"
+            if k in SWITCHES:
+                raise _fail(src, f"unknown field {design_key} (the switches c_* are set by controllers)")
+            name = f"{k}_n" if where == "controller.nominal" else k
+            home = section_of(name)
+            if home != design_key:
+                misplaced.append(f"{design_key} belongs in [{home.rsplit('.', 1)[0]}] (as {home})")
+                if name in _known():  # else: the platform's check says first whether the name is known at all
+                    raise _fail(src, misplaced[-1])
+            params[name] = v
+            keys[f"params.{key_text(name)}"] = design_key
+
+    put(law, "law")
+    for k in TASK_PARAMS:
+        if k in task:
+            params[k] = task[k]
+            keys[f"params.{k}"] = f"task.{k}"
+    ctrl = dict(_table(data, "controller", src))
+    nominal = ctrl.pop("nominal", {})
+    if not isinstance(nominal, dict):
+        raise _fail(src, f"controller.nominal must be a table, got {_short(nominal)}")
+    nn = {k: ctrl.pop(k) for k in ("n_hidden",) if k in ctrl}
+    initial = dict(_table(data, "initial", src))
+    _unknown(initial, INITIAL_KEYS, "initial", src)
+    for k in ("weights_seed", "V_scale"):
+        if k in ctrl:
+            initial[k] = ctrl.pop(k)
+            keys[f"initial.{k}"] = f"controller.{k}"
+    put(ctrl, "controller")
+    put(nominal, "controller.nominal")
+    put(_table(data, "plant", src), "plant")
+    flat["params"] = params
+    if initial or "initial" in data:
+        flat["initial"] = initial
+    if nn:
+        flat["nn"] = nn
+        keys["nn.n_hidden"] = "controller.n_hidden"
+    sim = _table(data, "sim", src)
+    if "sim" in data:
+        flat["sim"] = sim
+
+    ref = task.get("reference")
+    if kind == "point":
+        for k in ("reference", "transient", "band", "lambda0", *TASK_PARAMS):
+            if k in task:
+                raise _fail(src, f"task.{k} is for task.kind = 'tracking' or 'path'")
+    else:
+        if ref is None:
+            raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = circle | lemniscate | "
+                             "line | expression | waypoints)")
+        if not isinstance(ref, dict):
+            raise _fail(src, f"task.reference must be a table, got {_short(ref)}")
+        for k in ("transient", "band", "lambda0"):
+            if k in ref:
+                raise _fail(src, f"unknown field task.reference.{k} ({k} belongs to [task])")
+        if "lambda0" in task and kind != "path":
+            raise _fail(src, "task.lambda0 is for task.kind = 'path' (where the virtual target starts)")
+        flat["reference"] = dict(ref) | {k: task[k] for k in ("transient", "band", "lambda0") if k in task}
+        for k in ("transient", "band", "lambda0"):
+            keys[f"reference.{k}"] = f"task.{k}"
+        keys["reference"] = "task.reference"
+    return flat, keys, misplaced
+
+
+_FLAT_KEY = re.compile(r"(?<![\w.])(params|reference|nn|initial)\.([A-Za-z0-9_+-]+|\"[^\"]*\")")
+
+
+def _rekey(msg: str, keys: dict[str, str]) -> str:
+    """A message of the flat layout in the design's keys (``params.m`` -> ``plant.m``, ``nn.n_hidden`` ->
+    ``controller.n_hidden``, ``reference.a`` -> ``task.reference.a``, ...)."""
+    def sub(m: re.Match) -> str:
+        whole, head, tail = m.group(0), m.group(1), m.group(2)
+        if whole in keys:
+            return keys[whole]
+        if head == "params":
+            try:
+                return section_of(tail.strip('"'))
+            except KeyError:
+                return whole
+        return f"task.reference.{tail}" if head == "reference" else whole
+    return _FLAT_KEY.sub(sub, msg).replace("(law = ", "(law.kind = ")
+
+
+def parse(data: dict, src: str = "<design>") -> Scenario:
+    """A design from the dict of a design file, validated, as the closed loop's :class:`~.scenario.Scenario`
+    (one-line :class:`UsageError` naming the design's key)."""
+    flat, keys, misplaced = to_flat(data, src)
+    try:
+        sc = parse_flat(flat, src)
+    except UsageError as exc:
+        text = str(exc)
+        head = f"{src}: "
+        body = text[len(head):] if text.startswith(head) else text
+        raise UsageError(head + _rekey(body, keys)) from None
+    if misplaced:  # a platform file's parameter in the wrong table
+        raise _fail(src, misplaced[0])
+    return sc
+
+
+# ------------------------------------------------------------------------------ writing a design
+def to_dict(sc: Scenario) -> dict:
+    """A scenario as the table of a design file (re-validates to the same scenario)."""
+    task = sc.law if sc.law in ("tracking", "path") else "point"
+    out: dict[str, Any] = {"name": sc.name, "description": sc.description, "controllers": list(sc.controllers)}
+    out["platform"] = {"file": sc.platform} if sc.platform.endswith(".toml") else {"name": sc.platform}
+    t: dict[str, Any] = {"kind": task}
+    tables: dict[str, dict] = {"law": {"kind": sc.law}, "controller": {"n_hidden": sc.n_hidden,
+                                                                      "weights_seed": sc.weights_seed,
+                                                                      "V_scale": sc.V_scale},
+                               "plant": {}}
+    nominal: dict[str, Any] = {}
+    for name, v in sc.params.items():
+        key = section_of(name).split(".")
+        if key[0] == "task":
+            t[key[1]] = v
+        elif key[:2] == ["controller", "nominal"]:
+            nominal[name[:-2]] = v
+        else:
+            tables[key[0]][name] = v
+    if sc.reference is not None:
+        ref = dict(sc.reference)
+        for k in ("transient", "band", "lambda0"):
+            if k in ref:
+                t[k] = ref.pop(k)
+        t["reference"] = ref
+    out["task"] = t
+    out |= tables
+    if nominal:
+        out["controller"]["nominal"] = nominal
+    out["initial"] = {"pose": list(sc.pose), "velocity": list(sc.velocity)}
+    if sc.law not in ("tracking", "path"):
+        out["initial"]["x_r"] = sc.x_r  # the state of (23b): the point-stabilization laws only
+    out["sim"] = {"horizon": sc.horizon, "dt": sc.dt, "log_every": sc.log_every,
+                  "reference_check": sc.reference_check}
+    out["chosen"] = {"notes": sc.chosen}
+    return out
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"a design holds finite numbers only, got {v!r}")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to a design file")
+
+
+def dumps(data: dict, header: str = "") -> str:
+    """A design's table (:func:`to_dict`) as TOML text: top-level keys, then one table per section (nested tables
+    as ``[a.b]``), in the order given."""
+    lines = [f"# {ln}" if ln else "#" for ln in header.splitlines()]
+
+    def emit(table: dict, path: str) -> None:
+        plain = {k: v for k, v in table.items() if not isinstance(v, dict)}
+        if path:
+            lines.append("")
+            lines.append(f"[{path}]")
+        lines.extend(f"{key_text(k)} = {_value(v)}" for k, v in plain.items())
+        for k, v in table.items():
+            if isinstance(v, dict):
+                emit(v, f"{path}.{key_text(k)}" if path else key_text(k))
+
+    emit(data, "")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,144 @@
+"""Design files: platform + task + law + controller + plant as tables; each committed design reads back to the same
+scenario after writing; every error names the design's own key, in one line."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import replace
+
+import pytest
+
+from nnstab_sym.errors import UsageError
+from nnstab_sym.paths import verify_dir
+from nnstab_sym.simulation import design, scenario
+
+DESIGNS = sorted((verify_dir() / "designs").glob("*.toml"))
+FIELDS = ("name", "description", "law", "platform", "controllers", "pose", "velocity", "x_r", "weights_seed",
+          "V_scale", "horizon", "dt", "log_every", "reference_check", "n_hidden", "reference", "params", "chosen")
+
+
+def _same(a: scenario.Scenario, b: scenario.Scenario) -> None:
+    for k in FIELDS:
+        assert getattr(a, k) == getattr(b, k), k
+
+
+def test_the_committed_designs_are_the_ones_the_issue_lists():
+    names = {p.stem for p in DESIGNS}
+    assert {"paper-smooth", "paper-exponential", "tracking-figure-eight", "path-figure-eight", "omni-tracking",
+            "tricycle-tracking", "wheeled-tracking", "mismatch"} <= names
+    for p in DESIGNS:
+        data = tomllib.loads(p.read_text())
+        assert design.is_design(data), p  # the one format: every committed file is a design
+        assert {"platform", "task", "law", "controller", "plant", "initial", "sim"} <= set(data), p
+        assert (p.parent / p.stem / "report.md").is_file(), p  # and has committed outputs
+
+
+@pytest.mark.parametrize("path", DESIGNS, ids=lambda p: p.stem)
+def test_a_design_written_back_reads_as_the_same_scenario(path, tmp_path):
+    sc = scenario.load(path)
+    text = design.dumps(design.to_dict(sc))
+    again = scenario.parse(tomllib.loads(text), str(path))  # same folder: a platform file resolves the same way
+    _same(sc, again)
+    assert design.dumps(design.to_dict(again)) == text  # and the writer is deterministic
+
+
+def test_the_flat_layout_and_the_design_give_the_same_scenario():
+    from nnstab_sym.api import scenario_dict
+
+    for name in ("paper-smooth", "tracking-figure-eight", "path-figure-eight", "tricycle-tracking"):
+        sc = scenario.load(verify_dir() / "designs" / f"{name}.toml")
+        _same(sc, scenario.parse(scenario_dict(sc), sc.source))
+
+
+def test_parameters_land_in_the_loop_from_their_tables():
+    sc = scenario.load(verify_dir() / "designs" / "wheeled-tracking.toml")
+    assert sc.params["m"] == 15.0 and sc.params["I_w"] == 0.004 and sc.params["I_w_n"] == 0.002
+    sc = scenario.load(verify_dir() / "designs" / "path-figure-eight.toml")
+    assert sc.params["u_d"] == 0.3 and sc.params["theta_a"] == 0.8 and sc.lambda0 == 0.0
+    assert design.section_of("u_d") == "task.u_d" and design.section_of("k4_3") == "controller.k4_3"
+    assert design.section_of("m_n") == "controller.nominal.m" and design.section_of("fv_2") == "plant.fv_2"
+    assert design.section_of("k_phi") == "law.k_phi" and design.section_of("kappa") == "controller.kappa"
+
+
+def _paper() -> dict:
+    return tomllib.loads((verify_dir() / "designs" / "paper-smooth.toml").read_text())
+
+
+def _tracking() -> dict:
+    return tomllib.loads((verify_dir() / "designs" / "tracking-figure-eight.toml").read_text())
+
+
+def _edit(data: dict, path: str, value) -> dict:
+    *tables, key = path.split(".")
+    t = data
+    for tb in tables:
+        t = t.setdefault(tb, {})
+    if value is None:
+        t.pop(key, None)
+    else:
+        t[key] = value
+    return data
+
+
+@pytest.mark.parametrize("base, path, value, needle", [
+    (_paper, "plant.m", -1.0, "plant.m must be positive"),
+    (_paper, "plant.m", "heavy", "plant.m must be a number"),
+    (_paper, "plant.k1", 3.0, r"plant.k1 belongs in \[law\] \(as law.k1\)"),
+    (_paper, "law.m", 3.0, r"law.m belongs in \[plant\]"),
+    (_paper, "plant.m_n", 3.0, r"belongs in \[controller.nominal\] \(as controller.nominal.m\)"),
+    (_paper, "controller.nominal.m", 0.0, "controller.nominal.m must be positive"),
+    (_paper, "controller.c_or", 1.0, "the switches c_. are set by controllers"),
+    (_paper, "controller.n_hidden", 0, "controller.n_hidden must be at least 1"),
+    (_paper, "controller.V_scale", -1.0, "controller.V_scale must be non-negative"),
+    (_paper, "controller.wobble", 1.0, "unknown field plant.wobble|unknown field controller.wobble"),
+    (_paper, "task.kind", "chase", "task.kind must be one of point, tracking, path"),
+    (_paper, "task.band", 0.1, "task.band is for task.kind = 'tracking' or 'path'"),
+    (_paper, "law.kind", "tracking", "law.kind must be one of smooth, exponential for task.kind = 'point'"),
+    (_paper, "law.kind", None, "law.kind is needed for task.kind = 'point'"),
+    (_paper, "task", None, r"missing table \[task\]|missing field"),
+    (_paper, "platform", {"name": "omni", "file": "r.toml"}, "not both"),
+    (_paper, "platform", {"nam": "omni"}, "unknown field platform.nam"),
+    (_paper, "platform", 3, "platform must be a table"),
+    (_paper, "plant", [1], "plant must be a table"),
+    (_paper, "initial.x", 1.0, "unknown field initial.x"),
+    (_paper, "sim.dt", -1.0, "sim.dt must be positive"),
+    (_paper, "extra", 1, "unknown field extra"),
+    (_tracking, "task.reference", None, r"needs a \[task.reference\] table"),
+    (_tracking, "task.reference.a", -1.0, "task.reference.a must be positive"),
+    (_tracking, "task.reference.transient", 3.0, r"transient belongs to \[task\]"),
+    (_tracking, "task.transient", 99.0, "task.transient must be in"),
+    (_tracking, "task.lambda0", 1.0, "task.lambda0 is for task.kind = 'path'"),
+    (_tracking, "task.u_d", 0.3, "unknown field task.u_d for platform diffdrive and law tracking"),
+    (_tracking, "law.kind", "path", "law.kind must be one of tracking"),
+    (_tracking, "platform", {"name": "omni"}, "initial.velocity must be a list of 3 numbers on omni"),
+])
+def test_errors_name_the_designs_keys_in_one_line(base, path, value, needle):
+    with pytest.raises(UsageError, match=needle) as info:
+        scenario.parse(_edit(base(), path, value), "d.toml")
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith("d.toml: ")
+    assert "params." not in msg and "nn.n_hidden" not in msg  # the flat layout's keys never leak into a design
+
+
+def test_the_study_replay_file_is_a_design():
+    files = sorted((verify_dir() / "studies").glob("*/worst/*.toml"))
+    assert files
+    for f in files:
+        assert design.is_design(tomllib.loads(f.read_text()))
+
+
+def test_a_design_built_in_python_is_written_and_read_back(tmp_path):
+    sc = scenario.load(verify_dir() / "designs" / "omni-tracking.toml")
+    mine = replace(sc, name="mine", params=dict(sc.params, m=20.0, k4_3=30.0), source="")
+    path = tmp_path / "mine.toml"
+    path.write_text(design.dumps(design.to_dict(mine)))
+    back = scenario.load(path)
+    assert back.params["m"] == 20.0 and back.params["k4_3"] == 30.0 and back.platform == "omni"
+    assert "[controller]" in path.read_text() and "k4_3 = 30.0" in path.read_text()
+
+
+def test_a_platform_files_parameter_in_the_wrong_table_is_refused():
+    data = tomllib.loads((verify_dir() / "designs" / "wheeled-tracking.toml").read_text())
+    data["law"]["I_w"] = data["plant"].pop("I_w")
+    with pytest.raises(UsageError, match=r"law.I_w belongs in \[plant\] \(as plant.I_w\)"):
+        scenario.parse(data, str(verify_dir() / "designs" / "wheeled-tracking.toml"))
