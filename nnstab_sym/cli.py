@@ -95,9 +95,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     step = None
     if args.backend == "c":
-        from .codegen.cbuild import compiled_step
+        from .codegen.cbuild import compiled_step_for
 
-        step = compiled_step(sc.law, sc.n_hidden)
+        step = compiled_step_for(sc)
     with progress.stage(f"simulate {sc.name} ({', '.join(sc.controllers)})"):
         if args.backend == "batch":
             from .codegen.batched import trajectory
@@ -187,7 +187,8 @@ def cmd_codegen(args: argparse.Namespace) -> int:
         else path.with_name(f"{path.stem}-c")
     from .codegen.batched import file_names as batch_files
 
-    ours = [f"{spec.name}.{ext}" for spec in codegen.specs(sc.n_hidden) for ext in ("c", "h")] \
+    specs = codegen.design.specs(sc) if sc.law in codegen.design.DESIGN_LAWS else codegen.specs(sc.n_hidden)
+    ours = [f"{spec.name}.{ext}" for spec in specs for ext in ("c", "h")] \
         + list(CODEGEN_WRAPPER) + batch_files()
     check_target(out, ours, keep=("build",))
     with progress.stage("codegen: lower and generate C"):
@@ -206,7 +207,7 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     from .simulation.integrate import simulate
 
     ref = simulate(sc, "nn")
-    diff = float(np.abs(demo[:, 1:7] - ref.X[:, :6]).max())
+    diff = float(np.abs(demo[:, 1:] - ref.X[:, :demo.shape[1] - 1]).max())  # the demo's columns: t, then the state
     print(f"C demo vs `nnstab simulate` (CasADi VM) on {sc.name}: max abs state difference {diff:.3g}")
     return 0 if diff < 1e-9 else 1
 
@@ -339,8 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--allow-long", action="store_true", help=ALLOW_LONG_HELP)
     v.set_defaults(func=cmd_verify)
     c = sub.add_parser("codegen", help="generate the C code into generated/ (and build it with --build)")
-    c.add_argument("scenario", nargs="?", help="the design (a scenario file of the paper's base and laws; its N_h "
-                   "and its run for the demo; default verify/scenarios/paper-smooth.toml)")
+    c.add_argument("scenario", nargs="?", help="the design (a scenario file: the paper's laws, or a tracking or "
+                   "path design; its N_h and its run for the demo; default verify/scenarios/paper-smooth.toml)")
     c.add_argument("--out", help="output folder (default: generated/ for the default scenario, else "
                    "<scenario>-c/ beside the scenario file)")
     c.add_argument("--only", nargs="+", metavar="NAME", help="only these functions (no wrapper, demo or build files)")

@@ -88,3 +88,27 @@ def generated_for(n_hidden: int) -> Path:
         src.parent.mkdir(parents=True, exist_ok=True)
         write_set(src, files)
     return src
+
+
+def compiled_step_for(sc) -> ca.Function:
+    """The generated C RK4 step of a scenario's closed loop as a CasADi Function (x, t, dt, p) -> x_next: the paper's
+    laws through :func:`compiled_step`; a tracking or path design generated (like `nnstab codegen`) into
+    generated/build/design-<name>-nh<N_h>/src when missing or stale and built beside it (not committed)."""
+    from .design import DESIGN_LAWS
+
+    if sc.law not in DESIGN_LAWS:
+        return compiled_step(sc.law, sc.n_hidden)
+    from ..output import write_set
+    from .generate import generate
+
+    root = generated_dir() / "build" / f"design-{_slug(sc.name)}-nh{sc.n_hidden}"
+    src = root / "src"
+    files = generate(sc)
+    if not all((src / n).is_file() and (src / n).read_text() == t for n, t in files.items()):
+        src.mkdir(parents=True, exist_ok=True)
+        write_set(src, files)
+    return external(f"nnstab_step_{sc.law}", make(src, root / "build"))
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:60]

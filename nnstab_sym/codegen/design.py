@@ -1,0 +1,406 @@
+"""`nnstab codegen DESIGN` for a tracking or path-following design (law = tracking on any platform the simulator
+accepts, law = path on the paper's base).
+
+The same three functions as the paper's laws, cut out of the design's own closed loop
+(:func:`nnstab_sym.simulation.integrate.compiled_for`), with the law as suffix:
+
+* ``nnstab_step_<law>``: the RK4 step simulation uses, (x, t, dt, p) -> x_next;
+* ``nnstab_controller_<law>``: τ from the measured pose, ν and t, and an explicit Euler step over the period dt of the
+  law's state (λ of path following, the inert x_r of the paper's base; none on the other platforms), Ŵ and V̂;
+* ``nnstab_law_<law>``: ν_c, ν̇_c (along the measured ν) and e_p.
+
+The indices are the model's own: the pose and ν by the platform's names, the law's state between ν and the first
+weight ``W_0_0``, Ŵ and V̂ by their count at N_h.  The wrapper (``templates/design_nnstab.[ch]``) has the paper
+wrapper's guarantees (fixed sizes, no allocation, reentrant, bit-level finiteness checks, outputs untouched unless 0);
+its ``nnstab_init_state`` draws V̂(0) as :func:`~nnstab_sym.simulation.integrate.initial_state` does (NumPy's
+``default_rng(seed).uniform``: SeedSequence, PCG64 and the 53-bit double, re-implemented in C, bit for bit).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import casadi as ca
+import sympy as sp
+
+from ..errors import UsageError
+from ..model import lowering
+from ..model.symbols import t
+from ..paths import display_path
+from ..simulation.closed_loop import platform_of
+from ..simulation.integrate import compiled_for, initial_state, param_vector
+from ..simulation.scenario import Scenario
+from . import templates
+
+PREFIX = "nnstab_"
+DESIGN_LAWS = ("tracking", "path")
+#: the controller's mode: the NN controller (c_nn, c_fb, c_rob on; the oracle and feedforward terms off)
+CONTROLLER_MODE = {"c_nn": 1, "c_or": 0, "c_ff": 0, "c_fb": 1, "c_rob": 1}
+#: parameters of the plant (true values, friction, disturbance) the controller must not read, beyond the platform's
+PLANT_PREFIXES = ("fv_", "fc_", "dist_")
+PLANT_NAMES = {"v_s", "d"}
+#: C names of a law state (the model's symbol names are not all what a C user would call them)
+STATE_C_NAMES = {"lambda_p": "lambda"}
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_C_KEYWORDS = {"auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
+               "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",
+               "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void",
+               "volatile", "while"}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each part of a design's closed-loop state lies: pose q, velocities ν, the law's state s (0 or 1
+    entries), Ŵ ((N_h + 1)·n row-major) and V̂ ((1 + 3n)·N_h row-major), by the model's state names."""
+    names: tuple[str, ...]
+    n_q: int
+    n_nu: int
+    n_s: int
+    n_hidden: int
+
+    @property
+    def n_w(self) -> int:
+        """Entries of Ŵ."""
+        return (self.n_hidden + 1) * self.n_nu
+
+    @property
+    def n_v(self) -> int:
+        """Entries of V̂."""
+        return (1 + 3 * self.n_nu) * self.n_hidden
+
+    @property
+    def i_s(self) -> int:
+        """Index of the law's state (= of Ŵ's first entry when there is none)."""
+        return self.n_q + self.n_nu
+
+    @property
+    def i_w(self) -> int:
+        """Index of Ŵ's first entry."""
+        return self.i_s + self.n_s
+
+    @property
+    def lead(self) -> int:
+        """The entries before the weights: pose, ν and the law's state (the demo's columns)."""
+        return self.i_w
+
+
+def layout(sc: Scenario) -> Layout:
+    """The state layout of the scenario's closed loop, derived from its model's state names and the platform's
+    coordinates and velocities (checked: the loop's state is q, ν, s, Ŵ, V̂ in that order)."""
+    m = compiled_for(sc).model
+    names = tuple(str(s) for s in m.state)
+    plat = platform_of(sc.platform_ref)
+    q, nu = [str(s) for s in plat.q], [str(s) for s in plat.nu]
+    nh = m.n_hidden
+    if list(names[:len(q)]) != q or list(names[len(q):len(q) + len(nu)]) != nu or "W_0_0" not in names:
+        raise RuntimeError(f"the closed loop's state {names[:8]}... does not start with q = {q}, ν = {nu}")
+    L = Layout(names, len(q), len(nu), names.index("W_0_0") - len(q) - len(nu), nh)
+    w, v = names[L.i_w:L.i_w + L.n_w], names[L.i_w + L.n_w:]
+    if not (all(s.startswith("W_") for s in w) and all(s.startswith("V_") for s in v) and len(v) == L.n_v
+            and L.n_s in (0, 1)):
+        raise RuntimeError(f"the closed loop's state layout is not q, ν, s, Ŵ, V̂ at N_h = {nh}: {names}")
+    return L
+
+
+def state_c_name(sc: Scenario) -> str:
+    """The C name of the law's state ('x_r', 'lambda'), or '' when the loop has none."""
+    L = layout(sc)
+    return STATE_C_NAMES.get(L.names[L.i_s], L.names[L.i_s]) if L.n_s else ""
+
+
+def _mode_sub(m) -> dict:
+    return {s: CONTROLLER_MODE[str(s)] for s in m.params if str(s) in CONTROLLER_MODE}
+
+
+def _unknown_names(sc: Scenario) -> set[str]:
+    """The parameter names of what no controller is told: friction, disturbance (and the paper's offset d)."""
+    names = {p.name for p in sc.spec()}
+    return (PLANT_NAMES | {n for n in names if n.startswith(PLANT_PREFIXES)}) & names
+
+
+def true_platform_params(sc: Scenario) -> list[str]:
+    """The platform's true parameters that the controller reads (its kinematic law's geometry, e.g. the tricycle's
+    L: the loop's law is written in the platform's own symbols), in the order of the controller's p."""
+    plat = {str(s) for s in platform_of(sc.platform_ref).params}
+    return [n for n in controller_params(sc) if n in plat]
+
+
+def _controller_outputs(sc: Scenario):
+    """τ and the rates of s, Ŵ, V̂ of the closed loop in the NN mode, and the stages in that mode."""
+    m = compiled_for(sc).model
+    L = layout(sc)
+    sub = _mode_sub(m)
+    rhs = m.rhs.xreplace(sub)
+    return m.outputs["tau"].xreplace(sub), rhs[L.i_s:, :], m.stages.specialised(sub)
+
+
+_PC: dict[int, tuple] = {}  # id(Compiled) -> (Compiled, names): the probe lowering runs once per loop
+
+
+def controller_params(sc: Scenario) -> tuple[str, ...]:
+    """The parameter names the design's NN controller and kinematic law read (in the order of ``sc.spec()``);
+    friction or disturbance among them is an error (a true platform parameter is allowed and reported:
+    :func:`true_platform_params`)."""
+    comp = compiled_for(sc)
+    if id(comp) in _PC and _PC[id(comp)][0] is comp:
+        return _PC[id(comp)][1]
+    m = comp.model
+    L = layout(sc)
+    tau, rates, stages = _controller_outputs(sc)
+    st = m.state
+    ins = [("q", st[:L.i_s]), ("t", [t]), ("s", st[L.i_s:]), ("p", m.params)]
+    f = lowering.function("probe", ins, [("tau", tau), ("rates", rates)], stages)
+    used = f.which_depends("p", ["tau", "rates"], 1, False)  # per entry of p: does an output depend on it
+    names = [str(s) for s, u in zip(m.params, used, strict=True) if u]
+    plant = sorted(set(names) & _unknown_names(sc))
+    if plant:
+        raise RuntimeError(f"the controller depends on friction or disturbance parameters {plant}")
+    _PC[id(comp)] = (comp, tuple(names))
+    return tuple(names)
+
+
+def _with_empty(f: ca.Function, name: str, in_at: int | None, in_name: str, out_at: int | None,
+                out_name: str) -> ca.Function:
+    """f with an empty input (and output) inserted at the given positions: one signature whether or not the design
+    has a law state."""
+    ins, names_in = list(f.sx_in()), list(f.name_in())
+    outs, names_out = list(f.call(f.sx_in())), list(f.name_out())
+    if in_at is not None:
+        ins.insert(in_at, ca.SX.sym(in_name, 0))
+        names_in.insert(in_at, in_name)
+    if out_at is not None:
+        outs.insert(out_at, ca.SX(0, 1))
+        names_out.insert(out_at, out_name)
+    return ca.Function(name, ins, outs, names_in, names_out)
+
+
+def _params_symbols(sc: Scenario, names: tuple[str, ...]) -> list[sp.Symbol]:
+    by_name = {str(s): s for s in compiled_for(sc).model.params}
+    return [by_name[n] for n in names]
+
+
+def controller(sc: Scenario) -> ca.Function:
+    """One controller period: τ from the measured pose q, velocities ν, time t and law state s, and an explicit
+    Euler step of s, Ŵ, V̂ over the period dt; p is :func:`controller_params`."""
+    m = compiled_for(sc).model
+    L = layout(sc)
+    tau, rates, stages = _controller_outputs(sc)
+    st = m.state
+    dt = sp.Symbol("dt", positive=True)
+    nxt = sp.Matrix(st[L.i_s:]) + dt * rates
+    s_name = state_c_name(sc) or "s"
+    ins = [("q", st[:L.n_q]), ("nu", st[L.n_q:L.i_s]), ("t", [t])] + ([(s_name, st[L.i_s:L.i_w])] if L.n_s else []) \
+        + [("W", st[L.i_w:L.i_w + L.n_w]), ("V", st[L.i_w + L.n_w:]), ("dt", [dt]),
+           ("p", _params_symbols(sc, controller_params(sc)))]
+    k = L.n_s
+    outs = [("tau", tau)] + ([(f"{s_name}_next", nxt[:k, :])] if k else []) \
+        + [("W_next", nxt[k:k + L.n_w, :]), ("V_next", nxt[k + L.n_w:, :])]
+    name = f"{PREFIX}controller_{sc.law}"
+    f = lowering.function(name, ins, outs, stages)
+    return f if k else _with_empty(f, name, 3, "s", 1, "s_next")
+
+
+def _nu_c_dot(m, L: Layout) -> sp.Matrix:
+    """ν̇_c as the loop has it: the NN input x = [1, ν, ν_c, ν̇_c] of (27) read off the first neuron's z = V̂ᵀx (its
+    coefficient of V_i_0), checked against the loop's ν_c output (an entry of ν̇_c that is 0 is no stage)."""
+    defs = dict(m.stages)
+    z0 = defs[sp.Symbol("_z_0", real=True)]
+    n = L.n_nu
+    col = [z0.coeff(sp.Symbol(f"V_{i}_0", real=True)) for i in range(1 + 3 * n)]
+    if list(col[1 + n:1 + 2 * n]) != list(m.outputs["nu_c"]) or list(col[1:1 + n]) != list(m.state[L.n_q:L.i_s]):
+        raise RuntimeError("the NN input of the loop is not [1, ν, ν_c, ν̇_c]: cannot read ν̇_c off it")
+    return sp.Matrix(col[1 + 2 * n:])
+
+
+def law_function(sc: Scenario) -> ca.Function:
+    """The design's kinematic law alone: ν_c, ν̇_c (along the measured ν) and e_p from q, ν, t and the law state s,
+    with the controller's parameter vector p (the law reads its gains from it and ignores the rest)."""
+    m = compiled_for(sc).model
+    L = layout(sc)
+    st = m.state
+    s_name = state_c_name(sc) or "s"
+    ins = [("q", st[:L.n_q]), ("nu", st[L.n_q:L.i_s]), ("t", [t])] + ([(s_name, st[L.i_s:L.i_w])] if L.n_s else []) \
+        + [("p", _params_symbols(sc, controller_params(sc)))]
+    outs = [("nu_c", m.outputs["nu_c"]), ("nu_c_dot", _nu_c_dot(m, L)), ("e_p", m.outputs["e_p"])]
+    name = f"{PREFIX}law_{sc.law}"
+    f = lowering.function(name, ins, outs, m.stages)
+    return f if L.n_s else _with_empty(f, name, 3, "s", None, "")
+
+
+def step(sc: Scenario) -> ca.Function:
+    """The RK4 step of the design's closed loop, the very function :func:`~nnstab_sym.simulation.integrate.simulate`
+    runs, renamed ``nnstab_step_<law>``."""
+    f = compiled_for(sc).step
+    return ca.Function(f"{PREFIX}step_{sc.law}", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
+
+
+def specs(sc: Scenario) -> list:
+    """The generated functions of a design: its RK4 step, NN controller and kinematic law."""
+    from .generate import Spec
+
+    what = "tracking law" if sc.law == "tracking" else "path-following law"
+    plat = "the paper's base" if sc.platform == "diffdrive" else f"platform {sc.platform}"
+    return [Spec(f"{PREFIX}step_{sc.law}", f"one RK4 step of the closed loop, {what} on {plat}", lambda: step(sc)),
+            Spec(f"{PREFIX}controller_{sc.law}", f"the NN controller, {what}", lambda: controller(sc)),
+            Spec(f"{PREFIX}law_{sc.law}", f"the {what} (ν_c, ν̇_c, e_p)", lambda: law_function(sc))]
+
+
+# ---------------------------------------------------------------- the wrapper, scenario header and demo
+def _check_names(sc: Scenario) -> None:
+    for p in sc.spec():
+        if not _IDENT.match(p.name) or p.name in _C_KEYWORDS:
+            raise UsageError(f"{display_path(sc.source)}: parameter {p.name!r} is not a C identifier; the "
+                             "nnstab_params struct needs one")
+
+
+def param_range(p) -> str:
+    """A parameter's range in the C API beyond finiteness: 'nonneg' for eps (0 never switches g off), 'positive'
+    when the scenario parser requires > 0, else 'finite'."""
+    return "nonneg" if p.name == "eps" else "positive" if p.positive else "finite"
+
+
+def _masks(params: list) -> tuple[str, str]:
+    if len(params) > 64:
+        raise UsageError("more than 64 parameters: the C API's range masks are 64-bit")
+    return tuple(f"0x{sum(1 << i for i, p in enumerate(params) if param_range(p) == kind):016x}"
+                 for kind in ("positive", "nonneg"))
+
+
+def _wrapped(words: list[str], head: str, indent: str, width: int = 104) -> list[str]:
+    out, line = [], head
+    for w in words:
+        if len(line) + len(w) + 2 > width:
+            out.append(line + ",")
+            line = indent + w
+        else:
+            line += (" " if line.endswith(":") else ", ") + w
+    return out + [line]
+
+
+def _range_lines(params: list) -> str:
+    out = []
+    for kind, what in (("positive", "> 0"), ("nonneg", ">= 0"), ("finite", "any finite value")):
+        out += _wrapped([p.name for p in params if param_range(p) == kind], f" *                     {what}:",
+                        " *                       ")
+    return "\n".join(out)
+
+
+def _c_comment(text: str) -> str:
+    return text.replace("*/", "* /").replace("/*", "/ *")
+
+
+def _sizes(f: ca.Function) -> dict[str, int]:
+    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
+
+
+def wrapper_sources(sc: Scenario, funcs: dict[str, ca.Function]) -> tuple[str, str]:
+    """nnstab.h and nnstab.c of a design: sizes from its layout and parameters, the nnstab_params struct from
+    ``sc.spec()`` (doc and unit per field), defaults from the scenario's values, work arrays as large as the largest
+    function needs."""
+    _check_names(sc)
+    L = layout(sc)
+    law = sc.law
+    step_f, ctrl = funcs[f"{PREFIX}step_{law}"], funcs[f"{PREFIX}controller_{law}"]
+    spec = sc.spec()
+    pc_names = list(controller_params(sc))
+    by_name = {p.name: p for p in spec}
+    pc = [by_name[n] for n in pc_names]
+    assert step_f.size1_in(0) == len(L.names) and step_f.size1_in(3) == len(spec)
+    assert ctrl.size1_in(7) == len(pc) and ctrl.size1_in(4) == L.n_w and ctrl.size1_in(5) == L.n_v
+    mx = {k: max(_sizes(f)[k] for f in funcs.values()) for k in ("arg", "res", "iw", "w")}
+    (p_pos, p_nonneg), (pc_pos, pc_nonneg) = _masks(spec), _masks(pc)
+    values = sc.param_values()
+    width = max(len(p.name) for p in spec)
+    fields = "\n".join(f"  double {q.name};{' ' * (width - len(q.name))}  /* p[{i}]: {_c_comment(q.doc)}"
+                       + (f" [{q.unit}]" if q.unit else "") + " */" for i, q in enumerate(spec))
+    s_name = state_c_name(sc)
+    s_doc = {"x_r": "x_r of (23b), inert under the tracking law (its rate is 0)",
+             "lambda": "the path parameter lambda of the virtual target"}.get(s_name, s_name)
+    state_doc = (f"{', '.join(L.names[:L.n_q])} (pose), {', '.join(L.names[L.n_q:L.i_s])} (nu)"
+                 + (f", {s_name} (law state)" if L.n_s else "") + ", W (row-major), V (row-major)")
+    plat = "the paper's base (diffdrive)" if sc.platform == "diffdrive" else f"platform {sc.platform}"
+    h = templates.render(
+        "design_nnstab.h", design=f"{sc.name}: law {law} on {plat}", law=law, nx=len(L.names), nq=L.n_q,
+        nnu=L.n_nu, ns=L.n_s, nh=L.n_hidden, nw=L.n_w, nv=L.n_v, n_p=len(spec), npc=len(pc), state_doc=state_doc,
+        s_doc=(f"the law's state: {s_doc}" if L.n_s else "the law's state: none on this design (NULL is fine)"),
+        names_p="\n".join(_wrapped([p.name for p in spec], " * p:", " *   ")),
+        names_pc="\n".join(_wrapped(pc_names, " * controller's p:", " *   ")),
+        p_ranges=_range_lines(spec), mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
+        mask_pc_nonneg=pc_nonneg, param_fields=fields)
+    c = templates.render(
+        "design_nnstab.c", law=law, includes="\n".join(f'#include "{n}.h"' for n in funcs),
+        w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1), arg_max=mx["arg"], res_max=mx["res"],
+        param_defaults="\n".join(f"  P->{q.name} = {float(values[q.name])!r};" for q in spec),
+        param_to_p="\n".join(f"  p[{i}] = P->{q.name};" for i, q in enumerate(spec)),
+        param_to_pc="\n".join(f"  pc[{i}] = P->{n};" for i, n in enumerate(pc_names)))
+    return h, c
+
+
+def _array(name: str, values) -> str:
+    values = list(values)
+    body = ",\n  ".join(", ".join(f"{v:.17g}" for v in values[i:i + 6]) for i in range(0, len(values), 6))
+    return f"static const double {name}[{len(values)}] = {{\n  {body}\n}};\n"
+
+
+def scenario_header(sc: Scenario) -> str:
+    """nnstab_scenario.h of a design: the demo's run as C constants (dt, steps, log_every, the pose, ν, law state,
+    weights seed and V_scale that nnstab_init_state takes, the NN controller's p, the columns of its CSV), to 17
+    digits, from :func:`~nnstab_sym.simulation.integrate.initial_state`."""
+    L = layout(sc)
+    x0, p = initial_state(sc), param_vector(sc, "nn")
+    guard = "NNSTAB_SCENARIO_H"
+    cols = ",".join(["t", *(STATE_C_NAMES.get(n, n) for n in L.names[:L.lead])])
+    s0 = (_array("scenario_s0", x0[L.i_s:L.i_w]) + "#define SCENARIO_S0 scenario_s0\n") if L.n_s \
+        else "#define SCENARIO_S0 ((const double *)0)   /* no law state */\n"
+    return (f"/* The scenario `{sc.name}` ({display_path(sc.source)}), NN controller, law {sc.law}.\n"
+            " * Generated by `nnstab codegen`; do not edit. */\n"
+            f"#ifndef {guard}\n#define {guard}\n#include \"nnstab.h\"\n"
+            f"#define SCENARIO_DT {sc.dt!r}\n#define SCENARIO_STEPS {sc.n_steps}L\n"
+            f"#define SCENARIO_LOG_EVERY {sc.log_every}L\n"
+            f"#define SCENARIO_SEED {int(sc.weights_seed)}UL\n#define SCENARIO_V_SCALE {float(sc.V_scale)!r}\n"
+            f"#define SCENARIO_COLUMNS \"{cols}\"\n"
+            + _array("scenario_pose", x0[:L.n_q]) + _array("scenario_nu", x0[L.n_q:L.i_s]) + s0
+            + _array("scenario_p", p) + "#endif\n")
+
+
+BATCH_NOTE = ("The batched kernel (`nnstab_batch_*`, codegen/batched.py, what the studies run) is generated for "
+              "the paper's point-stabilization laws only: it is not emitted for this design.")
+
+
+def notes(sc: Scenario) -> list[str]:
+    """The paragraphs of a design's REPORT.md after the table: the batched kernel's absence, the layout, the true
+    platform parameters the controller reads."""
+    L = layout(sc)
+    out = [BATCH_NOTE,
+           f"Design `{sc.name}` ({display_path(sc.source)}): law {sc.law} on {sc.platform}, N_h = {L.n_hidden}; "
+           f"state of {len(L.names)}: q = ({', '.join(L.names[:L.n_q])}), ν = ({', '.join(L.names[L.n_q:L.i_s])})"
+           + (f", law state {state_c_name(sc)}" if L.n_s else ", no law state") + f", Ŵ ({L.n_w}), V̂ ({L.n_v}). "
+           "The reference curve's constants are part of the generated code."]
+    true = true_platform_params(sc)
+    if true:
+        out.append(f"The controller reads the platform's true {', '.join(true)} (its kinematic law is written in the "
+                   "platform's geometry), as the simulated loop does; no friction or disturbance parameter.")
+    return out
+
+
+def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
+    """Every generated file of a tracking or path design by name, in memory: its three functions, the wrapper,
+    the scenario header and demo, the Makefile, CMakeLists.txt and REPORT.md (no batched kernel)."""
+    from .generate import casadi_sources, cmakelists, makefile, report
+
+    all_specs = specs(sc)
+    known = [s.name for s in all_specs]
+    for n in only or []:
+        if n not in known:
+            raise UsageError(f"unknown function '{n}' (known: {', '.join(known)})")
+    wanted = [s for s in all_specs if not only or s.name in only]
+    funcs = {s.name: s.build() for s in wanted}
+    files = casadi_sources(funcs)
+    if not only:
+        h, c = wrapper_sources(sc, funcs)
+        files |= {"nnstab.h": h, "nnstab.c": c, "nnstab_scenario.h": scenario_header(sc),
+                  "demo.c": templates.render("design_demo.c"), "Makefile": makefile(known, []),
+                  "CMakeLists.txt": cmakelists(known, []),
+                  "REPORT.md": report(funcs, {s.name: s.doc for s in all_specs}, notes=notes(sc))}
+    return files
