@@ -7,7 +7,6 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -122,14 +121,10 @@ def test_the_struct_fields_say_what_each_parameter_is_with_its_unit(nh5):
 
 
 def test_designs_the_c_does_not_cover_are_one_line(tmp_path):
-    from nnstab_sym.codegen.generate import generate
-    from nnstab_sym.errors import UsageError
-    from nnstab_sym.simulation import scenario
-
+    """Tracking and path designs are generated now (tests/test_codegen_tracking.py); a bad request on one is one
+    line, exit 2."""
     track = verify_dir() / "scenarios" / "tracking-figure-eight.toml"
-    p = subprocess.run([sys.executable, "-m", "nnstab_sym", "codegen", str(track), "--out", str(tmp_path / "c")],
-                       capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "nnstab_sym", "codegen", str(track), "--only", "nnstab_warp_drive",
+                        "--out", str(tmp_path / "c")], capture_output=True, text=True)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
-    assert "the generated C is for the paper's base and laws" in p.stderr
-    with pytest.raises(UsageError, match="paper's base and laws"):
-        generate(replace(scenario.load(PAPER), law="tracking", reference={"kind": "circle"}))
+    assert "unknown function 'nnstab_warp_drive'" in p.stderr and "nnstab_step_tracking" in p.stderr
