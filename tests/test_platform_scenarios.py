@@ -74,6 +74,9 @@ def test_the_file_platform_loads_beside_the_scenario_and_its_loop_is_the_paper_o
     (lambda t: t.replace('"omega_r + k2*v_r*sinc(e3)*e2 + k3*e3"]', ']'), "tracking_law must be a list of 2"),
     (lambda t: t.replace("k3*e3\"]", "k4*e3\"]"), "unknown name 'k4'"),
     (lambda t: t.replace("sinc(e3)", "__import__(e3)"), "tracking_law"),
+    (lambda t: t.replace("sinc(e3)", "sin(e3)/e3"), r"tracking_law\[1\]: ν_c divides by zero on the reference"),
+    (lambda t: t.replace("k1*e1", "k1*e1/sqrt(e1**2 + e2**2)"), r"tracking_law\[0\]: ν_c divides by zero"),
+    (lambda t: t.replace("k1*e1", "k1*sqrt(e1**2 + e2**2)"), r"tracking_law\[0\]: ∂ν_c/∂e1 divides by zero"),
 ])
 def test_bad_platform_files_are_one_line(tmp_path, edit, needle):
     with pytest.raises(UsageError, match=needle):

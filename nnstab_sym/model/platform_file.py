@@ -113,7 +113,15 @@ def _tracking_law(value: Any, n: int, src: str) -> sp.Matrix:
     if not isinstance(value, list) or len(value) != n or not all(isinstance(v, str) for v in value):
         raise PlatformError(f"{src}: tracking_law must be a list of {n} expressions (one per reduced velocity)")
     names = {"e1": e1, "e2": e2, "e3": e3, "v_r": v_r, "omega_r": w_r, "k1": k1, "k2": k2, "k3": k3}
-    return sp.Matrix([parse(v, names, f"{src}: tracking_law[{i}]") for i, v in enumerate(value)])
+    law = sp.Matrix([parse(v, names, f"{src}: tracking_law[{i}]") for i, v in enumerate(value)])
+    on_ref = {e1: 0, e2: 0, e3: 0}  # the robot on the reference: ν_c and its rate (∂ν_c/∂e) must be defined there
+    bad = (sp.nan, sp.zoo, sp.oo, -sp.oo)
+    for i in range(n):
+        for what, e in (("ν_c", law[i]), *((f"∂ν_c/∂{x}", sp.diff(law[i], x)) for x in (e1, e2, e3))):
+            if sp.sympify(e).xreplace(on_ref).has(*bad):
+                raise PlatformError(f"{src}: tracking_law[{i}]: {what} divides by zero on the reference (e1 = e2 = "
+                                    "e3 = 0); e.g. write sin(x)/x as sinc(x)")
+    return law
 
 
 def load_platform(path: str | Path) -> Platform:
