@@ -61,6 +61,16 @@ def platform(name_or_platform: str | Platform) -> Platform:
     return get_platform(name_or_platform)
 
 
+def platform_text(p: Platform) -> str:
+    """A platform declared in Python as the text of a platform file (TOML; symbols whose names are not file
+    names, e.g. LaTeX ``\\dot{x}_c``, are renamed): written to ``robot.toml``, a design names it as
+    ``[platform] file = "robot.toml"``, and ``nnstab derive --platform robot.toml`` reads it, with no code
+    executed."""
+    from .model.platform_file import dumps
+
+    return dumps(platform(p))
+
+
 def derive(p: str | Platform) -> ReducedModel:
     """Derive M(q) (Hessian of T), V_m (Christoffel symbols), a smooth basis S(q) of null(A) and the
     reduced model (7)–(9) (M̄, V̄_m, B̄) of a platform."""
@@ -277,7 +287,7 @@ __all__ = [
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
     "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_scenario",
-    "platform", "run_campaign",
+    "platform", "platform_text", "run_campaign",
     "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1",

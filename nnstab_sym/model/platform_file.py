@@ -130,3 +130,72 @@ def load_platform(path: str | Path) -> Platform:
     if path.is_file() and path.stat().st_size > MAX_FILE_BYTES:
         raise PlatformError(f"{path}: larger than {MAX_FILE_BYTES} bytes")
     return parse_platform(read_toml(path, "platform"), str(path))
+
+
+def _file_names(p: Platform) -> dict[sp.Symbol, sp.Symbol]:
+    """Each symbol of a platform renamed to a file name where its own is not one (``\\dot{x}_c`` -> ``dotx_c``),
+    distinct from every other name."""
+    symbols = [*p.q, *p.qd, *p.nu, *p.tau, *p.params]
+    taken = {str(s) for s in symbols if NAME.match(str(s))}
+    out: dict[sp.Symbol, sp.Symbol] = {}
+    for s in symbols:
+        name = str(s)
+        if not NAME.match(name):
+            base = re.sub(r"[^A-Za-z0-9_]", "", name).lstrip("0123456789_") or "s"
+            name, k = base, 1
+            while name in taken:
+                name, k = f"{base}_{k}", k + 1
+            taken.add(name)
+        if name != str(s):
+            out[s] = sp.Symbol(name, **s.assumptions0)
+    return out
+
+
+def _expr_text(e: sp.Expr, rename: dict) -> str:
+    from sympy.printing.str import StrPrinter
+
+    from .functions import Sinc
+
+    class _Printer(StrPrinter):
+        def _print_Function(self, expr):  # noqa: N802  (SymPy's printer protocol)
+            if isinstance(expr, Sinc):
+                return f"sinc({self._print(expr.args[0])})"
+            return super()._print_Function(expr)
+
+    return _Printer({"full_prec": True}).doprint(sp.sympify(e).xreplace(rename))
+
+
+def dumps(p: Platform) -> str:
+    """A :class:`Platform` declared in Python as the text of a platform file (TOML), which
+    :func:`parse_platform` reads back to the same declaration (symbols whose names are not file names, e.g.
+    LaTeX ``\\dot{x}_c``, are renamed): so a platform built in a script can be simulated, verified and compiled
+    from a design file with no code executed."""
+    import json
+    from functools import partial
+
+    json_dumps = partial(json.dumps, ensure_ascii=False)
+    p.check()
+    rn = _file_names(p)
+
+    def names(syms) -> str:
+        return "[" + ", ".join(json_dumps(str(rn.get(s, s))) for s in syms) + "]"
+
+    def matrix(M: sp.Matrix) -> str:
+        rows = ["[" + ", ".join(json_dumps(_expr_text(M[i, j], rn)) for j in range(M.cols)) + "]"
+                for i in range(M.rows)]
+        return "[" + ",\n     ".join(rows) + "]"
+
+    lines = [f"# The platform {p.name}, written by nnstab_sym (platform_file.dumps) from its Python declaration.",
+             f"name = {json_dumps(p.name)}", f"title = {json_dumps(p.title)}",
+             f"coordinates = {names(p.q)}", f"velocities = {names(p.qd)}", f"reduced_velocities = {names(p.nu)}",
+             f"inputs = {names(p.tau)}", f"angles = {names(p.angles)}", f"positive = {names(p.positive)}",
+             f"kinetic_energy = {json_dumps(_expr_text(p.kinetic_energy, rn))}", f"A = {matrix(p.A)}",
+             f"B = {matrix(p.B)}"]
+    if p.S is not None:
+        lines.append(f"S = {matrix(p.S)}")
+    if p.notes:
+        lines.append(f"notes = {json_dumps(p.notes)}")
+    if p.tracking_law is not None:
+        lines.append("tracking_law = [" + ", ".join(json_dumps(_expr_text(e, rn)) for e in p.tracking_law) + "]")
+    lines += ["", "[parameters]"] + [f"{rn.get(s, s)} = {float(v)!r}" for s, v in p.params.items()]
+    return "\n".join(lines) + "\n"
