@@ -196,3 +196,16 @@ def test_omni_scenarios_go_through_the_same_pipeline():
     m = result["controllers"]
     assert m["nn"]["finite"] and m["pd"]["finite"] and m["nn"]["rms_position_error_after_transient"] is not None
     assert "unknown" not in files["report.md"] and "`k4_3`" in files["report.md"]
+
+
+def test_the_omni_claims_quantity_is_the_derived_rate():
+    """V_dot_omni of the claim language is derived from omni's own ė_p (not typed): −k1 e1² − k2 e2² − k3 e3²;
+    along a mutated law (k2 on e1) it is not."""
+    import sympy as sp
+
+    from nnstab_sym.model import tracking as tk
+    from nnstab_sym.model.symbols import e1, e2, e3, k1, k2, k3
+    from nnstab_sym.verification.quantities import quantity
+
+    assert sp.expand(quantity("V_dot_omni") - (-k1 * e1**2 - k2 * e2**2 - k3 * e3**2)) == 0
+    assert sp.expand(tk.omni_lyapunov_rate() - quantity("V_dot_omni")) == 0

@@ -92,6 +92,18 @@ def omni_nu_c() -> sp.Matrix:
     return sp.Matrix([v_r * sp.cos(e3) + k1 * e1, v_r * sp.sin(e3) + k2 * e2, w_r + k3 * e3])
 
 
+def omni_lyapunov_rate() -> sp.Expr:
+    """V̇ of V = ½(e1² + e2² + e3²) along the omnidirectional base's derived ė_p (:func:`planar_error_rate` of its
+    reduced model) with ν = ν_c of :func:`omni_nu_c` (perfect velocity tracking): −k1 e1² − k2 e2² − k3 e3²."""
+    from .dynamics import derive
+    from .platforms import get_platform
+
+    model = derive(get_platform("omni"))
+    rate = planar_error_rate(model).subs(dict(zip(model.platform.nu, omni_nu_c(), strict=True)))
+    grad = sp.Matrix([[e1, e2, e3]])
+    return sp.expand(sp.simplify((grad * rate)[0]))
+
+
 def law_rate(nu_c: sp.Matrix, ep_rate: sp.Matrix, rates: dict[sp.Symbol, sp.Expr] | None = None) -> sp.Matrix:
     """ν̇_c of a tracking law ν_c(e_p, v_r, ω_r) by the chain rule along ė_p and (v̇_r, ω̇_r); a law that also
     uses v̇_r, ω̇_r gets their rates v̈_r, ω̈_r, and one that uses other states (the tricycle's steering angle)
@@ -126,4 +138,4 @@ REFERENCE_SYMBOLS = (x_ref, y_ref, th_ref, v_r, w_r, vdot_r, wdot_r, vddot_r, wd
 """The reference's symbols that a concrete reference replaces by functions of t."""
 
 __all__ = ["REFERENCE_SYMBOLS", "e_p", "ep_dot", "law_rate", "lyapunov_rate_at_nu_c", "nu_c", "nu_c_dot",
-           "omni_nu_c", "planar_error_rate", "q_ref", "t", "tricycle_nu_c"]
+           "omni_lyapunov_rate", "omni_nu_c", "planar_error_rate", "q_ref", "t", "tricycle_nu_c"]

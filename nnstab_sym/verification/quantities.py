@@ -7,7 +7,8 @@ variables and its parameters, each bound to the SymPy object of the derivation (
   (21)), K4min, C0, C1, kappa, Z_M (Lemma 3 and (41)), slack; u_d, theta_a, k_delta of the
   path-following law (:mod:`nnstab_sym.model.path_following`; a claim fixes them).
 - *derived quantities* (:data:`QUANTITIES`): V, V_dot, V_dot_61, terms_54, brace_55, b13, b_c,
-  b_z, lambda_min_Q, norm2_P; V_dot_tracking (§5 tracking); V_path, V_dot_path (path following).
+  b_z, lambda_min_Q, norm2_P; V_dot_tracking (§5 tracking), V_dot_omni (tracking on omni); V_path, V_dot_path
+  (path following).
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ QUANTITIES: dict[str, tuple[Callable[[], sp.Expr], str]] = {
     "norm2_P": (ly.norm2_P, "(65): ‖P‖₂ of the P read off (62)–(63)"),
     "V_dot_tracking": (tk.lyapunov_rate_at_nu_c, "§5 tracking on the paper's base: V̇ of (60) along ė_p with ν = ν_c "
                                                   "of the tracking law; in e1, e3"),
+    "V_dot_omni": (tk.omni_lyapunov_rate, "§5 tracking on the omnidirectional base: V̇ of ½(e1² + e2² + e3²) along "
+                                          "its derived ė_p with ν = ν_c of the body-frame law; in e1, e2, e3"),
     "V_path": (pf.V, "path following: V = ½(s1² + y1²) + (θ̃ − δ)²/(2k2), (s1, y1, θ̃) = (e1, e2, e3)"),
     "V_dot_path": (pf.lyapunov_rate, "path following: V̇ along the derived Frenet error rates with ν = ν_c, "
                                      "proved equal to −k1 e1² + u_d e2 sin δ − (k3/k2)(e3 − δ)²"),
