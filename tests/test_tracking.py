@@ -199,8 +199,8 @@ def test_omni_scenarios_go_through_the_same_pipeline():
 
 
 def test_the_omni_claims_quantity_is_the_derived_rate():
-    """V_dot_omni of the claim language is derived from omni's own ė_p (not typed): −k1 e1² − k2 e2² − k3 e3²;
-    along a mutated law (k2 on e1) it is not."""
+    """V_dot_omni of the claim language is derived from omni's own ė_p (not typed): −k1 e1² − k2 e2² − k3 e3²
+    (the wrong claim track.omni.k1-decay in verify/campaigns/tasks.toml is the verifier's mutant)."""
     import sympy as sp
 
     from nnstab_sym.model import tracking as tk
