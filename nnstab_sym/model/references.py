@@ -1,8 +1,9 @@
 """Reference trajectories for the tracking task (§5: "tracking a reference trajectory ... redefining ν_c").
 
 A reference is a planar curve (x_r(t), y_r(t)) given analytically in t: a built-in (``circle``,
-``lemniscate``, ``line``) or the user's own expressions, parsed without executing code
-(:mod:`nnstab_sym.model.expressions`). The reference cart (17) that follows it has
+``lemniscate``, ``line``), the user's own expressions, parsed without executing code
+(:mod:`nnstab_sym.model.expressions`), or a quintic spline through waypoints (:func:`spline`, a Piecewise of
+polynomials in t). The reference cart (17) that follows it has
 
     θ_r = atan2(ẏ_r, ẋ_r),   v_r = √(ẋ_r² + ẏ_r²),   ω_r = (ẋ_r ÿ_r − ẏ_r ẍ_r) / v_r²,
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -26,6 +27,11 @@ from .expressions import parse
 from .symbols import t
 
 BUILTIN = ("circle", "lemniscate", "line")
+#: the ``waypoints`` spline: its degree (quintic: C⁴, so ω̇_r, which needs the third derivative, is continuous,
+#: and so is ω̈_r of laws that use v̇_r, ω̇_r), and the bounds on its points (each point is one polynomial piece
+#: per coordinate and derivative in the lowered loop, all evaluated at every step)
+SPLINE_DEGREE = 5
+WAYPOINTS_MIN, WAYPOINTS_MAX = 3, 200
 
 
 @dataclass(frozen=True)
@@ -35,15 +41,36 @@ class Reference:
     name: str
     x: sp.Expr
     y: sp.Expr
+    #: where x, y are defined, (t_start, t_end) in s; None: every t (an open ``waypoints`` spline ends)
+    span: tuple[float, float] | None = None
+    #: the derivatives ((x', y'), (x'', y''), ...) written out, when sp.diff of x, y would be slow (a spline's
+    #: long Piecewise): the rates below are then derived on generic X(t), Y(t) and these substituted
+    derivatives: tuple[tuple[sp.Expr, sp.Expr], ...] = field(default=(), compare=False, repr=False)
+
+    def _given(self, name: str) -> sp.Expr:
+        """The property ``name`` derived on generic X(t), Y(t), with :attr:`derivatives` put in."""
+        X, Y = _GENERIC.x, _GENERIC.y
+        at = {X: self.x, Y: self.y}
+        for k, (dx, dy) in enumerate(self.derivatives, 1):
+            at |= {sp.Derivative(X, (t, k)): dx, sp.Derivative(Y, (t, k)): dy}
+        expr = getattr(_GENERIC, name)
+        if any(isinstance(d, sp.Derivative) and d not in at for d in expr.atoms(sp.Derivative)):
+            raise ValueError(f"reference {self.name}: {name} needs more derivatives than the {len(self.derivatives)} "
+                             "given")
+        return expr.xreplace(at)
 
     @cached_property
     def xd(self) -> tuple[sp.Expr, sp.Expr]:
         """(ẋ_r, ẏ_r)."""
+        if self.derivatives:
+            return self.derivatives[0]
         return sp.diff(self.x, t), sp.diff(self.y, t)
 
     @cached_property
     def xdd(self) -> tuple[sp.Expr, sp.Expr]:
         """(ẍ_r, ÿ_r)."""
+        if self.derivatives:
+            return self.derivatives[1]
         return sp.diff(self.x, t, 2), sp.diff(self.y, t, 2)
 
     @cached_property
@@ -71,16 +98,22 @@ class Reference:
     @cached_property
     def omega_dot(self) -> sp.Expr:
         """ω̇_r, rad/s²."""
+        if self.derivatives:
+            return self._given("omega_dot")
         return sp.diff(self.omega, t)
 
     @cached_property
     def v_ddot(self) -> sp.Expr:
         """v̈_r, m/s³ (for laws whose ν_c uses v̇_r)."""
+        if self.derivatives:
+            return self._given("v_ddot")
         return sp.diff(self.v_dot, t)
 
     @cached_property
     def omega_ddot(self) -> sp.Expr:
         """ω̈_r, rad/s³ (for laws whose ν_c uses ω̇_r)."""
+        if self.derivatives:
+            return self._given("omega_ddot")
         return sp.diff(self.omega_dot, t)
 
     def numeric(self) -> dict[str, object]:
@@ -89,13 +122,55 @@ class Reference:
 
     @cached_property
     def _numeric(self) -> dict[str, object]:
-        exprs = {"x": self.x, "y": self.y, "theta": self.theta, "v": self.v, "omega": self.omega,
-                 "v_dot": self.v_dot, "omega_dot": self.omega_dot}
+        names = ("x", "y", "theta", "v", "omega", "v_dot", "omega_dot")
+        if self.derivatives:
+            return self._numeric_given(names)
+        exprs = {k: getattr(self, k) for k in names}
         return {k: np.vectorize(sp.lambdify(t, e, "numpy"), otypes=[float]) for k, e in exprs.items()}
+
+    def _numeric_given(self, names: tuple[str, ...]) -> dict[str, object]:
+        """Array functions of t from the derivatives written out: each derivative lambdified once on arrays, the
+        formulas of _GENERIC on them (lambdifying ω̇_r of a long Piecewise whole would take seconds, and
+        np.vectorize calls it point by point)."""
+        X, Y = _GENERIC.x, _GENERIC.y
+        rows = [(X, Y, self.x, self.y)] + [(sp.Derivative(X, (t, k)), sp.Derivative(Y, (t, k)), dx, dy)
+                                           for k, (dx, dy) in enumerate(self.derivatives, 1)]
+        syms, parts, at = [], [], {}
+        for k, (gx, gy, ex, ey) in enumerate(rows):
+            for c, g, e in (("x", gx, ex), ("y", gy, ey)):
+                s = sp.Symbol(f"_{c}{k}", real=True)
+                syms.append(s)
+                parts.append(e)
+                at[g] = s
+        each = sp.lambdify(t, parts, "numpy", cse=True)  # a closed curve's phase once, not in every piece
+
+        def values(ts: np.ndarray) -> list[np.ndarray]:
+            return [np.broadcast_to(np.asarray(v, dtype=float), ts.shape) for v in each(ts)]
+
+        def make(formula):
+            g = sp.lambdify(syms, formula, "numpy")
+
+            def fn(ts):
+                ts = np.asarray(ts, dtype=float)
+                flat = np.atleast_1d(ts).ravel()
+                out = np.broadcast_to(np.asarray(g(*values(flat)), dtype=float), flat.shape)
+                return out.reshape(ts.shape).copy()
+            return fn
+
+        return {k: make(getattr(_GENERIC, k).xreplace(at)) for k in names}
 
     def check(self, horizon: float, v_min: float = 1e-3, n: int = 4001, start: float = 0.0) -> list[str]:
         """Problems with the reference on [start, start + horizon] (sampled at n points): where v_r comes near 0
         (θ_r, ω_r undefined there) or a value is not finite. Empty when it is usable."""
+        if self.span is not None:
+            a, b = self.span
+            if start < a or start + horizon > b:
+                if start == 0.0:
+                    return [f"reference {self.name}: defined on [{a:g}, {b:g}] s (the waypoints' times), the "
+                            f"horizon is {horizon:g} s"]
+                return [f"reference {self.name}: defined on t in [{a:g}, {b:g}] only (an open spline ends at its "
+                        f"first and last waypoints), needed on [{start:g}, {start + horizon:g}] (closed = true "
+                        f"repeats the curve)"]
         ts = np.linspace(start, start + horizon, n)
         f = self.numeric()
         out = []
@@ -118,6 +193,10 @@ class Reference:
         return {k: float(np.abs(f[k](ts)).max()) for k in ("v", "omega", "v_dot", "omega_dot")}
 
 
+#: the reference on generic X(t), Y(t): its formulas, into which a spline's written-out derivatives are put
+_GENERIC = Reference("generic", sp.Function("X_r")(t), sp.Function("Y_r")(t))
+
+
 def _num(spec: Mapping, key: str, default: float, where: str, positive: bool = True) -> float:
     v = spec.get(key, default)
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
@@ -130,17 +209,25 @@ def _num(spec: Mapping, key: str, default: float, where: str, positive: bool = T
 def from_spec(spec: Mapping, where: str = "reference") -> Reference:
     """A reference from a file's table: ``kind`` = ``circle`` (``radius`` m, ``period`` s, centre
     ``cx``, ``cy``), ``lemniscate`` (figure-eight of Gerono: ``a`` m, ``period`` s), ``line`` (``speed``
-    m/s, ``heading`` rad) or ``expression`` with ``x`` and ``y`` strings in t."""
+    m/s, ``heading`` rad), ``expression`` with ``x`` and ``y`` strings in t, or ``waypoints``: ``points`` = [[x, y],
+    ...] (m, :data:`WAYPOINTS_MIN` to :data:`WAYPOINTS_MAX`, no point repeated consecutively) with either ``times``
+    (s, one per point, strictly increasing) or ``duration`` (s: the times spread by chord length from 0), and
+    ``closed`` (default false; a closed curve's points end at the first). The curve is the quintic spline of
+    :func:`spline` (natural ends when open, defined between the first and last times only; periodic and repeated
+    for every t when closed)."""
     if not isinstance(spec, Mapping):
         raise UsageError(f"{where} must be a table")
     kind = spec.get("kind")
     allowed = {"circle": {"radius", "period", "cx", "cy"}, "lemniscate": {"a", "period"},
-               "line": {"speed", "heading"}, "expression": {"x", "y"}}
+               "line": {"speed", "heading"}, "expression": {"x", "y"},
+               "waypoints": {"points", "times", "duration", "closed"}}
     if kind not in allowed:
         raise UsageError(f"{where}.kind must be one of {', '.join(allowed)}, got {kind!r}")
     extra = sorted(set(spec) - allowed[kind] - {"kind"})
     if extra:
         raise UsageError(f"{where}: unknown field {extra[0]} for kind = {kind!r}")
+    if kind == "waypoints":
+        return spline(*_waypoint_data(spec, where))
     if kind == "circle":
         R, T = _num(spec, "radius", 1.0, where), _num(spec, "period", 20.0, where)
         cx, cy = _num(spec, "cx", 0.0, where, False), _num(spec, "cy", 0.0, where, False)
@@ -163,3 +250,109 @@ def from_spec(spec: Mapping, where: str = "reference") -> Reference:
             raise UsageError(f"{where}.{k}: abs/atan2 make the reference non-smooth; the computed torque needs "
                              "ν̇_c, so the reference must be three times differentiable")
     return ref
+
+
+def _finite(v: object) -> bool:
+    return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+
+
+def _waypoint_data(spec: Mapping, where: str) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The checked points (n × 2), their times (n) and ``closed`` of a ``waypoints`` table (one-line errors)."""
+    pts = spec.get("points")
+    if not isinstance(pts, list | tuple) or not all(isinstance(p, list | tuple) and len(p) == 2 for p in pts):
+        raise UsageError(f"{where}.points must be a list of [x, y] pairs (m), got {_short(pts)}")
+    bad = next((i for i, p in enumerate(pts) if not (_finite(p[0]) and _finite(p[1]))), None)
+    if bad is not None:
+        raise UsageError(f"{where}.points must hold finite numbers, point {bad} is {_short(pts[bad])}")
+    closed = spec.get("closed", False)
+    if not isinstance(closed, bool):
+        raise UsageError(f"{where}.closed must be a boolean (true or false), got {_short(closed)}")
+    lo = WAYPOINTS_MIN + closed  # a closed curve repeats its first point last
+    if not lo <= len(pts) <= WAYPOINTS_MAX:
+        raise UsageError(f"{where}.points must hold {lo} to {WAYPOINTS_MAX} points"
+                         f"{' (the first repeated last)' if closed else ''}, got {len(pts)}")
+    P = np.array(pts, dtype=float)
+    chord = np.hypot(*np.diff(P, axis=0).T)
+    if (chord == 0).any():
+        i = int(np.argmin(chord))
+        raise UsageError(f"{where}.points must not repeat a point consecutively (zero chord), points {i} and {i + 1} "
+                         f"are both {_short(pts[i])}")
+    if closed and not (P[0] == P[-1]).all():
+        raise UsageError(f"{where}.points of a closed curve must end at its first point (repeat {_short(pts[0])} "
+                         f"last), got {_short(pts[-1])}")
+    if ("times" in spec) == ("duration" in spec):
+        raise UsageError(f"{where}: waypoints need exactly one of times (s, one per point) or duration (s, spread by "
+                         "chord length)")
+    if "duration" in spec:
+        T = _num(spec, "duration", 1.0, where)
+        s = np.concatenate([[0.0], np.cumsum(chord)])
+        ts = T * s / s[-1]
+        ts[-1] = T  # exactly: the span's end
+        return P, ts, closed
+    ts = spec["times"]
+    if not isinstance(ts, list | tuple) or len(ts) != len(pts) or not all(_finite(v) for v in ts):
+        raise UsageError(f"{where}.times must be a list of {len(pts)} finite numbers (s, one per point), got "
+                         f"{_short(ts)}")
+    ts = np.array(ts, dtype=float)
+    if not (np.diff(ts) > 0).all():
+        i = int(np.argmax(~(np.diff(ts) > 0)))
+        raise UsageError(f"{where}.times must be strictly increasing, times[{i}] = {ts[i]:g} and "
+                         f"times[{i + 1}] = {ts[i + 1]:g}")
+    return P, ts, closed
+
+
+def _short(v: object, n: int = 60) -> str:
+    r = repr(v)
+    return r if len(r) <= n else r[:n - 3] + "..."
+
+
+def _float(c: float) -> sp.Float:
+    """A coefficient written with 17 significant digits: its text reads back to the same double."""
+    return sp.Float(float(c), 17)
+
+
+def _piecewise(breaks: np.ndarray, coef: np.ndarray, var: sp.Expr) -> sp.Expr:
+    """Piecewise((p_i(var − b_i), var < b_{i+1}), ..., (p_last, True)) of the PPoly pieces (coef: highest power first,
+    one column per interval), each polynomial in Horner form."""
+    pieces = []
+    for i in range(coef.shape[1]):
+        tau = var - _float(breaks[i])
+        poly = _float(coef[0, i])
+        for c in coef[1:, i]:
+            poly = _float(c) + tau * poly
+        cond = sp.true if i == coef.shape[1] - 1 else var < _float(breaks[i + 1])
+        pieces.append((poly, cond))
+    return sp.Piecewise(*pieces)
+
+
+def spline(points: np.ndarray, times: np.ndarray, closed: bool = False) -> Reference:
+    """The ``waypoints`` reference: the quintic interpolating spline through ``points`` (n × 2, m) at ``times`` (s),
+    written as a Piecewise of polynomials in t, one per interval between consecutive times.
+
+    Open: the natural quintic (x‴ = x⁗ = 0 at both ends), defined on [times[0], times[-1]] only (:attr:`span`).
+    Closed (points[-1] = points[0]): the periodic quintic (every derivative continuous across the seam), repeated
+    for every t through the phase τ = t₀ + ((t − t₀) mod T), T = times[-1] − times[0], written as
+    τ = t₀ + T/2 + (T/2π)·atan2(−sin(2π(t − t₀)/T), −cos(2π(t − t₀)/T)), smooth in t except at the seam where the
+    spline's own periodicity makes x, y and their derivatives continuous."""
+    from scipy.interpolate import PPoly, make_interp_spline
+
+    k = SPLINE_DEGREE
+    if closed:
+        bc = "periodic"
+    else:
+        bc = ([(3, 0.0), (4, 0.0)], [(3, 0.0), (4, 0.0)])
+    t0, t1 = float(times[0]), float(times[-1])
+    if closed:
+        T = t1 - t0
+        w = 2 * sp.pi * (t - _float(t0)) / _float(T)
+        var = _float(t0 + T / 2) + _float(T / (2 * math.pi)) * sp.atan2(-sp.sin(w), -sp.cos(w))
+    else:
+        var = t
+    out = []  # per derivative order 0..k-1, (x, y)
+    for j in range(2):
+        pp = PPoly.from_spline(make_interp_spline(times, points[:, j], k=k, bc_type=bc))
+        keep = [i for i in range(len(pp.x) - 1) if pp.x[i] >= t0 and pp.x[i + 1] <= t1 and pp.x[i + 1] > pp.x[i]]
+        breaks = pp.x[keep + [keep[-1] + 1]]
+        out.append([_piecewise(breaks, (pp.derivative(d) if d else pp).c[:, keep], var) for d in range(k)])
+    derivs = tuple(zip(out[0][1:], out[1][1:], strict=True))
+    return Reference("waypoints", out[0][0], out[1][0], None if closed else (t0, t1), derivs)
