@@ -140,15 +140,16 @@ def test_bad_waypoints_are_one_line_naming_the_key(spec, needle):
 
 
 SCENARIO = """name = "w"
-law = "tracking"
 controllers = ["nn"]
-[reference]
+[task]
+kind = "tracking"
+transient = 1.0
+band = 0.05
+[task.reference]
 kind = "waypoints"
 points = {points}
 duration = {duration}
 {extra}
-transient = 1.0
-band = 0.05
 [initial]
 pose = [0.0, -0.1, 0.3]
 velocity = [0.0, 0.0]
@@ -200,3 +201,45 @@ def test_a_tracking_run_on_waypoints_stays_finite_and_nu_c_dot_is_the_rate_of_nu
         xd = np.array(comp.rhs(x, tv, p)).ravel()
         fd = (np.array(fn(x + h * xd, tv + h, p)[0]) - np.array(fn(x - h * xd, tv - h, p)[0])) / (2 * h)
         assert np.allclose(fd, np.array(fn(x, tv, p)[1]), atol=1e-5, rtol=1e-5), (i, fd, fn(x, tv, p)[1])
+
+
+def test_path_following_puts_the_written_out_derivatives_in_as_sp_diff_would():
+    """The path law on a curve with written-out derivatives (a spline's route) equals the law on the same curve
+    differentiated by SymPy: the lemniscate given both ways, the loops' right-hand sides at random states."""
+    import numpy as np
+    import sympy as sp
+
+    from nnstab_sym.model.references import Reference, from_spec
+    from nnstab_sym.model.symbols import t
+    from nnstab_sym.simulation.closed_loop import build
+    from nnstab_sym.simulation.integrate import lower
+
+    lem = from_spec({"kind": "lemniscate", "a": 1.5, "period": 40.0})
+    given = Reference(lem.name, lem.x, lem.y, derivatives=tuple((sp.diff(lem.x, t, k), sp.diff(lem.y, t, k))
+                                                                for k in range(1, 5)))
+    a, b = lower(build.__wrapped__("path", 3, lem)), lower(build.__wrapped__("path", 3, given))  # not the cache:
+    # a Reference compares by its curve only
+    rng = np.random.default_rng(1)
+    n_p = a.rhs.size1_in(2)
+    for _ in range(5):
+        x = rng.uniform(-0.5, 0.5, a.model.n_state)
+        p = rng.uniform(0.5, 2.0, n_p)
+        fa, fb = np.array(a.rhs(x, 1.0, p)).ravel(), np.array(b.rhs(x, 1.0, p)).ravel()
+        assert np.allclose(fa, fb, rtol=1e-11, atol=1e-11)
+
+
+def test_path_following_on_closed_waypoints_runs(tmp_path):
+    """A closed waypoint curve as a path (closed = true through the design's schema): built in seconds, finite."""
+    import numpy as np
+
+    from nnstab_sym.simulation import integrate, scenario
+
+    f = tmp_path / "p.toml"
+    f.write_text('name = "p"\ncontrollers = ["nn"]\n[task]\nkind = "path"\nu_d = 0.3\ntransient = 0.5\n'
+                 '[task.reference]\nkind = "waypoints"\nclosed = true\nduration = 40.0\n'
+                 'points = [[0.0, 0.0], [1.0, 0.5], [2.0, 0.0], [1.0, -0.8], [0.0, 0.0]]\n'
+                 '[initial]\npose = [0.0, -0.2, 0.5]\n[sim]\nhorizon = 1.0\nreference_check = false\n')
+    sc = scenario.load(f)
+    tr = integrate.simulate(sc, "nn")
+    assert np.isfinite(tr.X).all()
+    assert integrate.path_metrics(sc, tr)["reference_kind"] == "waypoints"

@@ -206,11 +206,20 @@ def _path_law(path: Reference | None, stages: Stages):
     along the derived error rates with the measured ν and the target's λ̇ = (v_L cos θ̃ + k_s s1)/|p'(λ)|."""
     if path is None:
         raise ValueError("the path-following law needs a path")
-    X, Y = path.x.subs(t, pf.lam), path.y.subs(t, pf.lam)
+    if path.derivatives:  # a spline: on generic X(λ), Y(λ), then its written-out derivatives put in (sp.diff of
+        # its long Piecewise took about a minute for 10 waypoints)
+        X, Y = sp.Function("X_path")(pf.lam), sp.Function("Y_path")(pf.lam)
+        put = {F: e.subs(t, pf.lam) for F, e in ((X, path.x), (Y, path.y))}
+        for k, (dx, dy) in enumerate(path.derivatives, 1):
+            put |= {sp.Derivative(X, (pf.lam, k)): dx.subs(t, pf.lam),
+                    sp.Derivative(Y, (pf.lam, k)): dy.subs(t, pf.lam)}
+    else:
+        X, Y, put = path.x.subs(t, pf.lam), path.y.subs(t, pf.lam), {}
     _c, _s, sigma, kap = pf.frenet(X, Y, pf.lam)
-    ep = stages.define("e_p", pf.errors_of(X, Y))
-    kap_s = stages.define("kappa_path", kap)
-    kap_rate = stages.define("kappa_path_rate", sp.diff(kap, pf.lam))
+    ep = stages.define("e_p", pf.errors_of(X, Y).xreplace(put))
+    kap_s = stages.define("kappa_path", kap.xreplace(put))
+    kap_rate = stages.define("kappa_path_rate", sp.diff(kap, pf.lam).xreplace(put))
+    sigma = sigma.xreplace(put)
     at = {e1: ep[0], e2: ep[1], e3: ep[2], pf.kappa_p: kap_s}
     s_dot = stages.define("s_dot", pf.target_rate(vL).xreplace(at))
     lam_dot = stages.define("lambda_dot", s_dot / sigma)

@@ -66,6 +66,7 @@ DT_MIN = 1e-9  # s
 Coord = Annotated[Real, Field(ge=-POSE_MAX, le=POSE_MAX)]
 #: a list in a reference table (waypoints, their times): its entries are checked by the curve's parser
 RefList = Annotated[list[Any], Field(max_length=10_000)]
+RefValue = Real | Text | Bool | RefList
 #: a name is printed in reports and messages: one line, no control characters
 Name = Annotated[Text, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$")]
 Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
@@ -83,8 +84,8 @@ FIELDS: dict[str, tuple[str, Any, Any, str]] = {
             "(point stabilization), tracking (§5: (21) with the reference's ω_r, on [reference]), or path "
             "(following the curve of [reference] as a geometric path at params.u_d; Soetanto, Lapierre & Pascoal "
             "2003; diffdrive)"),
-    "reference": ("", dict[str, Real | Text | RefList] | None, None, "the reference curve of law = tracking: kind = "
-                  "circle | lemniscate | line | expression, its fields, and transient (s), band (m) of the "
+    "reference": ("", dict[str, RefValue] | None, None, "the reference curve of law = tracking: kind = "
+                  "circle | lemniscate | line | expression | waypoints, its fields, and transient (s), band (m) of the "
                   "tracking metrics; for law = path the curve's parameter t is the path parameter λ, and "
                   "lambda0 is where the virtual target starts (default 0)"),
     "controllers": ("", Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
