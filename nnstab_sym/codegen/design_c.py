@@ -329,7 +329,8 @@ def wrapper_sources(sc: Scenario, funcs: dict[str, ca.Function]) -> tuple[str, s
         p_ranges=_range_lines(spec), mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
         mask_pc_nonneg=pc_nonneg, param_fields=fields)
     c = templates.render(
-        "design_nnstab.c", law=law, includes="\n".join(f'#include "{n}.h"' for n in funcs),
+        "design_nnstab.c", finite_checks=templates.fragment("finite_checks.c"),
+        law=law, includes="\n".join(f'#include "{n}.h"' for n in funcs),
         w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1), arg_max=mx["arg"], res_max=mx["res"],
         param_defaults="\n".join(f"  P->{q.name} = {float(values[q.name])!r};" for q in spec),
         param_to_p="\n".join(f"  p[{i}] = P->{q.name};" for i, q in enumerate(spec)),

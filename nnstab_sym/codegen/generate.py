@@ -226,7 +226,8 @@ def wrapper_sources(funcs: dict[str, ca.Function]) -> tuple[str, str]:
                          mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
                          mask_pc_nonneg=pc_nonneg, param_fields=fields)
     includes = "\n".join(f'#include "{n}.h"' for n in funcs)
-    c = templates.render("nnstab.c", includes=includes, w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1),
+    c = templates.render("nnstab.c", finite_checks=templates.fragment("finite_checks.c"),
+                         includes=includes, w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1),
                          arg_max=mx["arg"], res_max=mx["res"],
                          param_defaults="\n".join(f"  P->{q.name} = {q.default!r};" for q in spec),
                          param_to_p="\n".join(f"  p[{i}] = P->{n};" for i, n in enumerate(p_names)),

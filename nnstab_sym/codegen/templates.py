@@ -22,6 +22,12 @@ def source(name: str) -> str:
     return resources.files(__package__).joinpath("templates", name).read_text(encoding="utf-8")
 
 
+def fragment(name: str) -> str:
+    """A piece of C shared by several templates (``templates/<name>``), to fill a placeholder with: its text
+    without the final newline (the placeholder's line has its own)."""
+    return source(name).rstrip("\n")
+
+
 def placeholders(name: str) -> set[str]:
     """The placeholder names that template `name` uses."""
     return {m.group("braced") for m in CTemplate.pattern.finditer(source(name)) if m.group("braced")}
