@@ -243,3 +243,18 @@ def test_path_following_on_closed_waypoints_runs(tmp_path):
     tr = integrate.simulate(sc, "nn")
     assert np.isfinite(tr.X).all()
     assert integrate.path_metrics(sc, tr)["reference_kind"] == "waypoints"
+
+
+def test_the_waypoints_example_design_runs(tmp_path):
+    """examples/waypoints-tracking.toml (a design of a user's own) loads and tracks its spline (a short run)."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    import numpy as np
+
+    from nnstab_sym.simulation import integrate, scenario
+
+    sc = scenario.load(Path(__file__).resolve().parent.parent / "examples" / "waypoints-tracking.toml")
+    assert sc.curve.name == "waypoints" and sc.params["m"] == 13.0
+    tr = integrate.simulate(replace(sc, horizon=3.0, reference=dict(sc.reference, transient=1.0)), "nn")
+    assert np.isfinite(tr.X).all()
