@@ -147,7 +147,7 @@ def test_tracking_scenarios_are_validated_like_any_file():
     sc = parse(base | {"reference": {"kind": "circle", "radius": 1.0, "transient": 5.0}})
     assert sc.curve.name == "circle" and sc.transient == 5.0 and sc.band == 0.05 and sc.warnings() == []
     for ref, msg in ((None, "needs a \\[reference\\] table"), ({"kind": "bogus"}, "reference.kind"),
-                     ({"kind": "circle", "radius": True}, "reference.radius must be a number"),
+                     ({"kind": "circle", "radius": True}, "reference.radius must be a (finite )?number"),
                      ({"kind": "expression", "x": "sin(t)", "y": "0"}, "comes near 0"),
                      ({"kind": "circle", "transient": 30.0}, "reference.transient")):
         with pytest.raises(UsageError, match=msg):
