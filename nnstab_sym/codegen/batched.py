@@ -373,6 +373,21 @@ def _out_rows(f: ca.Function) -> dict[str, int]:
     return rows
 
 
+def core(law: str, step: ca.Function, outs: ca.Function) -> str:
+    """The lane functions of a loop (``templates/nnstab_batch_core.c``): the kernel's own exp, tanh, sin,
+    cos and selects, and the RK4 step and the loop's outputs for a block of lanes and for one lane, from
+    the SX instruction lists of `step` (x, t, dt, p) and `outs` (x, t, p)."""
+    rows = _out_rows(outs)
+    out_rows = [rows[outs.name_out(k)] for k in range(outs.n_out())]
+    return templates.render(
+        "nnstab_batch_core.c", law=law, nx=step.size1_in(0), n_p=step.size1_in(3),
+        n_o=sum(outs.nnz_out(k) for k in range(outs.n_out())),
+        step_block=lane_body(step, ["x", None, None, "p"], [0]),
+        step_one=lane_body(step, ["x", None, None, "p"], [0], block=False),
+        out_block=lane_body(outs, ["x", None, "p"], out_rows),
+        out_one=lane_body(outs, ["x", None, "p"], out_rows, block=False))
+
+
 def sources(laws=LAWS) -> dict[str, str]:
     """``nnstab_batch.h`` and ``nnstab_batch_<law>.c``: name -> text."""
     files, protos = {}, []
@@ -382,15 +397,10 @@ def sources(laws=LAWS) -> dict[str, str]:
         step, outs = comp.step, comp.outputs
         nx, n_p = step.size1_in(0), step.size1_in(3)
         rows = _out_rows(outs)
-        out_rows = [rows[outs.name_out(k)] for k in range(outs.n_out())]
         sizes = {outs.name_out(k): outs.nnz_out(k) for k in range(outs.n_out())}
         assert sizes["tau"] == 2 and sizes["e_p"] == 3 and sizes["e_c"] == 2 and sizes["Z_norm"] == 1
         files[f"nnstab_batch_{law}.c"] = templates.render(
-            "nnstab_batch.c", law=law, nx=nx, n_p=n_p, n_o=sum(sizes.values()),
-            step_block=lane_body(step, ["x", None, None, "p"], [0]),
-            step_one=lane_body(step, ["x", None, None, "p"], [0], block=False),
-            out_block=lane_body(outs, ["x", None, "p"], out_rows),
-            out_one=lane_body(outs, ["x", None, "p"], out_rows, block=False),
+            "nnstab_batch.c", law=law, core=core(law, step, outs),
             row_tau=rows["tau"], row_ep=rows["e_p"], row_ec=rows["e_c"], row_z=rows["Z_norm"], row_g=rows["g"])
         protos.append(templates.render("nnstab_batch_proto.h", law=law, n_o=sum(sizes.values())))
     metric_lines = "\n".join(f" *   {i}  {n}: {d}" for i, (n, d) in enumerate(METRICS))
@@ -501,12 +511,20 @@ def simulate_many(law: str, X0: np.ndarray, P: np.ndarray, dt: float, n_logs: in
 
 class Runner:
     """The C runner of :mod:`nnstab_sym.simulation.study`: picklable (a Dask worker rebuilds/loads the
-    library on first use), called as runner(law, X0, P, dt, n_logs, log_every, eps) -> metrics."""
+    library on first use), called as runner(law, X0, P, dt, n_logs, log_every, eps) -> metrics; a tracking
+    design is passed as ``scenario=`` and runs through its own kernel (:mod:`.batched_design`)."""
 
     def __init__(self, opt: str = NATIVE_OPT):
         self.opt = opt
 
-    def __call__(self, law, X0, P, dt, n_logs, log_every, eps):
+    def __call__(self, law, X0, P, dt, n_logs, log_every, eps, scenario=None):
+        if scenario is not None:
+            from . import batched_design
+
+            batched_design.check(scenario)
+            if dt != scenario.dt or log_every != scenario.log_every:
+                raise UsageError("the design kernel runs at the scenario's dt and log_every")
+            return batched_design.simulate_many(scenario, X0, P, n_logs, lib=batched_design.library(scenario, self.opt))
         if law not in LAWS:
             raise UsageError(f"the batched kernel has no law '{law}'")
         return simulate_many(law, X0, P, dt, n_logs, log_every, eps, lib=library(law, self.opt))
@@ -521,10 +539,15 @@ def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
     """One run of a scenario through the batched kernel (one robot: the scalar tail, equal to any lane
     of a block bit for bit), logged as :func:`nnstab_sym.simulation.integrate.simulate` logs it: the
     state and the loop's outputs (the kernel's own) at the rows t = 0, log_every * dt, ...  A study's
-    row is this run's metrics, so replaying a run this way reproduces the row exactly."""
+    row is this run's metrics, so replaying a run this way reproduces the row exactly.  A tracking design
+    runs through its own kernel (:func:`.batched_design.trajectory`)."""
+    if sc.law == "tracking" and lib is None:
+        from . import batched_design
+
+        return batched_design.trajectory(sc, mode)
     if sc.law not in LAWS or sc.platform != "diffdrive" or sc.n_hidden != N_HIDDEN or sc.curve is not None:
         raise UsageError(f"{sc.name}: the batched kernel is for the paper's base with the laws "
-                         f"{', '.join(LAWS)} and N_h = {N_HIDDEN}")
+                         f"{', '.join(LAWS)} and N_h = {N_HIDDEN}, or a tracking design")
     lib = lib or library(sc.law)
     comp = compiled(sc.law, N_HIDDEN)
     per_log = sc.log_every

@@ -1,0 +1,166 @@
+"""The batched C kernel of a tracking design (law = "tracking", on any platform the simulator takes).
+
+The same machinery as :mod:`.batched` (the lane functions of ``templates/nnstab_batch_core.c``,
+:func:`.batched.lane_body` on CasADi's SX instruction list) applied to the design's own closed loop
+(:func:`nnstab_sym.simulation.integrate.compiled_for`: its platform, N_h and reference curve), with the
+tracking metrics of :func:`nnstab_sym.simulation.integrate.tracking_metrics` accumulated inside the
+kernel at the rows ``nnstab simulate`` logs (see :data:`METRICS`).  The source is generated on demand
+and built into ``generated/build/batch_design/`` under a name hashed from the source and the flags (not
+committed: the committed ``generated/`` stays the paper's).  A lane equals the VM's RK4 step to ~1e-15
+relative per step (the kernel's own exp, tanh, sin, cos); a run is replayed exactly through the same
+kernel by :func:`trajectory`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import subprocess
+import threading
+
+import numpy as np
+
+from ..errors import UsageError
+from ..paths import generated_dir
+from ..simulation.integrate import Trajectory, compiled_for, initial_state, param_vector, state_names
+from . import templates
+from .batched import LANES, NATIVE_OPT, _out_rows, _ptr, core
+
+LAWS = ("tracking",)
+
+#: the metrics the kernel accumulates, in the order of its output rows (names as integrate.metrics gives them)
+METRICS = (
+    ("rms_position_error_after_transient", "RMS of ||(e1, e2)|| over the logged rows with t >= transient (m)"),
+    ("max_position_error_after_transient", "max ||(e1, e2)|| over the logged rows with t >= transient (m)"),
+    ("max_abs_e3_after_transient", "max |e3| over the logged rows with t >= transient (rad)"),
+    ("time_within_band", "t from which ||(e1, e2)|| < band to the end (NaN: not within it at the end)"),
+    ("final_ep_norm", "||e_p|| at the last logged row"),
+    ("max_abs_tau", "max |tau_i| over the logged rows (N m)"),
+    ("max_Z_norm", "max ||Z^|| over the logged rows"),
+    ("finite", "1 if every state and output stayed finite, else 0"),
+)
+
+_LOCK = threading.Lock()
+_LIBS: dict[tuple, ctypes.CDLL] = {}
+_SOURCES: dict[tuple, str] = {}
+
+
+def _key(sc) -> tuple:
+    return (sc.law, sc.platform_ref, sc.n_hidden, sc.curve)
+
+
+def check(sc) -> None:
+    """Refuse (one-line :class:`UsageError`) a design the design kernel does not cover."""
+    if sc.law not in LAWS:
+        raise UsageError(f"{sc.name}: the batched design kernel is for law = 'tracking' (got {sc.law!r})")
+
+
+def source(sc) -> str:
+    """The C source of the design's batched kernel (cached per law, platform, N_h and reference)."""
+    check(sc)
+    key = _key(sc)
+    if key not in _SOURCES:
+        comp = compiled_for(sc)
+        step, outs = comp.step, comp.outputs
+        rows = _out_rows(outs)
+        sizes = {outs.name_out(k): outs.nnz_out(k) for k in range(outs.n_out())}
+        if sizes.get("e_p") != 3 or sizes.get("Z_norm") != 1 or "tau" not in sizes:
+            raise RuntimeError(f"{sc.name}: the loop's outputs {sizes} are not tau, e_p (3), Z_norm (1), ...")
+        _SOURCES[key] = templates.render(
+            "nnstab_batch_design.c", design=sc.name, law=sc.law, platform=sc.platform, n_hidden=sc.n_hidden,
+            lanes=LANES, core=core(sc.law, step, outs), n_tau=sizes["tau"], nm=len(METRICS),
+            row_ep=rows["e_p"], row_tau=rows["tau"], row_z=rows["Z_norm"])
+    return _SOURCES[key]
+
+
+def library(sc, opt: str = NATIVE_OPT) -> ctypes.CDLL:
+    """The design's batched kernel compiled with `opt` into generated/build/batch_design/ (named by the
+    hash of the source and flags; a stale build is never loaded) and loaded."""
+    from . import cbuild
+
+    src = source(sc)
+    cc = cbuild.compiler()
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *opt.split(), "-fPIC", "-shared"]
+    h = hashlib.sha256("\0".join([cc, *flags, src]).encode()).hexdigest()[:16]
+    if (h, opt) in _LIBS:
+        return _LIBS[(h, opt)]
+    folder = generated_dir() / "build" / "batch_design"
+    out = folder / f"libnnstab_batchd-{h}.so"
+    with _LOCK:
+        if not out.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            tag = f"{os.getpid()}.{threading.get_ident()}"
+            c_file = folder / f"nnstab_batchd-{h}.c"
+            tmp_c = folder / f".{c_file.name}.{tag}"
+            tmp_c.write_text(src)
+            os.replace(tmp_c, c_file)
+            tmp = out.with_name(f".{out.name}.{tag}")
+            p = subprocess.run([cc, *flags, str(c_file), "-lm", "-o", str(tmp)], capture_output=True, text=True)
+            if p.returncode:
+                tmp.unlink(missing_ok=True)
+                raise UsageError(f"building the batched design kernel failed: {cbuild.first_error(p, cc)}")
+            os.replace(tmp, out)
+        lib = ctypes.CDLL(str(out))
+        dp, lg, d = ctypes.POINTER(ctypes.c_double), ctypes.c_long, ctypes.c_double
+        lib.nnstab_batchd_simulate.argtypes = [lg, dp, dp, lg, d, lg, lg, d, d, dp, dp]
+        lib.nnstab_batchd_step.argtypes = [lg, dp, d, d, dp, lg, dp]
+        lib.nnstab_batchd_trajectory.argtypes = [dp, dp, d, lg, lg, dp, dp]
+        for f in (lib.nnstab_batchd_simulate, lib.nnstab_batchd_step, lib.nnstab_batchd_trajectory):
+            f.restype = ctypes.c_int
+        _LIBS[(h, opt)] = lib
+    return lib
+
+
+def batch_step(sc, X: np.ndarray, t: float, dt: float, P: np.ndarray, lib: ctypes.CDLL | None = None) -> np.ndarray:
+    """One RK4 step of the design's loop for B robots: X (B, nx), P (B, np) -> X_next (B, nx)."""
+    lib = lib or library(sc)
+    x = np.ascontiguousarray(np.asarray(X, dtype=float).T)
+    p = np.ascontiguousarray(np.asarray(P, dtype=float).T)
+    out = np.empty_like(x)
+    rc = lib.nnstab_batchd_step(x.shape[1], _ptr(x), t, dt, _ptr(p), x.shape[1], _ptr(out))
+    if rc:
+        raise RuntimeError(f"nnstab_batchd_step returned {rc}")
+    return out.T.copy()
+
+
+def simulate_many(sc, X0: np.ndarray, P: np.ndarray, n_logs: int, lib: ctypes.CDLL | None = None,
+                  final_state: bool = False):
+    """n_logs * sc.log_every RK4 steps at sc.dt for B robots from X0 (B, nx) with P (B, np): the metrics
+    (B, len(METRICS)) in the order of METRICS (transient and band of the design), and the final states
+    (B, nx) when asked."""
+    lib = lib or library(sc)
+    x = np.ascontiguousarray(np.asarray(X0, dtype=float).T)
+    p = np.ascontiguousarray(np.asarray(P, dtype=float).T)
+    b = x.shape[1]
+    m = np.empty((len(METRICS), b))
+    xf = np.empty_like(x) if final_state else None
+    rc = lib.nnstab_batchd_simulate(b, _ptr(x), _ptr(p), b, sc.dt, n_logs, sc.log_every, sc.transient, sc.band,
+                                    _ptr(m), _ptr(xf))
+    if rc:
+        raise RuntimeError(f"nnstab_batchd_simulate returned {rc}")
+    return (m.T.copy(), xf.T.copy()) if final_state else m.T.copy()
+
+
+def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
+    """One run of a tracking design through its batched kernel (one robot: the scalar tail, equal to any
+    lane of a block bit for bit), logged as :func:`nnstab_sym.simulation.integrate.simulate` logs it."""
+    lib = lib or library(sc)
+    comp = compiled_for(sc)
+    per_log = sc.log_every
+    n_logs = max(1, sc.n_steps // per_log)
+    x0 = np.ascontiguousarray(initial_state(sc), dtype=float)
+    p = np.ascontiguousarray(param_vector(sc, mode), dtype=float)
+    outs = comp.outputs
+    n_o = sum(outs.nnz_out(k) for k in range(outs.n_out()))
+    X = np.empty((n_logs + 1, len(x0)))
+    O = np.empty((n_logs + 1, n_o))  # noqa: E741
+    rc = lib.nnstab_batchd_trajectory(_ptr(x0), _ptr(p), sc.dt, n_logs, per_log, _ptr(X), _ptr(O))
+    if rc:
+        raise RuntimeError(f"nnstab_batchd_trajectory returned {rc}")
+    rows = _out_rows(outs)
+    out = {outs.name_out(k): O[:, rows[outs.name_out(k)]:rows[outs.name_out(k)] + outs.nnz_out(k)].copy()
+           for k in range(outs.n_out())}
+    t_logs = sc.dt * per_log * np.arange(n_logs)
+    t = np.concatenate([[0.0], t_logs + sc.dt * per_log])
+    return Trajectory(mode, t, X, out, state_names(comp.model))
