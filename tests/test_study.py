@@ -213,10 +213,11 @@ def test_cli_bad_scheduler_exits_2(tmp_path, capsys):
     assert len(err) == 1 and "tcp://host:8786" in err[0]
 
 
-@pytest.mark.parametrize("name", ["tracking-figure-eight", "path-figure-eight", "omni-tracking"])
+@pytest.mark.parametrize("name", ["path-figure-eight"])
 @pytest.mark.parametrize("backend", ["c", "vm"])
 def test_a_study_of_a_design_the_runners_do_not_cover_is_one_line(tmp_path, capsys, name, backend):
-    """The study runners (the batched kernel and the VM runner) are for the paper's point-stabilization laws."""
+    """The study runners (the batched kernels and the VM runner) are for the paper's point-stabilization laws and
+    tracking designs (tests/test_study_tracking.py): a path design is refused."""
     path = tmp_path / "s.toml"
     path.write_text(f'name = "s"\nscenario = "{(verify_dir() / "designs" / f"{name}.toml").as_posix()}"\n'
                     "[sim]\nhorizon = 12.0\n")

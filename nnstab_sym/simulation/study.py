@@ -40,17 +40,23 @@ import numpy as np
 from ..errors import UsageError
 from ..paths import display_path
 from . import scenario as scenario_mod
-from .closed_loop import MODES, params_spec
+from .closed_loop import MODES, params_spec, platform_of
 from .integrate import initial_state, param_vector
 
 METRIC_NAMES = ("final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball", "final_distance_to_origin",
                 "final_abs_theta", "max_abs_tau", "max_Z_norm", "rms_ec_norm", "g_switches", "finite")
+#: the metrics of a study of a tracking design (law = "tracking"), in the order of its runner's columns: those of
+#: integrate.tracking_metrics, with final ||e_p||, max |tau_i|, max ||Z^|| and finiteness of integrate.metrics
+TRACKING_METRIC_NAMES = ("rms_position_error_after_transient", "max_position_error_after_transient",
+                         "max_abs_e3_after_transient", "time_within_band", "final_ep_norm", "max_abs_tau",
+                         "max_Z_norm", "finite")
 POSE_VARS = ("x", "y", "theta")
 STATE_VARS = {"x": 0, "y": 1, "theta": 2, "v_L": 3, "omega": 4, "x_r": 5}
 KINDS = ("grid", "values", "uniform", "normal", "loguniform")
 TOP_KEYS = {"name", "description", "design", "scenario", "controllers", "seed", "samples", "chunk", "sim", "vary",
             "dask", "worst"}
 SIM_KEYS = {"horizon", "dt", "log_every"}
+SWITCHES = {"c_nn", "c_or", "c_ff", "c_fb", "c_rob"}
 MAX_RUNS = 1_000_000
 
 
@@ -107,6 +113,17 @@ class Study:
         return max(1, sc.n_steps // sc.log_every)
 
     @property
+    def tracking(self) -> bool:
+        """True for a study of a tracking design (law = "tracking": tracking metrics and success), False for the
+        paper's point stabilization."""
+        return self.scenario.law == "tracking"
+
+    @property
+    def metric_names(self) -> tuple[str, ...]:
+        """The names of the runner's metric columns: METRIC_NAMES, or TRACKING_METRIC_NAMES for a tracking design."""
+        return TRACKING_METRIC_NAMES if self.tracking else METRIC_NAMES
+
+    @property
     def n_runs(self) -> int:
         """Runs of the study: samples × controllers × the product of the grid sizes."""
         n = self.samples * len(self.controllers)
@@ -132,12 +149,29 @@ def _int(src: str, key: str, v: Any, lo: int, hi: int) -> int:
     return v
 
 
-def _variable(src: str, name: str, spec: Any) -> Variable:
-    known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - {"c_nn", "c_or", "c_ff", "c_fb",
-                                                                                     "c_rob", "eps"}
-    if name not in known:
-        raise _fail(src, f"vary.{name}: unknown quantity (known: pose x, y, theta, v_L, omega, x_r, weights_seed, "
-                         "or a parameter of [params] but eps and the switches c_*)")
+def state_vars(sc: scenario_mod.Scenario) -> dict[str, int]:
+    """The initial-state quantities a study of `sc` varies, by name -> index in the closed-loop state: the paper's
+    x, y, theta, v_L, omega, x_r; for a tracking design the platform's coordinates and velocities by the model's
+    names (x_c, y_c, theta, v_L, omega on diffdrive; v_x, v_y on omni; ...), and x_r on diffdrive."""
+    if sc.law != "tracking":
+        return dict(STATE_VARS)
+    plat = platform_of(sc.platform_ref)
+    names = [str(q) for q in plat.q] + [str(v) for v in plat.nu] + (["x_r"] if sc.platform == "diffdrive" else [])
+    return {n: i for i, n in enumerate(names)}
+
+
+def _variable(src: str, name: str, spec: Any, sc: scenario_mod.Scenario | None = None) -> Variable:
+    if sc is None or sc.law != "tracking":
+        known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - SWITCHES - {"eps"}
+        if name not in known:
+            raise _fail(src, f"vary.{name}: unknown quantity (known: pose x, y, theta, v_L, omega, x_r, "
+                             "weights_seed, or a parameter of [params] but eps and the switches c_*)")
+    else:
+        states = list(state_vars(sc))
+        known = set(states) | {"weights_seed"} | {p.name for p in sc.spec()} - SWITCHES
+        if name not in known:
+            raise _fail(src, f"vary.{name}: unknown quantity for {sc.platform} (known: {', '.join(states)}, "
+                             "weights_seed, or a parameter of the design but the switches c_*)")
     key = f"vary.{name}"
     if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in KINDS:
         raise _fail(src, f"{key} must be a table with one of {', '.join(KINDS)}, got {spec!r}")
@@ -192,9 +226,10 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
     base = base or Path(".")
     sc_path = (base / data[key]) if not Path(data[key]).is_absolute() else Path(data[key])
     sc = scenario_mod.load(sc_path)
-    if sc.law not in ("smooth", "exponential") or sc.platform != "diffdrive":
-        raise _fail(src, f"studies run the paper's base with its point-stabilization laws (smooth, exponential); "
-                         f"{display_path(sc_path)} is {sc.platform} with law {sc.law!r}")
+    if (sc.law not in ("smooth", "exponential") or sc.platform != "diffdrive") and sc.law != "tracking":
+        raise _fail(src, f"studies run the paper's base with its point-stabilization laws (smooth, exponential) or "
+                         f"a tracking design (law = 'tracking'); {display_path(sc_path)} is {sc.platform} with law "
+                         f"{sc.law!r}")
     sim = data.get("sim", {})
     if not isinstance(sim, dict) or set(sim) - SIM_KEYS:
         bad = sorted(set(sim) - SIM_KEYS)[0] if isinstance(sim, dict) else sim
@@ -220,7 +255,7 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
                controllers=list(controllers), seed=_int(src, "seed", data.get("seed", 0), 0, 2**32 - 1),
                samples=_int(src, "samples", data.get("samples", 1), 1, MAX_RUNS),
                chunk=_int(src, "chunk", data.get("chunk", 64), 1, 1 << 20),
-               variables=[_variable(src, k, v) for k, v in vary.items()], scheduler=scheduler,
+               variables=[_variable(src, k, v, sc) for k, v in vary.items()], scheduler=scheduler,
                worst=_int(src, "worst", data.get("worst", 5), 0, 100), source=src)
     if st.n_runs > MAX_RUNS:
         raise _fail(src, f"the design has {st.n_runs} runs, over the limit of {MAX_RUNS}")
@@ -274,7 +309,9 @@ def _weights0(sc, seed: int) -> np.ndarray:
 def inputs(st: Study, d: Design) -> tuple[np.ndarray, np.ndarray]:
     """The initial states X0 (n, n_state) and parameter vectors P (n, n_p) of the runs."""
     sc = st.scenario
-    names = [p.name for p in params_spec()]
+    spec_list = sc.spec() if st.tracking else params_spec()
+    names = [p.name for p in spec_list]
+    states = state_vars(sc)
     base_p = {mode: param_vector(sc, mode) for mode in st.controllers}
     n = len(d.run)
     P = np.vstack([base_p[m] for m in d.mode]) if n else np.zeros((0, len(names)))
@@ -285,11 +322,11 @@ def inputs(st: Study, d: Design) -> tuple[np.ndarray, np.ndarray]:
         cache = {s: _weights0(sc, int(s)) for s in np.unique(seeds)}
         X0 = np.vstack([cache[s] for s in seeds])
     for k, v in d.values.items():
-        if k in STATE_VARS:
-            X0[:, STATE_VARS[k]] = v
+        if k in states:
+            X0[:, states[k]] = v
         elif k != "weights_seed":
             P[:, names.index(k)] = v
-    spec = {p.name: p for p in params_spec()}
+    spec = {p.name: p for p in spec_list}
     for k, v in d.values.items():
         if k in spec and spec[k].positive and not (v > 0).all():
             raise _fail(st.source, f"vary.{k} draws a value <= 0 ({v[~(v > 0)][0]:.3g}); {k} must be positive")
@@ -298,11 +335,25 @@ def inputs(st: Study, d: Design) -> tuple[np.ndarray, np.ndarray]:
 
 # ------------------------------------------------------------------------------ running
 def vm_runner(law: str, X0: np.ndarray, P: np.ndarray, dt: float, n_logs: int, log_every: int, eps: float,
-              n_hidden: int = 10) -> np.ndarray:
+              n_hidden: int = 10, scenario: scenario_mod.Scenario | None = None) -> np.ndarray:
     """The metrics of each run by CasADi's VM and :func:`~nnstab_sym.simulation.integrate.metrics`
-    (as `nnstab simulate` computes them), run by run."""
-    from .integrate import Trajectory, _sim_function, compiled, evaluate_outputs, metrics
+    (as `nnstab simulate` computes them), run by run.  A tracking design is passed as `scenario` (its loop,
+    transient and band): the columns are then TRACKING_METRIC_NAMES."""
+    from .integrate import Trajectory, _sim_function, compiled, compiled_for, evaluate_outputs, metrics
 
+    if law == "tracking":
+        if scenario is None:
+            raise UsageError("the VM runner needs the scenario of a tracking design")
+        comp = compiled_for(scenario)
+        sim = _sim_function(comp.step, log_every, n_logs)
+        t_logs = dt * log_every * np.arange(n_logs)
+        t = np.concatenate([[0.0], t_logs + dt * log_every])
+        out = np.empty((len(X0), len(TRACKING_METRIC_NAMES)))
+        for i, (x0, p) in enumerate(zip(X0, P, strict=True)):
+            X = np.vstack([x0, np.array(sim(x0, t_logs[None, :], dt, p)).T])
+            m = metrics(scenario, Trajectory("run", t, X, evaluate_outputs(comp, t, X, p)))
+            out[i] = [np.nan if m[k] is None else float(m[k]) for k in TRACKING_METRIC_NAMES]
+        return out
     comp = compiled(law, n_hidden)
     sim = _sim_function(comp.step, log_every, n_logs)
     t_logs = dt * log_every * np.arange(n_logs)
@@ -316,8 +367,10 @@ def vm_runner(law: str, X0: np.ndarray, P: np.ndarray, dt: float, n_logs: int, l
     return out
 
 
-def _chunk(runner, law, X0, P, dt, n_logs, log_every, eps):
-    return runner(law, X0, P, dt, n_logs, log_every, eps)
+def _chunk(runner, law, X0, P, dt, n_logs, log_every, eps, scenario=None):
+    if scenario is None:
+        return runner(law, X0, P, dt, n_logs, log_every, eps)
+    return runner(law, X0, P, dt, n_logs, log_every, eps, scenario=scenario)
 
 
 @dataclass
@@ -330,12 +383,17 @@ class StudyResult:
     where: str = "in-process"
 
     def column(self, name: str) -> np.ndarray:
-        """One metric of every run, (n,), by its name in METRIC_NAMES."""
-        return self.metrics[:, METRIC_NAMES.index(name)]
+        """One metric of every run, (n,), by its name in the study's metric_names."""
+        return self.metrics[:, self.study.metric_names.index(name)]
 
     @property
     def success(self) -> np.ndarray:
-        """Finite, and inside the ε-ball from some time to the end of the horizon."""
+        """Point stabilization: finite, and inside the ε-ball from some time to the end of the horizon.  Tracking:
+        finite, and the RMS position error over the logged rows after the transient below the band."""
+        if self.study.tracking:
+            rms = self.column("rms_position_error_after_transient")
+            with np.errstate(invalid="ignore"):
+                return (self.column("finite") == 1) & (rms < self.study.scenario.band)
         return (self.column("finite") == 1) & ~np.isnan(self.column("time_stays_in_eps_ball"))
 
 
@@ -346,9 +404,10 @@ def run(st: Study, runner=vm_runner, scheduler: str | None = None, workers: int 
     d = design(st)
     X0, P = inputs(st, d)
     sc = st.scenario
-    eps = sc.param_values()["eps"]
+    eps = sc.param_values().get("eps", 0.0)
     bounds = [(i, min(i + st.chunk, len(d.run))) for i in range(0, len(d.run), st.chunk)]
-    args = [(runner, sc.law, X0[a:b], P[a:b], sc.dt, st.n_logs, sc.log_every, eps) for a, b in bounds]
+    extra = (sc,) if st.tracking else ()
+    args = [(runner, sc.law, X0[a:b], P[a:b], sc.dt, st.n_logs, sc.log_every, eps, *extra) for a, b in bounds]
     scheduler = scheduler or st.scheduler
     if scheduler and "://" not in scheduler:
         raise UsageError(f"the Dask scheduler must be an address like tcp://host:8786, got {scheduler!r}")
@@ -375,7 +434,7 @@ def run(st: Study, runner=vm_runner, scheduler: str | None = None, workers: int 
             with ThreadPoolExecutor(max_workers=n) as pool:
                 parts = list(pool.map(lambda a: _chunk(*a), args))
         where = f"in-process, {n} thread{'s' if n > 1 else ''}"
-    m = np.vstack(parts) if parts else np.zeros((0, len(METRIC_NAMES)))
+    m = np.vstack(parts) if parts else np.zeros((0, len(st.metric_names)))
     return StudyResult(st, d, m, where)
 
 
@@ -393,7 +452,7 @@ def csv_text(r: StudyResult) -> str:
     """One row per run: run, controller, the varied inputs (exact), the metrics (12 digits), success."""
     names = list(r.design.values)
     out = io.StringIO()
-    out.write(",".join(["run", "controller", *names, *METRIC_NAMES, "success"]) + "\n")
+    out.write(",".join(["run", "controller", *names, *r.study.metric_names, "success"]) + "\n")
     ok = r.success
     for i in range(len(r.design.run)):
         vals = [repr(float(r.design.values[k][i])) if k != "weights_seed" else str(int(r.design.values[k][i]))
@@ -434,12 +493,13 @@ def _scenario_toml(r: StudyResult, i: int) -> str:
     x_r = sc.x_r
     ws = sc.weights_seed
     params = dict(sc.params)
+    states = state_vars(sc)  # pose, then velocity, then x_r
     for k, v in d.values.items():
         val = float(v[i])
-        if k in POSE_VARS:
-            pose[POSE_VARS.index(k)] = val
-        elif k in ("v_L", "omega"):
-            vel[("v_L", "omega").index(k)] = val
+        if k in states and states[k] < len(pose):
+            pose[states[k]] = val
+        elif k in states and states[k] < len(pose) + len(vel):
+            vel[states[k] - len(pose)] = val
         elif k == "x_r":
             x_r = val
         elif k == "weights_seed":
@@ -458,8 +518,10 @@ def _scenario_toml(r: StudyResult, i: int) -> str:
 
 
 def worst_runs(r: StudyResult) -> list[int]:
-    """The study's worst runs: failures first, then by final ‖e_p‖ (largest first); ties by run index."""
-    ep = np.nan_to_num(r.column("final_ep_norm"), nan=np.inf)
+    """The study's worst runs: failures first, then by final ‖e_p‖ (tracking: by the RMS position error after the
+    transient), largest first; ties by run index."""
+    ep = np.nan_to_num(r.column("rms_position_error_after_transient" if r.study.tracking else "final_ep_norm"),
+                       nan=np.inf)
     order = sorted(range(len(ep)), key=lambda i: (bool(r.success[i]), -ep[i], i))
     return order[:r.study.worst]
 
@@ -470,8 +532,10 @@ def report_md(r: StudyResult, figures_made: list[str], out_name: str) -> str:
     st, sc, d = r.study, r.study.scenario, r.design
     n, ok = len(d.run), r.success
     lo, hi = wilson(int(ok.sum()), n)
+    on = f" on {sc.platform}" if st.tracking else ""
     lines = [f"# Study {st.name}", "", st.description, "",
-             f"Design file `{display_path(st.scenario_path)}` ({sc.law} law), controllers {', '.join(st.controllers)}; "
+             f"Design file `{display_path(st.scenario_path)}` ({sc.law} law{on}), "
+             f"controllers {', '.join(st.controllers)}; "
              f"{n} runs of {sc.horizon:g} s at dt = {sc.dt:g} s ({n * st.n_logs * sc.log_every:.3g} robot-steps), "
              f"metrics at every {sc.log_every}th step as `nnstab simulate` logs them; seed {st.seed}, "
              f"{st.samples} draw(s) per grid point.", "", "## Design", "",
@@ -481,10 +545,13 @@ def report_md(r: StudyResult, figures_made: list[str], out_name: str) -> str:
                 else f"values {', '.join(f'{a:g}' for a in v.args)}" if v.kind == "values"
                 else f"{v.kind}({v.args[0]:g}, {v.args[1]:g}), per run")
         lines.append(f"| `{v.name}` | {desc} |")
-    eps = sc.param_values()["eps"]
-    lines += ["", "## Success", "",
-              f"A run succeeds when it stays finite and is inside the ε-ball (‖e_p‖ < ε = {eps:g}) from some time "
-              "to the end of the horizon.", "",
+    if st.tracking:
+        rule = (f"A run succeeds when it stays finite and the RMS of its position error ‖(e1, e2)‖ over the logged "
+                f"rows from the transient (t ≥ {sc.transient:g} s) to the end is below the band ({sc.band:g} m).")
+    else:
+        rule = (f"A run succeeds when it stays finite and is inside the ε-ball (‖e_p‖ < ε = "
+                f"{sc.param_values()['eps']:g}) from some time to the end of the horizon.")
+    lines += ["", "## Success", "", rule, "",
               f"**{int(ok.sum())} of {n} runs succeed: {ok.mean() if n else 0:.1%} "
               f"(95 % Wilson interval {lo:.1%} – {hi:.1%}).**", "", "| controller | runs | success | Wilson 95 % |",
               "|---|---|---|---|"]
@@ -502,24 +569,32 @@ def report_md(r: StudyResult, figures_made: list[str], out_name: str) -> str:
             a, b = wilson(k, nn)
             lines.append(f"| {label} | {nn} | {k / nn if nn else 0:.1%} | {a:.1%} – {b:.1%} |")
     lines += ["", "## Metrics", "", "| metric | min | median | max |", "|---|---|---|---|"]
-    for name in ("time_enter_eps_ball", "time_stays_in_eps_ball", "final_ep_norm", "max_abs_tau", "max_Z_norm",
-                 "rms_ec_norm"):
+    shown = (("rms_position_error_after_transient", "max_position_error_after_transient",
+               "max_abs_e3_after_transient", "time_within_band", "final_ep_norm", "max_abs_tau", "max_Z_norm")
+             if st.tracking else ("time_enter_eps_ball", "time_stays_in_eps_ball", "final_ep_norm", "max_abs_tau",
+                                  "max_Z_norm", "rms_ec_norm"))
+    for name in shown:
         c = r.column(name)
         c = c[~np.isnan(c)]
         stats = " | ".join(f"{v:.4g}" for v in (c.min(), np.median(c), c.max())) if len(c) else "— | — | —"
         lines.append(f"| {name} | {stats} |")
+    order = "the RMS position error after the transient" if st.tracking else "final ‖e_p‖"
     lines += ["", "## Worst runs", "",
-              "Failures first, then by final ‖e_p‖. `nnstab simulate "
+              f"Failures first, then by {order}. `nnstab simulate "
               f"{out_name}/worst/run-<i>.toml --backend batch --out FOLDER` replays run i through the study's "
               "kernel and its metrics.json gives the row of results.csv (the default `--backend vm` runs "
               "CasADi's VM with libm's exp, sin, cos: the same run to rounding, not always to the row's last "
               "digit).", "",
-              "| run | controller | inputs | final ‖e_p‖ | stays in ball from | max abs τ | replay |",
+              ("| run | controller | inputs | RMS error after transient | within band from | max abs τ | replay |"
+               if st.tracking else
+               "| run | controller | inputs | final ‖e_p‖ | stays in ball from | max abs τ | replay |"),
               "|---|---|---|---|---|---|---|"]
+    err_col, stay_col = (("rms_position_error_after_transient", "time_within_band") if st.tracking
+                         else ("final_ep_norm", "time_stays_in_eps_ball"))
     for i in worst_runs(r):
         ins = ", ".join(f"{k} = {d.values[k][i]:.6g}" for k in d.values)
-        stay = r.column("time_stays_in_eps_ball")[i]
-        lines.append(f"| {i} | {d.mode[i]} | {ins} | {_g(r.column('final_ep_norm')[i])} | "
+        stay = r.column(stay_col)[i]
+        lines.append(f"| {i} | {d.mode[i]} | {ins} | {_g(r.column(err_col)[i])} | "
                      f"{'—' if math.isnan(stay) else f'{stay:.4g} s'} | {_g(r.column('max_abs_tau')[i])} | "
                      f"`worst/run-{i}.toml` |")
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures_made) + "; one row per run in `results.csv`.", ""]

@@ -1,48 +1,62 @@
 """Figures of a study (deterministic PNG bytes): the basin map over the initial pose, histograms of
-the time to the ε-ball and of the final error, and the success rate per bin with Wilson intervals."""
+the time to the ε-ball and of the final error (tracking: of the RMS position error after the transient
+and of the time within the band), and the success rate per bin with Wilson intervals."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .figures import STYLE, plt, png_bytes
-from .study import StudyResult, bins, wilson
+from .study import StudyResult, bins, state_vars, wilson
 
 MAX_THETA_PANELS = 4
 
 
 def basin(r: StudyResult) -> bytes | None:
-    """Success colour over the start (x, y), one panel per start θ (at most MAX_THETA_PANELS)."""
+    """Success colour over the start (x, y), one panel per start θ (at most MAX_THETA_PANELS); a tracking design's
+    start (x_c, y_c) coloured by the RMS position error after the transient, the reference curve drawn."""
     v = r.design.values
-    if "x" not in v or "y" not in v:
+    sc = r.study.scenario
+    xn, yn = list(state_vars(sc))[:2]
+    if xn not in v or yn not in v:
         return None
-    th = v.get("theta", np.full(len(r.design.run), r.study.scenario.pose[2]))
+    tracking = r.study.tracking
+    th = v.get("theta", np.full(len(r.design.run), sc.pose[2]))
     thetas = np.unique(th)[:MAX_THETA_PANELS]
     ok = r.success
-    stay = r.column("time_stays_in_eps_ball")
+    stay = r.column("rms_position_error_after_transient" if tracking else "time_stays_in_eps_ball")
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(1, len(thetas), figsize=(3.6 * len(thetas), 3.6), squeeze=False)
         for ax, t0 in zip(axes[0], thetas, strict=True):
             sel = th == t0
-            sc = ax.scatter(v["x"][sel & ok], v["y"][sel & ok], c=stay[sel & ok], cmap="viridis", s=40,
+            pts = ax.scatter(v[xn][sel & ok], v[yn][sel & ok], c=stay[sel & ok], cmap="viridis", s=40,
                             marker="s", vmin=np.nanmin(stay) if ok.any() else 0, vmax=np.nanmax(stay) if ok.any()
                             else 1)
-            ax.scatter(v["x"][sel & ~ok], v["y"][sel & ~ok], c="tab:red", s=40, marker="x", label="fails")
-            ax.plot([0], [0], "k+", ms=10)
+            ax.scatter(v[xn][sel & ~ok], v[yn][sel & ~ok], c="tab:red", s=40, marker="x", label="fails")
+            if tracking:
+                f, ts = sc.curve.numeric(), np.linspace(0.0, sc.horizon, 400)
+                ax.plot(f["x"](ts), f["y"](ts), color="0.6", lw=0.8)
+            else:
+                ax.plot([0], [0], "k+", ms=10)
             ax.set_title(f"start θ = {t0:.3g} rad")
             ax.set_xlabel("start x (m)")
             ax.set_aspect("equal")
         axes[0][0].set_ylabel("start y (m)")
         if ok.any():
-            fig.colorbar(sc, ax=axes[0].tolist(), label="in the ε-ball from t (s)")
+            fig.colorbar(pts, ax=axes[0].tolist(), label="RMS position error after the transient (m)" if tracking
+                         else "in the ε-ball from t (s)")
         if (~ok).any():
             axes[0][0].legend(loc="lower left", fontsize=7)
-        fig.suptitle(f"{r.study.name}: basin of the ε-ball")
+        fig.suptitle(f"{r.study.name}: basin of the band" if tracking else f"{r.study.name}: basin of the ε-ball")
         return png_bytes(fig)
 
 
 def histograms(r: StudyResult) -> bytes:
-    """Histograms of the time to enter the ε-ball (s) and of the final ‖e_p‖ (log bins, ε marked) over the runs."""
+    """Histograms of the time to enter the ε-ball (s) and of the final ‖e_p‖ (log bins, ε marked) over the runs;
+    for a tracking design, of the time within the band (s) and of the RMS position error after the transient (log
+    bins, the band marked)."""
+    if r.study.tracking:
+        return _histograms_tracking(r)
     te, ep = r.column("time_enter_eps_ball"), r.column("final_ep_norm")
     with plt.rc_context(STYLE):
         fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
@@ -61,6 +75,28 @@ def histograms(r: StudyResult) -> bytes:
         b.set_xlabel("final ‖e_p‖")
         b.legend(fontsize=7)
         fig.suptitle(f"{r.study.name}: {len(ep)} runs")
+        return png_bytes(fig)
+
+
+def _histograms_tracking(r: StudyResult) -> bytes:
+    tw, rms = r.column("time_within_band"), r.column("rms_position_error_after_transient")
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
+        t = tw[~np.isnan(tw)]
+        if len(t):
+            a.hist(t, bins=20, color="tab:blue")
+        else:
+            a.text(0.5, 0.5, "no run stays within the band", ha="center", transform=a.transAxes)
+        a.set_xlabel("within the band from t (s)")
+        a.set_ylabel("runs")
+        e = rms[np.isfinite(rms) & (rms > 0)]
+        if len(e):
+            b.hist(e, bins=np.geomspace(e.min(), e.max() * (1 + 1e-9), 21), color="tab:orange")
+            b.set_xscale("log")
+        b.axvline(r.study.scenario.band, color="k", ls="--", lw=0.8, label="band")
+        b.set_xlabel("RMS position error after the transient (m)")
+        b.legend(fontsize=7)
+        fig.suptitle(f"{r.study.name}: {len(rms)} runs")
         return png_bytes(fig)
 
 
