@@ -47,6 +47,15 @@ def test_metric_names_are_those_of_simulate():
     assert set(study.TRACKING_METRIC_NAMES) <= set(metrics(sc, simulate(sc, "nn")))
 
 
+def test_the_kernel_source_depends_on_the_loop_only():
+    """Not on the design's name, horizon, transient or band: a study's replay files share its build."""
+    sc = _short("tracking-figure-eight")
+    src = batched_design.source(sc)
+    batched_design._SOURCES.clear()
+    other = dataclasses.replace(sc, name="run-7", horizon=2.0, reference=dict(sc.reference, transient=0.5, band=0.1))
+    assert batched_design.source(other) == src
+
+
 @pytest.mark.parametrize("name", DESIGNS)
 def test_every_lane_equals_the_vm_step_to_1e_12(name, libs):
     """Varied states (pose, velocity, weights) and masses: each lane of one step against CasADi's VM step."""

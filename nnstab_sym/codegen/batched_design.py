@@ -57,7 +57,9 @@ def check(sc) -> None:
 
 
 def source(sc) -> str:
-    """The C source of the design's batched kernel (cached per law, platform, N_h and reference)."""
+    """The C source of the design's batched kernel (cached per law, platform, N_h and reference: it depends on
+    nothing else, not on the design's name, horizon, transient or band, so the designs that share a loop share
+    one build)."""
     check(sc)
     key = _key(sc)
     if key not in _SOURCES:
@@ -68,7 +70,7 @@ def source(sc) -> str:
         if sizes.get("e_p") != 3 or sizes.get("Z_norm") != 1 or "tau" not in sizes:
             raise RuntimeError(f"{sc.name}: the loop's outputs {sizes} are not tau, e_p (3), Z_norm (1), ...")
         _SOURCES[key] = templates.render(
-            "nnstab_batch_design.c", design=sc.name, law=sc.law, platform=sc.platform, n_hidden=sc.n_hidden,
+            "nnstab_batch_design.c", law=sc.law, platform=sc.platform, n_hidden=sc.n_hidden,
             lanes=LANES, core=core(sc.law, step, outs), n_tau=sizes["tau"], nm=len(METRICS),
             row_ep=rows["e_p"], row_tau=rows["tau"], row_z=rows["Z_norm"])
     return _SOURCES[key]

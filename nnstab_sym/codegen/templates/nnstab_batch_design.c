@@ -1,4 +1,4 @@
-/* The batched kernel of the design @{design} (law @{law}, platform @{platform}, N_h = @{n_hidden}).
+/* The batched kernel of a design's loop (law @{law}, platform @{platform}, N_h = @{n_hidden}, its reference).
  * Generated on demand by nnstab_sym.codegen.batched_design from the SX instruction lists of the
  * design's RK4 step and of its loop's outputs (built under generated/build/, not committed); do not
  * edit.  The lane functions are those of nnstab_batch.h's kernels; the per-run metrics are the
