@@ -119,10 +119,11 @@ def design_dict(sc: Scenario) -> dict:
     return _design.to_dict(sc)
 
 
-def design_text(sc: Scenario) -> str:
+def design_text(sc: Scenario, dest: str | Path | None = None) -> str:
     """The scenario as the text of a design file (TOML), which :func:`load_design` reads back to the same
-    scenario."""
-    return _design.dumps(_design.to_dict(sc))
+    scenario from ``dest`` (the file it will be written to: a platform file is named relative to it; None: by its
+    absolute path)."""
+    return _design.dumps(_design.to_dict(sc, dest))
 
 
 def with_params(sc: Scenario, **values: float) -> Scenario:

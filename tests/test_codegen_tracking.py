@@ -63,8 +63,8 @@ def test_demo_equals_simulate_with_the_c_step_and_the_vm(design):
 
     sc, files, src, build = design
     L = layout(sc)
-    assert not any(n.startswith("nnstab_batch") for n in files)  # the batched kernel is paper-only
-    assert "not emitted for this design" in files["REPORT.md"]
+    assert not any(n.startswith("nnstab_batch") for n in files)  # the committed batched kernel is the paper's
+    assert "a study of a tracking design generates and builds its own" in files["REPORT.md"]
     demo = cbuild.run_demo(build, build / "demo.csv")
     with_c = sim.simulate(sc, "nn", step=cbuild.external(f"nnstab_step_{sc.law}", build))
     vm = sim.simulate(sc, "nn")
@@ -243,3 +243,14 @@ def test_simulate_with_the_c_backend_runs_a_design(tmp_path):
     step = cbuild.compiled_step_for(sc)
     assert step.name() == "nnstab_step_tracking"
     assert np.abs(sim.simulate(sc, "nn", step=step).X - sim.simulate(sc, "nn").X).max() <= 1e-9
+
+
+def test_the_controller_reads_no_true_mass_or_inertia():
+    """The NN controller's parameter vector holds gains and nominal values, and of the true plant only what the
+    kinematics q̇ = S(q)ν need: never the true m, I, friction or disturbance."""
+    from nnstab_sym.codegen.design_c import controller_params
+    from nnstab_sym.simulation import scenario
+
+    pc = controller_params(scenario.load(DESIGNS / "tracking-figure-eight.toml"))
+    assert {"k1", "k4_1", "R_n", "r_n"} <= set(pc)  # B̄⁻¹ from the nominal geometry; the NN needs no m_n, I_n
+    assert not {"m", "I", "R", "r", "d", "fv_1", "fc_1", "dist_1"} & set(pc)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -36,10 +37,10 @@ def test_the_committed_designs_are_the_ones_the_issue_lists():
 @pytest.mark.parametrize("path", DESIGNS, ids=lambda p: p.stem)
 def test_a_design_written_back_reads_as_the_same_scenario(path, tmp_path):
     sc = scenario.load(path)
-    text = design.dumps(design.to_dict(sc))
-    again = scenario.parse(tomllib.loads(text), str(path))  # same folder: a platform file resolves the same way
+    text = design.dumps(design.to_dict(sc, path))  # written in its own place: a platform file named as before
+    again = scenario.parse(tomllib.loads(text), str(path))
     _same(sc, again)
-    assert design.dumps(design.to_dict(again)) == text  # and the writer is deterministic
+    assert design.dumps(design.to_dict(again, path)) == text  # and the writer is deterministic
 
 
 def test_the_flat_layout_and_the_design_give_the_same_scenario():
@@ -108,9 +109,18 @@ def _edit(data: dict, path: str, value) -> dict:
     (_tracking, "task.reference.transient", 3.0, r"transient belongs to \[task\]"),
     (_tracking, "task.transient", 99.0, "task.transient must be in"),
     (_tracking, "task.lambda0", 1.0, "task.lambda0 is for task.kind = 'path'"),
-    (_tracking, "task.u_d", 0.3, "unknown field task.u_d for platform diffdrive and law tracking"),
     (_tracking, "law.kind", "path", "law.kind must be one of tracking"),
     (_tracking, "platform", {"name": "omni"}, "initial.velocity must be a list of 3 numbers on omni"),
+    (_paper, "task.kind", [1], "task.kind must be one of"),
+    (_paper, "law.kind", 3, "law.kind must be a string"),
+    (_paper, "platform", {"name": "bogus"}, "platform.name must be one of diffdrive, omni, tricycle"),
+    (_paper, "platform", {"file": 1}, "platform.file must name a .toml platform file"),
+    (_tracking, "task.reference.kind", ["waypoints"], "task.reference.kind must be one of"),
+    (_tracking, "task.reference.zz", 1.0, "task.reference: unknown field zz"),
+    (_tracking, "task.reference", {"kind": "waypoints", "points": [[0, 0], [10**400, 0], [2, 0]], "duration": 9.0},
+     "task.reference.points must hold finite numbers"),
+    (_tracking, "initial.x_r", 1.0, "initial.x_r is the state of .23b., for task.kind = 'point' only"),
+    (_tracking, "task.u_d", 0.3, "task.u_d is for task.kind = 'path'"),
 ])
 def test_errors_name_the_designs_keys_in_one_line(base, path, value, needle):
     with pytest.raises(UsageError, match=needle) as info:
@@ -142,3 +152,36 @@ def test_a_platform_files_parameter_in_the_wrong_table_is_refused():
     data["law"]["I_w"] = data["plant"].pop("I_w")
     with pytest.raises(UsageError, match=r"law.I_w belongs in \[plant\] \(as plant.I_w\)"):
         scenario.parse(data, str(verify_dir() / "designs" / "wheeled-tracking.toml"))
+
+
+def test_a_non_string_key_from_python_is_one_line():
+    data = _paper()
+    data["plant"][1] = 2.0
+    with pytest.raises(UsageError, match="unknown field plant.1"):
+        scenario.parse(data, "d.toml")
+
+
+def test_a_design_with_odd_characters_and_a_platform_file_is_written_anywhere(tmp_path):
+    """A DEL in the description (TOML forbids it raw) and a platform file named relative to the design: written to
+    another folder, the design reads back to the same scenario."""
+    sc = scenario.load(verify_dir() / "designs" / "wheeled-tracking.toml")
+    sc = replace(sc, description="del \x7f, quote \", newline \n, °")
+    elsewhere = tmp_path / "a" / "b" / "mine.toml"
+    elsewhere.parent.mkdir(parents=True)
+    elsewhere.write_text(design.dumps(design.to_dict(sc, elsewhere)))
+    back = scenario.load(elsewhere)
+    assert back.description == sc.description and back.params == sc.params
+    assert Path(back.platform_ref).resolve() == Path(sc.platform_ref).resolve()
+    absolute = design.to_dict(sc)["platform"]["file"]  # no destination: the absolute path
+    assert Path(absolute).is_absolute()
+
+
+def test_a_platform_parameter_named_like_a_nominal_copy_is_refused(tmp_path):
+    from nnstab_sym.errors import PlatformError
+
+    text = (verify_dir().parent / "examples" / "wheeled.toml").read_text().replace("I_w", "w_n")
+    (tmp_path / "robot.toml").write_text(text)
+    from nnstab_sym.model.platform_file import load_platform
+
+    with pytest.raises((PlatformError, UsageError), match="parameters.w_n: a name ending in _n"):
+        load_platform(tmp_path / "robot.toml")

@@ -67,3 +67,22 @@ def test_a_python_platform_runs_in_a_design_through_its_file(tmp_path):
 
     same = integrate.simulate(rp(ref, horizon=1.0, reference=dict(ref.reference, transient=0.5)), "nn")
     assert abs(tr.X - same.X).max() < 1e-9  # the file written from Python is the example's platform
+
+
+def test_the_written_file_says_abs_max_e_and_full_floats_in_the_file_language():
+    """Abs, Max, Min, E and a float that 15 digits would round each read back exactly; what the file language
+    cannot say is one line at writing time."""
+    from nnstab_sym.errors import PlatformError, UsageError
+
+    p = get_platform("omni")
+    x = p.q[0]
+    extra = sp.Float("0.30000000000000004") * sp.E * sp.Abs(x) + sp.Max(1, x) - sp.Min(1, x)
+    q = replace(p, B=p.B + sp.ones(*p.B.shape) * extra)
+    written = dumps(q)
+    assert "0.30000000000000004" in written and "exp(1)" in written and "abs(" in written and "max(" in written
+    back = parse_platform(tomllib.loads(written), "p.toml")
+    at = {s: 0.3 + 0.1 * i for i, s in enumerate(sorted(back.B.free_symbols, key=str))}
+    diff = (back.B - q.B.xreplace(_file_names(p))).xreplace(at).evalf(30)
+    assert max(abs(float(v)) for v in diff) < 1e-15  # the parser reads 0.30000000000000004 as 3/10: 4e-17 off
+    with pytest.raises((PlatformError, UsageError), match="unknown function"):
+        dumps(replace(p, B=p.B + sp.ones(*p.B.shape) * sp.floor(x)))

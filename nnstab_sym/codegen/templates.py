@@ -39,3 +39,9 @@ def render(name: str, **values: object) -> str:
     if used != set(values):
         raise KeyError(f"template {name}: missing {sorted(used - set(values))}, unused {sorted(set(values) - used)}")
     return CTemplate(source(name)).substitute({k: str(v) for k, v in values.items()})
+
+
+def c_comment(text: str) -> str:
+    """Text to put inside a C comment: no comment delimiters (a design's name or a parameter's description may
+    hold ``*/``)."""
+    return text.replace("*/", "* /").replace("/*", "/ *")

@@ -74,6 +74,9 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
     if not isinstance(params, dict) or len(params) > 64:
         raise PlatformError(f"{src}: parameters must be a table of at most 64 name = default value")
     for k, v in params.items():
+        if isinstance(k, str) and k.endswith("_n"):
+            raise PlatformError(f"{src}: parameters.{k}: a name ending in _n is the controller's nominal copy of a "
+                                "parameter (the NN loop adds one per parameter); rename it")
         if not NAME.match(k) or isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise PlatformError(f"{src}: parameters.{k} must be a finite number, got {v!r}")
     all_names = q + qd + nu + tau + list(params)
@@ -157,12 +160,29 @@ def _expr_text(e: sp.Expr, rename: dict) -> str:
     from .functions import Sinc
 
     class _Printer(StrPrinter):
+        """The expression language of platform files: sinc, abs, max, min, exp(1) for E, floats to 17 digits."""
+
         def _print_Function(self, expr):  # noqa: N802  (SymPy's printer protocol)
             if isinstance(expr, Sinc):
                 return f"sinc({self._print(expr.args[0])})"
             return super()._print_Function(expr)
 
-    return _Printer({"full_prec": True}).doprint(sp.sympify(e).xreplace(rename))
+        def _print_Abs(self, expr):  # noqa: N802
+            return f"abs({self._print(expr.args[0])})"
+
+        def _print_Max(self, expr):  # noqa: N802
+            return f"max({', '.join(self._print(a) for a in expr.args)})"
+
+        def _print_Min(self, expr):  # noqa: N802
+            return f"min({', '.join(self._print(a) for a in expr.args)})"
+
+        def _print_Exp1(self, expr):  # noqa: N802
+            return "exp(1)"
+
+        def _print_Float(self, expr):  # noqa: N802
+            return repr(float(expr))
+
+    return _Printer().doprint(sp.sympify(e).xreplace(rename))
 
 
 def dumps(p: Platform) -> str:
@@ -198,4 +218,11 @@ def dumps(p: Platform) -> str:
     if p.tracking_law is not None:
         lines.append("tracking_law = [" + ", ".join(json_dumps(_expr_text(e, rn)) for e in p.tracking_law) + "]")
     lines += ["", "[parameters]"] + [f"{rn.get(s, s)} = {float(v)!r}" for s, v in p.params.items()]
-    return "\n".join(lines) + "\n"
+    text = "\n".join(lines) + "\n"
+    import tomllib
+
+    try:  # what the file language cannot say (Max, Piecewise, ...) is one line here, not a file that fails later
+        parse_platform(tomllib.loads(text), f"platform {p.name} written as a file")
+    except tomllib.TOMLDecodeError as exc:
+        raise PlatformError(f"platform {p.name}: cannot be written as a platform file: {exc}") from None
+    return text

@@ -199,7 +199,7 @@ _GENERIC = Reference("generic", sp.Function("X_r")(t), sp.Function("Y_r")(t))
 
 def _num(spec: Mapping, key: str, default: float, where: str, positive: bool = True) -> float:
     v = spec.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+    if not _finite(v):
         raise UsageError(f"{where}.{key} must be a finite number, got {v!r}")
     if positive and not v > 0:
         raise UsageError(f"{where}.{key} must be positive, got {v!r}")
@@ -221,7 +221,7 @@ def from_spec(spec: Mapping, where: str = "reference") -> Reference:
     allowed = {"circle": {"radius", "period", "cx", "cy"}, "lemniscate": {"a", "period"},
                "line": {"speed", "heading"}, "expression": {"x", "y"},
                "waypoints": {"points", "times", "duration", "closed"}}
-    if kind not in allowed:
+    if not isinstance(kind, str) or kind not in allowed:
         raise UsageError(f"{where}.kind must be one of {', '.join(allowed)}, got {kind!r}")
     extra = sorted(set(spec) - allowed[kind] - {"kind"})
     if extra:
@@ -253,7 +253,10 @@ def from_spec(spec: Mapping, where: str = "reference") -> Reference:
 
 
 def _finite(v: object) -> bool:
-    return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+    """A finite number that a float holds (a TOML integer may have 400 digits: math.isfinite would overflow)."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    return abs(v) <= 1e300 if isinstance(v, int) else math.isfinite(v)
 
 
 def _waypoint_data(spec: Mapping, where: str) -> tuple[np.ndarray, np.ndarray, bool]:

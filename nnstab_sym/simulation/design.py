@@ -52,12 +52,14 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
-from .scenario import FIELDS, Scenario, key_text
+from .scenario import FIELDS, PLATFORMS, Scenario, key_text
 from .scenario import parse as parse_flat
 
 TASKS = {"point": ("smooth", "exponential"), "tracking": ("tracking",), "path": ("path",)}
@@ -146,7 +148,7 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
         raise _fail(src, f"unknown field {key_text(extra[0])} (a design has the tables platform, task, law, "
                          "controller, plant, initial, sim, chosen)")
     flat: dict[str, Any] = {k: data[k] for k in ("name", "description", "controllers", "chosen") if k in data}
-    keys: dict[str, str] = {"law": "law.kind", "platform": "platform"}
+    keys: dict[str, str] = {}
 
     plat = data.get("platform", {})
     if isinstance(plat, str):  # the short form: platform = "omni" or platform = "robot.toml"
@@ -157,21 +159,24 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
     if "name" in plat and "file" in plat:
         raise _fail(src, "platform: give name (a built-in platform) or file (a platform file), not both")
     if "file" in plat:
-        flat["platform"], keys["platform"] = plat["file"], "platform.file"
-        if isinstance(plat["file"], str) and not plat["file"].endswith(".toml"):
+        flat["platform"] = plat["file"]
+        if not isinstance(plat["file"], str) or not plat["file"].endswith(".toml"):
             raise _fail(src, f"platform.file must name a .toml platform file, got {_short(plat['file'])}")
     elif "name" in plat:
-        flat["platform"], keys["platform"] = plat["name"], "platform.name"
-        if isinstance(plat["name"], str) and plat["name"].endswith(".toml"):
-            raise _fail(src, "platform.name is a built-in platform; a platform file is platform.file")
+        flat["platform"] = plat["name"]
+        if not isinstance(plat["name"], str) or plat["name"] not in PLATFORMS:
+            raise _fail(src, f"platform.name must be one of {', '.join(PLATFORMS)} (a platform file is "
+                             f"platform.file), got {_short(plat['name'])}")
 
     task = _table(data, "task", src, required=True)
     _unknown(task, TASK_KEYS, "task", src)
     kind = task.get("kind")
-    if kind not in TASKS:
+    if not isinstance(kind, str) or kind not in TASKS:
         raise _fail(src, f"task.kind must be one of {', '.join(TASKS)}, got {_short(kind)}")
     law = dict(_table(data, "law", src))
     law_kind = law.pop("kind", TASKS[kind][0] if len(TASKS[kind]) == 1 else None)
+    if law_kind is not None and not isinstance(law_kind, str):
+        raise _fail(src, f"law.kind must be a string, got {_short(law_kind)}")
     if law_kind is None:
         raise _fail(src, f"law.kind is needed for task.kind = {kind!r}: one of {', '.join(TASKS[kind])}")
     if law_kind not in TASKS[kind]:
@@ -186,6 +191,8 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
         """Each parameter of a table into the flat [params], checked to be in its own table."""
         for k, v in table.items():
             design_key = f"{where}.{key_text(k)}"
+            if not isinstance(k, str):
+                raise _fail(src, f"unknown field {design_key}")
             if k in SWITCHES:
                 raise _fail(src, f"unknown field {design_key} (the switches c_* are set by controllers)")
             name = f"{k}_n" if where == "controller.nominal" else k
@@ -199,6 +206,8 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
 
     put(law, "law")
     for k in TASK_PARAMS:
+        if k in task and kind != "path":
+            raise _fail(src, f"task.{k} is for task.kind = 'path' (the commanded speed along the path)")
         if k in task:
             params[k] = task[k]
             keys[f"params.{k}"] = f"task.{k}"
@@ -209,6 +218,8 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
     nn = {k: ctrl.pop(k) for k in ("n_hidden",) if k in ctrl}
     initial = dict(_table(data, "initial", src))
     _unknown(initial, INITIAL_KEYS, "initial", src)
+    if "x_r" in initial and kind != "point":
+        raise _fail(src, "initial.x_r is the state of (23b), for task.kind = 'point' only")
     for k in ("weights_seed", "V_scale"):
         if k in ctrl:
             initial[k] = ctrl.pop(k)
@@ -265,7 +276,9 @@ def _rekey(msg: str, keys: dict[str, str]) -> str:
             except KeyError:
                 return whole
         return f"task.reference.{tail}" if head == "reference" else whole
-    return _FLAT_KEY.sub(sub, msg).replace("(law = ", "(law.kind = ")
+    msg = re.sub(r"(?<![\w.])reference(?=[:\[])", "task.reference", msg)  # the curve parser's "reference: ..."
+    return _FLAT_KEY.sub(sub, msg).replace("(law = ", "(law.kind = ").replace(" and law tracking", " and law.kind "
+                                                                              "tracking")
 
 
 def parse(data: dict, src: str = "<design>") -> Scenario:
@@ -285,11 +298,17 @@ def parse(data: dict, src: str = "<design>") -> Scenario:
 
 
 # ------------------------------------------------------------------------------ writing a design
-def to_dict(sc: Scenario) -> dict:
-    """A scenario as the table of a design file (re-validates to the same scenario)."""
+def to_dict(sc: Scenario, dest: str | Path | None = None) -> dict:
+    """A scenario as the table of a design file that re-validates to the same scenario when written to ``dest``: a
+    platform file is named relative to ``dest``'s folder, or by its absolute path when ``dest`` is None."""
     task = sc.law if sc.law in ("tracking", "path") else "point"
     out: dict[str, Any] = {"name": sc.name, "description": sc.description, "controllers": list(sc.controllers)}
-    out["platform"] = {"file": sc.platform} if sc.platform.endswith(".toml") else {"name": sc.platform}
+    if sc.platform.endswith(".toml"):
+        where = Path(sc.platform_ref).resolve()
+        out["platform"] = {"file": (os.path.relpath(where, Path(dest).resolve().parent) if dest is not None
+                                    else str(where))}
+    else:
+        out["platform"] = {"name": sc.platform}
     t: dict[str, Any] = {"kind": task}
     tables: dict[str, dict] = {"law": {"kind": sc.law}, "controller": {"n_hidden": sc.n_hidden,
                                                                       "weights_seed": sc.weights_seed,
@@ -333,7 +352,7 @@ def _value(v: Any) -> str:
             raise ValueError(f"a design holds finite numbers only, got {v!r}")
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")  # TOML forbids a raw DEL
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to a design file")

@@ -189,7 +189,7 @@ def key_text(k: Any) -> str:
 
 
 def _where(loc: tuple, flat: bool) -> str:
-    parts = [p for p in loc if p not in _UNION_TAGS]
+    parts = [p for p in loc if p not in _UNION_TAGS and not (isinstance(p, str) and p.startswith("literal["))]
     if flat and parts and parts[0] in FILE_KEY:
         parts[0] = FILE_KEY[parts[0]]
     out = ""

@@ -510,7 +510,8 @@ def _scenario_toml(r: StudyResult, i: int) -> str:
     from . import design
 
     replay = replace(sc, name=f"{st.name}-run-{i}", controllers=[d.mode[i]], pose=tuple(pose), velocity=tuple(vel),
-                     x_r=x_r, weights_seed=ws, params=params, reference_check=False, source="",
+                     x_r=x_r, weights_seed=ws, params=params, reference_check=False,  # source kept: a platform file
+                     # resolves as in the design (and is written by its absolute path)
                      description=f"Run {i} of the study {st.name} ({display_path(st.source)}), replayed: "
                                  "`nnstab simulate --backend batch` gives the study's row for it.", chosen="")
     return design.dumps(design.to_dict(replay), header=f"replay: nnstab simulate run-{i}.toml --backend batch "
