@@ -260,3 +260,29 @@ static void outputs_lanes(const double *restrict x, double t, const double *rest
   }
 }
 
+/* One robot's run, stepped as the lanes step it (equal to its lane bit for bit), logged: the state (n_logs + 1
+ * rows of NX) and the outputs (n_logs + 1 rows of NO) at t = 0, log_every * dt, ...; 3 on a bad argument. */
+static int run_logged(const double *x0, const double *p, double dt, long n_logs, long log_every, double *x_log,
+                      double *o_log)
+{
+  double xa[NX], xb[NX], o[NO];
+  double *cur = xa, *nxt = xb, *tmp;
+  const double dlog = dt * (double)log_every;
+  long i, k;
+  int j;
+  if (n_logs < 0 || log_every < 1 || !x0 || !p || !x_log || !o_log) return 3;
+  memcpy(cur, x0, sizeof xa);
+  for (i = 0; i <= n_logs; ++i) {
+    if (i > 0) {
+      const double tl = dlog * (double)(i - 1);
+      for (k = 0; k < log_every; ++k) {
+        step_one(cur, tl + dt * (double)k, dt, p, 1, (double (*)[1])nxt);
+        tmp = cur; cur = nxt; nxt = tmp;
+      }
+    }
+    outputs_one(cur, i > 0 ? dlog * (double)(i - 1) + dlog : 0.0, p, 1, (double (*)[1])o);
+    for (j = 0; j < NX; ++j) x_log[i * NX + j] = cur[j];
+    for (j = 0; j < NO; ++j) o_log[i * NO + j] = o[j];
+  }
+  return 0;
+}
