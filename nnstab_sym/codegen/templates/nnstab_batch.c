@@ -94,19 +94,7 @@ static void run_lanes(int nl, long r0, const double *x0, const double *p, long l
 int nnstab_batch_step_@{law}(long n, const double *x, double t, double dt, const double *p, long ld,
                              double *x_next)
 {
-  double o[NX * NNSTAB_LANES];
-  long b, r;
-  int j, l;
-  if (n < 0 || ld < n || !x || !p || !x_next) return 3;
-  for (b = 0; b + NNSTAB_LANES <= n; b += NNSTAB_LANES) {
-    step_lanes(x + b, t, dt, p + b, ld, (double (*)[NNSTAB_LANES])o);
-    for (j = 0; j < NX; ++j) for (l = 0; l < NNSTAB_LANES; ++l) x_next[j * ld + b + l] = o[j * NNSTAB_LANES + l];
-  }
-  for (r = b; r < n; ++r) {
-    step_one(x + r, t, dt, p + r, ld, (double (*)[1])o);
-    for (j = 0; j < NX; ++j) x_next[j * ld + r] = o[j];
-  }
-  return 0;
+  return step_many(n, x, t, dt, p, ld, x_next);
 }
 
 int nnstab_batch_simulate_@{law}(long n, const double *x0, const double *p, long ld, double dt, long n_logs,

@@ -260,6 +260,25 @@ static void outputs_lanes(const double *restrict x, double t, const double *rest
   }
 }
 
+/* One RK4 step for n robots at one time t (entry j of robot r at a[j * ld + r]): blocks of NNSTAB_LANES, then one
+ * lane at a time; x_next must not overlap x; 3 on a bad argument. */
+static int step_many(long n, const double *x, double t, double dt, const double *p, long ld, double *x_next)
+{
+  double o[NX * NNSTAB_LANES];
+  long b, r;
+  int j, l;
+  if (n < 0 || ld < n || !x || !p || !x_next) return 3;
+  for (b = 0; b + NNSTAB_LANES <= n; b += NNSTAB_LANES) {
+    step_lanes(x + b, t, dt, p + b, ld, (double (*)[NNSTAB_LANES])o);
+    for (j = 0; j < NX; ++j) for (l = 0; l < NNSTAB_LANES; ++l) x_next[j * ld + b + l] = o[j * NNSTAB_LANES + l];
+  }
+  for (r = b; r < n; ++r) {
+    step_one(x + r, t, dt, p + r, ld, (double (*)[1])o);
+    for (j = 0; j < NX; ++j) x_next[j * ld + r] = o[j];
+  }
+  return 0;
+}
+
 /* One robot's run, stepped as the lanes step it (equal to its lane bit for bit), logged: the state (n_logs + 1
  * rows of NX) and the outputs (n_logs + 1 rows of NO) at t = 0, log_every * dt, ...; 3 on a bad argument. */
 static int run_logged(const double *x0, const double *p, double dt, long n_logs, long log_every, double *x_log,
