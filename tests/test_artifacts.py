@@ -42,17 +42,7 @@ def test_committed_scenario_outputs_are_fresh(path):
         assert committed.read_bytes() == want, f"{committed} is stale: run `nnstab reproduce`"
 
 
-@pytest.mark.parametrize("path", sorted((verify_dir() / "campaigns").glob("*.toml")), ids=lambda p: p.stem)
-def test_committed_campaign_report_is_fresh(path):
-    from nnstab_sym.cli import _cwd
-    from nnstab_sym.verification import campaign
-
-    with _cwd(verify_dir().parent):
-        files = campaign.files(campaign.run(campaign.load(path)))
-    for name, data in files.items():
-        committed = path.with_suffix("") / name
-        want = data.encode() if isinstance(data, str) else data
-        assert committed.is_file() and committed.read_bytes() == want, f"{committed} is stale: run `nnstab verify`"
+# the campaigns' freshness is tests/test_portability.py's (regenerated under shifted starts and restricted SIMD)
 
 
 def test_committed_generated_c_is_fresh():

@@ -253,7 +253,9 @@ def test_falsification_worst_margin_is_over_the_premise(true_claims):
     assert r.verdict == "holds" and r.worst_margin is not None and r.worst_margin >= 0, r.worst_margin
     pt = next(s for s in starts)
     m, p = V.exact_margin(c67, pt)
-    assert p > 0 and r.worst_margin <= float(m)  # no larger than the margin at a start that satisfies it
+    # no larger than the margin at a start that satisfies it (the report rounds up to 4 digits: an upper bound of
+    # the worst margin found stays one)
+    assert p > 0 and r.worst_margin <= V.round_up(float(m), 4)
 
 
 def _result(expected, verdict):

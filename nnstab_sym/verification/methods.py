@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -266,30 +267,46 @@ def interval_functions(claim: Inequality) -> tuple[Callable, Callable | None] | 
     return _ARB[key]
 
 
-def _decide_point(claim: Inequality, point) -> bool | None:
-    """Is the point a counterexample, decided rigorously with Arb balls at the point (exact inputs),
-    53 then 256 bits; None when the balls cannot tell."""
+ARB_PRECISIONS = (53, 256, 1024, 4096)  # bits of the rigorous point checks, lowest first
+
+
+def _point_balls(claim: Inequality, point) -> tuple[object, object] | None:
+    """(margin, premise) as Arb balls at the exact point, at the lowest precision of ARB_PRECISIONS whose balls
+    decide the margin's sign against 0 and −tol (or the highest); None without an interval rule."""
     fs = interval_functions(claim)
     if fs is None:
         return None
     mf, pf = fs
     old = flint.ctx.prec
     try:
-        for prec in (53, 256):
+        for prec in ARB_PRECISIONS:
             flint.ctx.prec = prec
             balls = [flint.arb(float(x)) for x in point]
             P = pf(balls) if pf else None
-            if P is not None and P <= 0:
-                return False
             M = mf(balls)
-            good = (M > 0) if claim.strict else (M >= -claim.tol)
-            if good:
-                return False
-            bad = (M <= 0) if claim.strict else (M < -claim.tol)
-            if bad and (P is None or P > 0):
-                return True
+            signs = (M > 0 or M <= 0) if claim.strict else (M >= -claim.tol or M < -claim.tol)
+            if signs and (P is None or P > 0 or P <= 0):
+                break
+        return M, P
     finally:
         flint.ctx.prec = old
+
+
+def _decide_point(claim: Inequality, point) -> bool | None:
+    """Is the point a counterexample, decided rigorously with Arb balls at the point (exact inputs, 53 up to 4096
+    bits); None when the balls cannot tell (an identity's margin is an exact 0 inside every ball) or there is no
+    interval rule."""
+    balls = _point_balls(claim, point)
+    if balls is None:
+        return None
+    M, P = balls
+    if P is not None and P <= 0:
+        return False
+    if (M > 0) if claim.strict else (M >= -claim.tol):
+        return False
+    bad = (M <= 0) if claim.strict else (M < -claim.tol)
+    if bad and (P is None or P > 0):
+        return True
     return None
 
 
@@ -309,21 +326,167 @@ def point_margin(claim: Inequality, point) -> float:
 
 
 def is_counterexample(claim: Inequality, point) -> bool:
-    """The point violates the claim, decided rigorously: Arb balls at the point, and where they cannot
-    tell (or an expression has no interval rule) SymPy's evaluation to 50 digits."""
+    """The point violates the claim, decided rigorously: Arb balls at the point, 53 up to 4096 bits.  Where the balls
+    cannot tell, the point is not a counterexample (a margin that is exactly 0, as an identity's, stays inside every
+    ball); only an expression with no interval rule falls back to SymPy's evaluation to 50 digits."""
     if claim.excludes(point):
         return False
     decided = _decide_point(claim, point)
     if decided is not None:
         return decided
+    if interval_functions(claim) is not None:
+        return False
     m, p = exact_margin(claim, point)
+    if not (m.is_real and p.is_real and m.is_finite and p.is_finite):
+        return False
     return bool(p > 0 and (m <= 0 if claim.strict else m < -claim.tol))
+
+
+def confirmed_margin(claim: Inequality, point, delta: float) -> float | None:
+    """The margin at the point when the point is a counterexample by more than the noise floor `delta`, else None:
+    decided rigorously, the margin's Arb ball lies below −delta (below −tol − delta for a non-strict claim) and the
+    premise's ball above 0, at 53 up to 4096 bits (SymPy to 50 digits only for an expression with no interval rule).
+    A violation smaller than `delta` is rounding noise of the search, not a refutation."""
+    if claim.excludes(point):
+        return None
+    bound = (0.0 if claim.strict else -claim.tol) - delta
+    fs = interval_functions(claim)
+    if fs is None:
+        m, p = exact_margin(claim, point)
+        if not (m.is_real and p.is_real and m.is_finite and p.is_finite):
+            return None
+        return float(m) + 0.0 if (p > 0 and m < bound) else None
+    mf, pf = fs
+    old = flint.ctx.prec
+    try:
+        for prec in ARB_PRECISIONS:
+            flint.ctx.prec = prec
+            balls = [flint.arb(float(x)) for x in point]
+            P = pf(balls) if pf else None
+            if P is not None and P <= 0:
+                return None
+            M = mf(balls)
+            if M >= flint.arb(bound):
+                return None
+            if M < flint.arb(bound) and (P is None or P > 0):
+                return point_margin(claim, point)
+    finally:
+        flint.ctx.prec = old
+    return None
+
+
+# ---------------------------------------------------------------- canonical points
+NOISE = 1e-9  # a violation below NOISE·(the margin's scale) is the search's rounding noise, not a refutation
+KEEP = 0.5  # a simplified counterexample keeps at least this share of the violation found
+SIMPLIFY_MAX_VARIABLES = 32  # more variables: the counterexample is only rounded to 6 digits
+
+
+def short(x: float, digits: int) -> float:
+    """x rounded to `digits` significant digits (a float that prints short), no −0."""
+    return float(f"{x:.{digits}g}") + 0.0
+
+
+def _snapped(x: float, lo: float, hi: float) -> float:
+    """x clipped to [lo, hi], put on a bound or on 0 when within 1e-9 of the range's width of it."""
+    x = min(max(float(x), lo), hi)
+    eps = 1e-9 * (hi - lo)
+    for c in (lo, hi, 0.0):
+        if abs(x - c) <= eps and lo <= c <= hi:
+            return c + 0.0
+    return x
+
+
+def canonical_counterexample(claim: Inequality, point, delta: float) -> tuple[list[float], float]:
+    """A counterexample written canonically: a search's end point carries its rounding noise in the trailing digits
+    and, on a flat valley of the margin, anywhere along the valley, which depends on the CPU.  The point is snapped to
+    the box's bounds and 0, rounded to 6 significant digits, then each coordinate in turn is set to the first of 0,
+    the lower bound, the upper bound, or its value to 1…5 significant digits that keeps the point a counterexample
+    with at least KEEP of the violation (every step decided rigorously by :func:`confirmed_margin`).  Returns the
+    point and its margin; the input point must be a confirmed counterexample."""
+    lo, hi = (list(a) for a in np.array(claim.domain, dtype=float).T)
+    cur = [float(x) for x in point]
+    m_cur = confirmed_margin(claim, cur, delta)
+    if m_cur is None:
+        raise ValueError("canonical_counterexample needs a confirmed counterexample")
+    trial = [_snapped(short(_snapped(x, a, b), 6), a, b) for x, a, b in zip(cur, lo, hi, strict=True)]
+    m = confirmed_margin(claim, trial, delta)
+    if m is not None:
+        cur, m_cur = trial, m
+    if len(cur) > SIMPLIFY_MAX_VARIABLES:
+        return cur, m_cur
+    target = KEEP * m_cur
+    for i in range(len(cur)):
+        options = [0.0, lo[i], hi[i]] + [short(cur[i], d) for d in range(1, 6)]
+        seen: set[float] = set()
+        for c in options:  # in this order whatever the current value: the first that works is the canonical one
+            if c == cur[i]:
+                break
+            if c in seen or not lo[i] <= c <= hi[i]:
+                continue
+            seen.add(c)
+            trial = cur[:i] + [c] + cur[i + 1:]
+            m = confirmed_margin(claim, trial, delta)
+            if m is not None and m <= target:
+                cur, m_cur = trial, m
+                break
+    return cur, m_cur
+
+
+def round_up(x: float, digits: int = 4) -> float:
+    """x rounded up (towards +inf) to `digits` significant digits: an upper bound stays an upper bound."""
+    if x == 0 or not math.isfinite(x):
+        return x
+    e = math.floor(math.log10(abs(x))) - digits + 1
+    q = sp.ceiling(sp.Rational(x) / sp.Rational(10) ** e)
+    return float(q * sp.Rational(10) ** e) + 0.0
+
+
+def round_down(x: float, digits: int = 4) -> float:
+    """x rounded down (towards −inf) to `digits` significant digits: a lower bound stays a lower bound."""
+    return -round_up(-x, digits)
+
+
+def perturbation() -> float:
+    """The relative shift of the search's start points asked for by NNSTAB_PERTURB_STARTS (0 when unset): a probe of
+    the artifacts' robustness (the tests move the starts by 1e-12 and expect the same bytes), never a setting."""
+    raw = os.environ.get("NNSTAB_PERTURB_STARTS", "")
+    try:
+        v = float(raw) if raw else 0.0
+    except ValueError:
+        return 0.0
+    return v if math.isfinite(v) and abs(v) < 1e-3 else 0.0
+
+
+def _starts(claim: Inequality, starts: Sequence[Sequence[float]], seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    pts = [np.asarray(s, dtype=float) for s in starts] + list(sample_box(rng, claim.domain, 4, 0.0))
+    jitter = perturbation()
+    if jitter:
+        lo, hi = np.array(claim.domain, dtype=float).T
+        pts = [np.clip(p * (1 + jitter) + jitter * (hi - lo) * (p == 0), lo, hi) for p in pts]
+    return pts
+
+
+def noise_floor(claim: Inequality, points: Sequence[Sequence[float]]) -> float:
+    """δ = NOISE·max(1, max |margin| over the points) (floats: only its order of magnitude matters): violations
+    smaller than δ are the search's rounding noise."""
+    f = numpy_functions(claim)
+    scale = 1.0
+    for point in points:
+        with np.errstate(all="ignore"):
+            m = float(np.asarray(f(*point)[0], dtype=float))
+        if math.isfinite(m):
+            scale = max(scale, abs(m))
+    return NOISE * scale
 
 
 # ---------------------------------------------------------------- falsification
 def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: int) -> MethodResult:
-    """IPOPT minimises the margin subject to the premise from `starts` and 4 seeded points: `fails` with a rigorously
-    re-checked counterexample, else `holds` (not a proof) with the worst admissible margin."""
+    """IPOPT minimises the margin subject to the premise from `starts` and 4 seeded points.  `fails` only with a
+    counterexample confirmed rigorously to violate the claim by more than the noise floor δ (:func:`noise_floor`),
+    the most violating end point over all starts, written canonically (:func:`canonical_counterexample`); else
+    `holds` (not a proof) with the worst admissible margin rounded up to 4 digits (at most δ when the search reached
+    the noise floor).  Both verdict and point are then the same on any CPU and under a small shift of the starts."""
     claim.check()
     t0 = time.perf_counter()
     names = [str(v) for v in claim.variables]
@@ -337,8 +500,8 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     if len(claim.variables) >= 16:  # an exact dense Hessian costs more to build than the whole search
         opts["ipopt.hessian_approximation"] = "limited-memory"
     solver = ca.nlpsol("falsify", "ipopt", nlp, opts)
-    rng = np.random.default_rng(seed)
-    pts = [np.asarray(s, dtype=float) for s in starts] + list(sample_box(rng, claim.domain, 4, 0.0))
+    pts = _starts(claim, starts, seed)
+    delta = noise_floor(claim, pts)
     f = numpy_functions(claim)
     best, best_x = math.inf, None  # the worst margin over evaluated points that satisfy the premise
 
@@ -348,40 +511,131 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
         return m if (p > 0 and math.isfinite(m) and not claim.excludes(point)) else math.inf
 
     def candidate(point) -> bool:
-        """Worth the 50-digit re-check: in floats, the premise is not clearly false and the margin not
-        clearly satisfied (a screen only; a counterexample always is the exact re-check's)."""
+        """Worth the rigorous re-check: in floats, the premise is not clearly false and the margin not clearly
+        satisfied (a screen only; a counterexample always is the rigorous re-check's)."""
         with np.errstate(all="ignore"):
             m, p = (float(np.asarray(a, dtype=float)) for a in f(*point))
         slack = 1e-6 * (1 + abs(m))
         return not (p < -slack or m > (0 if claim.strict else -claim.tol) + slack)
 
-    def found(point, detail: str) -> MethodResult:
-        return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=1,
-                            worst_margin=point_margin(claim, point),
-                            counterexample=dict(zip(names, map(float, point), strict=True)),
-                            seconds=time.perf_counter() - t0, detail=detail)
-
-    for s in pts:
+    found: list[tuple[float, int, list[float], str]] = []  # (margin to 3 digits, order, point, how)
+    ends, converged = [], 0
+    for k, s in enumerate(pts):
         sol = solver(x0=s, lbx=lo, ubx=hi, lbg=PREMISE_MARGIN, ubg=math.inf)
         xs = np.clip(np.array(sol["x"]).ravel(), lo, hi)
-        for point in (xs, s):
+        ends.append(xs)
+        converged += bool(solver.stats()["success"])
+        # where IPOPT stops after MAX_ITER without converging depends on the CPU's rounding along its path: such an
+        # end point still refutes when it violates (confirmed below), but only converged ones enter the worst margin
+        for point in ((xs, s) if solver.stats()["success"] else (s,)):
             m = admissible_margin(point)
             if m < best:
                 best, best_x = m, point
-        if candidate(xs) and is_counterexample(claim, xs):
-            return found(xs, f"IPOPT from {len(pts)} starts; counterexample re-checked rigorously")
-    for k, s in enumerate(pts):  # IPOPT found none: a start point that violates still is a counterexample
-        if candidate(s) and is_counterexample(claim, s):
-            return found(s, f"IPOPT did not end at a violation; start {k} (a worst sample) violates "
-                            "(re-checked rigorously)")
-    where = " (its exact value)" if math.isfinite(best) else "; none of the points it evaluated satisfies the premise"
+        if candidate(xs):
+            m = confirmed_margin(claim, xs, delta)
+            if m is not None:
+                found.append((short(m, 3), k, list(xs), f"IPOPT from {len(pts)} starts; the most violating end "
+                              "point (start {k}), re-checked rigorously"))
+    if not found:  # IPOPT ended at no violation: a start point that violates still is a counterexample
+        for k, s in enumerate(pts):
+            if candidate(s):
+                m = confirmed_margin(claim, s, delta)
+                if m is not None:
+                    found.append((short(m, 3), k, list(s), f"IPOPT did not end at a violation; start {k} (a worst "
+                                  "sample) violates (re-checked rigorously)"))
+                    break
+    if found:
+        _, k, point, how = min(found, key=lambda c: (c[0], c[1]))
+        point, m = canonical_counterexample(claim, point, delta)
+        return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=len(found),
+                            worst_margin=m, counterexample=dict(zip(names, point, strict=True)),
+                            seconds=time.perf_counter() - t0,
+                            detail=how.format(k=k) + "; written canonically (short coordinates keeping at least "
+                            f"{KEEP:.0%} of the violation, confirmed rigorously); noise floor δ = {delta:.2g}")
+    where = " (its exact value, rounded up to 4 digits)"
     if best_x is not None:
         exact = point_margin(claim, best_x)
         best = exact if math.isfinite(exact) else best
-    return MethodResult(claim, "falsification", "holds", samples=len(pts),
-                        worst_margin=best if math.isfinite(best) else None, seconds=time.perf_counter() - t0,
-                        detail=f"IPOPT from {len(pts)} starts (worst samples first) found no counterexample; "
-                               f"this is not a proof; worst margin over the points that satisfy the premise{where}")
+    floor = round_up(delta, 2)
+    if not math.isfinite(best):
+        where = "; none of the points it evaluated satisfies the premise"
+        worst = None
+    elif -delta <= best < floor:
+        worst = floor
+        where = f": within the noise floor, |margin| ≤ δ = {worst:.2g} (no violation beyond rounding noise)"
+    else:
+        worst = round_up(best)
+        if best < 0:
+            where += "; that point's violation could not be confirmed rigorously"
+    return MethodResult(claim, "falsification", "holds", samples=len(pts), worst_margin=worst,
+                        seconds=time.perf_counter() - t0, extra={"ends": [list(map(float, e)) for e in ends]},
+                        detail=f"IPOPT from {len(pts)} starts (worst samples first, {converged} converged) found no "
+                               "counterexample; this is not a proof; worst margin over the start points and converged "
+                               f"end points that satisfy the premise{where}")
+
+
+# ---------------------------------------------------------------- maximum search (a lower bound)
+@dataclass
+class MaximumSearch:
+    """IPOPT ascent of an expression on a box: `value` is a lower bound of its maximum (Arb's lower end at the best
+    end point written canonically, rounded down to `digits` significant digits), `point` that end point, `converged`
+    how many of the `starts` IPOPT solved to its tolerance."""
+    value: float
+    point: dict[str, float]
+    starts: int
+    converged: int
+    digits: int
+    seconds: float = 0.0
+
+    @property
+    def detail(self) -> str:
+        """How the bound was found, in one line."""
+        return (f"IPOPT ascent from {self.starts} starts, {self.converged} converged; the best end point rounded to 6 "
+                f"digits, its value's Arb lower end rounded down to {self.digits} digits")
+
+    def to_json(self) -> dict:
+        """The search as results.json records it (no timings)."""
+        return {"value": self.value, "point": self.point, "starts": self.starts, "converged": self.converged,
+                "detail": self.detail}
+
+
+def maximum_search(expr: sp.Expr, variables: Sequence[sp.Symbol], domain, starts: Sequence[Sequence[float]],
+                   digits: int = 4, max_iter: int = 1000) -> MaximumSearch:
+    """A lower bound of max expr over the box `domain` that is the same on any CPU: IPOPT maximises from each start to
+    convergence (tolerance 1e-10); each end point is rounded to 6 significant digits (the box's bounds and 0 snapped),
+    the expression's Arb ball there (256 bits) gives a rigorous value at a point of the box, and the largest, rounded
+    down to `digits` digits, is returned: a lower bound of the maximum whatever the CPU's rounding did to the path."""
+    t0 = time.perf_counter()
+    variables = tuple(variables)
+    x = ca.SX.sym("v", len(variables))
+    f = lowering.lower([expr], {v: x[i] for i, v in enumerate(variables)})[0]
+    lo, hi = (list(a) for a in np.array(domain, dtype=float).T)
+    solver = ca.nlpsol("maximise", "ipopt", {"x": x, "f": -f},
+                       {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": max_iter,
+                        "ipopt.tol": 1e-10, "error_on_fail": False})
+    arb_f = compile_interval(expr, variables)
+    jitter = perturbation()
+    best, best_pt, converged = -math.inf, None, 0
+    old = flint.ctx.prec
+    try:
+        flint.ctx.prec = 256
+        for s in starts:
+            s = np.asarray(s, dtype=float)
+            if jitter:
+                s = np.clip(s * (1 + jitter), lo, hi)
+            sol = solver(x0=s, lbx=lo, ubx=hi)
+            converged += bool(solver.stats()["success"])
+            end = [_snapped(short(_snapped(v, a, b), 6), a, b)
+                   for v, a, b in zip(np.array(sol["x"]).ravel(), lo, hi, strict=True)]
+            ball = arb_f([flint.arb(v) for v in end])
+            low = math.nextafter(float(ball.lower()), -math.inf)  # float() rounds to nearest: step down
+            if ball.is_finite() and low > best:
+                best, best_pt = low, end
+    finally:
+        flint.ctx.prec = old
+    names = [str(v) for v in variables]
+    return MaximumSearch(round_down(best, digits), dict(zip(names, best_pt or [], strict=False)), len(starts),
+                         converged, digits, time.perf_counter() - t0)
 
 
 # ---------------------------------------------------------------- homogeneity, proved
@@ -802,8 +1056,8 @@ def is_counterexample_fast(claim, mf, pf, point) -> bool:
 # ---------------------------------------------------------------- one claim, all its methods
 def verify(claim: Inequality, samples: int, seed: int, starts: int = 8, max_boxes: int = 200_000,
            methods: Sequence[str] | None = None) -> list[MethodResult]:
-    """The claim's methods (or `methods`), in order: sampling of `samples` points, falsification from the `starts`
-    worst of a separate seeded sample, the certificate within `max_boxes` boxes."""
+    """The claim's methods (or `methods`), in order: sampling of `samples` points, falsification from the sampling's
+    worst point and the `starts` worst of a separate seeded sample, the certificate within `max_boxes` boxes."""
     out: list[MethodResult] = []
     methods = claim.methods if methods is None else methods
     sampled = None
@@ -813,6 +1067,8 @@ def verify(claim: Inequality, samples: int, seed: int, starts: int = 8, max_boxe
             out.append(sampled)
     if "falsification" in methods:
         worst = _worst_starts(claim, starts, seed)
+        if sampled is not None and sampled.extra.get("worst_point") is not None:
+            worst = [np.asarray(sampled.extra["worst_point"])] + worst  # the sampling's worst point first
         out.append(falsification(claim, worst, seed))
     if "certificate" in methods:
         out.append(certificate(claim, max_boxes=max_boxes))

@@ -37,7 +37,7 @@ from ..simulation.integrate import Trajectory, simulate
 from ..simulation.scenario import Scenario
 from .intervals import compile_interval, interval
 from .lyapunov_claims import claim_55_57
-from .methods import Inequality, MethodResult, certificate, falsification, sample_box
+from .methods import Inequality, MaximumSearch, MethodResult, certificate, maximum_search, round_down, sample_box
 
 WEAKEST = ("exact", "sound", "statistical", "falsification")  # the order of trust: a bound takes the last
 
@@ -58,7 +58,6 @@ class SetSpec:
     ridge: float = 1e-6  # Tikhonov weight on Z in the fit (keeps Z_M from growing without gain)
     eps_samples: int = 100_000
     eps_starts: int = 4
-    eps_rounds: int = 3  # IPOPT rounds of the ε_N lower bound
     cert_boxes: int = 1000  # cap of each ε_N certificate (6-D)
     cert_factors: tuple[float, ...] = (2, 4, 8, 16, 32, 64, 128)  # ε̄ = factor·(lower bound) tried, largest first
     grid: int = 4  # splits of e3 (2 of the others) for the Arb enclosures of U_x and Lemma 1
@@ -268,7 +267,8 @@ def _f_numpy(p: dict[str, float]):
 
 def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec) -> Fit:
     """W, V of (12) by SciPy least squares (Levenberg–Marquardt, analytic Jacobian) on seeded uniform samples of
-    U_x, with a small ridge on Z; V starts seeded, W by linear least squares at that V."""
+    U_x, with a small ridge on Z; V starts seeded, W by linear least squares at that V; the weights are rounded to 6
+    significant digits (the same net on any CPU)."""
     rng = np.random.default_rng(spec.fit_seed)
     X = sample_box(rng, U_x, spec.fit_samples, 0.1)
     F = np.column_stack([np.broadcast_to(v, (len(X),)) for v in _f_numpy(p)(*X.T)])
@@ -298,7 +298,9 @@ def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec) -> Fit:
 
     sol = least_squares(res, np.concatenate([W0.ravel(), V0.ravel()]), jac=jac, method="lm", max_nfev=60,
                         xtol=1e-10, ftol=1e-10)
-    th = sol.x
+    # the fit's trailing digits are the CPU's rounding (BLAS kernels differ between AVX2 and AVX-512): the weights
+    # are rounded to 6 significant digits, and everything after (ε_N, Z_M, the report) is of the rounded net
+    th = np.array([float(f"{v:.6g}") + 0.0 for v in sol.x])
     Y, W, V, *_ = _net(th, X, nh)
     rms = float(np.sqrt(np.mean(np.sum((Y - F) ** 2, axis=1))))
     zm = float(np.linalg.norm(th))
@@ -323,7 +325,7 @@ class EpsResult:
     largest first), the value the bounds use, and the sampled max ‖f‖."""
     sampled: float
     lower: Const  # sampling + IPOPT
-    falsification: MethodResult
+    search: MaximumSearch  # the IPOPT ascent behind `lower`
     attempts: list[tuple[float, MethodResult]]  # (ε̄, certificate of ‖f − NN‖ < ε̄), largest ε̄ first
     value: Const  # what the bounds use
     f_max: float = 0.0  # max ‖f(x)‖ over the samples of U_x (attained: a lower bound of sup ‖f‖)
@@ -350,19 +352,12 @@ def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> Eps
     err2 = sum(v**2 for v in r)
     base = Inequality("t1.eps", ("12",), "‖f(x) − Wᵀσ(Vᵀx)‖ < ε on U_x", X_SYMS, sp.Float(sampled**2) - err2,
                       tuple(U_x), expected=None)
-    # IPOPT maximisation: falsify ‖f − NN‖ < (best so far) until it finds nothing larger (or the rounds run out);
-    # each counterexample is a point of U_x, re-checked rigorously, so its error is a lower bound of ε_N
-    lower, starts, rounds = sampled, [X[i] for i in order[: spec.eps_starts]], 0
-    while rounds < spec.eps_rounds:
-        rounds += 1
-        fals = falsification(replace(base, margin=sp.Float(lower**2) - err2), starts, spec.fit_seed)
-        if fals.verdict != "fails" or fals.worst_margin is None or fals.worst_margin >= 0:
-            break
-        lower = math.sqrt(lower**2 - fals.worst_margin)
-    how = ("IPOPT found no larger error" if fals.verdict != "fails"
-           else f"IPOPT still finding larger errors after {rounds} rounds")
-    lo = Const("ε_N (lower)", lower, f"max of {spec.eps_samples} seeded samples of U_x, then IPOPT from the "
-               f"{spec.eps_starts} worst, {rounds} rounds ({how})", "statistical", "12")
+    # IPOPT ascent of ‖f − NN‖ from the worst samples: each end point, written canonically, is a point of U_x whose
+    # error Arb encloses, so the best is a lower bound of ε_N; rounded down to 4 digits, the same on any CPU
+    search = maximum_search(sp.sqrt(err2), X_SYMS, U_x, [X[i] for i in order[: spec.eps_starts]])
+    lower = max(search.value, round_down(sampled, 4))
+    lo = Const("ε_N (lower)", lower, f"max of {spec.eps_samples} seeded samples of U_x, then {search.detail}",
+               "statistical", "12")
     # sound upper bound: the certificate of ‖f − NN‖ < ε̄ for ε̄ = factor·(lower bound), largest factor first; the
     # smallest ε̄ proved before the first failure (within the box cap) is the bound
     attempts: list[tuple[float, MethodResult]] = []
@@ -386,7 +381,7 @@ def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> Eps
         cert = attempts[-1][1]
         value = Const("ε_N", lower, f"the sampled lower bound: the Arb certificate is undecided on the 6-D U_x even "
                       f"for the largest ε̄ tried ({tried})", "statistical", "12")
-    return EpsResult(sampled, lo, fals, attempts, value, float(np.linalg.norm(F, axis=1).max()))
+    return EpsResult(sampled, lo, search, attempts, value, float(np.linalg.norm(F, axis=1).max()))
 
 
 # ------------------------------------------------------------------------------ 4.–5. constants and bounds
@@ -558,7 +553,7 @@ def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = No
     seconds["fit"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     eps = epsilon_N(p, cset.U_x, fit, nh, spec)
-    seconds["eps_lower"] = eps.falsification.seconds
+    seconds["eps_lower"] = eps.search.seconds
     seconds["eps_certificate"] = eps.cert_seconds
     seconds["eps"] = time.perf_counter() - t0
     dM = d_M(p)

@@ -38,7 +38,7 @@ def results_json(r: Theorem1Result) -> dict:
         "fit": {"rms": _round(r.fit.rms), "nfev": r.fit.nfev, "W": np.round(r.fit.W, 8).tolist(),
                 "V": np.round(r.fit.V, 8).tolist()},
         "epsilon_N": {"sampled_max": _round(r.eps.sampled), "lower": r.eps.lower.to_json(),
-                      "falsification": r.eps.falsification.to_json(),
+                      "search": r.eps.search.to_json(),
                       "certificates": [{"bound": b, **c.to_json()} for b, c in r.eps.attempts],
                       "used": r.eps.value.to_json()},
         "constants": {k: v.to_json() for k, v in r.constants.items()},
@@ -98,10 +98,10 @@ def markdown(r: Theorem1Result) -> str:
           f"{r.fit.nfev} evaluations, RMS residual {r.fit.rms:.4g}, Z_M = ‖Z‖_F = {k['Z_M'].value:.4g} (`exact`: "
           "the norm of the weights that the next step measures ε_N for).", "",
           "## 3. ε_N of (12) on U_x", "",
-          f"- lower bound: max of {s.eps_samples} seeded samples of U_x = {r.eps.sampled:.4g}, then IPOPT "
-          f"(`methods.falsification` of ‖f − NN‖ < the best so far, from the {s.eps_starts} worst samples, at most "
-          f"{s.eps_rounds} rounds; each counterexample re-checked): {r.eps.lower.value:.4g} (`statistical`; "
-          f"{r.eps.lower.method.split('(')[-1].rstrip(')')})",
+          f"- lower bound: max of {s.eps_samples} seeded samples of U_x = {r.eps.sampled:.4g}, then IPOPT's ascent "
+          f"of ‖f − NN‖ (`methods.maximum_search`) from the {s.eps_starts} worst samples, {r.eps.search.converged} of "
+          f"them converged: {r.eps.lower.value:.4g} (`statistical`: the error at a point of U_x, enclosed by Arb and "
+          "rounded down to 4 digits, so a lower bound of ε_N whatever the CPU)",
           "- sound upper bound: `methods.certificate` (Arb branch and bound) of ‖f − NN‖ < ε̄ on the 6-D U_x, "
           f"ε̄ = factor·(lower bound), largest factor first, at most {s.cert_boxes} boxes per try:", ""]
     L += ["| ε̄ | verdict | boxes | certified fraction | undecided fraction |", "|---|---|---|---|---|"]
