@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from .. import cache
 from .platforms import Platform, PlatformError
 
 
@@ -132,11 +133,13 @@ _DERIVED: dict[tuple[str, ...], ReducedModel] = {}
 
 def derive(platform: Platform) -> ReducedModel:
     """Derive M, V_m, S and the reduced model (7)–(9) from the platform declaration (once per process for equal
-    declarations: the model is frozen)."""
+    declarations: the model is frozen; on disk across processes, keyed by the declaration: :mod:`nnstab_sym.cache`)."""
     platform.check()
     key = _key(platform)
     if key not in _DERIVED:
-        _DERIVED[key] = _derive(platform)
+        # the declaration's own object goes into the model (an equal one came back from the disk)
+        _DERIVED[key] = dataclasses.replace(cache.memo("dynamics.derive", key, lambda: _derive(platform)),
+                                            platform=platform)
     return _DERIVED[key]
 
 

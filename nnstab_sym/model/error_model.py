@@ -6,6 +6,7 @@ from functools import cache
 
 import sympy as sp
 
+from ..cache import on_disk
 from . import control_laws as cl
 from .kinematics import pose, qdot, time_derivative, velocity
 from .symbols import e1, e2, e3, e4, e5, omega, theta, v_r, vL, x, x_r, y
@@ -42,6 +43,7 @@ def in_errors(expr):
 
 
 @cache
+@on_disk("error_model.ep_dot")
 def ep_dot() -> sp.Matrix:
     """(20): ė_p along q̇ = Sν (7) and ẋ_r = v_r (18), expressed in the errors."""
     rates = dict(zip(pose(), qdot(), strict=True)) | {x_r: v_r}

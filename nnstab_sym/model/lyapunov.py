@@ -6,6 +6,7 @@ from functools import cache
 
 import sympy as sp
 
+from ..cache import on_disk
 from .error_model import ep_dot, ep_dot_closed_loop, nu_closed_loop, velocity_error
 from .functions import simplify_sinc
 from .matrix_norms import lambda_min, spectral_norm, vec_norm
@@ -27,6 +28,7 @@ def V_dot(ep_rate: sp.Matrix) -> sp.Expr:
 
 
 @cache
+@on_disk("lyapunov.V_dot_closed_loop")
 def V_dot_closed_loop() -> sp.Expr:
     """(62): V̇ along (59), simplified."""
     return simplify_sinc(V_dot(ep_dot_closed_loop()))
@@ -38,6 +40,7 @@ def e13() -> sp.Matrix:
 
 
 @cache
+@on_disk("lyapunov.Q_P")
 def Q_P() -> tuple[sp.Matrix, sp.Matrix]:
     """(63): read Q and P off (62) as V̇ = −e13ᵀQe13 + e13ᵀPe_c (coefficients, not typed)."""
     vd = V_dot_closed_loop()
@@ -87,6 +90,8 @@ def kinematic_53() -> sp.Expr:
     return sp.expand(V_dot(ep_dot()) - (ec.T * ec)[0])
 
 
+@cache
+@on_disk("lyapunov.kinematic_54")
 def kinematic_54() -> sp.Expr:
     """(53) with (52) substituted: v_L = ν_c1 − e4, ω = ν_c2 − e5."""
     sub = dict(zip((vL, omega), nu_closed_loop(), strict=True))
@@ -107,6 +112,12 @@ def negative_definite_conditions() -> list[sp.Expr]:
     """Exact gain conditions for (54)'s first four terms to be a negative definite form:
     Sylvester on −H; factors already positive under K > 0 are dropped. Each returned
     expression must be > 0."""
+    return list(_negative_definite_conditions())
+
+
+@cache
+@on_disk("lyapunov.negative_definite_conditions")
+def _negative_definite_conditions() -> tuple[sp.Expr, ...]:
     H = -hessian_54()
     conds: list[sp.Expr] = []
     for k in range(1, H.rows + 1):
@@ -118,7 +129,7 @@ def negative_definite_conditions() -> list[sp.Expr]:
             f = sp.simplify(f / sp.Poly(f, *sorted(f.free_symbols, key=str)).LC()) if f.free_symbols else f
             if not any(sp.simplify(f - c) == 0 for c in conds):
                 conds.append(f)
-    return conds
+    return tuple(conds)
 
 
 def gains() -> tuple[sp.Symbol, ...]:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from .. import cache
 from ..errors import PlatformError
 
 
@@ -237,6 +238,9 @@ def get_platform(name: str) -> Platform:
         raise PlatformError(
             f"unknown platform '{name}' (known: {', '.join(sorted(BUILTIN))})"
         ) from None
-    platform = factory()
+    # a built-in's declaration is its code (the cache's fingerprint): keyed by the factory (a factory put in
+    # BUILTIN from elsewhere is not cached)
+    own = getattr(factory, "__module__", None) == __name__
+    platform = cache.memo("platforms.builtin", factory.__qualname__, factory) if own else factory()
     platform.check()
     return platform

@@ -16,6 +16,8 @@ from functools import cache, cached_property
 
 import sympy as sp
 
+from ..cache import key as cache_key
+from ..cache import memo, on_disk
 from ..errors import UsageError
 from ..model import chained_form as cf
 from ..model import control_laws as cl
@@ -285,15 +287,34 @@ def tracking_law_of(name: str, platform: Platform) -> sp.Matrix | None:
     return PLATFORM_LAWS[name](platform.q) if name in PLATFORM_LAWS else None
 
 
-@cache
+def tracking_parts(platform_name: str, n_hidden: int, reference: Reference) -> tuple:
+    """What the tracking loop of :func:`build_tracking` depends on: the platform's declaration (a file's parsed
+    content, never its path), its name when it is a built-in (whose law is the built-in one), N_h and the
+    reference."""
+    builtin = None if platform_name.endswith(".toml") else platform_name
+    return (builtin, platform_of(platform_name), n_hidden, reference)
+
+
+_TRACKING: dict[str, ClosedLoopModel] = {}
+
+
 def build_tracking(platform_name: str, n_hidden: int, reference: Reference) -> ClosedLoopModel:
     """The NN tracking loop on a platform (:func:`platform_of`: a built-in name or a platform file): the paper's
     base through :func:`build`, the others through :func:`assemble` with the platform's tracking law
     (:func:`tracking_law_of`). A platform whose B̄ is not square and invertible is refused (the torque (36) needs
-    B̄⁻¹)."""
+    B̄⁻¹). Kept in memory and on disk by content (:func:`tracking_parts`): a platform file edited since is read
+    and derived again."""
     if platform_name == "diffdrive":
         return build("tracking", n_hidden, reference)
-    platform = platform_of(platform_name)
+    parts = tracking_parts(platform_name, n_hidden, reference)
+    k = cache_key("closed_loop.build_tracking", parts)
+    if k not in _TRACKING:
+        _TRACKING[k] = memo("closed_loop.build_tracking", parts,
+                            lambda: _build_tracking(platform_name, parts[1], n_hidden, reference))
+    return _TRACKING[k]
+
+
+def _build_tracking(platform_name: str, platform: Platform, n_hidden: int, reference: Reference) -> ClosedLoopModel:
     law = tracking_law_of(platform_name, platform)
     if law is None:
         raise UsageError(f"no tracking law for platform {platform_name!r} (built-in: diffdrive, "
@@ -316,6 +337,7 @@ def build_tracking(platform_name: str, n_hidden: int, reference: Reference) -> C
 
 
 @cache
+@on_disk("closed_loop.build")
 def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None = None) -> ClosedLoopModel:
     """The closed loop of the paper's base for a kinematic law (``smooth``: (21)–(23), ``exponential``:
     (70)–(71), ``tracking``: §5 with a reference curve, ``path``: following the curve ``reference`` as a

@@ -9,10 +9,12 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from ..cache import key as cache_key
+from ..cache import memo
 from ..model import lowering
 from ..model.references import Reference
 from ..model.symbols import t as t_sym
-from .closed_loop import MODES, ClosedLoopModel, build, build_tracking
+from .closed_loop import MODES, ClosedLoopModel, build, build_tracking, tracking_parts
 from .scenario import Scenario
 
 
@@ -43,8 +45,19 @@ def rk4(rhs: ca.Function, name: str = "closed_loop_step") -> ca.Function:
 @cache
 def compiled(law: str, n_hidden: int, reference: Reference | None = None) -> Compiled:
     """The lowered functions of the closed loop for a law, N_h and (for ``tracking``) the reference curve
-    (cached: lowering runs once per process)."""
-    return lower(build(law, n_hidden, reference))
+    (cached: lowering runs once per process, and its functions are kept on disk: :mod:`nnstab_sym.cache`)."""
+    return _lowered(build(law, n_hidden, reference), "integrate.compiled", (law, n_hidden, reference))
+
+
+def _lowered(m: ClosedLoopModel, kind: str, parts: tuple) -> Compiled:
+    """:func:`lower` of m, its three functions from the disk when the inputs ``parts`` that m was built from were
+    lowered before (CasADi functions pickle as their serialization)."""
+    fns = memo(kind, parts, lambda: _functions(lower(m)))
+    return Compiled(m, *fns)
+
+
+def _functions(c: Compiled) -> tuple[ca.Function, ca.Function, ca.Function]:
+    return c.rhs, c.outputs, c.step
 
 
 def lower(m: ClosedLoopModel) -> Compiled:
@@ -62,10 +75,17 @@ def compiled_for(sc: Scenario) -> Compiled:
     return compiled(sc.law, sc.n_hidden, sc.curve)
 
 
-@cache
+_COMPILED: dict[str, Compiled] = {}
+
+
 def compiled_platform(platform: str, n_hidden: int, reference: Reference) -> Compiled:
-    """The lowered functions of the NN tracking loop on another platform (:func:`build_tracking`)."""
-    return lower(build_tracking(platform, n_hidden, reference))
+    """The lowered functions of the NN tracking loop on another platform (:func:`build_tracking`), kept in memory and
+    on disk by the platform's content (a platform file edited since is lowered again)."""
+    parts = tracking_parts(platform, n_hidden, reference)
+    k = cache_key("integrate.compiled_platform", parts)
+    if k not in _COMPILED:
+        _COMPILED[k] = _lowered(build_tracking(platform, n_hidden, reference), "integrate.compiled_platform", parts)
+    return _COMPILED[k]
 
 
 def param_vector(sc: Scenario, mode: str) -> np.ndarray:

@@ -29,11 +29,17 @@ from .closed_loop import MODES, PATH_PARAMS, TASK_LAWS, params_spec, platform_of
 PLATFORMS = ("diffdrive", "omni", "tricycle")  # built-in platforms with a closed loop
 
 
-@cache
 def platform_spec(name: str) -> list:
     """The closed-loop parameters on a platform: the paper's ``params_spec()`` on diffdrive, else
     :func:`~nnstab_sym.simulation.closed_loop.platform_params` of the built-in platform or of the platform file
-    (a path ending in ``.toml``)."""
+    (a path ending in ``.toml``, read each time: a file edited since counts)."""
+    if name.endswith(".toml"):
+        return platform_params(platform_of(name))
+    return _builtin_spec(name)
+
+
+@cache
+def _builtin_spec(name: str) -> list:
     if name == "diffdrive":
         return params_spec()
     return platform_params(platform_of(name))

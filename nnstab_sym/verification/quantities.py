@@ -18,6 +18,7 @@ from functools import cache
 
 import sympy as sp
 
+from ..cache import memo
 from ..model import error_model as em
 from ..model import lyapunov as ly
 from ..model import path_following as pf
@@ -63,8 +64,12 @@ QUANTITIES: dict[str, tuple[Callable[[], sp.Expr], str]] = {
 
 @cache
 def quantity(name: str) -> sp.Expr:
-    """The derived quantity `name` of :data:`QUANTITIES` (built once per process)."""
-    return QUANTITIES[name][0]()
+    """The derived quantity `name` of :data:`QUANTITIES` (built once per process, and kept on disk when its builder
+    is the package's own: :mod:`nnstab_sym.cache`)."""
+    builder = QUANTITIES[name][0]
+    if getattr(builder, "__module__", "").startswith("nnstab_sym."):
+        return memo("quantities.quantity", name, builder)
+    return builder()
 
 
 def definitions(variables: set[sp.Symbol]) -> dict[sp.Symbol, sp.Expr]:
