@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, errors, limits, progress
+from . import __version__, cache, errors, limits, progress
 from .audit.report import summary_lines
 from .output import check_target, interrupted_message, write_set
 from .paths import generated_dir, verify_dir
@@ -305,6 +305,19 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return status
 
 
+def cmd_cache(args: argparse.Namespace) -> int:
+    """`nnstab cache`: where the derivation cache is, how many entries and bytes it holds; with --clear, empty it."""
+    where = cache.cache_dir()
+    if args.clear:
+        n = cache.clear()
+        print(f"cleared the derivation cache in {where} ({n} entries)")
+        return 0
+    entries, size = cache.size()
+    state = "off (NNSTAB_NO_CACHE)" if not cache.enabled() else "on"
+    print(f"derivation cache: {where}, {entries} entries, {size / 2**20:.1f} MiB; {state}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The `nnstab` argument parser: --version, -q/-v, and one subcommand per stage bound to its cmd_* function."""
     from .model.platforms import BUILTIN
@@ -316,6 +329,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="print only results and errors (no progress or stage times)")
     loud.add_argument("-v", "--verbose", dest="verbosity", action="store_const", const=1,
                       help="also print debug messages")
+    p.add_argument("--no-cache", action="store_true",
+                   help="derive everything afresh: no derivation is read from or written to the cache on disk "
+                        "(as NNSTAB_NO_CACHE=1; `nnstab cache` says where it is)")
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("derive", help="derive the reduced dynamics and audit the paper's equations")
     d.add_argument("--platform", help=f"one built-in platform: {', '.join(BUILTIN)} (default: all), or a "
@@ -368,6 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
     th.set_defaults(func=cmd_theorem)
     r = sub.add_parser("reproduce", help="the main job: refresh every committed artifact")
     r.set_defaults(func=cmd_reproduce)
+    ca = sub.add_parser("cache", help="where the derivation cache is and what it holds; --clear empties it")
+    ca.add_argument("--clear", action="store_true", help="remove every cached derivation")
+    ca.set_defaults(func=cmd_cache)
     return p
 
 
@@ -390,7 +409,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     configure_logging(args.verbosity)
     try:
-        with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)):
+        with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)), \
+                (cache.disabled() if args.no_cache else contextlib.nullcontext()):
             return args.func(args)
     except errors.USER_ERRORS as exc:
         print(f"nnstab: error: {exc}", file=sys.stderr)
