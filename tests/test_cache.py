@@ -149,6 +149,9 @@ def test_a_session_that_edits_the_platform_file_gets_the_new_loop(fresh, tmp_pat
     assert {"I_w", "J_w"} & {p.name for p in platform_spec(str(path))} == {"J_w"}
     path.write_text(text)
     assert compiled_platform(str(path), 1, ref) is before  # back to the first declaration: the first loop
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "copy.toml").write_text(text)
+    assert compiled_platform(str(tmp_path / "elsewhere" / "copy.toml"), 1, ref) is before  # not keyed by the path
 
 
 FIDELITY = """
@@ -169,6 +172,9 @@ def assumptions(*exprs):
     syms = set().union(*(e.free_symbols for e in exprs))
     return repr(sorted((sp.srepr(s), sorted(s.assumptions0.items())) for s in syms))
 
+written = []
+store = cache._write
+cache._write = lambda s, k, v: written.append(k) or store(s, k, v)
 out = {}
 for name in ("diffdrive", "tricycle"):
     p = get_platform(name)
@@ -184,7 +190,8 @@ for what, c in (("smooth", compiled("smooth", 3)),
     out[f"loop {what}"] = loop(c.model)
     out[f"assumptions {what}"] = assumptions(c.model.rhs, *[e for _, e in c.model.stages])
     out[f"functions {what}"] = repr([f.serialize() for f in (c.rhs, c.outputs, c.step)])
-json.dump({k: hashlib.sha256(v.encode()).hexdigest() for k, v in out.items()}, sys.stdout)
+json.dump({k: hashlib.sha256(v.encode()).hexdigest() for k, v in out.items()} | {"written": len(written)},
+          sys.stdout)
 """
 
 
@@ -194,10 +201,9 @@ def test_what_comes_back_from_the_disk_is_what_was_derived(tmp_path):
     where = tmp_path / "cache"
     platform = str(ROOT / "examples" / "wheeled.toml")
     cold = json.loads(_python(FIDELITY, where, platform).stdout)
-    entries = cache_entries(where)
-    warm_run = _python(FIDELITY, where, platform)
-    assert cache_entries(where) == entries >= 10  # nothing new: everything came from the disk
-    assert json.loads(warm_run.stdout) == cold
+    warm = json.loads(_python(FIDELITY, where, platform).stdout)
+    assert cold.pop("written") == cache_entries(where) >= 10 and warm.pop("written") == 0  # warm: all from the disk
+    assert warm == cold
 
 
 def cache_entries(where: Path) -> int:
