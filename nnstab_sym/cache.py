@@ -17,6 +17,9 @@ too). An entry that cannot be read back (truncated, corrupt, from an incompatibl
 rewritten; a cache folder that cannot be opened is said once and the process derives without it. Values are
 pickled; SymPy objects are rebuilt unevaluated (their stored arguments are already canonical), which gives back the
 very same trees (``tests/test_cache.py`` compares ``srepr`` of what comes back with a fresh derivation).
+
+The key sees the package's code as it is on disk, not a function patched at run time: code that patches a derivation
+(a test's mutant) runs it under :func:`disabled`, or the mutant's result would be stored under the real key.
 """
 
 from __future__ import annotations
