@@ -7,6 +7,8 @@ theme:
   features: [navigation.sections, content.code.copy]
 nav:
   - Home: index.md
+  - Guide: guide.md
+  - What it finds: findings.md
   - User stories:
       - Your own platform: stories/own-platform.md
       - Your own plant: stories/own-plant.md
@@ -16,6 +18,8 @@ nav:
   - C API: c-api.md
   - Python API: python-api.md
   - Command line: cli.md
+extra_javascript:
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 hooks:
   - docs/hooks.py
 markdown_extensions:
@@ -25,6 +29,8 @@ markdown_extensions:
       permalink: true
   - pymdownx.highlight
   - pymdownx.superfences
+  - pymdownx.arithmatex:      # the derivation reports' $$ … $$ and $ … $, rendered by MathJax
+      generic: true
   - pymdownx.snippets:
       base_path: ["."]
       check_paths: true

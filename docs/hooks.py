@@ -1,9 +1,13 @@
-"""MkDocs hooks: tables that come from the code (so the docs cannot drift from it)."""
+"""MkDocs hooks: pages that come from the code and from the committed reports (so the docs cannot drift)."""
 
 from __future__ import annotations
 
 import contextlib
 import io
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _params_table() -> str:
@@ -34,7 +38,101 @@ def _cli_help() -> str:
     return "\n".join(out)
 
 
-MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help}
+# The committed reports on the findings page: (section heading, what it holds, glob under the repository).
+REPORT_GROUPS = (
+    ("Derivations and the audit", "`nnstab derive`: one report per built-in platform.",
+     "verify/derivation/*/report.md"),
+    ("Verification campaigns", "`nnstab verify`: the paper's claims and the tasks' Lyapunov claims.",
+     "verify/campaigns/*/report.md"),
+    ("Theorem 1 in numbers", "`nnstab theorem`: every constant of Theorem 1 for a design.",
+     "verify/theorem1/*/report.md"),
+    ("Simulations", "`nnstab simulate`: every controller of a design on the same plant.",
+     "verify/designs/*/report.md"),
+    ("Studies", "`nnstab study`: fleets of runs.", "verify/studies/*/report.md"),
+    ("The generated C", "`nnstab codegen`: the generated functions.", "generated/REPORT.md"),
+    ("Speed", "`nnstab bench`: measurements on one machine, dated.", "verify/bench/bench.md"),
+)
+
+_HEADING = re.compile(r"^(#{1,6})(\s+.*)$")
+_IMAGE = re.compile(r"!\[([^\]]*)\]\(([^)\s]+)[^)]*\)")
+_LINK = re.compile(r"\[([^\]]*)\]\(([^)\s]+)[^)]*\)")
+_PROTECTED = re.compile(r"(`+[^`]*`+|\$[^$\n]+\$)")  # code spans and inline math are left as they are
+_TAG_LIKE = re.compile(r"<(?=[A-Za-z/!?])")
+_ABSOLUTE = ("http://", "https://", "mailto:", "#")
+
+
+def report_files() -> list[tuple[str, str, list[Path]]]:
+    """The findings page's groups with their committed reports, in the order they appear."""
+    return [(title, what, sorted(ROOT.glob(pattern))) for title, what, pattern in REPORT_GROUPS]
+
+
+def _rewrite_text(text: str, folder: str) -> str:
+    """Outside code spans and math: images and relative links as the repository path they name, and `<`
+    that would open an HTML tag escaped (a report is Markdown for a reader of the repository, not HTML)."""
+    out = []
+    for i, part in enumerate(_PROTECTED.split(text)):
+        if i % 2 == 0:
+            def image(m: re.Match) -> str:
+                target = m.group(2)
+                if target.startswith(_ABSOLUTE):
+                    return m.group(0)
+                return f"*Figure ({m.group(1)}): `{folder}/{target}`*"
+
+            def link(m: re.Match) -> str:
+                target = m.group(2)
+                if target.startswith(_ABSOLUTE):
+                    return m.group(0)
+                return f"{m.group(1)} (`{folder}/{target}`)"
+
+            part = _LINK.sub(link, _IMAGE.sub(image, part))
+            part = _TAG_LIKE.sub("&lt;", part)
+        out.append(part)
+    return "".join(out)
+
+
+def include_report(path: Path, shift: int = 2) -> str:
+    """One committed report as part of the findings page: headings demoted by `shift` levels (at most h6),
+    images and relative links rewritten (they point into the report's folder, not into the docs)."""
+    folder = path.parent.relative_to(ROOT).as_posix()
+    out: list[str] = []
+    fence = math = False
+    for line in path.read_text(encoding="utf-8").splitlines():
+        stripped = line.strip()
+        if stripped.startswith(("```", "~~~")):
+            fence = not fence
+        elif not fence and stripped == "$$":
+            math = not math
+        elif not fence and not math:
+            m = _HEADING.match(line)
+            if m:
+                line = "#" * min(6, len(m.group(1)) + shift) + _rewrite_text(m.group(2), folder)
+            else:
+                line = _rewrite_text(line, folder)
+        out.append(line)
+    return "\n".join(out)
+
+
+def first_heading(path: Path) -> str:
+    """A report's first heading, without its marks."""
+    for line in path.read_text(encoding="utf-8").splitlines():
+        m = _HEADING.match(line)
+        if m:
+            return m.group(2).strip()
+    raise ValueError(f"{path}: no heading")
+
+
+def _findings() -> str:
+    out = []
+    for title, what, paths in report_files():
+        out += [f"## {title}", "", what, ""]
+        for path in paths:
+            rel = path.relative_to(ROOT).as_posix()
+            out += [include_report(path), "", f"*Included from the committed `{rel}`.*", ""]
+    return "\n".join(out)
+
+
+MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
+           "<!-- nnstab:findings -->": _findings}
 
 
 def on_page_markdown(markdown: str, **kwargs) -> str:
@@ -42,3 +140,18 @@ def on_page_markdown(markdown: str, **kwargs) -> str:
         if marker in markdown:
             markdown = markdown.replace(marker, make())
     return markdown
+
+
+def on_page_content(html: str, page, **kwargs) -> str:
+    """The findings page's table of contents lists the groups and the reports, not every report's sections
+    (those keep their headings and permalinks on the page)."""
+    if page.file.src_uri == "findings.md":
+        def prune(links) -> None:
+            for link in links:
+                if link.level >= 3:
+                    link.children = []
+                else:
+                    prune(link.children)
+
+        prune(page.toc)
+    return html
