@@ -41,6 +41,21 @@ def test_every_example_is_in_a_story():
         assert f'--8<-- "examples/{ex.name}"' in stories, ex.name
 
 
+# --- the README is a front page; its details are in the docs ---------------------------------------------
+
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+SETUP = ["python -m pip install -e . && nnstab reproduce",
+         "python -m pip install -e '.[test]' && python -m pytest -q"]
+TIMINGS = "<!-- timings: the lead fills these in -->"
+_LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+def _section(text: str, title: str) -> str:
+    m = re.search(rf"^## {re.escape(title)}\n(.*?)(?=^## |\Z)", text, re.S | re.M)
+    assert m, title
+    return m.group(1)
+
+
 def _hooks():
     spec = importlib.util.spec_from_file_location("docs_hooks", ROOT / "docs" / "hooks.py")
     mod = importlib.util.module_from_spec(spec)
@@ -48,10 +63,52 @@ def _hooks():
     return mod
 
 
+def test_readme_is_short_and_holds_exactly_the_two_setup_commands():
+    lines = README.splitlines()
+    assert len(lines) <= 100, len(lines)
+    blocks = re.findall(r"^```(\w*)\n(.*?)^```$", README, re.S | re.M)
+    assert [(lang, body.strip()) for lang, body in blocks] == [("bash", c) for c in SETUP]
+    fresh = _section(README, "On a fresh machine")
+    for need in ("Python ≥ 3.11", "gcc", "$CC", "make", "cmake", "clang", ".ci/run"):
+        assert need in fresh, need
+    after = fresh[fresh.index(SETUP[1]):].split("\n")
+    assert TIMINGS in [s.strip() for s in after], "the timings placeholder follows the set-up commands"
+
+
+def test_readme_has_a_line_per_command_linking_to_the_guide():
+    from nnstab_sym.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    for name in sub.choices:
+        line = next((s for s in README.splitlines() if s.startswith(f"- `nnstab {name}`")), None)
+        assert line and f"(docs/guide.md#nnstab-{name})" in line, name
+
+
 def _slugs(md: str) -> set[str]:
     from markdown.extensions.toc import slugify
 
     return {slugify(re.sub(r"[`*]", "", h), "-") for h in re.findall(r"^#{1,6}\s+(.*)$", md, re.M)}
+
+
+def test_readme_links_resolve():
+    for target in _LINK.findall(README):
+        if target.startswith(("http://", "https://")):
+            continue
+        path, _, anchor = target.partition("#")
+        assert (ROOT / path).exists(), target
+        if anchor:
+            assert anchor in _slugs((ROOT / path).read_text(encoding="utf-8")), target
+
+
+def test_readme_findings_state_no_numbers_and_link_the_reports():
+    finds = _section(README, "What it finds")
+    bullets = [b for b in re.split(r"^- ", finds, flags=re.M)[1:]]
+    assert 5 <= len(bullets) <= 8
+    for b in bullets:
+        assert any(t.startswith("verify/") for t in _LINK.findall(b)), b
+        prose = _LINK.sub("]", b)
+        prose = re.sub(r"\(\d+[a-z]?\)|Theorem 1|Assumption 4|§\d+(\.\d+)*", "", prose)
+        assert not re.search(r"\d", prose), f"a number typed by hand: {b}"
 
 
 def _rows(report: str, heading: str) -> dict[str, list[str]]:
@@ -69,6 +126,42 @@ def _audit_ids(kind: str) -> set[str]:
     text = _read("verify/derivation/diffdrive/report.md")
     body = re.search(rf"^### {re.escape(kind)}.*?\n(.*?)(?=^#)", text, re.S | re.M).group(1)
     return set(re.findall(r"^- `([^`]+)`", body, re.M))
+
+
+def test_readme_findings_agree_with_the_committed_reports():
+    """What the README says without numbers still follows from the reports (else it is stale)."""
+    assert {"em.eq58", "ly.eq66", "nn.eq43b-dims", "t1.assumption4"} <= _audit_ids("Errors in the mathematics")
+    camp = _read("verify/campaigns/default/report.md")
+    killed, runs = map(int, re.search(r"Kill rate: (\d+)/(\d+)", camp).groups())
+    assert killed == runs > 0 and re.search(r"False alarms: 0/\d+", camp)
+    assert re.search(r"\| `t1\.54` \|[^\n]*\| sound \| \*\*holds\*\*", camp)
+    assert re.search(r"\| `t1\.54-A4` \|[^\n]*\| sound \| \*\*fails\*\*", camp)
+    th = _read("verify/theorem1/paper-smooth/report.md")
+    assert "vacuous" in th and "(42) K_z > C2 fails" in th
+    ratio = {d: float(re.search(r"^Finding: .*ratio (\d+(?:\.\d+)?)", _read(f"verify/designs/{d}/report.md"), re.M)[1])
+             for d in ("tracking-figure-eight", "omni-tracking", "tricycle-tracking", "path-figure-eight")}
+    assert 0.9 <= ratio["tracking-figure-eight"] < 1, ratio   # barely
+    assert all(r < 0.5 for d, r in ratio.items() if d != "tracking-figure-eight"), ratio   # clearly
+    for d in ratio:
+        rows = _rows(_read(f"verify/designs/{d}/report.md"), "Controllers on the same plant")
+        worst = max(rows, key=lambda k: float(rows[k][0]))
+        assert worst.startswith("perfect velocity"), (d, worst)
+    basin = _read("verify/studies/basin-paper-smooth/report.md")
+    ok, n = map(int, re.search(r"\*\*(\d+) of (\d+) runs succeed", basin).groups())
+    assert ok == n
+    mis = _read("verify/studies/mismatch-paper-smooth/report.md")
+    by = _rows(mis, "Success")
+    assert by["pd"][1] == "100.0%" and by["nn"][1] != "100.0%"
+    failed = re.findall(r"^\| \d+ \| nn \| m = ([\d.]+),[^\n]*\| — \|", mis, re.M)
+    assert failed and set(failed) == {"15"}, failed   # the heaviest plant of the grid 5 … 15
+    trk = _rows(_read("verify/studies/mismatch-tracking-figure-eight/report.md"), "Success")
+    assert trk["nn"][1] == trk["pd"][1]
+    bench = _read("verify/bench/bench.md")
+    m = re.search(r"speed-up of the generated step over plain NumPy \| ([\d.]+)× \(-O2\), ([\d.]+)×.*?"
+                  r"target ≥ (\d+)×", bench)
+    assert 1 < max(float(m[1]), float(m[2])) < float(m[3]), m.groups()   # far faster, target missed
+    jax = [(float(a), float(b)) for a, b in re.findall(r"on one core / JAX: ([\d.]+)× \(target ≥ (\d+)×\)", bench)]
+    assert jax and all(a > b for a, b in jax), jax
 
 
 # --- the docs: details moved from the README, numbers only from the committed reports ----------------------
