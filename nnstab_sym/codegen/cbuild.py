@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import shutil
 import subprocess
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -25,13 +27,27 @@ def compiler() -> str:
     return cc
 
 
+@contextmanager
+def _exclusive(folder: Path):
+    """Hold an exclusive lock on `folder` (flock on the directory itself: no lock file is left behind), so two
+    processes (two test workers, two commands) building into one folder take turns instead of mixing objects."""
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
 def make(src: Path, build: Path, opt: str = "-O2", extra_cflags: str = "") -> Path:
-    """`make` in src with objects and binaries in build; returns build."""
+    """`make` in src with objects and binaries in build, one process at a time per build folder; returns build."""
     cc = compiler()
     cflags = f"-std=c99 -Wall -Wextra -Werror -pedantic {opt} {extra_cflags}".strip()
     jobs = f"-j{os.cpu_count() or 1}"  # the two batched kernels take ~16 s of CPU each: in parallel
-    p = subprocess.run(["make", "-s", jobs, "-C", str(src), f"BUILD={build}", f"CC={cc}", f"CFLAGS={cflags}"],
-                       capture_output=True, text=True)
+    with _exclusive(Path(build)):
+        p = subprocess.run(["make", "-s", jobs, "-C", str(src), f"BUILD={build}", f"CC={cc}", f"CFLAGS={cflags}"],
+                           capture_output=True, text=True)
     if p.returncode != 0:
         raise UsageError(f"building generated C failed: {first_error(p, 'make')}")
     return build
