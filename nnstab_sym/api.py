@@ -37,11 +37,12 @@ from .model.platform_file import load_platform as _load_platform
 from .model.platforms import BUILTIN, Platform, get_platform
 from .output import write_set
 from .paths import verify_dir
+from .simulation import cstep as _cstep
 from .simulation import design as _design
 from .simulation import report as _scenario_report
 from .simulation import scenario as _scenario
 from .simulation import study as _study
-from .simulation.integrate import Trajectory, metrics
+from .simulation.integrate import Trajectory, compiled_for, metrics
 from .simulation.integrate import simulate as _simulate
 from .simulation.scenario import Scenario
 from .verification import campaign as _campaign
@@ -148,27 +149,38 @@ def scenario_dict(sc: Scenario) -> dict:
         "nn": {"n_hidden": sc.n_hidden}, "params": dict(sc.params), "chosen": sc.chosen}
 
 
+BACKENDS = ("auto", "vm", "c", "batch")
+
+
 def _step(backend: str, sc: Scenario) -> ca.Function | None:
+    """The RK4 step of a backend (None for batch, which runs its own kernel)."""
+    if backend == "auto":
+        return _cstep.default_step(sc)
     if backend == "vm":
-        return None
+        return compiled_for(sc).step
     if backend == "c":
-        return cbuild.compiled_step(sc.law, sc.n_hidden)
-    raise UsageError(f"unknown backend {backend!r} (known: vm, c, batch)")
+        return cbuild.compiled_step_for(sc)
+    if backend == "batch":
+        return None
+    raise UsageError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
 
 
-def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None) -> Trajectory:
+def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None,
+         step: ca.Function | None = None) -> Trajectory:
     if backend == "batch":
         if dt is not None and dt != sc.dt:
             raise UsageError("the batch backend runs at the scenario's dt")
         return _batched.trajectory(sc, controller)
-    return _simulate(sc, controller, dt=dt, step=_step(backend, sc))
+    return _simulate(sc, controller, dt=dt, step=step if step is not None else _step(backend, sc))
 
 
-def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "vm", dt: float | None = None) -> Trajectory:
+def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
     """Simulate one controller of a scenario (``nn``, ``pd``, ``oracle``, ``perfect_velocity``) on the
-    scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="c"`` runs the generated C of
-    ``generated/`` (built on first use), ``backend="batch"`` the batched kernel of the studies (one
-    robot: a study's run replayed exactly). Returns a :class:`Trajectory`."""
+    scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="auto"`` (default) runs the loop's C step
+    (built once per source under ``generated/build/step/``) when a C compiler is found, else CasADi's VM (said
+    in one line on stderr); ``"vm"`` CasADi's VM; ``"c"`` the generated C of ``generated/`` (built on first
+    use); ``"batch"`` the batched kernel of the studies (one robot: a study's run replayed exactly). Returns a
+    :class:`Trajectory`."""
     _scenario.check_step(sc)
     return _run(sc, controller, backend, dt)
 
@@ -193,12 +205,14 @@ class ScenarioRun:
         return sorted(Path(out) / name for name in self.files)
 
 
-def run_scenario(sc: Scenario, *, backend: str = "vm") -> ScenarioRun:
+def run_scenario(sc: Scenario, *, backend: str = "auto") -> ScenarioRun:
     """Every controller of the scenario, its metrics table, integration checks and report files
-    (what ``nnstab simulate`` writes)."""
+    (what ``nnstab simulate`` writes); ``backend`` as in :func:`simulate` (the checks' reruns use the same step,
+    the C step or the VM by ``"auto"`` for ``"batch"``)."""
     _scenario.check_step(sc)
-    trajs = {mode: _run(sc, mode, backend) for mode in sc.controllers}
-    files, result = _scenario_report.render(sc, trajs)
+    step = _step(backend, sc)
+    trajs = {mode: _run(sc, mode, backend, step=step) for mode in sc.controllers}
+    files, result = _scenario_report.render(sc, trajs, step=step)
     return ScenarioRun(sc, trajs, {m: metrics(sc, tr) for m, tr in trajs.items()}, files, result)
 
 

@@ -93,11 +93,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for w in sc.warnings():
         print(f"warning: {w}", file=sys.stderr)
     t0 = time.perf_counter()
-    step = None
+    step = None  # auto: the C step when a C compiler is found, else the VM (said in one line)
     if args.backend == "c":
         from .codegen.cbuild import compiled_step_for
 
         step = compiled_step_for(sc)
+    elif args.backend == "vm":
+        from .simulation.integrate import compiled_for
+
+        step = compiled_for(sc).step
     with progress.stage(f"simulate {sc.name} ({', '.join(sc.controllers)})"):
         if args.backend == "batch":
             from .codegen.batched import trajectory
@@ -121,7 +125,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"{sc.name} [{mode}]: final ‖e_p‖ = {m['final_ep_norm']:.4g}, max |τ| = {m['max_abs_tau']:.4g}, "
               f"in the ε-ball from t = {_t(m['time_stays_in_eps_ball'])}")
     for k, v in result["integration"].items():
-        print(f"{sc.name}: {k} = {v:.3g}")
+        print(f"{sc.name}: {k} = {v if isinstance(v, bool | int) else format(v, '.3g')}")
     print(f"wrote {len(files)} files under {out} ({elapsed:.1f} s)")
     return 0 if all(m["finite"] for m in result["controllers"].values()) else 1
 
@@ -293,7 +297,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     verify/campaigns/, codegen with --build, the studies, the Theorem 1 reports); the worst exit status of them."""
     status = cmd_derive(argparse.Namespace(platform=None, out=None))
     for path in scenario_files():
-        status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="vm")))
+        status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="auto")))
     for path in sorted((verify_dir() / "campaigns").glob("*.toml")):  # the default campaign, the task laws' claims
         status = max(status, cmd_verify(argparse.Namespace(campaign=str(path), out=None, samples=None, seed=None)))
     status = max(status, cmd_codegen(argparse.Namespace(out=None, only=None, build=True)))
@@ -325,9 +329,11 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="simulate a design file (TOML) and write figures, metrics, CSV")
     s.add_argument("scenario", metavar="DESIGN", help="design file, e.g. verify/designs/paper-smooth.toml")
     s.add_argument("--out", help="output folder (default: beside the design, named after it)")
-    s.add_argument("--backend", choices=["vm", "c", "batch"], default="vm",
-                   help="RK4 step: CasADi's VM (default), the generated C of generated/, or the batched kernel "
-                        "of the studies (one robot: replays a study's run exactly)")
+    s.add_argument("--backend", choices=["auto", "vm", "c", "batch"], default="auto",
+                   help="RK4 step: auto (default: the loop's C step, built once per source under "
+                        "generated/build/step/, when a C compiler is found, else CasADi's VM), vm, the generated C "
+                        "of generated/ (c), or the batched kernel of the studies (batch; one robot: replays a study's "
+                        "run exactly)")
     s.add_argument("--max-memory", type=_gib, metavar="GIB", help=MAX_MEMORY_HELP)
     s.add_argument("--allow-long", action="store_true", help=ALLOW_LONG_HELP)
     s.set_defaults(func=cmd_simulate)

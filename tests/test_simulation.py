@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -189,3 +190,68 @@ def test_cli_bad_scenario_exit_2_nothing_overwritten(tmp_path):
     p = subprocess.run([sys.executable, "-m", "nnstab_sym.cli", "simulate", str(malformed)], capture_output=True,
                        text=True)
     assert p.returncode == 2 and "malformed TOML" in p.stderr
+
+
+# ---------------------------------------------------------------- the C step (simulate's default)
+def test_c_step_equals_the_vm_bit_for_bit():
+    """The C step (portable flags: -O2, no -march, -ffp-contract=off) runs the VM's operations in the VM's order:
+    the same bits on a 2 s run (measured: the same on every committed design's 30-40 s runs)."""
+    from dataclasses import replace
+
+    from nnstab_sym.simulation import cstep
+
+    sc = replace(load(SCEN / "paper-smooth.toml"), horizon=2.0)
+    c = sim.simulate(sc, "nn", step=cstep.c_step_for(sc))
+    vm = sim.simulate(sc, "nn")
+    assert np.array_equal(c.X, vm.X) and all(np.array_equal(c.out[k], vm.out[k]) for k in vm.out)
+
+
+_BUILD = """
+import sys
+from pathlib import Path
+from nnstab_sym.simulation import cstep
+print(cstep.library(sys.argv[2], "gcc" if len(sys.argv) < 4 else sys.argv[3], Path(sys.argv[1])))
+"""
+
+
+def test_c_step_build_is_content_hashed_and_safe_under_concurrent_processes(tmp_path):
+    """Two processes building the same source into one folder both get the one library (built in a temporary
+    folder each, renamed into place); another source is another file; nothing half-written is left."""
+    src = "double nnstab_twice(double x) { return 2 * x; }\n"
+    procs = [subprocess.Popen([sys.executable, "-c", _BUILD, str(tmp_path), src], stdout=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = {p.communicate()[0].strip() for p in procs}
+    assert all(p.returncode == 0 for p in procs) and len(outs) == 1
+    other = subprocess.run([sys.executable, "-c", _BUILD, str(tmp_path), src.replace("2 *", "3 *")],
+                           capture_output=True, text=True).stdout.strip()
+    assert other not in outs
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        {n for o in (*outs, other) for n in (Path(o).name, Path(o).with_suffix(".c").name)})
+
+
+def test_c_step_build_failure_is_one_line(tmp_path):
+    from nnstab_sym.simulation import cstep
+
+    with pytest.raises(UsageError, match="building the C step failed: .*error") as exc:
+        cstep.library("this is not C\n", "gcc", tmp_path)
+    assert "\n" not in str(exc.value)
+    assert not any(tmp_path.iterdir())
+
+
+def test_without_a_compiler_simulate_says_so_in_one_line_and_uses_the_vm(tmp_path, monkeypatch, capsys):
+    from nnstab_sym.cli import main
+    from nnstab_sym.simulation import cstep
+
+    monkeypatch.setenv("CC", "no-such-cc-nnstab")
+    monkeypatch.setattr(cstep, "_WARNED", set())
+    sc = load(SCEN / "paper-smooth.toml")
+    assert cstep.default_step(sc) is sim.compiled_for(sc).step
+    monkeypatch.setattr(cstep, "_WARNED", set())  # the CLI's own line below, once for two runs
+    design = tmp_path / "d.toml"
+    design.write_text((SCEN / "paper-smooth.toml").read_text().replace("horizon = 30.0", "horizon = 0.2")
+                      .replace("reference_check = true", "reference_check = false"))
+    capsys.readouterr()
+    for _ in range(2):
+        assert main(["simulate", str(design), "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("no C compiler found ('no-such-cc-nnstab'") == 1, err

@@ -13,13 +13,15 @@ import numpy as np
 
 from ..errors import UsageError
 from ..paths import generated_dir
+from ..simulation.cstep import find_compiler
 
 
 def compiler() -> str:
-    """The C compiler to use (``$CC``, default gcc); a missing compiler or make is a one-line UsageError."""
-    cc = os.environ.get("CC", "gcc")
-    if shutil.which(cc) is None:
-        raise UsageError(f"C compiler '{cc}' not found (set CC or install gcc)")
+    """The C compiler to use (``$CC``, default gcc: :func:`~nnstab_sym.simulation.cstep.find_compiler`); a missing
+    compiler or make is a one-line UsageError."""
+    cc = find_compiler()
+    if cc is None:
+        raise UsageError(f"C compiler '{os.environ.get('CC', 'gcc')}' not found (set CC or install gcc)")
     if shutil.which("make") is None:
         raise UsageError("'make' not found")
     return cc

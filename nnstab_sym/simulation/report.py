@@ -12,6 +12,7 @@ import numpy as np
 
 from ..paths import display_path
 from . import figures
+from .cstep import default_step
 from .integrate import Trajectory, metrics, reference, simulate
 from .scenario import Scenario
 
@@ -38,8 +39,10 @@ def _csv(tr) -> str:
     return buf.getvalue()
 
 
-def integration_checks(sc: Scenario, main) -> dict:
-    """RK4 against CVODES on this run and on its ε = 0 twin (no switching); RK4 at dt against dt/2."""
+def integration_checks(sc: Scenario, main, step: ca.Function | None = None) -> dict:
+    """RK4 against CVODES on this run and on its ε = 0 twin (no switching); RK4 at dt against dt/2; the reruns with
+    the same step (``step``; None: :func:`~.cstep.default_step`)."""
+    step = default_step(sc) if step is None else step
     out: dict = {}
     mode = main.mode
     eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
@@ -55,12 +58,12 @@ def integration_checks(sc: Scenario, main) -> dict:
         except RuntimeError:
             out["rk4_vs_cvodes_pose_max_abs"] = float("nan")  # CVODES gave up (too much work)
         out["cvodes_compared_until_t"] = float(main.t[upto - 1])
-    half = simulate(sc, mode, dt=sc.dt / 2)
+    half = simulate(sc, mode, dt=sc.dt / 2, step=step)
     out["rk4_dt_vs_dt_half_pose_max_abs"] = float(np.abs(half.X[:, :3] - main.X[:, :3]).max())
     del half
     if sc.law == "smooth" and eps > 0:
         twin = replace(sc, params={**sc.params, "eps": 0.0})
-        tw = simulate(twin, mode)
+        tw = simulate(twin, mode, step=step)  # ε is a parameter: the same step
         pose = tw.X[:, :3].copy()
         t, tw = tw.t, None  # memory: only the pose is compared
         out["eps0_rk4_vs_cvodes_pose_max_abs"] = float(np.abs(reference(twin, mode, t)[:, :3] - pose).max())
@@ -70,7 +73,10 @@ def integration_checks(sc: Scenario, main) -> dict:
 def run(sc: Scenario, step: ca.Function | None = None) -> tuple[dict[str, str | bytes], dict]:
     """Simulate every controller of the scenario and render its output set in memory:
     figure PNGs, ``metrics.json``, ``trajectory.csv`` and ``report.md`` (file name -> content),
-    with the metrics as a dict.  ``step`` as in :func:`~nnstab_sym.simulation.integrate.simulate`."""
+    with the metrics as a dict.  ``step`` is the RK4 step (x, t, dt, p) -> x_next of the runs and of the
+    integration checks' reruns; None: :func:`~.cstep.default_step` (the C step when a C compiler is found,
+    else CasADi's VM, said in one line); ``compiled_for(sc).step`` for the VM."""
+    step = default_step(sc) if step is None else step
     runs, table = {}, {}
     for mode in sc.controllers:  # the baselines kept only as far as the figures need them: memory
         tr = simulate(sc, mode, step=step)
@@ -78,7 +84,7 @@ def run(sc: Scenario, step: ca.Function | None = None) -> tuple[dict[str, str | 
             _check_target(sc, tr)
         table[mode] = metrics(sc, tr)
         runs[mode] = tr if mode == sc.controllers[0] else slim(tr)
-    return render(sc, runs, table)
+    return render(sc, runs, table, step)
 
 
 def _check_target(sc: Scenario, tr: Trajectory, v_min: float = 1e-3) -> None:
@@ -126,12 +132,14 @@ def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
         }
 
 
-def render(sc: Scenario, runs: dict, table: dict | None = None) -> tuple[dict[str, str | bytes], dict]:
+def render(sc: Scenario, runs: dict, table: dict | None = None,
+           step: ca.Function | None = None) -> tuple[dict[str, str | bytes], dict]:
     """The output set of a scenario from its runs (controller -> Trajectory; the baselines may be :func:`slim`
-    when their metrics come in `table`), in memory."""
+    when their metrics come in `table`), in memory; ``step`` is that of the integration checks' reruns (None:
+    :func:`~.cstep.default_step`)."""
     main = runs[sc.controllers[0]]
     table = table if table is not None else {mode: metrics(sc, tr) for mode, tr in runs.items()}
-    checks = integration_checks(sc, main) if sc.reference_check else {}
+    checks = integration_checks(sc, main, step) if sc.reference_check else {}
     result = {"scenario": sc.name, "law": sc.law, "controllers": table, "integration": checks,
               "dt": sc.dt, "horizon": sc.horizon, "log_every": sc.log_every}
     with plt.rc_context(figures.STYLE):
