@@ -255,3 +255,62 @@ def test_without_a_compiler_simulate_says_so_in_one_line_and_uses_the_vm(tmp_pat
         assert main(["simulate", str(design), "--out", str(tmp_path / "out")]) == 0
     err = capsys.readouterr().err
     assert err.count("no C compiler found ('no-such-cc-nnstab'") == 1, err
+
+
+# ---------------------------------------------------------------- the hybrid reference
+@pytest.fixture(scope="module")
+def smooth_14s():
+    """paper-smooth over its first 14 s (both sliding stretches of the switch of (23c)) by RK4 at dt and dt/2 and
+    the hybrid CVODES reference."""
+    from dataclasses import replace
+
+    from nnstab_sym.simulation import cstep
+    from nnstab_sym.simulation.hybrid import hybrid_reference
+
+    sc = replace(load(SCEN / "paper-smooth.toml"), horizon=14.0)
+    step = cstep.default_step(sc)
+    tr, half = sim.simulate(sc, "nn", step=step), sim.simulate(sc, "nn", dt=sc.dt / 2, step=step)
+    return sc, tr, half, hybrid_reference(sc, "nn", tr.t)
+
+
+def test_hybrid_reference_covers_the_switching_run_and_rk4_converges_to_it(smooth_14s):
+    """CVODES as a hybrid system reaches the end of the run across switches and sliding (where the switching is
+    Zeno), and RK4 converges to it at first order in dt (a reference that took the wrong mode in the sliding
+    stretches would stay O(1e-2) off: RK4 at dt/2 would not halve the difference). Before the first event both
+    agree to RK4's own error on the smooth stretch."""
+    sc, tr, half, ref = smooth_14s
+    assert ref.complete and ref.t_reached == tr.t[-1] and len(ref.X) == len(tr.t)
+    assert ref.switches >= 2 and ref.slides >= 1 and 0 < ref.slide_time < 5
+    d_on, d_off = ref.slide_rates
+    assert d_on < 0 < d_off  # both fields point into the surface where sliding begins
+    err = np.abs(tr.X[:, :3] - ref.X[:, :3]).max()
+    err_half = np.abs(half.X[:, :3] - ref.X[:, :3]).max()
+    assert 1e-5 < err < 1e-2 and 0.35 < err_half / err < 0.65  # measured 1.37e-3 and 0.46
+    before = tr.t < ref.events[0][0]
+    assert np.abs(tr.X[before, :3] - ref.X[before, :3]).max() < 1e-9  # measured 1.2e-10
+
+
+def test_switch_by_switch_the_loop_is_zeno_where_it_slides(smooth_14s):
+    """Without the sliding mode each switch is followed by another ever sooner: the bound on events is reached at
+    the point where sliding begins, and said (complete false, t_reached)."""
+    from nnstab_sym.simulation.hybrid import hybrid_reference
+
+    sc, tr, _, ref = smooth_14s
+    zeno = hybrid_reference(sc, "nn", tr.t, max_events=40, sliding=False)
+    assert not zeno.complete and len(zeno.events) == 40 and zeno.slides == 0
+    assert abs(zeno.t_reached - ref.first_slide) < 1e-9
+    assert zeno.events[-1][0] - zeno.events[0][0] < 1e-9  # 40 switches within a nanosecond
+    assert len(zeno.X) < len(tr.t)
+
+
+def test_the_report_says_when_the_bound_on_events_was_reached():
+    from nnstab_sym.simulation import report
+
+    sc = load(SCEN / "paper-smooth.toml")
+    checks = {"cvodes_switches": 39, "cvodes_sliding_stretches": 0, "cvodes_sliding_time": 0.0,
+              "cvodes_events_bound": 40, "cvodes_complete": False, "rk4_vs_cvodes_pose_max_abs": 1.2e-10,
+              "cvodes_compared_until_t": 10.59, "rk4_dt_vs_dt_half_pose_max_abs": 7.8e-4}
+    text = "\n".join(report._checks_markdown(sc, checks))
+    assert "bound was reached at t = 10.59 s: CVODES covers the run only up to there" in text
+    assert "whole horizon was covered" not in text
+    assert "whole horizon was covered" in "\n".join(report._checks_markdown(sc, checks | {"cvodes_complete": True}))

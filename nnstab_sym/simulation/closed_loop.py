@@ -11,7 +11,7 @@ one step function:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache, cached_property
 
 import sympy as sp
@@ -107,6 +107,9 @@ class ClosedLoopModel:
     rhs: sp.Matrix  # in the state, t, the parameters and the stages
     outputs: dict[str, sp.Matrix]
     stages: Stages  # e_p, ν_c, ν̇_c, e_c, z, σ̂, f̂, ‖Ẑ‖, γ, τ̄, τ …, each computed once
+    #: the condition of the law's switch, (23c)'s ‖e_p‖ ≥ ε under the smooth law (g = sin t where it holds, 0
+    #: elsewhere), in the stages; None for a law that does not switch
+    switch: sp.core.relational.GreaterThan | None = None
 
     @cached_property
     def rhs_explicit(self) -> sp.Matrix:
@@ -327,8 +330,20 @@ def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None =
     law_out = kinematic_law(law, P, S, reference)
     model = paper_model()
     extra, lyap = ((pf.lam,), pf.V()) if law == "path" else ((x_r,), lyapunov_V())
-    return assemble(law, n_hidden, P, model, LoopShape(pose=(x, y, theta), nu=(vL, omega), extra=extra,
+    loop = assemble(law, n_hidden, P, model, LoopShape(pose=(x, y, theta), nu=(vL, omega), extra=extra,
                                                         errors=(e1, e2, e3), lyapunov=lyap), law_out, S)
+    return replace(loop, switch=switch_of(S, law_out[4]))
+
+
+def switch_of(stages: Stages, g: sp.Expr) -> sp.core.relational.GreaterThan | None:
+    """The switch of a law's g (the condition of the Piecewise that defines the stage ``g``, ``‖e_p‖ ≥ ε`` of
+    (23c)), or None when g is not switched (a constant, or not a Piecewise of one ≥ condition)."""
+    for s, e in stages:
+        if s == g and isinstance(e, sp.Piecewise):
+            conds = {c for _, c in e.args if c is not sp.true}
+            if len(conds) == 1 and isinstance(c := conds.pop(), sp.core.relational.GreaterThan):
+                return c
+    return None
 
 
 @dataclass(frozen=True)

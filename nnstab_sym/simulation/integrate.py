@@ -206,8 +206,6 @@ def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
     # the check reports (and 6x it at N_h = 50 on 3 s).
     # The output grid in chunks of REFERENCE_CHUNK times, CVODES restarted from its own state at each: one call
     # over 30 000 output times (300 s of paper-smooth) held ~200 MiB inside the integrator.
-    opts = {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional",
-            "abstol": 1e-14, "reltol": 1e-14, "max_num_steps": 20_000}
     t = np.asarray(t, dtype=float)
     x0, pv = initial_state(sc), param_vector(sc, mode)
     rows, xk = [x0[None, :]], x0
@@ -219,7 +217,7 @@ def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
             if len(_REFERENCE) > 16:
                 _REFERENCE.clear()
             chunk = {"x": x, "t": tt, "p": ca.vertcat(p, tc), "ode": comp.rhs(x, tc + tt, p)}
-            _REFERENCE[key] = ca.integrator("reference", "cvodes", chunk, 0.0, list(key[1]), opts)
+            _REFERENCE[key] = ca.integrator("reference", "cvodes", chunk, 0.0, list(key[1]), REFERENCE_OPTS)
         sol = _REFERENCE[key](x0=xk, p=np.concatenate([pv, [t[a]]]))
         xs = np.array(sol["xf"]).T
         rows.append(xs)
@@ -227,6 +225,10 @@ def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
     return np.vstack(rows)
 
 
+#: CVODES's options for the references (:func:`reference`, :func:`~.hybrid.hybrid_reference`): Adams-Moulton with
+#: functional iteration, tolerances 1e-14, no Jacobian (the reasons in :func:`reference`)
+REFERENCE_OPTS = {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional",
+                  "abstol": 1e-14, "reltol": 1e-14, "max_num_steps": 20_000}
 #: output times per CVODES call of :func:`reference` (memory flat in the horizon)
 REFERENCE_CHUNK = 1000
 _REFERENCE: dict[tuple, ca.Function] = {}

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import json
-from dataclasses import replace
 
 import casadi as ca
 import matplotlib.pyplot as plt
@@ -13,7 +12,8 @@ import numpy as np
 from ..paths import display_path
 from . import figures
 from .cstep import default_step
-from .integrate import Trajectory, metrics, reference, simulate
+from .hybrid import SAMPLES_PER_STEP, hybrid_reference, switching
+from .integrate import Trajectory, compiled_for, metrics, reference, simulate
 from .scenario import Scenario
 
 CSV_COLUMNS = ["t", "x", "y", "theta", "v_L", "omega", "x_r", "tau_R", "tau_L", "e1", "e2", "e3", "e4", "e5",
@@ -40,33 +40,30 @@ def _csv(tr) -> str:
 
 
 def integration_checks(sc: Scenario, main, step: ca.Function | None = None) -> dict:
-    """RK4 against CVODES on this run and on its ε = 0 twin (no switching); RK4 at dt against dt/2; the reruns with
-    the same step (``step``; None: :func:`~.cstep.default_step`)."""
-    step = default_step(sc) if step is None else step
+    """RK4 against CVODES over the whole run (a switched loop as a hybrid system, :mod:`.hybrid`) and RK4 at dt
+    against dt/2 with the same step (``step``; None: :func:`~.cstep.default_step`)."""
     out: dict = {}
     mode = main.mode
-    eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
-    near = np.linalg.norm(main.out["e_p"], axis=1) < 1.2 * eps  # the switch of (23c) is near
-    switched = np.nonzero(near)[0] if sc.law == "smooth" else np.array([], dtype=int)
-    # CVODES up to 50 ms before ‖e_p‖ first comes within 1.2ε: it cannot step across the chattering switch
-    t_end = main.t[switched[0]] - 0.05 if len(switched) else np.inf
-    upto = int(np.searchsorted(main.t, t_end, side="right"))
-    if upto >= 2:
-        try:
-            ref = reference(sc, mode, main.t[:upto])
-            out["rk4_vs_cvodes_pose_max_abs"] = float(np.abs(ref[:, :3] - main.X[:upto, :3]).max())
-        except RuntimeError:
-            out["rk4_vs_cvodes_pose_max_abs"] = float("nan")  # CVODES gave up (too much work)
-        out["cvodes_compared_until_t"] = float(main.t[upto - 1])
-    half = simulate(sc, mode, dt=sc.dt / 2, step=step)
+    try:
+        if switching(compiled_for(sc)) is not None:
+            hyb = hybrid_reference(sc, mode, main.t)
+            ref = hyb.X
+            out["cvodes_switches"] = hyb.switches
+            out["cvodes_sliding_stretches"] = hyb.slides
+            out["cvodes_sliding_time"] = hyb.slide_time
+            if hyb.slide_rates is not None:
+                out["cvodes_first_sliding_t"] = hyb.first_slide
+                out["cvodes_first_sliding_rate_on"], out["cvodes_first_sliding_rate_off"] = hyb.slide_rates
+            out["cvodes_events_bound"] = hyb.max_events
+            out["cvodes_complete"] = hyb.complete
+        else:
+            ref = reference(sc, mode, main.t)
+        out["rk4_vs_cvodes_pose_max_abs"] = float(np.abs(ref[:, :3] - main.X[:len(ref), :3]).max())
+        out["cvodes_compared_until_t"] = float(main.t[len(ref) - 1])
+    except RuntimeError:
+        out["rk4_vs_cvodes_pose_max_abs"] = float("nan")  # CVODES gave up (too much work)
+    half = simulate(sc, mode, dt=sc.dt / 2, step=step if step is not None else default_step(sc))
     out["rk4_dt_vs_dt_half_pose_max_abs"] = float(np.abs(half.X[:, :3] - main.X[:, :3]).max())
-    del half
-    if sc.law == "smooth" and eps > 0:
-        twin = replace(sc, params={**sc.params, "eps": 0.0})
-        tw = simulate(twin, mode, step=step)  # ε is a parameter: the same step
-        pose = tw.X[:, :3].copy()
-        t, tw = tw.t, None  # memory: only the pose is compared
-        out["eps0_rk4_vs_cvodes_pose_max_abs"] = float(np.abs(reference(twin, mode, t)[:, :3] - pose).max())
     return out
 
 
@@ -179,6 +176,50 @@ def _tracking_finding(table: dict, key: str = "rms_position_error_after_transien
             f"PD's ({pd_:.4g} m), ratio {nn_ / pd_:.3g}.", ""]
 
 
+def _every(k: int) -> str:
+    return "at every RK4 step" if k == 1 else f"every dt/{k}"
+
+
+def _checks_markdown(sc: Scenario, checks: dict) -> list[str]:
+    """The integration checks: the table of pose differences and, for a switched loop, what the hybrid reference
+    met (switches, sliding, the bound on events)."""
+    hybrid = "cvodes_switches" in checks
+    what = " as a hybrid system (below)" if hybrid else ""
+    names = {"rk4_vs_cvodes_pose_max_abs": f"RK4 (dt) vs CVODES (Adams, tol 1e-14), this run{what}",
+             "cvodes_compared_until_t": "(time up to which CVODES was compared, s)",
+             "rk4_dt_vs_dt_half_pose_max_abs": "RK4 at dt vs RK4 at dt/2, this run"
+                                               + (" (step-size convergence across the switching of (23c))"
+                                                  if checks.get("cvodes_switches") or checks.get(
+                                                      "cvodes_sliding_stretches") else "")}
+    out = ["## Integration checks", "", "| check | max abs pose difference |", "|---|---|"]
+    out += [f"| {text} | {checks[k]:.3g} |" for k, text in names.items() if k in checks]
+    out.append("")
+    if not hybrid:
+        return out
+    n, horizon = checks["cvodes_switches"], checks.get("cvodes_compared_until_t", float("nan"))
+    text = (f"CVODES integrates the switching of (23c) as a hybrid system: g fixed between events, each crossing of "
+            f"‖e_p‖ = ε located as a root of ‖e_p‖ − ε (its sign checked {_every(SAMPLES_PER_STEP)}, the root to "
+            f"a few ulps of t) and integrated across with g changed, CVODES restarted there: {n} switch"
+            f"{'' if n == 1 else 'es'} of g over {horizon:.4g} s.")
+    k = checks["cvodes_sliding_stretches"]
+    if k:
+        text += (f" In {k} stretch{'' if k == 1 else 'es'} ({checks['cvodes_sliding_time']:.4g} s in all, the first "
+                 f"from t = {checks['cvodes_first_sliding_t']:.5g} s, where the rate of ‖e_p‖ − ε is "
+                 f"{checks['cvodes_first_sliding_rate_on']:.3g} m/s with g on and "
+                 f"{checks['cvodes_first_sliding_rate_off']:.3g} m/s with g off) both modes push the state into "
+                 "the surface: the switching is Zeno there (each switch is followed by another after a time that "
+                 "tends to 0, so no switch-by-switch solution gets past the first such point in bounded work) and "
+                 "CVODES follows Filippov's sliding solution (the convex combination of the two fields tangent to "
+                 "the surface, the limit of RK4's chattering as dt → 0) until one field turns.")
+    else:
+        text += " The switching is nowhere Zeno (no sliding along ‖e_p‖ = ε)."
+    bound = checks["cvodes_events_bound"]
+    text += (f" Events were bounded at {bound}; the whole horizon was covered." if checks["cvodes_complete"] else
+             f" Events were bounded at {bound}, and the bound was reached at t = {horizon:.5g} s: CVODES covers the "
+             "run only up to there.")
+    return [*out, text, ""]
+
+
 def markdown(sc: Scenario, table: dict, checks: dict) -> str:
     """The scenario report: the baseline table, the integration checks and every parameter with its source."""
     values = sc.param_values()
@@ -230,19 +271,7 @@ def markdown(sc: Scenario, table: dict, checks: dict) -> str:
         out += ["", "Times in s, lengths in m, torques in N m; ε-ball: ‖e_p‖ < ε; 'stays' is the start of the "
                 "final stretch inside the ball (— if it is not inside at the end).", ""]
     if checks:
-        out += ["## Integration checks", "", "| check | max abs pose difference |", "|---|---|"]
-        names = {"rk4_vs_cvodes_pose_max_abs": "RK4 (dt) vs CVODES (Adams, tol 1e-14), this run until ‖e_p‖ nears "
-                                               "ε (CVODES cannot step across the chattering switch of (23c))",
-                 "cvodes_compared_until_t": "(time up to which CVODES was compared, s)",
-                 "rk4_dt_vs_dt_half_pose_max_abs": "RK4 at dt vs RK4 at dt/2, this run (step-size convergence "
-                                                   "across the switching of (23c))",
-                 "eps0_rk4_vs_cvodes_pose_max_abs": "RK4 (dt) vs CVODES, the same run with ε = 0 (g = sin t "
-                                                    "throughout, no switching)"}
-        if sc.law in ("tracking", "path"):  # nothing switches: CVODES is compared over the whole run
-            names |= {"rk4_vs_cvodes_pose_max_abs": "RK4 (dt) vs CVODES (Adams, tol 1e-14), this run",
-                      "rk4_dt_vs_dt_half_pose_max_abs": "RK4 at dt vs RK4 at dt/2, this run"}
-        out += [f"| {names[k]} | {v:.3g} |" for k, v in checks.items()]
-        out.append("")
+        out += _checks_markdown(sc, checks)
     out += ["## Figures", "", "![trajectory](trajectory.png)", "", "![errors](errors.png)", "",
             "![weights](weights.png)", "", "![torques](torques.png)", "", "## Parameters", "",
             "| name | value | meaning |", "|---|---|---|"]
