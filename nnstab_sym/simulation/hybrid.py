@@ -38,13 +38,18 @@ SAMPLES_PER_STEP = 1
 #: at most this many events (switches, entries into and exits from sliding) per run: bounded work
 MAX_EVENTS = 2000
 ON, OFF, SLIDE = "on", "off", "slide"
-#: samples per CVODES call: the longest at the start, short after an event, growing while none comes (each call
-#: restarts CVODES, and restarts cost accuracy: on no-switching, windows of 16, 256, 4096 from the start left the
-#: reference 6.8e-12 off RK4 at dt/16, one call 4e-13)
-_WINDOWS = (16, 256, 4096, 65536)
+#: samples per CVODES call after an event: short, growing while none comes; before the first event one call as
+#: long as _WINDOW_DOUBLES allows (each call restarts CVODES, and restarts cost accuracy: on no-switching, calls of
+#: 16, 256, 4096 samples from the start left the reference 6.8e-12 off RK4 at dt/16, one call 4e-13; longer calls
+#: after events cost more than they save: past the next event the mode's field is integrated in vain)
+_WINDOWS = (16, 256, 4096)
 #: at most this many doubles of states per CVODES call (32 MiB; 42 799 samples at N_h = 10, 9158 at N_h = 50)
 _WINDOW_DOUBLES = 2**22
 _ROOT_ITER = 80
+#: CVODES's options here: the references' (Adams, 1e-14), at most 2000 steps per sample interval (one RK4 step:
+#: a window that runs past an event into a field that does not apply there gives up soon and is retried shorter),
+#: SUNDIALS's own messages off (such a retry is not an error of the run; a real failure is raised as before)
+_OPTS = REFERENCE_OPTS | {"max_num_steps": 2000, "disable_internal_warnings": True}
 
 
 @dataclass(frozen=True)
@@ -80,9 +85,11 @@ def switching(comp: Compiled) -> Switching | None:
         gx, gt = ca.jacobian(g, x), ca.jacobian(g, tt)
         d_on, d_off = gx @ f_on + gt, gx @ f_off + gt
         # α = d_off / (d_off − d_on) in (0, 1) while sliding; clamped outside, where CVODES may try states past an
-        # exit (the field is then f_on or f_off, and the window after the exit is not used)
+        # exit (the field is then f_on or f_off, continuous across d_off − d_on = 0; the window after the exit is
+        # not used)
         den = d_off - d_on
-        alpha = ca.if_else(den > 0, ca.fmin(ca.fmax(d_off / ca.if_else(den > 0, den, 1), 0), 1), 0.5)
+        alpha = ca.if_else(den > 0, ca.fmin(ca.fmax(d_off / ca.if_else(den > 0, den, 1), 0), 1),
+                           ca.if_else(d_off > 0, 1, 0))
         rates = ca.Function("switch_rates", [x, tt, p], [d_on, d_off], ["x", "t", "p"], ["d_on", "d_off"])
         slide = ca.Function("closed_loop_rhs_sliding", [x, tt, p], [ca.cse(alpha * f_on + (1 - alpha) * f_off)],
                             ["x", "t", "p"], ["xdot"])
@@ -134,7 +141,7 @@ class _Hybrid:
             at = ta + span * tt
             f = self.sw.slide(x, at, p) if mode == SLIDE else self.sw.rhs(x, sigma, at, p)
             dae = {"x": x, "t": tt, "p": ca.vertcat(p, ta, span, sigma), "ode": span * f}
-            _CACHE[key] = _Buffered(ca.integrator(f"hybrid_{kind}", "cvodes", dae, 0.0, list(grid), REFERENCE_OPTS))
+            _CACHE[key] = _Buffered(ca.integrator(f"hybrid_{kind}", "cvodes", dae, 0.0, list(grid), _OPTS))
         return _CACHE[key]
 
     def _run(self, mode: str, ta: float, xa: np.ndarray, span: float, grid: tuple[float, ...]) -> np.ndarray:
@@ -268,7 +275,8 @@ def hybrid_reference(sc: Scenario, mode: str, t: np.ndarray, max_events: int = M
     events: list[tuple[float, str, str]] = []
     slide_time, slide_from = 0.0, None
     slide_rates: tuple[float, float] | None = None
-    windows = tuple(min(k, max(_WINDOWS[0], _WINDOW_DOUBLES // H.n)) for k in _WINDOWS)
+    longest = max(_WINDOWS[0], _WINDOW_DOUBLES // H.n)
+    windows = (*(min(k, longest) for k in _WINDOWS), longest)  # the last: before the first event only
     i, x, w = 0, x0, len(windows) - 1
     complete, t_reached = True, float(ts[-1])
 
@@ -283,14 +291,20 @@ def hybrid_reference(sc: Scenario, mode: str, t: np.ndarray, max_events: int = M
 
     while i < len(ts) - 1 and complete:
         j_end = min(i + windows[w], len(ts) - 1)
-        Xw = H.window(run_mode, ts[i], x, ts[i + 1:j_end + 1])
+        try:
+            Xw = H.window(run_mode, ts[i], x, ts[i + 1:j_end + 1])
+        except RuntimeError:  # CVODES gave up past an event (the mode's field continued where it does not apply)
+            if w == 0:
+                raise
+            w -= 1  # a shorter window: the event, if there is one, is found in it
+            continue
         ok = H.valid(run_mode, Xw, ts[i + 1:j_end + 1])
         bad = int(np.argmin(ok)) if not ok.all() else len(ok)
         for k in range(bad):  # the samples before the event (all of the window when none comes)
             if is_out[i + 1 + k]:
                 kept[i + 1 + k] = Xw[k]
         if bad == len(ok):
-            i, x, w = j_end, Xw[-1], min(w + 1, len(windows) - 1)
+            i, x, w = j_end, Xw[-1], min(w + 1, len(windows) - (2 if events else 1))
             continue
         j = i + 1 + bad  # the first sample where the mode's condition fails
         ta, xa = (ts[j - 1], Xw[bad - 1]) if bad else (ts[i], x)
