@@ -124,6 +124,5 @@ def default_step(sc: Scenario) -> ca.Function:
             reason = str(exc)
     if reason not in _WARNED:
         _WARNED.add(reason)
-        log.warning("%s: simulating with CasADi's VM (slower; its last bits differ from the committed outputs, "
-                    "which come from the C step)", reason)
+        log.warning("%s: simulating with CasADi's VM (slower)", reason)
     return compiled_for(sc).step
