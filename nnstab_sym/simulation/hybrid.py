@@ -38,14 +38,12 @@ SAMPLES_PER_STEP = 1
 #: at most this many events (switches, entries into and exits from sliding) per run: bounded work
 MAX_EVENTS = 2000
 ON, OFF, SLIDE = "on", "off", "slide"
-#: samples per CVODES call after an event: short, growing while none comes; before the first event one call as
-#: long as _WINDOW_DOUBLES allows (each call restarts CVODES, and restarts cost accuracy: on no-switching, calls of
-#: 16, 256, 4096 samples from the start left the reference 6.8e-12 off RK4 at dt/16, one call 4e-13; longer calls
-#: after events cost more than they save: past the next event the mode's field is integrated in vain)
-_WINDOWS = (16, 256, 4096)
-#: at most this many doubles of states per CVODES call (32 MiB; 42 799 samples at N_h = 10, 9158 at N_h = 50)
-_WINDOW_DOUBLES = 2**22
+#: samples per CVODES call: short after an event, growing while none comes (a call that runs past the next event
+#: integrates the mode's field in vain up to its end); capped at _WINDOW_DOUBLES states per call (8 MiB)
+_WINDOWS = (16, 128, 1024)
+_WINDOW_DOUBLES = 2**20
 _ROOT_ITER = 80
+_MAP = 1024  # states per evaluation of the switch function (or the rates) by a CasADi map
 #: CVODES's options here: the references' (Adams, 1e-14), at most 2000 steps per sample interval (one RK4 step:
 #: a window that runs past an event into a field that does not apply there gives up soon and is retried shorter),
 #: SUNDIALS's own messages off (such a retry is not an error of the run; a real failure is raised as before)
@@ -127,22 +125,21 @@ class _Hybrid:
         self.comp, self.sw, self.pv = comp, sw, pv
         self.n = comp.model.n_state
         self._maps: dict[tuple[int, int], _Buffered] = {}
+        self._integrators: dict[tuple, _Buffered] = {}
 
     # ---- CVODES
     def _integrator(self, mode: str, grid: tuple[float, ...]) -> _Buffered:
         """CVODES in a mode over [0, grid[-1]] in units of a span, from t_a (parameters t_a, span, σ after p)."""
         kind = SLIDE if mode == SLIDE else "switched"
-        key = (id(self.comp.rhs), kind, grid)
-        if key not in _CACHE:
-            if len(_CACHE) > 64:
-                _CACHE.clear()
+        key = (kind, grid)
+        if key not in self._integrators:  # one run's: freed with it (they hold ~2 MiB each at N_h = 10)
             x, tt = ca.SX.sym("x", self.n), ca.SX.sym("t")
             p, (ta, span, sigma) = ca.SX.sym("p", len(self.pv)), (ca.SX.sym(n) for n in ("t_a", "span", "sigma"))
             at = ta + span * tt
             f = self.sw.slide(x, at, p) if mode == SLIDE else self.sw.rhs(x, sigma, at, p)
             dae = {"x": x, "t": tt, "p": ca.vertcat(p, ta, span, sigma), "ode": span * f}
-            _CACHE[key] = _Buffered(ca.integrator(f"hybrid_{kind}", "cvodes", dae, 0.0, list(grid), _OPTS))
-        return _CACHE[key]
+            self._integrators[key] = _Buffered(ca.integrator(f"hybrid_{kind}", "cvodes", dae, 0.0, list(grid), _OPTS))
+        return self._integrators[key]
 
     def _run(self, mode: str, ta: float, xa: np.ndarray, span: float, grid: tuple[float, ...]) -> np.ndarray:
         out = np.empty((len(grid), self.n))  # row-major (k, n): CasADi's column-major n x k, written in place
@@ -157,21 +154,26 @@ class _Hybrid:
     def window(self, mode: str, ta: float, xa: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """The states at the times ts (after ta) from xa at ta in a mode, (len(ts), n) (one CVODES call; on a
         uniform grid in units of its spacing, so that the windows of one length share an integrator)."""
-        h = float(ts[0] - ta)
+        h = float(ts[-1] - ta) / len(ts)  # the mean spacing: ts[1] - ts[0] is off by an ulp of t, k of them by k ulps
         rel = (ts - ta) / h
         steps = np.arange(1, len(ts) + 1, dtype=float)
         grid = tuple(steps) if np.abs(rel - steps).max() <= 1e-9 * len(ts) else tuple(np.round(rel, 12))
         return self._run(mode, ta, xa, h, grid)
 
     def margin(self, mode: str, X: np.ndarray, ts: np.ndarray) -> np.ndarray:
-        """How far each state is inside the mode's region (valid: ≥ 0 for on, > 0 for off and slide)."""
-        k = len(ts)
+        """How far each state is inside the mode's region (valid: ≥ 0 for on, > 0 for off and slide), evaluated in
+        chunks of at most :data:`_MAP` states (a CasADi map over 42 799 states held 128 MiB)."""
         f = self.sw.rates if mode == SLIDE else self.sw.gap
-        if (id(f), k) not in self._maps:
-            self._maps[(id(f), k)] = _Buffered(f.map(f"{f.name()}_map", "serial", k, [2], []))  # p not mapped
-        outs = {i: np.empty(k) for i in range(f.n_out())}
-        self._maps[(id(f), k)]({0: np.ascontiguousarray(X, dtype=float), 1: np.ascontiguousarray(ts, dtype=float),
-                                2: self.pv}, outs)
+        X, ts = np.ascontiguousarray(X, dtype=float), np.ascontiguousarray(ts, dtype=float)
+        outs = [np.empty(len(ts)) for _ in range(f.n_out())]
+        for a in range(0, len(ts), _MAP):
+            k = min(_MAP, len(ts) - a)
+            if (id(f), k) not in self._maps:
+                self._maps[(id(f), k)] = _Buffered(f.map(f"{f.name()}_map", "serial", k, [2], []))  # p not mapped
+            chunk = {i: np.empty(k) for i in range(f.n_out())}
+            self._maps[(id(f), k)]({0: X[a:a + k], 1: ts[a:a + k], 2: self.pv}, chunk)
+            for i in range(f.n_out()):
+                outs[i][a:a + k] = chunk[i]
         if mode == SLIDE:
             return np.minimum(-outs[0], outs[1])
         return outs[0] if mode == ON else -outs[0]
@@ -237,7 +239,6 @@ class _Buffered:
         self.run()
 
 
-_CACHE: dict[tuple, ca.Function | _Buffered] = {}
 
 
 def samples(t: np.ndarray, h_max: float) -> tuple[np.ndarray, np.ndarray]:
@@ -254,12 +255,13 @@ def samples(t: np.ndarray, h_max: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def hybrid_reference(sc: Scenario, mode: str, t: np.ndarray, max_events: int = MAX_EVENTS,
-                     sliding: bool = True) -> HybridRun:
+                     sliding: bool = True, keep: int | None = None) -> HybridRun:
     """CVODES (the options of :func:`~.integrate.reference`) on a switched loop as a hybrid system at the times t
     (t[0] = 0, the start): each switch of g located as an event and integrated across with the mode changed; where
     the switching is Zeno, Filippov's sliding solution (``sliding``; else the run stops in bounded work at
-    ``max_events``). ``t`` is increasing, from the start (t[0], where the initial state is); a loop without a
-    switch is a ValueError (:func:`~.integrate.reference` is its reference)."""
+    ``max_events``). ``t`` is increasing, from the start (t[0], where the initial state is); ``keep``: how many
+    leading entries of the state ``X`` holds (all by default; the pose, 3, is what the checks compare: memory at
+    long horizons). A loop without a switch is a ValueError (:func:`~.integrate.reference` is its reference)."""
     comp = compiled_for(sc)
     sw = switching(comp)
     if sw is None:
@@ -268,15 +270,16 @@ def hybrid_reference(sc: Scenario, mode: str, t: np.ndarray, max_events: int = M
     pv, x0 = param_vector(sc, mode), initial_state(sc)
     H = _Hybrid(comp, sw, pv)
     ts, out_at = samples(t, sc.dt / SAMPLES_PER_STEP)
-    is_out = np.zeros(len(ts), dtype=bool)
-    is_out[out_at] = True
-    kept: dict[int, np.ndarray] = {0: x0}
+    row_of = np.full(len(ts), -1, dtype=np.int32)
+    row_of[out_at] = np.arange(len(out_at))
+    nk = H.n if keep is None else keep
+    X = np.empty((len(t), nk))  # the states at the output times, filled as the run gets there (rows copied)
+    X[0], filled = x0[:nk], 1
     run_mode = ON if float(sw.gap(x0, t[0], pv)) >= 0 else OFF
     events: list[tuple[float, str, str]] = []
     slide_time, slide_from = 0.0, None
     slide_rates: tuple[float, float] | None = None
-    longest = max(_WINDOWS[0], _WINDOW_DOUBLES // H.n)
-    windows = (*(min(k, longest) for k in _WINDOWS), longest)  # the last: before the first event only
+    windows = tuple(min(k, max(_WINDOWS[0], _WINDOW_DOUBLES // H.n)) for k in _WINDOWS)
     i, x, w = 0, x0, len(windows) - 1
     complete, t_reached = True, float(ts[-1])
 
@@ -300,11 +303,11 @@ def hybrid_reference(sc: Scenario, mode: str, t: np.ndarray, max_events: int = M
             continue
         ok = H.valid(run_mode, Xw, ts[i + 1:j_end + 1])
         bad = int(np.argmin(ok)) if not ok.all() else len(ok)
-        for k in range(bad):  # the samples before the event (all of the window when none comes)
-            if is_out[i + 1 + k]:
-                kept[i + 1 + k] = Xw[k]
+        rows = row_of[i + 1:i + 1 + bad]  # the samples before the event (all of the window when none comes)
+        X[rows[rows >= 0]] = Xw[:bad][rows >= 0, :nk]
+        filled = max(filled, int(rows.max()) + 1) if bad else filled
         if bad == len(ok):
-            i, x, w = j_end, Xw[-1], min(w + 1, len(windows) - (2 if events else 1))
+            i, x, w = j_end, Xw[-1], min(w + 1, len(windows) - 1)
             continue
         j = i + 1 + bad  # the first sample where the mode's condition fails
         ta, xa = (ts[j - 1], Xw[bad - 1]) if bad else (ts[i], x)
@@ -325,12 +328,12 @@ def hybrid_reference(sc: Scenario, mode: str, t: np.ndarray, max_events: int = M
                 break
         if not complete:
             break
-        if is_out[j]:
-            kept[j] = xb
+        if row_of[j] >= 0:
+            X[row_of[j]], filled = xb[:nk], row_of[j] + 1
         i, x, w = j, xb, 0
     if slide_from is not None:  # still sliding where the run ends
         slide_time += (ts[-1] if complete else t_reached) - slide_from
-    X = np.vstack([kept[k] for k in out_at if k in kept])
+    X = X[:filled]
     switches = sum(1 for _t, a, b in events if {a, b} == {ON, OFF})
     slides = sum(1 for _t, _a, b in events if b == SLIDE)
     return HybridRun(X, switches, slides, slide_time, t_reached if not complete else float(t[-1]), complete,

@@ -46,7 +46,7 @@ def integration_checks(sc: Scenario, main, step: ca.Function | None = None) -> d
     mode = main.mode
     try:
         if switching(compiled_for(sc)) is not None:
-            hyb = hybrid_reference(sc, mode, main.t)
+            hyb = hybrid_reference(sc, mode, main.t, keep=3)  # the pose is compared
             ref = hyb.X
             out["cvodes_switches"] = hyb.switches
             out["cvodes_sliding_stretches"] = hyb.slides
