@@ -128,7 +128,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_verify(args: argparse.Namespace) -> int:
     """`nnstab verify`: run a campaign file (default verify/campaigns/default.toml; --samples, --seed override it)
-    and write its report. Exit code of :attr:`~.campaign.CampaignResult.exit_code` (0, 1, or 3 undecided)."""
+    and write its report. Exit code of :attr:`~.campaign.CampaignResult.exit_code` (0, 1, 4 undefined, 3
+    undecided)."""
     from .verification import campaign
 
     path = Path(args.campaign) if args.campaign else verify_dir() / "campaigns" / "default.toml"
@@ -157,7 +158,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     print(f"mutants: {s['mutants_killed']}/{s['mutant_methods']} method runs killed; false alarms "
           f"{s['false_alarms']}/{s['true_claim_methods']}")
     print(f"wrote the report under {out} ({time.perf_counter() - t0:.1f} s)")
-    return cr.exit_code  # 0 as expected, 1 a contradicted expectation or an unexpected fails, 3 undecided
+    return cr.exit_code  # 0 as expected, 1 a contradicted expectation or an unexpected fails, 4 undefined, 3 undecided
 
 
 @contextlib.contextmanager

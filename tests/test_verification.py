@@ -73,7 +73,8 @@ def test_no_false_alarms_on_true_claims(true_claims):
 
 def test_every_method_kills_every_mutant(mutant_claims):
     for m in mutant_claims:
-        for r in V.verify(m, _n(m), 0, max_boxes=50_000):
+        # verify() gives the certificate the other methods' counterexamples; on its own it must refute them too
+        for r in V.verify(m, _n(m), 0, max_boxes=50_000) + [V.certificate(m, max_boxes=50_000)]:
             assert r.verdict == "fails" and r.counterexample, (m.id, r.method, r.detail)
             point = [r.counterexample[str(v)] for v in m.variables]
             assert V.is_counterexample(m, point)  # every reported counterexample re-checks exactly
@@ -298,7 +299,9 @@ def test_python_claims_in_the_campaign_report():
     assert cr.exit_code == 0
     md = campaign.markdown(cr)
     assert "| `mine.true` | — | certificate (SymPy sign proof) | sound | **holds** | holds |" in md
-    assert "| `mine.false` | — | certificate (exact at the origin) | sound | **fails** | fails |" in md
+    assert "| `mine.false` | — | certificate (a given counterexample, checked with Arb) | sound | **fails** | fails |" \
+        in md  # the other methods' counterexample, checked first
+    assert V.certificate(false).technique == "exact at the origin"  # on its own
     assert "**`mine.false`** — x − y > 0" in md
     assert campaign.run(c, extra_claims=(replace(false, expected=None),)).exit_code == 1
     with pytest.raises(UsageError, match="taken"):

@@ -323,9 +323,10 @@ class CampaignResult:
     @property
     def exit_code(self) -> int:
         """0: every verdict is the expected one (`holds` for a claim without expectation); 1: a verdict
-        contradicts its expectation, or a claim without one fails; 3: otherwise, a verdict is undecided."""
+        contradicts its expectation, or a claim without one fails; 4: otherwise, a verdict is `undefined` (the claim
+        is undefined at a point or on a sub-box where it is stated); 3: otherwise, a verdict is undecided."""
         status = {r.status for r in self.results + self.mutant_results}
-        return 1 if "failed" in status else 3 if "undecided" in status else 0
+        return 1 if "failed" in status else 4 if "undefined" in status else 3 if "undecided" in status else 0
 
     @property
     def ok(self) -> bool:
@@ -342,6 +343,7 @@ class CampaignResult:
         return {"claims_methods": len(self.results), "as_expected": sum(r.as_expected for r in self.results),
                 "failed": sum(r.status == "failed" for r in self.results),
                 "undecided": sum(r.verdict == "undecided" for r in self.results),
+                **({"undefined": n} if (n := sum(r.verdict == "undefined" for r in self.results)) else {}),
                 "mutant_methods": len(mut), "mutants_killed": len(killed),
                 "kill_rate": len(killed) / len(mut) if mut else None,
                 "true_claim_methods": len(true_runs), "false_alarms": len(false_alarms),
@@ -521,6 +523,11 @@ def margins_png(results: list[MethodResult]) -> bytes:
     """margins.png: the histogram of the sampled margins of each claim's sampling run."""
     hs = [r for r in results if r.method == "sampling" and r.histogram]
     with plt.rc_context(STYLE):
+        if not hs:  # no sampled margin is finite anywhere (a claim undefined on its whole box)
+            fig, ax = plt.subplots(figsize=(6, 1.2))
+            ax.axis("off")
+            ax.text(0.5, 0.5, "no finite sampled margin", ha="center", va="center")
+            return png_bytes(fig)
         fig, axs = plt.subplots(len(hs), 1, figsize=(6, 1.6 * len(hs) + 0.5))
         axs = np.atleast_1d(axs)
         for ax, r in zip(axs, hs, strict=True):
@@ -583,6 +590,7 @@ def markdown(cr: CampaignResult) -> str:
            "run).", "",
            "Exit code of `nnstab verify`: 0 when every verdict is the expected one (`holds` for a claim without "
            "an expectation, `—`), 1 when a verdict contradicts its expectation or a claim without one fails, "
+           "4 otherwise when a verdict is `undefined` (the claim is undefined at the point or on the sub-box named), "
            f"3 otherwise when a verdict is undecided. This run: {s['exit_code']}.", "",
            "## Claims", "",
            "| id | eq. | method | guarantee | verdict | expected | samples/boxes | violations | worst margin |",
@@ -607,6 +615,8 @@ def markdown(cr: CampaignResult) -> str:
                 out += [f"Stated as: margin `{src['margin']}`" + (f", premise `{premise}`" if premise else "")
                         + (", v ≠ 0" if r.claim.homogeneous else "") + ".", ""]
         ce = f" Counterexample: {json.dumps(r.to_json()['counterexample'])}." if r.counterexample else ""
+        if r.undefined is not None:
+            ce += f" Undefined at: {json.dumps(r.to_json()['undefined'])}."
         out += [f"- {r.method}: {r.detail}.{ce}"]
         if r is cr.results[-1] or cr.results[cr.results.index(r) + 1].claim.id != r.claim.id:
             out.append("")

@@ -32,7 +32,7 @@ from ..errors import UsageError
 from ..model import expressions
 from ..simulation.scenario import Bool, Int, Name, Real, Text, validation_error
 from . import quantities as q
-from .methods import Inequality, Reduction, exact_number, fingerprint
+from .methods import Inequality, Reduction, exact_number, fingerprint, undefined_constant, undefined_text
 
 MAX_ENTRIES = 1000  # scalar variables plus matrix entries of one claim
 MAX_DIM = 1000
@@ -368,6 +368,11 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
     variables = tuple(scalars.values()) + tuple(entry_syms)
     domain += [tuple(map(float, spec.box)) for _, free, spec in mats.values() for _ in free]
     margin, premise = (_close(e, variables, fixed, where) if e is not None else None for e in (margin, premise))
+    for what, e, text in (("margin", margin, t.margin), ("premise", premise, t.premise)):
+        bad = None if e is None else undefined_constant(e)
+        if bad is not None:
+            raise UsageError(f"{where}, {what} {text!r}: undefined for every value of the variables: "
+                             f"{undefined_text(bad)}")
     expected = _expected(t, params, fixed, where)
     reduction = None
     if mats:

@@ -1,9 +1,19 @@
-"""Rigorous enclosures of SymPy expressions over boxes, with Arb balls (python-flint).
+"""Rigorous enclosures of SymPy expressions over boxes, with Arb balls (python-flint), sound for the *real* function.
 
 Ball arithmetic is outward-rounded; what midpoint-radius balls do poorly we do from
 endpoints: even powers and |x| from |x|'s lower and upper bounds, min/max from bounds.
-sin x / x uses Arb's own ``sinc`` (rigorous through 0); a division by a ball containing 0
-gives an indeterminate ball, which the branch and bound treats as undecided.
+sin x / x uses Arb's own ``sinc`` (rigorous through 0).
+
+Real domains. Every function of the claim language is a real function with a domain
+(:data:`DOMAINS`): ``sqrt(a)`` and ``a**r`` for a non-integer r need a ≥ 0 (a > 0 when r < 0),
+``log(a)`` needs a > 0, ``1/a`` and ``a**(-k)`` need a ≠ 0, ``tan(a)`` needs cos a ≠ 0,
+``atan2(y, x)`` needs (y, x) ≠ (0, 0); the others are defined everywhere. An enclosure over a box
+(:func:`compile_enclosure`) is a ball holding the values at the points of the box where the
+expression is defined, with a *status*: :data:`DEFINED` (defined at every point of the box),
+:data:`MAYBE` (it may be undefined at some point) or :data:`UNDEFINED` (undefined at every point
+of the box). Nothing outside a domain is clipped into it: sqrt of [−1, −0.5] is UNDEFINED, not 0.
+A domain condition SymPy's assumptions prove for every real value (or every value of the box,
+from the signs of its ranges, when the box is given) is not checked per box.
 """
 
 from __future__ import annotations
@@ -16,6 +26,17 @@ from flint import arb
 from ..model.functions import Sinc
 
 Env = Mapping[sp.Symbol, arb]
+
+DEFINED, MAYBE, UNDEFINED = 0, 1, 2  # statuses of an enclosure, worst last
+STATUS = {DEFINED: "defined", MAYBE: "maybe undefined", UNDEFINED: "undefined"}
+
+#: the real domain of each function of the claim language (docs/file-formats.md repeats it)
+DOMAINS = {
+    "sqrt(a)": "a ≥ 0", "a**r, r not an integer (0.5, 1/3, ...)": "a ≥ 0; a > 0 when r < 0 (SymPy's principal "
+                                                                  "branch: (-8)**(1/3) is not real)",
+    "log(a)": "a > 0", "a/b, a**(-k)": "b ≠ 0, a ≠ 0", "tan(a)": "cos(a) ≠ 0", "atan2(y, x)": "(y, x) ≠ (0, 0)",
+    "sin cos exp tanh atan sinh cosh abs min max sinc, a**k (k ≥ 0 an integer), + - *": "every real value",
+}
 
 
 def interval(lo: float, hi: float) -> arb:
@@ -66,30 +87,109 @@ def _mul(a: arb, b: arb) -> arb:
     return _from_bounds(lo, hi)
 
 
-def _log(x: arb) -> arb:
-    return x.log()  # Arb gives an indeterminate ball where x may be ≤ 0: the branch and bound splits or gives up
-
-
 UNARY = {sp.sin: arb.sin, sp.cos: arb.cos, sp.exp: arb.exp, sp.tanh: arb.tanh, sp.Abs: _abs, Sinc: arb.sinc,
-         sp.tan: arb.tan, sp.log: _log, sp.atan: arb.atan, sp.sinh: arb.sinh, sp.cosh: arb.cosh}
+         sp.atan: arb.atan, sp.sinh: arb.sinh, sp.cosh: arb.cosh}  # defined for every real argument
+
+# ---------------------------------------------------------------- the domain checks, per ball of the argument
+NAN = arb.nan()
 
 
-def _fold(parts: list[Callable], comb: Callable[[arb, arb], arb]) -> Callable[[list], arb]:
-    """The enclosure of an n-ary node: `comb` folded over its compiled arguments, left to right."""
-    def run(v):
-        out = parts[0](v)
-        for p in parts[1:]:
-            out = comb(out, p(v))
-        return out
-    return run
+def _check_nonnegative(x: arb) -> int:
+    """The status of a function defined for x ≥ 0 (sqrt, positive fractional powers) on the ball x."""
+    if x >= 0:
+        return DEFINED
+    return UNDEFINED if x < 0 else MAYBE
 
 
-def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[Sequence[arb]], arb]:
-    """Compile once; the result maps a list of balls (in the order of `symbols`) to a ball."""
+def _check_positive(x: arb) -> int:
+    """The status of a function defined for x > 0 (log, negative fractional powers) on the ball x."""
+    if x > 0:
+        return DEFINED
+    return UNDEFINED if x <= 0 else MAYBE
+
+
+def _check_nonzero(x: arb) -> int:
+    """The status of a function defined for x ≠ 0 (1/x, x**(-k)) on the ball x."""
+    if x.is_zero():
+        return UNDEFINED
+    return MAYBE if (x.is_nan() or x.contains(0)) else DEFINED
+
+
+def _check_atan2(y: arb, x: arb) -> int:
+    if y.is_zero() and x.is_zero():
+        return UNDEFINED
+    if y.is_nan() or x.is_nan():
+        return MAYBE
+    return MAYBE if (y.contains(0) and x.contains(0)) else DEFINED
+
+
+def _assumed(v: sp.Symbol, box: tuple[float, float] | None) -> sp.Dummy:
+    """A dummy for variable v with the sign its range gives (real only without a range)."""
+    if box is None:
+        return sp.Dummy(str(v), real=True)
+    lo, hi = box
+    if lo > 0:
+        return sp.Dummy(str(v), positive=True)
+    if lo >= 0:
+        return sp.Dummy(str(v), nonnegative=True)
+    if hi < 0:
+        return sp.Dummy(str(v), negative=True)
+    if hi <= 0:
+        return sp.Dummy(str(v), nonpositive=True)
+    return sp.Dummy(str(v), real=True)
+
+
+PROOF_OPS = 300  # count_ops of an argument above which its domain is not proved by SymPy (checked per box instead)
+
+
+def _proved(arg: sp.Expr, need: str) -> bool:
+    """SymPy's assumptions prove the domain condition `need` (nonnegative, positive, nonzero) of `arg`, whose
+    symbols carry the signs of the box."""
+    try:
+        if sp.count_ops(arg) > PROOF_OPS:
+            return False
+        if need == "nonnegative":
+            return arg.is_nonnegative is True
+        if need == "positive":
+            return arg.is_positive is True
+        return arg.is_positive is True or arg.is_negative is True
+    except Exception:  # noqa: BLE001 -- an assumption query that fails proves nothing
+        return False
+
+
+def compile_enclosure(expr: sp.Expr, symbols: Sequence[sp.Symbol],
+                      domain: Sequence[tuple[float, float]] | None = None) -> Callable[[Sequence[arb]], tuple]:
+    """Compile once; the result maps a list of balls (in the order of `symbols`) to (ball, status): the ball holds
+    the expression's values where it is defined on the box of the balls; the status is :data:`DEFINED`,
+    :data:`MAYBE` or :data:`UNDEFINED` (see the module's docstring). `domain`, when given, is the box the balls
+    will lie in: domain conditions SymPy proves from the signs of its ranges are then not checked per box.
+    Raises TypeError for a function without an interval rule."""
     replacements, (reduced,) = sp.cse([expr], symbols=sp.numbered_symbols("_iv"), order="none")
     index = {s: i for i, s in enumerate(symbols)}
     steps: list[tuple[int, Callable]] = []
     slot: dict[sp.Symbol, int] = dict(index)
+    boxes = list(domain) if domain is not None else [None] * len(symbols)
+    expanded: dict[sp.Symbol, sp.Expr] = {s: _assumed(s, b) for s, b in zip(symbols, boxes, strict=True)}
+    n_slots = [len(symbols) + len(replacements)]  # the status lives in the slot after the values
+
+    def full(e: sp.Expr) -> sp.Expr:
+        return e.xreplace(expanded)
+
+    def guarded(arg: sp.Expr, need: str, check: Callable[[arb], int], rule: Callable[[arb], arb],
+                a: Callable) -> Callable[[list], arb]:
+        st = n_slots[0]
+        if _proved(full(arg), need):
+            return lambda v: rule(a(v))
+
+        def run(v):
+            x = a(v)
+            s = check(x)
+            if s:
+                v[st] = max(v[st], s)
+                if s == UNDEFINED:
+                    return NAN
+            return rule(x)
+        return run
 
     def node(e) -> Callable[[list], arb]:
         if isinstance(e, sp.Symbol):
@@ -99,6 +199,8 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
             c = arb(sp.Rational(e).p) / arb(sp.Rational(e).q)
             return lambda v: c
         if e.is_Number:
+            if not e.is_finite or not e.is_extended_real:
+                raise TypeError(f"no interval rule for the constant {e}")
             c = arb(float(e))  # a float constant is taken as exact
             return lambda v: c
         if e is sp.pi:
@@ -108,6 +210,20 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
         if f in UNARY:
             g, a = UNARY[f], node(e.args[0])
             return lambda v: g(a(v))
+        if f is sp.log:
+            return guarded(e.args[0], "positive", _check_positive, lambda x: x.log() if x > 0 else NAN,
+                           node(e.args[0]))
+        if f is sp.tan:
+            a, st = node(e.args[0]), n_slots[0]
+
+            def tan(v):
+                x = a(v)
+                s = _check_nonzero(x.cos())
+                if s:
+                    v[st] = max(v[st], s)
+                    return NAN
+                return x.tan()
+            return tan
         if isinstance(e, sp.Add):
             parts = [node(a) for a in e.args]
             return lambda v: sum((p(v) for p in parts[1:]), parts[0](v))
@@ -118,15 +234,34 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
             base = node(b)
             if ex.is_Integer:
                 k = int(ex)
-                return lambda v: _pow(base(v), k)
+                if k >= 0:
+                    return lambda v: _pow(base(v), k)
+                return guarded(b, "nonzero", _check_nonzero, lambda x: _pow(x, k), base)
             if ex == sp.S.Half:
-                return lambda v: base(v).nonnegative_part().sqrt()
+                return guarded(b, "nonnegative", _check_nonnegative, lambda x: x.nonnegative_part().sqrt(), base)
             if ex.is_Rational:
                 p, q = int(ex.p), int(ex.q)
-                return lambda v: _pow(base(v).nonnegative_part().root(q), p)
+                if p > 0:
+                    return guarded(b, "nonnegative", _check_nonnegative,
+                                   lambda x: _pow(x.nonnegative_part().root(q), p), base)
+                return guarded(b, "positive", _check_positive,
+                               lambda x: _pow(x.root(q), p) if x > 0 else NAN, base)
         if isinstance(e, sp.atan2):
             yf, xf = node(e.args[0]), node(e.args[1])
-            return lambda v: arb.atan2(yf(v), xf(v))
+            st = n_slots[0]
+            y_, x_ = full(e.args[0]), full(e.args[1])
+            safe = _proved(y_, "nonzero") or _proved(x_, "nonzero")
+
+            def atan2(v):
+                y, x = yf(v), xf(v)
+                if not safe:
+                    s = _check_atan2(y, x)
+                    if s:
+                        v[st] = max(v[st], s)
+                        if s == UNDEFINED:
+                            return NAN
+                return arb.atan2(y, x)
+            return atan2
         if isinstance(e, sp.Min | sp.Max):
             return _fold([node(a) for a in e.args], _min if isinstance(e, sp.Min) else _max)
         raise TypeError(f"no interval rule for {f.__name__}")
@@ -134,13 +269,40 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[[S
     for sym, sub in replacements:
         slot[sym] = len(slot)
         steps.append((slot[sym], node(sub)))
+        expanded[sym] = full(sub)
     final = node(reduced)
-    n = len(slot)
+    n = n_slots[0]
 
-    def run(values: Sequence[arb]) -> arb:
-        v = list(values) + [None] * (n - len(values))
+    def run(values: Sequence[arb]) -> tuple[arb, int]:
+        v = list(values) + [None] * (n - len(values)) + [DEFINED]
         for i, f in steps:
             v[i] = f(v)
-        return final(v)
+        out = final(v)
+        return out, v[n]
 
+    return run
+
+
+def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol],
+                     domain: Sequence[tuple[float, float]] | None = None) -> Callable[[Sequence[arb]], arb]:
+    """Compile once; the result maps a list of balls (in the order of `symbols`) to a ball holding the expression's
+    values on their box; where the expression may be undefined somewhere on the box (:func:`compile_enclosure`'s
+    status is not DEFINED) the ball is indeterminate (NaN: every comparison with it is false), so no caller can
+    certify or refute anything there. Raises TypeError for a function without an interval rule."""
+    f = compile_enclosure(expr, symbols, domain)
+
+    def run(values: Sequence[arb]) -> arb:
+        ball, status = f(values)
+        return ball if status == DEFINED else NAN
+
+    return run
+
+
+def _fold(parts: list[Callable], comb: Callable[[arb, arb], arb]) -> Callable[[list], arb]:
+    """The enclosure of an n-ary node: `comb` folded over its compiled arguments, left to right."""
+    def run(v):
+        out = parts[0](v)
+        for p in parts[1:]:
+            out = comb(out, p(v))
+        return out
     return run

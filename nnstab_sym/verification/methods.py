@@ -37,7 +37,7 @@ import sympy as sp
 
 from ..model import lowering
 from ..model.functions import NUMPY_FUNCS, SINC_FAMILY, simplify_sinc
-from .intervals import compile_interval, interval
+from .intervals import DEFINED, UNDEFINED, compile_enclosure, compile_interval, interval
 
 PREMISE_MARGIN = 1e-6  # IPOPT keeps premise ≥ this, so its optimum survives the exact re-check
 MAX_ITER = 100  # IPOPT iterations per start (the mutants fall in < 30; a true claim's search does not converge)
@@ -63,6 +63,46 @@ def fingerprint(claim: Inequality) -> tuple:
     return (claim.margin, claim.premise, claim.variables, claim.domain, claim.strict, claim.tol, claim.homogeneous)
 
 
+_CHECKED: set[tuple] = set()
+
+
+def undefined_constant(expr: sp.Expr) -> sp.Expr | None:
+    """A part of `expr` without variables that is not a real number (SymPy's zoo for 1/0 and log(0), nan for
+    atan2(0, 0) and 0/0, ±oo, or a complex number such as sqrt(-1) = I): the expression is then undefined for every
+    value of its variables. None when there is none."""
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if e.is_number:
+            if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo) or e.is_extended_real is False:
+                return e
+            continue
+        stack.extend(e.args)
+    return None
+
+
+def undefined_text(e: sp.Expr) -> str:
+    """What an undefined constant of :func:`undefined_constant` is, in words."""
+    if e.has(sp.zoo):
+        return f"it contains {sp.sstr(e)} (SymPy's complex infinity: a division by 0 or log(0))"
+    if e.has(sp.nan):
+        return f"it contains {sp.sstr(e)} (not a number: 0/0, atan2(0, 0), ...)"
+    if e.has(sp.oo, -sp.oo):
+        return f"it contains {sp.sstr(e)} (an infinity)"
+    return f"it contains {sp.sstr(e)}, which is not a real number (sqrt or log of a negative number, ...)"
+
+
+def _assumption_clash(v: sp.Symbol, lo: float, hi: float) -> str:
+    """Why variable v's SymPy assumptions do not fit its range [lo, hi] ("" when they do)."""
+    if v.is_integer or v.is_rational:
+        return "is assumed integer or rational by SymPy: a claim's variables range over the reals"
+    for name, holds in (("positive", lo > 0), ("nonnegative", lo >= 0), ("negative", hi < 0),
+                        ("nonpositive", hi <= 0)):
+        if getattr(v, f"is_{name}") and not holds:
+            return f"is {name} (a SymPy assumption) but its range is [{lo:g}, {hi:g}]"
+    return ""
+
+
 @dataclass(frozen=True)
 class Inequality:
     """A claim: margin(v) > 0 (≥ −tol when not strict) for every v in the box `domain` where premise(v) > 0 (v ≠ 0
@@ -86,18 +126,36 @@ class Inequality:
 
     def check(self) -> None:
         """Refuse a malformed claim (ValueError): one finite, non-empty range per variable, no symbol outside
-        `variables`, expected 'holds', 'fails' or None."""
+        `variables`, expected 'holds', 'fails', 'undefined' or None; a margin or premise with a part undefined for
+        every value of the variables (1/0, log(0), sqrt(-1), atan2(0, 0): :func:`undefined_constant`); a variable
+        whose SymPy assumptions contradict its range (a positive symbol over [-1, 1]) or that is assumed integer or
+        rational (SymPy would simplify with it: sin(pi*n) = 0)."""
+        key = fingerprint(self) + (self.id, self.expected)
+        if key in _CHECKED:
+            return
         if len(self.domain) != len(self.variables):
             raise ValueError(f"claim {self.id}: {len(self.domain)} ranges for {len(self.variables)} variables")
         for (lo, hi), v in zip(self.domain, self.variables, strict=True):
             if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
                 raise ValueError(f"claim {self.id}: empty or inverted range for {v}: [{lo}, {hi}]")
+            clash = _assumption_clash(v, lo, hi)
+            if clash:
+                raise ValueError(f"claim {self.id}: variable {v} {clash}")
         extra = (self.margin.free_symbols | (self.premise.free_symbols if self.premise is not None else set())) \
             - set(self.variables)
         if extra:
             raise ValueError(f"claim {self.id}: unbound symbols {sorted(map(str, extra))}")
-        if self.expected not in (None, "holds", "fails"):
-            raise ValueError(f"claim {self.id}: expected must be 'holds', 'fails' or None, got {self.expected!r}")
+        if self.expected not in (None, "holds", "fails", "undefined"):
+            raise ValueError(f"claim {self.id}: expected must be 'holds', 'fails', 'undefined' or None, "
+                             f"got {self.expected!r}")
+        for what, e in (("margin", self.margin), ("premise", self.premise)):
+            bad = None if e is None else undefined_constant(e)
+            if bad is not None:
+                raise ValueError(f"claim {self.id}: the {what} is undefined for every value of the variables: "
+                                 f"{undefined_text(bad)}")
+        if len(_CHECKED) > 4096:
+            _CHECKED.clear()
+        _CHECKED.add(key)
 
     def excludes(self, point) -> bool:
         """True at the origin of a claim flagged homogeneous (stated for v ≠ 0)."""
@@ -106,11 +164,12 @@ class Inequality:
 
 @dataclass
 class MethodResult:
-    """One method's outcome on one claim: the verdict (holds, fails, undecided), counts, worst margin,
-    counterexample, detail, and what the method measured (fractions, histogram, technique, seconds)."""
+    """One method's outcome on one claim: the verdict (holds, fails, undecided, undefined), counts, worst margin,
+    counterexample, where the claim is undefined, detail, and what the method measured (fractions, histogram,
+    technique, seconds)."""
     claim: Inequality
     method: str
-    verdict: str  # holds | fails | undecided
+    verdict: str  # holds | fails | undecided | undefined
     samples: int = 0
     violations: int = 0
     worst_margin: float | None = None
@@ -121,6 +180,7 @@ class MethodResult:
     seconds: float = 0.0  # measured, never written into committed reports
     extra: dict = field(default_factory=dict)
     technique: str = ""  # how a certificate decided: "Arb B&B, box", "Arb B&B, faces", "Sylvester, exact", ...
+    undefined: dict | None = None  # verdict undefined: {"point": {name: x}} or {"box": {name: [lo, hi]}}
 
     @property
     def guarantee(self) -> str:
@@ -134,11 +194,11 @@ class MethodResult:
 
     @property
     def status(self) -> str:
-        """ok (as expected) | undecided | failed (a verdict that contradicts the expectation, or a
-        `fails` where nothing was expected)."""
+        """ok (as expected) | undecided | undefined (the claim is undefined somewhere it is stated) | failed (a
+        verdict that contradicts the expectation, or a `fails` where nothing was expected)."""
         if self.as_expected:
             return "ok"
-        return "undecided" if self.verdict == "undecided" else "failed"
+        return self.verdict if self.verdict in ("undecided", "undefined") else "failed"
 
     @property
     def false_alarm(self) -> bool:
@@ -157,7 +217,14 @@ class MethodResult:
             else {k: float(f"{v:.12g}") for k, v in self.counterexample.items()},
             "fractions": self.fractions, "technique": self.technique or None, "detail": self.detail,
             "assumptions": list(c.assumptions),
+            **({} if self.undefined is None else {"undefined": _undefined_json(self.undefined)}),
         }
+
+
+def _undefined_json(u: dict) -> dict:
+    if "point" in u:
+        return {"point": {k: float(v) for k, v in u["point"].items()}}
+    return {"box": {k: [float(a), float(b)] for k, (a, b) in u["box"].items()}}
 
 
 def _violates(m, strict: bool, tol: float = 0.0):
@@ -193,24 +260,52 @@ def sample_box(rng, domain, n: int, boundary_fraction: float = 0.25) -> np.ndarr
     return X
 
 
+UNDEFINED_CHECKS = 32  # sample points whose margin or premise is not finite in floats, re-checked with Arb
+VIOLATION_CHECKS = 64  # the worst candidate violations re-checked with Arb
+
+
+def _float_odd(claim: Inequality, X: np.ndarray, mg: np.ndarray, pr: np.ndarray) -> np.ndarray:
+    """Rows where the floats cannot tell: the premise not finite, or not clearly false and the margin not finite
+    (NaN for sqrt or log of a negative number, ±inf for a division by 0 or log(0), or a mere overflow)."""
+    odd = ~np.isfinite(pr) | ((pr > 0) & ~np.isfinite(mg))
+    if claim.homogeneous:
+        odd &= np.any(X != 0, axis=1)
+    return odd
+
+
 def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18,
              functions: Callable | None = None, exact_worst: bool = True) -> MethodResult:
-    """`functions`: the claim's (margin, premise) as a NumPy function, when the caller has it already
-    (the gain map evaluates one function of the variables and the gains).  `exact_worst=False` keeps
-    the float worst margin (the gain map uses verdicts only)."""
+    """Seeded uniform and boundary-biased samples of the box, evaluated in floats (NumPy).  A candidate violation
+    (a float margin at or within rounding of the bound, the :data:`VIOLATION_CHECKS` worst) counts only once
+    :func:`is_counterexample` confirms it rigorously; a sample whose margin or premise is not finite in floats is
+    re-checked the same way (the first :data:`UNDEFINED_CHECKS`), and one where the claim is undefined
+    (:func:`undefined_at`) makes the verdict `undefined`, naming the point.  Otherwise `fails` with the worst
+    confirmed violation, else `holds`.  `functions`: the claim's (margin, premise) as a NumPy function, when the
+    caller has it already (the gain map evaluates one function of the variables and the gains).
+    `exact_worst=False` keeps the float worst margin and skips the re-checks (the gain map uses float verdicts
+    only)."""
     claim.check()
     f = functions or numpy_functions(claim)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    done = viol = 0
+    bound = 0.0 if claim.strict else -claim.tol
+    done = viol = odd_count = 0
     worst, worst_x = math.inf, None
     keep: list[np.ndarray] = []
+    odd_pts: list[np.ndarray] = []
+    cands: list[tuple[float, int, np.ndarray]] = []  # (float margin, sample index, point): the worst candidates
     while done < n:
         m = min(batch, n - done)
         X = sample_box(rng, claim.domain, m)
         with np.errstate(all="ignore"):
             mg, pr = (np.broadcast_to(np.asarray(a, dtype=float), (m,)) for a in f(*X.T))
-        active = pr > 0
+        odd = _float_odd(claim, X, mg, pr)
+        n_odd = int(np.count_nonzero(odd))
+        if n_odd:
+            odd_count += n_odd
+            if len(odd_pts) < UNDEFINED_CHECKS:
+                odd_pts += list(X[odd][:UNDEFINED_CHECKS - len(odd_pts)])
+        active = (pr > 0) & np.isfinite(mg)
         if claim.homogeneous:
             active &= np.any(X != 0, axis=1)
         mg_a = np.where(active, mg, np.inf)
@@ -218,27 +313,105 @@ def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18,
         i = int(np.argmin(mg_a))
         if mg_a[i] < worst:
             worst, worst_x = float(mg_a[i]), X[i].copy()
+        if exact_worst:
+            scale = float(np.max(np.abs(mg_a), where=np.isfinite(mg_a), initial=1.0))
+            cand = np.nonzero(mg_a <= bound + NOISE * scale)[0]
+            if cand.size:
+                best = cand[np.argsort(mg_a[cand], kind="stable")[:VIOLATION_CHECKS]]
+                cands = sorted(cands + [(float(mg_a[j]), done + int(j), X[j].copy()) for j in best],
+                               key=lambda c: (c[0], c[1]))[:VIOLATION_CHECKS]
         if sum(len(k) for k in keep) < 200_000:
             keep.append(mg[active][:50_000])
         done += m
-    seconds = time.perf_counter() - t0
     margins = np.concatenate(keep) if keep else np.array([])
     hist = None
     if margins.size:
         counts, edges = np.histogram(margins[np.isfinite(margins)], bins=40)
         hist = ([float(e) for e in edges], [int(c) for c in counts])
     names = [str(v) for v in claim.variables]
-    ce = dict(zip(names, map(float, worst_x), strict=True)) if (viol and worst_x is not None) else None
+    worst_point = None if worst_x is None else list(map(float, worst_x))
+    if not exact_worst:
+        seconds = time.perf_counter() - t0
+        ce = dict(zip(names, map(float, worst_x), strict=True)) if (viol and worst_x is not None) else None
+        return MethodResult(claim, "sampling", "fails" if viol else "holds", samples=n, violations=viol,
+                            worst_margin=None if worst == math.inf else worst, counterexample=ce, histogram=hist,
+                            seconds=seconds, detail=f"{n} seeded samples (seed {seed}), 25% on the box faces; {viol} "
+                                                    "violations in floats; worst margin in floats",
+                            extra={"worst_point": worst_point})
+    undefined_pt, odd_violations = None, []
+    for p in special_points(claim):  # where a pole or atan2(0, 0) often sits: no sample falls on it
+        if undefined_at(claim, p):
+            undefined_pt = canonical_undefined(claim, p)
+            break
+    for p in odd_pts if undefined_pt is None else ():  # in sample order
+        kind = classify_point(claim, p)
+        if kind == UNDEFINED_AT:
+            undefined_pt = canonical_undefined(claim, p)
+            break
+        if kind == VIOLATES:
+            odd_violations.append(p)
+    ce = None
+    for _, _, p in cands:  # the worst float margin first
+        if is_counterexample(claim, p):
+            ce = p
+            break
+    if ce is None and odd_violations:
+        ce = odd_violations[0]
     if exact_worst and worst_x is not None and math.isfinite(worst):
         exact = point_margin(claim, worst_x)  # the worst sample found in floats, its margin exactly
         worst = exact if math.isfinite(exact) else worst
-    return MethodResult(claim, "sampling", "fails" if viol else "holds", samples=n, violations=viol,
-                        worst_margin=None if worst == math.inf else worst,
-                        counterexample=ce, histogram=hist, seconds=seconds,
-                        detail=f"{n} seeded samples (seed {seed}), 25% on the box faces; {viol} violations; "
-                               + ("worst margin: the exact value at the worst sample" if exact_worst
-                                  else "worst margin in floats"),
-                        extra={"worst_point": None if worst_x is None else list(map(float, worst_x))})
+    within = ""
+    if ce is not None:
+        m_ce = point_margin(claim, ce)
+        worst = min(worst, m_ce) if math.isfinite(m_ce) else worst
+    elif worst_x is not None and math.isfinite(worst) and _violates(worst, claim.strict, claim.tol):
+        # the worst sample's ball holds the bound: not a violation that can be confirmed, the bound within rounding
+        worst, within = bound + 0.0, f" (its ball holds {bound:g}: the margin is {bound:g} within Arb's precision)"
+    seconds = time.perf_counter() - t0
+    detail = f"{n} seeded samples (seed {seed}), 25% on the box faces; "
+    if undefined_pt is not None:
+        verdict = "undefined"
+        detail += (f"{odd_count} samples where the margin or premise is not finite in floats; the claim is undefined "
+                   f"at {_point_text(undefined_pt, names)} (checked with Arb balls)")
+    elif ce is not None:
+        verdict = "fails"
+        detail += f"{viol} violations in floats, the worst confirmed rigorously with Arb balls"
+    else:
+        verdict = "holds"
+        viol = 0
+        detail += "0 violations" + (f" (the worst samples within rounding of the bound, at most {VIOLATION_CHECKS}, "
+                                    "re-checked with Arb balls: none is a violation)" if cands else "")
+    if odd_count and undefined_pt is None:
+        detail += f"; {odd_count} samples not finite in floats, none undefined once re-checked with Arb"
+    detail += ("; worst margin: the exact value at the worst sample" + within if worst_x is not None
+               else "; no sample where the margin is finite and the premise holds")
+    res = MethodResult(claim, "sampling", verdict, samples=n, violations=max(viol, int(ce is not None)),
+                       worst_margin=None if worst == math.inf else worst,
+                       counterexample=None if ce is None or verdict != "fails"
+                       else dict(zip(names, map(float, ce), strict=True)),
+                       histogram=hist, seconds=seconds, detail=detail,
+                       extra={"worst_point": worst_point})
+    if undefined_pt is not None:
+        res.violations = 0
+        res.undefined = {"point": dict(zip(names, undefined_pt, strict=True))}
+        res.extra["undefined_point"] = list(undefined_pt)
+    if ce is not None:
+        res.extra["counterexample_point"] = list(map(float, ce))
+    return res
+
+
+def special_points(claim: Inequality) -> list[list[float]]:
+    """The box's centre and its point nearest to the origin (0 clipped into each range): where a pole such as 1/x or
+    atan2(y, x)'s (0, 0) usually sits in a claim's box, and no random sample falls. Sampling and falsification check
+    them for undefinedness only (rigorously); they never enter a worst margin or a counterexample."""
+    centre = [(lo + hi) / 2 for lo, hi in claim.domain]
+    near = [min(max(0.0, lo), hi) for lo, hi in claim.domain]
+    out = [centre] + ([near] if near != centre else [])
+    return [p for p in out if not claim.excludes(p)]
+
+
+def _point_text(point, names) -> str:
+    return "(" + ", ".join(f"{n} = {float(x)!r}" for n, x in zip(names, point, strict=True)) + ")"
 
 
 # ---------------------------------------------------------------- exact re-check
@@ -253,126 +426,131 @@ def exact_margin(claim: Inequality, point: Sequence[float]) -> tuple[sp.Float, s
 _ARB: dict[tuple, tuple[Callable, Callable | None] | None] = {}
 
 
-def interval_functions(claim: Inequality) -> tuple[Callable, Callable | None] | None:
-    """(margin, premise) compiled to Arb ball functions (cached); None without an interval rule."""
-    key = (claim.margin, claim.premise, claim.variables)
+def interval_functions(claim: Inequality, inside: bool = True) -> tuple[Callable, Callable | None] | None:
+    """(margin, premise) compiled to Arb enclosures (:func:`~.intervals.compile_enclosure`: each maps balls to
+    (ball, status)), cached; None without an interval rule. `inside`: the balls lie in the claim's box (the domain
+    conditions SymPy proves from the signs of its ranges are then not checked)."""
+    key = (claim.margin, claim.premise, claim.variables, claim.domain if inside else None)
     if key not in _ARB:
         if len(_ARB) > 512:
             _ARB.clear()
+        dom = claim.domain if inside else None
         try:
-            _ARB[key] = (compile_interval(claim.margin, claim.variables),
-                         compile_interval(claim.premise, claim.variables) if claim.premise is not None else None)
+            _ARB[key] = (compile_enclosure(claim.margin, claim.variables, dom),
+                         compile_enclosure(claim.premise, claim.variables, dom) if claim.premise is not None
+                         else None)
         except TypeError:
             _ARB[key] = None
     return _ARB[key]
 
 
 ARB_PRECISIONS = (53, 256, 1024, 4096)  # bits of the rigorous point checks, lowest first
+VIOLATES, SATISFIES, UNDEFINED_AT = "violates", "satisfies", "undefined"  # what a point is, decided rigorously
 
 
-def _point_balls(claim: Inequality, point) -> tuple[object, object] | None:
-    """(margin, premise) as Arb balls at the exact point, at the lowest precision of ARB_PRECISIONS whose balls
-    decide the margin's sign against 0 and −tol (or the highest); None without an interval rule."""
-    fs = interval_functions(claim)
+def _inside(claim: Inequality, point) -> bool:
+    return all(lo <= float(x) <= hi for x, (lo, hi) in zip(point, claim.domain, strict=True))
+
+
+def _not_real(x: sp.Expr) -> bool:
+    """SymPy's 50-digit value is not a real number (nan, zoo, ±oo, or a non-negligible imaginary part)."""
+    if x.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+        return True
+    re, im = x.as_real_imag()
+    return bool(im != 0 and abs(im) > 1e-30 * (1 + abs(re)))
+
+
+def classify_point(claim: Inequality, point, delta: float | None = None) -> str | None:
+    """What the exact point is for the claim, decided rigorously with Arb balls at 53 up to 4096 bits:
+    :data:`UNDEFINED_AT` (the premise is undefined there, or it holds and the margin is undefined),
+    :data:`VIOLATES` (the premise holds and the margin's ball lies on the violating side: ≤ 0 for a strict claim,
+    < −tol otherwise; with `delta`, below −delta, resp. −tol − delta), :data:`SATISFIES` (the premise's ball is ≤ 0,
+    or the margin's ball is on the right side), or None when the balls cannot tell (an identity's exact 0 stays inside
+    every ball). A point excluded by the claim (the origin of a homogeneous one) satisfies it. Only an expression
+    with no interval rule is evaluated by SymPy to 50 digits instead, and then decided only away from the bound."""
+    if claim.excludes(point):
+        return SATISFIES
+    plain = delta is None
+    bound = (0.0 if claim.strict else -claim.tol) - (delta or 0.0)
+    fs = interval_functions(claim, _inside(claim, point))
     if fs is None:
-        return None
+        m, p = exact_margin(claim, point)
+        if _not_real(p):
+            return UNDEFINED_AT
+        if p <= 0:
+            return SATISFIES
+        if _not_real(m):
+            return UNDEFINED_AT
+        if abs(m - bound) <= 1e-30 * (1 + abs(m)):
+            return None
+        bad = (m <= 0) if (claim.strict and plain) else (m < bound)
+        return VIOLATES if bad else SATISFIES
     mf, pf = fs
     old = flint.ctx.prec
     try:
         for prec in ARB_PRECISIONS:
             flint.ctx.prec = prec
             balls = [flint.arb(float(x)) for x in point]
-            P = pf(balls) if pf else None
-            M = mf(balls)
-            signs = (M > 0 or M <= 0) if claim.strict else (M >= -claim.tol or M < -claim.tol)
-            if signs and (P is None or P > 0 or P <= 0):
-                break
-        return M, P
+            P, ps = pf(balls) if pf else (None, DEFINED)
+            if ps == UNDEFINED:
+                return UNDEFINED_AT
+            if ps == DEFINED and P is not None and P <= 0:
+                return SATISFIES
+            M, ms = mf(balls)
+            b = flint.arb(bound)
+            ok = (M > 0) if (claim.strict and plain) else (M >= b)
+            bad = (M <= 0) if (claim.strict and plain) else (M < b)
+            if ms == DEFINED and ok and ps == DEFINED:
+                return SATISFIES
+            if ps == DEFINED and (P is None or P > 0):
+                if ms == UNDEFINED:
+                    return UNDEFINED_AT
+                if ms == DEFINED and bad:
+                    return VIOLATES
     finally:
         flint.ctx.prec = old
-
-
-def _decide_point(claim: Inequality, point) -> bool | None:
-    """Is the point a counterexample, decided rigorously with Arb balls at the point (exact inputs, 53 up to 4096
-    bits); None when the balls cannot tell (an identity's margin is an exact 0 inside every ball) or there is no
-    interval rule."""
-    balls = _point_balls(claim, point)
-    if balls is None:
-        return None
-    M, P = balls
-    if P is not None and P <= 0:
-        return False
-    if (M > 0) if claim.strict else (M >= -claim.tol):
-        return False
-    bad = (M <= 0) if claim.strict else (M < -claim.tol)
-    if bad and (P is None or P > 0):
-        return True
     return None
 
 
 def point_margin(claim: Inequality, point) -> float:
-    """The margin at a point as a float (from a 256-bit Arb ball, or SymPy to 50 digits)."""
-    fs = interval_functions(claim)
+    """The margin at a point as a float (from a 256-bit Arb ball, or SymPy to 50 digits); NaN where it is undefined."""
+    fs = interval_functions(claim, _inside(claim, point))
     if fs is not None:
         old = flint.ctx.prec
         try:
             flint.ctx.prec = 256
-            M = fs[0]([flint.arb(float(x)) for x in point])
-            if M.is_finite() and M.rad() < 1e-30 * (1 + abs(float(M.mid()))):
+            M, status = fs[0]([flint.arb(float(x)) for x in point])
+            if status == UNDEFINED:
+                return math.nan
+            if status == DEFINED and M.is_finite() and M.rad() < 1e-30 * (1 + abs(float(M.mid()))):
                 return float(M.mid()) + 0.0  # no −0
         finally:
             flint.ctx.prec = old
-    return float(exact_margin(claim, point)[0]) + 0.0
+    m = exact_margin(claim, point)[0]
+    return math.nan if _not_real(m) else float(m) + 0.0
 
 
 def is_counterexample(claim: Inequality, point) -> bool:
-    """The point violates the claim, decided rigorously: Arb balls at the point, 53 up to 4096 bits.  Where the balls
-    cannot tell, the point is not a counterexample (a margin that is exactly 0, as an identity's, stays inside every
-    ball); only an expression with no interval rule falls back to SymPy's evaluation to 50 digits."""
-    if claim.excludes(point):
-        return False
-    decided = _decide_point(claim, point)
-    if decided is not None:
-        return decided
-    if interval_functions(claim) is not None:
-        return False
-    m, p = exact_margin(claim, point)
-    if not (m.is_real and p.is_real and m.is_finite and p.is_finite):
-        return False
-    return bool(p > 0 and (m <= 0 if claim.strict else m < -claim.tol))
+    """The point violates the claim, decided rigorously (:func:`classify_point`): Arb balls at the point, 53 up to 4096
+    bits. Where the balls cannot tell, the point is not a counterexample (a margin that is exactly 0, as an identity's,
+    stays inside every ball); nor is a point where the claim is undefined."""
+    return classify_point(claim, point) == VIOLATES
+
+
+def undefined_at(claim: Inequality, point) -> bool:
+    """The claim is undefined at the point, decided rigorously (:func:`classify_point`): its premise is undefined
+    there, or the premise holds and the margin is undefined (sqrt, log, a division, ... outside its real domain)."""
+    return classify_point(claim, point) == UNDEFINED_AT
 
 
 def confirmed_margin(claim: Inequality, point, delta: float) -> float | None:
     """The margin at the point when the point is a counterexample by more than the noise floor `delta`, else None:
-    decided rigorously, the margin's Arb ball lies below −delta (below −tol − delta for a non-strict claim) and the
-    premise's ball above 0, at 53 up to 4096 bits (SymPy to 50 digits only for an expression with no interval rule).
-    A violation smaller than `delta` is rounding noise of the search, not a refutation."""
-    if claim.excludes(point):
+    decided rigorously (:func:`classify_point`), the margin's Arb ball lies below −delta (below −tol − delta for a
+    non-strict claim) and the premise's ball above 0, at 53 up to 4096 bits (SymPy to 50 digits only for an expression
+    with no interval rule). A violation smaller than `delta` is rounding noise of the search, not a refutation."""
+    if classify_point(claim, point, delta) != VIOLATES:
         return None
-    bound = (0.0 if claim.strict else -claim.tol) - delta
-    fs = interval_functions(claim)
-    if fs is None:
-        m, p = exact_margin(claim, point)
-        if not (m.is_real and p.is_real and m.is_finite and p.is_finite):
-            return None
-        return float(m) + 0.0 if (p > 0 and m < bound) else None
-    mf, pf = fs
-    old = flint.ctx.prec
-    try:
-        for prec in ARB_PRECISIONS:
-            flint.ctx.prec = prec
-            balls = [flint.arb(float(x)) for x in point]
-            P = pf(balls) if pf else None
-            if P is not None and P <= 0:
-                return None
-            M = mf(balls)
-            if M >= flint.arb(bound):
-                return None
-            if M < flint.arb(bound) and (P is None or P > 0):
-                return point_margin(claim, point)
-    finally:
-        flint.ctx.prec = old
-    return None
+    return point_margin(claim, point)
 
 
 # ---------------------------------------------------------------- canonical points
@@ -432,6 +610,31 @@ def canonical_counterexample(claim: Inequality, point, delta: float) -> tuple[li
     return cur, m_cur
 
 
+def canonical_undefined(claim: Inequality, point) -> list[float]:
+    """A point where the claim is undefined (:func:`undefined_at`), written canonically like a counterexample
+    (:func:`canonical_counterexample`): snapped to the box's bounds and 0, rounded to 6 significant digits, then each
+    coordinate set to the first of 0, the lower bound, the upper bound, or its value to 1…5 significant digits that
+    keeps the claim undefined there (decided rigorously each time). The input point must be such a point."""
+    lo, hi = (list(a) for a in np.array(claim.domain, dtype=float).T)
+    cur = [float(x) for x in point]
+    trial = [_snapped(short(_snapped(x, a, b), 6), a, b) for x, a, b in zip(cur, lo, hi, strict=True)]
+    if undefined_at(claim, trial):
+        cur = trial
+    if len(cur) > SIMPLIFY_MAX_VARIABLES:
+        return cur
+    for i in range(len(cur)):
+        for c in [0.0, lo[i], hi[i]] + [short(cur[i], d) for d in range(1, 6)]:
+            if c == cur[i]:
+                break
+            if not lo[i] <= c <= hi[i]:
+                continue
+            trial = cur[:i] + [c] + cur[i + 1:]
+            if undefined_at(claim, trial):
+                cur = trial
+                break
+    return [x + 0.0 for x in cur]
+
+
 def round_up(x: float, digits: int = 4) -> float:
     """x rounded up (towards +inf) to `digits` significant digits: an upper bound stays an upper bound."""
     if x == 0 or not math.isfinite(x):
@@ -486,7 +689,11 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     counterexample confirmed rigorously to violate the claim by more than the noise floor δ (:func:`noise_floor`),
     the most violating end point over all starts, written canonically (:func:`canonical_counterexample`); else
     `holds` (not a proof) with the worst admissible margin rounded up to 4 digits (at most δ when the search reached
-    the noise floor).  Both verdict and point are then the same on any CPU and under a small shift of the starts."""
+    the noise floor).  Both verdict and point are then the same on any CPU and under a small shift of the starts.
+    A start or end point where the margin or premise is not finite in floats is re-checked with Arb: where the claim
+    is undefined (:func:`undefined_at`; the starts first, then the end points) the verdict is `undefined`, naming
+    the point written canonically (:func:`canonical_undefined`).  CasADi's per-evaluation NaN warnings are off; the
+    detail says how many IPOPT runs met an invalid number."""
     claim.check()
     t0 = time.perf_counter()
     names = [str(v) for v in claim.variables]
@@ -496,7 +703,7 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     lo, hi = (list(a) for a in np.array(claim.domain).T)
     nlp = {"x": x, "f": margin, "g": premise}
     opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": MAX_ITER,
-            "error_on_fail": False}
+            "error_on_fail": False, "show_eval_warnings": False}
     if len(claim.variables) >= 16:  # an exact dense Hessian costs more to build than the whole search
         opts["ipopt.hessian_approximation"] = "limited-memory"
     solver = ca.nlpsol("falsify", "ipopt", nlp, opts)
@@ -518,13 +725,20 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
         slack = 1e-6 * (1 + abs(m))
         return not (p < -slack or m > (0 if claim.strict else -claim.tol) + slack)
 
+    def odd(point) -> bool:
+        """The floats cannot tell at the point: premise not finite, or margin not finite where the premise holds."""
+        with np.errstate(all="ignore"):
+            m, p = (float(np.asarray(a, dtype=float)) for a in f(*np.asarray(point, dtype=float)))
+        return not claim.excludes(point) and (not math.isfinite(p) or (p > 0 and not math.isfinite(m)))
+
     found: list[tuple[float, int, list[float], str]] = []  # (margin to 3 digits, order, point, how)
-    ends, converged = [], 0
+    ends, converged, invalid = [], 0, 0
     for k, s in enumerate(pts):
         sol = solver(x0=s, lbx=lo, ubx=hi, lbg=PREMISE_MARGIN, ubg=math.inf)
         xs = np.clip(np.array(sol["x"]).ravel(), lo, hi)
         ends.append(xs)
         converged += bool(solver.stats()["success"])
+        invalid += solver.stats().get("return_status") in ("Invalid_Number_Detected", "Error_In_Step_Computation")
         # where IPOPT stops after MAX_ITER without converging depends on the CPU's rounding along its path: such an
         # end point still refutes when it violates (confirmed below), but only converged ones enter the worst margin
         for point in ((xs, s) if solver.stats()["success"] else (s,)):
@@ -544,21 +758,42 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
                     found.append((short(m, 3), k, list(s), f"IPOPT did not end at a violation; start {k} (a worst "
                                   "sample) violates (re-checked rigorously)"))
                     break
+    nan_note = f"; {invalid} IPOPT runs met an invalid number (NaN or inf)" if invalid else ""
+    undefined_pt = None
+    for label, group in (("start", pts), ("end point", ends), ("special point", special_points(claim))):
+        for k, point in enumerate(group):
+            if (label == "special point" or odd(point)) and undefined_at(claim, point):
+                where_u = (f"its {label} {k}" if label != "special point" else
+                           ("the box's centre", "the box's point nearest to 0")[k])
+                undefined_pt = canonical_undefined(claim, point)
+                break
+        if undefined_pt is not None:
+            break
+    if undefined_pt is not None:
+        return MethodResult(claim, "falsification", "undefined", samples=len(pts), seconds=time.perf_counter() - t0,
+                            undefined={"point": dict(zip(names, undefined_pt, strict=True))},
+                            extra={"undefined_point": undefined_pt},
+                            detail=f"IPOPT from {len(pts)} starts; the claim is undefined at {where_u} (the margin "
+                                   "or premise outside its real domain, checked with Arb balls), written "
+                                   f"canonically: {_point_text(undefined_pt, names)}{nan_note}")
     if found:
         _, k, point, how = min(found, key=lambda c: (c[0], c[1]))
         point, m = canonical_counterexample(claim, point, delta)
         return MethodResult(claim, "falsification", "fails", samples=len(pts), violations=len(found),
                             worst_margin=m, counterexample=dict(zip(names, point, strict=True)),
                             seconds=time.perf_counter() - t0,
+                            extra={"counterexample_point": list(point)},
                             detail=how.format(k=k) + "; written canonically (short coordinates keeping at least "
-                            f"{KEEP:.0%} of the violation, confirmed rigorously); noise floor δ = {delta:.2g}")
+                            f"{KEEP:.0%} of the violation, confirmed rigorously); noise floor δ = {delta:.2g}"
+                            + nan_note)
     where = " (its exact value, rounded up to 4 digits)"
     if best_x is not None:
         exact = point_margin(claim, best_x)
         best = exact if math.isfinite(exact) else best
     floor = round_up(delta, 2)
     if not math.isfinite(best):
-        where = "; none of the points it evaluated satisfies the premise"
+        where = ("; none of the points it evaluated satisfies the premise" if claim.premise is not None
+                 else "; the margin is finite at none of the points it evaluated")
         worst = None
     elif -delta <= best < floor:
         worst = floor
@@ -571,7 +806,7 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
                         seconds=time.perf_counter() - t0, extra={"ends": [list(map(float, e)) for e in ends]},
                         detail=f"IPOPT from {len(pts)} starts (worst samples first, {converged} converged) found no "
                                "counterexample; this is not a proof; worst margin over the start points and converged "
-                               f"end points that satisfy the premise{where}")
+                               f"end points that satisfy the premise{where}{nan_note}")
 
 
 # ---------------------------------------------------------------- maximum search (a lower bound)
@@ -797,22 +1032,42 @@ def _box_text(box, names) -> str:
 
 
 def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 1e-9,
-                exact: bool = True) -> MethodResult:
-    """Sound verdict: `holds` is a proof on the box (without the origin for a claim flagged homogeneous),
-    `fails` comes with a counterexample re-checked rigorously, anything else is `undecided` with what is
-    left and why.  Before the branch and bound: a reduction the claim carries (Gram, from the claim language),
-    variables that drop out exactly, a sign proof by SymPy's assumptions, the exact decision of quadratic
-    forms; `exact=False` skips the last two (pure interval method)."""
+                exact: bool = True, points: Sequence[Sequence[float]] = ()) -> MethodResult:
+    """Sound verdict: `holds` is a proof on the box (without the origin for a claim flagged homogeneous) that the
+    claim is defined and true there; `fails` comes with a counterexample checked rigorously (:func:`is_counterexample`);
+    `undefined` names a point (checked rigorously, :func:`undefined_at`) or a sub-box (every point of it, by the
+    enclosures' status) where the claim is undefined; anything else is `undecided` with what is left and why.
+    `points` (the other methods' counterexamples and undefined points) are checked first: a confirmed one decides.
+    Before the branch and bound: a reduction the claim carries (Gram, from the claim language), variables that drop
+    out exactly, a sign proof by SymPy's assumptions, the exact decision of quadratic forms (the last three only where
+    SymPy proves every domain condition on the box); `exact=False` skips the last two (pure interval method)."""
     claim.check()
+    t0 = time.perf_counter()
+    names = [str(v) for v in claim.variables]
+    pts = [list(map(float, p)) for p in points if p is not None and len(p) == len(names) and _inside(claim, p)]
+    given = _given_undefined(claim, pts, names, t0)
+    if given is not None:
+        return given
+    if pts and defined_on_box(claim):
+        given = _given_counterexample(claim, pts, names, t0)
+        if given is not None:
+            return given
+    elif pts:  # the claim may be undefined somewhere: the search for where comes before a given counterexample
+        r = certificate(claim, max_boxes, min_width, exact)
+        if r.verdict == "undecided":
+            given = _given_counterexample(claim, pts, names, t0)
+            if given is not None:
+                given.detail += f" (after the branch and bound: {r.detail})"
+                return given
+        return r
     if claim.reduction is not None and claim.reduction.claim is not None and claim.reduction.of == fingerprint(claim):
         red = claim.reduction
         return _via_reduction(claim, red.claim, red.lift, red.text, "Gram reduction", max_boxes, min_width, exact)
-    eliminated = _eliminated(claim)
+    defined = defined_on_box(claim)
+    eliminated = _eliminated(claim) if defined else None
     if eliminated is not None:
         return _via_reduction(claim, *eliminated, max_boxes, min_width, exact)
-    t0 = time.perf_counter()
-    names = [str(v) for v in claim.variables]
-    proof = _sign_proof(claim) if exact else None
+    proof = _sign_proof(claim) if exact and defined else None
     if proof is not None:
         return MethodResult(claim, "certificate", "holds", technique="SymPy sign proof", detail=proof,
                             fractions={"certified": 1.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0},
@@ -827,20 +1082,25 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
         if not claim.homogeneous and all(lo <= 0 <= hi for lo, hi in claim.domain):
             # the origin is part of the claim (the faces do not cover it): decide it exactly first
             origin = [0.0] * len(names)
-            m0, p0 = exact_margin(claim, origin)
-            if not all(x.is_real and x.is_finite for x in (m0, p0)):
-                faces = False
-                notes.append("the claim is undefined at the origin, so the faces are not used")
-            elif is_counterexample(claim, origin):
-                return MethodResult(claim, "certificate", "fails", samples=0, violations=1, worst_margin=float(m0),
+            kind = classify_point(claim, origin)
+            if kind == UNDEFINED_AT:
+                return MethodResult(claim, "certificate", "undefined", technique="exact at the origin",
+                                    undefined={"point": dict.fromkeys(names, 0.0)}, seconds=time.perf_counter() - t0,
+                                    detail=f"{notes[0]}; the claim is undefined at the origin (checked with Arb balls)")
+            if kind == VIOLATES:
+                return MethodResult(claim, "certificate", "fails", samples=0, violations=1,
+                                    worst_margin=point_margin(claim, origin),
                                     counterexample=dict.fromkeys(names, 0.0), technique="exact at the origin",
                                     seconds=time.perf_counter() - t0,
                                     detail=f"{notes[0]}; the origin violates the claim (exact)")
+            if kind is None:
+                faces = False
+                notes.append("the origin cannot be decided exactly, so the faces are not used")
             else:
                 notes.append("the origin satisfies the claim (exact)")
     elif claim.homogeneous:
         notes.append(f"the homogeneous flag is not used: {hom.reason}")
-    if exact:
+    if exact and defined:
         decided = _sylvester(claim, hom)
         if decided is not None:
             verdict, ce, text = decided
@@ -852,19 +1112,21 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
                 res.worst_margin = point_margin(claim, ce)
             return res
     try:
-        mf = compile_interval(claim.margin, claim.variables)
-        pf = compile_interval(claim.premise, claim.variables) if claim.premise is not None else None
+        mf = compile_enclosure(claim.margin, claim.variables, claim.domain)
+        pf = compile_enclosure(claim.premise, claim.variables, claim.domain) if claim.premise is not None else None
     except TypeError as exc:  # a function without an outward-rounded rule: the certificate declines
         return MethodResult(claim, "certificate", "undecided", technique="declined", seconds=time.perf_counter() - t0,
                             detail="; ".join(notes + [f"declined: {exc} (no sound enclosure)"]),
                             extra={"declined": str(exc)})
+    poles = _poles(claim)
     roots = _faces(claim.domain) if faces else [list(claim.domain)]
     total = sum(_measure(b) for b in roots)
     vol = {"certified": 0.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0}
     stack = deque((b, -math.inf) for b in roots)  # breadth first: the largest boxes come first
     boxes = 0
     ce = None
-    tiny = tiny_vol = indeterminate = 0
+    undefined: dict | None = None  # where the claim is undefined: {"box": ...} or {"point": ...}, with `why`
+    tiny = tiny_vol = indeterminate = maybe = 0
     worst: tuple[float, list] | None = None  # the undecided box with the lowest lower bound of the margin
 
     def note_worst(bound: float, box) -> None:
@@ -876,28 +1138,43 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
         box, _ = stack.popleft()
         boxes += 1
         balls = [interval(lo, hi) for lo, hi in box]
-        P = pf(balls) if pf else None
-        if P is not None and P <= 0:
+        P, ps = pf(balls) if pf else (None, DEFINED)
+        if ps == UNDEFINED:  # the premise is undefined at every point of the box
+            undefined = {"box": box, "why": "the premise is undefined at every point of the box"}
+            break
+        if ps == DEFINED and P is not None and P <= 0:
             vol["vacuous"] += _measure(box)
             continue
-        M = mf(balls)
-        premise_all = P is None or P > 0
+        M, ms = mf(balls)
+        premise_all = ps == DEFINED and (P is None or P > 0)
+        if premise_all and ms == UNDEFINED:
+            undefined = {"box": box, "why": "the premise holds and the margin is undefined at every point of the box"}
+            break
         ok = (M > 0) if claim.strict else (M >= -claim.tol)
         bad = (M <= 0) if claim.strict else (M < -claim.tol)
-        if ok:  # the margin is positive on the whole box, wherever the premise holds or not
+        if ok and ms == DEFINED and ps == DEFINED:  # positive on the whole box, wherever the premise holds or not
             vol["certified"] += _measure(box)
             continue
-        if premise_all and bad:
+        if premise_all and ms == DEFINED and bad:
             vol["refuted"] += _measure(box)
             if ce is None:
                 ce = [(lo + hi) / 2 for lo, hi in box]
             break
         mid = [(lo + hi) / 2 for lo, hi in box]
+        if ms != DEFINED or ps != DEFINED:
+            maybe += 1
+            if undefined_at(claim, mid):
+                undefined = {"point": mid, "why": "the claim is undefined at a box midpoint (checked with Arb balls)"}
+                break
+            zero = _pole_in_box(poles, box, mid, premise_all)
+            if zero is not None:
+                undefined = zero
+                break
         if ce is None and is_counterexample_fast(claim, mf, pf, mid) and is_counterexample(claim, mid):
             ce = mid
             break  # a verified counterexample decides the claim
-        lower = float(M.lower()) if M.is_finite() else -math.inf
-        indeterminate += not M.is_finite()
+        lower = float(M.lower()) if (ms == DEFINED and M.is_finite()) else -math.inf
+        indeterminate += ms == DEFINED and not M.is_finite()
         widths = [hi - lo for lo, hi in box]
         j = int(np.argmax(widths))
         if widths[j] < min_width:
@@ -912,6 +1189,17 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
             nb = list(box)
             nb[j] = half
             stack.append((nb, lower))
+    where = f"on the {len(roots)} faces of the box away from 0" if faces else "on the box"
+    technique = "Arb B&B, faces" if faces else "Arb B&B, box"
+    if undefined is not None:
+        u = ({"point": dict(zip(names, map(float, undefined["point"]), strict=True))} if "point" in undefined
+             else {"box": {n: [float(a), float(b)] for n, (a, b) in zip(names, undefined["box"], strict=True)}})
+        shown = (_point_text(undefined["point"], names) if "point" in undefined
+                 else _box_text(undefined["box"], names))
+        return MethodResult(claim, "certificate", "undefined", samples=boxes, technique=technique, undefined=u,
+                            seconds=time.perf_counter() - t0,
+                            detail="; ".join(notes + [f"Arb branch and bound {where}: {boxes} boxes; stopped where "
+                                                      f"the claim is undefined: {undefined['why']}: {shown}"]))
     left = len(stack)
     for b, bound in stack:
         vol["undecided"] += _measure(b)
@@ -923,8 +1211,6 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
         verdict = "holds"
     else:
         verdict = "undecided"
-    where = f"on the {len(roots)} faces of the box away from 0" if faces else "on the box"
-    technique = "Arb B&B, faces" if faces else "Arb B&B, box"
     text = f"Arb branch and bound {where}: {boxes} boxes; "
     if verdict == "fails":
         text += "stopped at a counterexample (a box midpoint, re-checked rigorously)"
@@ -941,6 +1227,9 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
                        f"{tiny_vol / total if total else 0:.3g} of the volume")
         if indeterminate:
             why.append(f"{indeterminate} enclosures were indeterminate (a division by a ball containing 0)")
+        if maybe:
+            why.append(f"on {maybe} boxes the margin or premise may be undefined (a ball reaching outside the "
+                       "domain of sqrt, log, a division, ...)")
         if worst is not None:
             why.append(f"worst box {_box_text(worst[1], names)} (margin ≥ {worst[0]:.4g})")
         text += f"; undecided {frac['undecided']:.4g} of the volume: " + "; ".join(why)
@@ -953,6 +1242,137 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
     if verdict == "fails":
         res.worst_margin = point_margin(claim, ce)
     return res
+
+
+def _poles(claim: Inequality) -> list[tuple[str, str, Callable]]:
+    """The denominators of the margin and premise (and cos of a tan's argument) that are continuous where defined (no
+    atan2 in them), as (where, text, Arb enclosure): a sign change of one on a box is a zero of it there."""
+    out = []
+    for where, e in (("margin", claim.margin), ("premise", claim.premise)):
+        for kind, arg in domain_conditions(e) if e is not None else []:
+            if kind in ("nonzero", "cos nonzero") and not arg.has(sp.atan2):
+                g = sp.cos(arg) if kind == "cos nonzero" else arg
+                try:
+                    out.append((where, sp.sstr(g)[:80], compile_enclosure(g, claim.variables, claim.domain)))
+                except TypeError:
+                    continue
+    return out
+
+
+def _pole_in_box(poles, box, mid, premise_all: bool, steps: int = 60) -> dict | None:
+    """A sub-box of `box` where a denominator is 0 (so the claim is undefined there), proved by intermediate values:
+    the denominator is defined (so continuous) on the box and its Arb balls at two of the box's points (its corners
+    and midpoint) have opposite signs; the segment between them is then bisected (each sign decided with Arb) to a
+    short one. A zero of the margin's denominators counts only where the premise holds on the whole box."""
+    balls = [interval(lo, hi) for lo, hi in box]
+    pts = [[lo for lo, _ in box], [hi for _, hi in box], mid]
+    for where, text, g in poles:
+        if where == "margin" and not premise_all:
+            continue
+        if g(balls)[1] != DEFINED:
+            continue
+
+        def sign(p, g=g):
+            b, st = g([flint.arb(float(x)) for x in p])
+            return 0 if st != DEFINED else 1 if b > 0 else -1 if b < 0 else 0
+
+        signs = [sign(p) for p in pts]
+        pair = next(((a, b) for a, b in itertools.combinations(range(3), 2) if signs[a] * signs[b] < 0), None)
+        if pair is None:
+            continue
+        a, b = pts[pair[0]], pts[pair[1]]
+        sa = signs[pair[0]]
+        for _ in range(steps):
+            m = [(u + v) / 2 for u, v in zip(a, b, strict=True)]
+            if m == a or m == b:
+                break
+            sm = sign(m)
+            if sm == 0:
+                break
+            if sm == sa:
+                a = m
+            else:
+                b = m
+        sub = [(min(u, v), max(u, v)) for u, v in zip(a, b, strict=True)]
+        return {"box": sub, "why": f"the {where}'s denominator {text} changes sign between two points of this box "
+                                   "(Arb balls), so it is 0 somewhere in it (intermediate values)"}
+    return None
+
+
+def _given_undefined(claim: Inequality, pts, names, t0) -> MethodResult | None:
+    """`undefined` at the first of the other methods' points where the claim is undefined (checked rigorously)."""
+    for p in pts:
+        if undefined_at(claim, p):
+            return MethodResult(claim, "certificate", "undefined", technique="a given point, checked with Arb",
+                                undefined={"point": dict(zip(names, p, strict=True))},
+                                seconds=time.perf_counter() - t0,
+                                detail=f"the claim is undefined at {_point_text(p, names)} (a point of the other "
+                                       "methods, checked rigorously with Arb balls)")
+    return None
+
+
+def _given_counterexample(claim: Inequality, pts, names, t0) -> MethodResult | None:
+    """`fails` at the most violating of the other methods' points that is a counterexample (checked rigorously)."""
+    confirmed = [(point_margin(claim, p), k, p) for k, p in enumerate(pts) if is_counterexample(claim, p)]
+    if not confirmed:
+        return None
+    m, _, p = min(confirmed, key=lambda c: (c[0], c[1]))
+    return MethodResult(claim, "certificate", "fails", violations=1, worst_margin=m,
+                        counterexample=dict(zip(names, p, strict=True)),
+                        technique="a given counterexample, checked with Arb", seconds=time.perf_counter() - t0,
+                        detail="a counterexample of the other methods, checked rigorously with Arb balls (the "
+                               "premise's ball above 0, the margin's on the violating side of the bound)")
+
+
+def domain_conditions(expr: sp.Expr) -> list[tuple[str, sp.Expr]]:
+    """The real-domain conditions of `expr` (:data:`~.intervals.DOMAINS`): (nonnegative | positive | nonzero | cos
+    nonzero | atan2, argument) for each sqrt, fractional or negative power, log, tan and atan2 in it."""
+    out: list[tuple[str, sp.Expr]] = []
+    for e in sp.preorder_traversal(expr):
+        if isinstance(e, sp.Pow) and not (e.exp.is_Integer and e.exp >= 0):
+            if e.exp.is_Integer:
+                out.append(("nonzero", e.base))
+            elif e.exp.is_Rational and e.exp > 0:
+                out.append(("nonnegative", e.base))
+            else:
+                out.append(("positive", e.base))
+        elif isinstance(e, sp.log):
+            out.append(("positive", e.args[0]))
+        elif isinstance(e, sp.tan):
+            out.append(("cos nonzero", e.args[0]))
+        elif isinstance(e, sp.atan2):
+            out.append(("atan2", e))
+    return out
+
+
+_DEFINED: dict[tuple, bool] = {}
+
+
+def defined_on_box(claim: Inequality) -> bool:
+    """SymPy's assumptions prove every domain condition of the margin and premise on the claim's box (variables
+    carrying the signs of their ranges): the claim is then defined at every point of it. Cached."""
+    key = (claim.margin, claim.premise, claim.variables, claim.domain)
+    if key not in _DEFINED:
+        from .intervals import _assumed, _proved
+
+        sub = {v: _assumed(v, b) for v, b in zip(claim.variables, claim.domain, strict=True)}
+        conds = domain_conditions(claim.margin) + (domain_conditions(claim.premise) if claim.premise is not None
+                                                   else [])
+        ok = True
+        for kind, arg in conds:
+            a = arg.xreplace(sub)
+            if kind == "cos nonzero":
+                ok = False
+            elif kind == "atan2":
+                ok = _proved(a.args[0], "nonzero") or _proved(a.args[1], "nonzero")
+            else:
+                ok = _proved(a, kind)
+            if not ok:
+                break
+        if len(_DEFINED) > 512:
+            _DEFINED.clear()
+        _DEFINED[key] = ok
+    return _DEFINED[key]
 
 
 _SIMPLIFIED: dict[sp.Expr, sp.Expr] = {}
@@ -1038,26 +1458,40 @@ def _via_reduction(claim: Inequality, reduced: Inequality, lift: Callable, text:
             res.verdict = "undecided"
             res.detail += "; the reduced claim's counterexample is not realised by a point of the claim, so the " \
                           "reduction cannot refute it"
+    if r.verdict == "undefined":
+        u = r.undefined or {}
+        at = ([u["point"][str(v)] for v in reduced.variables] if "point" in u
+              else [sum(u["box"][str(v)]) / 2 for v in reduced.variables] if "box" in u else None)
+        point = None if at is None else lift(at)
+        if point is not None and undefined_at(claim, point):
+            res.undefined = {"point": dict(zip(names, map(float, point), strict=True))}
+            res.detail += f"; lifted to {_point_text(point, names)}, where the claim is undefined (checked with Arb)"
+        else:
+            res.verdict = "undecided"
+            res.detail += "; the reduced claim is undefined at a point not realised as a point of the claim where " \
+                          "it is undefined, so the reduction decides nothing"
     res.seconds = time.perf_counter() - t0
     return res
 
 
 def is_counterexample_fast(claim, mf, pf, point) -> bool:
-    """A one-sided screen before :func:`is_counterexample`: True only when the Arb balls of the compiled margin mf
-    and premise pf at the point prove a violation (the origin is not excluded here)."""
+    """A one-sided screen before :func:`is_counterexample`: True only when the Arb enclosures (ball, status) of the
+    compiled margin mf and premise pf at the point prove a violation (the origin is not excluded here)."""
     balls = [interval(x, x) for x in point]
-    P = pf(balls) if pf else None
-    if P is not None and not P > 0:
+    P, ps = pf(balls) if pf else (None, DEFINED)
+    if ps != DEFINED or (P is not None and not P > 0):
         return False
-    M = mf(balls)
-    return bool(M <= 0) if claim.strict else bool(M < -claim.tol)
+    M, ms = mf(balls)
+    return ms == DEFINED and (bool(M <= 0) if claim.strict else bool(M < -claim.tol))
 
 
 # ---------------------------------------------------------------- one claim, all its methods
 def verify(claim: Inequality, samples: int, seed: int, starts: int = 8, max_boxes: int = 200_000,
            methods: Sequence[str] | None = None) -> list[MethodResult]:
     """The claim's methods (or `methods`), in order: sampling of `samples` points, falsification from the sampling's
-    worst point and the `starts` worst of a separate seeded sample, the certificate within `max_boxes` boxes."""
+    worst point and the `starts` worst of a separate seeded sample (points where the floats are not finite first),
+    the certificate within `max_boxes` boxes, given the other two's counterexamples and undefined points to check
+    first."""
     out: list[MethodResult] = []
     methods = claim.methods if methods is None else methods
     sampled = None
@@ -1069,9 +1503,12 @@ def verify(claim: Inequality, samples: int, seed: int, starts: int = 8, max_boxe
         worst = _worst_starts(claim, starts, seed)
         if sampled is not None and sampled.extra.get("worst_point") is not None:
             worst = [np.asarray(sampled.extra["worst_point"])] + worst  # the sampling's worst point first
-        out.append(falsification(claim, worst, seed))
+        falsified = falsification(claim, worst, seed)
+        out.append(falsified)
     if "certificate" in methods:
-        out.append(certificate(claim, max_boxes=max_boxes))
+        found = [r.extra.get(k) for r in out + ([sampled] if sampled is not None else [])
+                 for k in ("undefined_point", "counterexample_point")]
+        out.append(certificate(claim, max_boxes=max_boxes, points=[p for p in found if p is not None]))
     return out
 
 
@@ -1080,8 +1517,8 @@ def _worst_starts(claim: Inequality, k: int, seed: int, n: int = 20_000) -> list
     X = sample_box(np.random.default_rng(seed + 1), claim.domain, n)
     with np.errstate(all="ignore"):
         mg, pr = (np.broadcast_to(np.asarray(a, dtype=float), (n,)) for a in f(*X.T))
-    score = np.where(pr > 0, mg, np.inf)
-    return [X[i] for i in np.argsort(score)[:k]]
+    score = np.where(_float_odd(claim, X, mg, pr), -np.inf, np.where(pr > 0, mg, np.inf))
+    return [X[i] for i in np.argsort(score, kind="stable")[:k]]
 
 
 @lru_cache(maxsize=4096)
