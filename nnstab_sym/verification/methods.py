@@ -1360,13 +1360,12 @@ def defined_on_box(claim: Inequality) -> bool:
                                                    else [])
         ok = True
         for kind, arg in conds:
-            a = arg.xreplace(sub)
             if kind == "cos nonzero":
                 ok = False
-            elif kind == "atan2":
-                ok = _proved(a.args[0], "nonzero") or _proved(a.args[1], "nonzero")
+            elif kind == "atan2":  # its arguments one by one (atan2(y, x) with x > 0 evaluates to atan(y/x))
+                ok = _proved(arg.args[0].xreplace(sub), "nonzero") or _proved(arg.args[1].xreplace(sub), "nonzero")
             else:
-                ok = _proved(a, kind)
+                ok = _proved(arg.xreplace(sub), kind)
             if not ok:
                 break
         if len(_DEFINED) > 512:
