@@ -79,7 +79,7 @@ def test_bad_margins_are_one_line_errors_with_a_column(text, message):
     ({"margin": "e4", "variables": {"e1": [-1, 1]}}, "base variable e4"),
     ({"margin": "r_c", "variables": {"r_c": [-1, 1]}}, "is a norm"),
     ({"margin": "V_dot", "variables": {"V": [-1, 1]}}, "reserved name"),
-    ({"margin": "x", "variables": {"x": [1, -1]}}, "empty or inverted"),
+    ({"margin": "x", "variables": {"x": [1, -1]}}, "inverted"),
     ({"margin": "x", "variables": {"x": [0, "b_q"]}}, "unknown name 'b_q'"),
     ({"margin": "x", "variables": {"A": {"shape": [1000, 1000]}, "x": [0, 1]}}, "more than 1000"),
     ({"margin": "x", "variables": {"x": [0, 1]}, "when": "k1 > 1"}, "`when` needs `expected`"),

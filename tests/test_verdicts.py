@@ -218,3 +218,35 @@ def test_the_certificate_tests_the_falsifications_counterexample_first():
     assert cert.technique == "a given counterexample, checked with Arb"
     assert V.is_counterexample(c, [cert.counterexample[str(v)] for v in c.variables])
     assert V.certificate(c, max_boxes=2000).verdict == "undecided"
+
+
+# ---------------------------------------------------------------- honest output
+def test_counterexamples_are_written_exactly_and_inside_their_box():
+    c = V.Inequality("c", (), "", (x,), sp.sin(x) - sp.Rational(1, 2), ((0.0, float(sp.pi)),), expected="fails")
+    for r in V.verify(c, 2000, 0):
+        if r.verdict == "fails":
+            v = r.to_json()["counterexample"]["x"]
+            assert 0.0 <= v <= float(sp.pi) and v == r.counterexample["x"]  # the float checked, to 17 digits
+            assert V.is_counterexample(c, [v])
+
+
+@pytest.mark.parametrize("toml,needle", [
+    ('margin = "e1^2 > 0"\nvariables = { e1 = [-1, 1] }', "use ** for powers"),
+    ('margin = "x + 1 > 0"\nvariables = { x = [0, inf] }', "claim[0].variables.x[1] must be finite, got inf"),
+    ('margin = "x + 1 > 0"\nvariables = { x = [nan, 1] }', "claim[0].variables.x[0] must be finite, got nan"),
+    ('margin = "x + 1 > 0"\nvariables = { x = [1, 0] }', "variables.x is inverted"),
+])
+def test_bad_claims_are_one_plain_line(tmp_path, toml, needle):
+    f = tmp_path / "c.toml"
+    f.write_text(f'name = "b"\nmutants = false\n[[claim]]\nid = "c"\n{toml}\n')
+    p = subprocess.run([sys.executable, "-m", "nnstab_sym.cli", "-q", "verify", str(f), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and needle in p.stderr, p.stderr
+    assert "tuple[" not in p.stderr and "constrained" not in p.stderr
+
+
+def test_a_point_range_is_a_range():
+    c = stated("x*y + 1 > 0", {"x": [0.5, 0.5], "y": [-1, 1]})
+    assert [r.verdict for r in V.verify(c, 2000, 0)] == ["holds"] * 3
+    c = stated("x*y + 0.25 > 0", {"x": [0.5, 0.5], "y": [-1, 1]})
+    assert [r.verdict for r in V.verify(c, 2000, 0)] == ["fails"] * 3

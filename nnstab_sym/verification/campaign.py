@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -143,6 +144,8 @@ def _message(src: str, exc: ValidationError) -> UsageError:
     if len(loc) >= 2 and loc[0] == "domains" and err["type"] in ("too_short", "too_long", "tuple_type", "missing"):
         return UsageError(f"{src}: domains.{key_text(loc[1])}.{key_text(loc[2]) if len(loc) > 2 else '?'} "
                           "must be [lo, hi]")
+    if loc and loc[0] == "claim":
+        return claim_language.plain_validation_error(src, exc)
     return validation_error(src, exc)
 
 
@@ -241,8 +244,8 @@ def _validate(data: dict, src: str) -> CampaignFile:
         if cid not in known or cid in TRAJECTORY_CLAIMS:
             raise UsageError(f"{src}: domains.{key_text(cid)}: unknown claim id")
         for var, (lo, hi) in dom.items():
-            if not lo < hi:
-                raise UsageError(f"{src}: domains.{cid}.{key_text(var)} is empty or inverted: [{lo}, {hi}]")
+            if not lo <= hi:  # a point [a, a] is a range too
+                raise UsageError(f"{src}: domains.{cid}.{key_text(var)} is inverted: [{lo}, {hi}]")
             if max(abs(lo), abs(hi)) > 1e6:
                 raise UsageError(f"{src}: domains.{cid}.{key_text(var)} must lie within ±1e6, got [{lo}, {hi}]")
     return f
@@ -447,7 +450,29 @@ def _platform_side(c: Campaign, claim_ids: tuple[str, ...], mutant_ids: tuple[st
     with progress.stage(f"verify: {len(trajs)} trajectory claims"):
         for cid, sc in trajs:
             results.append(TRAJECTORY_CLAIMS[cid](sc))
-    return out, results, {"trajectories.png": trajectory_png(results), "vdot_plane.png": vdot_plane(c)}
+    figures = {"trajectories.png": trajectory_png(results)} if results else {}
+    if shows_vdot_plane(c):
+        figures["vdot_plane.png"] = vdot_plane(c)
+    return out, results, figures
+
+
+#: the derived quantities of (53)-(67): a claim that names one is about the paper's V̇, shown in vdot_plane.png
+PAPER_QUANTITIES = re.compile(r"\b(V|V_dot|V_dot_61|terms_54|brace_55|b13|b_c|b_z|lambda_min_Q|norm2_P)\b")
+
+
+def shows_vdot_plane(c: Campaign) -> bool:
+    """The report has vdot_plane.png (V̇ of (62), which costs a derivation) when the campaign is about the paper: it has
+    built-in claims, mutants or a gain map, or a [[claim]] naming a quantity of (53)-(67) (not for a campaign of a
+    user's own claims only)."""
+    if c.claims or c.mutants or c.gain_map:
+        return True
+    texts = []
+    for t in c.claim_tables:
+        t = t if isinstance(t, ClaimTable) else ClaimTable.model_validate(t)
+        texts += [str(t.margin), *([t.premise] if isinstance(t.premise, str) else t.premise or []),
+                  *t.define.values(), *(e for spec in t.variables.values() if isinstance(spec, tuple) for e in spec
+                                        if isinstance(e, str))]
+    return any(PAPER_QUANTITIES.search(x) for x in texts)
 
 
 def gain_map(c: Campaign) -> dict:
@@ -652,7 +677,8 @@ def markdown(cr: CampaignResult) -> str:
                    f" Against the claim's condition `{gm['when']}`: {gm['contradicts']} decided cells contradict it; "
                    f"sampling at the cell centres agrees with it at {100 * gm['sampling_agrees']:.1f}% of them."),
                 ""]
-    out += ["## Figures", "", "![V̇ plane](vdot_plane.png)", "", "![margins](margins.png)", ""]
+    out += ["## Figures", ""] + (["![V̇ plane](vdot_plane.png)", ""] if shows_vdot_plane(c) else []) \
+        + ["![margins](margins.png)", ""]
     if _has_trajectories(cr):
         out += ["![trajectories](trajectories.png)", ""]
     return "\n".join(out)
@@ -672,11 +698,12 @@ def results_json(cr: CampaignResult) -> str:
 
 def files(cr: CampaignResult) -> dict[str, str | bytes]:
     """The output set of a campaign in memory, name -> content: report.md, results.json and the figures
-    (trajectories.png when it has trajectory claims, gain_map.png when it has a gain map)."""
+    (vdot_plane.png when :func:`shows_vdot_plane`, trajectories.png when it has trajectory claims, gain_map.png when
+    it has a gain map)."""
     fig = cr.figures
-    out = {"report.md": markdown(cr), "results.json": results_json(cr),
-           "vdot_plane.png": fig.get("vdot_plane.png") or vdot_plane(cr.campaign),
-           "margins.png": margins_png(cr.results)}
+    out = {"report.md": markdown(cr), "results.json": results_json(cr), "margins.png": margins_png(cr.results)}
+    if shows_vdot_plane(cr.campaign):
+        out["vdot_plane.png"] = fig.get("vdot_plane.png") or vdot_plane(cr.campaign)
     if _has_trajectories(cr):
         out["trajectories.png"] = fig.get("trajectories.png") or trajectory_png(cr.results)
     if cr.gain_map:

@@ -20,6 +20,7 @@ claim counts only once it is realised by matrices in the entry box and re-checke
 from __future__ import annotations
 
 import itertools
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Annotated, Literal
@@ -30,7 +31,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..errors import UsageError
 from ..model import expressions
-from ..simulation.scenario import Bool, Int, Name, Real, Text, validation_error
+from ..simulation.scenario import Bool, Int, Name, Real, Text
+from ..simulation.scenario import _message as _scenario_message  # the one-line wording of every file format
 from . import quantities as q
 from .methods import Inequality, Reduction, exact_number, fingerprint, undefined_constant, undefined_text
 
@@ -100,7 +102,20 @@ def validate(data: object, src: str) -> ClaimTable:
     try:
         return ClaimTable.model_validate(data)
     except ValidationError as exc:
-        raise validation_error(src, exc) from None
+        raise plain_validation_error(src, exc) from None
+
+
+_UNION_MEMBER = re.compile(r"^(constrained-|function-|tuple\[|union\[|list\[|dict\[|str$|float$|int$|bool$|"
+                           r"MatrixVariable$|literal\[)")
+
+
+def plain_validation_error(src: str, exc: ValidationError) -> UsageError:
+    """The first error of a pydantic validation of a claim table (or a campaign holding claim tables) as one plain
+    line: the names pydantic gives a union's members in the error's location ("tuple[...]", "constrained-float")
+    are left out, so `x = [0, inf]` reads `claim[0].variables.x[1] must be finite, got inf`."""
+    err = dict(exc.errors(include_url=False)[0])
+    err["loc"] = tuple(p for p in err["loc"] if not (isinstance(p, str) and _UNION_MEMBER.match(p)))
+    return UsageError(f"{src}: {_scenario_message(err, False)}")
 
 
 # ------------------------------------------------------------------------------ matrices, two readings
@@ -296,14 +311,15 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
     for the names of :data:`quantities.PARAMETERS`). One-line :class:`UsageError` naming `src` and the claim."""
     t = table if isinstance(table, ClaimTable) else validate(table, src)
     where = f"{src}: claim {t.id}"
+    _no_caret(t, where)
     values = dict(values)
     ranged: dict[str, tuple[float, float]] = {}
     for name, v in t.parameters.items():
         if name in t.variables or name in q.QUANTITIES:
             raise UsageError(f"{where}: parameter {name!r} is also a variable or a quantity")
         if isinstance(v, tuple):
-            if not v[0] < v[1]:
-                raise UsageError(f"{where}: parameters.{name} is empty or inverted: [{v[0]}, {v[1]}]")
+            if not v[0] <= v[1]:
+                raise UsageError(f"{where}: parameters.{name} is inverted: [{v[0]}, {v[1]}]")
             ranged[name] = (float(v[0]), float(v[1]))
         else:
             values[name] = float(v)
@@ -321,8 +337,8 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
             if (spec.shape is None) == (spec.blocks is None):
                 raise UsageError(f"{where}: matrix variable {name!r} needs exactly one of shape, blocks")
             lo, hi = spec.box
-            if not lo < hi:
-                raise UsageError(f"{where}: matrix variable {name!r}: empty or inverted box [{lo}, {hi}]")
+            if not lo <= hi:
+                raise UsageError(f"{where}: matrix variable {name!r}: inverted box [{lo}, {hi}]")
             count += sum(r * c for r, c in (spec.blocks or [spec.shape]))
             if count > MAX_ENTRIES:
                 raise UsageError(f"{where}: more than {MAX_ENTRIES} variables and matrix entries")
@@ -330,8 +346,8 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
             mats[name] = (m, free, spec)
             continue
         lo, hi = (_end(x, params, fixed, f"{where}, variables.{name}") for x in spec)
-        if not lo < hi:
-            raise UsageError(f"{where}: variables.{name} is empty or inverted: [{lo}, {hi}]")
+        if not lo <= hi:  # a point [a, a] is a range too
+            raise UsageError(f"{where}: variables.{name} is inverted: [{lo}, {hi}]")
         if name in q.NONNEGATIVE and lo < 0:
             raise UsageError(f"{where}: variables.{name} is a norm: its range must lie in [0, ∞), got [{lo}, {hi}]")
         scalars[name] = q.BASE.get(name, sp.Symbol(name, real=True))
@@ -385,6 +401,18 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
     if reduction is not None:
         reduction = replace(reduction, of=fingerprint(claim))
     return replace(claim, reduction=reduction, source=source)
+
+
+def _no_caret(t: ClaimTable, where: str) -> None:
+    """Refuse `^` in any expression of the table: it is not a power in the claim language (Python's bitwise xor)."""
+    texts = [("margin", t.margin), ("when", t.when)]
+    texts += [("premise", p) for p in ([t.premise] if isinstance(t.premise, str) else t.premise or [])]
+    texts += [(f"define.{k}", v) for k, v in t.define.items()]
+    texts += [(f"variables.{k}", e) for k, spec in t.variables.items() if isinstance(spec, tuple) for e in spec]
+    for key, text in texts:
+        if isinstance(text, str) and "^" in text:
+            raise UsageError(f"{where}, {key}: '^' at column {text.index('^') + 1} is not a power: use ** for powers "
+                             f"({text.strip()[:40]!r} → {text.strip()[:40].replace('^', '**')!r})")
 
 
 def _end(x: float | str, params: dict, fixed: dict, where: str) -> float:

@@ -125,7 +125,7 @@ class Inequality:
     source: dict | None = field(default=None, compare=False, hash=False)  # the claim language's text, if any
 
     def check(self) -> None:
-        """Refuse a malformed claim (ValueError): one finite, non-empty range per variable, no symbol outside
+        """Refuse a malformed claim (ValueError): one finite range [lo, hi] (lo ≤ hi) per variable, no symbol outside
         `variables`, expected 'holds', 'fails', 'undefined' or None; a margin or premise with a part undefined for
         every value of the variables (1/0, log(0), sqrt(-1), atan2(0, 0): :func:`undefined_constant`); a variable
         whose SymPy assumptions contradict its range (a positive symbol over [-1, 1]) or that is assumed integer or
@@ -136,8 +136,10 @@ class Inequality:
         if len(self.domain) != len(self.variables):
             raise ValueError(f"claim {self.id}: {len(self.domain)} ranges for {len(self.variables)} variables")
         for (lo, hi), v in zip(self.domain, self.variables, strict=True):
-            if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
-                raise ValueError(f"claim {self.id}: empty or inverted range for {v}: [{lo}, {hi}]")
+            if not (math.isfinite(lo) and math.isfinite(hi)):
+                raise ValueError(f"claim {self.id}: the range of {v} must be finite: [{lo}, {hi}]")
+            if not lo <= hi:  # a point [a, a] is a range too
+                raise ValueError(f"claim {self.id}: inverted range for {v}: [{lo}, {hi}]")
             clash = _assumption_clash(v, lo, hi)
             if clash:
                 raise ValueError(f"claim {self.id}: variable {v} {clash}")
@@ -206,15 +208,16 @@ class MethodResult:
         return self.claim.expected == "holds" and self.verdict == "fails"
 
     def to_json(self) -> dict:
-        """The result as results.json records it: worst margin to 7 digits, counterexample to 12, no timings."""
+        """The result as results.json records it: worst margin to 7 digits, the counterexample's floats exactly (17
+        significant digits at most), no timings."""
         c = self.claim
         return {
             "id": c.id, "equations": list(c.equations), "statement": c.statement, "method": self.method,
             "guarantee": self.guarantee, "verdict": self.verdict, "expected": c.expected,
             "samples": self.samples, "violations": self.violations,
             "worst_margin": None if self.worst_margin is None else float(f"{self.worst_margin:.6e}"),
-            "counterexample": None if self.counterexample is None
-            else {k: float(f"{v:.12g}") for k, v in self.counterexample.items()},
+            "counterexample": None if self.counterexample is None  # the exact float checked: inside its box
+            else {k: float(v) for k, v in self.counterexample.items()},
             "fractions": self.fractions, "technique": self.technique or None, "detail": self.detail,
             "assumptions": list(c.assumptions),
             **({} if self.undefined is None else {"undefined": _undefined_json(self.undefined)}),
