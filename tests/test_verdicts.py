@@ -250,3 +250,20 @@ def test_a_point_range_is_a_range():
     assert [r.verdict for r in V.verify(c, 2000, 0)] == ["holds"] * 3
     c = stated("x*y + 0.25 > 0", {"x": [0.5, 0.5], "y": [-1, 1]})
     assert [r.verdict for r in V.verify(c, 2000, 0)] == ["fails"] * 3
+
+
+# ---------------------------------------------------------------- the certificate decides more
+@pytest.mark.parametrize("margin,verdict", [
+    (x**2 - 2 * x * y + y**2, "holds"), (x**2 - 3 * x * y + y**2, "fails"), (x * y, "fails"),
+    (-(y**2) + 0 * x, "fails"),  # leading minors 0, 0 (both ≥ 0), yet not semidefinite: every principal minor counts
+    (x**2 + 2 * x * y + y**2 + (x - y) ** 2, "holds"), (x**2 - sp.Rational(1, 10**12) * y**2, "fails"),
+])
+def test_non_strict_quadratic_forms_are_decided_exactly(margin, verdict):
+    c = V.Inequality("c", (), "", (x, y), sp.expand(margin), ((-1.0, 1.0),) * 2, strict=False)
+    r = V.certificate(c)  # (a sign proof or an elimination may come first)
+    assert r.verdict == verdict and (r.technique.endswith("principal minors, exact")
+                                     or r.technique == "SymPy sign proof"), r.detail
+    if verdict == "fails":
+        assert V.is_counterexample(c, [r.counterexample["x"], r.counterexample["y"]])
+    t = V.certificate(c, exact=False)  # the branch and bound alone: never the wrong way
+    assert t.verdict in (verdict, "undecided")

@@ -971,7 +971,8 @@ def _sylvester(claim: Inequality, hom: Homogeneity) -> tuple[str, list[float] | 
     coefficients, no premise, 0 inside the box: decided exactly (Sylvester's criterion on the
     Hessian, rational arithmetic); `fails` only with a counterexample re-checked rigorously."""
     if not (claim.strict and claim.premise is None and hom.proved and hom.margin_degree == 2
-            and claim.homogeneous and all(lo < 0 < hi for lo, hi in claim.domain)):
+            and claim.homogeneous and all(lo < 0 < hi for lo, hi in claim.domain)
+            and claim.margin.is_polynomial(*claim.variables)):
         return None
     vs = claim.variables
     poly = sp.Poly(claim.margin, *vs)
@@ -1008,6 +1009,54 @@ def _sylvester(claim: Inequality, hom: Homogeneity) -> tuple[str, list[float] | 
             return "fails", point, text + ": not positive definite; counterexample from an eigenvector " \
                 f"(its margin, in rational arithmetic: {float(exact):.4g})"
     return None
+
+
+SEMIDEFINITE_MAX_VARIABLES = 12  # 2^n − 1 principal minors
+
+
+def _semidefinite(claim: Inequality, hom: Homogeneity) -> tuple[str, list[float] | None, str] | None:
+    """A non-strict claim margin(v) ≥ −tol whose margin is a quadratic form with rational coefficients and no premise:
+    decided exactly. It holds if the Hessian is positive semidefinite, i.e. all its 2^n − 1 principal minors are ≥ 0
+    (rational arithmetic); otherwise it fails where an eigenvector of the least eigenvalue, scaled to the largest
+    power of 2 that keeps it in the box (0 inside the box), has a margin below −tol in rational arithmetic."""
+    if not (not claim.strict and claim.premise is None and hom.proved and hom.margin_degree == 2
+            and len(claim.variables) <= SEMIDEFINITE_MAX_VARIABLES and claim.margin.is_polynomial(*claim.variables)):
+        return None
+    vs = claim.variables
+    poly = sp.Poly(claim.margin, *vs)
+    if not all(c.is_Rational for c in poly.coeffs()):
+        return None
+    H = _hessian(poly, len(vs))
+    n = len(vs)
+    negative = next((S for k in range(1, n + 1) for S in itertools.combinations(range(n), k)
+                     if H.extract(list(S), list(S)).det() < 0), None)
+    text = f"the principal minors of the quadratic form's Hessian (all {2**n - 1}, rational arithmetic)"
+    if negative is None:
+        return "holds", None, text + " are ≥ 0: positive semidefinite"
+    if not all(lo < 0 < hi for lo, hi in claim.domain):
+        return None
+    lo, hi = np.array(claim.domain).T
+    w, vecs = np.linalg.eigh(np.array(H, dtype=float))
+    d = vecs[:, int(np.argmin(w))]
+    big = float(np.max(np.abs(d)))
+    scale = 2.0 ** math.floor(math.log2(float(min(np.min(-lo), np.min(hi))) / big))
+    point = [float(x) * scale for x in d]
+    exact = poly(*[sp.Rational(x) for x in point])
+    if exact < -sp.Rational(claim.tol):
+        return "fails", point, text + f": the minor on {[str(vs[i]) for i in negative]} is < 0; counterexample from " \
+            f"an eigenvector (its margin, in rational arithmetic: {float(exact):.4g})"
+    return None
+
+
+def _hessian(poly: sp.Poly, n: int) -> sp.Matrix:
+    """The Hessian of a quadratic form from its coefficients."""
+    H = sp.zeros(n, n)
+    for mono, c in poly.terms():
+        i, j = [i for i, k in enumerate(mono) for _ in range(k)]
+        H[i, j] += c if i != j else 2 * c
+        if i != j:
+            H[j, i] += c
+    return H
 
 
 # ---------------------------------------------------------------- certificate (branch and bound)
@@ -1104,12 +1153,14 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
     elif claim.homogeneous:
         notes.append(f"the homogeneous flag is not used: {hom.reason}")
     if exact and defined:
-        decided = _sylvester(claim, hom)
+        decided, how = _sylvester(claim, hom), "Sylvester, exact"
+        if decided is None:
+            decided, how = _semidefinite(claim, hom), "principal minors, exact"
         if decided is not None:
             verdict, ce, text = decided
             res = MethodResult(claim, "certificate", verdict, samples=0, violations=int(ce is not None),
                                counterexample=None if ce is None else dict(zip(names, ce, strict=True)),
-                               technique="Sylvester, exact", seconds=time.perf_counter() - t0,
+                               technique=how, seconds=time.perf_counter() - t0,
                                detail="; ".join(notes + [text]))
             if ce is not None:
                 res.worst_margin = point_margin(claim, ce)
