@@ -1,24 +1,33 @@
 """Verification of inequality claims by three methods, each labelled with its guarantee.
 
 A claim says: margin(v) > 0 (or ≥ 0 when not strict) for every v in the box where
-premise(v) > 0 (and v ≠ 0 when the claim is flagged ``homogeneous``).  Methods:
+premise(v) > 0 (and v ≠ 0 when the claim is flagged ``homogeneous``), with real-number
+semantics: the claim is *undefined* at a point where its premise is undefined, or where the
+premise holds and its margin is undefined (sqrt, log, a division, ... outside its real domain,
+:mod:`.intervals`).  Every point is decided rigorously by :func:`classify_point` (Arb balls at
+53 up to 4096 bits: undefined, violates, satisfies, or cannot tell).  Verdicts: ``holds``,
+``fails`` (always with a counterexample that :func:`is_counterexample` confirms; a point whose
+ball holds the bound is none, so identities are never refuted), ``undefined`` (with a point or a
+sub-box where the claim is undefined; never ``holds`` or ``fails`` once one is known) and
+``undecided`` (the certificate).  Methods:
 
 - ``sampling`` (guarantee ``statistical``): seeded uniform and boundary-biased samples,
-  vectorised with NumPy; count, violations, worst sample, margin histogram.
+  vectorised with NumPy; its worst candidate violations and its samples that are not finite in
+  floats are re-checked rigorously; count, violations, worst sample, margin histogram.
 - ``falsification`` (guarantee ``falsification``): minimise the margin with IPOPT (CasADi
   ``nlpsol``) subject to the premise, multistart from the worst samples; a candidate counts
-  only once re-checked rigorously (Arb balls at the point; SymPy to 50 digits where they
-  cannot tell).  The worst margin it reports is over points that satisfy the premise only.
-- ``certificate`` (guarantee ``sound``): branch and bound over boxes with Arb balls; reports
-  the certified, refuted and undecided volume fractions, and when undecided what is left and
-  why.  The face reduction (certify the faces of the box only) is used only once SymPy has
-  *proved* margin(λv) = λᵖ·margin(v) and premise(λv) = λ^q·premise(v) for every λ > 0 (see
-  `homogeneity`); a ``homogeneous`` flag alone is never trusted, it only excludes v = 0 from
-  the claim.  A strict claim whose margin is a quadratic form with rational coefficients (no
-  premise, origin excluded, 0 inside the box) is decided exactly first, by Sylvester's
-  criterion in rational arithmetic.  The result's ``technique`` says which of these decided.
+  only once confirmed rigorously beyond a noise floor δ.  The worst margin it reports is over
+  points that satisfy the premise only.
+- ``certificate`` (guarantee ``sound``): the other methods' counterexamples and undefined
+  points checked first; then branch and bound over boxes with Arb enclosures that carry a
+  definedness status; reports the certified, refuted and undecided volume fractions, and when
+  undecided what is left and why.  The face reduction (certify the faces of the box only) is
+  used only once SymPy has *proved* margin(λv) = λᵖ·margin(v) and premise(λv) = λ^q·premise(v)
+  for every λ > 0 (see `homogeneity`); a ``homogeneous`` flag alone is never trusted, it only
+  excludes v = 0 from the claim.  A quadratic form with rational coefficients and no premise is
+  decided exactly first: by Sylvester's criterion (strict, origin excluded, 0 inside the box)
+  or by all principal minors (non-strict).  The result's ``technique`` says which decided.
 """
-
 from __future__ import annotations
 
 import itertools
@@ -1556,8 +1565,7 @@ def verify(claim: Inequality, samples: int, seed: int, starts: int = 8, max_boxe
         worst = _worst_starts(claim, starts, seed)
         if sampled is not None and sampled.extra.get("worst_point") is not None:
             worst = [np.asarray(sampled.extra["worst_point"])] + worst  # the sampling's worst point first
-        falsified = falsification(claim, worst, seed)
-        out.append(falsified)
+        out.append(falsification(claim, worst, seed))
     if "certificate" in methods:
         found = [r.extra.get(k) for r in out + ([sampled] if sampled is not None else [])
                  for k in ("undefined_point", "counterexample_point")]
