@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -143,6 +144,8 @@ def _message(src: str, exc: ValidationError) -> UsageError:
     if len(loc) >= 2 and loc[0] == "domains" and err["type"] in ("too_short", "too_long", "tuple_type", "missing"):
         return UsageError(f"{src}: domains.{key_text(loc[1])}.{key_text(loc[2]) if len(loc) > 2 else '?'} "
                           "must be [lo, hi]")
+    if loc and loc[0] == "claim":
+        return claim_language.plain_validation_error(src, exc)
     return validation_error(src, exc)
 
 
@@ -241,8 +244,8 @@ def _validate(data: dict, src: str) -> CampaignFile:
         if cid not in known or cid in TRAJECTORY_CLAIMS:
             raise UsageError(f"{src}: domains.{key_text(cid)}: unknown claim id")
         for var, (lo, hi) in dom.items():
-            if not lo < hi:
-                raise UsageError(f"{src}: domains.{cid}.{key_text(var)} is empty or inverted: [{lo}, {hi}]")
+            if not lo <= hi:  # a point [a, a] is a range too
+                raise UsageError(f"{src}: domains.{cid}.{key_text(var)} is inverted: [{lo}, {hi}]")
             if max(abs(lo), abs(hi)) > 1e6:
                 raise UsageError(f"{src}: domains.{cid}.{key_text(var)} must lie within ±1e6, got [{lo}, {hi}]")
     return f
@@ -323,9 +326,10 @@ class CampaignResult:
     @property
     def exit_code(self) -> int:
         """0: every verdict is the expected one (`holds` for a claim without expectation); 1: a verdict
-        contradicts its expectation, or a claim without one fails; 3: otherwise, a verdict is undecided."""
+        contradicts its expectation, or a claim without one fails; 4: otherwise, a verdict is `undefined` (the claim
+        is undefined at a point or on a sub-box where it is stated); 3: otherwise, a verdict is undecided."""
         status = {r.status for r in self.results + self.mutant_results}
-        return 1 if "failed" in status else 3 if "undecided" in status else 0
+        return 1 if "failed" in status else 4 if "undefined" in status else 3 if "undecided" in status else 0
 
     @property
     def ok(self) -> bool:
@@ -342,6 +346,7 @@ class CampaignResult:
         return {"claims_methods": len(self.results), "as_expected": sum(r.as_expected for r in self.results),
                 "failed": sum(r.status == "failed" for r in self.results),
                 "undecided": sum(r.verdict == "undecided" for r in self.results),
+                **({"undefined": n} if (n := sum(r.verdict == "undefined" for r in self.results)) else {}),
                 "mutant_methods": len(mut), "mutants_killed": len(killed),
                 "kill_rate": len(killed) / len(mut) if mut else None,
                 "true_claim_methods": len(true_runs), "false_alarms": len(false_alarms),
@@ -445,7 +450,29 @@ def _platform_side(c: Campaign, claim_ids: tuple[str, ...], mutant_ids: tuple[st
     with progress.stage(f"verify: {len(trajs)} trajectory claims"):
         for cid, sc in trajs:
             results.append(TRAJECTORY_CLAIMS[cid](sc))
-    return out, results, {"trajectories.png": trajectory_png(results), "vdot_plane.png": vdot_plane(c)}
+    figures = {"trajectories.png": trajectory_png(results)} if results else {}
+    if shows_vdot_plane(c):
+        figures["vdot_plane.png"] = vdot_plane(c)
+    return out, results, figures
+
+
+#: the derived quantities of (53)-(67): a claim that names one is about the paper's V̇, shown in vdot_plane.png
+PAPER_QUANTITIES = re.compile(r"\b(V|V_dot|V_dot_61|terms_54|brace_55|b13|b_c|b_z|lambda_min_Q|norm2_P)\b")
+
+
+def shows_vdot_plane(c: Campaign) -> bool:
+    """The report has vdot_plane.png (V̇ of (62), which costs a derivation) when the campaign is about the paper: it has
+    built-in claims, mutants or a gain map, or a [[claim]] naming a quantity of (53)-(67) (not for a campaign of a
+    user's own claims only)."""
+    if c.claims or c.mutants or c.gain_map:
+        return True
+    texts = []
+    for t in c.claim_tables:
+        t = t if isinstance(t, ClaimTable) else ClaimTable.model_validate(t)
+        texts += [str(t.margin), *([t.premise] if isinstance(t.premise, str) else t.premise or []),
+                  *t.define.values(), *(e for spec in t.variables.values() if isinstance(spec, tuple) for e in spec
+                                        if isinstance(e, str))]
+    return any(PAPER_QUANTITIES.search(x) for x in texts)
 
 
 def gain_map(c: Campaign) -> dict:
@@ -521,6 +548,11 @@ def margins_png(results: list[MethodResult]) -> bytes:
     """margins.png: the histogram of the sampled margins of each claim's sampling run."""
     hs = [r for r in results if r.method == "sampling" and r.histogram]
     with plt.rc_context(STYLE):
+        if not hs:  # no sampled margin is finite anywhere (a claim undefined on its whole box)
+            fig, ax = plt.subplots(figsize=(6, 1.2))
+            ax.axis("off")
+            ax.text(0.5, 0.5, "no finite sampled margin", ha="center", va="center")
+            return png_bytes(fig)
         fig, axs = plt.subplots(len(hs), 1, figsize=(6, 1.6 * len(hs) + 0.5))
         axs = np.atleast_1d(axs)
         for ax, r in zip(axs, hs, strict=True):
@@ -586,6 +618,7 @@ def markdown(cr: CampaignResult) -> str:
            "end point written with short coordinates), **trajectory** (one simulated run).", "",
            "Exit code of `nnstab verify`: 0 when every verdict is the expected one (`holds` for a claim without "
            "an expectation, `—`), 1 when a verdict contradicts its expectation or a claim without one fails, "
+           "4 otherwise when a verdict is `undefined` (the claim is undefined at the point or on the sub-box named), "
            f"3 otherwise when a verdict is undecided. This run: {s['exit_code']}.", "",
            "## Claims", "",
            "| id | eq. | method | guarantee | verdict | expected | samples/boxes | violations | worst margin |",
@@ -610,6 +643,8 @@ def markdown(cr: CampaignResult) -> str:
                 out += [f"Stated as: margin `{src['margin']}`" + (f", premise `{premise}`" if premise else "")
                         + (", v ≠ 0" if r.claim.homogeneous else "") + ".", ""]
         ce = f" Counterexample: {json.dumps(r.to_json()['counterexample'])}." if r.counterexample else ""
+        if r.undefined is not None:
+            ce += f" Undefined at: {json.dumps(r.to_json()['undefined'])}."
         out += [f"- {r.method}: {r.detail}.{ce}"]
         if r is cr.results[-1] or cr.results[cr.results.index(r) + 1].claim.id != r.claim.id:
             out.append("")
@@ -645,7 +680,8 @@ def markdown(cr: CampaignResult) -> str:
                    f" Against the claim's condition `{gm['when']}`: {gm['contradicts']} decided cells contradict it; "
                    f"sampling at the cell centres agrees with it at {100 * gm['sampling_agrees']:.1f}% of them."),
                 ""]
-    out += ["## Figures", "", "![V̇ plane](vdot_plane.png)", "", "![margins](margins.png)", ""]
+    out += ["## Figures", ""] + (["![V̇ plane](vdot_plane.png)", ""] if shows_vdot_plane(c) else []) \
+        + ["![margins](margins.png)", ""]
     if _has_trajectories(cr):
         out += ["![trajectories](trajectories.png)", ""]
     return "\n".join(out)
@@ -665,11 +701,12 @@ def results_json(cr: CampaignResult) -> str:
 
 def files(cr: CampaignResult) -> dict[str, str | bytes]:
     """The output set of a campaign in memory, name -> content: report.md, results.json and the figures
-    (trajectories.png when it has trajectory claims, gain_map.png when it has a gain map)."""
+    (vdot_plane.png when :func:`shows_vdot_plane`, trajectories.png when it has trajectory claims, gain_map.png when
+    it has a gain map)."""
     fig = cr.figures
-    out = {"report.md": markdown(cr), "results.json": results_json(cr),
-           "vdot_plane.png": fig.get("vdot_plane.png") or vdot_plane(cr.campaign),
-           "margins.png": margins_png(cr.results)}
+    out = {"report.md": markdown(cr), "results.json": results_json(cr), "margins.png": margins_png(cr.results)}
+    if shows_vdot_plane(cr.campaign):
+        out["vdot_plane.png"] = fig.get("vdot_plane.png") or vdot_plane(cr.campaign)
     if _has_trajectories(cr):
         out["trajectories.png"] = fig.get("trajectories.png") or trajectory_png(cr.results)
     if cr.gain_map:
