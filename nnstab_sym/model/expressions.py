@@ -16,6 +16,7 @@ that are not SymPy expressions (matrices of the claim language): their operators
 from __future__ import annotations
 
 import ast
+import math
 from collections.abc import Mapping
 
 import sympy as sp
@@ -73,6 +74,8 @@ def _tree(text: object, where: str) -> ast.Expression | sp.Expr:
     if isinstance(text, bool) or not isinstance(text, str | int | float):
         raise UsageError(f"{where} must be a string or a number, got {type(text).__name__}")
     if not isinstance(text, str):
+        if not math.isfinite(text):
+            raise UsageError(f"{where}: {text!r} is not a finite number")
         return sp.nsimplify(text, rational=True)
     if len(text) > MAX_LENGTH:
         raise UsageError(f"{where}: expression longer than {MAX_LENGTH} characters")
@@ -124,6 +127,8 @@ class _Converter:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, int | float):
                 raise self.fail(node, f"{type(node.value).__name__} is not allowed")
+            if isinstance(node.value, float) and not math.isfinite(node.value):  # 1e999 is inf, not a symbol
+                raise self.fail(node, "a number too large to be finite (e.g. 1e999)")
             return sp.Integer(node.value) if isinstance(node.value, int) else sp.nsimplify(repr(node.value))
         if isinstance(node, ast.Name):
             if node.id in names:

@@ -103,7 +103,7 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
                  kinetic_energy=T, A=A, B=B, S=S, positive=tuple(sym[n] for n in positive),
                  params={sym[k]: float(v) for k, v in params.items()}, angles=tuple(sym[n] for n in angles),
                  notes=str(data.get("notes", "")), tracking_law=law)
-    p.check()
+    p.check(src)
     return p
 
 

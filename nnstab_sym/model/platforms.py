@@ -13,6 +13,7 @@ import sympy as sp
 
 from .. import cache
 from ..errors import PlatformError
+from .platform_checks import check_model
 
 
 @dataclass(frozen=True)
@@ -45,10 +46,18 @@ class Platform:
         """The number n of generalized coordinates."""
         return len(self.q)
 
-    def check(self) -> None:
+    def check(self, where: str | None = None) -> None:
         """Reject declarations that are malformed before any derivation runs (one line each): symbols that
         are strings or not declared real (the Coriolis terms would silently come out wrong), A or B not a
-        SymPy Matrix, a velocity the kinetic energy does not contain, and shape mismatches."""
+        SymPy Matrix, a velocity the kinetic energy does not contain, and shape mismatches; then the model's
+        checks of :mod:`nnstab_sym.model.platform_checks` (undeclared symbols, complex or non-finite values,
+        expressions too large to derive, a T that is not a quadratic form, rank(A) and a stated S).
+
+        Parameters
+        ----------
+        where : str, optional
+            How the messages name the declaration (a platform file's path); default ``platform NAME``.
+        """
         self._check_types()
         n = self.n
         if len(self.qd) != n:
@@ -74,10 +83,13 @@ class Platform:
         if self.tracking_law is not None and self.tracking_law.shape != (len(self.nu), 1):
             raise PlatformError(f"platform {self.name}: tracking_law has {self.tracking_law.rows} entries, expected "
                                 f"one per reduced velocity ({len(self.nu)})")
+        if self.S is not None and not isinstance(self.S, sp.MatrixBase):
+            raise PlatformError(f"platform {self.name}: S must be a sympy Matrix, got {type(self.S).__name__}")
         if self.S is not None and self.S.shape != (n, n - self.A.rows):
             raise PlatformError(
                 f"platform {self.name}: S has shape {self.S.shape}, expected ({n}, {n - self.A.rows})"
             )
+        check_model(self, where or f"platform {self.name}")
 
     def _check_types(self) -> None:
         for what, group in (("coordinate", self.q), ("velocity", self.qd), ("reduced velocity", self.nu),
