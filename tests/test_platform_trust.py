@@ -135,3 +135,39 @@ def test_the_cli_refuses_a_complex_platform_file_in_one_line_with_exit_2(tmp_pat
     assert main(["-q", "derive", "--platform", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "robot.toml: kinetic_energy: complex" in err[0]
+
+
+def test_a_numerical_failure_inside_the_claims_is_one_line_with_exit_2(tmp_path, capsys, monkeypatch):
+    import numpy as np
+
+    from nnstab_sym.audit import derivation
+    from nnstab_sym.cli import main
+
+    def singular(claim):
+        raise np.linalg.LinAlgError("Eigenvalues did not converge")
+
+    monkeypatch.setattr(derivation, "run", singular)
+    with pytest.raises(PlatformError, match=r"platform uni: checking the claim .* failed numerically \(LinAlgError"):
+        ns.check_platform(unicycle())
+    path = tmp_path / "robot.toml"
+    import json
+
+    path.write_text("\n".join(f"{k} = {json.dumps(v)}" for k, v in FILE.items() if k != "parameters")
+                    + "\n[parameters]\nm = 1.0\nk = -1.0\n")
+    assert main(["-q", "derive", "--platform", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "failed numerically (LinAlgError: Eigenvalues did not converge)" in err[0]
+
+
+def test_a_numerical_failure_inside_the_derivation_is_one_line(monkeypatch):
+    from nnstab_sym import cache
+    from nnstab_sym.model import dynamics
+
+    def overflow(platform):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(dynamics, "_derive", overflow)
+    monkeypatch.setattr(dynamics, "_DERIVED", {})
+    with cache.disabled(), pytest.raises(PlatformError, match=r"platform uni: the derivation failed numerically "
+                                                              r"\(ZeroDivisionError: division by zero\)"):
+        dynamics.derive(unicycle())

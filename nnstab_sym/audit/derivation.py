@@ -5,8 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import sympy as sp
 
+from ..errors import PlatformError
 from ..model import chained_form as cf
 from ..model import control_laws as cl
 from ..model import error_model as em
@@ -15,7 +17,7 @@ from ..model.dynamics import ReducedModel, derive
 from ..model.platforms import BUILTIN, Platform, get_platform
 from .audit_claims import all_audit_claims
 from .checkers import run
-from .claims import Result, Verdict
+from .claims import Claim, Result, Verdict
 from .report import derivation_markdown, results_json
 from .structural_claims import structural_claims
 
@@ -81,7 +83,18 @@ def derive_platform(platform: Platform) -> Derivation:
     check its structural claims; the audit of the paper's equations runs for the paper's platform only."""
     platform.check()
     model = derive(platform)
-    return Derivation(model, [run(c) for c in structural_claims(model)])
+    return Derivation(model, [_run(c, platform.name) for c in structural_claims(model)])
+
+
+def _run(claim: Claim, name: str) -> Result:
+    """A claim's result; a numerical failure of its checker (an eigenvalue solver on a matrix with nan, a singular
+    matrix, an overflow) is a one-line :class:`PlatformError`, not a traceback."""
+    try:
+        return run(claim)
+    except (np.linalg.LinAlgError, ArithmeticError, FloatingPointError) as exc:
+        raise PlatformError(f"platform {name}: checking the claim {claim.id!r} failed numerically "
+                            f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'no message'}); "
+                            "the model is not usable as declared") from None
 
 
 def run_derivation(name: str) -> Derivation:
@@ -90,7 +103,7 @@ def run_derivation(name: str) -> Derivation:
     claims = structural_claims(model)
     if name == PAPER_PLATFORM:
         claims += all_audit_claims(model)
-    return Derivation(model, [run(c) for c in claims])
+    return Derivation(model, [_run(c, name) for c in claims])
 
 
 def platform_names(selected: str | None) -> list[str]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 
 from .. import cache
@@ -138,8 +139,12 @@ def derive(platform: Platform) -> ReducedModel:
     key = _key(platform)
     if key not in _DERIVED:
         # the declaration's own object goes into the model (an equal one came back from the disk)
-        _DERIVED[key] = dataclasses.replace(cache.memo("dynamics.derive", key, lambda: _derive(platform)),
-                                            platform=platform)
+        try:
+            model = cache.memo("dynamics.derive", key, lambda: _derive(platform))
+        except (np.linalg.LinAlgError, ArithmeticError, FloatingPointError) as exc:  # one line, not a traceback
+            raise PlatformError(f"platform {platform.name}: the derivation failed numerically ({type(exc).__name__}: "
+                                f"{str(exc).splitlines()[0] if str(exc) else 'no message'})") from None
+        _DERIVED[key] = dataclasses.replace(model, platform=platform)
     return _DERIVED[key]
 
 
