@@ -1470,12 +1470,23 @@ def _sign_proof(claim: Inequality) -> str | None:
     return None
 
 
+ELIMINATION_MAX_NODES = 250  # expression-tree nodes above which no exact elimination of variables is tried
+
+
+def _small(expr: sp.Expr, limit: int) -> bool:
+    """The expression tree has at most `limit` nodes (counted with an early stop)."""
+    for n, _ in enumerate(sp.preorder_traversal(expr)):
+        if n >= limit:
+            return False
+    return True
+
+
 def _eliminated(claim: Inequality) -> tuple[Inequality, Callable, str, str] | None:
     """Variables that drop out of the margin and premise once simplified exactly (``expand``; through the Sinc
     family's quotients with `simplify_sinc`): the claim on the others, with the lift that puts back a non-zero
     value for each dropped one (the reduced claim keeps its origin, so nothing is lost by dropping them)."""
-    if len(claim.variables) > 16:
-        return None
+    if len(claim.variables) > 16 or not _small(claim.margin, ELIMINATION_MAX_NODES):
+        return None  # expanding a large expression (a fitted net's error: tens of seconds) is not worth the try
     m = claim.margin
     if m not in _SIMPLIFIED:
         try:
