@@ -15,6 +15,7 @@ import numpy as np
 
 from . import __version__, cache, errors, limits, progress
 from .audit.report import summary_lines
+from .beside import Beside
 from .output import check_target, interrupted_message, write_set
 from .paths import generated_dir, verify_dir
 
@@ -293,21 +294,34 @@ def cmd_theorem(args: argparse.Namespace) -> int:
     return 0 if r.claim is not None and r.claim.verdict == "holds" else 1
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    """`nnstab reproduce`: refresh every committed artifact (derive, every scenario, the campaigns of
-    verify/campaigns/, codegen with --build, the studies, the Theorem 1 reports); the worst exit status of them."""
-    status = cmd_derive(argparse.Namespace(platform=None, out=None))
+def _designs_and_theorems() -> int:
+    """Every committed design's outputs, then the Theorem 1 reports: the half of `nnstab reproduce` that runs beside
+    the other (it only reads generated/build/, which codegen has finished with); the worst exit status."""
+    status = 0
     for path in scenario_files():
         status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="auto")))
-    for path in sorted((verify_dir() / "campaigns").glob("*.toml")):  # the default campaign, the task laws' claims
-        status = max(status, cmd_verify(argparse.Namespace(campaign=str(path), out=None, samples=None, seed=None)))
-    status = max(status, cmd_codegen(argparse.Namespace(out=None, only=None, build=True)))
-    for path in sorted((verify_dir() / "studies").glob("*.toml")):  # after codegen: they run its batched C
-        status = max(status, cmd_study(argparse.Namespace(study=str(path), out=None, scheduler=None, workers=None,
-                                                          backend="c")))
     for name in THEOREM_SCENARIOS:
         status = max(status, cmd_theorem(argparse.Namespace(scenario=name, out=None, target=None)))
     return status
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """`nnstab reproduce`: refresh every committed artifact (codegen with --build, derive, every design, the campaigns
+    of verify/campaigns/, the studies, the Theorem 1 reports); the worst exit status of them.
+
+    codegen runs first and alone (its output set swaps generated/ and moves generated/build/ back into it); then the
+    designs and Theorem 1 run in a forked child on the second core (`beside.Beside`; in this process when
+    NNSTAB_WORKERS=1) while this process derives, verifies and runs the studies. Every stage writes its own output
+    set from seeded inputs, so the bytes are those of a sequential run."""
+    status = cmd_codegen(argparse.Namespace(out=None, only=None, build=True))
+    other = Beside(_designs_and_theorems)
+    status = max(status, cmd_derive(argparse.Namespace(platform=None, out=None)))
+    for path in sorted((verify_dir() / "campaigns").glob("*.toml")):  # the default campaign, the task laws' claims
+        status = max(status, cmd_verify(argparse.Namespace(campaign=str(path), out=None, samples=None, seed=None)))
+    for path in sorted((verify_dir() / "studies").glob("*.toml")):  # after codegen: they run its batched C
+        status = max(status, cmd_study(argparse.Namespace(study=str(path), out=None, scheduler=None, workers=None,
+                                                          backend="c")))
+    return max(status, other.result())
 
 
 def cmd_cache(args: argparse.Namespace) -> int:
