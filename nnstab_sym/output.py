@@ -7,6 +7,11 @@ rename (``renameat2(RENAME_EXCHANGE)`` on Linux): a reader, a kill (even SIGKILL
 a write error at any moment leaves either the complete old set or the complete new one, never a
 mix. Hidden temporaries left by a killed run are removed by the next run that writes beside them.
 
+A temporary is named ``.<name>.nnstab-tmp-<pid>-<token>-<n>`` (``.old`` appended for an old set parked
+between two renames): a fixed prefix of this tool, the writing process, a random token drawn once per
+run (16 hex digits) and a counter. Only names of exactly that form are ever taken for leftovers: an
+editor's ``.report.md.swp`` or any other hidden file is the user's, and makes the folder foreign.
+
 A folder is only swapped when everything in it is ours (a file of the new set, a name the command
 may write, or an entry to keep such as ``generated/build/``): a user's unrelated files are never
 deleted; an ``--out`` folder holding them is refused with one line.
@@ -16,11 +21,12 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import itertools
 import os
 import re
+import secrets
 import shutil
 import signal
-import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -29,7 +35,34 @@ from .errors import OutputError
 #: Output folders completed by this process (for a truthful message after an interrupt).
 written: list[Path] = []
 
-_TMP = "nnstab-"  # temporaries: .<folder name>.nnstab-<pid>-<random>[.old]
+_TMP = "nnstab-tmp-"  # temporaries: .<name>.nnstab-tmp-<pid>-<token>-<n>[.old]
+_TOKEN = secrets.token_hex(8)  # drawn once per run: with the prefix and the pid, a name nobody else uses
+_COUNT = itertools.count()
+_TMP_RE = re.compile(r"\.(?P<name>.+)\." + re.escape(_TMP) + r"(?P<pid>\d+)-[0-9a-f]{16}-\d+(?P<old>\.old)?", re.S)
+
+
+def _tmp_name(name: str) -> str:
+    """A fresh temporary's name for the entry `name` (see the module's docstring)."""
+    return f".{name}.{_TMP}{os.getpid()}-{_TOKEN}-{next(_COUNT)}"
+
+
+def temporary_of(entry: str) -> tuple[str, int, bool] | None:
+    """``(name, pid, parked old set)`` when `entry` is the name of one of our temporaries, else None."""
+    m = _TMP_RE.fullmatch(entry)
+    return (m["name"], int(m["pid"]), bool(m["old"])) if m else None
+
+
+def _create(folder: Path, *, directory: bool, name: str) -> tuple[Path, int | None]:
+    """Create a fresh temporary for `name` in `folder` (a folder, or a file opened for writing: its fd)."""
+    while True:
+        tmp = folder / _tmp_name(name)
+        try:
+            if directory:
+                os.mkdir(tmp, 0o700)
+                return tmp, None
+            return tmp, os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o600)
+        except FileExistsError:
+            continue
 
 
 def write_atomic(path: Path, data: str | bytes) -> None:
@@ -37,7 +70,7 @@ def write_atomic(path: Path, data: str | bytes) -> None:
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        tmp, fd = _create(path.parent, directory=False, name=path.name)
     except OSError as exc:
         raise OutputError(f"cannot write to {path.parent}: {exc.strerror}") from None
     try:
@@ -88,8 +121,8 @@ def check_target(folder: Path, names: Iterable[str], *, keep: Iterable[str] = ()
         except OSError as exc:
             raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
         for e in entries:
-            if e.name.startswith(".") and any(e.name.startswith(f".{n}.") for n in allowed) \
-                    and e.is_file(follow_symlinks=False):
+            t = temporary_of(e.name)
+            if t is not None and t[0] in allowed and not t[2] and e.is_file(follow_symlinks=False):
                 continue  # a temporary of write_atomic left by a killed run: goes with the old set
             is_dir = e.is_dir(follow_symlinks=False)
             mismatch = e.name not in allowed or (e.name in files and is_dir != (e.name in dirs))
@@ -140,12 +173,12 @@ def clean_stale(folder: Path, keep: Iterable[str] = ()) -> None:
     An old set parked by a run killed between its two renames (no atomic exchange) is put back;
     entries to keep (``build/``) found in a temporary are moved back into the folder."""
     folder = Path(folder)
-    pat = re.compile(re.escape(f".{folder.name}.{_TMP}") + r"(\d+)-[^/]*$")
     try:
         entries = list(os.scandir(folder.parent))
     except OSError:
         return
-    stale = [Path(e.path) for e in entries if (m := pat.match(e.name)) and not _alive(int(m.group(1)))]
+    stale = [Path(e.path) for e in entries if (t := temporary_of(e.name)) and t[0] == folder.name
+             and not _alive(t[1]) and e.is_dir(follow_symlinks=False)]
     for s in sorted(stale, key=lambda p: not p.name.endswith(".old")):
         if s.name.endswith(".old") and not folder.exists():
             os.rename(s, folder)  # the old set, parked by a run killed before it put the new one in place
@@ -195,8 +228,8 @@ def write_set(folder: Path, files: dict[str, str | bytes], *, keep: Iterable[str
         try:
             parent.mkdir(parents=True, exist_ok=True)
             clean_stale(folder, keep)
-            with _signals_deferred():  # an interrupt between mkdtemp and the assignment would leak it
-                tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.{_TMP}{os.getpid()}-", dir=parent))
+            with _signals_deferred():  # an interrupt between mkdir and the assignment would leak it
+                tmp = _create(parent, directory=True, name=folder.name)[0]
         except OSError as exc:
             raise OutputError(f"cannot write to {folder}: {exc.strerror}") from None
         _write_and_swap(folder, tmp, files, keep)

@@ -8,6 +8,7 @@ import errno
 import json
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -62,7 +63,7 @@ def _state(folder: Path) -> str:
 
 
 def _temporaries(parent: Path, folder: Path) -> list[str]:
-    return sorted(p.name for p in parent.iterdir() if p.name.startswith(f".{folder.name}."))
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith(f".{folder.name}.") or "nnstab" in p.name)
 
 
 def _child(folder: Path, tag: str, env: dict | None = None) -> subprocess.Popen:
@@ -211,12 +212,17 @@ def test_target_that_is_a_file_or_unwritable_is_one_line(tmp_path):
 def test_stale_temporaries_of_live_processes_are_left_alone(tmp_path):
     folder = tmp_path / "out"
     output.write_set(folder, {"a": "1"})
-    live = tmp_path / f".out.nnstab-{os.getppid()}-abc"  # our parent is alive
-    dead = tmp_path / ".out.nnstab-999999999-abc"  # no such process
-    live.mkdir()
-    dead.mkdir()
+    token = "0123456789abcdef"
+    live = tmp_path / f".out.nnstab-tmp-{os.getppid()}-{token}-0"  # our parent is alive
+    dead = tmp_path / f".out.nnstab-tmp-999999999-{token}-0"  # no such process
+    users = [tmp_path / n for n in (".out.nnstab-999999999-abc", ".out.swp", f".out.nnstab-tmp-999999999-{token}",
+                                    f".out.nnstab-tmp-999999999-{token}-0.bak",
+                                    f".other.nnstab-tmp-999999999-{token}-0")]
+    for d in (live, dead, *users):
+        d.mkdir()
     output.write_set(folder, {"a": "2"})
     assert live.exists() and not dead.exists()
+    assert all(u.exists() for u in users)  # not exactly our form, or not this folder's: the user's, left alone
 
 
 def test_symlinked_output_folder_is_written_through(tmp_path):
@@ -231,6 +237,42 @@ def test_symlinked_output_folder_is_written_through(tmp_path):
 def test_per_file_temporaries_of_an_older_killed_run_go_with_the_old_set(tmp_path):
     folder = tmp_path / "out"
     output.write_set(folder, {"report.md": "old"})
-    (folder / ".report.md.k2j3x9").write_text("half")  # what write_atomic leaves when killed
+    left = f".report.md.nnstab-tmp-999999999-{'ab' * 8}-3"  # what write_atomic leaves when killed
+    (folder / left).write_text("half")
     output.write_set(folder, {"report.md": "new"})
     assert sorted(p.name for p in folder.iterdir()) == ["report.md"]
+
+
+def test_write_atomic_names_its_temporary_in_our_form(tmp_path, monkeypatch):
+    seen = []
+    real = os.replace
+    monkeypatch.setattr(output.os, "replace", lambda a, b: (seen.append(Path(a).name), real(a, b)))
+    output.write_atomic(tmp_path / "report.md", "x")
+    assert len(seen) == 1 and output.temporary_of(seen[0]) == ("report.md", os.getpid(), False), seen
+
+
+@pytest.mark.parametrize("name", [".report.md.swp", ".report.md.k2j3x9", ".report.md.nnstab-1-x",
+                                  f".report.md.nnstab-tmp-1-{'ab' * 8}-0.old", ".report.md.nnstab-tmp-1-short-0"])
+def test_a_users_hidden_file_named_like_ours_is_never_deleted(tmp_path, name):
+    """An editor's swap file (or anything not exactly of our temporaries' form) makes the folder foreign:
+    refused in one line, nothing touched (the old code took any .<our name>.* for a leftover and deleted it)."""
+    folder = tmp_path / "out"
+    output.write_set(folder, {"report.md": "old"})
+    (folder / name).write_text("the user's unsaved edits")
+    with pytest.raises(OutputError, match=f"holds '{re.escape(name)}'") as exc:
+        output.write_set(folder, {"report.md": "new"})
+    assert "\n" not in str(exc.value)
+    assert (folder / name).read_text() == "the user's unsaved edits" and (folder / "report.md").read_text() == "old"
+
+
+def test_simulate_refuses_an_out_folder_holding_an_editors_swap_file(tmp_path):
+    """The issue's case through the CLI: exit 2, one line, the swap file kept."""
+    folder = tmp_path / "out"
+    output.write_set(folder, {"report.md": "old"})
+    (folder / ".report.md.swp").write_text("swap")
+    design = Path(__file__).parents[1] / "verify" / "designs" / "paper-smooth.toml"
+    p = subprocess.run([sys.executable, "-m", "nnstab_sym", "simulate", str(design), "--out", str(folder)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.count("\n") == 1 and "'.report.md.swp'" in p.stderr and "Traceback" not in p.stderr
+    assert (folder / ".report.md.swp").read_text() == "swap" and (folder / "report.md").read_text() == "old"
