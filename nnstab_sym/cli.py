@@ -58,7 +58,7 @@ CODEGEN_WRAPPER = ("nnstab.h", "nnstab.c", "nnstab_scenario.h", "demo.c", "Makef
 MAX_MEMORY_HELP = (f"refuse runs estimated to need more memory than this (default "
                    f"{limits.Limits.max_memory_gib:g} GiB; the estimate is in nnstab_sym/limits.py)")
 ALLOW_LONG_HELP = ("lift the bounds on steps, N_h, samples, boxes and grid points that stop a typo from "
-                   "becoming a run of hours (memory is still checked)")
+                   "becoming a run of hours, and raise the input-file size limit (memory is still checked)")
 
 
 def _gib(text: str) -> float:
@@ -368,6 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--out", help="output folder (default: beside the study, named after it)")
     st.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on a Dask cluster (tcp://host:port)")
     st.add_argument("--workers", type=int, help="threads in this process (default: all cores)")
+    st.add_argument("--allow-long", action="store_true", help="lift the bound on the study's robot-steps (runs × "
+                    "steps) and the input-file size limit that stop a typo from becoming hours of work")
     st.add_argument("--backend", choices=["c", "vm"], default="c",
                     help="the batched C of generated/ (default; the scalar step to ~1e-15 per step, replayed "
                          "exactly by `nnstab simulate --backend batch`) or CasADi's VM run by run (slow)")

@@ -4,6 +4,10 @@ validated, before anything is built; a run over a limit is refused with one line
 - memory: the estimated peak of ``nnstab simulate`` (all of a scenario's controllers, its
   integration checks, figures and CSV) must stay under ``max_memory_gib``; the CLI flag
   ``--max-memory GIB`` overrides it.
+- input files: a design, campaign, study, theorem design or platform file must be a regular file
+  of at most ``max_input_bytes`` (checked before it is read, without blocking on a FIFO or device);
+  ``--allow-long`` raises that to ``max_input_bytes_long``; no list in it may hold more than
+  ``max_list_entries`` entries (10⁶ waypoints are refused before they are validated).
 - run length: RK4 steps, hidden neurons, samples and certificate boxes are bounded so that a
   typo (``horizon = 1e9``, ``samples = 1e12``) is not a run of hours; ``--allow-long`` lifts
   these bounds (memory is still checked).
@@ -53,8 +57,22 @@ class Limits:
     """IPOPT starts per claim (the committed campaign takes 8)"""
     max_grid: int = 100
     """points per axis of a campaign's gain map (the committed one has 12)"""
+    max_study_steps: int = 1_000_000_000
+    """robot-steps of a whole study, runs × RK4 steps of a run (the committed studies take up to 2·10⁶; the batched
+    C measured 6·10⁶ a second on two threads: 10⁹ is about 3 minutes, the VM takes hours)"""
+    max_input_bytes: int = 1 << 20
+    """bytes of one input file (the committed ones are under 10 KiB; a 50 MB design took 56 s and 403 MB)"""
+    max_input_bytes_long: int = 16 << 20
+    """bytes of one input file under ``--allow-long`` (parsing 16 MiB of TOML took 20 s)"""
+    max_list_entries: int = 10_000
+    """entries of any one list (array) in an input file, checked before the file is validated (the longest
+    committed one has 8; waypoints allow 200): not lifted by ``--allow-long``"""
     long: bool = False
-    """``--allow-long``: lift every bound above except memory"""
+    """``--allow-long``: lift every bound above except memory (input files: up to ``max_input_bytes_long``)"""
+
+    def input_bytes(self) -> int:
+        """The size limit of an input file in force (``max_input_bytes``, or the long one under ``--allow-long``)."""
+        return self.max_input_bytes_long if self.long else self.max_input_bytes
 
 
 _current = Limits()

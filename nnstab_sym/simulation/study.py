@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import limits
 from ..errors import UsageError
 from ..paths import display_path
 from . import scenario as scenario_mod
@@ -259,6 +260,11 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
                worst=_int(src, "worst", data.get("worst", 5), 0, 100), source=src)
     if st.n_runs > MAX_RUNS:
         raise _fail(src, f"the design has {st.n_runs} runs, over the limit of {MAX_RUNS}")
+    lim = limits.current()
+    if not lim.long and st.n_runs * sc.n_steps > lim.max_study_steps:
+        raise _fail(src, f"samples × grid points × controllers × sim.horizon / sim.dt = {st.n_runs} runs × "
+                         f"{sc.n_steps} steps = {st.n_runs * sc.n_steps:.3g} robot-steps, over the limit of "
+                         f"{lim.max_study_steps:.3g} (hours of work; --allow-long lifts it)")
     return st
 
 

@@ -313,7 +313,9 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
     domain: list[tuple[float, float]] = []
     mats: dict[str, tuple[sp.Matrix, list[sp.Symbol], MatrixVariable]] = {}
     reserved = set(q.QUANTITIES) | set(q.PARAMETERS) | set(expressions.FUNCTIONS) | {"tr", "fro", "transpose", "pi"}
-    count = 0
+    count = sum(not isinstance(spec, MatrixVariable) for spec in t.variables.values()) + len(ranged)
+    if count > MAX_ENTRIES:  # scalar variables (and ranged parameters) count too, before any is built
+        raise UsageError(f"{where}: more than {MAX_ENTRIES} variables and matrix entries ({count} scalar variables)")
     for name, spec in t.variables.items():
         if name in reserved:
             raise UsageError(f"{where}: variable {name!r} is a reserved name (a quantity, parameter or function)")
@@ -336,7 +338,6 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
             raise UsageError(f"{where}: variables.{name} is a norm: its range must lie in [0, ∞), got [{lo}, {hi}]")
         scalars[name] = q.BASE.get(name, sp.Symbol(name, real=True))
         domain.append((float(lo), float(hi)))
-        count += 1
     for name, (lo, hi) in ranged.items():
         scalars[name] = params[name]
         domain.append((lo, hi))
