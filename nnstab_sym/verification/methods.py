@@ -38,6 +38,7 @@ import sympy as sp
 from ..model import lowering
 from ..model.functions import NUMPY_FUNCS, SINC_FAMILY, simplify_sinc
 from .intervals import compile_interval, interval
+from .nlp import solve as nlp_solve  # every IPOPT solve: Ctrl-C inside one ends the run (130)
 
 PREMISE_MARGIN = 1e-6  # IPOPT keeps premise ≥ this, so its optimum survives the exact re-check
 MAX_ITER = 100  # IPOPT iterations per start (the mutants fall in < 30; a true claim's search does not converge)
@@ -521,7 +522,7 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     found: list[tuple[float, int, list[float], str]] = []  # (margin to 3 digits, order, point, how)
     ends, converged = [], 0
     for k, s in enumerate(pts):
-        sol = solver(x0=s, lbx=lo, ubx=hi, lbg=PREMISE_MARGIN, ubg=math.inf)
+        sol = nlp_solve(solver, x0=s, lbx=lo, ubx=hi, lbg=PREMISE_MARGIN, ubg=math.inf)
         xs = np.clip(np.array(sol["x"]).ravel(), lo, hi)
         ends.append(xs)
         converged += bool(solver.stats()["success"])
@@ -623,7 +624,7 @@ def maximum_search(expr: sp.Expr, variables: Sequence[sp.Symbol], domain, starts
             s = np.asarray(s, dtype=float)
             if jitter:
                 s = np.clip(s * (1 + jitter), lo, hi)
-            sol = solver(x0=s, lbx=lo, ubx=hi)
+            sol = nlp_solve(solver, x0=s, lbx=lo, ubx=hi)
             converged += bool(solver.stats()["success"])
             end = [_snapped(short(_snapped(v, a, b), 6), a, b)
                    for v, a, b in zip(np.array(sol["x"]).ravel(), lo, hi, strict=True)]
