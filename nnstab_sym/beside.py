@@ -22,7 +22,23 @@ import traceback
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
+from .errors import UsageError
+
 T = TypeVar("T")
+
+
+def check_workers_env() -> None:
+    """Refuse (one :class:`~.errors.UsageError` line) an ``NNSTAB_WORKERS`` that is set but not a positive integer."""
+    raw = os.environ.get("NNSTAB_WORKERS")
+    if raw is None or raw.strip() == "":
+        return
+    try:
+        ok = int(raw.strip()) >= 1
+    except ValueError:
+        ok = False
+    if not ok:
+        raise UsageError(f"environment variable NNSTAB_WORKERS must be a positive integer (1: no parallel child), "
+                         f"got {raw!r}")
 
 
 def parallel_allowed() -> bool:

@@ -10,6 +10,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -318,11 +319,20 @@ def cmd_cache(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``nnstab: error: ...``, exit 2), not usage and message."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print the error as one line naming the command's --help, and exit 2."""
+        msg = " ".join(message.split())  # argparse's messages may hold newlines (choices, a path)
+        self.exit(2, f"nnstab: error: {msg} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The `nnstab` argument parser: --version, -q/-v, and one subcommand per stage bound to its cmd_* function."""
     from .model.platforms import BUILTIN
 
-    p = argparse.ArgumentParser(prog="nnstab", description=__doc__)
+    p = _Parser(prog="nnstab", description=__doc__)
     p.add_argument("--version", action="version", version=f"nnstab {__version__}")
     loud = p.add_mutually_exclusive_group()
     loud.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1, default=0,
@@ -411,6 +421,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     configure_logging(args.verbosity)
     try:
+        from .beside import check_workers_env
+
+        check_workers_env()
         with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)), \
                 (cache.disabled() if args.no_cache else contextlib.nullcontext()):
             return args.func(args)

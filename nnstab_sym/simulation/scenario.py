@@ -242,8 +242,10 @@ def _message(err: dict, flat: bool) -> str:
         ge = ctx.get("ge")
         return (f"{key} must be non-negative, got {_short(got)}" if ge == 0
                 else f"{key} must be at least {ge}, got {_short(got)}")
-    if typ in ("less_than_equal", "less_than"):
-        return f"{key} must be at most {ctx.get('le', ctx.get('lt'))}, got {_short(got)}"
+    if typ == "less_than":  # a strict bound: "at most 2**32, got 2**32" would contradict itself
+        return f"{key} must be less than {ctx.get('lt')}, got {_short(got)}"
+    if typ == "less_than_equal":
+        return f"{key} must be at most {ctx.get('le')}, got {_short(got)}"
     if typ == "string_pattern_mismatch":
         return f"{key} must be one line without control characters, got {_short(got)}"
     if typ in ("too_long", "too_short", "string_too_long", "string_too_short"):
