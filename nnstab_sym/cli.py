@@ -10,6 +10,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -59,7 +60,7 @@ CODEGEN_WRAPPER = ("nnstab.h", "nnstab.c", "nnstab_scenario.h", "demo.c", "Makef
 MAX_MEMORY_HELP = (f"refuse runs estimated to need more memory than this (default "
                    f"{limits.Limits.max_memory_gib:g} GiB; the estimate is in nnstab_sym/limits.py)")
 ALLOW_LONG_HELP = ("lift the bounds on steps, N_h, samples, boxes and grid points that stop a typo from "
-                   "becoming a run of hours (memory is still checked)")
+                   "becoming a run of hours, and raise the input-file size limit (memory is still checked)")
 
 
 def _gib(text: str) -> float:
@@ -337,11 +338,20 @@ def cmd_cache(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``nnstab: error: ...``, exit 2), not usage and message."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print the error as one line naming the command's --help, and exit 2."""
+        msg = " ".join(message.split())  # argparse's messages may hold newlines (choices, a path)
+        self.exit(2, f"nnstab: error: {msg} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The `nnstab` argument parser: --version, -q/-v, and one subcommand per stage bound to its cmd_* function."""
     from .model.platforms import BUILTIN
 
-    p = argparse.ArgumentParser(prog="nnstab", description=__doc__)
+    p = _Parser(prog="nnstab", description=__doc__)
     p.add_argument("--version", action="version", version=f"nnstab {__version__}")
     loud = p.add_mutually_exclusive_group()
     loud.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1, default=0,
@@ -389,6 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--out", help="output folder (default: beside the study, named after it)")
     st.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on a Dask cluster (tcp://host:port)")
     st.add_argument("--workers", type=int, help="threads in this process (default: all cores)")
+    st.add_argument("--allow-long", action="store_true", help="lift the bound on the study's robot-steps (runs × "
+                    "steps) and the input-file size limit that stop a typo from becoming hours of work")
     st.add_argument("--backend", choices=["c", "vm"], default="c",
                     help="the batched C of generated/ (default; the scalar step to ~1e-15 per step, replayed "
                          "exactly by `nnstab simulate --backend batch`) or CasADi's VM run by run (slow)")
@@ -430,6 +442,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     configure_logging(args.verbosity)
     try:
+        from .beside import check_workers_env
+
+        check_workers_env()
         with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)), \
                 (cache.disabled() if args.no_cache else contextlib.nullcontext()):
             return args.func(args)
