@@ -14,9 +14,11 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-/* helpers a law's program may not use: no unused-function warning (clang warns for static inline) */
+/* helpers a law's program may not use: no unused-function warning (clang warns for static inline); always
+ * inlined, as the lane loop vectorises only with its calls inlined (GCC's own heuristics stopped inlining
+ * nn_sincos_fast into a 4-lane body, which then ran 3.7 times slower, and they depend on the body's size) */
 #ifdef __GNUC__
-#define NN_INLINE static inline __attribute__((unused))
+#define NN_INLINE static inline __attribute__((unused, always_inline))
 #else
 #define NN_INLINE static inline
 #endif
@@ -12536,6 +12538,17 @@ static int run_logged(const double *x0, const double *p, double dt, long n_logs,
   }
   return 0;
 }
+
+/* fin[l] = 1.0 when the NX states and NO outputs of lane l are all finite, else 0.0 (fabs(v) <= DBL_MAX is
+ * false for inf and NaN alone): one loop over the rows with the lanes inside, without a branch, which
+ * vectorises; tested entry by entry with a branch, the check of a logged row cost 6 % of a study's run */
+static void finite_lanes(int nl, const double *x, const double *o, double *fin)
+{
+  int j, l;
+  for (l = 0; l < nl; ++l) fin[l] = 1.0;
+  for (j = 0; j < NX; ++j) for (l = 0; l < nl; ++l) fin[l] *= (double)(fabs(x[j * nl + l]) <= DBL_MAX);
+  for (j = 0; j < NO; ++j) for (l = 0; l < nl; ++l) fin[l] *= (double)(fabs(o[j * nl + l]) <= DBL_MAX);
+}
 /* max that keeps a NaN once seen, as NumPy's max does */
 static double nan_max(double m, double v)
 {
@@ -12549,10 +12562,11 @@ typedef struct {
 
 static void observe(int nl, const double *x, const double *pb, double t, double eps, lane_acc *acc)
 {
-  double o[NO * NNSTAB_LANES];
-  int l, j;
+  double o[NO * NNSTAB_LANES], fin[NNSTAB_LANES];
+  int l;
   if (nl == NNSTAB_LANES) outputs_lanes(x, t, pb, nl, (double (*)[NNSTAB_LANES])o);
   else outputs_one(x, t, pb, nl, (double (*)[1])o);
+  finite_lanes(nl, x, o, fin);
   for (l = 0; l < nl; ++l) {
     lane_acc *a = &acc[l];
     const double e0 = o[(2 + 0) * nl + l], e1 = o[(2 + 1) * nl + l], e2 = o[(2 + 2) * nl + l];
@@ -12560,8 +12574,7 @@ static void observe(int nl, const double *x, const double *pb, double t, double 
     const double ep = sqrt(e0 * e0 + e1 * e1 + e2 * e2), ec = sqrt(c0 * c0 + c1 * c1);
     const double g = o[11 * nl + l] != 0.0 ? 1.0 : 0.0;
     const int inside = eps > 0 && ep < eps;
-    for (j = 0; j < NX; ++j) if (!isfinite(x[j * nl + l])) a->finite = 0.0;
-    for (j = 0; j < NO; ++j) if (!isfinite(o[j * nl + l])) a->finite = 0.0;
+    if (fin[l] == 0.0) a->finite = 0.0;
     if (inside && a->enter != a->enter) a->enter = t;
     if (inside && (a->rows == 0 || !a->inside)) a->stay_from = t;
     if (a->rows > 0 && g != a->g) a->switches += 1.0;

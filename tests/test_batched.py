@@ -9,6 +9,7 @@ import ctypes
 import ctypes.util
 import dataclasses
 import math
+import platform
 import re
 import subprocess
 
@@ -295,6 +296,18 @@ def test_kernel_metrics_equal_simulate_metrics(law, libs):
         assert np.allclose(got, want, rtol=1e-12, atol=0, equal_nan=True), (name, got[0], want)
 
 
+def test_the_finite_metric_is_0_exactly_for_the_lanes_that_met_inf_or_nan(libs):
+    """finite: 0 for a robot whose state or outputs were inf or NaN at a logged row, in a block or in the tail
+    (a NaN, an inf, a -inf in one entry each), 1 for the others."""
+    _, x, p = _states("smooth", B)
+    bad = {2: (50, np.nan), 9: (7, np.inf), B - 1: (97, -np.inf)}
+    for lane, (j, v) in bad.items():
+        x[lane, j] = v
+    m = batched.simulate_many("smooth", x, p, 1e-3, 2, 3, 0.05, lib=libs["smooth"])
+    finite = m[:, [n for n, _ in batched.METRICS].index("finite")]
+    assert [i for i in range(B) if finite[i] != 1.0] == sorted(bad) and np.all(finite[sorted(bad)] == 0.0)
+
+
 def test_kernel_times_of_the_ball(libs):
     """A run that enters the ε-ball: the enter / stay times equal simulate's (ε large enough)."""
     lib = libs["smooth"]
@@ -357,13 +370,39 @@ def test_openmp_build_gives_the_same_metrics(libs):
     assert np.array_equal(one, par, equal_nan=True)
 
 
-def test_the_portable_build_gives_the_same_bits(libs):
-    """-O2 without -march (SSE2 on x86-64: 2 lanes per vector instead of 8): IEEE operations in program
-    order give every lane the same bits."""
-    generic = batched.library("smooth", batched.PORTABLE_OPT)
+def test_the_portable_build_at_another_block_width_gives_the_same_bits(libs):
+    """-O2 without -march (SSE2 on x86-64: 2 doubles per vector), without GCC's scheduling and at a block
+    width other than the native build's (8 robots per block where that one has 4, as on AVX2, else 4): IEEE
+    operations in program order give every lane the same bits, in a block or in the tail."""
+    native = batched.lanes(batched.NATIVE_OPT)
+    other = batched.LANES if native != batched.LANES else batched.LANES_AVX2
+    opt = f"{batched.PORTABLE_OPT} -DNNSTAB_LANES={other}"
+    assert batched.lanes(opt) == other != native
+    generic = batched.library("smooth", opt)
     _, x, p = _states("smooth", B)
     assert np.array_equal(batched.batch_step("smooth", x, 0.3, 1e-3, p, lib=generic),
                           batched.batch_step("smooth", x, 0.3, 1e-3, p, lib=libs["smooth"]))
+    runs = [batched.simulate_many("smooth", x, p, 1e-3, 3, 5, 0.05, lib=lib, final_state=True)
+            for lib in (generic, libs["smooth"])]
+    assert np.array_equal(runs[0][1], runs[1][1]) and np.array_equal(runs[0][0], runs[1][0], equal_nan=True)
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 target options")
+def test_the_block_width_is_4_on_avx2_without_avx512_else_8():
+    """NNSTAB_LANES as generated/nnstab_batch.h sets it for a build's target (the preprocessor only)."""
+    assert batched.lanes("-march=haswell") == batched.lanes("-march=znver3") == batched.LANES_AVX2 == 4
+    assert batched.lanes("-march=skylake-avx512") == batched.lanes("-O2") == batched.LANES == 8
+    assert batched.lanes("-march=znver3 -DNNSTAB_LANES=16") == 16
+
+
+def test_gccs_scheduling_options_only_go_to_gcc(monkeypatch):
+    """GCC_SCHEDULE is GCC's (clang warns on it, an error under -Werror): left out for another compiler."""
+    sched = batched.GCC_SCHEDULE.split()
+    monkeypatch.setattr(batched, "is_gcc", lambda cc: True)
+    assert all(f in batched.compile_flags(batched.NATIVE_OPT, "cc") for f in sched)
+    monkeypatch.setattr(batched, "is_gcc", lambda cc: False)
+    flags = batched.compile_flags(batched.NATIVE_OPT, "cc")
+    assert not any(f in flags for f in sched) and "-march=native" in flags and flags[-2:] == ["-fPIC", "-shared"]
 
 
 def test_the_batched_kernel_refuses_to_compile_under_fast_math(tmp_path):

@@ -40,7 +40,8 @@ from ..paths import generated_dir
 from ..simulation.integrate import Trajectory, compiled, initial_state, param_vector, state_names
 from . import templates
 
-LANES = 8
+LANES = 8  # robots per vectorised block: the default of the C (NNSTAB_LANES; see templates/nnstab_batch_lanes.h)
+LANES_AVX2 = 4  # ... and its value on AVX2 without AVX-512 (:func:`lanes` gives a build's)
 LAWS = ("smooth", "exponential")
 N_HIDDEN = 10
 
@@ -404,9 +405,21 @@ def sources(laws=LAWS) -> dict[str, str]:
             row_tau=rows["tau"], row_ep=rows["e_p"], row_ec=rows["e_c"], row_z=rows["Z_norm"], row_g=rows["g"])
         protos.append(templates.render("nnstab_batch_proto.h", law=law, n_o=sum(sizes.values())))
     metric_lines = "\n".join(f" *   {i}  {n}: {d}" for i, (n, d) in enumerate(METRICS))
-    files["nnstab_batch.h"] = templates.render("nnstab_batch.h", lanes=LANES, nx=nx, n_p=n_p, nm=len(METRICS),
+    files["nnstab_batch.h"] = templates.render("nnstab_batch.h", lanes=lanes_rule(), nx=nx, n_p=n_p, nm=len(METRICS),
                                                metric_lines=metric_lines, prototypes="\n".join(protos))
     return files
+
+
+def lanes_rule() -> str:
+    """The C that sets NNSTAB_LANES (``templates/nnstab_batch_lanes.h``), for the kernels' header and the
+    design kernel's source.
+
+    Returns
+    -------
+    str
+        The preprocessor lines, without a final newline.
+    """
+    return templates.render("nnstab_batch_lanes.h", lanes=LANES, lanes_avx2=LANES_AVX2).rstrip("\n")
 
 
 def names() -> list[str]:
@@ -423,11 +436,93 @@ def file_names() -> list[str]:
 #: the build of generated/ the studies and the bench load: optimised for this CPU; the results do
 #: not depend on it (IEEE operations in program order, no contraction, no fast-math).  -fno-math-errno
 #: makes sqrt an instruction and -fno-trapping-math lets gcc if-convert the selects on SSE2/AVX2
-#: targets; neither changes a result
+#: targets; neither changes a result.  GCC_SCHEDULE: GCC's instruction scheduling before register
+#: allocation, register-pressure aware (it reorders, it changes no result): measured faster on AVX2
+#: (`nnstab bench` times the kernel without it too); :func:`compile_flags` drops it for a compiler that
+#: is not GCC (clang warns on it)
+GCC_SCHEDULE = "-fschedule-insns -fsched-pressure"
 PORTABLE_OPT = "-O2 -ffp-contract=off -fno-math-errno -fno-trapping-math"
-NATIVE_OPT = "-O3 -march=native -ffp-contract=off -fno-math-errno -fno-trapping-math"
+NATIVE_OPT = f"-O3 -march=native -ffp-contract=off -fno-math-errno -fno-trapping-math {GCC_SCHEDULE}"
 
 _LOCK = threading.Lock()
+
+
+@cache
+def _predefined(cc: str, opt: str, header: str | None = None) -> dict[str, str]:
+    """The macros the compiler `cc` defines with the options `opt` (and after including `header`)."""
+    src = f'#include "{header}"\n' if header else ""
+    p = subprocess.run([cc, *opt.split(), "-I", str(generated_dir()), "-dM", "-E", "-x", "c", "-"], input=src,
+                       capture_output=True, text=True)
+    if p.returncode:
+        from . import cbuild
+
+        raise UsageError(f"the C compiler refused the options '{opt}': {cbuild.first_error(p, cc)}")
+    macros = {}
+    for line in p.stdout.splitlines():
+        parts = line.split(None, 2)
+        if len(parts) >= 2 and parts[0] == "#define":
+            macros[parts[1]] = parts[2] if len(parts) == 3 else ""
+    return macros
+
+
+def is_gcc(cc: str) -> bool:
+    """Whether the compiler `cc` is GCC (not clang or another compiler that defines ``__GNUC__`` too).
+
+    Parameters
+    ----------
+    cc : str
+        The compiler's command.
+
+    Returns
+    -------
+    bool
+    """
+    m = _predefined(cc, "")
+    return "__GNUC__" in m and not any(k in m for k in ("__clang__", "__INTEL_COMPILER", "__INTEL_LLVM_COMPILER"))
+
+
+def compile_flags(opt: str, cc: str, openmp: bool = False) -> list[str]:
+    """The flags of a batched kernel's shared library built with `opt`.
+
+    Parameters
+    ----------
+    opt : str
+        The optimisation options (:data:`NATIVE_OPT`, :data:`PORTABLE_OPT`, ...); the options of
+        :data:`GCC_SCHEDULE` are left out for a compiler that is not GCC.
+    cc : str
+        The compiler's command.
+    openmp : bool
+        Whether to add ``-fopenmp``.
+
+    Returns
+    -------
+    list of str
+        Strict C99 and its warnings as errors, the options, ``-fPIC -shared``.
+    """
+    gcc_only = set(GCC_SCHEDULE.split())
+    options = [f for f in opt.split() if is_gcc(cc) or f not in gcc_only]
+    return ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *options, "-fPIC", "-shared",
+            *(["-fopenmp"] if openmp else [])]
+
+
+def lanes(opt: str = NATIVE_OPT) -> int:
+    """The robots per vectorised block (NNSTAB_LANES) of the kernels built with `opt` by this compiler.
+
+    Parameters
+    ----------
+    opt : str
+        The build's options (``-march=native``, ``-DNNSTAB_LANES=n``, ...).
+
+    Returns
+    -------
+    int
+        NNSTAB_LANES as generated/nnstab_batch.h sets it for that build.
+    """
+    from . import cbuild
+
+    cc = cbuild.compiler()
+    options = " ".join(f for f in compile_flags(opt, cc) if f not in ("-shared", "-Werror"))
+    return int(_predefined(cc, options, "nnstab_batch.h")["NNSTAB_LANES"])
 
 
 @cache
@@ -445,8 +540,7 @@ def library(law: str = "smooth", opt: str = NATIVE_OPT, openmp: bool = False) ->
     if missing:
         raise UsageError(f"generated/ has no batched kernel ({missing[0].name}): run `nnstab codegen`")
     cc = cbuild.compiler()
-    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *opt.split(), "-fPIC", "-shared",
-             *(["-fopenmp"] if openmp else [])]
+    flags = compile_flags(opt, cc, openmp)
     libs = ["-lm"]
     h = hashlib.sha256("\0".join([cc, *flags, *(p.read_text() for p in srcs),
                                    (generated_dir() / "nnstab_batch.h").read_text()]).encode()).hexdigest()[:16]

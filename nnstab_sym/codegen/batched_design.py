@@ -25,7 +25,7 @@ from ..errors import UsageError
 from ..paths import generated_dir
 from ..simulation.integrate import Trajectory, compiled_for, initial_state, param_vector, state_names
 from . import templates
-from .batched import LANES, NATIVE_OPT, _out_rows, _ptr, core
+from .batched import NATIVE_OPT, _out_rows, _ptr, compile_flags, core, lanes_rule
 
 LAWS = ("tracking",)
 
@@ -71,7 +71,7 @@ def source(sc) -> str:
             raise RuntimeError(f"{sc.name}: the loop's outputs {sizes} are not tau, e_p (3), Z_norm (1), ...")
         _SOURCES[key] = templates.render(
             "nnstab_batch_design.c", law=sc.law, platform=sc.platform, n_hidden=sc.n_hidden,
-            lanes=LANES, core=core(sc.law, step, outs), n_tau=sizes["tau"], nm=len(METRICS),
+            lanes=lanes_rule(), core=core(sc.law, step, outs), n_tau=sizes["tau"], nm=len(METRICS),
             row_ep=rows["e_p"], row_tau=rows["tau"], row_z=rows["Z_norm"])
     return _SOURCES[key]
 
@@ -83,7 +83,7 @@ def library(sc, opt: str = NATIVE_OPT) -> ctypes.CDLL:
 
     src = source(sc)
     cc = cbuild.compiler()
-    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *opt.split(), "-fPIC", "-shared"]
+    flags = compile_flags(opt, cc)
     h = hashlib.sha256("\0".join([cc, *flags, src]).encode()).hexdigest()[:16]
     if (h, opt) in _LIBS:
         return _LIBS[(h, opt)]

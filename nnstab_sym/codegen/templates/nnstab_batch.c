@@ -20,10 +20,11 @@ typedef struct {
 
 static void observe(int nl, const double *x, const double *pb, double t, double eps, lane_acc *acc)
 {
-  double o[NO * NNSTAB_LANES];
-  int l, j;
+  double o[NO * NNSTAB_LANES], fin[NNSTAB_LANES];
+  int l;
   if (nl == NNSTAB_LANES) outputs_lanes(x, t, pb, nl, (double (*)[NNSTAB_LANES])o);
   else outputs_one(x, t, pb, nl, (double (*)[1])o);
+  finite_lanes(nl, x, o, fin);
   for (l = 0; l < nl; ++l) {
     lane_acc *a = &acc[l];
     const double e0 = o[(@{row_ep} + 0) * nl + l], e1 = o[(@{row_ep} + 1) * nl + l], e2 = o[(@{row_ep} + 2) * nl + l];
@@ -31,8 +32,7 @@ static void observe(int nl, const double *x, const double *pb, double t, double 
     const double ep = sqrt(e0 * e0 + e1 * e1 + e2 * e2), ec = sqrt(c0 * c0 + c1 * c1);
     const double g = o[@{row_g} * nl + l] != 0.0 ? 1.0 : 0.0;
     const int inside = eps > 0 && ep < eps;
-    for (j = 0; j < NX; ++j) if (!isfinite(x[j * nl + l])) a->finite = 0.0;
-    for (j = 0; j < NO; ++j) if (!isfinite(o[j * nl + l])) a->finite = 0.0;
+    if (fin[l] == 0.0) a->finite = 0.0;
     if (inside && a->enter != a->enter) a->enter = t;
     if (inside && (a->rows == 0 || !a->inside)) a->stay_from = t;
     if (a->rows > 0 && g != a->g) a->switches += 1.0;

@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define NNSTAB_LANES @{lanes}   /* robots per vectorised block */
+@{lanes}
 #define NNSTAB_BATCH_NX @{nx}
 #define NNSTAB_BATCH_NP @{n_p}
 

@@ -5,9 +5,11 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-/* helpers a law's program may not use: no unused-function warning (clang warns for static inline) */
+/* helpers a law's program may not use: no unused-function warning (clang warns for static inline); always
+ * inlined, as the lane loop vectorises only with its calls inlined (GCC's own heuristics stopped inlining
+ * nn_sincos_fast into a 4-lane body, which then ran 3.7 times slower, and they depend on the body's size) */
 #ifdef __GNUC__
-#define NN_INLINE static inline __attribute__((unused))
+#define NN_INLINE static inline __attribute__((unused, always_inline))
 #else
 #define NN_INLINE static inline
 #endif
@@ -304,4 +306,15 @@ static int run_logged(const double *x0, const double *p, double dt, long n_logs,
     for (j = 0; j < NO; ++j) o_log[i * NO + j] = o[j];
   }
   return 0;
+}
+
+/* fin[l] = 1.0 when the NX states and NO outputs of lane l are all finite, else 0.0 (fabs(v) <= DBL_MAX is
+ * false for inf and NaN alone): one loop over the rows with the lanes inside, without a branch, which
+ * vectorises; tested entry by entry with a branch, the check of a logged row cost 6 % of a study's run */
+static void finite_lanes(int nl, const double *x, const double *o, double *fin)
+{
+  int j, l;
+  for (l = 0; l < nl; ++l) fin[l] = 1.0;
+  for (j = 0; j < NX; ++j) for (l = 0; l < nl; ++l) fin[l] *= (double)(fabs(x[j * nl + l]) <= DBL_MAX);
+  for (j = 0; j < NO; ++j) for (l = 0; l < nl; ++l) fin[l] *= (double)(fabs(o[j * nl + l]) <= DBL_MAX);
 }

@@ -8,7 +8,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
-#define NNSTAB_LANES @{lanes}
+@{lanes}
 @{core}
 #define NTAU @{n_tau}
 #define NM @{nm}
@@ -29,16 +29,16 @@ typedef struct {
 static void observe(int nl, const double *x, const double *pb, double t, double transient, double band,
                     lane_acc *acc)
 {
-  double o[NO * NNSTAB_LANES];
+  double o[NO * NNSTAB_LANES], fin[NNSTAB_LANES];
   int l, j;
   if (nl == NNSTAB_LANES) outputs_lanes(x, t, pb, nl, (double (*)[NNSTAB_LANES])o);
   else outputs_one(x, t, pb, nl, (double (*)[1])o);
+  finite_lanes(nl, x, o, fin);
   for (l = 0; l < nl; ++l) {
     lane_acc *a = &acc[l];
     const double e0 = o[(@{row_ep} + 0) * nl + l], e1 = o[(@{row_ep} + 1) * nl + l], e2 = o[(@{row_ep} + 2) * nl + l];
     const double pos = hypot(e0, e1);
-    for (j = 0; j < NX; ++j) if (!isfinite(x[j * nl + l])) a->finite = 0.0;
-    for (j = 0; j < NO; ++j) if (!isfinite(o[j * nl + l])) a->finite = 0.0;
+    if (fin[l] == 0.0) a->finite = 0.0;
     if (t >= transient) {
       a->sum2 += pos * pos;
       a->n_after += 1;
