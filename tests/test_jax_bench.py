@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from nnstab_sym.codegen import bench, jax_bench
+from nnstab_sym.codegen import jax_bench
 
 
 def test_jax_step_equals_the_casadi_step():
@@ -17,29 +17,28 @@ def test_jax_step_equals_the_casadi_step():
 
 
 def _result(jax: dict | None) -> dict:
-    """The keys _batched_rows reads, made up (not measurements)."""
-    r = {"c_O2": {"raw_step_us": 20.0}, "c_O3_native": {"raw_step_us": 10.0},
-         "batched": {"lanes": 8, "robots": 256, "steps": 2000, "robot_step_us_O2": 2.0, "robot_step_us_O3_native": 1.0,
-                     "all_cores_robot_steps_per_s": 2e6, "threads": 2}}
-    if jax is not None:
-        r["jax"] = jax
-    return r
+    """The keys jax_bench.rows reads, made up (not measurements)."""
+    return {} if jax is None else {"jax": jax}
 
 
 def test_the_row_without_jax_says_not_measured():
-    rows = bench._batched_rows(_result(None))
-    assert rows[-1] == ("jax.vmap of the same right-hand side", "not measured", "JAX is not installed here")
+    assert jax_bench.rows(_result(None)) == [("jax.vmap of the same right-hand side", "not measured",
+                                              "JAX is not installed here", "—")]
 
 
-def test_the_row_with_jax_gives_the_rate_and_the_ratio():
-    per_b = {"256": {"robot_steps_per_s": 1e5, "cpu_per_wall": 1.0, "first_call_s": 30.0},
-             "1024": {"robot_steps_per_s": 2e5, "cpu_per_wall": 1.0, "first_call_s": 30.0}}
-    rows = bench._batched_rows(_result({"max_abs_diff_vs_casadi": 1e-16, "one_core": per_b, "default": per_b}))
-    jax_rows = [row for row in rows if row[0].startswith("jax.vmap")]
-    assert len(jax_rows) == 4
-    assert "(B = 256)" in jax_rows[0][0] and "one CPU" in jax_rows[0][0]
-    assert jax_rows[0][1] == "1e+05 robot-steps/s"
-    assert "JAX: 10×" in jax_rows[0][2] and "JAX: 5×" in jax_rows[1][2]  # 1e6 robot-steps/s of C per core over 1e5, 2e5
+def test_the_row_with_jax_gives_the_rate_and_the_ratio_to_the_c_of_its_own_rounds():
+    per_b = {"256": {"robot_steps_per_s": 1e5, "cpu_per_wall": 1.0, "first_call_s": 30.0, "c_robot_steps_per_s": 1e6},
+             "1024": {"robot_steps_per_s": 2e5, "cpu_per_wall": 1.0, "first_call_s": 30.0,
+                      "c_robot_steps_per_s": 1e6}}
+    setting = dict(per_b, jax="0.10.2", c_opt="-O3 -march=native")
+    other = dict(setting, **{"256": dict(per_b["256"], c_robot_steps_per_s=3e6)})
+    rows = jax_bench.rows(_result({"max_abs_diff_vs_casadi": 1e-16, "one_core": setting, "default": other}))
+    assert len(rows) == 4 and all(len(r) == 4 for r in rows)
+    assert "(B = 256)" in rows[0][0] and "one CPU" in rows[0][0]
+    assert rows[0][1] == "1e+05 robot-steps/s"
+    assert "JAX: 10×" in rows[0][2] and "JAX: 5×" in rows[1][2]  # 1e6 robot-steps/s of C over 1e5, 2e5
+    assert "JAX: 30×" in rows[2][2]  # each row against the C timed in its own process
+    assert "JAX 0.10.2" in rows[0][3] and "-O3 -march=native" in rows[0][3]
     assert "not measured" not in " ".join(" ".join(r) for r in rows)
 
 

@@ -112,33 +112,52 @@ def max_difference(n: int = 16, t: float = 0.37, dt: float = 1e-3, n_hidden: int
 
 def measure(batches: Sequence[int] = BATCHES, steps: int = STEPS, repeats: int = REPEATS) -> dict:
     """Robot-steps/s of ``jit(fori_loop(vmap(step)))`` from the scenario's start, per batch size, in this process
-    (best of `repeats` after a compile call), with the CPU seconds per wall second of the best call."""
+    (best of `repeats` after a compile call), with the CPU seconds per wall second of the best call; and, in the
+    same rounds, of the batched C kernel (the studies' build, one thread) on the same robots and steps, run for
+    about as long as the JAX call (the ratio under the same load and CPU affinity)."""
     import jax
     import jax.numpy as jnp
+
+    from . import batched
 
     jax.config.update("jax_enable_x64", True)
     sc, comp = _scenario()
     vstep = jax.vmap(jax_step(comp), in_axes=(0, None, None, 0))
+    lib = batched.library(sc.law)
 
     @jax.jit
     def many(X, P):
         return jax.lax.fori_loop(0, steps, lambda i, x: vstep(x, i * sc.dt, sc.dt, P), X)
 
     out: dict = {"steps": steps, "xla_flags": os.environ.get("XLA_FLAGS", ""), "jax": jax.__version__,
-                 "devices": str(jax.devices())}
+                 "devices": str(jax.devices()), "c_opt": batched.NATIVE_OPT}
+    eps = sc.param_values()["eps"]
     for b in batches:
-        X, P = (jnp.asarray(np.tile(v, (b, 1))) for v in (initial_state(sc), param_vector(sc, "nn")))
+        x0, p = np.tile(initial_state(sc), (b, 1)), np.tile(param_vector(sc, "nn"), (b, 1))
+        X, P = jnp.asarray(x0), jnp.asarray(p)
         t0 = time.perf_counter()
         many(X, P).block_until_ready()
         compile_s = time.perf_counter() - t0
-        best, cpu = float("inf"), 0.0
+
+        def c_run(x0=x0, p=p):
+            t0 = time.perf_counter()
+            batched.simulate_many(sc.law, x0, p, sc.dt, steps // sc.log_every, sc.log_every, eps, lib=lib)
+            return time.perf_counter() - t0
+
+        best, cpu, best_c = float("inf"), 0.0, float("inf")
         for _ in range(repeats):
             t0, c0 = time.perf_counter(), time.process_time()
             many(X, P).block_until_ready()
             wall = time.perf_counter() - t0
             if wall < best:
                 best, cpu = wall, (time.process_time() - c0) / wall
-        out[str(b)] = {"robot_steps_per_s": b * steps / best, "cpu_per_wall": cpu, "first_call_s": compile_s}
+            c_calls = max(1, round(wall / c_run()))  # a C segment about as long as this JAX call
+            t0 = time.perf_counter()
+            for _ in range(c_calls):
+                c_run()
+            best_c = min(best_c, (time.perf_counter() - t0) / c_calls)
+        out[str(b)] = {"robot_steps_per_s": b * steps / best, "cpu_per_wall": cpu, "first_call_s": compile_s,
+                       "c_robot_steps_per_s": b * steps / best_c}
     return out
 
 
@@ -162,17 +181,15 @@ def run(settings: dict[str, tuple[str, bool]] = SETTINGS) -> dict:
     return res
 
 
-NOT_MEASURED = ("jax.vmap of the same right-hand side", "not measured", "JAX is not installed here")
+NOT_MEASURED = ("jax.vmap of the same right-hand side", "not measured", "JAX is not installed here", "—")
 
 
-def rows(r: dict) -> list[tuple[str, str, str]]:
-    """The bench table's JAX rows from :func:`run`'s dict (``r["jax"]``) against the batched C per core of the same
-    run (``r["batched"]``); the "not measured" row when JAX was not installed."""
-    j, b = r.get("jax"), r["batched"]
+def rows(r: dict) -> list[tuple[str, str, str, str]]:
+    """The bench table's JAX rows from :func:`run`'s dict (``r["jax"]``), each against the batched C kernel timed in
+    the same process and rounds; the "not measured" row when JAX was not installed."""
+    j = r.get("jax")
     if not j:
         return [NOT_MEASURED]
-    c = 1e6 / b["robot_step_us_O3_native"]  # robot-steps/s per core, the bit-for-bit -O3 -march=native build
-    vec = b.get("robot_step_us_O3_native_vecmath")  # the libmvec build (to 1e-12, not bit for bit)
     out = []
     labels = {"one_core": f"pinned to one CPU, XLA_FLAGS {SINGLE_THREAD}", "default": "XLA's default threads"}
     for key, label in labels.items():
@@ -181,11 +198,11 @@ def rows(r: dict) -> list[tuple[str, str, str]]:
         for batch in BATCHES:
             s = j[key].get(str(batch))
             if s:
-                rate = s["robot_steps_per_s"]
-                with_vec = f", with libmvec {1e6 / vec / rate:.3g}×" if vec else ""
+                rate, c = s["robot_steps_per_s"], s["c_robot_steps_per_s"]
                 out.append((f"jax.vmap of the same right-hand side (B = {batch}), jit + fori_loop, float64, {label}",
                             f"{rate:.3g} robot-steps/s",
-                            f"batched C -O3 -march=native on one core / JAX: {c / rate:.3g}× (target ≥ 10×)"
-                            f"{with_vec}; {s['cpu_per_wall']:.2g} CPU s per s; step equals CasADi's to "
-                            f"{j['max_abs_diff_vs_casadi']:.1g}"))
+                            f"batched C (one thread, {c:.3g} robot-steps/s in the same rounds) / JAX: {c / rate:.3g}× "
+                            f"(target ≥ 10×); {s['cpu_per_wall']:.2g} CPU s per s; step equals CasADi's to "
+                            f"{j['max_abs_diff_vs_casadi']:.1g}",
+                            f"XLA (JAX {j[key]['jax']}); C `{j[key]['c_opt']}`"))
     return out

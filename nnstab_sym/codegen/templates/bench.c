@@ -11,7 +11,8 @@
 
 static double now(void) { struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts); return ts.tv_sec + 1e-9 * ts.tv_nsec; }
 #define N 4096
-#define REPEATS 7
+#define REPEATS 31 /* of the step and controller loops (short: on a loaded machine a short run is likelier undisturbed) */
+#define SCENARIO_EVERY 4 /* the 30 s scenario on every 4th repeat: 8 runs */
 static double a[N], b[N];
 volatile double sink;
 
@@ -44,7 +45,7 @@ int main(void) {
   casadi_int iw[16], sz_arg, sz_res, sz_iw, sz_w;
   int (*raw)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int) =
       SCENARIO_LAW == NNSTAB_SMOOTH ? nnstab_step_smooth : nnstab_step_exponential;
-  long k, n = 5000;
+  long k, n = 1000;
   int i, rep;
   (SCENARIO_LAW == NNSTAB_SMOOTH ? nnstab_step_smooth_work : nnstab_step_exponential_work)(&sz_arg, &sz_res, &sz_iw,
                                                                                             &sz_w);
@@ -70,10 +71,13 @@ int main(void) {
       nnstab_control(SCENARIO_LAW, x, x + 3, 1e-3 * k, x[5], x + 6, x + 6 + NNSTAB_NW, 1e-3, pc, tau, &xr, W, V);
     dtime = (now() - t0) / n * 1e6;
     if (dtime < tctl) tctl = dtime;
-    t0 = now();
-    nnstab_simulate(SCENARIO_LAW, scenario_x0, 0.0, SCENARIO_DT, scenario_p, SCENARIO_STEPS, SCENARIO_LOG_EVERY, traj);
-    dtime = now() - t0;
-    if (dtime < tsim) tsim = dtime;
+    if (rep % SCENARIO_EVERY == 0) {
+      t0 = now();
+      nnstab_simulate(SCENARIO_LAW, scenario_x0, 0.0, SCENARIO_DT, scenario_p, SCENARIO_STEPS, SCENARIO_LOG_EVERY,
+                      traj);
+      dtime = now() - t0;
+      if (dtime < tsim) tsim = dtime;
+    }
   }
   printf("{\"step_us\": %.6g, \"raw_step_us\": %.6g, \"control_us\": %.6g, \"scenario_s\": %.6g, \"ops_ns\": [%.4g, %.4g, %.4g, %.4g, %.4g, %.4g], \"sink\": %g}\n",
          tstep, traw, tctl, tsim, op_ns(0, 4000), op_ns(1, 4000), op_ns(2, 4000), op_ns(3, 1000), op_ns(4, 1000),
