@@ -88,9 +88,9 @@ def _result(kernel_us: float) -> dict:
     """A made-up bench.json (not measurements) with the batched kernel at kernel_us per robot-step."""
     c = {"step_us": 2.0, "raw_step_us": 1.8, "control_us": 0.3, "scenario_s": 0.1, "ops_ns": [0.3] * 6}
     scalar = {"step_us": 1.6, "flags": "-std=c99 -O3 -march=native -fPIC -fno-semantic-interposition -shared",
-              "isa": "AVX2", "steps": 2500}
+              "isa": "AVX2", "steps": 2500, "segment_s": 0.004}
     kernel = {"opt": "-O3 -march=native", "class": "native", "flags": "-std=c99 -O3 -march=native -fPIC -shared",
-              "isa": "AVX2", "lanes": 4, "robot_step_us": kernel_us, "steps": 160}
+              "isa": "AVX2", "lanes": 4, "robot_step_us": kernel_us, "steps": 160, "segment_s": 0.0039}
     return {"date": "2026-12-14", "law": "smooth",
             "machine": dict(bench.cpu_info(AMD), cores=2, system="Linux x86_64", compiler="gcc",
                             march_native="znver3"),
@@ -113,7 +113,7 @@ def test_the_table_gives_every_row_its_build_and_the_verdict_from_the_measured_r
     met, missed = bench.markdown(_result(0.38)), bench.markdown(_result(0.42))  # 1.6 µs / 0.38 = 4.2×, / 0.42 = 3.8×
     row = next(ln for ln in met.splitlines() if ln.startswith("| batched C, -O3 -march=native, the studies' build"))
     assert "4.21× the scalar step (1.6 µs at `-O3 -march=native`)" in row and "target ≥ 4×: met" in row
-    assert "(AVX2) |" in row and "4 robots per block" in row
+    assert "(AVX2) |" in row and "4 robots per block" in row and "(3.9 ms; the scalar's 4 ms)" in row
     assert "target ≥ 4×: not met" in next(ln for ln in missed.splitlines() if "the studies' build: one" in ln)
     table = [ln for ln in met.splitlines() if ln.startswith("| ")]
     assert table[0] == "| what | measured | note | build |"

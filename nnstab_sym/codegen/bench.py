@@ -198,7 +198,7 @@ def _timed(fn) -> float:
 
 BATCH_ROBOTS = 64  # robots per timed call of the kernel: whole blocks (of 4 or 8), no tail
 BATCH_SEGMENT_S = 4e-3  # each timed segment, of the scalar step and of the kernel alike, lasts about this long
-BATCH_ROUNDS = 80  # rounds of segments, every variant once a round in alternating order; the best of each counts
+BATCH_ROUNDS = 120  # rounds of segments, every variant once a round in alternating order; the best of each counts
 ALL_CORES_ROBOTS, ALL_CORES_STEPS, ALL_CORES_REPEATS = 256, 2000, 15
 #: the kernel as the studies built it before its block width depended on the target and GCC scheduled it
 BEFORE_OPT = "-O3 -march=native -ffp-contract=off -fno-math-errno -fno-trapping-math -DNNSTAB_LANES=8"
@@ -365,24 +365,26 @@ def _batched(sc) -> dict:
             return run
 
         segments = {}
-        for key, lib in scalar.items():  # calibrated: about BATCH_SEGMENT_S each
-            per = min(time_scalar(lib, x0, p, sc.dt, 200)[0] for _ in range(3)) / 200
+        for key, lib in scalar.items():  # calibrated: about BATCH_SEGMENT_S each, from the best of 5 shorter runs
+            per = min(time_scalar(lib, x0, p, sc.dt, 500)[0] for _ in range(5)) / 500
             n = max(100, round(BATCH_SEGMENT_S / per))
             segments[key] = (lambda lib=lib, n=n: time_scalar(lib, x0, p, sc.dt, n)[0], n)
         for key, lib in kernels.items():
-            every_row = KERNELS[key][2]
-            per = min(kernel_segment(lib, sc.log_every, every_row)() for _ in range(3)) / (n_rob * sc.log_every)
+            every_row, calib = KERNELS[key][2], 5 * sc.log_every
+            per = min(kernel_segment(lib, calib, every_row)() for _ in range(5)) / (n_rob * calib)
             steps = sc.log_every * max(1, round(BATCH_SEGMENT_S / per / n_rob / sc.log_every))
             segments[key] = (kernel_segment(lib, steps, every_row), n_rob * steps)
         best = _interleaved(segments, BATCH_ROUNDS)
     for (cls, opt), _ in scalar.items():
         out["scalar"].setdefault(cls, {})[opt] = {"step_us": 1e6 * best[(cls, opt)],
                                                   "flags": " ".join(_scalar_flags(opt)),
-                                                  "isa": isa(opt), "steps": segments[(cls, opt)][1]}
+                                                  "isa": isa(opt), "steps": segments[(cls, opt)][1],
+                                                  "segment_s": best[(cls, opt)] * segments[(cls, opt)][1]}
     for key, (opt, cls, every_row) in KERNELS.items():
         out["kernels"][key] = {"opt": opt, "class": cls, "flags": " ".join(batched_mod.compile_flags(opt, cc)),
                                "isa": isa(opt), "lanes": batched_mod.lanes(opt), "metrics_every_row": every_row,
-                               "robot_step_us": 1e6 * best[key], "steps": segments[key][1] // n_rob}
+                               "robot_step_us": 1e6 * best[key], "steps": segments[key][1] // n_rob,
+                               "segment_s": best[key] * segments[key][1]}
     lib = batched_mod.library(sc.law)
     n_threads = os.cpu_count() or 1
     per = ALL_CORES_ROBOTS // n_threads
@@ -616,8 +618,9 @@ def _batched_rows(r: dict) -> list[tuple[str, str, str, str]]:
         rows.append((f"batched C, {KERNEL_LABELS.get(key, key)}: one robot-step, one core ({k['lanes']} robots per "
                      "block, metrics in the kernel)", f"{us:.3g} µs",
                      f"{1e6 / us:.3g} robot-steps/s per core; {ratio:.2f}× the scalar step ({base:.3g} µs at "
-                     f"`{best}`); {verdict}the best of {b['rounds']} interleaved segments of ~{1e3 * b['segment_s']:g} "
-                     f"ms each ({b['robots']} robots × {k['steps']} steps)", f"`{k['flags']}` ({k['isa']})"))
+                     f"`{best}`); {verdict}the best of {b['rounds']} interleaved segments of {b['robots']} robots × "
+                     f"{k['steps']} steps ({1e3 * k['segment_s']:.2g} ms; the scalar's {1e3 * opts[best]['segment_s']:.2g} "
+                     "ms)", f"`{k['flags']}` ({k['isa']})"))
     rate = b["all_cores_robot_steps_per_s"]
     rows.append((f"batched C, the studies' build, on {b['threads']} threads ({ALL_CORES_ROBOTS} robots)",
                  f"{rate:.3g} robot-steps/s", f"at this rate 10 000 runs of 30 s at 1 ms (3e8 robot-steps) take "
