@@ -120,7 +120,6 @@ def run() -> dict:
     x, p = initial_state(sc), param_vector(sc, "nn")
     res: dict = {"date": time.strftime("%Y-%m-%d"), "machine": _machine(), "versions": _versions()}
     res["c_flags"] = dict(C_BUILDS)
-    res["c_isa"] = {k: isa(opt) for k, opt in C_BUILDS.items()}
     res["law"] = sc.law
     m = comp.model
     rhs, rhs_default = (_numpy_rhs(m, p, scalar) for scalar in (True, False))
@@ -141,6 +140,7 @@ def run() -> dict:
                               "numpy_default_step_us": lambda: 1e6 * _timeit(lambda: np_step(x, rhs=rhs_default),
                                                                              100, 3)})
     res.update(c)
+    res["c_isa"] = {k: isa(opt) for k, opt in C_BUILDS.items()}  # after the builds: a failing compiler says so there
     res["vm_call_us"] = 1e6 * _timeit(lambda: comp.step(x, 0.0, 1e-3, p), 2000)
     simulate(sc, "nn")  # builds the mapaccum function once
     res["vm_mapaccum_scenario_s"] = _timeit(lambda: simulate(sc, "nn"), 1)
