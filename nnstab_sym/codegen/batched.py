@@ -476,8 +476,12 @@ def is_gcc(cc: str) -> bool:
     Returns
     -------
     bool
+        False too when `cc` does not run as a C compiler.
     """
-    m = _predefined(cc, "")
+    try:
+        m = _predefined(cc, "")
+    except UsageError:  # not a working compiler: the build that follows says so, in its own words
+        return False
     return "__GNUC__" in m and not any(k in m for k in ("__clang__", "__INTEL_COMPILER", "__INTEL_LLVM_COMPILER"))
 
 
