@@ -160,7 +160,8 @@ def test_readme_findings_agree_with_the_committed_reports():
     m = re.search(r"speed-up of the generated step over plain NumPy \| ([\d.]+)× \(-O2\), ([\d.]+)×.*?"
                   r"target ≥ (\d+)×", bench)
     assert 1 < max(float(m[1]), float(m[2])) < float(m[3]), m.groups()   # far faster, target missed
-    jax = [(float(a), float(b)) for a, b in re.findall(r"on one core / JAX: ([\d.]+)× \(target ≥ (\d+)×\)", bench)]
+    jax = [(float(a), float(b)) for a, b in re.findall(r"batched C \(one thread[^)]*\) / JAX: ([\d.]+)× "
+                                                         r"\(target ≥ (\d+)×\)", bench)]
     assert jax and all(a > b for a, b in jax), jax
 
 
