@@ -177,7 +177,7 @@ def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None,
 def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
     """Simulate one controller of a scenario (``nn``, ``pd``, ``oracle``, ``perfect_velocity``) on the
     scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="auto"`` (default) runs the loop's C step
-    (built once per source under ``generated/build/step/``) when a C compiler is found, else CasADi's VM (said
+    (built once per source in the cache folder's ``step/``) when a C compiler is found, else CasADi's VM (said
     in one line on stderr); ``"vm"`` CasADi's VM; ``"c"`` the generated C of ``generated/`` (built on first
     use); ``"batch"`` the batched kernel of the studies (one robot: a study's run replayed exactly). Returns a
     :class:`Trajectory`."""

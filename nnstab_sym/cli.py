@@ -297,7 +297,7 @@ def cmd_theorem(args: argparse.Namespace) -> int:
 
 def _designs_and_theorems() -> int:
     """Every committed design's outputs, then the Theorem 1 reports: the half of `nnstab reproduce` that runs beside
-    the other (it only reads generated/build/, which codegen has finished with); the worst exit status."""
+    the other (it does not use generated/); the worst exit status."""
     status = 0
     for path in scenario_files():
         status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="auto")))
@@ -310,12 +310,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """`nnstab reproduce`: refresh every committed artifact (codegen with --build, derive, every design, the campaigns
     of verify/campaigns/, the studies, the Theorem 1 reports); the worst exit status of them.
 
-    codegen runs first and alone (its output set swaps generated/ and moves generated/build/ back into it); then the
-    designs and Theorem 1 run in a forked child on the second core (`beside.Beside`; in this process when
-    NNSTAB_WORKERS=1) while this process derives, verifies and runs the studies. Every stage writes its own output
-    set from seeded inputs, so the bytes are those of a sequential run."""
-    status = cmd_codegen(argparse.Namespace(out=None, only=None, build=True))
+    The designs and Theorem 1 run in a forked child on the second core (`beside.Beside`; in this process when
+    NNSTAB_WORKERS=1; their C steps are built in the cache folder, not in generated/) while this process generates
+    and builds the C, derives, verifies and runs the studies (after codegen: they run its batched C). Every stage
+    writes its own output set from seeded inputs, so the bytes are those of a sequential run."""
     other = Beside(_designs_and_theorems)
+    status = cmd_codegen(argparse.Namespace(out=None, only=None, build=True))
     status = max(status, cmd_derive(argparse.Namespace(platform=None, out=None)))
     for path in sorted((verify_dir() / "campaigns").glob("*.toml")):  # the default campaign, the task laws' claims
         status = max(status, cmd_verify(argparse.Namespace(campaign=str(path), out=None, samples=None, seed=None)))
@@ -371,8 +371,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", metavar="DESIGN", help="design file, e.g. verify/designs/paper-smooth.toml")
     s.add_argument("--out", help="output folder (default: beside the design, named after it)")
     s.add_argument("--backend", choices=["auto", "vm", "c", "batch"], default="auto",
-                   help="RK4 step: auto (default: the loop's C step, built once per source under "
-                        "generated/build/step/, when a C compiler is found, else CasADi's VM), vm, the generated C "
+                   help="RK4 step: auto (default: the loop's C step, built once per source in the cache folder "
+                        "(nnstab cache), when a C compiler is found, else CasADi's VM), vm, the generated C "
                         "of generated/ (c), or the batched kernel of the studies (batch; one robot: replays a study's "
                         "run exactly)")
     s.add_argument("--max-memory", type=_gib, metavar="GIB", help=MAX_MEMORY_HELP)

@@ -4,7 +4,7 @@
 Portable flags (:data:`FLAGS`): ``-O2`` with no ``-march`` and ``-ffp-contract=off``, so the compiler
 emits the baseline instruction set of the target (SSE2 on x86-64, no FMA contraction) and the results
 are the same bytes on any x86-64 machine, AVX2 or AVX-512.  The library is named by the hash of the
-compiler's identity, the flags and the source, under ``generated/build/step/`` (not committed), and
+compiler's identity, the flags and the source, in the cache folder's ``step/`` (:func:`step_folder`), and
 compiled in a private temporary folder, then moved into place with :func:`os.replace`: concurrent
 processes building the same step each write their own file and the last rename wins with identical
 bytes; a stale or half-written library is never loaded.
@@ -27,6 +27,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from .. import cache as disk_cache
 from ..errors import UsageError
 from ..paths import generated_dir
 from .integrate import compiled_for
@@ -64,12 +65,24 @@ def source(step: ca.Function) -> str:
     return cg.dump()
 
 
+def step_folder() -> Path:
+    """Where the C steps are built: ``step/`` in the cache folder (:func:`nnstab_sym.cache.cache_dir`), apart from
+    ``generated/`` (whose output set `nnstab codegen` swaps as a whole, so a simulation beside it never loses its
+    library); ``generated/build/step/`` when the cache folder cannot be made."""
+    folder = disk_cache.cache_dir() / "step"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return generated_dir() / "build" / "step"
+    return folder
+
+
 def library(src: str, cc: str, folder: Path | None = None) -> Path:
     """The shared library of a C source built with `cc` and :data:`FLAGS` under `folder` (default
-    ``generated/build/step/``), named by the hash of the compiler, the flags and the source; built when
+    :func:`step_folder`), named by the hash of the compiler, the flags and the source; built when
     missing (in a temporary folder beside it, then renamed into place). A failed build is a one-line
     :class:`UsageError`."""
-    folder = folder or generated_dir() / "build" / "step"
+    folder = folder or step_folder()
     h = hashlib.sha256("\0".join([cc, compiler_identity(cc), *FLAGS, src]).encode()).hexdigest()[:16]
     out = folder / f"libnnstab_step-{h}.so"
     if out.is_file():
