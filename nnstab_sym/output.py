@@ -242,6 +242,17 @@ def write_set(folder: Path, files: dict[str, str | bytes], *, keep: Iterable[str
     return folder
 
 
+def _keep_time_if_same(before: Path, path: Path, raw: bytes) -> None:
+    """Give `path` the modification time of `before` when it holds the same bytes: an unchanged file of a rewritten
+    set stays as old as it was (make then rebuilds only what changed, e.g. generated/'s objects)."""
+    try:
+        st = before.stat()
+        if st.st_size == len(raw) and before.is_file() and before.read_bytes() == raw:
+            os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    except OSError:
+        pass
+
+
 def _write_and_swap(folder: Path, tmp: Path, files: dict[str, str | bytes], keep: tuple[str, ...]) -> None:
     """Write the set into `tmp`, then swap it with `folder` (signals deferred); `tmp` ends holding the old set."""
     old = tmp.with_name(tmp.name + ".old")
@@ -249,9 +260,11 @@ def _write_and_swap(folder: Path, tmp: Path, files: dict[str, str | bytes], keep
         for name, data in files.items():
             path = tmp / name
             path.parent.mkdir(parents=True, exist_ok=True)
+            raw = data.encode() if isinstance(data, str) else data
             with open(path, "xb") as fh:
-                fh.write(data.encode() if isinstance(data, str) else data)
+                fh.write(raw)
             os.chmod(path, 0o644)
+            _keep_time_if_same(folder / name, path, raw)
         for sub in sorted({p.parent for p in tmp.rglob("*") if p.is_file()} - {tmp}):
             os.chmod(sub, 0o777 & ~_umask())
         os.chmod(tmp, folder.stat().st_mode & 0o7777 if folder.is_dir() else 0o777 & ~_umask())
