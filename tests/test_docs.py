@@ -46,7 +46,7 @@ def test_every_example_is_in_a_story():
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 SETUP = ["python -m pip install -e . && nnstab reproduce",
          "python -m pip install -e '.[test]' && python -m pytest -q"]
-TIMINGS = "<!-- timings: the lead fills these in -->"
+TIMINGS = "Measured on a fresh clone"  # the paragraph that gives the two commands' measured times
 _LINK = re.compile(r"\]\(([^)\s]+)\)")
 
 
@@ -72,7 +72,7 @@ def test_readme_is_short_and_holds_exactly_the_two_setup_commands():
     for need in ("Python ≥ 3.11", "gcc", "$CC", "make", "cmake", "clang", ".ci/run"):
         assert need in fresh, need
     after = fresh[fresh.index(SETUP[1]):].split("\n")
-    assert TIMINGS in [s.strip() for s in after], "the timings placeholder follows the set-up commands"
+    assert any(s.strip().startswith(TIMINGS) for s in after), "the measured times follow the set-up commands"
 
 
 def test_readme_has_a_line_per_command_linking_to_the_guide():
