@@ -110,7 +110,9 @@ def test_kill_at_random_offsets_leaves_old_or_new_set(tmp_path, env):
     window = _window(tmp_path, env)
     rng = random.Random(15)
     seen, unfinished, i = [], 0, 0
-    while unfinished < 20 and i < 60:  # 20 kills inside the write window, whatever the machine's load
+    # 20 kills inside the write window, whatever the machine's load (a test worker beside it can stretch the
+    # measured window: 60 tries gave 16 such kills once under pytest-xdist, so up to 150 tries)
+    while unfinished < 20 and i < 150:
         i += 1
         folder = tmp_path / f"set{i}"
         output.write_set(folder, _files("old"))
