@@ -22,6 +22,8 @@ extra_javascript:
   - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 hooks:
   - docs/hooks.py
+exclude_docs: |               # the build hook lives beside the pages but is not one
+  hooks.py
 markdown_extensions:
   - admonition
   - tables

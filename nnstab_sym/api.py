@@ -7,7 +7,7 @@ User stories (runnable versions in ``examples/``):
 
 - own platform: declare a :class:`Platform`, ``check_platform(p)`` derives (7)–(9) and checks the
   structural claims of §2.2;
-- own plant: ``load_scenario(...)``, ``scenario.with_params(m=15.0)``, ``simulate(...)`` gives a
+- own plant: ``load_scenario(...)``, ``with_params(scenario, m=15.0)``, ``simulate(...)`` gives a
   :class:`Trajectory` (arrays, ``.to_pandas()``), ``run_scenario`` all controllers with metrics
   and figures;
 - own claim: an :class:`Inequality` through ``verify_claim`` (sampling, falsification,
@@ -27,9 +27,10 @@ from matplotlib.figure import Figure
 
 from .audit.claims import Result
 from .audit.derivation import PAPER_PLATFORM, Derivation, derive_platform, run_derivation
-from .codegen import batched as _batched
+from .codegen import batch_runs as _batch_runs
 from .codegen import cbuild
 from .codegen import generate as _generate
+from .codegen import steps as _steps
 from .errors import UsageError
 from .model.dynamics import ReducedModel
 from .model.dynamics import derive as _derive
@@ -42,7 +43,8 @@ from .simulation import design as _design
 from .simulation import report as _scenario_report
 from .simulation import scenario as _scenario
 from .simulation import study as _study
-from .simulation.integrate import Trajectory, compiled_for, metrics
+from .simulation.integrate import CONTROLLERS_TEXT, Trajectory, compiled_for, metrics
+from .simulation.integrate import check_step as _check_step
 from .simulation.integrate import simulate as _simulate
 from .simulation.scenario import Scenario
 from .verification import campaign as _campaign
@@ -159,7 +161,7 @@ def _step(backend: str, sc: Scenario) -> ca.Function | None:
     if backend == "vm":
         return compiled_for(sc).step
     if backend == "c":
-        return cbuild.compiled_step_for(sc)
+        return _steps.compiled_step_for(sc)
     if backend == "batch":
         return None
     raise UsageError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
@@ -170,19 +172,22 @@ def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None,
     if backend == "batch":
         if dt is not None and dt != sc.dt:
             raise UsageError("the batch backend runs at the scenario's dt")
-        return _batched.trajectory(sc, controller)
+        return _batch_runs.trajectory(sc, controller)
     return _simulate(sc, controller, dt=dt, step=step if step is not None else _step(backend, sc))
 
 
 def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
-    """Simulate one controller of a scenario (``nn``, ``pd``, ``oracle``, ``perfect_velocity``) on the
+    """Simulate one controller of a scenario ({controllers}) on the
     scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="auto"`` (default) runs the loop's C step
     (built once per source in the cache folder's ``step/``) when a C compiler is found, else CasADi's VM (said
     in one line on stderr); ``"vm"`` CasADi's VM; ``"c"`` the generated C of ``generated/`` (built on first
     use); ``"batch"`` the batched kernel of the studies (one robot: a study's run replayed exactly). Returns a
     :class:`Trajectory`."""
-    _scenario.check_step(sc)
+    _check_step(sc)
     return _run(sc, controller, backend, dt)
+
+
+simulate.__doc__ = simulate.__doc__.format(controllers=CONTROLLERS_TEXT)
 
 
 @dataclass
@@ -196,8 +201,13 @@ class ScenarioRun:
     result: dict = field(repr=False)
 
     def figures(self) -> dict[str, Figure]:
-        """Figs 5–8 and the error plots of the first controller, as matplotlib Figures (those of the report)."""
-        return _scenario_report.figure_set(self.scenario, self.trajectories)
+        """Figs 5–8 and the error plots of the first controller, as matplotlib Figures (those of the report), each
+        with the constrained layout engine so that its labels fit when it is shown or saved (the report's PNGs are
+        cropped to their drawing instead). No pyplot: a notebook shows one with ``display(fig)``."""
+        figs = _scenario_report.figure_set(self.scenario, self.trajectories)
+        for fig in figs.values():
+            fig.set_layout_engine("constrained")
+        return figs
 
     def write(self, out: str | Path) -> list[Path]:
         """Write the output set (``report.md``, ``metrics.json``, ``trajectory.csv``, PNGs) under ``out``."""
@@ -209,7 +219,7 @@ def run_scenario(sc: Scenario, *, backend: str = "auto") -> ScenarioRun:
     """Every controller of the scenario, its metrics table, integration checks and report files
     (what ``nnstab simulate`` writes); ``backend`` as in :func:`simulate` (the checks' reruns use the same step,
     the C step or the VM by ``"auto"`` for ``"batch"``)."""
-    _scenario.check_step(sc)
+    _check_step(sc)
     step = _step(backend, sc)
     trajs = {mode: _run(sc, mode, backend, step=step) for mode in sc.controllers}
     files, result = _scenario_report.render(sc, trajs, step=step)
@@ -221,11 +231,11 @@ def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler
     """Run a study (a file or a loaded :class:`~nnstab_sym.simulation.study.Study`): every run's metrics,
     by the batched C of generated/ (``backend="c"``) or CasADi's VM (``"vm"``, slow), in this process on
     ``workers`` threads (default all cores) or on the Dask cluster at ``scheduler``. The result's
-    ``metrics``, ``success`` and ``design``; ``nnstab_sym.simulation.study.files(result)`` renders it."""
+    ``metrics``, ``success`` and ``design``; ``nnstab_sym.simulation.study_report.files(result)`` renders it."""
     st = study if isinstance(study, _study.Study) else _study.load(study)
     if backend not in ("c", "vm"):
         raise UsageError(f"backend must be 'c' or 'vm', got {backend!r}")
-    from .codegen.batched import runner
+    from .codegen.batch_runs import runner
 
     return _study.run(st, runner() if backend == "c" else _study.vm_runner, scheduler=scheduler, workers=workers)
 
@@ -263,7 +273,8 @@ def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
     compact set U_x, the fitted ideal weights and Z_M, ε_N (sampled and IPOPT lower bound, Arb certificate),
     d_M, C0–C2, b_c, b_z, b13, the claim (55)–(57) through the sound certificate, the comparison with the
     simulated run and the gain K4min (and κ) that brings b_c below ``target_bc``. Each constant carries its
-    method and guarantee label. ``.files()`` renders what ``nnstab theorem`` writes."""
+    method and guarantee label. ``nnstab_sym.verification.theorem1_report.files(result)`` renders what
+    ``nnstab theorem`` writes."""
     from .verification import theorem1 as _theorem1
 
     if not isinstance(scenario, Scenario):

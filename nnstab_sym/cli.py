@@ -85,19 +85,19 @@ def _t(v: float | None) -> str:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """`nnstab simulate`: run a scenario file under each of its controllers (CasADi's VM, the generated C step or the
     batched kernel) and write its figures, metrics, CSV and report. Exit 0 when every run stays finite, else 1."""
+    from .simulation import integrate, scenario
     from .simulation import report as scenario_report
-    from .simulation import scenario
 
     sc = scenario.load(args.scenario)  # sizes checked against the limits (--max-memory, --allow-long)
     out = Path(args.out) if args.out else Path(args.scenario).with_suffix("")
     check_target(out, SCENARIO_FILES)
-    scenario.check_step(sc)
+    integrate.check_step(sc)
     for w in sc.warnings():
         print(f"warning: {w}", file=sys.stderr)
     t0 = time.perf_counter()
     step = None  # auto: the C step when a C compiler is found, else the VM (said in one line)
     if args.backend == "c":
-        from .codegen.cbuild import compiled_step_for
+        from .codegen.steps import compiled_step_for
 
         step = compiled_step_for(sc)
     elif args.backend == "vm":
@@ -106,7 +106,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         step = compiled_for(sc).step
     with progress.stage(f"simulate {sc.name} ({', '.join(sc.controllers)})"):
         if args.backend == "batch":
-            from .codegen.batched import trajectory
+            from .codegen.batch_runs import trajectory
 
             files, result = scenario_report.render(sc, {mode: trajectory(sc, mode) for mode in sc.controllers})
         else:
@@ -199,7 +199,8 @@ def cmd_codegen(args: argparse.Namespace) -> int:
         + list(CODEGEN_WRAPPER) + batch_files()
     check_target(out, ours, keep=("build",))
     with progress.stage("codegen: lower and generate C"):
-        files = codegen.generate(sc, args.only)
+        # REPORT.md's build line names the folder as given (relative to where the command ran)
+        files = codegen.generate(sc, args.only, folder="generated" if out == generated_dir() else str(out))
     # --only regenerates just those files: the set's other files stay as they are
     others = tuple(n for n in ours if n not in files) if args.only else ()
     write_set(out, files, keep=("build", *others), ours=ours)
@@ -225,7 +226,7 @@ def study_runner(backend: str):
 
     if backend == "vm":
         return vm_runner
-    from .codegen.batched import runner
+    from .codegen.batch_runs import runner
 
     return runner()
 
@@ -235,7 +236,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     figures and worst-run scenarios. Exit 0."""
     from . import progress
     from .paths import display_path
-    from .simulation import study
+    from .simulation import study, study_report
 
     st = study.load(args.study)
     out = Path(args.out) if args.out else Path(args.study).with_suffix("")
@@ -245,7 +246,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with progress.stage(f"study {st.name}: {st.n_runs} runs"):
         r = study.run(st, study_runner(args.backend), scheduler=args.scheduler, workers=args.workers)
-    files = study.files(r, out_name=display_path(out))
+    files = study_report.files(r, out_name=display_path(out))
     write_set(out, files, ours=study.STUDY_ENTRIES)
     ok = r.success
     print(f"{st.name}: {int(ok.sum())}/{len(ok)} runs succeed ({r.where}, {time.perf_counter() - t0:.1f} s)")

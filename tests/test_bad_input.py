@@ -171,10 +171,10 @@ def _cli(argv: list[str]) -> tuple[int, str]:
 @pytest.fixture
 def no_simulation(monkeypatch):
     """`nnstab simulate` with the integration stubbed: the property is about input, not the loop."""
-    from nnstab_sym.simulation import report
+    from nnstab_sym.simulation import integrate, report
 
     scenario.parse(SCENARIO).warnings()  # warm up: the first call derives the conditions of (54)
-    monkeypatch.setattr(scenario, "check_step", lambda sc: 0.0)
+    monkeypatch.setattr(integrate, "check_step", lambda sc: 0.0)
     monkeypatch.setattr(report, "run", lambda sc, step=None: ({"metrics.json": "{}\n"},
                                                               {"controllers": {}, "integration": {}}))
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from nnstab_sym.codegen import cbuild
+from nnstab_sym.codegen import cbuild, steps
 from nnstab_sym.codegen import generate as codegen
 from nnstab_sym.model.functions import NUMPY_FUNCS
 from nnstab_sym.model.symbols import t as t_sym
@@ -262,7 +262,7 @@ def test_cmake_builds_the_demo_and_serves_a_consumer_project(build, tmp_path):
 
 def test_simulate_can_use_the_c_backend():
     sc = parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 2.0}})
-    a, b = sim.simulate(sc, "nn"), sim.simulate(sc, "nn", step=cbuild.compiled_step(sc.law))
+    a, b = sim.simulate(sc, "nn"), sim.simulate(sc, "nn", step=steps.compiled_step(sc.law))
     assert np.abs(a.X - b.X).max() < 1e-12
 
 

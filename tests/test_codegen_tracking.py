@@ -235,12 +235,12 @@ def test_the_strict_build_has_no_allocation_or_globals(design):
 @pytest.mark.slow
 def test_simulate_with_the_c_backend_runs_a_design(tmp_path):
     """`nnstab simulate --backend c` on a tracking design: its C step generated and built under generated/build."""
-    from nnstab_sym.codegen import cbuild
+    from nnstab_sym.codegen import steps
     from nnstab_sym.simulation import integrate as sim
     from nnstab_sym.simulation import scenario
 
     sc = scenario.load(_short(FAST, tmp_path))
-    step = cbuild.compiled_step_for(sc)
+    step = steps.compiled_step_for(sc)
     assert step.name() == "nnstab_step_tracking"
     assert np.abs(sim.simulate(sc, "nn", step=step).X - sim.simulate(sc, "nn").X).max() <= 1e-9
 

@@ -22,11 +22,22 @@ def floor(module: str) -> int:
     return FLOORS[parts[1]]
 
 
+def _runtime_nodes(tree: ast.AST):
+    """Every node of `tree` outside ``if TYPE_CHECKING:`` blocks (those imports never run)."""
+    for node in ast.iter_child_nodes(tree):
+        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING"):
+            yield from (n for child in node.orelse for n in [child, *_runtime_nodes(child)])
+            continue
+        yield node
+        yield from _runtime_nodes(node)
+
+
 def imports(source: str, module: str, is_package: bool) -> list[str]:
-    """The nnstab_sym modules that `source` (the text of `module`) imports, resolved to absolute names."""
+    """The nnstab_sym modules that `source` (the text of `module`) imports at run time (at module level or inside a
+    function; not under ``if TYPE_CHECKING:``), resolved to absolute names."""
     out = []
     base = module.split(".") if is_package else module.split(".")[:-1]
-    for node in ast.walk(ast.parse(source)):
+    for node in _runtime_nodes(ast.parse(source)):
         if isinstance(node, ast.Import):
             out += [a.name for a in node.names if a.name.split(".")[0] == "nnstab_sym"]
         elif isinstance(node, ast.ImportFrom):
@@ -75,3 +86,74 @@ def test_the_layer_check_flags_an_upward_import():
     assert upward_imports("from .model import symbols\n", "nnstab_sym.errors")
     assert upward_imports("import nnstab_sym.cli\n", "nnstab_sym.simulation.integrate")
     assert not upward_imports("from ..model import lowering\n", "nnstab_sym.simulation.integrate")
+
+
+
+def graph(sources: dict[str, tuple[str, bool]]) -> dict[str, set[str]]:
+    """module -> the modules of `sources` it imports (a name resolved to the longest module of `sources`)."""
+    out = {}
+    for name, (source, is_package) in sources.items():
+        deps = set()
+        for m in imports(source, name, is_package):
+            while m not in sources and "." in m:
+                m = m.rsplit(".", 1)[0]
+            if m in sources and m != name:
+                deps.add(m)
+        out[name] = deps
+    return out
+
+
+def cycles(g: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module of the import graph `g` (Tarjan), sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(g.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(g):
+        if v not in index:
+            visit(v)
+    return sorted(out)
+
+
+def test_no_import_cycles_anywhere():
+    # inside a folder too, and a function-level import counts: it is a cycle as soon as both run
+    g = graph({name: (path.read_text(), pkg) for name, path, pkg in modules()})
+    assert not cycles(g), f"import cycles: {cycles(g)}"
+
+
+def test_the_cycle_check_flags_a_cycle():
+    # mutants: a cycle through a function-level import; one inside a folder; a TYPE_CHECKING import is none
+    a = "from .b import y\n"
+    b_late = "def f():\n    from .a import x\n    return x\n"
+    assert cycles(graph({"nnstab_sym.s.a": (a, False), "nnstab_sym.s.b": (b_late, False)})) == [
+        ["nnstab_sym.s.a", "nnstab_sym.s.b"]]
+    # `from . import m` of a real folder's module, three long
+    x, y, z = "nnstab_sym.codegen.cbuild", "nnstab_sym.codegen.templates", "nnstab_sym.codegen.generate"
+    three = {x: ("from .templates import f\n", False), y: ("from . import generate\n", False),
+             z: ("from .cbuild import g\n", False), "nnstab_sym.codegen.bench": ("from .cbuild import g\n", False)}
+    assert cycles(graph(three)) == [sorted([x, y, z])]
+    typing_only = "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import x\n"
+    assert not cycles(graph({"nnstab_sym.s.a": (a, False), "nnstab_sym.s.b": (typing_only, False)}))

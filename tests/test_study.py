@@ -12,10 +12,11 @@ import pytest
 
 from nnstab_sym.cli import main
 from nnstab_sym.codegen import batched
-from nnstab_sym.codegen.batched import METRICS, runner
+from nnstab_sym.codegen.batch_runs import runner
+from nnstab_sym.codegen.batched import METRICS
 from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.simulation import scenario, study
+from nnstab_sym.simulation import scenario, study, study_report
 from nnstab_sym.simulation.integrate import metrics, simulate
 
 SMALL = """
@@ -100,7 +101,7 @@ def test_a_replayed_worst_run_reproduces_its_row(tmp_path):
     metrics.json gives the row of results.csv, and the run is the kernel's bit for bit."""
     st = _small(tmp_path)
     r = study.run(st, runner(), workers=2)
-    files = study.files(r, "out")
+    files = study_report.files(r, "out")
     rows = files["results.csv"].splitlines()
     header = rows[0].split(",")
     worst = study.worst_runs(r)
@@ -136,7 +137,7 @@ def test_wilson_interval():
 def test_committed_study_is_fresh(path):
     st = study.load(path)
     r = study.run(st, runner())
-    files = study.files(r, out_name=f"verify/studies/{path.stem}")
+    files = study_report.files(r, out_name=f"verify/studies/{path.stem}")
     folder = path.with_suffix("")
     present = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()}
     assert present == set(files), f"{folder}: run `nnstab study {path}`"

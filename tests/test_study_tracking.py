@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from nnstab_sym.cli import main
-from nnstab_sym.codegen import batched, batched_design
+from nnstab_sym.codegen import batch_runs, batched, batched_design
 from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.simulation import design, scenario, study
+from nnstab_sym.simulation import design, scenario, study, study_report
 from nnstab_sym.simulation.integrate import compiled_for, initial_state, metrics, param_vector, simulate
 
 B = 2 * batched.LANES + 3  # two vectorised blocks and a scalar tail of three
@@ -118,7 +118,7 @@ def test_time_within_band_and_the_transient_are_those_of_tracking_metrics(libs):
 def test_a_run_replayed_through_the_kernel_is_its_run_bit_for_bit(name, libs):
     sc = _short(name)
     lib = _lib(libs, sc)
-    tr = batched.trajectory(sc, "nn")
+    tr = batch_runs.trajectory(sc, "nn")
     x0, p = initial_state(sc), param_vector(sc, "nn")
     m, xf = batched_design.simulate_many(sc, np.tile(x0, (B, 1)), np.tile(p, (B, 1)), len(tr.t) - 1, lib=lib,
                                          final_state=True)
@@ -160,10 +160,10 @@ def _study(tmp_path, name="tracking-figure-eight", horizon=3.0, vary_extra=""):
 def test_a_tracking_study_runs_in_process_and_reports(tmp_path):
     st = _study(tmp_path)
     assert st.tracking and st.n_runs == 2 * 2 * 2
-    r = study.run(st, batched.runner(), workers=2)
+    r = study.run(st, batch_runs.runner(), workers=2)
     assert r.metrics.shape == (8, len(study.TRACKING_METRIC_NAMES))
     assert np.all(r.column("finite") == 1)
-    files = study.files(r, "out")
+    files = study_report.files(r, "out")
     assert {"report.md", "results.csv", "histograms.png", "basin.png", "success_rates.png"} <= set(files)
     rep = files["report.md"]
     assert "below the band (0.3 m)" in rep and "rms_position_error_after_transient" in rep
@@ -173,7 +173,7 @@ def test_a_tracking_study_runs_in_process_and_reports(tmp_path):
     rms = r.column("rms_position_error_after_transient")
     assert np.array_equal(ok, rms < 0.3)
     # the chunking (5 runs a chunk: a scalar tail) and the threads do not change a bit
-    assert np.array_equal(study.run(st, batched.runner(), workers=1).metrics, r.metrics, equal_nan=True)
+    assert np.array_equal(study.run(st, batch_runs.runner(), workers=1).metrics, r.metrics, equal_nan=True)
     # the VM, run by run, gives the same metrics to ~1e-12
     vm = study.run(st, study.vm_runner, workers=1).metrics
     assert np.allclose(vm, r.metrics, rtol=1e-9, atol=1e-12, equal_nan=True)
@@ -181,8 +181,8 @@ def test_a_tracking_study_runs_in_process_and_reports(tmp_path):
 
 def test_a_replayed_worst_run_of_a_tracking_study_reproduces_its_row(tmp_path):
     st = _study(tmp_path)
-    r = study.run(st, batched.runner())
-    files = study.files(r, "out")
+    r = study.run(st, batch_runs.runner())
+    files = study_report.files(r, "out")
     rows = files["results.csv"].splitlines()
     header = rows[0].split(",")
     worst = study.worst_runs(r)
@@ -200,7 +200,7 @@ def test_a_replayed_worst_run_of_a_tracking_study_reproduces_its_row(tmp_path):
             assert row[n] == study._g(math.nan if v is None else float(v)), (i, n)
         sc = scenario.load(path)
         assert sc.pose[:2] == (d.values["x_c"][i], d.values["y_c"][i]) and sc.params["m"] == d.values["m"][i]
-        tr = batched.trajectory(sc, sc.controllers[0])
+        tr = batch_runs.trajectory(sc, sc.controllers[0])
         _, xf = batched_design.simulate_many(sc, X0[i:i + 1], P[i:i + 1], st.n_logs, final_state=True)
         assert np.array_equal(tr.X[-1], xf[0])
 
@@ -208,12 +208,12 @@ def test_a_replayed_worst_run_of_a_tracking_study_reproduces_its_row(tmp_path):
 @pytest.mark.slow
 def test_an_omni_tracking_study_varies_its_own_velocities(tmp_path):
     st = _study(tmp_path, "omni-tracking", vary_extra='v_y = { values = [0.0, 0.1] }\n')
-    r = study.run(st, batched.runner())
+    r = study.run(st, batch_runs.runner())
     assert r.metrics.shape == (16, len(study.TRACKING_METRIC_NAMES))
     d = study.design(st)
     X0, _ = study.inputs(st, d)
     assert np.array_equal(X0[:, 4], d.values["v_y"]) and np.array_equal(X0[:, 0], d.values["x_c"])
-    assert "on omni" in study.files(r, "out")["report.md"]
+    assert "on omni" in study_report.files(r, "out")["report.md"]
 
 
 @pytest.mark.parametrize("name, var, message", [

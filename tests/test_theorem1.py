@@ -32,7 +32,7 @@ def _result(name: str) -> T.Theorem1Result:
 
 @pytest.mark.parametrize("name", THEOREM_SCENARIOS)
 def test_committed_theorem1_report_is_fresh(name):
-    files = _result(name).files()
+    files = R.files(_result(name))
     assert set(files) == set(R.FILES)
     for fname, data in files.items():
         committed = COMMITTED / name / fname

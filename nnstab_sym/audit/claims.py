@@ -1,7 +1,7 @@
 """Claims are data: what is asserted, about which expressions, on which domain.
 
 A claim computes nothing; a checker (:mod:`nnstab_sym.audit.checkers`) evaluates it and
-returns a :class:`Result`; :mod:`nnstab_sym.reports` renders results.
+returns a :class:`Result`; :mod:`nnstab_sym.audit.report` renders results.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The paper's equations AS PRINTED (Fierro & Lewis), transcribed once, with their numbers.
 
-Used only by the audit (:mod:`nnstab_sym.audit_claims`), which compares each with the
+Used only by the audit (:mod:`nnstab_sym.audit.audit_claims`), which compares each with the
 derived one.  The source is the text transcription ``../shared/seed/000_af63363f67c0feb2.txt``
 of the typeset paper; its typos are transcribed faithfully and nothing here is corrected.
 Where the marks matter (dots, hats, tildes, primes, glyphs) an equation is written in typeset

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import UsageError
 from ..paths import generated_dir
-from ..simulation.integrate import Trajectory, compiled, initial_state, param_vector, state_names
+from ..simulation.integrate import Trajectory, actuator_names, compiled, initial_state, param_vector, state_names
 from . import templates
 
 LANES = 8  # robots per vectorised block: the default of the C (NNSTAB_LANES; see templates/nnstab_batch_lanes.h)
@@ -607,42 +607,12 @@ def simulate_many(law: str, X0: np.ndarray, P: np.ndarray, dt: float, n_logs: in
     return (m.T.copy(), xf.T.copy()) if final_state else m.T.copy()
 
 
-class Runner:
-    """The C runner of :mod:`nnstab_sym.simulation.study`: picklable (a Dask worker rebuilds/loads the
-    library on first use), called as runner(law, X0, P, dt, n_logs, log_every, eps) -> metrics; a tracking
-    design is passed as ``scenario=`` and runs through its own kernel (:mod:`.batched_design`)."""
-
-    def __init__(self, opt: str = NATIVE_OPT):
-        self.opt = opt
-
-    def __call__(self, law, X0, P, dt, n_logs, log_every, eps, scenario=None):
-        if scenario is not None:
-            from . import batched_design
-
-            batched_design.check(scenario)
-            if dt != scenario.dt or log_every != scenario.log_every:
-                raise UsageError("the design kernel runs at the scenario's dt and log_every")
-            return batched_design.simulate_many(scenario, X0, P, n_logs, lib=batched_design.library(scenario, self.opt))
-        if law not in LAWS:
-            raise UsageError(f"the batched kernel has no law '{law}'")
-        return simulate_many(law, X0, P, dt, n_logs, log_every, eps, lib=library(law, self.opt))
-
-
-def runner(opt: str = NATIVE_OPT) -> Runner:
-    """The batched C runner of a study, its library built with the compiler options `opt`."""
-    return Runner(opt)
-
-
 def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
     """One run of a scenario through the batched kernel (one robot: the scalar tail, equal to any lane
     of a block bit for bit), logged as :func:`nnstab_sym.simulation.integrate.simulate` logs it: the
     state and the loop's outputs (the kernel's own) at the rows t = 0, log_every * dt, ...  A study's
     row is this run's metrics, so replaying a run this way reproduces the row exactly.  A tracking design
-    runs through its own kernel (:func:`.batched_design.trajectory`)."""
-    if sc.law == "tracking" and lib is None:
-        from . import batched_design
-
-        return batched_design.trajectory(sc, mode)
+    runs through its own kernel (:func:`.batched_design.trajectory`; :func:`.batch_runs.trajectory` picks)."""
     if sc.law not in LAWS or sc.platform != "diffdrive" or sc.n_hidden != N_HIDDEN or sc.curve is not None:
         raise UsageError(f"{sc.name}: the batched kernel is for the paper's base with the laws "
                          f"{', '.join(LAWS)} and N_h = {N_HIDDEN}, or a tracking design")
@@ -665,4 +635,4 @@ def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
            for k in range(outs.n_out())}
     t_logs = sc.dt * per_log * np.arange(n_logs)
     t = np.concatenate([[0.0], t_logs + sc.dt * per_log])
-    return Trajectory(mode, t, X, out, state_names(comp.model))
+    return Trajectory(mode, t, X, out, state_names(comp.model), actuator_names(sc))

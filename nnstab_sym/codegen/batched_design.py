@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import UsageError
 from ..paths import generated_dir
-from ..simulation.integrate import Trajectory, compiled_for, initial_state, param_vector, state_names
+from ..simulation.integrate import Trajectory, actuator_names, compiled_for, initial_state, param_vector, state_names
 from . import templates
 from .batched import NATIVE_OPT, _out_rows, _ptr, compile_flags, core, lanes_rule
 
@@ -165,4 +165,4 @@ def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
            for k in range(outs.n_out())}
     t_logs = sc.dt * per_log * np.arange(n_logs)
     t = np.concatenate([[0.0], t_logs + sc.dt * per_log])
-    return Trajectory(mode, t, X, out, state_names(comp.model))
+    return Trajectory(mode, t, X, out, state_names(comp.model), actuator_names(sc))

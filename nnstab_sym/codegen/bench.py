@@ -31,8 +31,7 @@ from ..simulation import integrate
 from ..simulation.integrate import compiled, compiled_for, initial_state, param_vector, reference, simulate
 from ..simulation.scenario import load
 from . import batched as batched_mod
-from . import cbuild, templates
-from . import generate as codegen
+from . import c_files, cbuild, templates
 
 BENCH_C = "bench.c"  # template in codegen/templates/
 
@@ -151,7 +150,7 @@ def run() -> dict:
     res["scipy_1s_s"] = _timeit(lambda: solve_ivp(rhs, (0.0, 1.0), x, method="RK45", rtol=1e-8, atol=1e-10), 1)
     res["scipy_nfev"] = int(sol.nfev)
     res["scipy_rhs_us"] = 1e6 * res["scipy_1s_s"] / sol.nfev
-    classes = codegen.op_classes(_step_fn(sc.law))
+    classes = c_files.op_classes(_step_fn(sc.law))
     costs = dict(zip(["add/sub", "mul", "div", "exp/log", "sin/cos", "sqrt"], res["c_O2"]["ops_ns"], strict=True))
     costs["sin/cos"] /= 2  # the loop does one sin and one cos
     costs["compare/select"] = costs["add/sub"]

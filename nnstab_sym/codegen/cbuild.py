@@ -7,14 +7,12 @@ import os
 import shutil
 import subprocess
 from contextlib import contextmanager
-from functools import cache
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from ..errors import UsageError
-from ..paths import generated_dir
 from ..simulation.cstep import find_compiler
 
 
@@ -43,7 +41,9 @@ def _exclusive(folder: Path):
 
 
 def make(src: Path, build: Path, opt: str = "-O2", extra_cflags: str = "") -> Path:
-    """`make` in src with objects and binaries in build, one process at a time per build folder; returns build."""
+    """`make` in src with objects and binaries in build, one process at a time per build folder; returns build
+    (absolute: make runs in src, so a relative build folder would land inside it)."""
+    build = Path(build).absolute()
     cc = compiler()
     cflags = f"-std=c99 -Wall -Wextra -Werror -pedantic {opt} {extra_cflags}".strip()
     jobs = f"-j{os.cpu_count() or 1}"  # the two batched kernels take ~16 s of CPU each: in parallel
@@ -72,61 +72,3 @@ def run_demo(build: Path, out_csv: Path) -> np.ndarray:
 def external(name: str, build: Path) -> ca.Function:
     """A generated function from the compiled shared library, as a CasADi Function."""
     return ca.external(name, str(build / "libnnstab.so"))
-
-
-@cache
-def compiled_step(law: str, n_hidden: int = 10) -> ca.Function:
-    """The generated C RK4 step ``nnstab_step_<law>`` from generated/build (built if needed), as a
-    CasADi Function with the signature of the VM's step: (x, t, dt, p) -> x_next.
-
-    Pass it as ``step=`` to :func:`nnstab_sym.simulation.integrate.simulate`."""
-    if law not in ("smooth", "exponential"):
-        raise UsageError(f"the generated C is for the paper's laws smooth and exponential, not {law!r}")
-    if n_hidden == 10:
-        build = make(generated_dir(), generated_dir() / "build")
-    else:  # another N_h: generated (like `nnstab codegen`) and built under generated/build/nh<N_h>/ (not committed)
-        build = make(generated_for(n_hidden), generated_dir() / "build" / f"nh{n_hidden}" / "build")
-    return external(f"nnstab_step_{law}", build)
-
-
-def generated_for(n_hidden: int) -> Path:
-    """The C of the paper loop at N_h = `n_hidden` (the demo on paper-smooth at that N_h), generated into
-    generated/build/nh<N_h>/src when missing or stale; returns that folder."""
-    from dataclasses import replace
-
-    from ..output import write_set
-    from ..paths import verify_dir
-    from ..simulation import scenario
-    from .generate import generate
-
-    sc = replace(scenario.load(verify_dir() / "designs" / "paper-smooth.toml"), n_hidden=n_hidden)
-    src = generated_dir() / "build" / f"nh{n_hidden}" / "src"
-    files = generate(sc)
-    if not all((src / n).is_file() and (src / n).read_text() == t for n, t in files.items()):
-        src.parent.mkdir(parents=True, exist_ok=True)
-        write_set(src, files)
-    return src
-
-
-def compiled_step_for(sc) -> ca.Function:
-    """The generated C RK4 step of a scenario's closed loop as a CasADi Function (x, t, dt, p) -> x_next: the paper's
-    laws through :func:`compiled_step`; a tracking or path design generated (like `nnstab codegen`) into
-    generated/build/design-<name>-nh<N_h>/src when missing or stale and built beside it (not committed)."""
-    from .design_c import DESIGN_LAWS
-
-    if sc.law not in DESIGN_LAWS:
-        return compiled_step(sc.law, sc.n_hidden)
-    from ..output import write_set
-    from .generate import generate
-
-    root = generated_dir() / "build" / f"design-{_slug(sc.name)}-nh{sc.n_hidden}"
-    src = root / "src"
-    files = generate(sc)
-    if not all((src / n).is_file() and (src / n).read_text() == t for n, t in files.items()):
-        src.mkdir(parents=True, exist_ok=True)
-        write_set(src, files)
-    return external(f"nnstab_step_{sc.law}", make(src, root / "build"))
-
-
-def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:60]

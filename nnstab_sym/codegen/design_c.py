@@ -32,6 +32,8 @@ from ..simulation.closed_loop import platform_of
 from ..simulation.integrate import compiled_for, initial_state, param_vector
 from ..simulation.scenario import Scenario
 from . import templates
+from .c_files import casadi_sources, cmakelists, makefile, report
+from .spec import Spec
 
 PREFIX = "nnstab_"
 DESIGN_LAWS = ("tracking", "path")
@@ -244,8 +246,6 @@ def step(sc: Scenario) -> ca.Function:
 
 def specs(sc: Scenario) -> list:
     """The generated functions of a design: its RK4 step, NN controller and kinematic law."""
-    from .generate import Spec
-
     what = "tracking law" if sc.law == "tracking" else "path-following law"
     plat = "the paper's base" if sc.platform == "diffdrive" else f"platform {sc.platform}"
     return [Spec(f"{PREFIX}step_{sc.law}", f"one RK4 step of the closed loop, {what} on {plat}", lambda: step(sc)),
@@ -392,11 +392,9 @@ def notes(sc: Scenario) -> list[str]:
     return out
 
 
-def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
+def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generated") -> dict[str, str]:
     """Every generated file of a tracking or path design by name, in memory: its three functions, the wrapper,
     the scenario header and demo, the Makefile, CMakeLists.txt and REPORT.md (no batched kernel)."""
-    from .generate import casadi_sources, cmakelists, makefile, report
-
     all_specs = specs(sc)
     known = [s.name for s in all_specs]
     for n in only or []:
@@ -410,5 +408,5 @@ def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
         files |= {"nnstab.h": h, "nnstab.c": c, "nnstab_scenario.h": scenario_header(sc),
                   "demo.c": templates.render("design_demo.c"), "Makefile": makefile(known, []),
                   "CMakeLists.txt": cmakelists(known, []),
-                  "REPORT.md": report(funcs, {s.name: s.doc for s in all_specs}, notes=notes(sc))}
+                  "REPORT.md": report(funcs, {s.name: s.doc for s in all_specs}, notes=notes(sc), folder=folder)}
     return files

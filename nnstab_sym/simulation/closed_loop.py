@@ -71,7 +71,7 @@ def params_spec() -> list[Param]:
         Param("Z_M", 10.0, "bound Z_M on the ideal weights (not in the paper: chosen)", True),
         Param("nn_F", 10.0, "F = nn_F·I_{N_h+1} (§4: 10)", True),
         Param("nn_G", 10.0, "G = nn_G·I_7 (§4: 10)", True),
-        Param("eps", 0.05, "ε of (23c) (not in the paper: chosen); 0 switches g off never", False),
+        Param("eps", 0.05, "ε of (23c): g is off inside ‖e_p‖ < ε (not in the paper: chosen; 0: never off)", False),
         Param("c_nn", 1.0, "NN term on (mode)"),
         Param("c_or", 0.0, "exact f(x) on (oracle mode)"),
         Param("c_ff", 0.0, "nominal perfect-velocity-tracking torque on (kinematic mode)"),

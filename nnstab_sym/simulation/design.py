@@ -59,7 +59,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
-from .scenario import FIELDS, PLATFORMS, Scenario, key_text
+from .scenario import FIELDS, FORMATS, PLATFORMS, Scenario, key_text
 from .scenario import parse as parse_flat
 
 TASKS = {"point": ("smooth", "exponential"), "tracking": ("tracking",), "path": ("path",)}
@@ -375,3 +375,6 @@ def dumps(data: dict, header: str = "") -> str:
 
     emit(data, "")
     return "\n".join(lines) + "\n"
+
+
+FORMATS.append((is_design, parse))

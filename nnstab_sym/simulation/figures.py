@@ -4,22 +4,42 @@
 from __future__ import annotations
 
 import io
+from typing import Any
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure
 
 STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3}
 
 
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] | None = None,
+             **kw: Any) -> tuple[Figure, Any]:
+    """A Figure and its axes as ``plt.subplots`` makes them, without pyplot: no backend is chosen or switched and
+    no figure is kept in pyplot's list (a notebook's backend stays its own; the PNG bytes are the same).
+
+    Parameters
+    ----------
+    nrows, ncols : int
+        The grid of axes.
+    figsize : tuple of float, optional
+        Width and height in inches (default: the rc setting).
+    **kw
+        Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ``squeeze``, ...).
+
+    Returns
+    -------
+    tuple
+        The Figure and its axes (one, or an array of them).
+    """
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kw)
+
+
 def png_bytes(fig: Figure) -> bytes:
-    """The figure as PNG bytes without a timestamp or software tag (byte-reproducible); closes it."""
+    """The figure as PNG bytes without a timestamp or software tag (byte-reproducible)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
-    plt.close(fig)
     return buf.getvalue()
 
 
@@ -34,8 +54,8 @@ def _robot_outline(ax, x, y, th, L=0.12, W=0.1, **kw):
 def trajectory_figure(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14,
                       reference: np.ndarray | None = None) -> Figure:
     """Figs 5 and 8: the path in the plane with robot outlines along it."""
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(5.5, 5))
+    with matplotlib.rc_context(STYLE):
+        fig, ax = subplots(figsize=(5.5, 5))
         for name, Xo in (others or {}).items():
             ax.plot(Xo[:, 0], Xo[:, 1], lw=0.8, alpha=0.6, label=name)
         ax.plot(X[:, 0], X[:, 1], "k", lw=1.2, label="NN controller")
@@ -57,8 +77,8 @@ def trajectory_figure(t, X, title: str, others: dict[str, np.ndarray] | None = N
 
 def weights_figure(t, W: np.ndarray, title: str) -> Figure:
     """Fig. 6: output-layer weights Ŵ over time."""
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(6, 3.2))
+    with matplotlib.rc_context(STYLE):
+        fig, ax = subplots(figsize=(6, 3.2))
         ax.plot(t, W, lw=0.8)
         ax.set_xlabel("t (s)")
         ax.set_ylabel("entries of Ŵ")
@@ -66,16 +86,16 @@ def weights_figure(t, W: np.ndarray, title: str) -> Figure:
         return fig
 
 
-def torques_figure(t, tau: np.ndarray, title: str) -> Figure:
-    """Fig. 7: applied torques, (–) right and (– –) left wheel."""
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(6, 3.2))
-        if tau.shape[1] == 2:
-            ax.plot(t, tau[:, 0], "-", lw=0.9, label="right")
-            ax.plot(t, tau[:, 1], "--", lw=0.9, label="left")
-        else:
-            for i in range(tau.shape[1]):
-                ax.plot(t, tau[:, i], lw=0.9, label=f"τ_{i + 1}")
+def torques_figure(t, tau: np.ndarray, title: str, names: tuple[str, ...] = ()) -> Figure:
+    """Fig. 7: the applied torques, labelled by the platform's actuators `names` (``tau_R`` -> τ_R; default
+    τ_1, τ_2, ...), two of them drawn (–) and (– –) as in the paper."""
+    labels = [n.replace("tau", "τ", 1) for n in names] if len(names) == tau.shape[1] else \
+        [f"τ_{i + 1}" for i in range(tau.shape[1])]
+    styles = ["-", "--"] if tau.shape[1] == 2 else ["-"] * tau.shape[1]
+    with matplotlib.rc_context(STYLE):
+        fig, ax = subplots(figsize=(6, 3.2))
+        for i, (label, ls) in enumerate(zip(labels, styles, strict=True)):
+            ax.plot(t, tau[:, i], ls, lw=0.9, label=label)
         ax.set_xlabel("t (s)")
         ax.set_ylabel("τ (N m)")
         ax.set_title(title)
@@ -85,8 +105,8 @@ def torques_figure(t, tau: np.ndarray, title: str) -> Figure:
 
 def errors_figure(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> Figure:
     """‖e_p‖ for every controller, e_c and V of (60) for the NN controller."""
-    with plt.rc_context(STYLE):
-        fig, axs = plt.subplots(3, 1, figsize=(6, 7), sharex=True)
+    with matplotlib.rc_context(STYLE):
+        fig, axs = subplots(3, 1, figsize=(6, 7), sharex=True)
         for name, epn in runs.items():
             axs[0].semilogy(t, np.maximum(epn, 1e-12), lw=0.9, label=name)
         if eps > 0:
@@ -108,7 +128,7 @@ def errors_figure(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> Figu
 
 
 def _png(make, *args, **kw) -> bytes:
-    with plt.rc_context(STYLE):
+    with matplotlib.rc_context(STYLE):
         return png_bytes(make(*args, **kw))
 
 
@@ -123,9 +143,9 @@ def weights(t, W: np.ndarray, title: str) -> bytes:
     return _png(weights_figure, t, W, title)
 
 
-def torques(t, tau: np.ndarray, title: str) -> bytes:
+def torques(t, tau: np.ndarray, title: str, names: tuple[str, ...] = ()) -> bytes:
     """PNG of :func:`torques_figure`."""
-    return _png(torques_figure, t, tau, title)
+    return _png(torques_figure, t, tau, title, names)
 
 
 def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:

@@ -11,10 +11,11 @@ import numpy as np
 
 from ..cache import key as cache_key
 from ..cache import memo
+from ..errors import UsageError
 from ..model import lowering
 from ..model.references import Reference
 from ..model.symbols import t as t_sym
-from .closed_loop import MODES, ClosedLoopModel, build, build_tracking, tracking_parts
+from .closed_loop import MODES, ClosedLoopModel, build, build_tracking, platform_of, tracking_parts
 from .scenario import Scenario
 
 
@@ -115,7 +116,13 @@ class Trajectory:
     ``state_names``: the pose ``x_c``, ``y_c`` (m), ``theta`` (rad), the velocities ``v_L`` (m/s) and
     ``omega`` (rad/s), ``x_r`` of (23b), then Ŵ and V̂ row-major as ``W_i_j``, ``V_i_j``. ``out`` maps
     each output of the loop (``tau`` (N m), ``e_p``, ``e_c``, ``nu_c``, ``V``, ``Z_norm``, ``g``) to an
-    (n, k) array.
+    (n, k) array. ``tau_names`` are the platform's actuators (``tau_R``, ``tau_L`` on the paper's base).
+
+    Every series also has one name, the same in :meth:`columns`, :meth:`to_pandas`, ``trajectory.csv`` and
+    ``tr["x"]`` / :meth:`signal`: ``t``, ``x``, ``y``, ``theta``, the velocities and law state by their state
+    names (``lambda`` for the path parameter), the torques by ``tau_names``, ``e1``–``e3``, the velocity errors
+    ``e4``, ``e5`` on the paper's base (``ec_1``, … elsewhere), ``V``, ``Z_norm``, ``g``, the weights ``W_i_j``,
+    ``V_i_j`` and any other output as ``<name>_<i>`` (``nu_c_1``); :attr:`units` gives their SI units.
     """
 
     mode: str
@@ -123,23 +130,128 @@ class Trajectory:
     X: np.ndarray  # (n, n_state)
     out: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (n, k)
     state_names: tuple[str, ...] = ()
+    tau_names: tuple[str, ...] = ()
+
+    def _paper_base(self) -> bool:
+        """The paper's base: two torques, the loop's own state x_r (or the path's λ) after pose and ν."""
+        n = self.out["tau"].shape[1] if "tau" in self.out else 0
+        return n == 2 and len(self.state_names) > 5 and self.state_names[5] in ("x_r", "lambda_p")
+
+    def _state_columns(self) -> list[str]:
+        names = list(self.state_names or (f"x{i}" for i in range(self.X.shape[1])))
+        if self.state_names:
+            names[:3] = ["x", "y", "theta"][:len(names)]
+            names = ["lambda" if n == "lambda_p" else n for n in names]
+        return names
+
+    def _output_columns(self, name: str, k: int) -> list[str]:
+        if name == "tau":
+            return list(self.tau_names) if len(self.tau_names) == k else [f"tau_{j + 1}" for j in range(k)]
+        if name == "e_p" and k == 3:
+            return ["e1", "e2", "e3"]
+        if name == "e_c":
+            return ["e4", "e5"] if self._paper_base() else [f"ec_{j + 1}" for j in range(k)]
+        if k == 1 and name in ("V", "Z_norm", "g"):
+            return [name]
+        return [f"{name}_{j + 1}" for j in range(k)]
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Every logged series by name: ``t``, the state (``state_names``) and the outputs
-        (``tau[0]``, ``e_p[2]``, ...)."""
-        names = self.state_names or tuple(f"x{i}" for i in range(self.X.shape[1]))
-        cols = {"t": self.t} | {n: self.X[:, i] for i, n in enumerate(names)}
+        """Every logged series by its name (the class docstring lists them): ``t``, the state, the outputs.
+
+        Returns
+        -------
+        dict
+            Name -> (n,) array, in the order: t, the state, the outputs.
+        """
+        cols = {"t": self.t} | {n: self.X[:, i] for i, n in enumerate(self._state_columns())}
         for k, v in self.out.items():
-            cols |= {f"{k}[{j}]": v[:, j] for j in range(v.shape[1])}
+            cols |= dict(zip(self._output_columns(k, v.shape[1]), v.T, strict=True))
         return cols
 
+    def csv_columns(self) -> list[str]:
+        """The columns of ``trajectory.csv`` (`nnstab simulate`), in order: t, the coordinates, ν and the law's own
+        state, the torques, e_p, e_c, V, ‖Ẑ‖ and g (names as in :meth:`columns`)."""
+        n = self.out["tau"].shape[1]
+        lead = 6 if self._paper_base() else self.state_names.index("W_0_0")
+        names = ["t", *self._state_columns()[:lead]]
+        for k in ("tau", "e_p", "e_c", "V", "Z_norm", "g"):
+            names += self._output_columns(k, self.out[k].shape[1] if k in self.out else n)
+        return names
+
+    @property
+    def units(self) -> dict[str, str]:
+        """The SI unit of each series of :meth:`columns` whose unit the loop fixes (``""``: a pure number); a name
+        missing here has no unit stated (a velocity or weight of a platform file)."""
+        u = {"t": "s", "x": "m", "y": "m", "theta": "rad", "e1": "m", "e2": "m", "e3": "rad", "g": "",
+             "Z_norm": ""}
+        u |= {n: "N m" for n in self._output_columns("tau", self.out["tau"].shape[1])} if "tau" in self.out else {}
+        return {k: v for k, v in u.items() if k in self.columns()}
+
+    def signal(self, name: str) -> np.ndarray:
+        """One logged series by its name (``tr.signal("tau_R")``; also ``tr["tau_R"]``).
+
+        Parameters
+        ----------
+        name : str
+            A name of :meth:`columns`.
+
+        Returns
+        -------
+        numpy.ndarray
+            The (n,) series along ``t``.
+        """
+        cols = self.columns()
+        if name not in cols:
+            raise KeyError(f"no signal {name!r} in this run (known: {', '.join(cols)})")
+        return cols[name]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signal(name)
+
+    def plot(self, *names: str, ax=None):
+        """The series `names` (default: x, y, theta) against t on one set of axes, labelled with their units.
+
+        Parameters
+        ----------
+        *names : str
+            Names of :meth:`columns`.
+        ax : matplotlib.axes.Axes, optional
+            Where to draw; default a new Figure's (no pyplot: the caller's backend is left alone).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes drawn on (``ax.figure`` is its Figure).
+        """
+        from matplotlib.figure import Figure
+
+        names = names or ("x", "y", "theta")
+        if ax is None:
+            ax = Figure(figsize=(6, 3.2), layout="constrained").subplots()
+        units = self.units
+        for n in names:
+            ax.plot(self.t, self.signal(n), lw=0.9, label=f"{n} ({units[n]})" if units.get(n) else n)
+        ax.set_xlabel("t (s)")
+        ax.set_title(f"{self.mode} controller")
+        ax.legend(fontsize=7)
+        return ax
+
     def to_pandas(self):
-        """The run as a ``pandas.DataFrame`` (one row per logged time); needs pandas installed."""
+        """The run as a ``pandas.DataFrame`` (one row per logged time, the columns of :meth:`columns`, units in
+        ``df.attrs["units"]``); needs pandas installed."""
         try:
             import pandas as pd
         except ImportError:
             raise ImportError("Trajectory.to_pandas needs pandas (pip install pandas)") from None
-        return pd.DataFrame(self.columns())
+        df = pd.DataFrame(self.columns())
+        df.attrs["units"] = self.units
+        return df
+
+
+def actuator_names(sc: Scenario) -> tuple[str, ...]:
+    """The platform's actuators as series names (its τ symbols: ``tau_R``, ``tau_L`` on the paper's base,
+    ``tau_d``, ``tau_s`` on the tricycle)."""
+    return tuple(str(s).lstrip("\\").replace("\\", "") for s in platform_of(sc.platform).tau)
 
 
 def _chunked(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:
@@ -188,9 +300,9 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
     """Simulate one controller of a scenario: RK4 at ``sc.dt`` (or ``dt``, s), logging every
     ``sc.log_every`` steps; the initial state is logged too.
 
-    ``mode`` is one of the scenario's controllers (``nn``, ``pd``, ``oracle``, ``perfect_velocity``).
+    ``mode`` is one of the scenario's controllers ({controllers}).
     ``step`` replaces CasADi's VM for the RK4 step (x, t, dt, p) -> x_next, e.g. the generated C
-    loaded by :func:`nnstab_sym.codegen.cbuild.compiled_step`.
+    loaded by :func:`nnstab_sym.codegen.steps.compiled_step`.
     """
     dt = sc.dt if dt is None else dt
     per_log = sc.log_every if dt == sc.dt else max(1, int(round(sc.log_every * sc.dt / dt)))
@@ -206,7 +318,12 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
         X[a + 1:b + 1] = np.array(_sim_function(fn, per_log, b - a)(x, t_logs[None, a:b], dt, p)).T
         x = X[b]
     t = np.concatenate([[0.0], t_logs + dt * per_log])
-    return Trajectory(mode, t, X, evaluate_outputs(comp, t, X, p), state_names(comp.model))
+    return Trajectory(mode, t, X, evaluate_outputs(comp, t, X, p), state_names(comp.model), actuator_names(sc))
+
+
+#: the controllers' names as a docstring lists them, from the registry :data:`~.closed_loop.MODES`
+CONTROLLERS_TEXT = ", ".join(f"``{m}``" for m in MODES)
+simulate.__doc__ = simulate.__doc__.format(controllers=CONTROLLERS_TEXT)
 
 
 def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
@@ -254,10 +371,16 @@ REFERENCE_CHUNK = 1000
 _REFERENCE: dict[tuple, ca.Function] = {}
 
 
+#: the metrics of point stabilisation (the paper's laws): about the ε-ball, the origin and the switch g (23c);
+#: a tracking or path-following run has its own (:func:`tracking_metrics`, :func:`path_metrics`) instead
+POINT_METRICS = ("time_enter_eps_ball", "time_stays_in_eps_ball", "final_distance_to_origin", "final_abs_theta",
+                 "g_switches")
+
+
 def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
-    """Per-run metrics: final ‖e_p‖, the times of entering and of staying in the ε-ball (s), final distance and
-    |θ|, max |τ| (N m), max ‖Ẑ‖, RMS ‖e_c‖, the number of switches of g, and whether everything stayed
-    finite."""
+    """Per-run metrics: final ‖e_p‖, max |τ| (N m), max ‖Ẑ‖, RMS ‖e_c‖ and whether everything stayed finite;
+    point stabilisation adds the times of entering and of staying in the ε-ball (s), final distance and |θ| and
+    the number of switches of g (:data:`POINT_METRICS`), tracking and path following their own."""
     eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
     ep = np.linalg.norm(tr.out["e_p"], axis=1)
     ec = np.linalg.norm(tr.out["e_c"], axis=1)
@@ -268,7 +391,7 @@ def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
         last_out = np.where(~inside)[0]
         stays = float(tr.t[last_out[-1] + 1]) if len(last_out) else 0.0
     finite = bool(np.isfinite(tr.X).all() and all(np.isfinite(v).all() for v in tr.out.values()))
-    return {
+    m = {
         "final_ep_norm": float(ep[-1]),
         "time_enter_eps_ball": enter,
         "time_stays_in_eps_ball": stays,
@@ -279,7 +402,12 @@ def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
         "rms_ec_norm": float(np.sqrt(np.mean(ec**2))),
         "g_switches": int(np.count_nonzero(np.diff((tr.out["g"][:, 0] != 0).astype(int)))),
         "finite": finite,
-    } | (tracking_metrics(sc, tr) if sc.law == "tracking" else path_metrics(sc, tr) if sc.law == "path" else {})
+    }
+    if sc.law == "tracking":
+        return {k: v for k, v in m.items() if k not in POINT_METRICS} | tracking_metrics(sc, tr)
+    if sc.law == "path":
+        return {k: v for k, v in m.items() if k not in POINT_METRICS} | path_metrics(sc, tr)
+    return m
 
 
 def tracking_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
@@ -337,3 +465,48 @@ def ref_transient(sc: Scenario) -> float:
 def ref_band(sc: Scenario) -> float:
     """The band (m) for ``time_within_band`` (scenario ``[reference] band``)."""
     return sc.band
+
+
+#: |1 + z + z²/2 + z³/6 + z⁴/24| = 1 on the negative real axis at z ≈ −2.785
+RK4_REAL_LIMIT = 2.785
+
+
+def check_step(sc: Scenario) -> float:
+    """Refuse a step dt that makes RK4 unstable for the fastest mode of the closed loop linearised
+    at the start (the eigenvalues λ of ∂f/∂x at x(0), t = 0, each controller); returns max |λ|·dt.
+    Builds the model (seconds): call it after :meth:`Scenario.check_sizes`, before simulating.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The design, its sizes already checked.
+
+    Returns
+    -------
+    float
+        max |λ|·dt over the controllers (below 2.785 for every mode RK4 damps).
+    """
+    src = sc.source or "<scenario>"
+    comp = compiled_for(sc)
+    x, t, p = ca.SX.sym("x", comp.model.n_state), ca.SX.sym("t"), ca.SX.sym("p", comp.rhs.size1_in(2))
+    jac = ca.Function("rk4_jacobian", [x, t, p], [ca.jacobian(comp.rhs(x, t, p), x)])
+    worst = 0.0
+    for mode in sc.controllers:
+        x0, p0 = initial_state(sc), param_vector(sc, mode)
+        if not np.isfinite(np.array(comp.rhs(x0, 0.0, p0))).all():
+            raise UsageError(f"{src}: the {mode} loop's right-hand side is not finite at the start "
+                             "(initial.pose, initial.velocity or params too large?)")
+        J = np.array(jac(x0, 0.0, p0))
+        if not np.isfinite(J).all():  # e.g. exp overflow in a derivative: CVODES would fail on it too
+            raise UsageError(f"{src}: the Jacobian of the {mode} loop is not finite at the start "
+                             "(initial.pose, initial.velocity or params too large?)")
+        lam = np.linalg.eigvals(J)
+        z = lam * sc.dt
+        growth = np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+        unstable = (growth > 1 + 1e-9) & (lam.real < 0)
+        if unstable.any():
+            fast = float(np.abs(lam[unstable]).max())
+            raise UsageError(f"{src}: sim.dt = {sc.dt} makes RK4 unstable for the fastest mode of the {mode} loop at "
+                             f"the start (|λ| = {fast:.3g} 1/s): take sim.dt < {RK4_REAL_LIMIT / fast:.3g}")
+        worst = max(worst, float(np.abs(z).max()))
+    return worst

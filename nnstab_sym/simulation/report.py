@@ -6,8 +6,9 @@ import io
 import json
 
 import casadi as ca
-import matplotlib.pyplot as plt
+import matplotlib
 import numpy as np
+import sympy as sp
 
 from ..paths import display_path
 from . import figures
@@ -16,27 +17,43 @@ from .hybrid import SAMPLES_PER_STEP, hybrid_reference, switching
 from .integrate import Trajectory, compiled_for, metrics, reference, simulate
 from .scenario import Scenario
 
-CSV_COLUMNS = ["t", "x", "y", "theta", "v_L", "omega", "x_r", "tau_R", "tau_L", "e1", "e2", "e3", "e4", "e5",
-               "V", "Z_norm", "g"]
-
 
 def _csv(tr) -> str:
-    n = tr.out["tau"].shape[1]
-    paper = n == 2 and len(tr.state_names) > 5 and tr.state_names[5] in ("x_r", "lambda_p")
-    if paper:  # the paper's base: pose, ν, x_r (path following: the target's λ in its place)
-        lead, header = tr.X[:, :6], CSV_COLUMNS
-        if tr.state_names[5] != "x_r":
-            header = [*CSV_COLUMNS[:6], "lambda", *CSV_COLUMNS[7:]]
-    else:
-        nq = tr.state_names.index("W_0_0") - n  # the coordinates: those before ν and Ŵ
-        lead = tr.X[:, :nq + n]
-        header = (["t", "x", "y", "theta", *tr.state_names[3:nq + n]] + [f"tau_{i + 1}" for i in range(n)]
-                  + ["e1", "e2", "e3"] + [f"ec_{i + 1}" for i in range(n)] + ["V", "Z_norm", "g"])
-    cols = [tr.t[:, None], lead, tr.out["tau"], tr.out["e_p"], tr.out["e_c"], tr.out["V"],
-            tr.out["Z_norm"], tr.out["g"]]
+    names = tr.csv_columns()  # the names of Trajectory.columns(): one set for the DataFrame and this file
+    cols = tr.columns()
     buf = io.StringIO()
-    np.savetxt(buf, np.hstack(cols), delimiter=",", fmt="%.10g", header=",".join(header), comments="")
+    np.savetxt(buf, np.column_stack([cols[n] for n in names]), delimiter=",", fmt="%.10g", header=",".join(names),
+               comments="")
     return buf.getvalue()
+
+
+#: the longest expression of a reference curve a report prints whole; a longer one (a waypoint spline's Piecewise
+#: of thousands of characters) is summarised by :func:`curve_text`
+CURVE_TEXT_MAX = 160
+
+
+def curve_text(e: sp.Expr, var: str = "t") -> str:
+    """A reference coordinate as a report prints it: the expression when short, else a one-line summary (the number
+    of pieces of a spline, the operations of a long expression).
+
+    Parameters
+    ----------
+    e : sympy.Expr
+        x_r(t) or y_r(t) (or of λ).
+    var : str
+        The curve's variable as the summary names it.
+
+    Returns
+    -------
+    str
+        At most about :data:`CURVE_TEXT_MAX` characters.
+    """
+    text = str(e)
+    if len(text) <= CURVE_TEXT_MAX:
+        return text
+    if isinstance(e, sp.Piecewise):
+        return f"a piecewise function of {var} in {len(e.args)} pieces (the spline, not printed)"
+    return f"an expression in {var} of {sp.count_ops(e)} operations (not printed)"
 
 
 def integration_checks(sc: Scenario, main, step: ca.Function | None = None) -> dict:
@@ -107,7 +124,8 @@ def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
     """Figs 5–8 and the error plots of a scenario's runs (controller -> Trajectory) as matplotlib
     Figures, by file stem: ``trajectory``, ``weights``, ``torques``, ``errors``."""
     main = runs[sc.controllers[0]]
-    eps = sc.param_values().get("eps", 0.0)  # no ε-ball on a tracking-only platform
+    # the ε-ball is point stabilisation's (none on a tracking-only platform, none drawn for tracking or a path)
+    eps = 0.0 if sc.law in ("tracking", "path") else sc.param_values().get("eps", 0.0)
     nh, n = sc.n_hidden, len(sc.velocity)
     w0 = len(sc.pose) + n + (sc.platform == "diffdrive")  # Ŵ follows pose, ν (and the paper's x_r)
     W = main.X[:, w0:w0 + n * (nh + 1)]
@@ -117,13 +135,14 @@ def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
         # path following: the path over the stretch the virtual target covered (λ is the sixth state)
         at = np.linspace(main.X[:, 5].min(), main.X[:, 5].max(), 2001) if sc.law == "path" else main.t
         ref_xy = np.column_stack([f["x"](at), f["y"](at)])
-    with plt.rc_context(figures.STYLE):
+    with matplotlib.rc_context(figures.STYLE):
         return {
             "trajectory": figures.trajectory_figure(main.t, main.X, f"{sc.name}: {LAW_TEXT[sc.law]}",
                                                     {m: tr.X for m, tr in runs.items() if tr is not main},
                                                     reference=ref_xy),
             "weights": figures.weights_figure(main.t, W, f"{sc.name}: NN weights Ŵ (Fig. 6)"),
-            "torques": figures.torques_figure(main.t, main.out["tau"], f"{sc.name}: wheel torques (Fig. 7)"),
+            "torques": figures.torques_figure(main.t, main.out["tau"], f"{sc.name}: wheel torques (Fig. 7)",
+                                              main.tau_names),
             "errors": figures.errors_figure(main.t, main.out["e_p"], main.out["e_c"], main.out["V"][:, 0], eps,
                                             {m: np.linalg.norm(tr.out["e_p"], axis=1) for m, tr in runs.items()}),
         }
@@ -139,7 +158,7 @@ def render(sc: Scenario, runs: dict, table: dict | None = None,
     checks = integration_checks(sc, main, step) if sc.reference_check else {}
     result = {"scenario": sc.name, "law": sc.law, "controllers": table, "integration": checks,
               "dt": sc.dt, "horizon": sc.horizon, "log_every": sc.log_every}
-    with plt.rc_context(figures.STYLE):
+    with matplotlib.rc_context(figures.STYLE):
         files: dict[str, str | bytes] = {f"{k}.png": figures.png_bytes(fig) for k, fig in figure_set(sc, runs).items()}
     files |= {"metrics.json": json.dumps(result, indent=2) + "\n", "trajectory.csv": _csv(main)}
     files["report.md"] = markdown(sc, table, checks)
@@ -251,7 +270,8 @@ def markdown(sc: Scenario, table: dict, checks: dict) -> str:
     if sc.law == "tracking":
         r = sc.curve
         out += ["", f"Times in s, lengths in m, angles in rad, torques in N m. Reference: {r.name}, "
-                f"x_r(t) = {r.x}, y_r(t) = {r.y}; position error ‖(e1, e2)‖ of (19) against it, measured after the "
+                f"x_r(t) = {curve_text(r.x)}, y_r(t) = {curve_text(r.y)}; "
+                "position error ‖(e1, e2)‖ of (19) against it, measured after the "
                 f"transient of {sc.transient:g} s; 'within band' is the time from which it stays below "
                 f"{sc.band:g} m (— if it does not). Sampled bounds of the reference over the run (Assumption 2): "
                 + ", ".join(f"sup |{k}_r| = {v:.4g}" for k, v in r.bounds(sc.horizon).items()) + ".", ""]
@@ -259,7 +279,8 @@ def markdown(sc: Scenario, table: dict, checks: dict) -> str:
     elif sc.law == "path":
         r, v = sc.curve, sc.param_values()
         out += ["", f"Times in s, lengths in m, angles in rad, torques in N m. Path: {r.name}, (X(λ), Y(λ)) = "
-                f"({r.x.subs('t', 'λ')}, {r.y.subs('t', 'λ')}), followed at u_d = {v['u_d']:g} m/s by the law of "
+                f"({curve_text(r.x.subs('t', 'λ'), 'λ')}, {curve_text(r.y.subs('t', 'λ'), 'λ')}), "
+                f"followed at u_d = {v['u_d']:g} m/s by the law of "
                 "Soetanto, Lapierre & Pascoal (2003, CDC) with a virtual target p(λ): e_p = (s1, y1, θ̃) are the "
                 "along-track, cross-track and heading errors in the path's frame at the target; gains k_s = k1 = "
                 f"{v['k1']:g}, γ = k2 = {v['k2']:g}, k_ω = k3 = {v['k3']:g}, θ_a = {v['theta_a']:g} rad, k_δ = "

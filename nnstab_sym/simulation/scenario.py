@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -473,52 +474,18 @@ class Scenario:
         return out
 
 
-#: |1 + z + z²/2 + z³/6 + z⁴/24| = 1 on the negative real axis at z ≈ −2.785
-RK4_REAL_LIMIT = 2.785
-
-
-def check_step(sc: Scenario) -> float:
-    """Refuse a step dt that makes RK4 unstable for the fastest mode of the closed loop linearised
-    at the start (the eigenvalues λ of ∂f/∂x at x(0), t = 0, each controller); returns max |λ|·dt.
-    Builds the model (seconds): call it after :meth:`Scenario.check_sizes`, before simulating."""
-    import casadi as ca
-    import numpy as np
-
-    from .integrate import compiled_for, initial_state, param_vector
-
-    comp = compiled_for(sc)
-    x, t, p = ca.SX.sym("x", comp.model.n_state), ca.SX.sym("t"), ca.SX.sym("p", comp.rhs.size1_in(2))
-    jac = ca.Function("rk4_jacobian", [x, t, p], [ca.jacobian(comp.rhs(x, t, p), x)])
-    worst = 0.0
-    for mode in sc.controllers:
-        x0, p0 = initial_state(sc), param_vector(sc, mode)
-        if not np.isfinite(np.array(comp.rhs(x0, 0.0, p0))).all():
-            raise _fail(sc.source or "<scenario>", f"the {mode} loop's right-hand side is not finite at the start "
-                                                   "(initial.pose, initial.velocity or params too large?)")
-        J = np.array(jac(x0, 0.0, p0))
-        if not np.isfinite(J).all():  # e.g. exp overflow in a derivative: CVODES would fail on it too
-            raise _fail(sc.source or "<scenario>", f"the Jacobian of the {mode} loop is not finite at the start "
-                                                   "(initial.pose, initial.velocity or params too large?)")
-        lam = np.linalg.eigvals(J)
-        z = lam * sc.dt
-        growth = np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
-        unstable = (growth > 1 + 1e-9) & (lam.real < 0)
-        if unstable.any():
-            fast = float(np.abs(lam[unstable]).max())
-            raise _fail(sc.source or "<scenario>",
-                        f"sim.dt = {sc.dt} makes RK4 unstable for the fastest mode of the {mode} loop at the start "
-                        f"(|λ| = {fast:.3g} 1/s): take sim.dt < {RK4_REAL_LIMIT / fast:.3g}")
-        worst = max(worst, float(np.abs(z).max()))
-    return worst
+#: the readers of the file formats built on this one, each (recognises(data) -> bool, parse(data, src) -> Scenario):
+#: :mod:`.design` adds the nested design format when it is imported (``nnstab_sym.simulation`` imports it), so this
+#: module does not import the format that is built on it
+FORMATS: list[tuple[Callable[[Any], bool], Callable[[dict, str], Scenario]]] = []
 
 
 def parse(data: dict, src: str = "<scenario>") -> Scenario:
     """A scenario from the dict of a design file (:mod:`.design`, the file format) or of the older flat scenario
     layout, validated (one-line :class:`UsageError`)."""
-    from . import design
-
-    if design.is_design(data):
-        return design.parse(data, src)
+    for recognises, read in FORMATS:
+        if recognises(data):
+            return read(data, src)
     if not isinstance(data, dict):
         raise _fail(src, f"a scenario is a table, got {_short(data)}")
     try:

@@ -607,15 +607,3 @@ def report_md(r: StudyResult, figures_made: list[str], out_name: str) -> str:
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures_made) + "; one row per run in `results.csv`.", ""]
     return "\n".join(lines)
 
-
-def files(r: StudyResult, out_name: str = "<out>") -> dict[str, str | bytes]:
-    """The output set of a study in memory: report.md, results.csv, figures, worst/run-<i>.toml."""
-    from . import study_figures
-
-    out: dict[str, str | bytes] = {"results.csv": csv_text(r)}
-    figs = study_figures.render(r)
-    out |= figs
-    for i in worst_runs(r):
-        out[f"worst/run-{i}.toml"] = _scenario_toml(r, i)
-    out["report.md"] = report_md(r, sorted(figs), out_name)
-    return out

@@ -4,9 +4,10 @@ and of the time within the band), and the success rate per bin with Wilson inter
 
 from __future__ import annotations
 
+import matplotlib
 import numpy as np
 
-from .figures import STYLE, plt, png_bytes
+from .figures import STYLE, png_bytes, subplots
 from .study import StudyResult, bins, state_vars, wilson
 
 MAX_THETA_PANELS = 4
@@ -25,8 +26,8 @@ def basin(r: StudyResult) -> bytes | None:
     thetas = np.unique(th)[:MAX_THETA_PANELS]
     ok = r.success
     stay = r.column("rms_position_error_after_transient" if tracking else "time_stays_in_eps_ball")
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(1, len(thetas), figsize=(3.6 * len(thetas), 3.6), squeeze=False)
+    with matplotlib.rc_context(STYLE):
+        fig, axes = subplots(1, len(thetas), figsize=(3.6 * len(thetas), 3.6), squeeze=False)
         for ax, t0 in zip(axes[0], thetas, strict=True):
             sel = th == t0
             pts = ax.scatter(v[xn][sel & ok], v[yn][sel & ok], c=stay[sel & ok], cmap="viridis", s=40,
@@ -58,8 +59,8 @@ def histograms(r: StudyResult) -> bytes:
     if r.study.tracking:
         return _histograms_tracking(r)
     te, ep = r.column("time_enter_eps_ball"), r.column("final_ep_norm")
-    with plt.rc_context(STYLE):
-        fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
+    with matplotlib.rc_context(STYLE):
+        fig, (a, b) = subplots(1, 2, figsize=(8, 3.2))
         t = te[~np.isnan(te)]
         if len(t):
             a.hist(t, bins=20, color="tab:blue")
@@ -80,8 +81,8 @@ def histograms(r: StudyResult) -> bytes:
 
 def _histograms_tracking(r: StudyResult) -> bytes:
     tw, rms = r.column("time_within_band"), r.column("rms_position_error_after_transient")
-    with plt.rc_context(STYLE):
-        fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
+    with matplotlib.rc_context(STYLE):
+        fig, (a, b) = subplots(1, 2, figsize=(8, 3.2))
         t = tw[~np.isnan(tw)]
         if len(t):
             a.hist(t, bins=20, color="tab:blue")
@@ -106,8 +107,8 @@ def success_rates(r: StudyResult) -> bytes | None:
     if not panels:
         return None
     ok = r.success
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.0), squeeze=False)
+    with matplotlib.rc_context(STYLE):
+        fig, axes = subplots(1, len(panels), figsize=(3.4 * len(panels), 3.0), squeeze=False)
         for ax, v in zip(axes[0], panels, strict=True):
             groups = bins(r, v)
             for j, mode in enumerate(r.study.controllers):

@@ -11,9 +11,6 @@ from pathlib import Path
 from typing import Annotated
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator  # noqa: E402
@@ -24,14 +21,14 @@ from ..errors import UsageError  # noqa: E402
 from ..model import lyapunov as ly  # noqa: E402
 from ..model.symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
 from ..paths import display_path  # noqa: E402
-from ..simulation.figures import STYLE, png_bytes  # noqa: E402
+from ..simulation.figures import STYLE, png_bytes, subplots  # noqa: E402
+from ..simulation.integrate import check_step  # noqa: E402
 from ..simulation.scenario import (  # noqa: E402
     Bool,
     Int,
     Name,
     Real,
     Text,
-    check_step,
     key_text,
     read_toml,
     validation_error,
@@ -498,8 +495,8 @@ def vdot_plane(c: Campaign, rc: float = 0.2) -> bytes:
     g = np.linspace(-1.5 * b13, 1.5 * b13, 301)
     E1, E3 = np.meshgrid(g, g)
     Z = f(E1, E3, 0.6 * rc, 0.8 * rc)
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(5.2, 4.6))
+    with matplotlib.rc_context(STYLE):
+        fig, ax = subplots(figsize=(5.2, 4.6))
         cs = ax.contourf(E1, E3, Z, levels=30, cmap="RdBu_r")
         fig.colorbar(cs, ax=ax, label="V̇")
         ax.contour(E1, E3, Z, levels=[0], colors="k", linewidths=1.0)
@@ -519,8 +516,8 @@ def gain_map_png(gm: dict) -> bytes:
     """gain_map.png: sampling at the cell centres (left) and the proved cells (right; green certified, red refuted,
     grey undecided), with the claim's `when` boundary where it has one."""
     (nx, ny), colours = gm["axes"], {1: "#2ca02c", 0: "#bbbbbb", -1: "#d62728"}
-    with plt.rc_context(STYLE):
-        fig, axs = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
+    with matplotlib.rc_context(STYLE):
+        fig, axs = subplots(1, 2, figsize=(9, 4), sharey=True)
         cx, cy = (np.array(v) for v in gm["centres"])
         cmap = matplotlib.colors.ListedColormap([colours[-1], colours[0], colours[1]])
         axs[0].pcolormesh(cy, cx, np.array(gm["sampling"]), cmap=cmap, vmin=-1, vmax=1, shading="nearest")
@@ -547,13 +544,13 @@ def gain_map_png(gm: dict) -> bytes:
 def margins_png(results: list[MethodResult]) -> bytes:
     """margins.png: the histogram of the sampled margins of each claim's sampling run."""
     hs = [r for r in results if r.method == "sampling" and r.histogram]
-    with plt.rc_context(STYLE):
+    with matplotlib.rc_context(STYLE):
         if not hs:  # no sampled margin is finite anywhere (a claim undefined on its whole box)
-            fig, ax = plt.subplots(figsize=(6, 1.2))
+            fig, ax = subplots(figsize=(6, 1.2))
             ax.axis("off")
             ax.text(0.5, 0.5, "no finite sampled margin", ha="center", va="center")
             return png_bytes(fig)
-        fig, axs = plt.subplots(len(hs), 1, figsize=(6, 1.6 * len(hs) + 0.5))
+        fig, axs = subplots(len(hs), 1, figsize=(6, 1.6 * len(hs) + 0.5))
         axs = np.atleast_1d(axs)
         for ax, r in zip(axs, hs, strict=True):
             edges, counts = r.histogram
@@ -568,8 +565,8 @@ def trajectory_png(results: list[MethodResult]) -> bytes:
     e^(−λt) (traj.rho)."""
     tr = [r for r in results if r.claim.id == "traj.67"]
     rho = [r for r in results if r.claim.id == "traj.rho"]
-    with plt.rc_context(STYLE):
-        fig, axs = plt.subplots(2, 1, figsize=(6, 5))
+    with matplotlib.rc_context(STYLE):
+        fig, axs = subplots(2, 1, figsize=(6, 5))
         if tr:
             x = tr[0].extra
             axs[0].semilogy(x["t"], np.maximum(x["V"], 1e-14), lw=0.9, label="V(t) of (60)")

@@ -533,12 +533,6 @@ class Theorem1Result:
     design: dict | None
     seconds: dict[str, float] = field(default_factory=dict)  # measured, printed, never committed
 
-    def files(self) -> dict[str, str | bytes]:
-        """The report set (report.md, results.json, bounds.png, set.png) as file name -> content."""
-        from .theorem1_report import files
-
-        return files(self)
-
 
 def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = None):
     """Steps 1–5 without the simulation: the set, the fit, ε_N and the constants (fast enough for tests)."""

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from ..simulation.figures import STYLE, png_bytes
+from ..simulation.figures import STYLE, png_bytes, subplots
 from .theorem1 import X_NAMES, Theorem1Result, _round
 
 FILES = ("report.md", "results.json", "bounds.png", "set.png")
@@ -160,12 +160,12 @@ def markdown(r: Theorem1Result) -> str:
 def bounds_png(r: Theorem1Result) -> bytes:
     """bounds.png: ‖e_c(t)‖ against b_c, ‖Z̃(t)‖_F against b_z and ‖e13(t)‖ against b13(‖e_c(t)‖) of (67), log scale,
     along the run."""
-    import matplotlib.pyplot as plt
+    import matplotlib
 
     s = r.run["series"]
     t = s["t"]
-    with plt.rc_context(STYLE):
-        fig, axs = plt.subplots(3, 1, figsize=(6, 7), sharex=True)
+    with matplotlib.rc_context(STYLE):
+        fig, axs = subplots(3, 1, figsize=(6, 7), sharex=True)
         axs[0].semilogy(t, np.maximum(s["ec"], 1e-12), lw=0.9, label="‖e_c(t)‖")
         axs[0].axhline(r.bounds["b_c"].value, color="r", ls="--", lw=0.9, label=f"b_c = {r.bounds['b_c'].value:.3g}")
         axs[1].semilogy(t, s["zt"], lw=0.9, label="‖Z̃(t)‖_F (fitted Z)")
@@ -181,10 +181,10 @@ def bounds_png(r: Theorem1Result) -> bytes:
 
 def set_png(r: Theorem1Result) -> bytes:
     """set.png: each entry of x (27) over U_x (grey) and over the run (blue), as fractions of U_x's half-width."""
-    import matplotlib.pyplot as plt
+    import matplotlib
 
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(6, 3.2))
+    with matplotlib.rc_context(STYLE):
+        fig, ax = subplots(figsize=(6, 3.2))
         y = np.arange(len(X_NAMES))
         for i, ((lo, hi), (a, b)) in enumerate(zip(r.cset.U_x, r.envelope, strict=True)):
             h = max(abs(lo), abs(hi))
