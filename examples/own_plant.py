@@ -37,7 +37,7 @@ def main(out: Path) -> int:
     print(f"wrote {len(written)} files under {out / 'heavy'} and {out / 'heavy-trajectory.png'}")
     try:
         df = tr.to_pandas()
-        print(df[["t", "x_c", "y_c", "theta", "tau[0]"]].tail(3).to_string(index=False))
+        print(df[["t", "x", "y", "theta", "tau_R"]].tail(3).to_string(index=False))  # the names of trajectory.csv
     except ImportError:
         print("(pandas not installed: Trajectory.to_pandas skipped)")
     return 0 if all(m["finite"] for m in run.metrics.values()) else 1

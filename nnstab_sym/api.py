@@ -203,7 +203,8 @@ class ScenarioRun:
     def figures(self) -> dict[str, Figure]:
         """Figs 5–8 and the error plots of the first controller, as matplotlib Figures (those of the report), each
         with the constrained layout engine so that its labels fit when it is shown or saved (the report's PNGs are
-        cropped to their drawing instead). No pyplot: a notebook shows one with ``display(fig)``."""
+        cropped to their drawing instead). Made without pyplot, so no backend is switched: ``fig.savefig(...)``
+        writes one."""
         figs = _scenario_report.figure_set(self.scenario, self.trajectories)
         for fig in figs.values():
             fig.set_layout_engine("constrained")

@@ -53,7 +53,7 @@ def test_simulate_gives_the_trajectory_the_cli_reports(tmp_path):
     tr = ns.simulate(sc, "nn")
     assert tr.X.shape == (101, 98) and tr.state_names[:3] == ("x_c", "y_c", "theta")
     cols = tr.columns()
-    assert np.array_equal(cols["theta"], tr.X[:, 2]) and cols["tau[1]"].shape == (101,)
+    assert np.array_equal(cols["theta"], tr.X[:, 2]) and cols["tau_L"].shape == (101,)
     run = ns.run_scenario(sc)
     assert np.array_equal(run.trajectories["nn"].X, tr.X)
     assert set(run.metrics) == {"nn", "pd"}
@@ -90,4 +90,4 @@ def test_to_pandas_has_one_column_per_series():
     tr = ns.simulate(sc)
     df = tr.to_pandas()
     assert isinstance(df, pd.DataFrame) and len(df) == len(tr.t)
-    assert list(df.columns) == list(tr.columns()) and np.array_equal(df["y_c"].to_numpy(), tr.X[:, 1])
+    assert list(df.columns) == list(tr.columns()) and np.array_equal(df["y"].to_numpy(), tr.X[:, 1])

@@ -5,6 +5,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 PKG = Path(__file__).resolve().parent.parent / "nnstab_sym"
 
 #: floor of each part of the package; a module may import only from its own floor or below.
@@ -157,3 +159,24 @@ def test_the_cycle_check_flags_a_cycle():
     assert cycles(graph(three)) == [sorted([x, y, z])]
     typing_only = "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import x\n"
     assert not cycles(graph({"nnstab_sym.s.a": (a, False), "nnstab_sym.s.b": (typing_only, False)}))
+
+
+#: what vulture reports but is used: hooks that SymPy, pydantic, argparse and string.Template call by name, an
+#: extension point (checkers.register), the function a child process runs by its source text (jax_bench.measure),
+#: a writer a test swaps in (output.write_all), a name a docstring points at (intervals.DOMAINS)
+NOT_DEAD = {"__getattr__", "__dir__", "eval", "fdiff", "_eval_rewrite_as_sin", "_eval_is_real", "nargs", "argindex",
+            "_print_Abs", "_print_Max", "_print_Min", "_print_Exp1", "_print_Float", "model_config", "_ranges",
+            "delimiter", "error", "register", "measure", "write_all", "DOMAINS", "lam_"}
+
+
+def test_no_dead_code():
+    # a definition nothing in the package, its tests, examples or docs hook uses (vulture, the test extra); the
+    # issue's 17 (references.BUILTIN, printed.eq23a, control_laws.torque_bar, five figure wrappers, ...) are gone
+    vulture = pytest.importorskip("vulture")
+    v = vulture.Vulture()
+    root = PKG.parent
+    v.scavenge([str(PKG), str(root / "tests"), str(root / "examples"), str(root / "docs")])
+    dead = [f"{Path(u.filename).relative_to(root)}:{u.first_lineno} {u.typ} {u.name}"
+            for u in v.get_unused_code(min_confidence=60)
+            if Path(u.filename).is_relative_to(PKG) and u.typ != "import" and u.name not in NOT_DEAD]
+    assert not dead, dead

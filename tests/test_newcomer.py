@@ -127,6 +127,9 @@ def test_a_tracking_run_draws_no_eps_ball_and_the_tricycle_names_its_actuators()
     tri = _design("tricycle-tracking")
     torques = report.figure_set(tri, {"nn": _fake_run(tri)})["torques"]
     assert [t.get_text() for t in torques.axes[0].get_legend().get_texts()] == ["τ_d", "τ_s"]
+    from nnstab_sym.simulation.integrate import actuator_names
+
+    assert actuator_names(_design("wheeled-tracking")) == ("tau_R", "tau_L")  # a platform file, named relatively
     paper = _design("paper-smooth")
     torques = report.figure_set(paper, {"nn": _fake_run(paper)})["torques"]
     assert [t.get_text() for t in torques.axes[0].get_legend().get_texts()] == ["τ_R", "τ_L"]
@@ -231,3 +234,34 @@ def test_importing_the_package_leaves_the_matplotlib_backend_alone():
             "print(matplotlib.get_backend())")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert p.stdout.strip() == "svg"
+
+
+def test_editing_a_platform_file_gives_the_new_dynamics(tmp_path):
+    # a notebook that edits robot.toml and loads its design again must not get the loop cached for the old text:
+    # the in-memory and disk caches of the platform loop are keyed by the file's content (mutant: by its path)
+    from nnstab_sym.cache import key
+    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation.closed_loop import tracking_parts
+
+    robot = (ROOT / "examples" / "wheeled.toml").read_text()
+    (tmp_path / "robot.toml").write_text(robot)
+    design = (ROOT / "verify" / "designs" / "wheeled-tracking.toml").read_text()
+    design = design.replace('file = "../../examples/wheeled.toml"', 'file = "robot.toml"')
+    assert 'file = "robot.toml"' in design
+    (tmp_path / "d.toml").write_text(design)
+
+    sc = scenario.load(tmp_path / "d.toml")  # once (seconds): the caches read the file again at each use
+
+    def keys():
+        parts = tracking_parts(sc.platform_ref, sc.n_hidden, sc.curve)
+        return key("integrate.compiled_platform", parts), key("closed_loop.build_tracking", parts)
+
+    before = keys()
+    assert keys() == before  # the same text: the same cached loop
+    edited = robot.replace('kinetic_energy = "m*(xd**2', 'kinetic_energy = "2*m*(xd**2')  # twice the mass
+    assert edited != robot
+    (tmp_path / "robot.toml").write_text(edited)
+    after = keys()
+    assert after[0] != before[0] and after[1] != before[1], "the edited platform file would get the old loop"
+    (tmp_path / "robot.toml").write_text(robot)
+    assert keys() == before

@@ -101,11 +101,6 @@ def eq22(ep_dot: sp.Matrix) -> sp.Matrix:
     return first + J * ep_dot
 
 
-def eq23a(g) -> sp.Expr:
-    """(23a): v_r = −k5 x_r + g(e_p, t)."""
-    return -k5 * x_r + g
-
-
 def eq23b(g) -> sp.Expr:
     """(23b): ẋ_r = −k5 x_r + g(e_p, t)."""
     return -k5 * x_r + g

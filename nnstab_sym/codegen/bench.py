@@ -40,7 +40,6 @@ C_RUNS = 7  # rounds of separate processes: this machine's slow phases can outla
 #: (-fPIC against not, -O3 against -O2) are measured under the same load
 C_BUILDS = {"c_O2": "-O2", "c_O3_native": "-O3 -march=native", "c_O2_fPIC": "-O2 -fPIC",
             "c_O2_shipped": "-O2 -fPIC -fno-semantic-interposition"}
-SHIPPED = C_BUILDS["c_O2_shipped"]  # generated/Makefile, CMakeLists.txt
 
 
 def _c_exe(opt: str, tmp: Path) -> Path:

@@ -13,10 +13,8 @@ leaves every output untouched unless it returns 0; its checks read bits, so they
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
 
 import casadi as ca
-import numpy as np
 import sympy as sp
 
 from ..errors import UsageError
@@ -186,7 +184,6 @@ def wrapper_sources(funcs: dict[str, ca.Function]) -> tuple[str, str]:
     return h, c
 
 
-
 def _array(name: str, values) -> str:
     body = ",\n  ".join(", ".join(f"{v:.17g}" for v in values[i:i + 6]) for i in range(0, len(values), 6))
     return f"static const double {name}[{len(values)}] = {{\n  {body}\n}};\n"
@@ -210,7 +207,6 @@ def scenario_header(sc: Scenario) -> str:
 DEMO = "demo.c"  # template in codegen/templates/
 #: the batched kernel's C files (codegen/batched.py), generated for N_h = 10 only
 BATCH_SOURCES = ["nnstab_batch_smooth.c", "nnstab_batch_exponential.c"]
-
 
 
 def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generated") -> dict[str, str]:
@@ -248,8 +244,3 @@ def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generat
 def instruction_counts() -> dict[str, int]:
     """The SX instruction count of every generated function by name (each is built)."""
     return {s.name: s.build().n_instructions() for s in specs()}
-
-
-def read_demo_csv(path: Path) -> np.ndarray:
-    """The CSV the C demo writes as an array (rows: logged steps; columns t, x, y, θ, v_L, ω, x_r)."""
-    return np.loadtxt(path, delimiter=",", skiprows=1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .functions import Sinc
-from .symbols import e1, e2, e3, k1, k2, k3, k5, t, v_r, vdot_r, x_r
+from .symbols import e1, e2, e3, k1, k2, k3, k5, v_r, vdot_r, x_r
 
 
 def errors() -> sp.Matrix:
@@ -24,11 +24,6 @@ def nu_c_dot(ep_dot: sp.Matrix) -> sp.Matrix:
     return f.diff(v_r) * vdot_r + f.jacobian(errors()) * ep_dot
 
 
-def g_switch(ep_norm: sp.Expr, eps: sp.Expr) -> sp.Expr:
-    """(23c): g = sin t while ‖e_p‖ ≥ ε, else 0."""
-    return sp.Piecewise((sp.sin(t), ep_norm >= eps), (0, True))
-
-
 def v_ref(g: sp.Expr) -> sp.Expr:
     """(23a): v_r = −k5 x_r + g(e_p, t)."""
     return -k5 * x_r + g
@@ -44,8 +39,3 @@ def robustifying_term(Z_hat_norm: sp.Expr, ec: sp.Matrix) -> sp.Matrix:
     from .symbols import Z_M, K_z
 
     return -K_z * (Z_hat_norm + Z_M) * ec - ec
-
-
-def torque_bar(f_hat: sp.Matrix, K4: sp.Matrix, ec: sp.Matrix, gamma: sp.Matrix) -> sp.Matrix:
-    """(28)/(36): τ̄ = f̂ + K4 e_c − γ."""
-    return f_hat + K4 * ec - gamma

@@ -97,13 +97,6 @@ class SincDD(sp.Function):
 
 SINC_FAMILY = (Sinc, SincD, SincDD)
 
-#: Taylor polynomials used near 0 by the numeric backends (error < 1e-17 for |x| < 1e-3).
-SINC_SERIES = {
-    "Sinc": lambda x: 1 - x**2 / 6 + x**4 / 120,
-    "SincD": lambda x: -x / 3 + x**3 / 30,
-    "SincDD": lambda x: sp.Rational(-1, 3) + x**2 / 10,
-}
-
 
 def explicit(expr):
     """Rewrite the Sinc family into the quotients the paper prints."""

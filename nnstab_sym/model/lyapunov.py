@@ -59,12 +59,6 @@ def norm2_P() -> sp.Expr:
     return spectral_norm(Q_P()[1])
 
 
-def quadratic_form() -> sp.Expr:
-    """(63) right-hand side."""
-    Q, P = Q_P()
-    return (-e13().T * Q * e13() + e13().T * P * velocity_error())[0]
-
-
 def bound_65() -> sp.Expr:
     """(64) applied to (63): −e13ᵀQe13 + ‖e13‖‖P‖₂‖e_c‖."""
     Q, _ = Q_P()

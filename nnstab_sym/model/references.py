@@ -26,7 +26,6 @@ from ..errors import UsageError
 from .expressions import parse
 from .symbols import t
 
-BUILTIN = ("circle", "lemniscate", "line")
 #: the ``waypoints`` spline: its degree (quintic: C⁴, so ω̇_r, which needs the third derivative, is continuous,
 #: and so is ω̈_r of laws that use v̇_r, ω̇_r), and the bounds on its points (each point is one polynomial piece
 #: per coordinate and derivative in the lowered loop, all evaluated at every step)

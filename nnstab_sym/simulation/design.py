@@ -75,7 +75,6 @@ TOP = {"name", "description", "controllers", "platform", "task", "law", "control
        "chosen"}
 TASK_KEYS = {"kind", "reference", "transient", "band", "lambda0", *TASK_PARAMS}
 PLATFORM_KEYS = {"name", "file"}
-CONTROLLER_KEYS = {"n_hidden", "weights_seed", "V_scale", "nominal"}
 INITIAL_KEYS = {"pose", "velocity", "x_r"}
 SIM_KEYS = {k for k, (sec, *_r) in FIELDS.items() if sec == "sim"}
 

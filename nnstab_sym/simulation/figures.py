@@ -1,5 +1,5 @@
-"""Figures 5–8 of the paper and the error plots: each as a matplotlib ``Figure``
-(``*_figure``) and as deterministic PNG bytes (the same name without the suffix)."""
+"""Figures 5–8 of the paper and the error plots, each as a matplotlib ``Figure`` (``*_figure``, made without pyplot);
+:func:`png_bytes` turns one into deterministic PNG bytes."""
 
 from __future__ import annotations
 
@@ -125,29 +125,3 @@ def errors_figure(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> Figu
         axs[2].set_ylabel("V of (60)" if ec.shape[1] == 2 else "V = ½‖e_p‖²")
         axs[2].set_xlabel("t (s)")
         return fig
-
-
-def _png(make, *args, **kw) -> bytes:
-    with matplotlib.rc_context(STYLE):
-        return png_bytes(make(*args, **kw))
-
-
-def trajectory(t, X, title: str, others: dict[str, np.ndarray] | None = None, n_outlines: int = 14,
-               reference: np.ndarray | None = None) -> bytes:
-    """PNG of :func:`trajectory_figure`."""
-    return _png(trajectory_figure, t, X, title, others, n_outlines, reference)
-
-
-def weights(t, W: np.ndarray, title: str) -> bytes:
-    """PNG of :func:`weights_figure`."""
-    return _png(weights_figure, t, W, title)
-
-
-def torques(t, tau: np.ndarray, title: str, names: tuple[str, ...] = ()) -> bytes:
-    """PNG of :func:`torques_figure`."""
-    return _png(torques_figure, t, tau, title, names)
-
-
-def errors(t, ep, ec, V, eps: float, runs: dict[str, np.ndarray]) -> bytes:
-    """PNG of :func:`errors_figure`."""
-    return _png(errors_figure, t, ep, ec, V, eps, runs)

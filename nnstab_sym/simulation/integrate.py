@@ -251,7 +251,7 @@ class Trajectory:
 def actuator_names(sc: Scenario) -> tuple[str, ...]:
     """The platform's actuators as series names (its τ symbols: ``tau_R``, ``tau_L`` on the paper's base,
     ``tau_d``, ``tau_s`` on the tricycle)."""
-    return tuple(str(s).lstrip("\\").replace("\\", "") for s in platform_of(sc.platform).tau)
+    return tuple(str(s).lstrip("\\").replace("\\", "") for s in platform_of(sc.platform_ref).tau)
 
 
 def _chunked(step: ca.Function, per_log: int, n_logs: int) -> ca.Function:

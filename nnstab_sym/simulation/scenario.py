@@ -120,7 +120,6 @@ VECTORS = {"pose": "3 (x, y, θ; the tricycle: 4, with φ)", "velocity": "2 (dif
 TOP_KEYS = {k for k, v in FIELDS.items() if not v[0]} | set(SECTIONS) | {"params", "chosen"}
 INITIAL_KEYS = {k for k, v in FIELDS.items() if v[0] == "initial"}
 SIM_KEYS = {k for k, v in FIELDS.items() if v[0] == "sim"}
-NN_KEYS = {k for k, v in FIELDS.items() if v[0] == "nn"}
 
 _STRICT = ConfigDict(extra="forbid")
 

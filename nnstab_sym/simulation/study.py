@@ -51,7 +51,6 @@ METRIC_NAMES = ("final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball"
 TRACKING_METRIC_NAMES = ("rms_position_error_after_transient", "max_position_error_after_transient",
                          "max_abs_e3_after_transient", "time_within_band", "final_ep_norm", "max_abs_tau",
                          "max_Z_norm", "finite")
-POSE_VARS = ("x", "y", "theta")
 STATE_VARS = {"x": 0, "y": 1, "theta": 2, "v_L": 3, "omega": 4, "x_r": 5}
 KINDS = ("grid", "values", "uniform", "normal", "loguniform")
 TOP_KEYS = {"name", "description", "design", "scenario", "controllers", "seed", "samples", "chunk", "sim", "vary",

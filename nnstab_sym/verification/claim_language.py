@@ -92,11 +92,6 @@ def parameter_symbol(name: str) -> sp.Symbol:
     return q.PARAMETERS.get(name, sp.Symbol(name, real=True))
 
 
-def table_schema() -> dict:
-    """JSON Schema of a ``[[claim]]`` table."""
-    return ClaimTable.model_json_schema()
-
-
 def validate(data: object, src: str) -> ClaimTable:
     """A ``[[claim]]`` table validated (one-line :class:`UsageError`)."""
     try:

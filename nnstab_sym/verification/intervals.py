@@ -18,17 +18,14 @@ from the signs of its ranges, when the box is given) is not checked per box.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 
 import sympy as sp
 from flint import arb
 
 from ..model.functions import Sinc
 
-Env = Mapping[sp.Symbol, arb]
-
 DEFINED, MAYBE, UNDEFINED = 0, 1, 2  # statuses of an enclosure, worst last
-STATUS = {DEFINED: "defined", MAYBE: "maybe undefined", UNDEFINED: "undefined"}
 
 #: the real domain of each function of the claim language (docs/file-formats.md repeats it)
 DOMAINS = {

@@ -1598,10 +1598,3 @@ def _worst_starts(claim: Inequality, k: int, seed: int, n: int = 20_000) -> list
 def exact_number(v: float) -> sp.Expr:
     """The SymPy number a float stands for in a claim (``nsimplify``: 0.1 is 1/10), cached."""
     return sp.nsimplify(v)
-
-
-def with_values(claim: Inequality, values: dict[sp.Symbol, float], **changes) -> Inequality:
-    """The claim with some symbols fixed to numbers (gains, constants)."""
-    sub = {k: exact_number(float(v)) for k, v in values.items()}
-    return replace(claim, margin=claim.margin.xreplace(sub),
-                   premise=None if claim.premise is None else claim.premise.xreplace(sub), **changes)
