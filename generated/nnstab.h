@@ -67,7 +67,7 @@ typedef struct {
   double Z_M;     /* p[8]: bound Z_M on the ideal weights (not in the paper: chosen) */
   double nn_F;    /* p[9]: F = nn_F·I_{N_h+1} (§4: 10) */
   double nn_G;    /* p[10]: G = nn_G·I_7 (§4: 10) */
-  double eps;     /* p[11]: ε of (23c) (not in the paper: chosen); 0 switches g off never */
+  double eps;     /* p[11]: ε of (23c): g is off inside ‖e_p‖ < ε (not in the paper: chosen; 0: never off) */
   double c_nn;    /* p[12]: NN term on (mode) */
   double c_or;    /* p[13]: exact f(x) on (oracle mode) */
   double c_ff;    /* p[14]: nominal perfect-velocity-tracking torque on (kinematic mode) */
