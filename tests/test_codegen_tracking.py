@@ -203,7 +203,10 @@ def test_generating_twice_gives_the_same_bytes(design, tmp_path):
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     again = {f.name: f.read_bytes() for f in (tmp_path / "c").iterdir() if f.is_file()}
-    assert again == {n: t.encode() for n, t in files.items()}
+    # REPORT.md's build line names the folder written (the fixture's: the default, generated)
+    want = files | {"REPORT.md": files["REPORT.md"].replace("`make -C generated`", f"`make -C {tmp_path / 'c'}`")}
+    assert want["REPORT.md"] != files["REPORT.md"]
+    assert again == {n: t.encode() for n, t in want.items()}
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
