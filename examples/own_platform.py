@@ -2,7 +2,8 @@
 
 The paper's differential drive (Fig. 1) with rotating wheels: each wheel of inertia I_w about its
 axle adds I_w/2·φ̇² to the kinetic energy, with φ̇ = (v ± R θ̇)/r for the right/left wheel and
-v = ẋ cos θ + ẏ sin θ. Nothing else is typed in: M(q), V_m, S(q), M̄, V̄_m and B̄ are derived.
+v = ẋ cos θ + ẏ sin θ. The reduced velocities are defined (v_L = v, ω = θ̇); nothing else is typed in:
+M(q), V_m, S(q) (in the basis (v_L, ω)), M̄, V̄_m and B̄ are derived.
 
 Run: python examples/own_platform.py
 """
@@ -30,7 +31,8 @@ def wheeled_base() -> ns.Platform:
     left = sp.Matrix([x - R * sp.sin(th), y + R * sp.cos(th)])
     B = sp.Matrix.hstack(point_force_column(right, heading, q), point_force_column(left, heading, q)) / r
     return ns.Platform(name="wheeled", title="Differential drive with wheel inertia", q=q, qd=(xd, yd, thd),
-                       nu=(vL, w), tau=(tR, tL), kinetic_energy=T, A=A, B=B, positive=(m, Iz, Iw, R, r),
+                       nu=(vL, w), nu_def=sp.Matrix([v, thd]),  # what v_L and ω are: S is derived in that basis
+                       tau=(tR, tL), kinetic_energy=T, A=A, B=B, positive=(m, Iz, Iw, R, r),
                        params={m: 10.0, Iz: 5.0, Iw: 0.02, R: 0.5, r: 0.05}, angles=(th,))
 
 

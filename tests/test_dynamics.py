@@ -136,7 +136,7 @@ def _claim(model, suffix):
 def test_tan_basis_is_flagged_where_it_blows_up():
     p = differential_drive()
     th = p.q[2]
-    model = derive(replace(p, S=sp.Matrix([[1, 0], [sp.tan(th), 0], [0, 1]])))
+    model = derive(replace(p, S=sp.Matrix([[1, 0], [sp.tan(th), 0], [0, 1]]), nu_def=None))  # ν_1 is ẋ
     r = _claim(model, ".S-basis")
     assert r.verdict == Verdict.FAILS and "pole" in r.detail and "pi/2" in r.detail
 
@@ -145,7 +145,7 @@ def test_vanishing_basis_makes_mbar_singular_and_is_flagged():
     p = differential_drive()
     th = p.q[2]
     S = sp.Matrix([[sp.cos(th) ** 2, 0], [sp.sin(th) * sp.cos(th), 0], [0, 1]])
-    model = derive(replace(p, S=S))
+    model = derive(replace(p, S=S, nu_def=None))  # ν_1 is ẋ/cos θ
     basis, spd = _claim(model, ".S-basis"), _claim(model, ".Mbar-spd")
     assert basis.verdict == Verdict.FAILS and "pi/2" in basis.detail
     assert spd.verdict == Verdict.FAILS and "pi/2" in spd.detail

@@ -21,7 +21,7 @@ def unicycle(**changes) -> ns.Platform:
     B = sp.Matrix([[sp.cos(th), 0], [sp.sin(th), 0], [0, 1]])
     p = ns.Platform(name="uni", title="unicycle", q=(x, y, th), qd=(xd, yd, thd), nu=sp.symbols("v w", real=True),
                     tau=sp.symbols("F N", real=True), kinetic_energy=T, A=A, B=B, positive=(m, Iz),
-                    params={m: 1.0, Iz: 0.1}, angles=(th,))
+                    params={m: 1.0, Iz: 0.1}, angles=(th,), nu_def=sp.Matrix([xd * sp.cos(th) + yd * sp.sin(th), thd]))
     return dataclasses.replace(p, **changes)
 
 
@@ -83,7 +83,8 @@ def test_a_bad_platform_file_is_one_line(change, message):
     from nnstab_sym.model.platform_file import parse_platform
 
     data = {"name": "uni", "coordinates": ["x", "y", "theta"], "velocities": ["xd", "yd", "thd"],
-            "reduced_velocities": ["v", "w"], "inputs": ["F", "N"], "angles": ["theta"], "positive": ["m"],
+            "reduced_velocities": {"v": "xd*cos(theta) + yd*sin(theta)", "w": "thd"},
+            "inputs": ["F", "N"], "angles": ["theta"], "positive": ["m"],
             "parameters": {"m": 1.0}, "kinetic_energy": "m*(xd**2 + yd**2)/2 + thd**2/2",
             "A": [["-sin(theta)", "cos(theta)", "0"]], "B": [["cos(theta)", "0"], ["sin(theta)", "0"], ["0", "1"]]}
     assert parse_platform(data).n == 3

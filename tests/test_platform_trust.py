@@ -23,7 +23,7 @@ def unicycle(**changes) -> ns.Platform:
     p = ns.Platform(name="uni", title="unicycle", q=(x, y, th), qd=(xd, yd, thd), nu=sp.symbols("v w", real=True),
                     tau=sp.symbols("F N", real=True), kinetic_energy=T, A=sp.Matrix([[-sp.sin(th), sp.cos(th), 0]]),
                     B=sp.Matrix([[sp.cos(th), 0], [sp.sin(th), 0], [0, 1]]), positive=(m, Iz),
-                    params={m: 1.0, Iz: 0.1}, angles=(th,))
+                    params={m: 1.0, Iz: 0.1}, angles=(th,), nu_def=sp.Matrix([xd * sp.cos(th) + yd * sp.sin(th), thd]))
     return dataclasses.replace(p, **changes)
 
 
@@ -92,7 +92,8 @@ def test_a_stated_s_is_checked_at_exact_points():
 
 
 FILE = {"name": "uni", "coordinates": ["x", "y", "theta"], "velocities": ["xd", "yd", "thd"],
-        "reduced_velocities": ["v", "w"], "inputs": ["F", "N"], "angles": ["theta"], "positive": ["m"],
+        "reduced_velocities": {"v": "xd*cos(theta) + yd*sin(theta)", "w": "thd"},
+        "inputs": ["F", "N"], "angles": ["theta"], "positive": ["m"],
         "parameters": {"m": 1.0, "k": -1.0}, "kinetic_energy": "m*(xd**2 + yd**2)/2 + thd**2/2",
         "A": [["-sin(theta)", "cos(theta)", "0"]], "B": [["cos(theta)", "0"], ["sin(theta)", "0"], ["0", "1"]]}
 BASE_T = "m*(xd**2 + yd**2)/2 + thd**2/2"
@@ -123,12 +124,23 @@ def test_a_wrong_model_from_a_file_is_one_line_naming_file_and_key_in_seconds(ch
     assert time.perf_counter() - t0 < 10
 
 
-def test_the_cli_refuses_a_complex_platform_file_in_one_line_with_exit_2(tmp_path, capsys):
+def _toml(data: dict) -> str:
+    """The top-level keys of a platform file dict as TOML (tables inline; [parameters] left to the caller)."""
     import json
+
+    def value(v):
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k} = {json.dumps(x)}" for k, x in v.items()) + "}"
+        return json.dumps(v)
+
+    return "\n".join(f"{k} = {value(v)}" for k, v in data.items() if k != "parameters")
+
+
+def test_the_cli_refuses_a_complex_platform_file_in_one_line_with_exit_2(tmp_path, capsys):
 
     from nnstab_sym.cli import main
 
-    text = "\n".join(f"{k} = {json.dumps(v)}" for k, v in FILE.items() if k != "parameters")
+    text = _toml(FILE)
     text = text.replace(BASE_T, BASE_T + " + sqrt(-1)*xd**2")
     path = tmp_path / "robot.toml"
     path.write_text(text + "\n[parameters]\nm = 1.0\nk = -1.0\n")
@@ -150,10 +162,8 @@ def test_a_numerical_failure_inside_the_claims_is_one_line_with_exit_2(tmp_path,
     with pytest.raises(PlatformError, match=r"platform uni: checking the claim .* failed numerically \(LinAlgError"):
         ns.check_platform(unicycle())
     path = tmp_path / "robot.toml"
-    import json
 
-    path.write_text("\n".join(f"{k} = {json.dumps(v)}" for k, v in FILE.items() if k != "parameters")
-                    + "\n[parameters]\nm = 1.0\nk = -1.0\n")
+    path.write_text(_toml(FILE) + "\n[parameters]\nm = 1.0\nk = -1.0\n")
     assert main(["-q", "derive", "--platform", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "failed numerically (LinAlgError: Eigenvalues did not converge)" in err[0]
@@ -171,3 +181,31 @@ def test_a_numerical_failure_inside_the_derivation_is_one_line(monkeypatch):
     with cache.disabled(), pytest.raises(PlatformError, match=r"platform uni: the derivation failed numerically "
                                                               r"\(ZeroDivisionError: division by zero\)"):
         dynamics.derive(unicycle())
+
+
+@pytest.mark.parametrize("value", [1j, complex(2, 0), sp.I, float("nan"), float("inf"), "3", None, True])
+def test_a_parameter_value_from_python_that_is_not_a_finite_real_is_one_line_naming_it(value):
+    with pytest.raises(ValueError, match=r"platform uni: parameter m: the value .* is not a finite real number"):
+        unicycle().with_params(m=value)
+
+
+@pytest.mark.parametrize("value", [1j, float("nan"), float("-inf"), "3"])
+def test_a_design_parameter_from_python_that_is_not_a_finite_real_is_one_line_naming_it(value):
+    from nnstab_sym.paths import verify_dir
+
+    sc = ns.load_scenario(verify_dir() / "designs" / "paper-smooth.toml")
+    with pytest.raises(ValueError, match=r"paper-smooth.toml: params.m must be (a number|finite)") as exc:
+        ns.with_params(sc, m=value)
+    assert "\n" not in str(exc.value)
+
+
+def test_the_cli_refuses_a_non_finite_parameter_in_a_design_with_exit_2(tmp_path, capsys):
+    from nnstab_sym.cli import main
+    from nnstab_sym.paths import verify_dir
+
+    text = (verify_dir() / "designs" / "paper-smooth.toml").read_text()
+    assert "\n[plant]\n" in text
+    (tmp_path / "d.toml").write_text(text.replace("\n[plant]\n", "\n[plant]\nm = nan\n", 1))
+    assert main(["-q", "simulate", str(tmp_path / "d.toml"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plant.m" in err[0] and "finite" in err[0]

@@ -130,11 +130,14 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
         _display("Kinetic energy T", p.kinetic_energy),
         _display("Constraints A(q) (rows; A q̇ = 0)", p.A if p.A.rows else r"\text{none (}m = 0\text{)}"),
         _display("Input map B(q) (columns: " + ", ".join(f"${sp.latex(s)}$" for s in p.tau) + ")", p.B),
+        *([] if p.nu_def is None else [_display(
+            "Reduced velocities ν (defined in q̇: " + ", ".join(f"${sp.latex(s)}$" for s in p.nu) + ")", p.nu_def)]),
         "## Derived (Euler–Lagrange, Christoffel symbols, null space)",
         "",
         _display("M(q) = ∂²T/∂q̇²", model.M),
         _display("V_m(q, q̇)", model.Vm),
-        _display("S(q) " + ("(derived from null(A))" if model.S_derived else "(declared, checked against A)")
+        _display("S(q) " + ("(derived in the basis of ν: [A; Φ] S = [0; I])" if model.S_derived
+                            else "(declared, checked against A" + (" and Φ S = I)" if p.nu_def is not None else ")"))
                  + ", ν = " + ", ".join(f"${sp.latex(s)}$" for s in p.nu), model.S),
         _display("M̄ = SᵀMS", model.Mbar),
         _display("V̄_m = Sᵀ(MṠ + V_mS)", model.Vbar),

@@ -14,6 +14,7 @@ import numpy as np
 import sympy as sp
 
 from .. import cache
+from .platform_checks import definition_matrix
 from .platforms import Platform, PlatformError
 
 
@@ -113,10 +114,25 @@ def smooth_null_space(A: sp.Matrix, n: int) -> sp.Matrix:
     return sp.Matrix.hstack(*cols)
 
 
+def basis_in(A: sp.Matrix, Phi: sp.Matrix) -> sp.Matrix:
+    """The S(q) of the reduced velocities ν = Φ(q) q̇: [A; Φ] S = [0; I], so that q̇ = S ν satisfies A q̇ = 0 and
+    gives back Φ q̇ = ν (each column moves one reduced velocity by one and the others by zero)."""
+    m, k = A.rows, Phi.rows
+    rhs = sp.Matrix.vstack(sp.zeros(m, k), sp.eye(k))
+    S = sp.Matrix.vstack(A, Phi).LUsolve(rhs)
+    return S.applyfunc(lambda e: sp.trigsimp(sp.factor(sp.cancel(sp.trigsimp(e)))))
+
+
 def check_basis(A: sp.Matrix, S: sp.Matrix, platform: Platform) -> None:
-    """S must have full column rank n − m (generically) and satisfy A S = 0 (3)."""
+    """S must have full column rank n − m (generically) and satisfy A S = 0 (3), and Φ S = I when the reduced
+    velocities are defined (ν = Φ q̇), checked symbolically."""
     if A.rows and not _simp(A * S).is_zero_matrix:
         raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): A·S ≠ 0")
+    if platform.nu_def is not None:
+        PS = _simp(definition_matrix(platform) * S)
+        if PS != sp.eye(S.cols):
+            raise PlatformError(f"platform {platform.name}: S(q) is not in the basis of the reduced velocities' "
+                                f"definitions: Φ·S = {PS.tolist()} ≠ I")
     gram = sp.simplify((S.T * S).det())
     if gram == 0:
         raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): rank deficient")
@@ -152,7 +168,12 @@ def _derive(platform: Platform) -> ReducedModel:
     q, qd, nu = platform.q, platform.qd, sp.Matrix(platform.nu)
     M = mass_matrix(platform.kinetic_energy, qd)
     Vm = coriolis_matrix(M, q, qd)
-    S = platform.S if platform.S is not None else smooth_null_space(platform.A, platform.n)
+    if platform.S is not None:
+        S = platform.S
+    elif platform.nu_def is not None:
+        S = basis_in(platform.A, definition_matrix(platform))
+    else:  # check() refuses this; kept for a Platform built around it
+        S = smooth_null_space(platform.A, platform.n)
     if S.shape != (platform.n, len(platform.nu)):
         raise PlatformError(f"platform {platform.name}: null(A) has dimension {S.cols}, not {len(nu)}")
     check_basis(platform.A, S, platform)

@@ -56,6 +56,12 @@ def check_model(p: Platform, where: str) -> None:
     """
     fields = list(_fields(p))
     _check_params(p, where)
+    if p.S is None and p.nu_def is None:
+        names = ", ".join(map(str, p.nu))
+        raise PlatformError(f"{where}: reduced_velocities: S is not stated and the reduced velocities ({names}) are "
+                            "not defined, so a basis of null(A) would give these names to whatever velocities it "
+                            "picks; define each as an expression of the velocities (in a file: [reduced_velocities] "
+                            f"{p.nu[0]} = \"...\"; in Python: nu_def=) or state S")
     _check_symbols(p, fields, where)
     for key, e in fields:
         _check_finite_real(e, key, where)
@@ -72,6 +78,8 @@ def check_model(p: Platform, where: str) -> None:
         _check_quadratic(p, points, where)
         key = "A"
         _check_rank(p, points, where)
+        key = "reduced_velocities"
+        _check_definitions(p, points, where)
     except _Unevaluable as exc:
         raise PlatformError(f"{where}: {key}: cannot be evaluated at a sampled point of moderate size ({exc}: "
                             "it overflows); a kinetic energy, A, B and S must be finite there") from None
@@ -79,6 +87,9 @@ def check_model(p: Platform, where: str) -> None:
 
 def _fields(p: Platform) -> Iterable[tuple[str, sp.Expr]]:
     yield "kinetic_energy", sp.sympify(p.kinetic_energy)
+    if p.nu_def is not None:
+        for s, e in zip(p.nu, p.nu_def, strict=True):
+            yield f"reduced_velocities.{s}", sp.sympify(e)
     for name in ("A", "B", "S"):
         M = getattr(p, name)
         if M is None:
@@ -102,12 +113,13 @@ def _check_symbols(p: Platform, fields: Sequence[tuple[str, sp.Expr]], where: st
     for s in (*p.q, *p.qd, *p.nu, *p.tau, *p.params):
         by_name.setdefault(str(s), []).append(s)
     for key, e in fields:
-        allowed = declared_t if key == "kinetic_energy" else declared_q
+        in_t = key == "kinetic_energy" or key.startswith("reduced_velocities.")
+        allowed = declared_t if in_t else declared_q
         stray = sorted(e.free_symbols - allowed, key=str)
         if not stray:
             continue
         s = stray[0]
-        lists = "coordinates, velocities or parameters" if key == "kinetic_energy" else "coordinates or parameters"
+        lists = "coordinates, velocities or parameters" if in_t else "coordinates or parameters"
         hint = ""
         if s in set(p.qd):
             hint = f" ({s} is a velocity: {key[0]} may depend on q only)"
@@ -306,3 +318,45 @@ def _check_rank(p: Platform, points: list[dict], where: str) -> None:
     if rank < n - m:
         raise PlatformError(f"{where}: S: rank deficient: rank(S) = {rank} < n − rank(A) = {n - m} at generic points, "
                             "so its columns are not a basis of null(A)")
+
+
+def definition_matrix(p: Platform) -> sp.Matrix:
+    """Φ(q) of the reduced velocities' definitions ν = Φ(q) q̇ (``p.nu_def``; checked linear in q̇ by
+    :func:`check_model`)."""
+    return sp.Matrix(p.nu_def).jacobian(sp.Matrix(p.qd))
+
+
+def _check_definitions(p: Platform, points: list[dict], where: str) -> None:
+    """Each definition is linear in q̇ (ν = Φ(q) q̇); [A; Φ] is invertible at generic points (the definitions and the
+    constraints determine q̇); a stated S has Φ S = I (its columns are the motions of unit ν)."""
+    if p.nu_def is None:
+        return
+    qd = set(p.qd)
+    Phi = definition_matrix(p)
+    zero = {s: 0 for s in p.qd}
+    for i, s in enumerate(p.nu):
+        key = f"reduced_velocities.{s}"
+        if Phi[i, :].free_symbols & qd or any(not _is_zero(_at(sp.sympify(p.nu_def[i]).xreplace(zero), pt))
+                                              for pt in points):
+            raise PlatformError(f"{where}: {key}: not linear in the velocities ({_short(p.nu_def[i])}): a reduced "
+                                "velocity is Φ(q) q̇, e.g. xd*cos(theta) + yd*sin(theta)")
+    full = sp.Matrix.vstack(p.A, Phi)
+    values = [full.applyfunc(lambda e, pt=pt: _at(e, pt)) for pt in points]
+    if max(_rank(V) for V in values) < p.n:
+        V = values[0]
+        row = next(i for i in range(p.A.rows, p.n) if _rank(V[: i + 1, :]) < i + 1) - p.A.rows
+        raise PlatformError(f"{where}: reduced_velocities.{p.nu[row]}: depends on the constraints and the reduced "
+                            "velocities before it at generic points ([A; Φ] is singular): the definitions must "
+                            "determine q̇ with A q̇ = 0")
+    if p.S is None:
+        return
+    for pt in points:
+        PS = (Phi * p.S).applyfunc(lambda e, pt=pt: _at(e, pt))
+        for i in range(PS.rows):
+            for j in range(PS.cols):
+                if not _is_zero(PS[i, j] - (1 if i == j else 0)):
+                    at = _show(pt, Phi[i, :] * p.S[:, j])
+                    raise PlatformError(f"{where}: S: column {j} does not move {p.nu[j]} by one and the others by "
+                                        f"zero: reduced_velocities.{p.nu[i]} of S[:, {j}] is "
+                                        f"{float(sp.re(PS[i, j])):.4g} ≠ {int(i == j)} at {at} (S must satisfy "
+                                        "Φ S = I for the stated definitions)")

@@ -3,7 +3,9 @@
 A platform file names the coordinates, their velocities, the reduced velocities and the inputs
 (all real symbols), the parameters with their defaults (``positive`` lists those that must be > 0),
 the kinetic energy T(q, q̇) and the matrices A(q) (constraints, rows of A q̇ = 0) and B(q) (input map)
-as expressions in those names; optionally a basis S(q) of null(A), and a ``tracking_law`` ν_c for §5's tracking
+as expressions in those names; the reduced velocities as a table of definitions (name = an expression of q̇,
+linear in it: S is derived in that basis) or a basis S(q) of null(A) (or both: S is checked against them);
+and optionally a ``tracking_law`` ν_c for §5's tracking
 (expressions in e1, e2, e3, v_r, omega_r, k1, k2, k3; the coordinates then start with x, y, θ), which lets
 ``nnstab simulate`` run the NN loop on the platform. Example: ``examples/wheeled.toml``.
 ``nnstab derive --platform FILE.toml`` derives and checks it like a built-in platform.
@@ -68,6 +70,11 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
     if not isinstance(data["name"], str) or not NAME.match(data["name"]):
         raise PlatformError(f"{src}: name must be a name (letters, digits, _), got {data['name']!r}")
     q, qd = _names(data, "coordinates", src), _names(data, "velocities", src)
+    defs = data["reduced_velocities"] if isinstance(data["reduced_velocities"], dict) else None
+    if defs is not None:  # a table: name = its definition in the velocities
+        if not all(isinstance(v, str) for v in defs.values()):
+            raise PlatformError(f"{src}: reduced_velocities: a table of name = \"expression of the velocities\"")
+        data = data | {"reduced_velocities": list(defs)}
     nu, tau = _names(data, "reduced_velocities", src), _names(data, "inputs", src)
     angles, positive = _names(data, "angles", src), _names(data, "positive", src, 64)
     params = data.get("parameters", {})
@@ -97,12 +104,14 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
         A = sp.zeros(0, len(q))
     B = _matrix(data["B"], "B", allowed_q, src)
     S = _matrix(data["S"], "S", allowed_q, src) if "S" in data else None
+    nu_def = None if defs is None else sp.Matrix(
+        [parse(defs[n], allowed_T, f"{src}: reduced_velocities.{n}") for n in nu])
     law = _tracking_law(data["tracking_law"], len(nu), src) if "tracking_law" in data else None
     p = Platform(name=data["name"], title=str(data.get("title", data["name"])), q=tuple(sym[n] for n in q),
                  qd=tuple(sym[n] for n in qd), nu=tuple(sym[n] for n in nu), tau=tuple(sym[n] for n in tau),
                  kinetic_energy=T, A=A, B=B, S=S, positive=tuple(sym[n] for n in positive),
                  params={sym[k]: float(v) for k, v in params.items()}, angles=tuple(sym[n] for n in angles),
-                 notes=str(data.get("notes", "")), tracking_law=law)
+                 notes=str(data.get("notes", "")), tracking_law=law, nu_def=nu_def)
     p.check(src)
     return p
 
@@ -205,9 +214,11 @@ def dumps(p: Platform) -> str:
                 for i in range(M.rows)]
         return "[" + ",\n     ".join(rows) + "]"
 
+    nu = names(p.nu) if p.nu_def is None else "{" + ", ".join(
+        f"{rn.get(s, s)} = {json_dumps(_expr_text(e, rn))}" for s, e in zip(p.nu, p.nu_def, strict=True)) + "}"
     lines = [f"# The platform {p.name}, written by nnstab_sym (platform_file.dumps) from its Python declaration.",
              f"name = {json_dumps(p.name)}", f"title = {json_dumps(p.title)}",
-             f"coordinates = {names(p.q)}", f"velocities = {names(p.qd)}", f"reduced_velocities = {names(p.nu)}",
+             f"coordinates = {names(p.q)}", f"velocities = {names(p.qd)}", f"reduced_velocities = {nu}",
              f"inputs = {names(p.tau)}", f"angles = {names(p.angles)}", f"positive = {names(p.positive)}",
              f"kinetic_energy = {json_dumps(_expr_text(p.kinetic_energy, rn))}", f"A = {matrix(p.A)}",
              f"B = {matrix(p.B)}"]

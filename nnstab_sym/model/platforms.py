@@ -21,8 +21,9 @@ class Platform:
     """A platform as data (§2.1): coordinates q with velocities qd, reduced velocities ν (n − m of them), inputs τ,
     the kinetic energy T(q, q̇), the constraint matrix A(q) (m × n, A q̇ = 0, (2)) and the input map B(q) (n
     × r, (1)). ``positive`` lists parameters that must be > 0, ``params`` their numeric defaults, ``angles``
-    the coordinates that enter only through sin/cos; S(q) is derived unless given. Symbols must be real
-    (``real=True`` or ``positive=True``)."""
+    the coordinates that enter only through sin/cos. Either S(q) or ``nu_def`` (the reduced velocities as
+    expressions of q̇) is stated: S is derived in the basis ``nu_def`` defines, so each ν means what it is called.
+    Symbols must be real (``real=True`` or ``positive=True``)."""
     name: str
     title: str
     q: tuple[sp.Symbol, ...]
@@ -40,6 +41,10 @@ class Platform:
     #: a tracking law ν_c(e1, e2, e3, v_r, ω_r; k1, k2, k3) for §5's task (one entry per reduced velocity;
     #: the coordinates then start with x, y, θ); None: the built-in law of the platform, if it has one
     tracking_law: sp.Matrix | None = None
+    #: what each reduced velocity is: ν = nu_def(q, q̇), one expression per entry of ``nu``, linear in q̇
+    #: (ν = Φ(q) q̇). S is derived in that basis ([A; Φ] S = [0; I]) when not stated, and a stated S is checked
+    #: against it (Φ S = I). Required when S is not stated: the names of ``nu`` are then what they say.
+    nu_def: sp.Matrix | None = None
 
     @property
     def n(self) -> int:
@@ -83,6 +88,10 @@ class Platform:
         if self.tracking_law is not None and self.tracking_law.shape != (len(self.nu), 1):
             raise PlatformError(f"platform {self.name}: tracking_law has {self.tracking_law.rows} entries, expected "
                                 f"one per reduced velocity ({len(self.nu)})")
+        if self.nu_def is not None and (not isinstance(self.nu_def, sp.MatrixBase)
+                                        or self.nu_def.shape != (len(self.nu), 1)):
+            raise PlatformError(f"platform {self.name}: nu_def must be a sympy Matrix of {len(self.nu)} expressions "
+                                "(one per reduced velocity, in q and q̇)")
         if self.S is not None and not isinstance(self.S, sp.MatrixBase):
             raise PlatformError(f"platform {self.name}: S must be a sympy Matrix, got {type(self.S).__name__}")
         if self.S is not None and self.S.shape != (n, n - self.A.rows):
@@ -118,11 +127,21 @@ class Platform:
                                 "(M(q) would be singular)")
 
     def with_params(self, **values: float) -> Platform:
-        """A copy with some numeric defaults replaced (by symbol name)."""
+        """A copy with some numeric defaults replaced (by symbol name); a value that is not a finite real number
+        (complex, nan, inf, a string, a bool) is a one-line :class:`PlatformError` (a ``ValueError``) naming the
+        parameter."""
+        import math
+        import numbers
+
         by_name = {str(s): s for s in self.params}
         unknown = sorted(set(values) - set(by_name))
         if unknown:
             raise PlatformError(f"platform {self.name}: unknown parameter(s) {', '.join(unknown)}")
+        for k, v in values.items():
+            real = not isinstance(v, bool) and (isinstance(v, numbers.Real) and not isinstance(v, sp.Basic)
+                                                or isinstance(v, sp.Number) and v.is_real is True)
+            if not real or not math.isfinite(float(v)):
+                raise PlatformError(f"platform {self.name}: parameter {k}: the value {v!r} is not a finite real number")
         params = dict(self.params)
         params.update({by_name[k]: float(v) for k, v in values.items()})
         return _replace(self, params=params)
@@ -166,6 +185,7 @@ def differential_drive() -> Platform:
         name="diffdrive",
         title="Differential-drive base of Fig. 1 (centre of mass a distance d ahead of C)",
         q=q, qd=qd, nu=(vL, w), tau=(tR, tL), kinetic_energy=T, A=A, B=B,
+        nu_def=sp.Matrix([xd * sp.cos(th) + yd * sp.sin(th), thd]),  # forward speed of C, turn rate
         positive=(m, Iz, R, r),
         params={m: 10.0, Iz: 5.0, R: 0.5, r: 0.05, d: 0.0},
         angles=(th,),
