@@ -4,6 +4,8 @@ curve, and a tracking run through the lowered loop (ν̇_c against finite differ
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -129,7 +131,6 @@ def test_an_open_curve_refuses_a_horizon_past_its_last_time_in_one_line():
     ({"duration": None, "times": [0, 1, 2]}, "reference.times must be a list of 8 finite numbers"),
     ({"times": [0, 1, 2, 3, 4, 5, 6, 7]}, "exactly one of times"),
     ({"duration": -1.0}, "reference.duration must be positive"),
-    ({"speed": 1.0}, "reference: unknown field speed for kind = 'waypoints'"),
 ])
 def test_bad_waypoints_are_one_line_naming_the_key(spec, needle):
     base = {"kind": "waypoints", "points": PTS, "duration": 20.0}
@@ -258,3 +259,76 @@ def test_the_waypoints_example_design_runs(tmp_path):
     assert sc.curve.name == "waypoints" and sc.params["m"] == 13.0
     tr = integrate.simulate(replace(sc, horizon=3.0, reference=dict(sc.reference, transient=1.0)), "nn")
     assert np.isfinite(tr.X).all()
+
+
+# ---------------------------------------------------------------- speed = …: re-timed by arc length
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "waypoints-tracking.toml"
+
+
+def _example_spec(**kw) -> dict:
+    import tomllib
+
+    spec = tomllib.loads(EXAMPLE.read_text())["task"]["reference"]
+    return {k: v for k, v in (spec | kw).items() if v is not None}
+
+
+def test_speed_runs_an_open_curve_at_constant_speed_to_one_percent_in_sympy_and_casadi():
+    """v_r of the re-timed spline, from its SymPy expressions (lambdified) and lowered to CasADi (the loop's route),
+    on 4001 points of its whole span: within 1 % of speed, no start or stop ramp excluded."""
+    from nnstab_sym.model import lowering
+
+    r = from_spec({"kind": "waypoints", "points": PTS, "speed": 0.3})
+    t0, t1 = r.span
+    assert t0 == 0.0 and 25 < t1 < 28  # the arc length (8.04 m) / 0.3 m/s
+    ts = np.linspace(t0, t1, 4001)
+    v = r.numeric()["v"](ts)
+    assert np.max(np.abs(v / 0.3 - 1)) <= 0.01
+    f = lowering.function("v_r", [("t", [t])], [("v", sp.Matrix([r.v]))], [])
+    vc = np.array([float(f(tv)) for tv in ts[::40]])
+    assert np.allclose(vc, v[::40], rtol=1e-12, atol=1e-12)
+    # it still passes through every waypoint
+    fx = r.numeric()
+    at = [np.hypot(fx["x"](ts) - px, fx["y"](ts) - py).min() for px, py in PTS]
+    assert max(at) < 2e-3
+
+
+def test_speed_runs_the_closed_example_at_constant_speed_to_one_percent():
+    from nnstab_sym.model.references import _waypoint_data, speed_deviation
+
+    P, ts, closed = _waypoint_data(_example_spec(duration=None, speed=0.3), "reference")
+    assert closed and speed_deviation(P, ts, closed, 0.3) <= 0.01
+    # with SPEED_TOLERANCE it is met everywhere, not only on average
+    assert speed_deviation(P, ts, closed, 0.3, n=100_001) <= 0.01
+
+
+def test_duration_spreads_times_by_chord_length_and_its_speed_varies_as_the_docs_say():
+    """duration keeps its meaning (times ∝ chord length, the last at duration); its speed is not constant: the
+    range measured here is the one docs/file-formats.md states for the example."""
+    import re
+
+    from nnstab_sym.model.references import _fit, _waypoint_data
+
+    P, ts, closed = _waypoint_data(_example_spec(), "reference")
+    assert ts[-1] == 40.0
+    fx, fy = _fit(P, ts, closed)
+    tt = np.linspace(0.0, 40.0, 20001)
+    v = np.hypot(fx(tt, 1), fy(tt, 1))
+    docs = (Path(__file__).resolve().parent.parent / "docs" / "file-formats.md").read_text()
+    m = re.search(r"examples/waypoints-tracking\.toml.s 8 points at duration = 40 s run at ([0-9.]+)–([0-9.]+) m/s",
+                  docs)
+    assert m, "docs/file-formats.md: the measured speed range of duration"
+    assert (float(m[1]), float(m[2])) == (round(v.min(), 2), round(v.max(), 2))
+    assert v.max() / v.min() > 1.5  # far from constant: why speed exists
+
+
+@pytest.mark.parametrize("spec, needle", [
+    ({"speed": 0.3}, "waypoints need exactly one of times .*, duration .* or speed"),
+    ({"duration": None, "speed": -0.3}, "reference.speed must be positive"),
+    ({"duration": None, "speed": float("nan")}, "reference.speed must be a finite number"),
+    ({"duration": None, "speed": "fast"}, "reference.speed must be a finite number"),
+])
+def test_bad_speeds_are_one_line(spec, needle):
+    base = {"kind": "waypoints", "points": PTS, "duration": 20.0}
+    with pytest.raises(UsageError, match=needle) as e:
+        from_spec({k: v for k, v in (base | spec).items() if v is not None})
+    assert "\n" not in str(e.value)

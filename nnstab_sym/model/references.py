@@ -32,6 +32,10 @@ BUILTIN = ("circle", "lemniscate", "line")
 #: per coordinate and derivative in the lowered loop, all evaluated at every step)
 SPLINE_DEGREE = 5
 WAYPOINTS_MIN, WAYPOINTS_MAX = 3, 200
+#: ``speed`` re-timing: the largest relative deviation |v_r/speed − 1| of the re-timed spline (measured on
+#: :data:`SPEED_SAMPLES` points of its whole span; a file's ``speed`` promises 1 %)
+SPEED_TOLERANCE = 0.008
+SPEED_SAMPLES = 20_001
 
 
 @dataclass(frozen=True)
@@ -211,16 +215,16 @@ def from_spec(spec: Mapping, where: str = "reference") -> Reference:
     ``cx``, ``cy``), ``lemniscate`` (figure-eight of Gerono: ``a`` m, ``period`` s), ``line`` (``speed``
     m/s, ``heading`` rad), ``expression`` with ``x`` and ``y`` strings in t, or ``waypoints``: ``points`` = [[x, y],
     ...] (m, :data:`WAYPOINTS_MIN` to :data:`WAYPOINTS_MAX`, no point repeated consecutively) with either ``times``
-    (s, one per point, strictly increasing) or ``duration`` (s: the times spread by chord length from 0), and
-    ``closed`` (default false; a closed curve's points end at the first). The curve is the quintic spline of
-    :func:`spline` (natural ends when open, defined between the first and last times only; periodic and repeated
-    for every t when closed)."""
+    (s, one per point, strictly increasing), ``duration`` (s: the times spread by chord length from 0) or ``speed``
+    (m/s: re-timed by arc length, :func:`constant_speed`), and ``closed`` (default false; a closed curve's points
+    end at the first). The curve is the quintic spline of :func:`spline` (natural ends when open, defined between
+    the first and last times only; periodic and repeated for every t when closed)."""
     if not isinstance(spec, Mapping):
         raise UsageError(f"{where} must be a table")
     kind = spec.get("kind")
     allowed = {"circle": {"radius", "period", "cx", "cy"}, "lemniscate": {"a", "period"},
                "line": {"speed", "heading"}, "expression": {"x", "y"},
-               "waypoints": {"points", "times", "duration", "closed"}}
+               "waypoints": {"points", "times", "duration", "speed", "closed"}}
     if not isinstance(kind, str) or kind not in allowed:
         raise UsageError(f"{where}.kind must be one of {', '.join(allowed)}, got {kind!r}")
     extra = sorted(set(spec) - allowed[kind] - {"kind"})
@@ -283,9 +287,12 @@ def _waypoint_data(spec: Mapping, where: str) -> tuple[np.ndarray, np.ndarray, b
     if closed and not (P[0] == P[-1]).all():
         raise UsageError(f"{where}.points of a closed curve must end at its first point (repeat {_short(pts[0])} "
                          f"last), got {_short(pts[-1])}")
-    if ("times" in spec) == ("duration" in spec):
-        raise UsageError(f"{where}: waypoints need exactly one of times (s, one per point) or duration (s, spread by "
-                         "chord length)")
+    if sum(k in spec for k in ("times", "duration", "speed")) != 1:
+        raise UsageError(f"{where}: waypoints need exactly one of times (s, one per point), duration (s, spread by "
+                         "chord length) or speed (m/s, constant: re-timed by arc length)")
+    if "speed" in spec:
+        P, ts = constant_speed(P, _num(spec, "speed", 1.0, where), closed, where)
+        return P, ts, closed
     if "duration" in spec:
         T = _num(spec, "duration", 1.0, where)
         s = np.concatenate([[0.0], np.cumsum(chord)])
@@ -302,6 +309,67 @@ def _waypoint_data(spec: Mapping, where: str) -> tuple[np.ndarray, np.ndarray, b
         raise UsageError(f"{where}.times must be strictly increasing, times[{i}] = {ts[i]:g} and "
                          f"times[{i + 1}] = {ts[i + 1]:g}")
     return P, ts, closed
+
+
+def _fit(points: np.ndarray, times: np.ndarray, closed: bool) -> list:
+    """The quintic interpolating splines x(t), y(t) of :func:`spline` (SciPy BSplines), before they are written."""
+    from scipy.interpolate import make_interp_spline
+
+    bc = "periodic" if closed else ([(3, 0.0), (4, 0.0)], [(3, 0.0), (4, 0.0)])
+    return [make_interp_spline(times, points[:, j], k=SPLINE_DEGREE, bc_type=bc) for j in range(2)]
+
+
+def speed_deviation(points: np.ndarray, times: np.ndarray, closed: bool, speed: float,
+                    n: int = SPEED_SAMPLES) -> float:
+    """max |v_r/speed − 1| of the spline through `points` at `times`, on `n` points of its whole span."""
+    fx, fy = _fit(points, times, closed)
+    u = np.linspace(times[0], times[-1], n)
+    return float(np.max(np.abs(np.hypot(fx(u, 1), fy(u, 1)) / speed - 1)))
+
+
+def constant_speed(points: np.ndarray, speed: float, closed: bool,
+                   where: str = "reference") -> tuple[np.ndarray, np.ndarray]:
+    """Points and times of a spline through `points` that runs at `speed` (m/s) to :data:`SPEED_TOLERANCE`.
+
+    The chord-length spline through the waypoints is cut, between each two of them, into k_i arcs of equal length
+    (its arc length by the trapezoid rule on a fine grid); the ends of the arcs, the waypoints among them, get the
+    times arc length / speed. Each k_i starts at 1 and grows by one while the spline of :func:`spline` through
+    these points leaves speed by more than :data:`SPEED_TOLERANCE` between waypoints i and i + 1 (measured on
+    :data:`SPEED_SAMPLES` points of the whole span; no ramp: it runs at `speed` from the first time to the last).
+    A one-line :class:`UsageError` when :data:`WAYPOINTS_MAX` points do not reach it. The result is data for
+    :func:`spline`: the re-timed reference is the same Piecewise of polynomials in t in every back end (SymPy,
+    CasADi, C)."""
+    chord = np.hypot(*np.diff(points, axis=0).T)
+    u = np.concatenate([[0.0], np.cumsum(chord)])
+    fx, fy = _fit(points, u, closed)
+    fine = []  # per interval: the chord-length parameter on a fine grid and the arc length along it
+    for i in range(len(points) - 1):
+        g = np.linspace(u[i], u[i + 1], 4097)
+        v = np.hypot(fx(g, 1), fy(g, 1))
+        fine.append((g, np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2 * np.diff(g))])))
+    start = np.concatenate([[0.0], np.cumsum([S[-1] for _, S in fine])])
+    splits = [1] * len(fine)
+    while True:
+        P, ts = [points[:1]], [np.zeros(1)]
+        for i, ((g, S), k) in enumerate(zip(fine, splits, strict=True)):
+            part = S[-1] * np.arange(1, k) / k
+            at = np.interp(part, S, g)
+            P += [np.column_stack([fx(at), fy(at)]), points[i + 1:i + 2]]
+            ts += [(start[i] + part) / speed, start[i + 1:i + 2] / speed]
+        P, ts = np.concatenate(P), np.concatenate(ts)
+        gx, gy = _fit(P, ts, closed)
+        tt = np.linspace(ts[0], ts[-1], SPEED_SAMPLES)
+        dev = np.abs(np.hypot(gx(tt, 1), gy(tt, 1)) / speed - 1)
+        if dev.max() <= SPEED_TOLERANCE:
+            return P, ts
+        piece = np.clip(np.searchsorted(start / speed, tt, side="right") - 1, 0, len(fine) - 1)
+        over = sorted({int(i) for i in piece[dev > SPEED_TOLERANCE]})
+        if len(P) + len(over) > WAYPOINTS_MAX:
+            raise UsageError(f"{where}.speed: the re-timed spline's speed still varies by {100 * dev.max():.2g} % "
+                             f"(more than {100 * SPEED_TOLERANCE:g} %) at {WAYPOINTS_MAX} points; add waypoints where "
+                             "the curve turns sharply, or give duration or times")
+        for i in over:
+            splits[i] += 1
 
 
 def _short(v: object, n: int = 60) -> str:
@@ -337,13 +405,9 @@ def spline(points: np.ndarray, times: np.ndarray, closed: bool = False) -> Refer
     for every t through the phase τ = t₀ + ((t − t₀) mod T), T = times[-1] − times[0], written as
     τ = t₀ + T/2 + (T/2π)·atan2(−sin(2π(t − t₀)/T), −cos(2π(t − t₀)/T)), smooth in t except at the seam where the
     spline's own periodicity makes x, y and their derivatives continuous."""
-    from scipy.interpolate import PPoly, make_interp_spline
+    from scipy.interpolate import PPoly
 
     k = SPLINE_DEGREE
-    if closed:
-        bc = "periodic"
-    else:
-        bc = ([(3, 0.0), (4, 0.0)], [(3, 0.0), (4, 0.0)])
     t0, t1 = float(times[0]), float(times[-1])
     if closed:
         T = t1 - t0
@@ -352,8 +416,8 @@ def spline(points: np.ndarray, times: np.ndarray, closed: bool = False) -> Refer
     else:
         var = t
     out = []  # per derivative order 0..k-1, (x, y)
-    for j in range(2):
-        pp = PPoly.from_spline(make_interp_spline(times, points[:, j], k=k, bc_type=bc))
+    for fit in _fit(points, times, closed):
+        pp = PPoly.from_spline(fit)
         keep = [i for i in range(len(pp.x) - 1) if pp.x[i] >= t0 and pp.x[i + 1] <= t1 and pp.x[i + 1] > pp.x[i]]
         breaks = pp.x[keep + [keep[-1] + 1]]
         out.append([_piecewise(breaks, (pp.derivative(d) if d else pp).c[:, keep], var) for d in range(k)])
