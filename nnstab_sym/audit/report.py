@@ -139,6 +139,8 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
         _display("S(q) " + ("(derived in the basis of ν: [A; Φ] S = [0; I])" if model.S_derived
                             else "(declared, checked against A" + (" and Φ S = I)" if p.nu_def is not None else ")"))
                  + ", ν = " + ", ".join(f"${sp.latex(s)}$" for s in p.nu), model.S),
+        f"**Rank of A**: {model.rank_drops.line()}.",
+        "",
         _display("M̄ = SᵀMS", model.Mbar),
         _display("V̄_m = Sᵀ(MṠ + V_mS)", model.Vbar),
         _display("B̄ = SᵀB", model.Bbar),

@@ -8,6 +8,7 @@ M̄ = SᵀMS, V̄_m = Sᵀ(MṠ + V_mS), B̄ = SᵀB (8)–(9).
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +17,7 @@ import sympy as sp
 from .. import cache
 from .platform_checks import definition_matrix
 from .platforms import Platform, PlatformError
+from .rank_drops import RankDrops, rank_drops
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,8 @@ class ReducedModel:
     F: sp.Matrix  # friction vector F(q̇), unknown functions
     tau_d: sp.Matrix  # disturbance τ_d, unknown symbols
     S_derived: bool  # True when S came from null(A), not from the user
+    #: where rank(A) < m, searched exactly within a bounded effort (:mod:`~nnstab_sym.model.rank_drops`)
+    rank_drops: RankDrops = RankDrops("not searched", "not derived here")
 
     @property
     def qdot(self) -> sp.Matrix:
@@ -161,6 +165,8 @@ def derive(platform: Platform) -> ReducedModel:
             raise PlatformError(f"platform {platform.name}: the derivation failed numerically ({type(exc).__name__}: "
                                 f"{str(exc).splitlines()[0] if str(exc) else 'no message'})") from None
         _DERIVED[key] = dataclasses.replace(model, platform=platform)
+        if model.rank_drops.status == "locus":  # once per process and declaration
+            logging.getLogger("nnstab").warning("platform %s: %s", platform.name, model.rank_drops.line())
     return _DERIVED[key]
 
 
@@ -189,5 +195,5 @@ def _derive(platform: Platform) -> ReducedModel:
         platform=platform, M=M, Vm=Vm, S=S, S_dot=S_dot, Mbar=Mbar, Vbar=Vbar, Bbar=Bbar,
         Fbar=(S.T * F.subs(on_motion)), taud_bar=S.T * tau_d,
         Mbar_dot=_simp(time_derivative(Mbar, q, qdot)), F=F, tau_d=tau_d,
-        S_derived=platform.S is None,
+        S_derived=platform.S is None, rank_drops=rank_drops(platform),
     )

@@ -12,7 +12,10 @@ Each check is cheap (no simplification, no expansion), so it runs before the der
 - T is a quadratic form in q̇ at sampled points (T(2q̇) = 4T(q̇) and the parallelogram law), checked numerically
   in 30 digits before the symbolic check of the derivation (a nested ``sinh`` of the velocities is refused at once);
 - rank(A) = its number of rows at generic points (dependent rows are refused, naming one), and a stated S has
-  A·S = 0 and full column rank n − rank(A) at those points.
+  A·S = 0 and full column rank n − rank(A) at those points (where rank(A) drops off the generic points is
+  :mod:`~nnstab_sym.model.rank_drops`' question, answered in the derivation);
+- the reduced velocities' definitions ``nu_def`` (required when S is not stated) are linear in q̇, determine q̇
+  with A ([A; Φ] invertible at the points) and, with a stated S, satisfy Φ S = I there.
 
 The points are exact where possible: each declared angle is atan(p) (+ π) with p from a Pythagorean triple, so its
 sine and cosine are rational; the other coordinates and the velocities are small rationals, the parameters their
