@@ -209,3 +209,21 @@ def test_the_cli_refuses_a_non_finite_parameter_in_a_design_with_exit_2(tmp_path
     assert main(["-q", "simulate", str(tmp_path / "d.toml"), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "plant.m" in err[0] and "finite" in err[0]
+
+
+@pytest.mark.parametrize("extra, message", [
+    (" + sqrt(1 - x**2)*xd**2", r"robot.toml: kinetic_energy: sqrt\(1 - x\*\*2\) is not real for every x \(x = 2 "
+                                r"makes its argument -3\).* written through an angle in angles, e.g. x = sin\(u\)"),
+    (" + (4 - y**2)**0.5*yd**2", r"robot.toml: kinetic_energy: .* is not real for every y \(y = 10 makes"),
+    # complex on the sampled box already: the same advice
+    (" + log(x)*xd**2 + xd**2", r"robot.toml: kinetic_energy: complex at .* must be real for every value of x .*"
+                                r"written through an angle in angles"),
+])
+def test_a_root_of_a_coordinate_that_is_not_real_for_every_q_is_refused_saying_what_to_do(extra, message):
+    """The claims are for every q: sqrt(1 - x**2) passed the sampled box when its points had |x| < 1."""
+    with pytest.raises(PlatformError, match=message):
+        parse_platform(FILE | {"kinetic_energy": BASE_T + extra}, "robot.toml")
+
+
+def test_a_root_that_is_real_for_every_q_is_accepted():
+    assert parse_platform(FILE | {"kinetic_energy": BASE_T + " + sqrt(1 + x**2)*xd**2"}, "robot.toml").n == 3

@@ -76,7 +76,8 @@ def check_model(p: Platform, where: str) -> None:
     key = "kinetic_energy"
     try:
         for key, e in fields:
-            _check_real_at(e, key, points, where)
+            _check_real_at(e, key, points, where, set(p.q) - set(p.angles))
+            _check_domain(e, key, points[0], where, [s for s in p.q if s not in set(p.angles)])
         key = "kinetic_energy"
         _check_quadratic(p, points, where)
         key = "A"
@@ -238,7 +239,10 @@ def _is_zero(v: sp.Expr, scale: float = 1.0) -> bool:
     return abs(complex(v)) <= 1e-20 * max(1.0, scale)
 
 
-def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str) -> None:
+def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str,
+                   lengths: set[sp.Symbol] = frozenset()) -> None:
+    """`e` real and finite at each point; a complex value where `e` has a coordinate that is not an angle
+    (`lengths`) says how to declare a bounded range (through an angle), since the claims are for every q."""
     if not e.free_symbols:
         return
     for pt in points:
@@ -249,8 +253,36 @@ def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str) -> None
         if not math.isfinite(z.real) or not math.isfinite(z.imag):
             raise PlatformError(f"{where}: {key}: not finite at {_show(pt, e)}: {_short(e)}")
         if abs(z.imag) > 1e-20 * max(1.0, abs(z.real)):
+            hint = ""
+            bounded = sorted(e.free_symbols & lengths, key=str)
+            if bounded:
+                hint = (f" for every value of {bounded[0]} (the claims are for every q; coordinates that are not "
+                        f"angles are sampled in [-1.8, 1.8]): a coordinate of bounded range is written through an "
+                        f"angle in angles, e.g. {bounded[0]} = sin(u) makes sqrt(1 - {bounded[0]}**2) cos(u)")
             raise PlatformError(f"{where}: {key}: complex at {_show(pt, e)} (= {z:.4g}): {_short(e)}; a model "
-                                "must be real")
+                                f"must be real{hint}")
+
+
+#: values each coordinate that is not an angle takes, one at a time, in :func:`_check_domain`
+FAR = (2, -2, 10, -10, 100, -100)
+
+
+def _check_domain(e: sp.Expr, key: str, base: dict, where: str, lengths: list[sp.Symbol]) -> None:
+    """A root, fractional power or logarithm whose argument depends on a coordinate that is not an angle must stay
+    real away from the sampled box too (the claims are for every q): its argument is evaluated with each such
+    coordinate at :data:`FAR` in turn (the rest at `base`), and a negative value is one line saying what to do."""
+    atoms = [a for a in e.atoms(sp.Pow) if not a.exp.is_integer] + list(e.atoms(sp.log))
+    for a in atoms:
+        arg = a.base if isinstance(a, sp.Pow) else a.args[0]
+        for s in sorted(arg.free_symbols & set(lengths), key=str):
+            for far in FAR:
+                v = _at(arg, base | {s: sp.Integer(far)})
+                z = complex(v)
+                if abs(z.imag) > 1e-20 * max(1.0, abs(z.real)) or z.real < 0 or (isinstance(a, sp.log) and z.real == 0):
+                    raise PlatformError(
+                        f"{where}: {key}: {_short(a, 40)} is not real for every {s} ({s} = {far} makes its argument "
+                        f"{z.real:.4g}); the claims are for every q, so a coordinate of bounded range is written "
+                        f"through an angle in angles, e.g. {s} = sin(u), with which sqrt(1 - {s}**2) is cos(u)")
 
 
 def _show(pt: dict, e: sp.Expr) -> str:
