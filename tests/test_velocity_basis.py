@@ -126,3 +126,22 @@ def test_the_examples_define_their_reduced_velocities():
     root = Path(__file__).resolve().parent.parent
     p = parse_platform(tomllib.loads((root / "examples" / "wheeled.toml").read_text()), "wheeled.toml")
     assert p.S is None and [str(e) for e in p.nu_def] == ["xd*cos(theta) + yd*sin(theta)", "thd"]
+
+
+def test_the_tricycles_stated_s_is_in_the_basis_of_its_front_wheel_speed_and_steering_rate():
+    """v_f = the front wheel's velocity along its heading, ς = φ̇: the built-in S satisfies Φ S = I; v_f of the rear
+    axle instead (ẋ cos θ + ẏ sin θ = v_f cos φ) does not."""
+    import dataclasses
+
+    import sympy as sp
+
+    from nnstab_sym.model.platforms import front_wheel_steered
+
+    p = front_wheel_steered()
+    x, y, th, phi = p.q
+    xd, yd, thd, phid = p.qd
+    L = next(s for s in p.params if str(s) == "L")
+    front = xd * sp.cos(th + phi) + yd * sp.sin(th + phi) + L * thd * sp.sin(phi)
+    dataclasses.replace(p, nu_def=sp.Matrix([front, phid])).check()
+    with pytest.raises(PlatformError, match=r"platform tricycle: S: column 0 does not move v_f by one"):
+        dataclasses.replace(p, nu_def=sp.Matrix([xd * sp.cos(th) + yd * sp.sin(th), phid])).check()
