@@ -15,34 +15,14 @@ from nnstab_sym.model.platform_file import parse_platform
 from nnstab_sym.paths import verify_dir
 
 #: x, y, θ and both wheel angles, 3 constraints (no slip, each wheel rolling): the reduced velocities defined
-WHEEL_ANGLES = """
-name = "wheel_angles"
-coordinates = ["x_c", "y_c", "theta", "phi_R", "phi_L"]
-velocities = ["xd", "yd", "thd", "phid_R", "phid_L"]
-reduced_velocities = {v = "xd*cos(theta) + yd*sin(theta)", omega = "thd"}
-inputs = ["tau_R", "tau_L"]
-angles = ["theta", "phi_R", "phi_L"]
-positive = ["m", "I", "I_w", "R", "r"]
-kinetic_energy = "m*(xd**2 + yd**2)/2 + I*thd**2/2 + I_w*(phid_R**2 + phid_L**2)/2"
-A = [["-sin(theta)", "cos(theta)", "0", "0", "0"],
-     ["cos(theta)", "sin(theta)", "R", "-r", "0"],
-     ["cos(theta)", "sin(theta)", "-R", "0", "-r"]]
-B = [["0", "0"], ["0", "0"], ["0", "0"], ["1", "0"], ["0", "1"]]
-tracking_law = ["v_r*cos(e3) + k1*e1", "omega_r + k2*v_r*sinc(e3)*e2 + k3*e3"]
-
-[parameters]
-m = 10.0
-I = 5.0
-I_w = 0.02
-R = 0.5
-r = 0.05
-"""
+WHEEL_ANGLES = (Path(__file__).resolve().parent.parent / "examples" / "wheel-angles.toml").read_text()
 DEFS = 'reduced_velocities = {v = "xd*cos(theta) + yd*sin(theta)", omega = "thd"}'
 NAMES = 'reduced_velocities = ["v", "omega"]'
 S_VW = 'S = [["cos(theta)", "0"], ["sin(theta)", "0"], ["0", "1"], ["1/r", "R/r"], ["1/r", "-R/r"]]'
 
 
 def _text(defs: str = DEFS, s: str = "") -> str:
+    assert DEFS in WHEEL_ANGLES
     return WHEEL_ANGLES.replace(DEFS, defs + ("\n" + s if s else ""))
 
 
