@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import logging
 import os
 import sys
@@ -295,6 +296,34 @@ def cmd_theorem(args: argparse.Namespace) -> int:
     return 0 if r.claim is not None and r.claim.verdict == "holds" else 1
 
 
+def cmd_kinematic_bound(args: argparse.Namespace) -> int:
+    """`nnstab kinematic-bound`: the certified invariant set of the kinematic loop (59) under ‖e_c‖ ≤ ē, for ē up
+    to the committed run's ‖e_c‖ (verify/theorem1/<design>/results.json); writes verify/theorem1/kinematic-bound/.
+    Exit 0 when every ē is certified, else 1."""
+    from .simulation import scenario
+    from .verification import kinematic_bound as kb
+    from .verification import kinematic_bound_report as kbr
+    from .verification.theorem1 import design_values
+
+    name = args.scenario
+    sc = scenario.load(verify_dir() / "designs" / f"{name}.toml")
+    src = verify_dir() / "theorem1" / name / "results.json"
+    key = "‖e_c‖ vs b_c"
+    try:
+        ebar = float(json.loads(src.read_text())["run"][key]["max_actual"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise errors.UsageError(f"{src}: no run.{key}.max_actual to read ē from ({exc}); run `nnstab theorem "
+                                f"{name}` first") from None
+    out = Path(args.out) if args.out else verify_dir() / "theorem1" / "kinematic-bound"
+    check_target(out, kbr.FILES)
+    r = kb.kinematic_bound(name, design_values(sc), ebar, f"the simulated max ‖e_c‖ = {ebar:g} of the committed "
+                           f"{name} run (verify/theorem1/{name}/results.json)")
+    write_set(out, kbr.files(r), ours=kbr.FILES)
+    print("\n".join(kbr.summary_lines(r)))
+    print(f"wrote the report under {out} ({r.seconds:.1f} s)")
+    return 0 if all(row["verdict"] == "holds" for row in r.rows) else 1
+
+
 def _designs_and_theorems() -> int:
     """Every committed design's outputs, then the Theorem 1 reports: the half of `nnstab reproduce` that runs beside
     the other (it does not use generated/); the worst exit status."""
@@ -303,6 +332,7 @@ def _designs_and_theorems() -> int:
         status = max(status, cmd_simulate(argparse.Namespace(scenario=str(path), out=None, backend="auto")))
     for name in THEOREM_SCENARIOS:
         status = max(status, cmd_theorem(argparse.Namespace(scenario=name, out=None, target=None)))
+    status = max(status, cmd_kinematic_bound(argparse.Namespace(scenario="paper-smooth", out=None)))
     return status
 
 
@@ -415,6 +445,12 @@ def build_parser() -> argparse.ArgumentParser:
     th.add_argument("--out", help="output folder (default: verify/theorem1/<scenario>)")
     th.add_argument("--target", type=float, help="design direction: the b_c (m/s) to reach (default 0.1)")
     th.set_defaults(func=cmd_theorem)
+    kb = sub.add_parser("kinematic-bound", help="a certified bound on all of e_p for the kinematic loop (59) under "
+                        "‖e_c‖ ≤ ē; writes verify/theorem1/kinematic-bound/")
+    kb.add_argument("scenario", nargs="?", default="paper-smooth", metavar="DESIGN",
+                    help="a committed design whose Theorem 1 run gives ē (default paper-smooth)")
+    kb.add_argument("--out", help="output folder (default: verify/theorem1/kinematic-bound)")
+    kb.set_defaults(func=cmd_kinematic_bound)
     r = sub.add_parser("reproduce", help="the main job: refresh every committed artifact")
     r.set_defaults(func=cmd_reproduce)
     ca = sub.add_parser("cache", help="where the derivation cache is and what it holds; --clear empties it")
