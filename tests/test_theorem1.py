@@ -43,7 +43,7 @@ def test_committed_theorem1_report_is_fresh(name):
 
 def test_no_unexpected_files_in_committed_theorem1():
     present = {p.relative_to(COMMITTED).as_posix() for p in COMMITTED.rglob("*")
-               if p.is_file() and p.relative_to(COMMITTED).parts[0] != "kinematic-bound"}  # tests/test_kinematic_bound.py
+               if p.is_file() and p.relative_to(COMMITTED).parts[0] != "kinematic-bound"}  # its own test file
     assert present == {f"{n}/{f}" for n in THEOREM_SCENARIOS for f in R.FILES}
 
 

@@ -1,12 +1,12 @@
 """Vectorised interval arithmetic over many boxes at once (NumPy, outward rounded), for branch and bound.
 
-Every operation rounds its float result one ulp outward (``np.nextafter``): IEEE 754 +, −, ·, / and √ are
-correctly rounded, so the exact result of the operation on the end points lies within one ulp of the float
-result and the interval holds the true range. Nothing uses a library ``sin``/``cos``: sin, cos and sinc of an
-interval come from their Taylor polynomials with an alternating-series remainder (SincD, sinc's derivative,
-too), evaluated with the operations above (valid for |x| ≤ 5, refused beyond). Trigonometric functions of time
-are not evaluated here: the caller passes their enclosures (from Arb balls, :func:`arb_enclosure`) as interval
-inputs.
+Every operation moves its float result at least 1.5 ulp outward (:func:`_down`, :func:`_up`): IEEE 754 +, −, ·,
+/ and √ are correctly rounded, so the exact result of the operation on the end points lies within half an ulp of
+the float result and the interval holds the true range (finite values only). Nothing uses a library
+``sin``/``cos``: sin, cos and sinc of an interval come from their Taylor polynomials with an alternating-series
+remainder (SincD, sinc's derivative, too), evaluated with the operations above (valid for |x| ≤ 5, refused
+beyond). Trigonometric functions of time are not evaluated here: the caller passes their enclosures (from Arb
+balls, :func:`arb_enclosure`) as interval inputs.
 
 SymPy expressions are compiled by :func:`compile_intervals` into a function of interval inputs; a product is
 enclosed from the four end-point products, an even power from |x|'s bounds (so x² ≥ 0).
@@ -25,12 +25,24 @@ from ..model.functions import Sinc, SincD
 _INF = np.inf
 
 
+_REL = 2.0**-51  # ≥ 2 ulp(r)/|r| for a normal float r
+_ABS = 2.0**-1070  # ≥ 2 ulp of a subnormal (and of 0)
+
+
+def _widen(x: np.ndarray) -> np.ndarray:
+    """A float δ ≥ 2·ulp(x) (exact: a power-of-two scaling, then an addition that rounds no lower)."""
+    return np.abs(x) * _REL + _ABS
+
+
 def _down(x: np.ndarray) -> np.ndarray:
-    return np.nextafter(x, -_INF)
+    """A float ≤ every real within half an ulp of the float x: x − δ with δ ≥ 2 ulp(x) rounds to at most
+    x − 1.5 ulp(x) (cheaper than ``np.nextafter``, a few ulps wider)."""
+    return x - _widen(x)
 
 
 def _up(x: np.ndarray) -> np.ndarray:
-    return np.nextafter(x, _INF)
+    """A float ≥ every real within half an ulp of the float x."""
+    return x + _widen(x)
 
 
 @dataclass(frozen=True)
