@@ -131,8 +131,34 @@ def _findings() -> str:
     return "\n".join(out)
 
 
+def _kinematic_bound() -> str:
+    """The certified numbers of `nnstab kinematic-bound`, from its committed results.json."""
+    import json
+
+    data = json.loads((ROOT / "verify/theorem1/kinematic-bound/results.json").read_text(encoding="utf-8"))
+    rows = ["| ē | certified ‖e_p‖ | certified sup e2 | simulated worst ‖e_p‖ | ratio |", "|---|---|---|---|---|"]
+    for r in data["rows"]:
+        if r["verdict"] == "holds":
+            rows.append(f"| {r['ebar']:.4g} | {r['certified']['e_p']:.4g} | {r['certified']['e2']:.4g} | "
+                        f"{r['simulated']['e_p']:.4g} | {r['ratio']['e_p']:.3g} |")
+        else:
+            rows.append(f"| {r['ebar']:.4g} | {r['verdict']} | | {r['simulated']['e_p']:.4g} | |")
+    out = ["From the committed `verify/theorem1/kinematic-bound/results.json` (every row `sound`, α = "
+           f"{data['rows'][0].get('alpha', '—')}):", "", *rows]
+    c = data.get("closure")
+    if c:
+        close = [r for r in c["rows"] if r["closes_zero_weights"]]
+        head = f"Whole loop: b_c ≤ E_c = {c['E_c']:g} and within {c['target_ratio']:g}× of the simulated ‖e_c‖ "
+        k = close[0] if close else None  # the first K4 where the Z = 0 family closes
+        out += ["", head + (f"first at K4 = {k['K4']:g} with ideal weights Z = 0 (b_c = {k['b_c_zero_weights']:.4g}"
+                   f", simulated {close[0]['simulated_max_ec']:.4g}); with the fitted weights b_c ≥ "
+                   f"{close[0]['b_c_fitted_min_over_kappa']:.4g} there, for every κ." if close
+                   else "nowhere on the ladder.")]
+    return "\n".join(out)
+
+
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
-           "<!-- nnstab:findings -->": _findings}
+           "<!-- nnstab:findings -->": _findings, "<!-- nnstab:kinematic-bound -->": _kinematic_bound}
 
 
 def on_page_markdown(markdown: str, **kwargs) -> str:

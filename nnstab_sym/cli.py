@@ -304,23 +304,30 @@ def cmd_kinematic_bound(args: argparse.Namespace) -> int:
     from .verification import kinematic_bound as kb
     from .verification import kinematic_bound_report as kbr
     from .verification.theorem1 import design_values
+    from .verification.theorem1_closure import closure
 
     name = args.scenario
     sc = scenario.load(verify_dir() / "designs" / f"{name}.toml")
     src = verify_dir() / "theorem1" / name / "results.json"
     key = "‖e_c‖ vs b_c"
     try:
-        ebar = float(json.loads(src.read_text())["run"][key]["max_actual"])
+        committed = json.loads(src.read_text())
+        ebar = float(committed["run"][key]["max_actual"])
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise errors.UsageError(f"{src}: no run.{key}.max_actual to read ē from ({exc}); run `nnstab theorem "
                                 f"{name}` first") from None
     out = Path(args.out) if args.out else verify_dir() / "theorem1" / "kinematic-bound"
     check_target(out, kbr.FILES)
+    t0 = time.perf_counter()
     r = kb.kinematic_bound(name, design_values(sc), ebar, f"the simulated max ‖e_c‖ = {ebar:g} of the committed "
                            f"{name} run (verify/theorem1/{name}/results.json)")
+    try:
+        r.closure = closure(sc, committed, ebar)
+    except KeyError as exc:
+        raise errors.UsageError(f"{src}: no {exc} to build the closure search from") from None
     write_set(out, kbr.files(r), ours=kbr.FILES)
     print("\n".join(kbr.summary_lines(r)))
-    print(f"wrote the report under {out} ({r.seconds:.1f} s)")
+    print(f"wrote the report under {out} ({time.perf_counter() - t0:.1f} s)")
     return 0 if all(row["verdict"] == "holds" for row in r.rows) else 1
 
 

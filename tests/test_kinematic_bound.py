@@ -172,3 +172,34 @@ def test_committed_kinematic_bound_is_fresh_and_portable(tmp_path):
     for name in kbr.FILES:
         assert (tmp_path / name).read_bytes() == (COMMITTED / name).read_bytes(), \
             f"{name} is stale: run `nnstab kinematic-bound`"
+
+
+# --- item 3b: the closure search ---------------------------------------------------------------------------------
+def test_closure_numbers_recompute_and_sup_f_bounds_samples(committed):
+    """Each b_c of family (ii) is (sup‖f‖ + d_M)/K4 and of family (i) (Z_M·C1 + C0)/K4 (recomputed here); sup‖f‖
+    is above ‖f‖ at 20 000 seeded points of U_x (a float lambdify of theorem1.true_f, independent of the Arb
+    enclosure); 'closes' is b_c ≤ E_c and ratio ≤ 100. A sup‖f‖ halved (a mutant) fails the sample check."""
+    from nnstab_sym.simulation import scenario
+    from nnstab_sym.verification.theorem1 import X_SYMS, design_values, true_f
+
+    c = committed["closure"]
+    run = json.loads((verify_dir() / "theorem1" / "paper-smooth" / "results.json").read_text(encoding="utf-8"))
+    p = design_values(scenario.load(verify_dir() / "designs" / "paper-smooth.toml"))
+    f, _ = true_f(p)
+    fn = sp.lambdify(X_SYMS, list(f), "numpy")
+    rng = np.random.default_rng(4)
+    box = np.array([run["set"]["U_x"][k] for k in ("v_L", "omega", "nu_c1", "nu_c2", "nuc_dot1", "nuc_dot2")])
+    X = box[:, 0, None] + rng.uniform(0, 1, (6, 20000)) * (box[:, 1] - box[:, 0])[:, None]
+    corners = np.array([[box[i, (j >> i) & 1] for i in range(6)] for j in range(64)]).T
+    X = np.concatenate([X, corners], axis=1)
+    fmax = float(np.max(np.linalg.norm(np.array([np.broadcast_to(v, X[0].shape) for v in fn(*X)]), axis=0)))
+    assert fmax <= c["sup_f"] and not fmax <= c["sup_f"] / 2, fmax
+    fit = c["fitted"]
+    for row in c["rows"]:
+        K4 = row["K4"]
+        assert math.isclose(row["b_c_zero_weights"], (c["sup_f"] + c["d_M"]) / K4, rel_tol=2e-3)
+        assert math.isclose(row["b_c_fitted_min_over_kappa"], (fit["Z_M"] * fit["C1"] + fit["C0"]) / K4, rel_tol=2e-3)
+        for fam in ("zero_weights", "fitted"):
+            bc = row["b_c_fitted_min_over_kappa" if fam == "fitted" else "b_c_zero_weights"]
+            want = bc <= c["E_c"] and bc / row["simulated_max_ec"] <= 100 and row["finite"]
+            assert row[f"closes_{fam}"] == want, (K4, fam)

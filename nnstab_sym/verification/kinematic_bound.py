@@ -186,6 +186,7 @@ class Centered:
 
     @staticmethod
     def of(expr: sp.Expr) -> Centered:
+        """Compile ``expr`` and its four partials."""
         syms = (*E, st, ct)
         parts = [sp.diff(expr, v) for v in E] + [time_derivative(expr)]
         return Centered(compile_intervals(expr, syms), tuple(compile_intervals(d, syms) for d in parts))
@@ -210,6 +211,7 @@ class Compiled:
 
     @staticmethod
     def of(parts: RateParts) -> Compiled:
+        """Compile the three parts."""
         return Compiled(Centered.of(parts.W), Centered.of(parts.drift), tuple(Centered.of(b) for b in parts.gain))
 
 
@@ -488,6 +490,7 @@ class KinematicBound:
     gains: dict[str, float]
     ebar_source: str
     rows: list[dict]
+    closure: dict | None = None  # item 3b: theorem1_closure.closure
     seconds: float = field(default=0.0, compare=False)
 
 

@@ -19,7 +19,7 @@ def results_json(r: KinematicBound) -> str:
             "excitation": "epsilon = 0 (g = sin t), x_r on the periodic orbit of (23b): "
                           "v_r(t) = (sin t + k5 cos t)/(1 + k5^2)",
             "candidate": "W = (k2 e1^2 + k2 e2^2 + e3^2)/2 + alpha v_r e2 e3 - (alpha k2/2) v_r v_r' e2^2",
-            "level": "c = c_over_ebar2 * ebar^2 (float product)", "rows": r.rows}
+            "level": "c = c_over_ebar2 * ebar^2 (float product)", "rows": r.rows, "closure": r.closure}
     return json.dumps(data, indent=1, ensure_ascii=False, sort_keys=True) + "\n"
 
 
@@ -81,7 +81,52 @@ def markdown(r: KinematicBound) -> str:
         lines.append("Nothing certified.")
     lines += ["", "What this is not: a bound for the whole loop (e_c is an input here, not the NN loop's error), for "
               "the switch of ε > 0, or for v_r off its periodic orbit."]
+    if r.closure is not None:
+        lines += ["", *closure_lines(r.closure)]
     return "\n".join(lines) + "\n"
+
+
+def closure_lines(c: dict) -> list[str]:
+    """Section 2: the search of item 3b."""
+    f = c["fitted"]
+    out = [
+        "## 2. Whole loop: constants that close Theorem 1's argument (item 3b)",
+        "",
+        "Theorem 1's constants from `verification/theorem1.py` (read-only) at the committed design's U_x, c1, c2, "
+        "ε_N and fitted weights, over a ladder of K4 = k4·I, with κ, Z_M, N_h and the input scaling minimised out "
+        "where the bound allows it in closed form:",
+        "",
+        f"- (i) the fitted ideal weights (Z_M = ‖Z‖_F = {f['Z_M']:.4g}, N_h = {c['N_h']}, inputs unscaled): for "
+        f"every κ > 0, κC3² ≥ Z_M·C1 (AM–GM), so b_c ≥ (Z_M·C1 + C0)/K4min, reached at κ* = C1/Z_M = "
+        f"{f['kappa_star']:.4g} (exact algebra on the committed constants; other N_h or input scalings need a new "
+        "fit and are not searched here);",
+        f"- (ii) ideal weights Z = 0, allowed by Assumption 1 with ε_N = sup‖f‖ over U_x ≤ {c['sup_f']:.4g} "
+        "(Arb over the committed U_x box, `sound`): Lemma 3 gives C1 = C2 = c3·Z_M = 0, (42) is K_z > 0, and "
+        f"b_c = (ε_N + d_M)/K4min with d_M = {c['d_M']:.4g}, the same for every κ, N_h and input scaling (and for "
+        "any Z_M ≥ 0 in (41)).",
+        "",
+        f"The argument closes when b_c ≤ E_c = {c['E_c']:g} (the e_c box U_x was built with) and b_c is within "
+        f"{c['target_ratio']:g}× of the max ‖e_c‖ of the design's NN run simulated at that K4 (`nnstab` RK4 at the "
+        "design's dt; dt·K4/min(m, I + d²m) is shown, RK4 is stable below 2.78 on the real axis).",
+        "",
+        "| K4 | b_c (i), min over κ | b_c (ii), Z = 0 | simulated max ‖e_c‖ | dt·stiffness | ratio (i) | "
+        "ratio (ii) | closes (i) | closes (ii) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in c["rows"]:
+        out.append(f"| {row['K4']:g} | {row['b_c_fitted_min_over_kappa']:.4g} | {row['b_c_zero_weights']:.4g} | "
+                   f"{row['simulated_max_ec']:.4g} | {row['dt_times_stiffness']:.3g} | {row['ratio_fitted']:.4g} | "
+                   f"{row['ratio_zero_weights']:.4g} | {'**yes**' if row['closes_fitted'] else 'no'} | "
+                   f"{'**yes**' if row['closes_zero_weights'] else 'no'} |")
+    closing = [row["K4"] for row in c["rows"] if row["closes_zero_weights"] or row["closes_fitted"]]
+    out += ["", (f"Closes at K4 = {', '.join(f'{k:g}' for k in closing)}, with Z = 0 only: the bound that closes is "
+                 "the robust high-gain one, in which the NN's approximation plays no part." if closing else
+                 "Closes nowhere on the ladder."),
+            "",
+            "Not proved here: that the run stays in the box P of primitives U_x was built from (e_p in the level "
+            "box of (60), |v_r| ≤ 2); section 1 bounds e_p only for ε = 0 and v_r on its orbit. b_c is the radius "
+            "where V̇ < 0 may fail, not yet an ultimate bound of the trajectory (that needs V's level sets)."]
+    return out
 
 
 def files(r: KinematicBound) -> dict[str, str]:
