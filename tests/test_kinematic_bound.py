@@ -203,3 +203,12 @@ def test_closure_numbers_recompute_and_sup_f_bounds_samples(committed):
             bc = row["b_c_fitted_min_over_kappa" if fam == "fitted" else "b_c_zero_weights"]
             want = bc <= c["E_c"] and bc / row["simulated_max_ec"] <= 100 and row["finite"]
             assert row[f"closes_{fam}"] == want, (K4, fam)
+
+
+def test_refuses_a_design_without_committed_results(capsys):
+    """A design name with no file: one line, exit 2, no traceback."""
+    from nnstab_sym.cli import main
+
+    assert main(["kinematic-bound", "no-such-design"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no-such-design" in err[0]

@@ -107,7 +107,9 @@ def closure_lines(c: dict) -> list[str]:
         "",
         f"The argument closes when b_c ≤ E_c = {c['E_c']:g} (the e_c box U_x was built with) and b_c is within "
         f"{c['target_ratio']:g}× of the max ‖e_c‖ of the design's NN run simulated at that K4 (`nnstab` RK4 at the "
-        "design's dt; dt·K4/min(m, I + d²m) is shown, RK4 is stable below 2.78 on the real axis).",
+        "design's dt; dt·K4/min(m, I + d²m) is shown, RK4 is stable below 2.78 on the real axis). The ladder "
+        f"includes K4 = {c['K4_threshold_zero_weights']:g}, 1 % above (ε_N + d_M)/E_c, where b_c of (ii) first "
+        "drops below E_c.",
         "",
         "| K4 | b_c (i), min over κ | b_c (ii), Z = 0 | simulated max ‖e_c‖ | dt·stiffness | ratio (i) | "
         "ratio (ii) | closes (i) | closes (ii) |",

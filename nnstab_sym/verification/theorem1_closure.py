@@ -65,8 +65,10 @@ def closure(sc: Scenario, committed: dict, ebar_design: float) -> dict:
     L_zero = lemma_constants(Const("ε_N", F, "Arb: sup ‖f‖ over U_x", "sound", "12"), dM,
                              Const("Z_M", 0.0, "Z = 0", "exact", "A1"), c1, c2, nh)
     kap_star = L_fit["C1"].value / Z_fit.value
+    # family (ii) closes b_c ≤ E_c from K4 = (ε_N + d_M)/E_c on: that rung, 1 % above and rounded up to 3 digits
+    threshold = _sig(1.01 * L_zero["C0"].value / Ec, 3, up=True)
     rows = []
-    for K4 in K4_LADDER:
+    for K4 in sorted({*K4_LADDER, threshold}):
         bc_fit = _bc(K4, kap_star, L_fit["C0"].value, L_fit["C1"].value, Z_fit.value)
         bc_zero = _bc(K4, 1.0, L_zero["C0"].value, 0.0, 0.0)
         s2 = replace(sc, params=dict(sc.params) | {"k4_1": K4, "k4_2": K4})
@@ -81,7 +83,8 @@ def closure(sc: Scenario, committed: dict, ebar_design: float) -> dict:
                      "ratio_fitted": _sig(bc_fit / ec, up=True),
                      "closes_zero_weights": bool(bc_zero <= Ec and bc_zero / ec <= TARGET_RATIO and finite),
                      "closes_fitted": bool(bc_fit <= Ec and bc_fit / ec <= TARGET_RATIO and finite)})
-    return {"E_c": Ec, "sup_f": _sig(F, up=True), "d_M": _sig(dM.value, up=True), "N_h": nh,
+    return {"E_c": Ec, "K4_threshold_zero_weights": threshold, "sup_f": _sig(F, up=True),
+            "d_M": _sig(dM.value, up=True), "N_h": nh,
             "fitted": {"Z_M": Z_fit.value, "C0": L_fit["C0"].value, "C1": L_fit["C1"].value,
                        "kappa_star": _sig(kap_star), "eps_N": eps_fit.value},
             "ebar_design": ebar_design, "target_ratio": TARGET_RATIO, "rows": rows}
