@@ -4,8 +4,9 @@ A platform file names the coordinates, their velocities, the reduced velocities 
 (all real symbols), the parameters with their defaults (``positive`` lists those that must be > 0),
 the kinetic energy T(q, q̇) and the matrices A(q) (constraints, rows of A q̇ = 0) and B(q) (input map)
 as expressions in those names; optionally a basis S(q) of null(A), and a ``tracking_law`` ν_c for §5's tracking
-(expressions in e1, e2, e3, v_r, omega_r, k1, k2, k3; the coordinates then start with x, y, θ), which lets
-``nnstab simulate`` run the NN loop on the platform. Example: ``examples/wheeled.toml``.
+(expressions in e1, e2, e3, v_r, omega_r, the gains k1, k2, k3, k_phi and the platform's own coordinates and
+parameters; the coordinates then start with x, y, θ), which lets ``nnstab simulate`` run the NN loop on the platform
+(a parameter named in the law is the controller's nominal copy ``<name>_n`` there). Example: ``examples/wheeled.toml``.
 ``nnstab derive --platform FILE.toml`` derives and checks it like a built-in platform.
 """
 
@@ -97,7 +98,8 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
         A = sp.zeros(0, len(q))
     B = _matrix(data["B"], "B", allowed_q, src)
     S = _matrix(data["S"], "S", allowed_q, src) if "S" in data else None
-    law = _tracking_law(data["tracking_law"], len(nu), src) if "tracking_law" in data else None
+    law = _tracking_law(data["tracking_law"], len(nu), src, {n: sym[n] for n in q + list(params)},
+                        qd + nu + tau) if "tracking_law" in data else None
     p = Platform(name=data["name"], title=str(data.get("title", data["name"])), q=tuple(sym[n] for n in q),
                  qd=tuple(sym[n] for n in qd), nu=tuple(sym[n] for n in nu), tau=tuple(sym[n] for n in tau),
                  kinetic_energy=T, A=A, B=B, S=S, positive=tuple(sym[n] for n in positive),
@@ -107,16 +109,32 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
     return p
 
 
-def _tracking_law(value: Any, n: int, src: str) -> sp.Matrix:
+def _tracking_law(value: Any, n: int, src: str, platform_names: dict[str, sp.Symbol] | None = None,
+                  unreadable: list[str] | tuple[str, ...] = ()) -> sp.Matrix:
     """``tracking_law = ["...", ...]``: ν_c of §5's tracking, one expression per reduced velocity in the errors
-    e1, e2, e3 of (19) (body frame), the reference's v_r and omega_r, and the gains k1, k2, k3."""
+    e1, e2, e3 of (19) (body frame), the reference's v_r and omega_r, the gains k1, k2, k3, k_phi, and the
+    platform's own coordinates and parameters (`platform_names`: name -> its symbol). The velocities and inputs
+    (`unreadable`) are refused by name: ν_c may not read the measured velocities, whose rates ν̇_c would need."""
     from .symbols import e1, e2, e3, k1, k2, k3, v_r
-    from .tracking import w_r
+    from .tracking import k_phi, w_r
 
     if not isinstance(value, list) or len(value) != n or not all(isinstance(v, str) for v in value):
         raise PlatformError(f"{src}: tracking_law must be a list of {n} expressions (one per reduced velocity)")
-    names = {"e1": e1, "e2": e2, "e3": e3, "v_r": v_r, "omega_r": w_r, "k1": k1, "k2": k2, "k3": k3}
-    law = sp.Matrix([parse(v, names, f"{src}: tracking_law[{i}]") for i, v in enumerate(value)])
+    names = {"e1": e1, "e2": e2, "e3": e3, "v_r": v_r, "omega_r": w_r, "k1": k1, "k2": k2, "k3": k3,
+             "k_phi": k_phi}
+    own = dict(platform_names or {})
+    clash = sorted(set(own) & set(names))
+    if clash:
+        raise PlatformError(f"{src}: tracking_law: the platform's name {clash[0]} is also a name of the law "
+                            f"language ({', '.join(names)}); rename it")
+    names |= own
+    markers = {name: sp.Dummy(name) for name in unreadable if name not in names}
+    law = sp.Matrix([parse(v, names | markers, f"{src}: tracking_law[{i}]") for i, v in enumerate(value)])
+    for i in range(n):
+        read = sorted(str(m) for m in law[i].free_symbols & set(markers.values()))
+        if read:
+            raise PlatformError(f"{src}: tracking_law[{i}]: {read[0]} is a velocity or an input; ν_c may read the "
+                                "errors, the reference, the gains and the platform's coordinates and parameters")
     on_ref = {e1: 0, e2: 0, e3: 0}  # the robot on the reference: ν_c and its rate (∂ν_c/∂e) must be defined there
     bad = (sp.nan, sp.zoo, sp.oo, -sp.oo)
     for i in range(n):

@@ -250,13 +250,18 @@ def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k
     n = len(platform.nu)
     paper = {p.name: p for p in params_spec()}
     out = [paper[g] for g in gains] + list(LAW_GAINS.get(platform.name, ()))
+    if platform.tracking_law is not None and platform.tracking_law.has(tk.k_phi) \
+            and not any(p.name == "k_phi" for p in out):
+        out.append(STEERING_GAIN)
     out += [Param(f"k4_{i + 1}", 25.0, f"K4 entry {i + 1}", True) for i in range(n)]
     out += [paper[k] for k in ("kappa", "K_z", "Z_M", "nn_F", "nn_G", "c_nn", "c_or", "c_ff", "c_fb", "c_rob")]
     positive = set(platform.positive)
+    read = law_parameters(platform)
     for sym, value in platform.params.items():
         out.append(Param(str(sym), float(value), f"true {sym} of {platform.name}", sym in positive))
     for sym, value in platform.params.items():
-        out.append(Param(f"{sym}_n", float(value), f"controller's nominal {sym}", sym in positive))
+        doc = f"controller's nominal {sym}" + (" (read by the platform's tracking law)" if sym in read else "")
+        out.append(Param(f"{sym}_n", float(value), doc, sym in positive))
     for i in range(n):
         out += [Param(f"fv_{i + 1}", 0.0, f"viscous friction on ν_{i + 1}"),
                 Param(f"fc_{i + 1}", 0.0, f"Coulomb friction on ν_{i + 1} (fc·tanh(ν/v_s))")]
@@ -270,6 +275,15 @@ def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k
 PLATFORM_LAWS = {"omni": lambda q: tk.omni_nu_c(), "tricycle": lambda q: tk.tricycle_nu_c(q[3])}
 #: gains a platform's law has beyond k1, k2, k3
 LAW_GAINS = {"tricycle": (Param("k_phi", 5.0, "tricycle law: steering-angle feedback gain k_φ", True, unit="1/s"),)}
+#: k_φ of a tracking law that a platform states (a platform file's ``tracking_law`` may name k_phi)
+STEERING_GAIN = Param("k_phi", 5.0, "the platform's tracking law: its gain k_phi", True)
+
+
+def law_parameters(platform: Platform) -> tuple[sp.Symbol, ...]:
+    """The platform parameters that its stated tracking law reads (in the loop: their nominal copies
+    ``<name>_n``, the controller's belief), in the platform's order; () without a stated law."""
+    law = platform.tracking_law
+    return () if law is None else tuple(s for s in platform.params if law.has(s))
 
 
 def platform_of(name: str) -> Platform:
@@ -329,10 +343,13 @@ def _build_tracking(platform_name: str, platform: Platform, n_hidden: int, refer
     P = {p.name: _sym(p.name, p.positive) for p in platform_params(model.platform)}
     # the platform's own symbols for its parameters (same names and assumptions)
     P |= {str(s): s for s in model.platform.params}
+    # a platform parameter in a stated law is the controller's: its nominal copy <name>_n, a loop parameter
+    law = law.xreplace({s: P[f"{s}_n"] for s in model.platform.params if f"{s}_n" in P})
     S = Stages()
     pose_syms = model.platform.q[:3]
-    # states beyond the pose that the law reads (the tricycle's steering angle): their rates along q̇ = Sν
-    rates = {q: r for q, r in zip(model.platform.q[3:], model.qdot[3:], strict=True) if law.has(q)}
+    # coordinates that the law reads (the tricycle's steering angle, any of a stated law's): their rates along
+    # q̇ = Sν, for ν̇_c by the chain rule
+    rates = {q: r for q, r in zip(model.platform.q, model.qdot, strict=True) if law.has(q)}
     law_out = _tracking_law(reference, S, law, tk.planar_error_rate(model), pose_syms, rates)
     shape = LoopShape(pose=tuple(model.platform.q), nu=tuple(model.platform.nu), extra=(), errors=(e1, e2, e3),
                       lyapunov=(e1**2 + e2**2 + e3**2) / 2)
