@@ -343,14 +343,16 @@ def _build_tracking(platform_name: str, platform: Platform, n_hidden: int, refer
     P = {p.name: _sym(p.name, p.positive) for p in platform_params(model.platform)}
     # the platform's own symbols for its parameters (same names and assumptions)
     P |= {str(s): s for s in model.platform.params}
-    # a platform parameter in a stated law is the controller's: its nominal copy <name>_n, a loop parameter
-    law = law.xreplace({s: P[f"{s}_n"] for s in model.platform.params if f"{s}_n" in P})
+    # the controller's side (ν_c and ν̇_c) sees the platform's parameters as it believes them: a parameter in a
+    # stated law, and in the kinematics q̇ = Sν along which ν̇_c is taken, is its nominal copy <name>_n
+    nominal = {s: P[f"{s}_n"] for s in model.platform.params if f"{s}_n" in P}
+    law = law.xreplace(nominal)
     S = Stages()
     pose_syms = model.platform.q[:3]
     # coordinates that the law reads (the tricycle's steering angle, any of a stated law's): their rates along
     # q̇ = Sν, for ν̇_c by the chain rule
-    rates = {q: r for q, r in zip(model.platform.q, model.qdot, strict=True) if law.has(q)}
-    law_out = _tracking_law(reference, S, law, tk.planar_error_rate(model), pose_syms, rates)
+    rates = {q: r.xreplace(nominal) for q, r in zip(model.platform.q, model.qdot, strict=True) if law.has(q)}
+    law_out = _tracking_law(reference, S, law, tk.planar_error_rate(model).xreplace(nominal), pose_syms, rates)
     shape = LoopShape(pose=tuple(model.platform.q), nu=tuple(model.platform.nu), extra=(), errors=(e1, e2, e3),
                       lyapunov=(e1**2 + e2**2 + e3**2) / 2)
     return assemble("tracking", n_hidden, P, model, shape, law_out, S)
