@@ -131,7 +131,7 @@ def _tracking_law(value: Any, n: int, src: str, platform_names: dict[str, sp.Sym
     markers = {name: sp.Dummy(name) for name in unreadable if name not in names}
     law = sp.Matrix([parse(v, names | markers, f"{src}: tracking_law[{i}]") for i, v in enumerate(value)])
     for i in range(n):
-        read = sorted(str(m) for m in law[i].free_symbols & set(markers.values()))
+        read = sorted(m.name for m in law[i].free_symbols & set(markers.values()))
         if read:
             raise PlatformError(f"{src}: tracking_law[{i}]: {read[0]} is a velocity or an input; ν_c may read the "
                                 "errors, the reference, the gains and the platform's coordinates and parameters")

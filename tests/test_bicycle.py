@@ -1,0 +1,155 @@
+"""A car-like robot from a file (examples/bicycle.toml): its tracking law names the platform's wheelbase L and
+steering angle φ, its reduced model equals one derived by hand, and its NN loop tracks."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+import sympy as sp
+
+from nnstab_sym.errors import PlatformError, UsageError
+from nnstab_sym.paths import verify_dir
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "bicycle.toml"
+DESIGN = verify_dir() / "designs" / "bicycle-tracking.toml"
+
+
+@pytest.fixture(scope="module")
+def bicycle():
+    from nnstab_sym.model.platform_file import load_platform
+
+    return load_platform(EXAMPLE)
+
+
+@pytest.fixture(scope="module")
+def bicycle_model(bicycle):
+    from nnstab_sym.model.dynamics import derive
+
+    return derive(bicycle)
+
+
+def _syms(p):
+    return {str(s): s for s in (*p.q, *p.qd, *p.nu, *p.params)}
+
+
+def test_the_law_names_the_platforms_wheelbase_and_steering_angle(bicycle):
+    """(On the old code: "tracking_law[1]: unknown name 'L'".)"""
+    s = _syms(bicycle)
+    assert bicycle.tracking_law.free_symbols >= {s["L"], s["phi"]}
+    assert not bicycle.tracking_law.has(s["v"], s["varsigma"], s["xd"])
+
+
+def test_the_reduced_model_is_the_hand_derived_one(bicycle, bicycle_model):
+    """M̄ typed from the reduced kinetic energy T(q, Sν) by hand, B̄ = diag(1/r, 1), and the whole reduced equation
+    M̄ν̇ + V̄_mν against Maggi's equations Sᵀ(d/dt ∂T/∂q̇ − ∂T/∂q) = SᵀBτ written out here."""
+    s = _syms(bicycle)
+    m, I, I_s, b, L, r, phi, theta = (s[k] for k in ("m", "I", "I_s", "b", "L", "r", "phi", "theta"))
+    v, w = s["v"], s["varsigma"]
+    # by hand: the centre of mass moves at v·(1, b tan φ / L) in the body frame, the body turns at θ̇ = v tan φ / L,
+    # the steering assembly at θ̇ + φ̇, so 2T = m v²(1 + b²tan²φ/L²) + I v² tan²φ/L² + I_s (v tan φ / L + ς)²
+    t = sp.tan(phi)
+    Mbar = sp.Matrix([[m + (m * b**2 + I + I_s) * t**2 / L**2, I_s * t / L], [I_s * t / L, I_s]])
+    assert sp.simplify(bicycle_model.Mbar - Mbar) == sp.zeros(2, 2)
+    assert sp.simplify(bicycle_model.Bbar - sp.diag(1 / r, 1)) == sp.zeros(2, 2)
+    # the no-slip constraints of both wheels annihilate the stated S
+    assert sp.simplify(bicycle.A * bicycle_model.S) == sp.zeros(2, 2)
+    # Maggi's equations, here and not through the package's derivation
+    q, qd = sp.Matrix(bicycle.q), sp.Matrix(bicycle.qd)
+    time = sp.Symbol("time")
+    qf = [sp.Function(f"q{i}")(time) for i in range(4)]
+    nf = [sp.Function(f"n{i}")(time) for i in range(2)]
+    S = bicycle_model.S
+    T = bicycle.kinetic_energy
+    to_f = dict(zip(q, qf, strict=True))
+    qdot = (S * sp.Matrix(nf)).xreplace(to_f)
+    at = dict(zip(qd, qdot, strict=True))
+    momenta = [sp.diff(T, x).xreplace(at).xreplace(to_f) for x in qd]
+    forces = [sp.diff(T, x).xreplace(at).xreplace(to_f) for x in q]
+    lhs = S.xreplace(to_f).T * sp.Matrix([sp.diff(p_, time) for p_, f in zip(momenta, forces, strict=True)]) \
+        - S.xreplace(to_f).T * sp.Matrix(forces)
+    lhs = lhs.subs({sp.Derivative(f, time): e for f, e in zip(qf, qdot, strict=True)})
+    nd = sp.symbols("nd0 nd1", real=True)
+    back = {sp.Derivative(nf[i], time): nd[i] for i in range(2)} | {nf[0]: v, nf[1]: w}
+    back |= {f: x for x, f in to_f.items()}
+    lhs = lhs.xreplace(back)
+    tool = bicycle_model.Mbar * sp.Matrix(nd) + bicycle_model.Vbar * sp.Matrix([v, w])
+    assert sp.simplify(lhs - tool) == sp.zeros(2, 1)
+    assert theta not in bicycle_model.Mbar.free_symbols  # invariant under rotation of the plane
+
+
+def test_the_derivation_check_holds_where_the_basis_is_regular(bicycle):
+    """`nnstab derive --platform examples/bicycle.toml`: the structural claims hold; the four that ask for all q
+    fail, truly, at the pole of tan φ / L (φ = ±π/2, the steering at right angles, where the rear axle cannot move)."""
+    from nnstab_sym.audit.derivation import derive_platform
+
+    d = derive_platform(bicycle)
+    verdicts = {r.claim.id.split(".", 1)[1]: r.verdict.value for r in d.results}
+    fails = {k for k, v in verdicts.items() if v != "holds"}
+    assert fails == {"S-basis", "Mbar-spd", "Mbar-bounded", "Vbar-bounded"}, verdicts
+    assert {"M-spd", "S-annihilates-A", "reduced-model", "Mbar-symmetric", "skew", "Bbar-invertible"} \
+        <= {k for k, v in verdicts.items() if v == "holds"}
+    assert all("pi/2" in r.detail for r in d.results if r.claim.id.endswith(("S-basis", "Mbar-spd")))
+
+
+@pytest.fixture(scope="module")
+def short_design():
+    """The committed design with a horizon of 2.5 s, the NN controller only."""
+    return _design(2.5, ["nn"])
+
+
+def _design(horizon: float, controllers: list[str]):
+    from nnstab_sym.simulation import scenario
+
+    data = tomllib.loads(DESIGN.read_text())
+    data["platform"] = {"file": str(EXAMPLE)}
+    data["sim"]["horizon"] = horizon
+    data["task"]["transient"] = horizon / 2
+    data["controllers"] = controllers
+    return scenario.parse(data, str(DESIGN))
+
+
+def test_the_laws_parameters_are_the_controllers_nominal_ones(short_design):
+    """ν_c and ν̇_c read the nominal wheelbase L_n (a loop parameter: the C code's p, the report's table), never the
+    true L; k_phi is a loop parameter of [law]."""
+    from nnstab_sym.simulation import closed_loop as cl
+
+    sc = short_design
+    assert {"k_phi", "L", "L_n"} <= {p.name for p in sc.spec()}
+    loop = cl.build_tracking(sc.platform_ref, sc.n_hidden, sc.curve)
+
+    def names(key: str) -> set[str]:
+        exprs = [loop.stages.explicit(e) for s, e in loop.stages if str(s).startswith(f"_{key}_")]
+        return {str(x) for e in exprs for x in e.free_symbols}
+
+    assert {"L_n", "k_phi", "phi"} <= names("nu_c") and "L" not in names("nu_c")
+    assert {"L_n", "varsigma", "v"} <= names("nu_c_dot") and "L" not in names("nu_c_dot")
+
+
+def test_the_nn_loop_tracks_the_figure_eight_from_the_start(short_design):
+    """A short run of the committed design (the full 40 s are tests/test_artifacts.py's): inside 5 cm by 2 s."""
+    import numpy as np
+
+    from nnstab_sym.simulation import integrate as sim
+
+    run = sim.simulate(short_design, "nn")
+    err = np.hypot(run.out["e_p"][:, 0], run.out["e_p"][:, 1])
+    assert np.all(np.isfinite(err)) and err[0] > 0.2 and np.max(err[run.t >= 2.0]) < 0.05
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda t: t.replace("- phi)*k_phi", "- phi + 0*v + varsigma)*k_phi"),
+     r"tracking_law\[1\]: varsigma is a velocity or an input"),
+    (lambda t: t.replace("k1*e1\",", "k1*e1 + xd\","), r"tracking_law\[0\]: xd is a velocity or an input"),
+    (lambda t: t.replace("k1*e1\",", "k1*e1 + tau_d\","), r"tracking_law\[0\]: tau_d is a velocity or an input"),
+    (lambda t: t.replace("- phi)*k_phi", "- psi)*k_phi"), r"tracking_law\[1\]: unknown name 'psi'"),
+    (lambda t: t.replace("b = 0.25 ", "k1 = 1.0\nb = 0.25 "), "the platform's name k1 is also a name of the law"),
+])
+def test_what_a_law_may_not_read_is_one_line(tmp_path, edit, needle):
+    from nnstab_sym.model.platform_file import load_platform
+
+    (tmp_path / "robot.toml").write_text(edit(EXAMPLE.read_text()))
+    with pytest.raises((PlatformError, UsageError), match=needle) as info:
+        load_platform(tmp_path / "robot.toml")
+    assert "\n" not in str(info.value)
