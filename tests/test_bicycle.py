@@ -3,6 +3,7 @@ steering angle φ, its reduced model equals one derived by hand, and its NN loop
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 
@@ -120,7 +121,7 @@ def test_the_laws_parameters_are_the_controllers_nominal_ones(short_design):
     loop = cl.build_tracking(sc.platform_ref, sc.n_hidden, sc.curve)
 
     def names(key: str) -> set[str]:
-        exprs = [loop.stages.explicit(e) for s, e in loop.stages if str(s).startswith(f"_{key}_")]
+        exprs = [loop.stages.explicit(e) for s, e in loop.stages if re.fullmatch(rf"_{key}_\d+", str(s))]
         return {str(x) for e in exprs for x in e.free_symbols}
 
     assert {"L_n", "k_phi", "phi"} <= names("nu_c") and "L" not in names("nu_c")
