@@ -11,6 +11,7 @@ nav:
   - What it finds: findings.md
   - User stories:
       - Your own platform: stories/own-platform.md
+      - A car-like robot from a file: stories/car-like.md
       - Your own plant: stories/own-plant.md
       - Your own claim: stories/own-claim.md
       - Your own controller in C: stories/own-controller-c.md

@@ -26,7 +26,7 @@ def _same(a: scenario.Scenario, b: scenario.Scenario) -> None:
 def test_the_committed_designs_are_the_ones_the_issue_lists():
     names = {p.stem for p in DESIGNS}
     assert {"paper-smooth", "paper-exponential", "tracking-figure-eight", "path-figure-eight", "omni-tracking",
-            "tricycle-tracking", "wheeled-tracking", "mismatch"} <= names
+            "tricycle-tracking", "wheeled-tracking", "bicycle-tracking", "mismatch"} <= names
     for p in DESIGNS:
         data = tomllib.loads(p.read_text())
         assert design.is_design(data), p  # the one format: every committed file is a design

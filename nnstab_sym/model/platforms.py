@@ -37,8 +37,9 @@ class Platform:
     params: dict[sp.Symbol, float] = field(default_factory=dict)  # numeric defaults
     angles: tuple[sp.Symbol, ...] = ()  # coordinates that enter only through sin/cos
     notes: str = ""
-    #: a tracking law ν_c(e1, e2, e3, v_r, ω_r; k1, k2, k3) for §5's task (one entry per reduced velocity;
-    #: the coordinates then start with x, y, θ); None: the built-in law of the platform, if it has one
+    #: a tracking law ν_c(e1, e2, e3, v_r, ω_r; k1, k2, k3, k_phi; the platform's coordinates and parameters) for
+    #: §5's task (one entry per reduced velocity; the coordinates then start with x, y, θ; a parameter is the
+    #: controller's nominal copy in the loop); None: the built-in law of the platform, if it has one
     tracking_law: sp.Matrix | None = None
 
     @property
