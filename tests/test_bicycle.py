@@ -47,7 +47,6 @@ def test_the_reduced_model_is_the_hand_derived_one(bicycle, bicycle_model):
     M̄ν̇ + V̄_mν against Maggi's equations Sᵀ(d/dt ∂T/∂q̇ − ∂T/∂q) = SᵀBτ written out here."""
     s = _syms(bicycle)
     m, I, I_s, b, L, r, phi, theta = (s[k] for k in ("m", "I", "I_s", "b", "L", "r", "phi", "theta"))
-    v, w = s["v"], s["varsigma"]
     # by hand: the centre of mass moves at v·(1, b tan φ / L) in the body frame, the body turns at θ̇ = v tan φ / L,
     # the steering assembly at θ̇ + φ̇, so 2T = m v²(1 + b²tan²φ/L²) + I v² tan²φ/L² + I_s (v tan φ / L + ς)²
     t = sp.tan(phi)
@@ -56,27 +55,31 @@ def test_the_reduced_model_is_the_hand_derived_one(bicycle, bicycle_model):
     assert sp.simplify(bicycle_model.Bbar - sp.diag(1 / r, 1)) == sp.zeros(2, 2)
     # the no-slip constraints of both wheels annihilate the stated S
     assert sp.simplify(bicycle.A * bicycle_model.S) == sp.zeros(2, 2)
-    # Maggi's equations, here and not through the package's derivation
-    q, qd = sp.Matrix(bicycle.q), sp.Matrix(bicycle.qd)
-    time = sp.Symbol("time")
-    qf = [sp.Function(f"q{i}")(time) for i in range(4)]
-    nf = [sp.Function(f"n{i}")(time) for i in range(2)]
-    S = bicycle_model.S
-    T = bicycle.kinetic_energy
-    to_f = dict(zip(q, qf, strict=True))
-    qdot = (S * sp.Matrix(nf)).xreplace(to_f)
+    # Maggi's equations, here and not through the package's derivation: along q̇ = Sν with ν̇ = (nd0, nd1)
+    q, qd, nu = sp.Matrix(bicycle.q), sp.Matrix(bicycle.qd), sp.Matrix(bicycle.nu)
+    nd = sp.Matrix(sp.symbols("nd0 nd1", real=True))
+    S, T = bicycle_model.S, bicycle.kinetic_energy
+    qdot = S * nu
     at = dict(zip(qd, qdot, strict=True))
-    momenta = [sp.diff(T, x).xreplace(at).xreplace(to_f) for x in qd]
-    forces = [sp.diff(T, x).xreplace(at).xreplace(to_f) for x in q]
-    lhs = S.xreplace(to_f).T * sp.Matrix([sp.diff(p_, time) for p_, f in zip(momenta, forces, strict=True)]) \
-        - S.xreplace(to_f).T * sp.Matrix(forces)
-    lhs = lhs.subs({sp.Derivative(f, time): e for f, e in zip(qf, qdot, strict=True)})
-    nd = sp.symbols("nd0 nd1", real=True)
-    back = {sp.Derivative(nf[i], time): nd[i] for i in range(2)} | {nf[0]: v, nf[1]: w}
-    back |= {f: x for x, f in to_f.items()}
-    lhs = lhs.xreplace(back)
-    tool = bicycle_model.Mbar * sp.Matrix(nd) + bicycle_model.Vbar * sp.Matrix([v, w])
-    assert sp.simplify(lhs - tool) == sp.zeros(2, 1)
+
+    def d_dt(e: sp.Expr) -> sp.Expr:
+        return (sp.Matrix([e]).jacobian(q) * qdot + sp.Matrix([e]).jacobian(nu) * nd)[0]
+
+    momenta = sp.Matrix([sp.diff(T, x) for x in qd]).xreplace(at)
+    forces = sp.Matrix([sp.diff(T, x) for x in q]).xreplace(at)
+    maggi = S.T * (momenta.applyfunc(d_dt) - forces)
+    residual = maggi - (bicycle_model.Mbar * nd + bicycle_model.Vbar * nu)
+    # zero as a polynomial in cos, sin of θ and φ modulo cos² + sin² = 1 (faster than simplify)
+    c, sn, cp, sp_ = sp.symbols("c s cp sp")
+    trig = {sp.cos(theta): c, sp.sin(theta): sn, sp.cos(phi): cp, sp.sin(phi): sp_}
+
+    def reduced(e: sp.Expr) -> sp.Expr:
+        e = sp.expand_trig(e).subs(sp.tan(phi), sp.sin(phi) / sp.cos(phi)).subs(trig)
+        assert not e.has(theta, phi)
+        numerator = sp.fraction(sp.together(e))[0]
+        return sp.reduced(sp.expand(numerator), [c**2 + sn**2 - 1, cp**2 + sp_**2 - 1], c, sn, cp, sp_)[1]
+
+    assert [reduced(e) for e in residual] == [0, 0]
     assert theta not in bicycle_model.Mbar.free_symbols  # invariant under rotation of the plane
 
 
