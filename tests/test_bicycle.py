@@ -83,7 +83,7 @@ def test_the_reduced_model_is_the_hand_derived_one(bicycle, bicycle_model):
     assert theta not in bicycle_model.Mbar.free_symbols  # invariant under rotation of the plane
 
 
-def test_the_derivation_check_holds_where_the_basis_is_regular(bicycle):
+def test_the_derivation_check_holds_where_the_basis_is_regular(bicycle, tmp_path):
     """`nnstab derive --platform examples/bicycle.toml`: the structural claims hold; the four that ask for all q
     fail, truly, at the pole of tan φ / L (φ = ±π/2, the steering at right angles, where the rear axle cannot move)."""
     from nnstab_sym.audit.derivation import derive_platform
@@ -95,6 +95,8 @@ def test_the_derivation_check_holds_where_the_basis_is_regular(bicycle):
     assert {"M-spd", "S-annihilates-A", "reduced-model", "Mbar-symmetric", "skew", "Bbar-invertible"} \
         <= {k for k, v in verdicts.items() if v == "holds"}
     assert all("pi/2" in r.detail for r in d.results if r.claim.id.endswith(("S-basis", "Mbar-spd")))
+    report = d.files(tmp_path)[tmp_path / "bicycle" / "report.md"]  # the stated law, with its L, in the report
+    assert "**Tracking law ν_c" in report and r"\operatorname{atan}{\left(\frac{L " in report
 
 
 @pytest.fixture(scope="module")

@@ -130,6 +130,8 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
         _display("Kinetic energy T", p.kinetic_energy),
         _display("Constraints A(q) (rows; A q̇ = 0)", p.A if p.A.rows else r"\text{none (}m = 0\text{)}"),
         _display("Input map B(q) (columns: " + ", ".join(f"${sp.latex(s)}$" for s in p.tau) + ")", p.B),
+        *([_display("Tracking law ν_c (stated; in the NN loop a platform parameter p in it is the controller's "
+                    "nominal p_n)", sp.latex(p.tracking_law))] if p.tracking_law is not None else []),
         "## Derived (Euler–Lagrange, Christoffel symbols, null space)",
         "",
         _display("M(q) = ∂²T/∂q̇²", model.M),
