@@ -101,11 +101,12 @@ def test_the_derivation_check_holds_where_the_basis_is_regular(bicycle, tmp_path
 
 @pytest.fixture(scope="module")
 def short_design():
-    """The committed design with a horizon of 2.5 s, the NN controller only."""
-    return _design(2.5, ["nn"])
+    """The committed design with a horizon of 2.5 s, the NN controller only, N_h = 3 (the committed N_h = 10 over
+    40 s is tests/test_artifacts.py's)."""
+    return _design(2.5, ["nn"], n_hidden=3)
 
 
-def _design(horizon: float, controllers: list[str]):
+def _design(horizon: float, controllers: list[str], n_hidden: int = 10):
     from nnstab_sym.simulation import scenario
 
     data = tomllib.loads(DESIGN.read_text())
@@ -113,6 +114,7 @@ def _design(horizon: float, controllers: list[str]):
     data["sim"]["horizon"] = horizon
     data["task"]["transient"] = horizon / 2
     data["controllers"] = controllers
+    data["controller"]["n_hidden"] = n_hidden
     return scenario.parse(data, str(DESIGN))
 
 
@@ -134,7 +136,7 @@ def test_the_laws_parameters_are_the_controllers_nominal_ones(short_design):
 
 
 def test_the_nn_loop_tracks_the_figure_eight_from_the_start(short_design):
-    """A short run of the committed design (the full 40 s are tests/test_artifacts.py's): inside 5 cm by 2 s."""
+    """A short run of the committed design: inside 5 cm by 2 s."""
     import numpy as np
 
     from nnstab_sym.simulation import integrate as sim
