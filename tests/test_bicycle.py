@@ -161,3 +161,16 @@ def test_what_a_law_may_not_read_is_one_line(tmp_path, edit, needle):
     with pytest.raises((PlatformError, UsageError), match=needle) as info:
         load_platform(tmp_path / "robot.toml")
     assert "\n" not in str(info.value)
+
+
+def test_a_python_declared_law_that_reads_a_velocity_is_refused_when_written_as_a_file(bicycle):
+    """A platform declared in Python reaches the loop as its file text (`platform_file.dumps`), read by the same
+    parser: a law that reads ν is refused there in one line, as in a file."""
+    from dataclasses import replace
+
+    from nnstab_sym.model.platform_file import dumps
+
+    v = _syms(bicycle)["v"]
+    assert "atan(L*" in dumps(bicycle)
+    with pytest.raises(PlatformError, match=r"tracking_law\[0\]: v is a velocity or an input"):
+        dumps(replace(bicycle, tracking_law=bicycle.tracking_law + sp.Matrix([v, 0])))
