@@ -132,6 +132,8 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
         _display("Input map B(q) (columns: " + ", ".join(f"${sp.latex(s)}$" for s in p.tau) + ")", p.B),
         *([] if p.nu_def is None else [_display(
             "Reduced velocities ν (defined in q̇: " + ", ".join(f"${sp.latex(s)}$" for s in p.nu) + ")", p.nu_def)]),
+        *([_display("Tracking law ν_c (stated; in the NN loop a platform parameter p in it is the controller's "
+                    "nominal p_n)", sp.latex(p.tracking_law))] if p.tracking_law is not None else []),
         "## Derived (Euler–Lagrange, Christoffel symbols, null space)",
         "",
         _display("M(q) = ∂²T/∂q̇²", model.M),
