@@ -39,7 +39,7 @@ def test_findings_by_kind(results):
         "paper.skew-2.2": ("printed-differs", "notation"), "nn.eq37c": ("printed-differs", "notation"),
         "nn.eq38": ("printed-differs", "notation"),
         "em.eq58": ("printed-differs", "mathematics"), "ly.eq66": ("printed-differs", "mathematics"),
-        "nn.eq43b-dims": ("printed-differs", "mathematics"), "nn.F-G-dims": ("printed-differs", "mathematics"),
+        "nn.eq43b-dims": ("printed-differs", "mathematics"), "nn.F-G-dims": ("printed-differs", "notation"),
         "t1.assumption4": ("fails", "mathematics"),
         "nn.eq10a": ("printed-differs", "minor"), "nn.eq44-in-43a": ("printed-differs", "minor"),
         "cf.eq69": ("holds", None), "nn.eq27-dims": ("holds", None),
@@ -118,8 +118,13 @@ def test_stated_convention_makes_eq27_hold_and_without_it_it_differs(claims):
 
 
 def test_convention_does_not_rescue_a_dimension_error(claims):
-    r = run(claims["nn.F-G-dims"])
-    assert r.verdict == Verdict.PRINTED_DIFFERS and r.kind == Kind.MATHEMATICS
+    """§4's F = G = diag{10, 10} conforms with (43) only as shorthand for 10·I: notation (issue #27), through the
+    correction's stated kind; without that kind the same correction is a difference of mathematics."""
+    c = claims["nn.F-G-dims"]
+    r = run(c)
+    assert r.verdict == Verdict.PRINTED_DIFFERS and r.kind == Kind.NOTATION and "10·I" in r.correction
+    plain = replace(c, corrections=tuple(replace(k, kind=None) for k in c.corrections))
+    assert run(plain).kind == Kind.MATHEMATICS
 
 
 # ---------------------------------------------------------------- glyph readings of undefined symbols

@@ -6,6 +6,7 @@ change in the derivation that changes a verdict makes `nnstab derive` exit 1.
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
 from ..model import chained_form as cf
@@ -14,8 +15,9 @@ from ..model import error_model as em
 from ..model import lyapunov as ly
 from ..model import neural_net as nn
 from ..model.dynamics import ReducedModel
-from ..model.symbols import e1, e2, e3, e4, e5, eta1, eta3, kappa, nu1, nu2, t, vL
+from ..model.symbols import Z_M, K_z, e1, e2, e3, e4, e5, eps, eta1, eta3, k1, k2, k3, kappa, nu1, nu2, t, v_r, vL
 from . import printed as pr
+from . import proof_gaps as gaps
 from .claims import Claim, Correction, Kind, Verdict
 
 PD, H, F_ = Verdict.PRINTED_DIFFERS, Verdict.HOLDS, Verdict.FAILS
@@ -143,6 +145,80 @@ def theorem1_audit() -> list[Claim]:
               {"lhs": pr.eq56(ly.K4min, ly.C0, ly.C1), "rhs": ly.b_c()}, group=g, printed=True),
         Claim("t1.eq57", ("57",), "b_z: the brace is positive once ‖Z̃‖_F > b_z", "identity",
               {"lhs": pr.eq57(ly.C0, ly.C1), "rhs": ly.b_z()}, group=g, printed=True),
+    ]
+
+
+#: the kinematic runs behind the e2 claim (i): ‖e_c‖ = 0.05 rotating at Ω, §4's gains, e_p(0) = 0, x_r(0) = 0
+E2_RUN = {"amp": 0.05, "omega": 4.0, "horizon": 2000.0, "dt": 0.01, "gains": {k1: 10, k2: 5, k3: 4}}
+
+
+def e2_runs() -> tuple[gaps.KinematicRun, gaps.KinematicRun]:
+    """The kinematic loop (59) under the rotating input of :data:`E2_RUN`: with g ≡ 0 (so v_r ≡ 0, the branch of
+    (23c) below ε) and with the excitation g = sin t."""
+    rhs = list(em.ep_dot_closed_loop().xreplace(E2_RUN["gains"]))
+    kw = {k: E2_RUN[k] for k in ("amp", "omega", "horizon", "dt")}
+    syms = (e1, e2, e3, v_r, e4, e5)
+    return (gaps.kinematic_run(rhs, syms, sp.S.Zero, t, label="g ≡ 0 (v_r ≡ 0)", **kw),
+            gaps.kinematic_run(rhs, syms, sp.sin(t), t, label="g = sin t", **kw))
+
+
+def _e2_evidence() -> tuple[str, dict[str, float]]:
+    off, on = e2_runs()
+    r = E2_RUN
+    b13 = float((ly.b13().xreplace(r["gains"])).xreplace({ly.r_c: r["amp"]}))
+    h = r["horizon"]
+    half = on.t >= h / 2
+    nums = {"b13_at_input": b13, "e2_off_half": off.at(h / 2), "e2_off_end": off.at(h),
+            "e2_on_max_first_half": float(np.abs(on.e2[~half]).max()),
+            "e2_on_max_second_half": float(np.abs(on.e2[half]).max())}
+    nums = {k: float(f"{v:.4g}") for k, v in nums.items()}
+    text = (f"Evidence (simulated, RK4 at dt = {r['dt']:g} s in CasADi, §4's gains, e_p(0) = 0, x_r(0) = 0, e_c(t) = "
+            f"{r['amp']:g}·(cos {r['omega']:g}t, sin {r['omega']:g}t), b13(‖e_c‖ = {r['amp']:g}) = "
+            f"{nums['b13_at_input']:.4g}): with g ≡ 0 (v_r ≡ 0) e2 = {nums['e2_off_half']:.4g} at "
+            f"t = {h / 2:g} s and {nums['e2_off_end']:.4g} at {h:g} s, past b13 and still growing; with the "
+            f"excitation g = sin t, max |e2| = {nums['e2_on_max_first_half']:.4g} over the first half and "
+            f"{nums['e2_on_max_second_half']:.4g} over the second: bounded by the excitation, which the proof never "
+            "uses")
+    return text, nums
+
+
+def proof_gaps_audit() -> list[Claim]:
+    """Claims auditing Theorem 1's proof beyond its algebra: (i) "V̇ negative outside a compact set" against the e2
+    that V̇ of (60)–(62) lacks; (ii) Assumption 3's smooth ν_c against the switch of (23c), and the smooth switch of
+    the law option; (iii) (51)'s first line against (41), and the valid step."""
+    g = "proof of Theorem 1"
+    n, gs, w = sp.Symbol("n_e_p", nonnegative=True), sp.Symbol("g", real=True), sp.Symbol("w", positive=True)
+    a, b, r, s = (sp.Symbol(x, nonnegative=True) for x in ("‖Ẑ‖_F", "‖Z̃‖_F", "‖e_c‖", "s"))
+    ec = sp.Matrix([r, 0])  # γ of (41) is a multiple of e_c: e_cᵀγ depends on ‖e_c‖ only
+    lhs51 = (ec.T * cl.robustifying_term(a, ec))[0]
+    c1_data = {"nu_c": cl.nu_c(), "v_r": cl.v_ref(gs), "g_symbol": gs, "v_r_symbol": v_r, "var": n,
+               "at": {t: sp.pi / 2, e2: 0, e3: 0, eps: sp.Rational(1, 20)}}
+    premises = {b: a + Z_M - s}  # ‖Z̃‖ ≤ ‖Ẑ‖ + ‖Z‖ ≤ ‖Ẑ‖ + Z_M (triangle inequality, Assumption 1)
+    witness = [("Ẑ = 0, ‖Z̃‖_F = ‖Z‖_F = Z_M = 10, K_z = 1/10, ‖e_c‖ = 1",
+                {a: 0, b: 10, Z_M: 10, K_z: sp.Rational(1, 10), r: 1})]
+    return [
+        Claim("t1.gap-e2", ("60", "62", "67", "§3.3"), "'V̇ is negative outside a compact set' of the full error state "
+              "(e1, e2, e3) for a bounded e_c (the step from (55)–(57), (62)–(67) to the boundedness of e_p)",
+              "negative-outside-compact", {"vdot": ly.V_dot_closed_loop(), "state": (e1, e2, e3), "inputs": (e4, e5),
+                                           "evidence": _e2_evidence},
+              group=g, expected=F_),
+        Claim("t1.gap-switch", ("23c", "A3"), "Assumption 3 (a smooth ν_c) holds for (21) with g of (23c), ε > 0",
+              "c1-in-time", c1_data | {"g": cl.g_switch(n, eps)}, group=g, expected=F_),
+        Claim("t1.smooth-switch", ("23c", "A3"), "with the law option switch = 'smooth' (g blended by a C¹ step "
+              "over ‖e_p‖ ∈ [ε − w, ε]) Assumption 3's ν_c is C¹", "c1-in-time",
+              c1_data | {"g": cl.g_blend(n, eps, w)}, group=g),
+        Claim("t1.eq51-robust", ("41", "51"), "(51), first line: e_cᵀγ ≤ −K_z(‖Z̃‖_F + Z_M)‖e_c‖² − e_cᵀe_c with γ "
+              "of (41)", "step-under-premises",
+              {"lhs": lhs51, "rhs": pr.eq51_robust_term(b, Z_M, K_z, r), "slacks": premises, "witnesses": witness,
+               "note": "Printed as −K_z(‖Z̃‖_F + Z_M)‖e_c‖²; the reading ‖Ẑ‖_F (one mark, tilde → hat) makes it "
+                       "(41) itself; transcription or author — undecidable from the text"},
+              group=g, printed=True, expected=PD, expected_kind=MATH,
+              corrections=(Correction("printed as −K_z(‖Z̃‖_F + Z_M)‖e_c‖²; what follows from (41) and ‖Z̃‖_F ≤ "
+                                      "‖Ẑ‖_F + Z_M is −K_z‖Z̃‖_F‖e_c‖² (`t1.eq51-valid`), enough for (42); "
+                                      "transcription or author — undecidable from the text", None),)),
+        Claim("t1.eq51-valid", ("41", "51"), "the valid step: e_cᵀγ ≤ −K_z‖Z̃‖_F‖e_c‖² − e_cᵀe_c (‖Z̃‖_F ≤ ‖Ẑ‖_F + "
+              "Z_M), which with (42) K_z > C2 still absorbs C2‖Z̃‖_F‖e_c‖²", "step-under-premises",
+              {"lhs": lhs51, "rhs": -K_z * b * r**2 - r**2, "slacks": premises, "witnesses": witness}, group=g),
     ]
 
 
@@ -309,9 +385,10 @@ def neural_net_audit() -> list[Claim]:
         Claim("nn.F-G-dims", ("§4", "43"), "§4's F = G = diag{10, 10} in (43)", "conforms",
               {"build": pr.eq43a_of, "env": _operands_43(pr.section4_F_G(), sp_aug), "shape": (NH + 1, 2),
                "shapes": shapes, "conventions": (pr.AUGMENTED,)}, group=g, printed=True, expected=PD,
-              expected_kind=MATH,
-              corrections=(Correction("F = 10·I_{N_h+1}, G = 10·I_7",
-                                      lambda: pr.eq43a(**_shapes_43(F10, sp_aug))),)),
+              expected_kind=NOTATION,
+              corrections=(Correction("F = 10·I_{N_h+1}, G = 10·I_7: diag{10, 10} read as shorthand for 10·I (a "
+                                      "notation of the text, not an error)",
+                                      lambda: pr.eq43a(**_shapes_43(F10, sp_aug)), kind=NOTATION),)),
         Claim("nn.eq43-dims", ("43a", "43b"), "the derived tuning laws give Ŵ̇, V̂̇ of the weights' shapes",
               "conforms", {"build": lambda: nn.tuning(Wh, Vh, x7, ec, F10, G10, sp.Rational(1, 10), 1, half, sp_aug),
                            "shape": (Wh.shape, Vh.shape), "shapes": shapes}, group=g),
@@ -333,5 +410,5 @@ def neural_net_audit() -> list[Claim]:
 def all_audit_claims(model: ReducedModel) -> list[Claim]:
     """Every audit claim of the paper's platform (§2–§3.5), for its derived model."""
     return (dynamics_audit(model) + error_model_audit() + lyapunov_audit() + theorem1_audit()
-            + chained_audit() + neural_net_audit())
+            + proof_gaps_audit() + chained_audit() + neural_net_audit())
 

@@ -25,6 +25,7 @@ from sympy.core.function import AppliedUndef
 from ..model.functions import NUMPY_FUNCS, explicit
 from . import marks as mk
 from .claims import Claim, Kind, Result, Verdict, latex
+from .proof_gaps import CHECKS as PROOF_CHECKS
 
 TOL = 1e-9
 N_SAMPLES = 64
@@ -705,8 +706,9 @@ def _printed_conforms(claim: Claim, attempt) -> Result:
     for r in mk.zero_paddings(env_c):
         if attempt(lambda e=r.expr: build(e))[0] is not None:
             return res(Verdict.PRINTED_DIFFERS, differs, kind=Kind.MINOR, correction=under + r.text)
-    fix = next((c.text for c in claim.corrections if attempt(c.expr)[0] is not None), None)
-    return res(Verdict.PRINTED_DIFFERS, differs, kind=Kind.MATHEMATICS, correction=fix)
+    fix = next((c for c in claim.corrections if attempt(c.expr)[0] is not None), None)
+    return res(Verdict.PRINTED_DIFFERS, differs, kind=(fix.kind if fix is not None and fix.kind else Kind.MATHEMATICS),
+               correction=None if fix is None else fix.text)
 
 
 def check_inequality(claim: Claim) -> Result:
@@ -743,6 +745,7 @@ CHECKERS: dict[str, Callable[[Claim], Result]] = {
     "limit": check_limit,
     "conforms": check_conforms,
     "inequality": check_inequality,
+    **PROOF_CHECKS,  # the gaps of Theorem 1's proof (proof_gaps.py)
 }
 
 

@@ -43,6 +43,9 @@ class Correction:
 
     text: str
     expr: Any
+    #: the kind of difference the correction stands for when it makes the form hold: None (mathematics), or
+    #: ``notation`` for a shorthand the text uses (§4's diag{10, 10} for 10·I)
+    kind: Kind | None = None
 
 
 @dataclass(frozen=True)

@@ -218,6 +218,12 @@ def eq55_completed(K4min, r_c, z, C0, C1) -> sp.Expr:
     return K4min * r_c + kappa * (z - C3) ** 2 - C0 - kappa * C3**2
 
 
+def eq51_robust_term(Zt_norm, Z_M, K_z, ec_norm) -> sp.Expr:
+    """(51), first line: the robustifying term's part, −K_z(‖Z̃‖_F + Z_M)‖e_c‖² − e_cᵀe_c, as printed (with the
+    tilde: (41) has ‖Ẑ‖_F)."""
+    return -K_z * (Zt_norm + Z_M) * ec_norm**2 - ec_norm**2
+
+
 def eq56(K4min, C0, C1) -> sp.Expr:
     """(56): b_c = (κC3² + C0)/K4min."""
     C3 = (Z_M + C1 / kappa) / 2

@@ -92,7 +92,13 @@ def findings(results: Sequence[Result]) -> list[str]:
     out = ["## What the audit finds in the printed text", "",
            f"The printed forms are those of the text transcription `{SEED}` of the typeset paper; a "
            "transcription can lose or swap marks (dots, hats, tildes, primes) and misread glyphs, so "
-           "a difference a reading of the marks removes is listed as notation, not as an error.", ""]
+           "a difference a reading of the marks removes is listed as notation, not as an error.", "",
+           "The policy for lost marks: a lost dot, prime, hat or tilde that leaves a symbol the text defines "
+           "nowhere, or whose reading restores what the text derives elsewhere, is the transcription's, not the "
+           "authors' error (notation); a lost sign, or a changed mark between two symbols the text defines "
+           "(Z̃ and Ẑ), that changes the mathematics is flagged as mathematics with \"printed as …; transcription "
+           "or author — undecidable from the text\". A shorthand of the text (§4's diag{10, 10} for 10·I) is "
+           "notation.", ""]
 
     def line(r: Result, what: str | None) -> str:
         c = r.claim

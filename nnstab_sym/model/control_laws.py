@@ -29,6 +29,25 @@ def g_switch(ep_norm: sp.Expr, eps: sp.Expr) -> sp.Expr:
     return sp.Piecewise((sp.sin(t), ep_norm >= eps), (0, True))
 
 
+def smooth_step(u: sp.Expr) -> sp.Expr:
+    """The C¹ smooth step h(u): 0 for u ≤ 0, 3u² − 2u³ on (0, 1), 1 for u ≥ 1 (h' = 0 at both ends)."""
+    return sp.Piecewise((0, u <= 0), (3 * u**2 - 2 * u**3, u < 1), (1, True))
+
+
+def g_blend(ep_norm: sp.Expr, eps: sp.Expr, width: sp.Expr) -> sp.Expr:
+    """(23c) blended (not in the paper): g = h((‖e_p‖ − ε + w)/w)·sin t with the C¹ smooth step h over the width
+    w: sin t where ‖e_p‖ ≥ ε (as (23c)), 0 where ‖e_p‖ ≤ ε − w, so that ν_c of (21) is C¹ (Assumption 3)."""
+    return smooth_step((ep_norm - eps + width) / width) * sp.sin(t)
+
+
+def g_blend_dot(ep_norm: sp.Expr, ep_norm_dot: sp.Expr, eps: sp.Expr, width: sp.Expr) -> sp.Expr:
+    """ġ of :func:`g_blend` along a motion: h'(u)·(d‖e_p‖/dt)/w·sin t + h(u)·cos t."""
+    u = sp.Symbol("u_blend", real=True)
+    h = smooth_step(u)
+    at = {u: (ep_norm - eps + width) / width}
+    return (sp.diff(h, u).xreplace(at) * ep_norm_dot / width * sp.sin(t) + h.xreplace(at) * sp.cos(t))
+
+
 def v_ref(g: sp.Expr) -> sp.Expr:
     """(23a): v_r = −k5 x_r + g(e_p, t)."""
     return -k5 * x_r + g

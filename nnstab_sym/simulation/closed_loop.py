@@ -36,7 +36,7 @@ from ..model.symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, 
 NORM_FLOOR = 1e-12  # ‖e_c‖ and ‖Ẑ‖_F as sqrt(‖·‖² + floor²): finite derivatives at 0
 RHO_FLOOR = 1e-9  # ρ(η) floored inside (70): the law is extended by continuity (0) at η = 0
 
-LAWS = ("smooth", "exponential")  # point stabilization (the paper)
+LAWS = ("smooth", "exponential", "smooth-blend")  # point stabilization (the paper; smooth-blend: (23c) blended)
 TASK_LAWS = (*LAWS, "tracking", "path")  # and §5's tracking of a reference curve and path following
 MODES = {  # c_nn, c_or, c_ff, c_fb, c_rob
     "nn": (1, 0, 0, 1, 1),
@@ -156,11 +156,21 @@ def kinematic_law(law: str, P: dict[str, sp.Symbol], stages: Stages, reference: 
     if law == "path":
         return _path_law(reference, stages)
     ep = stages.define("e_p", em.e_p())  # (19)
-    if law == "smooth":
-        on = stages.define("ep_norm", sp.sqrt(sum(c**2 for c in ep))) >= P["eps"]
-        g = stages.define("g", sp.Piecewise((sp.sin(t), on), (0, True)))  # (23c)
-        g_dot = stages.define("g_dot", sp.Piecewise((sp.cos(t), on), (0, True)))
-        vr = stages.define("v_r", cl.v_ref(g))  # (23a)
+    if law in ("smooth", "smooth-blend"):
+        n = stages.define("ep_norm", sp.sqrt(sum(c**2 for c in ep)))
+        if law == "smooth":
+            on = n >= P["eps"]
+            g = stages.define("g", sp.Piecewise((sp.sin(t), on), (0, True)))  # (23c)
+            g_dot = stages.define("g_dot", sp.Piecewise((sp.cos(t), on), (0, True)))
+            vr = stages.define("v_r", cl.v_ref(g))  # (23a)
+        else:  # (23c) blended by a C¹ step over ‖e_p‖ ∈ [ε − w, ε]: ġ through d‖e_p‖/dt along (20)
+            w = P["switch_width"]
+            g = stages.define("g", cl.g_blend(n, P["eps"], w))
+            vr = stages.define("v_r", cl.v_ref(g))  # (23a)
+            ep_rate = em.ep_dot().xreplace({e1: ep[0], e2: ep[1], e3: ep[2], v_r: vr})
+            # ‖e_p‖ ≥ ε − w > 0 where h' ≠ 0; the floor keeps 0/0 out of the branch that is not selected
+            n_dot = stages.define("ep_norm_dot", (ep.T * ep_rate)[0] / sp.Max(n, (P["eps"] - w) / 2))
+            g_dot = stages.define("g_dot", cl.g_blend_dot(n, n_dot, P["eps"], w))
         vr_dot = stages.define("vdot_r", cl.v_ref_dot(g_dot).xreplace({v_r: vr}))
         at = {e1: ep[0], e2: ep[1], e3: ep[2], v_r: vr, vdot_r: vr_dot}
         nuc = stages.define("nu_c", cl.nu_c().xreplace(at))  # (21)
@@ -241,6 +251,18 @@ PATH_PARAMS = (
     Param("theta_a", 0.8, "path following: bound θ_a of the approach angle δ (rad, below π/2)", True, unit="rad"),
     Param("k_delta", 2.0, "path following: steepness k_δ of δ = −θ_a tanh(k_δ u_d y1) (s/m²)", True, unit="s/m²"),
 )
+
+
+#: the parameter the blended switch adds (law = smooth-blend, a design's [law] switch = "smooth")
+BLEND_PARAMS = (
+    Param("switch_width", 0.025, "width w of the smooth switch: g blends from 0 at ‖e_p‖ = ε − w to sin t at "
+          "‖e_p‖ = ε (0 < w < ε; not in the paper)", True, unit="m"),
+)
+
+
+def law_params(law: str) -> list[Param]:
+    """The parameters a law adds to :func:`params_spec` (the path law's, the smooth switch's width)."""
+    return list(PATH_PARAMS) if law == "path" else list(BLEND_PARAMS) if law == "smooth-blend" else []
 
 
 def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k3")) -> list[Param]:
@@ -346,7 +368,7 @@ def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None =
     (70)–(71), ``tracking``: §5 with a reference curve, ``path``: following the curve ``reference`` as a
     geometric path, :mod:`~nnstab_sym.model.path_following`) and N_h hidden neurons, assembled in stages
     from the derived pieces: plant (9), law, NN controller (36), (41), tuning (43)."""
-    spec = params_spec() + (list(PATH_PARAMS) if law == "path" else [])
+    spec = params_spec() + law_params(law)
     P = {p.name: _sym(p.name, p.positive) for p in spec}
     S = Stages()
     law_out = kinematic_law(law, P, S, reference)

@@ -21,6 +21,7 @@ The one file format of ``verify/designs/*.toml``, read as data (nothing in it is
 
     [law]             # kind: point: "smooth" (21), (23) | "exponential" (70); tracking: "tracking"; path: "path"
     kind = "tracking" # (the default for tracking and path); its gains k1, k2, k3, k5, eps, k_phi, theta_a, k_delta
+                      # switch = "smooth" (kind "smooth" only): g of (23c) blended over switch_width (C¹ ν_c)
     k1 = 10.0
 
     [controller]      # N_h, the NN's gains (F = nn_F·I, G = nn_G·I, κ, K4 = diag(k4_i), K_z, Z_M), V̂(0)
@@ -64,7 +65,9 @@ from .scenario import parse as parse_flat
 
 TASKS = {"point": ("smooth", "exponential"), "tracking": ("tracking",), "path": ("path",)}
 #: the kinematic law's parameters (the rest of [law] is `kind`)
-LAW_PARAMS = ("k1", "k2", "k3", "k5", "eps", "k_phi", "theta_a", "k_delta")
+LAW_PARAMS = ("k1", "k2", "k3", "k5", "eps", "switch_width", "k_phi", "theta_a", "k_delta")
+#: [law] switch: the paper's switch of (23c) (default) or the smooth one (the scenario law smooth-blend)
+SWITCHES_OF_G = ("paper", "smooth")
 #: the NN controller's gains (besides n_hidden, weights_seed, V_scale and [controller.nominal])
 CONTROLLER_PARAMS = ("kappa", "K_z", "Z_M", "nn_F", "nn_G")
 TASK_PARAMS = ("u_d",)
@@ -182,6 +185,16 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
     if law_kind not in TASKS[kind]:
         raise _fail(src, f"law.kind must be one of {', '.join(TASKS[kind])} for task.kind = {kind!r}, "
                          f"got {_short(law_kind)}")
+    switch = law.pop("switch", "paper")
+    if not isinstance(switch, str) or switch not in SWITCHES_OF_G:
+        raise _fail(src, f"law.switch must be one of {', '.join(SWITCHES_OF_G)}, got {_short(switch)}")
+    if switch == "smooth":
+        if law_kind != "smooth":
+            raise _fail(src, f"law.switch = 'smooth' is for law.kind = 'smooth' (the switch of (23c)), "
+                             f"got law.kind = {law_kind!r}")
+        law_kind = "smooth-blend"
+    elif "switch_width" in law:
+        raise _fail(src, "law.switch_width is for law.switch = 'smooth'")
     flat["law"] = law_kind
 
     params: dict[str, Any] = {}
@@ -310,7 +323,8 @@ def to_dict(sc: Scenario, dest: str | Path | None = None) -> dict:
     else:
         out["platform"] = {"name": sc.platform}
     t: dict[str, Any] = {"kind": task}
-    tables: dict[str, dict] = {"law": {"kind": sc.law}, "controller": {"n_hidden": sc.n_hidden,
+    law = {"kind": "smooth", "switch": "smooth"} if sc.law == "smooth-blend" else {"kind": sc.law}
+    tables: dict[str, dict] = {"law": law, "controller": {"n_hidden": sc.n_hidden,
                                                                       "weights_seed": sc.weights_seed,
                                                                       "V_scale": sc.V_scale},
                                "plant": {}}

@@ -154,7 +154,8 @@ def _fmt(v) -> str:
     return f"{v:.4g}"
 
 
-LAW_TEXT = {"smooth": "smooth law (21)", "exponential": "ρ-exponential law (70)",
+LAW_TEXT = {"smooth": "smooth law (21)", "smooth-blend": "smooth law (21), smooth switch",
+            "exponential": "ρ-exponential law (70)",
             "tracking": "tracking law ((21) with ω_r)", "path": "path following (Soetanto, Lapierre & Pascoal 2003)"}
 
 CONTROLLER_TEXT = {

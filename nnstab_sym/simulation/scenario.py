@@ -24,7 +24,17 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 from .. import limits
 from ..errors import PlatformError, UsageError
 from ..inputs import read_toml  # noqa: F401  (re-exported: campaign and study read through it)
-from .closed_loop import MODES, PATH_PARAMS, TASK_LAWS, params_spec, platform_of, platform_params, tracking_law_of
+from .closed_loop import (
+    BLEND_PARAMS,
+    MODES,
+    PATH_PARAMS,
+    TASK_LAWS,
+    law_params,
+    params_spec,
+    platform_of,
+    platform_params,
+    tracking_law_of,
+)
 
 PLATFORMS = ("diffdrive", "omni", "tricycle")  # built-in platforms with a closed loop
 
@@ -51,7 +61,7 @@ def all_params() -> list:
     for name in PLATFORMS:
         for p in platform_spec(name):
             seen.setdefault(p.name, p)
-    for p in PATH_PARAMS:
+    for p in (*PATH_PARAMS, *BLEND_PARAMS):
         seen.setdefault(p.name, p)
     return list(seen.values())
 
@@ -313,7 +323,7 @@ class Scenario:
     def spec(self) -> list:
         """The closed-loop parameters of this scenario's platform (``params_spec()`` on the paper's base), with
         the path-following law's u_d, θ_a, k_δ for law = path."""
-        return platform_spec(self.platform_ref) + (list(PATH_PARAMS) if self.law == "path" else [])
+        return platform_spec(self.platform_ref) + law_params(self.law)
 
     @property
     def platform_ref(self) -> str:
@@ -370,6 +380,11 @@ class Scenario:
                 raise _fail(src, f"params.{key_text(k)} must be a finite number{' > 0' if spec[k].positive else ''} "
                                  f"within ±{PARAM_MAX:g}, got {_short(v)}")
         self.params = {k: float(v) for k, v in self.params.items()}
+        if self.law == "smooth-blend":
+            v = self.param_values()
+            if not 0 < v["switch_width"] < v["eps"]:
+                raise _fail(src, f"params.switch_width must be in (0, eps) = (0, {v['eps']:g}) for the smooth switch "
+                                 f"(g blends over ‖e_p‖ ∈ [ε − w, ε]), got {v['switch_width']:g}")
 
     def _set_reference(self, src: str) -> None:
         """Validate the reference table against the law; keep the curve (:attr:`curve`)."""
