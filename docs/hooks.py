@@ -131,8 +131,39 @@ def _findings() -> str:
     return "\n".join(out)
 
 
+def _theorem1_gaps() -> str:
+    """The numbers of the Theorem 1 section of the findings page, read from the committed reports."""
+    import json
+
+    th = {n: json.loads((ROOT / "verify" / "theorem1" / n / "results.json").read_text())
+          for n in ("paper-smooth", "paper-smooth-switch")}
+    audit = {c["id"]: c for c in json.loads((ROOT / "verify" / "derivation" / "diffdrive" /
+                                             "derivation.json").read_text())["claims"]}
+    rows = ["| audit claim | verdict | evidence |", "|---|---|---|"]
+    e2 = audit["t1.gap-e2"]["counterexample"]
+    ev = {"t1.gap-e2": f"V̇ = 0 on the e2 axis; kinematic run, ‖e_c‖ = 0.05 rotating: e2 = {e2['e2_off_half']:g} "
+                       f"then {e2['e2_off_end']:g} with v_r ≡ 0 (b13 = {e2['b13_at_input']:g}), max |e2| = "
+                       f"{e2['e2_on_max_second_half']:g} with v_r = sin t",
+          "t1.gap-switch": "ν_c jumps by (1, 0) at ‖e_p‖ = ε, t = π/2",
+          "t1.smooth-switch": "g and ∂g/∂‖e_p‖ continuous at ‖e_p‖ = ε − w and ε",
+          "t1.eq51-robust": f"margin {audit['t1.eq51-robust']['residual']:g} at Ẑ = 0",
+          "t1.eq51-valid": "margin K_z·s·‖e_c‖² ≥ 0 in the slack"}
+    for cid, text in ev.items():
+        c = audit[cid]
+        rows.append(f"| `{cid}` | {c['verdict']}{' (' + c['kind'] + ')' if c['kind'] else ''} | {text} |")
+    rows += ["", "| design | b_c (56) | √(λmax/λmin)·b_c | ‖e_c‖ ultimate | separate norms | scaled inputs | "
+             "scaled, separate | switches of g | max ‖Δν_c‖ at a switch / elsewhere |", "|---|---|---|---|---|---|---|---|---|"]
+    for n, d in th.items():
+        b, alt, j = d["bounds"], [a["b_c"] for a in d["beside"]["rows"]], d["run"]["jumps"]
+        at = "—" if j["max_jump_nuc_at_switch"] is None else f"{j['max_jump_nuc_at_switch']:.4g}"
+        rows.append(f"| {n} | {b['b_c']['value']:.4g} | {b['√(λmax/λmin)·b_c']['value']:.4g} | "
+                    f"{b['‖e_c‖ ultimate']['value']:.4g} | {alt[1]:.4g} | {alt[2]:.4g} | {alt[3]:.4g} | "
+                    f"{j['switches']} | {at} / {j['max_jump_nuc_elsewhere']:.4g} |")
+    return "\n".join(rows)
+
+
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
-           "<!-- nnstab:findings -->": _findings}
+           "<!-- nnstab:findings -->": _findings, "<!-- nnstab:theorem1-gaps -->": _theorem1_gaps}
 
 
 def on_page_markdown(markdown: str, **kwargs) -> str:

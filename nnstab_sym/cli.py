@@ -267,7 +267,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-THEOREM_SCENARIOS = ("paper-smooth", "mismatch")  # committed under verify/theorem1/
+THEOREM_SCENARIOS = ("paper-smooth", "mismatch", "paper-smooth-switch")  # committed under verify/theorem1/
 
 
 def cmd_theorem(args: argparse.Namespace) -> int:

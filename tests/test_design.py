@@ -65,6 +65,10 @@ def _paper() -> dict:
     return tomllib.loads((verify_dir() / "designs" / "paper-smooth.toml").read_text())
 
 
+def _smooth_switch() -> dict:
+    return tomllib.loads((verify_dir() / "designs" / "paper-smooth-switch.toml").read_text())
+
+
 def _tracking() -> dict:
     return tomllib.loads((verify_dir() / "designs" / "tracking-figure-eight.toml").read_text())
 
@@ -121,6 +125,10 @@ def _edit(data: dict, path: str, value) -> dict:
      "task.reference.points must hold finite numbers"),
     (_tracking, "initial.x_r", 1.0, "initial.x_r is the state of .23b., for task.kind = 'point' only"),
     (_tracking, "task.u_d", 0.3, "task.u_d is for task.kind = 'path'"),
+    (_paper, "law.switch", "fast", "law.switch must be one of paper, smooth"),
+    (_paper, "law.switch_width", 0.01, "law.switch_width is for law.switch = 'smooth'"),
+    (_smooth_switch, "law.switch_width", 0.05, r"law.switch_width must be in \(0, eps\)"),
+    (_smooth_switch, "law.kind", "exponential", "law.switch = 'smooth' is for law.kind = 'smooth'"),
 ])
 def test_errors_name_the_designs_keys_in_one_line(base, path, value, needle):
     with pytest.raises(UsageError, match=needle) as info:
@@ -128,6 +136,15 @@ def test_errors_name_the_designs_keys_in_one_line(base, path, value, needle):
     msg = str(info.value)
     assert "\n" not in msg and msg.startswith("d.toml: ")
     assert "params." not in msg and "nn.n_hidden" not in msg  # the flat layout's keys never leak into a design
+
+
+def test_the_smooth_switch_design_round_trips():
+    """[law] switch = "smooth" is the scenario law smooth-blend, and writing it back gives the same table."""
+    sc = scenario.parse(_smooth_switch(), "d.toml")
+    assert sc.law == "smooth-blend" and sc.param_values()["switch_width"] == 0.025
+    law = design.to_dict(sc)["law"]
+    assert (law["kind"], law["switch"], law["switch_width"]) == ("smooth", "smooth", 0.025)
+    _same(sc, scenario.parse(design.to_dict(sc), "d.toml"))
 
 
 def test_the_study_replay_file_is_a_design():

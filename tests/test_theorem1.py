@@ -57,12 +57,12 @@ def test_every_constant_has_a_method_and_a_label_and_the_claim_holds(name):
     assert eps.guarantee == "sound" and eps.value >= r.eps.lower.value
     assert [c.verdict for _, c in r.eps.attempts][:-1] == ["holds"] * (len(r.eps.attempts) - 1)
     assert eps.value == min(b for b, c in r.eps.attempts if c.verdict == "holds")
-    assert r.bounds["b_c"].guarantee == T.weakest(eps.guarantee, r.constants["C1"].guarantee, "exact") == "sound"
+    assert r.bounds["b_c"].guarantee == T.weakest(eps.guarantee, r.constants["C1"].guarantee, "exact") == T.IN_P
     assert r.claim.method == "certificate" and r.claim.guarantee == "sound" and r.claim.verdict == "holds"
     # the bound is vacuous on the set: said so, with its dominating term
     assert any("vacuous" in f and "dominating term" in f for f in r.findings)
     data = json.loads((COMMITTED / name / "results.json").read_text())
-    assert data["constants"]["C0"]["guarantee"] == "sound"
+    assert data["constants"]["C0"]["guarantee"] == T.IN_P  # sound only under the stated assumption: in P
 
 
 @pytest.mark.parametrize("name", THEOREM_SCENARIOS)
@@ -168,4 +168,68 @@ def test_the_vacuity_is_structural(name):
     _, floor10 = T.structural_floor(r.eps.f_max, r.eps.f_max / 10, *args)
     _, floor2 = T.structural_floor(r.eps.f_max, r.eps.f_max / 2, *args)
     assert floor10 > floor2 > 1e6 * r.spec.ec_max
-    assert any(f.startswith("the vacuity is structural") for f in r.findings)
+    assert any(f.startswith("what is structural") and "not by structure" in f for f in r.findings)
+
+
+# ---------------------------------------------------------------- issue #27: labels, ultimate bounds, beside
+@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+def test_ultimate_bounds_are_the_level_sets_of_V1_not_b_c(name):
+    """b_c, b_z are radii of the region where V̇ < 0 may fail; the ultimate bound of ‖e_c‖ is V1's level set through
+    it, ≥ √(λmax/λmin(M̄))·b_c (Arb encloses numpy's eigenvalues of M̄). Mutant: the old reading (b_c itself as the
+    ultimate bound) is below the floor."""
+    r = _result(name)
+    b = r.bounds
+    lo, hi = T.inertia_eigenvalues(r.values)
+    ev = np.linalg.eigvalsh(np.array(T.paper_model().Mbar.xreplace(
+        {s: r.values[str(s)] for s in T.paper_model().Mbar.free_symbols}), dtype=float))
+    assert lo <= ev.min() and ev.max() <= hi and hi / lo < 1.0001 * ev.max() / ev.min()
+    floor, ult = b["√(λmax/λmin)·b_c"].value, b["‖e_c‖ ultimate"].value
+    assert ult >= floor >= np.sqrt(hi / lo) * b["b_c"].value * (1 - 1e-12) and not b["b_c"].value >= floor
+    assert all(b[k].guarantee == T.IN_P for k in R.ULTIMATE) and "may fail" in b["b_c"].method
+    assert "‖e_c‖ vs its ultimate bound" in r.run["rows"]
+
+
+@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+def test_beside_the_paper_separate_norms_and_scaled_inputs_shrink_b_c(name):
+    """Separate W, V norms cut C1 (c1(W_M + V_M)/4 < c1·Z_M/2), the scaled inputs cut c1: b_c is smaller for each;
+    recomputing the paper's row gives the report's b_c. Mutant: separate norms computed with Z_M for both give the
+    paper's C1, not a smaller one."""
+    r = _result(name)
+    paper, sep, scaled, both = r.alternatives
+    assert paper.b_c == pytest.approx(r.bounds["b_c"].value, rel=1e-12)
+    assert sep.b_c < paper.b_c and scaled.b_c < paper.b_c / 100 and both.b_c < scaled.b_c
+    assert scaled.c1 < paper.c1 and scaled.eps_guarantee == "sound"
+    mutant = T.separate_norm_constants(paper.eps_N, r.constants["d_M"].value, paper.Z_M, paper.Z_M, paper.c1,
+                                       paper.c2, r.scenario.n_hidden)
+    assert mutant["C1"] == pytest.approx(r.constants["C1"].value) and not sep.C1 >= mutant["C1"]
+
+
+def test_switch_jumps_at_the_paper_switch_and_not_with_the_smooth_one():
+    """ν_c of the committed paper-smooth run jumps at the switches of (23c) (per logged step, several times what it
+    moves elsewhere); with the smooth switch there is no switch and no such jump."""
+    j = _result("paper-smooth").run["jumps"]
+    assert j["switches"] > 0 and j["max_jump_nuc_at_switch"] > 5 * j["max_jump_nuc_elsewhere"]
+    k = _result("paper-smooth-switch").run["jumps"]
+    assert k["switches"] == 0 and k["max_jump_nuc_elsewhere"] < j["max_jump_nuc_at_switch"] / 5
+
+
+def test_smooth_switch_widens_the_g_dot_box():
+    """With the smooth switch |ġ| ≤ 1 + (3/2)·sup‖ė_p‖/w (not 1): the box of ġ grows as w shrinks."""
+    sc = _load("paper-smooth-switch")
+    p = T.design_values(sc)
+    box, _ = T.primitive_box(sc, p, T.SetSpec())
+    wide, _ = T.primitive_box(sc, p | {"switch_width": p["switch_width"] / 2}, T.SetSpec())
+    assert box["c_g"][1] > 1 and wide["c_g"][1] > 1.9 * box["c_g"][1] - 1
+
+
+def test_ipopt_larger_error_only_when_confirmed():
+    """'IPOPT found a larger error' only for one beyond the 4-digit rounding; a 1e-15 margin is not one (issue #27
+    item 5)."""
+    r = _result("paper-smooth")
+    sampled = T.round_down(r.eps.sampled, 4)
+    tiny = replace(r, eps=replace(r.eps, search=replace(r.eps.search, value=sampled + 1e-15)))
+    assert "no error larger" in R._larger(replace(r, eps=replace(r.eps, search=replace(r.eps.search,
+                                                                                        value=sampled))))
+    assert "no error larger" in R._larger(tiny)  # mutant: comparing the unrounded values says "confirmed" here
+    big = replace(r, eps=replace(r.eps, search=replace(r.eps.search, value=sampled * 1.01)))
+    assert "confirmed" in R._larger(big)

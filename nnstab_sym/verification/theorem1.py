@@ -19,6 +19,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import cache
 
@@ -39,7 +40,10 @@ from .intervals import compile_interval, interval
 from .lyapunov_claims import claim_55_57
 from .methods import Inequality, MaximumSearch, MethodResult, certificate, maximum_search, round_down, sample_box
 
-WEAKEST = ("exact", "sound", "statistical", "falsification")  # the order of trust: a bound takes the last
+#: a constant of (40) onwards holds for the run only while the state stays in the box P (Lemma 1's c1, c2 and ε_N's
+#: certificate are over P and U_x): sound under that stated assumption, which nothing proves
+IN_P = "sound if the state stays in P"
+WEAKEST = ("exact", "sound", IN_P, "statistical", "falsification")  # the order of trust: a bound takes the last
 
 
 def weakest(*labels: str) -> str:
@@ -91,7 +95,7 @@ def _round(v: float, digits: int = 6) -> float | None:
 def design_values(sc: Scenario) -> dict[str, float]:
     """The parameter values of a scenario's design; refuses (UsageError) a law other than the smooth (21), or true R,
     r that differ from the nominal ones, where (25) and so Theorem 1's constants do not hold."""
-    if sc.law != "smooth":
+    if sc.law not in ("smooth", "smooth-blend"):
         raise UsageError(f"scenario {sc.name!r}: Theorem 1 is stated for the smooth law (21), not {sc.law!r}")
     p = sc.param_values()
     if (p["R"], p["r"]) != (p["R_n"], p["r_n"]):
@@ -150,6 +154,17 @@ class CompactSet:
     level: float
     boxes: int
     c1_sampled: float = 0.0  # sup ‖[1; x0]‖ over seeded samples of P: every valid c1 is at least this
+    #: per grid box, the Arb upper ends of |x0_i| and |∂x_i/∂e_c| (Lemma 1 for a net with scaled inputs)
+    uppers: list[tuple[list[float], list[float]]] = field(default_factory=list)
+
+    def scaled_lemma1(self, h: Sequence[float]) -> tuple[float, float]:
+        """c1, c2 of Lemma 1 (34) for the input x_s = diag(1/h)·x (each entry divided by h_i): sup ‖[1; x0_s]‖ and
+        sup ‖∂x_s/∂e_c‖_F over P, from the same Arb enclosures (upper ends divided by h_i, rounded up)."""
+        c1sq = c2sq = 0.0
+        for u0, uL in self.uppers:
+            c1sq = max(c1sq, 1 + sum((a / hi) ** 2 for a, hi in zip(u0, h, strict=True)))
+            c2sq = max(c2sq, sum((uL[2 * i] / hi) ** 2 + (uL[2 * i + 1] / hi) ** 2 for i, hi in enumerate(h)))
+        return math.sqrt(c1sq) * (1 + 1e-12), math.sqrt(c2sq) * (1 + 1e-12)
 
 
 def primitive_box(sc: Scenario, p: dict[str, float], spec: SetSpec) -> tuple[dict[str, tuple[float, float]], float]:
@@ -168,7 +183,23 @@ def primitive_box(sc: Scenario, p: dict[str, float], spec: SetSpec) -> tuple[dic
     E = spec.ec_max
     box = {"e1": (-a12, a12), "e2": (-a12, a12), "e3": (-a3, a3), "v_r": (-vM, vM), "c_g": (-1.0, 1.0),
            "s_D": (-a3 / 3, a3 / 3), "e4": (-E, E), "e5": (-E, E)}
+    if sc.law == "smooth-blend":  # ġ = h'(u)(d‖e_p‖/dt)/w·sin t + h·cos t, |h'| ≤ 3/2, |d‖e_p‖/dt| ≤ ‖ė_p‖
+        gd = float(f"{1 + 1.5 * ep_rate_bound(p, box, spec) / p['switch_width']:.6g}") * (1 + 1e-6)
+        box["c_g"] = (-gd, gd)
     return box, L
+
+
+def ep_rate_bound(p: dict[str, float], box: dict[str, tuple[float, float]], spec: SetSpec) -> float:
+    """An upper bound of ‖ė_p‖ of (59) over the box P (Arb on the grid of :func:`compact_set`): what bounds
+    d‖e_p‖/dt in ġ of the smooth switch."""
+    gains = {k: sp.nsimplify(p[str(k)]) for k in (k1, k2, k3)}
+    rate = em.ep_dot_closed_loop().xreplace(gains)
+    P = [box[str(s)] for s in P_SYMS]
+    splits = [2, 2, spec.grid, 2, 1, 1, 1, 1]
+    worst = 0.0
+    for balls in _balls_on_grid(list(rate), P, splits):
+        worst = max(worst, math.sqrt(sum(_abs_upper(b) ** 2 for b in balls)))
+    return worst
 
 
 def _grid_boxes(box: list[tuple[float, float]], splits: list[int]):
@@ -214,6 +245,7 @@ def compact_set(sc: Scenario, p: dict[str, float], spec: SetSpec) -> CompactSet:
     lo, hi = [math.inf] * 6, [-math.inf] * 6
     c1sq = c2sq = 0.0
     n = 0
+    uppers = []
     for balls in _balls_on_grid(list(x0) + list(Lm), P, splits):
         n += 1
         b0, bL = balls[:6], balls[6:]
@@ -223,6 +255,7 @@ def compact_set(sc: Scenario, p: dict[str, float], spec: SetSpec) -> CompactSet:
         # Lemma 1 (34): ‖[1; x]‖ ≤ ‖[1; x0]‖ + ‖L‖₂‖e_c‖ ≤ c1 + c2‖e_c‖, with ‖L‖₂ ≤ ‖L‖_F
         c1sq = max(c1sq, 1 + sum(_abs_upper(b) ** 2 for b in b0))
         c2sq = max(c2sq, sum(_abs_upper(b) ** 2 for b in bL))
+        uppers.append(([_abs_upper(b) for b in b0], [_abs_upper(b) for b in bL]))
     hull = list(zip(lo, hi, strict=True))
     s1, s2 = _sampled_lemma1(x0.xreplace({s_d: SincD(e3)}), Lm.xreplace({s_d: SincD(e3)}), box, spec.fit_seed)
     c1 = Const("c1", math.sqrt(c1sq), f"Arb enclosure of sup ‖[1; x0]‖ over P on a grid of {n} boxes "
@@ -230,7 +263,7 @@ def compact_set(sc: Scenario, p: dict[str, float], spec: SetSpec) -> CompactSet:
     c2 = Const("c2", math.sqrt(c2sq), f"Arb enclosure of sup ‖∂x/∂e_c‖_F over P on a grid of {n} boxes "
                f"(seeded samples reach {s2:.4g})", "sound", "34, 24, 22, 20",
                "∂x/∂e_c = [−I; 0; −(∂ν_c/∂e_p)(∂ė_p/∂ν)]")
-    return CompactSet(box, hull, c1, c2, L, n, s1)
+    return CompactSet(box, hull, c1, c2, L, n, s1, uppers)
 
 
 # ------------------------------------------------------------------------------ 2. ideal weights
@@ -265,13 +298,15 @@ def _f_numpy(p: dict[str, float]):
     return sp.lambdify(X_SYMS, list(f), modules=["numpy"])
 
 
-def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec) -> Fit:
+def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec, scale: Sequence[float] | None = None) -> Fit:
     """W, V of (12) by SciPy least squares (Levenberg–Marquardt, analytic Jacobian) on seeded uniform samples of
     U_x, with a small ridge on Z; V starts seeded, W by linear least squares at that V; the weights are rounded to 6
-    significant digits (the same net on any CPU)."""
+    significant digits (the same net on any CPU). With `scale` h the net's input is x_s = x/h (entrywise) and U_x
+    is the box of x_s: the target is f(h·x_s)."""
     rng = np.random.default_rng(spec.fit_seed)
     X = sample_box(rng, U_x, spec.fit_samples, 0.1)
-    F = np.column_stack([np.broadcast_to(v, (len(X),)) for v in _f_numpy(p)(*X.T)])
+    h = np.ones(6) if scale is None else np.asarray(scale, dtype=float)
+    F = np.column_stack([np.broadcast_to(v, (len(X),)) for v in _f_numpy(p)(*(X * h).T)])
     half = np.array([(hi - lo) / 2 for lo, hi in U_x])
     mid = np.array([(hi + lo) / 2 for lo, hi in U_x])
     V0 = np.vstack([np.zeros((1, nh)), rng.normal(0, 1, (6, nh)) / half[:, None] / math.sqrt(6)])
@@ -336,19 +371,26 @@ class EpsResult:
         return sum(c.seconds for _, c in self.attempts)
 
 
-def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec) -> EpsResult:
+def epsilon_N(p: dict[str, float], U_x, fit: Fit, nh: int, spec: SetSpec,
+              scale: Sequence[float] | None = None) -> EpsResult:
     """Step 3: ε_N of (12) on U_x: a lower bound from seeded samples and IPOPT rounds, then the smallest ε̄ =
-    factor·(lower bound) the Arb certificate proves (sound), or the lower bound (statistical) when none is."""
+    factor·(lower bound) the Arb certificate proves (sound), or the lower bound (statistical) when none is. With
+    `scale` h the net's input is x/h (a net fitted by :func:`fit_weights` with that scale); U_x stays the box of x
+    (where the branch and bound splits the widest side, ν̇_c's, first)."""
     fn = _f_numpy(p)
     rng = np.random.default_rng(spec.fit_seed + 1)
     X = sample_box(rng, U_x, spec.eps_samples)
+    hv = np.ones(6) if scale is None else np.asarray(scale, dtype=float)
     F = np.column_stack([np.broadcast_to(v, (len(X),)) for v in fn(*X.T)])
-    Y, *_ = _net(fit.theta, X, nh)
+    Y, *_ = _net(fit.theta, X / hv, nh)
     err = np.linalg.norm(Y - F, axis=1)
     order = np.argsort(-err)
     sampled = float(err[order[0]])
     f, _ = true_f(p)
-    r = f - nn_symbolic(fit)
+    net = nn_symbolic(fit)
+    if scale is not None:
+        net = net.xreplace({x: x / sp.Rational(str(hi)) for x, hi in zip(X_SYMS, scale, strict=True)})
+    r = f - net
     err2 = sum(v**2 for v in r)
     base = Inequality("t1.eps", ("12",), "‖f(x) − Wᵀσ(Vᵀx)‖ < ε on U_x", X_SYMS, sp.Float(sampled**2) - err2,
                       tuple(U_x), expected=None)
@@ -401,8 +443,8 @@ def lemma_constants(eps: Const, dM: Const, ZM: Const, c1: Const, c2: Const, nh: 
     ‖O‖ ≤ c3 + (1/4)‖Z̃‖_F(c1 + c2‖e_c‖) (35), ‖W̃ᵀσ̂′Vᵀx‖ ≤ (1/4)Z_M‖Z̃‖_F(c1 + c2‖e_c‖), so (40) holds with
     C0 = ε_N + d_M + c3Z_M, C1 = c1Z_M/2, C2 = c2Z_M/2."""
     c3 = math.sqrt(nh)
-    g = weakest(eps.guarantee, dM.guarantee, ZM.guarantee)
-    gc = weakest(ZM.guarantee, c1.guarantee, c2.guarantee)
+    g = weakest(eps.guarantee, dM.guarantee, ZM.guarantee, IN_P)  # ε_N on U_x, Lemma 1 on P: for the run, in P
+    gc = weakest(ZM.guarantee, c1.guarantee, c2.guarantee, IN_P)
     return {
         "c3": Const("c3", c3, "√N_h: the N_h hidden outputs differ by less than 1 each", "exact", "35, 32, 10b",
                     "√N_h"),
@@ -429,14 +471,71 @@ def bounds(K: Const, kap: float, C0: Const, C1: Const, ZM: Const, p: dict[str, f
     b13_per = float(ly.b13().xreplace(gains).xreplace({ly.r_c: 1}))
     return {
         "C3": Const("C3", C3, "(56)", g, "56", f"(Z_M + C1/κ)/2 = ({ZM.value:.4g} + {C1.value:.4g}/{kap:g})/2"),
-        "b_c": Const("b_c", bc, "(56)", g, "56",
+        "b_c": Const("b_c", bc, "(56): the radius in ‖e_c‖ of the region where V̇ < 0 may fail (not an ultimate "
+                     "bound: see the level-set bounds)", g, "56",
                      f"(κC3² + C0)/K4min = ({kap:g}·{C3:.4g}² + {C0.value:.4g})/{K.value:g}"),
-        "b_z": Const("b_z", bz, "(57)", g, "57",
+        "b_z": Const("b_z", bz, "(57): the radius in ‖Z̃‖_F of the region where V̇ < 0 may fail (not an ultimate "
+                     "bound)", g, "57",
                      f"C3 + √(C3² + C0/κ) = {C3:.4g} + √({C3:.4g}² + {C0.value:.4g}/{kap:g})"),
         "b13/‖e_c‖": Const("b13/‖e_c‖", b13_per, "(67) with the Q, P read off (62)–(63)", "exact", "63, 67",
                            f"‖P‖₂/λ_min(Q) = {float(ly.norm2_P().xreplace(gains)):g}/"
                            f"{float(ly.lambda_min_Q().xreplace(gains)):g}"),
         "b13": Const("b13", b13_per * bc, "(67) at ‖e_c‖ = b_c", g, "67, 56", f"{b13_per:.4g}·b_c"),
+    }
+
+
+def separate_norm_constants(eps: float, dM: float, W_M: float, V_M: float, c1: float, c2: float,
+                            nh: int) -> dict[str, float]:
+    """C0, C1, C2 of (40) with separate bounds ‖W‖_F ≤ W_M, ‖V‖_F ≤ V_M (Assumption 1's first form) instead of one
+    Z_M: ‖W̃ᵀσ̂′Vᵀx‖ ≤ (1/4)V_M‖Z̃‖_F(c1 + c2‖e_c‖) and ‖WᵀO‖ ≤ W_M(c3 + (1/4)‖Z̃‖_F(c1 + c2‖e_c‖)), so
+    C0 = ε_N + d_M + c3W_M, C1 = c1(W_M + V_M)/4, C2 = c2(W_M + V_M)/4."""
+    return {"C0": eps + dM + math.sqrt(nh) * W_M, "C1": c1 * (W_M + V_M) / 4, "C2": c2 * (W_M + V_M) / 4}
+
+
+def b_c_of(K: float, kap: float, C0: float, C1: float, ZM: float) -> float:
+    """(56) at these constants: (κC3² + C0)/K4min with C3 = (Z_M + C1/κ)/2."""
+    C3 = (ZM + C1 / kap) / 2
+    return (kap * C3**2 + C0) / K
+
+
+def inertia_eigenvalues(p: dict[str, float]) -> tuple[float, float]:
+    """Sound bounds (λ_min lower, λ_max upper) of the eigenvalues of M̄ of (9) at the true plant, by Arb: M̄ of the
+    paper's base is a constant 2 × 2 matrix (no state in it; a state-dependent M̄ is refused)."""
+    import flint
+
+    model = paper_model()
+    syms = {str(x): x for x in model.Mbar.free_symbols}
+    M = model.Mbar.xreplace({syms[k]: sp.nsimplify(p[k]) for k in ("m", "I", "d") if k in syms})
+    if M.free_symbols or M.shape != (2, 2):
+        raise UsageError("Theorem 1's ultimate bounds need M̄ constant and 2 × 2 (the paper's base)")
+    a, b, c = (flint.arb(int(sp.Rational(v).p)) / int(sp.Rational(v).q) for v in (M[0, 0], M[0, 1], M[1, 1]))
+    mid, rad = (a + c) / 2, (((a - c) / 2) ** 2 + b**2).sqrt()
+    lo, hi = mid - rad, mid + rad
+    return math.nextafter(float(lo.lower()), -math.inf), math.nextafter(float(hi.upper()), math.inf)
+
+
+def ultimate_bounds(bnds: dict[str, Const], p: dict[str, float]) -> dict[str, Const]:
+    """The ultimate bounds of ‖e_c‖ and ‖Z̃‖_F from the level sets of V1 (46): V̇1 ≤ (51) < 0 outside B = {‖e_c‖ ≤
+    b_c, ‖Z̃‖_F ≤ b_z}, and λ_min‖e_c‖² + ‖Z̃‖²/f_max ≤ 2V1 ≤ λ_max‖e_c‖² + ‖Z̃‖²/f_min (λ of M̄, F = nn_F·I, G =
+    nn_G·I), so the solutions end in {2V1 ≤ λ_max b_c² + b_z²/f_min}: ‖e_c‖ ≤ √((λ_max b_c² + b_z²/f_min)/λ_min) —
+    at least √(λ_max/λ_min)·b_c — and ‖Z̃‖_F ≤ √(f_max(λ_max b_c² + b_z²/f_min))."""
+    lmin, lmax = inertia_eigenvalues(p)
+    fmin, fmax = min(p["nn_F"], p["nn_G"]), max(p["nn_F"], p["nn_G"])
+    bc, bz = bnds["b_c"].value, bnds["b_z"].value
+    g = weakest(bnds["b_c"].guarantee, bnds["b_z"].guarantee, "sound")
+    level = (lmax * bc**2 + bz**2 / fmin) * (1 + 1e-12)  # rounded up: the floats' rounding is far below this
+    lam = f"λ(M̄) ∈ [{lmin:.6g}, {lmax:.6g}] (Arb), f = nn_F, nn_G ∈ [{fmin:g}, {fmax:g}]"
+    return {
+        "b_c floor": Const("√(λmax/λmin)·b_c", math.sqrt(lmax / lmin) * bc * (1 + 1e-12),
+                           f"the least ultimate bound of ‖e_c‖ a level set of V1 through B gives; {lam}", g,
+                           "46, 56", f"√({lmax:.4g}/{lmin:.4g})·b_c"),
+        "e_c ultimate": Const("‖e_c‖ ultimate", math.sqrt(level / lmin),
+                              f"level set of V1 (46) through B = {{‖e_c‖ ≤ b_c, ‖Z̃‖_F ≤ b_z}}; {lam}", g,
+                              "46, 51, 56, 57",
+                              "√((λmax b_c² + b_z²/f_min)/λmin)"),
+        "Z ultimate": Const("‖Z̃‖_F ultimate", math.sqrt(fmax * level),
+                            f"level set of V1 (46) through B; {lam}", g, "46, 51, 56, 57",
+                            "√(f_max(λmax b_c² + b_z²/f_min))"),
     }
 
 
@@ -459,6 +558,62 @@ def claim_55_57_scaled(consts: dict[str, float], slack: float) -> Inequality:
                    statement=base.statement + " (in u_c = ‖e_c‖/b_c, u_z = ‖Z̃‖_F/b_z, margin ÷ (κC3² + C0))")
 
 
+@dataclass
+class Alternative:
+    """b_c of (56) for another choice than the paper's, beside it: the net (its inputs as the paper's or scaled to
+    U_x) and the norm of Assumption 1 (one Z_M, or W_M and V_M)."""
+    label: str
+    c1: float
+    c2: float
+    W_M: float
+    V_M: float
+    Z_M: float
+    eps_N: float
+    eps_guarantee: str
+    C0: float
+    C1: float
+    C2: float
+    b_c: float
+
+    def to_json(self) -> dict:
+        """The alternative as results.json records it (6 digits)."""
+        return {k: (_round(v) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+
+
+def input_scale_of(U_x) -> list[float]:
+    """The scale h that maps U_x into [−1, 1]⁶: each entry's max(|lo|, |hi|), rounded up to 4 significant digits
+    (a canonical number, the same on any CPU)."""
+    out = []
+    for lo, hi in U_x:
+        v = max(abs(lo), abs(hi))
+        r = float(f"{v:.4g}")
+        out.append(r if r >= v else float(f"{v * (1 + 1e-3):.4g}"))  # 4 digits lose < 5e-4 of v·1.001
+    return out
+
+
+def alternatives(p: dict[str, float], cset: CompactSet, fit: Fit, eps: EpsResult, nh: int, spec: SetSpec,
+                 K: float, kap: float, dM: float) -> tuple[list[Alternative], list[float], Fit, EpsResult]:
+    """b_c beside the paper's choice: the same net with separate W and V norms; a net fitted on the inputs scaled to
+    U_x (x_s = x/h, :func:`input_scale_of`), with one Z_M and with separate norms. Returns the rows, h, and the
+    scaled net's fit and ε_N."""
+    h = input_scale_of(cset.U_x)
+    box = [(-1.0, 1.0)] * 6
+    sfit = fit_weights(p, box, nh, spec, scale=h)
+    seps = epsilon_N(p, cset.U_x, sfit, nh, spec, scale=h)
+    c1s, c2s = cset.scaled_lemma1(h)
+    rows = []
+    for label, (c1, c2), f, e in (("paper's inputs", (cset.c1.value, cset.c2.value), fit, eps),
+                                  ("inputs scaled to U_x", (c1s, c2s), sfit, seps)):
+        W_M, V_M, ZM = float(np.linalg.norm(f.W)), float(np.linalg.norm(f.V)), f.Z_M.value
+        ev = e.value.value
+        one = {"C0": ev + dM + math.sqrt(nh) * ZM, "C1": c1 * ZM / 2, "C2": c2 * ZM / 2}
+        sep = separate_norm_constants(ev, dM, W_M, V_M, c1, c2, nh)
+        for norms, k in (("one Z_M", one), ("W_M and V_M", sep)):
+            rows.append(Alternative(f"{label}, {norms}", c1, c2, W_M, V_M, ZM, ev, e.value.guarantee, k["C0"],
+                                    k["C1"], k["C2"], b_c_of(K, kap, k["C0"], k["C1"], ZM)))
+    return rows, h, sfit, seps
+
+
 def dominating(bc_terms: dict[str, float]) -> str:
     """The name of the largest of `bc_terms` (term name -> value)."""
     return max(bc_terms, key=bc_terms.get)
@@ -469,17 +624,51 @@ def run_inputs(sc: Scenario, p: dict[str, float], tr: Trajectory) -> tuple[np.nd
     """x of (27) along the run (ν from the state, ν_c from the outputs, ν̇_c from (22) at the logged e_p, v_r), and
     the primitives of P along it."""
     ep = tr.out["e_p"]
-    on = np.linalg.norm(ep, axis=1) >= p["eps"] if p["eps"] > 0 else np.ones(len(tr.t), bool)
-    g = np.where(on, np.sin(tr.t), 0.0)
-    gd = np.where(on, np.cos(tr.t), 0.0)
     xr = tr.X[:, 5]
-    vr = -p["k5"] * xr + g
+    if sc.law == "smooth-blend":  # g = h(u) sin t, ġ = h'(u)(d‖e_p‖/dt)/w·sin t + h(u) cos t
+        n, w = np.linalg.norm(ep, axis=1), p["switch_width"]
+        u = np.clip((n - p["eps"] + w) / w, 0.0, 1.0)
+        hu, dh = 3 * u**2 - 2 * u**3, 6 * u - 6 * u**2
+        g = hu * np.sin(tr.t)
+        vr = -p["k5"] * xr + g
+        rate = sp.lambdify((e1, e2, e3, vL, omega, v_r), list(em.ep_dot()), modules=[NUMPY_FUNCS, "numpy"])
+        epd = np.column_stack([np.broadcast_to(c, (len(tr.t),)) for c in
+                               rate(ep[:, 0], ep[:, 1], ep[:, 2], tr.X[:, 3], tr.X[:, 4], vr)])
+        ndot = np.where(dh > 0, np.sum(ep * epd, axis=1) / np.maximum(n, 1e-300), 0.0)
+        gd = dh * ndot / w * np.sin(tr.t) + hu * np.cos(tr.t)
+    else:
+        on = np.linalg.norm(ep, axis=1) >= p["eps"] if p["eps"] > 0 else np.ones(len(tr.t), bool)
+        g = np.where(on, np.sin(tr.t), 0.0)
+        gd = np.where(on, np.cos(tr.t), 0.0)
+        vr = -p["k5"] * xr + g
     ec = tr.out["e_c"]
     f = sp.lambdify(P_SYMS[:5] + P_SYMS[6:], list(input_map(p)), modules=[NUMPY_FUNCS, "numpy"])
     cols = f(ep[:, 0], ep[:, 1], ep[:, 2], vr, gd, ec[:, 0], ec[:, 1])
     prims = {"e1": ep[:, 0], "e2": ep[:, 1], "e3": ep[:, 2], "v_r": vr, "c_g": gd,
              "s_D": NUMPY_FUNCS["SincD"](ep[:, 2]), "e4": ec[:, 0], "e5": ec[:, 1]}
     return np.column_stack([np.broadcast_to(c, (len(tr.t),)) for c in cols]), prims
+
+
+def switch_jumps(sc: Scenario, p: dict[str, float], tr: Trajectory) -> dict:
+    """The jumps of e_c and ν_c per logged step of the run at the switches of (23c)'s g (a step where g's branch
+    changes) and elsewhere (the largest ‖Δe_c‖, ‖Δν_c‖ of each): Assumption 3's smooth ν_c measured. With the smooth
+    switch there is no switch, and only `elsewhere` is given."""
+    ep, ec, nuc = tr.out["e_p"], tr.out["e_c"], tr.out["nu_c"]
+    dec = np.linalg.norm(np.diff(ec, axis=0), axis=1)
+    dnu = np.linalg.norm(np.diff(nuc, axis=0), axis=1)
+    if sc.law == "smooth" and p["eps"] > 0:
+        on = np.linalg.norm(ep, axis=1) >= p["eps"]
+        at = on[1:] != on[:-1]
+    else:
+        at = np.zeros(len(dec), bool)
+    out = {"log_dt": _round(float(tr.t[1] - tr.t[0])), "switches": int(at.sum()),
+           "first_switch_t": _round(float(tr.t[1:][at][0])) if at.any() else None,
+           "last_switch_t": _round(float(tr.t[1:][at][-1])) if at.any() else None,
+           "max_jump_ec_at_switch": _round(float(dec[at].max())) if at.any() else None,
+           "max_jump_nuc_at_switch": _round(float(dnu[at].max())) if at.any() else None,
+           "max_jump_ec_elsewhere": _round(float(dec[~at].max())),
+           "max_jump_nuc_elsewhere": _round(float(dnu[~at].max()))}
+    return out
 
 
 def _stays_after(t: np.ndarray, inside: np.ndarray) -> float | None:
@@ -489,9 +678,11 @@ def _stays_after(t: np.ndarray, inside: np.ndarray) -> float | None:
     return float(t[out[-1] + 1]) if len(out) else 0.0
 
 
-def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per: float) -> dict:
-    """The bounds held against the run: ‖e_c‖ vs b_c, ‖Z̃‖_F vs b_z (Z̃ = Ẑ − fitted Z), ‖e13‖ vs b13(‖e_c(t)‖); per
-    row the max, the fraction inside, the time it stays inside from; and the series."""
+def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per: float,
+                ultimate: dict[str, Const] | None = None) -> dict:
+    """The bounds held against the run: ‖e_c‖ vs b_c, ‖Z̃‖_F vs b_z (Z̃ = Ẑ − fitted Z), ‖e13‖ vs b13(‖e_c(t)‖), and
+    ‖e_c‖, ‖Z̃‖_F vs the ultimate bounds of V1's level sets (`ultimate`); per row the max, the fraction inside, the
+    time it stays inside from; and the series."""
     ecn = np.linalg.norm(tr.out["e_c"], axis=1)
     nw = (nh + 1) * 2
     Zhat = tr.X[:, 6:6 + nw + 7 * nh]
@@ -499,9 +690,12 @@ def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per
     e13 = np.linalg.norm(tr.out["e_p"][:, [0, 2]], axis=1)
     b13t = b13_per * ecn
     rows = {}
-    for name, actual, bound in (("‖e_c‖ vs b_c", ecn, np.full_like(ecn, bc)),
-                                ("‖Z̃‖_F vs b_z", zt, np.full_like(zt, bz)),
-                                ("‖e13‖ vs b13(‖e_c(t)‖)", e13, b13t)):
+    cmp = [("‖e_c‖ vs b_c", ecn, np.full_like(ecn, bc)), ("‖Z̃‖_F vs b_z", zt, np.full_like(zt, bz)),
+           ("‖e13‖ vs b13(‖e_c(t)‖)", e13, b13t)]
+    if ultimate is not None:
+        cmp += [("‖e_c‖ vs its ultimate bound", ecn, np.full_like(ecn, ultimate["e_c ultimate"].value)),
+                ("‖Z̃‖_F vs its ultimate bound", zt, np.full_like(zt, ultimate["Z ultimate"].value))]
+    for name, actual, bound in cmp:
         inside = actual <= bound
         ratio = np.where(bound > 0, actual / np.where(bound > 0, bound, 1), np.nan)  # where the bound is 0: none
         half = tr.t >= tr.t[-1] / 2
@@ -532,6 +726,9 @@ class Theorem1Result:
     run: dict | None
     design: dict | None
     seconds: dict[str, float] = field(default_factory=dict)  # measured, printed, never committed
+    alternatives: list[Alternative] = field(default_factory=list)  # b_c beside the paper's choice
+    input_scale: list[float] = field(default_factory=list)  # h of the scaled-input net (x_s = x/h)
+    scaled_eps: EpsResult | None = None  # ε_N of the scaled-input net
 
     def files(self) -> dict[str, str | bytes]:
         """The report set (report.md, results.json, bounds.png, set.png) as file name -> content."""
@@ -562,6 +759,7 @@ def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = No
     consts = {"c1": cset.c1, "c2": cset.c2, "Z_M": fit.Z_M, "ε_N": eps.value, "d_M": dM, "K4min": K, "κ": kap}
     consts |= lemma_constants(eps.value, dM, fit.Z_M, cset.c1, cset.c2, nh)
     bnds = bounds(K, p["kappa"], consts["C0"], consts["C1"], fit.Z_M, p)
+    bnds |= {c.name: c for c in ultimate_bounds(bnds, p).values()}
     return p, cset, fit, eps, consts, bnds
 
 
@@ -577,21 +775,27 @@ def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True)
     cres = certificate(claim_55_57_scaled({"K4min": K, "C0": C0, "C1": C1, "kappa": kap, "Z_M": ZM}, spec.slack))
     seconds["claim_55_57"] = time.perf_counter() - t0
     findings = _findings(p, consts, bnds, cset, spec)
-    findings.append(_structural_finding(eps, cset, consts, nh))
+    t0 = time.perf_counter()
+    alts, h, _, seps = alternatives(p, cset, fit, eps, nh, spec, K, kap, consts["d_M"].value)
+    seconds["alternatives"] = time.perf_counter() - t0
+    findings.append(_structural_finding(eps, cset, consts, nh, alts, spec))
+    ult = {k: bnds[c.name] for k, c in ultimate_bounds(bnds, p).items()}
     env, run, design = None, None, None
     if simulate_run:
         t0 = time.perf_counter()
         tr = simulate(sc, "nn")
         xs, prims = run_inputs(sc, p, tr)
         env = [(float(a), float(b)) for a, b in zip(xs.min(axis=0), xs.max(axis=0), strict=True)]
-        run = against_run(tr, fit, nh, bc, bz, b13_per)
+        run = against_run(tr, fit, nh, bc, bz, b13_per, ult)
+        run["jumps"] = switch_jumps(sc, p, tr)
         run["primitives"] = {k: (float(v.min()), float(v.max())) for k, v in prims.items()}
         run["max_ec"] = float(run["series"]["ec"].max())
         seconds["run"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         design = design_direction(sc, consts, bnds, spec)
         seconds["design"] = time.perf_counter() - t0
-    return Theorem1Result(sc, spec, p, cset, env or [], fit, eps, consts, bnds, cres, findings, run, design, seconds)
+    return Theorem1Result(sc, spec, p, cset, env or [], fit, eps, consts, bnds, cres, findings, run, design, seconds,
+                          alts, h, seps)
 
 
 def structural_floor(f_max: float, eps: float, c1_min: float, nh: int, kap: float, K: float) -> tuple[float, float]:
@@ -602,16 +806,23 @@ def structural_floor(f_max: float, eps: float, c1_min: float, nh: int, kap: floa
     return zm, (c1_min * zm / 2) ** 2 / (4 * kap * K)
 
 
-def _structural_finding(eps: EpsResult, cset: CompactSet, consts: dict[str, Const], nh: int) -> str:
+def _structural_finding(eps: EpsResult, cset: CompactSet, consts: dict[str, Const], nh: int,
+                        alts: list[Alternative], spec: SetSpec) -> str:
     kap, K = consts["κ"].value, consts["K4min"].value
     parts = []
     for div in (10, 2):
         zm, floor = structural_floor(eps.f_max, eps.f_max / div, cset.c1_sampled, nh, kap, K)
         parts.append(f"at ε = ‖f‖/{div} = {eps.f_max / div:.4g}: Z_M ≥ {zm:.4g}, b_c ≥ {floor:.4g}")
-    return (f"the vacuity is structural, not the fit's: ‖f‖ reaches {eps.f_max:.4g} on U_x (a sample), so any "
-            "weights within ε of f on U_x have Z_M ≥ (‖f‖ − ε)/√(N_h+1), and with any valid c1 (≥ "
-            f"{cset.c1_sampled:.4g}, sampled) Lemma 3's C1 = c1·Z_M/2 gives b_c ≥ C1²/(4κK4min): "
-            + "; ".join(parts))
+    base = alts[0].b_c
+    beside = "; ".join(f"{a.label}: b_c = {a.b_c:.4g} ({base / a.b_c:.3g}× smaller)" for a in alts[1:])
+    still = all(a.b_c >= spec.ec_max for a in alts)
+    return ("what is structural: for the paper's choices (the net's inputs unscaled, one Z_M for W and V), no fit "
+            f"helps: ‖f‖ reaches {eps.f_max:.4g} on U_x (a sample), so any weights within ε of f on U_x have "
+            f"Z_M ≥ (‖f‖ − ε)/√(N_h+1), and with any valid c1 (≥ {cset.c1_sampled:.4g}, sampled) Lemma 3's "
+            f"C1 = c1·Z_M/2 gives b_c ≥ C1²/(4κK4min): " + "; ".join(parts) + ". What is not: the choices "
+            f"themselves; beside the paper's b_c = {base:.4g} (this table's recomputation): {beside}"
+            + (f"; still ≥ E_c = {spec.ec_max:g} at K4min = {K:g}, so vacuous, but not by structure" if still
+               else f"; below E_c = {spec.ec_max:g} for some choice"))
 
 
 def _findings(p, consts, bnds, cset: CompactSet, spec: SetSpec) -> list[str]:

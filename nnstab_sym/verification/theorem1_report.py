@@ -7,7 +7,11 @@ import json
 import numpy as np
 
 from ..simulation.figures import STYLE, png_bytes
-from .theorem1 import X_NAMES, Theorem1Result, _round
+from .theorem1 import IN_P, X_NAMES, Theorem1Result, _round
+
+#: the audit claims of the proof's gaps (verify/derivation/diffdrive/report.md decides them)
+GAP_CLAIMS = ("t1.gap-e2", "t1.gap-switch", "t1.smooth-switch", "t1.eq51-robust", "t1.eq51-valid")
+ULTIMATE = ("√(λmax/λmin)·b_c", "‖e_c‖ ultimate", "‖Z̃‖_F ultimate")
 
 FILES = ("report.md", "results.json", "bounds.png", "set.png")
 
@@ -44,12 +48,29 @@ def results_json(r: Theorem1Result) -> dict:
         "constants": {k: v.to_json() for k, v in r.constants.items()},
         "bounds": {k: v.to_json() for k, v in r.bounds.items()},
         "claim_55_57": None if c is None else c.to_json(),
+        "beside": {"input_scale": r.input_scale, "rows": [a.to_json() for a in r.alternatives],
+                   "scaled_epsilon_N": None if r.scaled_eps is None else
+                   {"lower": r.scaled_eps.lower.to_json(), "used": r.scaled_eps.value.to_json(),
+                    "certificates": [{"bound": b, **c.to_json()} for b, c in r.scaled_eps.attempts]}},
         "findings": r.findings,
         "run": None if r.run is None else {"max_abs_ec": r.run["max_abs_ec"], **r.run["rows"],
+                                           "jumps": r.run["jumps"],
                                            "primitives": {k: [_round(a), _round(b)]
                                                           for k, (a, b) in r.run["primitives"].items()}},
         "design_direction": r.design,
     }
+
+
+def _larger(r: Theorem1Result) -> str:
+    """Whether IPOPT found a larger error than the samples: only when confirmed, the Arb lower end at its end point
+    above the samples' max once both are rounded down to the same 4 digits (never a margin of rounding)."""
+    from .methods import round_down
+
+    sampled, found = round_down(r.eps.sampled, 4), round_down(r.eps.search.value, 4)
+    if found > sampled:
+        return (f"IPOPT found a larger error than the samples, confirmed: {found:.4g} > {sampled:.4g} "
+                "(Arb lower end, both rounded down to 4 digits)")
+    return f"IPOPT found no error larger than the samples' {sampled:.4g} beyond the 4-digit rounding"
 
 
 def _const_rows(items) -> list[str]:
@@ -101,7 +122,7 @@ def markdown(r: Theorem1Result) -> str:
           f"- lower bound: max of {s.eps_samples} seeded samples of U_x = {r.eps.sampled:.4g}, then IPOPT's ascent "
           f"of ‖f − NN‖ (`methods.maximum_search`) from the {s.eps_starts} worst samples, {r.eps.search.converged} of "
           f"them converged: {r.eps.lower.value:.4g} (`statistical`: the error at a point of U_x, enclosed by Arb and "
-          "rounded down to 4 digits, so a lower bound of ε_N whatever the CPU)",
+          "rounded down to 4 digits, so a lower bound of ε_N whatever the CPU); " + _larger(r),
           "- sound upper bound: `methods.certificate` (Arb branch and bound) of ‖f − NN‖ < ε̄ on the 6-D U_x, "
           f"ε̄ = factor·(lower bound), largest factor first, at most {s.cert_boxes} boxes per try:", ""]
     L += ["| ε̄ | verdict | boxes | certified fraction | undecided fraction |", "|---|---|---|---|---|"]
@@ -115,10 +136,33 @@ def markdown(r: Theorem1Result) -> str:
           "and, term by term in w of (39), ‖w‖ ≤ C0 + C1‖Z̃‖_F + C2‖Z̃‖_F‖e_c‖ (40) with C0 = ε_N + d_M + c3Z_M, "
           "C1 = c1Z_M/2, C2 = c2Z_M/2.", ""]
     L += _const_rows(k[n] for n in ("c1", "c2", "Z_M", "ε_N", "d_M", "c3", "c4", "c5", "C0", "C1", "C2", "K4min", "κ"))
-    L += ["", "## 5. The bounds (56), (57), (67)", ""]
-    L += _const_rows(b[n] for n in ("C3", "b_c", "b_z", "b13/‖e_c‖", "b13"))
+    L += ["", "## 5. The bounds (56), (57), (67) and the ultimate bounds", "",
+          "What each number is: b_c and b_z are the radii of the region B = {‖e_c‖ ≤ b_c, ‖Z̃‖_F ≤ b_z} outside "
+          "which V̇ < 0 by (55)–(57); inside B, V̇ < 0 may fail. They are not ultimate bounds: a solution that leaves "
+          "B can rise until V1's level set through B, so the ultimate bounds are those of that level set, "
+          "at least √(λmax(M̄)/λmin(M̄))·b_c for ‖e_c‖ (λ of M̄ enclosed by Arb). "
+          f"The label `{IN_P}` says what these bounds rest on: Lemma 1's c1, c2 and the certificate of ε_N hold on "
+          "the box P (and U_x); that the state stays in P is assumed, not proved (the run is checked against it "
+          "in §1). They are Theorem 1's, so they also need (42), checked in the findings.", ""]
+    L += _const_rows(b[n] for n in ("C3", "b_c", "b_z", "b13/‖e_c‖", "b13", *ULTIMATE) if n in b)
     L += ["", "For ‖e_p‖: (67) bounds e13 = (e1, e3) only, ultimately ‖e13‖ ≤ b13(‖e_c‖) ≤ b13(b_c) as the paper "
-          "reads it; e2 is not in V̇'s negative part, so (67) says nothing of it.", "", "Findings:", ""]
+          "reads it; e2 is not in V̇'s negative part, so (67) says nothing of it (audit claim `t1.gap-e2`).", ""]
+    if r.alternatives:
+        L += ["### Beside the paper's choice: what is and is not structural", "",
+              "The same constants with the net's inputs scaled to U_x (x_s = x/h with h_i = max|x_i| over U_x, "
+              f"h = [{', '.join(f'{v:g}' for v in r.input_scale)}], a net fitted as in §2 on the scaled inputs, its "
+              "ε_N certified as in §3, Lemma 1's c1, c2 of x_s from the same Arb enclosures), and with separate "
+              "norms ‖W‖_F ≤ W_M, ‖V‖_F ≤ V_M in Lemma 3 (C0 = ε_N + d_M + c3W_M, C1 = c1(W_M + V_M)/4, C2 = "
+              "c2(W_M + V_M)/4; the e-modification keeps Z_M), at the design's K4min and κ:", "",
+              "| choice | c1 | c2 | W_M | V_M | Z_M | ε_N | C0 | C1 | C2 | b_c (56) | b_c / paper's |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        base = r.alternatives[0].b_c
+        for a in r.alternatives:
+            L.append(f"| {a.label} | {a.c1:.4g} | {a.c2:.4g} | {a.W_M:.4g} | {a.V_M:.4g} | {a.Z_M:.4g} | "
+                     f"{a.eps_N:.4g} (`{a.eps_guarantee}`) | {a.C0:.4g} | {a.C1:.4g} | {a.C2:.4g} | {a.b_c:.4g} | "
+                     f"{a.b_c / base:.3g} |")
+        L.append("")
+    L += ["Findings:", ""]
     L += [f"- {f}" for f in r.findings]
     if r.claim is not None:
         c = r.claim
@@ -139,9 +183,10 @@ def markdown(r: Theorem1Result) -> str:
             L.append(f"| {name} | {_g(row['max_actual'])} | {_t(row['stays_inside_after'])} | "
                      f"{row['fraction_inside']:.3g} | {_g(row['max_ratio'])} | {_g(row['max_ratio_second_half'])} |")
         L += ["", "![bounds](bounds.png)", "", "![set](set.png)", ""]
+        L += _gaps(r)
     if r.design is not None:
         d = r.design
-        L += ["## 7. Design direction", "",
+        L += ["## 8. Design direction", "",
               f"K4 does not enter C0–C2 (U_x is fixed by the set's choices), so (56) gives b_c < {d['target_b_c']:g} "
               f"for K4min > (κC3² + C0)/target = {_g(d['K4min_at_design_kappa'])} at the design's κ; "
               f"κC3² is least at κ* = C1/Z_M = {_g(d['kappa_star'])}, where it is Z_M·C1, so the smallest gain is "
@@ -155,6 +200,31 @@ def markdown(r: Theorem1Result) -> str:
             L.append(f"Not simulated: {sim['reason']}.")
         L.append("")
     return "\n".join(L)
+
+
+def _gaps(r: Theorem1Result) -> list[str]:
+    """§ The gaps of the proof: the audit claims that decide them, and this run's measured jumps of e_c, ν_c."""
+    j = r.run["jumps"]
+    law = r.scenario.law
+    L = ["## 7. The gaps of the proof, in this run", "",
+         "The audit decides three gaps of Theorem 1's proof (`nnstab derive`, verify/derivation/diffdrive/report.md, "
+         "claims " + ", ".join(f"`{c}`" for c in GAP_CLAIMS) + "): (i) V̇ of (60)–(62) has no e2 term, so 'V̇ is "
+         "negative outside a compact set' fails in the full error state and (67) bounds only e13 — e2 is bounded by "
+         "the excitation v_r = sin t, which the proof never uses; (ii) with ε > 0 the switch of (23c) makes ν_c jump "
+         "in time, against Assumption 3's smooth ν_c (the law option `[law] switch = \"smooth\"` blends g by a C¹ "
+         "step and makes it hold); (iii) (51)'s first line as printed does not follow from (41) (Ẑ = 0 is a "
+         "counterexample); the valid step −K_z‖Z̃‖_F‖e_c‖² does, and still closes with (42).", ""]
+    if j["switches"]:
+        L.append(f"Measured in this run (logged every {j['log_dt']:g} s): g of (23c) switches {j['switches']} times, "
+                 f"between {j['first_switch_t']:g} s and {j['last_switch_t']:g} s; per logged step ‖Δe_c‖ reaches "
+                 f"{j['max_jump_ec_at_switch']:.4g} at a switch and {j['max_jump_ec_elsewhere']:.4g} elsewhere, "
+                 f"‖Δν_c‖ {j['max_jump_nuc_at_switch']:.4g} at a switch and {j['max_jump_nuc_elsewhere']:.4g} "
+                 "elsewhere.")
+    else:
+        what = "the smooth switch (no switch of g)" if law == "smooth-blend" else "no switch of g"
+        L.append(f"Measured in this run (logged every {j['log_dt']:g} s), with {what}: the largest ‖Δe_c‖ per logged "
+                 f"step is {j['max_jump_ec_elsewhere']:.4g}, ‖Δν_c‖ {j['max_jump_nuc_elsewhere']:.4g}.")
+    return L + [""]
 
 
 def bounds_png(r: Theorem1Result) -> bytes:
