@@ -138,11 +138,11 @@ def _theorem1_gaps() -> str:
     th = {n: json.loads((ROOT / "verify" / "theorem1" / n / "results.json").read_text())
           for n in ("paper-smooth", "paper-smooth-switch")}
     audit = {c["id"]: c for c in json.loads((ROOT / "verify" / "derivation" / "diffdrive" /
-                                             "derivation.json").read_text())["claims"]}
+                                             "derivation.json").read_text())}
     rows = ["| audit claim | verdict | evidence |", "|---|---|---|"]
     e2 = audit["t1.gap-e2"]["counterexample"]
     ev = {"t1.gap-e2": f"V̇ = 0 on the e2 axis; kinematic run, ‖e_c‖ = 0.05 rotating: e2 = {e2['e2_off_half']:g} "
-                       f"then {e2['e2_off_end']:g} with v_r ≡ 0 (b13 = {e2['b13_at_input']:g}), max |e2| = "
+                       f"then {e2['e2_off_end']:g} with v_r ≡ 0 (b13 = {e2['b13_at_input']:g}); e2 within ± "
                        f"{e2['e2_on_max_second_half']:g} with v_r = sin t",
           "t1.gap-switch": "ν_c jumps by (1, 0) at ‖e_p‖ = ε, t = π/2",
           "t1.smooth-switch": "g and ∂g/∂‖e_p‖ continuous at ‖e_p‖ = ε − w and ε",
@@ -152,7 +152,8 @@ def _theorem1_gaps() -> str:
         c = audit[cid]
         rows.append(f"| `{cid}` | {c['verdict']}{' (' + c['kind'] + ')' if c['kind'] else ''} | {text} |")
     rows += ["", "| design | b_c (56) | √(λmax/λmin)·b_c | ‖e_c‖ ultimate | separate norms | scaled inputs | "
-             "scaled, separate | switches of g | max ‖Δν_c‖ at a switch / elsewhere |", "|---|---|---|---|---|---|---|---|---|"]
+             "scaled, separate | switches of g | max ‖Δν_c‖ at a switch / elsewhere |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for n, d in th.items():
         b, alt, j = d["bounds"], [a["b_c"] for a in d["beside"]["rows"]], d["run"]["jumps"]
         at = "—" if j["max_jump_nuc_at_switch"] is None else f"{j['max_jump_nuc_at_switch']:.4g}"
