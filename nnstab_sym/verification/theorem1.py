@@ -525,11 +525,12 @@ def ultimate_bounds(bnds: dict[str, Const], p: dict[str, float]) -> dict[str, Co
     g = weakest(bnds["b_c"].guarantee, bnds["b_z"].guarantee, "sound")
     level = (lmax * bc**2 + bz**2 / fmin) * (1 + 1e-12)  # rounded up: the floats' rounding is far below this
     lam = f"λ(M̄) ∈ [{lmin:.6g}, {lmax:.6g}] (Arb), f = nn_F, nn_G ∈ [{fmin:g}, {fmax:g}]"
+    floor = math.sqrt(lmax / lmin) * bc
     return {
-        "b_c floor": Const("√(λmax/λmin)·b_c", math.sqrt(lmax / lmin) * bc * (1 + 1e-12),
+        "b_c floor": Const("√(λmax/λmin)·b_c", floor,
                            f"the least ultimate bound of ‖e_c‖ a level set of V1 through B gives; {lam}", g,
                            "46, 56", f"√({lmax:.4g}/{lmin:.4g})·b_c"),
-        "e_c ultimate": Const("‖e_c‖ ultimate", math.sqrt(level / lmin),
+        "e_c ultimate": Const("‖e_c‖ ultimate", max(math.sqrt(level / lmin), floor),
                               f"level set of V1 (46) through B = {{‖e_c‖ ≤ b_c, ‖Z̃‖_F ≤ b_z}}; {lam}", g,
                               "46, 51, 56, 57",
                               "√((λmax b_c² + b_z²/f_min)/λmin)"),
