@@ -18,7 +18,7 @@ from nnstab_sym.simulation import integrate as sim
 from nnstab_sym.simulation.scenario import load, parse
 
 SCEN = verify_dir() / "designs"
-RHS_INSTRUCTIONS = {"smooth": 1208, "exponential": 1251}  # measured with the staged closed loop
+RHS_INSTRUCTIONS = {"smooth": 1208, "exponential": 1251, "smooth-blend": 1252}  # measured with the staged closed loop
 
 
 def _point(model, rng, law):
@@ -314,3 +314,31 @@ def test_the_report_says_when_the_bound_on_events_was_reached():
     assert "bound was reached at t = 10.59 s: CVODES covers the run only up to there" in text
     assert "whole horizon was covered" not in text
     assert "whole horizon was covered" in "\n".join(report._checks_markdown(sc, checks | {"cvodes_complete": True}))
+
+
+def test_smooth_switch_in_its_blend_band():
+    """Inside the band ‖e_p‖ ∈ (ε − w, ε) the lowered g is h(u)·sin t (h(1/2) = 1/2) and the right-hand side
+    matches SymPy's in 30-digit mpmath (where random states rarely fall); at the band's ends g is continuous.
+    Mutant: the paper's switch gives g = 0 at u = 1/2."""
+    import mpmath as mp
+
+    comp = sim.compiled("smooth-blend", 10)
+    m = comp.model
+    sc = parse({"name": "x", "law": "smooth-blend", "initial": {"pose": [0, 1, 0]}})
+    p = sim.param_vector(sc, "nn")
+    v = sc.param_values()
+    eps, w = v["eps"], v["switch_width"]
+    names = [str(s) for s in m.state]
+    g_of = list(m.outputs).index("g")
+    f = sp.lambdify([m.state, [t_sym], m.params], list(m.rhs_explicit), modules=[_mp_funcs(), "mpmath"], cse=True)
+    mp.mp.dps = 30
+    tt = 0.9
+    for norm, want in ((eps - w / 2, 0.5 * np.sin(tt)), (eps - w, 0.0), (eps, np.sin(tt))):
+        x = sim.initial_state(sc)
+        x[:3], x[names.index("x_r")] = [-norm, 0.0, 0.0], 0.0  # e_p = (x_r − x, −y, −θ) = (norm, 0, 0)
+        x[3:5] = [0.2, -0.1]
+        g = float(np.array(comp.outputs(x, tt, p)[g_of]).ravel()[0])
+        assert abs(g - want) < 1e-12
+        ours = np.array(comp.rhs(x, tt, p)).ravel()
+        ref = np.array([float(r) for r in f([mp.mpf(c) for c in x], [mp.mpf(tt)], [mp.mpf(c) for c in p])])
+        assert np.allclose(ours, ref, rtol=1e-10, atol=1e-12)

@@ -600,7 +600,13 @@ def alternatives(p: dict[str, float], cset: CompactSet, fit: Fit, eps: EpsResult
     h = input_scale_of(cset.U_x)
     box = [(-1.0, 1.0)] * 6
     sfit = fit_weights(p, box, nh, spec, scale=h)
-    seps = epsilon_N(p, cset.U_x, sfit, nh, spec, scale=h)
+    # the certificate tries only the factor that proved the paper's net (cheaper; its ε̄ is sound, maybe not least)
+    proved = [f for f in spec.cert_factors if eps.value.guarantee == "sound"
+              and float(f"{f * eps.lower.value:.3g}") == eps.value.value]
+    seps = epsilon_N(p, cset.U_x, sfit, nh, replace(spec, cert_factors=tuple(proved[:1]) or spec.cert_factors),
+                     scale=h)
+    if proved and seps.value.guarantee != "sound":  # not proved at that factor: the whole ladder of §3
+        seps = epsilon_N(p, cset.U_x, sfit, nh, spec, scale=h)
     c1s, c2s = cset.scaled_lemma1(h)
     rows = []
     for label, (c1, c2), f, e in (("paper's inputs", (cset.c1.value, cset.c2.value), fit, eps),

@@ -151,7 +151,8 @@ def markdown(r: Theorem1Result) -> str:
         L += ["### Beside the paper's choice: what is and is not structural", "",
               "The same constants with the net's inputs scaled to U_x (x_s = x/h with h_i = max|x_i| over U_x, "
               f"h = [{', '.join(f'{v:g}' for v in r.input_scale)}], a net fitted as in §2 on the scaled inputs, its "
-              "ε_N certified as in §3, Lemma 1's c1, c2 of x_s from the same Arb enclosures), and with separate "
+              "ε_N certified as in §3, first at the factor ε̄/(lower bound) that proved the paper's net alone, "
+              "Lemma 1's c1, c2 of x_s from the same Arb enclosures), and with separate "
               "norms ‖W‖_F ≤ W_M, ‖V‖_F ≤ V_M in Lemma 3 (C0 = ε_N + d_M + c3W_M, C1 = c1(W_M + V_M)/4, C2 = "
               "c2(W_M + V_M)/4; the e-modification keeps Z_M), at the design's K4min and κ. These are the constants of "
               "a controller whose net takes x_s (computed here, not simulated: the run of §6 is the design's):", "",
