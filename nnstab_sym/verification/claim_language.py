@@ -76,8 +76,10 @@ class ClaimTable(_Table):
     parameters: dict[_Ident, _Bound | tuple[_Bound, _Bound]] = Field(
         default_factory=dict, description="name -> fixed value, or [lo, hi] (then a variable of the claim)")
     define: dict[_Ident, Text] = Field(default_factory=dict, description="name -> expression, in order")
-    homogeneous: Bool = Field(False, description="the claim is stated for v ≠ 0 (the face reduction is used only "
-                                                 "once SymPy proves homogeneity)")
+    homogeneous: Bool | list[_Ident] = Field(
+        False, description="true: the claim is stated for v ≠ 0; a list of variable names (scalar variables or "
+                           "ranged parameters): for the points where not all of them are 0, e.g. [\"e1\", \"e3\"] "
+                           "for all gains, e ≠ 0 (the face reduction is used only once SymPy proves homogeneity)")
     expected: Literal["holds", "fails"] | None = Field(None, description="the expected verdict")
     when: Text | None = Field(None, description="a condition on the parameters under which `expected` applies")
     otherwise: Literal["holds", "fails"] | None = Field(None, description="the expectation where `when` is false "
@@ -391,17 +393,35 @@ def build(table: ClaimTable | Mapping, values: Mapping[str, float], src: str = "
             raise UsageError(f"{where}, {what} {text!r}: undefined for every value of the variables: "
                              f"{undefined_text(bad)}")
     expected = _expected(t, params, fixed, where)
+    homogeneous = _homogeneous(t, scalars, where)
     reduction = None
     if mats:
         reduction = _gram_reduction(t, env_for, scalars, domain[: len(scalars)], mats, fixed, strict)
     methods = tuple(t.methods) if t.methods else METHODS
     claim = Inequality(t.id, tuple(t.equations), t.statement or str(t.margin), variables, margin, tuple(domain),
-                       premise=premise, strict=strict, homogeneous=t.homogeneous, expected=expected,
+                       premise=premise, strict=strict, homogeneous=homogeneous, expected=expected,
                        assumptions=tuple(t.assumptions), methods=methods, note=t.note, tol=t.tolerance)
     source = {"margin": str(t.margin), "premise": t.premise, "of": fingerprint(claim)}
     if reduction is not None:
         reduction = replace(reduction, of=fingerprint(claim))
     return replace(claim, reduction=reduction, source=source)
+
+
+def _homogeneous(t: ClaimTable, scalars: dict[str, sp.Symbol], where: str) -> bool | tuple[str, ...]:
+    """The ``homogeneous`` key: True/False, or the names it lists as a tuple of the variables' symbol names (True
+    when it lists them all); a name that is not a scalar variable or a ranged parameter is refused in one line."""
+    if isinstance(t.homogeneous, bool):
+        return t.homogeneous
+    names = list(dict.fromkeys(t.homogeneous))
+    if not names:
+        raise UsageError(f"{where}: homogeneous = [] names no variable (write false)")
+    for n in names:
+        if n not in scalars:
+            raise UsageError(f"{where}: homogeneous names {n!r}, which is not a scalar variable or a ranged parameter "
+                             f"of the claim (they are: {', '.join(scalars)})")
+    if set(names) == set(scalars) and not any(isinstance(spec, MatrixVariable) for spec in t.variables.values()):
+        return True
+    return tuple(str(scalars[n]) for n in names)
 
 
 def _no_caret(t: ClaimTable, where: str) -> None:
@@ -563,7 +583,7 @@ def _gram_reduction(t, env_for, scalars, sdomain, mats, fixed, strict) -> Reduct
 
     m, p = reduce(margin), reduce(premise)
     claim = Inequality(f"{t.id} (Gram)", tuple(t.equations), "Gram reduction", variables, m, domain, premise=p,
-                       strict=strict, homogeneous=t.homogeneous, tol=t.tolerance,
+                       strict=strict, homogeneous=_homogeneous(t, scalars, "gram"), tol=t.tolerance,
                        methods=("certificate",))
     text = (f"Gram reduction: {', '.join(f'fro({n}) ∈ [0, {nmax[n]:.4g}]' for n in names)}"
             + (f", tr(Xᵀ·Y) = c·fro(X)·fro(Y) with c ∈ [−1, 1] for {len(cosines)} pair(s)" if cosines else "")

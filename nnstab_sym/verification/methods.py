@@ -125,7 +125,9 @@ class Inequality:
     domain: tuple[tuple[float, float], ...]
     premise: sp.Expr | None = None
     strict: bool = True
-    homogeneous: bool = False  # the claim excludes v = 0; see `homogeneity` for what the certificate does with it
+    # the claim excludes v = 0 (True), or the points where the named variables are all 0 (a tuple of names: "for
+    # all gains, for e ≠ 0"); see `homogeneity` for what the certificate does with it
+    homogeneous: bool | tuple[str, ...] = False
     expected: str | None = None  # holds | fails | None (no expectation: the verdict itself decides the exit code)
     assumptions: tuple[str, ...] = ()
     methods: tuple[str, ...] = ("sampling", "falsification", "certificate")
@@ -169,9 +171,21 @@ class Inequality:
             _CHECKED.clear()
         _CHECKED.add(key)
 
+    def homogeneous_indices(self) -> tuple[int, ...]:
+        """The positions of the variables the claim is homogeneous in: all for ``homogeneous = True``, the named
+        ones for a tuple of names, none for False."""
+        if self.homogeneous is True:
+            return tuple(range(len(self.variables)))
+        if not self.homogeneous:
+            return ()
+        names = [str(v) for v in self.variables]
+        return tuple(names.index(n) for n in self.homogeneous if n in names)
+
     def excludes(self, point) -> bool:
-        """True at the origin of a claim flagged homogeneous (stated for v ≠ 0)."""
-        return self.homogeneous and all(float(x) == 0.0 for x in point)
+        """True where the claim is not stated: at the origin of a claim flagged ``homogeneous = True`` (v ≠ 0), or
+        where every variable that ``homogeneous`` names is 0."""
+        idx = self.homogeneous_indices()
+        return bool(idx) and all(float(point[i]) == 0.0 for i in idx)
 
 
 @dataclass
@@ -282,7 +296,7 @@ def _float_odd(claim: Inequality, X: np.ndarray, mg: np.ndarray, pr: np.ndarray)
     (NaN for sqrt or log of a negative number, ±inf for a division by 0 or log(0), or a mere overflow)."""
     odd = ~np.isfinite(pr) | ((pr > 0) & ~np.isfinite(mg))
     if claim.homogeneous:
-        odd &= np.any(X != 0, axis=1)
+        odd &= np.any(X[:, list(claim.homogeneous_indices())] != 0, axis=1)
     return odd
 
 
@@ -320,7 +334,7 @@ def sampling(claim: Inequality, n: int, seed: int, batch: int = 1 << 18,
                 odd_pts += list(X[odd][:UNDEFINED_CHECKS - len(odd_pts)])
         active = (pr > 0) & np.isfinite(mg)
         if claim.homogeneous:
-            active &= np.any(X != 0, axis=1)
+            active &= np.any(X[:, list(claim.homogeneous_indices())] != 0, axis=1)
         mg_a = np.where(active, mg, np.inf)
         viol += int(np.count_nonzero(active & _violates(mg, claim.strict, claim.tol)))
         i = int(np.argmin(mg_a))
@@ -957,10 +971,19 @@ def homogeneity(claim: Inequality) -> Homogeneity:
     bound ≠ 0 (the one v's coordinate reaches first); so the claim on the box without the origin is the
     claim on those faces.  (margin ≥ −tol survives, for p ≥ 0: margin(v) = t*^−p·margin(w).)
     Cached per (margin, premise, variables, box, strictness, tolerance)."""
-    key = (claim.margin, claim.premise, claim.variables, claim.domain, claim.strict, claim.tol)
+    key = (claim.margin, claim.premise, claim.variables, claim.domain, claim.strict, claim.tol,
+           isinstance(claim.homogeneous, tuple) and claim.homogeneous)
     if key in _HOMOGENEITY:
         return _HOMOGENEITY[key]
-    p, why = homogeneous_degree(claim.margin, claim.variables, claim.domain)
+    vs, dom = claim.variables, claim.domain
+    if isinstance(claim.homogeneous, tuple):  # homogeneous in the named variables, the others fixed
+        idx = claim.homogeneous_indices()
+        vs, dom = tuple(claim.variables[i] for i in idx), tuple(claim.domain[i] for i in idx)
+        if not (claim.margin.is_polynomial(*vs) and (claim.premise is None or claim.premise.is_polynomial(*vs))):
+            h = Homogeneity(False, reason="homogeneity in some of the variables is proved for polynomials only")
+            _HOMOGENEITY[key] = h
+            return h
+    p, why = homogeneous_degree(claim.margin, vs, dom)
     if p is None:
         h = Homogeneity(False, reason=f"the margin is not proved homogeneous ({why})")
     elif not claim.strict and claim.tol > 0 and p < 0:  # margin ≥ −tol does not survive scaling up
@@ -968,7 +991,7 @@ def homogeneity(claim: Inequality) -> Homogeneity:
     elif claim.premise is None:
         h = Homogeneity(True, p, None)
     else:
-        q, why = homogeneous_degree(claim.premise, claim.variables, claim.domain)
+        q, why = homogeneous_degree(claim.premise, vs, dom)
         h = Homogeneity(q is not None, p, q, "" if q is not None else
                         f"the premise is not proved homogeneous ({why})")
     _HOMOGENEITY[key] = h
@@ -981,7 +1004,7 @@ def _sylvester(claim: Inequality, hom: Homogeneity) -> tuple[str, list[float] | 
     coefficients, no premise, 0 inside the box: decided exactly (Sylvester's criterion on the
     Hessian, rational arithmetic); `fails` only with a counterexample re-checked rigorously."""
     if not (claim.strict and claim.premise is None and hom.proved and hom.margin_degree == 2
-            and claim.homogeneous and all(lo < 0 < hi for lo, hi in claim.domain)
+            and claim.homogeneous is True and all(lo < 0 < hi for lo, hi in claim.domain)
             and claim.margin.is_polynomial(*claim.variables)):
         return None
     vs = claim.variables
@@ -1030,7 +1053,8 @@ def _semidefinite(claim: Inequality, hom: Homogeneity) -> tuple[str, list[float]
     (rational arithmetic); otherwise it fails where an eigenvector of the least eigenvalue, scaled to the largest
     power of 2 that keeps it in the box (0 inside the box), has a margin below −tol in rational arithmetic."""
     if not (not claim.strict and claim.premise is None and hom.proved and hom.margin_degree == 2
-            and len(claim.variables) <= SEMIDEFINITE_MAX_VARIABLES and claim.margin.is_polynomial(*claim.variables)):
+            and not isinstance(claim.homogeneous, tuple) and len(claim.variables) <= SEMIDEFINITE_MAX_VARIABLES
+            and claim.margin.is_polynomial(*claim.variables)):
         return None
     vs = claim.variables
     poly = sp.Poly(claim.margin, *vs)
@@ -1070,10 +1094,13 @@ def _hessian(poly: sp.Poly, n: int) -> sp.Matrix:
 
 
 # ---------------------------------------------------------------- certificate (branch and bound)
-def _faces(domain) -> list[list[tuple[float, float]]]:
-    """The faces of a box around 0 that a ray from 0 can leave through (a face at 0 is none)."""
+def _faces(domain, indices: Sequence[int] | None = None) -> list[list[tuple[float, float]]]:
+    """The faces of a box around 0 that a ray from 0 can leave through (a face at 0 is none); with `indices`, the
+    rays in those coordinates only (the others keep their ranges)."""
     faces = []
     for i, (lo, hi) in enumerate(domain):
+        if indices is not None and i not in indices:
+            continue
         for side in (lo, hi):
             if side == 0:
                 continue
@@ -1093,8 +1120,11 @@ def _box_text(box, names) -> str:
                            for n, (lo, hi) in zip(names, box, strict=True)) + "]"
 
 
+SOS_AFTER_BOXES = 4000  # a polynomial claim the branch and bound leaves undecided after this many boxes gets an SOS try
+
+
 def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 1e-9,
-                exact: bool = True, points: Sequence[Sequence[float]] = ()) -> MethodResult:
+                exact: bool = True, points: Sequence[Sequence[float]] = (), sos: bool = True) -> MethodResult:
     """Sound verdict: `holds` is a proof on the box (without the origin for a claim flagged homogeneous) that the
     claim is defined and true there; `fails` comes with a counterexample checked rigorously (:func:`is_counterexample`);
     `undefined` names a point (checked rigorously, :func:`undefined_at`) or a sub-box (every point of it, by the
@@ -1102,7 +1132,10 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
     `points` (the other methods' counterexamples and undefined points) are checked first: a confirmed one decides.
     Before the branch and bound: a reduction the claim carries (Gram, from the claim language), variables that drop
     out exactly, a sign proof by SymPy's assumptions, the exact decision of quadratic forms (the last three only where
-    SymPy proves every domain condition on the box); `exact=False` skips the last two (pure interval method)."""
+    SymPy proves every domain condition on the box); `exact=False` skips the last two (pure interval method). A
+    polynomial claim the branch and bound leaves undecided after :data:`SOS_AFTER_BOXES` boxes is then tried as a sum
+    of squares (:mod:`.sos`: Clarabel's SDP, rounded and checked in exact rational arithmetic; technique
+    ``SOS, exact check``) before the branch and bound goes on to `max_boxes`; `sos=False` skips it."""
     claim.check()
     t0 = time.perf_counter()
     names = [str(v) for v in claim.variables]
@@ -1141,7 +1174,9 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
         deg = f"margin of degree {hom.margin_degree}" + ("" if claim.premise is None
                                                          else f", premise of degree {hom.premise_degree}")
         notes.append(f"homogeneity proved by SymPy ({deg})")
-        if not claim.homogeneous and all(lo <= 0 <= hi for lo, hi in claim.domain):
+        if isinstance(claim.homogeneous, tuple) and not claim.homogeneous_indices():
+            faces = False
+        elif not claim.homogeneous and all(lo <= 0 <= hi for lo, hi in claim.domain):
             # the origin is part of the claim (the faces do not cover it): decide it exactly first
             origin = [0.0] * len(names)
             kind = classify_point(claim, origin)
@@ -1175,6 +1210,26 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
             if ce is not None:
                 res.worst_margin = point_margin(claim, ce)
             return res
+    if sos and exact and defined and _sos_eligible(claim):
+        quick = certificate(claim, min(max_boxes, SOS_AFTER_BOXES), min_width, exact, sos=False)
+        if quick.verdict != "undecided":
+            return quick
+        from . import sos as sos_mod
+
+        hvars = [claim.variables[i] for i in claim.homogeneous_indices()]
+        proof = sos_mod.certify(claim.margin, claim.variables, claim.domain, claim.premise, claim.strict, claim.tol,
+                                hvars)
+        if proof is not None:
+            return MethodResult(claim, "certificate", "holds", samples=quick.samples, technique="SOS, exact check",
+                                fractions={"certified": 1.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0},
+                                seconds=time.perf_counter() - t0,
+                                detail="; ".join(notes + [f"Arb branch and bound undecided after {quick.samples} "
+                                                          f"boxes; {proof.text}"]),
+                                extra={"sos_blocks": proof.blocks, "sos_unknowns": proof.unknowns})
+        notes.append("no sum-of-squares certificate passed the exact check")
+        if max_boxes <= SOS_AFTER_BOXES:
+            quick.detail = "; ".join(notes + [quick.detail])
+            return quick
     try:
         mf = compile_enclosure(claim.margin, claim.variables, claim.domain)
         pf = compile_enclosure(claim.premise, claim.variables, claim.domain) if claim.premise is not None else None
@@ -1183,7 +1238,8 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
                             detail="; ".join(notes + [f"declined: {exc} (no sound enclosure)"]),
                             extra={"declined": str(exc)})
     poles = _poles(claim)
-    roots = _faces(claim.domain) if faces else [list(claim.domain)]
+    sub = claim.homogeneous_indices() if isinstance(claim.homogeneous, tuple) else None
+    roots = _faces(claim.domain, sub) if faces else [list(claim.domain)]
     total = sum(_measure(b) for b in roots)
     vol = {"certified": 0.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0}
     stack = deque((b, -math.inf) for b in roots)  # breadth first: the largest boxes come first
@@ -1306,6 +1362,22 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
     if verdict == "fails":
         res.worst_margin = point_margin(claim, ce)
     return res
+
+
+def _sos_eligible(claim: Inequality) -> bool:
+    """A polynomial margin and premise (Min/Max of polynomials) in at most :data:`.sos.MAX_VARIABLES` variables."""
+    if len(claim.variables) > 8 or not claim.margin.is_polynomial(*claim.variables):
+        return False
+    if claim.premise is None:
+        return True
+    parts = [claim.premise]
+    while parts:
+        e = parts.pop()
+        if isinstance(e, sp.Min | sp.Max):
+            parts.extend(e.args)
+        elif not e.is_polynomial(*claim.variables):
+            return False
+    return True
 
 
 def _poles(claim: Inequality) -> list[tuple[str, str, Callable]]:
