@@ -261,7 +261,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else verify_dir() / "bench"
     check_target(out, ("bench.md", "bench.json"))
-    r = bench.run()
+    if getattr(args, "only", None) == "verifier":  # the verifier's rows again, the others from the committed table
+        committed = verify_dir() / "bench" / "bench.json"
+        if not committed.exists():
+            raise errors.UsageError(f"--only verifier keeps the other rows of {committed}, which does not exist")
+        r = bench.verifier_only(json.loads(committed.read_text()))
+    else:
+        r = bench.run()
     write_set(out, {"bench.md": bench.markdown(r), "bench.json": json.dumps(r, indent=2) + "\n"})
     print(bench.markdown(r))
     return 0
@@ -407,6 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.set_defaults(func=cmd_study)
     b = sub.add_parser("bench", help="measure speeds; writes verify/bench/bench.md (machine-dependent)")
     b.add_argument("--out", help="output folder (default: verify/bench)")
+    b.add_argument("--only", choices=["verifier"], help="measure only the verifier's rows (sampling, certificates, "
+                                                         "the corpus, campaigns), keep the others of bench.json")
     b.set_defaults(func=cmd_bench)
     th = sub.add_parser("theorem", help="Theorem 1 in numbers: ε_N, C0–C2, b_c, b_z, b13 of a design, "
                         "held against its run; writes verify/theorem1/<design>/")

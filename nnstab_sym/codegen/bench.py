@@ -461,6 +461,33 @@ def _step_fn(law: str) -> ca.Function:
     return compiled(law, 10).step
 
 
+#: the certificate's targets of issue 23 in the claim language (gains and Lemma 3 constants of the default campaign)
+BENCH_CLAIMS = {
+    "54_ranged": {"id": "bench.54-ranged", "margin": "-terms_54", "premise": "k1 >= k2/4 + 0.001",
+                  "homogeneous": ["e1", "e3", "e4", "e5"],
+                  "variables": {"e1": [-1, 1], "e3": [-1, 1], "e4": [-1, 1], "e5": [-1, 1]},
+                  "parameters": {"k1": [0.1, 10], "k2": [0.1, 10], "k3": 4}},
+    "54_k3_eighth": {"id": "bench.54-k3-eighth", "margin": "-terms_54", "premise": ["k1 > k2/4", "k3 > 1/8"],
+                     "homogeneous": ["e1", "e3", "e4", "e5"],
+                     "variables": {"e1": [-1, 1], "e3": [-1, 1], "e4": [-1, 1], "e5": [-1, 1]},
+                     "parameters": {"k1": [0.1, 10], "k2": [0.1, 10], "k3": [0.01, 10]}},
+    "56": {"id": "bench.56", "margin": "brace_55", "premise": "r_c > b_c",
+           "variables": {"r_c": [0, "10*b_c"], "z": [0, "3*b_z"]}},
+    "56_ge": {"id": "bench.56-ge", "margin": "brace_55 >= 0", "premise": "r_c >= b_c",
+              "variables": {"r_c": [0, "10*b_c"], "z": [0, "3*b_z"]}},
+}
+ONE_CLAIM_CAMPAIGN = """name = "one-claim"
+seed = 0
+samples = 100000
+mutants = false
+
+[[claim]]
+id = "one"
+margin = "x**2 - x*y + y**2 + 1/10"
+variables = { x = [-1, 1], y = [-1, 1] }
+"""
+
+
 def _verification() -> dict:
     from ..verification import lyapunov_claims as lc
     from ..verification.methods import certificate, sampling
@@ -471,6 +498,8 @@ def _verification() -> dict:
     out["sampling_67_evals_per_s"] = r.samples / r.seconds
     c = certificate(claim)
     out["certificate_67_s"], out["certificate_67_boxes"] = c.seconds, c.samples
+    out.update(_certificate_targets())
+    out["one_claim_campaign_s"] = _one_claim_campaign()
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "nnstab_sym", "verify", "--out", tempfile.mkdtemp()],
                        capture_output=True, text=True,
@@ -478,6 +507,58 @@ def _verification() -> dict:
     out["default_campaign_s"] = time.perf_counter() - t0
     out["default_campaign_exit"] = p.returncode
     return out
+
+
+def _certificate_targets() -> dict:
+    """The certificate on issue 23's targets: each verdict, technique and time (the CPU time of the certificate
+    alone, after a warm-up run of SymPy's derivations), and the soundness corpus counted."""
+    from ..verification import claim_language, soundness_corpus
+    from ..verification import methods as vm
+
+    values = {"k1": 10.0, "k2": 5.0, "k3": 4.0, "K4min": 25.0, "C0": 2.0, "C1": 1.0, "kappa": 0.1, "Z_M": 10.0}
+    out: dict = {}
+    for key, table in BENCH_CLAIMS.items():
+        claim = claim_language.build(table, values, "bench")
+        points = []
+        if key == "54_k3_eighth":  # the certificate given the other methods' counterexamples, as verify() does
+            rs = vm.verify(claim, 100_000, 0, methods=("sampling", "falsification"))
+            points = [r.extra.get("counterexample_point") for r in rs if r.extra.get("counterexample_point")]
+        t0 = time.process_time()
+        r = vm.certificate(claim, points=points)
+        out[f"cert_{key}"] = {"verdict": r.verdict, "technique": r.technique, "s": time.process_time() - t0,
+                              "worst_margin": r.worst_margin}
+    poly = next(c for c in soundness_corpus.corpus() if c.id == "cert.sos6").claim()
+    t0 = time.process_time()
+    r = vm.certificate(poly)
+    out["cert_poly6"] = {"verdict": r.verdict, "technique": r.technique, "s": time.process_time() - t0,
+                         "terms": len(poly.margin.args)}
+    t0 = time.process_time()
+    out["corpus"] = soundness_corpus.tally()
+    out["corpus"]["s"] = time.process_time() - t0
+    return out
+
+
+def _one_claim_campaign(runs: int = 5) -> float:
+    """Wall seconds of `nnstab verify` on a one-claim campaign in a fresh process, the median of `runs`."""
+    where = Path(tempfile.mkdtemp())
+    (where / "one.toml").write_text(ONE_CLAIM_CAMPAIGN)
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "nnstab_sym", "verify", str(where / "one.toml"), "--out",
+                        str(where / "out")], capture_output=True, text=True, cwd=verify_dir().parent)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def verifier_only(previous: dict) -> dict:
+    """`nnstab bench --only verifier`: the verifier's rows measured again, every other row kept from `previous` (the
+    committed bench.json); the date and machine are this run's."""
+    r = dict(previous)
+    r.update(_verification())
+    r["verifier_date"] = time.strftime("%Y-%m-%d")
+    r["verifier_machine"] = _machine()
+    return r
 
 
 #: /proc/cpuinfo flags reported in bench.md (the vector ISA levels)
@@ -632,6 +713,37 @@ def _batched_rows(r: dict) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+def _certificate_rows(r: dict) -> list[tuple[str, str, str, str]]:
+    """The rows of issue 23's certificate targets ("not measured" in a table from before them)."""
+    if "cert_54_ranged" not in r:
+        return [("certificate targets of issue 23", "not measured", "rerun `nnstab bench --only verifier`", "—")]
+
+    def cert(key: str, what: str, target: str) -> tuple[str, str, str, str]:
+        c = r[key]
+        return (f"certificate of {what}", f"{c['s']:.3g} s",
+                f"{c['verdict']} ({c['technique']}){'; ' + target if target else ''}", "—")
+
+    c54 = r["cert_54_k3_eighth"]
+    k = r["corpus"]
+    rows = [
+        cert("cert_54_ranged", "(54) over ranged gains k1, k2 ∈ [0.1, 10], k1 ≥ k2/4 + 1e-3, k3 = 4, for e ≠ 0 "
+             "(`homogeneous = [\"e1\", \"e3\", \"e4\", \"e5\"]`)", "target < 10 s"),
+        cert("cert_54_k3_eighth", "the (54) variant k1 > k2/4, k3 > 1/8 (gains ranged), given sampling's and "
+             "falsification's counterexamples", f"margin {c54['worst_margin']:.3g} in Arb at the exact point"),
+        cert("cert_56", "(56): brace of (55) > 0 where ‖e_c‖ > b_c", ""),
+        cert("cert_56_ge", "(56) in its `>=` form", ""),
+        cert("cert_poly6", f"a true 6-variable degree-4 polynomial written expanded ({r['cert_poly6']['terms']} "
+             "terms; corpus case cert.sos6)", "target < 10 s"),
+        (f"soundness corpus ({k['claims']} claims of known truth, tests/test_soundness_corpus.py), the "
+         "certificate's verdicts", f"{k['holds']} sound holds, {k['fails']} sound fails, {k['undecided']} undecided, "
+         f"{k['undefined']} undefined", f"{k['broken']} wrong verdicts; the whole corpus through the three methods "
+         f"in {k['s']:.3g} s of CPU", "—"),
+        ("one-claim campaign (`nnstab verify`, a fresh process), wall", f"{r['one_claim_campaign_s']:.3g} s",
+         "the median of 5 (target < 1.5 s)", "—"),
+    ]
+    return rows
+
+
 def markdown(r: dict) -> str:
     """The committed bench table (``verify/bench/bench.md``) rendered from :func:`run`'s dict."""
     o2, o3 = r["c_O2"], r["c_O3_native"]
@@ -674,6 +786,7 @@ def markdown(r: dict) -> str:
         ("default campaign (`nnstab verify`)", f"{r['default_campaign_s']:.3g} s",
          f"exit {r['default_campaign_exit']} (target < 120 s)", none),
     ]
+    rows += _certificate_rows(r)
     rows += _batched_rows(r)
     c = r["cvodes_reference"]
     rows.append((f"CVODES reference of the integration checks against the RK4 run (CasADi VM), "
@@ -683,10 +796,13 @@ def markdown(r: dict) -> str:
                  f"RK4 warm, interleaved); pose difference "
                  f"{c['pose_max_abs']:.2g} m", none))
     ops = ", ".join(f"{k} {v:.3g} ns" for k, v in r["op_costs_ns"].items())
+    verifier = "" if "verifier_date" not in r else (
+        f" The verifier's rows (sampling, certificates, corpus, campaigns) were measured again by `nnstab bench --only "
+        f"verifier` on {r['verifier_date']}: {machine_text(r['verifier_machine'])}.")
     out = ["# Benchmarks", "", f"Measured by `nnstab bench` on {r['date']}: {machine_text(r['machine'])}; "
            f"{r['versions']}. These are measurements on that machine, not results a test checks; rerun "
            "`nnstab bench` to refresh. A ratio is of times measured in the same rounds, interleaved, the best of "
-           "each; the build column gives a row's compiler flags and the vector ISA they target.",
+           "each; the build column gives a row's compiler flags and the vector ISA they target." + verifier,
            "", "| what | measured | note | build |", "|---|---|---|---|"]
     out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
     out += ["", f"Op costs (throughput, -O2): {ops}. Op classes of the step: "

@@ -499,17 +499,17 @@ def _branch(p: Poly, n: int, gs: list[Poly], free, strict: bool, H: list[int], d
                 ts, _ = ex
                 if strict and all(x == 0 for x in ts):
                     continue
+                # the text names the certificate's form, not the SDP's numbers: the report is the same on every CPU
                 what = []
-                if strict:
-                    if H and ts[0] != 0:
-                        what.append(f"margin ≥ {float(ts[0]):.3g}·Σx² over {len(H)} homogeneous variables")
-                    elif ts[0] != 0:
-                        what.append(f"margin ≥ {float(ts[0]):.3g}")
-                    if len(ts) > 1 and ts[-1] != 0:
-                        what.append(f"margin ≥ {float(ts[-1]):.3g}·premise")
+                if strict and ts[0] != 0:
+                    what.append("margin ≥ t·Σx² over the homogeneous variables" if H else "margin ≥ t")
+                if strict and len(ts) > 1 and ts[-1] != 0:
+                    what.append("margin ≥ t·premise")
+                if what:
+                    what[-1] += ", t > 0 rational"
                 products = len(hs) > len(gs) + len(sides) + len(boxes)
-                how = "global SOS" if not hs else (f"{len(hs)} constraint multipliers"
-                                                   + (", with products" if products else ""))
+                how = "global SOS" if not hs else ("multipliers of the premise and the box's sides"
+                                                   + (" and their products" if products else ""))
                 if hq:
                     how += ", quadratic forms in the homogeneous variables"
                 return "; ".join([how] + what), len(bl), size
