@@ -68,3 +68,46 @@ def test_a_false_polynomial_claim_gets_no_sos():
     box = [(-1.0, 1.0)] * 2
     assert sos.certify(e, (x, y), box, None, False, 0.0) is not None  # the true one is proved
     assert sos.certify(e - sp.Rational(1, 10**12), (x, y), box, None, False, 0.0) is None
+
+
+def test_the_premise_contraction_keeps_every_point_where_the_premise_holds():
+    """HC4-style contraction: every sampled point of the box with premise ≥ 0 stays in the contracted box, and a box
+    without such points is cut away (None)."""
+    import numpy as np
+
+    from nnstab_sym.verification.contraction import compile_contractor
+
+    x, y = sp.symbols("x y", real=True)
+    rng = np.random.default_rng(0)
+    premises = [x - sp.Rational(12, 25), sp.Min(x**2 + y**2 - 1, y - x), sp.sqrt(x**2 + y**2) - 1, x * y - 2,
+                x**3 - y, (x - y) ** 2 - sp.Rational(1, 3), sp.sin(x) + y]
+    for g in premises:
+        c = compile_contractor(g, (x, y))
+        f = sp.lambdify((x, y), g)
+        for _ in range(40):
+            lo = rng.uniform(-3, 3, 2)
+            box = [(float(a), float(a + w)) for a, w in zip(lo, rng.uniform(0, 3, 2), strict=True)]
+            cut = c(box)
+            pts = rng.uniform([b[0] for b in box], [b[1] for b in box], (200, 2))
+            inside = [p for p in pts if f(*p) >= 0]
+            if cut is None:
+                assert not inside, (g, box)
+                continue
+            for p in inside:
+                assert all(a <= v <= b for v, (a, b) in zip(p, cut, strict=True)), (g, box, cut, p)
+    assert compile_contractor(x - 5, (x, y))([(-1.0, 1.0), (-1.0, 1.0)]) is None
+
+
+def test_the_contraction_saves_boxes(monkeypatch):
+    """x² + y² − 9/10 > 0 where x² + y² > 1: with the contraction the branch and bound needs fewer boxes (the
+    contractor replaced by the identity is the engine before it)."""
+    from nnstab_sym.verification import contraction
+
+    x, y = sp.symbols("x y", real=True)
+    c = V.Inequality("c", (), "", (x, y), x**2 + y**2 - sp.Rational(9, 10), ((-2.0, 2.0), (-2.0, 2.0)),
+                     premise=x**2 + y**2 - 1)
+    with_cut = V.certificate(c, sos=False)
+    monkeypatch.setattr(contraction, "compile_contractor", lambda g, vs: (lambda box: list(box)))
+    without = V.certificate(c, sos=False)
+    assert with_cut.verdict == without.verdict == "holds"
+    assert with_cut.samples < without.samples, (with_cut.samples, without.samples)

@@ -1241,6 +1241,12 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
     sub = claim.homogeneous_indices() if isinstance(claim.homogeneous, tuple) else None
     roots = _faces(claim.domain, sub) if faces else [list(claim.domain)]
     total = sum(_measure(b) for b in roots)
+    contract = None
+    if claim.premise is not None and defined:  # the premise defined on the box: its ≤ 0 part is vacuous, cut off
+        from .contraction import compile_contractor
+
+        contract = compile_contractor(claim.premise, claim.variables)
+        notes.append("boxes contracted with the premise (forward–backward interval propagation)")
     vol = {"certified": 0.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0}
     stack = deque((b, -math.inf) for b in roots)  # breadth first: the largest boxes come first
     boxes = 0
@@ -1257,6 +1263,14 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
     while stack and boxes < max_boxes:
         box, _ = stack.popleft()
         boxes += 1
+        if contract is not None:
+            cut = contract(box)
+            if cut is None:  # no point of the box satisfies the premise
+                vol["vacuous"] += _measure(box)
+                continue
+            if all((a < b) == (lo < hi) for (a, b), (lo, hi) in zip(cut, box, strict=True)):
+                vol["vacuous"] += _measure(box) - _measure(cut)  # (a box cut to a lower dimension stays whole)
+                box = [tuple(b) for b in cut]
         balls = [interval(lo, hi) for lo, hi in box]
         P, ps = pf(balls) if pf else (None, DEFINED)
         if ps == UNDEFINED:  # the premise is undefined at every point of the box
