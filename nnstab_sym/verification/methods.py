@@ -1246,7 +1246,7 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
         from .contraction import compile_contractor
 
         contract = compile_contractor(claim.premise, claim.variables)
-        notes.append("boxes contracted with the premise (forward–backward interval propagation)")
+    cuts = 0  # boxes the contraction shrank
     vol = {"certified": 0.0, "vacuous": 0.0, "refuted": 0.0, "undecided": 0.0}
     stack = deque((b, -math.inf) for b in roots)  # breadth first: the largest boxes come first
     boxes = 0
@@ -1268,9 +1268,12 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
             if cut is None:  # no point of the box satisfies the premise
                 vol["vacuous"] += _measure(box)
                 continue
-            if all((a < b) == (lo < hi) for (a, b), (lo, hi) in zip(cut, box, strict=True)):
+            cut = [tuple(b) for b in cut]
+            if cut != [tuple(b) for b in box] and all((a < b) == (lo < hi) for (a, b), (lo, hi)
+                                                      in zip(cut, box, strict=True)):
                 vol["vacuous"] += _measure(box) - _measure(cut)  # (a box cut to a lower dimension stays whole)
-                box = [tuple(b) for b in cut]
+                box = cut
+                cuts += 1
         balls = [interval(lo, hi) for lo, hi in box]
         P, ps = pf(balls) if pf else (None, DEFINED)
         if ps == UNDEFINED:  # the premise is undefined at every point of the box
@@ -1325,6 +1328,9 @@ def certificate(claim: Inequality, max_boxes: int = 200_000, min_width: float = 
             stack.append((nb, lower))
     where = f"on the {len(roots)} faces of the box away from 0" if faces else "on the box"
     technique = "Arb B&B, faces" if faces else "Arb B&B, box"
+    if cuts:
+        notes.append(f"{cuts} boxes shrunk by contraction with the premise (forward–backward interval propagation, "
+                     "the part cut off, where the premise is ≤ 0, counted vacuous)")
     if undefined is not None:
         u = ({"point": dict(zip(names, map(float, undefined["point"]), strict=True))} if "point" in undefined
              else {"box": {n: [float(a), float(b)] for n, (a, b) in zip(names, undefined["box"], strict=True)}})
