@@ -641,7 +641,8 @@ def markdown(cr: CampaignResult) -> str:
             if src is not None and src.get("of") == fingerprint(r.claim):
                 premise = src["premise"] if not isinstance(src["premise"], list) else " and ".join(src["premise"])
                 out += [f"Stated as: margin `{src['margin']}`" + (f", premise `{premise}`" if premise else "")
-                        + (", v ≠ 0" if r.claim.homogeneous else "") + ".", ""]
+                        + (", v ≠ 0" if r.claim.homogeneous is True else
+                           f", ({', '.join(r.claim.homogeneous)}) ≠ 0" if r.claim.homogeneous else "") + ".", ""]
         ce = f" Counterexample: {json.dumps(r.to_json()['counterexample'])}." if r.counterexample else ""
         if r.undefined is not None:
             ce += f" Undefined at: {json.dumps(r.to_json()['undefined'])}."
