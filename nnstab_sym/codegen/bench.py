@@ -492,14 +492,13 @@ def _verification() -> dict:
     from ..verification import lyapunov_claims as lc
     from ..verification.methods import certificate, sampling
 
-    out = {}
+    out = {"one_claim_campaign_s": _one_claim_campaign()}  # first: before this process holds 10^7 samples
     claim = lc.claim_67({"k1": 10.0, "k2": 5.0, "k3": 4.0})
     r = sampling(claim, 10_000_000, 0)
     out["sampling_67_evals_per_s"] = r.samples / r.seconds
     c = certificate(claim)
     out["certificate_67_s"], out["certificate_67_boxes"] = c.seconds, c.samples
     out.update(_certificate_targets())
-    out["one_claim_campaign_s"] = _one_claim_campaign()
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "nnstab_sym", "verify", "--out", tempfile.mkdtemp()],
                        capture_output=True, text=True,
