@@ -120,3 +120,24 @@ def test_the_table_gives_every_row_its_build_and_the_verdict_from_the_measured_r
     assert all(ln.count(" | ") == 3 for ln in table)
     assert "AVX-512F absent" in met
     assert "extrapolated, not a run" in met
+
+
+def test_the_verifier_rows_and_only_verifier_keeps_the_other_rows(monkeypatch):
+    """The certificate targets and the corpus counts are rows of the table; `--only verifier` measures only the
+    verifier's rows (here a stand-in), keeps every other key of the committed table and names both runs."""
+    old = _result(0.38)
+    assert "rerun `nnstab bench --only verifier`" in bench.markdown(old)  # a table from before the rows
+    cert = {"verdict": "holds", "technique": "SOS, exact check", "s": 0.5, "worst_margin": None}
+    rows = {f"cert_{k}": dict(cert) for k in ("54_ranged", "56", "56_ge")}
+    rows["cert_54_k3_eighth"] = dict(cert, verdict="fails", technique="a given counterexample", worst_margin=-0.12)
+    rows["cert_poly6"] = dict(cert, terms=35)
+    rows["corpus"] = {"claims": 175, "holds": 68, "fails": 32, "undecided": 49, "undefined": 26, "broken": 0, "s": 24}
+    monkeypatch.setattr(bench, "_verification", lambda: dict(rows, one_claim_campaign_s=2.0, default_campaign_s=9.0))
+    new = bench.verifier_only(old)
+    assert {k: v for k, v in new.items() if k in old and k != "default_campaign_s"} == \
+        {k: v for k, v in old.items() if k != "default_campaign_s"}
+    md = bench.markdown(new)
+    assert "68 sound holds, 32 sound fails, 49 undecided, 26 undefined | 0 wrong verdicts" in md
+    assert "holds (SOS, exact check); target < 10 s" in md and "margin -0.12 in Arb" in md
+    assert "measured again by `nnstab bench --only verifier`" in md
+    assert all(ln.count(" | ") == 3 for ln in md.splitlines() if ln.startswith("| "))

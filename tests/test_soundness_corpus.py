@@ -29,6 +29,7 @@ def test_the_corpus_is_large_and_balanced():
     assert min(truths.count(t) for t in ("holds", "fails", "undefined")) >= 20, {t: truths.count(t) for t in truths}
 
 
+@pytest.mark.slow  # ~50 s of CPU: 175 claims through the three methods
 def test_no_wrong_verdict_on_the_corpus():
     broken, decided = run(CORPUS)
     assert not broken, "\n".join(broken)
