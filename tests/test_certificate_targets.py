@@ -111,3 +111,11 @@ def test_the_contraction_saves_boxes(monkeypatch):
     without = V.certificate(c, sos=False)
     assert with_cut.verdict == without.verdict == "holds"
     assert with_cut.samples < without.samples, (with_cut.samples, without.samples)
+
+
+def test_a_homogeneous_variable_fixed_away_from_0_excludes_nothing():
+    """y ∈ [1, 1] named in `homogeneous`: no point is excluded, so x² > 0 (false at x = 0) gets no SOS (a proof of
+    margin ≥ t·x² would not be one); with y ∈ [0, 0] every point is excluded."""
+    x, y = sp.symbols("x y", real=True)
+    assert sos.certify(x**2 + 0 * y, (x, y), [(-1.0, 1.0), (1.0, 1.0)], None, True, 0.0, (x, y)) is None
+    assert sos.certify(x**2 + 0 * y, (x, y), [(-1.0, 1.0), (0.0, 0.0)], None, True, 0.0, (x, y)) is not None

@@ -366,7 +366,11 @@ def certify(margin: sp.Expr, variables: Sequence[sp.Symbol], domain, premise: sp
     if not strict and tol > 0:
         p = dict(p)
         p[(0,) * n] = p.get((0,) * n, fmpq(0)) + _q(sp.Rational(tol))
-    H = [fvs.index(v) for v in homogeneous if v in fvs]
+    # the claim is stated where not every `homogeneous` variable is 0; one fixed at a value ≠ 0 (a point range)
+    # excludes nothing, so none is excluded; those fixed at 0 drop out of the sum Σx²
+    H = [] if any(fixed.get(v, 0) != 0 for v in homogeneous) else [fvs.index(v) for v in homogeneous if v in fvs]
+    if homogeneous and not H and all(v in fixed for v in homogeneous):
+        return None  # every excluded variable fixed at 0: the claim excludes its whole box
     texts = []
     unknowns = blocks_total = 0
     for branch in branches:
