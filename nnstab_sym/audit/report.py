@@ -92,7 +92,13 @@ def findings(results: Sequence[Result]) -> list[str]:
     out = ["## What the audit finds in the printed text", "",
            f"The printed forms are those of the text transcription `{SEED}` of the typeset paper; a "
            "transcription can lose or swap marks (dots, hats, tildes, primes) and misread glyphs, so "
-           "a difference a reading of the marks removes is listed as notation, not as an error.", ""]
+           "a difference a reading of the marks removes is listed as notation, not as an error.", "",
+           "The policy for lost marks: a lost dot, prime, hat or tilde that leaves a symbol the text defines "
+           "nowhere, or whose reading restores what the text derives elsewhere, is the transcription's, not the "
+           "authors' error (notation); a lost sign, or a changed mark between two symbols the text defines "
+           "(Z̃ and Ẑ), that changes the mathematics is flagged as mathematics with \"printed as …; transcription "
+           "or author — undecidable from the text\". A shorthand of the text (§4's diag{10, 10} for 10·I) is "
+           "notation.", ""]
 
     def line(r: Result, what: str | None) -> str:
         c = r.claim
@@ -130,12 +136,19 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
         _display("Kinetic energy T", p.kinetic_energy),
         _display("Constraints A(q) (rows; A q̇ = 0)", p.A if p.A.rows else r"\text{none (}m = 0\text{)}"),
         _display("Input map B(q) (columns: " + ", ".join(f"${sp.latex(s)}$" for s in p.tau) + ")", p.B),
+        *([] if p.nu_def is None else [_display(
+            "Reduced velocities ν (defined in q̇: " + ", ".join(f"${sp.latex(s)}$" for s in p.nu) + ")", p.nu_def)]),
+        *([_display("Tracking law ν_c (stated; in the NN loop a platform parameter p in it is the controller's "
+                    "nominal p_n)", sp.latex(p.tracking_law))] if p.tracking_law is not None else []),
         "## Derived (Euler–Lagrange, Christoffel symbols, null space)",
         "",
         _display("M(q) = ∂²T/∂q̇²", model.M),
         _display("V_m(q, q̇)", model.Vm),
-        _display("S(q) " + ("(derived from null(A))" if model.S_derived else "(declared, checked against A)")
+        _display("S(q) " + ("(derived in the basis of ν: [A; Φ] S = [0; I])" if model.S_derived
+                            else "(declared, checked against A" + (" and Φ S = I)" if p.nu_def is not None else ")"))
                  + ", ν = " + ", ".join(f"${sp.latex(s)}$" for s in p.nu), model.S),
+        f"**Rank of A**: {model.rank_drops.line()}.",
+        "",
         _display("M̄ = SᵀMS", model.Mbar),
         _display("V̄_m = Sᵀ(MṠ + V_mS)", model.Vbar),
         _display("B̄ = SᵀB", model.Bbar),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .functions import Sinc
-from .symbols import e1, e2, e3, k1, k2, k3, k5, v_r, vdot_r, x_r
+from .symbols import e1, e2, e3, k1, k2, k3, k5, t, v_r, vdot_r, x_r
 
 
 def errors() -> sp.Matrix:
@@ -22,6 +22,30 @@ def nu_c_dot(ep_dot: sp.Matrix) -> sp.Matrix:
     """(22) by the chain rule: ∂ν_c/∂v_r · v̇_r + ∂ν_c/∂e_p · ė_p."""
     f = nu_c()
     return f.diff(v_r) * vdot_r + f.jacobian(errors()) * ep_dot
+
+
+def g_switch(ep_norm: sp.Expr, eps: sp.Expr) -> sp.Expr:
+    """(23c): g = sin t while ‖e_p‖ ≥ ε, else 0."""
+    return sp.Piecewise((sp.sin(t), ep_norm >= eps), (0, True))
+
+
+def smooth_step(u: sp.Expr) -> sp.Expr:
+    """The C¹ smooth step h(u): 0 for u ≤ 0, 3u² − 2u³ on (0, 1), 1 for u ≥ 1 (h' = 0 at both ends)."""
+    return sp.Piecewise((0, u <= 0), (3 * u**2 - 2 * u**3, u < 1), (1, True))
+
+
+def g_blend(ep_norm: sp.Expr, eps: sp.Expr, width: sp.Expr) -> sp.Expr:
+    """(23c) blended (not in the paper): g = h((‖e_p‖ − ε + w)/w)·sin t with the C¹ smooth step h over the width
+    w: sin t where ‖e_p‖ ≥ ε (as (23c)), 0 where ‖e_p‖ ≤ ε − w, so that ν_c of (21) is C¹ (Assumption 3)."""
+    return smooth_step((ep_norm - eps + width) / width) * sp.sin(t)
+
+
+def g_blend_dot(ep_norm: sp.Expr, ep_norm_dot: sp.Expr, eps: sp.Expr, width: sp.Expr) -> sp.Expr:
+    """ġ of :func:`g_blend` along a motion: h'(u)·(d‖e_p‖/dt)/w·sin t + h(u)·cos t."""
+    u = sp.Symbol("u_blend", real=True)
+    h = smooth_step(u)
+    at = {u: (ep_norm - eps + width) / width}
+    return (sp.diff(h, u).xreplace(at) * ep_norm_dot / width * sp.sin(t) + h.xreplace(at) * sp.cos(t))
 
 
 def v_ref(g: sp.Expr) -> sp.Expr:

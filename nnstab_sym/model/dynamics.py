@@ -8,13 +8,16 @@ M̄ = SᵀMS, V̄_m = Sᵀ(MṠ + V_mS), B̄ = SᵀB (8)–(9).
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
 
 from .. import cache
+from .platform_checks import definition_matrix
 from .platforms import Platform, PlatformError
+from .rank_drops import RankDrops, rank_drops
 
 
 @dataclass(frozen=True)
@@ -35,6 +38,8 @@ class ReducedModel:
     F: sp.Matrix  # friction vector F(q̇), unknown functions
     tau_d: sp.Matrix  # disturbance τ_d, unknown symbols
     S_derived: bool  # True when S came from null(A), not from the user
+    #: where rank(A) < m, searched exactly within a bounded effort (:mod:`~nnstab_sym.model.rank_drops`)
+    rank_drops: RankDrops = RankDrops("not searched", "not derived here")
 
     @property
     def qdot(self) -> sp.Matrix:
@@ -113,10 +118,25 @@ def smooth_null_space(A: sp.Matrix, n: int) -> sp.Matrix:
     return sp.Matrix.hstack(*cols)
 
 
+def basis_in(A: sp.Matrix, Phi: sp.Matrix) -> sp.Matrix:
+    """The S(q) of the reduced velocities ν = Φ(q) q̇: [A; Φ] S = [0; I], so that q̇ = S ν satisfies A q̇ = 0 and
+    gives back Φ q̇ = ν (each column moves one reduced velocity by one and the others by zero)."""
+    m, k = A.rows, Phi.rows
+    rhs = sp.Matrix.vstack(sp.zeros(m, k), sp.eye(k))
+    S = sp.Matrix.vstack(A, Phi).LUsolve(rhs)
+    return S.applyfunc(lambda e: sp.trigsimp(sp.factor(sp.cancel(sp.trigsimp(e)))))
+
+
 def check_basis(A: sp.Matrix, S: sp.Matrix, platform: Platform) -> None:
-    """S must have full column rank n − m (generically) and satisfy A S = 0 (3)."""
+    """S must have full column rank n − m (generically) and satisfy A S = 0 (3), and Φ S = I when the reduced
+    velocities are defined (ν = Φ q̇), checked symbolically."""
     if A.rows and not _simp(A * S).is_zero_matrix:
         raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): A·S ≠ 0")
+    if platform.nu_def is not None:
+        PS = _simp(definition_matrix(platform) * S)
+        if PS != sp.eye(S.cols):
+            raise PlatformError(f"platform {platform.name}: S(q) is not in the basis of the reduced velocities' "
+                                f"definitions: Φ·S = {PS.tolist()} ≠ I")
     gram = sp.simplify((S.T * S).det())
     if gram == 0:
         raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): rank deficient")
@@ -145,6 +165,8 @@ def derive(platform: Platform) -> ReducedModel:
             raise PlatformError(f"platform {platform.name}: the derivation failed numerically ({type(exc).__name__}: "
                                 f"{str(exc).splitlines()[0] if str(exc) else 'no message'})") from None
         _DERIVED[key] = dataclasses.replace(model, platform=platform)
+        if model.rank_drops.status == "locus":  # once per process and declaration
+            logging.getLogger("nnstab").warning("platform %s: %s", platform.name, model.rank_drops.line())
     return _DERIVED[key]
 
 
@@ -152,7 +174,12 @@ def _derive(platform: Platform) -> ReducedModel:
     q, qd, nu = platform.q, platform.qd, sp.Matrix(platform.nu)
     M = mass_matrix(platform.kinetic_energy, qd)
     Vm = coriolis_matrix(M, q, qd)
-    S = platform.S if platform.S is not None else smooth_null_space(platform.A, platform.n)
+    if platform.S is not None:
+        S = platform.S
+    elif platform.nu_def is not None:
+        S = basis_in(platform.A, definition_matrix(platform))
+    else:  # check() refuses this; kept for a Platform built around it
+        S = smooth_null_space(platform.A, platform.n)
     if S.shape != (platform.n, len(platform.nu)):
         raise PlatformError(f"platform {platform.name}: null(A) has dimension {S.cols}, not {len(nu)}")
     check_basis(platform.A, S, platform)
@@ -168,5 +195,5 @@ def _derive(platform: Platform) -> ReducedModel:
         platform=platform, M=M, Vm=Vm, S=S, S_dot=S_dot, Mbar=Mbar, Vbar=Vbar, Bbar=Bbar,
         Fbar=(S.T * F.subs(on_motion)), taud_bar=S.T * tau_d,
         Mbar_dot=_simp(time_derivative(Mbar, q, qdot)), F=F, tau_d=tau_d,
-        S_derived=platform.S is None,
+        S_derived=platform.S is None, rank_drops=rank_drops(platform),
     )

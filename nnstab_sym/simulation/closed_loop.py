@@ -36,7 +36,7 @@ from ..model.symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, 
 NORM_FLOOR = 1e-12  # ‖e_c‖ and ‖Ẑ‖_F as sqrt(‖·‖² + floor²): finite derivatives at 0
 RHO_FLOOR = 1e-9  # ρ(η) floored inside (70): the law is extended by continuity (0) at η = 0
 
-LAWS = ("smooth", "exponential")  # point stabilization (the paper)
+LAWS = ("smooth", "exponential", "smooth-blend")  # point stabilization (the paper; smooth-blend: (23c) blended)
 TASK_LAWS = (*LAWS, "tracking", "path")  # and §5's tracking of a reference curve and path following
 MODES = {  # c_nn, c_or, c_ff, c_fb, c_rob
     "nn": (1, 0, 0, 1, 1),
@@ -156,11 +156,21 @@ def kinematic_law(law: str, P: dict[str, sp.Symbol], stages: Stages, reference: 
     if law == "path":
         return _path_law(reference, stages)
     ep = stages.define("e_p", em.e_p())  # (19)
-    if law == "smooth":
-        on = stages.define("ep_norm", sp.sqrt(sum(c**2 for c in ep))) >= P["eps"]
-        g = stages.define("g", sp.Piecewise((sp.sin(t), on), (0, True)))  # (23c)
-        g_dot = stages.define("g_dot", sp.Piecewise((sp.cos(t), on), (0, True)))
-        vr = stages.define("v_r", cl.v_ref(g))  # (23a)
+    if law in ("smooth", "smooth-blend"):
+        n = stages.define("ep_norm", sp.sqrt(sum(c**2 for c in ep)))
+        if law == "smooth":
+            on = n >= P["eps"]
+            g = stages.define("g", sp.Piecewise((sp.sin(t), on), (0, True)))  # (23c)
+            g_dot = stages.define("g_dot", sp.Piecewise((sp.cos(t), on), (0, True)))
+            vr = stages.define("v_r", cl.v_ref(g))  # (23a)
+        else:  # (23c) blended by a C¹ step over ‖e_p‖ ∈ [ε − w, ε]: ġ through d‖e_p‖/dt along (20)
+            w = P["switch_width"]
+            g = stages.define("g", cl.g_blend(n, P["eps"], w))
+            vr = stages.define("v_r", cl.v_ref(g))  # (23a)
+            ep_rate = em.ep_dot().xreplace({e1: ep[0], e2: ep[1], e3: ep[2], v_r: vr})
+            # ‖e_p‖ ≥ ε − w > 0 where h' ≠ 0; the floor keeps 0/0 out of the branch that is not selected
+            n_dot = stages.define("ep_norm_dot", (ep.T * ep_rate)[0] / sp.Max(n, (P["eps"] - w) / 2))
+            g_dot = stages.define("g_dot", cl.g_blend_dot(n, n_dot, P["eps"], w))
         vr_dot = stages.define("vdot_r", cl.v_ref_dot(g_dot).xreplace({v_r: vr}))
         at = {e1: ep[0], e2: ep[1], e3: ep[2], v_r: vr, vdot_r: vr_dot}
         nuc = stages.define("nu_c", cl.nu_c().xreplace(at))  # (21)
@@ -243,6 +253,18 @@ PATH_PARAMS = (
 )
 
 
+#: the parameter the blended switch adds (law = smooth-blend, a design's [law] switch = "smooth")
+BLEND_PARAMS = (
+    Param("switch_width", 0.025, "width w of the smooth switch: g blends from 0 at ‖e_p‖ = ε − w to sin t at "
+          "‖e_p‖ = ε (0 < w < ε; not in the paper)", True, unit="m"),
+)
+
+
+def law_params(law: str) -> list[Param]:
+    """The parameters a law adds to :func:`params_spec` (the path law's, the smooth switch's width)."""
+    return list(PATH_PARAMS) if law == "path" else list(BLEND_PARAMS) if law == "smooth-blend" else []
+
+
 def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k3")) -> list[Param]:
     """The parameters of the NN tracking loop on a platform with n velocities: the law's gains, K4 = diag
     (25, …), the NN's (as §4), the controller switches, each platform parameter (true) with its nominal
@@ -250,13 +272,18 @@ def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k
     n = len(platform.nu)
     paper = {p.name: p for p in params_spec()}
     out = [paper[g] for g in gains] + list(LAW_GAINS.get(platform.name, ()))
+    if platform.tracking_law is not None and platform.tracking_law.has(tk.k_phi) \
+            and not any(p.name == "k_phi" for p in out):
+        out.append(STEERING_GAIN)
     out += [Param(f"k4_{i + 1}", 25.0, f"K4 entry {i + 1}", True) for i in range(n)]
     out += [paper[k] for k in ("kappa", "K_z", "Z_M", "nn_F", "nn_G", "c_nn", "c_or", "c_ff", "c_fb", "c_rob")]
     positive = set(platform.positive)
+    read = law_parameters(platform)
     for sym, value in platform.params.items():
         out.append(Param(str(sym), float(value), f"true {sym} of {platform.name}", sym in positive))
     for sym, value in platform.params.items():
-        out.append(Param(f"{sym}_n", float(value), f"controller's nominal {sym}", sym in positive))
+        doc = f"controller's nominal {sym}" + (" (read by the platform's tracking law)" if sym in read else "")
+        out.append(Param(f"{sym}_n", float(value), doc, sym in positive))
     for i in range(n):
         out += [Param(f"fv_{i + 1}", 0.0, f"viscous friction on ν_{i + 1}"),
                 Param(f"fc_{i + 1}", 0.0, f"Coulomb friction on ν_{i + 1} (fc·tanh(ν/v_s))")]
@@ -270,6 +297,15 @@ def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k
 PLATFORM_LAWS = {"omni": lambda q: tk.omni_nu_c(), "tricycle": lambda q: tk.tricycle_nu_c(q[3])}
 #: gains a platform's law has beyond k1, k2, k3
 LAW_GAINS = {"tricycle": (Param("k_phi", 5.0, "tricycle law: steering-angle feedback gain k_φ", True, unit="1/s"),)}
+#: k_φ of a tracking law that a platform states (a platform file's ``tracking_law`` may name k_phi)
+STEERING_GAIN = Param("k_phi", 5.0, "the platform's tracking law: its gain k_phi", True)
+
+
+def law_parameters(platform: Platform) -> tuple[sp.Symbol, ...]:
+    """The platform parameters that its stated tracking law reads (in the loop: their nominal copies
+    ``<name>_n``, the controller's belief), in the platform's order; () without a stated law."""
+    law = platform.tracking_law
+    return () if law is None else tuple(s for s in platform.params if law.has(s))
 
 
 def platform_of(name: str) -> Platform:
@@ -329,11 +365,16 @@ def _build_tracking(platform_name: str, platform: Platform, n_hidden: int, refer
     P = {p.name: _sym(p.name, p.positive) for p in platform_params(model.platform)}
     # the platform's own symbols for its parameters (same names and assumptions)
     P |= {str(s): s for s in model.platform.params}
+    # the controller's side (ν_c and ν̇_c) sees the platform's parameters as it believes them: a parameter in a
+    # stated law, and in the kinematics q̇ = Sν along which ν̇_c is taken, is its nominal copy <name>_n
+    nominal = {s: P[f"{s}_n"] for s in model.platform.params if f"{s}_n" in P}
+    law = law.xreplace(nominal)
     S = Stages()
     pose_syms = model.platform.q[:3]
-    # states beyond the pose that the law reads (the tricycle's steering angle): their rates along q̇ = Sν
-    rates = {q: r for q, r in zip(model.platform.q[3:], model.qdot[3:], strict=True) if law.has(q)}
-    law_out = _tracking_law(reference, S, law, tk.planar_error_rate(model), pose_syms, rates)
+    # coordinates that the law reads (the tricycle's steering angle, any of a stated law's): their rates along
+    # q̇ = Sν, for ν̇_c by the chain rule
+    rates = {q: r.xreplace(nominal) for q, r in zip(model.platform.q, model.qdot, strict=True) if law.has(q)}
+    law_out = _tracking_law(reference, S, law, tk.planar_error_rate(model).xreplace(nominal), pose_syms, rates)
     shape = LoopShape(pose=tuple(model.platform.q), nu=tuple(model.platform.nu), extra=(), errors=(e1, e2, e3),
                       lyapunov=(e1**2 + e2**2 + e3**2) / 2)
     return assemble("tracking", n_hidden, P, model, shape, law_out, S)
@@ -346,7 +387,7 @@ def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None =
     (70)–(71), ``tracking``: §5 with a reference curve, ``path``: following the curve ``reference`` as a
     geometric path, :mod:`~nnstab_sym.model.path_following`) and N_h hidden neurons, assembled in stages
     from the derived pieces: plant (9), law, NN controller (36), (41), tuning (43)."""
-    spec = params_spec() + (list(PATH_PARAMS) if law == "path" else [])
+    spec = params_spec() + law_params(law)
     P = {p.name: _sym(p.name, p.positive) for p in spec}
     S = Stages()
     law_out = kinematic_law(law, P, S, reference)
