@@ -372,10 +372,6 @@ def certify(g: Gains, ebar: float, alphas=ALPHAS, steps=LEVEL_STEPS, max_boxes: 
 
 
 # ------------------------------------------------------------------------------ worst-case-seeking simulation
-STRATEGIES = ("greedy ‖e_p‖²", "greedy W", "e5 = ē·sign v_r", "e_c = ē·(sin, sign v_r)/√2 ", "constant",
-              "rotating")
-
-
 def _numeric(g: Gains):
     vr, vrd = excitation(g)
     f = closed_loop(g)
