@@ -177,7 +177,7 @@ def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None,
 
 
 def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
-    """Simulate one controller of a scenario ({controllers}) on the
+    """Simulate one controller of a scenario (a name of the registry ``MODES``, listed below) on the
     scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="auto"`` (default) runs the loop's C step
     (built once per source in the cache folder's ``step/``) when a C compiler is found, else CasADi's VM (said
     in one line on stderr); ``"vm"`` CasADi's VM; ``"c"`` the generated C of ``generated/`` (built on first
@@ -187,7 +187,7 @@ def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt:
     return _run(sc, controller, backend, dt)
 
 
-simulate.__doc__ = simulate.__doc__.format(controllers=CONTROLLERS_TEXT)
+simulate.__doc__ += f"\n\n    Controllers (``MODES``): {CONTROLLERS_TEXT}.\n"  # from the registry, not by hand
 
 
 @dataclass

@@ -300,7 +300,7 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
     """Simulate one controller of a scenario: RK4 at ``sc.dt`` (or ``dt``, s), logging every
     ``sc.log_every`` steps; the initial state is logged too.
 
-    ``mode`` is one of the scenario's controllers ({controllers}).
+    ``mode`` is one of the scenario's controllers (a name of ``MODES``, listed below).
     ``step`` replaces CasADi's VM for the RK4 step (x, t, dt, p) -> x_next, e.g. the generated C
     loaded by :func:`nnstab_sym.codegen.steps.compiled_step`.
     """
@@ -323,7 +323,7 @@ def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function
 
 #: the controllers' names as a docstring lists them, from the registry :data:`~.closed_loop.MODES`
 CONTROLLERS_TEXT = ", ".join(f"``{m}``" for m in MODES)
-simulate.__doc__ = simulate.__doc__.format(controllers=CONTROLLERS_TEXT)
+simulate.__doc__ += f"\n    Controllers (``MODES``): {CONTROLLERS_TEXT}.\n"  # from the registry, not by hand
 
 
 def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
