@@ -31,10 +31,11 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..errors import UsageError
 from ..model import expressions
+from ..model.expressions import undefined_constant, undefined_text
 from ..simulation.scenario import Bool, Int, Name, Real, Text
 from ..simulation.scenario import _message as _scenario_message  # the one-line wording of every file format
 from . import quantities as q
-from .methods import Inequality, Reduction, exact_number, fingerprint, undefined_constant, undefined_text
+from .methods import Inequality, Reduction, exact_number, fingerprint
 
 MAX_ENTRIES = 1000  # scalar variables plus matrix entries of one claim
 MAX_DIM = 1000

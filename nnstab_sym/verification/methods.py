@@ -45,6 +45,7 @@ import numpy as np
 import sympy as sp
 
 from ..model import lowering
+from ..model.expressions import undefined_constant, undefined_text  # noqa: F401  (the one checker, shared)
 from ..model.functions import NUMPY_FUNCS, SINC_FAMILY, simplify_sinc
 from .intervals import DEFINED, UNDEFINED, compile_enclosure, compile_interval, interval
 from .nlp import solve as nlp_solve  # every IPOPT solve: Ctrl-C inside one ends the run (130)
@@ -74,32 +75,6 @@ def fingerprint(claim: Inequality) -> tuple:
 
 
 _CHECKED: set[tuple] = set()
-
-
-def undefined_constant(expr: sp.Expr) -> sp.Expr | None:
-    """A part of `expr` without variables that is not a real number (SymPy's zoo for 1/0 and log(0), nan for
-    atan2(0, 0) and 0/0, ±oo, or a complex number such as sqrt(-1) = I): the expression is then undefined for every
-    value of its variables. None when there is none."""
-    stack = [expr]
-    while stack:
-        e = stack.pop()
-        if e.is_number:
-            if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo) or e.is_extended_real is False:
-                return e
-            continue
-        stack.extend(e.args)
-    return None
-
-
-def undefined_text(e: sp.Expr) -> str:
-    """What an undefined constant of :func:`undefined_constant` is, in words."""
-    if e.has(sp.zoo):
-        return f"it contains {sp.sstr(e)} (SymPy's complex infinity: a division by 0 or log(0))"
-    if e.has(sp.nan):
-        return f"it contains {sp.sstr(e)} (not a number: 0/0, atan2(0, 0), ...)"
-    if e.has(sp.oo, -sp.oo):
-        return f"it contains {sp.sstr(e)} (an infinity)"
-    return f"it contains {sp.sstr(e)}, which is not a real number (sqrt or log of a negative number, ...)"
 
 
 def _assumption_clash(v: sp.Symbol, lo: float, hi: float) -> str:
