@@ -8,6 +8,7 @@ import logging
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -93,7 +94,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     check_target(out, SCENARIO_FILES)
     scenario.check_step(sc)
     for w in sc.warnings():
-        print(f"warning: {w}", file=sys.stderr)
+        print(f"warning: {errors.one_line(w)}", file=sys.stderr)
     t0 = time.perf_counter()
     step = None  # auto: the C step when a C compiler is found, else the VM (said in one line)
     if args.backend == "c":
@@ -436,20 +437,48 @@ def configure_logging(verbosity: int) -> None:
     log.propagate = False
 
 
+def _escape_unencodable() -> None:
+    """Let stdout and stderr write what their encoding cannot hold as escapes (``PYTHONIOENCODING=ascii``, a C
+    locale): a name in Japanese is then ``\\u30ed...`` on the terminal, never a UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            with contextlib.suppress(ValueError, OSError, TypeError):
+                reconfigure(errors="backslashreplace")
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+    """Python's warnings (a library's, e.g. matplotlib's missing glyphs) as one line on stderr, without the
+    source line that warnings.showwarning adds."""
+    print(f"nnstab: warning: {errors.one_line(message)} ({category.__name__})", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The `nnstab` command: parse `argv` and run the subcommand under --max-memory / --allow-long; a user error or a
-    CVODES failure is one line and exit 2, Ctrl-C exit 130."""
+    CVODES failure is one line and exit 2, Ctrl-C exit 130. Library warnings are one line each, none under -q;
+    output the terminal's encoding cannot hold is escaped."""
+    _escape_unencodable()
     args = build_parser().parse_args(argv)
     configure_logging(args.verbosity)
-    try:
-        from .beside import check_workers_env
+    with warnings.catch_warnings():
+        if args.verbosity < 0:
+            warnings.simplefilter("ignore")
+        else:
+            warnings.showwarning = _one_line_warning
+        return _run(args)
 
-        check_workers_env()
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        from . import environment
+
+        for w in environment.check():
+            print(f"nnstab: warning: {w}", file=sys.stderr)
         with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)), \
                 (cache.disabled() if args.no_cache else contextlib.nullcontext()):
             return args.func(args)
     except errors.USER_ERRORS as exc:
-        print(f"nnstab: error: {exc}", file=sys.stderr)
+        print(f"nnstab: error: {errors.one_line(exc)}", file=sys.stderr)
         return 2
     except RuntimeError as exc:  # CVODES giving up on a run the checks let through: the input's, said in one line
         if "CVode returned" not in str(exc):

@@ -15,4 +15,21 @@ class OutputError(OSError):
     """The output folder cannot be written (one line, for the CLI)."""
 
 
+def one_line(text: object) -> str:
+    """`text` for a one-line message: control characters (a newline in a path), bidirectional overrides and other
+    unprintable characters escaped (``\\n``, ``\\u202e``).
+
+    Parameters
+    ----------
+    text : object
+        What to show (``str()`` of it).
+
+    Returns
+    -------
+    str
+        The text with every unprintable character written as its Python escape.
+    """
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 USER_ERRORS: tuple[type[BaseException], ...] = (UsageError, PlatformError, OutputError)

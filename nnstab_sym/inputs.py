@@ -13,7 +13,7 @@ import tomllib
 from pathlib import Path
 
 from . import limits
-from .errors import UsageError
+from .errors import UsageError, one_line
 
 _KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
@@ -89,6 +89,7 @@ def read_toml(path: str | Path, what: str) -> dict:
     raw = read_bounded(path, what)
     try:
         text = raw.decode("utf-8")
+        text = text.removeprefix("\ufeff")  # a byte-order mark (some Windows editors write one): not content
     except UnicodeDecodeError as exc:
         raise UsageError(f"{path}: not UTF-8 text (byte {exc.start}); TOML files are UTF-8") from None
     try:
@@ -103,7 +104,7 @@ def read_toml(path: str | Path, what: str) -> dict:
 
 def _printable(key: object) -> str:
     """A key of a file for a one-line message: control characters escaped."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(key))
+    return one_line(key)
 
 
 def check_lists(data: object, src: str) -> None:

@@ -58,63 +58,64 @@ class Platform:
         where : str, optional
             How the messages name the declaration (a platform file's path); default ``platform NAME``.
         """
-        self._check_types()
+        label = where or f"platform {self.name}"  # a platform file's messages name the file
+        self._check_types(label)
         n = self.n
         if len(self.qd) != n:
-            raise PlatformError(f"platform {self.name}: {len(self.qd)} velocities for {n} coordinates")
+            raise PlatformError(f"{label}: {len(self.qd)} velocities for {n} coordinates")
         if self.A.cols != n:
             raise PlatformError(
-                f"platform {self.name}: constraint matrix A has shape {self.A.shape}, expected (m, {n})"
+                f"{label}: constraint matrix A has shape {self.A.shape}, expected (m, {n})"
             )
         if self.A.rows >= n:
-            raise PlatformError(f"platform {self.name}: {self.A.rows} constraints leave no motion for n = {n}")
+            raise PlatformError(f"{label}: {self.A.rows} constraints leave no motion for n = {n}")
         if self.B.rows != n or self.B.cols != len(self.tau):
             raise PlatformError(
-                f"platform {self.name}: input map B has shape {self.B.shape}, expected ({n}, {len(self.tau)})"
+                f"{label}: input map B has shape {self.B.shape}, expected ({n}, {len(self.tau)})"
             )
         if len(self.nu) != n - self.A.rows:
             raise PlatformError(
-                f"platform {self.name}: {len(self.nu)} reduced velocities, expected n - m = {n - self.A.rows}"
+                f"{label}: {len(self.nu)} reduced velocities, expected n - m = {n - self.A.rows}"
             )
         for p in self.positive:
             value = self.params.get(p)
             if value is None or not value > 0:
-                raise PlatformError(f"platform {self.name}: parameter {p} must be positive, got {value}")
+                raise PlatformError(f"{label}: parameter {p} must be positive, got {value}")
         if self.tracking_law is not None and self.tracking_law.shape != (len(self.nu), 1):
-            raise PlatformError(f"platform {self.name}: tracking_law has {self.tracking_law.rows} entries, expected "
+            raise PlatformError(f"{label}: tracking_law has {self.tracking_law.rows} entries, expected "
                                 f"one per reduced velocity ({len(self.nu)})")
         if self.S is not None and not isinstance(self.S, sp.MatrixBase):
-            raise PlatformError(f"platform {self.name}: S must be a sympy Matrix, got {type(self.S).__name__}")
+            raise PlatformError(f"{label}: S must be a sympy Matrix, got {type(self.S).__name__}")
         if self.S is not None and self.S.shape != (n, n - self.A.rows):
             raise PlatformError(
-                f"platform {self.name}: S has shape {self.S.shape}, expected ({n}, {n - self.A.rows})"
+                f"{label}: S has shape {self.S.shape}, expected ({n}, {n - self.A.rows})"
             )
-        check_model(self, where or f"platform {self.name}")
+        check_model(self, label)
 
-    def _check_types(self) -> None:
+    def _check_types(self, label: str) -> None:
         for what, group in (("coordinate", self.q), ("velocity", self.qd), ("reduced velocity", self.nu),
                             ("input", self.tau), ("parameter", tuple(self.params))):
             if not isinstance(group, tuple | list):
-                raise PlatformError(f"platform {self.name}: the {what}s must be a tuple of sympy Symbols, "
+                raise PlatformError(f"{label}: the {what}s must be a tuple of sympy Symbols, "
                                     f"got {type(group).__name__}")
             for sym in group:
                 if not isinstance(sym, sp.Symbol):
-                    raise PlatformError(f"platform {self.name}: {what} {sym!r} is a {type(sym).__name__}, not a "
+                    raise PlatformError(f"{label}: {what} {sym!r} is a {type(sym).__name__}, not a "
                                         "sympy Symbol (declare it with sympy.Symbol(name, real=True))")
                 if sym.is_real is not True:
-                    raise PlatformError(f"platform {self.name}: {what} {sym} is not declared real: use "
+                    raise PlatformError(f"{label}: {what} {sym} is not declared real: use "
                                         f"sympy.Symbol({str(sym)!r}, real=True) (or positive=True); complex "
                                         "symbols make conjugates appear and the derived matrices wrong")
         for name in ("A", "B"):
             if not isinstance(getattr(self, name), sp.MatrixBase):
-                raise PlatformError(f"platform {self.name}: {name} must be a sympy Matrix, got "
+                raise PlatformError(f"{label}: {name} must be a sympy Matrix, got "
                                     f"{type(getattr(self, name)).__name__} (wrap it: sympy.Matrix(...))")
         if not isinstance(self.kinetic_energy, sp.Expr):
-            raise PlatformError(f"platform {self.name}: the kinetic energy must be a sympy expression, got "
+            raise PlatformError(f"{label}: the kinetic energy must be a sympy expression, got "
                                 f"{type(self.kinetic_energy).__name__}")
         missing = [v for v in self.qd if not self.kinetic_energy.has(v)]
         if missing:
-            raise PlatformError(f"platform {self.name}: velocity {missing[0]} does not appear in the kinetic energy "
+            raise PlatformError(f"{label}: velocity {missing[0]} does not appear in the kinetic energy "
                                 "(M(q) would be singular)")
 
     def with_params(self, **values: float) -> Platform:

@@ -74,7 +74,11 @@ Coord = Annotated[Real, Field(ge=-POSE_MAX, le=POSE_MAX)]
 RefList = Annotated[list[Any], Field(max_length=10_000)]
 RefValue = Real | Text | Bool | RefList
 #: a name is printed in reports and messages: one line, no control characters
-Name = Annotated[Text, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$")]
+#: what a name may not hold: control characters (C0, DEL, C1) and the bidirectional controls (U+202A–U+202E,
+#: U+2066–U+2069, U+200E, U+200F, U+061C) that make a name read differently from what it is
+NAME_FORBIDDEN = "\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069"
+NAME_PATTERN = f"^[^{NAME_FORBIDDEN}]*$"
+Name = Annotated[Text, Field(min_length=1, max_length=200, pattern=NAME_PATTERN)]
 Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
 #: a platform file named in a scenario: a relative or absolute path ending in .toml, one line
 PlatformFile = Annotated[Text, Field(min_length=6, max_length=500, pattern=r"^[^\x00-\x1f\x7f]*\.toml$")]
@@ -247,7 +251,10 @@ def _message(err: dict, flat: bool) -> str:
     if typ == "less_than_equal":
         return f"{key} must be at most {ctx.get('le')}, got {_short(got)}"
     if typ == "string_pattern_mismatch":
-        return f"{key} must be one line without control characters, got {_short(got)}"
+        return f"{key} must be one line without control or bidirectional-override characters, got {_short(got)}"
+    if typ in ("too_long", "too_short") and "actual_length" in ctx:
+        bound = ("at most", ctx.get("max_length")) if typ == "too_long" else ("at least", ctx.get("min_length"))
+        return f"{key} must hold {bound[0]} {bound[1]} entries, got {ctx['actual_length']}"
     if typ in ("too_long", "too_short", "string_too_long", "string_too_short"):
         return f"{key}: {err['msg'].lower()}"
     return f"{key}: {err['msg']}"

@@ -29,6 +29,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import re
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -222,6 +223,9 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
             raise _fail(src, f"missing field {k}")
         if not isinstance(data[k], str) or not data[k]:
             raise _fail(src, f"{k} must be a non-empty string")
+        if not re.fullmatch(scenario_mod.NAME_PATTERN, data[k]):
+            raise _fail(src, f"{k} must be one line without control or bidirectional-override characters, got "
+                             f"{data[k][:60]!r}")
     if not isinstance(data.get("description", ""), str):
         raise _fail(src, "description must be a string")
     base = base or Path(".")
@@ -236,8 +240,11 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
         bad = sorted(set(sim) - SIM_KEYS)[0] if isinstance(sim, dict) else sim
         raise _fail(src, f"sim: unknown field {bad} (known: {', '.join(sorted(SIM_KEYS))})")
     if sim:
-
-        sc = replace(sc, **sim, reference_check=False)  # validated as a scenario would be
+        try:
+            sc = replace(sc, **sim, reference_check=False)  # validated as a scenario would be
+        except UsageError as exc:  # the study's [sim] is at fault (the design alone passed): name the study file
+            msg, design = str(exc), f"{sc.source or '<scenario>'}: "
+            raise _fail(src, msg[len(design):] if msg.startswith(design) else msg) from None
     controllers = data.get("controllers", [sc.controllers[0]])
     if not isinstance(controllers, list) or not controllers or any(c not in MODES for c in controllers) \
             or len(set(controllers)) != len(controllers):

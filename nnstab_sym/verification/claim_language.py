@@ -67,7 +67,7 @@ class ClaimTable(_Table):
     id: Annotated[Name, Field(max_length=80)] = Field(description="claim id, unique in the campaign")
     statement: Text = Field("", description="what the claim says, in words")
     equations: list[Text] = Field(default_factory=list, description="the paper's equations it checks")
-    margin: Text | Real = Field(description="the expression that must be > 0 (or a comparison a > b, a >= b)")
+    margin: Text = Field(description="the expression that must be > 0 (or a comparison a > b, a >= b), a string")
     strict: Bool | None = Field(None, description="false: margin ≥ 0 (default: true, or the comparison's)")
     tolerance: Annotated[Real, Field(ge=0, le=1)] = Field(0.0, description="a non-strict claim accepts ≥ −tolerance")
     premise: Text | list[Text] | None = Field(None, description="where the claim must hold: a condition, or a "
@@ -114,7 +114,11 @@ def plain_validation_error(src: str, exc: ValidationError) -> UsageError:
     """The first error of a pydantic validation of a claim table (or a campaign holding claim tables) as one plain
     line: the names pydantic gives a union's members in the error's location ("tuple[...]", "constrained-float")
     are left out, so `x = [0, inf]` reads `claim[0].variables.x[1] must be finite, got inf`."""
-    err = dict(exc.errors(include_url=False)[0])
+    errors = exc.errors(include_url=False)
+    first = tuple(errors[0]["loc"])
+    cut = next((i for i, p in enumerate(first) if isinstance(p, str) and _UNION_MEMBER.match(p)), len(first))
+    # a union (a range [lo, hi] or a matrix table): the member that got furthest says what is wrong
+    err = dict(max((e for e in errors if tuple(e["loc"])[:cut] == first[:cut]), key=lambda e: len(e["loc"])))
     err["loc"] = tuple(p for p in err["loc"] if not (isinstance(p, str) and _UNION_MEMBER.match(p)))
     return UsageError(f"{src}: {_scenario_message(err, False)}")
 
