@@ -24,6 +24,43 @@ def _params_table() -> str:
     return "\n".join(rows)
 
 
+def limit_rows() -> list[tuple[str, str, str]]:
+    """(field, default, what it bounds) of every field of ``nnstab_sym.limits.Limits``, its text the field's own
+    docstring in limits.py (read with ``ast``: attribute docstrings are not kept at run time)."""
+    import ast
+    import dataclasses
+
+    from nnstab_sym import limits
+
+    tree = ast.parse((ROOT / "nnstab_sym" / "limits.py").read_text(encoding="utf-8"))
+    cls = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "Limits")
+    docs: dict[str, str] = {}
+    for a, b in zip(cls.body, cls.body[1:], strict=False):
+        if isinstance(a, ast.AnnAssign) and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant):
+            docs[a.target.id] = " ".join(str(b.value.value).split())
+    defaults = limits.Limits()
+    return [(f.name, f"{getattr(defaults, f.name)!r}", docs.get(f.name, "")) for f in dataclasses.fields(defaults)]
+
+
+def _limits_table() -> str:
+    from nnstab_sym.model import expressions, references
+    from nnstab_sym.verification import claim_language
+
+    rows = ["| limit | default | what it bounds |", "|---|---|---|"]
+    rows += [f"| `{name}` | {value} | {text.replace('|', '/')} |" for name, value, text in limit_rows()]
+    rows += ["", "Expressions (design references, platform files, the claim language; "
+             "`nnstab_sym/model/expressions.py`, not lifted by `--allow-long`):", "",
+             "| bound | value |", "|---|---|",
+             f"| characters of one expression | {expressions.MAX_LENGTH} |",
+             f"| nodes of one expression | {expressions.MAX_NODES} |",
+             f"| numeric exponent, and a tower's exponents multiplied as a whole | ±{expressions.MAX_POWER} |",
+             f"| decimal digits of an exact number (numerator or denominator) | {expressions.MAX_DIGITS} |",
+             f"| digits of an exact number under a root | {expressions.MAX_ROOT_DIGITS} |",
+             f"| scalar variables and matrix entries of one claim | {claim_language.MAX_ENTRIES} |",
+             f"| waypoints of a reference | {references.WAYPOINTS_MIN} to {references.WAYPOINTS_MAX} |"]
+    return "\n".join(rows)
+
+
 def _cli_help() -> str:
     from nnstab_sym.cli import build_parser
 
@@ -132,6 +169,7 @@ def _findings() -> str:
 
 
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
+           "<!-- nnstab:limits -->": _limits_table,
            "<!-- nnstab:findings -->": _findings}
 
 

@@ -9,6 +9,7 @@ PKG = Path(__file__).resolve().parent.parent / "nnstab_sym"
 
 #: floor of each part of the package; a module may import only from its own floor or below.
 FLOORS = {"errors": 0, "paths": 0, "output": 0, "progress": 0, "inputs": 0, "limits": 0, "beside": 0, "cache": 0,
+          "environment": 0,
           "model": 1, "audit": 2, "simulation": 3, "verification": 4, "codegen": 5, "api": 6, "cli": 7, "__init__": 7,
           "__main__": 7}
 
