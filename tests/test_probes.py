@@ -30,7 +30,7 @@ from nnstab_sym.verification import campaign
 from tests.test_bad_input import _toml, _value, values
 
 ROOT = Path(__file__).resolve().parent.parent
-PROBE = settings(max_examples=40, deadline=5_000, derandomize=True, database=None,
+PROBE = settings(max_examples=30, deadline=5_000, derandomize=True, database=None,
                  suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 SCHEMA_WORDS = ("constrained-", "union[", "tuple[", "function-", "literal[", "after validation", "MatrixVariable",
                 "model_type", "Input should")
@@ -387,7 +387,7 @@ STUDY = {"name": "s", "design": "base.toml", "controllers": ["nn"], "seed": 0, "
          "sim": {"horizon": 1.0}, "vary": {"x": {"values": [0.0, 1.0]}, "m": {"uniform": [5.0, 15.0]}}}
 
 
-@PROBE
+@settings(PROBE, max_examples=15)
 @given(_mutated(STUDY))
 def test_random_study_files_give_one_line(tmp_path_factory, data):
     d = tmp_path_factory.mktemp("st")

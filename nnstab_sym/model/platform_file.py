@@ -18,7 +18,7 @@ from typing import Any
 
 import sympy as sp
 
-from ..errors import PlatformError
+from ..errors import PlatformError, one_line
 from ..inputs import read_toml
 from .expressions import parse
 from .platforms import Platform
@@ -75,10 +75,10 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
         raise PlatformError(f"{src}: parameters must be a table of at most 64 name = default value")
     for k, v in params.items():
         if isinstance(k, str) and k.endswith("_n"):
-            raise PlatformError(f"{src}: parameters.{k}: a name ending in _n is the controller's nominal copy of a "
-                                "parameter (the NN loop adds one per parameter); rename it")
+            raise PlatformError(f"{src}: parameters.{one_line(k)}: a name ending in _n is the controller's nominal "
+                                "copy of a parameter (the NN loop adds one per parameter); rename it")
         if not NAME.match(k) or isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise PlatformError(f"{src}: parameters.{k} must be a finite number, got {v!r}")
+            raise PlatformError(f"{src}: parameters.{one_line(k)} must be a finite number, got {v!r}")
     all_names = q + qd + nu + tau + list(params)
     dup = sorted({n for n in all_names if all_names.count(n) > 1})
     if dup:
