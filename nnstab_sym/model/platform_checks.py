@@ -12,7 +12,10 @@ Each check is cheap (no simplification, no expansion), so it runs before the der
 - T is a quadratic form in q̇ at sampled points (T(2q̇) = 4T(q̇) and the parallelogram law), checked numerically
   in 30 digits before the symbolic check of the derivation (a nested ``sinh`` of the velocities is refused at once);
 - rank(A) = its number of rows at generic points (dependent rows are refused, naming one), and a stated S has
-  A·S = 0 and full column rank n − rank(A) at those points.
+  A·S = 0 and full column rank n − rank(A) at those points (where rank(A) drops off the generic points is
+  :mod:`~nnstab_sym.model.rank_drops`' question, answered in the derivation);
+- the reduced velocities' definitions ``nu_def`` (required when S is not stated) are linear in q̇, determine q̇
+  with A ([A; Φ] invertible at the points) and, with a stated S, satisfy Φ S = I there.
 
 The points are exact where possible: each declared angle is atan(p) (+ π) with p from a Pythagorean triple, so its
 sine and cosine are rational; the other coordinates and the velocities are small rationals, the parameters their
@@ -56,6 +59,12 @@ def check_model(p: Platform, where: str) -> None:
     """
     fields = list(_fields(p))
     _check_params(p, where)
+    if p.S is None and p.nu_def is None:
+        names = ", ".join(map(str, p.nu))
+        raise PlatformError(f"{where}: reduced_velocities: S is not stated and the reduced velocities ({names}) are "
+                            "not defined, so a basis of null(A) would give these names to whatever velocities it "
+                            "picks; define each as an expression of the velocities (in a file: [reduced_velocities] "
+                            f"{p.nu[0]} = \"...\"; in Python: nu_def=) or state S")
     _check_symbols(p, fields, where)
     for key, e in fields:
         _check_finite_real(e, key, where)
@@ -67,11 +76,14 @@ def check_model(p: Platform, where: str) -> None:
     key = "kinetic_energy"
     try:
         for key, e in fields:
-            _check_real_at(e, key, points, where)
+            _check_real_at(e, key, points, where, set(p.q) - set(p.angles))
+            _check_domain(e, key, points[0], where, [s for s in p.q if s not in set(p.angles)])
         key = "kinetic_energy"
         _check_quadratic(p, points, where)
         key = "A"
         _check_rank(p, points, where)
+        key = "reduced_velocities"
+        _check_definitions(p, points, where)
     except _Unevaluable as exc:
         raise PlatformError(f"{where}: {key}: cannot be evaluated at a sampled point of moderate size ({exc}: "
                             "it overflows); a kinetic energy, A, B and S must be finite there") from None
@@ -79,6 +91,9 @@ def check_model(p: Platform, where: str) -> None:
 
 def _fields(p: Platform) -> Iterable[tuple[str, sp.Expr]]:
     yield "kinetic_energy", sp.sympify(p.kinetic_energy)
+    if p.nu_def is not None:
+        for s, e in zip(p.nu, p.nu_def, strict=True):
+            yield f"reduced_velocities.{s}", sp.sympify(e)
     for name in ("A", "B", "S"):
         M = getattr(p, name)
         if M is None:
@@ -102,12 +117,13 @@ def _check_symbols(p: Platform, fields: Sequence[tuple[str, sp.Expr]], where: st
     for s in (*p.q, *p.qd, *p.nu, *p.tau, *p.params):
         by_name.setdefault(str(s), []).append(s)
     for key, e in fields:
-        allowed = declared_t if key == "kinetic_energy" else declared_q
+        in_t = key == "kinetic_energy" or key.startswith("reduced_velocities.")
+        allowed = declared_t if in_t else declared_q
         stray = sorted(e.free_symbols - allowed, key=str)
         if not stray:
             continue
         s = stray[0]
-        lists = "coordinates, velocities or parameters" if key == "kinetic_energy" else "coordinates or parameters"
+        lists = "coordinates, velocities or parameters" if in_t else "coordinates or parameters"
         hint = ""
         if s in set(p.qd):
             hint = f" ({s} is a velocity: {key[0]} may depend on q only)"
@@ -223,7 +239,10 @@ def _is_zero(v: sp.Expr, scale: float = 1.0) -> bool:
     return abs(complex(v)) <= 1e-20 * max(1.0, scale)
 
 
-def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str) -> None:
+def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str,
+                   lengths: set[sp.Symbol] = frozenset()) -> None:
+    """`e` real and finite at each point; a complex value where `e` has a coordinate that is not an angle
+    (`lengths`) says how to declare a bounded range (through an angle), since the claims are for every q."""
     if not e.free_symbols:
         return
     for pt in points:
@@ -234,8 +253,36 @@ def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str) -> None
         if not math.isfinite(z.real) or not math.isfinite(z.imag):
             raise PlatformError(f"{where}: {key}: not finite at {_show(pt, e)}: {_short(e)}")
         if abs(z.imag) > 1e-20 * max(1.0, abs(z.real)):
+            hint = ""
+            bounded = sorted(e.free_symbols & lengths, key=str)
+            if bounded:
+                hint = (f" for every value of {bounded[0]} (the claims are for every q; coordinates that are not "
+                        f"angles are sampled in [-1.8, 1.8]): a coordinate of bounded range is written through an "
+                        f"angle in angles, e.g. {bounded[0]} = sin(u) makes sqrt(1 - {bounded[0]}**2) cos(u)")
             raise PlatformError(f"{where}: {key}: complex at {_show(pt, e)} (= {z:.4g}): {_short(e)}; a model "
-                                "must be real")
+                                f"must be real{hint}")
+
+
+#: values each coordinate that is not an angle takes, one at a time, in :func:`_check_domain`
+FAR = (2, -2, 10, -10, 100, -100)
+
+
+def _check_domain(e: sp.Expr, key: str, base: dict, where: str, lengths: list[sp.Symbol]) -> None:
+    """A root, fractional power or logarithm whose argument depends on a coordinate that is not an angle must stay
+    real away from the sampled box too (the claims are for every q): its argument is evaluated with each such
+    coordinate at :data:`FAR` in turn (the rest at `base`), and a negative value is one line saying what to do."""
+    atoms = [a for a in e.atoms(sp.Pow) if not a.exp.is_integer] + list(e.atoms(sp.log))
+    for a in atoms:
+        arg = a.base if isinstance(a, sp.Pow) else a.args[0]
+        for s in sorted(arg.free_symbols & set(lengths), key=str):
+            for far in FAR:
+                v = _at(arg, base | {s: sp.Integer(far)})
+                z = complex(v)
+                if abs(z.imag) > 1e-20 * max(1.0, abs(z.real)) or z.real < 0 or (isinstance(a, sp.log) and z.real == 0):
+                    raise PlatformError(
+                        f"{where}: {key}: {_short(a, 40)} is not real for every {s} ({s} = {far} makes its argument "
+                        f"{z.real:.4g}); the claims are for every q, so a coordinate of bounded range is written "
+                        f"through an angle in angles, e.g. {s} = sin(u), with which sqrt(1 - {s}**2) is cos(u)")
 
 
 def _show(pt: dict, e: sp.Expr) -> str:
@@ -306,3 +353,45 @@ def _check_rank(p: Platform, points: list[dict], where: str) -> None:
     if rank < n - m:
         raise PlatformError(f"{where}: S: rank deficient: rank(S) = {rank} < n − rank(A) = {n - m} at generic points, "
                             "so its columns are not a basis of null(A)")
+
+
+def definition_matrix(p: Platform) -> sp.Matrix:
+    """Φ(q) of the reduced velocities' definitions ν = Φ(q) q̇ (``p.nu_def``; checked linear in q̇ by
+    :func:`check_model`)."""
+    return sp.Matrix(p.nu_def).jacobian(sp.Matrix(p.qd))
+
+
+def _check_definitions(p: Platform, points: list[dict], where: str) -> None:
+    """Each definition is linear in q̇ (ν = Φ(q) q̇); [A; Φ] is invertible at generic points (the definitions and the
+    constraints determine q̇); a stated S has Φ S = I (its columns are the motions of unit ν)."""
+    if p.nu_def is None:
+        return
+    qd = set(p.qd)
+    Phi = definition_matrix(p)
+    zero = {s: 0 for s in p.qd}
+    for i, s in enumerate(p.nu):
+        key = f"reduced_velocities.{s}"
+        if Phi[i, :].free_symbols & qd or any(not _is_zero(_at(sp.sympify(p.nu_def[i]).xreplace(zero), pt))
+                                              for pt in points):
+            raise PlatformError(f"{where}: {key}: not linear in the velocities ({_short(p.nu_def[i])}): a reduced "
+                                "velocity is Φ(q) q̇, e.g. xd*cos(theta) + yd*sin(theta)")
+    full = sp.Matrix.vstack(p.A, Phi)
+    values = [full.applyfunc(lambda e, pt=pt: _at(e, pt)) for pt in points]
+    if max(_rank(V) for V in values) < p.n:
+        V = values[0]
+        row = next(i for i in range(p.A.rows, p.n) if _rank(V[: i + 1, :]) < i + 1) - p.A.rows
+        raise PlatformError(f"{where}: reduced_velocities.{p.nu[row]}: depends on the constraints and the reduced "
+                            "velocities before it at generic points ([A; Φ] is singular): the definitions must "
+                            "determine q̇ with A q̇ = 0")
+    if p.S is None:
+        return
+    for pt in points:
+        PS = (Phi * p.S).applyfunc(lambda e, pt=pt: _at(e, pt))
+        for i in range(PS.rows):
+            for j in range(PS.cols):
+                if not _is_zero(PS[i, j] - (1 if i == j else 0)):
+                    at = _show(pt, Phi[i, :] * p.S[:, j])
+                    raise PlatformError(f"{where}: S: column {j} does not move {p.nu[j]} by one and the others by "
+                                        f"zero: reduced_velocities.{p.nu[i]} of S[:, {j}] is "
+                                        f"{float(sp.re(PS[i, j])):.4g} ≠ {int(i == j)} at {at} (S must satisfy "
+                                        "Φ S = I for the stated definitions)")
