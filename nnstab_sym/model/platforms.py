@@ -92,7 +92,7 @@ class Platform:
                                 f"one per reduced velocity ({len(self.nu)})")
         if self.nu_def is not None and (not isinstance(self.nu_def, sp.MatrixBase)
                                         or self.nu_def.shape != (len(self.nu), 1)):
-            raise PlatformError(f"platform {self.name}: nu_def must be a sympy Matrix of {len(self.nu)} expressions "
+            raise PlatformError(f"{label}: nu_def must be a sympy Matrix of {len(self.nu)} expressions "
                                 "(one per reduced velocity, in q and q̇)")
         if self.S is not None and not isinstance(self.S, sp.MatrixBase):
             raise PlatformError(f"{label}: S must be a sympy Matrix, got {type(self.S).__name__}")
