@@ -111,7 +111,8 @@ def test_a_tower_in_a_claim_or_a_chain_of_defines_is_refused_as_a_whole(tmp_path
 
 
 PLATFORM = {"name": "uni", "coordinates": ["x", "y", "theta"], "velocities": ["xd", "yd", "thd"],
-            "reduced_velocities": ["v", "w"], "inputs": ["F", "N"], "angles": ["theta"], "positive": ["m"],
+            "reduced_velocities": {"v": "xd*cos(theta) + yd*sin(theta)", "w": "thd"}, "inputs": ["F", "N"],
+            "angles": ["theta"], "positive": ["m"],
             "parameters": {"m": 1.0}, "kinetic_energy": "m*(xd**2 + yd**2)/2 + thd**2/2",
             "A": [["-sin(theta)", "cos(theta)", "0"]], "B": [["cos(theta)", "0"], ["sin(theta)", "0"], ["0", "1"]]}
 
@@ -237,11 +238,12 @@ def test_claim_keys_are_plain_key_paths(tmp_path, variables, needle):
 
 
 @pytest.mark.parametrize("change, needle", [
-    ({"velocities": ["xd", "yd"], "kinetic_energy": "m*(xd**2 + yd**2)/2"}, "2 velocities for 3 coordinates"),
+    ({"velocities": ["xd", "yd"], "kinetic_energy": "m*(xd**2 + yd**2)/2",
+      "reduced_velocities": {"v": "xd", "w": "yd"}}, "2 velocities for 3 coordinates"),
     ({"A": [["-sin(theta)", "cos(theta)"]]}, "constraint matrix A has shape"),
     ({"A": [["1", "0", "0"], ["0", "1", "0"], ["0", "0", "1"]]}, "constraints leave no motion"),
     ({"B": [["cos(theta)"], ["sin(theta)"], ["0"]]}, "input map B has shape"),
-    ({"reduced_velocities": ["v"]}, "1 reduced velocities"),
+    ({"reduced_velocities": {"v": "xd*cos(theta) + yd*sin(theta)"}}, "1 reduced velocities"),
     ({"parameters": {"m": -1.0}}, "parameter m must be positive"),
     ({"kinetic_energy": "m*(xd**2 + yd**2)/2"}, "velocity thd does not appear in the kinetic energy"),
     ({"S": [["1"], ["0"], ["0"]]}, "S has shape"),
