@@ -85,7 +85,8 @@ def _t(v: float | None) -> str:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """`nnstab simulate`: run a scenario file under each of its controllers (CasADi's VM, the generated C step or the
-    batched kernel) and write its figures, metrics, CSV and report. Exit 0 when every run stays finite, else 1."""
+    batched kernel) and write its figures, metrics, CSV and report. Exit 0 when every run stays finite (and, on a
+    platform that declares coordinate ranges, inside them), else 1."""
     from .simulation import report as scenario_report
     from .simulation import scenario
 
@@ -130,7 +131,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for k, v in result["integration"].items():
         print(f"{sc.name}: {k} = {v if isinstance(v, bool | int) else format(v, '.3g')}")
     print(f"wrote {len(files)} files under {out} ({elapsed:.1f} s)")
-    return 0 if all(m["finite"] for m in result["controllers"].values()) else 1
+    left = {mode: m["left_range"] for mode, m in result["controllers"].items() if m.get("left_range")}
+    for mode, e in left.items():  # the model holds only in the platform's declared ranges
+        print(f"warning: {sc.name} [{mode}]: left the model's domain: {e['coordinate']} = {e['value']:.4g} at t = "
+              f"{e['t']:.4g} s, outside its declared range [{e['range'][0]:g}, {e['range'][1]:g}]; exit status 1",
+              file=sys.stderr)
+    return 0 if all(m["finite"] for m in result["controllers"].values()) and not left else 1
 
 
 def cmd_verify(args: argparse.Namespace) -> int:

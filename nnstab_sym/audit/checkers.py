@@ -16,7 +16,7 @@ reading holds, the difference is ``mathematics`` and the smallest correction fou
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
@@ -387,16 +387,25 @@ def _rewrite_trig(e):
     return e
 
 
-def where_zero(expr, angles: Sequence[sp.Symbol]) -> list[str]:
-    """Angles in [−π, π) at which expr provably vanishes (solveset per angle).
+def _interval(a: sp.Symbol, ranges: Mapping | None) -> sp.Interval:
+    """Where a coordinate is searched: its declared range [lo, hi] (exact decimals), else an angle's [−π, π)."""
+    if ranges and a in ranges:
+        lo, hi = ranges[a]
+        return sp.Interval(sp.Rational(repr(float(lo))), sp.Rational(repr(float(hi))))
+    return sp.Interval.Ropen(-sp.pi, sp.pi)
+
+
+def where_zero(expr, angles: Sequence[sp.Symbol], ranges: Mapping | None = None) -> list[str]:
+    """Angles in [−π, π) (an angle or other coordinate with a declared range: in its range, `ranges`: symbol ->
+    (lo, hi)) at which expr provably vanishes (solveset per coordinate).
 
     An equation SymPy cannot solve (a ConditionSet) proves nothing and is not reported;
     the callers then fall back to sampling and say so."""
     out = []
-    for a in angles:
+    for a in [*angles, *(s for s in (ranges or {}) if s not in set(angles))]:
         if not expr.has(a):
             continue
-        sol = sp.solveset(sp.simplify(expr), a, sp.Interval.Ropen(-sp.pi, sp.pi))
+        sol = sp.solveset(sp.simplify(expr), a, _interval(a, ranges))
         if sol is sp.S.EmptySet or sol.has(sp.ConditionSet) or isinstance(sol, sp.ConditionSet):
             continue
         out.append(f"{a} ∈ {sp.sstr(sol)}")
@@ -411,23 +420,48 @@ def _sampled_min(expr, claim: Claim) -> tuple[float, dict]:
     return float(vals[i]), {str(s): float(pts[s][i]) for s in syms}
 
 
-def singular_points(M: sp.Matrix, angles: Sequence[sp.Symbol]) -> list[str]:
-    """Where entries of M have poles (vanishing denominators) on the angles."""
+def singular_points(M: sp.Matrix, angles: Sequence[sp.Symbol], ranges: Mapping | None = None) -> list[str]:
+    """Where entries of M have poles (vanishing denominators) on the angles (and the coordinates with a declared
+    range, in it)."""
     where = []
     for e in M:
         den = sp.fraction(sp.together(_rewrite_trig(e)))[1]
-        if den.free_symbols & set(angles):
-            where += where_zero(den, angles)
+        if den.free_symbols & (set(angles) | set(ranges or {})):
+            where += where_zero(den, angles, ranges)
     return sorted(set(where))
+
+
+def _nonzero_on(e, angles: set, ranges: Mapping, state: set) -> bool:
+    """True when `e` provably has no zero on the box: each factor that depends on the state (`state`) depends on
+    one coordinate only, an angle or one with a declared range, and has no zero in its interval (solveset gives
+    the empty set). Anything else is not decided (False)."""
+    _, factors = sp.factor_list(sp.together(e))
+    for f, _ in factors:
+        syms = f.free_symbols & state
+        if not syms:
+            continue
+        if len(syms) != 1:
+            return False
+        (a,) = syms
+        if a not in angles and a not in ranges:
+            return False
+        try:
+            sol = sp.solveset(f, a, _interval(a, ranges))
+        except (NotImplementedError, ValueError, TypeError):
+            return False
+        if sol is not sp.S.EmptySet:
+            return False
+    return True
 
 
 def check_spd(claim: Claim) -> Result:
     """Symmetric positive definite: Sylvester's leading minors, decided under the symbols'
     assumptions; poles and zeros of the determinant are reported with where."""
     M, angles = claim.data["matrix"], claim.data.get("angles", ())
+    ranges = claim.data.get("ranges", {})
     if not symbolic_zero(M - M.T):
         return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(M), detail="not symmetric")
-    poles = singular_points(M, angles)
+    poles = singular_points(M, angles, ranges)
     if poles:
         return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(M),
                       detail="undefined (pole) at " + "; ".join(poles))
@@ -436,7 +470,7 @@ def check_spd(claim: Claim) -> Result:
     if all(decided):
         return Result(claim, Verdict.HOLDS, "symbolic", 0.0, None, latex(M),
                       detail="leading minors " + ", ".join(f"${sp.latex(mi)}$" for mi in minors) + " > 0")
-    zeros = where_zero(minors[-1], angles)
+    zeros = where_zero(minors[-1], angles, ranges)
     if zeros:
         return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(M),
                       detail="singular at " + "; ".join(zeros))
@@ -456,6 +490,7 @@ def check_invertible(claim: Claim) -> Result:
     """Checker: the claim's square matrix ``M`` is invertible (its determinant is not identically zero, and sampled
     away from zero where it must be)."""
     Bm, angles = claim.data["matrix"], claim.data.get("angles", ())
+    ranges = claim.data.get("ranges", {})
     if Bm.rows != Bm.cols:
         return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(Bm),
                       detail=f"not square: {Bm.shape}")
@@ -464,7 +499,7 @@ def check_invertible(claim: Claim) -> Result:
         return Result(claim, Verdict.HOLDS, "symbolic", 0.0, None, latex(Bm), detail=f"det = ${sp.latex(det)}$ ≠ 0")
     if det == 0:
         return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(Bm), detail="det = 0 identically")
-    zeros = where_zero(det, angles)
+    zeros = where_zero(det, angles, ranges)
     if zeros:
         return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(Bm),
                       detail=f"det = ${sp.latex(det)}$ vanishes at " + "; ".join(zeros))
@@ -475,12 +510,13 @@ def check_invertible(claim: Claim) -> Result:
 def check_basis(claim: Claim) -> Result:
     """S(q) smooth (no poles) and of full column rank for every q."""
     S, angles = claim.data["matrix"], claim.data.get("angles", ())
-    poles = singular_points(S, angles)
+    ranges = claim.data.get("ranges", {})
+    poles = singular_points(S, angles, ranges)
     if poles:
         return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(S),
                       detail="S(q) undefined (pole) at " + "; ".join(poles) + "; M̄ = SᵀMS is undefined there")
     gram = sp.factor(sp.simplify((S.T * S).det()))
-    zeros = where_zero(gram, angles)
+    zeros = where_zero(gram, angles, ranges)
     if zeros:
         return Result(claim, Verdict.FAILS, "symbolic", 0.0, None, latex(S),
                       detail="rank lost (det SᵀS = 0) at " + "; ".join(zeros) + "; M̄ = SᵀMS is singular there")
@@ -502,16 +538,24 @@ def check_bounded(claim: Claim) -> Result:
     angles = set(claim.data.get("angles", ()))
     coords = set(claim.data.get("coordinates", ()))
     vel = set(claim.data.get("velocities", ()))
-    if singular_points(M, tuple(angles)):
-        return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(M), detail="has poles")
+    ranges = claim.data.get("ranges", {})
+    ranged = set(ranges)
+    poles = singular_points(M, tuple(angles), ranges)
+    if poles:
+        return Result(claim, Verdict.FAILS, "symbolic", None, None, latex(M),
+                      detail="has poles at " + "; ".join(poles) if ranges else "has poles")
     bad = []
     for e in M:
         e = _rewrite_trig(e)
-        if sp.fraction(sp.together(e))[1].free_symbols & (coords | vel):
+        den = sp.fraction(sp.together(e))[1]
+        if den.free_symbols & (coords | vel) and not (ranges and _nonzero_on(den, angles, ranges, coords | vel)):
             bad.append("denominator depends on the state")
-        for s in e.free_symbols & (coords - angles):
+        for lg in e.atoms(sp.log):  # a logarithm is bounded on the box only where its argument stays off zero
+            if lg.args[0].free_symbols & (coords | vel) and not _nonzero_on(lg.args[0], angles, ranges, coords | vel):
+                bad.append("a logarithm's argument may vanish")
+        for s in e.free_symbols & (coords - angles - ranged):
             bad.append(f"depends on the unbounded coordinate {s}")
-        for a in e.free_symbols & angles:
+        for a in e.free_symbols & (angles - ranged):
             stripped = e.replace(sp.sin, lambda x: sp.Integer(0)).replace(sp.cos, lambda x: sp.Integer(0))
             if a in stripped.free_symbols:
                 bad.append(f"{a} appears outside sin/cos")
@@ -523,7 +567,8 @@ def check_bounded(claim: Claim) -> Result:
     pts = sample_points(syms, claim, N_SAMPLES)
     norms = np.linalg.norm(evaluate(M, syms, pts), ord=2, axis=(1, 2))
     return Result(claim, Verdict.HOLDS, "symbolic", 0.0, None, latex(M),
-                  detail=f"continuous, periodic in the angles, polynomial in the velocities; "
+                  detail=("continuous on the declared ranges (no denominator vanishes there), " if ranges else "")
+                  + "continuous, periodic in the angles, polynomial in the velocities; "
                          f"largest ‖·‖₂ over {len(norms)} samples of the stated box: {norms.max():.4g}")
 
 

@@ -17,6 +17,10 @@ Each check is cheap (no simplification, no expansion), so it runs before the der
 - the reduced velocities' definitions ``nu_def`` (required when S is not stated) are linear in q̇, determine q̇
   with A ([A; Φ] invertible at the points) and, with a stated S, satisfy Φ S = I there.
 
+A coordinate with a declared range (``Platform.ranges``) is sampled inside it, angles included, and a root,
+fractional power or logarithm of it must be real on the whole range (11 points, both ends); the range itself must
+be a coordinate's, finite, lo < hi.
+
 The points are exact where possible: each declared angle is atan(p) (+ π) with p from a Pythagorean triple, so its
 sine and cosine are rational; the other coordinates and the velocities are small rationals, the parameters their
 defaults. An entry that is not rational there (exp, sqrt, an undeclared angle) is evaluated in 30 digits.
@@ -59,6 +63,7 @@ def check_model(p: Platform, where: str) -> None:
     """
     fields = list(_fields(p))
     _check_params(p, where)
+    _check_ranges(p, where)
     if p.S is None and p.nu_def is None:
         names = ", ".join(map(str, p.nu))
         raise PlatformError(f"{where}: reduced_velocities: S is not stated and the reduced velocities ({names}) are "
@@ -76,8 +81,9 @@ def check_model(p: Platform, where: str) -> None:
     key = "kinetic_energy"
     try:
         for key, e in fields:
-            _check_real_at(e, key, points, where, set(p.q) - set(p.angles))
-            _check_domain(e, key, points[0], where, [s for s in p.q if s not in set(p.angles)])
+            _check_in_ranges(e, key, points[0], where, p.ranges)
+            _check_real_at(e, key, points, where, set(p.q) - set(p.angles) - set(p.ranges))
+            _check_domain(e, key, points[0], where, [s for s in p.q if s not in set(p.angles) | set(p.ranges)])
         key = "kinetic_energy"
         _check_quadratic(p, points, where)
         key = "A"
@@ -108,6 +114,23 @@ def _check_params(p: Platform, where: str) -> None:
         ok = not isinstance(v, bool) and isinstance(v, int | float | sp.Number) and sp.sympify(v).is_real is True
         if not ok or not math.isfinite(float(v)):
             raise PlatformError(f"{where}: parameters.{s}: the value {v!r} is not a finite real number")
+
+
+def _check_ranges(p: Platform, where: str) -> None:
+    """Each declared range is a coordinate's, two finite real numbers lo < hi."""
+    if not isinstance(p.ranges, dict):
+        raise PlatformError(f"{where}: ranges must be a table coordinate = [lo, hi], got {type(p.ranges).__name__}")
+    for s, r in p.ranges.items():
+        if s not in set(p.q):
+            raise PlatformError(f"{where}: ranges.{s}: {s} is not a coordinate (a range is declared for a "
+                                "coordinate)")
+        ok = isinstance(r, tuple | list) and len(r) == 2 and all(
+            not isinstance(v, bool) and isinstance(v, int | float | sp.Number) and sp.sympify(v).is_real is True
+            for v in r)
+        if not ok or not all(math.isfinite(float(v)) for v in r):
+            raise PlatformError(f"{where}: ranges.{s}: a range is [lo, hi], two finite numbers, got {r!r}")
+        if not float(r[0]) < float(r[1]):
+            raise PlatformError(f"{where}: ranges.{s}: lo < hi is required, got [{float(r[0]):g}, {float(r[1]):g}]")
 
 
 def _check_symbols(p: Platform, fields: Sequence[tuple[str, sp.Expr]], where: str) -> None:
@@ -202,7 +225,9 @@ def _points(p: Platform) -> list[dict[sp.Symbol, sp.Expr]]:
     for _ in range(POINTS):
         pt: dict[sp.Symbol, sp.Expr] = {}
         for s in p.q:
-            if s in angles:
+            if s in p.ranges:
+                pt[s] = _in_range(rng, p.ranges[s], s in angles)
+            elif s in angles:
                 pt[s] = sp.atan(_pythagorean(rng)) + (sp.pi if rng.random() < 0.5 else 0)
             else:
                 pt[s] = sp.Rational(rng.randint(-9, 9), rng.randint(5, 11))
@@ -211,6 +236,25 @@ def _points(p: Platform) -> list[dict[sp.Symbol, sp.Expr]]:
         pt |= {s: _exact(v) for s, v in p.params.items()}
         out.append(pt)
     return out
+
+
+def _in_range(rng: random.Random, r: tuple[float, float], angle: bool) -> sp.Expr:
+    """A point of the range `r`: for an angle atan(p) (+ π) with a Pythagorean p where one falls in it (so its sine
+    and cosine stay rational), else an exact rational strictly inside."""
+    lo, hi = (float(v) for v in r)
+    if angle:
+        for _ in range(50):
+            a = sp.atan(_pythagorean(rng)) + (sp.pi if rng.random() < 0.5 else 0)
+            for shift in (0, -2 * sp.pi, 2 * sp.pi):
+                if lo < float(a + shift) < hi:
+                    return a + shift
+    return _exact(lo) + (_exact(hi) - _exact(lo)) * sp.Rational(rng.randint(1, 99), 100)
+
+
+def _grid(r: tuple[float, float], n: int = 11) -> list[sp.Rational]:
+    """`n` exact points of the range `r`, both ends included."""
+    lo, hi = _exact(r[0]), _exact(r[1])
+    return [lo + (hi - lo) * sp.Rational(k, n - 1) for k in range(n)]
 
 
 class _Unevaluable(ArithmeticError):
@@ -257,8 +301,9 @@ def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str,
             bounded = sorted(e.free_symbols & lengths, key=str)
             if bounded:
                 hint = (f" for every value of {bounded[0]} (the claims are for every q; coordinates that are not "
-                        f"angles are sampled in [-1.8, 1.8]): a coordinate of bounded range is written through an "
-                        f"angle in angles, e.g. {bounded[0]} = sin(u) makes sqrt(1 - {bounded[0]}**2) cos(u)")
+                        f"angles are sampled in [-1.8, 1.8]): declare the range of {bounded[0]} (ranges = "
+                        f"{{{bounded[0]} = [lo, hi]}}) or write it through an angle in angles, e.g. {bounded[0]} = "
+                        f"sin(u) makes sqrt(1 - {bounded[0]}**2) cos(u)")
             raise PlatformError(f"{where}: {key}: complex at {_show(pt, e)} (= {z:.4g}): {_short(e)}; a model "
                                 f"must be real{hint}")
 
@@ -281,8 +326,27 @@ def _check_domain(e: sp.Expr, key: str, base: dict, where: str, lengths: list[sp
                 if abs(z.imag) > 1e-20 * max(1.0, abs(z.real)) or z.real < 0 or (isinstance(a, sp.log) and z.real == 0):
                     raise PlatformError(
                         f"{where}: {key}: {_short(a, 40)} is not real for every {s} ({s} = {far} makes its argument "
-                        f"{z.real:.4g}); the claims are for every q, so a coordinate of bounded range is written "
-                        f"through an angle in angles, e.g. {s} = sin(u), with which sqrt(1 - {s}**2) is cos(u)")
+                        f"{z.real:.4g}); the claims are for every q, so a coordinate of bounded range declares it "
+                        f"(ranges = {{{s} = [lo, hi]}}) or is written through an angle in angles, e.g. {s} = "
+                        f"sin(u), with which sqrt(1 - {s}**2) is cos(u)")
+
+
+def _check_in_ranges(e: sp.Expr, key: str, base: dict, where: str, ranges: dict) -> None:
+    """A root, fractional power or logarithm whose argument depends on a coordinate with a declared range must be
+    real on the whole range: its argument is evaluated with each such coordinate at 11 points of its range, both
+    ends included (the rest at `base`); a negative value (zero, for a logarithm) is one line naming the range."""
+    atoms = [a for a in e.atoms(sp.Pow) if not a.exp.is_integer] + list(e.atoms(sp.log))
+    for a in atoms:
+        arg = a.base if isinstance(a, sp.Pow) else a.args[0]
+        for s in sorted(arg.free_symbols & set(ranges), key=str):
+            for x in _grid(ranges[s]):
+                z = complex(_at(arg, base | {s: x}))
+                if abs(z.imag) > 1e-20 * max(1.0, abs(z.real)) or z.real < 0 or (isinstance(a, sp.log) and z.real == 0):
+                    lo, hi = ranges[s]
+                    raise PlatformError(
+                        f"{where}: {key}: {_short(a, 40)} is not real on the range of {s} ({s} = {float(x):g} in "
+                        f"ranges.{s} = [{float(lo):g}, {float(hi):g}] makes its argument {z.real:.4g}); the claims "
+                        f"are for every q in the declared ranges: narrow the range or change the expression")
 
 
 def _show(pt: dict, e: sp.Expr) -> str:

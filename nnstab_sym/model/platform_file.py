@@ -27,7 +27,7 @@ from .expressions import parse
 from .platforms import Platform
 
 KEYS = {"name", "title", "coordinates", "velocities", "reduced_velocities", "inputs", "angles", "parameters",
-        "positive", "kinetic_energy", "A", "B", "S", "notes", "tracking_law"}
+        "positive", "kinetic_energy", "A", "B", "S", "notes", "tracking_law", "ranges"}
 REQUIRED = ("name", "coordinates", "velocities", "reduced_velocities", "inputs", "kinetic_energy", "A", "B")
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 MAX_N = 12  # coordinates: the derivation is symbolic, beyond this it would not finish in reasonable time
@@ -95,6 +95,7 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
         unknown = [a for a in group if a not in (q if k == "angles" else params)]
         if unknown:
             raise PlatformError(f"{src}: {k}: {unknown[0]} is not a {'coordinate' if k == 'angles' else 'parameter'}")
+    ranges = _ranges(data.get("ranges", {}), q, src)
     sym = {n: sp.Symbol(n, real=True) for n in q + qd + nu + tau}
     sym |= {n: sp.Symbol(n, positive=True) if n in positive else sp.Symbol(n, real=True) for n in params}
     allowed_T = {n: sym[n] for n in q + qd + list(params)}
@@ -113,9 +114,29 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
                  qd=tuple(sym[n] for n in qd), nu=tuple(sym[n] for n in nu), tau=tuple(sym[n] for n in tau),
                  kinetic_energy=T, A=A, B=B, S=S, positive=tuple(sym[n] for n in positive),
                  params={sym[k]: float(v) for k, v in params.items()}, angles=tuple(sym[n] for n in angles),
-                 notes=str(data.get("notes", "")), tracking_law=law, nu_def=nu_def)
+                 notes=str(data.get("notes", "")), tracking_law=law, nu_def=nu_def,
+                 ranges={sym[k]: v for k, v in ranges.items()})
     p.check(src)
     return p
+
+
+def _ranges(value: Any, q: list[str], src: str) -> dict[str, tuple[float, float]]:
+    """``ranges = {phi = [-1.2, 1.2]}``: coordinate name -> (lo, hi), two finite numbers with lo < hi."""
+    if not isinstance(value, dict):
+        raise PlatformError(f"{src}: ranges must be a table coordinate = [lo, hi], e.g. ranges = {{phi = [-1.2, 1.2]}}")
+    out = {}
+    for k, v in value.items():
+        if k not in q:
+            raise PlatformError(f"{src}: ranges.{k}: {k} is not a coordinate (a range is declared for a coordinate)")
+        if not isinstance(v, list) or len(v) != 2 or not all(
+                not isinstance(x, bool) and isinstance(x, int | float) for x in v):
+            raise PlatformError(f"{src}: ranges.{k}: a range is [lo, hi], two numbers, got {v!r}")
+        if not all(math.isfinite(x) for x in v):
+            raise PlatformError(f"{src}: ranges.{k}: a range is [lo, hi], two finite numbers, got {v!r}")
+        if not v[0] < v[1]:
+            raise PlatformError(f"{src}: ranges.{k}: lo < hi is required, got [{v[0]:g}, {v[1]:g}]")
+        out[k] = (float(v[0]), float(v[1]))
+    return out
 
 
 def _tracking_law(value: Any, n: int, src: str, platform_names: dict[str, sp.Symbol] | None = None,
@@ -244,6 +265,9 @@ def dumps(p: Platform) -> str:
         lines.append(f"S = {matrix(p.S)}")
     if p.notes:
         lines.append(f"notes = {json_dumps(p.notes)}")
+    if p.ranges:
+        lines.append("ranges = {" + ", ".join(f"{rn.get(s, s)} = [{float(p.ranges[s][0])!r}, "
+                                              f"{float(p.ranges[s][1])!r}]" for s in p.q if s in p.ranges) + "}")
     if p.tracking_law is not None:
         lines.append("tracking_law = [" + ", ".join(json_dumps(_expr_text(e, rn)) for e in p.tracking_law) + "]")
     lines += ["", "[parameters]"] + [f"{rn.get(s, s)} = {float(v)!r}" for s, v in p.params.items()]

@@ -46,6 +46,16 @@ class Platform:
     #: (ν = Φ(q) q̇). S is derived in that basis ([A; Φ] S = [0; I]) when not stated, and a stated S is checked
     #: against it (Φ S = I). Required when S is not stated: the names of ``nu`` are then what they say.
     nu_def: sp.Matrix | None = None
+    #: the declared range [lo, hi] of some coordinates (coordinate -> (lo, hi)): every structural claim, the
+    #: realness and rank checks hold for q with each such coordinate in its range (an angle with a range is no
+    #: longer taken over its period), and a simulation reports when the state leaves it
+    ranges: dict[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
+
+    def domain_text(self) -> str:
+        """The domain the claims are stated on: ``every q`` or ``q with phi ∈ [-1.2, 1.2]`` (ranges in the order
+        of q)."""
+        parts = [f"{s} ∈ [{self.ranges[s][0]:g}, {self.ranges[s][1]:g}]" for s in self.q if s in self.ranges]
+        return "q with " + ", ".join(parts) if parts else "every q"
 
     @property
     def n(self) -> int:

@@ -279,7 +279,39 @@ def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
         "rms_ec_norm": float(np.sqrt(np.mean(ec**2))),
         "g_switches": int(np.count_nonzero(np.diff((tr.out["g"][:, 0] != 0).astype(int)))),
         "finite": finite,
-    } | (tracking_metrics(sc, tr) if sc.law == "tracking" else path_metrics(sc, tr) if sc.law == "path" else {})
+    } | (tracking_metrics(sc, tr) if sc.law == "tracking" else path_metrics(sc, tr) if sc.law == "path" else {}) \
+        | range_metrics(sc, tr)
+
+
+@cache
+def _ranges_of(platform_ref: str) -> tuple[tuple[int, str, float, float], ...]:
+    """The declared coordinate ranges of a scenario's platform: (column of the state, name, lo, hi) in the order
+    of q (the coordinates are the state's first entries)."""
+    from .closed_loop import platform_of
+
+    plat = platform_of(platform_ref)
+    return tuple((i, str(s), float(plat.ranges[s][0]), float(plat.ranges[s][1]))
+                 for i, s in enumerate(plat.q) if s in plat.ranges)
+
+
+def range_metrics(sc: Scenario, tr: Trajectory) -> dict[str, object]:
+    """On a platform that declares coordinate ranges (its model and claims hold only there): ``coordinate_extents``
+    (name -> [min, max] over the logged samples) and ``left_range``, None while every logged sample is inside each
+    range, else the first exit: {coordinate, t (s), value, range}. Nothing on a platform without ranges."""
+    ref = getattr(sc, "platform_ref", None)  # a study's stand-in for a point-stabilization scenario has none
+    ranges = _ranges_of(ref) if ref is not None else ()
+    if not ranges:
+        return {}
+    extents, exits = {}, []
+    for i, name, lo, hi in ranges:
+        x = tr.X[:, i]
+        extents[name] = [float(np.nanmin(x)), float(np.nanmax(x))]
+        out = ~((x >= lo) & (x <= hi))  # nan counts as out
+        if out.any():
+            k = int(np.argmax(out))
+            exits.append({"coordinate": name, "t": float(tr.t[k]), "value": float(x[k]), "range": [lo, hi]})
+    first = min(exits, key=lambda e: e["t"]) if exits else None
+    return {"coordinate_extents": extents, "left_range": first}
 
 
 def tracking_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:

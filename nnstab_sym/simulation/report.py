@@ -220,6 +220,28 @@ def _checks_markdown(sc: Scenario, checks: dict) -> list[str]:
     return [*out, text, ""]
 
 
+def _domain_lines(table: dict) -> list[str]:
+    """The platform's declared ranges against each run (none without ranges): a warning per run that left one."""
+    runs = {mode: m for mode, m in table.items() if "left_range" in m}
+    if not runs:
+        return []
+    out = [""]
+    for mode, m in runs.items():
+        e = m["left_range"]
+        if e is not None:
+            lo, hi = e["range"]
+            out.append(f"**Warning: the {CONTROLLER_TEXT[mode]} run left the model's domain**: {e['coordinate']} = "
+                       f"{e['value']:.4g} at t = {e['t']:.4g} s, outside its declared range [{lo:g}, {hi:g}] (the "
+                       "platform's model and claims hold only inside it): its results from then on are not results "
+                       "of the model.")
+    mode, m = next(iter(runs.items()))
+    ext = ", ".join(f"{k} ∈ [{a:.4g}, {b:.4g}]" for k, (a, b) in m["coordinate_extents"].items())
+    if all(m["left_range"] is None for m in runs.values()):
+        out.append(f"Every run stayed inside the platform's declared ranges (logged samples; {CONTROLLER_TEXT[mode]} "
+                   f"run: {ext}).")
+    return out
+
+
 def markdown(sc: Scenario, table: dict, checks: dict) -> str:
     """The scenario report: the baseline table, the integration checks and every parameter with its source."""
     values = sc.param_values()
@@ -248,6 +270,7 @@ def markdown(sc: Scenario, table: dict, checks: dict) -> str:
             "| controller | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     for mode, m in table.items():
         out.append(f"| {CONTROLLER_TEXT[mode]} | " + " | ".join(_fmt(m[c]) for c in cols) + " |")
+    out += _domain_lines(table)
     if sc.law == "tracking":
         r = sc.curve
         out += ["", f"Times in s, lengths in m, angles in rad, torques in N m. Reference: {r.name}, "

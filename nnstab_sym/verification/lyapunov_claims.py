@@ -111,6 +111,14 @@ def _model(platform: str):
     return derive(get_platform(platform))
 
 
+def _coordinate_box(p, v: sp.Symbol, other: tuple[float, float]) -> tuple[float, float]:
+    """The box of a claim's variable `v`: its declared range (``p.ranges``), else a period for an angle, else
+    `other`."""
+    if v in p.ranges:
+        return (float(p.ranges[v][0]), float(p.ranges[v][1]))
+    return (-float(sp.pi), float(sp.pi)) if v in p.angles else other
+
+
 @cache
 def claim_skew(platform: str, symmetric_error: bool = False) -> Inequality:
     """§2.2: dM̄/dt − 2V̄_m is skew (N + Nᵀ = 0) on sampled angles and velocities.
@@ -127,7 +135,7 @@ def claim_skew(platform: str, symmetric_error: bool = False) -> Inequality:
     N = (Mbar_dot - 2 * Vbar).xreplace(values)
     margin = -sum(e**2 for e in (N + N.T))
     variables = tuple(sorted(N.free_symbols, key=str)) or (p.nu[0],)
-    box = tuple((-float(sp.pi), float(sp.pi)) if v in p.angles else (-2.0, 2.0) for v in variables)
+    box = tuple(_coordinate_box(p, v, (-2.0, 2.0)) for v in variables)
     return Inequality(f"struct.{platform}.skew", ("§2.2",), f"dM̄/dt − 2V̄_m of {platform} is skew-symmetric",
                       variables, margin, box, strict=False, tol=1e-12, expected="holds",
                       assumptions=("default parameters",),
@@ -148,7 +156,7 @@ def claim_mbar_spd(platform: str) -> Inequality:
     variables = angles or (p.angles[0],)
     return Inequality(f"struct.{platform}.Mbar-spd", ("9",), f"M̄ of {platform} is positive definite "
                       "(leading minors > 0) for every angle", variables, sp.Min(*minors),
-                      ((-float(sp.pi), float(sp.pi)),) * len(variables), expected="holds",
+                      tuple(_coordinate_box(p, v, (-float(sp.pi), float(sp.pi))) for v in variables), expected="holds",
                       assumptions=("default parameters",))
 
 
