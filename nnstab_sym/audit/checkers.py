@@ -408,6 +408,8 @@ def where_zero(expr, angles: Sequence[sp.Symbol], ranges: Mapping | None = None)
         sol = sp.solveset(sp.simplify(expr), a, _interval(a, ranges))
         if sol is sp.S.EmptySet or sol.has(sp.ConditionSet) or isinstance(sol, sp.ConditionSet):
             continue
+        if ranges and a in ranges and sol.free_symbols - {a}:  # {-sin(phi)} ∩ [2, 3]: not shown to be in the box
+            continue
         out.append(f"{a} ∈ {sp.sstr(sol)}")
     return out
 

@@ -302,8 +302,8 @@ def _check_real_at(e: sp.Expr, key: str, points: list[dict], where: str,
             if bounded:
                 hint = (f" for every value of {bounded[0]} (the claims are for every q; coordinates that are not "
                         f"angles are sampled in [-1.8, 1.8]): declare the range of {bounded[0]} (ranges = "
-                        f"{{{bounded[0]} = [lo, hi]}}) or write it through an angle in angles, e.g. {bounded[0]} = "
-                        f"sin(u) makes sqrt(1 - {bounded[0]}**2) cos(u)")
+                        f"{{{bounded[0]} = [lo, hi]}}), or a coordinate of bounded range is written through an angle "
+                        f"in angles, e.g. {bounded[0]} = sin(u) makes sqrt(1 - {bounded[0]}**2) cos(u)")
             raise PlatformError(f"{where}: {key}: complex at {_show(pt, e)} (= {z:.4g}): {_short(e)}; a model "
                                 f"must be real{hint}")
 
