@@ -83,20 +83,33 @@ def test_the_reduced_model_is_the_hand_derived_one(bicycle, bicycle_model):
     assert theta not in bicycle_model.Mbar.free_symbols  # invariant under rotation of the plane
 
 
-def test_the_derivation_check_holds_where_the_basis_is_regular(bicycle, tmp_path):
-    """`nnstab derive --platform examples/bicycle.toml`: the structural claims hold; the four that ask for all q
-    fail, truly, at the pole of tan φ / L (φ = ±π/2, the steering at right angles, where the rear axle cannot move)."""
-    from nnstab_sym.audit.derivation import derive_platform
+def test_the_derivation_check_holds_on_the_steering_range(tmp_path, capsys):
+    """`nnstab derive --platform examples/bicycle.toml` exits 0: every structural claim holds on the declared steering
+    range |φ| ≤ 1.2 (on the code before ranges: exit 1, S-basis, Mbar-spd, Mbar-bounded and Vbar-bounded failing at
+    the pole of tan φ / L, φ = ±π/2; a range that contains the pole keeps them failing: tests/test_platform_ranges.py),
+    and the report says the domain the claims hold on."""
+    import json
 
-    d = derive_platform(bicycle)
-    verdicts = {r.claim.id.split(".", 1)[1]: r.verdict.value for r in d.results}
-    fails = {k for k, v in verdicts.items() if v != "holds"}
-    assert fails == {"S-basis", "Mbar-spd", "Mbar-bounded", "Vbar-bounded"}, verdicts
-    assert {"M-spd", "S-annihilates-A", "reduced-model", "Mbar-symmetric", "skew", "Bbar-invertible"} \
-        <= {k for k, v in verdicts.items() if v == "holds"}
-    assert all("pi/2" in r.detail for r in d.results if r.claim.id.endswith(("S-basis", "Mbar-spd")))
-    report = d.files(tmp_path)[tmp_path / "bicycle" / "report.md"]  # the stated law, with its L, in the report
-    assert "**Tracking law ν_c" in report and r"\operatorname{atan}{\left(\frac{L " in report
+    from nnstab_sym.cli import main
+
+    assert main(["-q", "derive", "--platform", str(EXAMPLE), "--out", str(tmp_path)]) == 0
+    claims = json.loads((tmp_path / "bicycle" / "derivation.json").read_text())
+    assert len(claims) == 10 and all(c["verdict"] == "holds" for c in claims), [c["id"] for c in claims]
+    report = (tmp_path / "bicycle" / "report.md").read_text()
+    assert "**Domain of the claims** (`ranges`): q with phi ∈ [-1.2, 1.2]." in report
+    assert "| `bicycle.Mbar-spd` | 9 | M̄ = SᵀMS is positive definite for every q with phi ∈ [-1.2, 1.2] | **holds**" \
+        in report
+    assert "**Tracking law ν_c" in report and r"\operatorname{atan}{\left(\frac{L " in report  # the stated law, its L
+
+
+def test_the_committed_design_stays_inside_the_steering_range():
+    """verify/designs/bicycle-tracking: every run's φ stays in [-1.2, 1.2] (metrics.json: left_range null)."""
+    import json
+
+    runs = json.loads((DESIGN.with_suffix("") / "metrics.json").read_text())["controllers"]
+    assert runs and all(m["left_range"] is None for m in runs.values())
+    assert all(-1.2 < m["coordinate_extents"]["phi"][0] and m["coordinate_extents"]["phi"][1] < 1.2
+               for m in runs.values())
 
 
 @pytest.fixture(scope="module")
