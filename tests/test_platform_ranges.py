@@ -178,3 +178,25 @@ def test_a_run_that_leaves_a_declared_range_says_where_and_when():
     assert not any("stayed inside" in s for s in lines)
     assert range_metrics(SimpleNamespace(platform_ref="diffdrive"), _trajectory(np.zeros(3))) == {}
     assert range_metrics(SimpleNamespace(), _trajectory(np.zeros(3))) == {}  # a study's stand-in
+
+
+def test_nnstab_simulate_warns_and_exits_1_when_a_run_leaves_the_range(tmp_path, capsys, monkeypatch):
+    """The command's side (the runs replaced by their metrics, so no loop is built): a run that left a range is a
+    warning on stderr naming the coordinate and the time, and exit status 1; inside every range, exit 0."""
+    from nnstab_sym.cli import main
+    from nnstab_sym.paths import verify_dir
+    from nnstab_sym.simulation import report, scenario
+    from nnstab_sym.simulation.integrate import range_metrics
+
+    design = verify_dir() / "designs" / "bicycle-tracking.toml"
+    sc = SimpleNamespace(platform_ref=str(EXAMPLE))
+    for phi, status in ((np.linspace(0.0, 1.5, 11), 1), (np.linspace(0.0, 1.0, 11), 0)):
+        m = {"finite": True, "rms_position_error_after_transient": 0.01, "max_abs_tau": 1.0, "time_within_band": 0.0,
+             **range_metrics(sc, _trajectory(phi))}
+        monkeypatch.setattr(scenario, "check_step", lambda sc: 0.0)
+        monkeypatch.setattr(report, "run", lambda sc, step=None, m=m: ({"report.md": "r\n"},
+                                                                       {"controllers": {"nn": m}, "integration": {}}))
+        assert main(["-q", "simulate", str(design), "--out", str(tmp_path / "out")]) == status
+        err = capsys.readouterr().err
+        assert ("warning: bicycle-tracking [nn]: left the model's domain: phi = 1.35 at t = 0.9 s, outside its "
+                "declared range [-1.2, 1.2]" in err) == (status == 1), err
