@@ -8,7 +8,9 @@ linear in it: S is derived in that basis) or a basis S(q) of null(A) (or both: S
 and optionally a ``tracking_law`` ν_c for §5's tracking
 (expressions in e1, e2, e3, v_r, omega_r, the gains k1, k2, k3, k_phi and the platform's own coordinates and
 parameters; the coordinates then start with x, y, θ), which lets ``nnstab simulate`` run the NN loop on the platform
-(a parameter named in the law is the controller's nominal copy ``<name>_n`` there). Example: ``examples/wheeled.toml``.
+(a parameter named in the law is the controller's nominal copy ``<name>_n`` there). ``ranges = {phi = [lo, hi]}``
+declares the range of some coordinates: the checks, the structural claims and the simulation's metrics then hold
+for q in those ranges (``Platform.ranges``). Example: ``examples/wheeled.toml``.
 ``nnstab derive --platform FILE.toml`` derives and checks it like a built-in platform.
 """
 
