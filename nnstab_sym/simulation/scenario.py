@@ -352,6 +352,11 @@ class Scenario:
         if len(self.pose) != n_q:
             raise _fail(src, f"initial.pose must be a list of {n_q} numbers on {self.platform} (its coordinates), "
                              f"got {list(self.pose)}")
+        for i, q in enumerate(plat.q):  # the model holds only in the platform's declared ranges: start there
+            if q in plat.ranges and not plat.ranges[q][0] <= self.pose[i] <= plat.ranges[q][1]:
+                lo, hi = plat.ranges[q]
+                raise _fail(src, f"initial.pose[{i}] = {self.pose[i]:g} ({q}) is outside the declared range "
+                                 f"ranges.{q} = [{lo:g}, {hi:g}] of platform {self.platform}, where its model holds")
         if self.velocity is None:
             self.velocity = (0.0,) * n
         if len(self.velocity) != n:
