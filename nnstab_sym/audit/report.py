@@ -135,8 +135,8 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
         *([_display("Tracking law ν_c (stated; in the NN loop a platform parameter p in it is the controller's "
                     "nominal p_n)", sp.latex(p.tracking_law))] if p.tracking_law is not None else []),
         *([f"**Domain of the claims** (`ranges`): {p.domain_text()}. Every structural claim below, and the "
-           "realness and rank checks of the declaration, hold there; outside it the model is not claimed (a "
-           "simulation that leaves it says so).", ""] if p.ranges else []),
+           "realness and rank checks of the declaration, are stated and checked there; outside it nothing is "
+           "claimed (a simulation that leaves it says so).", ""] if p.ranges else []),
         "## Derived (Euler–Lagrange, Christoffel symbols, null space)",
         "",
         _display("M(q) = ∂²T/∂q̇²", model.M),
