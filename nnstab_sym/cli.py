@@ -9,6 +9,7 @@ import logging
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -85,7 +86,8 @@ def _t(v: float | None) -> str:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """`nnstab simulate`: run a scenario file under each of its controllers (CasADi's VM, the generated C step or the
-    batched kernel) and write its figures, metrics, CSV and report. Exit 0 when every run stays finite, else 1."""
+    batched kernel) and write its figures, metrics, CSV and report. Exit 0 when every run stays finite (and, on a
+    platform that declares coordinate ranges, inside them), else 1."""
     from .simulation import integrate, scenario
     from .simulation import report as scenario_report
 
@@ -94,7 +96,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     check_target(out, SCENARIO_FILES)
     integrate.check_step(sc)
     for w in sc.warnings():
-        print(f"warning: {w}", file=sys.stderr)
+        print(f"warning: {errors.one_line(w)}", file=sys.stderr)
     t0 = time.perf_counter()
     step = None  # auto: the C step when a C compiler is found, else the VM (said in one line)
     if args.backend == "c":
@@ -130,7 +132,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for k, v in result["integration"].items():
         print(f"{sc.name}: {k} = {v if isinstance(v, bool | int) else format(v, '.3g')}")
     print(f"wrote {len(files)} files under {out} ({elapsed:.1f} s)")
-    return 0 if all(m["finite"] for m in result["controllers"].values()) else 1
+    left = {mode: m["left_range"] for mode, m in result["controllers"].items() if m.get("left_range")}
+    for mode, e in left.items():  # the model holds only in the platform's declared ranges
+        print(f"warning: {sc.name} [{mode}]: left the model's domain: {e['coordinate']} = {e['value']:.4g} at t = "
+              f"{e['t']:.4g} s, outside its declared range [{e['range'][0]:g}, {e['range'][1]:g}]; exit status 1",
+              file=sys.stderr)
+    return 0 if all(m["finite"] for m in result["controllers"].values()) and not left else 1
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
@@ -488,20 +495,48 @@ def configure_logging(verbosity: int) -> None:
     log.propagate = False
 
 
+def _escape_unencodable() -> None:
+    """Let stdout and stderr write what their encoding cannot hold as escapes (``PYTHONIOENCODING=ascii``, a C
+    locale): a name in Japanese is then ``\\u30ed...`` on the terminal, never a UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            with contextlib.suppress(ValueError, OSError, TypeError):
+                reconfigure(errors="backslashreplace")
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+    """Python's warnings (a library's, e.g. matplotlib's missing glyphs) as one line on stderr, without the
+    source line that warnings.showwarning adds."""
+    print(f"nnstab: warning: {errors.one_line(message)} ({category.__name__})", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The `nnstab` command: parse `argv` and run the subcommand under --max-memory / --allow-long; a user error or a
-    CVODES failure is one line and exit 2, Ctrl-C exit 130."""
+    CVODES failure is one line and exit 2, Ctrl-C exit 130. Library warnings are one line each, none under -q;
+    output the terminal's encoding cannot hold is escaped."""
+    _escape_unencodable()
     args = build_parser().parse_args(argv)
     configure_logging(args.verbosity)
-    try:
-        from .beside import check_workers_env
+    with warnings.catch_warnings():
+        if args.verbosity < 0:
+            warnings.simplefilter("ignore")
+        else:
+            warnings.showwarning = _one_line_warning
+        return _run(args)
 
-        check_workers_env()
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        from . import environment
+
+        for w in environment.check():
+            print(f"nnstab: warning: {w}", file=sys.stderr)
         with limits.override(getattr(args, "max_memory", None), getattr(args, "allow_long", False)), \
                 (cache.disabled() if args.no_cache else contextlib.nullcontext()):
             return args.func(args)
     except errors.USER_ERRORS as exc:
-        print(f"nnstab: error: {exc}", file=sys.stderr)
+        print(f"nnstab: error: {errors.one_line(exc)}", file=sys.stderr)
         return 2
     except RuntimeError as exc:  # CVODES giving up on a run the checks let through: the input's, said in one line
         if "CVode returned" not in str(exc):

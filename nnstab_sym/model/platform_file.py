@@ -8,7 +8,9 @@ linear in it: S is derived in that basis) or a basis S(q) of null(A) (or both: S
 and optionally a ``tracking_law`` ν_c for §5's tracking
 (expressions in e1, e2, e3, v_r, omega_r, the gains k1, k2, k3, k_phi and the platform's own coordinates and
 parameters; the coordinates then start with x, y, θ), which lets ``nnstab simulate`` run the NN loop on the platform
-(a parameter named in the law is the controller's nominal copy ``<name>_n`` there). Example: ``examples/wheeled.toml``.
+(a parameter named in the law is the controller's nominal copy ``<name>_n`` there). ``ranges = {phi = [lo, hi]}``
+declares the range of some coordinates: the checks, the structural claims and the simulation's metrics then hold
+for q in those ranges (``Platform.ranges``). Example: ``examples/wheeled.toml``.
 ``nnstab derive --platform FILE.toml`` derives and checks it like a built-in platform.
 """
 
@@ -21,13 +23,13 @@ from typing import Any
 
 import sympy as sp
 
-from ..errors import PlatformError
+from ..errors import PlatformError, one_line
 from ..inputs import read_toml
 from .expressions import parse
 from .platforms import Platform
 
 KEYS = {"name", "title", "coordinates", "velocities", "reduced_velocities", "inputs", "angles", "parameters",
-        "positive", "kinetic_energy", "A", "B", "S", "notes", "tracking_law"}
+        "positive", "kinetic_energy", "A", "B", "S", "notes", "tracking_law", "ranges"}
 REQUIRED = ("name", "coordinates", "velocities", "reduced_velocities", "inputs", "kinetic_energy", "A", "B")
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 MAX_N = 12  # coordinates: the derivation is symbolic, beyond this it would not finish in reasonable time
@@ -83,10 +85,10 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
         raise PlatformError(f"{src}: parameters must be a table of at most 64 name = default value")
     for k, v in params.items():
         if isinstance(k, str) and k.endswith("_n"):
-            raise PlatformError(f"{src}: parameters.{k}: a name ending in _n is the controller's nominal copy of a "
-                                "parameter (the NN loop adds one per parameter); rename it")
+            raise PlatformError(f"{src}: parameters.{one_line(k)}: a name ending in _n is the controller's nominal "
+                                "copy of a parameter (the NN loop adds one per parameter); rename it")
         if not NAME.match(k) or isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise PlatformError(f"{src}: parameters.{k} must be a finite number, got {v!r}")
+            raise PlatformError(f"{src}: parameters.{one_line(k)} must be a finite number, got {v!r}")
     all_names = q + qd + nu + tau + list(params)
     dup = sorted({n for n in all_names if all_names.count(n) > 1})
     if dup:
@@ -95,6 +97,7 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
         unknown = [a for a in group if a not in (q if k == "angles" else params)]
         if unknown:
             raise PlatformError(f"{src}: {k}: {unknown[0]} is not a {'coordinate' if k == 'angles' else 'parameter'}")
+    ranges = _ranges(data.get("ranges", {}), q, src)
     sym = {n: sp.Symbol(n, real=True) for n in q + qd + nu + tau}
     sym |= {n: sp.Symbol(n, positive=True) if n in positive else sp.Symbol(n, real=True) for n in params}
     allowed_T = {n: sym[n] for n in q + qd + list(params)}
@@ -113,9 +116,29 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
                  qd=tuple(sym[n] for n in qd), nu=tuple(sym[n] for n in nu), tau=tuple(sym[n] for n in tau),
                  kinetic_energy=T, A=A, B=B, S=S, positive=tuple(sym[n] for n in positive),
                  params={sym[k]: float(v) for k, v in params.items()}, angles=tuple(sym[n] for n in angles),
-                 notes=str(data.get("notes", "")), tracking_law=law, nu_def=nu_def)
+                 notes=str(data.get("notes", "")), tracking_law=law, nu_def=nu_def,
+                 ranges={sym[k]: v for k, v in ranges.items()})
     p.check(src)
     return p
+
+
+def _ranges(value: Any, q: list[str], src: str) -> dict[str, tuple[float, float]]:
+    """``ranges = {phi = [-1.2, 1.2]}``: coordinate name -> (lo, hi), two finite numbers with lo < hi."""
+    if not isinstance(value, dict):
+        raise PlatformError(f"{src}: ranges must be a table coordinate = [lo, hi], e.g. ranges = {{phi = [-1.2, 1.2]}}")
+    out = {}
+    for k, v in value.items():
+        if k not in q:
+            raise PlatformError(f"{src}: ranges.{k}: {k} is not a coordinate (a range is declared for a coordinate)")
+        if not isinstance(v, list) or len(v) != 2 or not all(
+                not isinstance(x, bool) and isinstance(x, int | float) for x in v):
+            raise PlatformError(f"{src}: ranges.{k}: a range is [lo, hi], two numbers, got {v!r}")
+        if not all(math.isfinite(x) for x in v):
+            raise PlatformError(f"{src}: ranges.{k}: a range is [lo, hi], two finite numbers, got {v!r}")
+        if not v[0] < v[1]:
+            raise PlatformError(f"{src}: ranges.{k}: lo < hi is required, got [{v[0]:g}, {v[1]:g}]")
+        out[k] = (float(v[0]), float(v[1]))
+    return out
 
 
 def _tracking_law(value: Any, n: int, src: str, platform_names: dict[str, sp.Symbol] | None = None,
@@ -244,6 +267,9 @@ def dumps(p: Platform) -> str:
         lines.append(f"S = {matrix(p.S)}")
     if p.notes:
         lines.append(f"notes = {json_dumps(p.notes)}")
+    if p.ranges:
+        lines.append("ranges = {" + ", ".join(f"{rn.get(s, s)} = [{float(p.ranges[s][0])!r}, "
+                                              f"{float(p.ranges[s][1])!r}]" for s in p.q if s in p.ranges) + "}")
     if p.tracking_law is not None:
         lines.append("tracking_law = [" + ", ".join(json_dumps(_expr_text(e, rn)) for e in p.tracking_law) + "]")
     lines += ["", "[parameters]"] + [f"{rn.get(s, s)} = {float(v)!r}" for s, v in p.params.items()]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -404,10 +405,45 @@ def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
         "finite": finite,
     }
     if sc.law == "tracking":
-        return {k: v for k, v in m.items() if k not in POINT_METRICS} | tracking_metrics(sc, tr)
+        return {k: v for k, v in m.items() if k not in POINT_METRICS} | tracking_metrics(sc, tr) | range_metrics(sc, tr)
     if sc.law == "path":
-        return {k: v for k, v in m.items() if k not in POINT_METRICS} | path_metrics(sc, tr)
-    return m
+        return {k: v for k, v in m.items() if k not in POINT_METRICS} | path_metrics(sc, tr) | range_metrics(sc, tr)
+    return m | range_metrics(sc, tr)
+
+
+def _ranges_of(platform_ref: str) -> tuple[tuple[int, str, float, float], ...]:
+    """The declared coordinate ranges of a scenario's platform: (column of the state, name, lo, hi) in the order
+    of q (the coordinates are the state's first entries); cached by the platform file's content, not its path (a
+    file edited since is read again)."""
+    path = Path(platform_ref)
+    return _ranges_from(platform_ref, path.read_bytes() if platform_ref.endswith(".toml") and path.is_file() else b"")
+
+
+@cache
+def _ranges_from(platform_ref: str, content: bytes) -> tuple[tuple[int, str, float, float], ...]:
+    plat = platform_of(platform_ref)
+    return tuple((i, str(s), float(plat.ranges[s][0]), float(plat.ranges[s][1]))
+                 for i, s in enumerate(plat.q) if s in plat.ranges)
+
+
+def range_metrics(sc: Scenario, tr: Trajectory) -> dict[str, object]:
+    """On a platform that declares coordinate ranges (its model and claims hold only there): ``coordinate_extents``
+    (name -> [min, max] over the logged samples) and ``left_range``, None while every logged sample is inside each
+    range, else the first exit: {coordinate, t (s), value, range}. Nothing on a platform without ranges."""
+    ref = getattr(sc, "platform_ref", None)  # a study's stand-in for a point-stabilization scenario has none
+    ranges = _ranges_of(ref) if ref is not None else ()
+    if not ranges:
+        return {}
+    extents, exits = {}, []
+    for i, name, lo, hi in ranges:
+        x = tr.X[:, i]
+        extents[name] = [float(np.nanmin(x)), float(np.nanmax(x))]
+        out = ~((x >= lo) & (x <= hi))  # nan counts as out
+        if out.any():
+            k = int(np.argmax(out))
+            exits.append({"coordinate": name, "t": float(tr.t[k]), "value": float(x[k]), "range": [lo, hi]})
+    first = min(exits, key=lambda e: e["t"]) if exits else None
+    return {"coordinate_extents": extents, "left_range": first}
 
 
 def tracking_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
