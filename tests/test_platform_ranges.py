@@ -185,7 +185,7 @@ def test_nnstab_simulate_warns_and_exits_1_when_a_run_leaves_the_range(tmp_path,
     warning on stderr naming the coordinate and the time, and exit status 1; inside every range, exit 0."""
     from nnstab_sym.cli import main
     from nnstab_sym.paths import verify_dir
-    from nnstab_sym.simulation import report, scenario
+    from nnstab_sym.simulation import integrate, report
     from nnstab_sym.simulation.integrate import range_metrics
 
     design = verify_dir() / "designs" / "bicycle-tracking.toml"
@@ -193,7 +193,7 @@ def test_nnstab_simulate_warns_and_exits_1_when_a_run_leaves_the_range(tmp_path,
     for phi, status in ((np.linspace(0.0, 1.5, 11), 1), (np.linspace(0.0, 1.0, 11), 0)):
         m = {"finite": True, "rms_position_error_after_transient": 0.01, "max_abs_tau": 1.0, "time_within_band": 0.0,
              **range_metrics(sc, _trajectory(phi))}
-        monkeypatch.setattr(scenario, "check_step", lambda sc: 0.0)
+        monkeypatch.setattr(integrate, "check_step", lambda sc: 0.0)
         monkeypatch.setattr(report, "run", lambda sc, step=None, m=m: ({"report.md": "r\n"},
                                                                        {"controllers": {"nn": m}, "integration": {}}))
         assert main(["-q", "simulate", str(design), "--out", str(tmp_path / "out")]) == status
