@@ -124,7 +124,8 @@ def content(obj: Any) -> str:
     if isinstance(obj, dict):
         return "dict(" + ", ".join(f"{content(k)}: {content(v)}" for k, v in obj.items()) + ")"
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        fields = ", ".join(f"{f.name}={content(getattr(obj, f.name))}" for f in dataclasses.fields(obj))
+        fields = ", ".join(f"{f.name}={content(getattr(obj, f.name))}" for f in dataclasses.fields(obj)
+                           if f.metadata.get("content", True))  # e.g. a platform's source path
         return f"{type(obj).__module__}.{type(obj).__qualname__}({fields})"
     raise TypeError(f"no content key for a {type(obj).__name__}")
 

@@ -69,3 +69,22 @@ def test_entries_it_cannot_handle_and_big_systems_are_not_searched_in_bounded_ti
     r = rank_drops(big)
     assert r.status == "not searched" and "924 maximal minors" in r.where and time.perf_counter() - t0 < 1
     assert "not searched" in r.line()
+
+
+def test_a_platform_files_derivation_messages_name_the_file_and_its_path_is_not_its_content(caplog):
+    """Issue #25 item 5: what the derivation says of a platform file names the file (it said ``platform NAME``);
+    the path is for messages only: the same declaration from two files has one cache key."""
+    from nnstab_sym import cache
+    from nnstab_sym.model import dynamics
+
+    p = front_wheel_steered()
+    th, phi = p.q[2], p.q[3]
+    q = _steered(sp.Matrix([[-sp.sin(th) * sp.cos(phi), sp.cos(th) * sp.cos(phi), 0, sp.sin(phi)]]))
+    q = dataclasses.replace(q, source="robots/steered.toml")
+    assert dynamics._key(q) == dynamics._key(dataclasses.replace(q, source="elsewhere.toml"))
+    assert cache.content(q) == cache.content(dataclasses.replace(q, source=""))
+    with caplog.at_level(logging.WARNING, logger="nnstab"), cache.disabled():
+        dynamics._DERIVED.pop(dynamics._key(q), None)
+        dynamics.derive(q)
+    assert any(r.getMessage().startswith("robots/steered.toml: rank(A) < m where sin(phi) = 0")
+               for r in caplog.records)

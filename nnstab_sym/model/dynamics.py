@@ -131,15 +131,15 @@ def check_basis(A: sp.Matrix, S: sp.Matrix, platform: Platform) -> None:
     """S must have full column rank n − m (generically) and satisfy A S = 0 (3), and Φ S = I when the reduced
     velocities are defined (ν = Φ q̇), checked symbolically."""
     if A.rows and not _simp(A * S).is_zero_matrix:
-        raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): A·S ≠ 0")
+        raise PlatformError(f"{platform.label}: S(q) is not a basis of null(A): A·S ≠ 0")
     if platform.nu_def is not None:
         PS = _simp(definition_matrix(platform) * S)
         if PS != sp.eye(S.cols):
-            raise PlatformError(f"platform {platform.name}: S(q) is not in the basis of the reduced velocities' "
+            raise PlatformError(f"{platform.label}: S(q) is not in the basis of the reduced velocities' "
                                 f"definitions: Φ·S = {PS.tolist()} ≠ I")
     gram = sp.simplify((S.T * S).det())
     if gram == 0:
-        raise PlatformError(f"platform {platform.name}: S(q) is not a basis of null(A): rank deficient")
+        raise PlatformError(f"{platform.label}: S(q) is not a basis of null(A): rank deficient")
 
 
 def _key(platform: Platform) -> tuple[str, ...]:
@@ -147,7 +147,8 @@ def _key(platform: Platform) -> tuple[str, ...]:
     return tuple(sp.srepr(v) if isinstance(v, sp.Basic | sp.MatrixBase) else repr(v) if not isinstance(v, tuple | dict)
                  else sp.srepr(sp.Tuple(*v)) if isinstance(v, tuple) else sp.srepr(sp.Dict(v))
                  for v in (getattr(platform, f.name) for f in dataclasses.fields(platform)
-                           if f.name != "ranges" or platform.ranges))  # no ranges: the key it always had
+                           if (f.name != "ranges" or platform.ranges)  # no ranges: the key it always had
+                           and f.metadata.get("content", True)))  # its source path is not its content
 
 
 _DERIVED: dict[tuple[str, ...], ReducedModel] = {}
@@ -163,11 +164,11 @@ def derive(platform: Platform) -> ReducedModel:
         try:
             model = cache.memo("dynamics.derive", key, lambda: _derive(platform))
         except (np.linalg.LinAlgError, ArithmeticError, FloatingPointError) as exc:  # one line, not a traceback
-            raise PlatformError(f"platform {platform.name}: the derivation failed numerically ({type(exc).__name__}: "
+            raise PlatformError(f"{platform.label}: the derivation failed numerically ({type(exc).__name__}: "
                                 f"{str(exc).splitlines()[0] if str(exc) else 'no message'})") from None
         _DERIVED[key] = dataclasses.replace(model, platform=platform)
         if model.rank_drops.status == "locus":  # once per process and declaration
-            logging.getLogger("nnstab").warning("platform %s: %s", platform.name, model.rank_drops.line())
+            logging.getLogger("nnstab").warning("%s: %s", platform.label, model.rank_drops.line())
     return _DERIVED[key]
 
 
@@ -182,7 +183,7 @@ def _derive(platform: Platform) -> ReducedModel:
     else:  # check() refuses this; kept for a Platform built around it
         S = smooth_null_space(platform.A, platform.n)
     if S.shape != (platform.n, len(platform.nu)):
-        raise PlatformError(f"platform {platform.name}: null(A) has dimension {S.cols}, not {len(nu)}")
+        raise PlatformError(f"{platform.label}: null(A) has dimension {S.cols}, not {len(nu)}")
     check_basis(platform.A, S, platform)
     qdot = S * nu
     on_motion = dict(zip(qd, qdot, strict=True))

@@ -117,7 +117,7 @@ def parse_platform(data: dict, src: str = "<platform>") -> Platform:
                  kinetic_energy=T, A=A, B=B, S=S, positive=tuple(sym[n] for n in positive),
                  params={sym[k]: float(v) for k, v in params.items()}, angles=tuple(sym[n] for n in angles),
                  notes=str(data.get("notes", "")), tracking_law=law, nu_def=nu_def,
-                 ranges={sym[k]: v for k, v in ranges.items()})
+                 ranges={sym[k]: v for k, v in ranges.items()}, source=src)
     p.check(src)
     return p
 

@@ -50,6 +50,14 @@ class Platform:
     #: realness and rank checks hold for q with each such coordinate in its range (an angle with a range is no
     #: longer taken over its period), and a simulation reports when the state leaves it
     ranges: dict[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
+    #: where the declaration came from (a platform file's path), for messages only: not part of its content
+    #: (equal declarations from two files derive once) nor of its equality
+    source: str = field(default="", compare=False, metadata={"content": False})
+
+    @property
+    def label(self) -> str:
+        """How messages name the declaration: its file's path, else ``platform NAME``."""
+        return self.source or f"platform {self.name}"
 
     def domain_text(self) -> str:
         """The domain the claims are stated on: ``every q`` or ``q with phi ∈ [-1.2, 1.2]`` (ranges in the order
@@ -74,7 +82,7 @@ class Platform:
         where : str, optional
             How the messages name the declaration (a platform file's path); default ``platform NAME``.
         """
-        label = where or f"platform {self.name}"  # a platform file's messages name the file
+        label = where or self.label  # a platform file's messages name the file
         self._check_types(label)
         n = self.n
         if len(self.qd) != n:
@@ -148,12 +156,12 @@ class Platform:
         by_name = {str(s): s for s in self.params}
         unknown = sorted(set(values) - set(by_name))
         if unknown:
-            raise PlatformError(f"platform {self.name}: unknown parameter(s) {', '.join(unknown)}")
+            raise PlatformError(f"{self.label}: unknown parameter(s) {', '.join(unknown)}")
         for k, v in values.items():
             real = not isinstance(v, bool) and (isinstance(v, numbers.Real) and not isinstance(v, sp.Basic)
                                                 or isinstance(v, sp.Number) and v.is_real is True)
             if not real or not math.isfinite(float(v)):
-                raise PlatformError(f"platform {self.name}: parameter {k}: the value {v!r} is not a finite real number")
+                raise PlatformError(f"{self.label}: parameter {k}: the value {v!r} is not a finite real number")
         params = dict(self.params)
         params.update({by_name[k]: float(v) for k, v in values.items()})
         return _replace(self, params=params)
