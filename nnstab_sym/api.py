@@ -146,7 +146,8 @@ def scenario_dict(sc: Scenario) -> dict:
                     "weights_seed": sc.weights_seed, "V_scale": sc.V_scale},
         "sim": {"horizon": sc.horizon, "dt": sc.dt, "log_every": sc.log_every,
                 "reference_check": sc.reference_check},
-        "nn": {"n_hidden": sc.n_hidden}, "params": dict(sc.params), "chosen": sc.chosen}
+        "nn": {"n_hidden": sc.n_hidden, **({} if sc.input_scale is None else {"input_scale": list(sc.input_scale)})},
+        "params": dict(sc.params), "chosen": sc.chosen}
 
 
 BACKENDS = ("auto", "vm", "c", "batch")

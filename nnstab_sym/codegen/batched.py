@@ -643,9 +643,10 @@ def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
         from . import batched_design
 
         return batched_design.trajectory(sc, mode)
-    if sc.law not in LAWS or sc.platform != "diffdrive" or sc.n_hidden != N_HIDDEN or sc.curve is not None:
+    if sc.law not in LAWS or sc.platform != "diffdrive" or sc.n_hidden != N_HIDDEN or sc.curve is not None \
+            or sc.input_scale is not None:
         raise UsageError(f"{sc.name}: the batched kernel is for the paper's base with the laws "
-                         f"{', '.join(LAWS)} and N_h = {N_HIDDEN}, or a tracking design")
+                         f"{', '.join(LAWS)}, N_h = {N_HIDDEN} and the unscaled NN input, or a tracking design")
     lib = lib or library(sc.law)
     comp = compiled(sc.law, N_HIDDEN)
     per_log = sc.log_every

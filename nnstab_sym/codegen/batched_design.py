@@ -47,7 +47,7 @@ _SOURCES: dict[tuple, str] = {}
 
 
 def _key(sc) -> tuple:
-    return (sc.law, sc.platform_ref, sc.n_hidden, sc.curve)
+    return (sc.law, sc.platform_ref, sc.n_hidden, sc.curve, sc.input_scale)
 
 
 def check(sc) -> None:

@@ -115,6 +115,9 @@ def compiled_step_for(sc) -> ca.Function:
     from .design_c import DESIGN_LAWS
 
     if sc.law not in DESIGN_LAWS:
+        from .generate import refuse_input_scale
+
+        refuse_input_scale(sc)
         return compiled_step(sc.law, sc.n_hidden)
     from ..output import write_set
     from .generate import generate

@@ -296,6 +296,16 @@ def report(funcs: dict[str, ca.Function], docs: dict[str, str], notes: list[str]
     return "\n".join(out)
 
 
+def refuse_input_scale(sc: Scenario) -> None:
+    """Refuse (one-line :class:`UsageError`) a design with controller.input_scale for the C of the paper's laws: that
+    C is generated once per law and N_h, for the paper's unscaled NN input (a tracking or path design's own C,
+    :mod:`.design_c`, is lowered from the design's loop and carries its scaling)."""
+    if sc.input_scale is not None:
+        raise UsageError(f"{display_path(sc.source)}: controller.input_scale is not supported by the generated C of "
+                         f"the paper's laws ({', '.join(LAWS)}: one C per law, unscaled input); only a tracking or "
+                         "path design's C carries it")
+
+
 def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
     """Every generated file's name and text, computed in memory (nothing written), for the scenario's N_h (the
     batched kernel only at N_h = 10, for the paper's laws); the scenario is the demo's. A tracking or path design
@@ -305,6 +315,7 @@ def generate(sc: Scenario, only: list[str] | None = None) -> dict[str, str]:
     if sc.law not in LAWS or sc.platform != "diffdrive":
         raise UsageError(f"{display_path(sc.source)}: the generated C is for the paper's base and laws "
                          f"({', '.join(LAWS)}), not {sc.platform} with law {sc.law!r}")
+    refuse_input_scale(sc)
     nh = sc.n_hidden
     all_specs = specs(nh)
     known = [s.name for s in all_specs]

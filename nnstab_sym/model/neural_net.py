@@ -62,6 +62,19 @@ def tuning(What, Vhat, x_aug, ec, F, G, kappa, ec_norm, sig_hat=None, sig_prime=
     return W_dot, V_dot
 
 
-def nn_input(nu: sp.Matrix, nu_c: sp.Matrix, nu_c_dot: sp.Matrix) -> sp.Matrix:
-    """(27), augmented: x = [1, νᵀ, ν_cᵀ, ν̇_cᵀ]ᵀ ∈ R^7."""
-    return augment(sp.Matrix.vstack(nu, nu_c, nu_c_dot))
+def scale_matrix(scale) -> sp.Matrix:
+    """D = diag(1/h_1, …, 1/h_k) of an input scaling h (each h_i > 0, as exact rationals of the numbers given): the
+    net's input is x_s = D·x, each entry of x divided by its h_i."""
+    return sp.diag(*[1 / sp.nsimplify(h, rational=True) for h in scale])
+
+
+def scaled(x: sp.Matrix, scale=None) -> sp.Matrix:
+    """x_s = D·x (:func:`scale_matrix`), or x itself when `scale` is None (the paper's unscaled input)."""
+    return x if scale is None else scale_matrix(scale) * x
+
+
+def nn_input(nu: sp.Matrix, nu_c: sp.Matrix, nu_c_dot: sp.Matrix, scale=None) -> sp.Matrix:
+    """(27), augmented: x = [1, νᵀ, ν_cᵀ, ν̇_cᵀ]ᵀ ∈ R^7; with an input scaling h (a controller option, not the
+    paper's) the entries after the leading 1 are divided by h: [1, (D[ν; ν_c; ν̇_c])ᵀ]ᵀ, so the net is
+    Wᵀσ(Vᵀ[1; Dx]) and the tuning laws (43) see the same scaled input."""
+    return augment(scaled(sp.Matrix.vstack(nu, nu_c, nu_c_dot), scale))

@@ -382,11 +382,13 @@ def _build_tracking(platform_name: str, platform: Platform, n_hidden: int, refer
 
 @cache
 @on_disk("closed_loop.build")
-def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None = None) -> ClosedLoopModel:
+def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None = None,
+          input_scale: tuple[float, ...] | None = None) -> ClosedLoopModel:
     """The closed loop of the paper's base for a kinematic law (``smooth``: (21)–(23), ``exponential``:
     (70)–(71), ``tracking``: §5 with a reference curve, ``path``: following the curve ``reference`` as a
     geometric path, :mod:`~nnstab_sym.model.path_following`) and N_h hidden neurons, assembled in stages
-    from the derived pieces: plant (9), law, NN controller (36), (41), tuning (43)."""
+    from the derived pieces: plant (9), law, NN controller (36), (41), tuning (43); ``input_scale`` h: the NN's
+    input divided by h (:func:`assemble`)."""
     spec = params_spec() + law_params(law)
     P = {p.name: _sym(p.name, p.positive) for p in spec}
     S = Stages()
@@ -394,7 +396,8 @@ def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None =
     model = paper_model()
     extra, lyap = ((pf.lam,), pf.V()) if law == "path" else ((x_r,), lyapunov_V())
     loop = assemble(law, n_hidden, P, model, LoopShape(pose=(x, y, theta), nu=(vL, omega), extra=extra,
-                                                        errors=(e1, e2, e3), lyapunov=lyap), law_out, S)
+                                                        errors=(e1, e2, e3), lyapunov=lyap), law_out, S,
+                    input_scale)
     return replace(loop, switch=switch_of(S, law_out[4]))
 
 
@@ -423,20 +426,21 @@ class LoopShape:
 
 
 def assemble(law: str, n_hidden: int, P: dict[str, sp.Symbol], model: ReducedModel, shape: LoopShape,
-             law_out: tuple, S: Stages) -> ClosedLoopModel:
+             law_out: tuple, S: Stages, input_scale: tuple[float, ...] | None = None) -> ClosedLoopModel:
     """The NN computed-torque loop (Fig. 3) for any platform of form (9) with B̄ square and invertible:
     the law's ν_c, ν̇_c (``law_out`` = ν_c, ν̇_c, e_p, rates of the extra states, g), the NN of (10)–(13)
     on the input (27), the torque (36) with (41), the plant (7), (9) with the true parameters, friction
     and disturbance, and the tuning laws (43). ``P`` names every parameter: the gains ``k4_i``, the NN's
     ``kappa``, ``K_z``, ``Z_M``, ``nn_F``, ``nn_G``, the switches ``c_*``, each platform parameter with
     its nominal ``<name>_n`` (a parameter without one is 0 for the controller), friction ``fv_i``,
-    ``fc_i``, ``v_s`` and disturbance ``dist_i``, ``dist_w`` per velocity channel i = 1..n."""
+    ``fc_i``, ``v_s`` and disturbance ``dist_i``, ``dist_w`` per velocity channel i = 1..n. ``input_scale`` h
+    divides the NN's input entrywise (:func:`~nnstab_sym.model.neural_net.nn_input`); None: the paper's input."""
     nuc, nucdot, ep, xr_dot, g = law_out
     n = len(shape.nu)
     W, V = weight_symbols(n_hidden, n)
     nu = sp.Matrix(shape.nu)
     ec = S.define("e_c", nuc - nu)  # (24)
-    xin = nn.nn_input(nu, nuc, nucdot)  # (27)
+    xin = nn.nn_input(nu, nuc, nucdot, input_scale)  # (27), scaled by the design's h if any
     sig = S.define("sigma", S.define("z", V.T * xin).applyfunc(nn.sigmoid))  # (10b) at z = V̂ᵀx
     sig_prime = nn.sigma_prime_of(S.define("sigma_d", nn.sigmoid_slope(sig)))  # (44)
     f_hat = S.define("f_hat", W.T * nn.augment(sig))  # (13)

@@ -78,7 +78,7 @@ TOP = {"name", "description", "controllers", "platform", "task", "law", "control
        "chosen"}
 TASK_KEYS = {"kind", "reference", "transient", "band", "lambda0", *TASK_PARAMS}
 PLATFORM_KEYS = {"name", "file"}
-CONTROLLER_KEYS = {"n_hidden", "weights_seed", "V_scale", "nominal"}
+CONTROLLER_KEYS = {"n_hidden", "weights_seed", "V_scale", "input_scale", "nominal"}
 INITIAL_KEYS = {"pose", "velocity", "x_r"}
 SIM_KEYS = {k for k, (sec, *_r) in FIELDS.items() if sec == "sim"}
 
@@ -228,7 +228,7 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
     nominal = ctrl.pop("nominal", {})
     if not isinstance(nominal, dict):
         raise _fail(src, f"controller.nominal must be a table, got {_short(nominal)}")
-    nn = {k: ctrl.pop(k) for k in ("n_hidden",) if k in ctrl}
+    nn = {k: ctrl.pop(k) for k in ("n_hidden", "input_scale") if k in ctrl}
     initial = dict(_table(data, "initial", src))
     _unknown(initial, INITIAL_KEYS, "initial", src)
     if "x_r" in initial and kind != "point":
@@ -246,6 +246,7 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
     if nn:
         flat["nn"] = nn
         keys["nn.n_hidden"] = "controller.n_hidden"
+        keys["nn.input_scale"] = "controller.input_scale"
     sim = _table(data, "sim", src)
     if "sim" in data:
         flat["sim"] = sim
@@ -326,7 +327,9 @@ def to_dict(sc: Scenario, dest: str | Path | None = None) -> dict:
     law = {"kind": "smooth", "switch": "smooth"} if sc.law == "smooth-blend" else {"kind": sc.law}
     tables: dict[str, dict] = {"law": law, "controller": {"n_hidden": sc.n_hidden,
                                                                       "weights_seed": sc.weights_seed,
-                                                                      "V_scale": sc.V_scale},
+                                                                      "V_scale": sc.V_scale,
+                                                                      **({} if sc.input_scale is None else
+                                                                         {"input_scale": list(sc.input_scale)})},
                                "plant": {}}
     nominal: dict[str, Any] = {}
     for name, v in sc.params.items():

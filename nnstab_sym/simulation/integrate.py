@@ -43,10 +43,13 @@ def rk4(rhs: ca.Function, name: str = "closed_loop_step") -> ca.Function:
 
 
 @cache
-def compiled(law: str, n_hidden: int, reference: Reference | None = None) -> Compiled:
-    """The lowered functions of the closed loop for a law, N_h and (for ``tracking``) the reference curve
-    (cached: lowering runs once per process, and its functions are kept on disk: :mod:`nnstab_sym.cache`)."""
-    return _lowered(build(law, n_hidden, reference), "integrate.compiled", (law, n_hidden, reference))
+def compiled(law: str, n_hidden: int, reference: Reference | None = None,
+             input_scale: tuple[float, ...] | None = None) -> Compiled:
+    """The lowered functions of the closed loop for a law, N_h, (for ``tracking``) the reference curve and the NN's
+    input scaling (None: the paper's input) (cached: lowering runs once per process, and its functions are kept on
+    disk: :mod:`nnstab_sym.cache`)."""
+    parts = (law, n_hidden, reference) if input_scale is None else (law, n_hidden, reference, input_scale)
+    return _lowered(build(law, n_hidden, reference, input_scale), "integrate.compiled", parts)
 
 
 def _lowered(m: ClosedLoopModel, kind: str, parts: tuple) -> Compiled:
@@ -69,10 +72,10 @@ def lower(m: ClosedLoopModel) -> Compiled:
 
 
 def compiled_for(sc: Scenario) -> Compiled:
-    """The lowered functions of a scenario's closed loop (its law, N_h and reference)."""
+    """The lowered functions of a scenario's closed loop (its law, N_h, reference and NN input scaling)."""
     if sc.platform != "diffdrive":
         return compiled_platform(sc.platform_ref, sc.n_hidden, sc.curve)
-    return compiled(sc.law, sc.n_hidden, sc.curve)
+    return compiled(sc.law, sc.n_hidden, sc.curve, sc.input_scale)
 
 
 _COMPILED: dict[str, Compiled] = {}

@@ -263,7 +263,10 @@ def markdown(sc: Scenario, table: dict, checks: dict) -> str:
            f"Law: **{sc.law}**. Start pose (x, y, θ) = {tuple(sc.pose)}, ν(0) = {tuple(sc.velocity)}"
            + ("" if sc.law == "tracking" else f", λ(0) = {sc.lambda0}" if sc.law == "path" else f", x_r(0) = {sc.x_r}")
            + f". Ŵ(0) = 0, V̂(0) uniform in ±{sc.V_scale} (seed {sc.weights_seed}). "
-           f"N_h = {sc.n_hidden}. RK4 with dt = {sc.dt} s over {sc.horizon} s, logged every {sc.log_every} steps.",
+           f"N_h = {sc.n_hidden}"
+           + ("" if sc.input_scale is None else ", the NN's input x = [ν, ν_c, ν̇_c] of (27) divided entrywise by h = "
+              f"[{', '.join(f'{h:g}' for h in sc.input_scale)}] (controller.input_scale)")
+           + f". RK4 with dt = {sc.dt} s over {sc.horizon} s, logged every {sc.log_every} steps.",
            ""]
     if sc.chosen:
         out += [f"Chosen here (not given in the paper): {sc.chosen}", ""]

@@ -123,6 +123,11 @@ FIELDS: dict[str, tuple[str, Any, Any, str]] = {
     "log_every": ("sim", Annotated[Int, Field(ge=1)], 10, "log one row every this many steps"),
     "reference_check": ("sim", Bool, True, "compare RK4 with CVODES and with RK4 at dt/2"),
     "n_hidden": ("nn", Annotated[Int, Field(ge=1)], 10, "hidden neurons N_h"),
+    "input_scale": ("nn", Annotated[tuple[Annotated[Real, Field(gt=0, le=PARAM_MAX)], ...],
+                                    Field(min_length=6, max_length=6)] | None, None,
+                    "the NN's input scaling h (diffdrive): 6 numbers > 0, the net's input is x_s = x/h entrywise, "
+                    "x = [ν, ν_c, ν̇_c] of (27), i.e. σ(Vᵀ[1; Dx]) with D = diag(1/h); default none (the paper's "
+                    "unscaled input)"),
 }
 SECTIONS = {"initial": "start of the run", "sim": "integration", "nn": "neural network"}
 FILE_KEY = {k: f"{sec}.{k}" if sec else k for k, (sec, *_rest) in FIELDS.items()} | {"params": "params",
@@ -298,6 +303,7 @@ class Scenario:
     log_every: int = 10
     reference_check: bool = True
     n_hidden: int = 10
+    input_scale: tuple[float, ...] | None = None  # the NN's input divided by these (None: the paper's input)
     reference: dict | None = None  # law = "tracking": the [reference] table (the curve is self.curve)
     platform: str = "diffdrive"
     params: dict[str, float] = field(default_factory=dict)
@@ -376,6 +382,10 @@ class Scenario:
                                  f"ranges.{q} = [{lo:g}, {hi:g}] of platform {self.platform}, where its model holds")
         if self.velocity is None:
             self.velocity = (0.0,) * n
+        if self.input_scale is not None:
+            if self.platform != "diffdrive":
+                raise _fail(src, f"nn.input_scale is for the paper's base (platform diffdrive), not {self.platform}")
+            self.input_scale = tuple(float(h) for h in self.input_scale)
         if len(self.velocity) != n:
             raise _fail(src, f"initial.velocity must be a list of {n} numbers on {self.platform}, "
                              f"got {list(self.velocity)}")
