@@ -7,8 +7,10 @@ tests/test_artifacts.py anyway: in the session's derivation cache these tests ad
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -39,7 +41,7 @@ def _state(sc) -> np.ndarray:
 def test_the_committed_scaled_design_differs_from_paper_smooth_only_by_the_scaling():
     plain, scaled = load(SCEN / "paper-smooth.toml"), load(SCEN / "paper-smooth-scaled.toml")
     assert scaled.input_scale == H and plain.input_scale is None
-    keep = ("name", "description", "controllers", "input_scale", "source")
+    keep = ("name", "description", "controllers", "input_scale", "source", "chosen")
     assert all(getattr(plain, k) == getattr(scaled, k) for k in plain.__dataclass_fields__ if k not in keep)
 
 
@@ -123,3 +125,49 @@ def test_a_platform_other_than_diffdrive_refuses_input_scale(tmp_path):
     with pytest.raises(UsageError, match=r"controller\.input_scale is for the paper's base"):
         load(design)
     assert replace(load(SCEN / "omni-tracking.toml")).input_scale is None
+
+
+def test_the_fit_box_of_the_scale_that_maps_u_x_is_the_unit_box_and_covers_u_x_over_h_otherwise():
+    """The box the scaled net is fitted on: [−1, 1]⁶ for input_scale_of(U_x) (so the design with that h and the
+    "beside" row of the unscaled design fit the same net), widened where U_x/h is wider."""
+    from nnstab_sym.verification import theorem1 as T
+
+    U = [(-3.2, 2.0), (-1.0, 7.5), (0.1, 0.4), (-2.0, 2.0), (-100.0, 50.0), (-0.5, 0.6)]
+    assert T.scaled_fit_box(U, T.input_scale_of(U)) == [(-1.0, 1.0)] * 6
+    box = T.scaled_fit_box(U, [1.0] * 6)
+    assert all(lo <= a / 1.0 and b <= hi for (lo, hi), (a, b) in zip(box, U, strict=True))
+
+
+def test_theorem_constants_are_of_the_designs_scaled_net(monkeypatch):
+    """`nnstab theorem`'s constants for a scaled design: the net is fitted and ε_N taken with the design's h, and
+    c1, c2 are Lemma 1's of x/h (the expensive steps replaced by recorders: fast). Fails if constants() ignores
+    controller.input_scale (checked by a mutant that drops it)."""
+    from nnstab_sym.verification import theorem1 as T
+
+    sc = load(SCEN / "paper-smooth-scaled.toml")
+    seen = {}
+    U = [(-(h * 0.9), h * 0.8) for h in H]
+
+    def fake_set(sc_, p, spec):
+        c = T.Const("c", 1.0, "m", "sound", "34")
+        return T.CompactSet({}, U, replace(c, name="c1", value=5.0), replace(c, name="c2", value=2.0), 1.0, 1,
+                            uppers=[([h for h in H], [h * 0.5 for h in H for _ in (0, 1)])])
+
+    def fake_fit(p, box, nh, spec, scale=None):
+        seen["fit"] = (box, scale)
+        z = T.Const("Z_M", 3.0, "m", "exact", "A1")
+        return T.Fit(np.zeros((nh + 1, 2)), np.zeros((7, nh)), 0.0, 0, z)
+
+    def fake_eps(p, U_x, fit, nh, spec, scale=None):
+        seen["eps"] = (U_x, scale)
+        v = T.Const("ε_N", 1.0, "m", "sound", "12")
+        return T.EpsResult(1.0, v, SimpleNamespace(seconds=0.0), [], v, 1.0)
+
+    monkeypatch.setattr(T, "compact_set", fake_set)
+    monkeypatch.setattr(T, "fit_weights", fake_fit)
+    monkeypatch.setattr(T, "epsilon_N", fake_eps)
+    _, _, _, _, consts, _ = T.constants(sc)
+    assert seen["fit"] == (T.scaled_fit_box(U, H), H) and seen["eps"] == (U, H)
+    assert consts["c1"].value == pytest.approx(math.sqrt(7.0)) and consts["c2"].value == pytest.approx(math.sqrt(3.0))
+    _, _, _, _, plain, _ = T.constants(replace(sc, input_scale=None))
+    assert seen["fit"] == (U, None) and plain["c1"].value == 5.0

@@ -166,6 +166,15 @@ class CompactSet:
             c2sq = max(c2sq, sum((uL[2 * i] / hi) ** 2 + (uL[2 * i + 1] / hi) ** 2 for i, hi in enumerate(h)))
         return math.sqrt(c1sq) * (1 + 1e-12), math.sqrt(c2sq) * (1 + 1e-12)
 
+    def scaled_consts(self, h: Sequence[float]) -> tuple[Const, Const]:
+        """c1, c2 of :meth:`scaled_lemma1` as the constants of a design whose net takes x_s = x/h
+        (controller.input_scale), with the guarantees of the unscaled ones (the same enclosures)."""
+        c1, c2 = self.scaled_lemma1(h)
+        return (Const("c1", c1, f"{self.c1.method}, each |x0_i| upper end divided by h_i", self.c1.guarantee,
+                      self.c1.equations, "x0_s = x0/h: (27) at e_c = 0, divided by the design's input scale"),
+                Const("c2", c2, f"{self.c2.method}, each |∂x_i/∂e_c| upper end divided by h_i", self.c2.guarantee,
+                      self.c2.equations, "∂x_s/∂e_c = diag(1/h)·∂x/∂e_c"))
+
 
 def primitive_box(sc: Scenario, p: dict[str, float], spec: SetSpec) -> tuple[dict[str, tuple[float, float]], float]:
     """P: e_p in the box around the level set {V60 ≤ L} with L = level·V60(e_p(0)); |x_r| ≤ max(|x_r(0)|, 1/k5)
@@ -304,6 +313,7 @@ def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec, scale: Sequenc
     significant digits (the same net on any CPU). With `scale` h the net's input is x_s = x/h (entrywise) and U_x
     is the box of x_s: the target is f(h·x_s)."""
     rng = np.random.default_rng(spec.fit_seed)
+    h_given = scale
     X = sample_box(rng, U_x, spec.fit_samples, 0.1)
     h = np.ones(6) if scale is None else np.asarray(scale, dtype=float)
     F = np.column_stack([np.broadcast_to(v, (len(X),)) for v in _f_numpy(p)(*(X * h).T)])
@@ -341,7 +351,8 @@ def fit_weights(p: dict[str, float], U_x, nh: int, spec: SetSpec, scale: Sequenc
     zm = float(np.linalg.norm(th))
     return Fit(W.copy(), V.copy(), rms, int(sol.nfev),
                Const("Z_M", zm, f"‖Z‖_F of the fitted ideal weights (SciPy least_squares, {spec.fit_samples} seeded "
-                     f"samples of U_x, seed {spec.fit_seed}, ridge {spec.ridge:g})", "exact", "A1, 12",
+                     f"samples of {'U_x' if h_given is None else 'the box of x_s = x/h'}, seed {spec.fit_seed}, "
+                     f"ridge {spec.ridge:g})", "exact", "A1, 12",
                      "Z = diag{W, V}, ‖Z‖_F² = ‖W‖_F² + ‖V‖_F²"))
 
 
@@ -581,6 +592,16 @@ class Alternative:
         return {k: (_round(v) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
 
 
+def scaled_fit_box(U_x, h: Sequence[float]) -> list[tuple[float, float]]:
+    """Where a net with input x_s = x/h is fitted (:func:`fit_weights`): [−1, 1]⁶, widened per entry to cover U_x/h
+    (so exactly [−1, 1]⁶ for h = :func:`input_scale_of` of U_x, which maps U_x into it)."""
+    out = []
+    for (lo, hi), hi_ in zip(U_x, h, strict=True):
+        m = max(1.0, max(abs(lo), abs(hi)) / hi_)
+        out.append((-m, m))
+    return out
+
+
 def input_scale_of(U_x) -> list[float]:
     """The scale h that maps U_x into [−1, 1]⁶: each entry's max(|lo|, |hi|), rounded up to 4 significant digits
     (a canonical number, the same on any CPU)."""
@@ -593,13 +614,23 @@ def input_scale_of(U_x) -> list[float]:
 
 
 def alternatives(p: dict[str, float], cset: CompactSet, fit: Fit, eps: EpsResult, nh: int, spec: SetSpec,
-                 K: float, kap: float, dM: float) -> tuple[list[Alternative], list[float], Fit, EpsResult]:
+                 K: float, kap: float, dM: float, scale: Sequence[float] | None = None
+                 ) -> tuple[list[Alternative], list[float], Fit, EpsResult]:
     """b_c beside the paper's choice: the same net with separate W and V norms; a net fitted on the inputs scaled to
     U_x (x_s = x/h, :func:`input_scale_of`), with one Z_M and with separate norms. Returns the rows, h, and the
-    scaled net's fit and ε_N."""
+    scaled net's fit and ε_N. For a design with its own input scale h (`scale`; `fit`, `eps` are then its scaled
+    net's), the scaled rows are the design's own and the paper's rows are of a net fitted on the unscaled inputs
+    (as §2–3 fit one)."""
+    if scale is not None:
+        h = list(scale)
+        pfit = fit_weights(p, cset.U_x, nh, spec)
+        peps = epsilon_N(p, cset.U_x, pfit, nh, spec)
+        c1s, c2s = cset.scaled_lemma1(h)
+        nets = (("paper's inputs", (cset.c1.value, cset.c2.value), pfit, peps),
+                ("the design's inputs x/h", (c1s, c2s), fit, eps))
+        return _rows(nets, nh, K, kap, dM), h, fit, eps
     h = input_scale_of(cset.U_x)
-    box = [(-1.0, 1.0)] * 6
-    sfit = fit_weights(p, box, nh, spec, scale=h)
+    sfit = fit_weights(p, scaled_fit_box(cset.U_x, h), nh, spec, scale=h)
     # the certificate tries only the factor that proved the paper's net (cheaper; its ε̄ is sound, maybe not least)
     proved = [f for f in spec.cert_factors if eps.value.guarantee == "sound"
               and float(f"{f * eps.lower.value:.3g}") == eps.value.value]
@@ -608,9 +639,15 @@ def alternatives(p: dict[str, float], cset: CompactSet, fit: Fit, eps: EpsResult
     if proved and seps.value.guarantee != "sound":  # not proved at that factor: the whole ladder of §3
         seps = epsilon_N(p, cset.U_x, sfit, nh, spec, scale=h)
     c1s, c2s = cset.scaled_lemma1(h)
+    nets = (("paper's inputs", (cset.c1.value, cset.c2.value), fit, eps), ("inputs scaled to U_x", (c1s, c2s), sfit,
+                                                                             seps))
+    return _rows(nets, nh, K, kap, dM), h, sfit, seps
+
+
+def _rows(nets, nh: int, K: float, kap: float, dM: float) -> list[Alternative]:
+    """The rows of :func:`alternatives`: per net (label, (c1, c2), fit, ε_N), one Z_M and W_M, V_M."""
     rows = []
-    for label, (c1, c2), f, e in (("paper's inputs", (cset.c1.value, cset.c2.value), fit, eps),
-                                  ("inputs scaled to U_x", (c1s, c2s), sfit, seps)):
+    for label, (c1, c2), f, e in nets:
         W_M, V_M, ZM = float(np.linalg.norm(f.W)), float(np.linalg.norm(f.V)), f.Z_M.value
         ev = e.value.value
         one = {"C0": ev + dM + math.sqrt(nh) * ZM, "C1": c1 * ZM / 2, "C2": c2 * ZM / 2}
@@ -618,7 +655,7 @@ def alternatives(p: dict[str, float], cset: CompactSet, fit: Fit, eps: EpsResult
         for norms, k in (("one Z_M", one), ("W_M and V_M", sep)):
             rows.append(Alternative(f"{label}, {norms}", c1, c2, W_M, V_M, ZM, ev, e.value.guarantee, k["C0"],
                                     k["C1"], k["C2"], b_c_of(K, kap, k["C0"], k["C1"], ZM)))
-    return rows, h, sfit, seps
+    return rows
 
 
 def dominating(bc_terms: dict[str, float]) -> str:
@@ -752,19 +789,21 @@ def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = No
     t0 = time.perf_counter()
     cset = compact_set(sc, p, spec)
     seconds["set"] = time.perf_counter() - t0
+    h = sc.input_scale  # the design's net takes x/h (controller.input_scale), the paper's x
     t0 = time.perf_counter()
-    fit = fit_weights(p, cset.U_x, nh, spec)
+    fit = fit_weights(p, cset.U_x if h is None else scaled_fit_box(cset.U_x, h), nh, spec, scale=h)
     seconds["fit"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    eps = epsilon_N(p, cset.U_x, fit, nh, spec)
+    eps = epsilon_N(p, cset.U_x, fit, nh, spec, scale=h)
     seconds["eps_lower"] = eps.search.seconds
     seconds["eps_certificate"] = eps.cert_seconds
     seconds["eps"] = time.perf_counter() - t0
     dM = d_M(p)
     K = Const("K4min", min(p["k4_1"], p["k4_2"]), "smallest singular value of K4 = diag(k4_1, k4_2)", "exact", "51, A5")
     kap = Const("κ", p["kappa"], "the design's e-modification gain", "exact", "43")
-    consts = {"c1": cset.c1, "c2": cset.c2, "Z_M": fit.Z_M, "ε_N": eps.value, "d_M": dM, "K4min": K, "κ": kap}
-    consts |= lemma_constants(eps.value, dM, fit.Z_M, cset.c1, cset.c2, nh)
+    c1, c2 = (cset.c1, cset.c2) if h is None else cset.scaled_consts(h)
+    consts = {"c1": c1, "c2": c2, "Z_M": fit.Z_M, "ε_N": eps.value, "d_M": dM, "K4min": K, "κ": kap}
+    consts |= lemma_constants(eps.value, dM, fit.Z_M, c1, c2, nh)
     bnds = bounds(K, p["kappa"], consts["C0"], consts["C1"], fit.Z_M, p)
     bnds |= {c.name: c for c in ultimate_bounds(bnds, p).values()}
     return p, cset, fit, eps, consts, bnds
@@ -783,7 +822,7 @@ def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True)
     seconds["claim_55_57"] = time.perf_counter() - t0
     findings = _findings(p, consts, bnds, cset, spec)
     t0 = time.perf_counter()
-    alts, h, _, seps = alternatives(p, cset, fit, eps, nh, spec, K, kap, consts["d_M"].value)
+    alts, h, _, seps = alternatives(p, cset, fit, eps, nh, spec, K, kap, consts["d_M"].value, sc.input_scale)
     seconds["alternatives"] = time.perf_counter() - t0
     findings.append(_structural_finding(eps, cset, consts, nh, alts, spec))
     ult = {k: bnds[c.name] for k, c in ultimate_bounds(bnds, p).items()}

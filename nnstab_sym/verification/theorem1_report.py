@@ -114,7 +114,11 @@ def markdown(r: Theorem1Result) -> str:
           f"The NN target is f(x) of (26) at the true plant without its Coulomb part: M̄ν̇_c + V̄_m(ω)ν_c + F̄_visc(ν) "
           f"(the Coulomb friction |fc·tanh(v/v_s)| < |fc| is bounded and counted in d_M). Fitted with the design's "
           f"N_h = {sc.n_hidden} sigmoid neurons and the layout of (10), (27) by SciPy `least_squares` (Levenberg–"
-          f"Marquardt, analytic Jacobian) on {s.fit_samples} seeded uniform samples of U_x (seed {s.fit_seed}), "
+          f"Marquardt, analytic Jacobian) on {s.fit_samples} seeded uniform samples of "
+          + ("U_x" if sc.input_scale is None else "the box [−1, 1]⁶ (widened where U_x/h is wider) of the design's "
+             "scaled input x_s = x/h, h = [" + ", ".join(f"{v:g}" for v in sc.input_scale) + "] "
+             "(controller.input_scale; its ε_N below is on U_x, c1, c2 are of x_s)")
+          + f" (seed {s.fit_seed}), "
           f"ridge {s.ridge:g} on Z: "
           f"{r.fit.nfev} evaluations, RMS residual {r.fit.rms:.4g}, Z_M = ‖Z‖_F = {k['Z_M'].value:.4g} (`exact`: "
           "the norm of the weights that the next step measures ε_N for).", "",
@@ -148,14 +152,21 @@ def markdown(r: Theorem1Result) -> str:
     L += ["", "For ‖e_p‖: (67) bounds e13 = (e1, e3) only, ultimately ‖e13‖ ≤ b13(‖e_c‖) ≤ b13(b_c) as the paper "
           "reads it; e2 is not in V̇'s negative part, so (67) says nothing of it (audit claim `t1.gap-e2`).", ""]
     if r.alternatives:
+        hs = ', '.join(f'{v:g}' for v in r.input_scale)
         L += ["### Beside the paper's choice: what is and is not structural", "",
-              "The same constants with the net's inputs scaled to U_x (x_s = x/h with h_i = max|x_i| over U_x, "
-              f"h = [{', '.join(f'{v:g}' for v in r.input_scale)}], a net fitted as in §2 on the scaled inputs, its "
-              "ε_N certified as in §3, first at the factor ε̄/(lower bound) that proved the paper's net alone, "
-              "Lemma 1's c1, c2 of x_s from the same Arb enclosures), and with separate "
+              ("The same constants with the net's inputs scaled to U_x (x_s = x/h with h_i = max|x_i| over U_x, "
+               f"h = [{hs}], a net fitted as in §2 on the scaled inputs, its "
+               "ε_N certified as in §3, first at the factor ε̄/(lower bound) that proved the paper's net alone, "
+               "Lemma 1's c1, c2 of x_s from the same Arb enclosures)" if sc.input_scale is None else
+               f"This design's net takes x_s = x/h (controller.input_scale, h = [{hs}]): its rows are §2–5's "
+               "constants. Beside them, the paper's choice: a net on the unscaled inputs, fitted as in §2 on U_x, "
+               "its ε_N certified as in §3, Lemma 1's c1, c2 of x")
+              + ", and with separate "
               "norms ‖W‖_F ≤ W_M, ‖V‖_F ≤ V_M in Lemma 3 (C0 = ε_N + d_M + c3W_M, C1 = c1(W_M + V_M)/4, C2 = "
-              "c2(W_M + V_M)/4; the e-modification keeps Z_M), at the design's K4min and κ. These are the constants of "
-              "a controller whose net takes x_s (computed here, not simulated: the run of §6 is the design's):", "",
+              "c2(W_M + V_M)/4; the e-modification keeps Z_M), at the design's K4min and κ. "
+              + ("These are the constants of a controller whose net takes x_s (computed here, not simulated: the run "
+                 "of §6 is the design's):" if sc.input_scale is None else
+                 "The paper's rows are computed, not simulated (the run of §6 is the design's):"), "",
               "| choice | c1 | c2 | W_M | V_M | Z_M | ε_N | C0 | C1 | C2 | b_c (56) | b_c / paper's |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         base = r.alternatives[0].b_c
