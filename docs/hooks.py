@@ -227,10 +227,31 @@ def _theorem1_gaps() -> str:
     return "\n".join(rows)
 
 
+def _input_scale() -> str:
+    """paper-smooth against paper-smooth-scaled (controller.input_scale): the NN runs' metrics and the b_c of
+    paper-smooth's Theorem 1 report for the unscaled net and for the net on x/h, read from the committed reports."""
+    import json
+
+    d = ROOT / "verify" / "designs"
+    runs = {n: json.loads((d / n / "metrics.json").read_text())["controllers"]["nn"]
+            for n in ("paper-smooth", "paper-smooth-scaled")}
+    beside = json.loads((ROOT / "verify" / "theorem1" / "paper-smooth" / "results.json").read_text())["beside"]
+    bc = {r["label"]: r for r in beside["rows"]}
+    one, sc = bc["paper's inputs, one Z_M"], bc["inputs scaled to U_x, one Z_M"]
+    rows = ["| design | NN input | b_c (56) | ε_N | Z_M | entered ‖e_p‖ ≤ ε at | stays in from | final ‖e_p‖ | "
+            "max ‖Ẑ‖_F | RMS ‖e_c‖ | max \\|τ\\| |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    h = "x/h, h = [" + ", ".join(f"{v:g}" for v in beside["input_scale"]) + "]"
+    for (n, m), (inp, r) in zip(runs.items(), (("x (the paper's)", one), (h, sc)), strict=True):
+        rows.append(f"| `{n}` | {inp} | {r['b_c']:.4g} | {r['eps_N']:.4g} | {r['Z_M']:.4g} | "
+                    f"{m['time_enter_eps_ball']:g} s | {m['time_stays_in_eps_ball']:g} s | {m['final_ep_norm']:.3g} | "
+                    f"{m['max_Z_norm']:.3g} | {m['rms_ec_norm']:.3g} | {m['max_abs_tau']:.3g} |")
+    return "\n".join(rows)
+
+
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
            "<!-- nnstab:limits -->": _limits_table,
            "<!-- nnstab:findings -->": _findings, "<!-- nnstab:kinematic-bound -->": _kinematic_bound,
-           "<!-- nnstab:theorem1-gaps -->": _theorem1_gaps}
+           "<!-- nnstab:theorem1-gaps -->": _theorem1_gaps, "<!-- nnstab:input-scale -->": _input_scale}
 
 
 def on_page_markdown(markdown: str, **kwargs) -> str:
