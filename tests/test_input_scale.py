@@ -171,3 +171,20 @@ def test_theorem_constants_are_of_the_designs_scaled_net(monkeypatch):
     assert consts["c1"].value == pytest.approx(math.sqrt(7.0)) and consts["c2"].value == pytest.approx(math.sqrt(3.0))
     _, _, _, _, plain, _ = T.constants(replace(sc, input_scale=None))
     assert seen["fit"] == (U, None) and plain["c1"].value == 5.0
+
+
+def test_a_study_of_a_scaled_design_is_refused_in_one_line(tmp_path):
+    """A study's runners (VM, batched C) are one loop per law on the unscaled input: a scaled base design would be
+    run as the paper's net, silently; it is refused."""
+    from nnstab_sym.errors import UsageError
+    from nnstab_sym.simulation import study
+
+    text = (SCEN.parent / "studies" / "basin-paper-smooth.toml").read_text()
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace('"../designs/paper-smooth.toml"', f'"{SCEN / "paper-smooth-scaled.toml"}"'))
+    with pytest.raises(UsageError, match="sets controller.input_scale") as exc:
+        study.load(path)
+    assert "\n" not in str(exc.value)
+    ok = tmp_path / "ok.toml"
+    ok.write_text(text.replace('"../designs/paper-smooth.toml"', f'"{SCEN / "paper-smooth.toml"}"'))
+    study.load(ok)  # the unscaled base is a study's as before

@@ -235,6 +235,9 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
         raise _fail(src, f"studies run the paper's base with its point-stabilization laws (smooth, exponential) or "
                          f"a tracking design (law = 'tracking'); {display_path(sc_path)} is {sc.platform} with law "
                          f"{sc.law!r}")
+    if sc.input_scale is not None:  # its runners and the batched kernel are one loop per law, on the unscaled input
+        raise _fail(src, f"studies run the NN on the paper's unscaled input; {display_path(sc_path)} sets "
+                         "controller.input_scale")
     sim = data.get("sim", {})
     if not isinstance(sim, dict) or set(sim) - SIM_KEYS:
         bad = sorted(set(sim) - SIM_KEYS)[0] if isinstance(sim, dict) else sim
