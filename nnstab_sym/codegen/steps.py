@@ -15,7 +15,7 @@ from ..paths import generated_dir, verify_dir
 from ..simulation import scenario
 from .cbuild import external, make
 from .design_c import DESIGN_LAWS
-from .generate import generate
+from .generate import generate, refuse_input_scale
 
 
 @cache
@@ -50,6 +50,7 @@ def compiled_step_for(sc) -> ca.Function:
     laws through :func:`compiled_step`; a tracking or path design generated (like `nnstab codegen`) into
     generated/build/design-<name>-nh<N_h>/src when missing or stale and built beside it (not committed)."""
     if sc.law not in DESIGN_LAWS:
+        refuse_input_scale(sc)
         return compiled_step(sc.law, sc.n_hidden)
     root = generated_dir() / "build" / f"design-{_slug(sc.name)}-nh{sc.n_hidden}"
     src = root / "src"
