@@ -64,8 +64,10 @@ def test_a_range_declared_in_python_is_checked_too():
     x, xd = p.q[0], p.qd[0]
     for bad, message in (({x: (0.5, 0.5)}, "lo < hi"), ({xd: (-1.0, 1.0)}, "xd is not a coordinate"),
                          ({x: (-0.9, float("inf"))}, "two finite numbers")):
+        with pytest.raises(PlatformError, match=r"^robot\.toml: ranges\.x?d?: .*" + message):
+            replace(p, ranges=bad).check()  # read from a file: its messages name the file
         with pytest.raises(PlatformError, match=r"^platform uni: ranges\.x?d?: .*" + message):
-            replace(p, ranges=bad).check()
+            replace(p, ranges=bad, source="").check()  # built in Python: the platform's name
 
 
 def test_the_cli_refuses_a_bad_range_with_exit_2(tmp_path, capsys):
