@@ -37,7 +37,7 @@ _API = (
     "platform", "platform_text", "run_campaign",
     "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
-    "theorem1",
+    "theorem1", "Linearization", "linearize",
 )
 __all__ = [*_API, "__version__"]
 

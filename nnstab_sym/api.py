@@ -46,6 +46,8 @@ from .simulation import study as _study
 from .simulation.integrate import CONTROLLERS_TEXT, Trajectory, compiled_for, metrics
 from .simulation.integrate import check_step as _check_step
 from .simulation.integrate import simulate as _simulate
+from .simulation.linearize import Linearization
+from .simulation.linearize import linearize as _linearize
 from .simulation.scenario import Scenario
 from .verification import campaign as _campaign
 from .verification.methods import Inequality, MethodResult
@@ -242,6 +244,42 @@ def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler
     return _study.run(st, runner() if backend == "c" else _study.vm_runner, scheduler=scheduler, workers=workers)
 
 
+def linearize(sc: Scenario, t: float = 0.0, *, controller: str = "nn",
+              state: dict[str, float] | Sequence[float] | None = None, weights: Sequence[float] | None = None,
+              freeze_weights: bool = False) -> Linearization:
+    """A design's closed loop linearised about its equilibrium (point stabilisation: the origin, the weights at
+    Ŵ(0) = 0, V̂(0)) or its reference at time t (tracking: A(t), B(t); path following: the target at λ = t).
+
+    The input u is the torque disturbance τ̄_d, one per velocity channel (``tau_d_1``, …; it replaces the
+    design's τ̄_d(t)); the outputs are the errors e_p and e_c (``e1``–``e5`` on the paper's base). A and C are
+    CasADi's exact Jacobians of the simulator's own lowered loop, B comes from the same SymPy expressions,
+    D = 0.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The design (:func:`load_design`).
+    t : float
+        The time on the reference (s); the path parameter for path following; at an equilibrium the loop's time.
+    controller : str
+        ``nn`` (default), ``pd``, ``oracle`` or ``kinematic``.
+    state : dict or sequence of float, optional
+        The operating point: values by state name replacing those of the default point, or a full state.
+    weights : sequence of float, optional
+        Ŵ then V̂ row-major (default the design's initial weights).
+    freeze_weights : bool
+        Hold the weights fixed: A is then the block of pose, ν and the law's own state.
+
+    Returns
+    -------
+    Linearization
+        ``A``, ``B``, ``C``, ``D`` (NumPy) with ``state_names``, ``input_names``, ``output_names``, the point
+        ``x0`` and the rate ``xdot0`` there; ``.to_statespace()`` gives a ``control.StateSpace`` (needs the
+        optional extra ``nnstab-sym[control]``).
+    """
+    return _linearize(sc, t, controller=controller, state=state, weights=weights, freeze_weights=freeze_weights)
+
+
 # ------------------------------------------------------------------------------ verification
 def verify_claim(claim: Inequality, samples: int = 20_000, seed: int = 0, *, starts: int = 8,
                  max_boxes: int = 200_000) -> list[MethodResult]:
@@ -318,5 +356,5 @@ __all__ = [
     "platform", "platform_text", "run_campaign",
     "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
-    "theorem1",
+    "theorem1", "Linearization", "linearize",
 ]
