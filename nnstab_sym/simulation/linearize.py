@@ -16,7 +16,10 @@ elsewhere). Friction stays in the plant (its Coulomb term fc·tanh(ν/v_s) has s
 
 A = ∂f/∂x and C = ∂y/∂x are CasADi's exact Jacobians of the lowered right-hand side and outputs, the very functions
 the simulator steps; B = ∂f/∂u is ∂f/∂dist_i of the SymPy right-hand side with the disturbance's sin/cos(dist_w·t)
-put to 1 (f is linear in τ̄_d), lowered by the same lowering; D = 0 (no output reads τ̄_d).
+put to 1 (f is linear in τ̄_d), lowered by the same lowering; D = 0 (no output reads τ̄_d). Where the loop is not
+differentiable the Jacobian is that of its smoothing: ‖e_c‖ of the e-modification is √(‖e_c‖² + 10⁻²⁴), with
+derivative 0 at e_c = 0 (the limit of central differences); the ρ-exponential law (70), not differentiable at
+η = 0, is refused there.
 """
 
 from __future__ import annotations
@@ -42,7 +45,8 @@ POINT_LAWS = ("smooth", "exponential", "smooth-blend")
 
 @dataclass(frozen=True)
 class Linearization:
-    """A linear model δẋ = A δx + B u, y = C δx + D u of a design's closed loop about an operating point.
+    """A linear model ẋ ≈ ẋ0 + A δx + B u, y ≈ y0 + C δx + D u of a design's closed loop about an operating point
+    x0 (δx = x − x0; :meth:`to_statespace` is the model in δx without the constant terms ẋ0, y0).
 
     Attributes
     ----------
