@@ -1,19 +1,17 @@
 """The public API for scripts: one function per thing a user does, each composing the stages.
 
-Everything here is re-exported from :mod:`nnstab_sym` (``import nnstab_sym as ns``). The CLI is
-a thin layer over the same stages, so a script and ``nnstab`` give the same numbers and files.
+Everything here is re-exported from `nnstab_sym` (``import nnstab_sym as ns``). The CLI is a thin layer over the
+same stages, so a script and ``nnstab`` give the same numbers and files.
 
 User stories (runnable versions in ``examples/``):
 
-- own platform: declare a :class:`Platform`, ``check_platform(p)`` derives (7)–(9) and checks the
-  structural claims of §2.2;
-- own plant: ``load_scenario(...)``, ``with_params(scenario, m=15.0)``, ``simulate(...)`` gives a
-  :class:`Trajectory` (arrays, ``.to_pandas()``), ``run_scenario`` all controllers with metrics
-  and figures;
-- own claim: an :class:`Inequality` through ``verify_claim`` (sampling, falsification,
-  certificate) or through a campaign's report (``run_campaign(c, extra_claims=[...])``);
-- own controller C: ``generate_c(scenario)`` with the scenario's gains, ``write_files`` and
-  ``build_c``.
+- own platform: declare a ``Platform``, ``check_platform(p)`` derives (7)–(9) and checks the structural claims of
+  §2.2;
+- own plant: ``load_scenario(...)``, ``with_params(scenario, m=15.0)``, ``simulate(...)`` gives a ``Trajectory``
+  (arrays, ``.to_pandas()``), ``run_scenario`` all controllers with metrics and figures;
+- own claim: an ``Inequality`` through ``verify_claim`` (sampling, falsification, certificate) or through a
+  campaign's report (``run_campaign(c, extra_claims=[...])``);
+- own controller C: ``generate_c(scenario)`` with the scenario's gains, ``write_files`` and ``build_c``.
 """
 
 from __future__ import annotations
@@ -56,8 +54,24 @@ from .verification.methods import verify as _verify
 
 # ------------------------------------------------------------------------------ model and audit
 def platform(name_or_platform: str | Platform) -> Platform:
-    """A built-in platform by name (``diffdrive``, ``tricycle``, ``omni``), or a user's
-    :class:`Platform` checked for shape errors (:meth:`Platform.check`)."""
+    """A built-in platform by name, or a user's platform checked for shape errors.
+
+    Parameters
+    ----------
+    name_or_platform : str or Platform
+        A name of ``builtin_platforms()`` (``diffdrive``, ``tricycle``, ``omni``), or a ``Platform`` declared in
+        Python, which is checked by ``Platform.check``.
+
+    Returns
+    -------
+    Platform
+        The built-in platform, or the argument itself once checked.
+
+    Raises
+    ------
+    UsageError
+        When the argument is neither a string nor a ``Platform``, or names no built-in platform.
+    """
     if isinstance(name_or_platform, Platform):
         name_or_platform.check()
         return name_or_platform
@@ -67,46 +81,115 @@ def platform(name_or_platform: str | Platform) -> Platform:
 
 
 def platform_text(p: Platform) -> str:
-    """A platform declared in Python as the text of a platform file (TOML; symbols whose names are not file
-    names, e.g. LaTeX ``\\dot{x}_c``, are renamed): written to ``robot.toml``, a design names it as
-    ``[platform] file = "robot.toml"``, and ``nnstab derive --platform robot.toml`` reads it, with no code
-    executed."""
+    """A platform declared in Python as the text of a platform file (TOML).
+
+    Symbols whose names are not file names (e.g. LaTeX ``\\dot{x}_c``) are renamed. Written to ``robot.toml``, a
+    design names it as ``[platform] file = "robot.toml"``, and ``nnstab derive --platform robot.toml`` reads it, with no
+    code executed.
+
+    Parameters
+    ----------
+    p : str or Platform
+        The platform (a built-in name or a declaration, as for ``platform``).
+
+    Returns
+    -------
+    str
+        The TOML text of the platform file.
+    """
     from .model.platform_file import dumps
 
     return dumps(platform(p))
 
 
 def derive(p: str | Platform) -> ReducedModel:
-    """Derive M(q) (Hessian of T), V_m (Christoffel symbols), a smooth basis S(q) of null(A) and the
-    reduced model (7)–(9) (M̄, V̄_m, B̄) of a platform."""
+    """Derive the reduced dynamics (7)–(9) of a platform.
+
+    M(q) is the Hessian of the kinetic energy T in q̇ (1), V_m(q, q̇) comes from its Christoffel symbols, S(q) is a
+    smooth basis of null(A(q)) (3), and the reduced model is M̄ = SᵀMS, V̄_m = Sᵀ(MṠ + V_mS), B̄ = SᵀB (8)–(9).
+
+    Parameters
+    ----------
+    p : str or Platform
+        A built-in platform's name or a declaration (see ``platform``).
+
+    Returns
+    -------
+    ReducedModel
+        The symbolic matrices (SymPy), of sizes n × n (M, V_m), n × (n − m) (S) and (n − m) × (n − m) (M̄, V̄_m, B̄).
+    """
     return _derive(platform(p))
 
 
 def check_platform(p: str | Platform) -> Derivation:
-    """Derive a platform and check its structural claims (SᵀAᵀ = 0, M̄ ≻ 0, dM̄/dt − 2V̄_m skew,
-    B̄ invertible, boundedness; §2.2). For the paper's platform (``diffdrive`` by name) the audit of
-    §2–§3.5 runs too. ``.results`` holds one :class:`Result` per claim; ``.ok`` is True when every
-    verdict is the expected one; ``.files(out)`` renders ``report.md`` and ``derivation.json``."""
+    """Derive a platform and check its structural claims (§2.2).
+
+    The claims: SᵀAᵀ = 0, M̄ ≻ 0, dM̄/dt − 2V̄_m skew-symmetric, B̄ invertible, boundedness. For the paper's platform
+    (``diffdrive`` by name) the audit of the printed equations of §2–§3.5 runs too.
+
+    Parameters
+    ----------
+    p : str or Platform
+        A built-in platform's name or a declaration (see ``platform``).
+
+    Returns
+    -------
+    Derivation
+        ``.results`` holds one ``Result`` per claim; ``.ok`` is True when every verdict is the expected one;
+        ``.files(out)`` renders ``report.md`` and ``derivation.json``.
+    """
     if isinstance(p, str) and p == PAPER_PLATFORM:
         return run_derivation(p)
     return derive_platform(platform(p))
 
 
 def load_platform(path: str | Path) -> Platform:
-    """A platform file (TOML: names, parameters, T, A(q), B(q) as expressions; parsed as data, never
-    executed; example ``examples/wheeled.toml``)."""
+    """Read a platform file (TOML).
+
+    The file declares names, parameters, T, A(q) and B(q) as expressions; it is parsed as data, never executed
+    (example: ``examples/wheeled.toml``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The platform file.
+
+    Returns
+    -------
+    Platform
+        The declaration, checked (its ``source`` is the file's path).
+    """
     return _load_platform(path)
 
 
 def builtin_platforms() -> list[str]:
-    """Names of the built-in platforms."""
+    """Names of the built-in platforms.
+
+    Returns
+    -------
+    list of str
+        ``diffdrive`` (the paper's base), ``tricycle`` and ``omni``, in that order.
+    """
     return list(BUILTIN)
 
 
 # ------------------------------------------------------------------------------ simulation
 def load_scenario(path: str | Path) -> Scenario:
-    """A design file (TOML: platform, task, law, controller, plant, initial, sim; see the docs' file formats page;
-    the older flat scenario layout is read too), validated, as the :class:`Scenario` every stage takes."""
+    """Read a design file (TOML), validated, as the ``Scenario`` every stage takes.
+
+    The file's tables are platform, task, law, controller, plant, initial and sim (see the docs' file formats page);
+    the older flat scenario layout is read too. ``load_design`` is the same function.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The design file.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario (its ``source`` is the file's path).
+    """
     return _scenario.load(path)
 
 
@@ -114,34 +197,93 @@ load_design = load_scenario
 
 
 def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
-    """A design (or older scenario) from a dict with the layout of its file, validated like a file."""
+    """A design (or older scenario) from a dict with the layout of its file, validated like a file.
+
+    Parameters
+    ----------
+    data : dict
+        The tables of a design file, as ``tomllib.load`` would give them.
+    source : str, optional
+        How error messages name the input (default ``<scenario>``); also the folder a platform file is relative to.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+    """
     return _scenario.parse(data, source)
 
 
 def design_dict(sc: Scenario) -> dict:
-    """The scenario as the table of a design file (``[platform]``, ``[task]``, ``[law]``, ``[controller]``,
-    ``[plant]``, …); :func:`design_text` writes it as TOML."""
+    """The scenario as the table of a design file.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+
+    Returns
+    -------
+    dict
+        The tables ``[platform]``, ``[task]``, ``[law]``, ``[controller]``, ``[plant]``, …; ``design_text`` writes them
+        as TOML.
+    """
     return _design.to_dict(sc)
 
 
 def design_text(sc: Scenario, dest: str | Path | None = None) -> str:
-    """The scenario as the text of a design file (TOML), which :func:`load_design` reads back to the same
-    scenario from ``dest`` (the file it will be written to: a platform file is named relative to it; None: by its
-    absolute path)."""
+    """The scenario as the text of a design file (TOML), which ``load_design`` reads back to the same scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    dest : str or pathlib.Path, optional
+        The file the text will be written to: a platform file is named relative to it. None: by its absolute path.
+
+    Returns
+    -------
+    str
+        The TOML text.
+    """
     return _design.dumps(_design.to_dict(sc, dest))
 
 
 def with_params(sc: Scenario, **values: float) -> Scenario:
-    """A copy of a scenario with some closed-loop parameters replaced (by name: the gains ``k1`` …,
-    the true plant ``m``, ``I``, ``d``, friction ``fv_1`` …; see the docs' parameter table).
-    Validated like a file's ``[params]`` table."""
+    """A copy of a scenario with some closed-loop parameters replaced, validated like a file's ``[params]`` table.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    **values : float
+        New values by name (SI units): the gains ``k1``, ``k2``, ``k3``, ``K4`` …, the true plant's mass ``m`` (kg),
+        inertia ``I`` (kg m²), half axle ``d`` (m), friction ``fv_1`` …; the docs' parameter table lists every name.
+
+    Returns
+    -------
+    Scenario
+        The new scenario; ``sc`` is unchanged.
+    """
     data = scenario_dict(sc)
     data["params"] = {**data.get("params", {}), **values}
     return _scenario.parse(data, sc.source or "<scenario>")
 
 
 def scenario_dict(sc: Scenario) -> dict:
-    """The scenario as the dict a scenario file would hold (so that it can be re-validated)."""
+    """The scenario as the dict a scenario file would hold, so that it can be re-validated (``parse_scenario``).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+
+    Returns
+    -------
+    dict
+        The flat scenario layout: ``name``, ``platform``, ``law``, ``controllers``, ``initial``, ``sim``, ``nn``,
+        ``params``, … (``reference`` for a tracking or path design).
+    """
     extra = {"reference": dict(sc.reference)} if sc.reference is not None else {}
     return extra | {
         "name": sc.name, "description": sc.description, "platform": sc.platform, "law": sc.law,
@@ -180,12 +322,30 @@ def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None,
 
 
 def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
-    """Simulate one controller of a scenario (a name of the registry ``MODES``, listed below) on the
-    scenario's plant by RK4 at ``sc.dt`` (or ``dt``, s). ``backend="auto"`` (default) runs the loop's C step
-    (built once per source in the cache folder's ``step/``) when a C compiler is found, else CasADi's VM (said
-    in one line on stderr); ``"vm"`` CasADi's VM; ``"c"`` the generated C of ``generated/`` (built on first
-    use); ``"batch"`` the batched kernel of the studies (one robot: a study's run replayed exactly). Returns a
-    :class:`Trajectory`."""
+    """Simulate one controller of a scenario on the scenario's plant by RK4.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (its platform, law, plant, initial state, horizon and step).
+    controller : str, optional
+        A name of the controller registry ``MODES`` (listed below); default ``"nn"``.
+    backend : {"auto", "vm", "c", "batch"}, optional
+        ``"auto"`` (default) runs the loop's C step (built once per source in the cache folder's ``step/``) when a C
+        compiler is found, else CasADi's VM (said in one line on stderr); ``"vm"`` CasADi's VM; ``"c"`` the generated
+        C of ``generated/`` (built on first use); ``"batch"`` the batched kernel of the studies (one robot: a study's
+        run replayed exactly).
+    dt : float, optional
+        The RK4 step (s); default ``sc.dt``. Not with ``backend="batch"``.
+
+    Returns
+    -------
+    Trajectory
+        The run, logged every ``sc.log_every`` steps (initial state included).
+
+    Notes
+    -----
+    """
     _check_step(sc)
     return _run(sc, controller, backend, dt)
 
@@ -195,7 +355,21 @@ simulate.__doc__ += f"\n\n    Controllers (``MODES``): {CONTROLLERS_TEXT}.\n"  #
 
 @dataclass
 class ScenarioRun:
-    """Every controller of a scenario simulated on the same plant, with metrics and figures."""
+    """Every controller of a scenario simulated on the same plant, with metrics and figures (``run_scenario``).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario that was run.
+    trajectories : dict of str to Trajectory
+        One run per controller of ``scenario.controllers``, by name.
+    metrics : dict of str to dict
+        The metrics of each run (the report's table: settling times in s, final ‖e_p‖, RMS ‖e_c‖, max |τ| in N m, …).
+    files : dict of str to str or bytes
+        The output set ``nnstab simulate`` writes (``report.md``, ``metrics.json``, ``trajectory.csv``, PNGs).
+    result : dict
+        What ``metrics.json`` holds, integration checks included.
+    """
 
     scenario: Scenario
     trajectories: dict[str, Trajectory]
@@ -204,25 +378,57 @@ class ScenarioRun:
     result: dict = field(repr=False)
 
     def figures(self) -> dict[str, Figure]:
-        """Figs 5–8 and the error plots of the first controller, as matplotlib Figures (those of the report), each
-        with the constrained layout engine so that its labels fit when it is shown or saved (the report's PNGs are
-        cropped to their drawing instead). Made without pyplot, so no backend is switched: ``fig.savefig(...)``
-        writes one."""
+        """Figs 5–8 and the error plots of the first controller, as matplotlib Figures (those of the report).
+
+        Each has the constrained layout engine so that its labels fit when it is shown or saved (the report's PNGs are
+        cropped to their drawing instead). Made without pyplot, so no backend is switched: ``fig.savefig(...)`` writes
+        one.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            By the report's file name.
+        """
         figs = _scenario_report.figure_set(self.scenario, self.trajectories)
         for fig in figs.values():
             fig.set_layout_engine("constrained")
         return figs
 
     def write(self, out: str | Path) -> list[Path]:
-        """Write the output set (``report.md``, ``metrics.json``, ``trajectory.csv``, PNGs) under ``out``."""
+        """Write the output set (``report.md``, ``metrics.json``, ``trajectory.csv``, PNGs) under a folder.
+
+        Parameters
+        ----------
+        out : str or pathlib.Path
+            The folder: new, empty, or holding only such a set (written as one unit, see ``write_files``).
+
+        Returns
+        -------
+        list of pathlib.Path
+            The files written, sorted.
+        """
         write_set(Path(out), self.files)
         return sorted(Path(out) / name for name in self.files)
 
 
 def run_scenario(sc: Scenario, *, backend: str = "auto") -> ScenarioRun:
-    """Every controller of the scenario, its metrics table, integration checks and report files
-    (what ``nnstab simulate`` writes); ``backend`` as in :func:`simulate` (the checks' reruns use the same step,
-    the C step or the VM by ``"auto"`` for ``"batch"``)."""
+    """Every controller of the scenario, its metrics table, integration checks and report files.
+
+    What ``nnstab simulate`` writes.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    backend : {"auto", "vm", "c", "batch"}, optional
+        As in ``simulate``; the checks' reruns use the same step (the C step or the VM by ``"auto"`` for
+        ``"batch"``).
+
+    Returns
+    -------
+    ScenarioRun
+        The runs, their metrics and the output set.
+    """
     _check_step(sc)
     step = _step(backend, sc)
     trajs = {mode: _run(sc, mode, backend, step=step) for mode in sc.controllers}
@@ -232,10 +438,25 @@ def run_scenario(sc: Scenario, *, backend: str = "auto") -> ScenarioRun:
 
 def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler: str | None = None,
               workers: int | None = None) -> _study.StudyResult:
-    """Run a study (a file or a loaded :class:`~nnstab_sym.simulation.study.Study`): every run's metrics,
-    by the batched C of generated/ (``backend="c"``) or CasADi's VM (``"vm"``, slow), in this process on
-    ``workers`` threads (default all cores) or on the Dask cluster at ``scheduler``. The result's
-    ``metrics``, ``success`` and ``design``; ``nnstab_sym.simulation.study_report.files(result)`` renders it."""
+    """Run a study: every run's metrics, in this process or on a Dask cluster.
+
+    Parameters
+    ----------
+    study : str or pathlib.Path or Study
+        A study file, or a loaded ``nnstab_sym.simulation.study.Study``.
+    backend : {"c", "vm"}, optional
+        The batched C of ``generated/`` (``"c"``, default) or CasADi's VM (``"vm"``, slow).
+    scheduler : str, optional
+        The address of a Dask scheduler to run the chunks on; None (default): in this process.
+    workers : int, optional
+        Threads in this process; default all cores.
+
+    Returns
+    -------
+    nnstab_sym.simulation.study.StudyResult
+        The result's ``metrics`` ((runs, metrics) array), ``success`` and ``design``;
+        ``nnstab_sym.simulation.study_report.files(result)`` renders it.
+    """
     st = study if isinstance(study, _study.Study) else _study.load(study)
     if backend not in ("c", "vm"):
         raise UsageError(f"backend must be 'c' or 'vm', got {backend!r}")
@@ -283,38 +504,108 @@ def linearize(sc: Scenario, t: float = 0.0, *, controller: str = "nn",
 # ------------------------------------------------------------------------------ verification
 def verify_claim(claim: Inequality, samples: int = 20_000, seed: int = 0, *, starts: int = 8,
                  max_boxes: int = 200_000) -> list[MethodResult]:
-    """Check an inequality claim with the three methods: seeded sampling (``statistical``), IPOPT
-    falsification (``falsification``) and the Arb branch-and-bound certificate (``sound``).
-    One :class:`MethodResult` per method, each with its verdict and guarantee label."""
+    """Check an inequality claim with the three methods.
+
+    Seeded sampling (``statistical``), IPOPT falsification from the worst points (``falsification``) and the Arb
+    branch-and-bound certificate (``sound``), each as far as the claim's ``methods`` ask.
+
+    Parameters
+    ----------
+    claim : Inequality
+        The claim, checked first (``Inequality.check``).
+    samples : int, optional
+        Points of the seeded sampling (default 20 000).
+    seed : int, optional
+        Seed of the sampling and of the falsification's starts.
+    starts : int, optional
+        IPOPT starts besides the sampling's worst point: the worst of a separate seeded sample (default 8).
+    max_boxes : int, optional
+        The certificate's budget of boxes (default 200 000); beyond it the verdict is undecided.
+
+    Returns
+    -------
+    list of MethodResult
+        One per method, in the order sampling, falsification, certificate, each with its verdict and guarantee
+        label.
+    """
     claim.check()
     return _verify(claim, samples, seed, starts, max_boxes)
 
 
 def load_campaign(path: str | Path | None = None) -> _campaign.Campaign:
-    """A campaign file (TOML), by default ``verify/campaigns/default.toml``."""
+    """Read a campaign file (TOML).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        The file; default ``verify/campaigns/default.toml``.
+
+    Returns
+    -------
+    nnstab_sym.verification.campaign.Campaign
+        The validated campaign.
+    """
     return _campaign.load(path or verify_dir() / "campaigns" / "default.toml")
 
 
 def run_campaign(c: _campaign.Campaign, extra_claims: Sequence[Inequality] = ()) -> _campaign.CampaignResult:
-    """Run a campaign: its claims, trajectory claims, mutants and gain map; ``extra_claims`` are claims
-    built in Python, verified and reported like the built-in ones. Render with :func:`campaign_files`."""
+    """Run a campaign: its claims, trajectory claims, mutants and gain map.
+
+    Parameters
+    ----------
+    c : nnstab_sym.verification.campaign.Campaign
+        The campaign (``load_campaign``).
+    extra_claims : sequence of Inequality, optional
+        Claims built in Python, verified and reported like the campaign's own.
+
+    Returns
+    -------
+    nnstab_sym.verification.campaign.CampaignResult
+        The method results of the claims and mutants and the gain map; render with ``campaign_files``.
+    """
     if extra_claims:
         return _campaign.run(c, extra_claims=tuple(extra_claims))
     return _campaign.run(c)
 
 
 def campaign_files(cr: _campaign.CampaignResult) -> dict[str, str | bytes]:
-    """The campaign report set (``report.md``, ``results.json``, figures) as file name -> content."""
+    """The campaign report set.
+
+    Parameters
+    ----------
+    cr : nnstab_sym.verification.campaign.CampaignResult
+        What ``run_campaign`` returned.
+
+    Returns
+    -------
+    dict of str to str or bytes
+        ``report.md``, ``results.json`` and the figures, as file name -> content.
+    """
     return _campaign.files(cr)
 
 
 def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
-    """Theorem 1 in numbers for a scenario (a :class:`Scenario`, a file, or the name of a committed one): the
-    compact set U_x, the fitted ideal weights and Z_M, ε_N (sampled and IPOPT lower bound, Arb certificate),
-    d_M, C0–C2, b_c, b_z, b13, the claim (55)–(57) through the sound certificate, the comparison with the
-    simulated run and the gain K4min (and κ) that brings b_c below ``target_bc``. Each constant carries its
-    method and guarantee label. ``nnstab_sym.verification.theorem1_report.files(result)`` renders what
-    ``nnstab theorem`` writes."""
+    """Theorem 1 in numbers for a scenario.
+
+    The compact set U_x, the fitted ideal weights and Z_M, ε_N (sampled and IPOPT lower bound, Arb certificate), d_M,
+    C0–C2 (45)–(47), b_c (56), b_z (57), b13, the claim (55)–(57) through the sound certificate, the comparison with
+    the simulated run and the gain K4min (and κ) that brings b_c below ``target_bc``. Each constant carries its method
+    and guarantee label.
+
+    Parameters
+    ----------
+    scenario : Scenario or str or pathlib.Path
+        A scenario, a design file, or the name of a committed design (``paper-smooth`` is
+        ``verify/designs/paper-smooth.toml``).
+    target_bc : float, optional
+        The design direction's target for b_c (m/s, default 0.1).
+
+    Returns
+    -------
+    nnstab_sym.verification.theorem1.Theorem1Result
+        The constants, the certificate and the run; ``nnstab_sym.verification.theorem1_report.files(result)``
+        renders what ``nnstab theorem`` writes.
+    """
     from .verification import theorem1 as _theorem1
 
     if not isinstance(scenario, Scenario):
@@ -327,24 +618,63 @@ def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
 
 # ------------------------------------------------------------------------------ C
 def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) -> dict[str, str]:
-    """Every generated C file (step, controller and laws for both laws, the wrapper ``nnstab.h/.c``,
-    ``nnstab_scenario.h`` with the scenario's initial state and parameters, the demo, Makefile,
-    CMakeLists.txt, REPORT.md) as file name -> text; nothing is written. The default scenario is
-    ``verify/designs/paper-smooth.toml``."""
+    """Every generated C file, as file name -> text; nothing is written.
+
+    The step, controller and laws (for both of the paper's laws, or the design's own), the wrapper ``nnstab.h/.c``,
+    ``nnstab_scenario.h`` with the scenario's initial state and parameters, the demo, Makefile, CMakeLists.txt and
+    REPORT.md.
+
+    Parameters
+    ----------
+    sc : Scenario, optional
+        The scenario whose gains, plant and initial state the C carries; default
+        ``verify/designs/paper-smooth.toml``.
+    only : sequence of str, optional
+        Generate only these files (names as in the result); default all.
+
+    Returns
+    -------
+    dict of str to str
+        File name -> C, header or build text.
+    """
     sc = sc or _scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
     return _generate.generate(sc, list(only) if only else None)
 
 
 def write_files(files: dict[str, str | bytes], out: str | Path) -> list[Path]:
-    """Write a set of files (name -> content) under ``out`` as one unit: a reader sees the old set or the
-    new one, never a mix (``out`` must be new, empty or hold only such a set; ``build/`` is kept)."""
+    """Write a set of files under a folder as one unit: a reader sees the old set or the new one, never a mix.
+
+    Parameters
+    ----------
+    files : dict of str to str or bytes
+        File name (relative, may hold ``/``) -> content.
+    out : str or pathlib.Path
+        The folder: new, empty or holding only such a set (its ``build/`` is kept).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, sorted.
+    """
     write_set(Path(out), files, keep=("build",))
     return sorted(Path(out) / name for name in files)
 
 
 def build_c(src: str | Path, build: str | Path | None = None) -> Path:
-    """Build a generated folder with its Makefile (gcc/``$CC`` and make needed); returns the build folder
-    holding ``libnnstab.a``, ``libnnstab.so`` and ``nnstab_demo``."""
+    """Build a generated folder with its Makefile (gcc or ``$CC``, and make, needed).
+
+    Parameters
+    ----------
+    src : str or pathlib.Path
+        The folder ``generate_c``'s files were written to.
+    build : str or pathlib.Path, optional
+        Where objects and binaries go; default ``src/build``.
+
+    Returns
+    -------
+    pathlib.Path
+        The build folder (absolute), holding ``libnnstab.a``, ``libnnstab.so`` and ``nnstab_demo``.
+    """
     src = Path(src)
     return cbuild.make(src, Path(build) if build else src / "build")
 

@@ -2,16 +2,16 @@
 
 What a process derives before it can simulate or verify anything — the built-in platforms' declarations, a
 platform's reduced model (M̄, V̄_m, B̄, S, …), the closed loop of a design and its lowered CasADi functions — takes
-seconds of SymPy, and depends only on what went in and on the code. :func:`memo` keeps each result in a
-:class:`diskcache.Cache` (SQLite plus files: safe for concurrent processes) under the SHA-256 of
+seconds of SymPy, and depends only on what went in and on the code. ``memo`` keeps each result in a
+``diskcache.Cache`` (SQLite plus files: safe for concurrent processes) under the SHA-256 of
 
-- what went in, as text (:func:`content`): ``srepr`` of every SymPy object, so the assumptions of every symbol
+- what went in, as text (``content``): ``srepr`` of every SymPy object, so the assumptions of every symbol
   (``real=True``, ``positive=True``) are part of it, and a platform file's parsed declaration — never its path (a
   notebook that edits ``robot.toml`` gets the new dynamics);
-- :func:`fingerprint`: nnstab-sym's version and a digest of its own source, and the versions of SymPy, CasADi and
+- ``fingerprint``: nnstab-sym's version and a digest of its own source, and the versions of SymPy, CasADi and
   Python (a new release, or an edited module, misses every entry).
 
-Where: :func:`cache_dir` (``$NNSTAB_CACHE_DIR``, else the user's cache folder of ``platformdirs``). Off: the
+Where: ``cache_dir`` (``$NNSTAB_CACHE_DIR``, else the user's cache folder of ``platformdirs``). Off: the
 environment variable ``NNSTAB_NO_CACHE=1`` (the command line's ``nnstab --no-cache`` sets it, for child processes
 too). An entry that cannot be read back (truncated, corrupt, from an incompatible pickle) is derived again and
 rewritten; a cache folder that cannot be opened is said once and the process derives without it. Values are
@@ -19,7 +19,7 @@ pickled; SymPy objects are rebuilt unevaluated (their stored arguments are alrea
 very same trees (``tests/test_cache.py`` compares ``srepr`` of what comes back with a fresh derivation).
 
 The key sees the package's code as it is on disk, not a function patched at run time: code that patches a derivation
-(a test's mutant) runs it under :func:`disabled`, or the mutant's result would be stored under the real key.
+(a test's mutant) runs it under ``disabled``, or the mutant's result would be stored under the real key.
 """
 
 from __future__ import annotations
@@ -59,8 +59,14 @@ _LOCK = threading.Lock()
 
 
 def cache_dir() -> Path:
-    """The cache folder: ``$NNSTAB_CACHE_DIR`` when set, else ``platformdirs.user_cache_dir("nnstab-sym")``
-    (``~/.cache/nnstab-sym`` on Linux)."""
+    """The cache folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$NNSTAB_CACHE_DIR`` when set, else ``platformdirs.user_cache_dir("nnstab-sym")`` (``~/.cache/nnstab-sym`` on
+        Linux). It need not exist yet.
+    """
     where = os.environ.get(ENV_DIR, "").strip()
     if where:
         return Path(where).expanduser()
@@ -70,14 +76,27 @@ def cache_dir() -> Path:
 
 
 def enabled() -> bool:
-    """Whether derivations are read from and written to the cache (``NNSTAB_NO_CACHE`` unset, empty or 0)."""
+    """Whether derivations are read from and written to the cache.
+
+    Returns
+    -------
+    bool
+        True unless ``NNSTAB_NO_CACHE`` is set to 1, true, yes or on (any case).
+    """
     return os.environ.get(ENV_OFF, "").strip().lower() not in _OFF_VALUES
 
 
 @contextmanager
 def disabled() -> Iterator[None]:
-    """Within the block, no derivation is read from or written to the cache (sets ``NNSTAB_NO_CACHE=1``, which
-    the processes started meanwhile inherit; the previous value is restored)."""
+    """A context manager: within the block, no derivation is read from or written to the cache.
+
+    It sets ``NNSTAB_NO_CACHE=1``, which the processes started meanwhile inherit; the previous value is restored on
+    leaving.
+
+    Yields
+    ------
+    None
+    """
     before = os.environ.get(ENV_OFF)
     os.environ[ENV_OFF] = "1"
     try:
@@ -98,8 +117,14 @@ def _version(dist: str) -> str:
 
 @cache
 def fingerprint() -> str:
-    """What every key includes besides the inputs: the versions of nnstab-sym, SymPy, CasADi and Python, the pickle
-    protocol, and the SHA-256 of the package's own source files (a derivation is its code's)."""
+    """What every key includes besides the inputs (computed once per process).
+
+    Returns
+    -------
+    str
+        The versions of nnstab-sym, SymPy, CasADi and Python, the pickle protocol, and the SHA-256 of the package's own
+        source files (a derivation is its code's).
+    """
     h = hashlib.sha256()
     pkg = Path(__file__).resolve().parent
     for path in sorted(pkg.rglob("*.py")):
@@ -110,11 +135,27 @@ def fingerprint() -> str:
 
 
 def content(obj: Any) -> str:
-    """An input as text, equal for equal inputs: ``srepr`` of SymPy objects and matrices (symbols with their
-    assumptions), dataclasses field by field (a :class:`~nnstab_sym.model.platforms.Platform`, a
-    :class:`~nnstab_sym.model.references.Reference`, fields left out of ``==`` included), tuples, lists, dicts (in
-    their order) and plain values by ``repr``. Anything else is a TypeError: a key must not depend on an object's
-    address."""
+    """An input as text, equal for equal inputs.
+
+    Parameters
+    ----------
+    obj : object
+        ``None``, a bool, int, float, str or bytes (by ``repr``), a SymPy object or matrix (``srepr``: symbols with
+        their
+        assumptions), a dataclass such as a ``Platform`` or a ``Reference`` (field by field, fields left out of ``==``
+        included unless their metadata says ``content=False``), or a tuple, list or dict of these (dicts in their
+        order).
+
+    Returns
+    -------
+    str
+        The text the key is hashed from.
+
+    Raises
+    ------
+    TypeError
+        For anything else: a key must not depend on an object's address.
+    """
     if obj is None or isinstance(obj, bool | int | float | str | bytes):
         return repr(obj)
     if isinstance(obj, sp.Basic | sp.MatrixBase):
@@ -131,8 +172,20 @@ def content(obj: Any) -> str:
 
 
 def key(kind: str, parts: Any) -> str:
-    """The cache key of a derivation: its kind, then the SHA-256 of the fingerprint, the kind and the content of
-    ``parts``."""
+    """The cache key of a derivation.
+
+    Parameters
+    ----------
+    kind : str
+        What is derived (``lyapunov.Q_P``, …); it prefixes the key.
+    parts : object
+        The inputs, anything ``content`` accepts.
+
+    Returns
+    -------
+    str
+        ``kind:`` then the hex SHA-256 of the fingerprint, the kind and the content of ``parts``.
+    """
     text = f"{fingerprint()}\n{kind}\n{content(parts)}"
     return f"{kind}:{hashlib.sha256(text.encode()).hexdigest()}"
 
@@ -188,8 +241,22 @@ def _write(store: Any, k: str, value: Any) -> None:
 
 
 def memo(kind: str, parts: Any, compute: Callable[[], T]) -> T:
-    """``compute()``, or what it returned before for the same kind, content of ``parts`` (see :func:`content`) and
-    :func:`fingerprint`; stored when computed. The cache off (:func:`enabled`) or unusable: just ``compute()``."""
+    """``compute()``, or what it returned before for the same inputs and code; stored when computed.
+
+    Parameters
+    ----------
+    kind : str
+        What is derived (see ``key``).
+    parts : object
+        The inputs the result depends on, anything ``content`` accepts.
+    compute : callable
+        Derives the value when it is not stored; called with no arguments.
+
+    Returns
+    -------
+    object
+        The stored or computed value. With the cache off (``enabled``) or unusable, just ``compute()``.
+    """
     if not enabled():
         return compute()
     store = _store()
@@ -206,8 +273,23 @@ def memo(kind: str, parts: Any, compute: Callable[[], T]) -> T:
 
 
 def on_disk(kind: str, parts: Callable[..., Any] | None = None) -> Callable[[Callable[..., T]], Callable[..., T]]:
-    """Decorator: the function's results cached on disk (:func:`memo`) under ``kind`` and the content of its
-    arguments (or of ``parts(*args, **kwargs)``). Stack ``functools.cache`` above it to keep them in memory too."""
+    """Decorator: the function's results cached on disk (``memo``).
+
+    Stack ``functools.cache`` above it to keep them in memory too.
+
+    Parameters
+    ----------
+    kind : str
+        What is derived (see ``key``).
+    parts : callable, optional
+        ``parts(*args, **kwargs)`` gives the content the key is made of; default the arguments by name, defaults
+        filled in (``f()`` and ``f(default)`` are one entry).
+
+    Returns
+    -------
+    callable
+        The decorator, which wraps a function into one with the same signature.
+    """
     def wrap(fn: Callable[..., T]) -> Callable[..., T]:
         signature = inspect.signature(fn)
 
@@ -233,7 +315,14 @@ def _owned(where: Path) -> list[Path]:
 
 
 def size() -> tuple[int, int]:
-    """(entries, bytes on disk) of the cache folder (0, 0 when it is empty, absent or unreadable)."""
+    """The entries and bytes on disk of the cache folder.
+
+    Returns
+    -------
+    tuple of (int, int)
+        (entries, bytes); (0, 0) when the folder is empty or absent; the entry count is 0 when the database cannot be
+        read.
+    """
     where = cache_dir()
     files = [f for p in _owned(where) for f in ([p] if p.is_file() else p.rglob("*")) if f.is_file()]
     total = sum(f.stat().st_size for f in files)
@@ -249,8 +338,15 @@ def size() -> tuple[int, int]:
 
 
 def clear() -> int:
-    """Empty the cache folder: every file diskcache made there, nothing else (the folder may be one the user named
-    in NNSTAB_CACHE_DIR). Returns the number of entries there were (0 if the database was unreadable)."""
+    """Empty the cache folder: every file diskcache made there, nothing else.
+
+    The folder may be one the user named in ``NNSTAB_CACHE_DIR``: other files in it are left alone.
+
+    Returns
+    -------
+    int
+        The number of entries there were (0 if the database was unreadable).
+    """
     where = cache_dir()
     entries = size()[0]
     with _LOCK:

@@ -69,9 +69,35 @@ class Claim:
 
 @dataclass
 class Result:
-    """A claim's verdict with the method it rests on (``symbolic``, ``sampled``, ``exact-instances``,
-    ``counterexample``), the residual, printed and derived LaTeX, the correction found, a counterexample, and
-    for a difference its kind."""
+    """A claim's verdict with the method it rests on, the residual, printed and derived LaTeX, and what was found.
+
+    Attributes
+    ----------
+    claim : Claim
+        The audit or structural claim (its id, equations, statement, expectation).
+    verdict : Verdict
+        ``holds``, ``printed-differs``, ``fails`` or ``undecided``.
+    method : str
+        What the verdict rests on: ``symbolic``, ``sampled``, ``exact-instances`` or ``counterexample``.
+    residual : float, optional
+        The largest |derived − printed| sampled, when the method samples.
+    printed : str, optional
+        LaTeX of the printed form, when the claim has one.
+    derived : str, optional
+        LaTeX of the derived form.
+    detail : str
+        One line for the report.
+    correction : str, optional
+        The correction of the printed form the checker found (a sign, a transpose, …).
+    counterexample : dict of str to float, optional
+        A point where the printed form or the step fails, by symbol name.
+    kind : Kind, optional
+        For ``printed-differs`` and ``fails``: ``notation``, ``minor`` or ``mathematics``.
+    holds_under : str, optional
+        The stated convention or transcription reading a ``holds`` rests on.
+    undefined : list of str, optional
+        LaTeX of printed symbols the text defines nowhere.
+    """
     claim: Claim
     verdict: Verdict
     method: str  # symbolic | sampled | exact-instances | counterexample
@@ -97,7 +123,14 @@ class Result:
         return self.verdict == self.claim.expected and self.kind == self.expected_kind
 
     def to_json(self) -> dict[str, Any]:
-        """The result as one JSON object (the committed ``derivation.json`` rows)."""
+        """The result as one JSON object (the committed ``derivation.json`` rows).
+
+        Returns
+        -------
+        dict
+            The claim's id, equations, statement, group and assumptions, then method, verdict, expectation, kind,
+            residual (7 digits), printed and derived LaTeX, correction, counterexample and detail.
+        """
         c = self.claim
         return {
             "id": c.id,

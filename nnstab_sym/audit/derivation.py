@@ -26,7 +26,15 @@ PAPER_PLATFORM = "diffdrive"
 
 @dataclass
 class Derivation:
-    """A platform's derived model and the results of its claims (structural, and the audit for the paper's platform)."""
+    """A platform's derived model and the results of its claims (structural, and the audit for the paper's platform).
+
+    Attributes
+    ----------
+    model : ReducedModel
+        The derived matrices (7)–(9).
+    results : list of Result
+        One per claim: the structural claims of §2.2, then (``diffdrive`` only) the audit of §2–§3.5.
+    """
     model: ReducedModel
     results: list[Result]
 
@@ -46,7 +54,18 @@ class Derivation:
         return self.structural_ok and all(r.as_expected for r in self.results)
 
     def files(self, out_dir: Path) -> dict[Path, str]:
-        """The ``report.md`` and ``derivation.json`` of the platform under ``out_dir/<name>/`` (path -> text)."""
+        """The ``report.md`` and ``derivation.json`` of the platform under ``out_dir/<name>/``; nothing is written.
+
+        Parameters
+        ----------
+        out_dir : pathlib.Path
+            The folder the platform's folder goes in (``verify/derivation`` for ``nnstab derive``).
+
+        Returns
+        -------
+        dict of pathlib.Path to str
+            Path -> text of the two files.
+        """
         extra = paper_sections() if self.name == PAPER_PLATFORM else ()
         return {
             out_dir / self.name / "report.md": derivation_markdown(self.model, self.results, extra),
@@ -79,8 +98,9 @@ def paper_sections() -> list[tuple[str, list]]:
 
 
 def derive_platform(platform: Platform) -> Derivation:
-    """Derive a platform given as data (a user's :class:`Platform` or one from a platform file) and
-    check its structural claims; the audit of the paper's equations runs for the paper's platform only."""
+    """Derive a platform given as data (a user's ``Platform`` or one from a platform file) and check its
+    structural claims; the audit of the paper's equations runs for the paper's platform only.
+    """
     platform.check()
     model = derive(platform)
     return Derivation(model, [_run(c, platform.name) for c in structural_claims(model)])

@@ -22,8 +22,44 @@ from .rank_drops import RankDrops, rank_drops
 
 @dataclass(frozen=True)
 class ReducedModel:
-    """A platform's derived dynamics: M(q), V_m(q, q̇) of (1), the null-space basis S(q) of (3)–(4), and the
-    reduced model (9): M̄ = SᵀMS, V̄_m = Sᵀ(MṠ + V_mS), B̄ = SᵀB, F̄, τ̄_d, with dM̄/dt along q̇ = Sν."""
+    """A platform's derived dynamics: M(q), V_m(q, q̇) of (1), the basis S(q) of (3)–(4), and the reduced model (9).
+
+    The reduced model is M̄ = SᵀMS, V̄_m = Sᵀ(MṠ + V_mS), B̄ = SᵀB, F̄, τ̄_d (8)–(9), with dM̄/dt along q̇ = Sν. Every
+    matrix is a SymPy matrix in the platform's symbols; n coordinates, m constraints, r inputs.
+
+    Attributes
+    ----------
+    platform : Platform
+        The declaration it was derived from.
+    M : sympy.Matrix
+        The n × n inertia matrix of (1), the Hessian of T in q̇.
+    Vm : sympy.Matrix
+        The n × n centripetal/Coriolis matrix V_m(q, q̇) of (1), from the Christoffel symbols of M.
+    S : sympy.Matrix
+        The n × (n − m) basis of null(A) of (3)–(4).
+    S_dot : sympy.Matrix
+        Ṡ along q̇ = Sν.
+    Mbar : sympy.Matrix
+        M̄ = SᵀMS of (9), (n − m) × (n − m).
+    Vbar : sympy.Matrix
+        V̄_m = Sᵀ(MṠ + V_mS) of (8)–(9) with q̇ = Sν, (n − m) × (n − m).
+    Bbar : sympy.Matrix
+        B̄ = SᵀB of (9), (n − m) × r.
+    Fbar : sympy.Matrix
+        F̄ = SᵀF(Sν) of (9), (n − m) × 1.
+    taud_bar : sympy.Matrix
+        τ̄_d = Sᵀτ_d of (9), (n − m) × 1.
+    Mbar_dot : sympy.Matrix
+        dM̄/dt along q̇ = Sν (for the skew-symmetry claim of §2.2).
+    F : sympy.Matrix
+        The friction vector F(q̇) of (1), n × 1 of unknown functions.
+    tau_d : sympy.Matrix
+        The disturbance τ_d of (1), n × 1 of unknown symbols.
+    S_derived : bool
+        True when S came from null(A), not from the declaration.
+    rank_drops : RankDrops
+        Where rank(A) < m, searched exactly within a bounded effort (``nnstab_sym.model.rank_drops``).
+    """
     platform: Platform
     M: sp.Matrix  # (1) inertia
     Vm: sp.Matrix  # (1) centripetal/Coriolis, V_m(q, q̇)
@@ -52,7 +88,22 @@ class ReducedModel:
         return dict(zip(self.platform.qd, self.qdot, strict=True))
 
     def lagrange_residual(self, nu_dot: sp.Matrix, tau: sp.Matrix, lam: sp.Matrix | None = None) -> sp.Matrix:
-        """Left minus right side of (1) along (4), q̈ = Sν̇ + Ṡν: Mq̈ + V_mq̇ + F + τ_d − Bτ (+ Aᵀλ)."""
+        """Left minus right side of (1) along (4), with q̈ = Sν̇ + Ṡν.
+
+        Parameters
+        ----------
+        nu_dot : sympy.Matrix
+            ν̇, (n − m) × 1.
+        tau : sympy.Matrix
+            τ, r × 1.
+        lam : sympy.Matrix, optional
+            The constraint forces λ, m × 1; None: the term Aᵀλ is left out.
+
+        Returns
+        -------
+        sympy.Matrix
+            Mq̈ + V_mq̇ + F + τ_d − Bτ (+ Aᵀλ), n × 1.
+        """
         p, on = self.platform, self.on_motion
         nu = sp.Matrix(p.nu)
         out = self.M * (self.S * nu_dot + self.S_dot * nu) + self.Vm.subs(on) * self.qdot + self.F.subs(on) \
@@ -60,7 +111,20 @@ class ReducedModel:
         return out + p.A.T * lam if lam is not None and p.A.rows else out
 
     def reduced_residual(self, nu_dot: sp.Matrix, tau: sp.Matrix) -> sp.Matrix:
-        """Left minus right side of (9): M̄ν̇ + V̄_mν + F̄ + τ̄_d − B̄τ."""
+        """Left minus right side of (9).
+
+        Parameters
+        ----------
+        nu_dot : sympy.Matrix
+            ν̇, (n − m) × 1.
+        tau : sympy.Matrix
+            τ, r × 1.
+
+        Returns
+        -------
+        sympy.Matrix
+            M̄ν̇ + V̄_mν + F̄ + τ̄_d − B̄τ, (n − m) × 1.
+        """
         nu = sp.Matrix(self.platform.nu)
         return self.Mbar * nu_dot + self.Vbar * nu + self.Fbar + self.taud_bar - self.Bbar * tau
 

@@ -18,12 +18,58 @@ from .platform_checks import check_model
 
 @dataclass(frozen=True)
 class Platform:
-    """A platform as data (§2.1): coordinates q with velocities qd, reduced velocities ν (n − m of them), inputs τ,
-    the kinetic energy T(q, q̇), the constraint matrix A(q) (m × n, A q̇ = 0, (2)) and the input map B(q) (n
-    × r, (1)). ``positive`` lists parameters that must be > 0, ``params`` their numeric defaults, ``angles``
-    the coordinates that enter only through sin/cos. Either S(q) or ``nu_def`` (the reduced velocities as
-    expressions of q̇) is stated: S is derived in the basis ``nu_def`` defines, so each ν means what it is called.
-    Symbols must be real (``real=True`` or ``positive=True``)."""
+    """A platform as data (§2.1): coordinates, velocities, inputs, kinetic energy, constraints and input map.
+
+    The model is (1)–(2): coordinates q with velocities q̇, reduced velocities ν (n − m of them), inputs τ, the kinetic
+    energy T(q, q̇), the constraint matrix A(q) (m × n, A q̇ = 0, (2)) and the input map B(q) (n × r, (1)). Either S(q)
+    or ``nu_def`` (the reduced velocities as expressions of q̇) is stated: S is derived in the basis ``nu_def`` defines,
+    so each ν means what it is called. Symbols must be real (``real=True`` or ``positive=True``).
+
+    Attributes
+    ----------
+    name : str
+        A short name (``diffdrive``), used in file and folder names.
+    title : str
+        A one-line description for reports.
+    q : tuple of sympy.Symbol
+        The n generalized coordinates (x_c, y_c, θ on the paper's base).
+    qd : tuple of sympy.Symbol
+        Their velocities q̇, in the same order.
+    nu : tuple of sympy.Symbol
+        The n − m reduced velocities ν of (4) (v_L, ω on the paper's base).
+    tau : tuple of sympy.Symbol
+        The r actuator inputs τ (τ_R, τ_L on the paper's base).
+    kinetic_energy : sympy.Expr
+        T(q, q̇), a quadratic form in q̇; M(q) is its Hessian.
+    A : sympy.Matrix
+        The m × n constraint matrix of (2), A(q) q̇ = 0.
+    B : sympy.Matrix
+        The n × r input map of (1).
+    S : sympy.Matrix, optional
+        A stated n × (n − m) basis of null(A) (3); None: derived.
+    positive : tuple of sympy.Symbol
+        Parameters the physics needs > 0 (mass, inertia, lengths).
+    params : dict of sympy.Symbol to float
+        The parameters' numeric defaults (SI units).
+    angles : tuple of sympy.Symbol
+        Coordinates that enter only through sin/cos.
+    notes : str
+        Remarks for the report.
+    tracking_law : sympy.Matrix, optional
+        A tracking law ν_c(e1, e2, e3, v_r, ω_r; k1, k2, k3, k_phi; the platform's coordinates and parameters) for
+        §5's task, one entry per reduced velocity (the coordinates then start with x, y, θ; a parameter is the
+        controller's nominal copy in the loop); None: the built-in law of the platform, if it has one.
+    nu_def : sympy.Matrix, optional
+        What each reduced velocity is: ν = nu_def(q, q̇), one expression per entry of ``nu``, linear in q̇ (ν = Φ(q) q̇).
+        S is derived in that basis ([A; Φ] S = [0; I]) when not stated, and a stated S is checked against it (Φ S = I).
+        Required when S is not stated.
+    ranges : dict of sympy.Symbol to (float, float)
+        The declared range [lo, hi] of some coordinates: every structural claim, the realness and rank checks hold for
+        q with each such coordinate in its range, and a simulation reports when the state leaves it.
+    source : str
+        Where the declaration came from (a platform file's path), for messages only: not part of its content nor of its
+        equality.
+    """
     name: str
     title: str
     q: tuple[sp.Symbol, ...]
@@ -60,8 +106,13 @@ class Platform:
         return self.source or f"platform {self.name}"
 
     def domain_text(self) -> str:
-        """The domain the claims are stated on: ``every q`` or ``q with phi ∈ [-1.2, 1.2]`` (ranges in the order
-        of q)."""
+        """The domain the claims are stated on.
+
+        Returns
+        -------
+        str
+            ``every q``, or ``q with phi ∈ [-1.2, 1.2]`` (ranges in the order of q).
+        """
         parts = [f"{s} ∈ [{self.ranges[s][0]:g}, {self.ranges[s][1]:g}]" for s in self.q if s in self.ranges]
         return "q with " + ", ".join(parts) if parts else "every q"
 
@@ -71,16 +122,24 @@ class Platform:
         return len(self.q)
 
     def check(self, where: str | None = None) -> None:
-        """Reject declarations that are malformed before any derivation runs (one line each): symbols that
-        are strings or not declared real (the Coriolis terms would silently come out wrong), A or B not a
-        SymPy Matrix, a velocity the kinetic energy does not contain, and shape mismatches; then the model's
-        checks of :mod:`nnstab_sym.model.platform_checks` (undeclared symbols, complex or non-finite values,
-        expressions too large to derive, a T that is not a quadratic form, rank(A) and a stated S).
+        """Reject declarations that are malformed before any derivation runs (one line each).
+
+        Refused: symbols that are strings or not declared real (the Coriolis terms would silently come out wrong), A or
+        B
+        not a SymPy Matrix, a velocity the kinetic energy does not contain, and shape mismatches; then the model's
+        checks of
+        ``nnstab_sym.model.platform_checks`` (undeclared symbols, complex or non-finite values, expressions too large to
+        derive, a T that is not a quadratic form, rank(A) and a stated S).
 
         Parameters
         ----------
         where : str, optional
             How the messages name the declaration (a platform file's path); default ``platform NAME``.
+
+        Raises
+        ------
+        PlatformError
+            A ``ValueError`` naming the declaration and what is wrong.
         """
         label = where or self.label  # a platform file's messages name the file
         self._check_types(label)
@@ -147,9 +206,24 @@ class Platform:
                                 "(M(q) would be singular)")
 
     def with_params(self, **values: float) -> Platform:
-        """A copy with some numeric defaults replaced (by symbol name); a value that is not a finite real number
-        (complex, nan, inf, a string, a bool) is a one-line :class:`PlatformError` (a ``ValueError``) naming the
-        parameter."""
+        """A copy with some numeric defaults replaced.
+
+        Parameters
+        ----------
+        **values : float
+            New values by the parameter symbol's name (SI units).
+
+        Returns
+        -------
+        Platform
+            The copy; this one is unchanged.
+
+        Raises
+        ------
+        PlatformError
+            A ``ValueError`` naming the parameter, for an unknown name or a value that is not a finite real number
+            (complex, nan, inf, a string, a bool).
+        """
         import math
         import numbers
 

@@ -116,17 +116,29 @@ def initial_state(sc: Scenario) -> np.ndarray:
 class Trajectory:
     """One simulated run of one controller, logged every ``log_every`` steps (initial state included).
 
-    ``t`` (s) has shape (n,); ``X`` (n, n_state) holds the closed-loop state in the order of
-    ``state_names``: the pose ``x_c``, ``y_c`` (m), ``theta`` (rad), the velocities ``v_L`` (m/s) and
-    ``omega`` (rad/s), ``x_r`` of (23b), then Ŵ and V̂ row-major as ``W_i_j``, ``V_i_j``. ``out`` maps
-    each output of the loop (``tau`` (N m), ``e_p``, ``e_c``, ``nu_c``, ``V``, ``Z_norm``, ``g``) to an
-    (n, k) array. ``tau_names`` are the platform's actuators (``tau_R``, ``tau_L`` on the paper's base).
+    Every series also has one name, the same in ``columns()``, ``to_pandas()``, ``trajectory.csv`` and ``tr["x"]`` /
+    ``signal()``: ``t``, ``x``, ``y``, ``theta``, the velocities and law state by their state names (``lambda`` for the
+    path parameter), the torques by ``tau_names``, ``e1``–``e3``, the velocity errors ``e4``, ``e5`` on the paper's base
+    (``ec_1``, … elsewhere), ``V``, ``Z_norm``, ``g``, the weights ``W_i_j``, ``V_i_j`` and any other output as
+    ``<name>_<i>`` (``nu_c_1``); ``units`` gives their SI units.
 
-    Every series also has one name, the same in :meth:`columns`, :meth:`to_pandas`, ``trajectory.csv`` and
-    ``tr["x"]`` / :meth:`signal`: ``t``, ``x``, ``y``, ``theta``, the velocities and law state by their state
-    names (``lambda`` for the path parameter), the torques by ``tau_names``, ``e1``–``e3``, the velocity errors
-    ``e4``, ``e5`` on the paper's base (``ec_1``, … elsewhere), ``V``, ``Z_norm``, ``g``, the weights ``W_i_j``,
-    ``V_i_j`` and any other output as ``<name>_<i>`` (``nu_c_1``); :attr:`units` gives their SI units.
+    Attributes
+    ----------
+    mode : str
+        The controller (a name of ``MODES``).
+    t : numpy.ndarray
+        Logged times (s), shape (n,).
+    X : numpy.ndarray
+        The closed-loop state, shape (n, n_state), in the order of ``state_names``: the pose ``x_c``, ``y_c`` (m),
+        ``theta`` (rad), the velocities ``v_L`` (m/s) and ``omega`` (rad/s), ``x_r`` of (23b), then Ŵ and V̂ row-major
+        as ``W_i_j``, ``V_i_j``.
+    out : dict of str to numpy.ndarray
+        Each output of the loop (``tau`` (N m), ``e_p`` (19), ``e_c`` (24), ``nu_c`` (21), ``V`` (45), ``Z_norm``
+        (‖Ẑ‖_F), ``g`` (23c)) as an (n, k) array.
+    state_names : tuple of str
+        The names of the columns of ``X``.
+    tau_names : tuple of str
+        The platform's actuators (``tau_R``, ``tau_L`` on the paper's base).
     """
 
     mode: str
@@ -173,8 +185,14 @@ class Trajectory:
         return cols
 
     def csv_columns(self) -> list[str]:
-        """The columns of ``trajectory.csv`` (`nnstab simulate`), in order: t, the coordinates, ν and the law's own
-        state, the torques, e_p, e_c, V, ‖Ẑ‖ and g (names as in :meth:`columns`)."""
+        """The columns of ``trajectory.csv`` (``nnstab simulate``), in order.
+
+        Returns
+        -------
+        list of str
+            t, the coordinates, ν and the law's own state, the torques, e_p, e_c, V, ‖Ẑ‖ and g (names as in
+            ``columns()``).
+        """
         n = self.out["tau"].shape[1]
         lead = 6 if self._paper_base() else self.state_names.index("W_0_0")
         names = ["t", *self._state_columns()[:lead]]
@@ -184,8 +202,9 @@ class Trajectory:
 
     @property
     def units(self) -> dict[str, str]:
-        """The SI unit of each series of :meth:`columns` whose unit the loop fixes (``""``: a pure number); a name
-        missing here has no unit stated (a velocity or weight of a platform file)."""
+        """The SI unit of each series of ``columns()`` whose unit the loop fixes (``""``: a pure number); a name
+        missing here has no unit stated (a velocity or weight of a platform file).
+        """
         u = {"t": "s", "x": "m", "y": "m", "theta": "rad", "e1": "m", "e2": "m", "e3": "rad", "g": "",
              "Z_norm": ""}
         u |= {n: "N m" for n in self._output_columns("tau", self.out["tau"].shape[1])} if "tau" in self.out else {}
@@ -197,12 +216,17 @@ class Trajectory:
         Parameters
         ----------
         name : str
-            A name of :meth:`columns`.
+            A name of ``columns()``.
 
         Returns
         -------
         numpy.ndarray
             The (n,) series along ``t``.
+
+        Raises
+        ------
+        KeyError
+            For a name the run does not have (the message lists the known ones).
         """
         cols = self.columns()
         if name not in cols:
@@ -213,12 +237,12 @@ class Trajectory:
         return self.signal(name)
 
     def plot(self, *names: str, ax=None):
-        """The series `names` (default: x, y, theta) against t on one set of axes, labelled with their units.
+        """The series ``names`` (default: x, y, theta) against t on one set of axes, labelled with their units.
 
         Parameters
         ----------
         *names : str
-            Names of :meth:`columns`.
+            Names of ``columns()``.
         ax : matplotlib.axes.Axes, optional
             Where to draw; default a new Figure's (no pyplot: the caller's backend is left alone).
 
@@ -241,8 +265,13 @@ class Trajectory:
         return ax
 
     def to_pandas(self):
-        """The run as a ``pandas.DataFrame`` (one row per logged time, the columns of :meth:`columns`, units in
-        ``df.attrs["units"]``); needs pandas installed."""
+        """The run as a ``pandas.DataFrame``; needs pandas installed.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per logged time, the columns of ``columns()``, units in ``df.attrs["units"]``.
+        """
         try:
             import pandas as pd
         except ImportError:

@@ -287,7 +287,57 @@ def validation_error(src: str, exc: ValidationError, flat: bool = False) -> Usag
 # ------------------------------------------------------------------------------ the scenario
 @dataclass
 class Scenario:
-    """One scenario: validated on construction (and by ``dataclasses.replace``) exactly like a file."""
+    """One scenario: validated on construction (and by ``dataclasses.replace``) exactly like a file.
+
+    A design file's tables are read into these fields (``load_scenario``); lengths in m, angles in rad, times in s.
+
+    Attributes
+    ----------
+    name : str
+        The scenario's name (its report's title).
+    description : str
+        One paragraph for the report.
+    law : str
+        The kinematic law: ``smooth`` ((21), (23)), ``smooth-blend`` ((21) with g of (23c) blended over
+        ‖e_p‖ ∈ [ε − w, ε]), ``exponential`` ((70) of §3.5), ``tracking`` (§5 on ``[reference]``) or ``path``
+        (path following).
+    controllers : list of str
+        Controllers simulated on the same plant, names of the registry ``MODES``; the first is the main run.
+    pose : tuple of float
+        Start pose (x, y, θ) in m, m, rad, then the platform's other coordinates.
+    velocity : tuple of float, optional
+        Start velocity ν ((v_L, ω) on the paper's base, m/s and rad/s); None: at rest.
+    x_r : float
+        Start of x_r of (23b).
+    weights_seed : int
+        Seed of V̂(0).
+    V_scale : float
+        V̂(0) uniform in ±V_scale; Ŵ(0) = 0.
+    horizon : float
+        Simulated time (s).
+    dt : float
+        RK4 step (s).
+    log_every : int
+        Log one row every this many steps.
+    reference_check : bool
+        Compare RK4 with CVODES and with RK4 at dt/2 (the report's integration checks).
+    n_hidden : int
+        Hidden neurons N_h of (10a).
+    input_scale : tuple of float, optional
+        The NN's input scaling h (the paper's base): 6 numbers > 0, the net's input is x/h entrywise, x = [ν, ν_c, ν̇_c]
+        of (27); None: the paper's unscaled input.
+    reference : dict, optional
+        The ``[reference]`` table of law ``tracking`` or ``path`` (kind = circle, lemniscate, line, expression,
+        waypoints, and its fields).
+    platform : str
+        A built-in platform's name or a platform file's path (relative to the design file).
+    params : dict of str to float
+        Closed-loop parameters that differ from their defaults (gains, true plant, friction; SI units).
+    chosen : str
+        Notes on what the scenario chose that the paper does not give.
+    source : str
+        The file it was read from (messages name it); empty for a scenario made in Python.
+    """
 
     name: str
     description: str
@@ -334,8 +384,15 @@ class Scenario:
         self.check_sizes()
 
     def spec(self) -> list:
-        """The closed-loop parameters of this scenario's platform (``params_spec()`` on the paper's base), with
-        the path-following law's u_d, θ_a, k_δ for law = path."""
+        """The closed-loop parameters of this scenario's platform.
+
+        Returns
+        -------
+        list of Param
+            ``params_spec()`` on the paper's base (with the path-following law's u_d, θ_a, k_δ for law = path), each
+            with
+            its name, default, unit and meaning.
+        """
         return platform_spec(self.platform_ref) + law_params(self.law)
 
     @property
@@ -449,7 +506,13 @@ class Scenario:
             raise _fail(src, problems[0])
 
     def param_values(self) -> dict[str, float]:
-        """Every closed-loop parameter's value: the scenario's ``[params]`` over the defaults."""
+        """Every closed-loop parameter's value: the scenario's ``[params]`` over the defaults.
+
+        Returns
+        -------
+        dict of str to float
+            Parameter name -> value (SI units).
+        """
         values = {p.name: p.default for p in self.spec()}
         values.update(self.params)
         return values
@@ -467,17 +530,32 @@ class Scenario:
             + (1 + 3 * n) * self.n_hidden
 
     def memory_bytes(self) -> int:
-        """Estimated peak memory of ``nnstab simulate`` on this scenario (see :mod:`nnstab_sym.limits`)."""
+        """Estimated peak memory of ``nnstab simulate`` on this scenario (see ``nnstab_sym.limits``).
+
+        Returns
+        -------
+        int
+            Bytes.
+        """
         return limits.simulation_bytes(self.n_state, self.n_rows, self.log_every, len(self.controllers),
                                        self.reference_check)
 
     @property
     def n_rows(self) -> int:
-        """Logged rows of one run (the initial state included), as :func:`~.integrate.simulate` logs them."""
+        """Logged rows of one run (the initial state included), as ``nnstab_sym.simulation.integrate.simulate`` logs
+        them.
+        """
         return max(1, self.n_steps // self.log_every) + 1
 
     def check_sizes(self) -> None:
-        """Refuse a run over the limits in force (:func:`nnstab_sym.limits.current`), before anything is built."""
+        """Refuse a run over the limits in force (``nnstab_sym.limits.current``), before anything is built.
+
+        Raises
+        ------
+        UsageError
+            One line: N_h or the number of RK4 steps over its limit, ``log_every`` beyond the run, or the estimated
+            memory over ``--max-memory``.
+        """
         lim, src = limits.current(), self.source or "<scenario>"
         if not lim.long:
             if self.n_hidden > lim.max_n_hidden:
@@ -496,7 +574,15 @@ class Scenario:
                              f"{lim.max_memory_gib:g} GiB (raise sim.log_every, or --max-memory GIB)")
 
     def warnings(self) -> list[str]:
-        """Gains that break the proof's conditions are allowed, but said."""
+        """Gains that break the proof's conditions are allowed, but said.
+
+        Returns
+        -------
+        list of str
+            One line per condition of (54)'s quadratic part being negative definite that the gains k1, k2, k3, k5
+            violate
+            (empty for the tracking and path laws).
+        """
         from ..model.lyapunov import negative_definite_conditions
 
         if self.law in ("tracking", "path"):

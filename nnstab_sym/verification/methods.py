@@ -90,8 +90,47 @@ def _assumption_clash(v: sp.Symbol, lo: float, hi: float) -> str:
 
 @dataclass(frozen=True)
 class Inequality:
-    """A claim: margin(v) > 0 (≥ −tol when not strict) for every v in the box `domain` where premise(v) > 0 (v ≠ 0
-    when homogeneous), with its equations, statement, expectation and the methods to run."""
+    """A claim: margin(v) > 0 (≥ −tol when not strict) for every v in the box ``domain`` where premise(v) > 0.
+
+    With ``homogeneous``, v ≠ 0 (or the named variables not all 0). The claim carries its equations, statement,
+    expectation and the methods to run; ``verify_claim`` checks it.
+
+    Attributes
+    ----------
+    id : str
+        A short name (``t1.54``), unique in a campaign.
+    equations : tuple of str
+        The paper's equation numbers the claim is about (``("54",)``).
+    statement : str
+        The claim in words, for the report.
+    variables : tuple of sympy.Symbol
+        The variables v, real symbols.
+    margin : sympy.Expr
+        The expression that must be > 0 (≥ −tol when not ``strict``).
+    domain : tuple of (float, float)
+        One finite range [lo, hi] per variable, in the order of ``variables``.
+    premise : sympy.Expr, optional
+        Where the claim is stated: points with premise(v) > 0; None: the whole box.
+    strict : bool
+        ``margin > 0`` (True, default) or ``margin ≥ −tol``.
+    homogeneous : bool or tuple of str
+        True: the claim excludes v = 0; a tuple of variable names: the points where those are all 0 ("for all gains,
+        for e ≠ 0"); False (default): nothing excluded.
+    expected : {"holds", "fails", "undefined", None}
+        The expectation; None: the verdict itself decides the exit code.
+    assumptions : tuple of str
+        The paper's assumptions the claim takes (``("Assumption 4",)``), for the report.
+    methods : tuple of str
+        Which of ``sampling``, ``falsification``, ``certificate`` run, in that order.
+    note : str
+        A remark for the report.
+    tol : float
+        The tolerance of a non-strict claim (floating-point zeros), default 0.
+    reduction : Reduction, optional
+        For the certificate: decide this equivalent claim instead (not part of equality).
+    source : dict, optional
+        The claim language's text, if the claim came from a campaign file (not part of equality).
+    """
     id: str
     equations: tuple[str, ...]
     statement: str
@@ -112,11 +151,20 @@ class Inequality:
     source: dict | None = field(default=None, compare=False, hash=False)  # the claim language's text, if any
 
     def check(self) -> None:
-        """Refuse a malformed claim (ValueError): one finite range [lo, hi] (lo ≤ hi) per variable, no symbol outside
-        `variables`, expected 'holds', 'fails', 'undefined' or None; a margin or premise with a part undefined for
-        every value of the variables (1/0, log(0), sqrt(-1), atan2(0, 0): :func:`undefined_constant`); a variable
-        whose SymPy assumptions contradict its range (a positive symbol over [-1, 1]) or that is assumed integer or
-        rational (SymPy would simplify with it: sin(pi*n) = 0)."""
+        """Refuse a malformed claim (ValueError, one line).
+
+        Refused: not one finite range [lo, hi] (lo ≤ hi) per variable, a symbol outside ``variables``, ``expected`` not
+        ``holds``, ``fails``, ``undefined`` or None; a margin or premise with a part undefined for every value of the
+        variables (1/0, log(0), sqrt(-1), atan2(0, 0): ``undefined_constant``); a variable whose SymPy assumptions
+        contradict
+        its range (a positive symbol over [-1, 1]) or that is assumed integer or rational (SymPy would simplify with it:
+        sin(pi*n) = 0).
+
+        Raises
+        ------
+        ValueError
+            Naming the claim and what is wrong.
+        """
         key = fingerprint(self) + (self.id, self.expected)
         if key in _CHECKED:
             return
@@ -147,8 +195,13 @@ class Inequality:
         _CHECKED.add(key)
 
     def homogeneous_indices(self) -> tuple[int, ...]:
-        """The positions of the variables the claim is homogeneous in: all for ``homogeneous = True``, the named
-        ones for a tuple of names, none for False."""
+        """The positions of the variables the claim is homogeneous in.
+
+        Returns
+        -------
+        tuple of int
+            All positions for ``homogeneous = True``, those of the named variables for a tuple of names, none for False.
+        """
         if self.homogeneous is True:
             return tuple(range(len(self.variables)))
         if not self.homogeneous:
@@ -157,17 +210,58 @@ class Inequality:
         return tuple(names.index(n) for n in self.homogeneous if n in names)
 
     def excludes(self, point) -> bool:
-        """True where the claim is not stated: at the origin of a claim flagged ``homogeneous = True`` (v ≠ 0), or
-        where every variable that ``homogeneous`` names is 0."""
+        """Whether the claim is not stated at a point.
+
+        Parameters
+        ----------
+        point : sequence of float
+            A value of the variables, in the order of ``variables``.
+
+        Returns
+        -------
+        bool
+            True at the origin of a claim flagged ``homogeneous = True`` (v ≠ 0), or where every variable that
+            ``homogeneous`` names is 0.
+        """
         idx = self.homogeneous_indices()
         return bool(idx) and all(float(point[i]) == 0.0 for i in idx)
 
 
 @dataclass
 class MethodResult:
-    """One method's outcome on one claim: the verdict (holds, fails, undecided, undefined), counts, worst margin,
-    counterexample, where the claim is undefined, detail, and what the method measured (fractions, histogram,
-    technique, seconds)."""
+    """One method's outcome on one claim.
+
+    Attributes
+    ----------
+    claim : Inequality
+        The claim.
+    method : str
+        ``sampling``, ``falsification``, ``certificate`` or ``trajectory``.
+    verdict : {"holds", "fails", "undecided", "undefined"}
+        What the method found.
+    samples : int
+        Points evaluated (sampling), starts (falsification) or boxes visited (certificate).
+    violations : int
+        Points where the margin violated the claim.
+    worst_margin : float, optional
+        The smallest margin seen (in the margin's own units).
+    counterexample : dict of str to float, optional
+        A point where the claim fails, by variable name (checked with Arb).
+    detail : str
+        One line for the report.
+    fractions : dict of str to float, optional
+        The certificate's fractions of the box: ``certified``, ``vacuous``, ``refuted``, ``undecided``.
+    histogram : tuple of (list of float, list of int), optional
+        Bin edges and counts of the sampled margins.
+    seconds : float
+        Time the method took (s); measured, never written into committed reports.
+    extra : dict
+        What else the method found (its worst point, an undefined point, …), for the other methods.
+    technique : str
+        How a certificate decided: ``Arb B&B, box``, ``Arb B&B, faces``, ``Sylvester, exact``, …
+    undefined : dict, optional
+        With verdict ``undefined``: ``{"point": {name: x}}`` or ``{"box": {name: [lo, hi]}}``.
+    """
     claim: Inequality
     method: str
     verdict: str  # holds | fails | undecided | undefined
@@ -207,8 +301,15 @@ class MethodResult:
         return self.claim.expected == "holds" and self.verdict == "fails"
 
     def to_json(self) -> dict:
-        """The result as results.json records it: worst margin to 7 digits, the counterexample's floats exactly (17
-        significant digits at most), no timings."""
+        """The result as ``results.json`` records it.
+
+        Returns
+        -------
+        dict
+            The claim's id, equations and statement, the method, its guarantee and verdict, counts, the worst margin to
+            7
+            digits, the counterexample's floats exactly (17 significant digits at most), no timings.
+        """
         c = self.claim
         return {
             "id": c.id, "equations": list(c.equations), "statement": c.statement, "method": self.method,
