@@ -5,20 +5,25 @@ strict: true
 theme:
   name: material
   features: [navigation.sections, content.code.copy]
-nav:
+nav:                          # by purpose: learn by doing, do a task, look up, understand
   - Home: index.md
-  - Guide: guide.md
-  - What it finds: findings.md
-  - User stories:
+  - Tutorials:
       - Your own platform: stories/own-platform.md
       - A car-like robot from a file: stories/car-like.md
       - Your own plant: stories/own-plant.md
       - Your own claim: stories/own-claim.md
       - Your own controller in C: stories/own-controller-c.md
-  - File formats: file-formats.md
-  - C API: c-api.md
-  - Python API: python-api.md
-  - Command line: cli.md
+  - How-to:
+      - Run each command: guide.md
+  - Reference:
+      - Command line: cli.md
+      - File formats: file-formats.md
+      - Python API: python-api.md
+      - C API: c-api.md
+      - Glossary of symbols: glossary.md
+  - Explanation:
+      - What it finds: findings.md
+      - How the audit decides: verdicts.md
 extra_javascript:
   - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 hooks:
@@ -44,7 +49,7 @@ plugins:
         python:
           paths: ["."]
           options:
-            docstring_style: sphinx
+            docstring_style: numpy
             show_source: false
             show_root_heading: true
             members_order: source

@@ -41,7 +41,7 @@ from .simulation import design as _design
 from .simulation import report as _scenario_report
 from .simulation import scenario as _scenario
 from .simulation import study as _study
-from .simulation.integrate import CONTROLLERS_TEXT, Trajectory, compiled_for, metrics
+from .simulation.integrate import Trajectory, compiled_for, metrics
 from .simulation.integrate import check_step as _check_step
 from .simulation.integrate import simulate as _simulate
 from .simulation.linearize import Linearization
@@ -257,8 +257,9 @@ def with_params(sc: Scenario, **values: float) -> Scenario:
     sc : Scenario
         The scenario.
     **values : float
-        New values by name (SI units): the gains ``k1``, ``k2``, ``k3``, ``K4`` …, the true plant's mass ``m`` (kg),
-        inertia ``I`` (kg m²), half axle ``d`` (m), friction ``fv_1`` …; the docs' parameter table lists every name.
+        New values by name (SI units): the gains ``k1``, ``k2``, ``k3``, ``k5``, ``k4_1``, ``k4_2``, ``kappa``, …, the
+        true plant's mass ``m`` (kg), inertia ``I`` (kg m²), half axle ``R`` (m), centre-of-mass offset ``d`` (m),
+        friction ``fv_1`` (N s/m), …; the docs' parameter table (file formats) lists every name.
 
     Returns
     -------
@@ -329,7 +330,9 @@ def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt:
     sc : Scenario
         The scenario (its platform, law, plant, initial state, horizon and step).
     controller : str, optional
-        A name of the controller registry ``MODES`` (listed below); default ``"nn"``.
+        A name of the controller registry ``MODES``: ``nn`` (default; the NN controller (36), (41), (43)), ``pd`` (the
+        same K4 feedback only), ``oracle`` (computed torque with the exact plant), ``kinematic`` (the
+        perfect-velocity torque the paper criticises).
     backend : {"auto", "vm", "c", "batch"}, optional
         ``"auto"`` (default) runs the loop's C step (built once per source in the cache folder's ``step/``) when a C
         compiler is found, else CasADi's VM (said in one line on stderr); ``"vm"`` CasADi's VM; ``"c"`` the generated
@@ -342,15 +345,9 @@ def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt:
     -------
     Trajectory
         The run, logged every ``sc.log_every`` steps (initial state included).
-
-    Notes
-    -----
     """
     _check_step(sc)
     return _run(sc, controller, backend, dt)
-
-
-simulate.__doc__ += f"\n\n    Controllers (``MODES``): {CONTROLLERS_TEXT}.\n"  # from the registry, not by hand
 
 
 @dataclass

@@ -27,6 +27,17 @@ def test_docs_build_strict(tmp_path):
     api = (tmp_path / "site" / "python-api" / "index.html").read_text()
     for name in ("check_platform", "simulate", "verify_claim", "generate_c", "Trajectory"):
         assert name in api
+    import nnstab_sym
+
+    for name in nnstab_sym._API:  # every public name has its entry, its numpydoc sections rendered as tables
+        assert re.search(rf'id="nnstab_sym\.[\w.]+\.{name}"', api), name
+    assert api.count('doc-section-title">Parameters:') >= 30 and api.count('doc-section-title">Returns:') >= 30
+    for page in sorted((tmp_path / "site").rglob("*.html")):  # Sphinx roles are raw text in mkdocstrings' HTML
+        text = page.read_text(encoding="utf-8")
+        assert not re.search(r":(class|func|meth|mod|attr|data|obj|exc):(`|<code>)", text), page
+    glossary = (tmp_path / "site" / "glossary" / "index.html").read_text()
+    for symbol in ("e1", "e4", "e5", "ν_c", "V̂", "Ŵ", "b_c", "Z_M"):
+        assert symbol in glossary, symbol
     cli = (tmp_path / "site" / "cli" / "index.html").read_text()
     assert "nnstab reproduce" in cli
     guide = (tmp_path / "site" / "guide" / "index.html").read_text()
@@ -216,3 +227,27 @@ def test_guide_has_a_section_per_command():
     assert {f"nnstab-{name}" for name in sub.choices} <= _slugs(guide)
     nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
     assert "guide.md" in nav and "findings.md" in nav
+
+
+def test_nav_is_by_purpose_and_lists_every_page():
+    import yaml
+
+    class _Loader(yaml.SafeLoader):  # mkdocs.yml may hold !!python tags; the nav is plain data
+        pass
+
+    _Loader.add_multi_constructor("", lambda loader, tag, node: None)
+    nav = yaml.load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"), Loader=_Loader)["nav"]
+    sections = {k: v for item in nav for k, v in item.items()}
+    assert list(sections) == ["Home", "Tutorials", "How-to", "Reference", "Explanation"]
+
+    def pages(v) -> list[str]:
+        return [v] if isinstance(v, str) else [p for item in v for sub in item.values() for p in pages(sub)]
+
+    stories = {f"stories/{p.name}" for p in (ROOT / "docs" / "stories").glob("*.md")}
+    assert set(pages(sections["Tutorials"])) == stories
+    reference = {"cli.md", "file-formats.md", "python-api.md", "c-api.md", "glossary.md"}
+    assert reference <= set(pages(sections["Reference"]))
+    assert "findings.md" in pages(sections["Explanation"])
+    listed = [p for v in sections.values() for p in pages(v)]
+    on_disk = {p.relative_to(ROOT / "docs").as_posix() for p in (ROOT / "docs").rglob("*.md")}
+    assert sorted(listed) == sorted(on_disk), "every page once in the nav"

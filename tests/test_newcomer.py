@@ -33,10 +33,17 @@ def test_make_with_relative_folders_builds_where_it_is_told(tmp_path, monkeypatc
 
 def test_simulate_docstrings_list_the_registered_controllers():
     # help(ns.simulate) named a controller perfect_velocity (a KeyError); the list now comes from MODES
+    import re
+
+    from numpydoc.docscrape import NumpyDocString
+
     from nnstab_sym.simulation import integrate
 
+    assert ", ".join(f"``{m}``" for m in MODES) in integrate.simulate.__doc__
+    # ns.simulate's docstring is read statically by the docs (mkdocstrings), so it names them by hand: all of them
+    entry = next(p for p in NumpyDocString(ns.simulate.__doc__)["Parameters"] if p.name == "controller")
+    assert set(re.findall(r"``(\w+)``", " ".join(entry.desc))) == {"MODES", *MODES}
     for doc in (ns.simulate.__doc__, integrate.simulate.__doc__):
-        assert ", ".join(f"``{m}``" for m in MODES) in doc
         assert "perfect_velocity" not in doc
 
 
