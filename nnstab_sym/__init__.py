@@ -14,9 +14,9 @@ Quick start::
     tr = ns.simulate(ns.with_params(sc, m=15.0))  # a heavier true plant
     files = ns.generate_c(sc)                   # C sources, name -> text
 
-The stages are subpackages: :mod:`nnstab_sym.model`, :mod:`nnstab_sym.audit`,
-:mod:`nnstab_sym.simulation`, :mod:`nnstab_sym.verification`, :mod:`nnstab_sym.codegen`; the
-functions below (from :mod:`nnstab_sym.api`) compose them. Names are loaded on first use, so
+The stages are subpackages: ``nnstab_sym.model``, ``nnstab_sym.audit``,
+``nnstab_sym.simulation``, ``nnstab_sym.verification``, ``nnstab_sym.codegen``; the
+functions below (from ``nnstab_sym.api``) compose them. Names are loaded on first use, so
 ``import nnstab_sym`` is cheap.
 """
 

@@ -46,10 +46,13 @@ def run_blocks(text: str, where: str) -> list[str]:
                 failures.append(f"{where}:{b['line']}: snippet {b['snippet']} is no script of examples/ "
                                 "(those run in tests/test_examples.py)")
             continue
+        name = f"{where}:{b['line']}"
         try:
-            exec(compile(b["body"], f"{where}:{b['line']}", "exec"), namespace)  # noqa: S102 - the docs' own code
-        except Exception:  # noqa: BLE001 - reported with the page and line
-            failures.append(f"{where}:{b['line']}:\n{traceback.format_exc(limit=-3)}")
+            exec(compile(b["body"], name, "exec"), namespace)  # noqa: S102 - the docs' own code
+        except Exception as exc:  # noqa: BLE001 - reported with the page, the block and its line
+            mine = [f.lineno for f in traceback.extract_tb(exc.__traceback__) if f.filename == name]
+            line = b["line"] + mine[-1] if mine else b["line"]
+            failures.append(f"{where}:{line}: {type(exc).__name__}: {exc}")
     return failures
 
 
@@ -111,6 +114,6 @@ pass
     assert [b["reason"] for b in blocks] == [None, None, "needs a robot", "", None, None]
     failures = run_blocks(page, "page.md")
     assert len(failures) == 3, failures
-    assert failures[0].startswith("page.md:9:") and "NameError: name 'undefined_name'" in failures[0]
+    assert failures[0] == "page.md:11: NameError: name 'undefined_name' is not defined"  # the line in the page
     assert failures[1] == "page.md:20: a no-run block must state its reason"
     assert failures[2].startswith("page.md:28: snippet README.md is no script")
