@@ -476,7 +476,7 @@ def linearize(sc: Scenario, t: float = 0.0, *, controller: str = "nn",
     Parameters
     ----------
     sc : Scenario
-        The design (:func:`load_design`).
+        The design (``load_design``).
     t : float
         The time on the reference (s); the path parameter for path following; at an equilibrium the loop's time.
     controller : str

@@ -46,7 +46,7 @@ POINT_LAWS = ("smooth", "exponential", "smooth-blend")
 @dataclass(frozen=True, eq=False)  # arrays: compared by identity, not by an ambiguous ==
 class Linearization:
     """A linear model ẋ ≈ ẋ0 + A δx + B u, y ≈ y0 + C δx + D u of a design's closed loop about an operating point
-    x0 (δx = x − x0; :meth:`to_statespace` is the model in δx without the constant terms ẋ0, y0).
+    x0 (δx = x − x0; ``to_statespace()`` is the model in δx without the constant terms ẋ0, y0).
 
     Attributes
     ----------
