@@ -272,6 +272,45 @@ def memo(kind: str, parts: Any, compute: Callable[[], T]) -> T:
     return value
 
 
+def lookup(kind: str, parts: Any) -> Any:
+    """What was stored for these inputs and code, without computing anything.
+
+    Parameters
+    ----------
+    kind : str
+        What is stored (see ``key``).
+    parts : object
+        The inputs, anything ``content`` accepts.
+
+    Returns
+    -------
+    object or None
+        The stored value; None when there is none, or the cache is off or unusable.
+    """
+    store = _store() if enabled() else None
+    if store is None:
+        return None
+    value = _read(store, key(kind, parts))
+    return None if value is _MISS else value
+
+
+def store(kind: str, parts: Any, value: Any) -> None:
+    """Store ``value`` for these inputs and code (nothing when the cache is off or unusable).
+
+    Parameters
+    ----------
+    kind : str
+        What is stored (see ``key``).
+    parts : object
+        The inputs, anything ``content`` accepts.
+    value : object
+        Anything picklable, e.g. the bytes of a compiled object file.
+    """
+    where = _store() if enabled() else None
+    if where is not None:
+        _write(where, key(kind, parts), value)
+
+
 def on_disk(kind: str, parts: Callable[..., Any] | None = None) -> Callable[[Callable[..., T]], Callable[..., T]]:
     """Decorator: the function's results cached on disk (``memo``).
 

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import fcntl
 import os
+import re
 import shutil
 import subprocess
 from contextlib import contextmanager
+from functools import cache as _memoize
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from .. import cache
 from ..errors import UsageError
 from ..simulation.cstep import find_compiler
 
@@ -47,12 +50,72 @@ def make(src: Path, build: Path, opt: str = "-O2", extra_cflags: str = "") -> Pa
     cc = compiler()
     cflags = f"-std=c99 -Wall -Wextra -Werror -pedantic {opt} {extra_cflags}".strip()
     jobs = f"-j{os.cpu_count() or 1}"  # the two batched kernels take ~16 s of CPU each: in parallel
+    src = Path(src)
     with _exclusive(Path(build)):
+        keys = _object_keys(src, cc, cflags)
+        _restore_objects(keys, build)
         p = subprocess.run(["make", "-s", jobs, "-C", str(src), f"BUILD={build}", f"CC={cc}", f"CFLAGS={cflags}"],
                            capture_output=True, text=True)
+        if p.returncode == 0:
+            _keep_objects(keys, src, build)
     if p.returncode != 0:
         raise UsageError(f"building generated C failed: {first_error(p, 'make')}")
     return build
+
+
+_INCLUDE = re.compile(rb'^\s*#\s*include\s*"([^"]+)"', re.M)
+
+
+@_memoize
+def _compiler_id(cc: str) -> str:
+    """The compiler's path and its first ``--version`` line: part of an object's cache key."""
+    p = subprocess.run([cc, "--version"], capture_output=True, text=True)
+    return f"{shutil.which(cc) or cc}: {(p.stdout.splitlines() or [''])[0]}"
+
+
+def _local_text(src: Path, name: str, seen: set[str]) -> bytes:
+    """A source file's bytes followed by those of every header of the folder it includes (transitively)."""
+    path = src / name
+    if name in seen or not path.is_file():
+        return b""
+    seen.add(name)
+    body = path.read_bytes()
+    return (name.encode() + b"\0" + body + b"\0"
+            + b"".join(_local_text(src, inc.decode(), seen) for inc in _INCLUDE.findall(body)))
+
+
+def _object_keys(src: Path, cc: str, cflags: str) -> dict[str, tuple]:
+    """The cache parts of each object `make` builds from a ``.c`` of `src`: the compiler, the flags (CFLAGS, the
+    Makefile's own rules, OMP/OPT from the environment), the source and the folder's headers it includes. Equal parts
+    give the same object, so a build of the same C elsewhere (a test's copy of generated/, an example's folder)
+    reuses it instead of compiling the batched kernels again."""
+    makefile = (src / "Makefile").read_bytes() if (src / "Makefile").is_file() else b""
+    env = tuple(os.environ.get(v, "") for v in ("OMP", "OPT"))
+    return {c.stem: ("c-object", _compiler_id(cc), cflags, env, makefile, _local_text(src, c.name, set()))
+            for c in sorted(src.glob("*.c"))}
+
+
+def _restore_objects(keys: dict[str, tuple], build: Path) -> None:
+    """Put each missing object whose parts were built before into `build` (newer than its source, so make keeps
+    it)."""
+    for stem, parts in keys.items():
+        obj = build / f"{stem}.o"
+        if obj.exists():
+            continue
+        blob = cache.lookup("c-object", parts)
+        if isinstance(blob, bytes):
+            tmp = obj.with_name(f".{obj.name}.{os.getpid()}.tmp")
+            tmp.write_bytes(blob)
+            os.replace(tmp, obj)
+
+
+def _keep_objects(keys: dict[str, tuple], src: Path, build: Path) -> None:
+    """Store each object make built (or kept) that is newer than its source, for the next build of the same C."""
+    for stem, parts in keys.items():
+        obj = build / f"{stem}.o"
+        if obj.is_file() and obj.stat().st_mtime >= (src / f"{stem}.c").stat().st_mtime \
+                and cache.lookup("c-object", parts) is None:
+            cache.store("c-object", parts, obj.read_bytes())
 
 
 def first_error(p: subprocess.CompletedProcess, tool: str) -> str:
