@@ -30,7 +30,17 @@ def _result(name: str) -> T.Theorem1Result:
     return T.theorem1(_load(name))
 
 
-@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+def _on(name: str) -> pytest.MarkDecorator:
+    """The tests that read one design's Theorem 1 result run on one worker (``--dist loadgroup``), so the result is
+    computed once per design, not once per worker."""
+    return pytest.mark.xdist_group(f"theorem1-{name}")
+
+
+#: every committed design, each in its own worker group
+DESIGNS = [pytest.param(n, marks=_on(n)) for n in THEOREM_SCENARIOS]
+
+
+@pytest.mark.parametrize("name", DESIGNS)
 def test_committed_theorem1_report_is_fresh(name):
     files = R.files(_result(name))
     assert set(files) == set(R.FILES)
@@ -47,7 +57,7 @@ def test_no_unexpected_files_in_committed_theorem1():
     assert present == {f"{n}/{f}" for n in THEOREM_SCENARIOS for f in R.FILES}
 
 
-@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+@pytest.mark.parametrize("name", DESIGNS)
 def test_every_constant_has_a_method_and_a_label_and_the_claim_holds(name):
     r = _result(name)
     for c in (*r.constants.values(), *r.bounds.values()):
@@ -66,7 +76,7 @@ def test_every_constant_has_a_method_and_a_label_and_the_claim_holds(name):
     assert data["constants"]["C0"]["guarantee"] == T.IN_P  # sound only under the stated assumption: in P
 
 
-@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+@pytest.mark.parametrize("name", DESIGNS)
 def test_the_run_stays_inside_U_x_and_a_shrunk_set_does_not_hold_it(name):
     r = _result(name)
 
@@ -116,6 +126,7 @@ def test_a_worse_fit_makes_epsilon_N_and_the_bounds_grow():
         assert b1[k].value > b0[k].value, k
 
 
+@_on("paper-smooth")
 def test_scaled_claim_55_57_holds_and_its_mutant_fails():
     r = _result("paper-smooth")
     k = r.constants
@@ -129,6 +140,7 @@ def test_scaled_claim_55_57_holds_and_its_mutant_fails():
     assert bad.verdict == "fails" and bad.counterexample is not None
 
 
+@_on("paper-smooth")
 def test_design_direction_follows_56():
     r = _result("paper-smooth")
     d = r.design
@@ -147,6 +159,7 @@ def test_theorem_bad_input_is_one_line(argv, capsys, tmp_path):
     assert len(err) == 1 and err[0].startswith("nnstab: error: ")
 
 
+@_on("paper-smooth")
 def test_epsilon_certificate_refutes_a_bound_below_the_error():
     """Mutant: ε̄ at a tenth of the sampled lower bound is refuted by the same certificate (a counterexample)."""
     r = _result("paper-smooth")
@@ -159,7 +172,7 @@ def test_epsilon_certificate_refutes_a_bound_below_the_error():
     assert res.verdict == "fails" and res.counterexample is not None
 
 
-@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+@pytest.mark.parametrize("name", DESIGNS)
 def test_the_vacuity_is_structural(name):
     """Any weights within ‖f‖/2 (or ‖f‖/10) of f on U_x give, through Lemma 3's C1 = c1·Z_M/2, a b_c far above E_c:
     no better fit makes the bound non-vacuous on this set."""
@@ -173,7 +186,7 @@ def test_the_vacuity_is_structural(name):
 
 
 # ---------------------------------------------------------------- issue #27: labels, ultimate bounds, beside
-@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+@pytest.mark.parametrize("name", DESIGNS)
 def test_ultimate_bounds_are_the_level_sets_of_V1_not_b_c(name):
     """b_c, b_z are radii of the region where V̇ < 0 may fail; the ultimate bound of ‖e_c‖ is V1's level set through
     it, ≥ √(λmax/λmin(M̄))·b_c (Arb encloses numpy's eigenvalues of M̄). Mutant: the old reading (b_c itself as the
@@ -190,7 +203,7 @@ def test_ultimate_bounds_are_the_level_sets_of_V1_not_b_c(name):
     assert "‖e_c‖ vs its ultimate bound" in r.run["rows"]
 
 
-@pytest.mark.parametrize("name", THEOREM_SCENARIOS)
+@pytest.mark.parametrize("name", DESIGNS)
 def test_beside_the_paper_separate_norms_and_scaled_inputs_shrink_b_c(name):
     """Separate W, V norms cut C1 (c1(W_M + V_M)/4 < c1·Z_M/2), the scaled inputs cut c1: b_c is smaller for each;
     recomputing the paper's row gives the report's b_c. Mutant: separate norms computed with Z_M for both give the
@@ -205,6 +218,7 @@ def test_beside_the_paper_separate_norms_and_scaled_inputs_shrink_b_c(name):
     assert mutant["C1"] == pytest.approx(r.constants["C1"].value) and not sep.C1 >= mutant["C1"]
 
 
+@_on("paper-smooth-switch")
 def test_switch_jumps_at_the_paper_switch_and_not_with_the_smooth_one():
     """ν_c of the committed paper-smooth run jumps at the switches of (23c) (per logged step, several times what it
     moves elsewhere); with the smooth switch there is no switch, and its steepest step (the blend over w = 0.025 m
@@ -226,6 +240,7 @@ def test_smooth_switch_widens_the_g_dot_box():
     assert box["c_g"][1] > 1 and wide["c_g"][1] > 1.9 * box["c_g"][1] - 1
 
 
+@_on("paper-smooth")
 def test_ipopt_larger_error_only_when_confirmed():
     """'IPOPT found a larger error' only for one beyond the 4-digit rounding; a 1e-15 margin is not one (issue #27
     item 5)."""
