@@ -61,6 +61,40 @@ def _limits_table() -> str:
     return "\n".join(rows)
 
 
+def curve_kind_rows() -> list[tuple[str, str, str]]:
+    """(kind, its keys with unit and default, the curve) of every registered curve kind
+    (``nnstab_sym.model.references.KINDS``)."""
+    from nnstab_sym.model import references
+
+    rows = []
+    for name, kind in references.KINDS.items():
+        keys = []
+        for key, k in kind.keys.items():
+            bits = [b for b in (k.unit, "required" if k.required else "",
+                                "" if k.default is None else f"default {_shown(k.default)}",
+                                "> 0" if k.positive else "") if b]
+            keys.append(f"`{key}` ({', '.join(bits)}): {k.doc}" if bits else f"`{key}`: {k.doc}")
+        rows.append((name, "; ".join(keys), kind.doc))
+    return rows
+
+
+def _shown(v: object) -> str:
+    """A default as a file writes it: 1 not 1.0, false not False."""
+    return str(v).lower() if isinstance(v, bool) else f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _curve_kinds_table() -> str:
+    rows = ["| `kind` | keys | the curve |", "|---|---|---|"]
+    rows += [f"| `{name}` | {keys} | {doc} |" for name, keys, doc in curve_kind_rows()]
+    return "\n".join(rows)
+
+
+def _curve_kind_names() -> str:
+    from nnstab_sym.model import references
+
+    return ", ".join(f"`{k}`" for k in references.KINDS)
+
+
 def _cli_help() -> str:
     from nnstab_sym.cli import build_parser
 
@@ -249,7 +283,8 @@ def _input_scale() -> str:
 
 
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
-           "<!-- nnstab:limits -->": _limits_table,
+           "<!-- nnstab:limits -->": _limits_table, "<!-- nnstab:curve-kinds -->": _curve_kinds_table,
+           "<!-- nnstab:curve-kind-names -->": _curve_kind_names,
            "<!-- nnstab:findings -->": _findings, "<!-- nnstab:kinematic-bound -->": _kinematic_bound,
            "<!-- nnstab:theorem1-gaps -->": _theorem1_gaps, "<!-- nnstab:input-scale -->": _input_scale}
 

@@ -18,6 +18,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 import sympy as sp
@@ -200,59 +201,216 @@ class Reference:
 _GENERIC = Reference("generic", sp.Function("X_r")(t), sp.Function("Y_r")(t))
 
 
-def _num(spec: Mapping, key: str, default: float, where: str, positive: bool = True) -> float:
-    v = spec.get(key, default)
-    if not _finite(v):
-        raise UsageError(f"{where}.{key} must be a finite number, got {v!r}")
-    if positive and not v > 0:
-        raise UsageError(f"{where}.{key} must be positive, got {v!r}")
-    return float(v)
+@dataclass(frozen=True)
+class Key:
+    """One key of a curve kind's table: what it is (:attr:`doc`, shown in messages and the docs table), its unit, its
+    default (None: none), whether a number must be positive, whether the key is required."""
+
+    doc: str
+    unit: str = ""
+    default: object = None
+    positive: bool = False
+    required: bool = False
+
+
+class CurveKind:
+    """A kind of reference curve, ``kind = "<name>"`` in a ``[reference]`` (``[task.reference]``) table.
+
+    A new kind is one subclass: set :attr:`name`, :attr:`doc` and :attr:`keys`, write :meth:`build`, and decorate
+    the class with :func:`register`. :func:`from_spec` then dispatches to it (after refusing a key not in
+    :attr:`keys` and a missing required one, in one line), the messages that list the kinds read :data:`KINDS`,
+    and so does the docs table of kinds (``docs/hooks.py``).
+    """
+
+    #: the value of ``kind``
+    name: ClassVar[str]
+    #: the curve, in words (the docs table)
+    doc: ClassVar[str]
+    #: the keys of the table besides ``kind``, in the order the docs list them
+    keys: ClassVar[Mapping[str, Key]] = {}
+
+    def number(self, spec: Mapping, key: str, where: str) -> float:
+        """The number ``spec[key]`` (the key's default when absent), checked finite, and positive when the key
+        says so (one-line :class:`UsageError`)."""
+        k = self.keys[key]
+        v = spec.get(key, k.default)
+        if not _finite(v):
+            raise UsageError(f"{where}.{key} must be a finite number, got {v!r}")
+        if k.positive and not v > 0:
+            raise UsageError(f"{where}.{key} must be positive, got {v!r}")
+        return float(v)
+
+    def exact(self, spec: Mapping, key: str, where: str) -> sp.Expr:
+        """:meth:`number` as an exact SymPy number (``nsimplify``: 0.5 is 1/2)."""
+        return sp.nsimplify(self.number(spec, key, where))
+
+    def build(self, spec: Mapping, where: str) -> Reference:
+        """The curve of the table `spec` (keys checked against :attr:`keys` already); `where` names the table in
+        messages.
+
+        Parameters
+        ----------
+        spec : Mapping
+            The table, ``kind`` included.
+        where : str
+            The table's place, for one-line messages (``"design.toml: task.reference"``).
+
+        Returns
+        -------
+        Reference
+            The curve x_r(t), y_r(t).
+        """
+        raise NotImplementedError
+
+
+#: the curve kinds by name, in the order the messages and the docs list them (:func:`register` adds one)
+KINDS: dict[str, CurveKind] = {}
+
+
+def register(cls: type[CurveKind]) -> type[CurveKind]:
+    """Add the curve kind `cls` to :data:`KINDS` (a class decorator); a name already taken is refused.
+
+    Parameters
+    ----------
+    cls : type[CurveKind]
+        The subclass, with its ``name``, ``doc`` and ``keys``.
+
+    Returns
+    -------
+    type[CurveKind]
+        `cls` itself.
+    """
+    if not isinstance(getattr(cls, "name", None), str) or not getattr(cls, "doc", ""):
+        raise TypeError(f"{cls.__name__}: a curve kind needs a name and a doc")
+    if cls.name in KINDS:
+        raise ValueError(f"curve kind {cls.name!r} is registered already")
+    if "kind" in cls.keys:
+        raise ValueError(f"{cls.__name__}: `kind` is not a key of its own")
+    KINDS[cls.name] = cls()
+    return cls
+
+
+def kind_names(sep: str = ", ") -> str:
+    """The registered kinds' names joined by `sep` (for messages)."""
+    return sep.join(KINDS)
 
 
 def from_spec(spec: Mapping, where: str = "reference") -> Reference:
-    """A reference from a file's table: ``kind`` = ``circle`` (``radius`` m, ``period`` s, centre
-    ``cx``, ``cy``), ``lemniscate`` (figure-eight of Gerono: ``a`` m, ``period`` s), ``line`` (``speed``
-    m/s, ``heading`` rad), ``expression`` with ``x`` and ``y`` strings in t, or ``waypoints``: ``points`` = [[x, y],
-    ...] (m, :data:`WAYPOINTS_MIN` to :data:`WAYPOINTS_MAX`, no point repeated consecutively) with either ``times``
-    (s, one per point, strictly increasing), ``duration`` (s: the times spread by chord length from 0) or ``speed``
-    (m/s: re-timed by arc length, :func:`constant_speed`), and ``closed`` (default false; a closed curve's points
-    end at the first). The curve is the quintic spline of :func:`spline` (natural ends when open, defined between
-    the first and last times only; periodic and repeated for every t when closed)."""
+    """A reference from a file's table: ``kind`` names one of :data:`KINDS` (``circle``, ``lemniscate``, ``line``,
+    ``expression``, ``waypoints`` and any registered later), the other keys are that kind's (:attr:`CurveKind.keys`).
+
+    Parameters
+    ----------
+    spec : Mapping
+        The ``[reference]`` table.
+    where : str
+        Its place, for one-line messages.
+
+    Returns
+    -------
+    Reference
+        The curve, built by its kind's :meth:`CurveKind.build`.
+    """
     if not isinstance(spec, Mapping):
         raise UsageError(f"{where} must be a table")
     kind = spec.get("kind")
-    allowed = {"circle": {"radius", "period", "cx", "cy"}, "lemniscate": {"a", "period"},
-               "line": {"speed", "heading"}, "expression": {"x", "y"},
-               "waypoints": {"points", "times", "duration", "speed", "closed"}}
-    if not isinstance(kind, str) or kind not in allowed:
-        raise UsageError(f"{where}.kind must be one of {', '.join(allowed)}, got {kind!r}")
-    extra = sorted(set(spec) - allowed[kind] - {"kind"})
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise UsageError(f"{where}.kind must be one of {kind_names()}, got {kind!r}")
+    k = KINDS[kind]
+    extra = sorted(set(spec) - set(k.keys) - {"kind"})
     if extra:
         raise UsageError(f"{where}: unknown field {extra[0]} for kind = {kind!r}")
-    if kind == "waypoints":
-        return spline(*_waypoint_data(spec, where))
-    if kind == "circle":
-        R, T = _num(spec, "radius", 1.0, where), _num(spec, "period", 20.0, where)
-        cx, cy = _num(spec, "cx", 0.0, where, False), _num(spec, "cy", 0.0, where, False)
-        w = 2 * sp.pi / sp.nsimplify(T)
-        return Reference("circle", sp.nsimplify(cx) + sp.nsimplify(R) * sp.sin(w * t),
-                         sp.nsimplify(cy) - sp.nsimplify(R) * sp.cos(w * t))
-    if kind == "lemniscate":
-        a, T = sp.nsimplify(_num(spec, "a", 1.0, where)), sp.nsimplify(_num(spec, "period", 40.0, where))
+    for name, key in k.keys.items():
+        if key.required and name not in spec:
+            raise UsageError(f"{where}: missing field {name} ({key.doc})")
+    return k.build(spec, where)
+
+
+@register
+class Circle(CurveKind):
+    """x_r = cx + R sin(2πt/T), y_r = cy − R cos(2πt/T)."""
+
+    name = "circle"
+    doc = "a circle of `radius` run once every `period`, centred at (`cx`, `cy`), counter-clockwise from (cx, cy − R)"
+    keys = {"radius": Key("the radius", "m", 1.0, positive=True), "period": Key("one lap", "s", 20.0, positive=True),
+            "cx": Key("the centre's x", "m", 0.0), "cy": Key("the centre's y", "m", 0.0)}
+
+    def build(self, spec: Mapping, where: str) -> Reference:
+        """The circle (see :meth:`CurveKind.build`)."""
+        R, T = self.exact(spec, "radius", where), self.exact(spec, "period", where)
+        cx, cy = self.exact(spec, "cx", where), self.exact(spec, "cy", where)
+        w = 2 * sp.pi / T
+        return Reference("circle", cx + R * sp.sin(w * t), cy - R * sp.cos(w * t))
+
+
+@register
+class Lemniscate(CurveKind):
+    """The figure-eight of Gerono: x_r = a sin(2πt/T), y_r = a sin(2πt/T) cos(2πt/T)."""
+
+    name = "lemniscate"
+    doc = "the figure-eight of Gerono, x = a sin ωt, y = a sin ωt cos ωt with ω = 2π/`period`"
+    keys = {"a": Key("the half-width", "m", 1.0, positive=True), "period": Key("one figure-eight", "s", 40.0,
+                                                                            positive=True)}
+
+    def build(self, spec: Mapping, where: str) -> Reference:
+        """The figure-eight (see :meth:`CurveKind.build`)."""
+        a, T = self.exact(spec, "a", where), self.exact(spec, "period", where)
         w = 2 * sp.pi / T
         return Reference("lemniscate", a * sp.sin(w * t), a * sp.sin(w * t) * sp.cos(w * t))
-    if kind == "line":
-        s, h = sp.nsimplify(_num(spec, "speed", 0.5, where)), sp.nsimplify(_num(spec, "heading", 0.0, where, False))
+
+
+@register
+class Line(CurveKind):
+    """x_r = s cos(h) t, y_r = s sin(h) t."""
+
+    name = "line"
+    doc = "a straight line from the origin at `speed` along `heading`"
+    keys = {"speed": Key("the speed", "m/s", 0.5, positive=True), "heading": Key("the direction", "rad", 0.0)}
+
+    def build(self, spec: Mapping, where: str) -> Reference:
+        """The line (see :meth:`CurveKind.build`)."""
+        s, h = self.exact(spec, "speed", where), self.exact(spec, "heading", where)
         return Reference("line", s * sp.cos(h) * t, s * sp.sin(h) * t)
-    for k in ("x", "y"):
-        if k not in spec:
-            raise UsageError(f"{where}: missing field {k} (an expression in t)")
-    ref = Reference("expression", parse(spec["x"], {"t": t}, f"{where}.x"), parse(spec["y"], {"t": t}, f"{where}.y"))
-    for k, e in (("x", ref.x), ("y", ref.y)):
-        if e.has(sp.Abs, sp.atan2):
-            raise UsageError(f"{where}.{k}: abs/atan2 make the reference non-smooth; the computed torque needs "
-                             "ν̇_c, so the reference must be three times differentiable")
-    return ref
+
+
+@register
+class Expression(CurveKind):
+    """x_r, y_r given as expressions in t."""
+
+    name = "expression"
+    doc = ("`x` and `y`: expressions in `t`, parsed by a whitelist (never executed); smooth functions only (the "
+           "computed torque needs ν̇_c: no abs, atan2)")
+    keys = {"x": Key("an expression in t", required=True), "y": Key("an expression in t", required=True)}
+
+    def build(self, spec: Mapping, where: str) -> Reference:
+        """The curve of the two expressions (see :meth:`CurveKind.build`)."""
+        ref = Reference("expression", parse(spec["x"], {"t": t}, f"{where}.x"),
+                        parse(spec["y"], {"t": t}, f"{where}.y"))
+        for k, e in (("x", ref.x), ("y", ref.y)):
+            if e.has(sp.Abs, sp.atan2):
+                raise UsageError(f"{where}.{k}: abs/atan2 make the reference non-smooth; the computed torque needs "
+                                 "ν̇_c, so the reference must be three times differentiable")
+        return ref
+
+
+@register
+class Waypoints(CurveKind):
+    """The quintic spline of :func:`spline` through waypoints."""
+
+    name = "waypoints"
+    doc = ("the quintic interpolating spline through `points` (natural ends when open, defined between the first and "
+           "last times only; periodic and repeated for every t when `closed`); give exactly one of `times`, "
+           "`duration`, `speed`")
+    keys = {"points": Key(f"[[x, y], ...], {WAYPOINTS_MIN} to {WAYPOINTS_MAX}, no point repeated consecutively",
+                          "m"),
+            "times": Key("one per point, strictly increasing", "s"),
+            "duration": Key("the times spread by chord length from 0", "s", positive=True),
+            "speed": Key("constant: re-timed by arc length (constant_speed)", "m/s", positive=True),
+            "closed": Key("a closed curve's points end at the first", default=False)}
+
+    def build(self, spec: Mapping, where: str) -> Reference:
+        """The spline (see :meth:`CurveKind.build`)."""
+        return spline(*_waypoint_data(spec, where))
 
 
 def _finite(v: object) -> bool:
@@ -290,10 +448,10 @@ def _waypoint_data(spec: Mapping, where: str) -> tuple[np.ndarray, np.ndarray, b
         raise UsageError(f"{where}: waypoints need exactly one of times (s, one per point), duration (s, spread by "
                          "chord length) or speed (m/s, constant: re-timed by arc length)")
     if "speed" in spec:
-        P, ts = constant_speed(P, _num(spec, "speed", 1.0, where), closed, where)
+        P, ts = constant_speed(P, KINDS["waypoints"].number(spec, "speed", where), closed, where)
         return P, ts, closed
     if "duration" in spec:
-        T = _num(spec, "duration", 1.0, where)
+        T = KINDS["waypoints"].number(spec, "duration", where)
         s = np.concatenate([[0.0], np.cumsum(chord)])
         ts = T * s / s[-1]
         ts[-1] = T  # exactly: the span's end

@@ -60,6 +60,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
+from ..model.references import kind_names
 from .scenario import FIELDS, FORMATS, PLATFORMS, Scenario, key_text
 from .scenario import parse as parse_flat
 
@@ -257,8 +258,8 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
                 raise _fail(src, f"task.{k} is for task.kind = 'tracking' or 'path'")
     else:
         if ref is None:
-            raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = circle | lemniscate | "
-                             "line | expression | waypoints)")
+            raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = "
+                             f"{kind_names(' | ')})")
         if not isinstance(ref, dict):
             raise _fail(src, f"task.reference must be a table, got {_short(ref)}")
         for k in ("transient", "band", "lambda0"):

@@ -25,6 +25,7 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 from .. import limits
 from ..errors import PlatformError, UsageError
 from ..inputs import read_toml  # noqa: F401  (re-exported: campaign and study read through it)
+from ..model.references import from_spec, kind_names
 from .closed_loop import (
     BLEND_PARAMS,
     MODES,
@@ -106,7 +107,7 @@ FIELDS: dict[str, tuple[str, Any, Any, str]] = {
             "(following the curve of [reference] as a geometric path at params.u_d; Soetanto, Lapierre & Pascoal "
             "2003; diffdrive)"),
     "reference": ("", dict[str, RefValue] | None, None, "the reference curve of law = tracking: kind = "
-                  "circle | lemniscate | line | expression | waypoints, its fields, and transient (s), band (m) of the "
+                  f"{kind_names(' | ')}, its fields, and transient (s), band (m) of the "
                   "tracking metrics; for law = path the curve's parameter t is the path parameter λ, and "
                   "lambda0 is where the virtual target starts (default 0)"),
     "controllers": ("", Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
@@ -410,16 +411,13 @@ class Scenario:
 
     def _set_reference(self, src: str) -> None:
         """Validate the reference table against the law; keep the curve (:attr:`curve`)."""
-        from ..model.references import from_spec
-
         self.curve = None
         if self.law not in ("tracking", "path"):
             if self.reference is not None:
                 raise _fail(src, f"reference is for law = 'tracking' or 'path' (this scenario's law is {self.law!r})")
             return
         if self.reference is None:
-            raise _fail(src, f"law = {self.law!r} needs a [reference] table (kind = circle | lemniscate | line | "
-                             "expression)")
+            raise _fail(src, f"law = {self.law!r} needs a [reference] table (kind = {kind_names(' | ')})")
         spec = dict(self.reference)
         if "lambda0" in spec and self.law != "path":
             raise _fail(src, "reference.lambda0 is for law = 'path' (where the virtual target starts)")

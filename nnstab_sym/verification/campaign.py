@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -266,16 +265,6 @@ def registry(c: Campaign) -> dict[str, Callable[[], Inequality]]:
 
 
 TRAJECTORY_CLAIMS = {"traj.67": tc.lyapunov_along, "traj.rho": tc.rho_decay}
-
-
-def _num(src, key, v, positive=False, integer=False):
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise UsageError(f"{src}: {key} must be a finite number, got {v!r}")
-    if positive and not v > 0:
-        raise UsageError(f"{src}: {key} must be positive, got {v!r}")
-    if integer and int(v) != v:
-        raise UsageError(f"{src}: {key} must be an integer, got {v!r}")
-    return v
 
 
 def parse(data: dict, src: str) -> Campaign:
