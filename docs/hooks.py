@@ -95,6 +95,31 @@ def _curve_kind_names() -> str:
     return ", ".join(f"`{k}`" for k in references.KINDS)
 
 
+def _function_names() -> str:
+    from nnstab_sym.model import function_table
+
+    return " ".join(f"`{name}`" for name in function_table.RECORDS)
+
+
+def _functions_table() -> str:
+    """Every function of the expression language from its record (``nnstab_sym.model.function_table``)."""
+    from nnstab_sym.model import function_table
+
+    rows = ["| function | what | defined for | smooth | rules |", "|---|---|---|---|---|"]
+    for r in function_table.RECORDS.values():
+        rules = "through its SymPy form" if r.head is None else "SymPy, CasADi (→ C), Arb, NumPy, doubles"
+        rows.append(f"| `{r.call()}` | {r.doc} | {r.domain} | {'yes' if r.smooth else 'no'} | {rules} |")
+    return "\n".join(rows)
+
+
+def _function_domains() -> str:
+    from nnstab_sym.model import function_table
+
+    rows = ["| function | defined for |", "|---|---|"]
+    rows += [f"| `{f}` | {where} |" for f, where in function_table.domain_rows()]
+    return "\n".join(rows)
+
+
 def _cli_help() -> str:
     from nnstab_sym.cli import build_parser
 
@@ -284,7 +309,8 @@ def _input_scale() -> str:
 
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
            "<!-- nnstab:limits -->": _limits_table, "<!-- nnstab:curve-kinds -->": _curve_kinds_table,
-           "<!-- nnstab:curve-kind-names -->": _curve_kind_names,
+           "<!-- nnstab:curve-kind-names -->": _curve_kind_names, "<!-- nnstab:functions -->": _functions_table,
+           "<!-- nnstab:function-names -->": _function_names, "<!-- nnstab:function-domains -->": _function_domains,
            "<!-- nnstab:findings -->": _findings, "<!-- nnstab:kinematic-bound -->": _kinematic_bound,
            "<!-- nnstab:theorem1-gaps -->": _theorem1_gaps, "<!-- nnstab:input-scale -->": _input_scale}
 

@@ -164,12 +164,12 @@ def test_the_cycle_check_flags_a_cycle():
 
 #: what vulture reports but is used: hooks that SymPy, pydantic, argparse and string.Template call by name, an
 #: extension point (checkers.register), the function a child process runs by its source text (jax_bench.measure),
-#: a writer a test swaps in (output.write_all), a name a docstring points at (intervals.DOMAINS), a public result
+#: a writer a test swaps in (output.write_all), a public result
 #: field (proof_gaps.KinematicRun.e13_max), the curve kinds a registry holds (references.register); attributes set
 #: on other libraries' objects (clarabel settings) are skipped
 NOT_DEAD = {"__getattr__", "__dir__", "eval", "fdiff", "_eval_rewrite_as_sin", "_eval_is_real", "nargs", "argindex",
             "e13_max", "_print_Abs", "_print_Max", "_print_Min", "_print_Exp1", "_print_Float", "model_config",
-            "_ranges", "delimiter", "error", "register", "measure", "write_all", "DOMAINS", "lam_",
+            "_ranges", "delimiter", "error", "register", "measure", "write_all", "lam_",
             "Circle", "Lemniscate", "Line", "Expression", "Waypoints"}
 
 

@@ -2,7 +2,7 @@
 
 SymPy's ``parse_expr``/``sympify`` call ``eval``; a design or campaign file is data, so its
 expressions are parsed here with Python's ``ast`` and a whitelist: numbers, the names the caller
-allows, ``+ - * / **``, unary minus and calls of the elementary functions below. Anything else
+allows, ``+ - * / **``, unary minus and calls of the functions of :mod:`.function_table`. Anything else
 (attributes, subscripts, lambdas, comprehensions, strings, keywords, ...) is one clear error that
 names the offending piece and its column.
 
@@ -22,15 +22,11 @@ from collections.abc import Mapping
 import sympy as sp
 
 from ..errors import UsageError
-from .functions import Sinc
+from . import function_table
 
-#: the functions an expression may call, with their arity
-FUNCTIONS: dict[str, tuple[object, int]] = {
-    "sin": (sp.sin, 1), "cos": (sp.cos, 1), "tan": (sp.tan, 1), "exp": (sp.exp, 1), "log": (sp.log, 1),
-    "sqrt": (sp.sqrt, 1), "tanh": (sp.tanh, 1), "atan": (sp.atan, 1), "atan2": (sp.atan2, 2), "abs": (sp.Abs, 1),
-    "sinh": (sp.sinh, 1), "cosh": (sp.cosh, 1), "min": (sp.Min, -2), "max": (sp.Max, -2),
-    "norm": (lambda *a: sp.sqrt(sum(x**2 for x in a)), -1), "sinc": (Sinc, 1),
-}  # arity −k: k or more arguments; sinc(x) = sin(x)/x with sinc(0) = 1
+#: the functions an expression may call: name -> (SymPy constructor, arity; −k: k or more arguments), read live from
+#: the records of :mod:`nnstab_sym.model.function_table`
+FUNCTIONS = function_table.Calls()
 CONSTANTS = {"pi": sp.pi}
 MAX_LENGTH = 2000  # characters; a longer expression is refused before parsing
 MAX_NODES = 500
@@ -44,11 +40,6 @@ _BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: l
 _COMPARE = {ast.Gt: (lambda a, b: a - b, True), ast.GtE: (lambda a, b: a - b, False),
             ast.Lt: (lambda a, b: b - a, True), ast.LtE: (lambda a, b: b - a, False)}
 Functions = Mapping[str, tuple[object, int]]
-#: the double-precision value of SymPy's functions, as the lowered (CasADi) code computes them
-_DOUBLE = {sp.sin: math.sin, sp.cos: math.cos, sp.tan: math.tan, sp.exp: math.exp, sp.log: math.log,
-           sp.tanh: math.tanh, sp.atan: math.atan, sp.atan2: math.atan2, sp.Abs: abs, sp.sinh: math.sinh,
-           sp.cosh: math.cosh, sp.Min: min, sp.Max: max, Sinc: lambda x: math.sin(x) / x if x else 1.0}
-
 
 def undefined_constant(expr: sp.Expr) -> sp.Expr | None:
     """A part of `expr` without variables that is not a real number (SymPy's zoo for 1/0 and log(0), nan for
@@ -131,8 +122,8 @@ def _double(e: sp.Expr, memo: dict) -> float | None:
                 v = fn(args)
             elif e.is_Pow:
                 v = math.pow(*args)
-            elif e.func in _DOUBLE:
-                v = float(_DOUBLE[e.func](*args))
+            elif e.func in function_table.BY_HEAD:  # the value the lowered (CasADi, C) code computes
+                v = float(function_table.double_rule(function_table.BY_HEAD[e.func])(*args))
             else:
                 v = None
     except OverflowError:  # int/int, exp, pow beyond a double
@@ -257,7 +248,7 @@ class _Converter:
                 want = f"{arity}" if arity >= 0 else f"at least {-arity}"
                 raise self.fail(node, f"{node.func.id} takes {want} argument(s), got {n}")
             args = [self.convert(a) for a in node.args]
-            if node.func.id in ("sqrt", "norm"):
+            if node.func.id in function_table.RECORDS and function_table.RECORDS[node.func.id].root:
                 for a in args:
                     self.check_root(node, a)
             return self.apply(node, fn, *args)

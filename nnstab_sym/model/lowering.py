@@ -15,6 +15,7 @@ from graphlib import TopologicalSorter
 import casadi as ca
 import sympy as sp
 
+from . import function_table
 from .functions import Sinc, SincD, SincDD
 
 SINC_SWITCH = 1e-3  # below: Taylor polynomial (error < 1e-17), above: the quotient
@@ -31,14 +32,9 @@ SINC_FAMILY = {
 }
 
 
-UNARY = {
-    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log, sp.tanh: ca.tanh,
-    sp.Abs: ca.fabs, sp.sign: ca.sign, sp.atan: ca.atan, sp.asin: ca.asin, sp.acos: ca.acos,
-    sp.sinh: ca.sinh, sp.cosh: ca.cosh,
-}
-
-
-FOLDS = {sp.Max: ca.fmax, sp.Min: ca.fmin}
+#: heads of the model's own expressions that the expression language does not offer (its functions' rules are their
+#: records', :mod:`.function_table`)
+MODEL_ONLY = {sp.sign: ca.sign, sp.asin: ca.asin, sp.acos: ca.acos}
 
 
 def _negative(term: sp.Basic) -> bool:
@@ -74,6 +70,28 @@ class _Lowerer:
             self.guards[arg] = small, ca.if_else(small, 1.0, x)
         return self.guards[arg]
 
+    def sinc_family(self, f: type, arg: sp.Basic) -> ca.SX:
+        """Sinc, SincD or SincDD of `arg`: the series near 0, the guarded quotient elsewhere (:data:`SINC_FAMILY`),
+        on the very sin, cos nodes of `arg` the rest of the model uses."""
+        x, (small, xs) = self(arg), self._guard(arg)
+        series, quotient = SINC_FAMILY[f]
+        return ca.if_else(small, series(x), quotient(x, xs, self(sp.sin(arg)), self(sp.cos(arg))))
+
+    def record(self, rec: function_table.Function, e: sp.Basic) -> ca.SX:
+        """`e`, whose head is the function `rec`'s, by `rec`'s CasADi rule: a string names a CasADi function of the
+        lowered arguments (an n-ary head folded pairwise, left to right); a callable gets this lowerer (SymPy ->
+        the one shared SX node) and the SymPy arguments."""
+        if not isinstance(rec.casadi, str):
+            return rec.casadi(self, *e.args)
+        fn = getattr(ca, rec.casadi)
+        args = [self(a) for a in e.args]
+        if rec.arity >= 0:
+            return fn(*args)
+        out = args[0]
+        for a in args[1:]:
+            out = fn(out, a)
+        return out
+
     def __call__(self, e: sp.Basic) -> ca.SX:
         if self.memo is not None and e in self.memo:
             return self.memo[e]
@@ -95,13 +113,13 @@ class _Lowerer:
         if e is sp.false:
             return ca.SX(0.0)
         f = e.func
-        if f in UNARY:
-            return UNARY[f](self(e.args[0]))
+        rec = function_table.BY_HEAD.get(f)
+        if rec is not None:
+            return self.record(rec, e)
+        if f in MODEL_ONLY:
+            return MODEL_ONLY[f](self(e.args[0]))
         if f in SINC_FAMILY:
-            arg = e.args[0]
-            x, (small, xs) = self(arg), self._guard(arg)
-            series, quotient = SINC_FAMILY[f]
-            return ca.if_else(small, series(x), quotient(x, xs, self(sp.sin(arg)), self(sp.cos(arg))))
+            return self.sinc_family(f, e.args[0])
         if isinstance(e, sp.Add):  # a − b·c, not a + (−b)·c: terms with a negative coefficient are subtracted
             plus = [self(a) for a in e.args if not _negative(a)]
             minus = [self(-a) for a in e.args if _negative(a)]
@@ -129,14 +147,6 @@ class _Lowerer:
                     out = out * b
                 return 1 / out
             return b ** self(ex) if not ex.is_Number else b ** float(ex)
-        if f is sp.atan2:
-            return ca.atan2(self(e.args[0]), self(e.args[1]))
-        if f in FOLDS:
-            args = [self(a) for a in e.args]
-            out = args[0]
-            for a in args[1:]:
-                out = FOLDS[f](out, a)
-            return out
         if isinstance(e, sp.Piecewise):
             out = None
             for expr, cond in reversed(e.args):

@@ -207,24 +207,19 @@ def _file_names(p: Platform) -> dict[sp.Symbol, sp.Symbol]:
 def _expr_text(e: sp.Expr, rename: dict) -> str:
     from sympy.printing.str import StrPrinter
 
-    from .functions import Sinc
+    from .function_table import BY_HEAD
 
     class _Printer(StrPrinter):
-        """The expression language of platform files: sinc, abs, max, min, exp(1) for E, floats to 17 digits."""
+        """The expression language of platform files: each function by its record's name (sinc, abs, max, min, ...),
+        exp(1) for E, floats to 17 digits."""
 
         def _print_Function(self, expr):  # noqa: N802  (SymPy's printer protocol)
-            if isinstance(expr, Sinc):
-                return f"sinc({self._print(expr.args[0])})"
+            rec = BY_HEAD.get(expr.func)
+            if rec is not None:
+                return f"{rec.name}({', '.join(self._print(a) for a in expr.args)})"
             return super()._print_Function(expr)
 
-        def _print_Abs(self, expr):  # noqa: N802
-            return f"abs({self._print(expr.args[0])})"
-
-        def _print_Max(self, expr):  # noqa: N802
-            return f"max({', '.join(self._print(a) for a in expr.args)})"
-
-        def _print_Min(self, expr):  # noqa: N802
-            return f"min({', '.join(self._print(a) for a in expr.args)})"
+        _print_Abs = _print_Max = _print_Min = _print_Function  # SymPy's printer would write Abs, Max, Min
 
         def _print_Exp1(self, expr):  # noqa: N802
             return "exp(1)"

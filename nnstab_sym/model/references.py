@@ -24,6 +24,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import UsageError
+from . import function_table
 from .expressions import parse
 from .symbols import t
 
@@ -379,17 +380,18 @@ class Expression(CurveKind):
 
     name = "expression"
     doc = ("`x` and `y`: expressions in `t`, parsed by a whitelist (never executed); smooth functions only (the "
-           "computed torque needs ν̇_c: no abs, atan2)")
+           "computed torque needs ν̇_c: the functions the table of functions marks not smooth are refused)")
     keys = {"x": Key("an expression in t", required=True), "y": Key("an expression in t", required=True)}
 
     def build(self, spec: Mapping, where: str) -> Reference:
         """The curve of the two expressions (see :meth:`CurveKind.build`)."""
         ref = Reference("expression", parse(spec["x"], {"t": t}, f"{where}.x"),
                         parse(spec["y"], {"t": t}, f"{where}.y"))
+        names, heads = function_table.non_smooth()
         for k, e in (("x", ref.x), ("y", ref.y)):
-            if e.has(sp.Abs, sp.atan2):
-                raise UsageError(f"{where}.{k}: abs/atan2 make the reference non-smooth; the computed torque needs "
-                                 "ν̇_c, so the reference must be three times differentiable")
+            if e.has(*heads):
+                raise UsageError(f"{where}.{k}: {'/'.join(names)} make the reference non-smooth; the computed torque "
+                                 "needs ν̇_c, so the reference must be three times differentiable")
         return ref
 
 

@@ -4,16 +4,15 @@ Ball arithmetic is outward-rounded; what midpoint-radius balls do poorly we do f
 endpoints: even powers and |x| from |x|'s lower and upper bounds, min/max from bounds.
 sin x / x uses Arb's own ``sinc`` (rigorous through 0).
 
-Real domains. Every function of the claim language is a real function with a domain
-(:data:`DOMAINS`): ``sqrt(a)`` and ``a**r`` for a non-integer r need a ≥ 0 (a > 0 when r < 0),
-``log(a)`` needs a > 0, ``1/a`` and ``a**(-k)`` need a ≠ 0, ``tan(a)`` needs cos a ≠ 0,
-``atan2(y, x)`` needs (y, x) ≠ (0, 0); the others are defined everywhere. An enclosure over a box
-(:func:`compile_enclosure`) is a ball holding the values at the points of the box where the
-expression is defined, with a *status*: :data:`DEFINED` (defined at every point of the box),
-:data:`MAYBE` (it may be undefined at some point) or :data:`UNDEFINED` (undefined at every point
-of the box). Nothing outside a domain is clipped into it: sqrt of [−1, −0.5] is UNDEFINED, not 0.
-A domain condition SymPy's assumptions prove for every real value (or every value of the box,
-from the signs of its ranges, when the box is given) is not checked per box.
+Real domains. Every function of the claim language is a real function with a domain: the operators'
+(``a**r`` for a non-integer r needs a ≥ 0, a > 0 when r < 0; ``1/a`` and ``a**(-k)`` need a ≠ 0) are here, each
+function's is its record's (:mod:`nnstab_sym.model.function_table`: ``sqrt(a)`` needs a ≥ 0, ``log(a)`` a > 0,
+``tan(a)`` cos a ≠ 0, ``atan2(y, x)`` (y, x) ≠ (0, 0); the others are defined everywhere), as is its Arb rule. An
+enclosure over a box (:func:`compile_enclosure`) is a ball holding the values at the points of the box where the
+expression is defined, with a *status*: :data:`DEFINED` (defined at every point of the box), :data:`MAYBE` (it may
+be undefined at some point) or :data:`UNDEFINED` (undefined at every point of the box). Nothing outside a domain is
+clipped into it: sqrt of [−1, −0.5] is UNDEFINED, not 0. A domain condition SymPy's assumptions prove for every
+real value (or every value of the box, from the signs of its ranges, when the box is given) is not checked per box.
 """
 
 from __future__ import annotations
@@ -23,17 +22,11 @@ from collections.abc import Callable, Sequence
 import sympy as sp
 from flint import arb
 
-from ..model.functions import Sinc
-
-DEFINED, MAYBE, UNDEFINED = 0, 1, 2  # statuses of an enclosure, worst last
-
-#: the real domain of each function of the claim language (docs/file-formats.md repeats it)
-DOMAINS = {
-    "sqrt(a)": "a ≥ 0", "a**r, r not an integer (0.5, 1/3, ...)": "a ≥ 0; a > 0 when r < 0 (SymPy's principal "
-                                                                  "branch: (-8)**(1/3) is not real)",
-    "log(a)": "a > 0", "a/b, a**(-k)": "b ≠ 0, a ≠ 0", "tan(a)": "cos(a) ≠ 0", "atan2(y, x)": "(y, x) ≠ (0, 0)",
-    "sin cos exp tanh atan sinh cosh abs min max sinc, a**k (k ≥ 0 an integer), + - *": "every real value",
-}
+from ..model import function_table
+from ..model.function_table import DEFINED, MAYBE, UNDEFINED  # noqa: F401  (the statuses of an enclosure)
+from ..model.function_table import check_nonnegative as _check_nonnegative
+from ..model.function_table import check_nonzero as _check_nonzero
+from ..model.function_table import check_positive as _check_positive
 
 
 def interval(lo: float, hi: float) -> arb:
@@ -60,18 +53,6 @@ def _pow(x: arb, k: int) -> arb:
     return x**k
 
 
-def _abs(x: arb) -> arb:
-    return _from_bounds(x.abs_lower(), x.abs_upper())
-
-
-def _min(a: arb, b: arb) -> arb:
-    return _from_bounds(a.lower().min(b.lower()), a.upper().min(b.upper()))
-
-
-def _max(a: arb, b: arb) -> arb:
-    return _from_bounds(a.lower().max(b.lower()), a.upper().max(b.upper()))
-
-
 def _mul(a: arb, b: arb) -> arb:
     """a·b; for two wide balls from the four endpoint products (ball arithmetic loses r_a·r_b, which matters where a
     product touches 0, e.g. [0, 1]·[0, 1] would reach −1/2)."""
@@ -84,40 +65,7 @@ def _mul(a: arb, b: arb) -> arb:
     return _from_bounds(lo, hi)
 
 
-UNARY = {sp.sin: arb.sin, sp.cos: arb.cos, sp.exp: arb.exp, sp.tanh: arb.tanh, sp.Abs: _abs, Sinc: arb.sinc,
-         sp.atan: arb.atan, sp.sinh: arb.sinh, sp.cosh: arb.cosh}  # defined for every real argument
-
-# ---------------------------------------------------------------- the domain checks, per ball of the argument
 NAN = arb.nan()
-
-
-def _check_nonnegative(x: arb) -> int:
-    """The status of a function defined for x ≥ 0 (sqrt, positive fractional powers) on the ball x."""
-    if x >= 0:
-        return DEFINED
-    return UNDEFINED if x < 0 else MAYBE
-
-
-def _check_positive(x: arb) -> int:
-    """The status of a function defined for x > 0 (log, negative fractional powers) on the ball x."""
-    if x > 0:
-        return DEFINED
-    return UNDEFINED if x <= 0 else MAYBE
-
-
-def _check_nonzero(x: arb) -> int:
-    """The status of a function defined for x ≠ 0 (1/x, x**(-k)) on the ball x."""
-    if x.is_zero():
-        return UNDEFINED
-    return MAYBE if (x.is_nan() or x.contains(0)) else DEFINED
-
-
-def _check_atan2(y: arb, x: arb) -> int:
-    if y.is_zero() and x.is_zero():
-        return UNDEFINED
-    if y.is_nan() or x.is_nan():
-        return MAYBE
-    return MAYBE if (y.contains(0) and x.contains(0)) else DEFINED
 
 
 def _assumed(v: sp.Symbol, box: tuple[float, float] | None) -> sp.Dummy:
@@ -136,22 +84,7 @@ def _assumed(v: sp.Symbol, box: tuple[float, float] | None) -> sp.Dummy:
     return sp.Dummy(str(v), real=True)
 
 
-PROOF_OPS = 300  # count_ops of an argument above which its domain is not proved by SymPy (checked per box instead)
-
-
-def _proved(arg: sp.Expr, need: str) -> bool:
-    """SymPy's assumptions prove the domain condition `need` (nonnegative, positive, nonzero) of `arg`, whose
-    symbols carry the signs of the box."""
-    try:
-        if sp.count_ops(arg) > PROOF_OPS:
-            return False
-        if need == "nonnegative":
-            return arg.is_nonnegative is True
-        if need == "positive":
-            return arg.is_positive is True
-        return arg.is_positive is True or arg.is_negative is True
-    except Exception:  # noqa: BLE001 -- an assumption query that fails proves nothing
-        return False
+_proved = function_table.proved  # the domain conditions of the operators, proved as the records' are
 
 
 def compile_enclosure(expr: sp.Expr, symbols: Sequence[sp.Symbol],
@@ -188,6 +121,30 @@ def compile_enclosure(expr: sp.Expr, symbols: Sequence[sp.Symbol],
             return rule(x)
         return run
 
+    def record(rec: function_table.Function, e: sp.Expr) -> Callable[[list], arb]:
+        """The enclosure of a function of :mod:`~nnstab_sym.model.function_table` by its record's Arb rule (an n-ary
+        head folded pairwise); where its domain is not proved (:attr:`proves_defined`), checked per ball
+        (:attr:`arb_domain`): the status is raised, and an UNDEFINED ball gives NaN."""
+        rule, parts = function_table.arb_rule(rec), [node(a) for a in e.args]
+        if rec.arity < 0:
+            return _fold(parts, rule)
+        if rec.arb_domain is None or rec.proves_defined(*(full(a) for a in e.args)):
+            if len(parts) == 1:
+                a = parts[0]
+                return lambda v: rule(a(v))
+            return lambda v: rule(*(p(v) for p in parts))
+        check, st = rec.arb_domain, n_slots[0]
+
+        def run(v):
+            xs = [p(v) for p in parts]
+            s = check(*xs)
+            if s:
+                v[st] = max(v[st], s)
+                if s == UNDEFINED:
+                    return NAN
+            return rule(*xs)
+        return run
+
     def node(e) -> Callable[[list], arb]:
         if isinstance(e, sp.Symbol):
             i = slot[e]
@@ -203,24 +160,9 @@ def compile_enclosure(expr: sp.Expr, symbols: Sequence[sp.Symbol],
         if e is sp.pi:
             c = arb.pi()
             return lambda v: c
-        f = e.func
-        if f in UNARY:
-            g, a = UNARY[f], node(e.args[0])
-            return lambda v: g(a(v))
-        if f is sp.log:
-            return guarded(e.args[0], "positive", _check_positive, lambda x: x.log() if x > 0 else NAN,
-                           node(e.args[0]))
-        if f is sp.tan:
-            a, st = node(e.args[0]), n_slots[0]
-
-            def tan(v):
-                x = a(v)
-                s = _check_nonzero(x.cos())
-                if s:
-                    v[st] = max(v[st], s)
-                    return NAN
-                return x.tan()
-            return tan
+        rec = function_table.BY_HEAD.get(e.func)
+        if rec is not None:
+            return record(rec, e)
         if isinstance(e, sp.Add):
             parts = [node(a) for a in e.args]
             return lambda v: sum((p(v) for p in parts[1:]), parts[0](v))
@@ -243,25 +185,7 @@ def compile_enclosure(expr: sp.Expr, symbols: Sequence[sp.Symbol],
                                    lambda x: _pow(x.nonnegative_part().root(q), p), base)
                 return guarded(b, "positive", _check_positive,
                                lambda x: _pow(x.root(q), p) if x > 0 else NAN, base)
-        if isinstance(e, sp.atan2):
-            yf, xf = node(e.args[0]), node(e.args[1])
-            st = n_slots[0]
-            y_, x_ = full(e.args[0]), full(e.args[1])
-            safe = _proved(y_, "nonzero") or _proved(x_, "nonzero")
-
-            def atan2(v):
-                y, x = yf(v), xf(v)
-                if not safe:
-                    s = _check_atan2(y, x)
-                    if s:
-                        v[st] = max(v[st], s)
-                        if s == UNDEFINED:
-                            return NAN
-                return arb.atan2(y, x)
-            return atan2
-        if isinstance(e, sp.Min | sp.Max):
-            return _fold([node(a) for a in e.args], _min if isinstance(e, sp.Min) else _max)
-        raise TypeError(f"no interval rule for {f.__name__}")
+        raise TypeError(f"no interval rule for {e.func.__name__}")
 
     for sym, sub in replacements:
         slot[sym] = len(slot)

@@ -44,9 +44,9 @@ import flint
 import numpy as np
 import sympy as sp
 
-from ..model import lowering
+from ..model import function_table, lowering
 from ..model.expressions import undefined_constant, undefined_text  # noqa: F401  (the one checker, shared)
-from ..model.functions import NUMPY_FUNCS, SINC_FAMILY, simplify_sinc
+from ..model.functions import SINC_FAMILY, simplify_sinc
 from .intervals import DEFINED, UNDEFINED, compile_enclosure, compile_interval, interval
 from .nlp import solve as nlp_solve  # every IPOPT solve: Ctrl-C inside one ends the run (130)
 
@@ -245,7 +245,8 @@ def numpy_functions(claim: Inequality) -> Callable:
         if len(_NUMPY) > 512:
             _NUMPY.clear()
         exprs = [claim.margin, claim.premise if claim.premise is not None else sp.S.One]
-        _NUMPY[key] = sp.lambdify(claim.variables, exprs, modules=[NUMPY_FUNCS, "numpy"], cse=True)
+        _NUMPY[key] = sp.lambdify(claim.variables, exprs, modules=[function_table.numpy_namespace(), "numpy"],
+                                  cse=True)
     return _NUMPY[key]
 
 
@@ -1381,8 +1382,14 @@ def _poles(claim: Inequality) -> list[tuple[str, str, Callable]]:
     out = []
     for where, e in (("margin", claim.margin), ("premise", claim.premise)):
         for kind, arg in domain_conditions(e) if e is not None else []:
-            if kind in ("nonzero", "cos nonzero") and not arg.has(sp.atan2):
-                g = sp.cos(arg) if kind == "cos nonzero" else arg
+            if kind == "function":  # the continuous functions whose zeros are its poles (tan: cos of its argument)
+                rec = function_table.BY_HEAD[arg.func]
+                gs = rec.poles(*arg.args) if rec.poles is not None else []
+            else:
+                gs = [arg] if kind == "nonzero" else []
+            for g in gs:
+                if g.has(sp.atan2):
+                    continue
                 try:
                     out.append((where, sp.sstr(g)[:80], compile_enclosure(g, claim.variables, claim.domain)))
                 except TypeError:
@@ -1456,8 +1463,9 @@ def _given_counterexample(claim: Inequality, pts, names, t0) -> MethodResult | N
 
 
 def domain_conditions(expr: sp.Expr) -> list[tuple[str, sp.Expr]]:
-    """The real-domain conditions of `expr` (:data:`~.intervals.DOMAINS`): (nonnegative | positive | nonzero | cos
-    nonzero | atan2, argument) for each sqrt, fractional or negative power, log, tan and atan2 in it."""
+    """The real-domain conditions of `expr`: (nonnegative | positive | nonzero, argument) for each sqrt, fractional
+    or negative power in it, and ("function", call) for each call of a function whose record
+    (:mod:`~nnstab_sym.model.function_table`) has a domain of its own (log, tan, atan2, ...)."""
     out: list[tuple[str, sp.Expr]] = []
     for e in sp.preorder_traversal(expr):
         if isinstance(e, sp.Pow) and not (e.exp.is_Integer and e.exp >= 0):
@@ -1467,12 +1475,8 @@ def domain_conditions(expr: sp.Expr) -> list[tuple[str, sp.Expr]]:
                 out.append(("nonnegative", e.base))
             else:
                 out.append(("positive", e.base))
-        elif isinstance(e, sp.log):
-            out.append(("positive", e.args[0]))
-        elif isinstance(e, sp.tan):
-            out.append(("cos nonzero", e.args[0]))
-        elif isinstance(e, sp.atan2):
-            out.append(("atan2", e))
+        elif (rec := function_table.BY_HEAD.get(e.func)) is not None and rec.proves_defined is not None:
+            out.append(("function", e))
     return out
 
 
@@ -1491,10 +1495,9 @@ def defined_on_box(claim: Inequality) -> bool:
                                                    else [])
         ok = True
         for kind, arg in conds:
-            if kind == "cos nonzero":
-                ok = False
-            elif kind == "atan2":  # its arguments one by one (atan2(y, x) with x > 0 evaluates to atan(y/x))
-                ok = _proved(arg.args[0].xreplace(sub), "nonzero") or _proved(arg.args[1].xreplace(sub), "nonzero")
+            if kind == "function":  # its record's proof, on the arguments with the box's signs
+                rec = function_table.BY_HEAD[arg.func]
+                ok = rec.proves_defined(*(a.xreplace(sub) for a in arg.args))
             else:
                 ok = _proved(arg.xreplace(sub), kind)
             if not ok:
