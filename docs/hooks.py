@@ -120,6 +120,13 @@ def _function_domains() -> str:
     return "\n".join(rows)
 
 
+def _controllers() -> str:
+    """The controllers of ``nnstab_sym.simulation.closed_loop.CONTROLLERS``, each with what it is."""
+    from nnstab_sym.simulation.closed_loop import CONTROLLERS
+
+    return ", ".join(f"`{c.name}` ({c.doc})" for c in CONTROLLERS.values())
+
+
 def _cli_help() -> str:
     from nnstab_sym.cli import build_parser
 
@@ -310,7 +317,8 @@ def _input_scale() -> str:
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
            "<!-- nnstab:limits -->": _limits_table, "<!-- nnstab:curve-kinds -->": _curve_kinds_table,
            "<!-- nnstab:curve-kind-names -->": _curve_kind_names, "<!-- nnstab:functions -->": _functions_table,
-           "<!-- nnstab:function-names -->": _function_names, "<!-- nnstab:function-domains -->": _function_domains,
+           "<!-- nnstab:controllers -->": _controllers, "<!-- nnstab:function-names -->": _function_names,
+           "<!-- nnstab:function-domains -->": _function_domains,
            "<!-- nnstab:findings -->": _findings, "<!-- nnstab:kinematic-bound -->": _kinematic_bound,
            "<!-- nnstab:theorem1-gaps -->": _theorem1_gaps, "<!-- nnstab:input-scale -->": _input_scale}
 

@@ -104,3 +104,9 @@ def test_the_docs_table_of_kinds_is_the_registry(kinds):
     assert "| `ellipse` | `a` (m, default 2, > 0): the half-axis along x;" in table
     assert [row.split("|")[1].strip(" `") for row in table.splitlines()[2:]] == list(references.KINDS)
     assert "<!-- nnstab:curve-kinds -->" in (ROOT / "docs" / "file-formats.md").read_text()
+
+
+@pytest.mark.parametrize("text", ["abs(t)", "atan2(sin(t), cos(2*t))", "min(t, 1)", "max(t, 1)"])
+def test_an_expression_curve_refuses_the_functions_that_are_not_smooth(text):
+    with pytest.raises(UsageError, match=r"reference\.x: atan2/abs/min/max make the reference non-smooth"):
+        from_spec({"kind": "expression", "x": text, "y": "t"})

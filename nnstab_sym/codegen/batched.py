@@ -37,12 +37,13 @@ import numpy as np
 
 from ..errors import UsageError
 from ..paths import generated_dir
+from ..simulation.closed_loop import PAPER_LAWS
 from ..simulation.integrate import Trajectory, actuator_names, compiled, initial_state, param_vector, state_names
 from . import templates
 
 LANES = 8  # robots per vectorised block: the default of the C (NNSTAB_LANES; see templates/nnstab_batch_lanes.h)
 LANES_AVX2 = 4  # ... and its value on AVX2 without AVX-512 (:func:`lanes` gives a build's)
-LAWS = ("smooth", "exponential")
+LAWS = PAPER_LAWS  # the paper's laws, one kernel each
 N_HIDDEN = 10
 
 #: the metrics the kernel accumulates, in the order of its output rows (names as integrate.metrics)

@@ -28,7 +28,7 @@ from ..errors import UsageError
 from ..model import lowering
 from ..model.symbols import t
 from ..paths import display_path
-from ..simulation.closed_loop import platform_of
+from ..simulation.closed_loop import platform_of, switches
 from ..simulation.integrate import compiled_for, initial_state, param_vector
 from ..simulation.scenario import Scenario
 from . import templates
@@ -38,7 +38,7 @@ from .spec import Spec
 PREFIX = "nnstab_"
 DESIGN_LAWS = ("tracking", "path")
 #: the controller's mode: the NN controller (c_nn, c_fb, c_rob on; the oracle and feedforward terms off)
-CONTROLLER_MODE = {"c_nn": 1, "c_or": 0, "c_ff": 0, "c_fb": 1, "c_rob": 1}
+CONTROLLER_MODE = switches("nn")
 #: parameters of the plant (true values, friction, disturbance) the controller must not read, beyond the platform's
 PLANT_PREFIXES = ("fv_", "fc_", "dist_")
 PLANT_NAMES = {"v_s", "d"}

@@ -25,7 +25,7 @@ from ..model.kinematics import pose
 from ..model.staging import Stages
 from ..model.symbols import e1, e2, e3, k1, k2, k3, omega, t, v_r, vdot_r, vL, x_r
 from ..paths import display_path
-from ..simulation.closed_loop import MODES, build, kinematic_law, params_spec
+from ..simulation.closed_loop import PAPER_LAWS, build, kinematic_law, params_spec, switches
 from ..simulation.integrate import compiled, initial_state, param_vector
 from ..simulation.scenario import Scenario
 from . import design_c, templates
@@ -33,14 +33,14 @@ from .c_files import casadi_sources, cmakelists, makefile, report
 from .spec import Spec
 
 PREFIX = "nnstab_"
-LAWS = ("smooth", "exponential")
+LAWS = PAPER_LAWS
 
 
 def _renamed(f: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
 
 
-CONTROLLER_MODE = dict(zip(("c_nn", "c_or", "c_ff", "c_fb", "c_rob"), MODES["nn"], strict=True))
+CONTROLLER_MODE = switches("nn")
 
 
 @cache

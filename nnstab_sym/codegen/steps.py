@@ -15,7 +15,7 @@ from ..paths import generated_dir, verify_dir
 from ..simulation import scenario
 from .cbuild import external, make
 from .design_c import DESIGN_LAWS
-from .generate import generate, refuse_input_scale
+from .generate import LAWS, generate, refuse_input_scale
 
 
 @cache
@@ -24,8 +24,8 @@ def compiled_step(law: str, n_hidden: int = 10) -> ca.Function:
     CasADi Function with the signature of the VM's step: (x, t, dt, p) -> x_next.
 
     Pass it as ``step=`` to :func:`nnstab_sym.simulation.integrate.simulate`."""
-    if law not in ("smooth", "exponential"):
-        raise UsageError(f"the generated C is for the paper's laws smooth and exponential, not {law!r}")
+    if law not in LAWS:
+        raise UsageError(f"the generated C is for the paper's laws {' and '.join(LAWS)}, not {law!r}")
     if n_hidden == 10:
         build = make(generated_dir(), generated_dir() / "build")
     else:  # another N_h: generated (like `nnstab codegen`) and built under generated/build/nh<N_h>/ (not committed)

@@ -274,15 +274,16 @@ def omnidirectional() -> Platform:
     )
 
 
+#: the built-in platforms by name, the one list of them (design files, messages, the CLI, the derivations)
 BUILTIN: dict[str, Callable[[], Platform]] = {
     "diffdrive": differential_drive,
-    "tricycle": front_wheel_steered,
     "omni": omnidirectional,
+    "tricycle": front_wheel_steered,
 }
 
 
 def get_platform(name: str) -> Platform:
-    """A built-in platform by name (``diffdrive``, ``tricycle``, ``omni``); an unknown name is a one-line
+    """A built-in platform by name (a key of :data:`BUILTIN`); an unknown name is a one-line
     PlatformError."""
     try:
         factory = BUILTIN[name]

@@ -36,14 +36,47 @@ from ..model.symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, 
 NORM_FLOOR = 1e-12  # ‖e_c‖ and ‖Ẑ‖_F as sqrt(‖·‖² + floor²): finite derivatives at 0
 RHO_FLOOR = 1e-9  # ρ(η) floored inside (70): the law is extended by continuity (0) at η = 0
 
-LAWS = ("smooth", "exponential", "smooth-blend")  # point stabilization (the paper; smooth-blend: (23c) blended)
+PAPER_LAWS = ("smooth", "exponential")  # the paper's point-stabilization laws, (21)–(23) and (70)–(71)
+LAWS = (*PAPER_LAWS, "smooth-blend")  # point stabilization (smooth-blend: (23c) blended)
 TASK_LAWS = (*LAWS, "tracking", "path")  # and §5's tracking of a reference curve and path following
-MODES = {  # c_nn, c_or, c_ff, c_fb, c_rob
-    "nn": (1, 0, 0, 1, 1),
-    "pd": (0, 0, 0, 1, 0),
-    "oracle": (0, 1, 0, 1, 0),
-    "kinematic": (0, 0, 1, 0, 0),
-}
+#: the controller switches of the loop's parameter vector, in the order of :attr:`Controller.switches`
+SWITCHES = ("c_nn", "c_or", "c_ff", "c_fb", "c_rob")
+
+
+@dataclass(frozen=True)
+class Controller:
+    """One controller of the loop: a setting of :data:`SWITCHES` (the same plant and loop for every controller),
+    and what it is (messages, docs)."""
+    name: str
+    switches: tuple[int, int, int, int, int]
+    doc: str
+
+
+#: the controllers, the one registry of them: design files' ``controllers``, studies, messages and docs read it
+CONTROLLERS = {c.name: c for c in (
+    Controller("nn", (1, 0, 0, 1, 1), "NN computed torque (36), (41), (43)"),
+    Controller("pd", (0, 0, 0, 1, 0), "the same K4 feedback, no NN"),
+    Controller("oracle", (0, 1, 0, 1, 0), "computed torque with the exact plant"),
+    Controller("kinematic", (0, 0, 1, 0, 0), "the perfect-velocity-tracking torque"),
+)}
+#: the controllers' switch settings by name (c_nn, c_or, c_ff, c_fb, c_rob), from :data:`CONTROLLERS`
+MODES = {name: c.switches for name, c in CONTROLLERS.items()}
+
+
+def switches(mode: str) -> dict[str, int]:
+    """The values of :data:`SWITCHES` for the controller `mode` (a name of :data:`MODES`).
+
+    Parameters
+    ----------
+    mode : str
+        The controller, e.g. ``"nn"``.
+
+    Returns
+    -------
+    dict[str, int]
+        Switch name -> 0 or 1.
+    """
+    return dict(zip(SWITCHES, MODES[mode], strict=True))
 
 
 @dataclass(frozen=True)
@@ -276,7 +309,7 @@ def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k
             and not any(p.name == "k_phi" for p in out):
         out.append(STEERING_GAIN)
     out += [Param(f"k4_{i + 1}", 25.0, f"K4 entry {i + 1}", True) for i in range(n)]
-    out += [paper[k] for k in ("kappa", "K_z", "Z_M", "nn_F", "nn_G", "c_nn", "c_or", "c_ff", "c_fb", "c_rob")]
+    out += [paper[k] for k in ("kappa", "K_z", "Z_M", "nn_F", "nn_G", *SWITCHES)]
     positive = set(platform.positive)
     read = law_parameters(platform)
     for sym, value in platform.params.items():

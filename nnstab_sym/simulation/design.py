@@ -61,10 +61,11 @@ from typing import Any
 
 from ..errors import UsageError
 from ..model.references import kind_names
+from .closed_loop import PAPER_LAWS, SWITCHES  # set by `controllers` (each controller a setting of them), not by a file
 from .scenario import FIELDS, FORMATS, PLATFORMS, Scenario, key_text
 from .scenario import parse as parse_flat
 
-TASKS = {"point": ("smooth", "exponential"), "tracking": ("tracking",), "path": ("path",)}
+TASKS = {"point": PAPER_LAWS, "tracking": ("tracking",), "path": ("path",)}
 #: the kinematic law's parameters (the rest of [law] is `kind`)
 LAW_PARAMS = ("k1", "k2", "k3", "k5", "eps", "switch_width", "k_phi", "theta_a", "k_delta")
 #: [law] switch: the paper's switch of (23c) (default) or the smooth one (the scenario law smooth-blend)
@@ -72,8 +73,6 @@ SWITCHES_OF_G = ("paper", "smooth")
 #: the NN controller's gains (besides n_hidden, weights_seed, V_scale and [controller.nominal])
 CONTROLLER_PARAMS = ("kappa", "K_z", "Z_M", "nn_F", "nn_G")
 TASK_PARAMS = ("u_d",)
-#: set by `controllers` (each controller is a setting of these switches), not by a file
-SWITCHES = ("c_nn", "c_or", "c_ff", "c_fb", "c_rob")
 
 TOP = {"name", "description", "controllers", "platform", "task", "law", "controller", "plant", "initial", "sim",
        "chosen"}

@@ -16,7 +16,7 @@ from ..errors import UsageError
 from ..model import lowering
 from ..model.references import Reference
 from ..model.symbols import t as t_sym
-from .closed_loop import MODES, ClosedLoopModel, build, build_tracking, platform_of, tracking_parts
+from .closed_loop import MODES, ClosedLoopModel, build, build_tracking, platform_of, switches, tracking_parts
 from .scenario import Scenario
 
 
@@ -97,7 +97,7 @@ def param_vector(sc: Scenario, mode: str) -> np.ndarray:
     """The closed-loop parameter vector p of a scenario for one controller (order of ``params_spec()``; the
     controller switches c_nn, c_or, c_ff, c_fb, c_rob set by the mode)."""
     values = sc.param_values()
-    values.update(dict(zip(("c_nn", "c_or", "c_ff", "c_fb", "c_rob"), map(float, MODES[mode]), strict=True)))
+    values.update({k: float(v) for k, v in switches(mode).items()})
     return np.array([values[p.name] for p in sc.spec()], dtype=float)
 
 

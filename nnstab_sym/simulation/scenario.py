@@ -25,6 +25,7 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 from .. import limits
 from ..errors import PlatformError, UsageError
 from ..inputs import read_toml  # noqa: F401  (re-exported: campaign and study read through it)
+from ..model.platforms import BUILTIN
 from ..model.references import from_spec, kind_names
 from .closed_loop import (
     BLEND_PARAMS,
@@ -38,7 +39,7 @@ from .closed_loop import (
     tracking_law_of,
 )
 
-PLATFORMS = ("diffdrive", "omni", "tricycle")  # built-in platforms with a closed loop
+PLATFORMS = tuple(BUILTIN)  # the built-in platforms (each has a closed loop)
 
 
 def platform_spec(name: str) -> list:

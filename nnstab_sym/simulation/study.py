@@ -42,7 +42,7 @@ from .. import limits
 from ..errors import UsageError
 from ..paths import display_path
 from . import scenario as scenario_mod
-from .closed_loop import MODES, params_spec, platform_of
+from .closed_loop import MODES, PAPER_LAWS, SWITCHES, params_spec, platform_of
 from .integrate import initial_state, param_vector
 
 METRIC_NAMES = ("final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball", "final_distance_to_origin",
@@ -57,7 +57,6 @@ KINDS = ("grid", "values", "uniform", "normal", "loguniform")
 TOP_KEYS = {"name", "description", "design", "scenario", "controllers", "seed", "samples", "chunk", "sim", "vary",
             "dask", "worst"}
 SIM_KEYS = {"horizon", "dt", "log_every"}
-SWITCHES = {"c_nn", "c_or", "c_ff", "c_fb", "c_rob"}
 MAX_RUNS = 1_000_000
 
 
@@ -163,13 +162,13 @@ def state_vars(sc: scenario_mod.Scenario) -> dict[str, int]:
 
 def _variable(src: str, name: str, spec: Any, sc: scenario_mod.Scenario | None = None) -> Variable:
     if sc is None or sc.law != "tracking":
-        known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - SWITCHES - {"eps"}
+        known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - set(SWITCHES) - {"eps"}
         if name not in known:
             raise _fail(src, f"vary.{name}: unknown quantity (known: pose x, y, theta, v_L, omega, x_r, "
                              "weights_seed, or a parameter of [params] but eps and the switches c_*)")
     else:
         states = list(state_vars(sc))
-        known = set(states) | {"weights_seed"} | {p.name for p in sc.spec()} - SWITCHES
+        known = set(states) | {"weights_seed"} | {p.name for p in sc.spec()} - set(SWITCHES)
         if name not in known:
             raise _fail(src, f"vary.{name}: unknown quantity for {sc.platform} (known: {', '.join(states)}, "
                              "weights_seed, or a parameter of the design but the switches c_*)")
@@ -230,8 +229,8 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
     base = base or Path(".")
     sc_path = (base / data[key]) if not Path(data[key]).is_absolute() else Path(data[key])
     sc = scenario_mod.load(sc_path)
-    if (sc.law not in ("smooth", "exponential") or sc.platform != "diffdrive") and sc.law != "tracking":
-        raise _fail(src, f"studies run the paper's base with its point-stabilization laws (smooth, exponential) or "
+    if (sc.law not in PAPER_LAWS or sc.platform != "diffdrive") and sc.law != "tracking":
+        raise _fail(src, f"studies run the paper's base with its point-stabilization laws ({', '.join(PAPER_LAWS)}) or "
                          f"a tracking design (law = 'tracking'); {display_path(sc_path)} is {sc.platform} with law "
                          f"{sc.law!r}")
     if sc.input_scale is not None:  # its runners and the batched kernel are one loop per law, on the unscaled input
