@@ -1,9 +1,10 @@
 """Reference trajectories for the tracking task (§5: "tracking a reference trajectory ... redefining ν_c").
 
-A reference is a planar curve (x_r(t), y_r(t)) given analytically in t: a built-in (``circle``,
-``lemniscate``, ``line``), the user's own expressions, parsed without executing code
-(:mod:`nnstab_sym.model.expressions`), or a quintic spline through waypoints (:func:`spline`, a Piecewise of
-polynomials in t). The reference cart (17) that follows it has
+A reference is a planar curve (x_r(t), y_r(t)) given analytically in t. A file's ``[reference]`` table names its
+*kind*, one of :data:`KINDS` (one :class:`CurveKind` subclass each, added by :func:`register`): ``circle``,
+``lemniscate``, ``line``, ``expression`` (the user's own expressions, parsed without executing code,
+:mod:`nnstab_sym.model.expressions`) or ``waypoints`` (a quintic spline, :func:`spline`, a Piecewise of polynomials
+in t); :func:`from_spec` builds it. The reference cart (17) that follows it has
 
     θ_r = atan2(ẏ_r, ẋ_r),   v_r = √(ẋ_r² + ẏ_r²),   ω_r = (ẋ_r ÿ_r − ẏ_r ẍ_r) / v_r²,
 
