@@ -37,7 +37,8 @@ def cube():
     """CUBE registered for the test: this record is all a new function takes."""
     function_table.register(CUBE)
     yield CUBE
-    function_table.unregister("cube")
+    if "cube" in function_table.RECORDS:  # a test that failed half-way may have left it out
+        function_table.unregister("cube")
 
 
 def _claim(box):
