@@ -122,3 +122,25 @@ def test_every_records_rules_agree_with_sympy(name):
         if rec.head is not None:
             assert function_table.double_rule(rec)(*p) == pytest.approx(want, rel=1e-13), "double"
     assert not math.isnan(want)
+
+
+class Least(sp.Function):
+    """An n-ary head of a test (SymPy's Min under another name): its rules take two arguments, folded."""
+
+
+def test_an_n_ary_function_is_folded_in_every_back_end():
+    rec = Function("least", -2, Least, head=Least, casadi="fmin", numpy="minimum", double=min,
+                   arb=lambda a, b: a.lower().min(b.lower()).union(a.upper().min(b.upper())))
+    function_table.register(rec)
+    try:
+        x, y = sp.symbols("x y", real=True)
+        assert function_table.numpy_namespace()["Least"](3.0, 1.0, 2.0) == 1.0  # np.minimum's third is no `out`
+        assert float(lowering.function("f", [("x", [x, y])], [("y", Least(x, y, 2))])([3.0, 1.5])) == 1.5
+        table = {"id": "least", "margin": "least(x, y, 2) + 1.5 > 0", "variables": {"x": [-1, 1], "y": [-1, 3]}}
+        claim = claim_language.build(table, {}, "test.toml")
+        assert {r.verdict for r in verify_claim(claim, samples=500, starts=2)} == {"holds"}
+        table["margin"] = "least(x, y, 2) + 0.5 > 0"
+        claim = claim_language.build(table, {}, "test.toml")
+        assert {r.verdict for r in verify_claim(claim, samples=500, starts=2)} == {"fails"}
+    finally:
+        function_table.unregister("least")

@@ -25,6 +25,7 @@ check and the docs' tables (``docs/hooks.py``) read :data:`RECORDS`.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
@@ -43,11 +44,11 @@ EVERYWHERE = "every real value"
 class Function:
     """One function of the expression language with every back end's rule (see the module's docstring).
 
-    `arity` k ≥ 0: exactly k arguments; −k: k or more (an n-ary head is folded pairwise, left to right, by its CasADi
-    and Arb rules). `domain` is the real domain in words (:data:`EVERYWHERE` when it is every real value). `root`:
-    its arguments go under a root (an exact number of too many digits is refused, as SymPy would factor it).
-    `smooth`: infinitely differentiable on its domain (a reference curve may use it). `doc`: what it is, for the docs
-    table.
+    `arity` k ≥ 0: exactly k arguments; −k: k or more (an n-ary head's rules take two arguments and are folded
+    pairwise, left to right, in every back end). `domain` is the real domain in words (:data:`EVERYWHERE` when it
+    is every real value). `root`: its arguments go under a root (an exact number of too many digits is refused, as
+    SymPy would factor it). `smooth`: infinitely differentiable on its domain (a reference curve may use it).
+    `doc`: what it is, for the docs table.
     """
 
     name: str
@@ -181,13 +182,22 @@ def numpy_namespace() -> dict[str, Callable]:
 
     out = dict(NUMPY_FUNCS)
     for head, rec in BY_HEAD.items():
-        out.setdefault(head.__name__, getattr(np, rec.numpy) if isinstance(rec.numpy, str) else rec.numpy)
+        out.setdefault(head.__name__, _folded(rec, getattr(np, rec.numpy) if isinstance(rec.numpy, str)
+                                              else rec.numpy))
     return out
 
 
+def _folded(rec: Function, rule: Callable) -> Callable:
+    """`rule` of two arguments folded pairwise, left to right, over all of an n-ary head's (as CasADi and Arb)."""
+    if rec.arity >= 0:
+        return rule
+    return lambda *args: functools.reduce(rule, args)
+
+
 def double_rule(rec: Function) -> Callable:
-    """`rec`'s value in doubles as a callable (a string names a function of ``math``)."""
-    return getattr(math, rec.double) if isinstance(rec.double, str) else rec.double
+    """`rec`'s value in doubles as a callable (a string names a function of ``math``; an n-ary head's two-argument
+    rule folded over its arguments)."""
+    return _folded(rec, getattr(math, rec.double) if isinstance(rec.double, str) else rec.double)
 
 
 def arb_rule(rec: Function) -> Callable:
