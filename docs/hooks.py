@@ -61,6 +61,72 @@ def _limits_table() -> str:
     return "\n".join(rows)
 
 
+def curve_kind_rows() -> list[tuple[str, str, str]]:
+    """(kind, its keys with unit and default, the curve) of every registered curve kind
+    (``nnstab_sym.model.references.KINDS``)."""
+    from nnstab_sym.model import references
+
+    rows = []
+    for name, kind in references.KINDS.items():
+        keys = []
+        for key, k in kind.keys.items():
+            bits = [b for b in (k.unit, "required" if k.required else "",
+                                "" if k.default is None else f"default {_shown(k.default)}",
+                                "> 0" if k.positive else "") if b]
+            keys.append(f"`{key}` ({', '.join(bits)}): {k.doc}" if bits else f"`{key}`: {k.doc}")
+        rows.append((name, "; ".join(keys), kind.doc))
+    return rows
+
+
+def _shown(v: object) -> str:
+    """A default as a file writes it: 1 not 1.0, false not False."""
+    return str(v).lower() if isinstance(v, bool) else f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _curve_kinds_table() -> str:
+    rows = ["| `kind` | keys | the curve |", "|---|---|---|"]
+    rows += [f"| `{name}` | {keys} | {doc} |" for name, keys, doc in curve_kind_rows()]
+    return "\n".join(rows)
+
+
+def _curve_kind_names() -> str:
+    from nnstab_sym.model import references
+
+    return ", ".join(f"`{k}`" for k in references.KINDS)
+
+
+def _function_names() -> str:
+    from nnstab_sym.model import function_table
+
+    return " ".join(f"`{name}`" for name in function_table.RECORDS)
+
+
+def _functions_table() -> str:
+    """Every function of the expression language from its record (``nnstab_sym.model.function_table``)."""
+    from nnstab_sym.model import function_table
+
+    rows = ["| function | what | defined for | smooth | rules |", "|---|---|---|---|---|"]
+    for r in function_table.RECORDS.values():
+        rules = "through its SymPy form" if r.head is None else "SymPy, CasADi (→ C), Arb, NumPy, doubles"
+        rows.append(f"| `{r.call()}` | {r.doc} | {r.domain} | {'yes' if r.smooth else 'no'} | {rules} |")
+    return "\n".join(rows)
+
+
+def _function_domains() -> str:
+    from nnstab_sym.model import function_table
+
+    rows = ["| function | defined for |", "|---|---|"]
+    rows += [f"| `{f}` | {where} |" for f, where in function_table.domain_rows()]
+    return "\n".join(rows)
+
+
+def _controllers() -> str:
+    """The controllers of ``nnstab_sym.simulation.closed_loop.CONTROLLERS``, each with what it is."""
+    from nnstab_sym.simulation.closed_loop import CONTROLLERS
+
+    return ", ".join(f"`{c.name}` ({c.doc})" for c in CONTROLLERS.values())
+
+
 def _cli_help() -> str:
     from nnstab_sym.cli import build_parser
 
@@ -249,7 +315,10 @@ def _input_scale() -> str:
 
 
 MARKERS = {"<!-- nnstab:params -->": _params_table, "<!-- nnstab:cli-help -->": _cli_help,
-           "<!-- nnstab:limits -->": _limits_table,
+           "<!-- nnstab:limits -->": _limits_table, "<!-- nnstab:curve-kinds -->": _curve_kinds_table,
+           "<!-- nnstab:curve-kind-names -->": _curve_kind_names, "<!-- nnstab:functions -->": _functions_table,
+           "<!-- nnstab:controllers -->": _controllers, "<!-- nnstab:function-names -->": _function_names,
+           "<!-- nnstab:function-domains -->": _function_domains,
            "<!-- nnstab:findings -->": _findings, "<!-- nnstab:kinematic-bound -->": _kinematic_bound,
            "<!-- nnstab:theorem1-gaps -->": _theorem1_gaps, "<!-- nnstab:input-scale -->": _input_scale}
 

@@ -60,10 +60,12 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
+from ..model.references import kind_names
+from .closed_loop import PAPER_LAWS, SWITCHES  # set by `controllers` (each controller a setting of them), not by a file
 from .scenario import FIELDS, FORMATS, PLATFORMS, Scenario, key_text
 from .scenario import parse as parse_flat
 
-TASKS = {"point": ("smooth", "exponential"), "tracking": ("tracking",), "path": ("path",)}
+TASKS = {"point": PAPER_LAWS, "tracking": ("tracking",), "path": ("path",)}
 #: the kinematic law's parameters (the rest of [law] is `kind`)
 LAW_PARAMS = ("k1", "k2", "k3", "k5", "eps", "switch_width", "k_phi", "theta_a", "k_delta")
 #: [law] switch: the paper's switch of (23c) (default) or the smooth one (the scenario law smooth-blend)
@@ -71,8 +73,6 @@ SWITCHES_OF_G = ("paper", "smooth")
 #: the NN controller's gains (besides n_hidden, weights_seed, V_scale and [controller.nominal])
 CONTROLLER_PARAMS = ("kappa", "K_z", "Z_M", "nn_F", "nn_G")
 TASK_PARAMS = ("u_d",)
-#: set by `controllers` (each controller is a setting of these switches), not by a file
-SWITCHES = ("c_nn", "c_or", "c_ff", "c_fb", "c_rob")
 
 TOP = {"name", "description", "controllers", "platform", "task", "law", "controller", "plant", "initial", "sim",
        "chosen"}
@@ -257,8 +257,8 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
                 raise _fail(src, f"task.{k} is for task.kind = 'tracking' or 'path'")
     else:
         if ref is None:
-            raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = circle | lemniscate | "
-                             "line | expression | waypoints)")
+            raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = "
+                             f"{kind_names(' | ')})")
         if not isinstance(ref, dict):
             raise _fail(src, f"task.reference must be a table, got {_short(ref)}")
         for k in ("transient", "band", "lambda0"):
