@@ -36,11 +36,10 @@ from ..model import chained_form as cf
 from ..model import lowering
 from ..model.symbols import t as t_sym
 from ..model.symbols import theta, x, y
+from .closed_loop import LAWS as POINT_LAWS
 from .closed_loop import MODES, RHO_FLOOR, ClosedLoopModel
 from .integrate import Compiled, compiled_for, initial_state, param_vector
 from .scenario import Scenario
-
-POINT_LAWS = ("smooth", "exponential", "smooth-blend")
 
 
 @dataclass(frozen=True, eq=False)  # arrays: compared by identity, not by an ambiguous ==
