@@ -9,7 +9,7 @@ scalar tail).  libm's exp, tanh, sin and cos do not vectorise: the kernel has it
 plain C in ``templates/nnstab_batch.c``, within ~2 ulp of glibc's), sqrt is an instruction, and
 divisions by one denominator share its reciprocal; the instructions are list-scheduled so that
 independent chains interleave.  A lane therefore equals the scalar step to ~1e-15 relative per
-step, not bit for bit (``tests/test_batched.py`` checks 1e-12); it is still IEEE operations in
+step, not bit for bit (``tests/codegen/test_batched.py`` checks 1e-12); it is still IEEE operations in
 program order, so a lane does not depend on its block, on the other lanes or on the CPU.
 
 ``nnstab_batch_simulate_<law>`` runs n_logs * log_every steps for B robots and accumulates the

@@ -731,7 +731,7 @@ def _certificate_rows(r: dict) -> list[tuple[str, str, str, str]]:
         cert("cert_56_ge", "(56) in its `>=` form", ""),
         cert("cert_poly6", f"a true 6-variable degree-4 polynomial written expanded ({r['cert_poly6']['terms']} "
              "terms; corpus case cert.sos6)", "target < 10 s"),
-        (f"soundness corpus ({k['claims']} claims of known truth, tests/test_soundness_corpus.py), the "
+        (f"soundness corpus ({k['claims']} claims of known truth, tests/verification/test_soundness_corpus.py), the "
          "certificate's verdicts", f"{k['holds']} sound holds, {k['fails']} sound fails, {k['undecided']} undecided, "
          f"{k['undefined']} undefined", f"{k['broken']} wrong verdicts; the whole corpus through the three methods "
          f"in {k['s']:.3g} s of CPU", "—"),

@@ -4,7 +4,7 @@ written expanded, false ones within 1e-12 of true that only an unchecked numeric
 only a contraction or a multiplier decides, and claims homogeneous in some of their variables.
 
 :func:`run` puts every case through the three methods with small samples and box caps and returns the broken rules
-(:func:`wrong`) and the verdicts; ``tests/test_soundness_corpus.py`` asserts that no rule is broken, and
+(:func:`wrong`) and the verdicts; ``tests/verification/test_soundness_corpus.py`` asserts that no rule is broken, and
 ``nnstab bench`` counts what the certificate decides (:func:`tally`). The rules: a `fails` only on a false claim,
 with a counterexample inside the box that is one (Arb, and SymPy to 60 digits independently); a `holds` from the
 certificate only on a true claim; an `undefined` only on an undefined claim, at a point where it is; on an undefined
