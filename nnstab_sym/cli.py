@@ -17,7 +17,6 @@ from typing import NoReturn
 import numpy as np
 
 from . import __version__, cache, errors, limits, progress
-from .audit.report import summary_lines
 from .beside import Beside
 from .output import check_target, interrupted_message, write_set
 from .paths import generated_dir, verify_dir
@@ -28,6 +27,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
     audit the paper's equations; writes report.md, derivation.json per platform. Exit 0 when every check holds, else
     1."""
     from .audit.derivation import derive_platform, platform_names, run_derivation
+    from .audit.report import summary_lines
 
     if args.platform and args.platform.endswith(".toml"):  # a platform file: its report beside it
         from .model.platform_file import load_platform

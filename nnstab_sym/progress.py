@@ -14,8 +14,6 @@ import time
 from collections.abc import Iterable, Iterator
 from typing import TypeVar
 
-from tqdm import tqdm
-
 log = logging.getLogger("nnstab")
 T = TypeVar("T")
 
@@ -29,6 +27,8 @@ def bar(items: Iterable[T], desc: str, total: int | None = None) -> Iterator[T]:
     if not _bars():
         yield from items
         return
+    from tqdm import tqdm  # only for a bar on a terminal: a run without one does not load it
+
     with tqdm(items, desc=desc, total=total, leave=False, file=sys.stderr, dynamic_ncols=True) as it:
         yield from it
 

@@ -10,20 +10,16 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated
 
-import matplotlib
-import numpy as np  # noqa: E402
-import sympy as sp  # noqa: E402
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator  # noqa: E402
+import numpy as np
+import sympy as sp
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .. import limits, progress  # noqa: E402
-from ..beside import Beside  # noqa: E402
-from ..errors import UsageError  # noqa: E402
-from ..model import lyapunov as ly  # noqa: E402
-from ..model.symbols import e1, e3, e4, e5, k1, k2, k3  # noqa: E402
-from ..paths import display_path  # noqa: E402
-from ..simulation.figures import STYLE, png_bytes, subplots  # noqa: E402
-from ..simulation.integrate import check_step  # noqa: E402
-from ..simulation.scenario import (  # noqa: E402
+from .. import limits, progress
+from ..beside import Beside
+from ..errors import UsageError
+from ..model.symbols import e1, e3, e4, e5, k1, k2, k3
+from ..paths import display_path
+from ..simulation.scenario import (
     Bool,
     Int,
     Name,
@@ -33,13 +29,14 @@ from ..simulation.scenario import (  # noqa: E402
     read_toml,
     validation_error,
 )
-from ..simulation.scenario import load as load_scenario  # noqa: E402
-from . import claim_language  # noqa: E402
-from . import lyapunov_claims as lc  # noqa: E402
-from . import trajectory_claims as tc  # noqa: E402
-from .claim_language import ClaimTable  # noqa: E402
-from .gain_regions import gain_region  # noqa: E402
-from .methods import MAX_ITER, Inequality, MethodResult, fingerprint, verify  # noqa: E402
+from ..simulation.scenario import load as load_scenario
+from . import claim_language, figure_cache
+from . import lyapunov_claims as lc
+from .claim_language import ClaimTable
+from .methods import MAX_ITER, Inequality, MethodResult, fingerprint, verify
+
+# matplotlib (half a second to import), the trajectory claims' simulation, the gain map and the V̇ derivation are
+# imported where they are used: a campaign of one claim loads none of them (a cached margins.png included).
 
 KEYS = {"name", "description", "seed", "samples", "falsification_starts", "certificate_max_boxes", "gains",
         "constants", "slack", "claims", "mutants", "gain_map", "trajectories", "domains", "claim"}
@@ -265,7 +262,14 @@ def registry(c: Campaign) -> dict[str, Callable[[], Inequality]]:
     }
 
 
-TRAJECTORY_CLAIMS = {"traj.67": tc.lyapunov_along, "traj.rho": tc.rho_decay}
+#: the trajectory claims' ids (their functions, in :mod:`.trajectory_claims`, are imported when one runs)
+TRAJECTORY_CLAIMS = ("traj.67", "traj.rho")
+
+
+def _trajectory_claim(cid: str) -> Callable:
+    from . import trajectory_claims as tc
+
+    return {"traj.67": tc.lyapunov_along, "traj.rho": tc.rho_decay}[cid]
 
 
 def _num(src, key, v, positive=False, integer=False):
@@ -439,6 +443,8 @@ def _platform_side(c: Campaign, claim_ids: tuple[str, ...], mutant_ids: tuple[st
     claims = [_built(c, reg, i) for i in claim_ids] + lc.mutants(c.gains, c.constants, c.slack, mutant_ids)
     _check(c, claims)
     trajs = [(cid, load_scenario(c.trajectories[cid])) for cid in c.claims if cid in TRAJECTORY_CLAIMS]
+    if trajs:
+        from ..simulation.integrate import check_step
     for _cid, sc in trajs:  # every input of this half checked before its work
         check_step(sc)
     for claim in claims:
@@ -446,7 +452,7 @@ def _platform_side(c: Campaign, claim_ids: tuple[str, ...], mutant_ids: tuple[st
     results: list[MethodResult] = []
     with progress.stage(f"verify: {len(trajs)} trajectory claims"):
         for cid, sc in trajs:
-            results.append(TRAJECTORY_CLAIMS[cid](sc))
+            results.append(_trajectory_claim(cid)(sc))
     figures = {"trajectories.png": trajectory_png(results)} if results else {}
     if shows_vdot_plane(c):
         figures["vdot_plane.png"] = vdot_plane(c)
@@ -482,6 +488,8 @@ def gain_map(c: Campaign) -> dict:
     values = lc.parameter_values(c.gains, c.constants, c.slack)
     if g.k3 is not None:
         values["k3"] = g.k3
+    from .gain_regions import gain_region
+
     return gain_region(table, values, g.ranges(), n=g.n, depth=g.depth, max_boxes=g.max_boxes, samples=g.samples,
                        seed=c.seed, src=c.source)
 
@@ -489,6 +497,11 @@ def gain_map(c: Campaign) -> dict:
 # ---------------------------------------------------------------- report
 def vdot_plane(c: Campaign, rc: float = 0.2) -> bytes:
     """V̇ of (62) over (e1, e3) at e_c = rc(0.6, 0.8), the b13 circle, and where V̇ ≥ 0."""
+    import matplotlib
+
+    from ..model import lyapunov as ly
+    from ..simulation.figures import STYLE, png_bytes, subplots
+
     gains = {k1: c.gains["k1"], k2: c.gains["k2"], k3: c.gains["k3"]}
     f = sp.lambdify((e1, e3, e4, e5), ly.V_dot_closed_loop().subs(gains), "numpy")
     b13 = float(ly.b13().subs(gains).subs(ly.r_c, rc))
@@ -515,6 +528,12 @@ def vdot_plane(c: Campaign, rc: float = 0.2) -> bytes:
 def gain_map_png(gm: dict) -> bytes:
     """gain_map.png: sampling at the cell centres (left) and the proved cells (right; green certified, red refuted,
     grey undecided), with the claim's `when` boundary where it has one."""
+    import matplotlib
+    import matplotlib.collections
+    import matplotlib.colors
+
+    from ..simulation.figures import STYLE, png_bytes, subplots
+
     (nx, ny), colours = gm["axes"], {1: "#2ca02c", 0: "#bbbbbb", -1: "#d62728"}
     with matplotlib.rc_context(STYLE):
         fig, axs = subplots(1, 2, figsize=(9, 4), sharey=True)
@@ -542,20 +561,29 @@ def gain_map_png(gm: dict) -> bytes:
 
 
 def margins_png(results: list[MethodResult]) -> bytes:
-    """margins.png: the histogram of the sampled margins of each claim's sampling run."""
+    """margins.png: the histogram of the sampled margins of each claim's sampling run (kept in the cache by what it
+    shows: :func:`.figure_cache.png`)."""
     hs = [r for r in results if r.method == "sampling" and r.histogram]
+    shown = [(r.claim.id, list(r.histogram[0]), list(r.histogram[1])) for r in hs]
+    return figure_cache.png("margins.png", shown, lambda: _draw_margins(shown))
+
+
+def _draw_margins(shown: list[tuple[str, list[float], list[int]]]) -> bytes:
+    import matplotlib
+
+    from ..simulation.figures import STYLE, png_bytes, subplots
+
     with matplotlib.rc_context(STYLE):
-        if not hs:  # no sampled margin is finite anywhere (a claim undefined on its whole box)
+        if not shown:  # no sampled margin is finite anywhere (a claim undefined on its whole box)
             fig, ax = subplots(figsize=(6, 1.2))
             ax.axis("off")
             ax.text(0.5, 0.5, "no finite sampled margin", ha="center", va="center")
             return png_bytes(fig)
-        fig, axs = subplots(len(hs), 1, figsize=(6, 1.6 * len(hs) + 0.5))
+        fig, axs = subplots(len(shown), 1, figsize=(6, 1.6 * len(shown) + 0.5))
         axs = np.atleast_1d(axs)
-        for ax, r in zip(axs, hs, strict=True):
-            edges, counts = r.histogram
+        for ax, (cid, edges, counts) in zip(axs, shown, strict=True):
             ax.stairs(counts, edges, fill=True, alpha=0.6)
-            ax.set_title(f"{r.claim.id}: sampled margin", fontsize=8)
+            ax.set_title(f"{cid}: sampled margin", fontsize=8)
         fig.tight_layout()
         return png_bytes(fig)
 
@@ -563,6 +591,10 @@ def margins_png(results: list[MethodResult]) -> bytes:
 def trajectory_png(results: list[MethodResult]) -> bytes:
     """trajectories.png: V(t) of (60) along the run with where ‖e13‖ > b13(‖e_c‖) (traj.67), and ρ(η(t)) against C
     e^(−λt) (traj.rho)."""
+    import matplotlib
+
+    from ..simulation.figures import STYLE, png_bytes, subplots
+
     tr = [r for r in results if r.claim.id == "traj.67"]
     rho = [r for r in results if r.claim.id == "traj.rho"]
     with matplotlib.rc_context(STYLE):

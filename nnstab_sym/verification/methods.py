@@ -39,16 +39,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
-import casadi as ca
 import flint
 import numpy as np
 import sympy as sp
 
-from ..model import lowering
+from ..cache import memo
 from ..model.expressions import undefined_constant, undefined_text  # noqa: F401  (the one checker, shared)
 from ..model.functions import NUMPY_FUNCS, SINC_FAMILY, simplify_sinc
 from .intervals import DEFINED, UNDEFINED, compile_enclosure, compile_interval, interval
 from .nlp import solve as nlp_solve  # every IPOPT solve: Ctrl-C inside one ends the run (130)
+from .numpy_lambdify import lambdify_numpy
 
 PREMISE_MARGIN = 1e-6  # IPOPT keeps premise ≥ this, so its optimum survives the exact re-check
 MAX_ITER = 100  # IPOPT iterations per start (the mutants fall in < 30; a true claim's search does not converge)
@@ -245,7 +245,7 @@ def numpy_functions(claim: Inequality) -> Callable:
         if len(_NUMPY) > 512:
             _NUMPY.clear()
         exprs = [claim.margin, claim.premise if claim.premise is not None else sp.S.One]
-        _NUMPY[key] = sp.lambdify(claim.variables, exprs, modules=[NUMPY_FUNCS, "numpy"], cse=True)
+        _NUMPY[key] = lambdify_numpy(claim.variables, exprs, NUMPY_FUNCS, cse=True)
     return _NUMPY[key]
 
 
@@ -696,6 +696,10 @@ def falsification(claim: Inequality, starts: Sequence[Sequence[float]], seed: in
     is undefined (:func:`undefined_at`; the starts first, then the end points) the verdict is `undefined`, naming
     the point written canonically (:func:`canonical_undefined`).  CasADi's per-evaluation NaN warnings are off; the
     detail says how many IPOPT runs met an invalid number."""
+    import casadi as ca  # CasADi (and IPOPT) only for the methods that search: a campaign without one loads neither
+
+    from ..model import lowering
+
     claim.check()
     t0 = time.perf_counter()
     names = [str(v) for v in claim.variables]
@@ -842,6 +846,10 @@ def maximum_search(expr: sp.Expr, variables: Sequence[sp.Symbol], domain, starts
     convergence (tolerance 1e-10); each end point is rounded to 6 significant digits (the box's bounds and 0 snapped),
     the expression's Arb ball there (256 bits) gives a rigorous value at a point of the box, and the largest, rounded
     down to `digits` digits, is returned: a lower bound of the maximum whatever the CPU's rounding did to the path."""
+    import casadi as ca
+
+    from ..model import lowering
+
     t0 = time.perf_counter()
     variables = tuple(variables)
     x = ca.SX.sym("v", len(variables))
@@ -1514,7 +1522,14 @@ def _sign_proof(claim: Inequality) -> str | None:
     """The margin's sign on the whole box from SymPy's assumptions: each variable x in [lo, hi] is written
     lo + s or hi − s with s ≥ 0 (an identity on the box); if the margin is then provably positive (≥ 0 for a
     non-strict claim) the claim holds everywhere, premise or not. Exact where SymPy's sign rules decide, a
-    refusal (None) otherwise; tried on small margins with few forms only."""
+    refusal (None) otherwise; tried on small margins with few forms only. Symbolic work on the claim's text alone
+    (a tenth of a second of SymPy's assumptions even when it refuses): kept in the derivation cache, keyed by the
+    margin, variables, box and strictness (:func:`nnstab_sym.cache.memo`)."""
+    return memo("sign-proof", (claim.margin, claim.variables, claim.domain, claim.strict),
+                lambda: _sign_proof_now(claim))
+
+
+def _sign_proof_now(claim: Inequality) -> str | None:
     if sp.count_ops(claim.margin) > SIGN_PROOF_OPS:
         return None
     choices = []
