@@ -141,3 +141,21 @@ def test_the_verifier_rows_and_only_verifier_keeps_the_other_rows(monkeypatch):
     assert "holds (SOS, exact check); target < 10 s" in md and "margin -0.12 in Arb" in md
     assert "measured again by `nnstab bench --only verifier`" in md
     assert all(ln.count(" | ") == 3 for ln in md.splitlines() if ln.startswith("| "))
+
+
+def test_the_one_claim_row_says_what_warm_means_and_gives_the_cold_figure():
+    # mutant: the note without the cold figure (or a table of before the split read as if it had one: KeyError)
+    cert = {"verdict": "holds", "technique": "SOS, exact check", "s": 0.5, "worst_margin": None}
+    rows = {f"cert_{k}": dict(cert) for k in ("54_ranged", "56", "56_ge")}
+    rows["cert_54_k3_eighth"] = dict(cert, verdict="fails", worst_margin=-0.12)
+    rows["cert_poly6"] = dict(cert, terms=35)
+    rows["corpus"] = {"claims": 175, "holds": 68, "fails": 32, "undecided": 49, "undefined": 26, "broken": 0, "s": 24}
+    r = dict(_result(0.38), **rows, one_claim_campaign_s=1.21, one_claim_campaign_cold_s=2.34,
+             one_claim_campaign_env={"s": 1.56, "no_bytecode": True})
+    row = next(ln for ln in bench.markdown(r).splitlines() if ln.startswith("| one-claim campaign"))
+    assert "| 1.21 s |" in row and "warm: the cache holds what a run before wrote" in row
+    assert "cold, an empty cache: 2.34 s" in row and "(PYTHONDONTWRITEBYTECODE=1: nnstab-sym compiled in every " \
+        "process): 1.56 s" in row and row.count(" | ") == 3
+    old = dict(r, one_claim_campaign_s=4.38)
+    del old["one_claim_campaign_cold_s"], old["one_claim_campaign_env"]
+    assert "| 4.38 s | the median of 5 (target < 1.5 s) |" in bench.markdown(old)
