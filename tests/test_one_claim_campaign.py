@@ -82,8 +82,8 @@ def fresh_cache(tmp_path, monkeypatch):
 
 
 def test_a_figure_is_drawn_once_per_content_and_drawing_environment(fresh_cache, monkeypatch):
-    # mutants: a key without drawing_environment() (the matplotlibrc edit is missed); no bypass in a process that
-    # has imported matplotlib (its rcParams may differ: the last drawing is skipped)
+    # mutants: a key without drawing_environment() (the matplotlibrc edit is missed) or without the font lists; no
+    # bypass in a process that has imported matplotlib (its rcParams may differ: the drawing is skipped)
     drawn = []
 
     def draw():
@@ -95,11 +95,16 @@ def test_a_figure_is_drawn_once_per_content_and_drawing_environment(fresh_cache,
     assert figure_cache.png("t.png", [1, 2.5000001], draw) == b"png 2"
     (fresh_cache / "matplotlibrc").write_text("font.size: 20\n")  # matplotlib would read it from the working folder
     assert figure_cache.png("t.png", [1, 2.5], draw) == b"png 3"
-    monkeypatch.setitem(sys.modules, "matplotlib", object())
+    monkeypatch.setenv("MPLCONFIGDIR", str(fresh_cache / "mpl"))  # matplotlib's font list decides the font a name finds
+    (fresh_cache / "mpl").mkdir()
+    (fresh_cache / "mpl" / "fontlist-v9.json").write_text("{}")
     assert figure_cache.png("t.png", [1, 2.5], draw) == b"png 4"
+    assert figure_cache.png("t.png", [1, 2.5], draw) == b"png 4"  # the same environment again: from the cache
+    monkeypatch.setitem(sys.modules, "matplotlib", object())
+    assert figure_cache.png("t.png", [1, 2.5], draw) == b"png 5"
     monkeypatch.setenv("NNSTAB_NO_CACHE", "1")
     monkeypatch.delitem(sys.modules, "matplotlib")
-    assert figure_cache.png("t.png", [1, 2.5], draw) == b"png 5"
+    assert figure_cache.png("t.png", [1, 2.5], draw) == b"png 6"
 
 
 def test_the_sign_proof_is_derived_once_per_claim(fresh_cache, monkeypatch):

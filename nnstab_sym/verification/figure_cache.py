@@ -2,15 +2,16 @@
 them, so that a report written again needs no matplotlib (half a second to import, a quarter to draw a histogram).
 
 A figure is its data and its code: :func:`png` keys the PNG bytes on the data (the caller's ``parts``: plain values),
-on :func:`drawing_environment` (the versions of matplotlib, Pillow, NumPy and zlib, and the text of every
-``matplotlibrc`` matplotlib could read) and, as every cache key does, on the package's own source (the figure code
-and its style). The same key gives the same bytes a fresh drawing gives. A process that has imported matplotlib
-already draws afresh, uncached: it may have changed ``rcParams``, which no key sees. ``nnstab --no-cache`` (or
-``NNSTAB_NO_CACHE=1``) draws every figure.
+on :func:`drawing_environment` (the versions of matplotlib, Pillow, NumPy and zlib, the text of every
+``matplotlibrc`` matplotlib could read and its font lists) and, as every cache key does, on the package's own
+source (the figure code and its style). The same key gives the same bytes a fresh drawing gives. A process that has
+imported matplotlib already draws afresh, uncached: it may have changed ``rcParams``, which no key sees.
+``nnstab --no-cache`` (or ``NNSTAB_NO_CACHE=1``) draws every figure.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import zlib
@@ -44,10 +45,26 @@ def _rc_candidates() -> list[Path]:
     return out
 
 
+def _font_lists() -> list[Path]:
+    """matplotlib's font lists (``fontlist-v*.json`` in its cache folder: ``$MPLCONFIGDIR``, else the XDG cache
+    folder's ``matplotlib``), which decide the font a family name finds (they are rebuilt only when missing)."""
+    env = os.environ
+    home = Path.home()
+    where = [Path(env["MPLCONFIGDIR"])] if env.get("MPLCONFIGDIR") else []
+    where += [Path(env.get("XDG_CACHE_HOME") or home / ".cache") / "matplotlib", home / ".matplotlib"]
+    out = []
+    for folder in where:
+        try:
+            out += sorted(folder.glob("fontlist-v*.json"))
+        except OSError:
+            pass
+    return out
+
+
 def drawing_environment() -> tuple:
     """What besides the data and the package's code decides a figure's bytes: the versions of matplotlib (its
-    renderer and bundled fonts), Pillow and zlib (the PNG encoder), NumPy and the platform, and the path and text of
-    each ``matplotlibrc`` that exists.
+    renderer and bundled fonts), Pillow and zlib (the PNG encoder), NumPy and the platform, the path and text of
+    each ``matplotlibrc`` that exists, and the SHA-256 of matplotlib's font lists.
 
     Returns
     -------
@@ -61,8 +78,15 @@ def drawing_environment() -> tuple:
                 rc.append((str(path.resolve()), path.read_text(errors="replace")))
         except OSError:
             rc.append((str(path), "unreadable"))
+    fonts = []
+    for path in _font_lists():
+        try:
+            fonts.append((str(path), hashlib.sha256(path.read_bytes()).hexdigest()))
+        except OSError:
+            fonts.append((str(path), "unreadable"))
     return (("matplotlib", _version("matplotlib")), ("pillow", _version("pillow")), ("numpy", _version("numpy")),
-            ("zlib", zlib.ZLIB_RUNTIME_VERSION), ("platform", sys.platform), ("matplotlibrc", tuple(rc)))
+            ("zlib", zlib.ZLIB_RUNTIME_VERSION), ("platform", sys.platform), ("matplotlibrc", tuple(rc)),
+            ("fontlists", tuple(fonts)))
 
 
 def png(name: str, parts: Any, draw: Callable[[], bytes]) -> bytes:
