@@ -6,7 +6,8 @@ quarter of a second, the largest single cost of a one-claim campaign after the i
 lambdify the same namespace read from the already loaded ``numpy`` module (every name of ``numpy.__all__`` except
 subpackages not loaded yet, then ``numpy.linalg.__all__``, then SymPy's NumPy translations) and the printer lambdify
 would choose (:class:`~sympy.printing.numpy.NumPyPrinter` with the same settings): the generated code is the same
-text and every name it uses is the same object (``tests/test_numpy_lambdify.py`` compares both with SymPy's own).
+text and every name it uses is the same object (``tests/verification/test_numpy_lambdify.py`` compares both with
+SymPy's own).
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ import sympy as sp
 
 from nnstab_sym.verification import figure_cache
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 CAMPAIGN = """name = "one-claim"
 seed = 0
 samples = 2000
