@@ -614,7 +614,7 @@ def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
     state and the loop's outputs (the kernel's own) at the rows t = 0, log_every * dt, ...  A study's
     row is this run's metrics, so replaying a run this way reproduces the row exactly.  A tracking design
     runs through its own kernel (:func:`.batched_design.trajectory`; :func:`.batch_runs.trajectory` picks)."""
-    if sc.law not in LAWS or sc.platform != "diffdrive" or sc.n_hidden != N_HIDDEN or sc.curve is not None \
+    if sc.law not in LAWS or not sc.platform_decl.paper_base or sc.n_hidden != N_HIDDEN or sc.curve is not None \
             or sc.input_scale is not None:
         raise UsageError(f"{sc.name}: the batched kernel is for the paper's base with the laws "
                          f"{', '.join(LAWS)}, N_h = {N_HIDDEN} and the unscaled NN input, or a tracking design")

@@ -247,7 +247,7 @@ def step(sc: Scenario) -> ca.Function:
 def specs(sc: Scenario) -> list:
     """The generated functions of a design: its RK4 step, NN controller and kinematic law."""
     what = "tracking law" if sc.law == "tracking" else "path-following law"
-    plat = "the paper's base" if sc.platform == "diffdrive" else f"platform {sc.platform}"
+    plat = "the paper's base" if sc.platform_decl.paper_base else f"platform {sc.platform}"
     return [Spec(f"{PREFIX}step_{sc.law}", f"one RK4 step of the closed loop, {what} on {plat}", lambda: step(sc)),
             Spec(f"{PREFIX}controller_{sc.law}", f"the NN controller, {what}", lambda: controller(sc)),
             Spec(f"{PREFIX}law_{sc.law}", f"the {what} (ν_c, ν̇_c, e_p)", lambda: law_function(sc))]
@@ -323,7 +323,7 @@ def wrapper_sources(sc: Scenario, funcs: dict[str, ca.Function]) -> tuple[str, s
              "lambda": "the path parameter lambda of the virtual target"}.get(s_name, s_name)
     state_doc = (f"{', '.join(L.names[:L.n_q])} (pose), {', '.join(L.names[L.n_q:L.i_s])} (nu)"
                  + (f", {s_name} (law state)" if L.n_s else "") + ", W (row-major), V (row-major)")
-    plat = "the paper's base (diffdrive)" if sc.platform == "diffdrive" else f"platform {sc.platform}"
+    plat = f"the paper's base ({sc.platform})" if sc.platform_decl.paper_base else f"platform {sc.platform}"
     h = templates.render(
         "design_nnstab.h", design=templates.c_comment(f"{sc.name}: law {law} on {plat}"), law=law, nx=len(L.names),
         nq=L.n_q,

@@ -225,7 +225,7 @@ def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generat
     (law tracking on any platform, path) gets its own step, controller, law and wrapper (:mod:`.design_c`)."""
     if sc.law in design_c.DESIGN_LAWS:
         return design_c.generate(sc, only, folder)
-    if sc.law not in LAWS or sc.platform != "diffdrive":
+    if sc.law not in LAWS or not sc.platform_decl.paper_base:
         raise UsageError(f"{display_path(sc.source)}: the generated C is for the paper's base and laws "
                          f"({', '.join(LAWS)}), not {sc.platform} with law {sc.law!r}")
     refuse_input_scale(sc)

@@ -69,6 +69,10 @@ class Platform:
     source : str
         Where the declaration came from (a platform file's path), for messages only: not part of its content nor of its
         equality.
+    paper_base : bool
+        The declaration is the paper's base of Fig. 1: the paper's own closed loop runs on it, with every law
+        (point stabilization, tracking, path following) and the paper's parameters of §4. Only the built-in
+        ``diffdrive`` says so (a platform file cannot: its loop is the NN tracking loop of its stated law).
     """
     name: str
     title: str
@@ -99,6 +103,10 @@ class Platform:
     #: where the declaration came from (a platform file's path), for messages only: not part of its content
     #: (equal declarations from two files derive once) nor of its equality
     source: str = field(default="", compare=False, metadata={"content": False})
+    #: the paper's base of Fig. 1: the paper's own closed loop runs on it, with every law and the paper's
+    #: parameters (§4); only the built-in diffdrive says so, a platform file cannot. Not content: it changes no
+    #: derivation (the derived model of a declaration is the same either way)
+    paper_base: bool = field(default=False, metadata={"content": False})
 
     @property
     def label(self) -> str:
@@ -284,6 +292,7 @@ def differential_drive() -> Platform:
         params={m: 10.0, Iz: 5.0, R: 0.5, r: 0.05, d: 0.0},
         angles=(th,),
         notes="Paper values (§4): m = 10 kg, I = 5 kg m², R = 0.5 m, r = 0.05 m; d = 0 is the paper's case.",
+        paper_base=True,
     )
 
 

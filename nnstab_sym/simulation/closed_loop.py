@@ -39,6 +39,41 @@ RHO_FLOOR = 1e-9  # ρ(η) floored inside (70): the law is extended by continuit
 PAPER_LAWS = ("smooth", "exponential")  # the paper's point-stabilization laws, (21)–(23) and (70)–(71)
 LAWS = (*PAPER_LAWS, "smooth-blend")  # point stabilization (smooth-blend: (23c) blended)
 TASK_LAWS = (*LAWS, "tracking", "path")  # and §5's tracking of a reference curve and path following
+
+
+@dataclass(frozen=True)
+class LawState:
+    """A state a kinematic law adds to the loop (after ν): its symbol, and the :class:`Scenario` attribute its
+    initial value is read from."""
+    symbol: sp.Symbol
+    initial: str
+    doc: str
+
+    @property
+    def name(self) -> str:
+        """Its name in the loop's state (the symbol's)."""
+        return str(self.symbol)
+
+
+#: the reference cart's x_r of (23b) (the paper's point laws; inert, rate 0, in the paper's tracking loop)
+X_R = LawState(x_r, "x_r", "x_r of (23b)")
+#: the virtual target's path parameter λ of path following, from the scenario's reference.lambda0
+LAMBDA = LawState(pf.lam, "lambda0", "the path parameter λ of the virtual target")
+
+
+@dataclass(frozen=True)
+class Law:
+    """A kinematic law of the loop: its name (a scenario's ``law``) and the states it adds after ν."""
+    name: str
+    states: tuple[LawState, ...]
+
+
+#: the laws by name, in the order of :data:`TASK_LAWS`, with the states each adds to the loop
+LAW_RECORDS = {law.name: law for law in (
+    Law("smooth", (X_R,)), Law("exponential", (X_R,)), Law("smooth-blend", (X_R,)), Law("tracking", ()),
+    Law("path", (LAMBDA,)),
+)}
+assert tuple(LAW_RECORDS) == TASK_LAWS  # one list of laws: the records are the same laws in the same order
 #: the controller switches of the loop's parameter vector, in the order of :attr:`Controller.switches`
 SWITCHES = ("c_nn", "c_or", "c_ff", "c_fb", "c_rob")
 
@@ -131,6 +166,101 @@ def params_spec() -> list[Param]:
 
 
 @dataclass(frozen=True)
+class StateShape:
+    """The closed loop's state, by name, as it is laid out: pose q, velocities ν, the law's states, Ŵ ((N_h + 1) × n,
+    row-major), V̂ ((1 + 3n) × N_h, row-major); with where each law state's initial value comes from (a
+    :class:`Scenario` attribute)."""
+    pose: tuple[str, ...]
+    nu: tuple[str, ...]
+    extra: tuple[str, ...]
+    extra_initial: tuple[str, ...]
+    n_hidden: int
+
+    @property
+    def n_q(self) -> int:
+        """Coordinates q."""
+        return len(self.pose)
+
+    @property
+    def n_nu(self) -> int:
+        """Reduced velocities ν."""
+        return len(self.nu)
+
+    @property
+    def n_extra(self) -> int:
+        """The law's states."""
+        return len(self.extra)
+
+    @property
+    def i_extra(self) -> int:
+        """Index of the first law state (of Ŵ's first entry when there is none)."""
+        return self.n_q + self.n_nu
+
+    @property
+    def i_w(self) -> int:
+        """Index of Ŵ's first entry."""
+        return self.i_extra + self.n_extra
+
+    @property
+    def n_w(self) -> int:
+        """Entries of Ŵ."""
+        return (self.n_hidden + 1) * self.n_nu
+
+    @property
+    def n_v(self) -> int:
+        """Entries of V̂."""
+        return (1 + 3 * self.n_nu) * self.n_hidden
+
+    @property
+    def n_state(self) -> int:
+        """The size of the state."""
+        return self.i_w + self.n_w + self.n_v
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every state entry's name, in order (``W_i_j``, ``V_i_j`` for the weights)."""
+        W, V = weight_symbols(self.n_hidden, self.n_nu)
+        return (*self.pose, *self.nu, *self.extra, *(str(s) for s in (*W, *V)))
+
+
+def platform_laws(platform: Platform) -> tuple[str, ...]:
+    """The laws a platform's loop runs: every law of :data:`TASK_LAWS` on the paper's base (its own loop,
+    :func:`build`), the NN tracking loop of the platform's tracking law elsewhere (:func:`build_tracking`)."""
+    return TASK_LAWS if platform.paper_base else ("tracking",)
+
+
+def loop_law_states(law: str, paper_loop: bool) -> tuple[LawState, ...]:
+    """The states the loop of `law` carries after ν: the law's own (:data:`LAW_RECORDS`); the paper's loop
+    (`paper_loop`, :func:`build`: on a platform that is the :attr:`~Platform.paper_base`) keeps x_r's slot under a
+    law without one (tracking: x_r with rate 0), so that its state is the paper's for every law."""
+    own = LAW_RECORDS[law].states
+    return own or ((X_R,) if paper_loop else ())
+
+
+def loop_shape(platform: Platform, law: str, n_hidden: int) -> StateShape:
+    """The shape of the loop of `law` with N_h = `n_hidden` on `platform`, from the declarations alone (nothing
+    derived or built): the built loop's :attr:`ClosedLoopModel.shape` is this.
+
+    Parameters
+    ----------
+    platform : Platform
+        The platform's declaration.
+    law : str
+        A law of :func:`platform_laws` of the platform.
+    n_hidden : int
+        N_h.
+
+    Returns
+    -------
+    StateShape
+        The state's names and sizes.
+    """
+    states = loop_law_states(law, platform.paper_base)
+    return StateShape(tuple(str(q) for q in platform.q), tuple(str(v) for v in platform.nu),
+                      tuple(s.name for s in states), tuple(s.initial for s in states), n_hidden)
+
+
+@dataclass(frozen=True)
 class ClosedLoopModel:
     """The closed loop of Fig. 3 in SymPy: the state (pose, ν, x_r, Ŵ, V̂ row-major), the parameters, the right-
     hand side in terms of the stages, the named outputs (τ, e_p, e_c, ν_c, V, ‖Ẑ‖, g) and the stages
@@ -142,6 +272,7 @@ class ClosedLoopModel:
     rhs: sp.Matrix  # in the state, t, the parameters and the stages
     outputs: dict[str, sp.Matrix]
     stages: Stages  # e_p, ν_c, ν̇_c, e_c, z, σ̂, f̂, ‖Ẑ‖, γ, τ̄, τ …, each computed once
+    shape: StateShape  # the state's layout by name (:func:`loop_shape` gives it without building)
     #: the condition of the law's switch, (23c)'s ‖e_p‖ ≥ ε under the smooth law (g = sin t where it holds, 0
     #: elsewhere), in the stages; None for a law that does not switch
     switch: sp.core.relational.GreaterThan | None = None
@@ -376,9 +507,9 @@ def build_tracking(platform_name: str, n_hidden: int, reference: Reference) -> C
     (:func:`tracking_law_of`). A platform whose B̄ is not square and invertible is refused (the torque (36) needs
     B̄⁻¹). Kept in memory and on disk by content (:func:`tracking_parts`): a platform file edited since is read
     and derived again."""
-    if platform_name == "diffdrive":
-        return build("tracking", n_hidden, reference)
     parts = tracking_parts(platform_name, n_hidden, reference)
+    if parts[1].paper_base:
+        return build("tracking", n_hidden, reference)
     k = cache_key("closed_loop.build_tracking", parts)
     if k not in _TRACKING:
         _TRACKING[k] = memo("closed_loop.build_tracking", parts,
@@ -408,7 +539,8 @@ def _build_tracking(platform_name: str, platform: Platform, n_hidden: int, refer
     # q̇ = Sν, for ν̇_c by the chain rule
     rates = {q: r.xreplace(nominal) for q, r in zip(model.platform.q, model.qdot, strict=True) if law.has(q)}
     law_out = _tracking_law(reference, S, law, tk.planar_error_rate(model).xreplace(nominal), pose_syms, rates)
-    shape = LoopShape(pose=tuple(model.platform.q), nu=tuple(model.platform.nu), extra=(), errors=(e1, e2, e3),
+    shape = LoopShape(pose=tuple(model.platform.q), nu=tuple(model.platform.nu),
+                      extra=loop_law_states("tracking", paper_loop=False), errors=(e1, e2, e3),
                       lyapunov=(e1**2 + e2**2 + e3**2) / 2)
     return assemble("tracking", n_hidden, P, model, shape, law_out, S)
 
@@ -427,7 +559,8 @@ def build(law: str = "smooth", n_hidden: int = 10, reference: Reference | None =
     S = Stages()
     law_out = kinematic_law(law, P, S, reference)
     model = paper_model()
-    extra, lyap = ((pf.lam,), pf.V()) if law == "path" else ((x_r,), lyapunov_V())
+    extra = loop_law_states(law, paper_loop=True)
+    lyap = pf.V() if law == "path" else lyapunov_V()
     loop = assemble(law, n_hidden, P, model, LoopShape(pose=(x, y, theta), nu=(vL, omega), extra=extra,
                                                         errors=(e1, e2, e3), lyapunov=lyap), law_out, S,
                     input_scale)
@@ -448,12 +581,12 @@ def switch_of(stages: Stages, g: sp.Expr) -> sp.core.relational.GreaterThan | No
 @dataclass(frozen=True)
 class LoopShape:
     """What the assembly needs to know of a platform's loop: the pose and velocity symbols (the state
-    starts with them), extra law states (the paper's x_r), and the error symbols that the Lyapunov
-    function ``lyapunov`` (reported as output V) is written in."""
+    starts with them), extra law states (the paper's x_r, :func:`loop_law_states`), and the error symbols that the
+    Lyapunov function ``lyapunov`` (reported as output V) is written in."""
 
     pose: tuple[sp.Symbol, ...]
     nu: tuple[sp.Symbol, ...]
-    extra: tuple[sp.Symbol, ...]
+    extra: tuple[LawState, ...]
     errors: tuple[sp.Symbol, ...]
     lyapunov: sp.Expr
 
@@ -506,10 +639,12 @@ def assemble(law: str, n_hidden: int, P: dict[str, sp.Symbol], model: ReducedMod
     extra_dot = [xr_dot] if shape.extra else []
     rhs = sp.Matrix.vstack(q_dot, nu_dot, sp.Matrix(extra_dot) if extra_dot else sp.zeros(0, 1),
                            W_dot.reshape((n_hidden + 1) * n, 1), V_dot.reshape((1 + 3 * n) * n_hidden, 1))
-    state = (*shape.pose, *shape.nu, *shape.extra, *list(W), *list(V))
+    state = (*shape.pose, *shape.nu, *(s.symbol for s in shape.extra), *list(W), *list(V))
+    layout = StateShape(tuple(str(q) for q in shape.pose), tuple(str(v) for v in shape.nu),
+                        tuple(s.name for s in shape.extra), tuple(s.initial for s in shape.extra), n_hidden)
     ep_sub = dict(zip(shape.errors, ep, strict=True))
     outputs = {
         "tau": tau, "e_p": ep, "e_c": ec, "nu_c": nuc, "V": sp.Matrix([shape.lyapunov.subs(ep_sub)]),
         "Z_norm": sp.Matrix([Zn]), "g": sp.Matrix([g]),
     }
-    return ClosedLoopModel(law, n_hidden, state, tuple(P.values()), rhs, outputs, S)
+    return ClosedLoopModel(law, n_hidden, state, tuple(P.values()), rhs, outputs, S, layout)

@@ -75,7 +75,7 @@ def lower(m: ClosedLoopModel) -> Compiled:
 
 def compiled_for(sc: Scenario) -> Compiled:
     """The lowered functions of a scenario's closed loop (its law, N_h, reference and NN input scaling)."""
-    if sc.platform != "diffdrive":
+    if not sc.platform_decl.paper_base:
         return compiled_platform(sc.platform_ref, sc.n_hidden, sc.curve)
     return compiled(sc.law, sc.n_hidden, sc.curve, sc.input_scale)
 
@@ -107,8 +107,9 @@ def initial_state(sc: Scenario) -> np.ndarray:
     nh, n = sc.n_hidden, len(sc.velocity)
     W0 = np.zeros((nh + 1) * n)  # Ŵ(0) = 0
     V0 = rng.uniform(-sc.V_scale, sc.V_scale, (1 + 3 * n) * nh)  # V̂(0) small and random
-    # the paper's loop keeps x_r of (23b); path following keeps the target's path parameter λ there
-    extra = ([sc.lambda0] if sc.law == "path" else [sc.x_r]) if sc.platform == "diffdrive" else []
+    # the law's states (the paper's loop keeps x_r of (23b); path following the target's path parameter λ there),
+    # each from the scenario attribute its law names
+    extra = [getattr(sc, name) for name in sc.shape.extra_initial]
     return np.concatenate([sc.pose, sc.velocity, extra, W0, V0])
 
 

@@ -133,7 +133,7 @@ def operating_point(sc: Scenario, t: float = 0.0, c: Compiled | None = None, con
     x0 = initial_state(sc)
     names = [str(s) for s in c.model.state]
     n_nu = len(sc.velocity)
-    n_q = names.index("W_0_0") - n_nu - (1 if sc.platform == "diffdrive" else 0)
+    n_q = c.model.shape.n_q
     if sc.law in POINT_LAWS:
         x0[:n_q + n_nu + 1] = 0.0  # pose, ν, x_r
         return x0
@@ -211,7 +211,7 @@ def output_names(sc: Scenario, n_ep: int, n_ec: int) -> tuple[str, ...]:
     """The outputs' names: e_p as ``e1``, ``e2``, ``e3``; e_c as ``e4``, ``e5`` on the paper's base (as in a
     run's columns, :meth:`~nnstab_sym.simulation.integrate.Trajectory.columns`), ``ec_i`` elsewhere."""
     ep = [f"e{j + 1}" for j in range(n_ep)] if n_ep == 3 else [f"e_p_{j + 1}" for j in range(n_ep)]
-    paper = sc.platform == "diffdrive" and n_ec == 2
+    paper = sc.platform_decl.paper_base and n_ec == 2
     return tuple(ep + ([f"e{j + 4}" for j in range(n_ec)] if paper else [f"ec_{j + 1}" for j in range(n_ec)]))
 
 

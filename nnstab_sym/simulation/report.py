@@ -127,7 +127,7 @@ def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
     # the ε-ball is point stabilisation's (none on a tracking-only platform, none drawn for tracking or a path)
     eps = 0.0 if sc.law in ("tracking", "path") else sc.param_values().get("eps", 0.0)
     nh, n = sc.n_hidden, len(sc.velocity)
-    w0 = len(sc.pose) + n + (sc.platform == "diffdrive")  # Ŵ follows pose, ν (and the paper's x_r)
+    w0 = sc.shape.i_w  # Ŵ follows pose, ν and the law's states (the paper's x_r)
     W = main.X[:, w0:w0 + n * (nh + 1)]
     ref_xy = None
     if sc.curve is not None:

@@ -25,15 +25,18 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 from .. import limits
 from ..errors import PlatformError, UsageError
 from ..inputs import read_toml  # noqa: F401  (re-exported: campaign and study read through it)
-from ..model.platforms import BUILTIN
+from ..model.platforms import BUILTIN, Platform
 from ..model.references import from_spec, kind_names
 from .closed_loop import (
     BLEND_PARAMS,
     MODES,
     PATH_PARAMS,
     TASK_LAWS,
+    StateShape,
     law_params,
+    loop_shape,
     params_spec,
+    platform_laws,
     platform_of,
     platform_params,
     tracking_law_of,
@@ -53,9 +56,8 @@ def platform_spec(name: str) -> list:
 
 @cache
 def _builtin_spec(name: str) -> list:
-    if name == "diffdrive":
-        return params_spec()
-    return platform_params(platform_of(name))
+    plat = platform_of(name)
+    return params_spec() if plat.paper_base else platform_params(plat)
 
 
 def all_params() -> list:
@@ -427,7 +429,8 @@ class Scenario:
             if len(plat.tau) != n:
                 raise _fail(src, f"platform {self.platform}: {len(plat.tau)} inputs for {n} reduced velocities: the "
                                  "NN computed torque needs B̄ square (structural claim Bbar-invertible)")
-        if self.platform != "diffdrive" and self.law != "tracking":
+        self._platform_decl = plat
+        if self.law not in platform_laws(plat):
             raise _fail(src, f"platform {self.platform} has only the tracking law (law = 'tracking'), "
                              f"got {self.law!r}")
         self.lambda0 = 0.0
@@ -442,7 +445,7 @@ class Scenario:
         if self.velocity is None:
             self.velocity = (0.0,) * n
         if self.input_scale is not None:
-            if self.platform != "diffdrive":
+            if not plat.paper_base:
                 raise _fail(src, f"nn.input_scale is for the paper's base (platform diffdrive), not {self.platform}")
             self.input_scale = tuple(float(h) for h in self.input_scale)
         if len(self.velocity) != n:
@@ -452,7 +455,7 @@ class Scenario:
         extra = sorted(set(self.params) - set(spec), key=str)
         if extra:
             raise _fail(src, f"unknown field params.{key_text(extra[0])} for platform {self.platform}"
-                             + (f" and law {self.law}" if self.platform == "diffdrive" else ""))
+                             + (f" and law {self.law}" if plat.paper_base else ""))
         for k, v in self.params.items():  # the bounds of this platform's own Param (a file's `positive` too)
             bad = isinstance(v, bool) or not isinstance(v, int | float)
             if not bad and isinstance(v, int) and abs(v) > PARAM_MAX:
@@ -523,10 +526,21 @@ class Scenario:
 
     @property
     def n_state(self) -> int:
-        """Closed-loop state size: pose, ν (n), x_r (the paper's base), Ŵ ((N_h + 1)·n), V̂ ((1 + 3n)·N_h)."""
-        n = len(self.velocity)
-        return len(self.pose) + n + (self.platform == "diffdrive") + n * (self.n_hidden + 1) \
-            + (1 + 3 * n) * self.n_hidden
+        """Closed-loop state size: pose, ν (n), the law's states (x_r on the paper's base), Ŵ ((N_h + 1)·n), V̂
+        ((1 + 3n)·N_h)."""
+        return self.shape.n_state
+
+    @property
+    def platform_decl(self) -> Platform:
+        """The platform's declaration (the built-in's, or the platform file's as read when the scenario was
+        checked)."""
+        return self._platform_decl
+
+    @property
+    def shape(self) -> StateShape:
+        """The closed loop's state layout (names, law states, sizes), from the platform's declaration and the law:
+        nothing is built (:func:`~nnstab_sym.simulation.closed_loop.loop_shape`)."""
+        return loop_shape(self._platform_decl, self.law, self.n_hidden)
 
     def memory_bytes(self) -> int:
         """Estimated peak memory of ``nnstab simulate`` on this scenario (see ``nnstab_sym.limits``).

@@ -42,7 +42,7 @@ from .. import limits
 from ..errors import UsageError
 from ..paths import display_path
 from . import scenario as scenario_mod
-from .closed_loop import MODES, PAPER_LAWS, SWITCHES, params_spec, platform_of
+from .closed_loop import MODES, PAPER_LAWS, SWITCHES, params_spec
 from .integrate import initial_state, param_vector
 
 METRIC_NAMES = ("final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball", "final_distance_to_origin",
@@ -155,8 +155,7 @@ def state_vars(sc: scenario_mod.Scenario) -> dict[str, int]:
     names (x_c, y_c, theta, v_L, omega on diffdrive; v_x, v_y on omni; ...), and x_r on diffdrive."""
     if sc.law != "tracking":
         return dict(STATE_VARS)
-    plat = platform_of(sc.platform_ref)
-    names = [str(q) for q in plat.q] + [str(v) for v in plat.nu] + (["x_r"] if sc.platform == "diffdrive" else [])
+    names = sc.shape.names[:sc.shape.i_w]
     return {n: i for i, n in enumerate(names)}
 
 
@@ -229,7 +228,7 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
     base = base or Path(".")
     sc_path = (base / data[key]) if not Path(data[key]).is_absolute() else Path(data[key])
     sc = scenario_mod.load(sc_path)
-    if (sc.law not in PAPER_LAWS or sc.platform != "diffdrive") and sc.law != "tracking":
+    if (sc.law not in PAPER_LAWS or not sc.platform_decl.paper_base) and sc.law != "tracking":
         raise _fail(src, f"studies run the paper's base with its point-stabilization laws ({', '.join(PAPER_LAWS)}) or "
                          f"a tracking design (law = 'tracking'); {display_path(sc_path)} is {sc.platform} with law "
                          f"{sc.law!r}")
