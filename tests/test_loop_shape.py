@@ -10,7 +10,7 @@ import pytest
 from nnstab_sym.model import dynamics
 from nnstab_sym.model.platforms import BUILTIN, get_platform
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.simulation import closed_loop, scenario
+from nnstab_sym.simulation import closed_loop, integrate, scenario
 from nnstab_sym.simulation.integrate import initial_state
 
 DESIGNS = sorted((verify_dir() / "designs").glob("*.toml"))
@@ -48,8 +48,13 @@ def test_a_scenario_answers_its_shape_without_building(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the loop was built to answer a shape question")
 
-    monkeypatch.setattr(closed_loop, "assemble", refuse)
-    monkeypatch.setattr(dynamics, "derive", refuse)
+    # every way to a loop (a cached one too): building, deriving the plant, lowering
+    for module, names in ((closed_loop, ("assemble", "build", "build_tracking", "_build_tracking", "derive")),
+                          (dynamics, ("derive",)), (integrate, ("compiled", "compiled_for", "compiled_platform")),
+                          (scenario, ("build", "build_tracking", "compiled_for"))):
+        for name in names:
+            if hasattr(module, name):
+                monkeypatch.setattr(module, name, refuse)
     for path in DESIGNS:
         sc = scenario.load(path)
         assert sc.shape.n_state == sc.n_state and sc.shape.names[:sc.shape.n_q] == tuple(

@@ -132,8 +132,9 @@ def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
     ref_xy = None
     if sc.curve is not None:
         f = sc.curve.numeric()
-        # path following: the path over the stretch the virtual target covered (λ is the sixth state)
-        at = np.linspace(main.X[:, 5].min(), main.X[:, 5].max(), 2001) if sc.law == "path" else main.t
+        # path following: the path over the stretch the virtual target covered (λ is the law's state)
+        lam = main.X[:, sc.shape.i_extra]
+        at = np.linspace(lam.min(), lam.max(), 2001) if sc.law == "path" else main.t
         ref_xy = np.column_stack([f["x"](at), f["y"](at)])
     with matplotlib.rc_context(figures.STYLE):
         return {
