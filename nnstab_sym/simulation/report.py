@@ -127,13 +127,14 @@ def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
     # the ε-ball is point stabilisation's (none on a tracking-only platform, none drawn for tracking or a path)
     eps = 0.0 if sc.law in ("tracking", "path") else sc.param_values().get("eps", 0.0)
     nh, n = sc.n_hidden, len(sc.velocity)
-    w0 = len(sc.pose) + n + (sc.platform == "diffdrive")  # Ŵ follows pose, ν (and the paper's x_r)
+    w0 = sc.shape.i_w  # Ŵ follows pose, ν and the law's states (the paper's x_r)
     W = main.X[:, w0:w0 + n * (nh + 1)]
     ref_xy = None
     if sc.curve is not None:
         f = sc.curve.numeric()
-        # path following: the path over the stretch the virtual target covered (λ is the sixth state)
-        at = np.linspace(main.X[:, 5].min(), main.X[:, 5].max(), 2001) if sc.law == "path" else main.t
+        # path following: the path over the stretch the virtual target covered (λ is the law's state)
+        lam = main.X[:, sc.shape.i_extra]
+        at = np.linspace(lam.min(), lam.max(), 2001) if sc.law == "path" else main.t
         ref_xy = np.column_stack([f["x"](at), f["y"](at)])
     with matplotlib.rc_context(figures.STYLE):
         return {
