@@ -8,7 +8,7 @@ from pathlib import Path
 
 from nnstab_sym.model.platforms import BUILTIN
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PKG = ROOT / "nnstab_sym"
 #: where the built-in platforms are declared: the one place that may test a name
 DEFINITIONS = "nnstab_sym/model/platforms.py"
