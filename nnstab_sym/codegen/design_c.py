@@ -33,7 +33,7 @@ from ..simulation.integrate import compiled_for, initial_state, param_vector
 from ..simulation.scenario import Scenario
 from . import templates
 from .c_files import casadi_sources, cmakelists, makefile, report
-from .spec import Spec
+from .spec import Spec, extra_specs
 
 PREFIX = "nnstab_"
 DESIGN_LAWS = ("tracking", "path")
@@ -396,6 +396,7 @@ def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generat
     """Every generated file of a tracking or path design by name, in memory: its three functions, the wrapper,
     the scenario header and demo, the Makefile, CMakeLists.txt and REPORT.md (no batched kernel)."""
     all_specs = specs(sc)
+    all_specs += extra_specs(sc, [s.name for s in all_specs])  # the registered C outputs (spec.OUTPUTS)
     known = [s.name for s in all_specs]
     for n in only or []:
         if n not in known:

@@ -30,7 +30,7 @@ from ..simulation.integrate import compiled, initial_state, param_vector
 from ..simulation.scenario import Scenario
 from . import design_c, templates
 from .c_files import casadi_sources, cmakelists, makefile, report
-from .spec import Spec
+from .spec import Spec, extra_specs
 
 PREFIX = "nnstab_"
 LAWS = PAPER_LAWS
@@ -231,6 +231,7 @@ def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generat
     refuse_input_scale(sc)
     nh = sc.n_hidden
     all_specs = specs(nh)
+    all_specs += extra_specs(sc, [s.name for s in all_specs])  # the registered C outputs (spec.OUTPUTS)
     known = [s.name for s in all_specs]
     for n in only or []:
         if n not in known:

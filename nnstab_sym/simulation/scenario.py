@@ -539,7 +539,7 @@ class Scenario:
     @property
     def shape(self) -> StateShape:
         """The closed loop's state layout (names, law states, sizes), from the platform's declaration and the law:
-        nothing is built (:func:`~nnstab_sym.simulation.closed_loop.loop_shape`)."""
+        nothing is built (``closed_loop.loop_shape``)."""
         return loop_shape(self._platform_decl, self.law, self.n_hidden)
 
     def memory_bytes(self) -> int:

@@ -14,7 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
-PAGES = sorted([*DOCS.glob("*.md"), *(DOCS / "stories").glob("*.md")])
+PAGES = [ROOT / "README.md", *sorted([*DOCS.glob("*.md"), *(DOCS / "stories").glob("*.md")])]  # the front page too
 _BLOCK = re.compile(r"^(?:<!-- no-run: (?P<reason>[^>]*?) -->\n)?```python[ \t]*\n(?P<body>.*?)^```[ \t]*$",
                     re.S | re.M)
 _SNIPPET = re.compile(r'^--8<-- "([^"]+)"$')

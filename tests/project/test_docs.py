@@ -78,7 +78,8 @@ def test_readme_is_short_and_holds_exactly_the_two_setup_commands():
     lines = README.splitlines()
     assert len(lines) <= 100, len(lines)
     blocks = re.findall(r"^```(\w*)\n(.*?)^```$", README, re.S | re.M)
-    assert [(lang, body.strip()) for lang, body in blocks] == [("bash", c) for c in SETUP]
+    assert [(lang, body.strip()) for lang, body in blocks if lang != "python"] == [("bash", c) for c in SETUP]
+    assert [lang for lang, _ in blocks].count("python") == 1  # a Python snippet, run by test_doc_code.py
     fresh = _section(README, "On a fresh machine")
     for need in ("Python ≥ 3.11", "gcc", "$CC", "make", "cmake", "clang", ".ci/run"):
         assert need in fresh, need
