@@ -4,6 +4,7 @@ whose results are the same, in the same order, forked or sequential."""
 from __future__ import annotations
 
 import os
+import threading
 
 import pytest
 import sympy as sp
@@ -85,8 +86,13 @@ def test_a_campaign_forked_equals_it_sequential(monkeypatch):
 
 
 class _Odd(Exception):
+    """An exception that cannot travel: its __init__ differs from its args (plain pickle cannot rebuild it) and it
+    holds a lock (no reducer can pickle it: libraries such as dask make exceptions of the first kind picklable once
+    imported, so the lock keeps the test independent of what ran before in the process)."""
+
     def __init__(self, a, b):
         super().__init__(f"{a} {b}")
+        self.lock = threading.Lock()
 
 
 def _raises_odd():
