@@ -614,7 +614,8 @@ def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
 
 
 # ------------------------------------------------------------------------------ C
-def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) -> dict[str, str]:
+def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None, *,
+               folder: str | Path = "generated") -> dict[str, str]:
     """Every generated C file, as file name -> text; nothing is written.
 
     The step, controller and laws (for both of the paper's laws, or the design's own), the wrapper ``nnstab.h/.c``,
@@ -628,6 +629,9 @@ def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) ->
         ``verify/designs/paper-smooth.toml``.
     only : sequence of str, optional
         Generate only these files (names as in the result); default all.
+    folder : str or pathlib.Path, optional
+        Where the files will be written (``write_files``): REPORT.md's build line says ``make -C <folder>``;
+        default ``generated``.
 
     Returns
     -------
@@ -635,7 +639,7 @@ def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None) ->
         File name -> C, header or build text.
     """
     sc = sc or _scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
-    return _generate.generate(sc, list(only) if only else None)
+    return _generate.generate(sc, list(only) if only else None, folder=str(folder))
 
 
 def write_files(files: dict[str, str | bytes], out: str | Path) -> list[Path]:

@@ -91,3 +91,11 @@ def test_to_pandas_has_one_column_per_series():
     df = tr.to_pandas()
     assert isinstance(df, pd.DataFrame) and len(df) == len(tr.t)
     assert list(df.columns) == list(tr.columns()) and np.array_equal(df["y"].to_numpy(), tr.X[:, 1])
+
+
+def test_generate_c_names_the_folder_it_is_written_to_in_its_report():
+    """REPORT.md's build line names the folder given (`make -C out/c`), not generated/ whatever the caller writes to;
+    the default stays generated/ (the committed folder)."""
+    files = ns.generate_c(folder="out/c")
+    assert "`make -C out/c`" in files["REPORT.md"] and "make -C generated" not in files["REPORT.md"]
+    assert "`make -C generated`" in ns.generate_c()["REPORT.md"]
