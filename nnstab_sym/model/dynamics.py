@@ -209,7 +209,8 @@ def check_basis(A: sp.Matrix, S: sp.Matrix, platform: Platform) -> None:
 def _key(platform: Platform) -> tuple[str, ...]:
     """The declaration as text, assumptions of every symbol included (``srepr``): equal keys, equal derivations."""
     return tuple(sp.srepr(v) if isinstance(v, sp.Basic | sp.MatrixBase) else repr(v) if not isinstance(v, tuple | dict)
-                 else sp.srepr(sp.Tuple(*v)) if isinstance(v, tuple) else sp.srepr(sp.Dict(v))
+                 else sp.srepr(sp.Tuple(*v)) if isinstance(v, tuple) and all(isinstance(x, sp.Basic) for x in v)
+                 else repr(v) if isinstance(v, tuple) else sp.srepr(sp.Dict(v))
                  for v in (getattr(platform, f.name) for f in dataclasses.fields(platform)
                            if (f.name != "ranges" or platform.ranges)  # no ranges: the key it always had
                            and f.metadata.get("content", True)))  # its source path is not its content

@@ -266,7 +266,16 @@ def dumps(p: Platform) -> str:
         lines.append("ranges = {" + ", ".join(f"{rn.get(s, s)} = [{float(p.ranges[s][0])!r}, "
                                               f"{float(p.ranges[s][1])!r}]" for s in p.q if s in p.ranges) + "}")
     if p.tracking_law is not None:
-        lines.append("tracking_law = [" + ", ".join(json_dumps(_expr_text(e, rn)) for e in p.tracking_law) + "]")
+        # in a file a parameter p in the law is its nominal copy p_n in the loop: a law written with p_n (the
+        # tricycle's L_n) is written with p
+        nominal = {s: rn.get(q, q) for q in p.params for s in p.tracking_law.free_symbols if s.name == f"{q}_n"}
+        law = p.tracking_law.xreplace(nominal)
+        unnamed = sorted(str(s) for s in law.free_symbols if not str(rn.get(s, s)).isidentifier())
+        if unnamed:  # a built-in law reading what a file cannot name (the tricycle's: the reference's v̇_r, ω̇_r)
+            lines.append(f"# tracking_law: not written (it reads {', '.join(unnamed)}, which a platform file "
+                         "cannot name)")
+        else:
+            lines.append("tracking_law = [" + ", ".join(json_dumps(_expr_text(e, rn)) for e in law) + "]")
     lines += ["", "[parameters]"] + [f"{rn.get(s, s)} = {float(v)!r}" for s, v in p.params.items()]
     text = "\n".join(lines) + "\n"
     import tomllib

@@ -13,7 +13,33 @@ import sympy as sp
 
 from .. import cache
 from ..errors import PlatformError
+from . import platform_laws
 from .platform_checks import check_model
+
+
+@dataclass(frozen=True)
+class LawGain:
+    """A gain that a platform's tracking law has beyond the paper's k1, k2, k3 (the tricycle's k_φ): a parameter of
+    the NN tracking loop on the platform, described where the law is declared.
+
+    Attributes
+    ----------
+    name : str
+        Its name in the law (a symbol of that name) and in design files.
+    default : float
+        Its default value.
+    doc : str
+        Its description in the parameter tables of the reports.
+    positive : bool
+        Whether it must be > 0.
+    unit : str
+        Its SI unit ("" for a pure number).
+    """
+    name: str
+    default: float
+    doc: str
+    positive: bool = False
+    unit: str = ""
 
 
 @dataclass(frozen=True)
@@ -58,7 +84,11 @@ class Platform:
     tracking_law : sympy.Matrix, optional
         A tracking law ν_c(e1, e2, e3, v_r, ω_r; k1, k2, k3, k_phi; the platform's coordinates and parameters) for
         §5's task, one entry per reduced velocity (the coordinates then start with x, y, θ; a parameter is the
-        controller's nominal copy in the loop); None: the built-in law of the platform, if it has one.
+        controller's nominal copy in the loop); None: the platform has none (the NN tracking loop refuses it; the
+        paper's base runs the paper's own loops).
+    law_gains : tuple of LawGain
+        The gains of ``tracking_law`` beyond k1, k2, k3, with their defaults and descriptions (the tricycle's k_φ); a
+        law that names k_phi without declaring it gets the generic k_phi of the loop.
     nu_def : sympy.Matrix, optional
         What each reduced velocity is: ν = nu_def(q, q̇), one expression per entry of ``nu``, linear in q̇ (ν = Φ(q) q̇).
         S is derived in that basis ([A; Φ] S = [0; I]) when not stated, and a stated S is checked against it (Φ S = I).
@@ -90,8 +120,10 @@ class Platform:
     notes: str = ""
     #: a tracking law ν_c(e1, e2, e3, v_r, ω_r; k1, k2, k3, k_phi; the platform's coordinates and parameters) for
     #: §5's task (one entry per reduced velocity; the coordinates then start with x, y, θ; a parameter is the
-    #: controller's nominal copy in the loop); None: the built-in law of the platform, if it has one
+    #: controller's nominal copy in the loop); None: the platform has none (the NN tracking loop refuses it)
     tracking_law: sp.Matrix | None = None
+    #: the gains of ``tracking_law`` beyond k1, k2, k3 (name, default, description: parameters of the loop)
+    law_gains: tuple[LawGain, ...] = ()
     #: what each reduced velocity is: ν = nu_def(q, q̇), one expression per entry of ``nu``, linear in q̇
     #: (ν = Φ(q) q̇). S is derived in that basis ([A; Φ] S = [0; I]) when not stated, and a stated S is checked
     #: against it (Φ S = I). Required when S is not stated: the names of ``nu`` are then what they say.
@@ -297,7 +329,8 @@ def differential_drive() -> Platform:
 
 
 def front_wheel_steered() -> Platform:
-    """§2.1's other configuration: one front wheel that both drives and steers (tricycle)."""
+    """§2.1's other configuration: one front wheel that both drives and steers (tricycle), with its tracking law
+    (:func:`~nnstab_sym.model.platform_laws.tricycle_nu_c`) and that law's gain k_φ."""
     (x, y, th), (xd, yd, thd) = _planar("tricycle")
     phi = sp.Symbol("phi", real=True)
     phid = sp.Symbol(r"\dot{\phi}", real=True)
@@ -327,11 +360,14 @@ def front_wheel_steered() -> Platform:
         params={m: 10.0, Iz: 5.0, Is: 0.1, L: 0.6, r: 0.05},
         angles=(th, phi),
         notes="Illustrative values (not from the paper).",
+        tracking_law=platform_laws.tricycle_nu_c(phi),  # L in it is the controller's nominal L_n
+        law_gains=(LawGain("k_phi", 5.0, "tricycle law: steering-angle feedback gain k_φ", True, unit="1/s"),),
     )
 
 
 def omnidirectional() -> Platform:
-    """Three omni wheels at 120° (no constraint): S(q) is square, as §2.1 remarks."""
+    """Three omni wheels at 120° (no constraint): S(q) is square, as §2.1 remarks; its tracking law is
+    :func:`~nnstab_sym.model.platform_laws.omni_nu_c`."""
     (x, y, th), qd = _planar("omni")
     m, Iz, L, r = sp.symbols("m I L r", positive=True)
     vx, vy, w = sp.symbols("v_x v_y omega", real=True)
@@ -354,6 +390,7 @@ def omnidirectional() -> Platform:
         params={m: 10.0, Iz: 5.0, L: 0.3, r: 0.05},
         angles=(th,),
         notes="Illustrative values (not from the paper).",
+        tracking_law=platform_laws.omni_nu_c(),
     )
 
 

@@ -25,16 +25,24 @@ from .error_model import T_e
 from .functions import Sinc, simplify_sinc
 from .kinematics import paper_model, pose, time_derivative
 from .lyapunov import V
-from .symbols import e1, e2, e3, k1, k2, k3, omega, t, v_r, vL
 
-# the reference cart (17) as symbols: pose and velocities, and the velocities' rates (first and second)
-x_ref, y_ref, th_ref = sp.symbols("x_ref y_ref theta_ref", real=True)
-w_r = sp.Symbol("omega_r", real=True)
-vdot_r, wdot_r = sp.symbols(r"\dot{v}_r \dot{\omega}_r", real=True)
-vddot_r, wddot_r = sp.symbols(r"\ddot{v}_r \ddot{\omega}_r", real=True)
-#: the tricycle law's steering-angle feedback gain, and the controller's nominal wheelbase L_n
-k_phi = sp.Symbol("k_phi", positive=True)
-L_n = sp.Symbol("L_n", positive=True)
+# the reference cart (17) as symbols (x_ref, ..., w_r and the rates of v_r, ω_r), the tricycle law's k_phi and L_n,
+# and the built-in platforms' tracking laws: declared in platform_laws (the platforms state them; re-exported here)
+from .platform_laws import (
+    L_n,
+    k_phi,
+    omni_nu_c,
+    th_ref,
+    tricycle_nu_c,
+    vddot_r,
+    vdot_r,
+    w_r,
+    wddot_r,
+    wdot_r,
+    x_ref,
+    y_ref,
+)
+from .symbols import e1, e2, e3, k1, k2, k3, omega, t, v_r, vL
 
 
 def q_ref() -> sp.Matrix:
@@ -84,14 +92,6 @@ def planar_error_rate(model: ReducedModel) -> sp.Matrix:
     return raw.subs(back).applyfunc(lambda v: sp.simplify(sp.expand_trig(sp.expand(v))))
 
 
-def omni_nu_c() -> sp.Matrix:
-    """A tracking law for the omnidirectional base (body velocities v_x, v_y, ω): the reference's
-    velocity in the body frame plus proportional feedback on the body-frame error,
-    ν_c = [v_r cos e3 + k1 e1,  v_r sin e3 + k2 e2,  ω_r + k3 e3]. Along ν = ν_c, V = ½‖e_p‖² has
-    V̇ = −k1 e1² − k2 e2² − k3 e3² (checked in the tests)."""
-    return sp.Matrix([v_r * sp.cos(e3) + k1 * e1, v_r * sp.sin(e3) + k2 * e2, w_r + k3 * e3])
-
-
 def omni_lyapunov_rate() -> sp.Expr:
     """V̇ of V = ½(e1² + e2² + e3²) along the omnidirectional base's derived ė_p (:func:`planar_error_rate` of its
     reduced model) with ν = ν_c of :func:`omni_nu_c` (perfect velocity tracking): −k1 e1² − k2 e2² − k3 e3²."""
@@ -115,27 +115,8 @@ def law_rate(nu_c: sp.Matrix, ep_rate: sp.Matrix, rates: dict[sp.Symbol, sp.Expr
     return out
 
 
-def tricycle_nu_c(phi: sp.Symbol) -> sp.Matrix:
-    """A tracking law for the front-wheel driven and steered tricycle (ν = (v_f, ς): front-wheel speed, steering
-    rate; rear-axle midpoint as reference, wheelbase L): a cascade around published parts, no closed-loop proof
-    claimed. The rear axle, a unicycle (v = v_f cos φ, ω = v_f sin φ / L), is asked for the velocities of the
-    tracking law (Kanayama et al. 1990; the paper's (21) with ω_r) v_d = v_r cos e3 + k1 e1,
-    ω_d = ω_r + k2 v_r (sin e3/e3) e2 + k3 e3, realised through the front-wheel-drive car geometry (De Luca,
-    Oriolo & Samson 1998): the steering angle φ_d = atan2(L ω_d, v_d) and, at the actual φ, the front speed of
-    least squares v_fc = v_d cos φ + L ω_d sin φ (= √(v_d² + L²ω_d²) at φ = φ_d); the steering rate
-    ς_c = φ̇_d + k_φ(φ_d − φ), with φ̇_d along the rear axle's desired motion (so that ν_c does not depend on
-    the measured ν). L is the controller's nominal L_n."""
-    v_d = v_r * sp.cos(e3) + k1 * e1
-    w_d = w_r + k2 * v_r * Sinc(e3) * e2 + k3 * e3
-    phi_d = sp.atan2(L_n * w_d, v_d)
-    desired = sp.Matrix([w_d * e2 - v_d + v_r * sp.cos(e3), -w_d * e1 + v_r * sp.sin(e3), w_r - w_d])  # (20) + ω_r
-    phi_d_dot = (sp.Matrix([phi_d]).jacobian([e1, e2, e3]) * desired)[0] + phi_d.diff(v_r) * vdot_r \
-        + phi_d.diff(w_r) * wdot_r
-    return sp.Matrix([v_d * sp.cos(phi) + L_n * w_d * sp.sin(phi), phi_d_dot + k_phi * (phi_d - phi)])
-
-
 REFERENCE_SYMBOLS = (x_ref, y_ref, th_ref, v_r, w_r, vdot_r, wdot_r, vddot_r, wddot_r)
 """The reference's symbols that a concrete reference replaces by functions of t."""
 
-__all__ = ["REFERENCE_SYMBOLS", "e_p", "ep_dot", "law_rate", "lyapunov_rate_at_nu_c", "nu_c", "nu_c_dot",
-           "omni_lyapunov_rate", "omni_nu_c", "planar_error_rate", "q_ref", "t", "tricycle_nu_c"]
+__all__ = ["L_n", "REFERENCE_SYMBOLS", "e_p", "ep_dot", "k_phi", "law_rate", "lyapunov_rate_at_nu_c", "nu_c",
+           "nu_c_dot", "omni_lyapunov_rate", "omni_nu_c", "planar_error_rate", "q_ref", "t", "tricycle_nu_c"]

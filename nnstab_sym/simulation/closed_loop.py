@@ -28,7 +28,7 @@ from ..model import tracking as tk
 from ..model.dynamics import ReducedModel, derive
 from ..model.kinematics import paper_model, pose, time_derivative
 from ..model.lyapunov import V as lyapunov_V
-from ..model.platforms import Platform, get_platform
+from ..model.platforms import BUILTIN, Platform, get_platform
 from ..model.references import Reference
 from ..model.staging import Stages
 from ..model.symbols import Z_M, K_z, e1, e2, e3, k1, k2, k3, k5, kappa, omega, t, theta, v_r, vdot_r, vL, x, x_r, y
@@ -435,7 +435,8 @@ def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k
     ``<name>_n`` (both the platform's default), and friction/disturbance per channel (0 by default)."""
     n = len(platform.nu)
     paper = {p.name: p for p in params_spec()}
-    out = [paper[g] for g in gains] + list(LAW_GAINS.get(platform.name, ()))
+    out = [paper[g] for g in gains] + [Param(g.name, g.default, g.doc, g.positive, unit=g.unit)
+                                       for g in platform.law_gains]
     if platform.tracking_law is not None and platform.tracking_law.has(tk.k_phi) \
             and not any(p.name == "k_phi" for p in out):
         out.append(STEERING_GAIN)
@@ -457,11 +458,8 @@ def platform_params(platform: Platform, gains: tuple[str, ...] = ("k1", "k2", "k
     return out
 
 
-#: tracking laws of the platforms that are not the paper's base (functions of the platform's q)
-PLATFORM_LAWS = {"omni": lambda q: tk.omni_nu_c(), "tricycle": lambda q: tk.tricycle_nu_c(q[3])}
-#: gains a platform's law has beyond k1, k2, k3
-LAW_GAINS = {"tricycle": (Param("k_phi", 5.0, "tricycle law: steering-angle feedback gain k_φ", True, unit="1/s"),)}
-#: k_φ of a tracking law that a platform states (a platform file's ``tracking_law`` may name k_phi)
+#: k_φ of a tracking law that a platform states without declaring it among its ``law_gains`` (a platform file's
+#: ``tracking_law`` may name k_phi)
 STEERING_GAIN = Param("k_phi", 5.0, "the platform's tracking law: its gain k_phi", True)
 
 
@@ -483,17 +481,16 @@ def platform_of(name: str) -> Platform:
 
 
 def tracking_law_of(name: str, platform: Platform) -> sp.Matrix | None:
-    """The tracking law ν_c of a platform: the one its declaration states, else the built-in law of
-    :data:`PLATFORM_LAWS`; None when it has neither."""
-    if platform.tracking_law is not None:
-        return platform.tracking_law
-    return PLATFORM_LAWS[name](platform.q) if name in PLATFORM_LAWS else None
+    """The tracking law ν_c of a platform: the one its declaration states (a built-in's as a platform file's,
+    :attr:`~nnstab_sym.model.platforms.Platform.tracking_law`); None when it states none. ``name`` (how the
+    scenario names the platform) is not read: kept for the callers' signature."""
+    return platform.tracking_law
 
 
 def tracking_parts(platform_name: str, n_hidden: int, reference: Reference) -> tuple:
     """What the tracking loop of :func:`build_tracking` depends on: the platform's declaration (a file's parsed
-    content, never its path), its name when it is a built-in (whose law is the built-in one), N_h and the
-    reference."""
+    content, never its path; a built-in's states its law as a file's does), its name when it is a built-in, N_h
+    and the reference."""
     builtin = None if platform_name.endswith(".toml") else platform_name
     return (builtin, platform_of(platform_name), n_hidden, reference)
 
@@ -520,8 +517,9 @@ def build_tracking(platform_name: str, n_hidden: int, reference: Reference) -> C
 def _build_tracking(platform_name: str, platform: Platform, n_hidden: int, reference: Reference) -> ClosedLoopModel:
     law = tracking_law_of(platform_name, platform)
     if law is None:
+        stating = [n for n in BUILTIN if get_platform(n).tracking_law is not None]
         raise UsageError(f"no tracking law for platform {platform_name!r} (built-in: diffdrive, "
-                         f"{', '.join(PLATFORM_LAWS)}; a platform file states one as tracking_law)")
+                         f"{', '.join(stating)}; a platform file states one as tracking_law)")
     model = derive(platform)
     if model.Bbar.rows != model.Bbar.cols or sp.simplify(model.Bbar.det()) == 0:
         raise UsageError(f"platform {platform_name}: B̄ is {model.Bbar.shape} or singular; the NN computed "
