@@ -138,9 +138,9 @@ def derivation_markdown(model, results: Sequence[Result], extra_sections: Sequen
         _display("Input map B(q) (columns: " + ", ".join(f"${sp.latex(s)}$" for s in p.tau) + ")", p.B),
         *([] if p.nu_def is None else [_display(
             "Reduced velocities ν (defined in q̇: " + ", ".join(f"${sp.latex(s)}$" for s in p.nu) + ")", p.nu_def)]),
-        # a platform file's stated law (a built-in's is documented with it in model/tracking.py)
+        # the platform's stated tracking law (a file's, or a built-in's declaration)
         *([_display("Tracking law ν_c (stated; in the NN loop a platform parameter p in it is the controller's "
-                    "nominal p_n)", sp.latex(p.tracking_law))] if p.tracking_law is not None and p.source else []),
+                    "nominal p_n)", sp.latex(p.tracking_law))] if p.tracking_law is not None else []),
         *([f"**Domain of the claims** (`ranges`): {p.domain_text()}. Every structural claim below, and the "
            "realness and rank checks of the declaration, are stated and checked there; outside it nothing is "
            "claimed (a simulation that leaves it says so).", ""] if p.ranges else []),
