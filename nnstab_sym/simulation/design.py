@@ -55,6 +55,7 @@ import json
 import math
 import os
 import re
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -62,8 +63,7 @@ from typing import Any
 from ..errors import UsageError
 from ..model.references import kind_names
 from .closed_loop import PAPER_LAWS, SWITCHES  # set by `controllers` (each controller a setting of them), not by a file
-from .scenario import FIELDS, FORMATS, PLATFORMS, Scenario, key_text
-from .scenario import parse as parse_flat
+from .scenario import FIELDS, FORMATS, PLATFORMS, Scenario, dotted, key_text, parse_layout
 
 TASKS = {"point": PAPER_LAWS, "tracking": ("tracking",), "path": ("path",)}
 #: the kinematic law's parameters (the rest of [law] is `kind`)
@@ -82,20 +82,67 @@ INITIAL_KEYS = {"pose", "velocity", "x_r"}
 SIM_KEYS = {k for k, (sec, *_r) in FIELDS.items() if sec == "sim"}
 
 
-def section_of(name: str) -> str:
-    """The design key of a closed-loop parameter: ``law.k1``, ``controller.k4_1``, ``controller.nominal.m`` (for
-    ``m_n``), ``task.u_d`` or ``plant.m``; a controller switch ``c_*`` has none (raises KeyError)."""
+def key_of(name: str) -> tuple[str, ...]:
+    """The design key of a closed-loop parameter as its parts: ``("law", "k1")``, ``("controller", "k4_1")``,
+    ``("controller", "nominal", "m")`` (for ``m_n``), ``("task", "u_d")`` or ``("plant", "m")``; a controller switch
+    ``c_*`` has none (raises KeyError)."""
     if name in SWITCHES:
         raise KeyError(name)
     if name in LAW_PARAMS:
-        return f"law.{key_text(name)}"
+        return ("law", name)
     if name in TASK_PARAMS:
-        return f"task.{key_text(name)}"
+        return ("task", name)
     if name in CONTROLLER_PARAMS or re.fullmatch(r"k4_\d+", name):
-        return f"controller.{key_text(name)}"
+        return ("controller", name)
     if name.endswith("_n") and len(name) > 2:
-        return f"controller.nominal.{key_text(name[:-2])}"
-    return f"plant.{key_text(name)}"
+        return ("controller", "nominal", name[:-2])
+    return ("plant", name)
+
+
+def section_of(name: str) -> str:
+    """The design key of a closed-loop parameter: ``law.k1``, ``controller.k4_1``, ``controller.nominal.m`` (for
+    ``m_n``), ``task.u_d`` or ``plant.m``; a controller switch ``c_*`` has none (raises KeyError)."""
+    return dotted(key_of(name))
+
+
+#: the design keys of the flat layout's keys that are not closed-loop parameters
+_MOVED = {("nn", "n_hidden"): ("controller", "n_hidden"), ("nn", "input_scale"): ("controller", "input_scale"),
+          ("initial", "weights_seed"): ("controller", "weights_seed"),
+          ("initial", "V_scale"): ("controller", "V_scale"), ("law",): ("law", "kind"),
+          ("reference",): ("task", "reference"), ("reference", "transient"): ("task", "transient"),
+          ("reference", "band"): ("task", "band"), ("reference", "lambda0"): ("task", "lambda0")}
+
+
+@dataclass(frozen=True)
+class DesignKeys:
+    """How a design names a key of the flat layout the closed loop validates (``Scenario(key_names=...)``): from
+    the key's parts (``("params", "m")``, ``("nn", "n_hidden")``, ``("reference", "a")``) to the design's
+    (``("plant", "m")``, ``("controller", "n_hidden")``, ``("task", "reference", "a")``), on the structured key,
+    before any message is written.
+
+    Attributes
+    ----------
+    params : dict of str to tuple of str
+        Each parameter's design key as the design wrote it (a parameter only a platform file knows may sit in
+        another table than :func:`key_of` says); the others are named by :func:`key_of`.
+    """
+    params: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def __call__(self, parts: tuple) -> tuple:
+        """The design's key for the flat layout's ``parts`` (unchanged when the design has the same key)."""
+        for n in (2, 1):
+            if len(parts) >= n and parts[:n] in _MOVED:
+                return _MOVED[parts[:n]] + parts[n:]
+        if len(parts) >= 2 and parts[0] == "params" and isinstance(parts[1], str):
+            if parts[1] in self.params:
+                return self.params[parts[1]] + parts[2:]
+            try:
+                return key_of(parts[1]) + parts[2:]
+            except KeyError:
+                return parts
+        if len(parts) >= 2 and parts[0] == "reference":
+            return ("task", *parts)
+        return parts
 
 
 @cache
@@ -139,10 +186,10 @@ def _unknown(table: dict, known: set, where: str, src: str) -> None:
         raise _fail(src, f"unknown field {where}.{key_text(extra[0])}")
 
 
-def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], list[str]]:
-    """A design's table as the flat scenario table, the map from each flat key (``params.m``, ``nn.n_hidden``,
-    ``reference.a``, …) to the design key it came from (for the messages), and the messages for parameters that
-    are in the wrong table but whose names only the platform knows (said once the platform has checked them)."""
+def to_flat(data: dict, src: str = "<design>") -> tuple[dict, DesignKeys, list[str]]:
+    """A design's table as the flat scenario table, the design's names of the flat keys (:class:`DesignKeys`, for
+    the messages), and the messages for parameters that are in the wrong table but whose names only the platform
+    knows (said once the platform has checked them)."""
     if not isinstance(data, dict):
         raise _fail(src, f"a design is a table, got {_short(data)}")
     extra = sorted((k for k in data if k not in TOP), key=str)
@@ -150,7 +197,7 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
         raise _fail(src, f"unknown field {key_text(extra[0])} (a design has the tables platform, task, law, "
                          "controller, plant, initial, sim, chosen)")
     flat: dict[str, Any] = {k: data[k] for k in ("name", "description", "controllers", "chosen") if k in data}
-    keys: dict[str, str] = {}
+    keys = DesignKeys()
 
     plat = data.get("platform", {})
     if isinstance(plat, str):  # the short form: platform = "omni" or platform = "robot.toml"
@@ -214,7 +261,7 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
                 if name in _known():  # else: the platform's check says first whether the name is known at all
                     raise _fail(src, misplaced[-1])
             params[name] = v
-            keys[f"params.{key_text(name)}"] = design_key
+            keys.params[name] = (*where.split("."), k)
 
     put(law, "law")
     for k in TASK_PARAMS:
@@ -222,7 +269,6 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
             raise _fail(src, f"task.{k} is for task.kind = 'path' (the commanded speed along the path)")
         if k in task:
             params[k] = task[k]
-            keys[f"params.{k}"] = f"task.{k}"
     ctrl = dict(_table(data, "controller", src))
     nominal = ctrl.pop("nominal", {})
     if not isinstance(nominal, dict):
@@ -235,7 +281,6 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
     for k in ("weights_seed", "V_scale"):
         if k in ctrl:
             initial[k] = ctrl.pop(k)
-            keys[f"initial.{k}"] = f"controller.{k}"
     put(ctrl, "controller")
     put(nominal, "controller.nominal")
     put(_table(data, "plant", src), "plant")
@@ -244,8 +289,6 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
         flat["initial"] = initial
     if nn:
         flat["nn"] = nn
-        keys["nn.n_hidden"] = "controller.n_hidden"
-        keys["nn.input_scale"] = "controller.input_scale"
     sim = _table(data, "sim", src)
     if "sim" in data:
         flat["sim"] = sim
@@ -267,44 +310,14 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, dict[str, str], li
         if "lambda0" in task and kind != "path":
             raise _fail(src, "task.lambda0 is for task.kind = 'path' (where the virtual target starts)")
         flat["reference"] = dict(ref) | {k: task[k] for k in ("transient", "band", "lambda0") if k in task}
-        for k in ("transient", "band", "lambda0"):
-            keys[f"reference.{k}"] = f"task.{k}"
-        keys["reference"] = "task.reference"
     return flat, keys, misplaced
-
-
-_FLAT_KEY = re.compile(r"(?<![\w.])(params|reference|nn|initial)\.([A-Za-z0-9_+-]+|\"[^\"]*\")")
-
-
-def _rekey(msg: str, keys: dict[str, str]) -> str:
-    """A message of the flat layout in the design's keys (``params.m`` -> ``plant.m``, ``nn.n_hidden`` ->
-    ``controller.n_hidden``, ``reference.a`` -> ``task.reference.a``, ...)."""
-    def sub(m: re.Match) -> str:
-        whole, head, tail = m.group(0), m.group(1), m.group(2)
-        if whole in keys:
-            return keys[whole]
-        if head == "params":
-            try:
-                return section_of(tail.strip('"'))
-            except KeyError:
-                return whole
-        return f"task.reference.{tail}" if head == "reference" else whole
-    msg = re.sub(r"(?<![\w.])reference(?=[:\[])", "task.reference", msg)  # the curve parser's "reference: ..."
-    return _FLAT_KEY.sub(sub, msg).replace("(law = ", "(law.kind = ").replace(" and law tracking", " and law.kind "
-                                                                              "tracking")
 
 
 def parse(data: dict, src: str = "<design>") -> Scenario:
     """A design from the dict of a design file, validated, as the closed loop's :class:`~.scenario.Scenario`
     (one-line :class:`UsageError` naming the design's key)."""
     flat, keys, misplaced = to_flat(data, src)
-    try:
-        sc = parse_flat(flat, src)
-    except UsageError as exc:
-        text = str(exc)
-        head = f"{src}: "
-        body = text[len(head):] if text.startswith(head) else text
-        raise UsageError(head + _rekey(body, keys)) from None
+    sc = parse_layout(flat, src, names=keys)
     if misplaced:  # a platform file's parameter in the wrong table
         raise _fail(src, misplaced[0])
     return sc

@@ -14,7 +14,7 @@ import json
 import math
 import re
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -217,22 +217,33 @@ def key_text(k: Any) -> str:
     return k if _BARE.fullmatch(k) else json.dumps(k)
 
 
-def _where(loc: tuple, flat: bool) -> str:
-    parts = [p for p in loc if p not in _UNION_TAGS and not (isinstance(p, str) and p.startswith("literal["))]
-    if flat and parts and parts[0] in FILE_KEY:
-        parts[0] = FILE_KEY[parts[0]]
+#: the key of a file format for a key of the flat layout, both as the parts of the key (``("params", "m")`` ->
+#: ``("plant", "m")``): a format built on this one (:mod:`.design`) names its own keys with it, before any message
+#: is written; None: the flat layout's keys
+KeyNames = Callable[[tuple], tuple]
+
+
+def dotted(parts: tuple) -> str:
+    """The parts of a key (strings, list indices) as written in a message: ``initial.pose[0]``, ``plant."a b"``."""
     out = ""
     for p in parts:
         out += f"[{p}]" if isinstance(p, int) else (f".{key_text(p)}" if out else key_text(p))
     return out
 
 
-def _message(err: dict, flat: bool) -> str:
+def _where(loc: tuple, flat: bool, names: KeyNames | None = None) -> str:
+    parts = [p for p in loc if p not in _UNION_TAGS and not (isinstance(p, str) and p.startswith("literal["))]
+    if flat and parts and parts[0] in FILE_KEY:
+        parts[:1] = FILE_KEY[parts[0]].split(".")
+    return dotted(names(tuple(parts)) if names is not None else tuple(parts))
+
+
+def _message(err: dict, flat: bool, names: KeyNames | None = None) -> str:
     loc, typ, ctx, got = tuple(err["loc"]), err["type"], err.get("ctx") or {}, err.get("input")
-    key = _where(loc, flat)
+    key = _where(loc, flat, names)
     vec = next((v for v in VECTORS if v in loc[:2]), None)
     if vec and typ in ("missing", "too_long", "too_short", "tuple_type") and len(loc) <= (2 if flat else 3):
-        whole = _where(loc[:loc.index(vec) + 1], flat)
+        whole = _where(loc[:loc.index(vec) + 1], flat, names)
         return f"{whole} must be a list of {VECTORS[vec]} numbers, got {_short(got)}"
     if typ == "extra_forbidden":
         return f"unknown field {key}"
@@ -283,9 +294,10 @@ def _fail(src: str, msg: str) -> UsageError:
     return UsageError(f"{src}: {msg}")
 
 
-def validation_error(src: str, exc: ValidationError, flat: bool = False) -> UsageError:
-    """The first error of a pydantic validation as one line ``src: key ... , got value``."""
-    return _fail(src, _message(exc.errors(include_url=False)[0], flat))
+def validation_error(src: str, exc: ValidationError, flat: bool = False, names: KeyNames | None = None) -> UsageError:
+    """The first error of a pydantic validation as one line ``src: key ... , got value`` (the key of the flat layout
+    given as ``names`` names it, when given)."""
+    return _fail(src, _message(exc.errors(include_url=False)[0], flat, names))
 
 
 # ------------------------------------------------------------------------------ the scenario
@@ -341,6 +353,9 @@ class Scenario:
         Notes on what the scenario chose that the paper does not give.
     source : str
         The file it was read from (messages name it); empty for a scenario made in Python.
+    key_names : callable, optional
+        Not a field (``dataclasses.replace`` drops it): how the messages name a key, from its parts in the flat
+        layout (``("params", "m")``) to the file's (:class:`~.design.DesignKeys`); None: the flat layout's keys.
     """
 
     name: str
@@ -363,8 +378,10 @@ class Scenario:
     params: dict[str, float] = field(default_factory=dict)
     chosen: str = ""
     source: str = ""
+    key_names: InitVar[KeyNames | None] = None
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, key_names: KeyNames | None = None) -> None:
+        self._names = key_names
         src = self.source or "<scenario>"
         values = {k: getattr(self, k) for k in (*FIELDS, "params", "chosen", "source")}
         if isinstance(values["params"], dict):
@@ -372,7 +389,7 @@ class Scenario:
         try:
             m = _flat_model().model_validate(values)
         except ValidationError as exc:
-            raise validation_error(src, exc, flat=True) from None
+            raise validation_error(src, exc, flat=True, names=key_names) from None
         for k in FIELDS:
             setattr(self, k, getattr(m, k))
         self.controllers = list(self.controllers)
@@ -386,6 +403,10 @@ class Scenario:
         if self.dt < DT_MIN:
             raise _fail(src, f"sim.dt must be at least {DT_MIN} s, got {self.dt}")
         self.check_sizes()
+
+    def _key(self, *parts: Any) -> str:
+        """A key of the flat layout (``"params", "m"``) as this scenario's file names it (``plant.m``)."""
+        return dotted(self._names(parts) if self._names is not None else parts)
 
     def spec(self) -> list:
         """The closed-loop parameters of this scenario's platform.
@@ -431,7 +452,7 @@ class Scenario:
                                  "NN computed torque needs B̄ square (structural claim Bbar-invertible)")
         self._platform_decl = plat
         if self.law not in platform_laws(plat):
-            raise _fail(src, f"platform {self.platform} has only the tracking law (law = 'tracking'), "
+            raise _fail(src, f"platform {self.platform} has only the tracking law ({self._key('law')} = 'tracking'), "
                              f"got {self.law!r}")
         self.lambda0 = 0.0
         if len(self.pose) != n_q:
@@ -446,7 +467,8 @@ class Scenario:
             self.velocity = (0.0,) * n
         if self.input_scale is not None:
             if not plat.paper_base:
-                raise _fail(src, f"nn.input_scale is for the paper's base (platform diffdrive), not {self.platform}")
+                raise _fail(src, f"{self._key('nn', 'input_scale')} is for the paper's base (platform diffdrive), not "
+                                 f"{self.platform}")
             self.input_scale = tuple(float(h) for h in self.input_scale)
         if len(self.velocity) != n:
             raise _fail(src, f"initial.velocity must be a list of {n} numbers on {self.platform}, "
@@ -454,20 +476,22 @@ class Scenario:
         spec = {p.name: p for p in self.spec()}
         extra = sorted(set(self.params) - set(spec), key=str)
         if extra:
-            raise _fail(src, f"unknown field params.{key_text(extra[0])} for platform {self.platform}"
-                             + (f" and law {self.law}" if plat.paper_base else ""))
+            raise _fail(src, f"unknown field {self._key('params', extra[0])} for platform {self.platform}"
+                             + (f" and {self._key('law')} {self.law}" if plat.paper_base else ""))
         for k, v in self.params.items():  # the bounds of this platform's own Param (a file's `positive` too)
             bad = isinstance(v, bool) or not isinstance(v, int | float)
             if not bad and isinstance(v, int) and abs(v) > PARAM_MAX:
                 bad = True  # an integer too large for a float
             if bad or not math.isfinite(v) or abs(v) > PARAM_MAX or (spec[k].positive and not v > 0):
-                raise _fail(src, f"params.{key_text(k)} must be a finite number{' > 0' if spec[k].positive else ''} "
+                raise _fail(src, f"{self._key('params', k)} must be a finite number"
+                                 f"{' > 0' if spec[k].positive else ''} "
                                  f"within ±{PARAM_MAX:g}, got {_short(v)}")
         self.params = {k: float(v) for k, v in self.params.items()}
         if self.law == "smooth-blend":
             v = self.param_values()
             if not 0 < v["switch_width"] < v["eps"]:
-                raise _fail(src, f"params.switch_width must be in (0, eps) = (0, {v['eps']:g}) for the smooth switch "
+                raise _fail(src, f"{self._key('params', 'switch_width')} must be in (0, eps) = (0, {v['eps']:g}) for "
+                                 "the smooth switch "
                                  f"(g blends over ‖e_p‖ ∈ [ε − w, ε]), got {v['switch_width']:g}")
 
     def _set_reference(self, src: str) -> None:
@@ -481,27 +505,29 @@ class Scenario:
             raise _fail(src, f"law = {self.law!r} needs a [reference] table (kind = {kind_names(' | ')})")
         spec = dict(self.reference)
         if "lambda0" in spec and self.law != "path":
-            raise _fail(src, "reference.lambda0 is for law = 'path' (where the virtual target starts)")
+            raise _fail(src, f"{self._key('reference', 'lambda0')} is for law = 'path' (where the virtual target "
+                             "starts)")
         for key in ("transient", "band", "lambda0"):
             v = spec.get(key, 0.0)
             if isinstance(v, bool) or not isinstance(v, int | float):
-                raise _fail(src, f"reference.{key} must be a number, got {_short(v)}")
+                raise _fail(src, f"{self._key('reference', key)} must be a number, got {_short(v)}")
         self.transient = float(spec.pop("transient", 10.0))
         self.band = float(spec.pop("band", 0.05))
         self.lambda0 = float(spec.pop("lambda0", 0.0))
         if not abs(self.lambda0) <= POSE_MAX:
-            raise _fail(src, f"reference.lambda0 must lie within ±{POSE_MAX:g}, got {self.lambda0}")
+            raise _fail(src, f"{self._key('reference', 'lambda0')} must lie within ±{POSE_MAX:g}, got {self.lambda0}")
         if not (0 <= self.transient < self.horizon) or not self.band > 0:
-            raise _fail(src, f"reference.transient must be in [0, sim.horizon) and reference.band > 0, got "
+            raise _fail(src, f"{self._key('reference', 'transient')} must be in [0, sim.horizon) and "
+                             f"{self._key('reference', 'band')} > 0, got "
                              f"{self.transient}, {self.band}")
-        self.curve = from_spec(spec, f"{src}: reference")
+        self.curve = from_spec(spec, f"{src}: {self._key('reference')}")
         if self.law == "path":  # λ may run either way: checked on both sides here, and along each run (report)
             problems = self.curve.check(20 * self.horizon, start=self.lambda0 - 10 * self.horizon, n=80001)
             problems = [re.sub(r" at t = (\S+) s", r" at λ = \1", m.replace("v_r", "|p'(λ)|")) for m in problems]
             theta_a = self.param_values()["theta_a"]
             if not theta_a < math.pi / 2:
-                problems.append(f"params.theta_a = {theta_a:g} must be below π/2 (the approach angle δ of the "
-                                "path-following law)")
+                problems.append(f"{self._key('params', 'theta_a')} = {theta_a:g} must be below π/2 (the approach "
+                                "angle δ of the path-following law)")
         else:
             problems = self.curve.check(self.horizon)
         if problems:
@@ -572,7 +598,8 @@ class Scenario:
         lim, src = limits.current(), self.source or "<scenario>"
         if not lim.long:
             if self.n_hidden > lim.max_n_hidden:
-                raise _fail(src, f"nn.n_hidden = {self.n_hidden} is over the limit of {lim.max_n_hidden} "
+                raise _fail(src, f"{self._key('nn', 'n_hidden')} = {self.n_hidden} is over the limit of "
+                                 f"{lim.max_n_hidden} "
                                  "(--allow-long lifts it)")
             if self.n_steps > lim.max_steps:
                 raise _fail(src, f"sim.horizon / sim.dt = {self.n_steps:.3g} RK4 steps is over the limit of "
@@ -621,16 +648,22 @@ def parse(data: dict, src: str = "<scenario>") -> Scenario:
     for recognises, read in FORMATS:
         if recognises(data):
             return read(data, src)
+    return parse_layout(data, src)
+
+
+def parse_layout(data: dict, src: str = "<scenario>", names: KeyNames | None = None) -> Scenario:
+    """A scenario from the dict of the flat scenario layout, validated; every message names a key as ``names``
+    gives it (the format that was mapped onto this layout, :mod:`.design`), or as the flat layout does (None)."""
     if not isinstance(data, dict):
         raise _fail(src, f"a scenario is a table, got {_short(data)}")
     try:
         f = file_model().model_validate(data)
     except ValidationError as exc:
-        raise validation_error(src, exc) from None
+        raise validation_error(src, exc, names=names) from None
     flat = {k: getattr(getattr(f, sec), k) if sec else getattr(f, k) for k, (sec, *_r) in FIELDS.items()}
     params = {k: v for k, v in f.params.model_dump(exclude_unset=True).items()}
     chosen = f.chosen if isinstance(f.chosen, str) else f.chosen.notes
-    return Scenario(**flat, params=params, chosen=chosen, source=src)
+    return Scenario(**flat, params=params, chosen=chosen, source=src, key_names=names)
 
 
 def load(path: str | Path) -> Scenario:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from nnstab_sym import limits
 from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import verify_dir
 from nnstab_sym.simulation import design, scenario
@@ -202,3 +203,20 @@ def test_a_platform_parameter_named_like_a_nominal_copy_is_refused(tmp_path):
 
     with pytest.raises((PlatformError, UsageError), match="parameters.w_n: a name ending in _n"):
         load_platform(tmp_path / "robot.toml")
+
+
+def test_the_design_names_a_flat_key_on_its_structure_not_on_the_message(monkeypatch):
+    keys = design.DesignKeys({"foo_n": ("plant", "foo_n")})  # where the design wrote a name only a platform knows
+    assert keys(("params", "m")) == ("plant", "m") and keys(("params", "m_n")) == ("controller", "nominal", "m")
+    assert keys(("params", "foo_n")) == ("plant", "foo_n") and keys(("nn", "n_hidden")) == ("controller", "n_hidden")
+    assert keys(("reference", "band")) == ("task", "band") and keys(("reference", "points", 2)) == (
+        "task", "reference", "points", 2)
+    assert keys(("initial", "pose", 0)) == ("initial", "pose", 0) and keys(("law",)) == ("law", "kind")
+    smooth = tomllib.loads((verify_dir() / "designs" / "paper-smooth.toml").read_text())
+    with pytest.raises(UsageError) as err:  # every law named alike (the text is not rewritten afterwards)
+        design.parse(_edit(smooth, "plant.zz", 1.0), "d.toml")
+    assert str(err.value) == "d.toml: unknown field plant.zz for platform diffdrive and law.kind smooth"
+    sc = design.parse(_edit(smooth, "plant.zz", None), "d.toml")
+    monkeypatch.setattr(limits, "_current", limits.Limits(max_n_hidden=5))
+    with pytest.raises(UsageError, match=r"^d\.toml: controller\.n_hidden = 10 is over the limit of 5 "):
+        sc.check_sizes()  # a check after loading names the design's key too
