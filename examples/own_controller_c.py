@@ -23,7 +23,7 @@ from nnstab_sym.paths import verify_dir
 
 
 def main(out: Path) -> int:
-    sc = ns.load_scenario(verify_dir() / "designs" / "paper-smooth.toml")
+    sc = ns.load_design(verify_dir() / "designs" / "paper-smooth.toml")
     mine = ns.with_params(sc, k1=12.0, k2=6.0, k3=5.0, k4_1=40.0, k4_2=40.0)   # k1 > k2/4, k3 > 1/4 hold
     data = ns.scenario_dict(mine)
     data["sim"]["horizon"] = 10.0

@@ -18,7 +18,7 @@ from nnstab_sym.paths import verify_dir
 
 
 def main(out: Path) -> int:
-    sc = ns.load_scenario(verify_dir() / "designs" / "paper-smooth.toml")
+    sc = ns.load_design(verify_dir() / "designs" / "paper-smooth.toml")
     # 50 % heavier, viscous and Coulomb friction, a sinusoidal disturbance; a 5 s horizon keeps it quick
     heavy = ns.parse_scenario({**ns.scenario_dict(sc), "name": "heavy", "controllers": ["nn", "pd"],
                                "sim": {**ns.scenario_dict(sc)["sim"], "horizon": 5.0, "reference_check": False},

@@ -10,7 +10,7 @@ Quick start::
     import nnstab_sym as ns
 
     d = ns.check_platform("omni")               # derive (7)-(9), check the structural claims
-    sc = ns.load_scenario("verify/designs/paper-smooth.toml")
+    sc = ns.load_design("verify/designs/paper-smooth.toml")
     tr = ns.simulate(ns.with_params(sc, m=15.0))  # a heavier true plant
     files = ns.generate_c(sc)                   # C sources, name -> text
 
@@ -31,7 +31,7 @@ except _metadata.PackageNotFoundError:  # running from a source tree that is not
     __version__ = "0+unknown"
 
 _API = (
-    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
+    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
     "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_scenario",
     "platform", "platform_text", "run_campaign",
@@ -52,6 +52,10 @@ def __getattr__(name: str) -> Any:
         value = getattr(api, name)
         globals()[name] = value
         return value
+    if name == "Scenario":  # the old name of Design: api warns each time (not cached here)
+        from . import api
+
+        return api.Scenario
     raise AttributeError(f"module 'nnstab_sym' has no attribute {name!r}")
 
 

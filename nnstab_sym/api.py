@@ -7,7 +7,7 @@ User stories (runnable versions in ``examples/``):
 
 - own platform: declare a ``Platform``, ``check_platform(p)`` derives (7)–(9) and checks the structural claims of
   §2.2;
-- own plant: ``load_scenario(...)``, ``with_params(scenario, m=15.0)``, ``simulate(...)`` gives a ``Trajectory``
+- own plant: ``load_design(...)``, ``with_params(scenario, m=15.0)``, ``simulate(...)`` gives a ``Trajectory``
   (arrays, ``.to_pandas()``), ``run_scenario`` all controllers with metrics and figures;
 - own claim: an ``Inequality`` through ``verify_claim`` (sampling, falsification, certificate) or through a
   campaign's report (``run_campaign(c, extra_claims=[...])``);
@@ -16,6 +16,7 @@ User stories (runnable versions in ``examples/``):
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +47,7 @@ from .simulation.integrate import check_step as _check_step
 from .simulation.integrate import simulate as _simulate
 from .simulation.linearize import Linearization
 from .simulation.linearize import linearize as _linearize
-from .simulation.scenario import Scenario
+from .simulation.scenario import Design
 from .verification import campaign as _campaign
 from .verification.methods import Inequality, MethodResult
 from .verification.methods import verify as _verify
@@ -174,11 +175,11 @@ def builtin_platforms() -> list[str]:
 
 
 # ------------------------------------------------------------------------------ simulation
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a design file (TOML), validated, as the ``Scenario`` every stage takes.
+def load_design(path: str | Path) -> Design:
+    """Read a design file (TOML), validated, as the ``Design`` every stage takes.
 
     The file's tables are platform, task, law, controller, plant, initial and sim (see the docs' file formats page);
-    the older flat scenario layout is read too. ``load_design`` is the same function.
+    the older flat scenario layout is read too.
 
     Parameters
     ----------
@@ -187,16 +188,30 @@ def load_scenario(path: str | Path) -> Scenario:
 
     Returns
     -------
-    Scenario
+    Design
         The validated scenario (its ``source`` is the file's path).
     """
     return _scenario.load(path)
 
 
-load_design = load_scenario
+def load_scenario(path: str | Path) -> Design:
+    """Deprecated name of ``load_design`` (the same result, with a DeprecationWarning).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The design file.
+
+    Returns
+    -------
+    Design
+        The validated design (its ``source`` is the file's path).
+    """
+    warnings.warn("nnstab_sym.load_scenario is deprecated: use load_design", DeprecationWarning, stacklevel=2)
+    return load_design(path)
 
 
-def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
+def parse_scenario(data: dict, source: str = "<scenario>") -> Design:
     """A design (or older scenario) from a dict with the layout of its file, validated like a file.
 
     Parameters
@@ -208,18 +223,18 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
 
     Returns
     -------
-    Scenario
+    Design
         The validated scenario.
     """
     return _scenario.parse(data, source)
 
 
-def design_dict(sc: Scenario) -> dict:
+def design_dict(sc: Design) -> dict:
     """The scenario as the table of a design file.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The scenario.
 
     Returns
@@ -231,12 +246,12 @@ def design_dict(sc: Scenario) -> dict:
     return _design.to_dict(sc)
 
 
-def design_text(sc: Scenario, dest: str | Path | None = None) -> str:
+def design_text(sc: Design, dest: str | Path | None = None) -> str:
     """The scenario as the text of a design file (TOML), which ``load_design`` reads back to the same scenario.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The scenario.
     dest : str or pathlib.Path, optional
         The file the text will be written to: a platform file is named relative to it. None: by its absolute path.
@@ -249,12 +264,12 @@ def design_text(sc: Scenario, dest: str | Path | None = None) -> str:
     return _design.dumps(_design.to_dict(sc, dest))
 
 
-def with_params(sc: Scenario, **values: float) -> Scenario:
+def with_params(sc: Design, **values: float) -> Design:
     """A copy of a scenario with some closed-loop parameters replaced, validated like a file's ``[params]`` table.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The scenario.
     **values : float
         New values by name (SI units): the gains ``k1``, ``k2``, ``k3``, ``k5``, ``k4_1``, ``k4_2``, ``kappa``, …, the
@@ -263,7 +278,7 @@ def with_params(sc: Scenario, **values: float) -> Scenario:
 
     Returns
     -------
-    Scenario
+    Design
         The new scenario; ``sc`` is unchanged.
     """
     data = scenario_dict(sc)
@@ -271,12 +286,12 @@ def with_params(sc: Scenario, **values: float) -> Scenario:
     return _scenario.parse(data, sc.source or "<scenario>")
 
 
-def scenario_dict(sc: Scenario) -> dict:
+def scenario_dict(sc: Design) -> dict:
     """The scenario as the dict a scenario file would hold, so that it can be re-validated (``parse_scenario``).
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The scenario.
 
     Returns
@@ -300,7 +315,7 @@ def scenario_dict(sc: Scenario) -> dict:
 BACKENDS = ("auto", "vm", "c", "batch")
 
 
-def _step(backend: str, sc: Scenario) -> ca.Function | None:
+def _step(backend: str, sc: Design) -> ca.Function | None:
     """The RK4 step of a backend (None for batch, which runs its own kernel)."""
     if backend == "auto":
         return _cstep.default_step(sc)
@@ -313,7 +328,7 @@ def _step(backend: str, sc: Scenario) -> ca.Function | None:
     raise UsageError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
 
 
-def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None,
+def _run(sc: Design, controller: str, backend: str, dt: float | None = None,
          step: ca.Function | None = None) -> Trajectory:
     if backend == "batch":
         if dt is not None and dt != sc.dt:
@@ -322,12 +337,12 @@ def _run(sc: Scenario, controller: str, backend: str, dt: float | None = None,
     return _simulate(sc, controller, dt=dt, step=step if step is not None else _step(backend, sc))
 
 
-def simulate(sc: Scenario, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
+def simulate(sc: Design, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
     """Simulate one controller of a scenario on the scenario's plant by RK4.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The scenario (its platform, law, plant, initial state, horizon and step).
     controller : str, optional
         A name of the controller registry ``MODES``: ``nn`` (default; the NN controller (36), (41), (43)), ``pd`` (the
@@ -356,7 +371,7 @@ class ScenarioRun:
 
     Attributes
     ----------
-    scenario : Scenario
+    scenario : Design
         The scenario that was run.
     trajectories : dict of str to Trajectory
         One run per controller of ``scenario.controllers``, by name.
@@ -368,7 +383,7 @@ class ScenarioRun:
         What ``metrics.json`` holds, integration checks included.
     """
 
-    scenario: Scenario
+    scenario: Design
     trajectories: dict[str, Trajectory]
     metrics: dict[str, dict]
     files: dict[str, str | bytes] = field(repr=False)
@@ -408,14 +423,14 @@ class ScenarioRun:
         return sorted(Path(out) / name for name in self.files)
 
 
-def run_scenario(sc: Scenario, *, backend: str = "auto") -> ScenarioRun:
+def run_scenario(sc: Design, *, backend: str = "auto") -> ScenarioRun:
     """Every controller of the scenario, its metrics table, integration checks and report files.
 
     What ``nnstab simulate`` writes.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The scenario.
     backend : {"auto", "vm", "c", "batch"}, optional
         As in ``simulate``; the checks' reruns use the same step (the C step or the VM by ``"auto"`` for
@@ -462,7 +477,7 @@ def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler
     return _study.run(st, runner() if backend == "c" else _study.vm_runner, scheduler=scheduler, workers=workers)
 
 
-def linearize(sc: Scenario, t: float = 0.0, *, controller: str = "nn",
+def linearize(sc: Design, t: float = 0.0, *, controller: str = "nn",
               state: dict[str, float] | Sequence[float] | None = None, weights: Sequence[float] | None = None,
               freeze_weights: bool = False) -> Linearization:
     """A design's closed loop linearised about its equilibrium (point stabilisation: the origin, the weights at
@@ -475,7 +490,7 @@ def linearize(sc: Scenario, t: float = 0.0, *, controller: str = "nn",
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The design (``load_design``).
     t : float
         The time on the reference (s); the path parameter for path following; at an equilibrium the loop's time.
@@ -581,7 +596,7 @@ def campaign_files(cr: _campaign.CampaignResult) -> dict[str, str | bytes]:
     return _campaign.files(cr)
 
 
-def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
+def theorem1(scenario: Design | str | Path, *, target_bc: float = 0.1):
     """Theorem 1 in numbers for a scenario.
 
     The compact set U_x, the fitted ideal weights and Z_M, ε_N (sampled and IPOPT lower bound, Arb certificate), d_M,
@@ -591,7 +606,7 @@ def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
 
     Parameters
     ----------
-    scenario : Scenario or str or pathlib.Path
+    scenario : Design or str or pathlib.Path
         A scenario, a design file, or the name of a committed design (``paper-smooth`` is
         ``verify/designs/paper-smooth.toml``).
     target_bc : float, optional
@@ -605,7 +620,7 @@ def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
     """
     from .verification import theorem1 as _theorem1
 
-    if not isinstance(scenario, Scenario):
+    if not isinstance(scenario, Design):
         path = Path(scenario)
         if path.suffix != ".toml" and not path.exists():
             path = verify_dir() / "designs" / f"{scenario}.toml"
@@ -614,7 +629,7 @@ def theorem1(scenario: Scenario | str | Path, *, target_bc: float = 0.1):
 
 
 # ------------------------------------------------------------------------------ C
-def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None, *,
+def generate_c(sc: Design | None = None, only: Sequence[str] | None = None, *,
                folder: str | Path = "generated") -> dict[str, str]:
     """Every generated C file, as file name -> text; nothing is written.
 
@@ -624,7 +639,7 @@ def generate_c(sc: Scenario | None = None, only: Sequence[str] | None = None, *,
 
     Parameters
     ----------
-    sc : Scenario, optional
+    sc : Design, optional
         The scenario whose gains, plant and initial state the C carries; default
         ``verify/designs/paper-smooth.toml``.
     only : sequence of str, optional
@@ -681,7 +696,7 @@ def build_c(src: str | Path, build: str | Path | None = None) -> Path:
 
 
 __all__ = [
-    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Scenario", "ScenarioRun",
+    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
     "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_scenario",
     "platform", "platform_text", "run_campaign",
@@ -689,3 +704,12 @@ __all__ = [
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1", "Linearization", "linearize",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``Scenario``, the old name of ``Design``: still given, with a DeprecationWarning."""
+    if name == "Scenario":
+        warnings.warn("the name Scenario is deprecated: use nnstab_sym.Design (the same class)", DeprecationWarning,
+                      stacklevel=2)
+        return Design
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

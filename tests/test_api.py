@@ -23,6 +23,29 @@ def test_the_package_lists_the_api_and_each_name_resolves():
         assert name in text
 
 
+def test_design_is_the_name_and_scenario_a_deprecated_alias():
+    import warnings
+
+    from nnstab_sym.paths import verify_dir
+    from nnstab_sym.simulation import scenario
+
+    code = ("import warnings; warnings.filterwarnings('error', '.*Scenario is deprecated'); import nnstab_sym.api, "
+            "nnstab_sym.cli, nnstab_sym.verification.campaign, nnstab_sym.codegen.generate")  # the stages say Design
+    subprocess.run([sys.executable, "-c", code], check=True)
+    for old in (lambda: ns.Scenario, lambda: api.Scenario, lambda: scenario.Scenario):
+        with pytest.warns(DeprecationWarning, match="Scenario is deprecated: use .*Design"):
+            assert old() is ns.Design is scenario.Design
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert "Scenario" not in ns.__all__ and "Design" in ns.__all__
+    with pytest.raises(AttributeError):
+        scenario.NoSuchName  # noqa: B018
+    path = verify_dir() / "designs" / "paper-smooth.toml"
+    with pytest.warns(DeprecationWarning, match="use load_design"):
+        old = ns.load_scenario(path)
+    assert old == ns.load_design(path)
+
+
 def test_every_public_name_has_a_docstring():
     for name in api.__all__:
         obj = getattr(api, name)

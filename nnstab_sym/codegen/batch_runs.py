@@ -40,7 +40,7 @@ def trajectory(sc, mode: str) -> Trajectory:
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The design.
     mode : str
         The controller (one of the design's ``controllers``).

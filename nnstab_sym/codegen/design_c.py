@@ -30,7 +30,7 @@ from ..model.symbols import t
 from ..paths import display_path
 from ..simulation.closed_loop import platform_of, switches
 from ..simulation.integrate import compiled_for, initial_state, param_vector
-from ..simulation.scenario import Scenario
+from ..simulation.scenario import Design
 from . import templates
 from .c_files import casadi_sources, cmakelists, makefile, report
 from .spec import Spec, extra_specs
@@ -87,7 +87,7 @@ class Layout:
         return self.i_w
 
 
-def layout(sc: Scenario) -> Layout:
+def layout(sc: Design) -> Layout:
     """The state layout of the scenario's closed loop, derived from its model's state names and the platform's
     coordinates and velocities (checked: the loop's state is q, ν, s, Ŵ, V̂ in that order)."""
     m = compiled_for(sc).model
@@ -105,7 +105,7 @@ def layout(sc: Scenario) -> Layout:
     return L
 
 
-def state_c_name(sc: Scenario) -> str:
+def state_c_name(sc: Design) -> str:
     """The C name of the law's state ('x_r', 'lambda'), or '' when the loop has none."""
     L = layout(sc)
     return STATE_C_NAMES.get(L.names[L.i_s], L.names[L.i_s]) if L.n_s else ""
@@ -115,20 +115,20 @@ def _mode_sub(m) -> dict:
     return {s: CONTROLLER_MODE[str(s)] for s in m.params if str(s) in CONTROLLER_MODE}
 
 
-def _unknown_names(sc: Scenario) -> set[str]:
+def _unknown_names(sc: Design) -> set[str]:
     """The parameter names of what no controller is told: friction, disturbance (and the paper's offset d)."""
     names = {p.name for p in sc.spec()}
     return (PLANT_NAMES | {n for n in names if n.startswith(PLANT_PREFIXES)}) & names
 
 
-def true_platform_params(sc: Scenario) -> list[str]:
+def true_platform_params(sc: Design) -> list[str]:
     """The platform's true parameters that the controller reads (its kinematic law's geometry, e.g. the tricycle's
     L: the loop's law is written in the platform's own symbols), in the order of the controller's p."""
     plat = {str(s) for s in platform_of(sc.platform_ref).params}
     return [n for n in controller_params(sc) if n in plat]
 
 
-def _controller_outputs(sc: Scenario):
+def _controller_outputs(sc: Design):
     """τ and the rates of s, Ŵ, V̂ of the closed loop in the NN mode, and the stages in that mode."""
     m = compiled_for(sc).model
     L = layout(sc)
@@ -140,7 +140,7 @@ def _controller_outputs(sc: Scenario):
 _PC: dict[int, tuple] = {}  # id(Compiled) -> (Compiled, names): the probe lowering runs once per loop
 
 
-def controller_params(sc: Scenario) -> tuple[str, ...]:
+def controller_params(sc: Design) -> tuple[str, ...]:
     """The parameter names the design's NN controller and kinematic law read (in the order of ``sc.spec()``);
     friction or disturbance among them is an error (a true platform parameter is allowed and reported:
     :func:`true_platform_params`)."""
@@ -184,12 +184,12 @@ def _with_empty(f: ca.Function, name: str, in_at: int | None, in_name: str, out_
     return ca.Function(name, ins, outs, names_in, names_out)
 
 
-def _params_symbols(sc: Scenario, names: tuple[str, ...]) -> list[sp.Symbol]:
+def _params_symbols(sc: Design, names: tuple[str, ...]) -> list[sp.Symbol]:
     by_name = {str(s): s for s in compiled_for(sc).model.params}
     return [by_name[n] for n in names]
 
 
-def controller(sc: Scenario) -> ca.Function:
+def controller(sc: Design) -> ca.Function:
     """One controller period: τ from the measured pose q, velocities ν, time t and law state s, and an explicit
     Euler step of s, Ŵ, V̂ over the period dt; p is :func:`controller_params`."""
     m = compiled_for(sc).model
@@ -222,7 +222,7 @@ def _nu_c_dot(m, L: Layout) -> sp.Matrix:
     return sp.Matrix(col[1 + 2 * n:])
 
 
-def law_function(sc: Scenario) -> ca.Function:
+def law_function(sc: Design) -> ca.Function:
     """The design's kinematic law alone: ν_c, ν̇_c (along the measured ν) and e_p from q, ν, t and the law state s,
     with the controller's parameter vector p (the law reads its gains from it and ignores the rest)."""
     m = compiled_for(sc).model
@@ -237,14 +237,14 @@ def law_function(sc: Scenario) -> ca.Function:
     return f if L.n_s else _with_empty(f, name, 3, "s", None, "")
 
 
-def step(sc: Scenario) -> ca.Function:
+def step(sc: Design) -> ca.Function:
     """The RK4 step of the design's closed loop, the very function :func:`~nnstab_sym.simulation.integrate.simulate`
     runs, renamed ``nnstab_step_<law>``."""
     f = compiled_for(sc).step
     return ca.Function(f"{PREFIX}step_{sc.law}", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
 
 
-def specs(sc: Scenario) -> list:
+def specs(sc: Design) -> list:
     """The generated functions of a design: its RK4 step, NN controller and kinematic law."""
     what = "tracking law" if sc.law == "tracking" else "path-following law"
     plat = "the paper's base" if sc.platform_decl.paper_base else f"platform {sc.platform}"
@@ -254,7 +254,7 @@ def specs(sc: Scenario) -> list:
 
 
 # ---------------------------------------------------------------- the wrapper, scenario header and demo
-def _check_names(sc: Scenario) -> None:
+def _check_names(sc: Design) -> None:
     for p in sc.spec():
         if not _IDENT.match(p.name) or p.name in _C_KEYWORDS:
             raise UsageError(f"{display_path(sc.source)}: parameter {p.name!r} is not a C identifier; the "
@@ -298,7 +298,7 @@ def _sizes(f: ca.Function) -> dict[str, int]:
     return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
 
 
-def wrapper_sources(sc: Scenario, funcs: dict[str, ca.Function]) -> tuple[str, str]:
+def wrapper_sources(sc: Design, funcs: dict[str, ca.Function]) -> tuple[str, str]:
     """nnstab.h and nnstab.c of a design: sizes from its layout and parameters, the nnstab_params struct from
     ``sc.spec()`` (doc and unit per field), defaults from the scenario's values, work arrays as large as the largest
     function needs."""
@@ -349,7 +349,7 @@ def _array(name: str, values) -> str:
     return f"static const double {name}[{len(values)}] = {{\n  {body}\n}};\n"
 
 
-def scenario_header(sc: Scenario) -> str:
+def scenario_header(sc: Design) -> str:
     """nnstab_scenario.h of a design: the demo's run as C constants (dt, steps, log_every, the pose, ν, law state,
     weights seed and V_scale that nnstab_init_state takes, the NN controller's p, the columns of its CSV), to 17
     digits, from :func:`~nnstab_sym.simulation.integrate.initial_state`."""
@@ -376,7 +376,7 @@ BATCH_NOTE = ("The batched kernel is not part of this folder: a study of a track
               "`nnstab_batch_*` files are the paper's point-stabilization laws'.")
 
 
-def notes(sc: Scenario) -> list[str]:
+def notes(sc: Design) -> list[str]:
     """The paragraphs of a design's REPORT.md after the table: the batched kernel's absence, the layout, the true
     platform parameters the controller reads."""
     L = layout(sc)
@@ -392,7 +392,7 @@ def notes(sc: Scenario) -> list[str]:
     return out
 
 
-def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generated") -> dict[str, str]:
+def generate(sc: Design, only: list[str] | None = None, folder: str = "generated") -> dict[str, str]:
     """Every generated file of a tracking or path design by name, in memory: its three functions, the wrapper,
     the scenario header and demo, the Makefile, CMakeLists.txt and REPORT.md (no batched kernel)."""
     all_specs = specs(sc)

@@ -27,7 +27,7 @@ from ..model.symbols import e1, e2, e3, k1, k2, k3, omega, t, v_r, vdot_r, vL, x
 from ..paths import display_path
 from ..simulation.closed_loop import PAPER_LAWS, build, kinematic_law, params_spec, switches
 from ..simulation.integrate import compiled, initial_state, param_vector
-from ..simulation.scenario import Scenario
+from ..simulation.scenario import Design
 from . import design_c, templates
 from .c_files import casadi_sources, cmakelists, makefile, report
 from .spec import Spec, extra_specs
@@ -189,7 +189,7 @@ def _array(name: str, values) -> str:
     return f"static const double {name}[{len(values)}] = {{\n  {body}\n}};\n"
 
 
-def scenario_header(sc: Scenario) -> str:
+def scenario_header(sc: Design) -> str:
     """nnstab_scenario.h: the demo's scenario as C constants (law, dt, steps, log_every, x0 and p of its first
     controller, to 17 digits)."""
     x0, p = initial_state(sc), param_vector(sc, sc.controllers[0])
@@ -209,7 +209,7 @@ DEMO = "demo.c"  # template in codegen/templates/
 BATCH_SOURCES = ["nnstab_batch_smooth.c", "nnstab_batch_exponential.c"]
 
 
-def refuse_input_scale(sc: Scenario) -> None:
+def refuse_input_scale(sc: Design) -> None:
     """Refuse (one-line :class:`UsageError`) a design with controller.input_scale for the C of the paper's laws: that
     C is generated once per law and N_h, for the paper's unscaled NN input (a tracking or path design's own C,
     :mod:`.design_c`, is lowered from the design's loop and carries its scaling)."""
@@ -219,7 +219,7 @@ def refuse_input_scale(sc: Scenario) -> None:
                          "path design's C carries it")
 
 
-def generate(sc: Scenario, only: list[str] | None = None, folder: str = "generated") -> dict[str, str]:
+def generate(sc: Design, only: list[str] | None = None, folder: str = "generated") -> dict[str, str]:
     """Every generated file's name and text, computed in memory (nothing written), for the scenario's N_h (the
     batched kernel only at N_h = 10, for the paper's laws); the scenario is the demo's. A tracking or path design
     (law tracking on any platform, path) gets its own step, controller, law and wrapper (:mod:`.design_c`)."""

@@ -40,7 +40,7 @@ def register_output(make: Callable[[Any], list[Spec]]) -> Callable[[Any], list[S
     Parameters
     ----------
     make : callable
-        Called with the design (a ``Scenario``) each time C is generated.
+        Called with the design (a ``Design``) each time C is generated.
 
     Returns
     -------
@@ -70,7 +70,7 @@ def extra_specs(sc: Any, taken: list[str]) -> list[Spec]:
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The design C is generated for.
     taken : list of str
         The names of the built-in functions.

@@ -31,7 +31,7 @@ from .. import cache as disk_cache
 from ..errors import UsageError
 from ..paths import generated_dir
 from .integrate import compiled_for
-from .scenario import Scenario
+from .scenario import Design
 
 log = logging.getLogger("nnstab")
 
@@ -119,12 +119,12 @@ def c_step(step: ca.Function, cc: str | None = None) -> ca.Function:
     return _STEPS[key][1]
 
 
-def c_step_for(sc: Scenario) -> ca.Function:
+def c_step_for(sc: Design) -> ca.Function:
     """The C step of a scenario's closed loop (:func:`c_step` of ``compiled_for(sc).step``)."""
     return c_step(compiled_for(sc).step)
 
 
-def default_step(sc: Scenario) -> ca.Function:
+def default_step(sc: Design) -> ca.Function:
     """The RK4 step ``nnstab simulate`` uses by default: the C step (:func:`c_step_for`) when a C compiler is
     found and builds it, else CasADi's VM (``compiled_for(sc).step``), said once per reason in one line on the
     ``nnstab`` logger (stderr)."""

@@ -44,8 +44,8 @@ The one file format of ``verify/designs/*.toml``, read as data (nothing in it is
     [chosen]
     notes = "what was chosen that the paper does not give"
 
-:func:`parse` maps a design onto the closed loop's flat parameter vector (:class:`~.scenario.Scenario`, validated
-as before) and says every error in the design's own keys; :func:`to_dict` and :func:`dumps` write a Scenario back
+:func:`parse` maps a design onto the closed loop's flat parameter vector (:class:`~.scenario.Design`, validated
+as before) and says every error in the design's own keys; :func:`to_dict` and :func:`dumps` write a Design back
 as a design file. Which table a parameter belongs to is decided by its name (:func:`section_of`), once, here.
 """
 
@@ -63,7 +63,7 @@ from typing import Any
 from ..errors import UsageError
 from ..model.references import kind_names
 from .closed_loop import PAPER_LAWS, SWITCHES  # set by `controllers` (each controller a setting of them), not by a file
-from .scenario import FIELDS, FORMATS, PLATFORMS, Scenario, dotted, key_text, parse_layout
+from .scenario import FIELDS, FORMATS, PLATFORMS, Design, dotted, key_text, parse_layout
 
 TASKS = {"point": PAPER_LAWS, "tracking": ("tracking",), "path": ("path",)}
 #: the kinematic law's parameters (the rest of [law] is `kind`)
@@ -115,7 +115,7 @@ _MOVED = {("nn", "n_hidden"): ("controller", "n_hidden"), ("nn", "input_scale"):
 
 @dataclass(frozen=True)
 class DesignKeys:
-    """How a design names a key of the flat layout the closed loop validates (``Scenario(key_names=...)``): from
+    """How a design names a key of the flat layout the closed loop validates (``Design(key_names=...)``): from
     the key's parts (``("params", "m")``, ``("nn", "n_hidden")``, ``("reference", "a")``) to the design's
     (``("plant", "m")``, ``("controller", "n_hidden")``, ``("task", "reference", "a")``), on the structured key,
     before any message is written.
@@ -313,8 +313,8 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, DesignKeys, list[s
     return flat, keys, misplaced
 
 
-def parse(data: dict, src: str = "<design>") -> Scenario:
-    """A design from the dict of a design file, validated, as the closed loop's :class:`~.scenario.Scenario`
+def parse(data: dict, src: str = "<design>") -> Design:
+    """A design from the dict of a design file, validated, as the closed loop's :class:`~.scenario.Design`
     (one-line :class:`UsageError` naming the design's key)."""
     flat, keys, misplaced = to_flat(data, src)
     sc = parse_layout(flat, src, names=keys)
@@ -324,7 +324,7 @@ def parse(data: dict, src: str = "<design>") -> Scenario:
 
 
 # ------------------------------------------------------------------------------ writing a design
-def to_dict(sc: Scenario, dest: str | Path | None = None) -> dict:
+def to_dict(sc: Design, dest: str | Path | None = None) -> dict:
     """A scenario as the table of a design file that re-validates to the same scenario when written to ``dest``: a
     platform file is named relative to ``dest``'s folder, or by its absolute path when ``dest`` is None."""
     task = sc.law if sc.law in ("tracking", "path") else "point"

@@ -30,7 +30,7 @@ import sympy as sp
 from ..model import lowering
 from ..model.symbols import t as t_sym
 from .integrate import REFERENCE_OPTS, Compiled, compiled_for, initial_state, param_vector
-from .scenario import Scenario
+from .scenario import Design
 
 #: the sign of the switch function is checked this many times per RK4 step of the scenario: once, at the times RK4
 #: steps to (CVODES's own steps are ~1 ms here; the samples are interpolated outputs and do not shorten them)
@@ -254,7 +254,7 @@ def samples(t: np.ndarray, h_max: float) -> tuple[np.ndarray, np.ndarray]:
     return out, np.array(at)
 
 
-def hybrid_reference(sc: Scenario, mode: str, t: np.ndarray, max_events: int = MAX_EVENTS,
+def hybrid_reference(sc: Design, mode: str, t: np.ndarray, max_events: int = MAX_EVENTS,
                      sliding: bool = True, keep: int | None = None) -> HybridRun:
     """CVODES (the options of :func:`~.integrate.reference`) on a switched loop as a hybrid system at the times t
     (t[0] = 0, the start): each switch of g located as an event and integrated across with the mode changed; where

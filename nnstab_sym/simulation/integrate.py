@@ -17,7 +17,7 @@ from ..model import lowering
 from ..model.references import Reference
 from ..model.symbols import t as t_sym
 from .closed_loop import MODES, ClosedLoopModel, build, build_tracking, platform_of, switches, tracking_parts
-from .scenario import Scenario
+from .scenario import Design
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,7 @@ def lower(m: ClosedLoopModel) -> Compiled:
     return Compiled(m, rhs, outs, rk4(rhs))
 
 
-def compiled_for(sc: Scenario) -> Compiled:
+def compiled_for(sc: Design) -> Compiled:
     """The lowered functions of a scenario's closed loop (its law, N_h, reference and NN input scaling)."""
     if not sc.platform_decl.paper_base:
         return compiled_platform(sc.platform_ref, sc.n_hidden, sc.curve)
@@ -93,7 +93,7 @@ def compiled_platform(platform: str, n_hidden: int, reference: Reference) -> Com
     return _COMPILED[k]
 
 
-def param_vector(sc: Scenario, mode: str) -> np.ndarray:
+def param_vector(sc: Design, mode: str) -> np.ndarray:
     """The closed-loop parameter vector p of a scenario for one controller (order of ``params_spec()``; the
     controller switches c_nn, c_or, c_ff, c_fb, c_rob set by the mode)."""
     values = sc.param_values()
@@ -101,7 +101,7 @@ def param_vector(sc: Scenario, mode: str) -> np.ndarray:
     return np.array([values[p.name] for p in sc.spec()], dtype=float)
 
 
-def initial_state(sc: Scenario) -> np.ndarray:
+def initial_state(sc: Design) -> np.ndarray:
     """The initial closed-loop state of a scenario: pose, ν, x_r, Ŵ(0) = 0, V̂(0) uniform in ±V_scale (seeded)."""
     rng = np.random.default_rng(sc.weights_seed)
     nh, n = sc.n_hidden, len(sc.velocity)
@@ -282,7 +282,7 @@ class Trajectory:
         return df
 
 
-def actuator_names(sc: Scenario) -> tuple[str, ...]:
+def actuator_names(sc: Design) -> tuple[str, ...]:
     """The platform's actuators as series names (its τ symbols: ``tau_R``, ``tau_L`` on the paper's base,
     ``tau_d``, ``tau_s`` on the tricycle)."""
     return tuple(str(s).lstrip("\\").replace("\\", "") for s in platform_of(sc.platform_ref).tau)
@@ -330,7 +330,7 @@ def _outputs_map(outputs: ca.Function, n: int) -> ca.Function:
     return outputs.map(n)
 
 
-def simulate(sc: Scenario, mode: str, dt: float | None = None, step: ca.Function | None = None) -> Trajectory:
+def simulate(sc: Design, mode: str, dt: float | None = None, step: ca.Function | None = None) -> Trajectory:
     """Simulate one controller of a scenario: RK4 at ``sc.dt`` (or ``dt``, s), logging every
     ``sc.log_every`` steps; the initial state is logged too.
 
@@ -360,7 +360,7 @@ CONTROLLERS_TEXT = ", ".join(f"``{m}``" for m in MODES)
 simulate.__doc__ += f"\n    Controllers (``MODES``): {CONTROLLERS_TEXT}.\n"  # from the registry, not by hand
 
 
-def reference(sc: Scenario, mode: str, t: np.ndarray) -> np.ndarray:
+def reference(sc: Design, mode: str, t: np.ndarray) -> np.ndarray:
     """CVODES on the same right-hand side at the times t (the states there, (len(t), n)): Adams–Moulton with
     functional (fixed-point) iteration, tolerances 1e-14, no Jacobian, in chunks of REFERENCE_CHUNK times."""
     comp = compiled_for(sc)
@@ -411,7 +411,7 @@ POINT_METRICS = ("time_enter_eps_ball", "time_stays_in_eps_ball", "final_distanc
                  "g_switches")
 
 
-def metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | bool | None]:
+def metrics(sc: Design, tr: Trajectory) -> dict[str, float | bool | None]:
     """Per-run metrics: final ‖e_p‖, max |τ| (N m), max ‖Ẑ‖, RMS ‖e_c‖ and whether everything stayed finite;
     point stabilisation adds the times of entering and of staying in the ε-ball (s), final distance and |θ| and
     the number of switches of g (:data:`POINT_METRICS`), tracking and path following their own."""
@@ -459,7 +459,7 @@ def _ranges_from(platform_ref: str, content: bytes) -> tuple[tuple[int, str, flo
                  for i, s in enumerate(plat.q) if s in plat.ranges)
 
 
-def range_metrics(sc: Scenario, tr: Trajectory) -> dict[str, object]:
+def range_metrics(sc: Design, tr: Trajectory) -> dict[str, object]:
     """On a platform that declares coordinate ranges (its model and claims hold only there): ``coordinate_extents``
     (name -> [min, max] over the logged samples) and ``left_range``, None while every logged sample is inside each
     range, else the first exit: {coordinate, t (s), value, range}. Nothing on a platform without ranges."""
@@ -479,7 +479,7 @@ def range_metrics(sc: Scenario, tr: Trajectory) -> dict[str, object]:
     return {"coordinate_extents": extents, "left_range": first}
 
 
-def tracking_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
+def tracking_metrics(sc: Design, tr: Trajectory) -> dict[str, float | None]:
     """Tracking of a reference curve: the position error ‖(e1, e2)‖ (m) of (19) — RMS and max after the
     transient, the time from which it stays within the band — and max |e3| (rad) after the transient."""
     ref = sc.curve
@@ -500,7 +500,7 @@ def _time_within(t: np.ndarray, err: np.ndarray, band: float) -> float | None:
     return None if out_band[-1] == len(err) - 1 else float(t[out_band[-1] + 1])
 
 
-def path_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
+def path_metrics(sc: Design, tr: Trajectory) -> dict[str, float | None]:
     """Path following: the cross-track error |y1| (m) — RMS and max after the transient, the time from which it
     stays within the band —, the RMS along-track error |s1| (m) and max |θ̃| (rad) after the transient, and the
     mean speed along the path (m/s, the target's arc length over the time after the transient)."""
@@ -526,12 +526,12 @@ def path_metrics(sc: Scenario, tr: Trajectory) -> dict[str, float | None]:
             "reference_kind": sc.curve.name}
 
 
-def ref_transient(sc: Scenario) -> float:
+def ref_transient(sc: Design) -> float:
     """The transient (s) after which tracking errors are measured (scenario ``[reference] transient``)."""
     return sc.transient
 
 
-def ref_band(sc: Scenario) -> float:
+def ref_band(sc: Design) -> float:
     """The band (m) for ``time_within_band`` (scenario ``[reference] band``)."""
     return sc.band
 
@@ -540,14 +540,14 @@ def ref_band(sc: Scenario) -> float:
 RK4_REAL_LIMIT = 2.785
 
 
-def check_step(sc: Scenario) -> float:
+def check_step(sc: Design) -> float:
     """Refuse a step dt that makes RK4 unstable for the fastest mode of the closed loop linearised
     at the start (the eigenvalues λ of ∂f/∂x at x(0), t = 0, each controller); returns max |λ|·dt.
-    Builds the model (seconds): call it after :meth:`Scenario.check_sizes`, before simulating.
+    Builds the model (seconds): call it after :meth:`Design.check_sizes`, before simulating.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The design, its sizes already checked.
 
     Returns

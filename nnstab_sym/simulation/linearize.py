@@ -39,7 +39,7 @@ from ..model.symbols import theta, x, y
 from .closed_loop import LAWS as POINT_LAWS
 from .closed_loop import MODES, RHO_FLOOR, ClosedLoopModel
 from .integrate import Compiled, compiled_for, initial_state, param_vector
-from .scenario import Scenario
+from .scenario import Design
 
 
 @dataclass(frozen=True, eq=False)  # arrays: compared by identity, not by an ambiguous ==
@@ -108,14 +108,14 @@ class Linearization:
                                   name=f"{self.design}-{self.controller}" if self.design else None)
 
 
-def operating_point(sc: Scenario, t: float = 0.0, c: Compiled | None = None, controller: str = "nn") -> np.ndarray:
+def operating_point(sc: Design, t: float = 0.0, c: Compiled | None = None, controller: str = "nn") -> np.ndarray:
     """The default operating point of a design: the origin (point stabilisation) or the reference at t (tracking;
     path following: the target at λ = t), with ν = ν_c (e_c = 0), the weights at Ŵ(0) = 0, V̂(0) of the design and
     any other coordinate (a steering angle) at its initial value.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The design.
     t : float
         The time on the reference (s), or the path parameter λ for path following; unused at an equilibrium.
@@ -152,7 +152,7 @@ def _rho_base(pose: np.ndarray) -> float:
     return float(base.subs(dict(zip((x, y, theta), map(float, pose), strict=True))))
 
 
-def _params(sc: Scenario, controller: str) -> np.ndarray:
+def _params(sc: Design, controller: str) -> np.ndarray:
     """The loop's parameter vector for a controller, the disturbance's amplitudes set to 0 (u takes its place)."""
     if controller not in MODES:
         raise UsageError(f"unknown controller {controller!r} (known: {', '.join(MODES)})")
@@ -207,7 +207,7 @@ def disturbance_gain(m: ClosedLoopModel) -> sp.Matrix:
     return gain
 
 
-def output_names(sc: Scenario, n_ep: int, n_ec: int) -> tuple[str, ...]:
+def output_names(sc: Design, n_ep: int, n_ec: int) -> tuple[str, ...]:
     """The outputs' names: e_p as ``e1``, ``e2``, ``e3``; e_c as ``e4``, ``e5`` on the paper's base (as in a
     run's columns, :meth:`~nnstab_sym.simulation.integrate.Trajectory.columns`), ``ec_i`` elsewhere."""
     ep = [f"e{j + 1}" for j in range(n_ep)] if n_ep == 3 else [f"e_p_{j + 1}" for j in range(n_ep)]
@@ -215,14 +215,14 @@ def output_names(sc: Scenario, n_ep: int, n_ec: int) -> tuple[str, ...]:
     return tuple(ep + ([f"e{j + 4}" for j in range(n_ec)] if paper else [f"ec_{j + 1}" for j in range(n_ec)]))
 
 
-def linearize(sc: Scenario, t: float = 0.0, *, controller: str = "nn",
+def linearize(sc: Design, t: float = 0.0, *, controller: str = "nn",
               state: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
               weights: Sequence[float] | np.ndarray | None = None, freeze_weights: bool = False) -> Linearization:
     """A design's closed loop linearised about its equilibrium or its reference at time t.
 
     Parameters
     ----------
-    sc : Scenario
+    sc : Design
         The design (:func:`~nnstab_sym.simulation.scenario.load`).
     t : float
         The time (s) of the point on the reference (tracking: A(t), B(t) of the time-varying model); the path

@@ -15,7 +15,7 @@ from . import figures
 from .cstep import default_step
 from .hybrid import SAMPLES_PER_STEP, hybrid_reference, switching
 from .integrate import Trajectory, compiled_for, metrics, reference, simulate
-from .scenario import Scenario
+from .scenario import Design
 
 
 def _csv(tr) -> str:
@@ -56,7 +56,7 @@ def curve_text(e: sp.Expr, var: str = "t") -> str:
     return f"an expression in {var} of {sp.count_ops(e)} operations (not printed)"
 
 
-def integration_checks(sc: Scenario, main, step: ca.Function | None = None) -> dict:
+def integration_checks(sc: Design, main, step: ca.Function | None = None) -> dict:
     """RK4 against CVODES over the whole run (a switched loop as a hybrid system, :mod:`.hybrid`) and RK4 at dt
     against dt/2 with the same step (``step``; None: :func:`~.cstep.default_step`)."""
     out: dict = {}
@@ -84,7 +84,7 @@ def integration_checks(sc: Scenario, main, step: ca.Function | None = None) -> d
     return out
 
 
-def run(sc: Scenario, step: ca.Function | None = None) -> tuple[dict[str, str | bytes], dict]:
+def run(sc: Design, step: ca.Function | None = None) -> tuple[dict[str, str | bytes], dict]:
     """Simulate every controller of the scenario and render its output set in memory:
     figure PNGs, ``metrics.json``, ``trajectory.csv`` and ``report.md`` (file name -> content),
     with the metrics as a dict.  ``step`` is the RK4 step (x, t, dt, p) -> x_next of the runs and of the
@@ -101,7 +101,7 @@ def run(sc: Scenario, step: ca.Function | None = None) -> tuple[dict[str, str | 
     return render(sc, runs, table, step)
 
 
-def _check_target(sc: Scenario, tr: Trajectory, v_min: float = 1e-3) -> None:
+def _check_target(sc: Design, tr: Trajectory, v_min: float = 1e-3) -> None:
     """Path following: the virtual target's λ(t) must stay where the path is regular (|p'(λ)| ≥ v_min), or the
     run is refused in one line (its errors would be measured against an undefined frame)."""
     from ..errors import UsageError
@@ -120,7 +120,7 @@ def slim(tr: Trajectory) -> Trajectory:
     return Trajectory(tr.mode, tr.t, tr.X[:, :3].copy(), {"e_p": tr.out["e_p"]}, tr.state_names[:3])
 
 
-def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
+def figure_set(sc: Design, runs: dict) -> dict[str, object]:
     """Figs 5–8 and the error plots of a scenario's runs (controller -> Trajectory) as matplotlib
     Figures, by file stem: ``trajectory``, ``weights``, ``torques``, ``errors``."""
     main = runs[sc.controllers[0]]
@@ -149,7 +149,7 @@ def figure_set(sc: Scenario, runs: dict) -> dict[str, object]:
         }
 
 
-def render(sc: Scenario, runs: dict, table: dict | None = None,
+def render(sc: Design, runs: dict, table: dict | None = None,
            step: ca.Function | None = None) -> tuple[dict[str, str | bytes], dict]:
     """The output set of a scenario from its runs (controller -> Trajectory; the baselines may be :func:`slim`
     when their metrics come in `table`), in memory; ``step`` is that of the integration checks' reruns (None:
@@ -201,7 +201,7 @@ def _every(k: int) -> str:
     return "at every RK4 step" if k == 1 else f"every dt/{k}"
 
 
-def _checks_markdown(sc: Scenario, checks: dict) -> list[str]:
+def _checks_markdown(sc: Design, checks: dict) -> list[str]:
     """The integration checks: the table of pose differences and, for a switched loop, what the hybrid reference
     met (switches, sliding, the bound on events)."""
     hybrid = "cvodes_switches" in checks
@@ -263,7 +263,7 @@ def _domain_lines(table: dict) -> list[str]:
     return out
 
 
-def markdown(sc: Scenario, table: dict, checks: dict) -> str:
+def markdown(sc: Design, table: dict, checks: dict) -> str:
     """The scenario report: the baseline table, the integration checks and every parameter with its source."""
     values = sc.param_values()
     spec = {p.name: p for p in sc.spec()}

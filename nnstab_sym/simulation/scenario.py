@@ -1,7 +1,7 @@
 """Scenario files (TOML): what to simulate, validated with one-line errors.
 
 The schema is declared once (:data:`FIELDS`, pydantic v2): it validates a file (:func:`parse`,
-:func:`load`), a :class:`Scenario` built or copied in Python (``Scenario(...)``,
+:func:`load`), a :class:`Design` built or copied in Python (``Design(...)``,
 ``dataclasses.replace``), and gives the JSON Schema of the file format (:func:`json_schema`).
 Types are strict (a boolean is a TOML boolean, an integer a TOML integer), unknown keys are errors
 anywhere, values are range-checked, and the sizes of the run are checked against
@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import warnings
 from collections.abc import Callable
 from dataclasses import InitVar, dataclass, field
 from functools import cache
@@ -154,7 +155,7 @@ def params_model() -> type[BaseModel]:
     for p in all_params():
         bounds = {"gt": 0} if p.positive else ({"ge": 0} if p.name == "eps" else {"ge": -PARAM_MAX})
         fields[p.name] = (Annotated[Real | None, Field(le=PARAM_MAX, description=p.doc, **bounds)], None)
-    # a platform file's own parameters are not known here: extra keys pass, and Scenario checks them
+    # a platform file's own parameters are not known here: extra keys pass, and Design checks them
     return create_model("Params", __config__=ConfigDict(extra="allow"), **fields)
 
 
@@ -302,10 +303,10 @@ def validation_error(src: str, exc: ValidationError, flat: bool = False, names: 
 
 # ------------------------------------------------------------------------------ the scenario
 @dataclass
-class Scenario:
-    """One scenario: validated on construction (and by ``dataclasses.replace``) exactly like a file.
+class Design:
+    """One design (a scenario): validated on construction (and by ``dataclasses.replace``) exactly like a file.
 
-    A design file's tables are read into these fields (``load_scenario``); lengths in m, angles in rad, times in s.
+    A design file's tables are read into these fields (``load_design``); lengths in m, angles in rad, times in s.
 
     Attributes
     ----------
@@ -355,7 +356,7 @@ class Scenario:
         The file it was read from (messages name it); empty for a scenario made in Python.
     key_names : callable, optional
         Not a field (``dataclasses.replace`` drops it): how the messages name a key, from its parts in the flat
-        layout (``("params", "m")``) to the file's (:class:`~.design.DesignKeys`); None: the flat layout's keys.
+        layout (``("params", "m")``) to the file's (``design.DesignKeys``); None: the flat layout's keys.
     """
 
     name: str
@@ -636,13 +637,13 @@ class Scenario:
         return out
 
 
-#: the readers of the file formats built on this one, each (recognises(data) -> bool, parse(data, src) -> Scenario):
+#: the readers of the file formats built on this one, each (recognises(data) -> bool, parse(data, src) -> Design):
 #: :mod:`.design` adds the nested design format when it is imported (``nnstab_sym.simulation`` imports it), so this
 #: module does not import the format that is built on it
-FORMATS: list[tuple[Callable[[Any], bool], Callable[[dict, str], Scenario]]] = []
+FORMATS: list[tuple[Callable[[Any], bool], Callable[[dict, str], Design]]] = []
 
 
-def parse(data: dict, src: str = "<scenario>") -> Scenario:
+def parse(data: dict, src: str = "<scenario>") -> Design:
     """A scenario from the dict of a design file (:mod:`.design`, the file format) or of the older flat scenario
     layout, validated (one-line :class:`UsageError`)."""
     for recognises, read in FORMATS:
@@ -651,7 +652,7 @@ def parse(data: dict, src: str = "<scenario>") -> Scenario:
     return parse_layout(data, src)
 
 
-def parse_layout(data: dict, src: str = "<scenario>", names: KeyNames | None = None) -> Scenario:
+def parse_layout(data: dict, src: str = "<scenario>", names: KeyNames | None = None) -> Design:
     """A scenario from the dict of the flat scenario layout, validated; every message names a key as ``names``
     gives it (the format that was mapped onto this layout, :mod:`.design`), or as the flat layout does (None)."""
     if not isinstance(data, dict):
@@ -663,10 +664,19 @@ def parse_layout(data: dict, src: str = "<scenario>", names: KeyNames | None = N
     flat = {k: getattr(getattr(f, sec), k) if sec else getattr(f, k) for k, (sec, *_r) in FIELDS.items()}
     params = {k: v for k, v in f.params.model_dump(exclude_unset=True).items()}
     chosen = f.chosen if isinstance(f.chosen, str) else f.chosen.notes
-    return Scenario(**flat, params=params, chosen=chosen, source=src, key_names=names)
+    return Design(**flat, params=params, chosen=chosen, source=src, key_names=names)
 
 
-def load(path: str | Path) -> Scenario:
+def load(path: str | Path) -> Design:
     """A scenario file, validated (one-line UsageError for a missing, unreadable or bad file)."""
     return parse(read_toml(path, "design"), str(path))
 
+
+
+def __getattr__(name: str) -> Any:
+    """``Scenario``, the old name of :class:`Design`: still given, with a DeprecationWarning."""
+    if name == "Scenario":
+        warnings.warn("scenario.Scenario is deprecated: use nnstab_sym.simulation.scenario.Design (the same class)",
+                      DeprecationWarning, stacklevel=2)
+        return Design
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -95,7 +95,7 @@ class Study:
     point, runs per chunk, the varied quantities, the Dask scheduler and how many worst runs to replay."""
     name: str
     description: str
-    scenario: scenario_mod.Scenario
+    scenario: scenario_mod.Design
     scenario_path: Path
     controllers: list[str]
     seed: int = 0
@@ -149,7 +149,7 @@ def _int(src: str, key: str, v: Any, lo: int, hi: int) -> int:
     return v
 
 
-def state_vars(sc: scenario_mod.Scenario) -> dict[str, int]:
+def state_vars(sc: scenario_mod.Design) -> dict[str, int]:
     """The initial-state quantities a study of `sc` varies, by name -> index in the closed-loop state: the paper's
     x, y, theta, v_L, omega, x_r; for a tracking design the platform's coordinates and velocities by the model's
     names (x_c, y_c, theta, v_L, omega on diffdrive; v_x, v_y on omni; ...), and x_r on diffdrive."""
@@ -159,7 +159,7 @@ def state_vars(sc: scenario_mod.Scenario) -> dict[str, int]:
     return {n: i for i, n in enumerate(names)}
 
 
-def _variable(src: str, name: str, spec: Any, sc: scenario_mod.Scenario | None = None) -> Variable:
+def _variable(src: str, name: str, spec: Any, sc: scenario_mod.Design | None = None) -> Variable:
     if sc is None or sc.law != "tracking":
         known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - set(SWITCHES) - {"eps"}
         if name not in known:
@@ -348,7 +348,7 @@ def inputs(st: Study, d: Design) -> tuple[np.ndarray, np.ndarray]:
 
 # ------------------------------------------------------------------------------ running
 def vm_runner(law: str, X0: np.ndarray, P: np.ndarray, dt: float, n_logs: int, log_every: int, eps: float,
-              n_hidden: int = 10, scenario: scenario_mod.Scenario | None = None) -> np.ndarray:
+              n_hidden: int = 10, scenario: scenario_mod.Design | None = None) -> np.ndarray:
     """The metrics of each run by CasADi's VM and :func:`~nnstab_sym.simulation.integrate.metrics`
     (as `nnstab simulate` computes them), run by run.  A tracking design is passed as `scenario` (its loop,
     transient and band): the columns are then TRACKING_METRIC_NAMES."""

@@ -184,7 +184,7 @@ class Campaign:
     def check_sizes(self) -> None:
         """Refuse a campaign over the limits in force (:mod:`nnstab_sym.limits`), and load its
         trajectory scenarios (validated, sizes checked), before anything is built; their RK4 step is checked
-        where they are simulated (:func:`run` stops at the first error of either half). Scenario paths
+        where they are simulated (:func:`run` stops at the first error of either half). Design paths
         are relative to the working directory."""
         lim, src = limits.current(), self.source
         if not lim.long:

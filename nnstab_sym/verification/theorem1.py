@@ -35,7 +35,7 @@ from ..model.functions import NUMPY_FUNCS, SincD
 from ..model.kinematics import paper_model
 from ..model.symbols import Z_M, e1, e2, e3, e4, e5, k1, k2, k3, k5, kappa, omega, v_r, vdot_r, vL
 from ..simulation.integrate import Trajectory, simulate
-from ..simulation.scenario import Scenario
+from ..simulation.scenario import Design
 from .intervals import compile_interval, interval
 from .lyapunov_claims import claim_55_57
 from .methods import Inequality, MaximumSearch, MethodResult, certificate, maximum_search, round_down, sample_box
@@ -92,7 +92,7 @@ def _round(v: float, digits: int = 6) -> float | None:
 
 
 # ------------------------------------------------------------------------------ the design's numbers
-def design_values(sc: Scenario) -> dict[str, float]:
+def design_values(sc: Design) -> dict[str, float]:
     """The parameter values of a scenario's design; refuses (UsageError) a law other than the smooth (21), or true R,
     r that differ from the nominal ones, where (25) and so Theorem 1's constants do not hold."""
     if sc.law not in ("smooth", "smooth-blend"):
@@ -176,7 +176,7 @@ class CompactSet:
                       self.c2.equations, "∂x_s/∂e_c = diag(1/h)·∂x/∂e_c"))
 
 
-def primitive_box(sc: Scenario, p: dict[str, float], spec: SetSpec) -> tuple[dict[str, tuple[float, float]], float]:
+def primitive_box(sc: Design, p: dict[str, float], spec: SetSpec) -> tuple[dict[str, tuple[float, float]], float]:
     """P: e_p in the box around the level set {V60 ≤ L} with L = level·V60(e_p(0)); |x_r| ≤ max(|x_r(0)|, 1/k5)
     by (23b) with |g| ≤ 1, so |v_r| ≤ k5·x_M + 1 (23a) and v̇_r = −k5v_r + ġ, |ġ| ≤ 1; |SincD(e3)| ≤ |e3|/3."""
     x0, y0, th0 = sc.pose
@@ -240,7 +240,7 @@ def _sampled_lemma1(x0: sp.Matrix, Lm: sp.Matrix, box, seed: int, n: int = 20_00
     return c1, float(np.sqrt((cols[:, 6:] ** 2).sum(axis=1)).max())
 
 
-def compact_set(sc: Scenario, p: dict[str, float], spec: SetSpec) -> CompactSet:
+def compact_set(sc: Design, p: dict[str, float], spec: SetSpec) -> CompactSet:
     """Step 1: the box P of the primitives, the sound box hull U_x of x (27) over P (Arb on a grid, with x = x0 +
     L·e_c) and Lemma 1's c1, c2 (34)."""
     box, L = primitive_box(sc, p, spec)
@@ -664,7 +664,7 @@ def dominating(bc_terms: dict[str, float]) -> str:
 
 
 # ------------------------------------------------------------------------------ 6. against the run
-def run_inputs(sc: Scenario, p: dict[str, float], tr: Trajectory) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def run_inputs(sc: Design, p: dict[str, float], tr: Trajectory) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """x of (27) along the run (ν from the state, ν_c from the outputs, ν̇_c from (22) at the logged e_p, v_r), and
     the primitives of P along it."""
     ep = tr.out["e_p"]
@@ -693,7 +693,7 @@ def run_inputs(sc: Scenario, p: dict[str, float], tr: Trajectory) -> tuple[np.nd
     return np.column_stack([np.broadcast_to(c, (len(tr.t),)) for c in cols]), prims
 
 
-def switch_jumps(sc: Scenario, p: dict[str, float], tr: Trajectory) -> dict:
+def switch_jumps(sc: Design, p: dict[str, float], tr: Trajectory) -> dict:
     """The jumps of e_c and ν_c per logged step of the run at the switches of (23c)'s g (a step where g's branch
     changes) and elsewhere (the largest ‖Δe_c‖, ‖Δν_c‖ of each): Assumption 3's smooth ν_c measured. With the smooth
     switch there is no switch, and only `elsewhere` is given."""
@@ -756,7 +756,7 @@ def against_run(tr: Trajectory, fit: Fit, nh: int, bc: float, bz: float, b13_per
 class Theorem1Result:
     """Everything `nnstab theorem` reports for one design: set, fit, ε_N, constants, bounds, the certificate of
     (55)–(57), the findings, and the run and design direction (None without the simulation)."""
-    scenario: Scenario
+    scenario: Design
     spec: SetSpec
     values: dict[str, float]
     cset: CompactSet
@@ -775,7 +775,7 @@ class Theorem1Result:
     scaled_eps: EpsResult | None = None  # ε_N of the scaled-input net
 
 
-def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = None):
+def constants(sc: Design, spec: SetSpec = SetSpec(), seconds: dict | None = None):
     """Steps 1–5 without the simulation: the set, the fit, ε_N and the constants (fast enough for tests)."""
     seconds = {} if seconds is None else seconds
     p = design_values(sc)
@@ -803,7 +803,7 @@ def constants(sc: Scenario, spec: SetSpec = SetSpec(), seconds: dict | None = No
     return p, cset, fit, eps, consts, bnds
 
 
-def theorem1(sc: Scenario, spec: SetSpec = SetSpec(), simulate_run: bool = True) -> Theorem1Result:
+def theorem1(sc: Design, spec: SetSpec = SetSpec(), simulate_run: bool = True) -> Theorem1Result:
     """Theorem 1 in numbers for a scenario: the constants of steps 1–5, the certificate of (55)–(57) at them, the
     findings, and with `simulate_run` the run against the bounds and the design direction."""
     seconds: dict[str, float] = {}
@@ -894,7 +894,7 @@ def _findings(p, consts, bnds, cset: CompactSet, spec: SetSpec) -> list[str]:
 
 
 # ------------------------------------------------------------------------------ 7. design direction
-def design_direction(sc: Scenario, consts: dict[str, Const], bnds: dict[str, Const], spec: SetSpec) -> dict:
+def design_direction(sc: Design, consts: dict[str, Const], bnds: dict[str, Const], spec: SetSpec) -> dict:
     """(56) in K4min and κ: κC3² = (κZ_M² + 2Z_MC1 + C1²/κ)/4 is least at κ* = C1/Z_M, where it is Z_M·C1;
     so b_c < target needs K4min > (κC3² + C0)/target at the design's κ, and > (Z_MC1 + C0)/target at κ*."""
     ZM, C0, C1, C2, kap = (consts[k].value for k in ("Z_M", "C0", "C1", "C2", "κ"))

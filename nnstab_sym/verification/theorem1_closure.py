@@ -20,7 +20,7 @@ import numpy as np
 from flint import arb
 
 from ..simulation.integrate import simulate
-from ..simulation.scenario import Scenario
+from ..simulation.scenario import Design
 from .intervals import compile_interval, interval
 from .theorem1 import X_SYMS, Const, d_M, design_values, lemma_constants, true_f
 
@@ -47,7 +47,7 @@ def _bc(K4: float, kap: float, C0: float, C1: float, ZM: float) -> float:
     return (kap * C3**2 + C0) / K4
 
 
-def closure(sc: Scenario, committed: dict, ebar_design: float) -> dict:
+def closure(sc: Design, committed: dict, ebar_design: float) -> dict:
     """The search over the K4 ladder for both families, from the committed Theorem 1 results of the design
     (U_x, c1, c2, ε_N, Z_M of the fit)."""
     p = design_values(sc)

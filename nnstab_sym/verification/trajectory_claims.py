@@ -10,7 +10,7 @@ from ..model import lyapunov as ly
 from ..model.matrix_norms import vec_norm
 from ..model.symbols import e1, e3, e4, e5, k1, k2, k3
 from ..simulation.integrate import Trajectory, simulate
-from ..simulation.scenario import Scenario
+from ..simulation.scenario import Design
 from .methods import Inequality, MethodResult
 
 
@@ -18,7 +18,7 @@ def _placeholder(cid: str, eqs: tuple[str, ...], statement: str) -> Inequality:
     return Inequality(cid, eqs, statement, (), sp.S.Zero, (), expected="holds", methods=("trajectory",))
 
 
-def lyapunov_along(sc: Scenario, tr: Trajectory | None = None) -> MethodResult:
+def lyapunov_along(sc: Design, tr: Trajectory | None = None) -> MethodResult:
     """V of (60) decreases whenever ‖e13(t)‖ > b13(‖e_c(t)‖), along the scenario's NN run."""
     claim = _placeholder("traj.67", ("60", "62", "67"),
                          f"along {sc.name}: V̇ < 0 whenever ‖e13(t)‖ > b13(‖e_c(t)‖)")
@@ -45,7 +45,7 @@ def lyapunov_along(sc: Scenario, tr: Trajectory | None = None) -> MethodResult:
                         extra={"t": tr.t, "V": V, "premise": premise, "vdot": vd})
 
 
-def rho_decay(sc: Scenario, tr: Trajectory | None = None) -> MethodResult:
+def rho_decay(sc: Design, tr: Trajectory | None = None) -> MethodResult:
     """ρ(η(t)) ≤ C e^{−λt} on the approach (until ‖e_p‖ first enters the ε-ball)."""
     claim = _placeholder("traj.rho", ("70", "71"), f"along {sc.name}: ρ(η(t)) ≤ C e^(−λt) with λ > 0")
     tr = tr or simulate(sc, "nn")

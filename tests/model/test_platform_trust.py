@@ -193,7 +193,7 @@ def test_a_parameter_value_from_python_that_is_not_a_finite_real_is_one_line_nam
 def test_a_design_parameter_from_python_that_is_not_a_finite_real_is_one_line_naming_it(value):
     from nnstab_sym.paths import verify_dir
 
-    sc = ns.load_scenario(verify_dir() / "designs" / "paper-smooth.toml")
+    sc = ns.load_design(verify_dir() / "designs" / "paper-smooth.toml")
     with pytest.raises(ValueError, match=r"paper-smooth.toml: params.m must be (a number|finite)") as exc:
         ns.with_params(sc, m=value)
     assert "\n" not in str(exc.value)

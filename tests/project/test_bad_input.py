@@ -200,14 +200,14 @@ def test_toml_writer_of_these_tests_round_trips():
 def test_scenario_built_in_python_is_validated_like_a_file():
     import dataclasses
 
-    sc = scenario.Scenario("p", "", "smooth", ["nn"], [0, 1, 0], params={"m": 12})
+    sc = scenario.Design("p", "", "smooth", ["nn"], [0, 1, 0], params={"m": 12})
     assert sc.pose == (0.0, 1.0, 0.0) and sc.params == {"m": 12.0}
     for kwargs, needle in (({"params": {"m": -1.0}}, "params.m must be positive"),
                            ({"params": {"mass": 1.0}}, "unknown field params.mass"),
                            ({"reference_check": "no"}, "sim.reference_check must be true or false"),
                            ({"horizon": 1e5}, "RK4 steps is over the limit")):
         with pytest.raises(UsageError, match=needle):
-            scenario.Scenario("p", "", "smooth", ["nn"], (0, 1, 0), **kwargs)
+            scenario.Design("p", "", "smooth", ["nn"], (0, 1, 0), **kwargs)
     with pytest.raises(UsageError, match="sim.dt must be positive"):
         dataclasses.replace(sc, dt=-1.0)
 

@@ -160,7 +160,7 @@ def api_objects() -> list[tuple[str, object, dict]]:
     out, seen = [], set()
     for name in nnstab_sym._API:
         obj = getattr(nnstab_sym, name)
-        if id(obj) in seen:  # load_design is load_scenario
+        if id(obj) in seen:  # an alias is checked once
             continue
         seen.add(id(obj))
         if inspect.isclass(obj):

@@ -55,7 +55,7 @@ def _doc_texts() -> dict[str, str]:
 
 def test_the_docs_call_with_params_as_it_is_defined():
     # the API's docstring said `scenario.with_params(m=15.0)`: a Scenario has no such method (AttributeError)
-    assert not hasattr(ns.Scenario, "with_params")
+    assert not hasattr(ns.Design, "with_params")
     bad = {f: m.group(0) for f, t in _doc_texts().items() if (m := re.search(r"\b(scenario|sc)\.with_params\(", t))}
     assert not bad, bad
 

@@ -19,7 +19,7 @@ FIELDS = ("name", "description", "law", "platform", "controllers", "pose", "velo
           "V_scale", "horizon", "dt", "log_every", "reference_check", "n_hidden", "reference", "params", "chosen")
 
 
-def _same(a: scenario.Scenario, b: scenario.Scenario) -> None:
+def _same(a: scenario.Design, b: scenario.Design) -> None:
     for k in FIELDS:
         assert getattr(a, k) == getattr(b, k), k
 

@@ -24,7 +24,7 @@ B = 2 * batched.LANES + 3  # two vectorised blocks and a scalar tail of three
 DESIGNS = ["tracking-figure-eight", pytest.param("omni-tracking", marks=pytest.mark.slow)]
 
 
-def _short(name: str, horizon: float = 3.0, transient: float = 1.0, band: float = 0.3) -> scenario.Scenario:
+def _short(name: str, horizon: float = 3.0, transient: float = 1.0, band: float = 0.3) -> scenario.Design:
     sc = scenario.load(verify_dir() / "designs" / f"{name}.toml")
     return dataclasses.replace(sc, horizon=horizon, reference=dict(sc.reference, transient=transient, band=band))
 
