@@ -482,7 +482,7 @@ def platform_of(name: str) -> Platform:
 
 def tracking_law_of(name: str, platform: Platform) -> sp.Matrix | None:
     """The tracking law ν_c of a platform: the one its declaration states (a built-in's as a platform file's,
-    :attr:`~nnstab_sym.model.platforms.Platform.tracking_law`); None when it states none. ``name`` (how the
+    ``Platform.tracking_law``); None when it states none. ``name`` (how the
     scenario names the platform) is not read: kept for the callers' signature."""
     return platform.tracking_law
 
