@@ -54,10 +54,11 @@ def make(src: Path, build: Path, opt: str = "-O2", extra_cflags: str = "") -> Pa
     with _exclusive(Path(build)):
         keys = _object_keys(src, cc, cflags)
         _restore_objects(keys, build)
+        before = _mtimes(keys, build)
         p = subprocess.run(["make", "-s", jobs, "-C", str(src), f"BUILD={build}", f"CC={cc}", f"CFLAGS={cflags}"],
                            capture_output=True, text=True)
         if p.returncode == 0:
-            _keep_objects(keys, src, build)
+            _keep_objects(keys, build, before)
     if p.returncode != 0:
         raise UsageError(f"building generated C failed: {first_error(p, 'make')}")
     return build
@@ -109,13 +110,18 @@ def _restore_objects(keys: dict[str, tuple], build: Path) -> None:
             os.replace(tmp, obj)
 
 
-def _keep_objects(keys: dict[str, tuple], src: Path, build: Path) -> None:
-    """Store each object make built (or kept) that is newer than its source, for the next build of the same C."""
+def _mtimes(keys: dict[str, tuple], build: Path) -> dict[str, int | None]:
+    """Each object's modification time in ns (None when absent): what make compiles afterwards has another."""
+    return {stem: (obj.stat().st_mtime_ns if (obj := build / f"{stem}.o").is_file() else None) for stem in keys}
+
+
+def _keep_objects(keys: dict[str, tuple], build: Path, before: dict[str, int | None]) -> None:
+    """Store each object make compiled (its time differs from `before`), for the next build of the same C; objects it
+    kept were restored from the cache or built before, and are not read again."""
+    after = _mtimes(keys, build)
     for stem, parts in keys.items():
-        obj = build / f"{stem}.o"
-        if obj.is_file() and obj.stat().st_mtime >= (src / f"{stem}.c").stat().st_mtime \
-                and cache.lookup("c-object", parts) is None:
-            cache.store("c-object", parts, obj.read_bytes())
+        if after[stem] is not None and after[stem] != before[stem]:
+            cache.store("c-object", parts, (build / f"{stem}.o").read_bytes())
 
 
 def first_error(p: subprocess.CompletedProcess, tool: str) -> str:
