@@ -25,9 +25,9 @@ from nnstab_sym.paths import verify_dir
 def main(out: Path) -> int:
     sc = ns.load_design(verify_dir() / "designs" / "paper-smooth.toml")
     mine = ns.with_params(sc, k1=12.0, k2=6.0, k3=5.0, k4_1=40.0, k4_2=40.0)   # k1 > k2/4, k3 > 1/4 hold
-    data = ns.scenario_dict(mine)
+    data = ns.design_dict(mine)  # the tables of a design file: edited as data, validated like a file
     data["sim"]["horizon"] = 10.0
-    mine = ns.parse_scenario(data, "<my gains>")
+    mine = ns.parse_design(data, "<my gains>")
     files = ns.generate_c(mine)
     ns.write_files(files, out)
     build = ns.build_c(out)

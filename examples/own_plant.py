@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import nnstab_sym as ns
@@ -20,10 +21,8 @@ from nnstab_sym.paths import verify_dir
 def main(out: Path) -> int:
     sc = ns.load_design(verify_dir() / "designs" / "paper-smooth.toml")
     # 50 % heavier, viscous and Coulomb friction, a sinusoidal disturbance; a 5 s horizon keeps it quick
-    heavy = ns.parse_scenario({**ns.scenario_dict(sc), "name": "heavy", "controllers": ["nn", "pd"],
-                               "sim": {**ns.scenario_dict(sc)["sim"], "horizon": 5.0, "reference_check": False},
-                               "params": {**sc.params, "m": 15.0, "fv_1": 1.0, "fv_2": 0.5, "fc_1": 0.5,
-                                          "dist_1": 0.5}})
+    heavy = replace(ns.with_params(sc, m=15.0, fv_1=1.0, fv_2=0.5, fc_1=0.5, dist_1=0.5),
+                    name="heavy", controllers=["nn", "pd"], horizon=5.0, reference_check=False)
     run = ns.run_scenario(heavy)
     for controller, m in run.metrics.items():
         print(f"{controller:3s}: final ‖e_p‖ = {m['final_ep_norm']:.4f}, RMS ‖e_c‖ = {m['rms_ec_norm']:.4f}, "

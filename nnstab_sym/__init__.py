@@ -33,8 +33,8 @@ except _metadata.PackageNotFoundError:  # running from a source tree that is not
 _API = (
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
-    "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_scenario",
-    "platform", "platform_text", "run_campaign",
+    "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_design",
+    "parse_scenario", "platform", "platform_text", "run_campaign",
     "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1", "Linearization", "linearize",

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import casadi as ca
@@ -40,7 +40,6 @@ from .paths import verify_dir
 from .simulation import cstep as _cstep
 from .simulation import design as _design
 from .simulation import report as _scenario_report
-from .simulation import scenario as _scenario
 from .simulation import study as _study
 from .simulation.integrate import Trajectory, compiled_for, metrics
 from .simulation.integrate import check_step as _check_step
@@ -178,8 +177,7 @@ def builtin_platforms() -> list[str]:
 def load_design(path: str | Path) -> Design:
     """Read a design file (TOML), validated, as the ``Design`` every stage takes.
 
-    The file's tables are platform, task, law, controller, plant, initial and sim (see the docs' file formats page);
-    the older flat scenario layout is read too.
+    The file's tables are platform, task, law, controller, plant, initial and sim (see the docs' file formats page).
 
     Parameters
     ----------
@@ -189,9 +187,9 @@ def load_design(path: str | Path) -> Design:
     Returns
     -------
     Design
-        The validated scenario (its ``source`` is the file's path).
+        The validated design (its ``source`` is the file's path).
     """
-    return _scenario.load(path)
+    return _design.load(path)
 
 
 def load_scenario(path: str | Path) -> Design:
@@ -211,31 +209,54 @@ def load_scenario(path: str | Path) -> Design:
     return load_design(path)
 
 
-def parse_scenario(data: dict, source: str = "<scenario>") -> Design:
-    """A design (or older scenario) from a dict with the layout of its file, validated like a file.
+def parse_design(data: dict, source: str = "<design>") -> Design:
+    """A design from a dict with the tables of a design file, validated like a file.
 
     Parameters
     ----------
     data : dict
-        The tables of a design file, as ``tomllib.load`` would give them.
+        The tables of a design file, as ``tomllib.load`` would give them (``design_dict`` makes them).
     source : str, optional
-        How error messages name the input (default ``<scenario>``); also the folder a platform file is relative to.
+        How error messages name the input (default ``<design>``); also the folder a platform file is relative to.
 
     Returns
     -------
     Design
-        The validated scenario.
+        The validated design.
     """
-    return _scenario.parse(data, source)
+    return _design.parse(data, source)
 
 
-def design_dict(sc: Design) -> dict:
-    """The scenario as the table of a design file.
+def parse_scenario(data: dict, source: str = "<design>") -> Design:
+    """Deprecated name of ``parse_design`` (the same result, with a DeprecationWarning).
+
+    Parameters
+    ----------
+    data : dict
+        The tables of a design file.
+    source : str, optional
+        How error messages name the input.
+
+    Returns
+    -------
+    Design
+        The validated design.
+    """
+    warnings.warn("nnstab_sym.parse_scenario is deprecated: use parse_design (a design file's tables)",
+                  DeprecationWarning, stacklevel=2)
+    return parse_design(data, source)
+
+
+def design_dict(sc: Design, dest: str | Path | None = None) -> dict:
+    """The design as the tables of a design file, which ``parse_design`` reads back to the same design.
 
     Parameters
     ----------
     sc : Design
-        The scenario.
+        The design.
+    dest : str or pathlib.Path, optional
+        The file the tables will be written to: a platform file is named relative to it. None: by its absolute
+        path.
 
     Returns
     -------
@@ -243,16 +264,16 @@ def design_dict(sc: Design) -> dict:
         The tables ``[platform]``, ``[task]``, ``[law]``, ``[controller]``, ``[plant]``, …; ``design_text`` writes them
         as TOML.
     """
-    return _design.to_dict(sc)
+    return _design.to_dict(sc, dest)
 
 
 def design_text(sc: Design, dest: str | Path | None = None) -> str:
-    """The scenario as the text of a design file (TOML), which ``load_design`` reads back to the same scenario.
+    """The design as the text of a design file (TOML), which ``load_design`` reads back to the same design.
 
     Parameters
     ----------
     sc : Design
-        The scenario.
+        The design.
     dest : str or pathlib.Path, optional
         The file the text will be written to: a platform file is named relative to it. None: by its absolute path.
 
@@ -265,51 +286,42 @@ def design_text(sc: Design, dest: str | Path | None = None) -> str:
 
 
 def with_params(sc: Design, **values: float) -> Design:
-    """A copy of a scenario with some closed-loop parameters replaced, validated like a file's ``[params]`` table.
+    """A copy of a design with some closed-loop parameters replaced, validated like a design file's.
 
     Parameters
     ----------
     sc : Design
-        The scenario.
+        The design.
     **values : float
         New values by name (SI units): the gains ``k1``, ``k2``, ``k3``, ``k5``, ``k4_1``, ``k4_2``, ``kappa``, …, the
         true plant's mass ``m`` (kg), inertia ``I`` (kg m²), half axle ``R`` (m), centre-of-mass offset ``d`` (m),
-        friction ``fv_1`` (N s/m), …; the docs' parameter table (file formats) lists every name.
+        friction ``fv_1`` (N s/m), …, the nominal model's ``m_n``, …; the docs' parameter table (file formats) lists
+        every name and the table it is written in.
 
     Returns
     -------
     Design
-        The new scenario; ``sc`` is unchanged.
+        The new design; ``sc`` is unchanged.
     """
-    data = scenario_dict(sc)
-    data["params"] = {**data.get("params", {}), **values}
-    return _scenario.parse(data, sc.source or "<scenario>")
+    return replace(sc, params={**sc.params, **values})
 
 
 def scenario_dict(sc: Design) -> dict:
-    """The scenario as the dict a scenario file would hold, so that it can be re-validated (``parse_scenario``).
+    """Deprecated name of ``design_dict``: the design file's tables (no longer the older flat layout).
 
     Parameters
     ----------
     sc : Design
-        The scenario.
+        The design.
 
     Returns
     -------
     dict
-        The flat scenario layout: ``name``, ``platform``, ``law``, ``controllers``, ``initial``, ``sim``, ``nn``,
-        ``params``, … (``reference`` for a tracking or path design).
+        The tables of a design file.
     """
-    extra = {"reference": dict(sc.reference)} if sc.reference is not None else {}
-    return extra | {
-        "name": sc.name, "description": sc.description, "platform": sc.platform, "law": sc.law,
-        "controllers": list(sc.controllers),
-        "initial": {"pose": list(sc.pose), "velocity": list(sc.velocity), "x_r": sc.x_r,
-                    "weights_seed": sc.weights_seed, "V_scale": sc.V_scale},
-        "sim": {"horizon": sc.horizon, "dt": sc.dt, "log_every": sc.log_every,
-                "reference_check": sc.reference_check},
-        "nn": {"n_hidden": sc.n_hidden, **({} if sc.input_scale is None else {"input_scale": list(sc.input_scale)})},
-        "params": dict(sc.params), "chosen": sc.chosen}
+    warnings.warn("nnstab_sym.scenario_dict is deprecated: use design_dict (it gives a design file's tables; the "
+                  "older flat layout is no longer read)", DeprecationWarning, stacklevel=2)
+    return design_dict(sc)
 
 
 BACKENDS = ("auto", "vm", "c", "batch")
@@ -624,7 +636,7 @@ def theorem1(scenario: Design | str | Path, *, target_bc: float = 0.1):
         path = Path(scenario)
         if path.suffix != ".toml" and not path.exists():
             path = verify_dir() / "designs" / f"{scenario}.toml"
-        scenario = _scenario.load(path)
+        scenario = _design.load(path)
     return _theorem1.theorem1(scenario, _theorem1.SetSpec(target_bc=target_bc))
 
 
@@ -653,7 +665,7 @@ def generate_c(sc: Design | None = None, only: Sequence[str] | None = None, *,
     dict of str to str
         File name -> C, header or build text.
     """
-    sc = sc or _scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
+    sc = sc or _design.load(verify_dir() / "designs" / "paper-smooth.toml")
     return _generate.generate(sc, list(only) if only else None, folder=str(folder))
 
 
@@ -698,7 +710,8 @@ def build_c(src: str | Path, build: str | Path | None = None) -> Path:
 __all__ = [
     "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "ScenarioRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
-    "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_scenario",
+    "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_design",
+    "parse_scenario",
     "platform", "platform_text", "run_campaign",
     "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",

@@ -88,10 +88,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """`nnstab simulate`: run a scenario file under each of its controllers (CasADi's VM, the generated C step or the
     batched kernel) and write its figures, metrics, CSV and report. Exit 0 when every run stays finite (and, on a
     platform that declares coordinate ranges, inside them), else 1."""
-    from .simulation import integrate, scenario
+    from .simulation import design, integrate
     from .simulation import report as scenario_report
 
-    sc = scenario.load(args.scenario)  # sizes checked against the limits (--max-memory, --allow-long)
+    sc = design.load(args.scenario)  # sizes checked against the limits (--max-memory, --allow-long)
     out = Path(args.out) if args.out else Path(args.scenario).with_suffix("")
     check_target(out, SCENARIO_FILES)
     integrate.check_step(sc)
@@ -191,11 +191,11 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     run the demo on the scenario and compare with the VM (exit 1 beyond 1e-9 in the state)."""
     from .codegen import cbuild
     from .codegen import generate as codegen
-    from .simulation import scenario
+    from .simulation import design
 
     default = verify_dir() / "designs" / "paper-smooth.toml"
     path = Path(args.scenario) if getattr(args, "scenario", None) else default
-    sc = scenario.load(path)  # a design the C does not cover: generate() refuses it, before anything is written
+    sc = design.load(path)  # a design the C does not cover: generate() refuses it, before anything is written
     sc.check_sizes()
     # generated/ holds the paper-smooth design (N_h = 10); another design's C goes beside its file by default
     out = Path(args.out) if args.out else generated_dir() if path.resolve() == default.resolve() \
@@ -289,13 +289,13 @@ def cmd_theorem(args: argparse.Namespace) -> int:
     """`nnstab theorem`: Theorem 1's constants and bounds for a scenario (a file, or a committed one by name), held
     against its run; writes verify/theorem1/<scenario>/. Exit 0 when (55)–(57) holds at those constants, else 1."""
     from . import progress
-    from .simulation import scenario
+    from .simulation import design
     from .verification import theorem1, theorem1_report
 
     path = Path(args.scenario)
     if path.suffix != ".toml" and not path.exists():  # a committed scenario by name
         path = verify_dir() / "designs" / f"{args.scenario}.toml"
-    sc = scenario.load(path)
+    sc = design.load(path)
     if args.target is not None and not (np.isfinite(args.target) and args.target > 0):
         raise errors.UsageError(f"--target must be a positive number, got {args.target}")
     spec = theorem1.SetSpec() if args.target is None else theorem1.SetSpec(target_bc=args.target)
@@ -314,14 +314,14 @@ def cmd_kinematic_bound(args: argparse.Namespace) -> int:
     """`nnstab kinematic-bound`: the certified invariant set of the kinematic loop (59) under ‖e_c‖ ≤ ē, for ē up
     to the committed run's ‖e_c‖ (verify/theorem1/<design>/results.json); writes verify/theorem1/kinematic-bound/.
     Exit 0 when every ē is certified, else 1."""
-    from .simulation import scenario
+    from .simulation import design
     from .verification import kinematic_bound as kb
     from .verification import kinematic_bound_report as kbr
     from .verification.theorem1 import design_values
     from .verification.theorem1_closure import closure
 
     name = args.scenario
-    sc = scenario.load(verify_dir() / "designs" / f"{name}.toml")
+    sc = design.load(verify_dir() / "designs" / f"{name}.toml")
     src = verify_dir() / "theorem1" / name / "results.json"
     key = "‖e_c‖ vs b_c"
     try:

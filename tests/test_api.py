@@ -12,6 +12,7 @@ import pytest
 import nnstab_sym as ns
 from nnstab_sym import api
 from nnstab_sym.errors import UsageError
+from nnstab_sym.paths import verify_dir
 
 
 def test_the_package_lists_the_api_and_each_name_resolves():
@@ -71,8 +72,9 @@ def test_a_platform_name_that_is_not_built_in_is_a_usage_error():
 
 
 def test_simulate_gives_the_trajectory_the_cli_reports(tmp_path):
-    sc = ns.parse_scenario({"name": "api", "law": "smooth", "controllers": ["nn", "pd"],
-                            "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 1.0, "reference_check": False}})
+    sc = ns.parse_design({"name": "api", "task": {"kind": "point"}, "law": {"kind": "smooth"},
+                          "controllers": ["nn", "pd"], "initial": {"pose": [0, 1, 0]},
+                          "sim": {"horizon": 1.0, "reference_check": False}})
     tr = ns.simulate(sc, "nn")
     assert tr.X.shape == (101, 98) and tr.state_names[:3] == ("x_c", "y_c", "theta")
     cols = tr.columns()
@@ -87,16 +89,25 @@ def test_simulate_gives_the_trajectory_the_cli_reports(tmp_path):
 
 
 def test_with_params_changes_the_plant_and_is_validated():
-    sc = ns.parse_scenario({"name": "api", "law": "smooth", "initial": {"pose": [0, 1, 0]},
-                            "sim": {"horizon": 0.5, "reference_check": False}})
+    sc = ns.parse_design({"name": "api", "task": {"kind": "point"}, "law": {"kind": "smooth"},
+                          "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 0.5, "reference_check": False}})
     heavy = ns.with_params(sc, m=20.0)
     assert heavy.param_values()["m"] == 20.0 and sc.param_values()["m"] == 10.0
     a, b = ns.simulate(sc), ns.simulate(heavy)
     assert np.abs(a.X[-1, :5] - b.X[-1, :5]).max() > 1e-6  # the true mass matters
-    with pytest.raises(UsageError):
+    with pytest.raises(UsageError, match="^<design>: plant.m must be positive"):
         ns.with_params(sc, m=-1.0)
-    with pytest.raises(UsageError):
+    with pytest.raises(UsageError, match="^<design>: unknown field plant.mass for platform diffdrive"):
         ns.with_params(sc, mass=1.0)
+    assert ns.with_params(sc, m_n=12.0).param_values()["m_n"] == 12.0  # the nominal model's, by its loop name
+
+
+def test_the_old_names_still_work_and_warn():
+    data = ns.design_dict(ns.load_design(verify_dir() / "designs" / "paper-smooth.toml"))
+    with pytest.warns(DeprecationWarning, match="parse_design"):
+        a = ns.parse_scenario(data)
+    with pytest.warns(DeprecationWarning, match="design_dict"):
+        assert ns.scenario_dict(a) == ns.design_dict(a) == data
 
 
 def test_check_platform_takes_a_name_or_a_platform():
@@ -108,8 +119,8 @@ def test_check_platform_takes_a_name_or_a_platform():
 
 def test_to_pandas_has_one_column_per_series():
     pd = pytest.importorskip("pandas")
-    sc = ns.parse_scenario({"name": "api", "law": "smooth", "initial": {"pose": [0, 1, 0]},
-                            "sim": {"horizon": 0.2, "reference_check": False}})
+    sc = ns.parse_design({"name": "api", "task": {"kind": "point"}, "law": {"kind": "smooth"},
+                          "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 0.2, "reference_check": False}})
     tr = ns.simulate(sc)
     df = tr.to_pandas()
     assert isinstance(df, pd.DataFrame) and len(df) == len(tr.t)

@@ -79,7 +79,7 @@ def test_bench_with_a_failing_compiler_is_one_line_exit_2(tmp_path):
 
 
 # ---------------------------------------------------------------- bad input found by trying (#15)
-GOOD_SCENARIO = 'name = "b"\nlaw = "smooth"\n[initial]\npose = [0, 1, 0]\n'
+GOOD_SCENARIO = 'name = "b"\n[task]\nkind = "point"\n[law]\nkind = "smooth"\n[initial]\npose = [0, 1, 0]\n'
 
 
 @pytest.mark.parametrize("text,needle", [
@@ -87,12 +87,12 @@ GOOD_SCENARIO = 'name = "b"\nlaw = "smooth"\n[initial]\npose = [0, 1, 0]\n'
     (GOOD_SCENARIO + "[sim]\nhorizon = 1e5\ndt = 1e-3\n", "RK4 steps is over the limit"),
     (GOOD_SCENARIO + "[sim]\ndt = 1e-9\nhorizon = 0.01\nlog_every = 1\n", "of memory"),
     (GOOD_SCENARIO + "[sim]\nlog_every = 100000000\n", "more than the run's 30000 steps"),
-    (GOOD_SCENARIO + "[nn]\nn_hidden = 10000\n", "nn.n_hidden = 10000 is over the limit"),
+    (GOOD_SCENARIO + "[controller]\nn_hidden = 10000\n", "controller.n_hidden = 10000 is over the limit"),
     (GOOD_SCENARIO + "[sim]\nreference_check = \"no\"\n", "must be true or false"),
     (GOOD_SCENARIO.replace("[0, 1, 0]", "[1e300, 0, 0]"), "initial.pose[0] must be at most"),
-    (GOOD_SCENARIO + "V_scale = 1e300\n", "initial.V_scale must be at most"),
-    (GOOD_SCENARIO + "weights_seed = -1\n", "initial.weights_seed must be non-negative"),
-    (GOOD_SCENARIO.replace('law = "smooth"', 'law = "smooth"\ncontrollers = {nn = 1}'), "controllers must be a list"),
+    (GOOD_SCENARIO + "[controller]\nV_scale = 1e300\n", "controller.V_scale must be at most"),
+    (GOOD_SCENARIO + "[controller]\nweights_seed = -1\n", "controller.weights_seed must be non-negative"),
+    (GOOD_SCENARIO.replace('name = "b"', 'name = "b"\ncontrollers = {nn = 1}'), "controllers must be a list"),
     (GOOD_SCENARIO + "[sim]\ndt = 10.0\nhorizon = 30.0\nlog_every = 1\n", "makes RK4 unstable"),
     (GOOD_SCENARIO.replace("[0, 1, 0]", "[1000.0, -1000.0, 1000.0]\nvelocity = [100.0, -100.0]"),
      "is not finite at the start"),

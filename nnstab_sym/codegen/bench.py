@@ -28,8 +28,8 @@ from ..model.functions import NUMPY_FUNCS
 from ..model.symbols import t as t_sym
 from ..paths import generated_dir, verify_dir
 from ..simulation import integrate
+from ..simulation.design import load
 from ..simulation.integrate import compiled, compiled_for, initial_state, param_vector, reference, simulate
-from ..simulation.scenario import load
 from . import batched as batched_mod
 from . import c_files, cbuild, templates
 

@@ -24,8 +24,8 @@ import sympy as sp
 from ..model import lowering
 from ..model.symbols import t as t_sym
 from ..paths import verify_dir
+from ..simulation.design import load
 from ..simulation.integrate import Compiled, compiled, initial_state, param_vector
-from ..simulation.scenario import load
 
 BATCHES = (256, 1024)  # robots per vmapped call
 STEPS = 500  # RK4 steps per timed call, all inside one jitted fori_loop

@@ -12,7 +12,7 @@ import casadi as ca
 from ..errors import UsageError
 from ..output import write_set
 from ..paths import generated_dir, verify_dir
-from ..simulation import scenario
+from ..simulation import design
 from .cbuild import external, make
 from .design_c import DESIGN_LAWS
 from .generate import LAWS, generate, refuse_input_scale
@@ -36,7 +36,7 @@ def compiled_step(law: str, n_hidden: int = 10) -> ca.Function:
 def generated_for(n_hidden: int) -> Path:
     """The C of the paper loop at N_h = `n_hidden` (the demo on paper-smooth at that N_h), generated into
     generated/build/nh<N_h>/src when missing or stale; returns that folder."""
-    sc = replace(scenario.load(verify_dir() / "designs" / "paper-smooth.toml"), n_hidden=n_hidden)
+    sc = replace(design.load(verify_dir() / "designs" / "paper-smooth.toml"), n_hidden=n_hidden)
     src = generated_dir() / "build" / f"nh{n_hidden}" / "src"
     files = generate(sc)
     if not all((src / n).is_file() and (src / n).read_text() == t for n, t in files.items()):

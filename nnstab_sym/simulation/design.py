@@ -44,9 +44,9 @@ The one file format of ``verify/designs/*.toml``, read as data (nothing in it is
     [chosen]
     notes = "what was chosen that the paper does not give"
 
-:func:`parse` maps a design onto the closed loop's flat parameter vector (:class:`~.scenario.Design`, validated
-as before) and says every error in the design's own keys; :func:`to_dict` and :func:`dumps` write a Design back
-as a design file. Which table a parameter belongs to is decided by its name (:func:`section_of`), once, here.
+:func:`parse` and :func:`load` read a design straight into a :class:`~.scenario.Design`, and every error names
+the design's own key; :func:`to_dict` and :func:`dumps` write a Design back as a design file; :func:`json_schema`
+is the format's JSON Schema. Which table a value belongs to is decided once, in :mod:`.design_keys`.
 """
 
 from __future__ import annotations
@@ -54,110 +54,57 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
-from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from ..errors import UsageError
+from ..inputs import read_toml
 from ..model.references import kind_names
-from .closed_loop import PAPER_LAWS, SWITCHES  # set by `controllers` (each controller a setting of them), not by a file
-from .scenario import FIELDS, FORMATS, PLATFORMS, Design, dotted, key_text, parse_layout
+from .closed_loop import PAPER_LAWS, SWITCHES
+from .design_keys import (  # noqa: F401  (key_of, section_of and the parameter lists: read here by the docs)
+    CONTROLLER_PARAMS,
+    FIELD_KEYS,
+    LAW_PARAMS,
+    TASK_IN_REFERENCE,
+    TASK_PARAMS,
+    dotted,
+    key_of,
+    key_text,
+    section_of,
+)
+from .scenario import PLATFORMS, Chosen, Design, RefValue, Text, all_params, field_info
 
+#: the task kinds and the laws each one takes (the first is the default when it is the only one)
 TASKS = {"point": PAPER_LAWS, "tracking": ("tracking",), "path": ("path",)}
-#: the kinematic law's parameters (the rest of [law] is `kind`)
-LAW_PARAMS = ("k1", "k2", "k3", "k5", "eps", "switch_width", "k_phi", "theta_a", "k_delta")
-#: [law] switch: the paper's switch of (23c) (default) or the smooth one (the scenario law smooth-blend)
+#: [law] switch: the paper's switch of (23c) (default) or the smooth one (the Design's law smooth-blend)
 SWITCHES_OF_G = ("paper", "smooth")
-#: the NN controller's gains (besides n_hidden, weights_seed, V_scale and [controller.nominal])
-CONTROLLER_PARAMS = ("kappa", "K_z", "Z_M", "nn_F", "nn_G")
-TASK_PARAMS = ("u_d",)
 
 TOP = {"name", "description", "controllers", "platform", "task", "law", "controller", "plant", "initial", "sim",
        "chosen"}
-TASK_KEYS = {"kind", "reference", "transient", "band", "lambda0", *TASK_PARAMS}
+TASK_KEYS = {"kind", "reference", *TASK_IN_REFERENCE, *TASK_PARAMS}
 PLATFORM_KEYS = {"name", "file"}
-INITIAL_KEYS = {"pose", "velocity", "x_r"}
-SIM_KEYS = {k for k, (sec, *_r) in FIELDS.items() if sec == "sim"}
 
 
-def key_of(name: str) -> tuple[str, ...]:
-    """The design key of a closed-loop parameter as its parts: ``("law", "k1")``, ``("controller", "k4_1")``,
-    ``("controller", "nominal", "m")`` (for ``m_n``), ``("task", "u_d")`` or ``("plant", "m")``; a controller switch
-    ``c_*`` has none (raises KeyError)."""
-    if name in SWITCHES:
-        raise KeyError(name)
-    if name in LAW_PARAMS:
-        return ("law", name)
-    if name in TASK_PARAMS:
-        return ("task", name)
-    if name in CONTROLLER_PARAMS or re.fullmatch(r"k4_\d+", name):
-        return ("controller", name)
-    if name.endswith("_n") and len(name) > 2:
-        return ("controller", "nominal", name[:-2])
-    return ("plant", name)
+def _fields_in(table: str) -> list[str]:
+    """The Design fields a design file writes in ``[table]`` (``initial``: pose, velocity, x_r)."""
+    return [k for k, key in FIELD_KEYS.items() if len(key) == 2 and key[0] == table and k not in ("law",
+                                                                                                  "reference",
+                                                                                                  "chosen")]
 
 
-def section_of(name: str) -> str:
-    """The design key of a closed-loop parameter: ``law.k1``, ``controller.k4_1``, ``controller.nominal.m`` (for
-    ``m_n``), ``task.u_d`` or ``plant.m``; a controller switch ``c_*`` has none (raises KeyError)."""
-    return dotted(key_of(name))
-
-
-#: the design keys of the flat layout's keys that are not closed-loop parameters
-_MOVED = {("nn", "n_hidden"): ("controller", "n_hidden"), ("nn", "input_scale"): ("controller", "input_scale"),
-          ("initial", "weights_seed"): ("controller", "weights_seed"),
-          ("initial", "V_scale"): ("controller", "V_scale"), ("law",): ("law", "kind"),
-          ("reference",): ("task", "reference"), ("reference", "transient"): ("task", "transient"),
-          ("reference", "band"): ("task", "band"), ("reference", "lambda0"): ("task", "lambda0")}
-
-
-@dataclass(frozen=True)
-class DesignKeys:
-    """How a design names a key of the flat layout the closed loop validates (``Design(key_names=...)``): from
-    the key's parts (``("params", "m")``, ``("nn", "n_hidden")``, ``("reference", "a")``) to the design's
-    (``("plant", "m")``, ``("controller", "n_hidden")``, ``("task", "reference", "a")``), on the structured key,
-    before any message is written.
-
-    Attributes
-    ----------
-    params : dict of str to tuple of str
-        Each parameter's design key as the design wrote it (a parameter only a platform file knows may sit in
-        another table than :func:`key_of` says); the others are named by :func:`key_of`.
-    """
-    params: dict[str, tuple[str, ...]] = field(default_factory=dict)
-
-    def __call__(self, parts: tuple) -> tuple:
-        """The design's key for the flat layout's ``parts`` (unchanged when the design has the same key)."""
-        for n in (2, 1):
-            if len(parts) >= n and parts[:n] in _MOVED:
-                return _MOVED[parts[:n]] + parts[n:]
-        if len(parts) >= 2 and parts[0] == "params" and isinstance(parts[1], str):
-            if parts[1] in self.params:
-                return self.params[parts[1]] + parts[2:]
-            try:
-                return key_of(parts[1]) + parts[2:]
-            except KeyError:
-                return parts
-        if len(parts) >= 2 and parts[0] == "reference":
-            return ("task", *parts)
-        return parts
+INITIAL_KEYS = set(_fields_in("initial"))
+SIM_KEYS = set(_fields_in("sim"))
+#: the controller's own keys (the rest of [controller] are its gains, and [controller.nominal])
+CONTROLLER_KEYS = set(_fields_in("controller"))
 
 
 @cache
 def _known() -> frozenset[str]:
-    """Every parameter name of a built-in platform's loop (a platform file's own are checked by the scenario)."""
-    from .scenario import all_params
-
+    """Every parameter name of a built-in platform's loop (a platform file's own are checked by the Design)."""
     return frozenset(p.name for p in all_params())
-
-
-def is_design(data: Any) -> bool:
-    """True for a design file's table (a ``[task]``, or any of ``[platform]``, ``[law]``, ``[controller]``,
-    ``[plant]`` as tables), False for the older flat scenario layout."""
-    return isinstance(data, dict) and ("task" in data or any(isinstance(data.get(k), dict)
-                                                             for k in ("platform", "law", "controller", "plant")))
 
 
 def _fail(src: str, msg: str) -> UsageError:
@@ -186,19 +133,8 @@ def _unknown(table: dict, known: set, where: str, src: str) -> None:
         raise _fail(src, f"unknown field {where}.{key_text(extra[0])}")
 
 
-def to_flat(data: dict, src: str = "<design>") -> tuple[dict, DesignKeys, list[str]]:
-    """A design's table as the flat scenario table, the design's names of the flat keys (:class:`DesignKeys`, for
-    the messages), and the messages for parameters that are in the wrong table but whose names only the platform
-    knows (said once the platform has checked them)."""
-    if not isinstance(data, dict):
-        raise _fail(src, f"a design is a table, got {_short(data)}")
-    extra = sorted((k for k in data if k not in TOP), key=str)
-    if extra:
-        raise _fail(src, f"unknown field {key_text(extra[0])} (a design has the tables platform, task, law, "
-                         "controller, plant, initial, sim, chosen)")
-    flat: dict[str, Any] = {k: data[k] for k in ("name", "description", "controllers", "chosen") if k in data}
-    keys = DesignKeys()
-
+def _platform(data: dict, src: str) -> str:
+    """The [platform] table (or its short form, a string) as the Design's platform: a built-in name or a file."""
     plat = data.get("platform", {})
     if isinstance(plat, str):  # the short form: platform = "omni" or platform = "robot.toml"
         plat = {"file": plat} if plat.endswith(".toml") else {"name": plat}
@@ -208,28 +144,25 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, DesignKeys, list[s
     if "name" in plat and "file" in plat:
         raise _fail(src, "platform: give name (a built-in platform) or file (a platform file), not both")
     if "file" in plat:
-        flat["platform"] = plat["file"]
         if not isinstance(plat["file"], str) or not plat["file"].endswith(".toml"):
             raise _fail(src, f"platform.file must name a .toml platform file, got {_short(plat['file'])}")
-    elif "name" in plat:
-        flat["platform"] = plat["name"]
-        if not isinstance(plat["name"], str) or plat["name"] not in PLATFORMS:
-            raise _fail(src, f"platform.name must be one of {', '.join(PLATFORMS)} (a platform file is "
-                             f"platform.file), got {_short(plat['name'])}")
+        return plat["file"]
+    name = plat.get("name", "diffdrive")
+    if not isinstance(name, str) or name not in PLATFORMS:
+        raise _fail(src, f"platform.name must be one of {', '.join(PLATFORMS)} (a platform file is "
+                         f"platform.file), got {_short(name)}")
+    return name
 
-    task = _table(data, "task", src, required=True)
-    _unknown(task, TASK_KEYS, "task", src)
-    kind = task.get("kind")
-    if not isinstance(kind, str) or kind not in TASKS:
-        raise _fail(src, f"task.kind must be one of {', '.join(TASKS)}, got {_short(kind)}")
-    law = dict(_table(data, "law", src))
-    law_kind = law.pop("kind", TASKS[kind][0] if len(TASKS[kind]) == 1 else None)
+
+def _law(task_kind: str, law: dict, src: str) -> str:
+    """The Design's law from [law] kind and switch (``smooth-blend``: the smooth law with the smooth switch)."""
+    law_kind = law.pop("kind", TASKS[task_kind][0] if len(TASKS[task_kind]) == 1 else None)
     if law_kind is not None and not isinstance(law_kind, str):
         raise _fail(src, f"law.kind must be a string, got {_short(law_kind)}")
     if law_kind is None:
-        raise _fail(src, f"law.kind is needed for task.kind = {kind!r}: one of {', '.join(TASKS[kind])}")
-    if law_kind not in TASKS[kind]:
-        raise _fail(src, f"law.kind must be one of {', '.join(TASKS[kind])} for task.kind = {kind!r}, "
+        raise _fail(src, f"law.kind is needed for task.kind = {task_kind!r}: one of {', '.join(TASKS[task_kind])}")
+    if law_kind not in TASKS[task_kind]:
+        raise _fail(src, f"law.kind must be one of {', '.join(TASKS[task_kind])} for task.kind = {task_kind!r}, "
                          f"got {_short(law_kind)}")
     switch = law.pop("switch", "paper")
     if not isinstance(switch, str) or switch not in SWITCHES_OF_G:
@@ -238,89 +171,225 @@ def to_flat(data: dict, src: str = "<design>") -> tuple[dict, DesignKeys, list[s
         if law_kind != "smooth":
             raise _fail(src, f"law.switch = 'smooth' is for law.kind = 'smooth' (the switch of (23c)), "
                              f"got law.kind = {law_kind!r}")
-        law_kind = "smooth-blend"
-    elif "switch_width" in law:
+        return "smooth-blend"
+    if "switch_width" in law:
         raise _fail(src, "law.switch_width is for law.switch = 'smooth'")
-    flat["law"] = law_kind
+    return law_kind
 
-    params: dict[str, Any] = {}
-    misplaced: list[str] = []
 
-    def put(table: dict, where: str) -> None:
-        """Each parameter of a table into the flat [params], checked to be in its own table."""
-        for k, v in table.items():
-            design_key = f"{where}.{key_text(k)}"
-            if not isinstance(k, str):
-                raise _fail(src, f"unknown field {design_key}")
-            if k in SWITCHES:
-                raise _fail(src, f"unknown field {design_key} (the switches c_* are set by controllers)")
-            name = f"{k}_n" if where == "controller.nominal" else k
-            home = section_of(name)
-            if home != design_key:
-                misplaced.append(f"{design_key} belongs in [{home.rsplit('.', 1)[0]}] (as {home})")
-                if name in _known():  # else: the platform's check says first whether the name is known at all
-                    raise _fail(src, misplaced[-1])
-            params[name] = v
-            keys.params[name] = (*where.split("."), k)
-
-    put(law, "law")
+def _reference(kind: str, task: dict, src: str) -> dict | None:
+    """The Design's reference table: [task.reference] with the task's transient, band and lambda0."""
+    ref = task.get("reference")
+    if kind == "point":
+        for k in ("reference", *TASK_IN_REFERENCE, *TASK_PARAMS):
+            if k in task:
+                raise _fail(src, f"task.{k} is for task.kind = 'tracking' or 'path'")
+        return None
+    if ref is None:
+        raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = {kind_names(' | ')})")
+    if not isinstance(ref, dict):
+        raise _fail(src, f"task.reference must be a table, got {_short(ref)}")
+    for k in TASK_IN_REFERENCE:
+        if k in ref:
+            raise _fail(src, f"unknown field task.reference.{k} ({k} belongs to [task])")
+    if "lambda0" in task and kind != "path":
+        raise _fail(src, "task.lambda0 is for task.kind = 'path' (where the virtual target starts)")
     for k in TASK_PARAMS:
         if k in task and kind != "path":
             raise _fail(src, f"task.{k} is for task.kind = 'path' (the commanded speed along the path)")
-        if k in task:
-            params[k] = task[k]
+    return dict(ref) | {k: task[k] for k in TASK_IN_REFERENCE if k in task}
+
+
+def _chosen(data: dict, src: str) -> str:
+    """[chosen] notes (a table with one key, notes; or the notes as a string)."""
+    chosen = data.get("chosen", "")
+    if isinstance(chosen, dict):
+        _unknown(chosen, {"notes"}, "chosen", src)
+        return chosen.get("notes", "")
+    return chosen  # a string; the Design checks the type
+
+
+class _Params:
+    """The closed-loop parameters of a design, gathered from the tables they are written in."""
+
+    def __init__(self, src: str) -> None:
+        self.src = src
+        self.values: dict[str, Any] = {}
+        #: parameters written outside their table whose names only a platform file can know: (name, key written)
+        self.elsewhere: list[tuple[str, tuple[str, ...]]] = []
+
+    def put(self, table: dict, where: tuple[str, ...]) -> None:
+        """Each parameter of a table, checked to be in its own table (``key_of``)."""
+        for k, v in table.items():
+            written = (*where, k)
+            if not isinstance(k, str):
+                raise _fail(self.src, f"unknown field {dotted(written)}")
+            if k in SWITCHES:
+                raise _fail(self.src, f"unknown field {dotted(written)} (the switches c_* are set by controllers)")
+            name = f"{k}_n" if where == ("controller", "nominal") else k
+            if key_of(name) != written:
+                if name in _known():
+                    raise _fail(self.src, _misplaced(name, written))
+                self.elsewhere.append((name, written))  # the platform says whether it knows the name at all
+            self.values[name] = v
+
+
+def _misplaced(name: str, written: tuple[str, ...]) -> str:
+    home = key_of(name)
+    return f"{dotted(written)} belongs in [{dotted(home[:-1])}] (as {dotted(home)})"
+
+
+def parse(data: dict, src: str = "<design>") -> Design:
+    """A design from the dict of a design file, validated.
+
+    Parameters
+    ----------
+    data : dict
+        The tables of a design file, as ``tomllib.load`` gives them.
+    src : str, optional
+        How messages name the input; also the folder a platform file is relative to.
+
+    Returns
+    -------
+    Design
+        The validated design.
+
+    Raises
+    ------
+    UsageError
+        One line naming the design's key (``plant.m must be positive, got -1.0``).
+    """
+    if not isinstance(data, dict):
+        raise _fail(src, f"a design is a table, got {_short(data)}")
+    extra = sorted((k for k in data if k not in TOP), key=str)
+    if extra:
+        older = " (the older flat scenario layout is no longer read: docs/file-formats.md gives its design " \
+                "tables)" if {"params", "nn", "reference"} & set(extra) else ""
+        raise _fail(src, f"unknown field {key_text(extra[0])} (a design has the tables platform, task, law, "
+                         f"controller, plant, initial, sim, chosen){older}")
+    values: dict[str, Any] = {k: data[k] for k in ("name", "description", "controllers") if k in data}
+    values["platform"] = _platform(data, src)
+    task = _table(data, "task", src, required=True)
+    _unknown(task, TASK_KEYS, "task", src)
+    kind = task.get("kind")
+    if not isinstance(kind, str) or kind not in TASKS:
+        raise _fail(src, f"task.kind must be one of {', '.join(TASKS)}, got {_short(kind)}")
+    law = dict(_table(data, "law", src))
+    values["law"] = _law(kind, law, src)
+    values["reference"] = _reference(kind, task, src)
+
+    params = _Params(src)
+    params.put(law, ("law",))
+    params.put({k: task[k] for k in TASK_PARAMS if k in task}, ("task",))
     ctrl = dict(_table(data, "controller", src))
     nominal = ctrl.pop("nominal", {})
     if not isinstance(nominal, dict):
         raise _fail(src, f"controller.nominal must be a table, got {_short(nominal)}")
-    nn = {k: ctrl.pop(k) for k in ("n_hidden", "input_scale") if k in ctrl}
-    initial = dict(_table(data, "initial", src))
+    values |= {k: ctrl.pop(k) for k in CONTROLLER_KEYS if k in ctrl}
+    params.put(ctrl, ("controller",))
+    params.put(nominal, ("controller", "nominal"))
+    params.put(_table(data, "plant", src), ("plant",))
+
+    initial = _table(data, "initial", src)
     _unknown(initial, INITIAL_KEYS, "initial", src)
     if "x_r" in initial and kind != "point":
         raise _fail(src, "initial.x_r is the state of (23b), for task.kind = 'point' only")
-    for k in ("weights_seed", "V_scale"):
-        if k in ctrl:
-            initial[k] = ctrl.pop(k)
-    put(ctrl, "controller")
-    put(nominal, "controller.nominal")
-    put(_table(data, "plant", src), "plant")
-    flat["params"] = params
-    if initial or "initial" in data:
-        flat["initial"] = initial
-    if nn:
-        flat["nn"] = nn
+    if "pose" not in initial:
+        raise _fail(src, "missing field initial.pose")
     sim = _table(data, "sim", src)
-    if "sim" in data:
-        flat["sim"] = sim
-
-    ref = task.get("reference")
-    if kind == "point":
-        for k in ("reference", "transient", "band", "lambda0", *TASK_PARAMS):
-            if k in task:
-                raise _fail(src, f"task.{k} is for task.kind = 'tracking' or 'path'")
-    else:
-        if ref is None:
-            raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = "
-                             f"{kind_names(' | ')})")
-        if not isinstance(ref, dict):
-            raise _fail(src, f"task.reference must be a table, got {_short(ref)}")
-        for k in ("transient", "band", "lambda0"):
-            if k in ref:
-                raise _fail(src, f"unknown field task.reference.{k} ({k} belongs to [task])")
-        if "lambda0" in task and kind != "path":
-            raise _fail(src, "task.lambda0 is for task.kind = 'path' (where the virtual target starts)")
-        flat["reference"] = dict(ref) | {k: task[k] for k in ("transient", "band", "lambda0") if k in task}
-    return flat, keys, misplaced
+    _unknown(sim, SIM_KEYS, "sim", src)
+    if "name" not in data:
+        raise _fail(src, "missing field name")
+    values |= dict(initial) | dict(sim)
+    values.setdefault("description", "")
+    values.setdefault("controllers", ["nn"])
+    chosen = _chosen(data, src)
+    if params.elsewhere:  # names only a platform may know, outside their table: known to it, or not at all?
+        sc = Design(**values, params={k: v for k, v in params.values.items()
+                                      if k not in dict(params.elsewhere)}, chosen=chosen, source=src)
+        name, written = params.elsewhere[0]
+        if name in {p.name for p in sc.spec()}:
+            raise _fail(src, _misplaced(name, written))
+        raise _fail(src, sc.unknown_field(dotted(written)))
+    return Design(**values, params=params.values, chosen=chosen, source=src)
 
 
-def parse(data: dict, src: str = "<design>") -> Design:
-    """A design from the dict of a design file, validated, as the closed loop's :class:`~.scenario.Design`
-    (one-line :class:`UsageError` naming the design's key)."""
-    flat, keys, misplaced = to_flat(data, src)
-    sc = parse_layout(flat, src, names=keys)
-    if misplaced:  # a platform file's parameter in the wrong table
-        raise _fail(src, misplaced[0])
-    return sc
+def load(path: str | Path) -> Design:
+    """A design file, validated.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The design file (TOML); a platform file it names is relative to it.
+
+    Returns
+    -------
+    Design
+        The validated design.
+
+    Raises
+    ------
+    UsageError
+        One line for a missing, unreadable or bad file.
+    """
+    return parse(read_toml(path, "design"), str(path))
+
+
+# ------------------------------------------------------------------------------ the JSON Schema
+_STRICT = ConfigDict(extra="forbid")
+
+
+@cache
+def file_model() -> type[BaseModel]:
+    """The design file's tables as a pydantic model (the JSON Schema of the format; the reader is :func:`parse`):
+    the Design's fields where :data:`FIELD_KEYS` puts them, and each closed-loop parameter in its table
+    (:func:`key_of`); the tables of parameters admit a platform file's own names."""
+    by_table: dict[tuple[str, ...], dict[str, Any]] = {}
+    for p in all_params():
+        try:
+            key = key_of(p.name)
+        except KeyError:
+            continue
+        typ = Annotated[float | None, Field(description=p.doc)]
+        by_table.setdefault(key[:-1], {})[key[-1]] = (typ, None)
+
+    def table(name: str, fields: dict, extra: bool = False, doc: str = "") -> tuple:
+        model = create_model(f"Design_{name}", __config__=ConfigDict(extra="allow" if extra else "forbid"),
+                             **fields)
+        return (model, Field(default_factory=model, description=doc))
+
+    reference = (dict[str, RefValue] | None, Field(None, description=f"the curve: kind = {kind_names(' | ')}"))
+    task = {"kind": (Literal[tuple(TASKS)], Field(..., description="point, tracking or path")),
+            "reference": reference, "transient": (float | None, None), "band": (float | None, None),
+            "lambda0": (float | None, None), **by_table.get(("task",), {})}
+    law = {"kind": (Literal[tuple(dict.fromkeys(x for laws in TASKS.values() for x in laws))] | None, None),
+           "switch": (Literal[SWITCHES_OF_G], "paper"), **by_table.get(("law",), {})}
+    nominal = table("nominal", by_table.get(("controller", "nominal"), {}), extra=True,
+                    doc="the model the controller believes")
+    controller = {**{k: field_info(k) for k in sorted(CONTROLLER_KEYS)}, **by_table.get(("controller",), {}),
+                  "nominal": nominal}
+    platform = (dict[Literal["name", "file"], Text] | Text, Field("diffdrive", description="name = a built-in "
+                f"platform ({', '.join(PLATFORMS)}) or file = a platform file"))
+    return create_model(
+        "DesignFile", __config__=_STRICT, **{k: field_info(k) for k in ("name", "description", "controllers")},
+        platform=platform, task=(create_model("Design_task", __config__=_STRICT, **task), Field(...)),
+        law=table("law", law), controller=table("controller", controller),
+        plant=table("plant", by_table.get(("plant",), {}), extra=True, doc="the true robot"),
+        initial=(create_model("Design_initial", __config__=_STRICT,
+                              **{k: field_info(k) for k in sorted(INITIAL_KEYS)}), Field(...)),
+        sim=table("sim", {k: field_info(k) for k in sorted(SIM_KEYS)}),
+        chosen=(Chosen | Text, Field(default_factory=Chosen)))
+
+
+def json_schema() -> dict:
+    """The JSON Schema of the design file format.
+
+    Returns
+    -------
+    dict
+        JSON Schema (draft 2020-12) of a design file's tables.
+    """
+    return file_model().model_json_schema()
 
 
 # ------------------------------------------------------------------------------ writing a design
@@ -405,5 +474,3 @@ def dumps(data: dict, header: str = "") -> str:
     emit(data, "")
     return "\n".join(lines) + "\n"
 
-
-FORMATS.append((is_design, parse))

@@ -223,7 +223,7 @@ def linearize(sc: Design, t: float = 0.0, *, controller: str = "nn",
     Parameters
     ----------
     sc : Design
-        The design (:func:`~nnstab_sym.simulation.scenario.load`).
+        The design (:func:`~nnstab_sym.simulation.design.load`).
     t : float
         The time (s) of the point on the reference (tracking: A(t), B(t) of the time-varying model); the path
         parameter λ for path following; the loop's time at an equilibrium (where nothing depends on it while

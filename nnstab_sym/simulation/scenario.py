@@ -1,21 +1,19 @@
-"""Scenario files (TOML): what to simulate, validated with one-line errors.
+"""The one design type, :class:`Design`: what to simulate, validated on construction with one-line errors.
 
-The schema is declared once (:data:`FIELDS`, pydantic v2): it validates a file (:func:`parse`,
-:func:`load`), a :class:`Design` built or copied in Python (``Design(...)``,
-``dataclasses.replace``), and gives the JSON Schema of the file format (:func:`json_schema`).
-Types are strict (a boolean is a TOML boolean, an integer a TOML integer), unknown keys are errors
-anywhere, values are range-checked, and the sizes of the run are checked against
+Its fields are declared once (:data:`FIELDS`, pydantic v2): they validate a Design read from a design file
+(:mod:`.design`, the file format), built or copied in Python (``Design(...)``, ``dataclasses.replace``), and
+every message names the key as a design file writes it (:mod:`.design_keys`). Types are strict (a boolean is a
+TOML boolean, an integer a TOML integer), values are range-checked, and the sizes of the run are checked against
 :mod:`nnstab_sym.limits` before anything is built.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import warnings
 from collections.abc import Callable
-from dataclasses import InitVar, dataclass, field
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -42,6 +40,7 @@ from .closed_loop import (
     platform_params,
     tracking_law_of,
 )
+from .design_keys import design_key, dotted, key_text  # noqa: F401  (key_text: re-exported for the formats)
 
 PLATFORMS = tuple(BUILTIN)  # the built-in platforms (each has a closed loop)
 
@@ -99,51 +98,44 @@ Speed = Annotated[Real, Field(ge=-VELOCITY_MAX, le=VELOCITY_MAX)]
 #: a platform file named in a scenario: a relative or absolute path ending in .toml, one line
 PlatformFile = Annotated[Text, Field(min_length=6, max_length=500, pattern=r"^[^\x00-\x1f\x7f]*\.toml$")]
 
-#: flat field -> (section of the file, type, default, description); `...` = required
-FIELDS: dict[str, tuple[str, Any, Any, str]] = {
-    "name": ("", Name, ..., "name of the run"),
-    "platform": ("", Literal[tuple(PLATFORMS)] | PlatformFile, "diffdrive", "the robot: diffdrive (the paper's base, "
+#: Design field -> (type, default, description); `...` = required; its key in a file: design_keys.FIELD_KEYS
+FIELDS: dict[str, tuple[Any, Any, str]] = {
+    "name": (Name, ..., "name of the run"),
+    "platform": (Literal[tuple(PLATFORMS)] | PlatformFile, "diffdrive", "the robot: diffdrive (the paper's base, "
                  "Fig. 1), omni or tricycle (law = tracking only), or a platform file (TOML, path relative to the "
                  "scenario file) that states a tracking_law (law = tracking only)"),
-    "description": ("", Text, "", "one paragraph for the report"),
-    "law": ("", Literal[tuple(TASK_LAWS)], ..., "kinematic law: smooth (21), (23) or exponential (70) "
+    "description": (Text, "", "one paragraph for the report"),
+    "law": (Literal[tuple(TASK_LAWS)], ..., "kinematic law: smooth (21), (23) or exponential (70) "
             "(point stabilization), tracking (§5: (21) with the reference's ω_r, on [reference]), or path "
             "(following the curve of [reference] as a geometric path at params.u_d; Soetanto, Lapierre & Pascoal "
             "2003; diffdrive)"),
-    "reference": ("", dict[str, RefValue] | None, None, "the reference curve of law = tracking: kind = "
+    "reference": (dict[str, RefValue] | None, None, "the reference curve of law = tracking: kind = "
                   f"{kind_names(' | ')}, its fields, and transient (s), band (m) of the "
                   "tracking metrics; for law = path the curve's parameter t is the path parameter λ, and "
                   "lambda0 is where the virtual target starts (default 0)"),
-    "controllers": ("", Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
+    "controllers": (Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
                     ["nn"], "controllers simulated on the same plant; the first is the main run"),
-    "pose": ("initial", Annotated[tuple[Coord, ...], Field(min_length=3, max_length=6)], ...,
+    "pose": (Annotated[tuple[Coord, ...], Field(min_length=3, max_length=6)], ...,
              "start pose (x, y, θ) in m, m, rad, then the platform's other coordinates (the tricycle's steering "
              "angle φ, rad)"),
-    "velocity": ("initial", Annotated[tuple[Speed, ...], Field(min_length=2, max_length=3)] | None, None,
+    "velocity": (Annotated[tuple[Speed, ...], Field(min_length=2, max_length=3)] | None, None,
                  "start velocity ν: (v_L, ω) on diffdrive, (v_x, v_y, ω) on omni; default at rest"),
-    "x_r": ("initial", Coord, 0.0, "start of x_r of (23b)"),
-    "weights_seed": ("initial", Annotated[Int, Field(ge=0, lt=2**32)], 0, "seed of V̂(0)"),
-    "V_scale": ("initial", Annotated[Real, Field(ge=0, le=V_SCALE_MAX)], 0.1, "V̂(0) uniform in ±V_scale"),
-    "horizon": ("sim", Annotated[Real, Field(gt=0, le=HORIZON_MAX)], 30.0, "simulated time (s)"),
-    "dt": ("sim", Annotated[Real, Field(gt=0)], 1e-3, "RK4 step (s)"),
-    "log_every": ("sim", Annotated[Int, Field(ge=1)], 10, "log one row every this many steps"),
-    "reference_check": ("sim", Bool, True, "compare RK4 with CVODES and with RK4 at dt/2"),
-    "n_hidden": ("nn", Annotated[Int, Field(ge=1)], 10, "hidden neurons N_h"),
-    "input_scale": ("nn", Annotated[tuple[Annotated[Real, Field(gt=0, le=PARAM_MAX)], ...],
-                                    Field(min_length=6, max_length=6)] | None, None,
+    "x_r": (Coord, 0.0, "start of x_r of (23b)"),
+    "weights_seed": (Annotated[Int, Field(ge=0, lt=2**32)], 0, "seed of V̂(0)"),
+    "V_scale": (Annotated[Real, Field(ge=0, le=V_SCALE_MAX)], 0.1, "V̂(0) uniform in ±V_scale"),
+    "horizon": (Annotated[Real, Field(gt=0, le=HORIZON_MAX)], 30.0, "simulated time (s)"),
+    "dt": (Annotated[Real, Field(gt=0)], 1e-3, "RK4 step (s)"),
+    "log_every": (Annotated[Int, Field(ge=1)], 10, "log one row every this many steps"),
+    "reference_check": (Bool, True, "compare RK4 with CVODES and with RK4 at dt/2"),
+    "n_hidden": (Annotated[Int, Field(ge=1)], 10, "hidden neurons N_h"),
+    "input_scale": (Annotated[tuple[Annotated[Real, Field(gt=0, le=PARAM_MAX)], ...],
+                          Field(min_length=6, max_length=6)] | None, None,
                     "the NN's input scaling h (diffdrive): 6 numbers > 0, the net's input is x_s = x/h entrywise, "
                     "x = [ν, ν_c, ν̇_c] of (27), i.e. σ(Vᵀ[1; Dx]) with D = diag(1/h); default none (the paper's "
                     "unscaled input)"),
 }
-SECTIONS = {"initial": "start of the run", "sim": "integration", "nn": "neural network"}
-FILE_KEY = {k: f"{sec}.{k}" if sec else k for k, (sec, *_rest) in FIELDS.items()} | {"params": "params",
-                                                                                      "chosen": "chosen"}
 VECTORS = {"pose": "3 (x, y, θ; the tricycle: 4, with φ)", "velocity": "2 (diffdrive, tricycle) or 3 (omni)"}
 
-# the old names, kept for readers of the key sets
-TOP_KEYS = {k for k, v in FIELDS.items() if not v[0]} | set(SECTIONS) | {"params", "chosen"}
-INITIAL_KEYS = {k for k, v in FIELDS.items() if v[0] == "initial"}
-SIM_KEYS = {k for k, v in FIELDS.items() if v[0] == "sim"}
 
 _STRICT = ConfigDict(extra="forbid")
 
@@ -165,39 +157,18 @@ class Chosen(BaseModel):
     notes: Text = Field("", description="what was chosen here that the paper does not give")
 
 
-def _field(name: str):
-    _sec, typ, default, doc = FIELDS[name]
+def field_info(name: str) -> tuple:
+    """A Design field as a pydantic field definition ``(type, FieldInfo)``, for the models built on
+    :data:`FIELDS` (this module's and the design file's, :mod:`.design`)."""
+    typ, default, doc = FIELDS[name]
     return (typ, Field(default, description=doc))
 
 
 @cache
-def file_model() -> type[BaseModel]:
-    """The scenario file's layout: top-level keys, then one table per section."""
-    tables = {}
-    for sec, doc in SECTIONS.items():
-        names = [k for k, v in FIELDS.items() if v[0] == sec]
-        model = create_model(f"Scenario_{sec}", __config__=_STRICT, **{k: _field(k) for k in names})
-        required = any(FIELDS[k][2] is ... for k in names)
-        tables[sec] = (model, Field(..., description=doc) if required
-                       else Field(default_factory=model, description=doc))
-    top = {k: _field(k) for k, v in FIELDS.items() if not v[0]}
-    return create_model("ScenarioFile", __config__=_STRICT, **top, **tables,
-                        params=(params_model(), Field(default_factory=params_model(),
-                                                      description="closed-loop parameters (defaults: §4)")),
-                        chosen=(Chosen | Text, Field(default_factory=Chosen,
-                                                     description="notes on what was chosen (a table or a string)")))
-
-
-@cache
-def _flat_model() -> type[BaseModel]:
-    return create_model("ScenarioFields", __config__=_STRICT, **{k: _field(k) for k in FIELDS},
+def _fields_model() -> type[BaseModel]:
+    return create_model("DesignFields", __config__=_STRICT, **{k: field_info(k) for k in FIELDS},
                         params=(params_model(), Field(default_factory=params_model())), chosen=(Text, ""),
                         source=(Text, ""))
-
-
-def json_schema() -> dict:
-    """JSON Schema of the scenario file format."""
-    return file_model().model_json_schema()
 
 
 # ------------------------------------------------------------------------------ errors
@@ -209,42 +180,24 @@ def _short(v: Any) -> str:
 _UNION_TAGS = {"Chosen", "str", "float"}  # pydantic names the member of a union in the location: not a key
 
 
-_BARE = re.compile(r"[A-Za-z0-9_.+-]+")
-
-
-def key_text(k: Any) -> str:
-    """A key as written in TOML: bare when it can be, else quoted (so a message stays one line)."""
-    k = str(k)
-    return k if _BARE.fullmatch(k) else json.dumps(k)
-
-
-#: the key of a file format for a key of the flat layout, both as the parts of the key (``("params", "m")`` ->
-#: ``("plant", "m")``): a format built on this one (:mod:`.design`) names its own keys with it, before any message
-#: is written; None: the flat layout's keys
+#: how a format names a key from its parts (``("params", "m")`` -> ``("plant", "m")``), before any message is
+#: written; None: as the parts are
 KeyNames = Callable[[tuple], tuple]
 
 
-def dotted(parts: tuple) -> str:
-    """The parts of a key (strings, list indices) as written in a message: ``initial.pose[0]``, ``plant."a b"``."""
-    out = ""
-    for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{key_text(p)}" if out else key_text(p))
-    return out
-
-
-def _where(loc: tuple, flat: bool, names: KeyNames | None = None) -> str:
+def _where(loc: tuple, names: KeyNames | None = None) -> tuple:
     parts = [p for p in loc if p not in _UNION_TAGS and not (isinstance(p, str) and p.startswith("literal["))]
-    if flat and parts and parts[0] in FILE_KEY:
-        parts[:1] = FILE_KEY[parts[0]].split(".")
-    return dotted(names(tuple(parts)) if names is not None else tuple(parts))
+    return names(tuple(parts)) if names is not None else tuple(parts)
 
 
-def _message(err: dict, flat: bool, names: KeyNames | None = None) -> str:
+def _message(err: dict, names: KeyNames | None = None) -> str:
+    """One pydantic error as one line, its key named by ``names`` (None: as pydantic's location has it)."""
     loc, typ, ctx, got = tuple(err["loc"]), err["type"], err.get("ctx") or {}, err.get("input")
-    key = _where(loc, flat, names)
-    vec = next((v for v in VECTORS if v in loc[:2]), None)
-    if vec and typ in ("missing", "too_long", "too_short", "tuple_type") and len(loc) <= (2 if flat else 3):
-        whole = _where(loc[:loc.index(vec) + 1], flat, names)
+    parts = _where(loc, names)
+    key = dotted(parts)
+    vec = next((v for v in VECTORS if v in parts[:2]), None)
+    if vec and typ in ("missing", "too_long", "too_short", "tuple_type") and len(parts) <= 3:
+        whole = dotted(parts[:parts.index(vec) + 1])
         return f"{whole} must be a list of {VECTORS[vec]} numbers, got {_short(got)}"
     if typ == "extra_forbidden":
         return f"unknown field {key}"
@@ -295,10 +248,10 @@ def _fail(src: str, msg: str) -> UsageError:
     return UsageError(f"{src}: {msg}")
 
 
-def validation_error(src: str, exc: ValidationError, flat: bool = False, names: KeyNames | None = None) -> UsageError:
-    """The first error of a pydantic validation as one line ``src: key ... , got value`` (the key of the flat layout
-    given as ``names`` names it, when given)."""
-    return _fail(src, _message(exc.errors(include_url=False)[0], flat, names))
+def validation_error(src: str, exc: ValidationError, names: KeyNames | None = None) -> UsageError:
+    """The first error of a pydantic validation as one line ``src: key ... , got value`` (its key named by
+    ``names``, when given)."""
+    return _fail(src, _message(exc.errors(include_url=False)[0], names))
 
 
 # ------------------------------------------------------------------------------ the scenario
@@ -353,10 +306,10 @@ class Design:
     chosen : str
         Notes on what the scenario chose that the paper does not give.
     source : str
-        The file it was read from (messages name it); empty for a scenario made in Python.
-    key_names : callable, optional
-        Not a field (``dataclasses.replace`` drops it): how the messages name a key, from its parts in the flat
-        layout (``("params", "m")``) to the file's (``design.DesignKeys``); None: the flat layout's keys.
+        The file it was read from (messages name it); empty for a design made in Python.
+
+    Every message names a value by its key in a design file (``plant.m``, ``initial.pose[0]``;
+    ``design_keys.design_key``), whether the Design was read from a file or made in Python.
     """
 
     name: str
@@ -379,18 +332,16 @@ class Design:
     params: dict[str, float] = field(default_factory=dict)
     chosen: str = ""
     source: str = ""
-    key_names: InitVar[KeyNames | None] = None
 
-    def __post_init__(self, key_names: KeyNames | None = None) -> None:
-        self._names = key_names
-        src = self.source or "<scenario>"
+    def __post_init__(self) -> None:
+        src = self.source or "<design>"
         values = {k: getattr(self, k) for k in (*FIELDS, "params", "chosen", "source")}
         if isinstance(values["params"], dict):
             values["params"] = dict(values["params"])
         try:
-            m = _flat_model().model_validate(values)
+            m = _fields_model().model_validate(values)
         except ValidationError as exc:
-            raise validation_error(src, exc, flat=True, names=key_names) from None
+            raise validation_error(src, exc, names=design_key) from None
         for k in FIELDS:
             setattr(self, k, getattr(m, k))
         self.controllers = list(self.controllers)
@@ -405,9 +356,10 @@ class Design:
             raise _fail(src, f"sim.dt must be at least {DT_MIN} s, got {self.dt}")
         self.check_sizes()
 
-    def _key(self, *parts: Any) -> str:
-        """A key of the flat layout (``"params", "m"``) as this scenario's file names it (``plant.m``)."""
-        return dotted(self._names(parts) if self._names is not None else parts)
+    @staticmethod
+    def _key(*parts: Any) -> str:
+        """A value's path in the Design (``"params", "m"``) as a design file names it (``plant.m``)."""
+        return dotted(design_key(parts))
 
     def spec(self) -> list:
         """The closed-loop parameters of this scenario's platform.
@@ -468,7 +420,7 @@ class Design:
             self.velocity = (0.0,) * n
         if self.input_scale is not None:
             if not plat.paper_base:
-                raise _fail(src, f"{self._key('nn', 'input_scale')} is for the paper's base (platform diffdrive), not "
+                raise _fail(src, f"{self._key('input_scale')} is for the paper's base (platform diffdrive), not "
                                  f"{self.platform}")
             self.input_scale = tuple(float(h) for h in self.input_scale)
         if len(self.velocity) != n:
@@ -477,8 +429,7 @@ class Design:
         spec = {p.name: p for p in self.spec()}
         extra = sorted(set(self.params) - set(spec), key=str)
         if extra:
-            raise _fail(src, f"unknown field {self._key('params', extra[0])} for platform {self.platform}"
-                             + (f" and {self._key('law')} {self.law}" if plat.paper_base else ""))
+            raise _fail(src, self.unknown_field(self._key('params', extra[0])))
         for k, v in self.params.items():  # the bounds of this platform's own Param (a file's `positive` too)
             bad = isinstance(v, bool) or not isinstance(v, int | float)
             if not bad and isinstance(v, int) and abs(v) > PARAM_MAX:
@@ -495,19 +446,38 @@ class Design:
                                  "the smooth switch "
                                  f"(g blends over ‖e_p‖ ∈ [ε − w, ε]), got {v['switch_width']:g}")
 
+    def unknown_field(self, key: str) -> str:
+        """The message for a parameter this design's platform and law do not have, written at ``key``.
+
+        Parameters
+        ----------
+        key : str
+            The key as written (``plant.k7``).
+
+        Returns
+        -------
+        str
+            ``unknown field plant.k7 for platform diffdrive and law.kind smooth`` (the law named on the paper's
+            base, whose parameters depend on it).
+        """
+        return (f"unknown field {key} for platform {self.platform}"
+                + (f" and {self._key('law')} {self.law}" if self._platform_decl.paper_base else ""))
+
     def _set_reference(self, src: str) -> None:
         """Validate the reference table against the law; keep the curve (:attr:`curve`)."""
         self.curve = None
         if self.law not in ("tracking", "path"):
             if self.reference is not None:
-                raise _fail(src, f"reference is for law = 'tracking' or 'path' (this scenario's law is {self.law!r})")
+                raise _fail(src, f"{self._key('reference')} is for {self._key('law')} = 'tracking' or 'path' (this "
+                                 f"design's is {self.law!r})")
             return
         if self.reference is None:
-            raise _fail(src, f"law = {self.law!r} needs a [reference] table (kind = {kind_names(' | ')})")
+            raise _fail(src, f"{self._key('law')} = {self.law!r} needs a [task.reference] table (kind = "
+                             f"{kind_names(' | ')})")
         spec = dict(self.reference)
         if "lambda0" in spec and self.law != "path":
-            raise _fail(src, f"{self._key('reference', 'lambda0')} is for law = 'path' (where the virtual target "
-                             "starts)")
+            raise _fail(src, f"{self._key('reference', 'lambda0')} is for {self._key('law')} = 'path' (where the "
+                             "virtual target starts)")
         for key in ("transient", "band", "lambda0"):
             v = spec.get(key, 0.0)
             if isinstance(v, bool) or not isinstance(v, int | float):
@@ -596,10 +566,10 @@ class Design:
             One line: N_h or the number of RK4 steps over its limit, ``log_every`` beyond the run, or the estimated
             memory over ``--max-memory``.
         """
-        lim, src = limits.current(), self.source or "<scenario>"
+        lim, src = limits.current(), self.source or "<design>"
         if not lim.long:
             if self.n_hidden > lim.max_n_hidden:
-                raise _fail(src, f"{self._key('nn', 'n_hidden')} = {self.n_hidden} is over the limit of "
+                raise _fail(src, f"{self._key('n_hidden')} = {self.n_hidden} is over the limit of "
                                  f"{lim.max_n_hidden} "
                                  "(--allow-long lifts it)")
             if self.n_steps > lim.max_steps:
@@ -635,42 +605,6 @@ class Design:
             if not float(c.subs(subs)) > 0:
                 out.append(f"scenario {self.name}: gains violate the condition {sp.sstr(c)} > 0 of (54)")
         return out
-
-
-#: the readers of the file formats built on this one, each (recognises(data) -> bool, parse(data, src) -> Design):
-#: :mod:`.design` adds the nested design format when it is imported (``nnstab_sym.simulation`` imports it), so this
-#: module does not import the format that is built on it
-FORMATS: list[tuple[Callable[[Any], bool], Callable[[dict, str], Design]]] = []
-
-
-def parse(data: dict, src: str = "<scenario>") -> Design:
-    """A scenario from the dict of a design file (:mod:`.design`, the file format) or of the older flat scenario
-    layout, validated (one-line :class:`UsageError`)."""
-    for recognises, read in FORMATS:
-        if recognises(data):
-            return read(data, src)
-    return parse_layout(data, src)
-
-
-def parse_layout(data: dict, src: str = "<scenario>", names: KeyNames | None = None) -> Design:
-    """A scenario from the dict of the flat scenario layout, validated; every message names a key as ``names``
-    gives it (the format that was mapped onto this layout, :mod:`.design`), or as the flat layout does (None)."""
-    if not isinstance(data, dict):
-        raise _fail(src, f"a scenario is a table, got {_short(data)}")
-    try:
-        f = file_model().model_validate(data)
-    except ValidationError as exc:
-        raise validation_error(src, exc, names=names) from None
-    flat = {k: getattr(getattr(f, sec), k) if sec else getattr(f, k) for k, (sec, *_r) in FIELDS.items()}
-    params = {k: v for k, v in f.params.model_dump(exclude_unset=True).items()}
-    chosen = f.chosen if isinstance(f.chosen, str) else f.chosen.notes
-    return Design(**flat, params=params, chosen=chosen, source=src, key_names=names)
-
-
-def load(path: str | Path) -> Design:
-    """A scenario file, validated (one-line UsageError for a missing, unreadable or bad file)."""
-    return parse(read_toml(path, "design"), str(path))
-
 
 
 def __getattr__(name: str) -> Any:

@@ -41,6 +41,7 @@ import numpy as np
 from .. import limits
 from ..errors import UsageError
 from ..paths import display_path
+from . import design as design_mod
 from . import scenario as scenario_mod
 from .closed_loop import MODES, PAPER_LAWS, SWITCHES, params_spec
 from .integrate import initial_state, param_vector
@@ -227,7 +228,7 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
         raise _fail(src, "description must be a string")
     base = base or Path(".")
     sc_path = (base / data[key]) if not Path(data[key]).is_absolute() else Path(data[key])
-    sc = scenario_mod.load(sc_path)
+    sc = design_mod.load(sc_path)
     if (sc.law not in PAPER_LAWS or not sc.platform_decl.paper_base) and sc.law != "tracking":
         raise _fail(src, f"studies run the paper's base with its point-stabilization laws ({', '.join(PAPER_LAWS)}) or "
                          f"a tracking design (law = 'tracking'); {display_path(sc_path)} is {sc.platform} with law "
@@ -520,14 +521,12 @@ def _scenario_toml(r: StudyResult, i: int) -> str:
         else:
             params[k] = val
 
-    from . import design
-
     replay = replace(sc, name=f"{st.name}-run-{i}", controllers=[d.mode[i]], pose=tuple(pose), velocity=tuple(vel),
                      x_r=x_r, weights_seed=ws, params=params, reference_check=False,  # source kept: a platform file
                      # resolves as in the design (and is written by its absolute path)
                      description=f"Run {i} of the study {st.name} ({display_path(st.source)}), replayed: "
                                  "`nnstab simulate --backend batch` gives the study's row for it.", chosen="")
-    return design.dumps(design.to_dict(replay), header=f"replay: nnstab simulate run-{i}.toml --backend batch "
+    return design_mod.dumps(design_mod.to_dict(replay), header=f"replay: nnstab simulate run-{i}.toml --backend batch "
                                                         "(the study's kernel: its metrics are the row)")
 
 

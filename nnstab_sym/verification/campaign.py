@@ -18,6 +18,7 @@ from ..beside import Beside
 from ..errors import UsageError
 from ..model.symbols import e1, e3, e4, e5, k1, k2, k3
 from ..paths import display_path
+from ..simulation.design import load as load_scenario
 from ..simulation.scenario import (
     Bool,
     Int,
@@ -28,7 +29,6 @@ from ..simulation.scenario import (
     read_toml,
     validation_error,
 )
-from ..simulation.scenario import load as load_scenario
 from . import claim_language, figure_cache
 from . import lyapunov_claims as lc
 from .claim_language import ClaimTable

@@ -117,7 +117,7 @@ def plain_validation_error(src: str, exc: ValidationError) -> UsageError:
     # a union (a range [lo, hi] or a matrix table): the member that got furthest says what is wrong
     err = dict(max((e for e in errors if tuple(e["loc"])[:cut] == first[:cut]), key=lambda e: len(e["loc"])))
     err["loc"] = tuple(p for p in err["loc"] if not (isinstance(p, str) and _UNION_MEMBER.match(p)))
-    return UsageError(f"{src}: {_scenario_message(err, False)}")
+    return UsageError(f"{src}: {_scenario_message(err)}")
 
 
 # ------------------------------------------------------------------------------ matrices, two readings

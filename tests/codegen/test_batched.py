@@ -18,8 +18,8 @@ import pytest
 
 from nnstab_sym.codegen import batched, cbuild
 from nnstab_sym.paths import generated_dir, verify_dir
+from nnstab_sym.simulation.design import load
 from nnstab_sym.simulation.integrate import compiled, initial_state, metrics, param_vector, simulate
-from nnstab_sym.simulation.scenario import load
 
 B = 2 * batched.LANES + 3  # two vectorised blocks and a scalar tail of three
 

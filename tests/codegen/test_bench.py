@@ -11,8 +11,8 @@ import pytest
 
 from nnstab_sym.codegen import bench
 from nnstab_sym.paths import verify_dir
+from nnstab_sym.simulation.design import load
 from nnstab_sym.simulation.integrate import initial_state, param_vector
-from nnstab_sym.simulation.scenario import load
 
 X86 = platform.machine() in ("x86_64", "AMD64")
 

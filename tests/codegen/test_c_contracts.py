@@ -24,6 +24,7 @@ from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import generated_dir
 from nnstab_sym.simulation import scenario
 from nnstab_sym.simulation.closed_loop import params_spec
+from nnstab_sym.simulation.scenario import Design
 
 GEN = generated_dir()
 PROBES = Path(__file__).parent / "c" / "contracts.c"
@@ -208,8 +209,8 @@ def test_header_ranges_are_the_scenario_parsers():
         assert masks[f"{prefix}_POSITIVE"] >> len(names) == 0 and masks[f"{prefix}_NONNEG"] >> len(names) == 0
     # -0.0 is not > 0 but is >= 0, the smallest denormal is > 0: in C (contracts.c) as in the parser
     assert [_parser_accepts(n, v) for n in ("m", "eps", "d") for v in (-0.0, 5e-324)] == [False, True] + [True] * 4
-    with pytest.raises(UsageError, match="params.m"):  # the model above is the one parse() applies
-        scenario.parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "params": {"m": 0.0}})
+    with pytest.raises(UsageError, match="plant.m must be positive"):  # the model above is the one parse() applies
+        Design("x", "", "smooth", ["nn"], (0, 1, 0), params={"m": 0.0})
 
 
 def test_header_documents_every_code_and_parameter():

@@ -12,7 +12,7 @@ import pytest
 from nnstab_sym.codegen import cbuild, generate, spec
 from nnstab_sym.output import write_set
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.simulation import scenario
+from nnstab_sym.simulation import design
 
 
 def speed_sq(sc) -> list[spec.Spec]:
@@ -34,7 +34,7 @@ def registered():
 
 
 def _design(name: str):
-    return scenario.load(verify_dir() / "designs" / f"{name}.toml")
+    return design.load(verify_dir() / "designs" / f"{name}.toml")
 
 
 def test_a_registered_output_is_generated_built_and_reported(registered, tmp_path):

@@ -18,7 +18,8 @@ from nnstab_sym.model.symbols import t as t_sym
 from nnstab_sym.paths import generated_dir, verify_dir
 from nnstab_sym.simulation import integrate as sim
 from nnstab_sym.simulation.closed_loop import params_spec
-from nnstab_sym.simulation.scenario import load, parse
+from nnstab_sym.simulation.design import load
+from nnstab_sym.simulation.scenario import Design
 
 GEN = generated_dir()
 HARNESS = Path(__file__).parent / "c" / "harness.c"
@@ -74,8 +75,8 @@ def _states(law, n, rng):
 
 
 def _params(law):
-    return sim.param_vector(parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]},
-                                   "params": {"fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.5, "d": 0.1}}), "nn")
+    return sim.param_vector(Design("x", "", law, ["nn"], (0, 1, 0),
+                                   params={"fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.5, "d": 0.1}), "nn")
 
 
 def _close(a, b, rel=1e-12):
@@ -126,7 +127,7 @@ def test_controller_matches_the_closed_loop(build):
 
 
 def _trap_records(law):
-    sc = parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]}})
+    sc = Design("x", "", law, ["nn"], (0, 1, 0))
     x0, p = sim.initial_state(sc), sim.param_vector(sc, "nn")
     eps = sc.param_values()["eps"]
     comp = sim.compiled(law, 10)
@@ -261,7 +262,7 @@ def test_cmake_builds_the_demo_and_serves_a_consumer_project(build, tmp_path):
 
 
 def test_simulate_can_use_the_c_backend():
-    sc = parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 2.0}})
+    sc = Design("x", "", "smooth", ["nn"], (0, 1, 0), horizon=2.0)
     a, b = sim.simulate(sc, "nn"), sim.simulate(sc, "nn", step=steps.compiled_step(sc.law))
     assert np.abs(a.X - b.X).max() < 1e-12
 

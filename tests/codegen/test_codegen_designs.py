@@ -34,11 +34,11 @@ def nh5(tmp_path_factory):
 
 def test_n_hidden_5_builds_and_its_demo_is_simulate_with_the_c_step(nh5):
     from nnstab_sym.codegen import cbuild
+    from nnstab_sym.simulation import design
     from nnstab_sym.simulation import integrate as sim
-    from nnstab_sym.simulation import scenario
 
     tmp, build = nh5
-    sc = scenario.load(tmp / "nh5.toml")
+    sc = design.load(tmp / "nh5.toml")
     assert sc.n_hidden == 5 and "#define NNSTAB_NH 5" in (tmp / "c" / "nnstab.h").read_text()
     assert not (tmp / "c" / "nnstab_batch_smooth.c").exists()  # the batched kernel is for N_h = 10
     demo = cbuild.run_demo(build, tmp / "demo.csv")

@@ -43,10 +43,10 @@ def design(request, tmp_path_factory):
     """(scenario, generated files, source folder, make build) of one design at N_h = 5 over 2 s."""
     from nnstab_sym.codegen import cbuild
     from nnstab_sym.codegen.generate import generate
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     tmp = tmp_path_factory.mktemp(request.param)
-    sc = scenario.load(_short(request.param, tmp))
+    sc = design.load(_short(request.param, tmp))
     assert sc.n_hidden == 5 and sc.law in ("tracking", "path")
     files = generate(sc)
     src = tmp / "c"
@@ -239,10 +239,10 @@ def test_the_strict_build_has_no_allocation_or_globals(design):
 def test_simulate_with_the_c_backend_runs_a_design(tmp_path):
     """`nnstab simulate --backend c` on a tracking design: its C step generated and built under generated/build."""
     from nnstab_sym.codegen import steps
+    from nnstab_sym.simulation import design
     from nnstab_sym.simulation import integrate as sim
-    from nnstab_sym.simulation import scenario
 
-    sc = scenario.load(_short(FAST, tmp_path))
+    sc = design.load(_short(FAST, tmp_path))
     step = steps.compiled_step_for(sc)
     assert step.name() == "nnstab_step_tracking"
     assert np.abs(sim.simulate(sc, "nn", step=step).X - sim.simulate(sc, "nn").X).max() <= 1e-9
@@ -252,8 +252,8 @@ def test_the_controller_reads_no_true_mass_or_inertia():
     """The NN controller's parameter vector holds gains and nominal values, and of the true plant only what the
     kinematics q̇ = S(q)ν need: never the true m, I, friction or disturbance."""
     from nnstab_sym.codegen.design_c import controller_params
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
-    pc = controller_params(scenario.load(DESIGNS / "tracking-figure-eight.toml"))
+    pc = controller_params(design.load(DESIGNS / "tracking-figure-eight.toml"))
     assert {"k1", "k4_1", "R_n", "r_n"} <= set(pc)  # B̄⁻¹ from the nominal geometry; the NN needs no m_n, I_n
     assert not {"m", "I", "R", "r", "d", "fv_1", "fc_1", "dist_1"} & set(pc)

@@ -121,7 +121,7 @@ def short_design():
 
 
 def _design(horizon: float, controllers: list[str], n_hidden: int = 10):
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     data = tomllib.loads(DESIGN.read_text())
     data["platform"] = {"file": str(EXAMPLE)}
@@ -129,7 +129,7 @@ def _design(horizon: float, controllers: list[str], n_hidden: int = 10):
     data["task"]["transient"] = horizon / 2
     data["controllers"] = controllers
     data["controller"]["n_hidden"] = n_hidden
-    return scenario.parse(data, str(DESIGN))
+    return design.parse(data, str(DESIGN))
 
 
 def test_the_laws_parameters_are_the_controllers_nominal_ones(short_design):

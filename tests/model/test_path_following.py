@@ -13,30 +13,31 @@ from nnstab_sym.model import path_following as pf
 from nnstab_sym.model.symbols import e1, e2, e3, omega, vL
 
 SCENARIO = """name = "p"
-law = "path"
 controllers = ["nn"]
-[reference]
+[task]
+kind = "path"
+u_d = 0.3
+transient = 1.0
+{extra}
+[task.reference]
 kind = "lemniscate"
 a = 1.5
 period = 40.0
-transient = 1.0
-{extra}
+[law]
+{params}
 [initial]
 pose = [0.0, -0.3, 0.6]
 [sim]
 horizon = 2.0
-[params]
-u_d = 0.3
-{params}
 """
 
 
 def _scenario(tmp_path, extra="", params="", **kw):
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     f = tmp_path / "p.toml"
     f.write_text(SCENARIO.format(extra=extra, params=params, **kw))
-    return scenario.load(f)
+    return design.load(f)
 
 
 def test_error_rates_are_derived_and_are_the_frenet_equations():
@@ -111,20 +112,20 @@ def test_bad_path_fields_are_one_line(tmp_path, extra, params, needle):
 def test_path_is_for_the_paper_base_and_needs_a_curve(tmp_path):
     import tomllib
 
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     text = SCENARIO.format(extra="", params="")
     with pytest.raises(UsageError, match="only the tracking law"):
-        scenario.parse(tomllib.loads(text.replace('law = "path"', 'law = "path"\nplatform = "omni"')), "p")
-    no_ref = text.split("[reference]")[0] + "[initial]" + text.split("[initial]")[1]
-    with pytest.raises(UsageError, match="needs a .reference. table"):
-        scenario.parse(tomllib.loads(no_ref), "p")
-    tracking = text.replace('law = "path"', 'law = "tracking"').replace("period = 40.0", "period = 40.0\nlambda0 = 1")
-    with pytest.raises(UsageError, match="unknown field params.u_d for platform diffdrive and law tracking"):
-        scenario.parse(tomllib.loads(tracking), "p")
-    tracking = tracking.replace("u_d = 0.3", "")
-    with pytest.raises(UsageError, match="lambda0 is for law = 'path'"):
-        scenario.parse(tomllib.loads(tracking), "p")
+        design.parse(tomllib.loads(text.replace('name = "p"', 'name = "p"\nplatform = "omni"')), "p")
+    no_ref = text.split("[task.reference]")[0] + "[law]" + text.split("[law]")[1]
+    with pytest.raises(UsageError, match="needs a .task.reference. table"):
+        design.parse(tomllib.loads(no_ref), "p")
+    tracking = text.replace('kind = "path"', 'kind = "tracking"')
+    with pytest.raises(UsageError, match="task.u_d is for task.kind = 'path'"):
+        design.parse(tomllib.loads(tracking), "p")
+    tracking = tracking.replace("u_d = 0.3", "lambda0 = 1.0")
+    with pytest.raises(UsageError, match="task.lambda0 is for task.kind = 'path'"):
+        design.parse(tomllib.loads(tracking), "p")
 
 
 def test_a_run_whose_target_leaves_the_regular_path_is_refused(tmp_path):

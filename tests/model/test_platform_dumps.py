@@ -45,7 +45,7 @@ def test_a_written_platform_derives_the_same_reduced_model(make):
 def test_a_python_platform_runs_in_a_design_through_its_file(tmp_path):
     from nnstab_sym.model.symbols import e1, e2, e3, k1, k2, k3, v_r
     from nnstab_sym.model.tracking import w_r
-    from nnstab_sym.simulation import integrate, scenario
+    from nnstab_sym.simulation import design, integrate
 
     p = replace(_wheeled(), tracking_law=sp.Matrix([v_r * sp.cos(e3) + k1 * e1,
                                                     w_r + k2 * v_r * sp.sin(e3) / e3 * e2 + k3 * e3]))
@@ -60,9 +60,9 @@ def test_a_python_platform_runs_in_a_design_through_its_file(tmp_path):
     text = text.replace('file = "../../examples/wheeled.toml"', 'file = "mine.toml"')
     text = text.replace("horizon = 40.0", "horizon = 1.0").replace("transient = 10.0", "transient = 0.5")
     (tmp_path / "d.toml").write_text(text)
-    sc = scenario.load(tmp_path / "d.toml")
+    sc = design.load(tmp_path / "d.toml")
     tr = integrate.simulate(sc, "nn")
-    ref = scenario.load(verify_dir() / "designs" / "wheeled-tracking.toml")
+    ref = design.load(verify_dir() / "designs" / "wheeled-tracking.toml")
     from dataclasses import replace as rp
 
     same = integrate.simulate(rp(ref, horizon=1.0, reference=dict(ref.reference, transient=0.5)), "nn")

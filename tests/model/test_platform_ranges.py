@@ -207,7 +207,7 @@ def test_nnstab_simulate_warns_and_exits_1_when_a_run_leaves_the_range(tmp_path,
 def test_a_design_that_starts_outside_a_range_is_refused_in_one_line(tmp_path):
     from nnstab_sym.errors import UsageError
     from nnstab_sym.paths import verify_dir
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     text = (verify_dir() / "designs" / "bicycle-tracking.toml").read_text()
     pose = next(line for line in text.splitlines() if line.startswith("pose = "))
@@ -215,5 +215,5 @@ def test_a_design_that_starts_outside_a_range_is_refused_in_one_line(tmp_path):
                                      .replace(pose, "pose = [0.0, -0.3, 0.6, 1.3]"))
     with pytest.raises(UsageError, match=r"d.toml: initial.pose\[3\] = 1.3 \(phi\) is outside the declared range "
                                          r"ranges.phi = \[-1.2, 1.2\]") as info:
-        scenario.load(tmp_path / "d.toml")
+        design.load(tmp_path / "d.toml")
     assert "\n" not in str(info.value)

@@ -194,7 +194,7 @@ def test_a_design_parameter_from_python_that_is_not_a_finite_real_is_one_line_na
     from nnstab_sym.paths import verify_dir
 
     sc = ns.load_design(verify_dir() / "designs" / "paper-smooth.toml")
-    with pytest.raises(ValueError, match=r"paper-smooth.toml: params.m must be (a number|finite)") as exc:
+    with pytest.raises(ValueError, match=r"paper-smooth.toml: plant.m must be (a number|finite)") as exc:
         ns.with_params(sc, m=value)
     assert "\n" not in str(exc.value)
 

@@ -141,28 +141,34 @@ def test_a_platform_without_a_square_invertible_bbar_or_a_law_is_refused(tmp_pat
 
 
 def test_tracking_scenarios_are_validated_like_any_file():
-    from nnstab_sym.simulation.scenario import parse
+    from nnstab_sym.simulation.design import parse
 
-    base = {"name": "t", "law": "tracking", "initial": {"pose": [0, 0, 0]}, "sim": {"horizon": 20.0}}
-    sc = parse(base | {"reference": {"kind": "circle", "radius": 1.0, "transient": 5.0}})
+    base = {"name": "t", "task": {"kind": "tracking"}, "initial": {"pose": [0, 0, 0]}, "sim": {"horizon": 20.0}}
+
+    def task(ref, **more):
+        return base | {"task": {"kind": "tracking", **({"reference": ref} if ref is not None else {}), **more}}
+
+    sc = parse(task({"kind": "circle", "radius": 1.0}, transient=5.0))
     assert sc.curve.name == "circle" and sc.transient == 5.0 and sc.band == 0.05 and sc.warnings() == []
-    for ref, msg in ((None, "needs a \\[reference\\] table"), ({"kind": "bogus"}, "reference.kind"),
-                     ({"kind": "circle", "radius": True}, "reference.radius must be a (finite )?number"),
-                     ({"kind": "expression", "x": "sin(t)", "y": "0"}, "comes near 0"),
-                     ({"kind": "circle", "transient": 30.0}, "reference.transient")):
+    for data, msg in ((task(None), "needs a \\[task.reference\\] table"),
+                      (task({"kind": "bogus"}), "task.reference.kind"),
+                      (task({"kind": "circle", "radius": True}), "task.reference.radius must be a (finite )?number"),
+                      (task({"kind": "expression", "x": "sin(t)", "y": "0"}), "comes near 0"),
+                      (task({"kind": "circle"}, transient=30.0), "task.transient must be in"),
+                      (task({"kind": "circle", "transient": 3.0}), "transient belongs to \\[task\\]")):
         with pytest.raises(UsageError, match=msg):
-            parse(base | ({"reference": ref} if ref is not None else {}))
-    with pytest.raises(UsageError, match="is for law = 'tracking'"):
-        parse(base | {"law": "smooth", "reference": {"kind": "circle"}})
+            parse(data)
+    with pytest.raises(UsageError, match="task.reference is for task.kind = 'tracking' or 'path'"):
+        parse(base | {"task": {"kind": "point", "reference": {"kind": "circle"}}, "law": {"kind": "smooth"}})
 
 
 def test_tracking_metrics_are_measured_on_the_error_the_loop_defines():
     import nnstab_sym as ns
 
-    sc = ns.parse_scenario({"name": "t", "law": "tracking", "controllers": ["nn"], "initial": {"pose": [0, -1.2, 0.3]},
-                            "sim": {"horizon": 3.0, "reference_check": False},
-                            "reference": {"kind": "circle", "radius": 1.0, "period": 20.0, "transient": 1.0,
-                                          "band": 0.5}})
+    sc = ns.parse_design({"name": "t", "controllers": ["nn"], "initial": {"pose": [0, -1.2, 0.3]},
+                          "sim": {"horizon": 3.0, "reference_check": False},
+                          "task": {"kind": "tracking", "transient": 1.0, "band": 0.5,
+                                   "reference": {"kind": "circle", "radius": 1.0, "period": 20.0}}})
     tr = ns.simulate(sc)
     f = sc.curve.numeric()
     pos = np.hypot(f["x"](tr.t) - tr.X[:, 0], f["y"](tr.t) - tr.X[:, 1])  # rotation keeps the length
@@ -175,18 +181,18 @@ def test_tracking_metrics_are_measured_on_the_error_the_loop_defines():
 def test_omni_scenarios_go_through_the_same_pipeline():
     from nnstab_sym.simulation import integrate
     from nnstab_sym.simulation import report as scenario_report
-    from nnstab_sym.simulation.scenario import parse
+    from nnstab_sym.simulation.design import parse
 
-    base = {"name": "o", "platform": "omni", "law": "tracking", "controllers": ["nn", "pd"],
+    base = {"name": "o", "platform": "omni", "controllers": ["nn", "pd"],
             "initial": {"pose": [0.0, -1.2, 0.3]}, "sim": {"horizon": 2.0, "reference_check": False},
-            "reference": {"kind": "circle", "radius": 1.0, "period": 20.0, "transient": 1.0}}
-    for bad, msg in (({"law": "smooth", "reference": None}, "only the tracking law"),
+            "task": {"kind": "tracking", "transient": 1.0,
+                     "reference": {"kind": "circle", "radius": 1.0, "period": 20.0}}}
+    for bad, msg in (({"task": {"kind": "point"}, "law": {"kind": "smooth"}}, "only the tracking law"),
                      ({"initial": {"pose": [0, 0, 0], "velocity": [0, 0]}}, "3 numbers on omni"),
-                     ({"params": {"eps": 0.1}}, "params.eps for platform omni")):
-        data = {k: v for k, v in (base | bad).items() if v is not None}
+                     ({"law": {"eps": 0.1}}, "unknown field law.eps for platform omni")):
         with pytest.raises(UsageError, match=msg):
-            parse(data)
-    sc = parse(base | {"params": {"m": 15.0}})
+            parse(base | bad)
+    sc = parse(base | {"plant": {"m": 15.0}})
     assert sc.velocity == (0.0, 0.0, 0.0) and sc.n_state == 3 + 3 + 3 * 11 + 10 * 10
     x0 = integrate.initial_state(sc)
     assert x0.shape == (sc.n_state,)

@@ -41,8 +41,8 @@ def test_s_is_derived_in_the_basis_the_definitions_give():
 
 def test_the_wheel_angle_platform_with_definitions_tracks_exactly_as_with_its_stated_s(tmp_path):
     """The NN loop on the file with definitions and no S, and on the file with S stated in (v, ω): one trajectory."""
+    from nnstab_sym.simulation import design
     from nnstab_sym.simulation import integrate as sim
-    from nnstab_sym.simulation import scenario
 
     def run(text: str) -> np.ndarray:
         (tmp_path / "robot.toml").write_text(text)
@@ -50,7 +50,7 @@ def test_the_wheel_angle_platform_with_definitions_tracks_exactly_as_with_its_st
         d["platform"] = {"file": "robot.toml"}
         d["initial"]["pose"] = [0.0, -0.3, 0.6, 0.0, 0.0]
         d["sim"]["horizon"], d["task"]["transient"], d["controllers"] = 2.0, 1.0, ["nn"]
-        sc = scenario.parse(d, str(tmp_path / "s.toml"))
+        sc = design.parse(d, str(tmp_path / "s.toml"))
         return np.asarray(sim.simulate(sc, "nn").X)
 
     a, b = run(_text()), run(_text(NAMES, S_VW))

@@ -163,11 +163,11 @@ reference_check = false
 
 
 def _scenario(tmp_path, horizon=3.0, extra="", points=PTS, duration=20.0):
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     f = tmp_path / "w.toml"
     f.write_text(SCENARIO.format(points=points, duration=duration, extra=extra, horizon=horizon))
-    return scenario.load(f)
+    return design.load(f)
 
 
 def test_a_scenario_refuses_a_horizon_past_the_last_waypoint(tmp_path):
@@ -233,14 +233,14 @@ def test_path_following_on_closed_waypoints_runs(tmp_path):
     """A closed waypoint curve as a path (closed = true through the design's schema): built in seconds, finite."""
     import numpy as np
 
-    from nnstab_sym.simulation import integrate, scenario
+    from nnstab_sym.simulation import design, integrate
 
     f = tmp_path / "p.toml"
     f.write_text('name = "p"\ncontrollers = ["nn"]\n[task]\nkind = "path"\nu_d = 0.3\ntransient = 0.5\n'
                  '[task.reference]\nkind = "waypoints"\nclosed = true\nduration = 40.0\n'
                  'points = [[0.0, 0.0], [1.0, 0.5], [2.0, 0.0], [1.0, -0.8], [0.0, 0.0]]\n'
                  '[initial]\npose = [0.0, -0.2, 0.5]\n[sim]\nhorizon = 1.0\nreference_check = false\n')
-    sc = scenario.load(f)
+    sc = design.load(f)
     tr = integrate.simulate(sc, "nn")
     assert np.isfinite(tr.X).all()
     assert integrate.path_metrics(sc, tr)["reference_kind"] == "waypoints"
@@ -253,9 +253,9 @@ def test_the_waypoints_example_design_runs(tmp_path):
 
     import numpy as np
 
-    from nnstab_sym.simulation import integrate, scenario
+    from nnstab_sym.simulation import design, integrate
 
-    sc = scenario.load(Path(__file__).resolve().parents[2] / "examples" / "waypoints-tracking.toml")
+    sc = design.load(Path(__file__).resolve().parents[2] / "examples" / "waypoints-tracking.toml")
     assert sc.curve.name == "waypoints" and sc.params["m"] == 13.0
     tr = integrate.simulate(replace(sc, horizon=3.0, reference=dict(sc.reference, transient=1.0)), "nn")
     assert np.isfinite(tr.X).all()

@@ -30,10 +30,10 @@ SCENARIOS = sorted((verify_dir() / "designs").glob("*.toml"))
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_committed_scenario_outputs_are_fresh(path):
+    from nnstab_sym.simulation import design
     from nnstab_sym.simulation import report as scenario_report
-    from nnstab_sym.simulation import scenario
 
-    files, _ = scenario_report.run(scenario.load(path))
+    files, _ = scenario_report.run(design.load(path))
     out = path.with_suffix("")
     for name, data in files.items():
         committed = out / name
@@ -48,9 +48,9 @@ def test_committed_scenario_outputs_are_fresh(path):
 def test_committed_generated_c_is_fresh():
     from nnstab_sym.codegen import generate as codegen
     from nnstab_sym.paths import generated_dir
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
-    sc = scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
+    sc = design.load(verify_dir() / "designs" / "paper-smooth.toml")
     files = codegen.generate(sc)
     for name, text in files.items():
         committed = generated_dir() / name

@@ -18,18 +18,19 @@ from hypothesis import strategies as st
 
 from nnstab_sym import cli
 from nnstab_sym.errors import UsageError
-from nnstab_sym.simulation import scenario
+from nnstab_sym.paths import verify_dir
+from nnstab_sym.simulation import design, scenario
 from nnstab_sym.verification import campaign
 
 # a hang: an example over 10 s (a parse takes milliseconds; a first lazy import on a loaded machine, seconds)
 SETTINGS = settings(max_examples=100, deadline=10_000, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
-SCENARIO = {"name": "p", "law": "smooth", "controllers": ["nn"],
-            "initial": {"pose": [0.0, 1.0, 0.0], "velocity": [0.0, 0.0], "x_r": 0.0, "weights_seed": 0,
-                        "V_scale": 0.1},
-            "sim": {"horizon": 1.0, "dt": 0.001, "log_every": 10, "reference_check": True},
-            "nn": {"n_hidden": 10}, "params": {"k1": 10.0, "eps": 0.05}, "chosen": {"notes": "n"}}
+SCENARIO = {"name": "p", "controllers": ["nn"], "platform": {"name": "diffdrive"}, "task": {"kind": "point"},
+            "law": {"kind": "smooth", "k1": 10.0, "eps": 0.05},
+            "controller": {"n_hidden": 10, "weights_seed": 0, "V_scale": 0.1, "nominal": {"m": 10.0}},
+            "plant": {"m": 12.0}, "initial": {"pose": [0.0, 1.0, 0.0], "velocity": [0.0, 0.0], "x_r": 0.0},
+            "sim": {"horizon": 1.0, "dt": 0.001, "log_every": 10, "reference_check": True}, "chosen": {"notes": "n"}}
 CAMPAIGN = {"name": "c", "seed": 0, "samples": 1000, "falsification_starts": 2, "certificate_max_boxes": 100,
             "gains": {"k1": 10.0, "k2": 5.0, "k3": 4.0}, "slack": 0.01, "claims": ["t1.54", "ly.67"],
             "mutants": False, "gain_map": {"k1": [0.1, 3.0], "k2": [0.1, 10.0], "n": 3, "samples": 10,
@@ -45,7 +46,8 @@ scalars = st.one_of(
     st.dates(), st.times(), st.datetimes(min_value=dt.datetime(1, 1, 2)))
 values = st.recursive(scalars, lambda inner: st.one_of(
     st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)), max_leaves=12)
-keys = st.one_of(st.text(max_size=10), st.sampled_from(sorted(scenario.FILE_KEY) + sorted(campaign.KEYS)
+keys = st.one_of(st.text(max_size=10), st.sampled_from(sorted(design.TOP | design.TASK_KEYS | design.SIM_KEYS)
+                                                      + sorted(campaign.KEYS)
                                                       + ["n", "k1", "notes", "pose", "dt", "traj.67", "e1"]
                                                       + ["two\nlines", "tab\t", "", " ", "é", "a.b", "[x]"]))
 
@@ -113,7 +115,7 @@ def _one_line_or_ok(fn, *args):
 @SETTINGS
 @given(mutated(SCENARIO))
 def test_scenario_dicts(data):
-    sc = _one_line_or_ok(scenario.parse, data, "s.toml")
+    sc = _one_line_or_ok(design.parse, data, "s.toml")
     if sc is not None:  # what was accepted is in range: finite, positive where it must be, sizes bounded
         assert all(math.isfinite(v) for v in (*sc.pose, *sc.velocity, sc.x_r, sc.V_scale, sc.horizon, sc.dt))
         assert sc.dt > 0 and sc.horizon >= sc.dt and sc.log_every >= 1 and isinstance(sc.reference_check, bool)
@@ -124,7 +126,7 @@ def test_scenario_dicts(data):
 @SETTINGS
 @given(st.dictionaries(keys, values, max_size=6))
 def test_scenario_random_tables(data):
-    _one_line_or_ok(scenario.parse, data, "s.toml")
+    _one_line_or_ok(design.parse, data, "s.toml")
 
 
 @SETTINGS
@@ -156,7 +158,7 @@ VALID_TOML = (Path(__file__).resolve().parents[2] / "verify" / "designs" / "pape
 def test_file_bytes(tmp_path_factory, raw):
     path = tmp_path_factory.mktemp("b") / "f.toml"
     path.write_bytes(raw)
-    _one_line_or_ok(scenario.load, path)
+    _one_line_or_ok(design.load, path)
     _one_line_or_ok(campaign.load, path)
 
 
@@ -173,7 +175,7 @@ def no_simulation(monkeypatch):
     """`nnstab simulate` with the integration stubbed: the property is about input, not the loop."""
     from nnstab_sym.simulation import integrate, report
 
-    scenario.parse(SCENARIO).warnings()  # warm up: the first call derives the conditions of (54)
+    design.parse(SCENARIO).warnings()  # warm up: the first call derives the conditions of (54)
     monkeypatch.setattr(integrate, "check_step", lambda sc: 0.0)
     monkeypatch.setattr(report, "run", lambda sc, step=None: ({"metrics.json": "{}\n"},
                                                               {"controllers": {}, "integration": {}}))
@@ -202,8 +204,9 @@ def test_scenario_built_in_python_is_validated_like_a_file():
 
     sc = scenario.Design("p", "", "smooth", ["nn"], [0, 1, 0], params={"m": 12})
     assert sc.pose == (0.0, 1.0, 0.0) and sc.params == {"m": 12.0}
-    for kwargs, needle in (({"params": {"m": -1.0}}, "params.m must be positive"),
-                           ({"params": {"mass": 1.0}}, "unknown field params.mass"),
+    for kwargs, needle in (({"params": {"m": -1.0}}, "plant.m must be positive"),
+                           ({"params": {"mass": 1.0}}, "unknown field plant.mass for platform diffdrive"),
+                           ({"params": {"k1_n": 1.0}}, "unknown field controller.nominal.k1 "),
                            ({"reference_check": "no"}, "sim.reference_check must be true or false"),
                            ({"horizon": 1e5}, "RK4 steps is over the limit")):
         with pytest.raises(UsageError, match=needle):
@@ -223,9 +226,11 @@ def test_campaign_built_in_python_is_validated_like_a_file():
 
 
 def test_json_schemas_of_the_file_formats():
-    s, c = scenario.json_schema(), campaign.json_schema()
-    assert {"name", "law", "initial", "sim", "nn", "params", "chosen"} <= set(s["properties"])
-    assert s.get("additionalProperties") is False and "name" in s["required"]
+    s, c = design.json_schema(), campaign.json_schema()
+    assert set(s["properties"]) == design.TOP and s.get("additionalProperties") is False
+    assert {"name", "task", "initial"} <= set(s["required"])
+    for p in sorted((verify_dir() / "designs").glob("*.toml")):  # the schema admits every committed design
+        design.file_model().model_validate(tomllib.loads(p.read_text()))
     assert {"samples", "gain_map", "domains", "claims"} <= set(c["properties"]) and c["additionalProperties"] is False
 
 
@@ -253,12 +258,12 @@ def test_limits_are_overridden_only_explicitly():
 
     big = {**SCENARIO, "sim": {"horizon": 5000.0, "dt": 0.001, "log_every": 1}}  # 5e6 rows: about 107 GiB estimated
     with pytest.raises(UsageError, match="over the limit of 4 GiB"):
-        scenario.parse(big)
+        design.parse(big)
     with limits.override(max_memory_gib=1000):
-        assert scenario.parse(big).memory_bytes() > 4 * 2**30
+        assert design.parse(big).memory_bytes() > 4 * 2**30
     long = {**SCENARIO, "sim": {"horizon": 20000.0, "dt": 0.001, "log_every": 100000}}  # 2e7 steps, little memory
     with pytest.raises(UsageError, match="RK4 steps is over the limit"):
-        scenario.parse(long)
+        design.parse(long)
     with limits.override(allow_long=True):
-        assert scenario.parse(long).n_steps == 20_000_000
+        assert design.parse(long).n_steps == 20_000_000
     assert limits.current() == limits.Limits()  # restored

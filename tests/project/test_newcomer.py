@@ -80,9 +80,9 @@ def _fake_run(sc, mode: str = "nn", n: int = 50):
 
 
 def _design(name: str):
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
-    return scenario.load(ROOT / "verify" / "designs" / f"{name}.toml")
+    return design.load(ROOT / "verify" / "designs" / f"{name}.toml")
 
 
 @pytest.mark.parametrize("name", ["paper-smooth", "tricycle-tracking"])
@@ -163,9 +163,9 @@ def test_scenario_run_figures_fit_their_labels():
 
 def test_the_report_summarises_a_waypoint_spline():
     # the report printed the spline's Piecewise: thousands of characters on one line
-    from nnstab_sym.simulation import integrate, report, scenario
+    from nnstab_sym.simulation import design, integrate, report
 
-    sc = scenario.load(ROOT / "examples" / "waypoints-tracking.toml")
+    sc = design.load(ROOT / "examples" / "waypoints-tracking.toml")
     table = {m: integrate.metrics(sc, _fake_run(sc, m)) for m in sc.controllers}
     text = report.markdown(sc, table, {})
     assert "Piecewise" not in text and "pieces (the spline, not printed)" in text
@@ -247,17 +247,17 @@ def test_editing_a_platform_file_gives_the_new_dynamics(tmp_path):
     # a notebook that edits robot.toml and loads its design again must not get the loop cached for the old text:
     # the in-memory and disk caches of the platform loop are keyed by the file's content (mutant: by its path)
     from nnstab_sym.cache import key
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
     from nnstab_sym.simulation.closed_loop import tracking_parts
 
     robot = (ROOT / "examples" / "wheeled.toml").read_text()
     (tmp_path / "robot.toml").write_text(robot)
-    design = (ROOT / "verify" / "designs" / "wheeled-tracking.toml").read_text()
-    design = design.replace('file = "../../examples/wheeled.toml"', 'file = "robot.toml"')
-    assert 'file = "robot.toml"' in design
-    (tmp_path / "d.toml").write_text(design)
+    text = (ROOT / "verify" / "designs" / "wheeled-tracking.toml").read_text()
+    text = text.replace('file = "../../examples/wheeled.toml"', 'file = "robot.toml"')
+    assert 'file = "robot.toml"' in text
+    (tmp_path / "d.toml").write_text(text)
 
-    sc = scenario.load(tmp_path / "d.toml")  # once (seconds): the caches read the file again at each use
+    sc = design.load(tmp_path / "d.toml")  # once (seconds): the caches read the file again at each use
 
     def keys():
         parts = tracking_parts(sc.platform_ref, sc.n_hidden, sc.curve)

@@ -25,7 +25,7 @@ from nnstab_sym import cli
 from nnstab_sym.errors import PlatformError, UsageError
 from nnstab_sym.model import expressions
 from nnstab_sym.model.platform_file import parse_platform
-from nnstab_sym.simulation import scenario, study
+from nnstab_sym.simulation import design, study
 from nnstab_sym.verification import campaign
 from tests.project.test_bad_input import _toml, _value, values
 
@@ -259,7 +259,7 @@ def test_a_utf8_byte_order_mark_is_accepted(tmp_path):
     """The old code said `Invalid statement (at line 1, column 1)`."""
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + (ROOT / "verify/designs/paper-smooth.toml").read_bytes())
-    assert scenario.load(path).name == "paper-smooth"
+    assert design.load(path).name == "paper-smooth"
     path.write_bytes(b"\xef\xbb\xbf" + _toml(PLATFORM).encode())
     from nnstab_sym.model.platform_file import load_platform
 
@@ -411,5 +411,5 @@ def test_random_bad_bytes_into_each_format_give_one_line(tmp_path_factory, kind,
     at %= len(raw)
     path = tmp_path_factory.mktemp("b") / "f.toml"
     path.write_bytes(raw[:at] + junk + raw[at + len(junk):])
-    load = {"design": scenario.load, "campaign": campaign.load, "platform": load_platform}[kind]
+    load = {"design": design.load, "campaign": campaign.load, "platform": load_platform}[kind]
     _one_line(load, path)

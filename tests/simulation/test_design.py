@@ -30,32 +30,34 @@ def test_the_committed_designs_are_the_ones_the_issue_lists():
             "tricycle-tracking", "wheeled-tracking", "bicycle-tracking", "mismatch"} <= names
     for p in DESIGNS:
         data = tomllib.loads(p.read_text())
-        assert design.is_design(data), p  # the one format: every committed file is a design
+        design.file_model().model_validate(data)  # the one format: every committed file is a design (its schema)
         assert {"platform", "task", "law", "controller", "plant", "initial", "sim"} <= set(data), p
         assert (p.parent / p.stem / "report.md").is_file(), p  # and has committed outputs
 
 
 @pytest.mark.parametrize("path", DESIGNS, ids=lambda p: p.stem)
 def test_a_design_written_back_reads_as_the_same_scenario(path, tmp_path):
-    sc = scenario.load(path)
+    sc = design.load(path)
     text = design.dumps(design.to_dict(sc, path))  # written in its own place: a platform file named as before
-    again = scenario.parse(tomllib.loads(text), str(path))
+    again = design.parse(tomllib.loads(text), str(path))
     _same(sc, again)
     assert design.dumps(design.to_dict(again, path)) == text  # and the writer is deterministic
 
 
-def test_the_flat_layout_and_the_design_give_the_same_scenario():
-    from nnstab_sym.api import scenario_dict
-
-    for name in ("paper-smooth", "tracking-figure-eight", "path-figure-eight", "tricycle-tracking"):
-        sc = scenario.load(verify_dir() / "designs" / f"{name}.toml")
-        _same(sc, scenario.parse(scenario_dict(sc), sc.source))
+def test_the_older_flat_layout_is_refused_in_one_line_that_says_so():
+    flat = {"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "params": {"m": 12.0}}
+    with pytest.raises(UsageError) as err:
+        design.parse(flat, "old.toml")
+    assert str(err.value) == ("old.toml: unknown field params (a design has the tables platform, task, law, "
+                              "controller, plant, initial, sim, chosen) (the older flat scenario layout is no longer "
+                              "read: docs/file-formats.md gives its design tables)")
+    assert not hasattr(scenario, "parse_layout") and not hasattr(design, "to_flat")
 
 
 def test_parameters_land_in_the_loop_from_their_tables():
-    sc = scenario.load(verify_dir() / "designs" / "wheeled-tracking.toml")
+    sc = design.load(verify_dir() / "designs" / "wheeled-tracking.toml")
     assert sc.params["m"] == 15.0 and sc.params["I_w"] == 0.004 and sc.params["I_w_n"] == 0.002
-    sc = scenario.load(verify_dir() / "designs" / "path-figure-eight.toml")
+    sc = design.load(verify_dir() / "designs" / "path-figure-eight.toml")
     assert sc.params["u_d"] == 0.3 and sc.params["theta_a"] == 0.8 and sc.lambda0 == 0.0
     assert design.section_of("u_d") == "task.u_d" and design.section_of("k4_3") == "controller.k4_3"
     assert design.section_of("m_n") == "controller.nominal.m" and design.section_of("fv_2") == "plant.fv_2"
@@ -133,7 +135,7 @@ def _edit(data: dict, path: str, value) -> dict:
 ])
 def test_errors_name_the_designs_keys_in_one_line(base, path, value, needle):
     with pytest.raises(UsageError, match=needle) as info:
-        scenario.parse(_edit(base(), path, value), "d.toml")
+        design.parse(_edit(base(), path, value), "d.toml")
     msg = str(info.value)
     assert "\n" not in msg and msg.startswith("d.toml: ")
     assert "params." not in msg and "nn.n_hidden" not in msg  # the flat layout's keys never leak into a design
@@ -141,26 +143,27 @@ def test_errors_name_the_designs_keys_in_one_line(base, path, value, needle):
 
 def test_the_smooth_switch_design_round_trips():
     """[law] switch = "smooth" is the scenario law smooth-blend, and writing it back gives the same table."""
-    sc = scenario.parse(_smooth_switch(), "d.toml")
+    sc = design.parse(_smooth_switch(), "d.toml")
     assert sc.law == "smooth-blend" and sc.param_values()["switch_width"] == 0.025
     law = design.to_dict(sc)["law"]
     assert (law["kind"], law["switch"], law["switch_width"]) == ("smooth", "smooth", 0.025)
-    _same(sc, scenario.parse(design.to_dict(sc), "d.toml"))
+    _same(sc, design.parse(design.to_dict(sc), "d.toml"))
 
 
 def test_the_study_replay_file_is_a_design():
     files = sorted((verify_dir() / "studies").glob("*/worst/*.toml"))
     assert files
     for f in files:
-        assert design.is_design(tomllib.loads(f.read_text()))
+        design.file_model().model_validate(tomllib.loads(f.read_text()))
+        assert design.load(f).name.startswith(f.parent.parent.name)
 
 
 def test_a_design_built_in_python_is_written_and_read_back(tmp_path):
-    sc = scenario.load(verify_dir() / "designs" / "omni-tracking.toml")
+    sc = design.load(verify_dir() / "designs" / "omni-tracking.toml")
     mine = replace(sc, name="mine", params=dict(sc.params, m=20.0, k4_3=30.0), source="")
     path = tmp_path / "mine.toml"
     path.write_text(design.dumps(design.to_dict(mine)))
-    back = scenario.load(path)
+    back = design.load(path)
     assert back.params["m"] == 20.0 and back.params["k4_3"] == 30.0 and back.platform == "omni"
     assert "[controller]" in path.read_text() and "k4_3 = 30.0" in path.read_text()
 
@@ -169,25 +172,25 @@ def test_a_platform_files_parameter_in_the_wrong_table_is_refused():
     data = tomllib.loads((verify_dir() / "designs" / "wheeled-tracking.toml").read_text())
     data["law"]["I_w"] = data["plant"].pop("I_w")
     with pytest.raises(UsageError, match=r"law.I_w belongs in \[plant\] \(as plant.I_w\)"):
-        scenario.parse(data, str(verify_dir() / "designs" / "wheeled-tracking.toml"))
+        design.parse(data, str(verify_dir() / "designs" / "wheeled-tracking.toml"))
 
 
 def test_a_non_string_key_from_python_is_one_line():
     data = _paper()
     data["plant"][1] = 2.0
     with pytest.raises(UsageError, match="unknown field plant.1"):
-        scenario.parse(data, "d.toml")
+        design.parse(data, "d.toml")
 
 
 def test_a_design_with_odd_characters_and_a_platform_file_is_written_anywhere(tmp_path):
     """A DEL in the description (TOML forbids it raw) and a platform file named relative to the design: written to
     another folder, the design reads back to the same scenario."""
-    sc = scenario.load(verify_dir() / "designs" / "wheeled-tracking.toml")
+    sc = design.load(verify_dir() / "designs" / "wheeled-tracking.toml")
     sc = replace(sc, description="del \x7f, quote \", newline \n, °")
     elsewhere = tmp_path / "a" / "b" / "mine.toml"
     elsewhere.parent.mkdir(parents=True)
     elsewhere.write_text(design.dumps(design.to_dict(sc, elsewhere)))
-    back = scenario.load(elsewhere)
+    back = design.load(elsewhere)
     assert back.description == sc.description and back.params == sc.params
     assert Path(back.platform_ref).resolve() == Path(sc.platform_ref).resolve()
     absolute = design.to_dict(sc)["platform"]["file"]  # no destination: the absolute path
@@ -205,18 +208,29 @@ def test_a_platform_parameter_named_like_a_nominal_copy_is_refused(tmp_path):
         load_platform(tmp_path / "robot.toml")
 
 
-def test_the_design_names_a_flat_key_on_its_structure_not_on_the_message(monkeypatch):
-    keys = design.DesignKeys({"foo_n": ("plant", "foo_n")})  # where the design wrote a name only a platform knows
-    assert keys(("params", "m")) == ("plant", "m") and keys(("params", "m_n")) == ("controller", "nominal", "m")
-    assert keys(("params", "foo_n")) == ("plant", "foo_n") and keys(("nn", "n_hidden")) == ("controller", "n_hidden")
-    assert keys(("reference", "band")) == ("task", "band") and keys(("reference", "points", 2)) == (
+def test_a_value_of_the_design_is_named_by_its_key_in_the_file(monkeypatch):
+    from nnstab_sym.simulation.design_keys import design_key
+
+    assert design_key(("params", "m")) == ("plant", "m") and design_key(("params", "m_n")) == (
+        "controller", "nominal", "m")
+    assert design_key(("n_hidden",)) == ("controller", "n_hidden") and design_key(("law",)) == ("law", "kind")
+    assert design_key(("reference", "band")) == ("task", "band") and design_key(("reference", "points", 2)) == (
         "task", "reference", "points", 2)
-    assert keys(("initial", "pose", 0)) == ("initial", "pose", 0) and keys(("law",)) == ("law", "kind")
+    assert design_key(("pose", 0)) == ("initial", "pose", 0) and design_key(("params", "u_d")) == ("task", "u_d")
     smooth = tomllib.loads((verify_dir() / "designs" / "paper-smooth.toml").read_text())
     with pytest.raises(UsageError) as err:  # every law named alike (the text is not rewritten afterwards)
         design.parse(_edit(smooth, "plant.zz", 1.0), "d.toml")
     assert str(err.value) == "d.toml: unknown field plant.zz for platform diffdrive and law.kind smooth"
+    with pytest.raises(UsageError) as err:  # a name no platform knows, named where it was written
+        design.parse(_edit(_paper(), "plant.foo_n", 1.0), "d.toml")
+    assert str(err.value) == "d.toml: unknown field plant.foo_n for platform diffdrive and law.kind smooth"
+    wheeled = verify_dir() / "designs" / "wheeled-tracking.toml"
+    with pytest.raises(UsageError) as err:
+        design.parse(_edit(tomllib.loads(wheeled.read_text()), "law.zz", 1.0), str(wheeled))
+    assert str(err.value).endswith("unknown field law.zz for platform ../../examples/wheeled.toml")
     sc = design.parse(_edit(smooth, "plant.zz", None), "d.toml")
     monkeypatch.setattr(limits, "_current", limits.Limits(max_n_hidden=5))
     with pytest.raises(UsageError, match=r"^d\.toml: controller\.n_hidden = 10 is over the limit of 5 "):
         sc.check_sizes()  # a check after loading names the design's key too
+    with pytest.raises(UsageError, match=r"^<design>: initial\.pose\[1\] must be finite"):  # and in Python
+        scenario.Design("p", "", "smooth", ["nn"], (0, float("inf"), 0))

@@ -17,8 +17,8 @@ import pytest
 
 from nnstab_sym.cli import main
 from nnstab_sym.model import neural_net as nn
+from nnstab_sym.simulation.design import load
 from nnstab_sym.simulation.integrate import compiled_for, initial_state, param_vector
-from nnstab_sym.simulation.scenario import load
 
 SCEN = Path(__file__).resolve().parents[2] / "verify" / "designs"
 H = (14.51, 20.17, 12.01, 17.67, 368.9, 475.9)  # verify/designs/paper-smooth-scaled.toml's

@@ -10,7 +10,7 @@ import pytest
 from nnstab_sym.model import dynamics
 from nnstab_sym.model.platforms import BUILTIN, get_platform
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.simulation import closed_loop, integrate, scenario
+from nnstab_sym.simulation import closed_loop, design, integrate, scenario
 from nnstab_sym.simulation.integrate import initial_state
 
 DESIGNS = sorted((verify_dir() / "designs").glob("*.toml"))
@@ -19,7 +19,7 @@ N_H = 2  # small: the shape's sizes are checked at the design's N_h from the sam
 
 @pytest.mark.parametrize("path", DESIGNS, ids=lambda p: p.stem)
 def test_the_built_loop_has_the_shape_the_declarations_give(path):
-    sc = replace(scenario.load(path), n_hidden=N_H)
+    sc = replace(design.load(path), n_hidden=N_H)
     if sc.platform_decl.paper_base:
         loop = closed_loop.build(sc.law, N_H, sc.curve)
     else:
@@ -56,6 +56,6 @@ def test_a_scenario_answers_its_shape_without_building(monkeypatch):
             if hasattr(module, name):
                 monkeypatch.setattr(module, name, refuse)
     for path in DESIGNS:
-        sc = scenario.load(path)
+        sc = design.load(path)
         assert sc.shape.n_state == sc.n_state and sc.shape.names[:sc.shape.n_q] == tuple(
             str(q) for q in sc.platform_decl.q)

@@ -29,7 +29,7 @@ def _put(data: dict, params: dict) -> None:
 
 
 def _load(tmp_path, platform_text: str | None = None, **changes):
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     (tmp_path / "robot.toml").write_text(EXAMPLE.read_text() if platform_text is None else platform_text)
     data = tomllib.loads(SCENARIO.read_text())
@@ -43,7 +43,7 @@ def _load(tmp_path, platform_text: str | None = None, **changes):
             data["law"] = {"kind": v}
         else:
             data[k] = v
-    return scenario.parse(data, str(tmp_path / "s.toml"))
+    return design.parse(data, str(tmp_path / "s.toml"))
 
 
 def test_the_file_platform_loads_beside_the_scenario_and_its_loop_is_the_paper_one_without_wheels(tmp_path):
@@ -51,13 +51,13 @@ def test_the_file_platform_loads_beside_the_scenario_and_its_loop_is_the_paper_o
     the same right-hand side as the built-in diffdrive at the same state."""
     import numpy as np
 
+    from nnstab_sym.simulation import design
     from nnstab_sym.simulation import integrate as sim
-    from nnstab_sym.simulation import scenario
 
     sc = _load(tmp_path, params={"I_w": 1e-12, "I_w_n": 1e-12})
     assert sc.platform_ref == str(tmp_path / "robot.toml") and len(sc.velocity) == 2
     ref = tomllib.loads((verify_dir() / "designs" / "tracking-figure-eight.toml").read_text())
-    paper = scenario.parse(ref, "t.toml")
+    paper = design.parse(ref, "t.toml")
     a, b = sim.compiled_for(sc), sim.compiled_for(paper)
     x_paper = sim.initial_state(paper)
     x_file = np.delete(x_paper, 5)  # the paper's base carries x_r; the file platform does not
@@ -93,12 +93,12 @@ def test_bad_platform_files_are_one_line(tmp_path, edit, needle):
 ])
 def test_bad_scenarios_on_a_file_platform_are_one_line(tmp_path, changes, needle):
     if "platform" in changes:  # a missing file
-        from nnstab_sym.simulation import scenario
+        from nnstab_sym.simulation import design
 
         d = tomllib.loads(SCENARIO.read_text())
         d["platform"] = {"file": changes["platform"]}
         with pytest.raises(UsageError, match=needle):
-            scenario.parse(d, str(tmp_path / "s.toml"))
+            design.parse(d, str(tmp_path / "s.toml"))
         return
     with pytest.raises(UsageError, match=needle):
         _load(tmp_path, **changes)
@@ -147,13 +147,13 @@ def test_the_tricycle_law_realises_the_rear_axle_law_through_the_steering():
 
 
 def test_the_tricycle_needs_its_steering_angle_in_the_pose(tmp_path):
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     data = tomllib.loads((verify_dir() / "designs" / "tricycle-tracking.toml").read_text())
-    assert scenario.parse(data, "t.toml").n_state == 4 + 2 + 2 * 11 + 7 * 10
+    assert design.parse(data, "t.toml").n_state == 4 + 2 + 2 * 11 + 7 * 10
     data["initial"]["pose"] = [0.0, -0.3, 0.6]
     with pytest.raises(UsageError, match="initial.pose must be a list of 4 numbers on tricycle"):
-        scenario.parse(data, "t.toml")
+        design.parse(data, "t.toml")
 
 
 @pytest.mark.parametrize("params, needle", [
@@ -183,25 +183,24 @@ def test_a_file_parameters_positive_bound_is_its_own(tmp_path):
 
 
 def test_a_missing_platform_file_says_so(tmp_path):
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
 
     d = tomllib.loads(SCENARIO.read_text())
     d["platform"] = "../nowhere.toml"
     with pytest.raises(UsageError, match="platform ../nowhere.toml: .*not found"):
-        scenario.parse(d, str(tmp_path / "s.toml"))
+        design.parse(d, str(tmp_path / "s.toml"))
 
 
 def test_a_path_run_whose_target_reaches_a_singular_point_is_refused(tmp_path):
     """x = t², y = 0 stops at λ = 0: a robot behind the target drives λ back through it."""
-    from nnstab_sym.simulation import report, scenario
+    from nnstab_sym.simulation import design, report
 
-    data = {"name": "p", "law": "path", "controllers": ["nn"], "reference_check": False,
-            "reference": {"kind": "expression", "x": "t*t", "y": "0", "lambda0": 1.0, "transient": 1.0},
-            "initial": {"pose": [-1.0, 0.0, 0.0]}, "sim": {"horizon": 2.0, "reference_check": False},
-            "params": {"u_d": 0.3}}
-    data.pop("reference_check")
+    data = {"name": "p", "controllers": ["nn"],
+            "task": {"kind": "path", "u_d": 0.3, "lambda0": 1.0, "transient": 1.0,
+                     "reference": {"kind": "expression", "x": "t*t", "y": "0"}},
+            "initial": {"pose": [-1.0, 0.0, 0.0]}, "sim": {"horizon": 2.0, "reference_check": False}}
     try:
-        sc = scenario.parse(data, str(tmp_path / "p.toml"))
+        sc = design.parse(data, str(tmp_path / "p.toml"))
     except UsageError as exc:  # refused already by the static check of the path's regularity, on both sides of λ0
         assert "not finite at λ = 0" in str(exc) or "|p'(λ)|" in str(exc)
         return

@@ -15,7 +15,8 @@ from nnstab_sym.model.symbols import t as t_sym
 from nnstab_sym.paths import verify_dir
 from nnstab_sym.simulation import closed_loop as cl
 from nnstab_sym.simulation import integrate as sim
-from nnstab_sym.simulation.scenario import load, parse
+from nnstab_sym.simulation.design import load, parse
+from nnstab_sym.simulation.scenario import Design
 
 SCEN = verify_dir() / "designs"
 RHS_INSTRUCTIONS = {"smooth": 1208, "exponential": 1251, "smooth-blend": 1252}  # measured with the staged closed loop
@@ -47,8 +48,8 @@ def test_lowered_rhs_matches_sympy_evaluation(law):
     m = comp.model
     f = sp.lambdify([m.state, [t_sym], m.params], list(m.rhs_explicit), modules=[_mp_funcs(), "mpmath"], cse=True)
     rng = np.random.default_rng(1)
-    p = sim.param_vector(parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]},
-                                "params": {"fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.3, "d": 0.1}}), "nn")
+    p = sim.param_vector(Design("x", "", law, ["nn"], (0, 1, 0),
+                                params={"fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.3, "d": 0.1}), "nn")
     mp.mp.dps = 30
     for _ in range(3):
         x, tt = _point(m, rng, law), float(rng.uniform(0, 10))
@@ -74,7 +75,7 @@ def test_naive_lowering_is_much_larger():
 
 def _trap_states(law):
     comp = sim.compiled(law, 10)
-    sc = parse({"name": "x", "law": law, "initial": {"pose": [0, 1, 0]}})
+    sc = Design("x", "", law, ["nn"], (0, 1, 0))
     x0 = sim.initial_state(sc)
     p = sim.param_vector(sc, "nn")
     eps = sc.param_values()["eps"]
@@ -110,8 +111,8 @@ def test_step_is_finite_at_the_numerical_traps(law):
 
 
 def test_rk4_agrees_with_cvodes_without_switching():
-    sc = parse({"name": "x", "law": "smooth", "initial": {"pose": [0, 1, 0]}, "sim": {"horizon": 3.0},
-                "params": {"eps": 0.0, "fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.5}})
+    sc = Design("x", "", "smooth", ["nn"], (0, 1, 0), horizon=3.0,
+                params={"eps": 0.0, "fv_1": 1.0, "fc_1": 0.5, "dist_1": 0.5})
     tr = sim.simulate(sc, "nn")
     ref = sim.reference(sc, "nn", tr.t)
     assert np.abs(ref[:, :3] - tr.X[:, :3]).max() < 1e-9  # measured 1.3e-10: RK4's error at 1 ms
@@ -150,40 +151,45 @@ def test_kinematic_baseline_is_worse_than_the_nn(paper_runs):
 
 
 # ---------------------------------------------------------------- bad scenarios
-BASE = {"name": "b", "law": "smooth", "initial": {"pose": [0, 1, 0]}}
+BASE = {"name": "b", "task": {"kind": "point"}, "law": {"kind": "smooth"}, "initial": {"pose": [0, 1, 0]}}
 
 
 @pytest.mark.parametrize("change,needle", [
-    ({"params": {"k1": -1.0}}, "params.k1 must be positive"),
-    ({"params": {"k2": 0.0}}, "params.k2 must be positive"),
-    ({"nn": {"n_hidden": 0}}, "nn.n_hidden must be at least 1"),
+    ({"law": {"kind": "smooth", "k1": -1.0}}, "law.k1 must be positive"),
+    ({"law": {"kind": "smooth", "k2": 0.0}}, "law.k2 must be positive"),
+    ({"controller": {"n_hidden": 0}}, "controller.n_hidden must be at least 1"),
     ({"sim": {"dt": 0.0}}, "sim.dt must be positive"),
     ({"sim": {"dt": 0.1, "horizon": 0.05}}, "shorter than one step"),
-    ({"initial": {"pose": [0, float("nan"), 0]}}, "must be finite"),
-    ({"law": "bang-bang"}, "law must be one of"),
+    ({"initial": {"pose": [0, float("nan"), 0]}}, "initial.pose[1] must be finite"),
+    ({"law": {"kind": "bang-bang"}}, "law.kind must be one of smooth, exponential for task.kind = 'point'"),
     ({"controllers": ["nn", "magic"]}, "unknown controller"),
-    ({"params": {"k7": 1.0}}, "unknown field params.k7"),
+    ({"plant": {"k7": 1.0}}, "unknown field plant.k7 for platform diffdrive and law.kind smooth"),
+    ({"plant": {"k1": 1.0}}, "plant.k1 belongs in [law] (as law.k1)"),
+    ({"params": {"k1": 1.0}}, "the older flat scenario layout is no longer read"),
 ])
 def test_bad_scenario_fields(change, needle):
-    with pytest.raises(UsageError, match=needle.replace("(", r"\(")):
-        parse({**BASE, **change})
+    with pytest.raises(UsageError) as err:
+        parse({**BASE, **change}, "b.toml")
+    assert str(err.value).startswith("b.toml: ") and needle in str(err.value), str(err.value)
 
 
 def test_gains_breaking_the_proof_are_warned_about():
-    sc = parse({**BASE, "params": {"k1": 1.0}})  # k1 < k2/4 = 1.25
+    sc = parse({**BASE, "law": {"kind": "smooth", "k1": 1.0}})  # k1 < k2/4 = 1.25
     assert any("k1 - k2/4" in w for w in sc.warnings())
     assert parse(BASE).warnings() == []
 
 
 def test_cli_bad_scenario_exit_2_nothing_overwritten(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text('name = "b"\nlaw = "smooth"\n[initial]\npose = [0, 1, 0]\n[sim]\ndt = -1.0\n')
+    bad.write_text('name = "b"\n[task]\nkind = "point"\n[law]\nkind = "smooth"\n[initial]\npose = [0, 1, 0]\n'
+                   '[sim]\ndt = -1.0\n')
     out = tmp_path / "out"
     out.mkdir()
     (out / "metrics.json").write_text("old")
     for args in (["simulate", str(bad), "--out", str(out)], ["simulate", str(tmp_path / "missing.toml")]):
         p = subprocess.run([sys.executable, "-m", "nnstab_sym.cli", *args], capture_output=True, text=True)
         assert p.returncode == 2 and "Traceback" not in p.stderr and p.stderr.count("\n") == 1
+        assert "sim.dt must be positive" in p.stderr or "missing.toml" in p.stderr, p.stderr
     assert (out / "metrics.json").read_text() == "old"
     malformed = tmp_path / "m.toml"
     malformed.write_text("name = \n")
@@ -324,7 +330,7 @@ def test_smooth_switch_in_its_blend_band():
 
     comp = sim.compiled("smooth-blend", 10)
     m = comp.model
-    sc = parse({"name": "x", "law": "smooth-blend", "initial": {"pose": [0, 1, 0]}})
+    sc = Design("x", "", "smooth-blend", ["nn"], (0, 1, 0))
     p = sim.param_vector(sc, "nn")
     v = sc.param_values()
     eps, w = v["eps"], v["switch_width"]

@@ -16,7 +16,7 @@ from nnstab_sym.codegen.batch_runs import runner
 from nnstab_sym.codegen.batched import METRICS
 from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.simulation import scenario, study, study_report
+from nnstab_sym.simulation import design, study, study_report
 from nnstab_sym.simulation.integrate import metrics, simulate
 
 SMALL = """
@@ -47,7 +47,7 @@ def _small(tmp_path, chunk=64, **extra):
 
 def test_metric_names_are_those_of_simulate():
     assert tuple(n for n, _ in METRICS) == study.METRIC_NAMES
-    sc = scenario.load(verify_dir() / "designs" / "paper-smooth.toml")
+    sc = design.load(verify_dir() / "designs" / "paper-smooth.toml")
     import dataclasses
 
     tr = simulate(dataclasses.replace(sc, horizon=0.05), "nn")
@@ -118,7 +118,7 @@ def test_a_replayed_worst_run_reproduces_its_row(tmp_path):
         for name in study.METRIC_NAMES:
             v = m[name]
             assert row[name] == study._g(math.nan if v is None else float(v)), (i, name)
-        sc = scenario.load(path)
+        sc = design.load(path)
         assert row["controller"] == sc.controllers[0]
         tr = batched.trajectory(sc, sc.controllers[0])
         _, xf = batched.simulate_many(sc.law, X0[i:i + 1], P[i:i + 1], sc.dt, st.n_logs, sc.log_every,
@@ -195,7 +195,7 @@ def test_simulate_in_chunks_of_the_log_is_the_same_run(monkeypatch):
 
     from nnstab_sym.simulation import integrate
 
-    sc = dataclasses.replace(scenario.load(verify_dir() / "designs" / "paper-smooth.toml"), horizon=0.5,
+    sc = dataclasses.replace(design.load(verify_dir() / "designs" / "paper-smooth.toml"), horizon=0.5,
                              log_every=5)
     monkeypatch.setattr(integrate, "LOG_CHUNK", 10**9)
     whole = integrate.simulate(sc, "nn")

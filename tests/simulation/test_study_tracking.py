@@ -25,7 +25,7 @@ DESIGNS = ["tracking-figure-eight", pytest.param("omni-tracking", marks=pytest.m
 
 
 def _short(name: str, horizon: float = 3.0, transient: float = 1.0, band: float = 0.3) -> scenario.Design:
-    sc = scenario.load(verify_dir() / "designs" / f"{name}.toml")
+    sc = design.load(verify_dir() / "designs" / f"{name}.toml")
     return dataclasses.replace(sc, horizon=horizon, reference=dict(sc.reference, transient=transient, band=band))
 
 
@@ -198,7 +198,7 @@ def test_a_replayed_worst_run_of_a_tracking_study_reproduces_its_row(tmp_path):
         for n in study.TRACKING_METRIC_NAMES:
             v = m[n]
             assert row[n] == study._g(math.nan if v is None else float(v)), (i, n)
-        sc = scenario.load(path)
+        sc = design.load(path)
         assert sc.pose[:2] == (d.values["x_c"][i], d.values["y_c"][i]) and sc.params["m"] == d.values["m"][i]
         tr = batch_runs.trajectory(sc, sc.controllers[0])
         _, xf = batched_design.simulate_many(sc, X0[i:i + 1], P[i:i + 1], st.n_logs, final_state=True)

@@ -179,12 +179,12 @@ def test_closure_numbers_recompute_and_sup_f_bounds_samples(committed):
     """Each b_c of family (ii) is (sup‖f‖ + d_M)/K4 and of family (i) (Z_M·C1 + C0)/K4 (recomputed here); sup‖f‖
     is above ‖f‖ at 20 000 seeded points of U_x (a float lambdify of theorem1.true_f, independent of the Arb
     enclosure); 'closes' is b_c ≤ E_c and ratio ≤ 100. A sup‖f‖ halved (a mutant) fails the sample check."""
-    from nnstab_sym.simulation import scenario
+    from nnstab_sym.simulation import design
     from nnstab_sym.verification.theorem1 import X_SYMS, design_values, true_f
 
     c = committed["closure"]
     run = json.loads((verify_dir() / "theorem1" / "paper-smooth" / "results.json").read_text(encoding="utf-8"))
-    p = design_values(scenario.load(verify_dir() / "designs" / "paper-smooth.toml"))
+    p = design_values(design.load(verify_dir() / "designs" / "paper-smooth.toml"))
     f, _ = true_f(p)
     fn = sp.lambdify(X_SYMS, list(f), "numpy")
     rng = np.random.default_rng(4)

@@ -13,7 +13,7 @@ import sympy as sp
 
 from nnstab_sym.cli import THEOREM_SCENARIOS, main
 from nnstab_sym.paths import verify_dir
-from nnstab_sym.simulation import scenario
+from nnstab_sym.simulation import design
 from nnstab_sym.verification import theorem1 as T
 from nnstab_sym.verification import theorem1_report as R
 from nnstab_sym.verification.methods import certificate
@@ -22,7 +22,7 @@ COMMITTED = verify_dir() / "theorem1"
 
 
 def _load(name: str):
-    return scenario.load(verify_dir() / "designs" / f"{name}.toml")
+    return design.load(verify_dir() / "designs" / f"{name}.toml")
 
 
 @cache
