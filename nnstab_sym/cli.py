@@ -58,7 +58,6 @@ DERIVATION_FILES = ("report.md", "derivation.json")
 SCENARIO_FILES = ("trajectory.png", "weights.png", "torques.png", "errors.png", "metrics.json", "trajectory.csv",
                   "report.md")
 CAMPAIGN_FILES = ("report.md", "results.json", "vdot_plane.png", "margins.png", "trajectories.png", "gain_map.png")
-CODEGEN_WRAPPER = ("nnstab.h", "nnstab.c", "nnstab_scenario.h", "demo.c", "Makefile", "CMakeLists.txt", "REPORT.md")
 MAX_MEMORY_HELP = (f"refuse runs estimated to need more memory than this (default "
                    f"{limits.Limits.max_memory_gib:g} GiB; the estimate is in nnstab_sym/limits.py)")
 ALLOW_LONG_HELP = ("lift the bounds on steps, N_h, samples, boxes and grid points that stop a typo from "
@@ -200,11 +199,7 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     # generated/ holds the paper-smooth design (N_h = 10); another design's C goes beside its file by default
     out = Path(args.out) if args.out else generated_dir() if path.resolve() == default.resolve() \
         else path.with_name(f"{path.stem}-c")
-    from .codegen.batched import file_names as batch_files
-
-    specs = codegen.design_c.specs(sc) if sc.law in codegen.design_c.DESIGN_LAWS else codegen.specs(sc.n_hidden)
-    ours = [f"{spec.name}.{ext}" for spec in specs for ext in ("c", "h")] \
-        + list(CODEGEN_WRAPPER) + batch_files()
+    ours = codegen.file_names(sc)  # the generator's own list (a design no C covers: one line, before any work)
     check_target(out, ours, keep=("build",))
     with progress.stage("codegen: lower and generate C"):
         # REPORT.md's build line names the folder as given (relative to where the command ran)

@@ -19,7 +19,6 @@ its ``nnstab_init_state`` draws V̂(0) as :func:`~nnstab_sym.simulation.integrat
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
 
 import casadi as ca
 import sympy as sp
@@ -28,12 +27,13 @@ from ..errors import UsageError
 from ..model import lowering
 from ..model.symbols import t
 from ..paths import display_path
-from ..simulation.closed_loop import platform_of, switches
+from ..simulation.closed_loop import StateShape, platform_of, switches
 from ..simulation.integrate import compiled_for, initial_state, param_vector
 from ..simulation.scenario import Design
 from . import templates
-from .c_files import casadi_sources, cmakelists, makefile, report
-from .spec import Spec, extra_specs
+from .c_target import CTarget, register_target
+from .c_wrapper import c_array, param_fields, range_lines, range_masks, work_sizes, wrapped
+from .spec import Spec
 
 PREFIX = "nnstab_"
 DESIGN_LAWS = ("tracking", "path")
@@ -51,64 +51,21 @@ _C_KEYWORDS = {"auto", "break", "case", "char", "const", "continue", "default", 
                "volatile", "while"}
 
 
-@dataclass(frozen=True)
-class Layout:
-    """Where each part of a design's closed-loop state lies: pose q, velocities ν, the law's state s (0 or 1
-    entries), Ŵ ((N_h + 1)·n row-major) and V̂ ((1 + 3n)·N_h row-major), by the model's state names."""
-    names: tuple[str, ...]
-    n_q: int
-    n_nu: int
-    n_s: int
-    n_hidden: int
-
-    @property
-    def n_w(self) -> int:
-        """Entries of Ŵ."""
-        return (self.n_hidden + 1) * self.n_nu
-
-    @property
-    def n_v(self) -> int:
-        """Entries of V̂."""
-        return (1 + 3 * self.n_nu) * self.n_hidden
-
-    @property
-    def i_s(self) -> int:
-        """Index of the law's state (= of Ŵ's first entry when there is none)."""
-        return self.n_q + self.n_nu
-
-    @property
-    def i_w(self) -> int:
-        """Index of Ŵ's first entry."""
-        return self.i_s + self.n_s
-
-    @property
-    def lead(self) -> int:
-        """The entries before the weights: pose, ν and the law's state (the demo's columns)."""
-        return self.i_w
-
-
-def layout(sc: Design) -> Layout:
-    """The state layout of the scenario's closed loop, derived from its model's state names and the platform's
-    coordinates and velocities (checked: the loop's state is q, ν, s, Ŵ, V̂ in that order)."""
-    m = compiled_for(sc).model
-    names = tuple(str(s) for s in m.state)
-    plat = platform_of(sc.platform_ref)
-    q, nu = [str(s) for s in plat.q], [str(s) for s in plat.nu]
-    nh = m.n_hidden
-    if list(names[:len(q)]) != q or list(names[len(q):len(q) + len(nu)]) != nu or "W_0_0" not in names:
-        raise RuntimeError(f"the closed loop's state {names[:8]}... does not start with q = {q}, ν = {nu}")
-    L = Layout(names, len(q), len(nu), names.index("W_0_0") - len(q) - len(nu), nh)
-    w, v = names[L.i_w:L.i_w + L.n_w], names[L.i_w + L.n_w:]
-    if not (all(s.startswith("W_") for s in w) and all(s.startswith("V_") for s in v) and len(v) == L.n_v
-            and L.n_s in (0, 1)):
-        raise RuntimeError(f"the closed loop's state layout is not q, ν, s, Ŵ, V̂ at N_h = {nh}: {names}")
+def layout(sc: Design) -> StateShape:
+    """The state layout of the design's closed loop, ``sc.shape`` (pose q, ν, the law's state s of 0 or 1 entries,
+    Ŵ, V̂), checked against the built loop's state names."""
+    L = sc.shape
+    names = tuple(str(s) for s in compiled_for(sc).model.state)
+    if names != L.names or L.n_extra not in (0, 1):
+        raise RuntimeError(f"the closed loop's state {names[:8]}... is not the design's shape {L.names[:8]}... "
+                           f"(q, ν, at most one law state, Ŵ, V̂ at N_h = {L.n_hidden})")
     return L
 
 
 def state_c_name(sc: Design) -> str:
     """The C name of the law's state ('x_r', 'lambda'), or '' when the loop has none."""
     L = layout(sc)
-    return STATE_C_NAMES.get(L.names[L.i_s], L.names[L.i_s]) if L.n_s else ""
+    return STATE_C_NAMES.get(L.names[L.i_extra], L.names[L.i_extra]) if L.n_extra else ""
 
 
 def _mode_sub(m) -> dict:
@@ -134,7 +91,7 @@ def _controller_outputs(sc: Design):
     L = layout(sc)
     sub = _mode_sub(m)
     rhs = m.rhs.xreplace(sub)
-    return m.outputs["tau"].xreplace(sub), rhs[L.i_s:, :], m.stages.specialised(sub)
+    return m.outputs["tau"].xreplace(sub), rhs[L.i_extra:, :], m.stages.specialised(sub)
 
 
 _PC: dict[int, tuple] = {}  # id(Compiled) -> (Compiled, names): the probe lowering runs once per loop
@@ -151,7 +108,7 @@ def controller_params(sc: Design) -> tuple[str, ...]:
     L = layout(sc)
     tau, rates, stages = _controller_outputs(sc)
     st = m.state
-    ins = [("q", st[:L.i_s]), ("t", [t]), ("s", st[L.i_s:]), ("p", m.params)]
+    ins = [("q", st[:L.i_extra]), ("t", [t]), ("s", st[L.i_extra:]), ("p", m.params)]
     f = lowering.function("probe", ins, [("tau", tau), ("rates", rates)], stages)
     used = f.which_depends("p", ["tau", "rates"], 1, False)  # per entry of p: does an output depend on it
     names = [str(s) for s, u in zip(m.params, used, strict=True) if u]
@@ -197,12 +154,13 @@ def controller(sc: Design) -> ca.Function:
     tau, rates, stages = _controller_outputs(sc)
     st = m.state
     dt = sp.Symbol("dt", positive=True)
-    nxt = sp.Matrix(st[L.i_s:]) + dt * rates
+    nxt = sp.Matrix(st[L.i_extra:]) + dt * rates
     s_name = state_c_name(sc) or "s"
-    ins = [("q", st[:L.n_q]), ("nu", st[L.n_q:L.i_s]), ("t", [t])] + ([(s_name, st[L.i_s:L.i_w])] if L.n_s else []) \
+    law_state = [(s_name, st[L.i_extra:L.i_w])] if L.n_extra else []
+    ins = [("q", st[:L.n_q]), ("nu", st[L.n_q:L.i_extra]), ("t", [t])] + law_state \
         + [("W", st[L.i_w:L.i_w + L.n_w]), ("V", st[L.i_w + L.n_w:]), ("dt", [dt]),
            ("p", _params_symbols(sc, controller_params(sc)))]
-    k = L.n_s
+    k = L.n_extra
     outs = [("tau", tau)] + ([(f"{s_name}_next", nxt[:k, :])] if k else []) \
         + [("W_next", nxt[k:k + L.n_w, :]), ("V_next", nxt[k + L.n_w:, :])]
     name = f"{PREFIX}controller_{sc.law}"
@@ -210,14 +168,14 @@ def controller(sc: Design) -> ca.Function:
     return f if k else _with_empty(f, name, 3, "s", 1, "s_next")
 
 
-def _nu_c_dot(m, L: Layout) -> sp.Matrix:
+def _nu_c_dot(m, L: StateShape) -> sp.Matrix:
     """ν̇_c as the loop has it: the NN input x = [1, ν, ν_c, ν̇_c] of (27) read off the first neuron's z = V̂ᵀx (its
     coefficient of V_i_0), checked against the loop's ν_c output (an entry of ν̇_c that is 0 is no stage)."""
     defs = dict(m.stages)
     z0 = defs[sp.Symbol("_z_0", real=True)]
     n = L.n_nu
     col = [z0.coeff(sp.Symbol(f"V_{i}_0", real=True)) for i in range(1 + 3 * n)]
-    if list(col[1 + n:1 + 2 * n]) != list(m.outputs["nu_c"]) or list(col[1:1 + n]) != list(m.state[L.n_q:L.i_s]):
+    if list(col[1 + n:1 + 2 * n]) != list(m.outputs["nu_c"]) or list(col[1:1 + n]) != list(m.state[L.n_q:L.i_extra]):
         raise RuntimeError("the NN input of the loop is not [1, ν, ν_c, ν̇_c]: cannot read ν̇_c off it")
     return sp.Matrix(col[1 + 2 * n:])
 
@@ -229,12 +187,13 @@ def law_function(sc: Design) -> ca.Function:
     L = layout(sc)
     st = m.state
     s_name = state_c_name(sc) or "s"
-    ins = [("q", st[:L.n_q]), ("nu", st[L.n_q:L.i_s]), ("t", [t])] + ([(s_name, st[L.i_s:L.i_w])] if L.n_s else []) \
+    law_state = [(s_name, st[L.i_extra:L.i_w])] if L.n_extra else []
+    ins = [("q", st[:L.n_q]), ("nu", st[L.n_q:L.i_extra]), ("t", [t])] + law_state \
         + [("p", _params_symbols(sc, controller_params(sc)))]
     outs = [("nu_c", m.outputs["nu_c"]), ("nu_c_dot", _nu_c_dot(m, L)), ("e_p", m.outputs["e_p"])]
     name = f"{PREFIX}law_{sc.law}"
     f = lowering.function(name, ins, outs, m.stages)
-    return f if L.n_s else _with_empty(f, name, 3, "s", None, "")
+    return f if L.n_extra else _with_empty(f, name, 3, "s", None, "")
 
 
 def step(sc: Design) -> ca.Function:
@@ -261,43 +220,6 @@ def _check_names(sc: Design) -> None:
                              "nnstab_params struct needs one")
 
 
-def param_range(p) -> str:
-    """A parameter's range in the C API beyond finiteness: 'nonneg' for eps (0 never switches g off), 'positive'
-    when the scenario parser requires > 0, else 'finite'."""
-    return "nonneg" if p.name == "eps" else "positive" if p.positive else "finite"
-
-
-def _masks(params: list) -> tuple[str, str]:
-    if len(params) > 64:
-        raise UsageError("more than 64 parameters: the C API's range masks are 64-bit")
-    return tuple(f"0x{sum(1 << i for i, p in enumerate(params) if param_range(p) == kind):016x}"
-                 for kind in ("positive", "nonneg"))
-
-
-def _wrapped(words: list[str], head: str, indent: str, width: int = 104) -> list[str]:
-    out, line = [], head
-    for w in words:
-        if len(line) + len(w) + 2 > width:
-            out.append(line + ",")
-            line = indent + w
-        else:
-            line += (" " if line.endswith(":") else ", ") + w
-    return out + [line]
-
-
-def _range_lines(params: list) -> str:
-    out = []
-    for kind, what in (("positive", "> 0"), ("nonneg", ">= 0"), ("finite", "any finite value")):
-        out += _wrapped([p.name for p in params if param_range(p) == kind], f" *                     {what}:",
-                        " *                       ")
-    return "\n".join(out)
-
-
-
-def _sizes(f: ca.Function) -> dict[str, int]:
-    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
-
-
 def wrapper_sources(sc: Design, funcs: dict[str, ca.Function]) -> tuple[str, str]:
     """nnstab.h and nnstab.c of a design: sizes from its layout and parameters, the nnstab_params struct from
     ``sc.spec()`` (doc and unit per field), defaults from the scenario's values, work arrays as large as the largest
@@ -312,26 +234,24 @@ def wrapper_sources(sc: Design, funcs: dict[str, ca.Function]) -> tuple[str, str
     pc = [by_name[n] for n in pc_names]
     assert step_f.size1_in(0) == len(L.names) and step_f.size1_in(3) == len(spec)
     assert ctrl.size1_in(7) == len(pc) and ctrl.size1_in(4) == L.n_w and ctrl.size1_in(5) == L.n_v
-    mx = {k: max(_sizes(f)[k] for f in funcs.values()) for k in ("arg", "res", "iw", "w")}
-    (p_pos, p_nonneg), (pc_pos, pc_nonneg) = _masks(spec), _masks(pc)
+    mx = work_sizes(funcs.values())
+    (p_pos, p_nonneg), (pc_pos, pc_nonneg) = range_masks(spec), range_masks(pc)
     values = sc.param_values()
-    width = max(len(p.name) for p in spec)
-    fields = "\n".join(f"  double {q.name};{' ' * (width - len(q.name))}  /* p[{i}]: {templates.c_comment(q.doc)}"
-                       + (f" [{q.unit}]" if q.unit else "") + " */" for i, q in enumerate(spec))
+    fields = param_fields(spec)
     s_name = state_c_name(sc)
     s_doc = {"x_r": "x_r of (23b), inert under the tracking law (its rate is 0)",
              "lambda": "the path parameter lambda of the virtual target"}.get(s_name, s_name)
-    state_doc = (f"{', '.join(L.names[:L.n_q])} (pose), {', '.join(L.names[L.n_q:L.i_s])} (nu)"
-                 + (f", {s_name} (law state)" if L.n_s else "") + ", W (row-major), V (row-major)")
+    state_doc = (f"{', '.join(L.names[:L.n_q])} (pose), {', '.join(L.names[L.n_q:L.i_extra])} (nu)"
+                 + (f", {s_name} (law state)" if L.n_extra else "") + ", W (row-major), V (row-major)")
     plat = f"the paper's base ({sc.platform})" if sc.platform_decl.paper_base else f"platform {sc.platform}"
     h = templates.render(
         "design_nnstab.h", design=templates.c_comment(f"{sc.name}: law {law} on {plat}"), law=law, nx=len(L.names),
         nq=L.n_q,
-        nnu=L.n_nu, ns=L.n_s, nh=L.n_hidden, nw=L.n_w, nv=L.n_v, n_p=len(spec), npc=len(pc), state_doc=state_doc,
-        s_doc=(f"the law's state: {s_doc}" if L.n_s else "the law's state: none on this design (NULL is fine)"),
-        names_p="\n".join(_wrapped([p.name for p in spec], " * p:", " *   ")),
-        names_pc="\n".join(_wrapped(pc_names, " * controller's p:", " *   ")),
-        p_ranges=_range_lines(spec), mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
+        nnu=L.n_nu, ns=L.n_extra, nh=L.n_hidden, nw=L.n_w, nv=L.n_v, n_p=len(spec), npc=len(pc), state_doc=state_doc,
+        s_doc=(f"the law's state: {s_doc}" if L.n_extra else "the law's state: none on this design (NULL is fine)"),
+        names_p="\n".join(wrapped([p.name for p in spec], " * p:", " *   ")),
+        names_pc="\n".join(wrapped(pc_names, " * controller's p:", " *   ")),
+        p_ranges=range_lines(spec), mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
         mask_pc_nonneg=pc_nonneg, param_fields=fields)
     c = templates.render(
         "design_nnstab.c", finite_checks=templates.fragment("finite_checks.c"),
@@ -343,12 +263,6 @@ def wrapper_sources(sc: Design, funcs: dict[str, ca.Function]) -> tuple[str, str
     return h, c
 
 
-def _array(name: str, values) -> str:
-    values = list(values)
-    body = ",\n  ".join(", ".join(f"{v:.17g}" for v in values[i:i + 6]) for i in range(0, len(values), 6))
-    return f"static const double {name}[{len(values)}] = {{\n  {body}\n}};\n"
-
-
 def scenario_header(sc: Design) -> str:
     """nnstab_scenario.h of a design: the demo's run as C constants (dt, steps, log_every, the pose, ν, law state,
     weights seed and V_scale that nnstab_init_state takes, the NN controller's p, the columns of its CSV), to 17
@@ -356,8 +270,8 @@ def scenario_header(sc: Design) -> str:
     L = layout(sc)
     x0, p = initial_state(sc), param_vector(sc, "nn")
     guard = "NNSTAB_SCENARIO_H"
-    cols = ",".join(["t", *(STATE_C_NAMES.get(n, n) for n in L.names[:L.lead])])
-    s0 = (_array("scenario_s0", x0[L.i_s:L.i_w]) + "#define SCENARIO_S0 scenario_s0\n") if L.n_s \
+    cols = ",".join(["t", *(STATE_C_NAMES.get(n, n) for n in L.names[:L.i_w])])
+    s0 = (c_array("scenario_s0", x0[L.i_extra:L.i_w]) + "#define SCENARIO_S0 scenario_s0\n") if L.n_extra \
         else "#define SCENARIO_S0 ((const double *)0)   /* no law state */\n"
     return (f"/* The scenario `{templates.c_comment(sc.name)}` ({templates.c_comment(display_path(sc.source))}), "
             f"NN controller, law {sc.law}.\n"
@@ -367,8 +281,8 @@ def scenario_header(sc: Design) -> str:
             f"#define SCENARIO_LOG_EVERY {sc.log_every}L\n"
             f"#define SCENARIO_SEED {int(sc.weights_seed)}UL\n#define SCENARIO_V_SCALE {float(sc.V_scale)!r}\n"
             f"#define SCENARIO_COLUMNS \"{cols}\"\n"
-            + _array("scenario_pose", x0[:L.n_q]) + _array("scenario_nu", x0[L.n_q:L.i_s]) + s0
-            + _array("scenario_p", p) + "#endif\n")
+            + c_array("scenario_pose", x0[:L.n_q]) + c_array("scenario_nu", x0[L.n_q:L.i_extra]) + s0
+            + c_array("scenario_p", p) + "#endif\n")
 
 
 BATCH_NOTE = ("The batched kernel is not part of this folder: a study of a tracking design generates and builds "
@@ -382,8 +296,8 @@ def notes(sc: Design) -> list[str]:
     L = layout(sc)
     out = [BATCH_NOTE,
            f"Design `{sc.name}` ({display_path(sc.source)}): law {sc.law} on {sc.platform}, N_h = {L.n_hidden}; "
-           f"state of {len(L.names)}: q = ({', '.join(L.names[:L.n_q])}), ν = ({', '.join(L.names[L.n_q:L.i_s])})"
-           + (f", law state {state_c_name(sc)}" if L.n_s else ", no law state") + f", Ŵ ({L.n_w}), V̂ ({L.n_v}). "
+           f"state of {len(L.names)}: q = ({', '.join(L.names[:L.n_q])}), ν = ({', '.join(L.names[L.n_q:L.i_extra])})"
+           + (f", law state {state_c_name(sc)}" if L.n_extra else ", no law state") + f", Ŵ ({L.n_w}), V̂ ({L.n_v}). "
            "The reference curve's constants are part of the generated code."]
     true = true_platform_params(sc)
     if true:
@@ -392,22 +306,32 @@ def notes(sc: Design) -> list[str]:
     return out
 
 
-def generate(sc: Design, only: list[str] | None = None, folder: str = "generated") -> dict[str, str]:
-    """Every generated file of a tracking or path design by name, in memory: its three functions, the wrapper,
-    the scenario header and demo, the Makefile, CMakeLists.txt and REPORT.md (no batched kernel)."""
-    all_specs = specs(sc)
-    all_specs += extra_specs(sc, [s.name for s in all_specs])  # the registered C outputs (spec.OUTPUTS)
-    known = [s.name for s in all_specs]
-    for n in only or []:
-        if n not in known:
-            raise UsageError(f"unknown function '{n}' (known: {', '.join(known)})")
-    wanted = [s for s in all_specs if not only or s.name in only]
-    funcs = {s.name: s.build() for s in wanted}
-    files = casadi_sources(funcs)
-    if not only:
-        h, c = wrapper_sources(sc, funcs)
-        files |= {"nnstab.h": h, "nnstab.c": c, "nnstab_scenario.h": scenario_header(sc),
-                  "demo.c": templates.render("design_demo.c"), "Makefile": makefile(known, []),
-                  "CMakeLists.txt": cmakelists(known, []),
-                  "REPORT.md": report(funcs, {s.name: s.doc for s in all_specs}, notes=notes(sc), folder=folder)}
-    return files
+@register_target
+class DesignC(CTarget):
+    """A tracking design (law tracking on any platform the simulator accepts) or a path-following design (the paper's
+    base): its step, controller and law cut out of its own loop, its wrapper (``templates/design_nnstab.[ch]``) and
+    demo; no batched kernel in the folder."""
+
+    name = "a tracking design (any platform) or a path design (the paper's base)"
+    demo = "design_demo.c"
+
+    @classmethod
+    def covers(cls, sc: Design) -> bool:
+        """Law tracking or path."""
+        return sc.law in DESIGN_LAWS
+
+    def specs(self) -> list[Spec]:
+        """:func:`specs` of the design."""
+        return specs(self.sc)
+
+    def wrapper(self, funcs: dict[str, ca.Function]) -> tuple[str, str]:
+        """:func:`wrapper_sources` of the design."""
+        return wrapper_sources(self.sc, funcs)
+
+    def scenario_header(self) -> str:
+        """:func:`scenario_header` of the design."""
+        return scenario_header(self.sc)
+
+    def notes(self) -> list[str]:
+        """:func:`notes` of the design."""
+        return notes(self.sc)

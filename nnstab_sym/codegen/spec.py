@@ -1,8 +1,8 @@
-"""One generated C function as the code generator lists it (:mod:`.generate`, :mod:`.design_c`), and the registry
-of C outputs a user adds beside the built-in ones.
+"""One generated C function as a C target lists it (:mod:`.c_target`), and the registry of C outputs a user adds
+beside the built-in ones.
 
 A new C output is one function of the design returning its :class:`Spec` records, registered with
-:func:`register_output`; both generators (the paper's laws and a tracking or path design) then write its ``.c`` and
+:func:`register_output`; the one front (:mod:`.generate`, for every C target) then writes its ``.c`` and
 ``.h``, compile it into the library through the Makefile and CMakeLists.txt, and list it in REPORT.md::
 
     @register_output

@@ -15,7 +15,8 @@ from ..paths import generated_dir, verify_dir
 from ..simulation import design
 from .cbuild import external, make
 from .design_c import DESIGN_LAWS
-from .generate import LAWS, generate, refuse_input_scale
+from .generate import generate
+from .paper_c import LAWS, refuse_input_scale
 
 
 @cache

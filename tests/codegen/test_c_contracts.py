@@ -19,7 +19,7 @@ from pathlib import Path
 import pydantic
 import pytest
 
-from nnstab_sym.codegen import generate as codegen
+from nnstab_sym.codegen import paper_c as codegen
 from nnstab_sym.errors import UsageError
 from nnstab_sym.paths import generated_dir
 from nnstab_sym.simulation import scenario

@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 from nnstab_sym.codegen import cbuild, steps
-from nnstab_sym.codegen import generate as codegen
+from nnstab_sym.codegen import paper_c as codegen
 from nnstab_sym.model.functions import NUMPY_FUNCS
 from nnstab_sym.model.symbols import t as t_sym
 from nnstab_sym.paths import generated_dir, verify_dir

@@ -93,7 +93,7 @@ int main(void) {
 
 
 def test_the_named_parameter_struct_and_the_state_initialiser(nh5):
-    from nnstab_sym.codegen.generate import controller_params
+    from nnstab_sym.codegen.paper_c import controller_params
     from nnstab_sym.simulation.closed_loop import params_spec
 
     tmp, build = nh5

@@ -68,11 +68,11 @@ def test_demo_equals_simulate_with_the_c_step_and_the_vm(design):
     demo = cbuild.run_demo(build, build / "demo.csv")
     with_c = sim.simulate(sc, "nn", step=cbuild.external(f"nnstab_step_{sc.law}", build))
     vm = sim.simulate(sc, "nn")
-    assert demo.shape == (len(vm.t), 1 + L.lead)
+    assert demo.shape == (len(vm.t), 1 + L.i_w)
     assert np.abs(demo[:, 0] - vm.t).max() <= 1e-12
-    assert np.abs(demo[:, 1:] - with_c.X[:, :L.lead]).max() <= 1e-12
+    assert np.abs(demo[:, 1:] - with_c.X[:, :L.i_w]).max() <= 1e-12
     assert np.abs(with_c.X - vm.X).max() <= 1e-9
-    assert np.abs(demo[:, 1:] - vm.X[:, :L.lead]).max() <= 1e-9
+    assert np.abs(demo[:, 1:] - vm.X[:, :L.i_w]).max() <= 1e-9
     assert np.ptp(demo[:, 1]) > 1e-3  # the robot moved: the comparison is not of two constants
 
 
@@ -98,14 +98,14 @@ def test_controller_and_law_are_the_loops_in_c(design):
     x, t, p = _nn_point(sc)
     names = [q.name for q in sc.spec()]
     pc = np.array([p[names.index(n)] for n in controller_params(sc)])
-    q, nu, s, W, V = (x[:L.n_q], x[L.n_q:L.i_s], x[L.i_s:L.i_w], x[L.i_w:L.i_w + L.n_w], x[L.i_w + L.n_w:])
+    q, nu, s, W, V = (x[:L.n_q], x[L.n_q:L.i_extra], x[L.i_extra:L.i_w], x[L.i_w:L.i_w + L.n_w], x[L.i_w + L.n_w:])
     out = dict(zip(comp.outputs.name_out(), comp.outputs(x, t, p), strict=True))
     xdot = np.array(comp.rhs(x, t, p)).ravel()
     dt = 1e-3
     ctrl = cbuild.external(f"nnstab_controller_{sc.law}", build)
     tau, s_next, W_next, V_next = (np.array(v).ravel() for v in ctrl(q, nu, t, s, W, V, dt, pc))
     assert np.abs(tau - np.array(out["tau"]).ravel()).max() <= 1e-12 * max(1, np.abs(tau).max())
-    assert np.abs(np.concatenate([s_next, W_next, V_next]) - (x[L.i_s:] + dt * xdot[L.i_s:])).max() <= 1e-12
+    assert np.abs(np.concatenate([s_next, W_next, V_next]) - (x[L.i_extra:] + dt * xdot[L.i_extra:])).max() <= 1e-12
     law = cbuild.external(f"nnstab_law_{sc.law}", build)
     nu_c, nu_c_dot, e_p = (np.array(v).ravel() for v in law(q, nu, t, s, pc))
     assert np.abs(nu_c - np.array(out["nu_c"]).ravel()).max() <= 1e-12
@@ -123,14 +123,15 @@ def test_init_state_draws_the_weights_as_simulate_does(design):
     lib.nnstab_init_state.argtypes = [D, D, D, ctypes.c_ulong, ctypes.c_double, D]
     for seed, scale in ((sc.weights_seed, sc.V_scale), (12345, 0.7), (2**32 - 1, 2.0)):
         want = sim.initial_state(replace(sc, weights_seed=seed, V_scale=scale))
-        q, nu, s = want[:L.n_q].copy(), want[L.n_q:L.i_s].copy(), want[L.i_s:L.i_w].copy()
+        q, nu, s = want[:L.n_q].copy(), want[L.n_q:L.i_extra].copy(), want[L.i_extra:L.i_w].copy()
         x = np.full(len(want), 7.0)
-        args = [q.ctypes.data_as(D), nu.ctypes.data_as(D), s.ctypes.data_as(D) if L.n_s else None, seed, scale,
+        args = [q.ctypes.data_as(D), nu.ctypes.data_as(D), s.ctypes.data_as(D) if L.n_extra else None, seed, scale,
                 x.ctypes.data_as(D)]
         assert lib.nnstab_init_state(*args) == 0
         assert np.array_equal(x, want), (seed, scale)  # bit for bit, V̂(0) included
     x = np.full(len(want), 7.0)
-    assert lib.nnstab_init_state(q.ctypes.data_as(D), nu.ctypes.data_as(D), None if not L.n_s else s.ctypes.data_as(D),
+    s_arg = None if not L.n_extra else s.ctypes.data_as(D)
+    assert lib.nnstab_init_state(q.ctypes.data_as(D), nu.ctypes.data_as(D), s_arg,
                                  2**32, 0.1, x.ctypes.data_as(D)) == 3 and np.all(x == 7.0)
 
 
@@ -174,15 +175,15 @@ def test_the_wrapper_refuses_nan_and_leaves_outputs(design):
 
     names = [q.name for q in sc.spec()]
     pc = np.array([p[names.index(n)] for n in controller_params(sc)])
-    parts = [x[:L.n_q].copy(), x[L.n_q:L.i_s].copy(), x[L.i_s:L.i_w].copy(), x[L.i_w:L.i_w + L.n_w].copy(),
+    parts = [x[:L.n_q].copy(), x[L.n_q:L.i_extra].copy(), x[L.i_extra:L.i_w].copy(), x[L.i_w:L.i_w + L.n_w].copy(),
              x[L.i_w + L.n_w:].copy()]
-    outs = [np.full(L.n_nu, 7.0), np.full(max(L.n_s, 1), 7.0), np.full(L.n_w, 7.0), np.full(L.n_v, 7.0)]
+    outs = [np.full(L.n_nu, 7.0), np.full(max(L.n_extra, 1), 7.0), np.full(L.n_w, 7.0), np.full(L.n_v, 7.0)]
 
     def control(q, nu, s, W, V, t=0.5):
         ptr = [a.ctypes.data_as(D) for a in (q, nu, s, W, V)]
         o = [a.ctypes.data_as(D) for a in outs]
-        return lib.nnstab_control(ptr[0], ptr[1], t, ptr[2] if L.n_s else None, ptr[3], ptr[4], 1e-3,
-                                  pc.ctypes.data_as(D), o[0], o[1] if L.n_s else None, o[2], o[3])
+        return lib.nnstab_control(ptr[0], ptr[1], t, ptr[2] if L.n_extra else None, ptr[3], ptr[4], 1e-3,
+                                  pc.ctypes.data_as(D), o[0], o[1] if L.n_extra else None, o[2], o[3])
 
     for k, part in enumerate(parts):
         if not len(part):

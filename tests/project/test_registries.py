@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from nnstab_sym.codegen import batched, design_c, generate, steps
+from nnstab_sym.codegen import batched, design_c, paper_c, steps
 from nnstab_sym.errors import UsageError
 from nnstab_sym.model.platforms import BUILTIN
 from nnstab_sym.simulation import closed_loop, design, scenario
@@ -19,8 +19,8 @@ PKG = ROOT / "nnstab_sym"
 
 def test_each_list_has_one_source():
     assert scenario.PLATFORMS == tuple(BUILTIN)
-    assert generate.LAWS is batched.LAWS is design.TASKS["point"] is closed_loop.PAPER_LAWS
-    assert generate.CONTROLLER_MODE == design_c.CONTROLLER_MODE == closed_loop.switches("nn")
+    assert paper_c.LAWS is batched.LAWS is design.TASKS["point"] is closed_loop.PAPER_LAWS
+    assert paper_c.CONTROLLER_MODE == design_c.CONTROLLER_MODE == closed_loop.switches("nn")
     assert closed_loop.MODES == {n: c.switches for n, c in closed_loop.CONTROLLERS.items()}
 
 
