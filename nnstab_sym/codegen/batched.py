@@ -578,48 +578,38 @@ def _ptr(a: np.ndarray | None):
     return None if a is None else a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
-def batch_step(law: str, X: np.ndarray, t: float, dt: float, P: np.ndarray, lib: ctypes.CDLL | None = None
-               ) -> np.ndarray:
-    """One RK4 step for B robots: X (B, nx), P (B, np) -> X_next (B, nx)."""
-    lib = lib or library(law)
+def call_step(fn, X: np.ndarray, t: float, dt: float, P: np.ndarray) -> np.ndarray:
+    """One RK4 step for B robots through a kernel's step function `fn` (ctypes): X (B, nx), P (B, np) ->
+    X_next (B, nx). Shared by every batched kernel (the paper's laws', a design's)."""
     x = np.ascontiguousarray(np.asarray(X, dtype=float).T)
     p = np.ascontiguousarray(np.asarray(P, dtype=float).T)
     out = np.empty_like(x)
-    rc = getattr(lib, f"nnstab_batch_step_{law}")(x.shape[1], _ptr(x), t, dt, _ptr(p), x.shape[1], _ptr(out))
+    rc = fn(x.shape[1], _ptr(x), t, dt, _ptr(p), x.shape[1], _ptr(out))
     if rc:
-        raise RuntimeError(f"nnstab_batch_step_{law} returned {rc}")
+        raise RuntimeError(f"{fn.__name__} returned {rc}")
     return out.T.copy()
 
 
-def simulate_many(law: str, X0: np.ndarray, P: np.ndarray, dt: float, n_logs: int, log_every: int, eps: float,
-                  lib: ctypes.CDLL | None = None, final_state: bool = False):
-    """n_logs * log_every RK4 steps for B robots from X0 (B, nx) with P (B, np): the metrics (B, NM) in
-    the order of METRICS, and the final states (B, nx) when asked."""
-    lib = lib or library(law)
+def call_simulate(fn, X0: np.ndarray, P: np.ndarray, n_metrics: int, args: tuple, final_state: bool = False):
+    """A kernel's whole runs for B robots from X0 (B, nx) with P (B, np) through its simulate function `fn`
+    (ctypes), which takes `args` (dt, n_logs, log_every and its metrics' own) between the robots and the
+    outputs: the metrics (B, n_metrics), and the final states (B, nx) when asked."""
     x = np.ascontiguousarray(np.asarray(X0, dtype=float).T)
     p = np.ascontiguousarray(np.asarray(P, dtype=float).T)
     b = x.shape[1]
-    m = np.empty((len(METRICS), b))
+    m = np.empty((n_metrics, b))
     xf = np.empty_like(x) if final_state else None
-    rc = getattr(lib, f"nnstab_batch_simulate_{law}")(b, _ptr(x), _ptr(p), b, dt, n_logs, log_every, eps, _ptr(m),
-                                                       _ptr(xf))
+    rc = fn(b, _ptr(x), _ptr(p), b, *args, _ptr(m), _ptr(xf))
     if rc:
-        raise RuntimeError(f"nnstab_batch_simulate_{law} returned {rc}")
+        raise RuntimeError(f"{fn.__name__} returned {rc}")
     return (m.T.copy(), xf.T.copy()) if final_state else m.T.copy()
 
 
-def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
-    """One run of a scenario through the batched kernel (one robot: the scalar tail, equal to any lane
-    of a block bit for bit), logged as :func:`nnstab_sym.simulation.integrate.simulate` logs it: the
-    state and the loop's outputs (the kernel's own) at the rows t = 0, log_every * dt, ...  A study's
-    row is this run's metrics, so replaying a run this way reproduces the row exactly.  A tracking design
-    runs through its own kernel (:func:`.batched_design.trajectory`; :func:`.batch_runs.trajectory` picks)."""
-    if sc.law not in LAWS or not sc.platform_decl.paper_base or sc.n_hidden != N_HIDDEN or sc.curve is not None \
-            or sc.input_scale is not None:
-        raise UsageError(f"{sc.name}: the batched kernel is for the paper's base with the laws "
-                         f"{', '.join(LAWS)}, N_h = {N_HIDDEN} and the unscaled NN input, or a tracking design")
-    lib = lib or library(sc.law)
-    comp = compiled(sc.law, N_HIDDEN)
+def call_trajectory(fn, sc, mode: str, comp) -> Trajectory:
+    """One run of design `sc` under controller `mode` through a kernel's trajectory function `fn` (ctypes; one
+    robot: the scalar tail, equal to any lane of a block bit for bit), logged as
+    :func:`nnstab_sym.simulation.integrate.simulate` logs it: the state and the loop's outputs of `comp` (the
+    compiled loop the kernel was generated from) at the rows t = 0, log_every * dt, ..."""
     per_log = sc.log_every
     n_logs = max(1, sc.n_steps // per_log)
     x0 = np.ascontiguousarray(initial_state(sc), dtype=float)
@@ -628,13 +618,38 @@ def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
     n_o = sum(outs.nnz_out(k) for k in range(outs.n_out()))
     X = np.empty((n_logs + 1, len(x0)))
     O = np.empty((n_logs + 1, n_o))  # noqa: E741
-    rc = getattr(lib, f"nnstab_batch_trajectory_{sc.law}")(_ptr(x0), _ptr(p), sc.dt, n_logs, per_log, _ptr(X),
-                                                          _ptr(O))
+    rc = fn(_ptr(x0), _ptr(p), sc.dt, n_logs, per_log, _ptr(X), _ptr(O))
     if rc:
-        raise RuntimeError(f"nnstab_batch_trajectory_{sc.law} returned {rc}")
+        raise RuntimeError(f"{fn.__name__} returned {rc}")
     rows = _out_rows(outs)
     out = {outs.name_out(k): O[:, rows[outs.name_out(k)]:rows[outs.name_out(k)] + outs.nnz_out(k)].copy()
            for k in range(outs.n_out())}
     t_logs = sc.dt * per_log * np.arange(n_logs)
     t = np.concatenate([[0.0], t_logs + sc.dt * per_log])
     return Trajectory(mode, t, X, out, state_names(comp.model), actuator_names(sc))
+
+
+def batch_step(law: str, X: np.ndarray, t: float, dt: float, P: np.ndarray, lib: ctypes.CDLL | None = None
+               ) -> np.ndarray:
+    """One RK4 step for B robots: X (B, nx), P (B, np) -> X_next (B, nx)."""
+    return call_step(getattr(lib or library(law), f"nnstab_batch_step_{law}"), X, t, dt, P)
+
+
+def simulate_many(law: str, X0: np.ndarray, P: np.ndarray, dt: float, n_logs: int, log_every: int, eps: float,
+                  lib: ctypes.CDLL | None = None, final_state: bool = False):
+    """n_logs * log_every RK4 steps for B robots from X0 (B, nx) with P (B, np): the metrics (B, NM) in
+    the order of METRICS, and the final states (B, nx) when asked."""
+    return call_simulate(getattr(lib or library(law), f"nnstab_batch_simulate_{law}"), X0, P, len(METRICS),
+                         (dt, n_logs, log_every, eps), final_state)
+
+
+def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
+    """One run of a scenario through the batched kernel (:func:`call_trajectory`). A study's row is this run's
+    metrics, so replaying a run this way reproduces the row exactly. A tracking design runs through its own
+    kernel (:func:`.batched_design.trajectory`; :func:`.batch_runs.trajectory` picks)."""
+    if sc.law not in LAWS or not sc.platform_decl.paper_base or sc.n_hidden != N_HIDDEN or sc.curve is not None \
+            or sc.input_scale is not None:
+        raise UsageError(f"{sc.name}: the batched kernel is for the paper's base with the laws "
+                         f"{', '.join(LAWS)}, N_h = {N_HIDDEN} and the unscaled NN input, or a tracking design")
+    lib = lib or library(sc.law)
+    return call_trajectory(getattr(lib, f"nnstab_batch_trajectory_{sc.law}"), sc, mode, compiled(sc.law, N_HIDDEN))

@@ -23,9 +23,9 @@ import numpy as np
 
 from ..errors import UsageError
 from ..paths import generated_dir
-from ..simulation.integrate import Trajectory, actuator_names, compiled_for, initial_state, param_vector, state_names
+from ..simulation.integrate import Trajectory, compiled_for
 from . import templates
-from .batched import NATIVE_OPT, _out_rows, _ptr, compile_flags, core, lanes_rule
+from .batched import NATIVE_OPT, _out_rows, call_simulate, call_step, call_trajectory, compile_flags, core, lanes_rule
 
 LAWS = ("tracking",)
 
@@ -116,14 +116,7 @@ def library(sc, opt: str = NATIVE_OPT) -> ctypes.CDLL:
 
 def batch_step(sc, X: np.ndarray, t: float, dt: float, P: np.ndarray, lib: ctypes.CDLL | None = None) -> np.ndarray:
     """One RK4 step of the design's loop for B robots: X (B, nx), P (B, np) -> X_next (B, nx)."""
-    lib = lib or library(sc)
-    x = np.ascontiguousarray(np.asarray(X, dtype=float).T)
-    p = np.ascontiguousarray(np.asarray(P, dtype=float).T)
-    out = np.empty_like(x)
-    rc = lib.nnstab_batchd_step(x.shape[1], _ptr(x), t, dt, _ptr(p), x.shape[1], _ptr(out))
-    if rc:
-        raise RuntimeError(f"nnstab_batchd_step returned {rc}")
-    return out.T.copy()
+    return call_step((lib or library(sc)).nnstab_batchd_step, X, t, dt, P)
 
 
 def simulate_many(sc, X0: np.ndarray, P: np.ndarray, n_logs: int, lib: ctypes.CDLL | None = None,
@@ -131,38 +124,10 @@ def simulate_many(sc, X0: np.ndarray, P: np.ndarray, n_logs: int, lib: ctypes.CD
     """n_logs * sc.log_every RK4 steps at sc.dt for B robots from X0 (B, nx) with P (B, np): the metrics
     (B, len(METRICS)) in the order of METRICS (transient and band of the design), and the final states
     (B, nx) when asked."""
-    lib = lib or library(sc)
-    x = np.ascontiguousarray(np.asarray(X0, dtype=float).T)
-    p = np.ascontiguousarray(np.asarray(P, dtype=float).T)
-    b = x.shape[1]
-    m = np.empty((len(METRICS), b))
-    xf = np.empty_like(x) if final_state else None
-    rc = lib.nnstab_batchd_simulate(b, _ptr(x), _ptr(p), b, sc.dt, n_logs, sc.log_every, sc.transient, sc.band,
-                                    _ptr(m), _ptr(xf))
-    if rc:
-        raise RuntimeError(f"nnstab_batchd_simulate returned {rc}")
-    return (m.T.copy(), xf.T.copy()) if final_state else m.T.copy()
+    return call_simulate((lib or library(sc)).nnstab_batchd_simulate, X0, P, len(METRICS),
+                         (sc.dt, n_logs, sc.log_every, sc.transient, sc.band), final_state)
 
 
 def trajectory(sc, mode: str, lib: ctypes.CDLL | None = None) -> Trajectory:
-    """One run of a tracking design through its batched kernel (one robot: the scalar tail, equal to any
-    lane of a block bit for bit), logged as :func:`nnstab_sym.simulation.integrate.simulate` logs it."""
-    lib = lib or library(sc)
-    comp = compiled_for(sc)
-    per_log = sc.log_every
-    n_logs = max(1, sc.n_steps // per_log)
-    x0 = np.ascontiguousarray(initial_state(sc), dtype=float)
-    p = np.ascontiguousarray(param_vector(sc, mode), dtype=float)
-    outs = comp.outputs
-    n_o = sum(outs.nnz_out(k) for k in range(outs.n_out()))
-    X = np.empty((n_logs + 1, len(x0)))
-    O = np.empty((n_logs + 1, n_o))  # noqa: E741
-    rc = lib.nnstab_batchd_trajectory(_ptr(x0), _ptr(p), sc.dt, n_logs, per_log, _ptr(X), _ptr(O))
-    if rc:
-        raise RuntimeError(f"nnstab_batchd_trajectory returned {rc}")
-    rows = _out_rows(outs)
-    out = {outs.name_out(k): O[:, rows[outs.name_out(k)]:rows[outs.name_out(k)] + outs.nnz_out(k)].copy()
-           for k in range(outs.n_out())}
-    t_logs = sc.dt * per_log * np.arange(n_logs)
-    t = np.concatenate([[0.0], t_logs + sc.dt * per_log])
-    return Trajectory(mode, t, X, out, state_names(comp.model), actuator_names(sc))
+    """One run of a tracking design through its batched kernel (:func:`.batched.call_trajectory`)."""
+    return call_trajectory((lib or library(sc)).nnstab_batchd_trajectory, sc, mode, compiled_for(sc))

@@ -80,6 +80,50 @@ def param_fields(params: Sequence[Any]) -> str:
                      + (f" [{q.unit}]" if q.unit else "") + " */" for i, q in enumerate(params))
 
 
+def header_parts(params: Sequence[Any], controller_params: Sequence[Any]) -> dict[str, str]:
+    """The pieces of ``nnstab.h`` every target shares: the range masks of p and of the controller's p with the
+    return codes (``templates/range_masks.h``), and the ``nnstab_params`` struct with its functions' prototypes
+    (``templates/params_struct.h``).
+
+    Parameters
+    ----------
+    params : sequence of Param
+        The closed-loop parameters, in the order of p.
+    controller_params : sequence of Param
+        The controller's parameters, in the order of its p.
+
+    Returns
+    -------
+    dict of str to str
+        The placeholders ``range_masks`` and ``params_struct`` of the header templates, filled.
+    """
+    (p_pos, p_nonneg), (pc_pos, pc_nonneg) = range_masks(params), range_masks(controller_params)
+    return {"range_masks": templates.fragment("range_masks.h", mask_p_positive=p_pos, mask_p_nonneg=p_nonneg,
+                                              mask_pc_positive=pc_pos, mask_pc_nonneg=pc_nonneg),
+            "params_struct": templates.fragment("params_struct.h", param_fields=param_fields(params))}
+
+
+def params_functions(defaults: Sequence[tuple[str, float]], controller_names: Sequence[str]) -> str:
+    """``nnstab_params_default``, ``nnstab_params_p`` and ``nnstab_params_pc`` (``templates/params_functions.c``).
+
+    Parameters
+    ----------
+    defaults : sequence of (str, float)
+        Each closed-loop parameter's name and default, in the order of p.
+    controller_names : sequence of str
+        The controller's parameters, in the order of its p.
+
+    Returns
+    -------
+    str
+        The three functions' C.
+    """
+    return templates.fragment(
+        "params_functions.c", param_defaults="\n".join(f"  P->{n} = {v!r};" for n, v in defaults),
+        param_to_p="\n".join(f"  p[{i}] = P->{n};" for i, (n, _v) in enumerate(defaults)),
+        param_to_pc="\n".join(f"  pc[{i}] = P->{n};" for i, n in enumerate(controller_names)))
+
+
 def work_sizes(funcs: Iterable[ca.Function]) -> dict[str, int]:
     """The largest arg, res, iw and w work-array sizes over the generated functions (the wrapper's static arrays)."""
     funcs = list(funcs)

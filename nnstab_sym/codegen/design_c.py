@@ -32,7 +32,7 @@ from ..simulation.integrate import compiled_for, initial_state, param_vector
 from ..simulation.scenario import Design
 from . import templates
 from .c_target import CTarget, register_target
-from .c_wrapper import c_array, param_fields, range_lines, range_masks, work_sizes, wrapped
+from .c_wrapper import c_array, header_parts, params_functions, range_lines, work_sizes, wrapped
 from .spec import Spec
 
 PREFIX = "nnstab_"
@@ -235,9 +235,7 @@ def wrapper_sources(sc: Design, funcs: dict[str, ca.Function]) -> tuple[str, str
     assert step_f.size1_in(0) == len(L.names) and step_f.size1_in(3) == len(spec)
     assert ctrl.size1_in(7) == len(pc) and ctrl.size1_in(4) == L.n_w and ctrl.size1_in(5) == L.n_v
     mx = work_sizes(funcs.values())
-    (p_pos, p_nonneg), (pc_pos, pc_nonneg) = range_masks(spec), range_masks(pc)
     values = sc.param_values()
-    fields = param_fields(spec)
     s_name = state_c_name(sc)
     s_doc = {"x_r": "x_r of (23b), inert under the tracking law (its rate is 0)",
              "lambda": "the path parameter lambda of the virtual target"}.get(s_name, s_name)
@@ -251,15 +249,12 @@ def wrapper_sources(sc: Design, funcs: dict[str, ca.Function]) -> tuple[str, str
         s_doc=(f"the law's state: {s_doc}" if L.n_extra else "the law's state: none on this design (NULL is fine)"),
         names_p="\n".join(wrapped([p.name for p in spec], " * p:", " *   ")),
         names_pc="\n".join(wrapped(pc_names, " * controller's p:", " *   ")),
-        p_ranges=range_lines(spec), mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
-        mask_pc_nonneg=pc_nonneg, param_fields=fields)
+        p_ranges=range_lines(spec), **header_parts(spec, pc))
     c = templates.render(
         "design_nnstab.c", finite_checks=templates.fragment("finite_checks.c"),
         law=law, includes="\n".join(f'#include "{n}.h"' for n in funcs),
         w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1), arg_max=mx["arg"], res_max=mx["res"],
-        param_defaults="\n".join(f"  P->{q.name} = {float(values[q.name])!r};" for q in spec),
-        param_to_p="\n".join(f"  p[{i}] = P->{q.name};" for i, q in enumerate(spec)),
-        param_to_pc="\n".join(f"  pc[{i}] = P->{n};" for i, n in enumerate(pc_names)))
+        params_functions=params_functions([(q.name, float(values[q.name])) for q in spec], pc_names))
     return h, c
 
 

@@ -28,7 +28,7 @@ from ..simulation.closed_loop import PAPER_LAWS, build, kinematic_law, params_sp
 from ..simulation.integrate import compiled, initial_state, param_vector
 from . import templates
 from .c_target import CTarget, register_target
-from .c_wrapper import c_array, param_fields, range_lines, range_masks, work_sizes
+from .c_wrapper import c_array, header_parts, params_functions, range_lines, work_sizes
 from .spec import Spec
 
 PREFIX = "nnstab_"
@@ -132,18 +132,14 @@ def wrapper_sources(funcs: dict[str, ca.Function]) -> tuple[str, str]:
     p_names = [p.name for p in spec]
     pc_names = [str(s) for s in controller_params("smooth")]
     assert len(p_names) == n_p and len(pc_names) == npc
-    (p_pos, p_nonneg), (pc_pos, pc_nonneg) = range_masks(spec), range_masks([by_name[n] for n in pc_names])
     h = templates.render("nnstab.h", nx=nx, n_p=n_p, npc=npc, names_p=", ".join(p_names),
                          names_pc=", ".join(pc_names), nw=nw, nv=nv, nh=(nw // 2) - 1, p_ranges=range_lines(spec),
-                         mask_p_positive=p_pos, mask_p_nonneg=p_nonneg, mask_pc_positive=pc_pos,
-                         mask_pc_nonneg=pc_nonneg, param_fields=param_fields(spec))
+                         **header_parts(spec, [by_name[n] for n in pc_names]))
     includes = "\n".join(f'#include "{n}.h"' for n in funcs)
     c = templates.render("nnstab.c", finite_checks=templates.fragment("finite_checks.c"),
                          includes=includes, w_max=max(mx["w"], 1), iw_max=max(mx["iw"], 1),
                          arg_max=mx["arg"], res_max=mx["res"],
-                         param_defaults="\n".join(f"  P->{q.name} = {q.default!r};" for q in spec),
-                         param_to_p="\n".join(f"  p[{i}] = P->{n};" for i, n in enumerate(p_names)),
-                         param_to_pc="\n".join(f"  pc[{i}] = P->{n};" for i, n in enumerate(pc_names)))
+                         params_functions=params_functions([(q.name, q.default) for q in spec], pc_names))
     return h, c
 
 

@@ -22,10 +22,11 @@ def source(name: str) -> str:
     return resources.files(__package__).joinpath("templates", name).read_text(encoding="utf-8")
 
 
-def fragment(name: str) -> str:
-    """A piece of C shared by several templates (``templates/<name>``), to fill a placeholder with: its text
-    without the final newline (the placeholder's line has its own)."""
-    return source(name).rstrip("\n")
+def fragment(name: str, **values: object) -> str:
+    """A piece of C shared by several templates (``templates/<name>``), to fill a placeholder with: its text, its
+    own placeholders filled with `values` (as :func:`render` fills them), without the final newline (the
+    placeholder's line has its own)."""
+    return render(name, **values).rstrip("\n")
 
 
 def placeholders(name: str) -> set[str]:

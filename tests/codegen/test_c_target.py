@@ -32,7 +32,7 @@ def test_the_generators_file_list_is_what_it_writes_and_generated_is_the_paper_s
     files = generate.generate(sc)
     assert sorted(files) == sorted(generate.file_names(sc))
     committed = {p.name for p in generated_dir().iterdir() if p.is_file()}
-    assert committed == set(files)  # generated/ is what the one front makes for paper-smooth (its bytes: test_artifacts)
+    assert committed == set(files)  # generated/ is what the one front makes for paper-smooth (bytes: test_artifacts)
     sc = _design("tracking-figure-eight")
     assert sorted(generate.generate(sc)) == sorted(generate.file_names(sc))
     assert not any(n.startswith("nnstab_batch") for n in generate.file_names(sc))

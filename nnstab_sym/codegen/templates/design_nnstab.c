@@ -125,20 +125,7 @@ int nnstab_law_eval(const double q[NNSTAB_NQ], const double nu[NNSTAB_NNU], doub
   return NNSTAB_OK;
 }
 
-void nnstab_params_default(nnstab_params *P) {
-  if (!P) return;
-@{param_defaults}
-}
-
-void nnstab_params_p(const nnstab_params *P, double p[NNSTAB_NP]) {
-  if (!P || !p) return;
-@{param_to_p}
-}
-
-void nnstab_params_pc(const nnstab_params *P, double pc[NNSTAB_NPC]) {
-  if (!P || !pc) return;
-@{param_to_pc}
-}
+@{params_functions}
 
 /* ---- V(0) as NumPy's default_rng(seed).uniform(-V_scale, V_scale, n) draws it, bit for bit:
  * SeedSequence(seed) (entropy one 32-bit word, pool of 4) gives 8 words, PCG64 is seeded from them

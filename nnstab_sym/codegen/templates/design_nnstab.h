@@ -53,23 +53,12 @@ extern "C" {
 #define NNSTAB_NV @{nv}   /* input-layer weights V, (1 + 3 NNSTAB_NNU) x N_h row-major */
 #define NNSTAB_NH @{nh}   /* hidden neurons N_h */
 
-#define NNSTAB_P_POSITIVE @{mask_p_positive}ULL   /* bit i set: p[i] > 0 */
-#define NNSTAB_P_NONNEG @{mask_p_nonneg}ULL   /* bit i set: p[i] >= 0 */
-#define NNSTAB_PC_POSITIVE @{mask_pc_positive}ULL   /* the same for the controller's p */
-#define NNSTAB_PC_NONNEG @{mask_pc_nonneg}ULL
-
-enum { NNSTAB_OK = 0, NNSTAB_NONFINITE = 1, NNSTAB_DIVERGED = 2, NNSTAB_RANGE = 3, NNSTAB_BAD_LAW = 4 };
+@{range_masks}
 
 /* The closed-loop parameters by name, in the order of p (what each is, its unit and equation: the comments).
  * nnstab_params_default fills the design's values (its scenario's, over the defaults); nnstab_params_p gives
  * the vector p of nnstab_step / nnstab_simulate, nnstab_params_pc the controller's p of nnstab_control. */
-typedef struct {
-@{param_fields}
-} nnstab_params;
-
-void nnstab_params_default(nnstab_params *P);
-void nnstab_params_p(const nnstab_params *P, double p[NNSTAB_NP]);
-void nnstab_params_pc(const nnstab_params *P, double pc[NNSTAB_NPC]);
+@{params_struct}
 
 /* The closed-loop state x from the pose q, the velocities nu, the law state s0 and the weights: W = 0, V drawn
  * as `nnstab simulate` draws it, uniform in [-V_scale, V_scale) from NumPy's default_rng(seed) (SeedSequence,

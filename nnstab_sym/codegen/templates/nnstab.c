@@ -132,20 +132,7 @@ int nnstab_law_exponential_eval(const double q[3], const double nu[2], double t,
   return NNSTAB_OK;
 }
 
-void nnstab_params_default(nnstab_params *P) {
-  if (!P) return;
-@{param_defaults}
-}
-
-void nnstab_params_p(const nnstab_params *P, double p[NNSTAB_NP]) {
-  if (!P || !p) return;
-@{param_to_p}
-}
-
-void nnstab_params_pc(const nnstab_params *P, double pc[NNSTAB_NPC]) {
-  if (!P || !pc) return;
-@{param_to_pc}
-}
+@{params_functions}
 
 int nnstab_init_state(const double pose[3], const double nu[2], double x_r, const double V0[NNSTAB_NV],
                       double x[NNSTAB_NX]) {

@@ -39,25 +39,14 @@ extern "C" {
 #define NNSTAB_NV @{nv}   /* input-layer weights V, 7 x N_h row-major */
 #define NNSTAB_NH @{nh}   /* hidden neurons N_h */
 
-#define NNSTAB_P_POSITIVE @{mask_p_positive}ULL   /* bit i set: p[i] > 0 */
-#define NNSTAB_P_NONNEG @{mask_p_nonneg}ULL   /* bit i set: p[i] >= 0 */
-#define NNSTAB_PC_POSITIVE @{mask_pc_positive}ULL   /* the same for the controller's p */
-#define NNSTAB_PC_NONNEG @{mask_pc_nonneg}ULL
-
-enum { NNSTAB_OK = 0, NNSTAB_NONFINITE = 1, NNSTAB_DIVERGED = 2, NNSTAB_RANGE = 3, NNSTAB_BAD_LAW = 4 };
+@{range_masks}
 
 typedef enum { NNSTAB_SMOOTH = 0, NNSTAB_EXPONENTIAL = 1 } nnstab_law;
 
 /* The closed-loop parameters by name, in the order of p (what each is, its unit and equation: the comments).
  * nnstab_params_default fills the paper's values (§4) and the chosen defaults; nnstab_params_p gives the
  * vector p of nnstab_step / nnstab_simulate, nnstab_params_pc the controller's p of nnstab_control. */
-typedef struct {
-@{param_fields}
-} nnstab_params;
-
-void nnstab_params_default(nnstab_params *P);
-void nnstab_params_p(const nnstab_params *P, double p[NNSTAB_NP]);
-void nnstab_params_pc(const nnstab_params *P, double pc[NNSTAB_NPC]);
+@{params_struct}
 
 /* The closed-loop state x from the pose (x, y, theta), the velocities nu = (v_L, omega), the reference cart's
  * x_r of (23b) and the initial weights: W = 0 (as nnstab simulate starts), V = V0 (7 x N_h row-major), or 0 when
