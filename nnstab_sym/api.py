@@ -247,12 +247,12 @@ def parse_scenario(data: dict, source: str = "<design>") -> Design:
     return parse_design(data, source)
 
 
-def design_dict(sc: Design, dest: str | Path | None = None) -> dict:
+def design_dict(design: Design, dest: str | Path | None = None) -> dict:
     """The design as the tables of a design file, which ``parse_design`` reads back to the same design.
 
     Parameters
     ----------
-    sc : Design
+    design : Design
         The design.
     dest : str or pathlib.Path, optional
         The file the tables will be written to: a platform file is named relative to it. None: by its absolute
@@ -264,15 +264,15 @@ def design_dict(sc: Design, dest: str | Path | None = None) -> dict:
         The tables ``[platform]``, ``[task]``, ``[law]``, ``[controller]``, ``[plant]``, …; ``design_text`` writes them
         as TOML.
     """
-    return _design.to_dict(sc, dest)
+    return _design.to_dict(design, dest)
 
 
-def design_text(sc: Design, dest: str | Path | None = None) -> str:
+def design_text(design: Design, dest: str | Path | None = None) -> str:
     """The design as the text of a design file (TOML), which ``load_design`` reads back to the same design.
 
     Parameters
     ----------
-    sc : Design
+    design : Design
         The design.
     dest : str or pathlib.Path, optional
         The file the text will be written to: a platform file is named relative to it. None: by its absolute path.
@@ -282,15 +282,15 @@ def design_text(sc: Design, dest: str | Path | None = None) -> str:
     str
         The TOML text.
     """
-    return _design.dumps(_design.to_dict(sc, dest))
+    return _design.dumps(_design.to_dict(design, dest))
 
 
-def with_params(sc: Design, **values: float) -> Design:
+def with_params(design: Design, **values: float) -> Design:
     """A copy of a design with some closed-loop parameters replaced, validated like a design file's.
 
     Parameters
     ----------
-    sc : Design
+    design : Design
         The design.
     **values : float
         New values by name (SI units): the gains ``k1``, ``k2``, ``k3``, ``k5``, ``k4_1``, ``k4_2``, ``kappa``, …, the
@@ -301,17 +301,17 @@ def with_params(sc: Design, **values: float) -> Design:
     Returns
     -------
     Design
-        The new design; ``sc`` is unchanged.
+        The new design; ``design`` is unchanged.
     """
-    return replace(sc, params={**sc.params, **values})
+    return replace(design, params={**design.params, **values})
 
 
-def scenario_dict(sc: Design) -> dict:
+def scenario_dict(design: Design) -> dict:
     """Deprecated name of ``design_dict``: the design file's tables (no longer the older flat layout).
 
     Parameters
     ----------
-    sc : Design
+    design : Design
         The design.
 
     Returns
@@ -321,40 +321,40 @@ def scenario_dict(sc: Design) -> dict:
     """
     warnings.warn("nnstab_sym.scenario_dict is deprecated: use design_dict (it gives a design file's tables; the "
                   "older flat layout is no longer read)", DeprecationWarning, stacklevel=2)
-    return design_dict(sc)
+    return design_dict(design)
 
 
 BACKENDS = ("auto", "vm", "c", "batch")
 
 
-def _step(backend: str, sc: Design) -> ca.Function | None:
+def _step(backend: str, design: Design) -> ca.Function | None:
     """The RK4 step of a backend (None for batch, which runs its own kernel)."""
     if backend == "auto":
-        return _cstep.default_step(sc)
+        return _cstep.default_step(design)
     if backend == "vm":
-        return compiled_for(sc).step
+        return compiled_for(design).step
     if backend == "c":
-        return _steps.compiled_step_for(sc)
+        return _steps.compiled_step_for(design)
     if backend == "batch":
         return None
     raise UsageError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
 
 
-def _run(sc: Design, controller: str, backend: str, dt: float | None = None,
+def _run(design: Design, controller: str, backend: str, dt: float | None = None,
          step: ca.Function | None = None) -> Trajectory:
     if backend == "batch":
-        if dt is not None and dt != sc.dt:
+        if dt is not None and dt != design.dt:
             raise UsageError("the batch backend runs at the scenario's dt")
-        return _batch_runs.trajectory(sc, controller)
-    return _simulate(sc, controller, dt=dt, step=step if step is not None else _step(backend, sc))
+        return _batch_runs.trajectory(design, controller)
+    return _simulate(design, controller, dt=dt, step=step if step is not None else _step(backend, design))
 
 
-def simulate(sc: Design, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
+def simulate(design: Design, controller: str = "nn", *, backend: str = "auto", dt: float | None = None) -> Trajectory:
     """Simulate one controller of a scenario on the scenario's plant by RK4.
 
     Parameters
     ----------
-    sc : Design
+    design : Design
         The scenario (its platform, law, plant, initial state, horizon and step).
     controller : str, optional
         A name of the controller registry ``MODES``: ``nn`` (default; the NN controller (36), (41), (43)), ``pd`` (the
@@ -366,15 +366,15 @@ def simulate(sc: Design, controller: str = "nn", *, backend: str = "auto", dt: f
         C of ``generated/`` (built on first use); ``"batch"`` the batched kernel of the studies (one robot: a study's
         run replayed exactly).
     dt : float, optional
-        The RK4 step (s); default ``sc.dt``. Not with ``backend="batch"``.
+        The RK4 step (s); default ``design.dt``. Not with ``backend="batch"``.
 
     Returns
     -------
     Trajectory
-        The run, logged every ``sc.log_every`` steps (initial state included).
+        The run, logged every ``design.log_every`` steps (initial state included).
     """
-    _check_step(sc)
-    return _run(sc, controller, backend, dt)
+    _check_step(design)
+    return _run(design, controller, backend, dt)
 
 
 @dataclass
@@ -435,15 +435,15 @@ class ScenarioRun:
         return sorted(Path(out) / name for name in self.files)
 
 
-def run_scenario(sc: Design, *, backend: str = "auto") -> ScenarioRun:
+def run_scenario(design: Design, *, backend: str = "auto") -> ScenarioRun:
     """Every controller of the scenario, its metrics table, integration checks and report files.
 
     What ``nnstab simulate`` writes.
 
     Parameters
     ----------
-    sc : Design
-        The scenario.
+    design : Design
+        The design.
     backend : {"auto", "vm", "c", "batch"}, optional
         As in ``simulate``; the checks' reruns use the same step (the C step or the VM by ``"auto"`` for
         ``"batch"``).
@@ -453,11 +453,11 @@ def run_scenario(sc: Design, *, backend: str = "auto") -> ScenarioRun:
     ScenarioRun
         The runs, their metrics and the output set.
     """
-    _check_step(sc)
-    step = _step(backend, sc)
-    trajs = {mode: _run(sc, mode, backend, step=step) for mode in sc.controllers}
-    files, result = _scenario_report.render(sc, trajs, step=step)
-    return ScenarioRun(sc, trajs, {m: metrics(sc, tr) for m, tr in trajs.items()}, files, result)
+    _check_step(design)
+    step = _step(backend, design)
+    trajs = {mode: _run(design, mode, backend, step=step) for mode in design.controllers}
+    files, result = _scenario_report.render(design, trajs, step=step)
+    return ScenarioRun(design, trajs, {m: metrics(design, tr) for m, tr in trajs.items()}, files, result)
 
 
 def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler: str | None = None,
@@ -489,7 +489,7 @@ def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler
     return _study.run(st, runner() if backend == "c" else _study.vm_runner, scheduler=scheduler, workers=workers)
 
 
-def linearize(sc: Design, t: float = 0.0, *, controller: str = "nn",
+def linearize(design: Design, t: float = 0.0, *, controller: str = "nn",
               state: dict[str, float] | Sequence[float] | None = None, weights: Sequence[float] | None = None,
               freeze_weights: bool = False) -> Linearization:
     """A design's closed loop linearised about its equilibrium (point stabilisation: the origin, the weights at
@@ -502,7 +502,7 @@ def linearize(sc: Design, t: float = 0.0, *, controller: str = "nn",
 
     Parameters
     ----------
-    sc : Design
+    design : Design
         The design (``load_design``).
     t : float
         The time on the reference (s); the path parameter for path following; at an equilibrium the loop's time.
@@ -522,7 +522,7 @@ def linearize(sc: Design, t: float = 0.0, *, controller: str = "nn",
         ``x0`` and the rate ``xdot0`` there; ``.to_statespace()`` gives a ``control.StateSpace`` (needs the
         optional extra ``nnstab-sym[control]``).
     """
-    return _linearize(sc, t, controller=controller, state=state, weights=weights, freeze_weights=freeze_weights)
+    return _linearize(design, t, controller=controller, state=state, weights=weights, freeze_weights=freeze_weights)
 
 
 # ------------------------------------------------------------------------------ verification
@@ -608,8 +608,8 @@ def campaign_files(cr: _campaign.CampaignResult) -> dict[str, str | bytes]:
     return _campaign.files(cr)
 
 
-def theorem1(scenario: Design | str | Path, *, target_bc: float = 0.1):
-    """Theorem 1 in numbers for a scenario.
+def theorem1(design: Design | str | Path, *, target_bc: float = 0.1):
+    """Theorem 1 in numbers for a design.
 
     The compact set U_x, the fitted ideal weights and Z_M, ε_N (sampled and IPOPT lower bound, Arb certificate), d_M,
     C0–C2 (45)–(47), b_c (56), b_z (57), b13, the claim (55)–(57) through the sound certificate, the comparison with
@@ -618,8 +618,8 @@ def theorem1(scenario: Design | str | Path, *, target_bc: float = 0.1):
 
     Parameters
     ----------
-    scenario : Design or str or pathlib.Path
-        A scenario, a design file, or the name of a committed design (``paper-smooth`` is
+    design : Design or str or pathlib.Path
+        A design, a design file, or the name of a committed design (``paper-smooth`` is
         ``verify/designs/paper-smooth.toml``).
     target_bc : float, optional
         The design direction's target for b_c (m/s, default 0.1).
@@ -632,16 +632,16 @@ def theorem1(scenario: Design | str | Path, *, target_bc: float = 0.1):
     """
     from .verification import theorem1 as _theorem1
 
-    if not isinstance(scenario, Design):
-        path = Path(scenario)
+    if not isinstance(design, Design):
+        path = Path(design)
         if path.suffix != ".toml" and not path.exists():
-            path = verify_dir() / "designs" / f"{scenario}.toml"
-        scenario = _design.load(path)
-    return _theorem1.theorem1(scenario, _theorem1.SetSpec(target_bc=target_bc))
+            path = verify_dir() / "designs" / f"{design}.toml"
+        design = _design.load(path)
+    return _theorem1.theorem1(design, _theorem1.SetSpec(target_bc=target_bc))
 
 
 # ------------------------------------------------------------------------------ C
-def generate_c(sc: Design | None = None, only: Sequence[str] | None = None, *,
+def generate_c(design: Design | None = None, only: Sequence[str] | None = None, *,
                folder: str | Path = "generated") -> dict[str, str]:
     """Every generated C file, as file name -> text; nothing is written.
 
@@ -651,7 +651,7 @@ def generate_c(sc: Design | None = None, only: Sequence[str] | None = None, *,
 
     Parameters
     ----------
-    sc : Design, optional
+    design : Design, optional
         The scenario whose gains, plant and initial state the C carries; default
         ``verify/designs/paper-smooth.toml``.
     only : sequence of str, optional
@@ -665,8 +665,8 @@ def generate_c(sc: Design | None = None, only: Sequence[str] | None = None, *,
     dict of str to str
         File name -> C, header or build text.
     """
-    sc = sc or _design.load(verify_dir() / "designs" / "paper-smooth.toml")
-    return _generate.generate(sc, list(only) if only else None, folder=str(folder))
+    design = design or _design.load(verify_dir() / "designs" / "paper-smooth.toml")
+    return _generate.generate(design, list(only) if only else None, folder=str(folder))
 
 
 def write_files(files: dict[str, str | bytes], out: str | Path) -> list[Path]:
