@@ -12053,16 +12053,26 @@ static void finite_lanes(int nl, const double *x, const double *o, double *fin)
   for (j = 0; j < NX; ++j) for (l = 0; l < nl; ++l) fin[l] *= (double)(fabs(x[j * nl + l]) <= DBL_MAX);
   for (j = 0; j < NO; ++j) for (l = 0; l < nl; ++l) fin[l] *= (double)(fabs(o[j * nl + l]) <= DBL_MAX);
 }
+
 /* max that keeps a NaN once seen, as NumPy's max does */
 static double nan_max(double m, double v)
 {
   return (v > m || v != v) ? v : m;
 }
 
+/* the point-stabilization metrics of nnstab_sym.simulation.integrate.metrics, at the logged rows (the order of
+ * nnstab_batch.h's list): final |e_p|, the time it first enters and the time from which it stays in the eps ball,
+ * the final |(x, y)| and |theta|, max |tau_i|, max |Z|, the RMS of |e_c|, the switches of g, finiteness */
 typedef struct {
   double ep, enter, stay_from, tau, z, ec2, switches, finite, inside, g;
   long rows;
 } lane_acc;
+
+static void acc_start(lane_acc *a)
+{
+  a->enter = NAN; a->stay_from = NAN; a->tau = -INFINITY; a->z = -INFINITY; a->ec2 = 0.0; a->switches = 0.0;
+  a->finite = 1.0; a->inside = 0.0; a->g = 0.0; a->ep = NAN; a->rows = 0;
+}
 
 static void observe(int nl, const double *x, const double *pb, double t, double eps, lane_acc *acc)
 {
@@ -12092,6 +12102,21 @@ static void observe(int nl, const double *x, const double *pb, double t, double 
   }
 }
 
+/* lane l's metrics, from its accumulator and its final state cur, into m[i * ld] */
+static void acc_metrics(const lane_acc *a, const double *cur, int nl, int l, double *m, long ld)
+{
+  m[0 * ld] = a->ep;
+  m[1 * ld] = a->enter;
+  m[2 * ld] = a->inside ? a->stay_from : NAN;
+  m[3 * ld] = hypot(cur[0 * nl + l], cur[1 * nl + l]);
+  m[4 * ld] = fabs(cur[2 * nl + l]);
+  m[5 * ld] = a->tau;
+  m[6 * ld] = a->z;
+  m[7 * ld] = sqrt(a->ec2 / (double)a->rows);
+  m[8 * ld] = a->switches;
+  m[9 * ld] = a->finite;
+}
+
 static void run_lanes(int nl, long r0, const double *x0, const double *p, long ld, double dt, long n_logs,
                       long log_every, double eps, double *metrics, double *x_final)
 {
@@ -12103,11 +12128,7 @@ static void run_lanes(int nl, long r0, const double *x0, const double *p, long l
   int l, j;
   for (j = 0; j < NX; ++j) for (l = 0; l < nl; ++l) cur[j * nl + l] = x0[j * ld + r0 + l];
   for (j = 0; j < NP; ++j) for (l = 0; l < nl; ++l) pb[j * nl + l] = p[j * ld + r0 + l];
-  for (l = 0; l < nl; ++l) {
-    acc[l].enter = NAN; acc[l].stay_from = NAN; acc[l].tau = -INFINITY; acc[l].z = -INFINITY;
-    acc[l].ec2 = 0.0; acc[l].switches = 0.0; acc[l].finite = 1.0; acc[l].inside = 0.0; acc[l].g = 0.0;
-    acc[l].ep = NAN; acc[l].rows = 0;
-  }
+  for (l = 0; l < nl; ++l) acc_start(&acc[l]);
   observe(nl, cur, pb, 0.0, eps, acc);
   for (i = 0; i < n_logs; ++i) {
     /* the times `nnstab simulate` steps and logs at: (dt * log_every) * i + dt * k */
@@ -12121,30 +12142,21 @@ static void run_lanes(int nl, long r0, const double *x0, const double *p, long l
     observe(nl, cur, pb, tl + dlog, eps, acc);
   }
   for (l = 0; l < nl; ++l) {
-    const lane_acc *a = &acc[l];
-    double *m = metrics + r0 + l;
-    m[0 * ld] = a->ep;
-    m[1 * ld] = a->enter;
-    m[2 * ld] = a->inside ? a->stay_from : NAN;
-    m[3 * ld] = hypot(cur[0 * nl + l], cur[1 * nl + l]);
-    m[4 * ld] = fabs(cur[2 * nl + l]);
-    m[5 * ld] = a->tau;
-    m[6 * ld] = a->z;
-    m[7 * ld] = sqrt(a->ec2 / (double)a->rows);
-    m[8 * ld] = a->switches;
-    m[9 * ld] = a->finite;
+    acc_metrics(&acc[l], cur, nl, l, metrics + r0 + l, ld);
     if (x_final) for (j = 0; j < NX; ++j) x_final[j * ld + r0 + l] = cur[j * nl + l];
   }
 }
 
-int nnstab_batch_step_smooth(long n, const double *x, double t, double dt, const double *p, long ld,
-                             double *x_next)
+/* One RK4 step for n robots at one time t (entry j of robot r at a[j * ld + r]); x_next must not overlap x. */
+int nnstab_batch_step_smooth(long n, const double *x, double t, double dt, const double *p, long ld, double *x_next)
 {
   return step_many(n, x, t, dt, p, ld, x_next);
 }
 
-int nnstab_batch_simulate_smooth(long n, const double *x0, const double *p, long ld, double dt, long n_logs,
-                                 long log_every, double eps, double *metrics, double *x_final)
+/* n_logs * log_every RK4 steps for n robots from t = 0: the metrics per robot (rows of ld) and the final
+ * states (x_final, may be NULL); eps (m) the radius of the ball of the metrics. */
+int nnstab_batch_simulate_smooth(long n, const double *x0, const double *p, long ld, double dt, long n_logs, long log_every,
+                   double eps, double *metrics, double *x_final)
 {
   const long nb = n / NNSTAB_LANES;
   long b, r;
@@ -12152,14 +12164,17 @@ int nnstab_batch_simulate_smooth(long n, const double *x0, const double *p, long
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic)
 #endif
-  for (b = 0; b < nb; ++b) run_lanes(NNSTAB_LANES, b * NNSTAB_LANES, x0, p, ld, dt, n_logs, log_every, eps, metrics,
-                                     x_final);
-  for (r = nb * NNSTAB_LANES; r < n; ++r) run_lanes(1, r, x0, p, ld, dt, n_logs, log_every, eps, metrics, x_final);
+  for (b = 0; b < nb; ++b)
+    run_lanes(NNSTAB_LANES, b * NNSTAB_LANES, x0, p, ld, dt, n_logs, log_every, eps, metrics, x_final);
+  for (r = nb * NNSTAB_LANES; r < n; ++r)
+    run_lanes(1, r, x0, p, ld, dt, n_logs, log_every, eps, metrics, x_final);
   return 0;
 }
 
-int nnstab_batch_trajectory_smooth(const double *x0, const double *p, double dt, long n_logs, long log_every,
-                                   double *x_log, double *o_log)
+/* One robot's run as nnstab_batch_simulate_smooth steps it (equal to its lane bit for bit), logged: the state
+ * (n_logs + 1 rows of NX) and the outputs (n_logs + 1 rows of NO) at t = 0, log_every * dt, ... */
+int nnstab_batch_trajectory_smooth(const double *x0, const double *p, double dt, long n_logs, long log_every, double *x_log,
+                     double *o_log)
 {
   return run_logged(x0, p, dt, n_logs, log_every, x_log, o_log);
 }

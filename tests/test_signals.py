@@ -17,7 +17,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = textwrap.dedent("""
-    import os, sys, time
+    import os, signal, sys, time
+    # Ctrl-C's default handler, as an interactive run has it: a child of a background job starts with SIGINT ignored
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     import casadi as ca
     import numpy as np
     from nnstab_sym.verification.nlp import solve

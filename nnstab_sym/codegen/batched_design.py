@@ -25,7 +25,17 @@ from ..errors import UsageError
 from ..paths import generated_dir
 from ..simulation.integrate import Trajectory, compiled_for
 from . import templates
-from .batched import NATIVE_OPT, _out_rows, call_simulate, call_step, call_trajectory, compile_flags, core, lanes_rule
+from .batched import (
+    NATIVE_OPT,
+    _out_rows,
+    call_simulate,
+    call_step,
+    call_trajectory,
+    compile_flags,
+    core,
+    kernel_source,
+    lanes_rule,
+)
 
 LAWS = ("tracking",)
 
@@ -69,10 +79,14 @@ def source(sc) -> str:
         sizes = {outs.name_out(k): outs.nnz_out(k) for k in range(outs.n_out())}
         if sizes.get("e_p") != 3 or sizes.get("Z_norm") != 1 or "tau" not in sizes:
             raise RuntimeError(f"{sc.name}: the loop's outputs {sizes} are not tau, e_p (3), Z_norm (1), ...")
-        _SOURCES[key] = templates.render(
-            "nnstab_batch_design.c", law=sc.law, platform=sc.platform, n_hidden=sc.n_hidden,
-            lanes=lanes_rule(), core=core(sc.law, step, outs), n_tau=sizes["tau"], nm=len(METRICS),
-            row_ep=rows["e_p"], row_tau=rows["tau"], row_z=rows["Z_norm"])
+        about = (f"/* The batched kernel of a design's loop (law {sc.law}, platform {sc.platform}, "
+                 f"N_h = {sc.n_hidden}, its reference).\n * Generated on demand by nnstab_sym.codegen.batched_design "
+                 "from the SX instruction lists of its RK4 step and\n * of its loop's outputs (built under "
+                 "generated/build/, not committed); do not edit. */")
+        metrics = templates.fragment("nnstab_batch_metrics_tracking.c", n_tau=sizes["tau"], row_ep=rows["e_p"],
+                                     row_tau=rows["tau"], row_z=rows["Z_norm"])
+        _SOURCES[key] = kernel_source(about, lanes_rule(), core(sc.law, step, outs), metrics, ("transient", "band"),
+                                      "nnstab_batchd_{}", "transient (s) and band (m) as the design's [task]")
     return _SOURCES[key]
 
 
