@@ -23,7 +23,7 @@ def main(out: Path) -> int:
     # 50 % heavier, viscous and Coulomb friction, a sinusoidal disturbance; a 5 s horizon keeps it quick
     heavy = replace(ns.with_params(sc, m=15.0, fv_1=1.0, fv_2=0.5, fc_1=0.5, dist_1=0.5),
                     name="heavy", controllers=["nn", "pd"], horizon=5.0, reference_check=False)
-    run = ns.run_scenario(heavy)
+    run = ns.run_design(heavy)
     for controller, m in run.metrics.items():
         print(f"{controller:3s}: final ‖e_p‖ = {m['final_ep_norm']:.4f}, RMS ‖e_c‖ = {m['rms_ec_norm']:.4f}, "
               f"max |τ| = {m['max_abs_tau']:.2f} N m")

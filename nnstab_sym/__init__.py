@@ -31,11 +31,11 @@ except _metadata.PackageNotFoundError:  # running from a source tree that is not
     __version__ = "0+unknown"
 
 _API = (
-    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "ScenarioRun",
+    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "DesignRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
     "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_design",
     "parse_scenario", "platform", "platform_text", "run_campaign",
-    "run_scenario",
+    "run_design", "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1", "Linearization", "linearize",
 )
@@ -52,10 +52,10 @@ def __getattr__(name: str) -> Any:
         value = getattr(api, name)
         globals()[name] = value
         return value
-    if name == "Scenario":  # the old name of Design: api warns each time (not cached here)
+    if name in ("Scenario", "ScenarioRun"):  # the old names of Design, DesignRun: api warns each time (not cached)
         from . import api
 
-        return api.Scenario
+        return getattr(api, name)
     raise AttributeError(f"module 'nnstab_sym' has no attribute {name!r}")
 
 

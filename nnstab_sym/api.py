@@ -7,11 +7,11 @@ User stories (runnable versions in ``examples/``):
 
 - own platform: declare a ``Platform``, ``check_platform(p)`` derives (7)–(9) and checks the structural claims of
   §2.2;
-- own plant: ``load_design(...)``, ``with_params(scenario, m=15.0)``, ``simulate(...)`` gives a ``Trajectory``
-  (arrays, ``.to_pandas()``), ``run_scenario`` all controllers with metrics and figures;
+- own plant: ``load_design(...)``, ``with_params(design, m=15.0)``, ``simulate(...)`` gives a ``Trajectory``
+  (arrays, ``.to_pandas()``), ``run_design`` all controllers with metrics and figures;
 - own claim: an ``Inequality`` through ``verify_claim`` (sampling, falsification, certificate) or through a
   campaign's report (``run_campaign(c, extra_claims=[...])``);
-- own controller C: ``generate_c(scenario)`` with the scenario's gains, ``write_files`` and ``build_c``.
+- own controller C: ``generate_c(design)`` with the design's gains, ``write_files`` and ``build_c``.
 """
 
 from __future__ import annotations
@@ -378,15 +378,15 @@ def simulate(design: Design, controller: str = "nn", *, backend: str = "auto", d
 
 
 @dataclass
-class ScenarioRun:
-    """Every controller of a scenario simulated on the same plant, with metrics and figures (``run_scenario``).
+class DesignRun:
+    """Every controller of a design simulated on the same plant, with metrics and figures (``run_design``).
 
     Attributes
     ----------
-    scenario : Design
-        The scenario that was run.
+    design : Design
+        The design that was run.
     trajectories : dict of str to Trajectory
-        One run per controller of ``scenario.controllers``, by name.
+        One run per controller of ``design.controllers``, by name.
     metrics : dict of str to dict
         The metrics of each run (the report's table: settling times in s, final ‖e_p‖, RMS ‖e_c‖, max |τ| in N m, …).
     files : dict of str to str or bytes
@@ -395,11 +395,17 @@ class ScenarioRun:
         What ``metrics.json`` holds, integration checks included.
     """
 
-    scenario: Design
+    design: Design
     trajectories: dict[str, Trajectory]
     metrics: dict[str, dict]
     files: dict[str, str | bytes] = field(repr=False)
     result: dict = field(repr=False)
+
+    @property
+    def scenario(self) -> Design:
+        """Deprecated name of ``design`` (the same object, with a DeprecationWarning)."""
+        warnings.warn("DesignRun.scenario is deprecated: use .design", DeprecationWarning, stacklevel=2)
+        return self.design
 
     def figures(self) -> dict[str, Figure]:
         """Figs 5–8 and the error plots of the first controller, as matplotlib Figures (those of the report).
@@ -413,7 +419,7 @@ class ScenarioRun:
         dict of str to matplotlib.figure.Figure
             By the report's file name.
         """
-        figs = _scenario_report.figure_set(self.scenario, self.trajectories)
+        figs = _scenario_report.figure_set(self.design, self.trajectories)
         for fig in figs.values():
             fig.set_layout_engine("constrained")
         return figs
@@ -435,8 +441,8 @@ class ScenarioRun:
         return sorted(Path(out) / name for name in self.files)
 
 
-def run_scenario(design: Design, *, backend: str = "auto") -> ScenarioRun:
-    """Every controller of the scenario, its metrics table, integration checks and report files.
+def run_design(design: Design, *, backend: str = "auto") -> DesignRun:
+    """Every controller of the design, its metrics table, integration checks and report files.
 
     What ``nnstab simulate`` writes.
 
@@ -450,14 +456,33 @@ def run_scenario(design: Design, *, backend: str = "auto") -> ScenarioRun:
 
     Returns
     -------
-    ScenarioRun
+    DesignRun
         The runs, their metrics and the output set.
     """
     _check_step(design)
     step = _step(backend, design)
     trajs = {mode: _run(design, mode, backend, step=step) for mode in design.controllers}
     files, result = _scenario_report.render(design, trajs, step=step)
-    return ScenarioRun(design, trajs, {m: metrics(design, tr) for m, tr in trajs.items()}, files, result)
+    return DesignRun(design, trajs, {m: metrics(design, tr) for m, tr in trajs.items()}, files, result)
+
+
+def run_scenario(design: Design, *, backend: str = "auto") -> DesignRun:
+    """Deprecated name of ``run_design`` (the same result, with a DeprecationWarning).
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    backend : {"auto", "vm", "c", "batch"}, optional
+        As in ``run_design``.
+
+    Returns
+    -------
+    DesignRun
+        The runs, their metrics and the output set.
+    """
+    warnings.warn("nnstab_sym.run_scenario is deprecated: use run_design", DeprecationWarning, stacklevel=2)
+    return run_design(design, backend=backend)
 
 
 def run_study(study: str | Path | _study.Study, *, backend: str = "c", scheduler: str | None = None,
@@ -708,12 +733,12 @@ def build_c(src: str | Path, build: str | Path | None = None) -> Path:
 
 
 __all__ = [
-    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "ScenarioRun",
+    "Derivation", "Inequality", "MethodResult", "Platform", "ReducedModel", "Result", "Design", "DesignRun",
     "Trajectory", "build_c", "builtin_platforms", "campaign_files", "check_platform", "derive", "design_dict",
     "design_text", "generate_c", "load_campaign", "load_design", "load_platform", "load_scenario", "parse_design",
     "parse_scenario",
     "platform", "platform_text", "run_campaign",
-    "run_scenario",
+    "run_design", "run_scenario",
     "run_study", "scenario_dict", "simulate", "verify_claim", "with_params", "write_files",
     "theorem1", "Linearization", "linearize",
 ]
@@ -725,4 +750,8 @@ def __getattr__(name: str) -> object:
         warnings.warn("the name Scenario is deprecated: use nnstab_sym.Design (the same class)", DeprecationWarning,
                       stacklevel=2)
         return Design
+    if name == "ScenarioRun":
+        warnings.warn("the name ScenarioRun is deprecated: use nnstab_sym.DesignRun (the same class)",
+                      DeprecationWarning, stacklevel=2)
+        return DesignRun
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -79,7 +79,7 @@ def test_simulate_gives_the_trajectory_the_cli_reports(tmp_path):
     assert tr.X.shape == (101, 98) and tr.state_names[:3] == ("x_c", "y_c", "theta")
     cols = tr.columns()
     assert np.array_equal(cols["theta"], tr.X[:, 2]) and cols["tau_L"].shape == (101,)
-    run = ns.run_scenario(sc)
+    run = ns.run_design(sc)
     assert np.array_equal(run.trajectories["nn"].X, tr.X)
     assert set(run.metrics) == {"nn", "pd"}
     figs = run.figures()
@@ -108,6 +108,10 @@ def test_the_old_names_still_work_and_warn():
         a = ns.parse_scenario(data)
     with pytest.warns(DeprecationWarning, match="design_dict"):
         assert ns.scenario_dict(a) == ns.design_dict(a) == data
+    with pytest.warns(DeprecationWarning, match="DesignRun"):
+        assert ns.ScenarioRun is ns.DesignRun
+    with pytest.warns(DeprecationWarning, match="use .design"):
+        assert ns.DesignRun(a, {}, {}, {}, {}).scenario is a
 
 
 def test_check_platform_takes_a_name_or_a_platform():

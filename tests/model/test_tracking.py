@@ -172,7 +172,7 @@ def test_tracking_metrics_are_measured_on_the_error_the_loop_defines():
     tr = ns.simulate(sc)
     f = sc.curve.numeric()
     pos = np.hypot(f["x"](tr.t) - tr.X[:, 0], f["y"](tr.t) - tr.X[:, 1])  # rotation keeps the length
-    m = ns.run_scenario(sc).metrics["nn"]
+    m = ns.run_design(sc).metrics["nn"]
     after = tr.t >= 1.0
     assert np.isclose(m["rms_position_error_after_transient"], np.sqrt(np.mean(pos[after] ** 2)), rtol=1e-9)
     assert np.isclose(m["max_position_error_after_transient"], pos[after].max(), rtol=1e-9)

@@ -143,11 +143,11 @@ def test_a_tracking_run_draws_no_eps_ball_and_the_tricycle_names_its_actuators()
 
 
 def test_scenario_run_figures_fit_their_labels():
-    # ScenarioRun.figures() clipped its x label (no layout engine)
+    # DesignRun.figures() clipped its x label (no layout engine)
     import numpy as np
 
     sc = _design("paper-smooth")
-    run = ns.ScenarioRun(sc, {m: _fake_run(sc, m) for m in sc.controllers}, {}, {}, {})
+    run = ns.DesignRun(sc, {m: _fake_run(sc, m) for m in sc.controllers}, {}, {}, {})
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     for name, fig in run.figures().items():
