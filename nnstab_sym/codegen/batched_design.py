@@ -63,7 +63,8 @@ def _key(sc) -> tuple:
 def check(sc) -> None:
     """Refuse (one-line :class:`UsageError`) a design the design kernel does not cover."""
     if sc.law not in LAWS:
-        raise UsageError(f"{sc.name}: the batched design kernel is for law = 'tracking' (got {sc.law!r})")
+        raise UsageError(f"{sc.name}: the batched design kernel is for a tracking design (task.kind = 'tracking'; "
+                         f"got law {sc.law!r})")
 
 
 def source(sc) -> str:

@@ -527,12 +527,12 @@ def path_metrics(sc: Design, tr: Trajectory) -> dict[str, float | None]:
 
 
 def ref_transient(sc: Design) -> float:
-    """The transient (s) after which tracking errors are measured (scenario ``[reference] transient``)."""
+    """The transient (s) after which tracking errors are measured (the design's ``[task] transient``)."""
     return sc.transient
 
 
 def ref_band(sc: Design) -> float:
-    """The band (m) for ``time_within_band`` (scenario ``[reference] band``)."""
+    """The band (m) for ``time_within_band`` (the design's ``[task] band``)."""
     return sc.band
 
 

@@ -102,17 +102,17 @@ PlatformFile = Annotated[Text, Field(min_length=6, max_length=500, pattern=r"^[^
 FIELDS: dict[str, tuple[Any, Any, str]] = {
     "name": (Name, ..., "name of the run"),
     "platform": (Literal[tuple(PLATFORMS)] | PlatformFile, "diffdrive", "the robot: diffdrive (the paper's base, "
-                 "Fig. 1), omni or tricycle (law = tracking only), or a platform file (TOML, path relative to the "
-                 "scenario file) that states a tracking_law (law = tracking only)"),
+                 "Fig. 1), omni or tricycle (tracking only), or a platform file (TOML, path relative to the "
+                 "design file) that states a tracking_law (tracking only)"),
     "description": (Text, "", "one paragraph for the report"),
     "law": (Literal[tuple(TASK_LAWS)], ..., "kinematic law: smooth (21), (23) or exponential (70) "
-            "(point stabilization), tracking (§5: (21) with the reference's ω_r, on [reference]), or path "
-            "(following the curve of [reference] as a geometric path at params.u_d; Soetanto, Lapierre & Pascoal "
-            "2003; diffdrive)"),
-    "reference": (dict[str, RefValue] | None, None, "the reference curve of law = tracking: kind = "
-                  f"{kind_names(' | ')}, its fields, and transient (s), band (m) of the "
-                  "tracking metrics; for law = path the curve's parameter t is the path parameter λ, and "
-                  "lambda0 is where the virtual target starts (default 0)"),
+            "(point stabilization), smooth-blend (the smooth law with law.switch = 'smooth'), tracking (§5: (21) "
+            "with the reference's ω_r, on [task.reference]), or path (following the curve of [task.reference] as a "
+            "geometric path at task.u_d; Soetanto, Lapierre & Pascoal 2003; diffdrive)"),
+    "reference": (dict[str, RefValue] | None, None, "the reference curve of a tracking or path task "
+                  f"([task.reference]: kind = {kind_names(' | ')}, its fields), with [task]'s transient (s), band "
+                  "(m) of the tracking metrics and, for a path, lambda0, where the virtual target starts (default "
+                  "0; the curve's parameter t is then the path parameter λ)"),
     "controllers": (Annotated[list[Literal[tuple(MODES)]], Field(min_length=1, max_length=len(MODES))],
                     ["nn"], "controllers simulated on the same plant; the first is the main run"),
     "pose": (Annotated[tuple[Coord, ...], Field(min_length=3, max_length=6)], ...,
@@ -269,7 +269,7 @@ class Design:
         One paragraph for the report.
     law : str
         The kinematic law: ``smooth`` ((21), (23)), ``smooth-blend`` ((21) with g of (23c) blended over
-        ‖e_p‖ ∈ [ε − w, ε]), ``exponential`` ((70) of §3.5), ``tracking`` (§5 on ``[reference]``) or ``path``
+        ‖e_p‖ ∈ [ε − w, ε]), ``exponential`` ((70) of §3.5), ``tracking`` (§5 on ``[task.reference]``) or ``path``
         (path following).
     controllers : list of str
         Controllers simulated on the same plant, names of the registry ``MODES``; the first is the main run.
@@ -297,8 +297,8 @@ class Design:
         The NN's input scaling h (the paper's base): 6 numbers > 0, the net's input is x/h entrywise, x = [ν, ν_c, ν̇_c]
         of (27); None: the paper's unscaled input.
     reference : dict, optional
-        The ``[reference]`` table of law ``tracking`` or ``path`` (kind = circle, lemniscate, line, expression,
-        waypoints, and its fields).
+        The ``[task.reference]`` table (kind = circle, lemniscate, line, expression, waypoints, and its fields),
+        with [task]'s transient, band and lambda0, of law ``tracking`` or ``path``.
     platform : str
         A built-in platform's name or a platform file's path (relative to the design file).
     params : dict of str to float
@@ -327,7 +327,7 @@ class Design:
     reference_check: bool = True
     n_hidden: int = 10
     input_scale: tuple[float, ...] | None = None  # the NN's input divided by these (None: the paper's input)
-    reference: dict | None = None  # law = "tracking": the [reference] table (the curve is self.curve)
+    reference: dict | None = None  # tracking, path: [task.reference] and the task's keys (the curve: self.curve)
     platform: str = "diffdrive"
     params: dict[str, float] = field(default_factory=dict)
     chosen: str = ""

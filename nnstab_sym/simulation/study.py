@@ -231,8 +231,8 @@ def parse(data: dict, src: str = "<study>", base: Path | None = None) -> Study:
     sc = design_mod.load(sc_path)
     if (sc.law not in PAPER_LAWS or not sc.platform_decl.paper_base) and sc.law != "tracking":
         raise _fail(src, f"studies run the paper's base with its point-stabilization laws ({', '.join(PAPER_LAWS)}) or "
-                         f"a tracking design (law = 'tracking'); {display_path(sc_path)} is {sc.platform} with law "
-                         f"{sc.law!r}")
+                         f"a tracking design (task.kind = 'tracking'); {display_path(sc_path)} is {sc.platform} with "
+                         f"law {sc.law!r}")
     if sc.input_scale is not None:  # its runners and the batched kernel are one loop per law, on the unscaled input
         raise _fail(src, f"studies run the NN on the paper's unscaled input; {display_path(sc_path)} sets "
                          "controller.input_scale")
