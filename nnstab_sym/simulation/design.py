@@ -189,6 +189,9 @@ def _reference(kind: str, task: dict, src: str) -> dict | None:
         raise _fail(src, f"task.kind = {kind!r} needs a [task.reference] table (kind = {kind_names(' | ')})")
     if not isinstance(ref, dict):
         raise _fail(src, f"task.reference must be a table, got {_short(ref)}")
+    odd = sorted((k for k in ref if not isinstance(k, str)), key=str)
+    if odd:  # a key from Python
+        raise _fail(src, f"unknown field task.reference.{key_text(odd[0])}")
     for k in TASK_IN_REFERENCE:
         if k in ref:
             raise _fail(src, f"unknown field task.reference.{k} ({k} belongs to [task])")
@@ -222,8 +225,8 @@ class _Params:
         """Each parameter of a table, checked to be in its own table (``key_of``)."""
         for k, v in table.items():
             written = (*where, k)
-            if not isinstance(k, str):
-                raise _fail(self.src, f"unknown field {dotted(written)}")
+            if not isinstance(k, str):  # a key from Python: named as written, never as a list index
+                raise _fail(self.src, f"unknown field {dotted(where)}.{key_text(k)}")
             if k in SWITCHES:
                 raise _fail(self.src, f"unknown field {dotted(written)} (the switches c_* are set by controllers)")
             name = f"{k}_n" if where == ("controller", "nominal") else k
@@ -262,11 +265,13 @@ def parse(data: dict, src: str = "<design>") -> Design:
     if not isinstance(data, dict):
         raise _fail(src, f"a design is a table, got {_short(data)}")
     extra = sorted((k for k in data if k not in TOP), key=str)
+    older = " (the older flat scenario layout is no longer read: docs/file-formats.md gives its design tables)"
     if extra:
-        older = " (the older flat scenario layout is no longer read: docs/file-formats.md gives its design " \
-                "tables)" if {"params", "nn", "reference"} & set(extra) else ""
+        old = {"params", "nn", "reference"} & set(extra)
         raise _fail(src, f"unknown field {key_text(extra[0])} (a design has the tables platform, task, law, "
-                         f"controller, plant, initial, sim, chosen){older}")
+                         f"controller, plant, initial, sim, chosen){older if old else ''}")
+    if isinstance(data.get("law"), str):  # law = "smooth" before any table: the older layout's
+        raise _fail(src, f"law must be a table ([law] kind = ...), got {_short(data['law'])}{older}")
     values: dict[str, Any] = {k: data[k] for k in ("name", "description", "controllers") if k in data}
     values["platform"] = _platform(data, src)
     task = _table(data, "task", src, required=True)

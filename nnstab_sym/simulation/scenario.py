@@ -18,6 +18,7 @@ from functools import cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 import sympy as sp
 from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError, create_model
 
@@ -30,6 +31,7 @@ from .closed_loop import (
     BLEND_PARAMS,
     MODES,
     PATH_PARAMS,
+    SWITCHES,
     TASK_LAWS,
     StateShape,
     law_params,
@@ -40,9 +42,12 @@ from .closed_loop import (
     platform_params,
     tracking_law_of,
 )
-from .design_keys import design_key, dotted, key_text  # noqa: F401  (key_text: re-exported for the formats)
+from .design_keys import design_key, dotted, key_of, key_text  # noqa: F401  (key_text: re-exported for the formats)
 
 PLATFORMS = tuple(BUILTIN)  # the built-in platforms (each has a closed loop)
+#: the paper loop's gains that a law does not read (its parameter vector keeps them, one vector for every law):
+#: given, they would change nothing (ε of the exponential law is still its metrics' ε-ball)
+UNREAD_BY_LAW = {"tracking": ("k5", "eps"), "path": ("k5", "eps"), "exponential": ("k1", "k2", "k3")}
 
 
 def platform_spec(name: str) -> list:
@@ -398,6 +403,11 @@ class Design:
             if clash:
                 raise _fail(src, f"platform {self.platform}: its parameter {clash[0]} (or its nominal copy <name>_n) "
                                  "has the name of a parameter of the NN loop; rename it")
+            for k in (str(s) for s in plat.params):  # its own parameters are written in [plant]
+                home = key_of(k) if k not in SWITCHES else ("controllers",)
+                if home != ("plant", k):
+                    raise _fail(src, f"platform {self.platform}: its parameter {k} has the name of the design's "
+                                     f"{dotted(home)}, so a design could not write it in [plant]; rename it")
             if tracking_law_of(self._platform_ref, plat) is None:
                 raise _fail(src, f"platform {self.platform} states no tracking_law (the NN loop needs ν_c)")
             if len(plat.tau) != n:
@@ -427,6 +437,13 @@ class Design:
             raise _fail(src, f"initial.velocity must be a list of {n} numbers on {self.platform}, "
                              f"got {list(self.velocity)}")
         spec = {p.name: p for p in self.spec()}
+        switch = sorted(set(self.params) & set(SWITCHES), key=str)
+        if switch:
+            raise _fail(src, f"{switch[0]} is not a parameter of a design (the switches c_* are set by controllers)")
+        unread = [k for k in UNREAD_BY_LAW.get(self.law, ()) if k in self.params] if plat.paper_base else []
+        if unread:
+            raise _fail(src, f"{self._key('params', unread[0])} is not read by {self._key('law')} {self.law} "
+                             "(it would change nothing)")
         extra = sorted(set(self.params) - set(spec), key=str)
         if extra:
             raise _fail(src, self.unknown_field(self._key('params', extra[0])))
@@ -492,6 +509,14 @@ class Design:
                              f"{self._key('reference', 'band')} > 0, got "
                              f"{self.transient}, {self.band}")
         self.curve = from_spec(spec, f"{src}: {self._key('reference')}")
+        with np.errstate(all="ignore"), warnings.catch_warnings():  # a value not finite is a problem, said once
+            warnings.simplefilter("ignore", RuntimeWarning)
+            problems = self._curve_problems()
+        if problems:
+            raise _fail(src, problems[0])
+
+    def _curve_problems(self) -> list[str]:
+        """What makes the curve unusable over this design's run (a path: on both sides of λ0)."""
         if self.law == "path":  # λ may run either way: checked on both sides here, and along each run (report)
             problems = self.curve.check(20 * self.horizon, start=self.lambda0 - 10 * self.horizon, n=80001)
             problems = [re.sub(r" at t = (\S+) s", r" at λ = \1", m.replace("v_r", "|p'(λ)|")) for m in problems]
@@ -501,8 +526,7 @@ class Design:
                                 "angle δ of the path-following law)")
         else:
             problems = self.curve.check(self.horizon)
-        if problems:
-            raise _fail(src, problems[0])
+        return problems
 
     def param_values(self) -> dict[str, float]:
         """Every closed-loop parameter's value: the scenario's ``[params]`` over the defaults.
