@@ -161,14 +161,17 @@ def state_vars(sc: scenario_mod.Design) -> dict[str, int]:
 
 
 def _variable(src: str, name: str, spec: Any, sc: scenario_mod.Design | None = None) -> Variable:
+    paper = sc is not None and sc.platform_decl.paper_base
+    unread = set(scenario_mod.UNREAD_BY_LAW.get(sc.law, ())) if paper else set()  # gains the law does not read
     if sc is None or sc.law != "tracking":
-        known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - set(SWITCHES) - {"eps"}
+        known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - set(SWITCHES) - {"eps"} - unread
         if name not in known:
             raise _fail(src, f"vary.{name}: unknown quantity (known: pose x, y, theta, v_L, omega, x_r, "
-                             "weights_seed, or a parameter of [params] but eps and the switches c_*)")
+                             "weights_seed, or a closed-loop parameter the design's law reads but eps and the "
+                             "switches c_*)")
     else:
         states = list(state_vars(sc))
-        known = set(states) | {"weights_seed"} | {p.name for p in sc.spec()} - set(SWITCHES)
+        known = set(states) | {"weights_seed"} | {p.name for p in sc.spec()} - set(SWITCHES) - unread
         if name not in known:
             raise _fail(src, f"vary.{name}: unknown quantity for {sc.platform} (known: {', '.join(states)}, "
                              "weights_seed, or a parameter of the design but the switches c_*)")

@@ -102,3 +102,15 @@ def test_x_r_of_a_tracking_design_made_in_python_is_refused():
     sc = design.load(DESIGNS / "tracking-figure-eight.toml")
     with pytest.raises(UsageError, match="initial.x_r"):
         dataclasses.replace(sc, x_r=0.5)
+
+
+@pytest.mark.parametrize("name, var", [("paper-exponential", "k1"), ("tracking-figure-eight", "k5")])
+def test_a_study_does_not_vary_a_gain_the_law_does_not_read(tmp_path, name, var):
+    """On main the study ran every run alike (the gain changes nothing); its replay files now could not be read."""
+    from nnstab_sym.simulation import study
+
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\ndesign = "{(DESIGNS / f"{name}.toml").as_posix()}"\n'
+                    f"[vary]\n{var} = {{ values = [1.0, 2.0] }}\n")
+    with pytest.raises(UsageError, match=f"vary.{var}: unknown quantity"):
+        study.load(path)
