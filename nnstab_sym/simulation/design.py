@@ -144,8 +144,9 @@ def _platform(data: dict, src: str) -> str:
     if "name" in plat and "file" in plat:
         raise _fail(src, "platform: give name (a built-in platform) or file (a platform file), not both")
     if "file" in plat:
-        if not isinstance(plat["file"], str) or not plat["file"].endswith(".toml"):
-            raise _fail(src, f"platform.file must name a .toml platform file, got {_short(plat['file'])}")
+        file = plat["file"]
+        if not isinstance(file, str) or not file.endswith(".toml") or any(ord(c) < 32 or ord(c) == 127 for c in file):
+            raise _fail(src, f"platform.file must name a .toml platform file (one line), got {_short(file)}")
         return plat["file"]
     name = plat.get("name", "diffdrive")
     if not isinstance(name, str) or name not in PLATFORMS:

@@ -256,7 +256,17 @@ def _fail(src: str, msg: str) -> UsageError:
 def validation_error(src: str, exc: ValidationError, names: KeyNames | None = None) -> UsageError:
     """The first error of a pydantic validation as one line ``src: key ... , got value`` (its key named by
     ``names``, when given)."""
-    return _fail(src, _message(exc.errors(include_url=False)[0], names))
+    errs = exc.errors(include_url=False)
+    first = errs[0]
+    # a value of a union (a reference's number, string, boolean or list) fails once per member, each error under
+    # the member's tag: when it has the type of one member, that member's error says more than "must be a number"
+    n = len(first["loc"])
+    union = [e for e in errs if len(e["loc"]) == n and tuple(e["loc"][:-1]) == tuple(first["loc"][:-1])]
+    if first["type"].endswith("_type") and len(union) > 1:
+        fit = next((e for e in union if not e["type"].endswith("_type")), None)
+        if fit is not None:
+            first = {**fit, "loc": first["loc"]}  # named as the first: its member tag is not a key
+    return _fail(src, _message(first, names))
 
 
 # ------------------------------------------------------------------------------ the scenario

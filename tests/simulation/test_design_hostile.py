@@ -114,3 +114,15 @@ def test_a_study_does_not_vary_a_gain_the_law_does_not_read(tmp_path, name, var)
                     f"[vary]\n{var} = {{ values = [1.0, 2.0] }}\n")
     with pytest.raises(UsageError, match=f"vary.{var}: unknown quantity"):
         study.load(path)
+
+
+def test_a_list_too_long_in_the_reference_is_said_to_be_too_long():
+    data = _data("tracking-figure-eight")  # main: "task.reference.points must be a number, got [[0, 0], ..."
+    data["task"]["reference"] = {"kind": "waypoints", "points": [[i, 0] for i in range(10_001)], "duration": 10.0}
+    assert _refused(data) == "d.toml: task.reference.points must hold at most 10000 entries, got 10001"
+
+
+def test_a_platform_file_name_with_a_newline_is_named_as_platform_file():
+    data = _data("tracking-figure-eight")  # main: "platform must be one of 'diffdrive', 'omni' or 'tricycle', ..."
+    data["platform"] = {"file": "a\nb.toml"}
+    assert _refused(data).startswith("d.toml: platform.file must name a .toml platform file (one line), got ")
