@@ -63,15 +63,19 @@ LAMBDA = LawState(pf.lam, "lambda0", "the path parameter λ of the virtual targe
 
 @dataclass(frozen=True)
 class Law:
-    """A kinematic law of the loop: its name (a scenario's ``law``) and the states it adds after ν."""
+    """A kinematic law of the loop: its name (a Design's ``law``), the states it adds after ν, and the gains of the
+    paper loop's parameter vector (one vector for every law) that its loop does not read, so that a design giving
+    one would change nothing (``tests/simulation/test_builtin_laws.py`` checks them against the built loops)."""
     name: str
     states: tuple[LawState, ...]
+    unread: tuple[str, ...] = ()
 
 
-#: the laws by name, in the order of :data:`TASK_LAWS`, with the states each adds to the loop
+#: the laws by name, in the order of :data:`TASK_LAWS`, with the states each adds to the loop; ε of the exponential
+#: law is not read by its loop either, but it is its metrics' ε-ball
 LAW_RECORDS = {law.name: law for law in (
-    Law("smooth", (X_R,)), Law("exponential", (X_R,)), Law("smooth-blend", (X_R,)), Law("tracking", ()),
-    Law("path", (LAMBDA,)),
+    Law("smooth", (X_R,)), Law("exponential", (X_R,), unread=("k1", "k2", "k3")), Law("smooth-blend", (X_R,)),
+    Law("tracking", (), unread=("k5", "eps")), Law("path", (LAMBDA,), unread=("k5", "eps")),
 )}
 assert tuple(LAW_RECORDS) == TASK_LAWS  # one list of laws: the records are the same laws in the same order
 #: the controller switches of the loop's parameter vector, in the order of :attr:`Controller.switches`

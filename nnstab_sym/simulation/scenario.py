@@ -29,6 +29,7 @@ from ..model.platforms import BUILTIN, Platform
 from ..model.references import from_spec, kind_names
 from .closed_loop import (
     BLEND_PARAMS,
+    LAW_RECORDS,
     MODES,
     PATH_PARAMS,
     SWITCHES,
@@ -45,9 +46,6 @@ from .closed_loop import (
 from .design_keys import design_key, dotted, key_of, key_text  # noqa: F401  (key_text: re-exported for the formats)
 
 PLATFORMS = tuple(BUILTIN)  # the built-in platforms (each has a closed loop)
-#: the paper loop's gains that a law does not read (its parameter vector keeps them, one vector for every law):
-#: given, they would change nothing (ε of the exponential law is still its metrics' ε-ball)
-UNREAD_BY_LAW = {"tracking": ("k5", "eps"), "path": ("k5", "eps"), "exponential": ("k1", "k2", "k3")}
 
 
 def platform_spec(name: str) -> list:
@@ -428,6 +426,9 @@ class Design:
             raise _fail(src, f"platform {self.platform} has only the tracking law ({self._key('law')} = 'tracking'), "
                              f"got {self.law!r}")
         self.lambda0 = 0.0
+        if self.x_r != 0.0 and "x_r" not in {st.name for st in LAW_RECORDS[self.law].states}:
+            raise _fail(src, f"{self._key('x_r')} is the state of (23b), for the point-stabilization laws only "
+                             f"({self._key('law')} {self.law} has none), got {self.x_r:g}")
         if len(self.pose) != n_q:
             raise _fail(src, f"initial.pose must be a list of {n_q} numbers on {self.platform} (its coordinates), "
                              f"got {list(self.pose)}")
@@ -450,7 +451,7 @@ class Design:
         switch = sorted(set(self.params) & set(SWITCHES), key=str)
         if switch:
             raise _fail(src, f"{switch[0]} is not a parameter of a design (the switches c_* are set by controllers)")
-        unread = [k for k in UNREAD_BY_LAW.get(self.law, ()) if k in self.params] if plat.paper_base else []
+        unread = [k for k in LAW_RECORDS[self.law].unread if k in self.params] if plat.paper_base else []
         if unread:
             raise _fail(src, f"{self._key('params', unread[0])} is not read by {self._key('law')} {self.law} "
                              "(it would change nothing)")

@@ -43,7 +43,7 @@ from ..errors import UsageError
 from ..paths import display_path
 from . import design as design_mod
 from . import scenario as scenario_mod
-from .closed_loop import MODES, PAPER_LAWS, SWITCHES, params_spec
+from .closed_loop import LAW_RECORDS, MODES, PAPER_LAWS, SWITCHES, params_spec
 from .integrate import initial_state, param_vector
 
 METRIC_NAMES = ("final_ep_norm", "time_enter_eps_ball", "time_stays_in_eps_ball", "final_distance_to_origin",
@@ -153,16 +153,18 @@ def _int(src: str, key: str, v: Any, lo: int, hi: int) -> int:
 def state_vars(sc: scenario_mod.Design) -> dict[str, int]:
     """The initial-state quantities a study of `sc` varies, by name -> index in the closed-loop state: the paper's
     x, y, theta, v_L, omega, x_r; for a tracking design the platform's coordinates and velocities by the model's
-    names (x_c, y_c, theta, v_L, omega on diffdrive; v_x, v_y on omni; ...), and x_r on diffdrive."""
+    names (x_c, y_c, theta, v_L, omega on diffdrive; v_x, v_y on omni; ...); not the inert x_r slot of the paper
+    loop under the tracking law (varying it would change nothing)."""
     if sc.law != "tracking":
         return dict(STATE_VARS)
+    own = {st.name for st in LAW_RECORDS[sc.law].states}  # the paper loop's inert x_r slot is not one of them
     names = sc.shape.names[:sc.shape.i_w]
-    return {n: i for i, n in enumerate(names)}
+    return {n: i for i, n in enumerate(names) if i < sc.shape.i_extra or n in own}
 
 
 def _variable(src: str, name: str, spec: Any, sc: scenario_mod.Design | None = None) -> Variable:
     paper = sc is not None and sc.platform_decl.paper_base
-    unread = set(scenario_mod.UNREAD_BY_LAW.get(sc.law, ())) if paper else set()  # gains the law does not read
+    unread = set(LAW_RECORDS[sc.law].unread) if paper else set()  # gains the law does not read
     if sc is None or sc.law != "tracking":
         known = set(STATE_VARS) | {"weights_seed"} | {p.name for p in params_spec()} - set(SWITCHES) - {"eps"} - unread
         if name not in known:

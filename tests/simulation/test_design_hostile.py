@@ -95,13 +95,13 @@ def test_a_curve_that_overflows_is_one_line_without_warnings():
         assert "omega_r is not finite" in _refused(data)
 
 
-@pytest.mark.xfail(strict=True, reason="not fixed: a study varies x_r on a diffdrive tracking design (study.py)")
 def test_x_r_of_a_tracking_design_made_in_python_is_refused():
     """The file refuses initial.x_r for tracking; a Design made in Python takes it (into the unused x_r slot of the
     state) and design_dict drops it, so it reads back as another design."""
     sc = design.load(DESIGNS / "tracking-figure-eight.toml")
-    with pytest.raises(UsageError, match="initial.x_r"):
+    with pytest.raises(UsageError, match=r"initial.x_r is the state of \(23b\), for the point-stabilization laws"):
         dataclasses.replace(sc, x_r=0.5)
+    assert dataclasses.replace(design.load(DESIGNS / "paper-smooth.toml"), x_r=0.5).x_r == 0.5
 
 
 @pytest.mark.parametrize("name, var", [("paper-exponential", "k1"), ("tracking-figure-eight", "k5")])

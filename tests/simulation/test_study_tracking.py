@@ -218,7 +218,8 @@ def test_an_omni_tracking_study_varies_its_own_velocities(tmp_path):
 
 @pytest.mark.parametrize("name, var, message", [
     ("tracking-figure-eight", "v_x", "vary.v_x: unknown quantity for diffdrive (known: x_c, y_c, theta, v_L, "
-                                     "omega, x_r, weights_seed"),
+                                     "omega, weights_seed"),
+    ("tracking-figure-eight", "x_r", "vary.x_r: unknown quantity for diffdrive"),  # the inert slot: a no-op
     ("tracking-figure-eight", "x", "vary.x: unknown quantity for diffdrive"),
     ("tracking-figure-eight", "c_nn", "vary.c_nn: unknown quantity"),
     ("omni-tracking", "v_L", "vary.v_L: unknown quantity for omni (known: x_c, y_c, theta, v_x, v_y, omega, "
