@@ -12060,6 +12060,15 @@ static double nan_max(double m, double v)
   return (v > m || v != v) ? v : m;
 }
 
+/* the loop's outputs o (NO rows of nl lanes) at state x and time t, and each lane's finiteness of x and o (the
+ * metrics' observe reads them at every logged row) */
+static void outputs_at(int nl, const double *x, const double *pb, double t, double *o, double *fin)
+{
+  if (nl == NNSTAB_LANES) outputs_lanes(x, t, pb, nl, (double (*)[NNSTAB_LANES])o);
+  else outputs_one(x, t, pb, nl, (double (*)[1])o);
+  finite_lanes(nl, x, o, fin);
+}
+
 /* the point-stabilization metrics of nnstab_sym.simulation.integrate.metrics, at the logged rows (the order of
  * nnstab_batch.h's list): final |e_p|, the time it first enters and the time from which it stays in the eps ball,
  * the final |(x, y)| and |theta|, max |tau_i|, max |Z|, the RMS of |e_c|, the switches of g, finiteness */
@@ -12078,9 +12087,7 @@ static void observe(int nl, const double *x, const double *pb, double t, double 
 {
   double o[NO * NNSTAB_LANES], fin[NNSTAB_LANES];
   int l;
-  if (nl == NNSTAB_LANES) outputs_lanes(x, t, pb, nl, (double (*)[NNSTAB_LANES])o);
-  else outputs_one(x, t, pb, nl, (double (*)[1])o);
-  finite_lanes(nl, x, o, fin);
+  outputs_at(nl, x, pb, t, o, fin);
   for (l = 0; l < nl; ++l) {
     lane_acc *a = &acc[l];
     const double e0 = o[(2 + 0) * nl + l], e1 = o[(2 + 1) * nl + l], e2 = o[(2 + 2) * nl + l];

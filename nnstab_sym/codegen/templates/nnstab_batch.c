@@ -12,6 +12,15 @@ static double nan_max(double m, double v)
   return (v > m || v != v) ? v : m;
 }
 
+/* the loop's outputs o (NO rows of nl lanes) at state x and time t, and each lane's finiteness of x and o (the
+ * metrics' observe reads them at every logged row) */
+static void outputs_at(int nl, const double *x, const double *pb, double t, double *o, double *fin)
+{
+  if (nl == NNSTAB_LANES) outputs_lanes(x, t, pb, nl, (double (*)[NNSTAB_LANES])o);
+  else outputs_one(x, t, pb, nl, (double (*)[1])o);
+  finite_lanes(nl, x, o, fin);
+}
+
 @{metrics}
 
 static void run_lanes(int nl, long r0, const double *x0, const double *p, long ld, double dt, long n_logs,

@@ -19,9 +19,7 @@ static void observe(int nl, const double *x, const double *pb, double t, double 
 {
   double o[NO * NNSTAB_LANES], fin[NNSTAB_LANES];
   int l, j;
-  if (nl == NNSTAB_LANES) outputs_lanes(x, t, pb, nl, (double (*)[NNSTAB_LANES])o);
-  else outputs_one(x, t, pb, nl, (double (*)[1])o);
-  finite_lanes(nl, x, o, fin);
+  outputs_at(nl, x, pb, t, o, fin);
   for (l = 0; l < nl; ++l) {
     lane_acc *a = &acc[l];
     const double e0 = o[(@{row_ep} + 0) * nl + l], e1 = o[(@{row_ep} + 1) * nl + l], e2 = o[(@{row_ep} + 2) * nl + l];
